@@ -1,0 +1,74 @@
+# Lucy Live: every target sets up what it needs from nothing (Python 3.11 only).
+#   make demo       set up, build Lucy and render her (later: the whole emulated studio)
+#   make test       set up, lint, and run all tests on Blender 5.0 and on Blender 4.5 LTS
+#   make extension  validate the manifest and build the installable zip into dist/
+#   make bench      run the benchmarks, results written to docs/
+
+PYTHON ?= python3.11
+VENV := .venv
+VENV45 := .venv-blender45
+PY := $(VENV)/bin/python
+PY45 := $(VENV45)/bin/python
+PYSERIAL_WHEEL := wheels/pyserial-3.5-py2.py3-none-any.whl
+OUT ?= out
+
+.PHONY: all setup demo test lint pytest pytest-blender45 extension docs-image bench clean
+
+all: test
+
+setup: $(VENV)/.installed $(VENV45)/.installed $(PYSERIAL_WHEEL)
+
+$(VENV)/.installed: pyproject.toml
+	@tools/check_system.sh
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade "pip>=24" "setuptools>=68" wheel
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $@
+
+# Blender 4.5 LTS: the same sources, installed without dependencies over bpy 4.5.
+$(VENV45)/.installed: pyproject.toml
+	test -x $(PY45) || $(PYTHON) -m venv $(VENV45)
+	$(PY45) -m pip install --quiet --upgrade "pip>=24" "setuptools>=68" wheel
+	$(PY45) -m pip install --quiet "bpy==4.5.*" "numpy>=1.26,<2.3" "pyserial==3.5" \
+		"pytest>=8" "hypothesis>=6.100"
+	$(PY45) -m pip install --quiet --no-deps -e .
+	touch $@
+
+# The extension bundles pyserial so the bridge runs on Blender's own Python.
+$(PYSERIAL_WHEEL): | $(VENV)/.installed
+	mkdir -p wheels
+	$(PY) -m pip download --quiet --no-deps --only-binary=:all: -d wheels "pyserial==3.5"
+
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+pytest: setup
+	$(VENV)/bin/pytest
+
+pytest-blender45: setup
+	$(VENV45)/bin/pytest -m blender
+
+test: lint pytest pytest-blender45
+
+extension: setup
+	$(PY) tools/extension.py build --out-dir dist
+
+demo: setup
+	$(VENV)/bin/lucy build-rig --out $(OUT)/lucy.blend
+	$(VENV)/bin/lucy render $(OUT)/lucy.blend --out $(OUT)/render --frames 1:1
+	@echo "Lucy rendered: $(OUT)/render/"
+
+# The README picture, made by the project's own command.
+docs-image: setup
+	$(VENV)/bin/lucy build-rig --out $(OUT)/lucy.blend
+	$(VENV)/bin/lucy render $(OUT)/lucy.blend --out $(OUT)/docs-image --frames 1:1 \
+		--resolution 960x540
+	cp $(OUT)/docs-image/lucy_0001.png docs/lucy.png
+
+bench: setup
+	@ls bench/*.py >/dev/null 2>&1 || { echo "no benchmarks yet"; exit 0; }
+	for b in bench/*.py; do $(PY) $$b || exit 1; done
+
+clean:
+	rm -rf $(VENV) $(VENV45) wheels dist build $(OUT) .pytest_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""Blender adapters: read and write scene data. They import bpy; the core never does."""

@@ -1,0 +1,1 @@
+"""User interface: property groups, operators and panels. Thin: they call adapters."""
