@@ -1,0 +1,342 @@
+"""Polhemus FASTRAK: output lists, ASCII and binary records, commands.
+
+Facts from ``docs``/PROTOCOLS.md: a record is ``'0'``, the station digit ``'1'..'4'``, an
+error byte (space = OK, a letter = a warning), then the items of that station's output
+list. ASCII numbers are 7 characters (``Sxxx.xx`` positions and angles, ``Sx.xxxx``
+quaternions); binary numbers are little-endian IEEE-754 float32. Positions are inches by
+default or centimetres after ``u``; angles are degrees (azimuth, elevation, roll);
+quaternions are q0 q1 q2 q3 = (w, x, y, z). The transmitter frame is X forward, Y right,
+Z down.
+
+Item sizes the sources did not confirm (stylus switch, extended precision ASCII width) are
+in :data:`ITEM_LAYOUTS`; override them through :class:`OutputList` if a unit disagrees.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+from ..rotations import Quaternion, quat_from_euler_deg, quat_normalise
+from ..samples import ParserStats, TrackerRecord
+
+INCH_M = 0.0254
+CM_M = 0.01
+RECORD_TYPE = ord("0")
+MAX_STATIONS = 4
+DEFAULT_OUTPUT_LIST = (2, 4, 1)
+
+
+@dataclass(frozen=True)
+class ItemLayout:
+    """How one output-list item is written: ``count`` numbers (0 for fixed bytes)."""
+
+    name: str
+    count: int  # numbers in the item (0: a fixed byte string)
+    ascii_width: int  # characters per number in ASCII
+    ascii_decimals: int
+    fixed: bytes = b""  # for items that are literal bytes (space, CR LF)
+
+
+# Item number -> layout. 16 (stylus) and the extended-precision ASCII widths are
+# *unconfirmed*: 16 is taken as one number written "  0"/"  1"-style in 2 characters
+# and as one float in binary; extended precision as 13-character "Sx.xxxxxxESxx" numbers.
+ITEM_LAYOUTS: dict[int, ItemLayout] = {
+    0: ItemLayout("space", 0, 0, 0, b" "),
+    1: ItemLayout("crlf", 0, 0, 0, b"\r\n"),
+    2: ItemLayout("position", 3, 7, 2),
+    4: ItemLayout("euler", 3, 7, 2),
+    11: ItemLayout("quaternion", 4, 7, 4),
+    16: ItemLayout("stylus", 1, 2, 0),
+    52: ItemLayout("position", 3, 13, -1),
+    54: ItemLayout("euler", 3, 13, -1),
+    61: ItemLayout("quaternion", 4, 13, -1),
+}
+
+
+class FastrakError(ValueError):
+    """A FASTRAK setting that cannot be used (names the setting and the expected form)."""
+
+
+@dataclass(frozen=True)
+class OutputList:
+    """One station's output list, e.g. ``(2, 11, 1)``, and the record layout it implies."""
+
+    items: tuple[int, ...] = DEFAULT_OUTPUT_LIST
+
+    def __post_init__(self) -> None:
+        if not self.items:
+            raise FastrakError("output list is empty; expected items such as 2,4,1")
+        for item in self.items:
+            if item not in ITEM_LAYOUTS:
+                known = ",".join(str(i) for i in sorted(ITEM_LAYOUTS))
+                raise FastrakError(f"output list item {item} is unknown; expected one of {known}")
+
+    @classmethod
+    def parse(cls, text: str) -> OutputList:
+        """Parse ``"2,11,1"`` (the form the ``O`` command takes)."""
+        try:
+            items = tuple(int(part) for part in text.split(",") if part.strip())
+        except ValueError:
+            raise FastrakError(
+                f"output list {text!r} is not a comma-separated list of item numbers such as 2,4,1"
+            ) from None
+        return cls(items)
+
+    def record_length(self, binary: bool) -> int:
+        """Bytes in one record of this list, the 3 header bytes included."""
+        length = 3
+        for item in self.items:
+            layout = ITEM_LAYOUTS[item]
+            if layout.count == 0:
+                length += len(layout.fixed)
+            else:
+                length += layout.count * (4 if binary else layout.ascii_width)
+        return length
+
+    @property
+    def terminator(self) -> int | None:
+        """The byte every record must end with, when the list ends with a fixed item."""
+        layout = ITEM_LAYOUTS[self.items[-1]]
+        return layout.fixed[-1] if layout.count == 0 else None
+
+
+def _format_ascii_number(value: float, layout: ItemLayout) -> bytes:
+    width = layout.ascii_width
+    if layout.ascii_decimals >= 0:
+        # Right-justified with the sign against the digits, as in the example record
+        # "   12.50  -3.25"; the device saturates rather than widening the field.
+        limit = 10.0 ** (width - layout.ascii_decimals - 2) - 10.0**-layout.ascii_decimals
+        clamped = max(-limit, min(limit, value))
+        text = f"{clamped:{width}.{layout.ascii_decimals}f}"
+        if text.strip() in ("-0.00", "-0.0000"):
+            text = text.replace("-", " ")
+        return text.encode("ascii")
+    mantissa, exponent = f"{abs(value):.6e}".split("e")
+    sign = "-" if value < 0 else " "
+    return f"{sign}{mantissa}E{int(exponent):+03d}".encode("ascii")[:width].ljust(width)
+
+
+def encode_record(
+    station: int,
+    output_list: OutputList,
+    *,
+    binary: bool,
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    euler_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    quaternion: Quaternion = (1.0, 0.0, 0.0, 0.0),
+    stylus: int = 0,
+    status: str = " ",
+) -> bytes:
+    """One record as the device writes it. ``position`` in the device's current units
+    (inches or centimetres), angles in degrees, quaternion (w, x, y, z)."""
+    if not 1 <= station <= 9:
+        raise FastrakError(f"station {station} is out of range; expected 1..4")
+    parts = [b"0", str(station).encode("ascii"), status.encode("ascii")[:1] or b" "]
+    values_by_name = {
+        "position": position,
+        "euler": euler_deg,
+        "quaternion": quaternion,
+        "stylus": (float(stylus),),
+    }
+    for item in output_list.items:
+        layout = ITEM_LAYOUTS[item]
+        if layout.count == 0:
+            parts.append(layout.fixed)
+            continue
+        values = values_by_name[layout.name]
+        if binary:
+            parts.append(struct.pack(f"<{layout.count}f", *values))
+        else:
+            parts.extend(_format_ascii_number(v, layout) for v in values)
+    return b"".join(parts)
+
+
+class FastrakParser:
+    """Incremental parser for a FASTRAK byte stream (any mix of active stations).
+
+    ``output_lists`` maps station number to its :class:`OutputList`; stations not in it
+    are treated as corrupt bytes. ``units`` is ``"in"`` or ``"cm"``. Records come out in
+    metres, transmitter frame, quaternion (w, x, y, z); Euler-only lists are converted.
+    Bad bytes are skipped one at a time until a record checks out (see
+    :meth:`feed`); every run of skipped bytes counts as one error in :attr:`stats`.
+    """
+
+    def __init__(
+        self,
+        output_lists: dict[int, OutputList] | None = None,
+        *,
+        binary: bool = True,
+        units: str = "in",
+    ) -> None:
+        if units not in ("in", "cm"):
+            raise FastrakError(f"units {units!r} are unknown; expected 'in' or 'cm'")
+        self.binary = binary
+        self.scale_m = INCH_M if units == "in" else CM_M
+        self.output_lists = dict(output_lists or {1: OutputList()})
+        self.stats = ParserStats()
+        self._buffer = bytearray()
+        self._in_sync = True
+        # Per station: (record length, terminator, decoder); built once so that feeding
+        # costs a dictionary lookup and one struct call per record.
+        self._layouts: dict[int, tuple[int, int | None, object]] = {}
+        for station, output_list in self.output_lists.items():
+            self._layouts[ord(str(station))] = (
+                output_list.record_length(binary),
+                output_list.terminator,
+                self._make_decoder(output_list),
+            )
+        self._longest = max(length for length, _, _ in self._layouts.values())
+
+    def _make_decoder(self, output_list: OutputList):
+        # Offsets of each numeric item inside a record, and what it means.
+        fields: list[tuple[str, int, ItemLayout]] = []
+        offset = 3
+        for item in output_list.items:
+            layout = ITEM_LAYOUTS[item]
+            if layout.count == 0:
+                offset += len(layout.fixed)
+                continue
+            fields.append((layout.name, offset, layout))
+            offset += layout.count * (4 if self.binary else layout.ascii_width)
+        structs = {layout.count: struct.Struct(f"<{layout.count}f") for _, _, layout in fields}
+        return fields, structs
+
+    def feed(self, data: bytes) -> list[TrackerRecord]:
+        """Add bytes from the wire; return every record completed by them."""
+        self.stats.bytes_seen += len(data)
+        buffer = self._buffer
+        buffer += data
+        records: list[TrackerRecord] = []
+        start = 0
+        end = len(buffer)
+        layouts = self._layouts
+        while True:
+            found = buffer.find(b"0", start)
+            if found < 0:
+                self._skip(end - start)
+                start = end
+                break
+            self._skip(found - start)
+            start = found
+            if end - start < 3:
+                break
+            layout = layouts.get(buffer[start + 1])
+            if layout is None or not _is_status_byte(buffer[start + 2]):
+                self._skip_one()
+                start += 1
+                continue
+            length, terminator, decoder = layout
+            if end - start < length:
+                break
+            if terminator is not None and buffer[start + length - 1] != terminator:
+                self._skip_one()
+                start += 1
+                continue
+            record = self._decode(bytes(buffer[start : start + length]), decoder)
+            if record is None:
+                self._skip_one()
+                start += 1
+                continue
+            records.append(record)
+            self._in_sync = True
+            start += length
+        del buffer[:start]
+        self.stats.records += len(records)
+        return records
+
+    def _skip_one(self) -> None:
+        self._skip(1)
+
+    def _skip(self, count: int) -> None:
+        if count <= 0:
+            return
+        if self._in_sync:
+            self.stats.errors += 1
+            self._in_sync = False
+        self.stats.bytes_skipped += count
+
+    def _decode(self, record: bytes, decoder) -> TrackerRecord | None:
+        fields, structs = decoder
+        position = None
+        orientation = None
+        euler = None
+        try:
+            for name, offset, layout in fields:
+                if self.binary:
+                    values = structs[layout.count].unpack_from(record, offset)
+                else:
+                    width = layout.ascii_width
+                    values = tuple(
+                        _parse_ascii_number(record, offset + i * width, width)
+                        for i in range(layout.count)
+                    )
+                if not all(math.isfinite(v) for v in values):
+                    return None
+                if name == "position":
+                    s = self.scale_m
+                    position = (values[0] * s, values[1] * s, values[2] * s)
+                elif name == "quaternion":
+                    orientation = quat_normalise(values)
+                elif name == "euler":
+                    euler = values
+        except ValueError:
+            return None
+        if orientation is None and euler is not None:
+            orientation = quat_from_euler_deg(*euler)
+        return TrackerRecord(record[1] - 48, position, orientation, chr(record[2]))
+
+
+def _is_status_byte(byte: int) -> bool:
+    # Space = OK; a letter = a warning (weak signal, out of range...).
+    return byte == 32 or 65 <= byte <= 90 or 97 <= byte <= 122
+
+
+_ASCII_NUMBER_BYTES = frozenset(b" +-.0123456789Ee")
+
+
+def _parse_ascii_number(record: bytes, offset: int, width: int) -> float:
+    field = record[offset : offset + width]
+    if not _ASCII_NUMBER_BYTES.issuperset(field) or field.strip() == b"":
+        raise ValueError(f"not a FASTRAK ASCII number: {field!r}")
+    return float(field)
+
+
+def parse_command_stream(data: bytes) -> tuple[list[tuple[str, str]], bytes]:
+    """Split host-to-device bytes into FASTRAK commands, for the emulator.
+
+    Returns ``([(command letter, argument text), ...], unconsumed tail)``. Commands with
+    parameters (``O``, ``l``) end with CR; single-letter commands stand alone; ``^Y``
+    (0x19) is reinitialise.
+    """
+    commands: list[tuple[str, str]] = []
+    index = 0
+    while index < len(data):
+        byte = data[index]
+        letter = chr(byte)
+        if letter in "Ol":
+            end = data.find(b"\r", index)
+            if end < 0:
+                break
+            commands.append((letter, data[index + 1 : end].decode("ascii", "replace")))
+            index = end + 1
+            continue
+        if letter in "FfUuCcPSW" or byte == 0x19:
+            commands.append(("^Y" if byte == 0x19 else letter, ""))
+        # Anything else (CR, LF, unknown letters) is ignored, as the device does.
+        index += 1
+    return commands, data[index:]
+
+
+def init_commands(stations: dict[int, OutputList], *, binary: bool, units: str) -> list[bytes]:
+    """What a reader sends to set a unit up: stop, units, format, stations, lists, stream."""
+    commands = [b"c", b"u" if units == "cm" else b"U", b"f" if binary else b"F"]
+    for station in range(1, MAX_STATIONS + 1):
+        active = 1 if station in stations else 0
+        commands.append(f"l{station},{active}\r".encode("ascii"))
+    for station, output_list in sorted(stations.items()):
+        items = ",".join(str(i) for i in output_list.items)
+        commands.append(f"O{station},{items}\r".encode("ascii"))
+    commands.append(b"C")
+    return commands

@@ -1,0 +1,167 @@
+"""Polhemus Liberty / Patriot / Latus binary records.
+
+Header, 8 bytes little-endian: preamble ``'LY'`` (Liberty), ``'PA'`` (Patriot) or
+``'LU'`` (Latus); station as a binary number 1..16; the command that started the
+output (``'C'`` continuous, ``'P'`` single); error byte (space = none); a reserved byte;
+payload length as int16. The payload holds the output-list items as little-endian
+float32 (2 position x y z in inches, 7 quaternion w x y z) or uint32 (8 timestamp in
+milliseconds); 0 is one space byte. Resync: hunt for the preamble, check the station and
+the payload length against the station's output list.
+
+Setup commands (``F1`` binary, ``C`` continuous, ``P`` single) end with CR; the
+output-list command ``O*,2,7,8\\r`` (all stations) follows FASTRAK's form and is
+*unconfirmed* for Liberty.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+from ..rotations import quat_normalise
+from ..samples import ParserStats, TrackerRecord
+
+INCH_M = 0.0254
+PREAMBLES = {"liberty": b"LY", "patriot": b"PA", "latus": b"LU"}
+HEADER = struct.Struct("<2sBBBBh")
+MAX_STATIONS = 16
+ITEM_BYTES = {0: 1, 2: 12, 7: 16, 8: 4}
+DEFAULT_ITEMS = (2, 7)
+
+
+class LibertyError(ValueError):
+    """A Liberty setting that cannot be used."""
+
+
+def check_items(items: tuple[int, ...]) -> tuple[int, ...]:
+    for item in items:
+        if item not in ITEM_BYTES:
+            known = ",".join(str(i) for i in sorted(ITEM_BYTES))
+            raise LibertyError(f"output list item {item} is unknown; expected one of {known}")
+    if not items:
+        raise LibertyError("output list is empty; expected items such as 2,7")
+    return items
+
+
+def payload_length(items: tuple[int, ...]) -> int:
+    return sum(ITEM_BYTES[i] for i in items)
+
+
+def encode_record(
+    station: int,
+    items: tuple[int, ...] = DEFAULT_ITEMS,
+    *,
+    position_in: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    quaternion: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0),
+    timestamp_ms: int = 0,
+    command: bytes = b"C",
+    preamble: bytes = b"LY",
+    error: bytes = b" ",
+) -> bytes:
+    """One binary record; position in inches, quaternion (w, x, y, z)."""
+    if not 1 <= station <= MAX_STATIONS:
+        raise LibertyError(f"station {station} is out of range; expected 1..{MAX_STATIONS}")
+    parts = []
+    for item in check_items(items):
+        if item == 0:
+            parts.append(b" ")
+        elif item == 2:
+            parts.append(struct.pack("<3f", *position_in))
+        elif item == 7:
+            parts.append(struct.pack("<4f", *quaternion))
+        elif item == 8:
+            parts.append(struct.pack("<I", timestamp_ms & 0xFFFFFFFF))
+    payload = b"".join(parts)
+    header = HEADER.pack(preamble, station, command[0], error[0], 0, len(payload))
+    return header + payload
+
+
+class LibertyParser:
+    """Incremental parser of Liberty binary records (same output list on every station)."""
+
+    def __init__(self, items: tuple[int, ...] = DEFAULT_ITEMS, *, model: str = "liberty") -> None:
+        if model not in PREAMBLES:
+            raise LibertyError(
+                f"model {model!r} is unknown; expected one of {', '.join(PREAMBLES)}"
+            )
+        self.items = check_items(tuple(items))
+        self.preamble = PREAMBLES[model]
+        self.payload_length = payload_length(self.items)
+        self.stats = ParserStats()
+        self._buffer = bytearray()
+        self._in_sync = True
+        self.last_timestamp_ms: int | None = None
+
+    def _skip(self, count: int) -> None:
+        if count <= 0:
+            return
+        if self._in_sync:
+            self.stats.errors += 1
+            self._in_sync = False
+        self.stats.bytes_skipped += count
+
+    def feed(self, data: bytes) -> list[TrackerRecord]:
+        self.stats.bytes_seen += len(data)
+        buffer = self._buffer
+        buffer += data
+        records: list[TrackerRecord] = []
+        start = 0
+        end = len(buffer)
+        total = HEADER.size + self.payload_length
+        while True:
+            found = buffer.find(self.preamble, start)
+            if found < 0:
+                # Keep a last byte that may be the first half of the preamble.
+                keep = 1 if end > start and buffer[end - 1] == self.preamble[0] else 0
+                self._skip(end - keep - start)
+                start = end - keep
+                break
+            self._skip(found - start)
+            start = found
+            if end - start < HEADER.size:
+                break
+            _, station, _command, error, _reserved, length = HEADER.unpack_from(buffer, start)
+            if not 1 <= station <= MAX_STATIONS or length != self.payload_length:
+                self._skip(1)
+                start += 1
+                continue
+            if end - start < total:
+                break
+            record = self._decode(buffer, start + HEADER.size, station, error)
+            if record is None:
+                self._skip(1)
+                start += 1
+                continue
+            records.append(record)
+            self._in_sync = True
+            start += total
+        del buffer[:start]
+        self.stats.records += len(records)
+        return records
+
+    def _decode(self, buffer, offset: int, station: int, error: int) -> TrackerRecord | None:
+        position = None
+        orientation = None
+        for item in self.items:
+            if item == 2:
+                x, y, z = struct.unpack_from("<3f", buffer, offset)
+                if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+                    return None
+                position = (x * INCH_M, y * INCH_M, z * INCH_M)
+            elif item == 7:
+                q = struct.unpack_from("<4f", buffer, offset)
+                try:
+                    orientation = quat_normalise(q)
+                except ValueError:
+                    return None
+            elif item == 8:
+                (self.last_timestamp_ms,) = struct.unpack_from("<I", buffer, offset)
+            offset += ITEM_BYTES[item]
+        status = chr(error) if 32 <= error < 127 else "?"
+        return TrackerRecord(station, position, orientation, status)
+
+
+def init_commands(items: tuple[int, ...] = DEFAULT_ITEMS) -> list[bytes]:
+    """Stop, binary output, output list for every station, continuous."""
+    listed = ",".join(str(i) for i in check_items(items))
+    return [b"P\r", b"F1\r", b"U0\r", f"O*,{listed}\r".encode("ascii"), b"C\r"]

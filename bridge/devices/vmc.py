@@ -1,0 +1,145 @@
+"""VMC protocol (OSC over UDP): trackers, root and bones, converted to Blender axes.
+
+Unity space is left-handed, Y up, metres, the character facing +Z with its right hand
+along +X. Blender is right-handed, Z up, the character facing -Y with its right hand
+along -X. So a Unity point (x, y, z) is Blender (-x, -z, y), and a Unity quaternion
+(x, y, z, w) is Blender (w, x, z, -y) (the axis is a pseudo-vector: it picks up the
+reflection's sign).
+
+Messages used: ``/VMC/Ext/Root/Pos`` (s name, 7 f), ``/VMC/Ext/Tra/Pos`` (s serial, 7 f:
+a tracker in world space), ``/VMC/Ext/Bone/Pos`` (s Unity humanoid bone, 7 f: local pose,
+kept as received), ``/VMC/Ext/Blend/Val`` (s name, f value) + ``/VMC/Ext/Blend/Apply``,
+``/VMC/Ext/T`` (f seconds), ``/VMC/Ext/OK`` (i loaded, ...). Unknown addresses are
+ignored; malformed messages are dropped and counted.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..rotations import Quaternion, Vector, quat_normalise
+from ..samples import ParserStats, TrackerRecord
+from .osc import OscError, OscMessage, encode_bundle, encode_message, parse_packet
+
+DEFAULT_PORT = 39539
+
+
+def unity_to_blender_position(x: float, y: float, z: float) -> Vector:
+    return (-x, -z, y)
+
+
+def unity_to_blender_quaternion(x: float, y: float, z: float, w: float) -> Quaternion:
+    """Unity (x, y, z, w) -> Blender (w, x, y, z)."""
+    return (w, x, z, -y)
+
+
+def blender_to_unity_position(x: float, y: float, z: float) -> tuple[float, float, float]:
+    return (-x, z, -y)
+
+
+def blender_to_unity_quaternion(q: Quaternion) -> tuple[float, float, float, float]:
+    """Blender (w, x, y, z) -> Unity (x, y, z, w)."""
+    w, x, y, z = q
+    return (x, -z, y, w)
+
+
+class VmcPacket:
+    """What one datagram said, already in Blender axes."""
+
+    __slots__ = ("blend", "bones", "ok", "root", "time_s", "trackers")
+
+    def __init__(self) -> None:
+        self.trackers: dict[str, TrackerRecord] = {}
+        self.bones: dict[str, tuple[Vector, Quaternion]] = {}
+        self.root: tuple[Vector, Quaternion] | None = None
+        self.blend: dict[str, float] = {}
+        self.time_s: float | None = None
+        self.ok: bool | None = None
+
+
+def _pose(args: tuple, address: str) -> tuple[str, Vector, Quaternion]:
+    if len(args) < 8 or not isinstance(args[0], str):
+        raise OscError(f"{address} needs (s name, f px py pz qx qy qz qw); got {len(args)} args")
+    values = args[1:8]
+    if not all(isinstance(v, float) and math.isfinite(v) for v in values):
+        raise OscError(f"{address} has a non-float or non-finite pose value")
+    px, py, pz, qx, qy, qz, qw = values
+    position = unity_to_blender_position(px, py, pz)
+    orientation = quat_normalise(unity_to_blender_quaternion(qx, qy, qz, qw))
+    return args[0], position, orientation
+
+
+class VmcParser:
+    """Parses VMC datagrams; every bad datagram or message is dropped and counted."""
+
+    def __init__(self) -> None:
+        self.stats = ParserStats()
+        self._pending_blend: dict[str, float] = {}
+
+    def feed_datagram(self, datagram: bytes) -> VmcPacket:
+        self.stats.bytes_seen += len(datagram)
+        packet = VmcPacket()
+        try:
+            messages = parse_packet(datagram)
+        except (OscError, UnicodeDecodeError):
+            self.stats.count_error("malformed packet", len(datagram))
+            return packet
+        for message in messages:
+            try:
+                self._apply(message, packet)
+            except (OscError, ValueError):
+                self.stats.count_error(f"bad {message.address}")
+        self.stats.records += len(packet.trackers) + len(packet.bones)
+        return packet
+
+    def _apply(self, message: OscMessage, packet: VmcPacket) -> None:
+        address, args = message
+        if address == "/VMC/Ext/Tra/Pos":
+            name, position, orientation = _pose(args, address)
+            packet.trackers[name] = TrackerRecord(0, position, orientation, " ")
+        elif address == "/VMC/Ext/Bone/Pos":
+            name, position, orientation = _pose(args, address)
+            packet.bones[name] = (position, orientation)
+        elif address == "/VMC/Ext/Root/Pos":
+            _, position, orientation = _pose(args, address)
+            packet.root = (position, orientation)
+        elif address == "/VMC/Ext/Blend/Val":
+            if len(args) < 2 or not isinstance(args[0], str) or not isinstance(args[1], float):
+                raise OscError(f"{address} needs (s name, f value)")
+            self._pending_blend[args[0]] = args[1]
+        elif address == "/VMC/Ext/Blend/Apply":
+            packet.blend.update(self._pending_blend)
+            self._pending_blend.clear()
+        elif address == "/VMC/Ext/T":
+            if args and isinstance(args[0], float):
+                packet.time_s = args[0]
+        elif address == "/VMC/Ext/OK" and args and isinstance(args[0], int):
+            packet.ok = args[0] == 1
+        # Anything else is another VMC extension this bridge does not use.
+
+
+def encode_frame(
+    trackers: dict[str, tuple[Vector, Quaternion]],
+    *,
+    time_s: float,
+    blend: dict[str, float] | None = None,
+    root: tuple[Vector, Quaternion] = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)),
+) -> bytes:
+    """One VMC bundle as a performer app sends it: OK, time, root, trackers, blend shapes.
+    Positions in metres, Blender axes; quaternions (w, x, y, z), Blender axes."""
+
+    def pose(address: str, name: str, position: Vector, orientation: Quaternion) -> bytes:
+        px, py, pz = blender_to_unity_position(*position)
+        qx, qy, qz, qw = blender_to_unity_quaternion(orientation)
+        values = (float(px), float(py), float(pz), float(qx), float(qy), float(qz), float(qw))
+        return encode_message(address, name, *values)
+
+    messages = [encode_message("/VMC/Ext/OK", 1), encode_message("/VMC/Ext/T", float(time_s))]
+    messages.append(pose("/VMC/Ext/Root/Pos", "root", *root))
+    for name, (position, orientation) in trackers.items():
+        messages.append(pose("/VMC/Ext/Tra/Pos", name, position, orientation))
+    if blend:
+        for name, value in blend.items():
+            messages.append(encode_message("/VMC/Ext/Blend/Val", name, float(value)))
+        messages.append(encode_message("/VMC/Ext/Blend/Apply"))
+    return encode_bundle(messages)
