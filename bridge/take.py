@@ -1,0 +1,250 @@
+"""Take files: append-only, crash-safe recordings of the bridge's frames.
+
+Layout (little-endian; full description in ``docs/take-format.md``)::
+
+    file header   8s "LUCYTAKE", u16 format version (1), u16 reserved
+    record*       2s sync b"\\xa5L", u8 kind, u32 payload length, payload,
+                  u32 CRC-32 of (kind, length, payload)
+
+Kinds: 1 header (UTF-8 JSON: studio config, performer calibrations, ...), 2 frame (one
+wire-format v1 datagram, exactly as sent), 3 event (UTF-8 JSON: device connected, lost,
+...). Every record is written with one ``write`` and flushed to the operating system at
+once, so a ``kill -9`` of the bridge loses at most the record being written; an fsync
+every second bounds what a power cut can take. A reader stops at a torn tail (counted in
+:attr:`TakeReport.truncated_bytes`) and skips a corrupt record in the middle by hunting
+for the next sync that checks (counted in :attr:`TakeReport.corrupt_records`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import time
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import wire
+
+FILE_MAGIC = b"LUCYTAKE"
+FORMAT_VERSION = 1
+FILE_HEADER = struct.Struct("<8sHH")
+SYNC = b"\xa5L"
+RECORD_HEAD = struct.Struct("<2sBI")
+CRC = struct.Struct("<I")
+KIND_HEADER = 1
+KIND_FRAME = 2
+KIND_EVENT = 3
+MAX_PAYLOAD = 16 * 1024 * 1024  # a header with a large studio config still fits
+HEADER_FORMAT = "lucy-live.take"
+
+
+class TakeError(ValueError):
+    """A file that is not a take, or a take that cannot be used; names file and offset."""
+
+
+def _record(kind: int, payload: bytes) -> bytes:
+    if len(payload) > MAX_PAYLOAD:
+        raise TakeError(f"record of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    head = RECORD_HEAD.pack(SYNC, kind, len(payload))
+    return head + payload + CRC.pack(zlib.crc32(head[2:] + payload))
+
+
+class TakeWriter:
+    """Writes a take as it is recorded. ``header`` is a JSON-compatible dict (the studio
+    config and the performers' calibration); it is written, and flushed, before any frame.
+    """
+
+    def __init__(self, path: str | Path, header: dict, *, fsync_interval_s: float = 1.0):
+        self.path = Path(path)
+        self.fsync_interval_s = fsync_interval_s
+        full_header = {"format": HEADER_FORMAT, "version": FORMAT_VERSION, **header}
+        full_header.setdefault("created_utc", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+        payload = json.dumps(full_header, sort_keys=True).encode("utf-8")
+        # Exclusive create: a take is never silently overwritten.
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
+        self._write(FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0) + _record(KIND_HEADER, payload))
+        os.fsync(self._fd)
+        self._last_sync = time.monotonic()
+        self.frames = 0
+
+    def _write(self, data: bytes) -> None:
+        # os.write on an O_APPEND descriptor: no user-space buffer to lose on kill -9.
+        view = memoryview(data)
+        while view:
+            written = os.write(self._fd, view)
+            view = view[written:]
+
+    def append_frame(self, datagram: bytes) -> None:
+        """Append one wire-format datagram (as published)."""
+        self._write(_record(KIND_FRAME, datagram))
+        self.frames += 1
+        self._maybe_sync()
+
+    def append_event(self, event: dict) -> None:
+        """Append a JSON event (device lost/reconnected, operator marker...)."""
+        self._write(_record(KIND_EVENT, json.dumps(event, sort_keys=True).encode("utf-8")))
+        self._maybe_sync()
+
+    def _maybe_sync(self) -> None:
+        now = time.monotonic()
+        if now - self._last_sync >= self.fsync_interval_s:
+            os.fsync(self._fd)
+            self._last_sync = now
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.fsync(self._fd)
+            os.close(self._fd)
+            self._fd = -1
+
+    def __enter__(self) -> TakeWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass
+class TakeReport:
+    """What reading a take found besides its frames."""
+
+    frames: int = 0
+    events: int = 0
+    corrupt_records: int = 0  # records in the middle that failed their CRC, skipped
+    bad_frames: int = 0  # records whose CRC held but whose datagram did not decode
+    truncated_bytes: int = 0  # a torn record at the end (the recorder was killed)
+    skipped_bytes: int = 0
+
+
+@dataclass
+class Take:
+    header: dict
+    frames: list[wire.Frame]
+    datagrams: list[bytes]
+    events: list[dict]
+    report: TakeReport = field(default_factory=TakeReport)
+
+
+def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, int, bytes]]:
+    """(offset, kind, payload) of every record that checks, in file order."""
+    path = Path(path)
+    data = path.read_bytes()
+    if len(data) < FILE_HEADER.size:
+        raise TakeError(f"{path}: {len(data)} bytes is too short for a take file header")
+    magic, version, _ = FILE_HEADER.unpack_from(data, 0)
+    if magic != FILE_MAGIC:
+        raise TakeError(f"{path}: bytes 0-7 are {magic!r}; expected {FILE_MAGIC!r}")
+    if version != FORMAT_VERSION:
+        raise TakeError(f"{path}: take format version {version}; this reader reads 1")
+    offset = FILE_HEADER.size
+    end = len(data)
+    while offset < end:
+        complete = _check_record(data, offset)
+        if complete is not None:
+            kind, payload, next_offset = complete
+            yield offset, kind, payload
+            offset = next_offset
+            continue
+        # Torn or corrupt: find the next record that checks; none means a torn tail.
+        hunt = data.find(SYNC, offset + 1)
+        while hunt >= 0 and _check_record(data, hunt) is None:
+            hunt = data.find(SYNC, hunt + 1)
+        if hunt < 0:
+            report.truncated_bytes += end - offset
+            return
+        report.corrupt_records += 1
+        report.skipped_bytes += hunt - offset
+        offset = hunt
+
+
+def _check_record(data: bytes, offset: int) -> tuple[int, bytes, int] | None:
+    if offset + RECORD_HEAD.size + CRC.size > len(data):
+        return None
+    sync, kind, length = RECORD_HEAD.unpack_from(data, offset)
+    if sync != SYNC or length > MAX_PAYLOAD:
+        return None
+    payload_start = offset + RECORD_HEAD.size
+    payload_end = payload_start + length
+    if payload_end + CRC.size > len(data):
+        return None
+    (crc,) = CRC.unpack_from(data, payload_end)
+    if crc != zlib.crc32(data[offset + 2 : payload_end]):
+        return None
+    return kind, data[payload_start:payload_end], payload_end + CRC.size
+
+
+def load(path: str | Path) -> Take:
+    """Every complete frame of a take, its header and events (see the module docstring)."""
+    report = TakeReport()
+    header: dict | None = None
+    frames: list[wire.Frame] = []
+    datagrams: list[bytes] = []
+    events: list[dict] = []
+    for offset, kind, payload in iter_records(path, report):
+        if kind == KIND_HEADER and header is None:
+            try:
+                header = json.loads(payload.decode("utf-8"))
+            except (UnicodeDecodeError, json.JSONDecodeError) as error:
+                raise TakeError(
+                    f"{path}: header record at byte {offset} is not JSON: {error}"
+                ) from None
+            if header.get("format") != HEADER_FORMAT:
+                raise TakeError(
+                    f"{path}: header 'format' is {header.get('format')!r}; "
+                    f"expected {HEADER_FORMAT!r}"
+                )
+        elif kind == KIND_FRAME:
+            try:
+                frames.append(wire.decode(payload))
+                datagrams.append(payload)
+            except wire.WireError:
+                report.bad_frames += 1
+        elif kind == KIND_EVENT:
+            try:
+                events.append(json.loads(payload.decode("utf-8")))
+            except (UnicodeDecodeError, json.JSONDecodeError):
+                report.bad_frames += 1
+    if header is None:
+        raise TakeError(f"{path}: no header record (the take was cut before it started)")
+    report.frames = len(frames)
+    report.events = len(events)
+    return Take(header, frames, datagrams, events, report)
+
+
+def frame_to_json(frame: wire.Frame) -> dict:
+    """A frame as plain JSON values (for ``lucy-bridge dump --json``)."""
+    points = {}
+    for index, name in enumerate(wire.POINT_NAMES):
+        status = int(frame.status[index])
+        if status == wire.STATUS_ABSENT:
+            continue
+        points[name] = {
+            "status": wire.STATUS_NAMES[status],
+            "position_m": [round(float(v), 6) for v in frame.positions[index]],
+            "orientation_wxyz": [round(float(v), 6) for v in frame.orientations[index]],
+            "age_us": int(frame.age_us[index]),
+        }
+    out: dict = {
+        "sequence": frame.sequence,
+        "capture_time_ns": frame.capture_time_ns,
+        "points": points,
+    }
+    if frame.strain_status != wire.STATUS_ABSENT:
+        out["strain"] = [round(float(v), 6) for v in frame.strain]
+        out["strain_status"] = wire.STATUS_NAMES[frame.strain_status]
+    if frame.camera is not None:
+        c = frame.camera
+        out["camera"] = {
+            "id": c.camera_id,
+            "status": wire.STATUS_NAMES.get(c.status, str(c.status)),
+            "pan_deg": c.pan,
+            "tilt_deg": c.tilt,
+            "roll_deg": c.roll,
+            "position_m": list(c.position),
+            "zoom": c.zoom,
+            "focus": c.focus,
+        }
+    return out
