@@ -1,0 +1,64 @@
+"""The ``lucy`` command: headless Blender-side jobs (build the rig, render).
+
+It boots the bpy module with a private, temporary Blender user directory (so a user's
+own preferences and add-ons cannot change the result), loads this checkout as an
+extension exactly as Blender would, and runs the job from the loaded extension.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lucy", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    build = sub.add_parser("build-rig", help="build the Lucy rig into a new .blend file")
+    build.add_argument("--out", required=True, type=Path, help="output FILE.blend")
+    render = sub.add_parser("render", help="render a .blend with the keying setup")
+    render.add_argument("blend", type=Path, help="the .blend file to render")
+    render.add_argument("--out", required=True, type=Path, help="output directory for PNGs")
+    render.add_argument("--frames", default=None, help="frame range A:B (default: the scene's)")
+    render.add_argument("--resolution", default="1920x1080", help="WxH pixels (default 1920x1080)")
+    render.add_argument(
+        "--transparent", action="store_true", help="transparent film instead of key blue"
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    user_dir = tempfile.mkdtemp(prefix="lucy-blender-user-")
+    os.environ["BLENDER_USER_RESOURCES"] = user_dir  # read by bpy at import
+    try:
+        from .blender.extension_loader import load_checkout_as_extension
+
+        ext = load_checkout_as_extension()
+        commands = importlib.import_module(f"{ext.__name__}.addon.commands")
+        if args.command == "build-rig":
+            commands.build_rig_file(args.out)
+        elif args.command == "render":
+            frames = commands.parse_frames(args.frames) if args.frames else None
+            commands.render_file(
+                args.blend,
+                args.out,
+                frames=frames,
+                resolution=commands.parse_resolution(args.resolution),
+                transparent=args.transparent,
+            )
+        return 0
+    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+        print(f"lucy {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        shutil.rmtree(user_dir, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

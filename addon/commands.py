@@ -1,0 +1,89 @@
+"""Plain functions behind the ``lucy`` command and the operators (they import bpy).
+
+Each takes explicit options and a ``report`` callback (``report(level, message)`` with
+level ``"INFO"``, ``"WARNING"`` or ``"ERROR"``), so operators stay thin.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import bpy
+
+from ..rigs.build_lucy import build_lucy_rig
+from .blender.render_setup import RenderOptions, setup_render
+
+Report = Callable[[str, str], None]
+
+
+def _print_report(level: str, message: str) -> None:
+    print(f"{level}: {message}")
+
+
+def build_rig_file(out: Path, report: Report = _print_report) -> Path:
+    """Build Lucy into a new empty file, set up the render, and save it as ``out``."""
+    out = Path(out).resolve()
+    if out.suffix != ".blend":
+        raise ValueError(f"{out}: the rig is saved as a .blend file (expected FILE.blend)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.name = "Lucy"
+    arm = build_lucy_rig(scene)
+    setup_render(scene, RenderOptions())
+    bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=False)
+    report("INFO", f"Lucy built: {len(arm.data.bones)} bones, saved to {out}")
+    return out
+
+
+def parse_frames(text: str) -> tuple[int, int]:
+    """``"A:B"`` (inclusive) or ``"A"`` to a frame range."""
+    try:
+        first, _, last = text.partition(":")
+        a, b = int(first), int(last or first)
+    except ValueError:
+        raise ValueError(f"--frames {text!r}: expected A:B, e.g. 1:30") from None
+    if b < a:
+        raise ValueError(f"--frames {text!r}: the last frame comes before the first")
+    return a, b
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """``"WxH"`` to (width, height) in pixels."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--resolution {text!r}: expected WxH, e.g. 1920x1080") from None
+    if not (4 <= w <= 16384 and 4 <= h <= 16384):
+        raise ValueError(f"--resolution {text!r}: width and height must be 4 to 16384 pixels")
+    return w, h
+
+
+def render_file(
+    blend: Path,
+    out_dir: Path,
+    frames: tuple[int, int] | None = None,
+    resolution: tuple[int, int] = (1920, 1080),
+    transparent: bool = False,
+    report: Report = _print_report,
+) -> list[Path]:
+    """Open ``blend``, set up the keying render and write ``lucy_####.png`` per frame."""
+    blend = Path(blend).resolve()
+    if not blend.is_file():
+        raise FileNotFoundError(f"{blend}: no such .blend file")
+    out_dir = Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    scene = bpy.context.scene
+    setup_render(scene, RenderOptions(resolution=resolution, transparent=transparent))
+    first, last = frames or (scene.frame_start, scene.frame_end)
+    written = []
+    for frame in range(first, last + 1):
+        scene.frame_set(frame)
+        path = out_dir / f"lucy_{frame:04d}.png"
+        scene.render.filepath = str(path)
+        bpy.ops.render.render(write_still=True)
+        written.append(path)
+        report("INFO", f"frame {frame} ({frame - first + 1}/{last - first + 1}) -> {path}")
+    return written

@@ -1,0 +1,21 @@
+"""The one ordered list of Blender classes; registered in order, unregistered in reverse."""
+
+from __future__ import annotations
+
+import bpy
+
+from .ui import operators, panels, properties
+
+CLASSES = (*properties.CLASSES, *operators.CLASSES, *panels.CLASSES)
+
+
+def register() -> None:
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    properties.register_properties()
+
+
+def unregister() -> None:
+    properties.unregister_properties()
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

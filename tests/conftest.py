@@ -1,0 +1,90 @@
+"""Shared test set-up.
+
+Blender-side tests run in the real bpy module with a private, temporary Blender user
+directory (set before bpy is first imported), and load this checkout as an extension
+exactly as Blender does (see ``addon/blender/extension_loader.py``). Mark them
+``@pytest.mark.blender``: ``make test`` also runs those on Blender 4.5 LTS.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="lucy-test-blender-"))
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+MOCAP = SHARED_DATA / "mocap"
+
+
+def shared_data_or_skip(relative: str) -> Path:
+    """A file under ``../shared/data``, or skip the test with a clear message."""
+    path = SHARED_DATA / relative
+    if not path.exists():
+        pytest.skip(f"shared test data {relative!r} not found at {SHARED_DATA} (needs ../shared)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def bpy():
+    import bpy as bpy_module
+
+    return bpy_module
+
+
+@pytest.fixture(scope="session")
+def lucy_ext(bpy):
+    """The add-on as Blender loaded it: the package ``bl_ext.<repo>.lucy_live``."""
+    from lucy_live.addon.blender.extension_loader import load_checkout_as_extension
+
+    return load_checkout_as_extension(REPO)
+
+
+@pytest.fixture
+def ext_module(lucy_ext):
+    """Import a submodule of the loaded extension: ``ext_module("rigs.build_lucy")``."""
+
+    def load(relative: str):
+        return importlib.import_module(f"{lucy_ext.__name__}.{relative}")
+
+    return load
+
+
+@pytest.fixture
+def empty_scene(bpy, lucy_ext):
+    """A new empty file (File > New, empty), the extension still enabled."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    return bpy.context.scene
+
+
+@pytest.fixture
+def lucy_rig(empty_scene, ext_module):
+    """Lucy built into a new empty file by the extension's own builder."""
+    return ext_module("rigs.build_lucy").build_lucy_rig(empty_scene)
+
+
+def run_lucy(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run the real ``lucy`` command (this interpreter's), capturing its output."""
+    return subprocess.run(
+        [sys.executable, "-m", "lucy_live.addon.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+@pytest.fixture(scope="session")
+def built_rig_file(tmp_path_factory) -> Path:
+    """A Lucy .blend made once per session by ``lucy build-rig``."""
+    out = tmp_path_factory.mktemp("rig") / "lucy.blend"
+    result = run_lucy("build-rig", "--out", str(out))
+    assert result.returncode == 0, result.stderr + result.stdout
+    return out
