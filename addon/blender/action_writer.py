@@ -1,0 +1,133 @@
+"""Write whole animation channels into a slotted (layered) action, fast.
+
+Blender 4.4 introduced slotted actions; 5.0 removed the legacy ``Action.fcurves``. This
+writes through the layered API on all of 4.4, 4.5 and 5.0: action -> slot (one per
+animated ID) -> layer -> keyframe strip -> channelbag -> F-curves, and always assigns
+``animation_data.action_slot`` explicitly.
+
+Keys go in with ``keyframe_points.add(n)`` and one ``foreach_set("co", ...)`` per curve:
+a handful of C calls per channel instead of one Python call per key (the slow path of
+every mocap tool we know).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One animated property element: ``data_path``[``index``], keyed in ``group``."""
+
+    data_path: str
+    index: int
+    group: str
+
+
+def _interpolation_code(name: str) -> int:
+    items = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items
+    return items[name].value
+
+
+def new_slotted_action(
+    name: str, target: bpy.types.ID, slot_name: str | None = None
+) -> tuple[bpy.types.Action, bpy.types.ActionSlot, bpy.types.ActionChannelbag]:
+    """A new action with one slot for ``target``, one layer and one keyframe strip.
+
+    Returns (action, slot, channelbag). The action is not yet assigned.
+    """
+    action = bpy.data.actions.new(name)
+    slot = action.slots.new(id_type=target.id_type, name=slot_name or target.name)
+    layer = action.layers.new("Capture")
+    strip = layer.strips.new(type="KEYFRAME")
+    channelbag = strip.channelbag(slot, ensure=True)
+    return action, slot, channelbag
+
+
+def assign_action(
+    target: bpy.types.ID, action: bpy.types.Action, slot: bpy.types.ActionSlot
+) -> None:
+    """Make ``action`` the active action of ``target`` with ``slot`` set explicitly."""
+    anim = target.animation_data or target.animation_data_create()
+    anim.action = action
+    anim.action_slot = slot
+
+
+def write_channels(
+    channelbag: bpy.types.ActionChannelbag,
+    channels: Iterable[Channel],
+    frames: np.ndarray,
+    values: np.ndarray,
+    interpolation: str = "LINEAR",
+) -> list[bpy.types.FCurve]:
+    """Key every channel at ``frames``: ``values`` is (n_frames, n_channels).
+
+    ``frames`` are scene frame numbers (float). Interpolation defaults to LINEAR: exact
+    between captured samples and no handle computation for tens of thousands of keys.
+    """
+    channels = list(channels)
+    frames = np.asarray(frames, dtype=np.float32)
+    values = np.asarray(values, dtype=np.float32)
+    if values.shape != (len(frames), len(channels)):
+        raise ValueError(
+            f"values have shape {values.shape}; expected ({len(frames)}, {len(channels)})"
+        )
+    groups: dict[str, bpy.types.ActionGroup] = {g.name: g for g in channelbag.groups}
+    interpolation_codes = np.full(len(frames), _interpolation_code(interpolation), np.int32)
+    coordinates = np.empty((len(frames), 2), dtype=np.float32)
+    coordinates[:, 0] = frames
+    curves = []
+    for column, channel in enumerate(channels):
+        group = groups.get(channel.group)
+        if group is None:
+            group = groups[channel.group] = channelbag.groups.new(channel.group)
+        curve = channelbag.fcurves.find(channel.data_path, index=channel.index)
+        if curve is not None:
+            channelbag.fcurves.remove(curve)
+        curve = channelbag.fcurves.new(channel.data_path, index=channel.index)
+        curve.group = group
+        points = curve.keyframe_points
+        points.add(len(frames))
+        coordinates[:, 1] = values[:, column]
+        points.foreach_set("co", coordinates.ravel())
+        points.foreach_set("interpolation", interpolation_codes)
+        curve.update()
+        curves.append(curve)
+    return curves
+
+
+def pose_bone_channels(
+    bone_names: Iterable[str], *, rotation: bool = True, location: bool = False
+) -> list[Channel]:
+    """Channels for pose bones: quaternion (w, x, y, z) and/or location (x, y, z)."""
+    out: list[Channel] = []
+    for name in bone_names:
+        base = f'pose.bones["{name}"]'
+        if location:
+            out.extend(Channel(f"{base}.location", i, name) for i in range(3))
+        if rotation:
+            out.extend(Channel(f"{base}.rotation_quaternion", i, name) for i in range(4))
+    return out
+
+
+def channelbag_for(target: bpy.types.ID) -> bpy.types.ActionChannelbag | None:
+    """The channelbag of ``target``'s assigned action and slot, if any (read side)."""
+    anim = target.animation_data
+    if anim is None or anim.action is None or anim.action_slot is None:
+        return None
+    for layer in anim.action.layers:
+        for strip in layer.strips:
+            bag = strip.channelbag(anim.action_slot)
+            if bag is not None:
+                return bag
+    return None
+
+
+def store_json(action: bpy.types.Action, values: Mapping[str, str]) -> None:
+    """Keep JSON documents (tables, calibration used) on the action as custom properties."""
+    for key, text in values.items():
+        action[key] = text

@@ -1,0 +1,79 @@
+"""Lens tables and FreeD camera orientation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lucy_live.addon.core import quaternions as quat
+from lucy_live.addon.core.lens import (
+    EncoderRange,
+    LensCalibration,
+    LensTable,
+    LensTableError,
+    freed_camera_orientation,
+)
+
+
+def test_encoder_normalisation_and_inversion():
+    panasonic = EncoderRange(0x555, 0xFFF)
+    assert panasonic.normalise([0x555, 0xFFF, 0x0]).tolist() == [0.0, 1.0, 0.0]
+    assert EncoderRange(0, 100, inverted=True).normalise(25) == pytest.approx(0.75)
+    with pytest.raises(LensTableError, match="empty"):
+        EncoderRange(5, 5).normalise(5)
+
+
+def test_table_interpolates_and_holds_the_ends():
+    table = LensTable("zoom -> focal length (mm)", (0.0, 0.5, 1.0), (10.0, 20.0, 100.0))
+    assert table([0.25, 0.75, -1.0, 2.0]).tolist() == [15.0, 60.0, 10.0, 100.0]
+    assert LensTable.from_json(table.to_json()) == table
+
+
+@pytest.mark.parametrize(
+    ("inputs", "outputs", "message"),
+    [
+        ((0.0, 0.0), (1.0, 2.0), "row 1: input 0.0 does not increase"),
+        ((0.0,), (1.0,), "at least 2 rows"),
+        ((0.0, np.nan), (1.0, 2.0), "row 1: not a finite number"),
+    ],
+)
+def test_bad_tables_are_refused_with_row_and_reason(inputs, outputs, message):
+    with pytest.raises(LensTableError, match=message):
+        LensTable("focus", inputs, outputs)
+
+
+def test_bad_table_json_names_the_expected_form():
+    with pytest.raises(LensTableError, match="expected"):
+        LensTable.from_json({"rows": "nope"})
+
+
+def test_default_calibration_is_a_broadcast_zoom():
+    lens = LensCalibration()
+    wide, tele = lens.focal_length_mm([0, 0xFFFF])
+    assert wide == pytest.approx(8.5) and tele == pytest.approx(170.0)
+    near, far = lens.focus_distance_m([0, 0xFFFF])
+    assert near == pytest.approx(0.8) and far >= 500
+    assert np.all(np.diff(lens.focal_length_mm(np.arange(0, 0x10000, 0x100))) > 0)
+
+
+def _view_and_up(q):
+    view = quat.rotate(q, np.array([0.0, 0.0, -1.0]))  # Blender cameras look down -Z
+    up = quat.rotate(q, np.array([0.0, 1.0, 0.0]))
+    return view, up
+
+
+@pytest.mark.parametrize(
+    ("pan", "tilt", "roll", "view", "up"),
+    [
+        (0, 0, 0, (0, 1, 0), (0, 0, 1)),
+        (90, 0, 0, (1, 0, 0), (0, 0, 1)),  # clockwise from above: +Y turns to +X
+        (0, 30, 0, (0, np.cos(np.radians(30)), np.sin(np.radians(30))), None),
+        (0, 0, 90, (0, 1, 0), (1, 0, 0)),
+    ],  # clockwise from behind: up leans to the right
+)
+def test_freed_axes(pan, tilt, roll, view, up):
+    q = freed_camera_orientation([pan], [tilt], [roll])[0]
+    got_view, got_up = _view_and_up(q)
+    assert np.allclose(got_view, view, atol=1e-9)
+    if up is not None:
+        assert np.allclose(got_up, up, atol=1e-9)

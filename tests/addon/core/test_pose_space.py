@@ -1,0 +1,46 @@
+"""Armature-space transforms to pose-bone channels and back."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lucy_live.addon.core import quaternions as quat
+from lucy_live.addon.core.pose_space import (
+    armature_pose,
+    continuous_quaternions,
+    local_basis,
+    matrices_from,
+)
+
+RNG = np.random.default_rng(7)
+
+
+def _random_rest(bones: int) -> np.ndarray:
+    return matrices_from(quat.normalise(RNG.normal(size=(bones, 4))), RNG.normal(size=(bones, 3)))
+
+
+def test_local_basis_inverts_armature_pose():
+    parents = [-1, 0, 1, 1, 0]
+    rest = _random_rest(len(parents))
+    rotation = quat.normalise(RNG.normal(size=(20, len(parents), 4)))
+    location = RNG.normal(size=(20, len(parents), 3)) * 0.1
+    pose = armature_pose(rotation, location, rest, parents)
+    got_rotation, got_location = local_basis(pose, rest, parents)
+    assert np.allclose(np.abs(np.sum(got_rotation * rotation, axis=-1)), 1.0, atol=1e-9)
+    assert np.allclose(got_location, location, atol=1e-9)
+
+
+def test_rest_pose_is_identity_basis():
+    parents = [-1, 0, 1]
+    rest = _random_rest(3)
+    pose = np.broadcast_to(rest, (4, 3, 4, 4))
+    rotation, location = local_basis(pose, rest, parents)
+    assert np.allclose(np.abs(rotation[..., 0]), 1.0) and np.allclose(location, 0.0)
+
+
+def test_quaternion_signs_are_made_continuous():
+    q = quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), np.linspace(0, 6 * np.pi, 200))
+    flipped = q * np.where(RNG.random(200) < 0.5, -1.0, 1.0)[:, None]
+    smooth = continuous_quaternions(flipped)
+    assert (np.sum(smooth[1:] * smooth[:-1], axis=-1) > 0).all()
+    assert np.allclose(np.abs(np.sum(smooth * q, axis=-1)), 1.0)
