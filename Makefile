@@ -29,8 +29,8 @@ $(VENV)/.installed: pyproject.toml
 $(VENV45)/.installed: pyproject.toml
 	test -x $(PY45) || $(PYTHON) -m venv $(VENV45)
 	$(PY45) -m pip install --quiet --upgrade "pip>=24" "setuptools>=68" wheel
-	$(PY45) -m pip install --quiet "bpy==4.5.*" "numpy>=1.26,<2.3" "pyserial==3.5" \
-		"pytest>=8" "hypothesis>=6.100"
+	$(PY45) -m pip install --quiet "bpy==4.5.*" "numpy==1.26.4" "pyserial==3.5" \
+		"pytest==9.2.0" "hypothesis==6.173.2"
 	$(PY45) -m pip install --quiet --no-deps -e .
 	touch $@
 
