@@ -1,0 +1,59 @@
+"""Reading bridge take files into arrays for the bake (real take files, no Blender)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lucy_live.addon.take_io import load_take
+from lucy_live.bridge import take, wire  # the add-on's own copy of the bridge modules
+
+
+def _frame(i: int, camera: bool) -> wire.Frame:
+    frame = wire.Frame(sequence=i, capture_time_ns=5_000_000_000 + i * 8_333_333)
+    frame.positions[:, 0] = i * 0.01
+    frame.status[:] = wire.STATUS_OK
+    frame.status[2] = wire.STATUS_LOST if i == 3 else wire.STATUS_OK
+    frame.strain = np.full(9, 0.5, dtype=np.float32)
+    frame.strain_status = wire.STATUS_OK
+    if camera:
+        frame.camera = wire.CameraState(pan=float(i), position=(1.0, 2.0, 3.0), zoom=100, focus=200)
+    return frame
+
+
+def _write(path, count: int, camera: bool = True) -> None:
+    with take.TakeWriter(path, {"studio": {"name": "test"}}) as writer:
+        for i in range(count):
+            writer.append_frame(wire.encode(_frame(i, camera)))
+
+
+def test_take_to_arrays(tmp_path):
+    path = tmp_path / "clip.take"
+    _write(path, 10)
+    arrays = load_take(path)
+    assert arrays.positions.shape == (10, 7, 3)
+    assert np.allclose(arrays.times_s, np.arange(10) * 8_333_333 / 1e9)
+    assert np.allclose(arrays.positions[:, 0, 0], np.arange(10) * 0.01, atol=1e-6)
+    assert not arrays.valid[3, 2] and arrays.valid[4, 2]
+    assert arrays.strain.shape == (10, 9)
+    assert arrays.camera[:, 0].tolist() == list(range(10))
+    assert arrays.camera_valid.all()
+    assert arrays.header["studio"] == {"name": "test"}
+    assert "10 frames" in arrays.describe()
+
+
+def test_crash_cut_take_keeps_every_complete_frame(tmp_path):
+    path = tmp_path / "cut.take"
+    _write(path, 20, camera=False)
+    data = path.read_bytes()
+    path.write_bytes(data[:-7])  # the recorder died mid-record
+    arrays = load_take(path)
+    assert len(arrays.times_s) == 19 and arrays.camera is None
+    assert "torn last record" in arrays.describe()
+
+
+def test_a_take_without_frames_is_refused(tmp_path):
+    path = tmp_path / "empty.take"
+    _write(path, 1)
+    with pytest.raises(take.TakeError, match="needs 2"):
+        load_take(path)
