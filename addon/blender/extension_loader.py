@@ -9,7 +9,9 @@ command and by the tests, so both run exactly the code a desktop Blender runs.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -42,6 +44,8 @@ def load_checkout_as_extension(
     repo = next((r for r in repos if r.module == repo_module), None)
     if repo is None:
         repo_dir = Path(tempfile.mkdtemp(prefix="lucy-extension-repo-"))
+        # rmtree removes the link, never the checkout it points to
+        atexit.register(shutil.rmtree, repo_dir, ignore_errors=True)
         os.symlink(checkout, repo_dir / EXTENSION_ID, target_is_directory=True)
         repo = repos.new(
             name="Lucy Live checkout",
