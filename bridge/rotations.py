@@ -87,6 +87,10 @@ def euler_deg_from_quat(q: Quaternion) -> tuple[float, float, float]:
 
 
 def quat_angle_deg(a: Quaternion, b: Quaternion) -> float:
-    """Angle in degrees of the rotation between two unit quaternions (sign-insensitive)."""
-    dot = abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
-    return math.degrees(2.0 * math.acos(min(1.0, dot)))
+    """Angle in degrees of the rotation between two unit quaternions (sign-insensitive).
+
+    Uses atan2 of the relative rotation's vector and scalar parts: ``acos`` of the dot
+    product loses all precision for small angles (float32 noise of 1e-7 reads as 0.04 deg).
+    """
+    w, x, y, z = quat_multiply(quat_conjugate(a), b)
+    return math.degrees(2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w)))

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import struct
+import threading
 import time
 import zlib
 from collections.abc import Iterator
@@ -63,6 +64,7 @@ class TakeWriter:
         full_header = {"format": HEADER_FORMAT, "version": FORMAT_VERSION, **header}
         full_header.setdefault("created_utc", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
         payload = json.dumps(full_header, sort_keys=True).encode("utf-8")
+        self._lock = threading.Lock()
         # Exclusive create: a take is never silently overwritten.
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
         self._write(FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0) + _record(KIND_HEADER, payload))
@@ -72,10 +74,12 @@ class TakeWriter:
 
     def _write(self, data: bytes) -> None:
         # os.write on an O_APPEND descriptor: no user-space buffer to lose on kill -9.
-        view = memoryview(data)
-        while view:
-            written = os.write(self._fd, view)
-            view = view[written:]
+        # The lock keeps records whole when device threads log events beside frames.
+        with self._lock:
+            view = memoryview(data)
+            while view:
+                written = os.write(self._fd, view)
+                view = view[written:]
 
     def append_frame(self, datagram: bytes) -> None:
         """Append one wire-format datagram (as published)."""

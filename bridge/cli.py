@@ -1,0 +1,360 @@
+"""``lucy-bridge``: run the studio, record and replay takes, watch it live, emulate devices.
+
+Every subcommand has ``--help``. Exit codes: 0 done, 1 runtime failure, 2 bad usage or bad
+configuration (reported before anything starts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+from . import config as studio_config
+from . import motion as motion_urls
+from . import take as takes
+from . import urls, wire
+from .emulators.faults import Faults
+from .emulators.pty_link import PtyLink
+from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator
+from .emulators.udp_devices import UDP_EMULATORS
+from .placement import Placement, parse_triple
+
+DEFAULT_POINTS = {
+    "fastrak": "waist,neck,head,hand.L",
+    "flock": ",".join(wire.POINT_NAMES),
+    "glove5dt": "hand.R",
+    "adc": "",
+    "freed": "",
+    "vmc": ",".join(wire.POINT_NAMES),
+}
+EMULATED_DEVICES = sorted(set(SERIAL_EMULATORS) | set(UDP_EMULATORS))
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lucy-bridge",
+        description="The Lucy Live bridge: studio devices -> frames over UDP -> Blender.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser(
+        "run",
+        help="read the studio's devices and stream frames",
+        description="Read every device of a studio config and stream frames.",
+    )
+    run.add_argument("--config", required=True, help="studio config (TOML)")
+    run.add_argument("--record", metavar="TAKE", help="also record a take to this new file")
+    run.add_argument("--seconds", type=float, help="stop after this many seconds")
+
+    record = sub.add_parser(
+        "record",
+        help="record a take (also streams it)",
+        description="Record a take from a studio config or one source URL.",
+    )
+    source = record.add_mutually_exclusive_group(required=True)
+    source.add_argument("--config", help="studio config (TOML)")
+    source.add_argument(
+        "--source", metavar="URL", help="one device or performer URL, e.g. sim://clap?speed=max"
+    )
+    record.add_argument("--out", required=True, metavar="TAKE", help="take file to create")
+    record.add_argument("--seconds", type=float, help="stop after this many seconds of capture")
+    record.add_argument(
+        "--quiet-network", action="store_true", help="record only, send no datagrams"
+    )
+
+    replay = sub.add_parser("replay", help="stream a take again at its own timing")
+    replay.add_argument("take", metavar="TAKE")
+    replay.add_argument("--address", default="127.0.0.1")
+    replay.add_argument("--port", type=int, default=wire.DEFAULT_PORT)
+    replay.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="playback speed (1 = real time; 0 = as fast as possible)",
+    )
+
+    dump = sub.add_parser("dump", help="print a take's header and frames")
+    dump.add_argument("take", metavar="TAKE")
+    dump.add_argument(
+        "--json",
+        action="store_true",
+        required=True,
+        help="JSON Lines: a header line, one line per frame, a summary line",
+    )
+
+    monitor = sub.add_parser("monitor", help="live rates, gaps, latency and errors")
+    monitor.add_argument(
+        "--address", default="127.0.0.1", help="address to listen on (a multicast group joins it)"
+    )
+    monitor.add_argument("--port", type=int, default=wire.DEFAULT_PORT)
+    monitor.add_argument("--seconds", type=float, help="stop after this many seconds")
+    monitor.add_argument("--interval", type=float, default=1.0, help="seconds between lines")
+
+    emulate = sub.add_parser(
+        "emulate",
+        help="behave as a device on a pty (or over UDP)",
+        description="Create a pseudo-terminal linked at --link that speaks DEVICE's protocol "
+        "(FreeD and VMC send UDP with --to), driven by --motion.",
+    )
+    emulate.add_argument(
+        "device", choices=EMULATED_DEVICES, metavar="DEVICE", help=", ".join(EMULATED_DEVICES)
+    )
+    emulate.add_argument("--link", help="path to link the pty's device end at")
+    emulate.add_argument("--to", metavar="HOST:PORT", help="UDP destination (freed, vmc)")
+    emulate.add_argument("--motion", required=True, metavar="URL", help=motion_urls.MOTION_FORM)
+    emulate.add_argument(
+        "--points",
+        help=f"body points the unit carries, in station order ({', '.join(wire.POINT_NAMES)})",
+    )
+    emulate.add_argument("--rate", type=float, help="records (or cycles) per second")
+    emulate.add_argument(
+        "--transmitter",
+        metavar="X,Y,Z[,W,QX,QY,QZ]",
+        help="transmitter placement in the studio (metres, quaternion)",
+    )
+    emulate.add_argument("--noise", type=float, default=0.0, help="random bytes inserted, per byte")
+    emulate.add_argument("--drop", type=float, default=0.0, help="bytes lost, per byte")
+    emulate.add_argument("--truncate", type=float, default=0.0, help="records cut, per record")
+    emulate.add_argument(
+        "--vanish",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="the device disappears this long (first after --vanish-at)",
+    )
+    emulate.add_argument("--vanish-at", type=float, default=2.0, metavar="SECONDS")
+    emulate.add_argument("--vanish-every", type=float, default=0.0, metavar="SECONDS")
+    emulate.add_argument("--seed", type=int, default=0, help="fault injection seed")
+    emulate.add_argument("--seconds", type=float, help="stop after this much device time")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    handler = {
+        "run": cmd_run,
+        "record": cmd_record,
+        "replay": cmd_replay,
+        "dump": cmd_dump,
+        "monitor": cmd_monitor,
+        "emulate": cmd_emulate,
+    }[args.command]
+    try:
+        return handler(args)
+    except (studio_config.ConfigError, urls.UrlError, takes.TakeError, ValueError) as error:
+        print(f"lucy-bridge {args.command}: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 0
+
+
+def _stop_on_signals(stop) -> None:
+    def handler(signum, frame):
+        stop()
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, handler)
+
+
+def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True) -> int:
+    from .runtime import Bridge
+
+    if take_path is not None and Path(take_path).exists():
+        raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
+    bridge = Bridge(studio, take_path=take_path, seconds=seconds, publish_live=publish_live)
+    stopped = threading.Event()
+    _stop_on_signals(stopped.set)
+    bridge.start()
+    destination = f"{studio.address}:{studio.port}"
+    print(
+        f"lucy-bridge: {len(studio.devices)} device(s), frames to {destination}"
+        + (f", recording {take_path}" if take_path else ""),
+        file=sys.stderr,
+    )
+    while not stopped.is_set() and not bridge.wait(0.2):
+        pass
+    bridge.stop()
+    status = bridge.status()
+    print(f"lucy-bridge: {status['frames']} frames", file=sys.stderr)
+    for device in status["devices"]:
+        print(
+            f"  {device['name']}: {device['records']} records, {device['errors']} errors, "
+            f"{device['connects']} connects"
+            + (f", last error: {device['last_error']}" if device["last_error"] else ""),
+            file=sys.stderr,
+        )
+    return 0
+
+
+def cmd_run(args) -> int:
+    return _run_bridge(studio_config.load(args.config), take_path=args.record, seconds=args.seconds)
+
+
+def cmd_record(args) -> int:
+    studio = (
+        studio_config.load(args.config) if args.config else studio_config.single_source(args.source)
+    )
+    return _run_bridge(
+        studio, take_path=args.out, seconds=args.seconds, publish_live=not args.quiet_network
+    )
+
+
+def cmd_replay(args) -> int:
+    loaded = takes.load(args.take)
+    if not loaded.datagrams:
+        print(f"lucy-bridge replay: {args.take} has no frames", file=sys.stderr)
+        return 1
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stopped = threading.Event()
+    _stop_on_signals(stopped.set)
+    first = loaded.frames[0].capture_time_ns
+    start = time.monotonic_ns()
+    for frame in loaded.frames:
+        if stopped.is_set():
+            break
+        if args.speed > 0:
+            due = start + (frame.capture_time_ns - first) / args.speed
+            delay = (due - time.monotonic_ns()) / 1e9
+            if delay > 0:
+                time.sleep(delay)
+        # Same sequence numbers (gaps stay visible); capture time moved to now, so a
+        # receiver's latency figures stay meaningful.
+        frame.capture_time_ns = start + (frame.capture_time_ns - first)
+        frame.sent_time_ns = time.monotonic_ns()
+        sock.sendto(wire.encode(frame), (args.address, args.port))
+    sock.close()
+    print(f"lucy-bridge replay: {len(loaded.frames)} frames sent", file=sys.stderr)
+    return 0
+
+
+def cmd_dump(args) -> int:
+    loaded = takes.load(args.take)
+    out = sys.stdout
+    out.write(json.dumps({"header": loaded.header}) + "\n")
+    for frame in loaded.frames:
+        out.write(json.dumps(takes.frame_to_json(frame)) + "\n")
+    out.write(json.dumps({"summary": vars(loaded.report), "events": loaded.events}) + "\n")
+    return 0
+
+
+def cmd_monitor(args) -> int:
+    from .monitor import Monitor
+
+    monitor = Monitor(args.address, args.port)
+    stopped = threading.Event()
+    _stop_on_signals(stopped.set)
+    deadline = None if args.seconds is None else time.monotonic() + args.seconds
+    try:
+        while not stopped.is_set() and (deadline is None or time.monotonic() < deadline):
+            monitor.poll(args.interval)
+            print(monitor.report_line(), flush=True)
+    finally:
+        monitor.close()
+    return 0
+
+
+def _points(text: str) -> list[int]:
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    for name in names:
+        if name not in wire.POINT_NAMES:
+            raise ValueError(
+                f"--points: {name!r} is not a body point; expected a comma list "
+                f"of {', '.join(wire.POINT_NAMES)}"
+            )
+    return [wire.POINT_NAMES.index(n) for n in names]
+
+
+def make_emulator(
+    device: str,
+    *,
+    link=None,
+    to=None,
+    motion_url: str,
+    points=None,
+    rate=None,
+    transmitter=None,
+    faults: Faults | None = None,
+):
+    """An emulator as ``lucy-bridge emulate`` builds it (also used by ``run --emulate``)."""
+    motion = motion_urls.open_motion(motion_url)
+    point_list = _points(points if points is not None else DEFAULT_POINTS[device])
+    faults = faults or Faults()
+    if to is not None:
+        if device not in UDP_EMULATORS:
+            raise ValueError(f"--to: {device} is a serial device; give --link PATH instead")
+        host, _, port = to.rpartition(":")
+        if not host or not port.isdigit():
+            raise ValueError(f"--to {to!r}: expected HOST:PORT such as 127.0.0.1:40000")
+        kwargs = {"points": point_list} if device == "vmc" else {}
+        return UDP_EMULATORS[device](
+            (host, int(port)), motion, faults=faults, rate_hz=rate, **kwargs
+        )
+    if device not in SERIAL_EMULATORS:
+        raise ValueError(f"{device} sends UDP: give --to HOST:PORT")
+    if link is None:
+        raise ValueError(f"{device}: give --link PATH (where to link the pty)")
+    placement = Placement()
+    if transmitter:
+        values = parse_triple(transmitter)
+        if len(values) not in (3, 7):
+            raise ValueError(f"--transmitter {transmitter!r}: expected X,Y,Z or X,Y,Z,W,QX,QY,QZ")
+        placement = Placement(
+            values[:3], values[3:] if len(values) == 7 else Placement().orientation
+        )
+    cls = SERIAL_EMULATORS[device]
+    kwargs = {}
+    if cls is Glove5dtEmulator:
+        kwargs["hand"] = wire.POINT_NAMES[point_list[0]] if point_list else "hand.R"
+    return cls(
+        PtyLink(link),
+        motion,
+        point_list,
+        faults=faults,
+        placement=placement,
+        rate_hz=rate,
+        **kwargs,
+    )
+
+
+def cmd_emulate(args) -> int:
+    faults = Faults(
+        noise=args.noise,
+        drop=args.drop,
+        truncate=args.truncate,
+        vanish_s=args.vanish,
+        vanish_at_s=args.vanish_at,
+        vanish_every_s=args.vanish_every,
+        seed=args.seed,
+    )
+    emulator = make_emulator(
+        args.device,
+        link=args.link,
+        to=args.to,
+        motion_url=args.motion,
+        points=args.points,
+        rate=args.rate,
+        transmitter=args.transmitter,
+        faults=faults,
+    )
+    stop = threading.Event()
+    _stop_on_signals(stop.set)
+    where = args.to or args.link
+    print(
+        f"lucy-bridge emulate: {args.device} at {where}, driven by {args.motion}",
+        file=sys.stderr,
+        flush=True,
+    )
+    try:
+        emulator.run(stop, duration_s=args.seconds)
+    finally:
+        link = getattr(emulator, "link", None)
+        if link is not None:
+            link.close()
+    print(f"lucy-bridge emulate: faults injected {faults.injected}", file=sys.stderr)
+    return 0

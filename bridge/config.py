@@ -1,0 +1,324 @@
+"""Studio configuration (TOML): devices by URL, which sensor is which body point, where
+each transmitter sits, where frames go. Checked completely before anything starts; every
+error names the file, the key and the form expected. Example: ``bridge/studios/*.toml``.
+
+::
+
+    [output]
+    address = "127.0.0.1"      # a multicast group (239.x.y.z) reaches several machines
+    port = 47474
+    rate_hz = 120              # frames/s when the clock device is silent
+    stale_after_s = 0.25       # a point not refreshed for this long is "stale"
+    clock = "tracker-a"        # the device whose cycles make frames (default: first tracker)
+    ttl = 1                    # multicast hops
+
+    [[device]]
+    name = "tracker-a"
+    url = "fastrak:///dev/ttyUSB0?baud=115200&format=binary&stations=1,2,3,4"
+    points = { 1 = "waist", 2 = "neck", 3 = "head", 4 = "hand.L" }
+    transmitter = { position = [0.0, 0.0, 1.0], orientation = [0.0, 1.0, 0.0, 0.0], units = "m" }
+
+    [[device]]
+    name = "strain"
+    url = "adc:///dev/ttyACM0?channels=9"
+    strain = [0, 1, 2, 3, 4, 5, 6, 7, 8]   # device channel -> strain slot (-1: unused)
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import readers, urls, wire
+from .placement import Placement
+from .rotations import quat_from_euler_deg
+
+UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+STRAIN_SLOTS = 9
+
+
+class ConfigError(ValueError):
+    """A studio config that cannot be used: ``file: key: problem (expected form)``."""
+
+
+@dataclass
+class DeviceConfig:
+    name: str
+    url: str
+    reader: readers.Reader
+    points: dict[str, int] = field(default_factory=dict)  # station/serial -> point index
+    placement: Placement = field(default_factory=Placement)
+    strain: list[int] = field(default_factory=list)  # device channel -> strain slot
+
+
+@dataclass
+class StudioConfig:
+    source: str
+    address: str = "127.0.0.1"
+    port: int = wire.DEFAULT_PORT
+    rate_hz: float = 120.0
+    stale_after_s: float = 0.25
+    ttl: int = 1
+    clock: str | None = None
+    devices: list[DeviceConfig] = field(default_factory=list)
+    raw: dict = field(default_factory=dict)  # as read, for take headers
+
+    @property
+    def multicast(self) -> bool:
+        return ipaddress.ip_address(self.address).is_multicast
+
+
+def load(path: str | Path) -> StudioConfig:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read the studio config: {error.strerror}") from None
+    return loads(text, str(path))
+
+
+def loads(text: str, source: str = "<config>") -> StudioConfig:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+    return from_dict(data, source)
+
+
+def _fail(source: str, key: str, problem: str, expected: str) -> ConfigError:
+    return ConfigError(f"{source}: {key}: {problem} (expected {expected})")
+
+
+def _number(source, table, key, prefix, default, expected, low=None, high=None) -> float:
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise _fail(source, prefix + key, f"{value!r} is not a number", expected)
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise _fail(source, prefix + key, f"{value} is out of range", expected)
+    return float(value)
+
+
+def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
+    known_top = {"output", "device"}
+    for key in data:
+        if key not in known_top:
+            raise _fail(source, key, "unknown table", "[output] and [[device]] tables")
+    output = data.get("output", {})
+    if not isinstance(output, dict):
+        raise _fail(source, "output", "is not a table", "[output] with address, port...")
+    for key in output:
+        if key not in {"address", "port", "rate_hz", "stale_after_s", "clock", "ttl"}:
+            raise _fail(
+                source,
+                f"output.{key}",
+                "unknown key",
+                "address, port, rate_hz, stale_after_s, clock, ttl",
+            )
+    config = StudioConfig(source=source, raw=data)
+    address = output.get("address", "127.0.0.1")
+    try:
+        ipaddress.ip_address(address)
+    except (ValueError, TypeError):
+        raise _fail(
+            source,
+            "output.address",
+            f"{address!r} is not an IP address",
+            'an address such as "127.0.0.1" or a multicast group "239.255.76.67"',
+        ) from None
+    config.address = address
+    config.port = int(
+        _number(
+            source, output, "port", "output.", wire.DEFAULT_PORT, "a UDP port 1..65535", 1, 65535
+        )
+    )
+    config.rate_hz = _number(
+        source, output, "rate_hz", "output.", 120.0, "frames/s 1..1000", 1, 1000
+    )
+    config.stale_after_s = _number(
+        source, output, "stale_after_s", "output.", 0.25, "seconds 0.001..10", 0.001, 10
+    )
+    config.ttl = int(_number(source, output, "ttl", "output.", 1, "multicast hops 0..255", 0, 255))
+    devices = data.get("device", [])
+    if not isinstance(devices, list) or not devices:
+        raise _fail(source, "device", "no devices", "one or more [[device]] tables with a url")
+    names = set()
+    for index, table in enumerate(devices):
+        device = _device(source, index, table)
+        if device.name in names:
+            raise _fail(
+                source,
+                f"device[{index}].name",
+                f"{device.name!r} is used twice",
+                "a unique name per device",
+            )
+        names.add(device.name)
+        config.devices.append(device)
+    clock = output.get("clock")
+    if clock is not None and clock not in names:
+        raise _fail(
+            source,
+            "output.clock",
+            f"{clock!r} is not a device name",
+            f"one of {', '.join(sorted(names))}",
+        )
+    config.clock = clock
+    _check_points_unique(config)
+    return config
+
+
+def _check_points_unique(config: StudioConfig) -> None:
+    owner: dict[int, str] = {}
+    for device in config.devices:
+        carried = list(device.points.values())
+        if device.reader.kind == "performer":
+            carried = list(range(len(wire.POINT_NAMES)))
+        for point in carried:
+            if point in owner:
+                raise _fail(
+                    config.source,
+                    f"device {device.name!r} points",
+                    f"{wire.POINT_NAMES[point]} is also carried by {owner[point]!r}",
+                    "each body point on one device",
+                )
+            owner[point] = device.name
+
+
+def _device(source: str, index: int, table) -> DeviceConfig:
+    prefix = f"device[{index}]."
+    if not isinstance(table, dict):
+        raise _fail(source, f"device[{index}]", "is not a table", "[[device]] with url = ...")
+    for key in table:
+        if key not in {"name", "url", "points", "transmitter", "strain"}:
+            raise _fail(
+                source, prefix + key, "unknown key", "name, url, points, transmitter, strain"
+            )
+    url = table.get("url")
+    if not isinstance(url, str):
+        raise _fail(
+            source,
+            prefix + "url",
+            "missing or not a string",
+            'url = "fastrak:///dev/ttyUSB0?baud=115200" or another reader URL',
+        )
+    try:
+        reader = readers.make_reader(url)
+    except urls.UrlError as error:
+        raise ConfigError(f"{source}: {prefix}url: {error}") from None
+    name = table.get("name", f"{reader.scheme}{index}")
+    if not isinstance(name, str) or not name:
+        raise _fail(source, prefix + "name", f"{name!r} is not a name", 'name = "tracker-a"')
+    device = DeviceConfig(name=name, url=url, reader=reader)
+    points = table.get("points", {})
+    if not isinstance(points, dict):
+        raise _fail(
+            source,
+            prefix + "points",
+            "is not a table",
+            '{ 1 = "waist", 2 = "neck" } (station or tracker serial = body point)',
+        )
+    if reader.kind in ("tracker", "vmc") and not points:
+        raise _fail(
+            source,
+            prefix + "points",
+            "missing",
+            '{ 1 = "waist", ... } mapping each station to a body point',
+        )
+    for key, point_name in points.items():
+        if point_name not in wire.POINT_NAMES:
+            raise _fail(
+                source,
+                f"{prefix}points.{key}",
+                f"{point_name!r} is not a body point",
+                f"one of {', '.join(wire.POINT_NAMES)}",
+            )
+        if reader.kind == "tracker":
+            try:
+                station = int(key)
+            except ValueError:
+                raise _fail(
+                    source,
+                    f"{prefix}points.{key}",
+                    "is not a station number",
+                    "station numbers as keys",
+                ) from None
+            if station not in reader.stations:
+                raise _fail(
+                    source,
+                    f"{prefix}points.{key}",
+                    f"station {station} is not read by the url",
+                    f"one of {','.join(map(str, reader.stations))}",
+                )
+        device.points[key] = wire.POINT_NAMES.index(point_name)
+    if "transmitter" in table:
+        device.placement = _placement(source, prefix + "transmitter.", table["transmitter"])
+    strain = table.get("strain")
+    if strain is None:
+        strain = list(getattr(reader, "default_strain_slots", ()))
+    if not isinstance(strain, list) or not all(
+        isinstance(s, int) and not isinstance(s, bool) and -1 <= s < STRAIN_SLOTS for s in strain
+    ):
+        raise _fail(
+            source,
+            prefix + "strain",
+            f"{strain!r} is not a list of slots",
+            f"[0, 1, ...]: device channel -> strain slot 0..{STRAIN_SLOTS - 1}, -1 unused",
+        )
+    device.strain = strain
+    return device
+
+
+def _placement(source: str, prefix: str, table) -> Placement:
+    expected = '{ position = [x, y, z], orientation = [w, x, y, z] or euler_deg = [az, el, roll], units = "m" }'  # noqa: E501
+    if not isinstance(table, dict):
+        raise _fail(source, prefix.rstrip("."), "is not a table", expected)
+    for key in table:
+        if key not in {"position", "orientation", "euler_deg", "units"}:
+            raise _fail(source, prefix + key, "unknown key", expected)
+    units = table.get("units", "m")
+    if units not in UNITS_M:
+        raise _fail(source, prefix + "units", f"{units!r} is unknown", "m, cm, mm or in")
+    position = table.get("position", [0.0, 0.0, 1.0])
+    if not _numbers(position, 3):
+        raise _fail(source, prefix + "position", f"{position!r} is not 3 numbers", expected)
+    scale = UNITS_M[units]
+    position = tuple(float(v) * scale for v in position)
+    if "orientation" in table and "euler_deg" in table:
+        raise _fail(source, prefix + "orientation", "given with euler_deg", "one of the two")
+    if "euler_deg" in table:
+        euler = table["euler_deg"]
+        if not _numbers(euler, 3):
+            raise _fail(source, prefix + "euler_deg", f"{euler!r} is not 3 numbers", expected)
+        orientation = quat_from_euler_deg(*euler)
+    else:
+        orientation = table.get("orientation", [0.0, 1.0, 0.0, 0.0])
+        if not _numbers(orientation, 4) or sum(v * v for v in orientation) < 1e-6:
+            raise _fail(
+                source, prefix + "orientation", f"{orientation!r} is not a quaternion", expected
+            )
+    return Placement(position, tuple(float(v) for v in orientation))
+
+
+def _numbers(value, count: int) -> bool:
+    return (
+        isinstance(value, list)
+        and len(value) == count
+        and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
+        )
+    )
+
+
+def single_source(url: str) -> StudioConfig:
+    """A studio of one device, for ``lucy-bridge record --source URL``."""
+    reader_url = urls.parse(url, readers.FORMS)
+    data: dict = {"device": [{"name": reader_url.scheme, "url": url}]}
+    reader = readers.make_reader(url)
+    if reader.kind == "tracker":
+        data["device"][0]["points"] = {
+            str(s): wire.POINT_NAMES[i] for i, s in enumerate(reader.stations[:7])
+        }
+    return from_dict(data, f"--source {url}")

@@ -1,0 +1,166 @@
+"""The loop every emulator shares: answer the host, stream at the device's rate, misbehave
+on request. Subclasses only know their protocol (see :mod:`.serial_devices`)."""
+
+from __future__ import annotations
+
+import select
+import threading
+import time
+
+import numpy as np
+
+from ..placement import Placement
+from .faults import Faults
+from .pty_link import PtyLink
+
+BLOCK = 64  # performer samples computed per numpy call (sampling one at a time is slow)
+
+
+class PoseSource:
+    """The performer's sensors at device sample times, in studio frame (cached in blocks).
+
+    A performer with a finite ``duration_s`` loops, so an emulator can run for as long as
+    asked. ``points`` are indices into the performer's BODY_POINTS.
+    """
+
+    def __init__(self, motion, rate_hz: float) -> None:
+        self.motion = motion
+        self.rate_hz = rate_hz
+        self._block_start = -1
+        self._block = None
+
+    def time_of(self, k: int) -> float:
+        t = k / self.rate_hz
+        duration = getattr(self.motion, "duration_s", None)
+        if duration:
+            t %= duration
+        return t
+
+    def at(self, k: int):
+        """(positions (7, 3), orientations (7, 4), valid (7,), strain (9,)) of sample k."""
+        start = k - k % BLOCK
+        if start != self._block_start:
+            times = np.array([self.time_of(i) for i in range(start, start + BLOCK)])
+            self._block = self.motion.sample(times)
+            self._block_start = start
+        i = k - start
+        s = self._block
+        return s.positions[i], s.orientations[i], s.valid[i], s.strain[i]
+
+
+class SerialEmulator:
+    """A device on a pty. Subclasses implement :meth:`on_host_bytes`, :meth:`cycle`
+    (the bytes of one output cycle at sample index k) and :attr:`streaming`."""
+
+    device = "device"
+    default_rate_hz = 100.0
+
+    def __init__(
+        self,
+        link: PtyLink,
+        motion,
+        points: list[int],
+        *,
+        faults: Faults | None = None,
+        placement: Placement | None = None,
+        rate_hz: float | None = None,
+    ) -> None:
+        self.link = link
+        self.motion = motion
+        self.points = points
+        self.faults = faults or Faults()
+        self.placement = placement or Placement()
+        self.rate_hz = rate_hz or self.default_rate_hz
+        self.realtime = bool(getattr(motion, "realtime", True))
+        self.streaming = False
+        self.sample_index = 0
+        self.cycles_sent = 0
+        self.bytes_sent = 0
+        self.bytes_lost = 0  # did not fit the line (the host was not reading)
+        self._out = bytearray()
+
+    # --- protocol hooks -------------------------------------------------------------
+    def power_on(self) -> None:
+        """Reset to the power-up state (also after :meth:`PtyLink.vanish`)."""
+        self.streaming = False
+
+    def on_host_bytes(self, data: bytes) -> None:
+        raise NotImplementedError
+
+    def cycle(self, k: int) -> bytes:
+        raise NotImplementedError
+
+    def cycle_rate_hz(self) -> float:
+        return self.rate_hz
+
+    # --- helpers for subclasses ----------------------------------------------------
+    def reply(self, data: bytes) -> None:
+        """Answer a command (replies are not subject to injected faults)."""
+        self._out += data
+
+    def pose_source(self) -> PoseSource:
+        if getattr(self, "_poses", None) is None or self._poses.rate_hz != self.cycle_rate_hz():
+            self._poses = PoseSource(self.motion, self.cycle_rate_hz())
+        return self._poses
+
+    # --- the loop ------------------------------------------------------------------
+    def _flush(self, deadline: float) -> None:
+        while self._out:
+            written = self.link.write(bytes(self._out))
+            del self._out[:written]
+            self.bytes_sent += written
+            if not self._out:
+                return
+            if not self.realtime and time.monotonic() < deadline:
+                # As fast as possible means as fast as the host reads: wait for room.
+                select.select([], [self.link.master], [], 0.01)
+                continue
+            # In real time a device's UART does not wait for a slow host.
+            self.bytes_lost += len(self._out)
+            self._out.clear()
+
+    def run(self, stop: threading.Event, duration_s: float | None = None) -> None:
+        """Emulate until ``stop`` is set (or ``duration_s`` of device time has passed)."""
+        self.power_on()
+        start = time.monotonic()
+        stream_start = None
+        stream_k0 = 0
+        while not stop.is_set():
+            now = time.monotonic()
+            elapsed = now - start
+            if self.faults.vanished(elapsed):
+                if self.link.present:
+                    self.link.vanish()
+                    self.faults.injected["vanish"] += 1
+                    self._out.clear()
+                time.sleep(0.01)
+                continue
+            if not self.link.present:
+                self.link.appear()
+                self.power_on()
+                stream_start = None
+            data = self.link.read()
+            if data:
+                self.on_host_bytes(data)
+            if self._out:
+                self._flush(now + 1.0)
+            if not self.streaming:
+                stream_start = None
+                select.select([self.link.master], [], [], 0.005)
+                continue
+            rate = self.cycle_rate_hz()
+            if stream_start is None:
+                stream_start = now
+                stream_k0 = self.sample_index
+            if self.realtime:
+                due = stream_start + (self.sample_index - stream_k0) / rate
+                if due > now:
+                    select.select([self.link.master], [], [], min(due - now, 0.005))
+                    continue
+            if duration_s is not None and self.sample_index / rate > duration_s:
+                break
+            payload = self.cycle(self.sample_index)
+            self.sample_index += 1
+            self.cycles_sent += 1
+            self._out += self.faults.apply(payload)
+            self._flush(time.monotonic() + 1.0)

@@ -1,0 +1,113 @@
+"""FreeD and VMC senders over UDP, as a camera head or a VMC performer app sends them."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+from ..devices import freed, vmc
+from ..performers.base import BODY_POINTS
+from .base import PoseSource
+from .faults import Faults
+
+
+class UdpEmulator:
+    """Sends one datagram per sample to ``address`` at ``rate_hz`` (in real time unless the
+    motion plays at speed=max). ``--drop`` loses whole datagrams, ``--noise`` and
+    ``--truncate`` damage them, ``--vanish`` stops sending for a while."""
+
+    device = "udp"
+    default_rate_hz = 50.0
+
+    def __init__(
+        self,
+        address: tuple[str, int],
+        motion,
+        *,
+        faults: Faults | None = None,
+        rate_hz: float | None = None,
+    ) -> None:
+        self.address = address
+        self.motion = motion
+        self.faults = faults or Faults()
+        self.rate_hz = rate_hz or self.default_rate_hz
+        self.realtime = bool(getattr(motion, "realtime", True))
+        self.sent = 0
+        self.sample_index = 0
+        family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
+        self.socket = socket.socket(family, socket.SOCK_DGRAM)
+
+    def datagram(self, k: int) -> bytes:
+        raise NotImplementedError
+
+    def run(self, stop: threading.Event, duration_s: float | None = None) -> None:
+        start = time.monotonic()
+        try:
+            while not stop.is_set():
+                k = self.sample_index
+                if duration_s is not None and k / self.rate_hz > duration_s:
+                    break
+                if self.realtime:
+                    delay = start + k / self.rate_hz - time.monotonic()
+                    if delay > 0:
+                        stop.wait(delay)
+                elif k % 64 == 63:
+                    time.sleep(0.0005)  # a receiver's socket buffer is finite
+                self.sample_index += 1
+                if self.faults.vanished(time.monotonic() - start):
+                    continue
+                data = self.datagram(k)
+                if self.faults.drop and self.faults.rng.random() < self.faults.drop:
+                    self.faults.injected["drop"] += 1
+                    continue
+                if self.faults.noise or self.faults.truncate:
+                    data = Faults(
+                        noise=self.faults.noise,
+                        truncate=self.faults.truncate,
+                        seed=int(self.faults.rng.integers(1 << 31)),
+                    ).apply(data)
+                try:
+                    self.socket.sendto(data, self.address)
+                    self.sent += 1
+                except OSError:
+                    pass  # nobody listening yet (ICMP port unreachable): keep sending
+        finally:
+            self.socket.close()
+
+
+class FreedUdpEmulator(UdpEmulator):
+    """A camera head: FreeD D1 per video field, driven by ``sim://camera``."""
+
+    device = "freed"
+    default_rate_hz = 50.0
+
+    def datagram(self, k: int) -> bytes:
+        t = k / self.rate_hz
+        return freed.encode_d1(self.motion.sample([t]).record(0, self.motion.camera_id))
+
+
+class VmcUdpEmulator(UdpEmulator):
+    """A VMC performer app: one bundle per frame with a tracker per body point (tracker
+    serial = body point name) and the strain channels as blend shapes."""
+
+    device = "vmc"
+    default_rate_hz = 60.0
+
+    def __init__(self, *args, points: list[int] | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.points = points if points is not None else list(range(len(BODY_POINTS)))
+        self._poses = PoseSource(self.motion, self.rate_hz)
+
+    def datagram(self, k: int) -> bytes:
+        positions, orientations, valid, strain = self._poses.at(k)
+        trackers = {
+            BODY_POINTS[p]: (tuple(map(float, positions[p])), tuple(map(float, orientations[p])))
+            for p in self.points
+            if valid[p]
+        }
+        blend = {f"strain{i}": float(v) for i, v in enumerate(strain)}
+        return vmc.encode_frame(trackers, time_s=self._poses.time_of(k), blend=blend)
+
+
+UDP_EMULATORS = {"freed": FreedUdpEmulator, "vmc": VmcUdpEmulator}

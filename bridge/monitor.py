@@ -1,0 +1,89 @@
+"""``lucy-bridge monitor``: frames and bridge status as they arrive, one line per interval.
+
+Listens for wire-format frames on PORT and for the bridge's status datagrams (JSON, sent
+twice a second) on PORT + 1. Latency is the frame's sent time minus its capture time
+(both the bridge's monotonic clock, so valid on any machine); transit is measured only
+when the monitor runs on the bridge's machine (same monotonic clock).
+"""
+
+from __future__ import annotations
+
+import json
+import select
+import time
+
+from . import wire
+from .transports import udp
+
+STATUS_FORMAT = "lucy-live.bridge-status"
+
+
+class Monitor:
+    def __init__(self, address: str = "127.0.0.1", port: int = wire.DEFAULT_PORT) -> None:
+        form = "monitor --address IP --port N"
+        self.frames_socket = udp.open_receiver("monitor", address, port, form, timeout_s=0.1)
+        self.status_socket = udp.open_receiver("monitor", address, port + 1, form, 0.1)
+        self.tracker = wire.SequenceTracker()
+        self.bad = 0
+        self.window: list[tuple[float, wire.Frame]] = []
+        self.status: dict | None = None
+        self.last: wire.Frame | None = None
+
+    def poll(self, duration_s: float) -> None:
+        deadline = time.monotonic() + duration_s
+        sockets = [self.frames_socket, self.status_socket]
+        while (left := deadline - time.monotonic()) > 0:
+            ready, _, _ = select.select(sockets, [], [], left)
+            for sock in ready:
+                data, _ = sock.recvfrom(udp.MAX_DATAGRAM)
+                if sock is self.status_socket:
+                    try:
+                        status = json.loads(data.decode("utf-8"))
+                    except (UnicodeDecodeError, json.JSONDecodeError):
+                        self.bad += 1
+                        continue
+                    if isinstance(status, dict) and status.get("format") == STATUS_FORMAT:
+                        self.status = status
+                    continue
+                try:
+                    frame = wire.decode(data)
+                except wire.WireError:
+                    self.bad += 1
+                    continue
+                self.tracker.update(frame.sequence)
+                self.last = frame
+                self.window.append((time.monotonic(), frame))
+        cutoff = time.monotonic() - 2.0
+        self.window = [(t, f) for t, f in self.window if t >= cutoff][-5000:]
+
+    def report_line(self) -> str:
+        parts = []
+        if len(self.window) >= 2:
+            span = self.window[-1][0] - self.window[0][0]
+            rate = (len(self.window) - 1) / span if span > 0 else 0.0
+            build = sorted((f.sent_time_ns - f.capture_time_ns) / 1000 for _, f in self.window)
+            parts.append(f"{rate:6.1f} frames/s  build {build[len(build) // 2]:7.1f} us")
+        else:
+            parts.append("no frames")
+        parts.append(f"lost {self.tracker.lost} late {self.tracker.late} bad {self.bad}")
+        if self.last is not None:
+            states = "".join(
+                "o!sx-"[min(int(s), 4)] if s != wire.STATUS_ABSENT else "."
+                for s in self.last.status
+            )
+            parts.append(f"points [{states}]")
+        if self.status:
+            latency = self.status.get("latency_median_us")
+            if latency is not None:
+                parts.append(f"read->sent {latency:.0f} us")
+            for device in self.status.get("devices", []):
+                state = "up" if device.get("connected") else "DOWN"
+                parts.append(
+                    f"{device.get('name')}: {state} {device.get('records')} rec "
+                    f"{device.get('errors')} err"
+                )
+        return " | ".join(parts)
+
+    def close(self) -> None:
+        self.frames_socket.close()
+        self.status_socket.close()

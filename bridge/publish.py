@@ -1,0 +1,45 @@
+"""The frame publisher: one UDP datagram per frame to loopback (default) or a multicast
+group, and optionally the same datagram appended to a take."""
+
+from __future__ import annotations
+
+import time
+
+from . import wire
+from .take import TakeWriter
+from .transports import udp
+
+
+class Publisher:
+    def __init__(
+        self,
+        address: str = "127.0.0.1",
+        port: int = wire.DEFAULT_PORT,
+        *,
+        ttl: int = 1,
+        take: TakeWriter | None = None,
+    ) -> None:
+        self.destination = (address, port)
+        self.socket = udp.open_sender(address, port, ttl=ttl)
+        self.take = take
+        self.sent = 0
+        self.send_errors = 0
+        self.last_latency_ns = 0
+
+    def publish(self, frame: wire.Frame, *, live: bool = True) -> bytes:
+        """Encode, send and record one frame; returns the datagram."""
+        frame.sent_time_ns = time.monotonic_ns()
+        datagram = wire.encode(frame)
+        if live:
+            try:
+                self.socket.sendto(datagram, self.destination)
+                self.sent += 1
+            except OSError:
+                # Nobody listening (ICMP unreachable on loopback) must not stop the bridge.
+                self.send_errors += 1
+        if self.take is not None:
+            self.take.append_frame(datagram)
+        return datagram
+
+    def close(self) -> None:
+        self.socket.close()

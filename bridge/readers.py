@@ -1,0 +1,494 @@
+"""Readers: a parser on a transport, chosen by URL. The URL forms are the user's.
+
+====================  ==================================================================
+URL                   device
+====================  ==================================================================
+fastrak://DEVICE      ?baud=115200&format=binary|ascii&stations=1,2,3,4&units=in|cm
+                      &list=2,11,1 (output list)
+liberty://DEVICE      ?baud=115200&stations=1,...,16&list=2,7&model=liberty|patriot|latus
+flock://DEVICE        ?baud=115200&birds=7&scale=36|72&mode=position_angles|
+                      position_quaternion&reset=1|0&hemisphere=forward
+glove5dt://DEVICE     ?baud=19200&checksum=sum|none&frame_length=9|10
+adc://DEVICE          ?baud=115200&channels=9&full_scale=1023
+freed://DEVICE        ?baud=38400&camera=255  (8 data bits, odd parity, 1 stop bit)
+freed+udp://HOST:PORT ?camera=255
+vmc+udp://HOST:PORT
+sim://MOTION          ?height=H&seed=N&speed=1|max  (sim://camera: camera operator)
+bvh://FILE            ?scale=S&speed=1|max
+====================  ==================================================================
+
+A reader's ``connect()`` opens its transport and sends the device's real set-up; its
+``read()`` blocks for at most about 0.1 s and returns the records that arrived. Every
+error about a URL quotes that scheme's form.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+
+import numpy as np
+
+from . import motion as motion_urls
+from . import urls
+from .devices import adc, fastrak, flock, freed, glove5dt, liberty, vmc
+from .transports import TransportError, serial_port, udp
+
+FORMS = (
+    "fastrak://DEVICE?..., liberty://DEVICE?..., flock://DEVICE?..., glove5dt://DEVICE, "
+    "adc://DEVICE?channels=9, freed://DEVICE, freed+udp://HOST:PORT, vmc+udp://HOST:PORT, "
+    "sim://MOTION?..., bvh://FILE?..."
+)
+
+
+class DeviceError(OSError):
+    """A device that answered its set-up wrongly (or not at all)."""
+
+
+class Reader:
+    scheme = ""
+    kind = ""  # tracker | strain | camera | vmc | performer
+    URL_FORM = ""
+    stations: list[int] = []
+    default_strain_slots: tuple[int, ...] = ()
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        self.url = url
+        self.parser = None
+
+    @property
+    def stats(self):
+        return self.parser.stats
+
+    def connect(self) -> None:
+        raise NotImplementedError
+
+    def read(self) -> list:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+    def cycle_end(self, record) -> bool:
+        """Whether ``record`` completes one output cycle of the device (a frame is due)."""
+        return True
+
+    def description(self) -> dict:
+        return {"url": self.url.text, "scheme": self.scheme, "kind": self.kind}
+
+
+def _stations(url: urls.DeviceUrl, default: str, high: int, form: str) -> list[int]:
+    text = url.get("stations", default)
+    try:
+        stations = sorted({int(s) for s in text.split(",") if s.strip()})
+    except ValueError:
+        raise urls.UrlError(
+            f"{url.text}: stations={text!r} is not a list like 1,2,3 ({form})"
+        ) from None
+    if not stations or stations[0] < 1 or stations[-1] > high:
+        raise urls.UrlError(f"{url.text}: stations={text!r} must be 1..{high} ({form})")
+    return stations
+
+
+class SerialReader(Reader):
+    default_baud = 115200
+    parity = "none"
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        self.baud = url.integer("baud", self.default_baud, self.URL_FORM, low=50, high=4_000_000)
+        self.port = None
+
+    def connect(self) -> None:
+        self.port = serial_port.open_serial(
+            self.url.text, self.url.target, self.URL_FORM, baud=self.baud, parity=self.parity
+        )
+        try:
+            self.initialise()
+        except Exception:
+            self.close()
+            raise
+
+    def initialise(self) -> None:
+        pass
+
+    def send(self, data: bytes) -> None:
+        serial_port.write_all(self.port, data)
+
+    def read(self) -> list:
+        return self.parser.feed(serial_port.read_available(self.port))
+
+    def close(self) -> None:
+        if self.port is not None:
+            with contextlib.suppress(OSError):
+                self.port.close()
+            self.port = None
+
+
+class FastrakReader(SerialReader):
+    scheme = "fastrak"
+    kind = "tracker"
+    URL_FORM = (
+        "fastrak://DEVICE?baud=115200&format=binary|ascii&stations=1,2,3,4&units=in|cm&list=2,11,1"
+    )
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known({"baud", "format", "stations", "units", "list"}, self.URL_FORM)
+        self.binary = url.choice("format", "binary", ("binary", "ascii"), self.URL_FORM) == "binary"
+        self.units = url.choice("units", "in", ("in", "cm"), self.URL_FORM)
+        self.stations = _stations(url, "1,2,3,4", fastrak.MAX_STATIONS, self.URL_FORM)
+        try:
+            self.output_list = fastrak.OutputList.parse(url.get("list", "2,11,1"))
+        except fastrak.FastrakError as error:
+            raise urls.UrlError(f"{url.text}: list: {error} ({self.URL_FORM})") from None
+        self.parser = self._new_parser()
+
+    def _new_parser(self):
+        return fastrak.FastrakParser(
+            {s: self.output_list for s in self.stations}, binary=self.binary, units=self.units
+        )
+
+    def initialise(self) -> None:
+        commands = fastrak.init_commands(
+            {s: self.output_list for s in self.stations}, binary=self.binary, units=self.units
+        )
+        self.send(commands[0])  # stop a unit that is already streaming
+        time.sleep(0.05)
+        self.port.reset_input_buffer()
+        for command in commands[1:]:
+            self.send(command)
+        stats = self.parser.stats
+        self.parser = self._new_parser()
+        self.parser.stats = stats
+
+    def cycle_end(self, record) -> bool:
+        return record.station == self.stations[-1]
+
+
+class LibertyReader(SerialReader):
+    scheme = "liberty"
+    kind = "tracker"
+    URL_FORM = "liberty://DEVICE?baud=115200&stations=1,...,16&list=2,7&model=liberty"
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known({"baud", "stations", "list", "model"}, self.URL_FORM)
+        self.stations = _stations(url, "1,2,3,4,5,6,7,8", liberty.MAX_STATIONS, self.URL_FORM)
+        model = url.choice("model", "liberty", tuple(liberty.PREAMBLES), self.URL_FORM)
+        try:
+            self.items = tuple(int(i) for i in url.get("list", "2,7").split(","))
+            self.parser = liberty.LibertyParser(self.items, model=model)
+        except (ValueError, liberty.LibertyError) as error:
+            raise urls.UrlError(f"{url.text}: list: {error} ({self.URL_FORM})") from None
+
+    def initialise(self) -> None:
+        for command in liberty.init_commands(self.items):
+            self.send(command)
+            time.sleep(0.01)
+
+    def cycle_end(self, record) -> bool:
+        return record.station == self.stations[-1]
+
+
+class FlockReader(SerialReader):
+    scheme = "flock"
+    kind = "tracker"
+    URL_FORM = (
+        "flock://DEVICE?baud=115200&birds=7&scale=36|72&mode=position_angles|"
+        "position_quaternion&reset=1|0&hemisphere=forward"
+    )
+    RESET_HIGH_S = 1.0
+    RESET_SETTLE_S = 2.0
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known({"baud", "birds", "scale", "mode", "reset", "hemisphere"}, self.URL_FORM)
+        self.birds = url.integer("birds", 1, self.URL_FORM, low=1, high=flock.MAX_BIRDS)
+        self.scale = int(url.choice("scale", "36", ("36", "72"), self.URL_FORM))
+        self.mode = flock.DATA_MODES[
+            url.choice(
+                "mode",
+                "position_quaternion",
+                ("position_angles", "position_quaternion"),
+                self.URL_FORM,
+            )
+        ]
+        self.reset = url.choice("reset", "1", ("1", "0"), self.URL_FORM) == "1"
+        self.hemisphere = url.choice(
+            "hemisphere", "forward", tuple(flock.HEMISPHERES), self.URL_FORM
+        )
+        self.stations = list(range(1, self.birds + 1))
+        self.parser = self._new_parser()
+        self.rts_reset_done: bool | None = None
+
+    def _new_parser(self):
+        return flock.FlockParser(
+            {a: self.mode for a in self.stations}, scale_in=self.scale, group=self.birds > 1
+        )
+
+    def initialise(self) -> None:
+        if self.reset:
+            self.rts_reset_done = serial_port.pulse_rts(
+                self.port, self.RESET_HIGH_S, self.RESET_SETTLE_S
+            )
+        self.port.reset_input_buffer()
+        steps = flock.init_sequence(
+            self.birds, self.mode, scale_in=self.scale, hemisphere=self.hemisphere
+        )
+        if self.birds == 1:
+            # One bird alone: no auto-configuration and no group mode, just its mode.
+            steps = [
+                (
+                    flock.CMD_POSITION_QUATERNION
+                    if self.mode.name == "position_quaternion"
+                    else flock.CMD_POSITION_ANGLES,
+                    0.0,
+                ),
+                (
+                    flock.change_value(
+                        flock.PARAM_POSITION_SCALING, 1 if self.scale == 72 else 0, 0
+                    ),
+                    0.0,
+                ),
+                (flock.CMD_STREAM, 0.0),
+            ]
+        for data, pause in steps:
+            self.send(data)
+            if pause:
+                time.sleep(pause)
+        stats = self.parser.stats
+        self.parser = self._new_parser()
+        self.parser.stats = stats
+
+    def cycle_end(self, record) -> bool:
+        return record.station == self.stations[-1]
+
+
+class Glove5dtReader(SerialReader):
+    scheme = "glove5dt"
+    kind = "strain"
+    URL_FORM = "glove5dt://DEVICE?baud=19200&checksum=sum|none&frame_length=9|10"
+    default_baud = 19200
+    default_strain_slots = (4, 5, 6, 7, -1)  # right hand; little finger shares ring's slot
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known({"baud", "checksum", "frame_length"}, self.URL_FORM)
+        checksum = url.choice("checksum", "sum", glove5dt.CHECKSUMS, self.URL_FORM)
+        frame_length = int(url.choice("frame_length", "9", ("9", "10"), self.URL_FORM))
+        self.parser = glove5dt.Glove5dtParser(checksum=checksum, frame_length=frame_length)
+        self.info = b""
+
+    def _expect(self, count: int, what: str, timeout_s: float = 1.0) -> bytes:
+        deadline = time.monotonic() + timeout_s
+        data = b""
+        while len(data) < count and time.monotonic() < deadline:
+            data += self.port.read(count - len(data))
+        if len(data) < count:
+            raise DeviceError(
+                f"{self.url.text}: no {what} from the glove ({len(data)} of {count} bytes in "
+                f"{timeout_s} s; is it a 5DT Data Glove 5 at {self.baud} baud?)"
+            )
+        return data
+
+    def initialise(self) -> None:
+        self.send(b"C")  # a streaming glove stops streaming on any command
+        time.sleep(0.05)
+        self.port.reset_input_buffer()
+        self.send(b"A")
+        reply = self._expect(1, "reply to A (init)")
+        if reply[0] != glove5dt.INIT_REPLY:
+            raise DeviceError(
+                f"{self.url.text}: glove answered A with 0x{reply[0]:02X}; expected 0x55"
+            )
+        self.send(b"G")
+        self.info = self._expect(32, "info block")
+        if not self.info.startswith(b"BR"):
+            raise DeviceError(
+                f"{self.url.text}: info block starts {self.info[:2]!r}; expected b'BR'"
+            )
+        self.send(b"D")
+
+
+class AdcReader(SerialReader):
+    scheme = "adc"
+    kind = "strain"
+    URL_FORM = "adc://DEVICE?baud=115200&channels=9&full_scale=1023"
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known({"baud", "channels", "full_scale"}, self.URL_FORM)
+        channels = url.integer("channels", 9, self.URL_FORM, low=1, high=64)
+        full_scale = url.number("full_scale", 1023.0, self.URL_FORM, low=1e-9)
+        self.parser = adc.AdcParser(channels, full_scale)
+        self.default_strain_slots = tuple(i if i < 9 else -1 for i in range(channels))
+
+
+class FreedSerialReader(SerialReader):
+    scheme = "freed"
+    kind = "camera"
+    URL_FORM = "freed://DEVICE?baud=38400&camera=255 (8 data bits, odd parity, 1 stop bit)"
+    default_baud = 38400
+    parity = "odd"
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known({"baud", "camera"}, self.URL_FORM)
+        self.parser = freed.FreedParser(url.integer("camera", 255, self.URL_FORM, low=0, high=255))
+
+
+class UdpReader(Reader):
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        self.host, self.port_number = url.host_port(self.URL_FORM)
+        self.socket = None
+
+    def connect(self) -> None:
+        self.socket = udp.open_receiver(self.url.text, self.host, self.port_number, self.URL_FORM)
+
+    def receive(self) -> bytes | None:
+        try:
+            data, _ = self.socket.recvfrom(udp.MAX_DATAGRAM)
+        except TimeoutError:
+            return None
+        except OSError as error:
+            raise TransportError(f"{self.url.text}: receive failed: {error}") from None
+        return data
+
+    def close(self) -> None:
+        if self.socket is not None:
+            self.socket.close()
+            self.socket = None
+
+
+class FreedUdpReader(UdpReader):
+    scheme = "freed+udp"
+    kind = "camera"
+    URL_FORM = "freed+udp://HOST:PORT?camera=255 (common ports 40000, 1111, 52380, 8001, 6301)"
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known({"camera"}, self.URL_FORM)
+        self.parser = freed.FreedParser(url.integer("camera", 255, self.URL_FORM, low=0, high=255))
+
+    def read(self) -> list:
+        data = self.receive()
+        return [] if data is None else self.parser.feed_datagram(data)
+
+
+class VmcUdpReader(UdpReader):
+    scheme = "vmc+udp"
+    kind = "vmc"
+    URL_FORM = f"vmc+udp://HOST:PORT (VMC's default port is {vmc.DEFAULT_PORT})"
+    default_strain_slots = tuple(range(9))
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        url.check_known(set(), self.URL_FORM)
+        self.parser = vmc.VmcParser()
+
+    def read(self) -> list:
+        data = self.receive()
+        return [] if data is None else [self.parser.feed_datagram(data)]
+
+
+class VirtualStats:
+    """Counts for sources that are not parsers (sim:// and bvh://)."""
+
+    def __init__(self) -> None:
+        self.records = 0
+        self.errors = 0
+        self.bytes_skipped = 0
+        self.bytes_seen = 0
+        self.details: dict[str, int] = {}
+
+
+class PerformerReader(Reader):
+    """``sim://`` and ``bvh://`` performers (and ``sim://camera``), sampled at their rate:
+    in real time by default, as fast as possible with ``speed=max``."""
+
+    scheme = "sim"
+    URL_FORM = motion_urls.MOTION_FORM
+    BATCH = 32
+
+    def __init__(self, url: urls.DeviceUrl) -> None:
+        super().__init__(url)
+        self.scheme = url.scheme
+        self.motion = None
+        self.kind = "camera" if url.scheme == "sim" and url.target == "camera" else "performer"
+        self.default_strain_slots = tuple(range(9)) if self.kind == "performer" else ()
+        self.parser = None
+        self._stats = VirtualStats()
+        self._k = 0
+        self._start = None
+        self.time_s = 0.0
+
+    @property
+    def stats(self):
+        return self._stats
+
+    @property
+    def realtime(self) -> bool:
+        return bool(getattr(self.motion, "realtime", True))
+
+    def connect(self) -> None:
+        if self.motion is None:
+            try:
+                self.motion = motion_urls.open_motion(self.url.text)
+            except (ValueError, OSError) as error:
+                raise urls.UrlError(f"{self.url.text}: {error}") from None
+        self._start = time.monotonic()
+        self._k = 0
+
+    def read(self) -> list:
+        """The next sample (one per call), as ``(time_s, samples, index)``."""
+        rate = self.motion.rate_hz
+        t = self._k / rate
+        duration = getattr(self.motion, "duration_s", None)
+        if duration is not None and t > duration:
+            raise EOFError(f"{self.url.text}: the performance ended at {duration:.2f} s")
+        if self.realtime:
+            delay = self._start + t - time.monotonic()
+            if delay > 0.1:
+                time.sleep(0.1)
+                return []
+            if delay > 0:
+                time.sleep(delay)
+        batch_index = self._k % self.BATCH
+        if batch_index == 0 or getattr(self, "_batch", None) is None:
+            times = (self._k + np.arange(self.BATCH)) / rate
+            self._batch = self.motion.sample(times)
+        self._k += 1
+        self.time_s = t
+        self._stats.records += 1
+        return [(t, self._batch, batch_index)]
+
+    def calibration(self) -> dict | None:
+        try:
+            return self.motion.calibration()
+        except (AttributeError, NotImplementedError):
+            return None
+
+
+READERS = {
+    "fastrak": FastrakReader,
+    "liberty": LibertyReader,
+    "flock": FlockReader,
+    "glove5dt": Glove5dtReader,
+    "adc": AdcReader,
+    "freed": FreedSerialReader,
+    "freed+udp": FreedUdpReader,
+    "vmc+udp": VmcUdpReader,
+    "sim": PerformerReader,
+    "bvh": PerformerReader,
+}
+
+
+def make_reader(text: str) -> Reader:
+    """The reader for a device URL (checked now; nothing is opened until ``connect``)."""
+    url = urls.parse(text, FORMS)
+    cls = READERS.get(url.scheme)
+    if cls is None:
+        raise urls.UrlError(f"{text}: unknown scheme {url.scheme!r} (expected {FORMS})")
+    return cls(url)

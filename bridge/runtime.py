@@ -1,0 +1,357 @@
+"""The running bridge: one thread per device (open, set up, read, reconnect with backoff),
+the assembler, the publisher, an optional take, and a status datagram for ``monitor``.
+
+Threads, not one select loop, because a device's set-up blocks (the Flock's reset takes
+3 s, auto-configuration 0.3 s) and an unplugged device must not stall the others.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import threading
+import time
+from dataclasses import dataclass, field
+
+import serial
+
+from . import readers, urls, wire
+from .assemble import Assembler
+from .config import DeviceConfig, StudioConfig
+from .publish import Publisher
+from .samples import CameraRecord
+from .take import TakeWriter
+from .transports import TransportError, udp
+
+BACKOFF_START_S = 0.1
+BACKOFF_MAX_S = 2.0
+STATUS_INTERVAL_S = 0.5
+STATUS_MAGIC = "lucy-live.bridge-status"
+
+
+@dataclass
+class DeviceState:
+    name: str
+    url: str
+    connected: bool = False
+    connects: int = 0
+    failures: int = 0
+    last_error: str = ""
+    records: int = 0
+    finished: bool = False
+    arrival_times: list[int] = field(default_factory=list)
+
+
+class DeviceRunner(threading.Thread):
+    def __init__(self, device: DeviceConfig, bridge: Bridge) -> None:
+        super().__init__(name=f"lucy-{device.name}", daemon=True)
+        self.device = device
+        self.reader = device.reader
+        self.bridge = bridge
+        self.state = DeviceState(device.name, device.url)
+        self.is_clock = False
+        self._points_by_key = dict(device.points)
+
+    def run(self) -> None:
+        bridge = self.bridge
+        backoff = BACKOFF_START_S
+        while not bridge.stopping.is_set():
+            try:
+                self.reader.connect()
+            except (
+                TransportError,
+                readers.DeviceError,
+                OSError,
+                serial.SerialException,
+                urls.UrlError,
+            ) as error:
+                self._failed(str(error))
+                bridge.stopping.wait(backoff)
+                backoff = min(backoff * 2.0, BACKOFF_MAX_S)
+                continue
+            backoff = BACKOFF_START_S
+            self.state.connected = True
+            self.state.connects += 1
+            bridge.event({"event": "connected", "device": self.device.name})
+            try:
+                while not bridge.stopping.is_set():
+                    records = self.reader.read()
+                    if records:
+                        self.deliver(records, time.monotonic_ns())
+            except EOFError:
+                self.state.finished = True
+                bridge.event({"event": "finished", "device": self.device.name})
+                if self.is_clock:
+                    bridge.stopping.set()
+                return
+            except (TransportError, OSError, serial.SerialException) as error:
+                self._failed(str(error))
+                self._lost()
+            finally:
+                self.reader.close()
+                self.state.connected = False
+
+    def _failed(self, message: str) -> None:
+        self.state.failures += 1
+        if message != self.state.last_error:
+            self.bridge.event({"event": "error", "device": self.device.name, "error": message})
+        self.state.last_error = message
+
+    def _lost(self) -> None:
+        kind = self.reader.kind
+        points = list(self._points_by_key.values())
+        if kind == "performer":
+            points = list(range(len(wire.POINT_NAMES)))
+        self.bridge.assembler.device_lost(
+            points, strain=bool(self.device.strain), camera=kind == "camera"
+        )
+        self.bridge.event({"event": "lost", "device": self.device.name})
+
+    def deliver(self, records: list, arrival_ns: int) -> None:
+        """Hand samples to the assembler; make a frame when the clock device's cycle ends."""
+        assembler = self.bridge.assembler
+        kind = self.reader.kind
+        self.state.records += len(records)
+        capture_ns = arrival_ns
+        if kind == "tracker":
+            placement = self.device.placement
+            points = self._points_by_key
+            for record in records:
+                point = points.get(str(record.station))
+                if point is not None:
+                    position, orientation = placement.to_studio(record.position, record.orientation)
+                    status = wire.STATUS_OK if record.status == " " else wire.STATUS_WARNING
+                    assembler.update_point(point, position, orientation, status, arrival_ns)
+                # Each completed cycle is a frame, even when a read brought several (a
+                # burst after a stall, or a speed=max emulator): none is merged away.
+                if self.is_clock and self.reader.cycle_end(record):
+                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+        elif kind == "strain":
+            for record in records:
+                assembler.update_strain(self.device.strain, record.values, arrival_ns)
+                if self.is_clock:
+                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+        elif kind == "camera" and isinstance(records[0], CameraRecord):
+            for record in records:
+                assembler.update_camera(camera_state(record), arrival_ns)
+                if self.is_clock:
+                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+        elif kind == "vmc":
+            for packet in records:
+                for serial_name, tracker in packet.trackers.items():
+                    point = self._points_by_key.get(serial_name)
+                    if point is not None:
+                        assembler.update_point(
+                            point, tracker.position, tracker.orientation, wire.STATUS_OK, arrival_ns
+                        )
+                if packet.blend:
+                    values = [packet.blend.get(f"strain{i}", 0.0) for i in range(9)]
+                    assembler.update_strain(self.device.strain, values, arrival_ns)
+                if self.is_clock:
+                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+        else:  # a virtual source: (time_s, samples, index)
+            for t, samples, i in records:
+                if not self.reader.realtime:
+                    # As fast as possible: stamp frames with the performance's own clock.
+                    capture_ns = self.bridge.virtual_epoch_ns + int(t * 1e9)
+                    arrival_ns = capture_ns
+                if kind == "camera":
+                    assembler.update_camera(
+                        camera_state(samples.record(i, self.reader.motion.camera_id)), arrival_ns
+                    )
+                else:
+                    assembler.update_points(
+                        samples.positions[i], samples.orientations[i], samples.valid[i], arrival_ns
+                    )
+                    assembler.update_strain(self.device.strain, samples.strain[i], arrival_ns)
+                if self.is_clock:
+                    self.bridge.emit(capture_ns, last_byte_ns=arrival_ns)
+
+
+def camera_state(record: CameraRecord) -> wire.CameraState:
+    return wire.CameraState(
+        camera_id=record.camera_id,
+        status=wire.STATUS_OK,
+        pan=record.pan,
+        tilt=record.tilt,
+        roll=record.roll,
+        position=record.position,
+        zoom=record.zoom,
+        focus=record.focus,
+        user=record.user,
+    )
+
+
+class Bridge:
+    """Everything ``lucy-bridge run`` does. ``start()``, then ``wait()`` or ``stop()``."""
+
+    def __init__(
+        self,
+        studio: StudioConfig,
+        *,
+        take_path=None,
+        seconds: float | None = None,
+        publish_live: bool = True,
+        status_port: int | None = None,
+    ) -> None:
+        self.studio = studio
+        self.stopping = threading.Event()
+        self.assembler = Assembler(stale_after_s=studio.stale_after_s)
+        self.runners = [DeviceRunner(d, self) for d in studio.devices]
+        self.seconds = seconds
+        self.publish_live = publish_live
+        self.virtual_epoch_ns = time.monotonic_ns()
+        self._emit_lock = threading.Lock()
+        self._first_capture_ns: int | None = None
+        self._last_emit_ns = 0
+        self.frames = 0
+        self.latencies_ns: list[int] = []  # last byte of a clock record -> datagram sent
+        self.on_frame = []
+        self.events: list[dict] = []
+        self.take: TakeWriter | None = None
+        self._pending_take_events: list[dict] = []
+        self._choose_clock()
+        for runner in self.runners:
+            kind = runner.reader.kind
+            if kind in ("tracker", "vmc"):
+                self.assembler.expect_points(runner.device.points.values())
+            if kind == "performer":
+                self.assembler.expect_points(range(len(wire.POINT_NAMES)))
+            if runner.device.strain and kind in ("strain", "performer", "vmc"):
+                self.assembler.expect_strain()
+            if kind == "camera":
+                self.assembler.expect_camera()
+        if take_path is not None:
+            self.take = TakeWriter(take_path, self.take_header())
+        self.publisher = Publisher(studio.address, studio.port, ttl=studio.ttl, take=self.take)
+        self.status_port = studio.port + 1 if status_port is None else status_port
+        self._status_socket = udp.open_sender(studio.address, self.status_port, ttl=studio.ttl)
+        self._threads: list[threading.Thread] = []
+
+    def _choose_clock(self) -> None:
+        names = [r.device.name for r in self.runners]
+        clock = self.studio.clock
+        if clock is None:
+            for preferred in ("tracker", "performer", "vmc", "camera", "strain"):
+                found = [r for r in self.runners if r.reader.kind == preferred]
+                if found:
+                    clock = found[0].device.name
+                    break
+        for runner in self.runners:
+            runner.is_clock = runner.device.name == clock
+        self.clock_name = clock if clock in names else names[0]
+
+    def take_header(self) -> dict:
+        calibrations = {}
+        for runner in self.runners:
+            reader = runner.reader
+            if isinstance(reader, readers.PerformerReader):
+                reader.connect()  # opens the motion (cheap) so its calibration is known
+                calibrations[runner.device.name] = reader.calibration()
+        return {
+            "studio": self.studio.raw,
+            "studio_source": self.studio.source,
+            "performers": calibrations,
+            "point_names": list(wire.POINT_NAMES),
+            "wire_version": wire.VERSION,
+            "clock": self.clock_name,
+            "rate_hz": self.studio.rate_hz,
+        }
+
+    def event(self, event: dict) -> None:
+        event = {"time_ns": time.monotonic_ns(), **event}
+        self.events.append(event)
+        del self.events[:-200]  # bounded
+        if self.take is not None:
+            self.take.append_event(event)
+
+    def emit(self, capture_ns: int, last_byte_ns: int | None = None) -> None:
+        with self._emit_lock:
+            if self.stopping.is_set():
+                return
+            if self._first_capture_ns is None:
+                self._first_capture_ns = capture_ns
+            frame = self.assembler.frame(capture_ns)
+            self.publisher.publish(frame, live=self.publish_live)
+            self._last_emit_ns = time.monotonic_ns()
+            if last_byte_ns is not None and capture_ns == last_byte_ns:
+                self.latencies_ns.append(frame.sent_time_ns - last_byte_ns)
+                del self.latencies_ns[:-10000]
+            self.frames += 1
+            for callback in self.on_frame:
+                callback(frame)
+            elapsed_ns = capture_ns - self._first_capture_ns
+            if self.seconds is not None and elapsed_ns >= self.seconds * 1e9:
+                self.stopping.set()
+
+    def _fallback_clock(self) -> None:
+        # When the clock device is unplugged the others keep streaming at rate_hz.
+        period = 1.0 / self.studio.rate_hz
+        while not self.stopping.wait(period):
+            if time.monotonic_ns() - self._last_emit_ns > 2.5 * period * 1e9:
+                clock = next(r for r in self.runners if r.is_clock)
+                if clock.reader.kind == "performer" and not clock.reader.realtime:
+                    continue  # a speed=max source stamps its own time; never mix clocks
+                self.emit(time.monotonic_ns())
+
+    def _status_loop(self) -> None:
+        while not self.stopping.wait(STATUS_INTERVAL_S):
+            self.send_status()
+
+    def status(self) -> dict:
+        devices = []
+        for runner in self.runners:
+            stats = runner.reader.stats
+            devices.append(
+                {
+                    "name": runner.device.name,
+                    "url": runner.device.url,
+                    "kind": runner.reader.kind,
+                    "connected": runner.state.connected,
+                    "connects": runner.state.connects,
+                    "failures": runner.state.failures,
+                    "last_error": runner.state.last_error[:200],
+                    "records": stats.records,
+                    "errors": stats.errors,
+                    "bytes_skipped": stats.bytes_skipped,
+                    "clock": runner.is_clock,
+                }
+            )
+        latencies = sorted(self.latencies_ns[-1000:])
+        return {
+            "format": STATUS_MAGIC,
+            "frames": self.frames,
+            "sent": self.publisher.sent,
+            "send_errors": self.publisher.send_errors,
+            "devices": devices,
+            "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
+        }
+
+    def send_status(self) -> None:
+        data = json.dumps(self.status()).encode("utf-8")
+        with contextlib.suppress(OSError):  # nobody listening
+            self._status_socket.sendto(data[:60000], (self.studio.address, self.status_port))
+
+    def start(self) -> None:
+        for runner in self.runners:
+            runner.start()
+        for target in (self._fallback_clock, self._status_loop):
+            thread = threading.Thread(target=target, daemon=True, name=f"lucy-{target.__name__}")
+            thread.start()
+            self._threads.append(thread)
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Block until stopped (a take's --seconds reached, the source ended, or stop())."""
+        return self.stopping.wait(timeout_s)
+
+    def stop(self) -> None:
+        self.stopping.set()
+        for runner in self.runners:
+            runner.join(timeout=3.0)
+        for thread in self._threads:
+            thread.join(timeout=1.0)
+        self.send_status()
+        if self.take is not None:
+            self.take.close()
+        self.publisher.close()
+        self._status_socket.close()

@@ -1,0 +1,91 @@
+"""Device URLs: ``scheme://target?key=value&...`` parsed with errors that quote the form.
+
+Serial targets are device paths (``fastrak:///dev/ttyUSB0`` or ``fastrak://COM3``); UDP
+targets are ``HOST:PORT``; file targets are paths. Each reader module states its form in
+``URL_FORM`` and every error about its URL repeats it, as pyserial's URL handlers do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from urllib.parse import parse_qsl, unquote
+
+
+class UrlError(ValueError):
+    """A device URL that does not match its scheme's form (the form is in the message)."""
+
+
+@dataclass(frozen=True)
+class DeviceUrl:
+    text: str
+    scheme: str
+    target: str  # device path, HOST:PORT, file path or motion name
+    params: dict[str, str]
+
+    def get(self, key: str, default: str | None = None) -> str | None:
+        return self.params.get(key, default)
+
+    def number(self, key: str, default: float, form: str, *, low=None, high=None) -> float:
+        raw = self.params.get(key)
+        if raw is None:
+            return default
+        try:
+            value = float(raw)
+        except ValueError:
+            raise UrlError(
+                f"{self.text}: {key}={raw!r} is not a number (expected {form})"
+            ) from None
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise UrlError(f"{self.text}: {key}={raw} is out of range {low}..{high} ({form})")
+        return value
+
+    def integer(self, key: str, default: int, form: str, *, low=None, high=None) -> int:
+        value = self.number(key, default, form, low=low, high=high)
+        if value != int(value):
+            raise UrlError(f"{self.text}: {key}={value} is not a whole number (expected {form})")
+        return int(value)
+
+    def choice(self, key: str, default: str, choices: tuple[str, ...], form: str) -> str:
+        value = self.params.get(key, default)
+        if value not in choices:
+            raise UrlError(
+                f"{self.text}: {key}={value!r} is not one of {', '.join(choices)} ({form})"
+            )
+        return value
+
+    def check_known(self, known: set[str], form: str) -> None:
+        unknown = sorted(set(self.params) - known)
+        if unknown:
+            raise UrlError(f"{self.text}: unknown parameter {', '.join(unknown)} (expected {form})")
+
+    def host_port(self, form: str, default_host: str = "127.0.0.1") -> tuple[str, int]:
+        host, sep, port = self.target.rpartition(":")
+        if not sep:
+            raise UrlError(f"{self.text}: no port in {self.target!r} (expected {form})")
+        try:
+            number = int(port)
+        except ValueError:
+            raise UrlError(
+                f"{self.text}: port {port!r} is not a number (expected {form})"
+            ) from None
+        if not 0 < number < 65536:
+            raise UrlError(f"{self.text}: port {number} is out of range 1..65535 ({form})")
+        return (host.strip("[]") or default_host), number
+
+
+def parse(text: str, form: str) -> DeviceUrl:
+    """Split ``text``; ``form`` is quoted in the error when it has no ``scheme://``."""
+    scheme, sep, rest = text.partition("://")
+    if not sep or not scheme:
+        raise UrlError(f"{text!r} is not a device URL (expected {form})")
+    target, _, query = rest.partition("?")
+    try:
+        pairs = parse_qsl(query, keep_blank_values=True, strict_parsing=bool(query))
+    except ValueError:
+        raise UrlError(f"{text}: query {query!r} is not key=value&... (expected {form})") from None
+    params: dict[str, str] = {}
+    for key, value in pairs:
+        if key in params:
+            raise UrlError(f"{text}: parameter {key} is given twice (expected {form})")
+        params[key] = value
+    return DeviceUrl(text, scheme.lower(), unquote(target), params)
