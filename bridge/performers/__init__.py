@@ -1,0 +1,38 @@
+"""Performers: sources of the seven attention-point sensors (simulated or from a file).
+
+``open_performer(url)`` picks the source by URL scheme:
+
+- ``sim://<motion>?height=1.70&seed=1&speed=max`` -- a simulated human (:mod:`.sim`);
+- ``bvh://path/to/clip.bvh?scale=0.056444&speed=1`` -- a BVH file through virtual
+  sensors (:mod:`.bvh`).
+"""
+
+from __future__ import annotations
+
+from .base import BODY_POINTS, GroundTruth, Performer, SensorSamples
+
+URL_FORMS = (
+    "sim://<motion>?height=1.70&seed=0&speed=1|max",
+    "bvh://path/to/clip.bvh?scale=0.056444&speed=1|max",
+)
+
+__all__ = ["BODY_POINTS", "GroundTruth", "Performer", "SensorSamples", "open_performer"]
+
+
+def open_performer(url: str) -> Performer:
+    """A performer from its URL (see the module docstring for the forms)."""
+    scheme, sep, rest = url.partition("://")
+    if not sep:
+        raise ValueError(f"performer URL {url!r} has no scheme: expected {' or '.join(URL_FORMS)}")
+    rest, _, query = rest.partition("?")
+    if scheme == "sim":
+        from .sim import open_sim
+
+        return open_sim(rest, query, url)
+    if scheme == "bvh":
+        from .bvh import open_bvh
+
+        return open_bvh(rest, query, url)
+    raise ValueError(
+        f"unknown performer scheme {scheme!r} in {url!r}: expected {' or '.join(URL_FORMS)}"
+    )
