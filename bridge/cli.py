@@ -51,6 +51,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--config", required=True, help="studio config (TOML)")
     run.add_argument("--record", metavar="TAKE", help="also record a take to this new file")
     run.add_argument("--seconds", type=float, help="stop after this many seconds")
+    run.add_argument(
+        "--emulate",
+        action="store_true",
+        help="also start the emulators in the config's [device.emulate] tables",
+    )
 
     record = sub.add_parser(
         "record",
@@ -66,6 +71,11 @@ def _parser() -> argparse.ArgumentParser:
     record.add_argument("--seconds", type=float, help="stop after this many seconds of capture")
     record.add_argument(
         "--quiet-network", action="store_true", help="record only, send no datagrams"
+    )
+    record.add_argument(
+        "--emulate",
+        action="store_true",
+        help="also start the emulators in the config's [device.emulate] tables",
     )
 
     replay = sub.add_parser("replay", help="stream a take again at its own timing")
@@ -162,11 +172,48 @@ def _stop_on_signals(stop) -> None:
         signal.signal(signum, handler)
 
 
-def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True) -> int:
+def start_emulators(studio, stop: threading.Event) -> list:
+    """Emulators for every device with an ``emulate`` table, running in threads."""
+    emulators = []
+    for device in studio.devices:
+        spec = device.emulate
+        if spec is None:
+            continue
+        if "link" in spec:
+            Path(spec["link"]).parent.mkdir(parents=True, exist_ok=True)
+        faults = Faults(
+            noise=spec.get("noise", 0.0),
+            drop=spec.get("drop", 0.0),
+            truncate=spec.get("truncate", 0.0),
+            vanish_s=spec.get("vanish", 0.0),
+            vanish_at_s=spec.get("vanish_at", 2.0),
+            vanish_every_s=spec.get("vanish_every", 0.0),
+            seed=spec.get("seed", 0),
+        )
+        emulator = make_emulator(
+            spec["device"],
+            link=spec.get("link"),
+            to=spec.get("to"),
+            motion_url=spec["motion"],
+            points=spec.get("points"),
+            rate=spec.get("rate"),
+            faults=faults,
+        )
+        thread = threading.Thread(
+            target=emulator.run, args=(stop,), daemon=True, name=f"emulate-{device.name}"
+        )
+        thread.start()
+        emulators.append((emulator, thread))
+    return emulators
+
+
+def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emulate=False) -> int:
     from .runtime import Bridge
 
     if take_path is not None and Path(take_path).exists():
         raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
+    emulators_stop = threading.Event()
+    emulators = start_emulators(studio, emulators_stop) if emulate else []
     bridge = Bridge(studio, take_path=take_path, seconds=seconds, publish_live=publish_live)
     stopped = threading.Event()
     _stop_on_signals(stopped.set)
@@ -180,6 +227,12 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True) -> i
     while not stopped.is_set() and not bridge.wait(0.2):
         pass
     bridge.stop()
+    emulators_stop.set()
+    for emulator, thread in emulators:
+        thread.join(timeout=3)
+        link = getattr(emulator, "link", None)
+        if link is not None:
+            link.close()
     status = bridge.status()
     print(f"lucy-bridge: {status['frames']} frames", file=sys.stderr)
     for device in status["devices"]:
@@ -193,7 +246,12 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True) -> i
 
 
 def cmd_run(args) -> int:
-    return _run_bridge(studio_config.load(args.config), take_path=args.record, seconds=args.seconds)
+    return _run_bridge(
+        studio_config.load(args.config),
+        take_path=args.record,
+        seconds=args.seconds,
+        emulate=args.emulate,
+    )
 
 
 def cmd_record(args) -> int:
@@ -201,7 +259,11 @@ def cmd_record(args) -> int:
         studio_config.load(args.config) if args.config else studio_config.single_source(args.source)
     )
     return _run_bridge(
-        studio, take_path=args.out, seconds=args.seconds, publish_live=not args.quiet_network
+        studio,
+        take_path=args.out,
+        seconds=args.seconds,
+        publish_live=not args.quiet_network,
+        emulate=args.emulate,
     )
 
 

@@ -52,6 +52,7 @@ class DeviceConfig:
     points: dict[str, int] = field(default_factory=dict)  # station/serial -> point index
     placement: Placement = field(default_factory=Placement)
     strain: list[int] = field(default_factory=list)  # device channel -> strain slot
+    emulate: dict | None = None  # how `run --emulate` emulates this device (see EMULATE_KEYS)
 
 
 @dataclass
@@ -191,9 +192,12 @@ def _device(source: str, index: int, table) -> DeviceConfig:
     if not isinstance(table, dict):
         raise _fail(source, f"device[{index}]", "is not a table", "[[device]] with url = ...")
     for key in table:
-        if key not in {"name", "url", "points", "transmitter", "strain"}:
+        if key not in {"name", "url", "points", "transmitter", "strain", "emulate"}:
             raise _fail(
-                source, prefix + key, "unknown key", "name, url, points, transmitter, strain"
+                source,
+                prefix + key,
+                "unknown key",
+                "name, url, points, transmitter, strain, emulate",
             )
     url = table.get("url")
     if not isinstance(url, str):
@@ -267,7 +271,66 @@ def _device(source: str, index: int, table) -> DeviceConfig:
             f"[0, 1, ...]: device channel -> strain slot 0..{STRAIN_SLOTS - 1}, -1 unused",
         )
     device.strain = strain
+    if "emulate" in table:
+        device.emulate = _emulate(source, prefix + "emulate.", table["emulate"], reader)
     return device
+
+
+# Scheme -> the emulator that speaks it (``lucy-bridge emulate DEVICE``).
+EMULATED_SCHEMES = {
+    "fastrak": "fastrak",
+    "flock": "flock",
+    "glove5dt": "glove5dt",
+    "adc": "adc",
+    "freed": "freed",
+    "freed+udp": "freed",
+    "vmc+udp": "vmc",
+}
+EMULATE_KEYS = {
+    "motion": str,
+    "points": str,
+    "rate": float,
+    "noise": float,
+    "drop": float,
+    "truncate": float,
+    "vanish": float,
+    "vanish_at": float,
+    "vanish_every": float,
+    "seed": int,
+}
+
+
+def _emulate(source: str, prefix: str, table, reader) -> dict:
+    expected = '{ motion = "sim://radio?speed=1", points = "waist,neck", noise = 0.0, ... }'
+    if not isinstance(table, dict):
+        raise _fail(source, prefix.rstrip("."), "is not a table", expected)
+    if reader.scheme not in EMULATED_SCHEMES:
+        raise _fail(
+            source,
+            prefix.rstrip("."),
+            f"{reader.scheme}:// has no emulator",
+            f"a device of {', '.join(sorted(EMULATED_SCHEMES))}",
+        )
+    for key, value in table.items():
+        kind = EMULATE_KEYS.get(key)
+        if kind is None:
+            raise _fail(source, prefix + key, "unknown key", ", ".join(EMULATE_KEYS))
+        ok = (
+            isinstance(value, str)
+            if kind is str
+            else (isinstance(value, int | float) and not isinstance(value, bool))
+        )
+        if not ok:
+            raise _fail(source, prefix + key, f"{value!r} has the wrong type", f"a {kind.__name__}")
+    if "motion" not in table:
+        raise _fail(source, prefix + "motion", "missing", 'motion = "sim://clap?speed=1"')
+    emulate = dict(table)
+    emulate["device"] = EMULATED_SCHEMES[reader.scheme]
+    if reader.scheme.endswith("+udp"):
+        emulate["to"] = reader.url.target
+    else:
+        emulate["link"] = reader.url.target
+    return emulate
 
 
 def _placement(source: str, prefix: str, table) -> Placement:

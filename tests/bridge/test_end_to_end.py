@@ -282,8 +282,13 @@ url = "freed://TMP/freed?camera=3"
     status = studio.run(1.0)
     cameras = [f.camera for f in receiver.frames if f.camera and f.camera.status == 0]
     assert len(cameras) > 20, status
-    truth = camera_udp.sample(np.arange(udp_emulator.sample_index + 1) / 200)
+    # Both heads feed the frame's one camera block; the camera id says which one spoke.
+    truths = {
+        1: camera_udp.sample(np.arange(udp_emulator.sample_index + 1) / 200),
+        3: camera_serial.sample(np.arange(serial_emulator.sample_index + 1) / 30),
+    }
     for camera in cameras[:: max(1, len(cameras) // 100)]:
+        truth = truths[camera.camera_id]
         pan_error = np.abs(truth.pan - camera.pan)
         best = int(np.argmin(pan_error))
         assert pan_error[best] <= 1 / 32768

@@ -1,0 +1,150 @@
+"""``lucy-bridge`` as users run it: separate processes, real ptys and sockets, kill -9."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from bridge import cli, take, wire
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def lucy_bridge(*args: str, **kwargs) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.Popen(
+        [sys.executable, "-m", "bridge", *args],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kwargs,
+    )
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.mark.parametrize("command", ["run", "record", "replay", "dump", "monitor", "emulate"])
+def test_every_subcommand_has_help(command, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([command, "--help"])
+    assert exit_info.value.code == 0
+    assert "usage: lucy-bridge " + command in capsys.readouterr().out
+
+
+def test_bad_config_is_refused_before_anything_starts(tmp_path, capsys):
+    path = tmp_path / "studio.toml"
+    path.write_text('[[device]]\nurl = "flock:///dev/ttyS0?birds=99"\n')
+    assert cli.main(["run", "--config", str(path)]) == 2
+    error = capsys.readouterr().err
+    assert "studio.toml: device[0].url:" in error and "birds=99" in error
+
+
+def test_emulate_process_then_record_process_then_dump_and_replay(tmp_path):
+    link = tmp_path / "fastrak"
+    emulator = lucy_bridge(
+        "emulate",
+        "fastrak",
+        "--link",
+        str(link),
+        "--motion",
+        "sim://clap?seed=2&speed=1",
+        "--points",
+        "waist,head",
+    )
+    try:
+        deadline = time.monotonic() + 20
+        while not link.exists():
+            assert emulator.poll() is None, emulator.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        studio = tmp_path / "studio.toml"
+        studio.write_text(
+            f"[output]\nport = {free_port()}\n[[device]]\n"
+            f'url = "fastrak://{link}?format=binary&stations=1,2"\n'
+            'points = { 1 = "waist", 2 = "head" }\n'
+        )
+        out = tmp_path / "take.take"
+        recorder = lucy_bridge(
+            "record", "--config", str(studio), "--out", str(out), "--seconds", "1.0"
+        )
+        _, err = recorder.communicate(timeout=30)
+        assert recorder.returncode == 0, err
+    finally:
+        emulator.send_signal(signal.SIGINT)
+        emulator.communicate(timeout=10)
+    loaded = take.load(out)
+    # Until the tracker's first record the fallback clock sends frames with the points lost.
+    first_ok = next(i for i, f in enumerate(loaded.frames) if f.status[0] == wire.STATUS_OK)
+    streamed = loaded.frames[first_ok:]
+    assert 40 <= len(streamed) <= 70  # 120 Hz shared by 2 stations, for about one second
+    assert all((f.status[[0, 2]] == wire.STATUS_OK).all() for f in streamed)
+    assert all(f.status[1] == wire.STATUS_ABSENT for f in streamed)
+
+    dump = lucy_bridge("dump", str(out), "--json")
+    lines, _ = dump.communicate(timeout=30)
+    records = [json.loads(line) for line in lines.splitlines()]
+    assert records[0]["header"]["studio"]["device"][0]["points"] == {"1": "waist", "2": "head"}
+    assert len(records) == len(loaded.frames) + 2
+    assert set(records[1]["points"]) == {"waist", "head"}
+    assert records[-1]["summary"]["frames"] == len(loaded.frames)
+
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    receiver.settimeout(5)
+    replay = lucy_bridge(
+        "replay", str(out), "--port", str(receiver.getsockname()[1]), "--speed", "0"
+    )
+    got = [wire.decode(receiver.recvfrom(2048)[0]) for _ in range(len(loaded.frames))]
+    replay.communicate(timeout=30)
+    assert [f.sequence for f in got] == [f.sequence for f in loaded.frames]
+    receiver.close()
+
+
+def test_record_killed_with_sigkill_leaves_a_loadable_take(tmp_path):
+    out = tmp_path / "killed.take"
+    recorder = lucy_bridge(
+        "record", "--source", "sim://clap?seed=1&speed=1", "--out", str(out), "--quiet-network"
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while not out.exists() or out.stat().st_size < 20_000:
+            assert recorder.poll() is None, recorder.communicate()
+            assert time.monotonic() < deadline, "the recorder never got going"
+            time.sleep(0.05)
+        os.kill(recorder.pid, signal.SIGKILL)
+    finally:
+        recorder.communicate(timeout=10)
+    assert recorder.returncode == -signal.SIGKILL
+    loaded = take.load(out)
+    assert loaded.header["performers"]["sim"]["format"] == "lucy-live.performer-profile"
+    assert len(loaded.frames) >= 40
+    assert [f.sequence for f in loaded.frames] == list(range(len(loaded.frames)))
+
+
+def test_monitor_prints_rates_and_device_status(tmp_path):
+    port = free_port()
+    studio = tmp_path / "studio.toml"
+    studio.write_text(f'[output]\nport = {port}\n[[device]]\nurl = "sim://clap?speed=1"\n')
+    bridge = lucy_bridge("run", "--config", str(studio), "--seconds", "3")
+    monitor = lucy_bridge("monitor", "--port", str(port), "--seconds", "2", "--interval", "0.9")
+    try:
+        out, err = monitor.communicate(timeout=30)
+    finally:
+        bridge.communicate(timeout=30)
+    assert monitor.returncode == 0, err
+    lines = out.splitlines()
+    assert any("frames/s" in line and "sim0: up" in line for line in lines), out

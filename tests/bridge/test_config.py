@@ -1,0 +1,128 @@
+"""Studio config: the examples load, and every mistake is refused naming file, key and form."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bridge import config, wire
+
+STUDIOS = Path(__file__).resolve().parents[2] / "bridge" / "studios"
+
+GOOD = """
+[output]
+port = 50000
+[[device]]
+name = "a"
+url = "fastrak:///dev/ttyUSB0?baud=115200&format=binary&stations=1,2"
+points = { 1 = "waist", 2 = "head" }
+transmitter = { position = [0, 0, 100], euler_deg = [0, 0, 180], units = "cm" }
+"""
+
+
+def test_the_embedded_studio_loads():
+    studio = config.load(STUDIOS / "emulated.toml")
+    assert [d.name for d in studio.devices] == ["flock", "strain", "camera"]
+    assert studio.address == "127.0.0.1" and not studio.multicast
+    flock = studio.devices[0]
+    assert sorted(flock.points.values()) == list(range(7))
+    assert flock.emulate["device"] == "flock" and flock.emulate["link"].endswith("flock")
+    assert studio.devices[2].emulate["to"] == "127.0.0.1:40000"
+
+
+def test_good_config_with_placement_in_centimetres_and_euler():
+    studio = config.loads(GOOD, "good.toml")
+    device = studio.devices[0]
+    assert device.points == {"1": 0, "2": 2}
+    assert device.placement.position == pytest.approx((0.0, 0.0, 1.0))
+    # Roll 180 degrees about X: device Z down becomes studio Z up.
+    position, _ = device.placement.to_studio((0.0, 0.0, -0.5), None)
+    assert position == pytest.approx((0.0, 0.0, 1.5))
+    assert studio.port == 50000 and studio.address == "127.0.0.1"
+
+
+def test_multicast_output():
+    studio = config.loads(GOOD.replace("port = 50000", 'address = "239.255.76.67"'))
+    assert studio.multicast
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            ("port = 50000", "port = 70000"),
+            r"bad\.toml: output\.port: 70000 is out of range "
+            r"\(expected a UDP port 1\.\.65535\)",
+        ),
+        (("port = 50000", 'address = "localhost"'), r"output\.address: 'localhost' is not an IP"),
+        (("port = 50000", "colour = 1"), r"output\.colour: unknown key"),
+        (
+            ('"waist"', '"pelvis"'),
+            r"device\[0\]\.points\.1: 'pelvis' is not a body point "
+            r"\(expected one of waist, neck",
+        ),
+        (("2 = ", "5 = "), r"device\[0\]\.points\.5: station 5 is not read by the url"),
+        (("fastrak://", "fastrack://"), r"device\[0\]\.url: .*unknown scheme 'fastrack'"),
+        (
+            ("baud=115200", "baud=fast"),
+            r"device\[0\]\.url: .*baud='fast' is not a number "
+            r"\(expected fastrak://DEVICE\?baud=115200",
+        ),
+        (("format=binary", "format=hex"), r"format='hex' is not one of binary, ascii"),
+        (('units = "cm"', 'units = "furlong"'), r"device\[0\]\.transmitter\.units: 'furlong'"),
+        (("[0, 0, 100]", "[0, 100]"), r"device\[0\]\.transmitter\.position: \[0, 100\] is not 3"),
+        (('name = "a"', 'name = "a"\nspeed = 3'), r"device\[0\]\.speed: unknown key"),
+        (("points = {", "pts = {"), r"device\[0\]\.pts: unknown key"),
+        (("[output]", "[outptu]"), r"outptu: unknown table"),
+        (("stations=1,2", "stations=1,9"), r"stations='1,9' must be 1\.\.4"),
+    ],
+)
+def test_mistakes_name_file_key_and_expected_form(change, message):
+    with pytest.raises(config.ConfigError, match=message):
+        config.loads(GOOD.replace(*change), "bad.toml")
+
+
+def test_missing_points_and_duplicate_points_and_names():
+    with pytest.raises(config.ConfigError, match=r"points: missing"):
+        config.loads('[[device]]\nurl = "flock:///dev/ttyS0?birds=2"\n')
+    twice = GOOD + (
+        '[[device]]\nname = "b"\nurl = "fastrak:///dev/ttyUSB1"\npoints = { 1 = "head" }\n'
+    )
+    with pytest.raises(config.ConfigError, match=r"head is also carried by 'a'"):
+        config.loads(twice)
+    same_name = GOOD + '[[device]]\nname = "a"\nurl = "adc:///dev/ttyACM0"\n'
+    with pytest.raises(config.ConfigError, match=r"device\[1\]\.name: 'a' is used twice"):
+        config.loads(same_name)
+
+
+def test_not_toml_and_missing_file(tmp_path):
+    with pytest.raises(config.ConfigError, match=r"x\.toml: not valid TOML"):
+        config.loads("[output\n", "x.toml")
+    with pytest.raises(config.ConfigError, match=r"nothing\.toml: cannot read"):
+        config.load(tmp_path / "nothing.toml")
+    with pytest.raises(config.ConfigError, match=r"device: no devices"):
+        config.loads("[output]\nport = 1000\n")
+
+
+def test_udp_and_virtual_sources_and_strain_slots():
+    studio = config.loads(
+        '[[device]]\nurl = "freed+udp://0.0.0.0:40000"\n'
+        '[[device]]\nurl = "sim://clap?speed=max"\n'
+        '[[device]]\nurl = "glove5dt:///dev/ttyUSB2"\nstrain = [0, 1, 2, 3, 3]\n'
+    )
+    assert [d.reader.kind for d in studio.devices] == ["camera", "performer", "strain"]
+    assert studio.devices[2].strain == [0, 1, 2, 3, 3]
+    with pytest.raises(config.ConfigError, match=r"strain: \[0, 12\] is not a list of slots"):
+        config.loads('[[device]]\nurl = "adc:///dev/ttyUSB2?channels=2"\nstrain = [0, 12]\n')
+    with pytest.raises(config.ConfigError, match=r"freed\+udp://HOST:PORT"):
+        config.loads('[[device]]\nurl = "freed+udp://0.0.0.0"\n')
+
+
+def test_single_source_studio_for_record():
+    studio = config.single_source("fastrak:///dev/ttyUSB0?stations=1,2,3")
+    assert [wire.POINT_NAMES[p] for p in studio.devices[0].points.values()] == [
+        "waist",
+        "neck",
+        "head",
+    ]
