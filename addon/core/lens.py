@@ -109,12 +109,17 @@ def _default_focus_table() -> LensTable:
     return LensTable("focus -> focus distance (m)", tuple(t), tuple(np.minimum(distance, 1000.0)))
 
 
+PANASONIC_RANGE = EncoderRange(0x555, 0xFFF)
+"""Panasonic PTZ heads report zoom and focus over 0x555..0xFFF (PROTOCOLS.md); the
+embedded emulated studio's camera does too, so it is the default."""
+
+
 @dataclass(frozen=True)
 class LensCalibration:
     """Everything that turns FreeD zoom/focus counts into Blender camera settings."""
 
-    zoom_range: EncoderRange = field(default_factory=EncoderRange)
-    focus_range: EncoderRange = field(default_factory=EncoderRange)
+    zoom_range: EncoderRange = PANASONIC_RANGE
+    focus_range: EncoderRange = PANASONIC_RANGE
     focal_length: LensTable = field(default_factory=_default_zoom_table)
     focus_distance: LensTable = field(default_factory=_default_focus_table)
     sensor_width_mm: float = 9.59  # 2/3-inch broadcast sensor, 16:9 active width
@@ -136,6 +141,34 @@ class LensCalibration:
             },
             sort_keys=True,
         )
+
+    @classmethod
+    def from_json(cls, text: str) -> LensCalibration:
+        """The inverse of :meth:`to_json`; raises :class:`LensTableError` naming the key."""
+        try:
+            data = json.loads(text) if isinstance(text, str) else dict(text)
+        except json.JSONDecodeError as error:
+            raise LensTableError(f"lens calibration JSON: {error}") from None
+        try:
+            return cls(
+                zoom_range=EncoderRange(**data["zoom_range"]),
+                focus_range=EncoderRange(**data["focus_range"]),
+                focal_length=LensTable.from_json(data["focal_length"]),
+                focus_distance=LensTable.from_json(data["focus_distance"]),
+                sensor_width_mm=float(data["sensor_width_mm"]),
+            )
+        except (KeyError, TypeError) as error:
+            raise LensTableError(
+                f"lens calibration JSON: missing or malformed {error}; expected the keys "
+                "zoom_range, focus_range, focal_length, focus_distance, sensor_width_mm"
+            ) from None
+
+    @classmethod
+    def from_header(cls, header: dict) -> LensCalibration:
+        """The lens calibration a take's header carries (``header["lens"]``, the
+        :meth:`to_json` document), or the default when it has none."""
+        lens = header.get("lens")
+        return cls.from_json(lens) if lens else cls()
 
 
 def freed_camera_orientation(pan_deg, tilt_deg, roll_deg) -> np.ndarray:

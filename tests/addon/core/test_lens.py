@@ -49,11 +49,19 @@ def test_bad_table_json_names_the_expected_form():
 
 def test_default_calibration_is_a_broadcast_zoom():
     lens = LensCalibration()
-    wide, tele = lens.focal_length_mm([0, 0xFFFF])
+    wide, tele = lens.focal_length_mm([0x555, 0xFFF])
     assert wide == pytest.approx(8.5) and tele == pytest.approx(170.0)
-    near, far = lens.focus_distance_m([0, 0xFFFF])
+    near, far = lens.focus_distance_m([0x555, 0xFFF])
     assert near == pytest.approx(0.8) and far >= 500
-    assert np.all(np.diff(lens.focal_length_mm(np.arange(0, 0x10000, 0x100))) > 0)
+    assert np.all(np.diff(lens.focal_length_mm(np.arange(0x555, 0x1000, 0x10))) > 0)
+
+
+def test_calibration_round_trips_through_a_take_header():
+    lens = LensCalibration(zoom_range=EncoderRange(0, 0x7AC0), sensor_width_mm=8.8)
+    assert LensCalibration.from_header({"lens": lens.to_json()}) == lens
+    assert LensCalibration.from_header({}) == LensCalibration()
+    with pytest.raises(LensTableError, match="zoom_range"):
+        LensCalibration.from_json('{"focus_range": {}}')
 
 
 def _view_and_up(q):
