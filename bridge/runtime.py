@@ -204,6 +204,7 @@ class Bridge:
         self._emit_lock = threading.Lock()
         self._first_capture_ns: int | None = None
         self._last_emit_ns = 0
+        self._last_clock_ns = 0
         self.frames = 0
         self.latencies_ns: list[int] = []  # last byte of a clock record -> datagram sent
         self.on_frame = []
@@ -273,7 +274,10 @@ class Bridge:
                 self._first_capture_ns = capture_ns
             frame = self.assembler.frame(capture_ns)
             self.publisher.publish(frame, live=self.publish_live)
-            self._last_emit_ns = time.monotonic_ns()
+            now = time.monotonic_ns()
+            self._last_emit_ns = now
+            if last_byte_ns is not None:  # made by the clock device, not the fallback
+                self._last_clock_ns = now
             if last_byte_ns is not None and capture_ns == last_byte_ns:
                 self.latencies_ns.append(frame.sent_time_ns - last_byte_ns)
                 del self.latencies_ns[:-10000]
@@ -286,13 +290,19 @@ class Bridge:
 
     def _fallback_clock(self) -> None:
         # When the clock device is unplugged the others keep streaming at rate_hz.
+        # While the clock device streams this thread only looks in every 0.1 s (waking at
+        # the frame rate would cost a fair part of the bridge's CPU for nothing).
         period = 1.0 / self.studio.rate_hz
-        while not self.stopping.wait(period):
-            if time.monotonic_ns() - self._last_emit_ns > 2.5 * period * 1e9:
-                clock = next(r for r in self.runners if r.is_clock)
-                if clock.reader.kind == "performer" and not clock.reader.realtime:
-                    continue  # a speed=max source stamps its own time; never mix clocks
-                self.emit(time.monotonic_ns())
+        clock = next(r for r in self.runners if r.is_clock)
+        wait = 0.1
+        while not self.stopping.wait(wait):
+            if time.monotonic_ns() - self._last_clock_ns < 2.5 * period * 1e9:
+                wait = 0.1
+                continue
+            if clock.reader.kind == "performer" and not clock.reader.realtime:
+                continue  # a speed=max source stamps its own time; never mix clocks
+            self.emit(time.monotonic_ns())
+            wait = period
 
     def _status_loop(self) -> None:
         while not self.stopping.wait(STATUS_INTERVAL_S):
