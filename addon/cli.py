@@ -29,6 +29,27 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument(
         "--transparent", action="store_true", help="transparent film instead of key blue"
     )
+    bake = sub.add_parser("bake", help="bake a take into an action on Lucy's rig")
+    bake.add_argument("take", type=Path, help="the take file (lucy-bridge record)")
+    bake.add_argument("--out", required=True, type=Path, help="output OUT.blend")
+    bake.add_argument(
+        "--rig", type=Path, help="bake onto the rig in this .blend (default: build Lucy)"
+    )
+    bake.add_argument(
+        "--method",
+        choices=("tables", "naive"),
+        default="tables",
+        help="correspondence tables (default) or the naive joint-angle copy",
+    )
+    bake.add_argument(
+        "--target",
+        choices=("ik", "fk"),
+        default="ik",
+        help="key the IK controls (default) or the FK bones",
+    )
+    bake.add_argument("--fps", type=float, help="scene frame rate (default: the scene's, 30)")
+    bake.add_argument("--tables", type=Path, help="correspondence tables JSON to use")
+    bake.add_argument("--nla", action="store_true", help="also push the take to an NLA strip")
     return parser
 
 
@@ -51,6 +72,17 @@ def main(argv: list[str] | None = None) -> int:
                 frames=frames,
                 resolution=commands.parse_resolution(args.resolution),
                 transparent=args.transparent,
+            )
+        elif args.command == "bake":
+            commands.bake_file(
+                args.take,
+                args.out,
+                rig=args.rig,
+                method=args.method,
+                target=args.target,
+                fps=args.fps,
+                tables=args.tables,
+                nla_strip=args.nla,
             )
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:

@@ -37,6 +37,61 @@ def build_rig_file(out: Path, report: Report = _print_report) -> Path:
     return out
 
 
+def bake_file(
+    take: Path,
+    out: Path,
+    rig: Path | None = None,
+    method: str = "tables",
+    target: str = "ik",
+    fps: float | None = None,
+    tables: Path | None = None,
+    nla_strip: bool = False,
+    report: Report = _print_report,
+):
+    """Bake ``take`` onto Lucy (built anew, or the rig in ``rig``) and save ``out``."""
+    from .bake import BakeOptions, bake_take
+    from .core.tables import CorrespondenceTables
+
+    out = Path(out).resolve()
+    if out.suffix != ".blend":
+        raise ValueError(f"{out}: the bake is saved as a .blend file (expected OUT.blend)")
+    take = Path(take)
+    if not take.is_file():
+        raise FileNotFoundError(f"{take}: no such take file")
+    options = BakeOptions(
+        method=method,
+        target=target,
+        fps=fps,
+        nla_strip=nla_strip,
+        tables=CorrespondenceTables.load(tables) if tables else None,
+    )
+    options.check()
+    if rig is not None:
+        rig = Path(rig).resolve()
+        if not rig.is_file():
+            raise FileNotFoundError(f"{rig}: no such .blend file")
+        bpy.ops.wm.open_mainfile(filepath=str(rig))
+        scene = bpy.context.scene
+        arm = next((o for o in scene.objects if o.type == "ARMATURE"), None)
+        if arm is None:
+            raise ValueError(f"{rig}: no armature in the scene to bake onto")
+    else:
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        arm = build_lucy_rig(scene)
+        setup_render(scene, RenderOptions())
+
+    def progress(fraction: float, message: str) -> None:
+        report("INFO", f"{fraction * 100:3.0f}% {message}")
+
+    result = bake_take(take, arm, scene, options, report=report, progress=progress)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=False)
+    timings = ", ".join(f"{k} {v:.2f} s" for k, v in result.timings_s.items())
+    report("INFO", f"saved {out} ({timings})")
+    return result
+
+
 def parse_frames(text: str) -> tuple[int, int]:
     """``"A:B"`` (inclusive) or ``"A"`` to a frame range."""
     try:

@@ -122,6 +122,13 @@ class LucyLayout:
         return tuple(b for b in self.bones if not b.deform)
 
 
+def _pole_position(root: np.ndarray, middle: np.ndarray, end: np.ndarray, distance: float):
+    """A point ``distance`` metres out from the middle joint, in the limb's bend plane."""
+    axis = _unit(end - root)
+    offset = middle - root
+    return middle + _unit(offset - np.dot(offset, axis) * axis) * distance
+
+
 def _finger_specs(
     hand_tail: np.ndarray, hand_dir: np.ndarray, palm_normal: np.ndarray
 ) -> list[BoneSpec]:
@@ -172,6 +179,7 @@ def build_layout(body: LucyProportions = LUCY, choices: RigLayoutChoices = LAYOU
     p = body
     c = choices
     forward = np.array([0.0, -1.0, 0.0])
+    back_axis = -forward
     up = np.array([0.0, 0.0, 1.0])
 
     hip_z = p.hip_height.value
@@ -282,27 +290,26 @@ def build_layout(body: LucyProportions = LUCY, choices: RigLayoutChoices = LAYOU
     left.append(BoneSpec("toe.L", _t(ball), _t(toe_tip), "foot.L", True, _t(up), connected=True))
 
     # IK controls carry the hand's and foot's rest orientation, so copying their rotation
-    # leaves the rest pose unchanged. Poles sit behind the elbow and in front of the knee.
+    # leaves the rest pose unchanged. Poles sit in each limb's rest bend plane, behind the
+    # elbow and in front of the knee: Blender's IK then keeps the elbow or knee in the
+    # plane through the pole in any pose, the same rule the core's analytic IK uses.
+    elbow_pole = _pole_position(shoulder, elbow, wrist, 0.30)
+    knee_pole = _pole_position(hip, knee, ankle, 0.35)
     left.append(BoneSpec("hand_ik.L", _t(wrist), _t(hand_tail), "root", False, _t(-palm_normal)))
     left.append(
         BoneSpec(
             "elbow_pole.L",
-            _t(elbow + np.array([0.0, 0.30, 0.0])),
-            _t(elbow + np.array([0.0, 0.36, 0.0])),
+            _t(elbow_pole),
+            _t(elbow_pole + up * 0.06),
             "root",
             False,
-            _t(up),
+            _t(back_axis),
         )
     )
     left.append(BoneSpec("foot_ik.L", _t(ankle), _t(ball), "root", False, _t(up)))
     left.append(
         BoneSpec(
-            "knee_pole.L",
-            _t(knee + np.array([0.0, -0.35, 0.0])),
-            _t(knee + np.array([0.0, -0.41, 0.0])),
-            "root",
-            False,
-            _t(up),
+            "knee_pole.L", _t(knee_pole), _t(knee_pole + up * 0.06), "root", False, _t(forward)
         )
     )
 

@@ -79,8 +79,14 @@ def test_ik_reaches_a_target_and_fk_switch_releases_it(bpy, rig):
     _evaluate(bpy, rig)
     forearm = rig.pose.bones["forearm.L"]
     assert (forearm.tail - target).length < 1e-3
-    # the elbow stays on the pole's side (behind the arm)
+    # the elbow stays on the pole's side (behind the arm), in the plane through the pole:
+    # the rule the core's analytic IK follows, so the two agree
     assert rig.pose.bones["upper_arm.L"].tail.y > rig.data.bones["upper_arm.L"].head_local.y
+    shoulder = np.array(rig.pose.bones["upper_arm.L"].head)
+    axis = np.array(target) - shoulder
+    normal = np.cross(axis, np.array(rig.pose.bones["elbow_pole.L"].head) - shoulder)
+    elbow = np.array(rig.pose.bones["forearm.L"].head) - shoulder
+    assert abs(np.dot(elbow, normal / np.linalg.norm(normal))) < 1e-4
     control["ik_fk"] = 0.0
     _evaluate(bpy, rig)
     assert (forearm.tail - rest_wrist).length < 1e-4

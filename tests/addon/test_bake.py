@@ -1,0 +1,210 @@
+"""Baking recorded takes onto Lucy: the saved action reproduces the live pose."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ..conftest import MOCAP, run_lucy
+
+pytestmark = pytest.mark.blender
+
+BVH_CLIP = MOCAP / "cmu_daz" / "14_05.bvh"  # hand to mouth (SOURCES.md)
+
+
+def record(url: str, out, seconds: float) -> None:
+    """A real take, recorded by the bridge's own command."""
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge",
+            "record",
+            "--source",
+            url,
+            "--out",
+            str(out),
+            "--seconds",
+            str(seconds),
+            "--quiet-network",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr + result.stdout
+
+
+@pytest.fixture(scope="module")
+def sim_take(tmp_path_factory):
+    path = tmp_path_factory.mktemp("takes") / "calisthenics.take"
+    record("sim://calisthenics?height=1.62&seed=3&speed=max", path, 3.0)
+    return path
+
+
+@pytest.fixture(scope="module")
+def bvh_take(tmp_path_factory):
+    if not BVH_CLIP.exists():
+        pytest.skip(f"CMU clip not found at {BVH_CLIP} (needs ../shared/data/mocap)")
+    path = tmp_path_factory.mktemp("takes") / "14_05.take"
+    record(f"bvh://{BVH_CLIP}?speed=max", path, 2.5)
+    return path
+
+
+def _live_heads(bake, ext_module, take, arm, options, fps):
+    """The core's pose for the take, as live driving would apply it (armature space)."""
+    character = ext_module("addon.blender.character").character_from_armature(arm)
+    arrays = ext_module("addon.take_io").load_take(take)
+    _, pose, _, _, _ = bake.solve_take(arrays, fps, character, options, options.tables)
+    names = list(character.bone_names)
+    return pose, names
+
+
+def _compare(bpy, arm, pose, names, frames, tolerance):
+    scene = bpy.context.scene
+    heads = pose.bone_heads()
+    worst = 0.0
+    deform = [b.name for b in arm.data.bones if b.use_deform]
+    for frame in frames:
+        scene.frame_set(frame)
+        for name in deform:
+            got = np.array(arm.pose.bones[name].head)
+            worst = max(worst, float(np.linalg.norm(got - heads[frame - 1, names.index(name)])))
+    assert worst < tolerance, f"worst bone-head error {worst * 1000:.2f} mm"
+    return worst
+
+
+@pytest.mark.parametrize("target", ["fk", "ik"])
+def test_sim_take_bakes_to_the_live_pose(bpy, lucy_rig, ext_module, sim_take, target):
+    bake = ext_module("addon.bake")
+    options = bake.BakeOptions(target=target, fps=30)
+    result = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options)
+    action = lucy_rig.animation_data.action
+    assert action == result.action and lucy_rig.animation_data.action_slot == action.slots[0]
+    assert action.slots[0].target_id_type == "OBJECT"
+    scene = bpy.context.scene
+    assert (scene.frame_start, scene.frame_end, scene.render.fps) == (1, result.frames, 30)
+    assert result.frames == 91  # 3 s at 30 fps, both ends included
+    bag = ext_module("addon.blender.action_writer").channelbag_for(lucy_rig)
+    curves = list(bag.fcurves)
+    assert all(len(c.keyframe_points) == result.frames for c in curves)
+    assert curves[0].range()[:] == pytest.approx((1.0, float(result.frames)))
+    deform = [b.name for b in lucy_rig.data.bones if b.use_deform]
+    if target == "fk":
+        # every deform bone's quaternion, plus root/torso/hips location and four switches
+        expected = (len(deform) + 2) * 4 + 3 * 3 + 4
+    else:
+        # the limbs' two bones and their hand or foot are solved by Blender, not keyed;
+        # the four IK controls are keyed, and they and the poles carry locations
+        expected = (len(deform) + 2 - 12 + 4) * 4 + (3 + 4 + 4) * 3 + 4
+    assert len(curves) == expected
+    pose, names = _live_heads(bake, ext_module, sim_take, lucy_rig, options, 30)
+    _compare(bpy, lucy_rig, pose, names, (1, 17, 45, 90), tolerance=1e-3)
+    stored = json.loads(action["lucy_bake"])
+    assert stored["method"] == "tables" and stored["target"] == target
+    assert "lucy_tables" in action and "lucy_profile" in action
+
+
+def test_bvh_take_bakes(bpy, lucy_rig, ext_module, bvh_take):
+    bake = ext_module("addon.bake")
+    options = bake.BakeOptions(target="ik", fps=24)
+    result = bake.bake_take(bvh_take, lucy_rig, bpy.context.scene, options)
+    assert result.frames == 61 and bpy.context.scene.render.fps == 24
+    pose, names = _live_heads(bake, ext_module, bvh_take, lucy_rig, options, 24)
+    _compare(bpy, lucy_rig, pose, names, (1, 30, 61), tolerance=1e-3)
+
+
+def test_naive_method_bakes_too(bpy, lucy_rig, ext_module, sim_take):
+    bake = ext_module("addon.bake")
+    options = bake.BakeOptions(method="naive", target="fk", fps=30)
+    result = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options)
+    assert json.loads(result.action["lucy_bake"])["method"] == "naive"
+    assert "lucy_tables" not in result.action
+    pose, names = _live_heads(bake, ext_module, sim_take, lucy_rig, options, 30)
+    _compare(bpy, lucy_rig, pose, names, (1, 60), tolerance=1e-3)
+
+
+def test_rebake_follows_edited_tables(bpy, lucy_rig, ext_module, sim_take):
+    bake = ext_module("addon.bake")
+    tables_module = ext_module("addon.core.tables")
+    first = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30))
+    tables = tables_module.CorrespondenceTables.from_dict(json.loads(first.action["lucy_tables"]))
+    data = tables.to_dict()
+    # push every character value of the left hand's sideways table outward
+    edited = json.loads(json.dumps(data))
+    for row in edited["tables"]["hand.L.x"]:
+        row["character"] += 0.3
+    edited_tables = tables_module.CorrespondenceTables.from_dict(edited)
+    lucy_rig["lucy_tables"] = json.dumps(edited_tables.to_dict())
+    second = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30))
+    assert json.loads(second.action["lucy_tables"]) == edited_tables.to_dict()
+    scene = bpy.context.scene
+    scene.frame_set(45)
+    moved = np.array(lucy_rig.pose.bones["hand.L"].head)
+    lucy_rig.animation_data.action = first.action
+    lucy_rig.animation_data.action_slot = first.action.slots[0]
+    scene.frame_set(45)
+    before = np.array(lucy_rig.pose.bones["hand.L"].head)
+    assert np.linalg.norm(moved - before) > 0.01
+
+
+def test_gaps_are_interpolated_and_reported(bpy, lucy_rig, ext_module, sim_take, tmp_path):
+    take = ext_module("bridge.take")
+    original = take.load(sim_take)
+    cut = tmp_path / "gappy.take"
+    with take.TakeWriter(
+        cut, {k: v for k, v in original.header.items() if k not in ("format", "version")}
+    ) as writer:
+        for i, datagram in enumerate(original.datagrams):
+            if not 60 <= i < 90:  # half a second lost
+                writer.append_frame(datagram)
+    messages = []
+    bake = ext_module("addon.bake")
+    result = bake.bake_take(
+        cut,
+        lucy_rig,
+        bpy.context.scene,
+        bake.BakeOptions(fps=30),
+        report=lambda level, text: messages.append((level, text)),
+    )
+    assert result.resample.gaps and result.frames == 91
+    assert any(level == "WARNING" and "gap" in text for level, text in messages)
+
+
+def test_nla_strip_per_take(bpy, lucy_rig, ext_module, sim_take):
+    bake = ext_module("addon.bake")
+    result = bake.bake_take(
+        sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30, nla_strip=True)
+    )
+    track = lucy_rig.animation_data.nla_tracks[-1]
+    strip = track.strips[0]
+    assert strip.action == result.action and strip.action_slot == result.action.slots[0]
+    assert track.name == sim_take.stem
+
+
+def test_bad_options_are_refused(bpy, lucy_rig, ext_module, sim_take):
+    bake = ext_module("addon.bake")
+    with pytest.raises(bake.BakeError, match="expected 'ik' or 'fk'"):
+        bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(target="x"))
+
+
+def test_lucy_bake_command(bpy, lucy_ext, sim_take, tmp_path):
+    out = tmp_path / "baked.blend"
+    result = run_lucy("bake", str(sim_take), "--out", str(out), "--target", "fk")
+    assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
+    assert "baked 91 frames" in result.stdout
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    rig = bpy.data.objects["Lucy"]
+    assert rig.animation_data.action.name == "calisthenics"
+    assert rig.animation_data.action_slot is not None
+    assert bpy.context.scene.frame_end == 91
+
+
+def test_lucy_bake_names_a_missing_take(tmp_path):
+    result = run_lucy("bake", str(tmp_path / "none.take"), "--out", str(tmp_path / "o.blend"))
+    assert result.returncode == 2 and "no such take file" in result.stderr
