@@ -44,4 +44,80 @@ class LUCY_OT_setup_render(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (LUCY_OT_build_rig, LUCY_OT_setup_render)
+def _rig_for(context) -> bpy.types.Object | None:
+    """The armature to work on: the active object if it is one, else the scene's Lucy."""
+    obj = context.object
+    if obj is not None and obj.type == "ARMATURE":
+        return obj
+    rig = context.scene.objects.get(ARMATURE_NAME)
+    return rig if rig is not None and rig.type == "ARMATURE" else None
+
+
+class LUCY_OT_bake_take(bpy.types.Operator):
+    """Bake a recorded take into an editable action on the rig (and the studio camera)"""
+
+    bl_idname = "lucy.bake_take"
+    bl_label = "Bake Take"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: bpy.props.StringProperty(name="Take", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.take", options={"HIDDEN"})
+    method: bpy.props.EnumProperty(
+        name="Method",
+        items=(
+            ("tables", "Correspondence Tables", "Retarget by meaning (contacts kept)"),
+            ("naive", "Naive", "Copy the performer's joint angles (baseline)"),
+        ),
+        default="tables",
+    )
+    target: bpy.props.EnumProperty(
+        name="Keys",
+        items=(
+            ("ik", "IK Controls", "Key hand and foot targets, poles and torso"),
+            ("fk", "FK Bones", "Key every bone's rotation"),
+        ),
+        default="ik",
+    )
+    fps: bpy.props.IntProperty(
+        name="Frame Rate", description="0 keeps the scene's frame rate", default=0, min=0
+    )
+    nla_strip: bpy.props.BoolProperty(name="NLA Strip", description="Also push to an NLA strip")
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode in {"OBJECT", "POSE"} and _rig_for(context) is not None
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..bake import BakeOptions, bake_take
+
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+
+        def progress(fraction: float, message: str) -> None:
+            wm.progress_update(int(fraction * 100))
+            del message
+
+        def report(level: str, message: str) -> None:
+            self.report({level}, message)
+
+        options = BakeOptions(
+            method=self.method,
+            target=self.target,
+            fps=self.fps or None,
+            nla_strip=self.nla_strip,
+        )
+        try:
+            bake_take(self.filepath, _rig_for(context), context.scene, options, report, progress)
+        except (ValueError, OSError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        return {"FINISHED"}
+
+
+CLASSES = (LUCY_OT_build_rig, LUCY_OT_setup_render, LUCY_OT_bake_take)

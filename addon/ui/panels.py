@@ -46,4 +46,21 @@ class LUCY_PT_render(bpy.types.Panel):
         layout.operator("lucy.setup_render", icon="RENDER_STILL")
 
 
-CLASSES = (LUCY_PT_main, LUCY_PT_render)
+class LUCY_PT_takes(bpy.types.Panel):
+    bl_label = "Takes"
+    bl_idname = "LUCY_PT_takes"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Lucy"
+    bl_parent_id = "LUCY_PT_main"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.operator("lucy.bake_take", icon="ACTION")
+        obj = context.object
+        action = obj.animation_data.action if obj and obj.animation_data else None
+        if action is not None and "lucy_bake" in action:
+            layout.label(text=f"Baked: {action.name}", icon="CHECKMARK")
+
+
+CLASSES = (LUCY_PT_main, LUCY_PT_render, LUCY_PT_takes)

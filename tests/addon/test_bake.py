@@ -208,3 +208,20 @@ def test_lucy_bake_command(bpy, lucy_ext, sim_take, tmp_path):
 def test_lucy_bake_names_a_missing_take(tmp_path):
     result = run_lucy("bake", str(tmp_path / "none.take"), "--out", str(tmp_path / "o.blend"))
     assert result.returncode == 2 and "no such take file" in result.stderr
+
+
+def test_bake_operator_reports_and_is_undoable(bpy, lucy_rig, sim_take):
+    assert "UNDO" in bpy.types.LUCY_OT_bake_take.bl_options
+    result = bpy.ops.lucy.bake_take(filepath=str(sim_take), target="fk", fps=25)
+    assert result == {"FINISHED"}
+    assert lucy_rig.animation_data.action.name == "calisthenics"
+    assert bpy.context.scene.render.fps == 25
+
+
+def test_bake_operator_cancels_on_a_bad_take(bpy, lucy_rig, tmp_path):
+    bad = tmp_path / "bad.take"
+    bad.write_bytes(b"not a take at all")
+    # an operator that reports an error raises it to a script caller, with the message
+    with pytest.raises(RuntimeError, match="expected b'LUCYTAKE'"):
+        bpy.ops.lucy.bake_take(filepath=str(bad))
+    assert lucy_rig.animation_data is None  # nothing was half-written
