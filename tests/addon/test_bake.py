@@ -224,4 +224,4 @@ def test_bake_operator_cancels_on_a_bad_take(bpy, lucy_rig, tmp_path):
     # an operator that reports an error raises it to a script caller, with the message
     with pytest.raises(RuntimeError, match="expected b'LUCYTAKE'"):
         bpy.ops.lucy.bake_take(filepath=str(bad))
-    assert lucy_rig.animation_data is None  # nothing was half-written
+    assert lucy_rig.animation_data.action is None  # nothing was half-written
