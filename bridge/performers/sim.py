@@ -180,19 +180,21 @@ def _yaw(angle: np.ndarray) -> np.ndarray:
 
 
 def _hand_orientation(fingers: np.ndarray, palm_normal: np.ndarray, side: str) -> np.ndarray:
-    """Hand rotation from the reference pose (fingers down, palm to the thigh)."""
+    """Hand rotation from the reference pose (fingers down, palm to the thigh).
+
+    Both frames are right-handed bases (palm x fingers, palm normal, fingers)."""
     ref_palm = -_X if side == "L" else _X
     current = rot.from_matrix(
         np.stack(
             (
-                rot.unit(np.cross(fingers, palm_normal)),
+                rot.unit(np.cross(palm_normal, fingers)),
                 rot.unit(palm_normal),
                 rot.unit(fingers),
             ),
             axis=-1,
         )
     )
-    reference = rot.from_matrix(np.stack((np.cross(-_Z, ref_palm), ref_palm, -_Z), axis=-1))
+    reference = rot.from_matrix(np.stack((np.cross(ref_palm, -_Z), ref_palm, -_Z), axis=-1))
     return rot.multiply(current, rot.conjugate(reference))
 
 
@@ -529,7 +531,10 @@ class SimPerformer(Performer):
         shoulder = origins["chest"] + rot.rotate(orientations["chest"], self.offsets["shoulder.L"])
         reach = np.linalg.norm(wrist - shoulder, axis=-1)
         ok = reach < 0.93 * (self.dims.upper_arm + self.dims.forearm)
-        return float(leans[np.argmax(ok)] if np.any(ok) else leans[-1])
+        needed = float(leans[np.argmax(ok)] if np.any(ok) else leans[-1])
+        # Everyone bends at least this far, so that performers of different sizes do the
+        # same motion (what the cross-performer comparison needs), not each their minimum.
+        return max(needed, 1.0)
 
     def _solve(self, times: np.ndarray) -> dict:
         d = self.dims
@@ -571,6 +576,14 @@ class SimPerformer(Performer):
             nxt_palm = all_palms[pose_of_key[nxt], frames]
             nxt_q = all_quats[pose_of_key[nxt], frames]
             palm = cur_palm + (nxt_palm - cur_palm) * blend[:, None]
+            # Hands travel in front of the body, not through the shoulder: an arc forward
+            # and out while moving between two different key poses.
+            moving = np.array([names[i] != names[j] for i, j in zip(index, nxt, strict=True)])
+            arc = np.sin(np.pi * blend) * moving
+            outward = rot.rotate(
+                orientations["chest"], np.array([sign * 0.05, -0.14, 0.0]) * d.height
+            )
+            palm = palm + outward * arc[:, None]
             hand_q = rot.slerp(cur_q, nxt_q, blend)
             wrist_target = palm - rot.rotate(hand_q, self.offsets[f"palm.{side}"])
             shoulder = origins["chest"] + rot.rotate(

@@ -1,0 +1,107 @@
+"""Feet and floor: contact detection, planting without slide, smooth release, no sinking.
+
+A performer's foot is *planted* while its ankle is within ``contact_height`` of its
+standing height and moves slower than ``contact_speed`` horizontally. While planted, the
+character's foot keeps the horizontal place where it was planted (no slide); on release
+the difference to the free target fades out over ``release_s`` (a smoothstep), so there
+is no jump. Vectorised over frames; state carries across calls so a live stream and a
+whole take give the same result. Metres, seconds; Blender axes, floor Z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import quaternions as quat
+
+
+@dataclass(frozen=True)
+class FloorOptions:
+    """Floor and planting settings (metres, m/s, seconds)."""
+
+    contact_height: float = 0.03  # performer ankle this close to standing height: on floor
+    contact_speed: float = 0.35  # and slower than this horizontally
+    release_s: float = 0.2
+    flat_band: float = 0.04  # character ankle lift over which the foot goes from flat to free
+    floor_band: float = 0.12  # lift over which height goes from floor-referenced to table
+
+
+class FootPlanter:
+    """Locks the horizontal position of planted feet; handles (N, F) feet at once."""
+
+    def __init__(self, feet: int = 2, release_s: float = 0.2) -> None:
+        self.feet = feet
+        self.release_s = release_s
+        self.reset()
+
+    def reset(self) -> None:
+        f = self.feet
+        self.contact = np.zeros(f, bool)
+        self.lock_xy = np.zeros((f, 2))
+        self.release_offset = np.zeros((f, 2))
+        self.release_time = np.full(f, -np.inf)
+        self.last_time = -np.inf
+
+    def __call__(self, free_xy: np.ndarray, contact: np.ndarray, times_s: np.ndarray):
+        """Planted-foot positions (N, F, 2) from free targets (N, F, 2) and contact flags
+        (N, F) at ``times_s`` (N,) seconds."""
+        n = len(times_s)
+        idx = np.arange(n)[:, None]
+        previous = np.concatenate((self.contact[None], contact[:-1]), axis=0)
+        starts = contact & ~previous
+        ends = ~contact & previous
+        start_at = np.maximum.accumulate(np.where(starts, idx, -1), axis=0)
+        end_at = np.maximum.accumulate(np.where(ends, idx, -1), axis=0)
+        feet = np.arange(self.feet)[None, :]
+        lock = np.where(
+            (start_at >= 0)[..., None],
+            free_xy[np.maximum(start_at, 0), feet],
+            self.lock_xy[None],
+        )
+        # The offset held at release: the lock of the run that just ended minus the free
+        # target at the release frame.
+        lock_before_end = np.where(
+            (end_at >= 1)[..., None],
+            lock[np.maximum(end_at - 1, 0), feet],
+            self.lock_xy[None],
+        )
+        new_offset = lock_before_end - free_xy[np.maximum(end_at, 0), feet]
+        offset = np.where((end_at >= 0)[..., None], new_offset, self.release_offset[None])
+        release_t = np.where(end_at >= 0, times_s[np.maximum(end_at, 0)], self.release_time[None])
+        since = times_s[:, None] - release_t
+        fade = 1.0 - _smoothstep(since / max(self.release_s, 1e-6))
+        released = free_xy + offset * fade[..., None]
+        out = np.where(contact[..., None], lock, released)
+        # Carry the state into the next call.
+        self.contact = contact[-1].copy()
+        self.lock_xy = lock[-1].copy()
+        self.release_offset = offset[-1].copy()
+        self.release_time = release_t[-1].copy()
+        self.last_time = float(times_s[-1])
+        return out
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def flatten_on_floor(foot_orientations: np.ndarray, lift: np.ndarray, band: float) -> np.ndarray:
+    """Foot orientations (..., 4) blended towards their heading alone (flat on the floor)
+    as the ankle ``lift`` (...,) above standing height (metres) goes to zero."""
+    weight = 1.0 - _smoothstep(np.maximum(lift, 0.0) / band)
+    return quat.slerp(foot_orientations, quat.yaw_only(foot_orientations), weight)
+
+
+def keep_above_floor(
+    ankles: np.ndarray, foot_orientations: np.ndarray, foot_points: np.ndarray
+) -> np.ndarray:
+    """Ankle positions (..., F, 3) lifted so that no foot point (heel, sole, toe given as
+    (F, P, 3) offsets from the ankle in the rest frame) is below Z = 0."""
+    rotated = quat.rotate(foot_orientations[..., None, :], foot_points)
+    lowest = np.min(ankles[..., None, 2] + rotated[..., 2], axis=-1)
+    lifted = ankles.copy()
+    lifted[..., 2] += np.maximum(0.0, -lowest)
+    return lifted

@@ -1,0 +1,135 @@
+"""Analytic two-bone inverse kinematics (arms and legs), vectorised over frames and limbs.
+
+The paper's inverse transformation: from the target (wrist or ankle) and the two segment
+lengths, the root joint's rotation (2 DOF) and the middle joint's bend (1 DOF) follow in
+closed form; the remaining freedom, the middle joint's position around the root-target
+axis, is given by a *bend direction*. :func:`swing_bend_direction` supplies a plausible
+one (elbows down and back, knees forward) that is continuous from frame to frame.
+
+Targets within ``(1 - softness)`` of full reach are met exactly. Beyond, the limb points
+straight at the target and its extension approaches full length smoothly (an exponential
+ease, continuous in value and slope), so there is no snap and never a NaN.
+
+Units: metres. Arrays broadcast over leading axes, e.g. (N, 4, 3) for four limbs of N
+frames with per-limb lengths of shape (4,).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import quaternions as quat
+
+DEFAULT_SOFTNESS = 0.02
+"""Fraction of full reach over which extension is softened."""
+
+
+@dataclass(frozen=True)
+class TwoBoneSolution:
+    """Joint positions of a solved limb (metres) and its bend-plane normal."""
+
+    root: np.ndarray  # (..., 3)
+    middle: np.ndarray  # (..., 3) elbow or knee
+    end: np.ndarray  # (..., 3) reached wrist or ankle (the target when reachable)
+    normal: np.ndarray  # (..., 3) unit bend-plane normal, cross(bend, axis)
+    reached: np.ndarray  # (...,) bool: the target was met exactly
+
+
+def soft_reach(distance: np.ndarray, total: np.ndarray, softness: float) -> np.ndarray:
+    """Reached distance for a target at ``distance`` of a limb of length ``total``.
+
+    The identity up to ``(1 - softness) * total``, then an exponential ease that tends to
+    (never reaches) ``total``; C1-continuous. Metres.
+    """
+    distance = np.asarray(distance, dtype=float)
+    total = np.asarray(total, dtype=float)
+    if softness <= 0:
+        return np.minimum(distance, total * (1.0 - 1e-9))
+    start = (1.0 - softness) * total
+    width = softness * total
+    eased = start + width * (1.0 - np.exp(-(distance - start) / width))
+    return np.where(distance > start, eased, distance)
+
+
+def _any_perpendicular(axis: np.ndarray) -> np.ndarray:
+    helper = np.where(
+        np.abs(axis[..., 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    )
+    return quat.unit(np.cross(axis, helper))
+
+
+def two_bone_ik(
+    root: np.ndarray,
+    target: np.ndarray,
+    upper: np.ndarray,
+    lower: np.ndarray,
+    bend_direction: np.ndarray,
+    softness: float = DEFAULT_SOFTNESS,
+) -> TwoBoneSolution:
+    """Solve a two-bone limb from ``root`` towards ``target`` (..., 3), metres.
+
+    ``upper`` / ``lower``: segment lengths (broadcast against the leading axes);
+    ``bend_direction`` (..., 3): where the middle joint should point, any vector not
+    parallel to the root-target axis (its component along the axis is ignored).
+    """
+    root = np.asarray(root, dtype=float)
+    target = np.asarray(target, dtype=float)
+    upper = np.asarray(upper, dtype=float)[..., None]
+    lower = np.asarray(lower, dtype=float)[..., None]
+    delta = target - root
+    distance = np.linalg.norm(delta, axis=-1, keepdims=True)
+    axis = np.where(distance > 1e-9, delta / np.maximum(distance, 1e-9), [0.0, 0.0, -1.0])
+    total = upper + lower
+    shortest = np.abs(upper - lower) + 1e-6 * total
+    reach = np.maximum(soft_reach(distance, total, softness), shortest)
+    reached = np.abs(reach - distance)[..., 0] < 1e-9
+    along = (upper * upper + reach * reach - lower * lower) / (2.0 * reach)
+    height = np.sqrt(np.maximum(upper * upper - along * along, 0.0))
+    bend = bend_direction - np.sum(bend_direction * axis, axis=-1, keepdims=True) * axis
+    bend_norm = np.linalg.norm(bend, axis=-1, keepdims=True)
+    bend = np.where(bend_norm > 1e-9, bend / np.maximum(bend_norm, 1e-9), _any_perpendicular(axis))
+    middle = root + axis * along + bend * height
+    end = root + axis * reach
+    # The same sense as cross(upper bone, lower bone), the rest limbs' bend normal.
+    normal = np.cross(bend, axis)
+    return TwoBoneSolution(root, middle, end, normal, reached)
+
+
+def swing_bend_direction(
+    axis_local: np.ndarray, reference_axis: np.ndarray, hanging_bend: np.ndarray
+) -> np.ndarray:
+    """A continuous bend direction for a limb pointing along ``axis_local`` (..., 3).
+
+    The direction the middle joint takes when the limb hangs straight down is
+    ``hanging_bend``; for any other limb direction it is carried along by the smallest
+    rotation from ``reference_axis``. This is continuous everywhere except at
+    ``-reference_axis``, which is chosen where the limb cannot go (for the left arm: into
+    the body, behind the back). All vectors in the body's (chest or pelvis) frame.
+    """
+    down = np.array([0.0, 0.0, -1.0])
+    reference_axis = quat.unit(np.asarray(reference_axis, dtype=float))
+    reference_bend = quat.rotate(quat.from_two_vectors(down, reference_axis), hanging_bend)
+    swing = quat.from_two_vectors(np.broadcast_to(reference_axis, np.shape(axis_local)), axis_local)
+    return quat.rotate(swing, reference_bend)
+
+
+def limb_rotations(
+    solution: TwoBoneSolution,
+    rest_root: np.ndarray,
+    rest_middle: np.ndarray,
+    rest_end: np.ndarray,
+    rest_normal: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """World delta rotations (w, x, y, z) of the upper and lower bones taking the rest
+    limb (positions (..., 3), bend normal) onto the solved one; bone roll follows the
+    bend plane, as Blender's IK does."""
+    rest_upper = quat.from_basis(rest_middle - rest_root, rest_normal)
+    rest_lower = quat.from_basis(rest_end - rest_middle, rest_normal)
+    upper = quat.from_basis(solution.middle - solution.root, solution.normal)
+    lower = quat.from_basis(solution.end - solution.middle, solution.normal)
+    return (
+        quat.multiply(upper, quat.conjugate(rest_upper)),
+        quat.multiply(lower, quat.conjugate(rest_lower)),
+    )

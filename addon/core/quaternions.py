@@ -1,0 +1,251 @@
+"""Rotation utilities on numpy arrays, vectorised over any leading axes.
+
+Quaternions are (w, x, y, z), unit length, and rotate column vectors actively:
+``rotate(q, v)`` is ``R(q) @ v``. ``multiply(a, b)`` applies ``b`` first, then ``a``
+(the same order as matrices). Angles are radians. Every function accepts arrays of shape
+``(..., 4)`` / ``(..., 3)`` and broadcasts the leading axes, so one call handles one live
+frame or a whole take.
+
+A copy of this module lives in ``bridge/performers/rotations.py``: the bridge must run
+without the add-on, so neither imports the other; a test checks that the two agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+_EPS = 1e-12
+
+
+def normalise(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z); zero-length input becomes the identity."""
+    q = np.asarray(q, dtype=float)
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    safe = np.where(norm > _EPS, q / np.maximum(norm, _EPS), IDENTITY)
+    return safe
+
+
+def conjugate(q: np.ndarray) -> np.ndarray:
+    """The inverse rotation of unit quaternions (w, x, y, z)."""
+    q = np.asarray(q, dtype=float)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` (rotate by ``b``, then by ``a``); (w, x, y, z)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack(
+        (
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ),
+        axis=-1,
+    )
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4), (w, x, y, z)."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    w = q[..., :1]
+    u = q[..., 1:]
+    # v' = v + 2w (u x v) + 2 u x (u x v): fewer operations than building matrices.
+    uv = np.cross(u, v)
+    return v + 2.0 * (w * uv + np.cross(u, uv))
+
+
+def rotate_inverse(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` by the inverse of ``q``: ``R(q).T @ v``."""
+    return rotate(conjugate(q), v)
+
+
+def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions (w, x, y, z) for a rotation of ``angle`` radians about ``axis``.
+
+    ``axis`` (..., 3) need not be unit length; a zero axis gives the identity.
+    """
+    axis = np.asarray(axis, dtype=float)
+    angle = np.asarray(angle, dtype=float)
+    norm = np.linalg.norm(axis, axis=-1, keepdims=True)
+    unit = axis / np.maximum(norm, _EPS)
+    half = 0.5 * angle[..., None]
+    q = np.concatenate((np.cos(half), unit * np.sin(half)), axis=-1)
+    return np.where(norm > _EPS, q, IDENTITY)
+
+
+def from_rotation_vector(rotvec: np.ndarray) -> np.ndarray:
+    """Quaternions from rotation vectors (axis times angle in radians), shape (..., 3)."""
+    rotvec = np.asarray(rotvec, dtype=float)
+    return from_axis_angle(rotvec, np.linalg.norm(rotvec, axis=-1))
+
+
+def to_rotation_vector(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors (axis times angle, radians, angle in [0, pi]) of quaternions."""
+    q = positive_w(np.asarray(q, dtype=float))
+    s = np.linalg.norm(q[..., 1:], axis=-1)
+    angle = 2.0 * np.arctan2(s, q[..., 0])
+    scale = np.where(s > _EPS, angle / np.maximum(s, _EPS), 2.0)
+    return q[..., 1:] * scale[..., None]
+
+
+def angle(q: np.ndarray) -> np.ndarray:
+    """Rotation angle in radians, in [0, pi], of unit quaternions."""
+    q = np.asarray(q, dtype=float)
+    s = np.linalg.norm(q[..., 1:], axis=-1)
+    return 2.0 * np.arctan2(s, np.abs(q[..., 0]))
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle in radians of the rotation taking orientation ``a`` to ``b``."""
+    return angle(multiply(conjugate(a), b))
+
+
+def positive_w(q: np.ndarray) -> np.ndarray:
+    """The same rotations with w >= 0 (q and -q are the same rotation)."""
+    q = np.asarray(q, dtype=float)
+    return np.where(q[..., :1] < 0.0, -q, q)
+
+
+def from_matrix(m: np.ndarray) -> np.ndarray:
+    """Quaternions (w, x, y, z) from rotation matrices (..., 3, 3) (Shepperd's method)."""
+    m = np.asarray(m, dtype=float)
+    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
+    trace = m00 + m11 + m22
+    candidates = np.stack(
+        (
+            np.stack(
+                (
+                    1.0 + trace,
+                    m[..., 2, 1] - m[..., 1, 2],
+                    m[..., 0, 2] - m[..., 2, 0],
+                    m[..., 1, 0] - m[..., 0, 1],
+                ),
+                axis=-1,
+            ),
+            np.stack(
+                (
+                    m[..., 2, 1] - m[..., 1, 2],
+                    1.0 + m00 - m11 - m22,
+                    m[..., 0, 1] + m[..., 1, 0],
+                    m[..., 0, 2] + m[..., 2, 0],
+                ),
+                axis=-1,
+            ),
+            np.stack(
+                (
+                    m[..., 0, 2] - m[..., 2, 0],
+                    m[..., 0, 1] + m[..., 1, 0],
+                    1.0 - m00 + m11 - m22,
+                    m[..., 1, 2] + m[..., 2, 1],
+                ),
+                axis=-1,
+            ),
+            np.stack(
+                (
+                    m[..., 1, 0] - m[..., 0, 1],
+                    m[..., 0, 2] + m[..., 2, 0],
+                    m[..., 1, 2] + m[..., 2, 1],
+                    1.0 - m00 - m11 + m22,
+                ),
+                axis=-1,
+            ),
+        ),
+        axis=-2,
+    )
+    # Pick, per rotation, the candidate with the largest pivot: numerically stable.
+    pivots = np.stack((trace, m00, m11, m22), axis=-1)
+    best = np.argmax(pivots, axis=-1)
+    chosen = np.take_along_axis(candidates, best[..., None, None], axis=-2)[..., 0, :]
+    return positive_w(normalise(chosen))
+
+
+def to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (w, x, y, z)."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack(
+        (
+            np.stack((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)), -1),
+            np.stack((2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)), -1),
+            np.stack((2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)), -1),
+        ),
+        axis=-2,
+    )
+
+
+def from_two_vectors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking direction ``a`` to direction ``b`` (..., 3).
+
+    For opposite directions the rotation is half a turn about an axis perpendicular to
+    ``a`` (any such axis is equally small; this one is chosen deterministically).
+    """
+    a = unit(a)
+    b = unit(b)
+    d = np.sum(a * b, axis=-1, keepdims=True)
+    axis = np.cross(a, b)
+    q = np.concatenate((1.0 + d, axis), axis=-1)
+    # Opposite vectors: rotate about whichever of X or Z is less parallel to a.
+    fallback_axis = np.where(
+        np.abs(a[..., :1]) < 0.9, np.cross(a, [1.0, 0.0, 0.0]), np.cross(a, [0.0, 0.0, 1.0])
+    )
+    opposite = np.concatenate((np.zeros_like(d), unit(fallback_axis)), axis=-1)
+    return normalise(np.where(1.0 + d > 1e-9, q, opposite))
+
+
+def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarray:
+    """Spherical interpolation from ``a`` (t = 0) to ``b`` (t = 1), shortest path.
+
+    ``t`` broadcasts against the leading axes (a scalar or an array of shape (...)).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    t = np.asarray(t, dtype=float)[..., None]
+    d = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(d < 0.0, -b, b)
+    d = np.abs(d)
+    theta = np.arccos(np.clip(d, -1.0, 1.0))
+    sin_theta = np.sin(theta)
+    close = sin_theta < 1e-6
+    safe_sin = np.where(close, 1.0, sin_theta)
+    wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / safe_sin)
+    wb = np.where(close, t, np.sin(t * theta) / safe_sin)
+    return normalise(wa * a + wb * b)
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    """Unit vectors along ``v`` (..., 3); zero vectors stay zero."""
+    v = np.asarray(v, dtype=float)
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.maximum(norm, _EPS)
+
+
+def yaw_of(q: np.ndarray) -> np.ndarray:
+    """Heading in radians about +Z of orientations (w, x, y, z).
+
+    The angle of the rotated forward axis (-Y) in the XY plane, relative to -Y,
+    counter-clockwise seen from above: a positive yaw turns a -Y facing figure towards
+    its left (+X).
+    """
+    forward = rotate(q, np.array([0.0, -1.0, 0.0]))
+    return np.arctan2(forward[..., 0], -forward[..., 1])
+
+
+def yaw_only(q: np.ndarray) -> np.ndarray:
+    """The rotation about +Z alone that turns -Y the way ``q`` turns it (tilt removed)."""
+    return from_axis_angle(np.array([0.0, 0.0, 1.0]), yaw_of(q))
+
+
+def from_basis(y_axis: np.ndarray, z_hint: np.ndarray) -> np.ndarray:
+    """Orientation whose local Y axis is ``y_axis`` and local Z is ``z_hint`` made
+    perpendicular to it (Blender's bone convention: Y along the bone, Z its roll)."""
+    y = unit(y_axis)
+    z = unit(z_hint - np.sum(z_hint * y, axis=-1, keepdims=True) * y)
+    x = np.cross(y, z)
+    return from_matrix(np.stack((x, y, z), axis=-1))

@@ -1,0 +1,722 @@
+"""Seven sensors in, the character's pose out: the retargeting pipeline and its baseline.
+
+:class:`Retargeter` (the paper's method and what we add):
+
+1. sensor orientations -> segment orientations (the profile's mounting offsets); the
+   chest's orientation is the waist sensor's times a filtered waist-to-neck twist, so
+   noise on the neck sensor cannot swing the hands about when the performer turns
+   (the paper's weakness, section 2.4): the heading comes from the waist;
+2. attention points (sensor offsets removed), One Euro filtered;
+3. palms relative to the neck base, feet relative to the waist, head relative to the
+   neck base, each in its segment's frame, normalised (:mod:`.normalise`), mapped by the
+   correspondence tables (:mod:`.tables`) and denormalised on the character;
+4. contact refinement: a palm near one of the performer's own landmarks (or the other
+   palm) is drawn, with a weight that fades smoothly with distance, to the same place
+   relative to the character's landmark, so a touch stays a touch in any pose;
+5. root: the waist moved by the leg-length ratio; spine spread between pelvis and chest;
+   the neck aimed at the head table's target;
+6. feet: floor-referenced height near the floor, flat and planted while the performer's
+   foot is planted, never below the floor; analytic two-bone IK for legs then arms with
+   continuous knee and elbow directions (:mod:`.ik`); hands and feet turn as their sensors;
+7. fingers and jaw from the strain channels (:mod:`.fingers`).
+
+:class:`NaiveRetargeter` is the baseline in the same API: joint angles found on the
+performer's own body (two-bone IK with the performer's segment lengths) copied onto the
+character, root scaled by the height ratio (the paper's Fig. 1).
+
+Both are vectorised over frames and keep filter and planting state between calls:
+``solve`` one live frame (N = 1) at a time or a whole take at once. Units: metres,
+seconds, radians; quaternions (w, x, y, z); Blender axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import quaternions as quat
+from .character import Character
+from .feet import FloorOptions, FootPlanter, flatten_on_floor, keep_above_floor
+from .filters import OneEuroFilter, OneEuroParams
+from .fingers import StrainMap, bend_angles, strain_to_curl
+from .ik import DEFAULT_SOFTNESS, limb_rotations, swing_bend_direction, two_bone_ik
+from .normalise import character_limb_frames, performer_limb_frames
+from .profile import PerformerProfile
+from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, HoldLastValid, SensorFrames
+from .tables import CorrespondenceTables, default_tables, key_points
+
+_DOWN = np.array([0.0, 0.0, -1.0])
+_FORWARD = np.array([0.0, -1.0, 0.0])
+SIDES = ("L", "R")
+
+# Elbow and knee direction rules (body frame; left side, the right is mirrored in X).
+# The singular limb direction (-reference axis) is where the limb cannot go.
+ELBOW_REFERENCE_AXIS = np.array([0.5, -0.7, 0.5])  # singular: into the body, behind
+ELBOW_WHEN_HANGING = np.array([0.25, 0.97, 0.0])  # back and a little out
+# Elbows also sink under gravity: a constant downward pull, too weak to cancel the swing
+# direction anywhere more than 30 degrees from the singular direction (checked in tests).
+ELBOW_DOWN_BIAS = 0.5
+KNEE_REFERENCE_AXIS = np.array([0.0, -0.3, -1.0])  # singular: the foot up behind the head
+KNEE_WHEN_HANGING = np.array([0.0, -1.0, 0.0])  # forward
+
+# Landmarks a palm can touch (the other palm is handled separately).
+TOUCH_LANDMARKS = (
+    "LM-face",
+    "LM-chin",
+    "LM-head_top",
+    "LM-chest",
+    "LM-shoulder.L",
+    "LM-shoulder.R",
+    "LM-hip.L",
+    "LM-hip.R",
+    "LM-knee.L",
+    "LM-knee.R",
+)
+
+
+@dataclass(frozen=True)
+class RetargetOptions:
+    """Everything an animator may tune (metres, seconds, Hz)."""
+
+    softness: float = DEFAULT_SOFTNESS
+    contact_radius: float = 0.12  # performer metres: palm-to-landmark distance for refinement
+    refine_contacts: bool = True
+    position_filter: OneEuroParams | None = field(default_factory=OneEuroParams)
+    twist_filter: OneEuroParams | None = field(
+        default_factory=lambda: OneEuroParams(min_cutoff_hz=0.3, beta=2.0)
+    )
+    floor: FloorOptions = field(default_factory=FloorOptions)
+    plant_feet: bool = True
+    strain_map: StrainMap = field(default_factory=StrainMap.seed_default)
+
+
+def _mirror(v: np.ndarray) -> np.ndarray:
+    return np.array([-v[0], v[1], v[2]])
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+class CharacterPose:
+    """The character's pose over N frames.
+
+    ``rotations`` (N, B, 4): each bone's world (armature-space) rotation *relative to its
+    rest* (w, x, y, z), so a bone's pose matrix is ``R(rotations) @ rest_matrix``;
+    ``hips_position`` (N, 3): the hips bone head in armature space (metres). IK targets
+    for rigs driven by constraints: ``ik_targets`` (N, 4, 3) wrist L/R, ankle L/R;
+    ``ik_poles`` (N, 4, 3) pole points; ``ik_orientations`` (N, 4, 4) hand/foot deltas.
+    """
+
+    def __init__(
+        self,
+        character: Character,
+        rotations: np.ndarray,
+        hips_position: np.ndarray,
+        ik_targets: np.ndarray,
+        ik_poles: np.ndarray,
+        planted: np.ndarray,
+    ) -> None:
+        self.character = character
+        self.rotations = rotations
+        self.hips_position = hips_position
+        self.ik_targets = ik_targets
+        self.ik_poles = ik_poles
+        self.planted = planted
+        self._heads: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.hips_position)
+
+    def bone_heads(self) -> np.ndarray:
+        """World positions (N, B, 3) of every bone head by forward kinematics."""
+        if self._heads is None:
+            c = self.character
+            n = len(self)
+            heads = np.zeros((n, len(c.bone_names), 3))
+            hips = c.roles["hips"]
+            for b, parent in enumerate(c.parents):
+                if parent < 0 or b == hips:
+                    # Bones above the hips (controls) stay at rest relative to the hips.
+                    heads[:, b] = self.hips_position + (c.rest_heads[b] - c.rest_heads[hips])
+                    continue
+                offset = c.rest_heads[b] - c.rest_heads[parent]
+                heads[:, b] = heads[:, parent] + quat.rotate(self.rotations[:, parent], offset)
+            self._heads = heads
+        return self._heads
+
+    def landmarks(self, names=None) -> dict[str, np.ndarray]:
+        """World landmark positions, name -> (N, 3) metres."""
+        c = self.character
+        heads = self.bone_heads()
+        out = {}
+        for i, name in enumerate(c.landmark_names):
+            if names is not None and name not in names:
+                continue
+            b = c.landmark_bones[i]
+            offset = c.landmark_rest[i] - c.rest_heads[b]
+            out[name] = heads[:, b] + quat.rotate(self.rotations[:, b], offset)
+        return out
+
+    def local_rotations(self) -> np.ndarray:
+        """Blender pose-bone rotations (N, B, 4) (``rotation_quaternion``, w x y z):
+        ``rest^-1 * parent_delta^-1 * delta * rest`` for each bone."""
+        c = self.character
+        rest = c.rest_orientations
+        parent_delta = np.where(
+            (c.parents >= 0)[None, :, None],
+            self.rotations[:, np.maximum(c.parents, 0)],
+            quat.IDENTITY,
+        )
+        relative = quat.multiply(quat.conjugate(parent_delta), self.rotations)
+        return quat.positive_w(quat.multiply(quat.multiply(quat.conjugate(rest), relative), rest))
+
+
+class _PipelineBase:
+    """What the table method and the naive baseline share: sensors to body segments."""
+
+    def __init__(
+        self,
+        profile: PerformerProfile,
+        character: Character,
+        options: RetargetOptions | None = None,
+    ) -> None:
+        self.profile = profile
+        self.character = character
+        self.options = options or RetargetOptions()
+        self.perf_frames = performer_limb_frames(profile)
+        self.char_frames = character_limb_frames(character)
+        c = character
+        self._rest_limbs = {}
+        for kind, (a, b, tip) in {
+            "arm": ("upper_arm", "forearm", "hand"),
+            "leg": ("thigh", "shin", "foot"),
+        }.items():
+            root = np.array([c.head(f"{a}.{s}") for s in SIDES])
+            middle = np.array([c.head(f"{b}.{s}") for s in SIDES])
+            end = np.array([c.head(f"{tip}.{s}") for s in SIDES])
+            normal = quat.unit(np.cross(middle - root, end - middle))
+            # A straight rest limb has no bend plane: assume the natural one.
+            fallback = np.array([[-1.0, 0, 0], [-1.0, 0, 0]]) if kind == "arm" else None
+            if fallback is None:
+                fallback = np.array([[1.0, 0, 0], [1.0, 0, 0]])
+            bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
+            normal[bad] = fallback[bad]
+            self._rest_limbs[kind] = (root, middle, end, normal)
+        self._lengths = {
+            "arm": (
+                np.array([c.upper_arm(s) for s in SIDES]),
+                np.array([c.forearm(s) for s in SIDES]),
+            ),
+            "leg": (np.array([c.thigh(s) for s in SIDES]), np.array([c.shank(s) for s in SIDES])),
+        }
+        self._palm_offsets = np.array(
+            [c.landmark(f"LM-palm.{s}") - c.head(f"hand.{s}") for s in SIDES]
+        )
+        self._perf_palm = np.array([profile.offsets[f"palm.{s}"] for s in SIDES])
+        self._hip_rest = c.head("hips")
+        self._spine_offsets = {
+            "spine": c.head("spine") - c.head("hips"),
+            "chest": c.head("chest") - c.head("spine"),
+            "neck": c.head("neck") - c.head("chest"),
+            "head": c.head("head") - c.head("neck"),
+        }
+        self._waist_from_hips = c.waist - c.head("hips")
+        solver_roles = {"hips", "spine", "chest", "neck", "head", "jaw"} | {
+            f"{name}.{side}"
+            for side in SIDES
+            for name in ("shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe")
+        }
+        role_of_bone = {i: role for role, i in c.roles.items()}
+        # Bones the solver does not set follow their parent, bent by a strain channel if
+        # one drives them (fingers, jaw); in parent-first order.
+        self._strain_bones = [
+            (b, int(parent), role_of_bone.get(b))
+            for b, parent in enumerate(c.parents)
+            if parent >= 0
+            and (role_of_bone.get(b) not in solver_roles or role_of_bone.get(b) == "jaw")
+            and b != c.roles["hips"]
+        ]
+        self.leg_ratio = float(self.char_frames.lengths[2:4].mean() / profile.leg_length)
+        self.height_ratio = float(c.height / profile.height)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget filter, hold and planting state (e.g. a new take)."""
+        self._hold = HoldLastValid(self.profile.reference_points())
+        opts = self.options
+        self._twist_filter = OneEuroFilter(opts.twist_filter) if opts.twist_filter else None
+        self._point_filter = OneEuroFilter(opts.position_filter) if opts.position_filter else None
+        self._body_filter = OneEuroFilter(opts.position_filter) if opts.position_filter else None
+        self._planter = FootPlanter(2, opts.floor.release_s)
+        self._last_ankles: np.ndarray | None = None
+        self._last_time: float | None = None
+
+    # ----------------------------------------------------------------------------------
+    def _segments(self, frames: SensorFrames):
+        """Segment orientations (N, 7, 4) and attention points (N, 7, 3).
+
+        The chest is the pelvis times the filtered pelvis-to-chest twist. The points
+        where the body meets the studio (waist, ankles) are filtered in the studio; the
+        rest is filtered later as the body sees it (:meth:`_body_filtered`)."""
+        positions, sensor_q = self._hold(frames)
+        seg_q = self.profile.segment_orientations(sensor_q)
+        pelvis = seg_q[:, WAIST]
+        twist = quat.multiply(quat.conjugate(pelvis), seg_q[:, NECK])
+        twist = quat.positive_w(twist)  # the twist stays far from a half turn
+        if self._twist_filter is not None:
+            twist = quat.normalise(self._twist_filter(twist, frames.times_s))
+        seg_q = seg_q.copy()
+        seg_q[:, NECK] = quat.multiply(pelvis, twist)
+        points = self.profile.attention_points(positions, seg_q)
+        if self._point_filter is not None:
+            grounded = [WAIST, FOOT_L, FOOT_L + 1]
+            points[:, grounded] = self._point_filter(points[:, grounded], frames.times_s)
+        return seg_q, points
+
+    def _body_filtered(self, relative: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """Filter body-relative positions (N, K, 3) (hands and head in the chest frame):
+        a performer turning on the spot holds them still, so filtering adds no lag."""
+        if self._body_filter is None:
+            return relative
+        return self._body_filter(relative, times)
+
+    def _spine(self, seg_q: np.ndarray, waist: np.ndarray):
+        """Character spine rotations and joint positions from pelvis/chest/head."""
+        pelvis, chest, head = seg_q[:, WAIST], seg_q[:, NECK], seg_q[:, HEAD]
+        d = {
+            "hips": pelvis,
+            "spine": quat.slerp(pelvis, chest, 0.5),
+            "chest": chest,
+            "neck": quat.slerp(chest, head, 0.5),
+            "head": head,
+        }
+        hips = waist - quat.rotate(pelvis, self._waist_from_hips)
+        spine = hips + quat.rotate(d["hips"], self._spine_offsets["spine"])
+        chest_head = spine + quat.rotate(d["spine"], self._spine_offsets["chest"])
+        neck = chest_head + quat.rotate(d["chest"], self._spine_offsets["neck"])
+        return d, hips, neck
+
+    def _performer_legs(self, seg_q, points):
+        """Performer hip, knee and ankle (N, 2, 3) and thigh orientations (N, 2, 4)."""
+        p = self.profile
+        hips = points[:, WAIST, None] + quat.rotate(
+            seg_q[:, WAIST, None], np.array([p.offsets["hip.L"], p.offsets["hip.R"]])
+        )
+        ankles = points[:, FOOT_L : FOOT_L + 2]
+        forward = quat.rotate(seg_q[:, FOOT_L : FOOT_L + 2], _FORWARD)
+        sol = two_bone_ik(
+            hips, ankles, p.segments["thigh"], p.segments["shank"], forward, softness=0.0
+        )
+        front = quat.unit(np.cross(sol.middle - hips, sol.normal))
+        thigh_q = quat.multiply(
+            quat.from_basis(sol.middle - hips, front),
+            quat.conjugate(quat.from_basis(_DOWN, _FORWARD)),
+        )
+        return sol, thigh_q
+
+    def _performer_arms(self, seg_q, points):
+        p = self.profile
+        shoulders = points[:, NECK, None] + quat.rotate(
+            seg_q[:, NECK, None], np.array([p.offsets["shoulder.L"], p.offsets["shoulder.R"]])
+        )
+        wrists = points[:, HAND_L : HAND_L + 2]
+        bend = self._elbow_directions(seg_q[:, NECK], wrists - shoulders)
+        return two_bone_ik(
+            shoulders, wrists, p.segments["upper_arm"], p.segments["forearm"], bend, softness=0.0
+        )
+
+    @staticmethod
+    def _elbow_directions(chest_q: np.ndarray, shoulder_to_wrist: np.ndarray) -> np.ndarray:
+        local = quat.rotate_inverse(chest_q[:, None], shoulder_to_wrist)
+        out = np.empty_like(local)
+        for i, sign in ((0, 1.0), (1, -1.0)):
+            mirror = np.array([sign, 1.0, 1.0])
+            out[:, i] = (
+                swing_bend_direction(local[:, i] * mirror, ELBOW_REFERENCE_AXIS, ELBOW_WHEN_HANGING)
+                * mirror
+            )
+        out[..., 2] -= ELBOW_DOWN_BIAS
+        return quat.rotate(chest_q[:, None], out)
+
+    @staticmethod
+    def _knee_directions(pelvis_q, hip_to_ankle, foot_q):
+        local = quat.rotate_inverse(pelvis_q[:, None], hip_to_ankle)
+        swing = swing_bend_direction(local, KNEE_REFERENCE_AXIS, KNEE_WHEN_HANGING)
+        # Knees over the feet: lean the knee towards where the toes point.
+        toes = quat.rotate_inverse(pelvis_q[:, None], quat.rotate(foot_q, _FORWARD))
+        return quat.rotate(pelvis_q[:, None], swing + toes)
+
+    def _fingers(self, frames: SensorFrames, rotations: np.ndarray) -> None:
+        """Finger and jaw rotations in place, from the strain channels."""
+        c = self.character
+        p = self.profile
+        channels = min(frames.strain.shape[1], len(p.strain_open))
+        curl = strain_to_curl(
+            frames.strain[:, :channels], p.strain_open[:channels], p.strain_closed[:channels]
+        )
+        angles = bend_angles(curl, self.options.strain_map)
+        x_axis = np.array([1.0, 0.0, 0.0])
+        for b, parent, role in self._strain_bones:
+            if role in angles:
+                local = quat.from_axis_angle(x_axis, angles[role] * self._bend_sign(role))
+                rest = c.rest_orientations[b]
+                world_local = quat.multiply(quat.multiply(rest, local), quat.conjugate(rest))
+                rotations[:, b] = quat.multiply(rotations[:, parent], world_local)
+            elif role != "jaw":
+                rotations[:, b] = rotations[:, parent]
+
+    def _bend_sign(self, role: str) -> float:
+        """+1 or -1: the sense of a positive bend that closes a finger or opens the jaw."""
+        cache = self.__dict__.setdefault("_bend_signs", {})
+        if role not in cache:
+            c = self.character
+            b = c.roles[role]
+            rest = c.rest_orientations[b]
+            vector = c.rest_tails[b] - c.rest_heads[b]
+            turned = quat.rotate(
+                quat.multiply(
+                    quat.multiply(rest, quat.from_axis_angle(np.array([1.0, 0, 0]), 0.3)),
+                    quat.conjugate(rest),
+                ),
+                vector,
+            )
+            move = turned - vector
+            if role == "jaw":
+                sign = 1.0 if move[2] < 0 else -1.0  # the chin goes down
+            else:
+                side = role[-1]
+                palm = c.landmark(f"LM-palm.{side}") - c.head(f"hand.{side}")
+                hand_axis = quat.unit(
+                    c.rest_tails[c.roles[f"hand.{side}"]] - c.head(f"hand.{side}")
+                )
+                palm_side = quat.unit(palm - np.dot(palm, hand_axis) * hand_axis)
+                sign = 1.0 if np.dot(move, palm_side) > 0 else -1.0
+            cache[role] = sign
+        return cache[role]
+
+    def _assemble(self, n, d_spine, hips, arm_rot, leg_rot, hand_q, foot_q):
+        c = self.character
+        r = c.roles
+        rotations = np.broadcast_to(quat.IDENTITY, (n, len(c.bone_names), 4)).copy()
+        for role, q in d_spine.items():
+            rotations[:, r[role]] = q
+        for i, s in enumerate(SIDES):
+            if f"shoulder.{s}" in r:
+                rotations[:, r[f"shoulder.{s}"]] = d_spine["chest"]
+            rotations[:, r[f"upper_arm.{s}"]] = arm_rot[0][:, i]
+            rotations[:, r[f"forearm.{s}"]] = arm_rot[1][:, i]
+            rotations[:, r[f"hand.{s}"]] = hand_q[:, i]
+            rotations[:, r[f"thigh.{s}"]] = leg_rot[0][:, i]
+            rotations[:, r[f"shin.{s}"]] = leg_rot[1][:, i]
+            rotations[:, r[f"foot.{s}"]] = foot_q[:, i]
+            if f"toe.{s}" in r:
+                rotations[:, r[f"toe.{s}"]] = foot_q[:, i]
+        if "jaw" in r:
+            rotations[:, r["jaw"]] = d_spine["head"]
+        return rotations
+
+    @staticmethod
+    def _poles(solution) -> np.ndarray:
+        """Pole points for constraint-driven rigs: out from the middle joint, in the plane."""
+        axis = quat.unit(solution.end - solution.root)
+        offset = solution.middle - solution.root
+        perpendicular = offset - np.sum(offset * axis, axis=-1, keepdims=True) * axis
+        length = np.linalg.norm(solution.end - solution.root, axis=-1, keepdims=True) + 0.1
+        return solution.middle + quat.unit(perpendicular) * length
+
+
+class Retargeter(_PipelineBase):
+    """The correspondence-table retargeter (see the module docstring)."""
+
+    def __init__(
+        self,
+        profile: PerformerProfile,
+        character: Character,
+        tables: CorrespondenceTables | None = None,
+        options: RetargetOptions | None = None,
+    ) -> None:
+        super().__init__(profile, character, options)
+        self.tables = tables if tables is not None else default_tables_for(profile, character)
+        c = character
+        self._touch = [t for t in TOUCH_LANDMARKS if t in profile.landmarks and c.has_landmark(t)]
+        self._foot_points = np.array([c.foot_points(s) for s in SIDES])
+        self._ankle_height = c.ankle_height
+
+    def solve(self, samples) -> CharacterPose:
+        """The character's pose for N frames of sensor samples (see :class:`CharacterPose`)."""
+        frames = SensorFrames.from_samples(samples)
+        n = len(frames)
+        p = self.profile
+        opts = self.options
+        seg_q, points = self._segments(frames)
+        pelvis, chest = seg_q[:, WAIST], seg_q[:, NECK]
+        hand_q = seg_q[:, HAND_L : HAND_L + 2]
+        foot_q = seg_q[:, FOOT_L : FOOT_L + 2]
+        waist, neck, head = points[:, WAIST], points[:, NECK], points[:, HEAD]
+        wrists, ankles = points[:, HAND_L : HAND_L + 2], points[:, FOOT_L : FOOT_L + 2]
+        palms = wrists + quat.rotate(hand_q, self._perf_palm)
+
+        # Tables: normalise on the performer, map, denormalise on the character.
+        relative = np.empty((n, 5, 3))
+        relative[:, 0:2] = quat.rotate_inverse(chest[:, None], palms - neck[:, None])
+        relative[:, 2:4] = quat.rotate_inverse(pelvis[:, None], ankles - waist[:, None])
+        relative[:, 4] = quat.rotate_inverse(chest, head - neck)
+        relative[:, [0, 1, 4]] = self._body_filtered(relative[:, [0, 1, 4]], frames.times_s)
+        mapped = self.char_frames.denormalise(
+            self.tables.evaluate(self.perf_frames.normalise(relative))
+        )
+
+        # Root and spine.
+        char_waist = np.empty_like(waist)
+        char_waist[:, :2] = waist[:, :2] * self.leg_ratio
+        char_waist[:, 2] = waist[:, 2] * (self.character.waist[2] / p.waist_height)
+        d_spine, hips, char_neck = self._spine(seg_q, char_waist)
+        head_target = quat.rotate(chest, mapped[:, 4])
+        head_now = quat.rotate(d_spine["neck"], self._spine_offsets["head"])
+        d_spine["neck"] = quat.multiply(
+            quat.from_two_vectors(head_now, head_target), d_spine["neck"]
+        )
+
+        # Legs and floor.
+        ankle_targets = char_waist[:, None] + quat.rotate(pelvis[:, None], mapped[:, 2:4])
+        lift = ankles[..., 2] - p.segments["ankle_height"]
+        char_lift = lift * self.leg_ratio
+        floor_weight = 1.0 - _smoothstep(
+            (char_lift - 0.5 * opts.floor.floor_band) / opts.floor.floor_band
+        )
+        floor_z = self._ankle_height + np.maximum(char_lift, 0.0)
+        ankle_targets[..., 2] += floor_weight * (floor_z - ankle_targets[..., 2])
+        foot_q = flatten_on_floor(foot_q, char_lift, opts.floor.flat_band)
+        planted = self._planted(ankles, lift, frames.times_s)
+        if opts.plant_feet:
+            ankle_targets[..., :2] = self._planter(ankle_targets[..., :2], planted, frames.times_s)
+            ankle_targets[..., 2] = np.where(planted, self._ankle_height, ankle_targets[..., 2])
+        ankle_targets = keep_above_floor(ankle_targets, foot_q, self._foot_points)
+        hip_joints = hips[:, None] + quat.rotate(
+            pelvis[:, None], self._rest_limbs["leg"][0] - self._hip_rest
+        )
+        knee_dir = self._knee_directions(pelvis, ankle_targets - hip_joints, foot_q)
+        legs = two_bone_ik(
+            hip_joints, ankle_targets, *self._lengths["leg"], knee_dir, opts.softness
+        )
+        leg_rot = limb_rotations(legs, *self._rest_limbs["leg"])
+
+        # Hands: table targets, then contact refinement against both bodies' landmarks.
+        palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped[:, 0:2])
+        if opts.refine_contacts:
+            palm_targets = self._refine_contacts(
+                palm_targets, palms, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
+            )
+        wrist_targets = palm_targets - quat.rotate(hand_q, self._palm_offsets)
+        shoulders = char_neck[:, None] + quat.rotate(
+            chest[:, None], self._rest_limbs["arm"][0] - self.character.neck_base
+        )
+        elbow_dir = self._elbow_directions(chest, wrist_targets - shoulders)
+        arms = two_bone_ik(
+            shoulders, wrist_targets, *self._lengths["arm"], elbow_dir, opts.softness
+        )
+        arm_rot = limb_rotations(arms, *self._rest_limbs["arm"])
+
+        rotations = self._assemble(n, d_spine, hips, arm_rot, leg_rot, hand_q, foot_q)
+        self._fingers(frames, rotations)
+        targets = np.concatenate((arms.end, legs.end), axis=1)
+        poles = np.concatenate((self._poles(arms), self._poles(legs)), axis=1)
+        return CharacterPose(self.character, rotations, hips, targets, poles, planted)
+
+    def _planted(self, ankles: np.ndarray, lift: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """Performer feet on the floor (N, 2): low and slow (speed from the last frame)."""
+        fl = self.options.floor
+        previous = ankles[:-1]
+        prev_t = times[:-1]
+        if self._last_ankles is not None:
+            previous = np.concatenate((self._last_ankles[None], previous))
+            prev_t = np.concatenate(([self._last_time], prev_t))
+        else:
+            previous = np.concatenate((ankles[:1], previous))
+            prev_t = np.concatenate((times[:1] - 1.0, prev_t))
+        dt = np.maximum(times - prev_t, 1e-6)
+        speed = np.linalg.norm(ankles[..., :2] - previous[..., :2], axis=-1) / dt[:, None]
+        self._last_ankles = ankles[-1].copy()
+        self._last_time = float(times[-1])
+        return (lift < fl.contact_height) & (speed < fl.contact_speed)
+
+    def _refine_contacts(
+        self, targets, palms, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
+    ):
+        """Draw each palm target towards the character's landmark the performer touches."""
+        p = self.profile
+        c = self.character
+        radius = self.options.contact_radius
+        scale = self.height_ratio
+        # Performer landmark positions from its segments.
+        perf_legs, perf_thigh = self._performer_legs(seg_q, points)
+        perf_seg = {
+            "pelvis": (points[:, WAIST], seg_q[:, WAIST]),
+            "chest": (points[:, NECK], seg_q[:, NECK]),
+            "head": (points[:, HEAD], seg_q[:, HEAD]),
+            "thigh.L": (perf_legs.root[:, 0], perf_thigh[:, 0]),
+            "thigh.R": (perf_legs.root[:, 1], perf_thigh[:, 1]),
+        }
+        # Character landmark positions from the bones solved so far.
+        r = c.roles
+        bone_pose = {
+            r["hips"]: (hips, d_spine["hips"]),
+            r["head"]: (None, d_spine["head"]),
+            r["chest"]: (None, d_spine["chest"]),
+            r["thigh.L"]: (legs.root[:, 0], leg_rot[0][:, 0]),
+            r["thigh.R"]: (legs.root[:, 1], leg_rot[0][:, 1]),
+        }
+        head_pos = char_neck + quat.rotate(d_spine["neck"], self._spine_offsets["head"])
+        bone_pose[r["head"]] = (head_pos, d_spine["head"])
+        bone_pose[r["chest"]] = (
+            char_neck - quat.rotate(d_spine["chest"], self._spine_offsets["neck"]),
+            d_spine["chest"],
+        )
+        for s in SIDES:
+            if f"shoulder.{s}" in r:
+                b = r[f"shoulder.{s}"]
+                origin = bone_pose[r["chest"]][0] + quat.rotate(
+                    d_spine["chest"], c.rest_heads[b] - c.head("chest")
+                )
+                bone_pose[b] = (origin, d_spine["chest"])
+        if "jaw" in r:
+            b = r["jaw"]
+            origin = head_pos + quat.rotate(d_spine["head"], c.rest_heads[b] - c.head("head"))
+            bone_pose[b] = (origin, d_spine["head"])
+        wanted_all, distance_all = [], []
+        for name in self._touch:
+            seg, offset = p.landmarks[name]
+            li = c.landmark_names.index(name)
+            bone = c.landmark_bones[li]
+            if seg not in perf_seg or bone not in bone_pose:
+                continue
+            origin, q = perf_seg[seg]
+            perf_lm = origin + quat.rotate(q, offset)
+            b_origin, b_q = bone_pose[bone]
+            char_lm = b_origin + quat.rotate(b_q, c.landmark_rest[li] - c.rest_heads[bone])
+            gap = palms - perf_lm[:, None]
+            distance_all.append(np.linalg.norm(gap, axis=-1))
+            wanted_all.append(char_lm[:, None] + gap * scale)
+        if wanted_all:
+            distance = np.stack(distance_all)  # (K, N, 2)
+            wanted = np.stack(wanted_all)  # (K, N, 2, 3)
+            # Strength from the nearest landmark; shares by inverse square distance, so
+            # the touched landmark alone decides at contact (no pull from its neighbours).
+            strength = _smoothstep(1.0 - distance.min(axis=0) / radius)
+            share = _smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
+            share = share / np.maximum(share.sum(axis=0), 1e-12)
+            goal = np.sum(share[..., None] * wanted, axis=0)
+            targets = targets + strength[..., None] * (goal - targets)
+        # Palm to palm: both move symmetrically about their midpoint.
+        gap = palms[:, 0] - palms[:, 1]
+        weight = _smoothstep(1.0 - np.linalg.norm(gap, axis=-1) / radius)[:, None]
+        middle = 0.5 * (targets[:, 0] + targets[:, 1])
+        wanted_l = middle + 0.5 * gap * scale
+        wanted_r = middle - 0.5 * gap * scale
+        targets = targets.copy()
+        targets[:, 0] += weight * (wanted_l - targets[:, 0])
+        targets[:, 1] += weight * (wanted_r - targets[:, 1])
+        return targets
+
+
+class NaiveRetargeter(_PipelineBase):
+    """The baseline: the performer's own joint angles copied, root scaled by height."""
+
+    def __init__(
+        self,
+        profile: PerformerProfile,
+        character: Character,
+        options: RetargetOptions | None = None,
+    ) -> None:
+        super().__init__(profile, character, options)
+        p = profile
+        # The performer's reference limbs hang straight; give them the character's rest
+        # bend planes so that "rest" on one body means "rest" on the other.
+        self._perf_rest = {}
+        for kind, (upper, lower), roots in (
+            ("arm", (p.segments["upper_arm"], p.segments["forearm"]), ("shoulder.L", "shoulder.R")),
+            ("leg", (p.segments["thigh"], p.segments["shank"]), ("hip.L", "hip.R")),
+        ):
+            root = np.array([p.offsets[k] for k in roots])
+            middle = root + upper * _DOWN
+            end = middle + lower * _DOWN
+            self._perf_rest[kind] = (root, middle, end, self._rest_limbs[kind][3])
+
+    def solve(self, samples) -> CharacterPose:
+        """The character's pose for N frames (same output as :meth:`Retargeter.solve`)."""
+        frames = SensorFrames.from_samples(samples)
+        n = len(frames)
+        seg_q, points = self._segments(frames)
+        pelvis, chest = seg_q[:, WAIST], seg_q[:, NECK]
+        hand_q = seg_q[:, HAND_L : HAND_L + 2]
+        foot_q = seg_q[:, FOOT_L : FOOT_L + 2]
+        wrists = quat.rotate_inverse(
+            chest[:, None], points[:, HAND_L : HAND_L + 2] - points[:, NECK, None]
+        )
+        wrists = self._body_filtered(wrists, frames.times_s)
+        points = points.copy()
+        points[:, HAND_L : HAND_L + 2] = points[:, NECK, None] + quat.rotate(chest[:, None], wrists)
+        perf_arms = self._performer_arms(seg_q, points)
+        perf_legs, _ = self._performer_legs(seg_q, points)
+        arm_rot = limb_rotations(perf_arms, *self._perf_rest["arm"])
+        leg_rot = limb_rotations(perf_legs, *self._perf_rest["leg"])
+        char_waist = points[:, WAIST] * self.height_ratio
+        d_spine, hips, char_neck = self._spine(seg_q, char_waist)
+        rotations = self._assemble(n, d_spine, hips, arm_rot, leg_rot, hand_q, foot_q)
+        self._fingers(frames, rotations)
+        pose = CharacterPose(
+            self.character,
+            rotations,
+            hips,
+            np.zeros((n, 4, 3)),
+            np.zeros((n, 4, 3)),
+            np.zeros((n, 2), bool),
+        )
+        heads = pose.bone_heads()
+        r = self.character.roles
+        pose.ik_targets = heads[:, [r["hand.L"], r["hand.R"], r["foot.L"], r["foot.R"]]]
+        del pelvis, char_neck
+        return pose
+
+
+def default_tables_for(profile: PerformerProfile, character: Character) -> CorrespondenceTables:
+    """Default correspondence tables from a performer's calibration and the character's
+    landmarks (key poses and landmark rows, see :func:`.tables.default_tables`)."""
+    perf_frames = performer_limb_frames(profile)
+    char_frames = character_limb_frames(character)
+    perf_lm = {}
+    neck_to_waist = np.array([0.0, 0.0, profile.waist_height - profile.neck_base_height])
+    segment_origin = {
+        "chest": np.zeros(3),
+        "head": profile.offsets["head"],
+        "pelvis": neck_to_waist,
+    }
+    for side in SIDES:
+        hip = neck_to_waist + profile.offsets[f"hip.{side}"]
+        segment_origin[f"thigh.{side}"] = hip
+        segment_origin[f"shin.{side}"] = hip - [0, 0, profile.segments["thigh"]]
+        wrist = profile.offsets[f"shoulder.{side}"] - [0, 0, profile.arm_length]
+        segment_origin[f"hand.{side}"] = wrist
+        segment_origin[f"foot.{side}"] = hip - [0, 0, profile.leg_length]
+    for name, (seg, offset) in profile.landmarks.items():
+        perf_lm[name] = segment_origin[seg] + offset
+    char_lm = {
+        name: character.landmark(name) - character.neck_base for name in character.landmark_names
+    }
+    c = character
+    perf_points = key_points(
+        perf_frames,
+        np.array([profile.offsets[f"palm.{s}"] for s in SIDES]),
+        perf_lm,
+        (profile.segments["thigh"], profile.segments["shank"]),
+    )
+    char_points = key_points(
+        char_frames,
+        np.array([c.landmark(f"LM-palm.{s}") - c.head(f"hand.{s}") for s in SIDES]),
+        char_lm,
+        (c.thigh("L"), c.shank("L")),
+    )
+    return default_tables(perf_points, char_points, perf_frames, char_frames)

@@ -1,0 +1,118 @@
+"""The sensor model: seven attention points and the strain-gauge channels.
+
+Each attention point (waist, neck base, head, both hands, both feet) has a position in
+metres and an orientation quaternion (w, x, y, z, sensor frame to studio frame) in the
+studio frame with Blender axes (right-handed, Z up, floor Z = 0, performer initially
+facing -Y), plus a valid flag. The strain channels (raw, [0, 1]) are a separate array.
+Arrays carry a leading frame axis N: one live frame is N = 1, a take N = 18,000.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+from . import quaternions as quat
+
+BODY_POINTS: Final = ("waist", "neck", "head", "hand.L", "hand.R", "foot.L", "foot.R")
+"""Sensor order (the bridge's ``bridge.performers.base.BODY_POINTS`` is the same)."""
+
+WAIST, NECK, HEAD, HAND_L, HAND_R, FOOT_L, FOOT_R = range(7)
+
+STRAIN_CHANNELS: Final = (
+    "thumb.L",
+    "index.L",
+    "middle.L",
+    "ring_pinky.L",
+    "thumb.R",
+    "index.R",
+    "middle.R",
+    "ring_pinky.R",
+    "mouth",
+)
+
+
+@dataclass(frozen=True)
+class SensorFrames:
+    """Sensor readings of N frames.
+
+    ``positions`` (N, 7, 3) metres; ``orientations`` (N, 7, 4) (w, x, y, z); ``valid``
+    (N, 7) bool; ``strain`` (N, C) raw values in [0, 1] (C = 9 by default); ``times_s``
+    (N,) seconds. Invalid readings may hold anything (NaN included).
+    """
+
+    times_s: np.ndarray
+    positions: np.ndarray
+    orientations: np.ndarray
+    valid: np.ndarray
+    strain: np.ndarray
+
+    @classmethod
+    def from_samples(cls, samples) -> SensorFrames:
+        """Accept any object with the same fields (e.g. the bridge's ``SensorSamples``),
+        checking shapes; raises ``ValueError`` naming the field and expected shape."""
+        positions = np.asarray(samples.positions, dtype=float)
+        if positions.ndim != 3 or positions.shape[1:] != (7, 3):
+            raise ValueError(f"sensor positions must be (N, 7, 3) metres, got {positions.shape}")
+        n = positions.shape[0]
+        orientations = np.asarray(samples.orientations, dtype=float)
+        if orientations.shape != (n, 7, 4):
+            raise ValueError(
+                f"sensor orientations must be (N, 7, 4) quaternions (w, x, y, z), "
+                f"got {orientations.shape} for N = {n}"
+            )
+        valid = np.asarray(samples.valid, dtype=bool)
+        if valid.shape != (n, 7):
+            raise ValueError(f"sensor valid flags must be (N, 7) bool, got {valid.shape}")
+        strain = np.asarray(samples.strain, dtype=float)
+        if strain.ndim != 2 or strain.shape[0] != n:
+            raise ValueError(f"strain must be (N, channels) in [0, 1], got {strain.shape}")
+        times = np.asarray(getattr(samples, "times_s", np.arange(n)), dtype=float)
+        if times.shape != (n,):
+            raise ValueError(f"times_s must be (N,) seconds, got {times.shape}")
+        return cls(times, positions, orientations, valid, strain)
+
+    def __len__(self) -> int:
+        return self.positions.shape[0]
+
+
+class HoldLastValid:
+    """Replaces invalid or non-finite readings by the last valid one, across calls.
+
+    Before any valid reading of a sensor, its reference-pose value (``fallback``) is used.
+    Vectorised: a whole take is filled in one call (no Python loop over frames).
+    """
+
+    def __init__(self, fallback_positions: np.ndarray) -> None:
+        self.last_positions = np.asarray(fallback_positions, dtype=float).reshape(7, 3).copy()
+        self.last_orientations = np.broadcast_to(quat.IDENTITY, (7, 4)).copy()
+
+    def __call__(self, frames: SensorFrames) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (N, 7, 3) and unit orientations (N, 7, 4) with gaps filled."""
+        pos = frames.positions
+        q = frames.orientations
+        ok = (
+            frames.valid
+            & np.all(np.isfinite(pos), axis=-1)
+            & np.all(np.isfinite(q), axis=-1)
+            & (np.linalg.norm(np.nan_to_num(q), axis=-1) > 1e-6)
+        )
+        if ok.all():
+            q = quat.normalise(q)
+        else:
+            n = len(pos)
+            # Index of the latest valid frame at or before each frame (-1: none yet).
+            index = np.where(ok, np.arange(n)[:, None], -1)
+            np.maximum.accumulate(index, axis=0, out=index)
+            safe = np.maximum(index, 0)
+            sensors = np.arange(7)[None, :]
+            filled_pos = pos[safe, sensors]
+            filled_q = q[safe, sensors]
+            before = index < 0
+            pos = np.where(before[..., None], self.last_positions, filled_pos)
+            q = quat.normalise(np.where(before[..., None], self.last_orientations, filled_q))
+        self.last_positions = pos[-1].copy()
+        self.last_orientations = q[-1].copy()
+        return pos, q
