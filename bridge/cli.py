@@ -27,6 +27,7 @@ from .placement import Placement, parse_triple
 
 DEFAULT_POINTS = {
     "fastrak": "waist,neck,head,hand.L",
+    "liberty": ",".join(wire.POINT_NAMES),
     "flock": ",".join(wire.POINT_NAMES),
     "glove5dt": "hand.R",
     "adc": "",

@@ -279,6 +279,7 @@ def _device(source: str, index: int, table) -> DeviceConfig:
 # Scheme -> the emulator that speaks it (``lucy-bridge emulate DEVICE``).
 EMULATED_SCHEMES = {
     "fastrak": "fastrak",
+    "liberty": "liberty",
     "flock": "flock",
     "glove5dt": "glove5dt",
     "adc": "adc",

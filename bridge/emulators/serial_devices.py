@@ -8,7 +8,9 @@ from the motion in studio frame and are put into the transmitter frame with the 
 
 from __future__ import annotations
 
-from ..devices import adc, fastrak, flock, freed, glove5dt
+import contextlib
+
+from ..devices import adc, fastrak, flock, freed, glove5dt, liberty
 from ..rotations import euler_deg_from_quat
 from .base import SerialEmulator
 
@@ -316,7 +318,70 @@ class FreedSerialEmulator(SerialEmulator):
         return freed.encode_d1(self.motion.sample([t]).record(0, self.motion.camera_id))
 
 
+class LibertyEmulator(SerialEmulator):
+    """A Polhemus Liberty: up to 16 sensors, binary records after ``F1``, ``C`` streams,
+    ``P`` sends one record per sensor (and stops streaming)."""
+
+    device = "liberty"
+    default_rate_hz = 240.0  # per sensor: every cycle carries every sensor
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        if not 1 <= len(self.points) <= liberty.MAX_STATIONS:
+            raise ValueError(f"a Liberty carries 1..16 sensors; got {len(self.points)} points")
+        self._pending = b""
+
+    def power_on(self) -> None:
+        super().power_on()
+        self.binary = False
+        self.items = liberty.DEFAULT_ITEMS
+        self.started_ms = 0
+
+    def on_host_bytes(self, data: bytes) -> None:
+        buffer = self._pending + data
+        *lines, self._pending = buffer.split(b"\r")
+        for line in lines:
+            text = line.decode("ascii", "replace").strip()
+            if text == "F1":
+                self.binary = True
+            elif text == "F0":
+                self.binary = False
+            elif text == "C":
+                self.streaming = True
+            elif text == "P":
+                if self.streaming:
+                    self.streaming = False
+                else:
+                    self.reply(self.cycle(self.sample_index, command=b"P"))
+            elif text.startswith("O*,"):
+                # A malformed list is ignored, as the unit ignores a malformed command.
+                with contextlib.suppress(ValueError, liberty.LibertyError):
+                    self.items = liberty.check_items(tuple(int(i) for i in text[3:].split(",")))
+
+    def cycle(self, k: int, command: bytes = b"C") -> bytes:
+        if not self.binary:
+            return b""  # ASCII output is not emulated: hosts here always ask for F1
+        positions, orientations, _valid, _ = self.pose_source().at(k)
+        parts = []
+        for station, point in enumerate(self.points, start=1):
+            position, orientation = self.placement.to_device(
+                tuple(positions[point]), tuple(orientations[point])
+            )
+            parts.append(
+                liberty.encode_record(
+                    station,
+                    self.items,
+                    position_in=tuple(v / INCH_M for v in position),
+                    quaternion=orientation,
+                    timestamp_ms=int(k * 1000 / self.rate_hz),
+                    command=command,
+                )
+            )
+        return b"".join(parts)
+
+
 SERIAL_EMULATORS = {
+    "liberty": LibertyEmulator,
     "fastrak": FastrakEmulator,
     "flock": FlockEmulator,
     "glove5dt": Glove5dtEmulator,

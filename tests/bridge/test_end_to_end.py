@@ -401,3 +401,28 @@ url = "{MOTION}"
     truth = motion.sample(np.arange(len(frames)) / 60.0)
     positions = np.array([f.positions for f in frames])
     assert np.allclose(positions, truth.positions, atol=1e-6)
+
+
+def test_seven_sensors_on_one_liberty(tmp_path):
+    from bridge.emulators.serial_devices import LibertyEmulator
+
+    receiver = Receiver()
+    motion = open_motion(MOTION)
+    unit = LibertyEmulator(PtyLink(tmp_path / "liberty"), motion, list(range(7)))
+    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(wire.POINT_NAMES))
+    devices = f"""
+[[device]]
+url = "liberty://TMP/liberty?stations=1,2,3,4,5,6,7&list=2,7,8"
+[device.points]
+{points}
+"""
+    status = Studio(tmp_path, devices, [unit], receiver).run(1.0)
+    assert unit.binary and unit.items == (2, 7, 8)  # set up by the reader's F1 and O*
+    frames = [f for f in receiver.frames if (f.status == wire.STATUS_OK).all()]
+    assert len(frames) > 30, status
+    check_points(
+        frames,
+        dict.fromkeys(range(7), truth_for(unit, motion)),
+        tolerance_m=1e-5,
+        tolerance_deg=0.01,
+    )

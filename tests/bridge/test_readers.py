@@ -1,0 +1,118 @@
+"""Readers by URL: every scheme's errors quote its form; set-up failures say what failed."""
+
+from __future__ import annotations
+
+import socket
+import threading
+
+import pytest
+
+from bridge import readers, urls
+from bridge.emulators.pty_link import PtyLink
+from bridge.transports import TransportError
+
+
+@pytest.mark.parametrize(
+    ("url", "form"),
+    [
+        ("fastrak:///dev/x?baud=no", "fastrak://DEVICE?baud=115200&format=binary|ascii"),
+        ("fastrak:///dev/x?list=2,99", "fastrak://DEVICE?"),
+        ("fastrak:///dev/x?speed=1", "fastrak://DEVICE?"),
+        ("liberty:///dev/x?model=isotrak", "liberty://DEVICE?"),
+        ("flock:///dev/x?scale=48", "flock://DEVICE?baud=115200&birds=7&scale=36|72"),
+        ("flock:///dev/x?birds=0", "flock://DEVICE?"),
+        ("glove5dt:///dev/x?checksum=crc", "glove5dt://DEVICE?"),
+        ("adc:///dev/x?channels=100", "adc://DEVICE?baud=115200&channels=9"),
+        ("freed:///dev/x?camera=300", "freed://DEVICE?baud=38400"),
+        ("freed+udp://127.0.0.1:99999", "freed+udp://HOST:PORT"),
+        ("vmc+udp://127.0.0.1", "vmc+udp://HOST:PORT"),
+        ("sim://camera?speed=2", "sim://camera?seed=N"),
+    ],
+)
+def test_bad_urls_quote_their_form(url, form):
+    with pytest.raises(urls.UrlError) as error:
+        reader = readers.make_reader(url)
+        reader.connect()  # sim:// checks its motion when it is opened
+    assert form in str(error.value) and url.split("?")[0] in str(error.value)
+
+
+def test_unknown_scheme_and_no_scheme():
+    with pytest.raises(urls.UrlError, match="unknown scheme 'polhemus'"):
+        readers.make_reader("polhemus:///dev/ttyUSB0")
+    with pytest.raises(urls.UrlError, match="is not a device URL"):
+        readers.make_reader("/dev/ttyUSB0")
+
+
+def test_url_forms_from_the_issue_parse():
+    for url in [
+        "fastrak:///dev/ttyUSB0?baud=115200&format=binary&stations=1,2,3,4",
+        "liberty:///dev/ttyUSB0?baud=115200",
+        "flock:///dev/ttyUSB0?baud=115200&birds=7&scale=36",
+        "glove5dt:///dev/ttyUSB1",
+        "adc:///dev/ttyACM0?channels=9",
+        "freed+udp://0.0.0.0:40000",
+        "freed:///dev/ttyUSB2",
+        "vmc+udp://127.0.0.1:39539",
+        "sim://clap?height=1.7&seed=1&speed=max",
+        "bvh://clip.bvh?scale=0.056444&speed=1",
+    ]:
+        assert readers.make_reader(url).url.text == url
+
+
+def test_missing_serial_device_quotes_the_form():
+    reader = readers.make_reader("fastrak:///dev/lucy-no-such-port?baud=115200")
+    with pytest.raises(
+        TransportError,
+        match=r"cannot open /dev/lucy-no-such-port.*"
+        r"expected fastrak://DEVICE",
+    ):
+        reader.connect()
+
+
+def test_a_silent_port_is_not_taken_for_a_glove(tmp_path):
+    link = PtyLink(tmp_path / "quiet")
+    try:
+        reader = readers.make_reader(f"glove5dt://{link.path}")
+        with pytest.raises(readers.DeviceError, match=r"no reply to A \(init\) from the glove"):
+            reader.connect()
+    finally:
+        link.close()
+
+
+def test_a_wrong_answer_is_named(tmp_path):
+    link = PtyLink(tmp_path / "odd")
+    stop = threading.Event()
+
+    def wrong_device():
+        while not stop.is_set():
+            if b"A" in link.read():
+                link.write(b"\x42")
+            stop.wait(0.01)
+
+    thread = threading.Thread(target=wrong_device)
+    thread.start()
+    try:
+        reader = readers.make_reader(f"glove5dt://{link.path}")
+        with pytest.raises(readers.DeviceError, match="answered A with 0x42; expected 0x55"):
+            reader.connect()
+    finally:
+        stop.set()
+        thread.join()
+        link.close()
+
+
+def test_udp_port_in_use_is_reported():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as blocker:
+        blocker.bind(("127.0.0.1", 0))
+        port = blocker.getsockname()[1]
+        reader = readers.make_reader(f"freed+udp://127.0.0.1:{port}")
+        with pytest.raises(
+            TransportError,
+            match=rf"cannot listen on 127\.0\.0\.1:{port}.*"
+            r"expected freed\+udp://HOST:PORT",
+        ):
+            reader.connect()
+    with pytest.raises(urls.UrlError, match="port 0 is out of range"):
+        readers.make_reader("freed+udp://127.0.0.1:0")
+    with pytest.raises(TransportError, match="is not an IP address"):
+        readers.make_reader("vmc+udp://not-an-ip:39539").connect()
