@@ -143,6 +143,11 @@ def _parser() -> argparse.ArgumentParser:
     emulate.add_argument("--vanish-every", type=float, default=0.0, metavar="SECONDS")
     emulate.add_argument("--seed", type=int, default=0, help="fault injection seed")
     emulate.add_argument("--seconds", type=float, help="stop after this much device time")
+    emulate.add_argument(
+        "--bones",
+        action="store_true",
+        help="vmc: send humanoid Bone/Pos local poses instead of trackers",
+    )
     return parser
 
 
@@ -343,6 +348,7 @@ def make_emulator(
     rate=None,
     transmitter=None,
     faults: Faults | None = None,
+    bones: bool = False,
 ):
     """An emulator as ``lucy-bridge emulate`` builds it (also used by ``run --emulate``)."""
     motion = motion_urls.open_motion(motion_url)
@@ -354,7 +360,7 @@ def make_emulator(
         host, _, port = to.rpartition(":")
         if not host or not port.isdigit():
             raise ValueError(f"--to {to!r}: expected HOST:PORT such as 127.0.0.1:40000")
-        kwargs = {"points": point_list} if device == "vmc" else {}
+        kwargs = {"points": point_list, "bones": bones} if device == "vmc" else {}
         return UDP_EMULATORS[device](
             (host, int(port)), motion, faults=faults, rate_hz=rate, **kwargs
         )
@@ -404,6 +410,7 @@ def cmd_emulate(args) -> int:
         rate=args.rate,
         transmitter=args.transmitter,
         faults=faults,
+        bones=args.bones,
     )
     stop = threading.Event()
     _stop_on_signals(stop.set)

@@ -18,6 +18,7 @@ import serial
 from . import readers, urls, wire
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
+from .devices import vmc
 from .publish import Publisher
 from .samples import CameraRecord
 from .take import TakeWriter
@@ -87,6 +88,13 @@ class DeviceRunner(threading.Thread):
             except (TransportError, OSError, serial.SerialException) as error:
                 self._failed(str(error))
                 self._lost()
+            except Exception as error:
+                # A bug must not silently end a device's thread: report it, back off and
+                # reconnect, and the other devices stream on regardless.
+                self._failed(f"internal error: {type(error).__name__}: {error}")
+                self._lost()
+                bridge.stopping.wait(backoff)
+                backoff = min(backoff * 2.0, BACKOFF_MAX_S)
             finally:
                 self.reader.close()
                 self.state.connected = False
@@ -144,6 +152,15 @@ class DeviceRunner(threading.Thread):
                         assembler.update_point(
                             point, tracker.position, tracker.orientation, wire.STATUS_OK, arrival_ns
                         )
+                if packet.bones and any(k in packet.bones for k in self._points_by_key):
+                    # Points named after humanoid bones (Hips, LeftHand...): world poses by
+                    # forward kinematics through the bones' local poses.
+                    for bone, (position, orientation) in vmc.bone_world_poses(packet).items():
+                        point = self._points_by_key.get(bone)
+                        if point is not None:
+                            assembler.update_point(
+                                point, position, orientation, wire.STATUS_OK, arrival_ns
+                            )
                 if packet.blend:
                     values = [packet.blend.get(f"strain{i}", 0.0) for i in range(9)]
                     assembler.update_strain(self.device.strain, values, arrival_ns)

@@ -17,11 +17,73 @@ from __future__ import annotations
 
 import math
 
-from ..rotations import Quaternion, Vector, quat_normalise
+from ..rotations import (
+    Quaternion,
+    Vector,
+    quat_conjugate,
+    quat_multiply,
+    quat_normalise,
+    quat_rotate,
+)
 from ..samples import ParserStats, TrackerRecord
 from .osc import OscError, OscMessage, encode_bundle, encode_message, parse_packet
 
 DEFAULT_PORT = 39539
+
+# Unity humanoid bones (HumanBodyBones names) and their parents. Optional bones
+# (UpperChest, Neck, shoulders, toes) may be missing from a packet: a bone whose parent
+# was not sent hangs from the nearest ancestor that was, as in Unity's own hierarchy.
+HUMANOID_PARENTS: dict[str, str | None] = {
+    "Hips": None,
+    "Spine": "Hips",
+    "Chest": "Spine",
+    "UpperChest": "Chest",
+    "Neck": "UpperChest",
+    "Head": "Neck",
+    **{
+        f"{side}{bone}": parent.format(side=side)
+        for side in ("Left", "Right")
+        for bone, parent in (
+            ("Shoulder", "UpperChest"),
+            ("UpperArm", "{side}Shoulder"),
+            ("LowerArm", "{side}UpperArm"),
+            ("Hand", "{side}LowerArm"),
+            ("UpperLeg", "Hips"),
+            ("LowerLeg", "{side}UpperLeg"),
+            ("Foot", "{side}LowerLeg"),
+            ("Toes", "{side}Foot"),
+        )
+    },
+}
+
+
+def bone_world_poses(packet: VmcPacket) -> dict[str, tuple[Vector, Quaternion]]:
+    """World poses (Blender axes) of the bones in ``packet`` by forward kinematics from
+    the root through each bone's local pose (Bone/Pos is relative to the parent bone;
+    Hips is relative to the root). The Unity -> Blender change of axes is a fixed
+    reflection, so converting local poses first and chaining them after is exact."""
+    root = packet.root or ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+    world: dict[str, tuple[Vector, Quaternion]] = {}
+
+    def solve(name: str, depth: int = 0) -> tuple[Vector, Quaternion]:
+        if name in world:
+            return world[name]
+        parent = HUMANOID_PARENTS.get(name)
+        while parent is not None and parent not in packet.bones:
+            parent = HUMANOID_PARENTS.get(parent)
+        base = root if parent is None or depth > len(HUMANOID_PARENTS) else solve(parent, depth + 1)
+        local_p, local_q = packet.bones[name]
+        offset = quat_rotate(base[1], local_p)
+        pose = (
+            (base[0][0] + offset[0], base[0][1] + offset[1], base[0][2] + offset[2]),
+            quat_multiply(base[1], local_q),
+        )
+        world[name] = pose
+        return pose
+
+    for name in packet.bones:
+        solve(name)
+    return world
 
 
 def unity_to_blender_position(x: float, y: float, z: float) -> Vector:
@@ -124,6 +186,7 @@ def encode_frame(
     time_s: float,
     blend: dict[str, float] | None = None,
     root: tuple[Vector, Quaternion] = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)),
+    bones: dict[str, tuple[Vector, Quaternion]] | None = None,
 ) -> bytes:
     """One VMC bundle as a performer app sends it: OK, time, root, trackers, blend shapes.
     Positions in metres, Blender axes; quaternions (w, x, y, z), Blender axes."""
@@ -138,8 +201,19 @@ def encode_frame(
     messages.append(pose("/VMC/Ext/Root/Pos", "root", *root))
     for name, (position, orientation) in trackers.items():
         messages.append(pose("/VMC/Ext/Tra/Pos", name, position, orientation))
+    for name, (position, orientation) in (bones or {}).items():
+        messages.append(pose("/VMC/Ext/Bone/Pos", name, position, orientation))
     if blend:
         for name, value in blend.items():
             messages.append(encode_message("/VMC/Ext/Blend/Val", name, float(value)))
         messages.append(encode_message("/VMC/Ext/Blend/Apply"))
     return encode_bundle(messages)
+
+
+def local_pose(
+    parent: tuple[Vector, Quaternion], child: tuple[Vector, Quaternion]
+) -> tuple[Vector, Quaternion]:
+    """``child``'s pose relative to ``parent`` (both world poses), as Bone/Pos carries it."""
+    inverse = quat_conjugate(parent[1])
+    d = (child[0][0] - parent[0][0], child[0][1] - parent[0][1], child[0][2] - parent[0][2])
+    return quat_rotate(inverse, d), quat_multiply(inverse, child[1])

@@ -94,20 +94,55 @@ class VmcUdpEmulator(UdpEmulator):
     device = "vmc"
     default_rate_hz = 60.0
 
-    def __init__(self, *args, points: list[int] | None = None, **kwargs) -> None:
+    def __init__(
+        self, *args, points: list[int] | None = None, bones: bool = False, **kwargs
+    ) -> None:
         super().__init__(*args, **kwargs)
         self.points = points if points is not None else list(range(len(BODY_POINTS)))
+        self.bones = bones
         self._poses = PoseSource(self.motion, self.rate_hz)
 
     def datagram(self, k: int) -> bytes:
         positions, orientations, valid, strain = self._poses.at(k)
-        trackers = {
+        world = {
             BODY_POINTS[p]: (tuple(map(float, positions[p])), tuple(map(float, orientations[p])))
             for p in self.points
             if valid[p]
         }
         blend = {f"strain{i}": float(v) for i, v in enumerate(strain)}
-        return vmc.encode_frame(trackers, time_s=self._poses.time_of(k), blend=blend)
+        if not self.bones:
+            return vmc.encode_frame(world, time_s=self._poses.time_of(k), blend=blend)
+        return vmc.encode_frame(
+            {}, time_s=self._poses.time_of(k), blend=blend, bones=humanoid_locals(world)
+        )
+
+
+IDENTITY_POSE = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+
+
+def humanoid_locals(world: dict) -> dict:
+    """Bone/Pos local poses of a humanoid whose Hips, Neck, Head, hands and feet sit at the
+    given body points' world poses; the bones between them are identity (zero length), so
+    the receiver's forward kinematics has real chains to walk."""
+    hips = world.get("waist", IDENTITY_POSE)
+    bones = {"Hips": hips, "Spine": IDENTITY_POSE, "Chest": IDENTITY_POSE}
+    if "neck" in world:
+        bones["Neck"] = vmc.local_pose(hips, world["neck"])
+        if "head" in world:
+            bones["Head"] = vmc.local_pose(world["neck"], world["head"])
+    elif "head" in world:
+        bones["Head"] = vmc.local_pose(hips, world["head"])
+    for side, suffix in (("Left", "L"), ("Right", "R")):
+        for chain, end, point in (
+            (("Shoulder", "UpperArm", "LowerArm"), "Hand", f"hand.{suffix}"),
+            (("UpperLeg", "LowerLeg"), "Foot", f"foot.{suffix}"),
+        ):
+            if point not in world:
+                continue
+            for bone in chain:
+                bones[side + bone] = IDENTITY_POSE
+            bones[side + end] = vmc.local_pose(hips, world[point])
+    return bones
 
 
 UDP_EMULATORS = {"freed": FreedUdpEmulator, "vmc": VmcUdpEmulator}

@@ -426,3 +426,81 @@ url = "liberty://TMP/liberty?stations=1,2,3,4,5,6,7&list=2,7,8"
         tolerance_m=1e-5,
         tolerance_deg=0.01,
     )
+
+
+def test_vmc_humanoid_bones_by_forward_kinematics(tmp_path):
+    receiver = Receiver()
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    vmc_port = probe.getsockname()[1]
+    probe.close()
+    motion = open_motion(MOTION)
+    emulator = VmcUdpEmulator(("127.0.0.1", vmc_port), motion, rate_hz=200, bones=True)
+    devices = f"""
+[[device]]
+url = "vmc+udp://127.0.0.1:{vmc_port}"
+points = {{ Hips = "waist", Neck = "neck", Head = "head", LeftHand = "hand.L", RightHand = "hand.R", LeftFoot = "foot.L", RightFoot = "foot.R" }}
+"""  # noqa: E501
+    Studio(tmp_path, devices, [emulator], receiver).run(1.0)
+    frames = [f for f in receiver.frames if (f.status == wire.STATUS_OK).all()]
+    assert len(frames) > 20
+    truth = motion.sample(np.arange(emulator.sample_index + 1) / 200)
+    owners = dict.fromkeys(range(7), (truth.positions, truth.orientations))
+    check_points(frames, owners, tolerance_m=1e-5, tolerance_deg=0.01)
+
+
+def test_frames_to_a_multicast_group(tmp_path):
+    import struct
+
+    group = "239.255.76.67"
+    receiver = Receiver()
+    port = receiver.port
+    receiver.socket.close()
+    listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    listener.bind(("", port))
+    try:
+        membership = struct.pack("4s4s", socket.inet_aton(group), socket.inet_aton("0.0.0.0"))
+        listener.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+    except OSError as error:
+        listener.close()
+        pytest.skip(f"this machine cannot join multicast groups: {error}")
+    listener.settimeout(0.05)
+    receiver.socket = listener
+    devices = f'[[device]]\nurl = "{MOTION.replace("max", "1")}"\n'
+    studio = Studio(tmp_path, devices, [], receiver)
+    studio.studio.address = group
+    studio.bridge = Bridge(studio.studio, status_port=0)
+    studio.run(0.6)
+    assert len(receiver.frames) > 10
+    assert all((f.status == wire.STATUS_OK).all() for f in receiver.frames[1:])
+
+
+def test_bvh_capture_through_a_flock_emulator(tmp_path):
+    """A real CMU capture (``../shared/data``) drives a Flock; the bridge reads it back."""
+    from pathlib import Path
+
+    clip = Path(__file__).resolve().parents[3] / "shared" / "data" / "mocap" / "cmu_mb2"
+    clip = clip / "13_14.bvh"
+    if not clip.exists():
+        pytest.skip(f"shared test data not found at {clip} (needs ../shared)")
+    receiver = Receiver()
+    motion = open_motion(f"bvh://{clip}?scale=0.056444&speed=max")
+    birds = FlockEmulator(PtyLink(tmp_path / "flock"), motion, list(range(7)))
+    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(wire.POINT_NAMES))
+    devices = f"""
+[[device]]
+url = "flock://TMP/flock?birds=7&scale=72&reset=0"
+[device.points]
+{points}
+"""
+    Studio(tmp_path, devices, [birds], receiver).run(1.0)
+    frames = [f for f in receiver.frames if (f.status == wire.STATUS_OK).all()]
+    assert len(frames) > 30
+    resolution = 72 / 8192 * INCH
+    check_points(
+        frames,
+        dict.fromkeys(range(7), truth_for(birds, motion)),
+        tolerance_m=np.sqrt(3) * resolution,
+        tolerance_deg=0.1,
+    )
