@@ -40,11 +40,6 @@ class OneEuroParams:
             )
 
 
-def _alpha(cutoff_hz: np.ndarray, dt: float) -> np.ndarray:
-    tau = 1.0 / (2.0 * np.pi * cutoff_hz)
-    return 1.0 / (1.0 + tau / dt)
-
-
 class OneEuroFilter:
     """A One Euro filter over arrays of shape (N, ..., D), filtered along axis 0."""
 
@@ -66,24 +61,33 @@ class OneEuroFilter:
         p = self.params
         value, speed, last_t = self._value, self._speed, self._time
         count = self._count
-        for i in range(len(values)):
-            count += 1
-            x = values[i]
-            if value is None or value.shape != x.shape:
-                value = x.copy()
-                speed = np.zeros((*x.shape[:-1], 1))
-                last_t = times[i]
-                out[i] = x
-                continue
-            dt = times[i] - last_t
-            if not dt > 1e-6:
-                dt = 1.0 / 60.0  # repeated or missing time stamps: assume the usual rate
-            raw_speed = np.linalg.norm(x - value, axis=-1, keepdims=True) / dt
-            speed = speed + _alpha(p.derivative_cutoff_hz, dt) * (raw_speed - speed)
-            alpha = np.maximum(_alpha(p.min_cutoff_hz + p.beta * speed, dt), 1.0 / count)
-            value = value + alpha * (x - value)
-            last_t = times[i]
+        n = len(values)
+        if n == 0:
+            return out
+        # Everything that depends only on the time steps is computed for all frames at once;
+        # alpha = 1 / (1 + tau / dt), tau = 1 / (2 pi cutoff).
+        previous = np.concatenate(([times[0] if last_t is None else last_t], times[:-1]))
+        dt = times - previous
+        dt = np.where(dt > 1e-6, dt, 1.0 / 60.0)  # repeated stamps: assume the usual rate
+        speed_alpha = 1.0 / (1.0 + 1.0 / (2.0 * np.pi * p.derivative_cutoff_hz * dt))
+        cutoff_scale = 2.0 * np.pi * dt
+        floor = 1.0 / (count + 1.0 + np.arange(n))  # warm start: at least the running mean
+        start = 0
+        if value is None or value.shape != values.shape[1:]:
+            value = values[0].copy()
+            speed = np.zeros((*values.shape[1:-1], 1))
+            out[0] = value
+            start = 1
+        min_cutoff, beta = p.min_cutoff_hz, p.beta
+        for i in range(start, n):
+            step = values[i] - value
+            raw_speed = np.sqrt(np.sum(step * step, axis=-1, keepdims=True)) / dt[i]
+            speed = speed + (raw_speed - speed) * speed_alpha[i]
+            alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale[i] * (min_cutoff + beta * speed)))
+            value = value + np.maximum(alpha, floor[i]) * step
             out[i] = value
+        last_t = float(times[-1])
+        count += n
         self._value, self._speed, self._time = value, speed, last_t
         self._count = count
         return out

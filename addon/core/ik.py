@@ -57,7 +57,7 @@ def _any_perpendicular(axis: np.ndarray) -> np.ndarray:
     helper = np.where(
         np.abs(axis[..., 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
     )
-    return quat.unit(np.cross(axis, helper))
+    return quat.unit(quat.cross(axis, helper))
 
 
 def two_bone_ik(
@@ -93,7 +93,7 @@ def two_bone_ik(
     middle = root + axis * along + bend * height
     end = root + axis * reach
     # The same sense as cross(upper bone, lower bone), the rest limbs' bend normal.
-    normal = np.cross(bend, axis)
+    normal = quat.cross(bend, axis)
     return TwoBoneSolution(root, middle, end, normal, reached)
 
 
@@ -115,18 +115,32 @@ def swing_bend_direction(
     return quat.rotate(swing, reference_bend)
 
 
+def rest_limb_frames(
+    rest_root: np.ndarray, rest_middle: np.ndarray, rest_end: np.ndarray, rest_normal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bend-plane frames (w, x, y, z) of a limb's upper and lower bones at rest, for
+    :func:`limb_rotations` (computed once per character)."""
+    return (
+        quat.from_basis(rest_middle - rest_root, rest_normal),
+        quat.from_basis(rest_end - rest_middle, rest_normal),
+    )
+
+
 def limb_rotations(
     solution: TwoBoneSolution,
     rest_root: np.ndarray,
     rest_middle: np.ndarray,
     rest_end: np.ndarray,
     rest_normal: np.ndarray,
+    rest_frames: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """World delta rotations (w, x, y, z) of the upper and lower bones taking the rest
     limb (positions (..., 3), bend normal) onto the solved one; bone roll follows the
-    bend plane, as Blender's IK does."""
-    rest_upper = quat.from_basis(rest_middle - rest_root, rest_normal)
-    rest_lower = quat.from_basis(rest_end - rest_middle, rest_normal)
+    bend plane, as Blender's IK does. ``rest_frames`` from :func:`rest_limb_frames`
+    saves recomputing them."""
+    if rest_frames is None:
+        rest_frames = rest_limb_frames(rest_root, rest_middle, rest_end, rest_normal)
+    rest_upper, rest_lower = rest_frames
     upper = quat.from_basis(solution.middle - solution.root, solution.normal)
     lower = quat.from_basis(solution.end - solution.middle, solution.normal)
     return (

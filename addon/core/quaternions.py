@@ -33,21 +33,33 @@ def conjugate(q: np.ndarray) -> np.ndarray:
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of vectors (..., 3), broadcast (much faster than ``np.cross`` on the
+    small arrays of a live frame)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return np.subtract(
+        np.multiply(a.take(_NEXT, -1), b.take(_AFTER, -1)),
+        np.multiply(a.take(_AFTER, -1), b.take(_NEXT, -1)),
+    )
+
+
+_NEXT = np.array([1, 2, 0])
+_AFTER = np.array([2, 0, 1])
+
+
 def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` (rotate by ``b``, then by ``a``); (w, x, y, z)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack(
-        (
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ),
-        axis=-1,
-    )
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = aw * bw - ax * bx - ay * by - az * bz
+    out[..., 1] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 2] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 3] = aw * bz + ax * by - ay * bx + az * bw
+    return out
 
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -57,8 +69,8 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     w = q[..., :1]
     u = q[..., 1:]
     # v' = v + 2w (u x v) + 2 u x (u x v): fewer operations than building matrices.
-    uv = np.cross(u, v)
-    return v + 2.0 * (w * uv + np.cross(u, uv))
+    uv = cross(u, v)
+    return v + 2.0 * (w * uv + cross(u, uv))
 
 
 def rotate_inverse(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -73,11 +85,14 @@ def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """
     axis = np.asarray(axis, dtype=float)
     angle = np.asarray(angle, dtype=float)
-    norm = np.linalg.norm(axis, axis=-1, keepdims=True)
-    unit = axis / np.maximum(norm, _EPS)
-    half = 0.5 * angle[..., None]
-    q = np.concatenate((np.cos(half), unit * np.sin(half)), axis=-1)
-    return np.where(norm > _EPS, q, IDENTITY)
+    norm = np.sqrt(np.sum(axis * axis, axis=-1, keepdims=True))
+    zero = norm < _EPS
+    unit = np.where(zero, 0.0, axis / np.maximum(norm, _EPS))
+    half = 0.5 * angle
+    out = np.empty((*np.broadcast_shapes(unit.shape[:-1], half.shape), 4))
+    out[..., 0] = np.where(zero[..., 0], 1.0, np.cos(half))
+    out[..., 1:] = unit * np.sin(half)[..., None]
+    return out
 
 
 def from_rotation_vector(rotvec: np.ndarray) -> np.ndarray:
@@ -189,11 +204,11 @@ def from_two_vectors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = unit(a)
     b = unit(b)
     d = np.sum(a * b, axis=-1, keepdims=True)
-    axis = np.cross(a, b)
+    axis = cross(a, b)
     q = np.concatenate((1.0 + d, axis), axis=-1)
     # Opposite vectors: rotate about whichever of X or Z is less parallel to a.
     fallback_axis = np.where(
-        np.abs(a[..., :1]) < 0.9, np.cross(a, [1.0, 0.0, 0.0]), np.cross(a, [0.0, 0.0, 1.0])
+        np.abs(a[..., :1]) < 0.9, cross(a, [1.0, 0.0, 0.0]), cross(a, [0.0, 0.0, 1.0])
     )
     opposite = np.concatenate((np.zeros_like(d), unit(fallback_axis)), axis=-1)
     return normalise(np.where(1.0 + d > 1e-9, q, opposite))
@@ -247,5 +262,5 @@ def from_basis(y_axis: np.ndarray, z_hint: np.ndarray) -> np.ndarray:
     perpendicular to it (Blender's bone convention: Y along the bone, Z its roll)."""
     y = unit(y_axis)
     z = unit(z_hint - np.sum(z_hint * y, axis=-1, keepdims=True) * y)
-    x = np.cross(y, z)
+    x = cross(y, z)
     return from_matrix(np.stack((x, y, z), axis=-1))

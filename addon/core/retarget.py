@@ -39,8 +39,14 @@ from . import quaternions as quat
 from .character import Character
 from .feet import FloorOptions, FootPlanter, flatten_on_floor, keep_above_floor
 from .filters import OneEuroFilter, OneEuroParams
-from .fingers import StrainMap, bend_angles, strain_to_curl
-from .ik import DEFAULT_SOFTNESS, limb_rotations, swing_bend_direction, two_bone_ik
+from .fingers import StrainMap, strain_to_curl
+from .ik import (
+    DEFAULT_SOFTNESS,
+    limb_rotations,
+    rest_limb_frames,
+    swing_bend_direction,
+    two_bone_ik,
+)
 from .normalise import character_limb_frames, performer_limb_frames
 from .profile import PerformerProfile
 from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, HoldLastValid, SensorFrames
@@ -190,6 +196,7 @@ class _PipelineBase:
         self.char_frames = character_limb_frames(character)
         c = character
         self._rest_limbs = {}
+        self._rest_frames = {}
         for kind, (a, b, tip) in {
             "arm": ("upper_arm", "forearm", "hand"),
             "leg": ("thigh", "shin", "foot"),
@@ -205,6 +212,7 @@ class _PipelineBase:
             bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
             normal[bad] = fallback[bad]
             self._rest_limbs[kind] = (root, middle, end, normal)
+            self._rest_frames[kind] = rest_limb_frames(root, middle, end, normal)
         self._lengths = {
             "arm": (
                 np.array([c.upper_arm(s) for s in SIDES]),
@@ -239,6 +247,7 @@ class _PipelineBase:
             and (role_of_bone.get(b) not in solver_roles or role_of_bone.get(b) == "jaw")
             and b != c.roles["hips"]
         ]
+        self._prepare_strain()
         self.leg_ratio = float(self.char_frames.lengths[2:4].mean() / profile.leg_length)
         self.height_ratio = float(c.height / profile.height)
         self.reset()
@@ -249,7 +258,6 @@ class _PipelineBase:
         opts = self.options
         self._twist_filter = OneEuroFilter(opts.twist_filter) if opts.twist_filter else None
         self._point_filter = OneEuroFilter(opts.position_filter) if opts.position_filter else None
-        self._body_filter = OneEuroFilter(opts.position_filter) if opts.position_filter else None
         self._planter = FootPlanter(2, opts.floor.release_s)
         self._last_ankles: np.ndarray | None = None
         self._last_time: float | None = None
@@ -258,9 +266,8 @@ class _PipelineBase:
     def _segments(self, frames: SensorFrames):
         """Segment orientations (N, 7, 4) and attention points (N, 7, 3).
 
-        The chest is the pelvis times the filtered pelvis-to-chest twist. The points
-        where the body meets the studio (waist, ankles) are filtered in the studio; the
-        rest is filtered later as the body sees it (:meth:`_body_filtered`)."""
+        The chest is the pelvis times the filtered pelvis-to-chest twist. Points are not
+        filtered here (see :meth:`_filtered`)."""
         positions, sensor_q = self._hold(frames)
         seg_q = self.profile.segment_orientations(sensor_q)
         pelvis = seg_q[:, WAIST]
@@ -270,18 +277,22 @@ class _PipelineBase:
             twist = quat.normalise(self._twist_filter(twist, frames.times_s))
         seg_q = seg_q.copy()
         seg_q[:, NECK] = quat.multiply(pelvis, twist)
-        points = self.profile.attention_points(positions, seg_q)
-        if self._point_filter is not None:
-            grounded = [WAIST, FOOT_L, FOOT_L + 1]
-            points[:, grounded] = self._point_filter(points[:, grounded], frames.times_s)
-        return seg_q, points
+        return seg_q, self.profile.attention_points(positions, seg_q)
 
-    def _body_filtered(self, relative: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """Filter body-relative positions (N, K, 3) (hands and head in the chest frame):
-        a performer turning on the spot holds them still, so filtering adds no lag."""
-        if self._body_filter is None:
-            return relative
-        return self._body_filter(relative, times)
+    _GROUNDED = (WAIST, FOOT_L, FOOT_L + 1)
+
+    def _filtered(self, points: np.ndarray, body: np.ndarray, times: np.ndarray):
+        """One Euro filtered (waist and ankles (N, 3, 3) in the studio, ``body`` (N, K, 3)).
+
+        The points where the body meets the studio are filtered in the studio; hands and
+        head are filtered as the body sees them (relative to the neck base in the chest
+        frame, ``body``): a performer turning on the spot holds those still, so the filter
+        adds no lag to a turn and cannot move the hands about the chest."""
+        grounded = points[:, self._GROUNDED]
+        if self._point_filter is None:
+            return grounded, body
+        both = self._point_filter(np.concatenate((grounded, body), axis=1), times)
+        return both[:, :3], both[:, 3:]
 
     def _spine(self, seg_q: np.ndarray, waist: np.ndarray):
         """Character spine rotations and joint positions from pelvis/chest/head."""
@@ -310,7 +321,7 @@ class _PipelineBase:
         sol = two_bone_ik(
             hips, ankles, p.segments["thigh"], p.segments["shank"], forward, softness=0.0
         )
-        front = quat.unit(np.cross(sol.middle - hips, sol.normal))
+        front = quat.unit(quat.cross(sol.middle - hips, sol.normal))
         thigh_q = quat.multiply(
             quat.from_basis(sol.middle - hips, front),
             quat.conjugate(quat.from_basis(_DOWN, _FORWARD)),
@@ -349,24 +360,42 @@ class _PipelineBase:
         toes = quat.rotate_inverse(pelvis_q[:, None], quat.rotate(foot_q, _FORWARD))
         return quat.rotate(pelvis_q[:, None], swing + toes)
 
+    def _prepare_strain(self) -> None:
+        """Batch the strain-driven bones by depth below the solver's bones, and the map
+        from curl channels to signed bend angles, so a frame takes a few array calls."""
+        c = self.character
+        bones = self._strain_bones
+        column = {b: k for k, (b, _parent, _role) in enumerate(bones)}
+        depth = {}
+        for b, parent, _role in bones:
+            depth[b] = depth.get(parent, 0) + 1
+        self._strain_levels = []
+        for level in sorted(set(depth.values())):
+            members = [(b, p, column[b]) for b, p, _r in bones if depth[b] == level]
+            self._strain_levels.append(tuple(np.array(x) for x in zip(*members, strict=True)))
+        channels = len(self.profile.strain_open)
+        angles = np.zeros((channels, len(bones)))
+        strain_map = self.options.strain_map
+        for channel, bends in strain_map.bends.items():
+            for role, full in bends:
+                if channel < channels and role in c.roles and c.roles[role] in column:
+                    angles[channel, column[c.roles[role]]] = full * self._bend_sign(role)
+        self._curl_to_angle = angles
+        # A bend about a bone's local X axis is a turn about that axis in armature space.
+        rest = c.rest_orientations[[b for b, _p, _r in bones]]
+        self._strain_axes = quat.rotate(rest, np.array([1.0, 0.0, 0.0]))
+
     def _fingers(self, frames: SensorFrames, rotations: np.ndarray) -> None:
         """Finger and jaw rotations in place, from the strain channels."""
-        c = self.character
         p = self.profile
         channels = min(frames.strain.shape[1], len(p.strain_open))
         curl = strain_to_curl(
             frames.strain[:, :channels], p.strain_open[:channels], p.strain_closed[:channels]
         )
-        angles = bend_angles(curl, self.options.strain_map)
-        x_axis = np.array([1.0, 0.0, 0.0])
-        for b, parent, role in self._strain_bones:
-            if role in angles:
-                local = quat.from_axis_angle(x_axis, angles[role] * self._bend_sign(role))
-                rest = c.rest_orientations[b]
-                world_local = quat.multiply(quat.multiply(rest, local), quat.conjugate(rest))
-                rotations[:, b] = quat.multiply(rotations[:, parent], world_local)
-            elif role != "jaw":
-                rotations[:, b] = rotations[:, parent]
+        angles = curl @ self._curl_to_angle[:channels]
+        world_local = quat.from_axis_angle(self._strain_axes, angles)
+        for bones, parents, columns in self._strain_levels:
+            rotations[:, bones] = quat.multiply(rotations[:, parents], world_local[:, columns])
 
     def _bend_sign(self, role: str) -> float:
         """+1 or -1: the sense of a positive bend that closes a finger or opens the jaw."""
@@ -441,7 +470,7 @@ class Retargeter(_PipelineBase):
         super().__init__(profile, character, options)
         self.tables = tables if tables is not None else default_tables_for(profile, character)
         c = character
-        self._touch = [t for t in TOUCH_LANDMARKS if t in profile.landmarks and c.has_landmark(t)]
+        self._prepare_touches()
         self._foot_points = np.array([c.foot_points(s) for s in SIDES])
         self._ankle_height = c.ankle_height
 
@@ -455,16 +484,21 @@ class Retargeter(_PipelineBase):
         pelvis, chest = seg_q[:, WAIST], seg_q[:, NECK]
         hand_q = seg_q[:, HAND_L : HAND_L + 2]
         foot_q = seg_q[:, FOOT_L : FOOT_L + 2]
-        waist, neck, head = points[:, WAIST], points[:, NECK], points[:, HEAD]
-        wrists, ankles = points[:, HAND_L : HAND_L + 2], points[:, FOOT_L : FOOT_L + 2]
-        palms = wrists + quat.rotate(hand_q, self._perf_palm)
+        neck = points[:, NECK]
+        palms = points[:, HAND_L : HAND_L + 2] + quat.rotate(hand_q, self._perf_palm)
+        body = quat.rotate_inverse(
+            chest[:, None], np.concatenate((palms, points[:, HEAD, None]), axis=1) - neck[:, None]
+        )
+        grounded, body = self._filtered(points, body, frames.times_s)
+        points = points.copy()
+        points[:, self._GROUNDED] = grounded
+        waist, ankles = grounded[:, 0], grounded[:, 1:]
 
         # Tables: normalise on the performer, map, denormalise on the character.
         relative = np.empty((n, 5, 3))
-        relative[:, 0:2] = quat.rotate_inverse(chest[:, None], palms - neck[:, None])
+        relative[:, 0:2] = body[:, 0:2]
         relative[:, 2:4] = quat.rotate_inverse(pelvis[:, None], ankles - waist[:, None])
-        relative[:, 4] = quat.rotate_inverse(chest, head - neck)
-        relative[:, [0, 1, 4]] = self._body_filtered(relative[:, [0, 1, 4]], frames.times_s)
+        relative[:, 4] = body[:, 2]
         mapped = self.char_frames.denormalise(
             self.tables.evaluate(self.perf_frames.normalise(relative))
         )
@@ -502,7 +536,7 @@ class Retargeter(_PipelineBase):
         legs = two_bone_ik(
             hip_joints, ankle_targets, *self._lengths["leg"], knee_dir, opts.softness
         )
-        leg_rot = limb_rotations(legs, *self._rest_limbs["leg"])
+        leg_rot = limb_rotations(legs, *self._rest_limbs["leg"], self._rest_frames["leg"])
 
         # Hands: table targets, then contact refinement against both bodies' landmarks.
         palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped[:, 0:2])
@@ -518,7 +552,7 @@ class Retargeter(_PipelineBase):
         arms = two_bone_ik(
             shoulders, wrist_targets, *self._lengths["arm"], elbow_dir, opts.softness
         )
-        arm_rot = limb_rotations(arms, *self._rest_limbs["arm"])
+        arm_rot = limb_rotations(arms, *self._rest_limbs["arm"], self._rest_frames["arm"])
 
         rotations = self._assemble(n, d_spine, hips, arm_rot, leg_rot, hand_q, foot_q)
         self._fingers(frames, rotations)
@@ -543,73 +577,90 @@ class Retargeter(_PipelineBase):
         self._last_time = float(times[-1])
         return (lift < fl.contact_height) & (speed < fl.contact_speed)
 
+    _PERF_SEGMENTS = ("pelvis", "chest", "head", "thigh.L", "thigh.R")
+    _CHAR_SLOTS = ("hips", "chest", "head", "thigh.L", "thigh.R", "shoulder.L", "shoulder.R", "jaw")
+
+    def _prepare_touches(self) -> None:
+        """Index arrays for the landmarks a palm can touch, on both bodies."""
+        p, c = self.profile, self.character
+        slot_of_bone = {
+            c.roles[role]: i for i, role in enumerate(self._CHAR_SLOTS) if role in c.roles
+        }
+        perf_seg, perf_off, char_slot, char_off = [], [], [], []
+        for name in TOUCH_LANDMARKS:
+            if name not in p.landmarks or not c.has_landmark(name):
+                continue
+            segment, offset = p.landmarks[name]
+            li = c.landmark_names.index(name)
+            bone = int(c.landmark_bones[li])
+            if segment not in self._PERF_SEGMENTS or bone not in slot_of_bone:
+                continue
+            perf_seg.append(self._PERF_SEGMENTS.index(segment))
+            perf_off.append(offset)
+            char_slot.append(slot_of_bone[bone])
+            char_off.append(c.landmark_rest[li] - c.rest_heads[bone])
+        self._touch_perf_seg = np.array(perf_seg, dtype=int)
+        self._touch_perf_off = np.array(perf_off).reshape(-1, 3)
+        self._touch_char_slot = np.array(char_slot, dtype=int)
+        self._touch_char_off = np.array(char_off).reshape(-1, 3)
+        r = c.roles
+        chest = c.head("chest")
+        # Heads of the shoulder bones (from the chest head) and of the jaw (from the head).
+        self._shoulder_offsets = np.array(
+            [
+                c.rest_heads[r[f"shoulder.{s}"]] - chest if f"shoulder.{s}" in r else np.zeros(3)
+                for s in SIDES
+            ]
+        )
+        self._jaw_offset = c.rest_heads[r["jaw"]] - c.head("head") if "jaw" in r else np.zeros(3)
+
     def _refine_contacts(
         self, targets, palms, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
     ):
         """Draw each palm target towards the character's landmark the performer touches."""
-        p = self.profile
-        c = self.character
+        if len(self._touch_perf_seg) == 0:
+            return targets
         radius = self.options.contact_radius
         scale = self.height_ratio
-        # Performer landmark positions from its segments.
+        n = len(targets)
+        # The performer's landmarks, from its segments.
         perf_legs, perf_thigh = self._performer_legs(seg_q, points)
-        perf_seg = {
-            "pelvis": (points[:, WAIST], seg_q[:, WAIST]),
-            "chest": (points[:, NECK], seg_q[:, NECK]),
-            "head": (points[:, HEAD], seg_q[:, HEAD]),
-            "thigh.L": (perf_legs.root[:, 0], perf_thigh[:, 0]),
-            "thigh.R": (perf_legs.root[:, 1], perf_thigh[:, 1]),
-        }
-        # Character landmark positions from the bones solved so far.
-        r = c.roles
-        bone_pose = {
-            r["hips"]: (hips, d_spine["hips"]),
-            r["head"]: (None, d_spine["head"]),
-            r["chest"]: (None, d_spine["chest"]),
-            r["thigh.L"]: (legs.root[:, 0], leg_rot[0][:, 0]),
-            r["thigh.R"]: (legs.root[:, 1], leg_rot[0][:, 1]),
-        }
-        head_pos = char_neck + quat.rotate(d_spine["neck"], self._spine_offsets["head"])
-        bone_pose[r["head"]] = (head_pos, d_spine["head"])
-        bone_pose[r["chest"]] = (
-            char_neck - quat.rotate(d_spine["chest"], self._spine_offsets["neck"]),
-            d_spine["chest"],
+        perf_origin = np.empty((n, 5, 3))
+        perf_q = np.empty((n, 5, 4))
+        perf_origin[:, :3] = points[:, [WAIST, NECK, HEAD]]
+        perf_q[:, :3] = seg_q[:, [WAIST, NECK, HEAD]]
+        perf_origin[:, 3:] = perf_legs.root
+        perf_q[:, 3:] = perf_thigh
+        seg = self._touch_perf_seg
+        perf_lm = perf_origin[:, seg] + quat.rotate(perf_q[:, seg], self._touch_perf_off)
+        # The character's landmarks, from the bones solved so far.
+        chest_q, head_q = d_spine["chest"], d_spine["head"]
+        chest_head = char_neck - quat.rotate(chest_q, self._spine_offsets["neck"])
+        head_head = char_neck + quat.rotate(d_spine["neck"], self._spine_offsets["head"])
+        slot_origin = np.empty((n, 8, 3))
+        slot_q = np.empty((n, 8, 4))
+        slot_origin[:, 0], slot_q[:, 0] = hips, d_spine["hips"]
+        slot_origin[:, 1], slot_q[:, 1] = chest_head, chest_q
+        slot_origin[:, 2], slot_q[:, 2] = head_head, head_q
+        slot_origin[:, 3:5], slot_q[:, 3:5] = legs.root, leg_rot[0]
+        slot_origin[:, 5:7] = chest_head[:, None] + quat.rotate(
+            chest_q[:, None], self._shoulder_offsets
         )
-        for s in SIDES:
-            if f"shoulder.{s}" in r:
-                b = r[f"shoulder.{s}"]
-                origin = bone_pose[r["chest"]][0] + quat.rotate(
-                    d_spine["chest"], c.rest_heads[b] - c.head("chest")
-                )
-                bone_pose[b] = (origin, d_spine["chest"])
-        if "jaw" in r:
-            b = r["jaw"]
-            origin = head_pos + quat.rotate(d_spine["head"], c.rest_heads[b] - c.head("head"))
-            bone_pose[b] = (origin, d_spine["head"])
-        wanted_all, distance_all = [], []
-        for name in self._touch:
-            seg, offset = p.landmarks[name]
-            li = c.landmark_names.index(name)
-            bone = c.landmark_bones[li]
-            if seg not in perf_seg or bone not in bone_pose:
-                continue
-            origin, q = perf_seg[seg]
-            perf_lm = origin + quat.rotate(q, offset)
-            b_origin, b_q = bone_pose[bone]
-            char_lm = b_origin + quat.rotate(b_q, c.landmark_rest[li] - c.rest_heads[bone])
-            gap = palms - perf_lm[:, None]
-            distance_all.append(np.linalg.norm(gap, axis=-1))
-            wanted_all.append(char_lm[:, None] + gap * scale)
-        if wanted_all:
-            distance = np.stack(distance_all)  # (K, N, 2)
-            wanted = np.stack(wanted_all)  # (K, N, 2, 3)
-            # Strength from the nearest landmark; shares by inverse square distance, so
-            # the touched landmark alone decides at contact (no pull from its neighbours).
-            strength = _smoothstep(1.0 - distance.min(axis=0) / radius)
-            share = _smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
-            share = share / np.maximum(share.sum(axis=0), 1e-12)
-            goal = np.sum(share[..., None] * wanted, axis=0)
-            targets = targets + strength[..., None] * (goal - targets)
+        slot_q[:, 5:7] = chest_q[:, None]
+        slot_origin[:, 7] = head_head + quat.rotate(head_q, self._jaw_offset)
+        slot_q[:, 7] = head_q
+        slot = self._touch_char_slot
+        char_lm = slot_origin[:, slot] + quat.rotate(slot_q[:, slot], self._touch_char_off)
+        gap = palms[:, None] - perf_lm[:, :, None]  # (N, K, 2, 3)
+        distance = np.sqrt(np.sum(gap * gap, axis=-1))  # (N, K, 2)
+        wanted = char_lm[:, :, None] + gap * scale
+        # Strength from the nearest landmark; shares by inverse square distance, so the
+        # touched landmark alone decides at contact (no pull from its neighbours).
+        strength = _smoothstep(1.0 - distance.min(axis=1) / radius)
+        share = _smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
+        share = share / np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
+        goal = np.sum(share[..., None] * wanted, axis=1)
+        targets = targets + strength[..., None] * (goal - targets)
         # Palm to palm: both move symmetrically about their midpoint.
         gap = palms[:, 0] - palms[:, 1]
         weight = _smoothstep(1.0 - np.linalg.norm(gap, axis=-1) / radius)[:, None]
@@ -656,8 +707,9 @@ class NaiveRetargeter(_PipelineBase):
         wrists = quat.rotate_inverse(
             chest[:, None], points[:, HAND_L : HAND_L + 2] - points[:, NECK, None]
         )
-        wrists = self._body_filtered(wrists, frames.times_s)
+        grounded, wrists = self._filtered(points, wrists, frames.times_s)
         points = points.copy()
+        points[:, self._GROUNDED] = grounded
         points[:, HAND_L : HAND_L + 2] = points[:, NECK, None] + quat.rotate(chest[:, None], wrists)
         perf_arms = self._performer_arms(seg_q, points)
         perf_legs, _ = self._performer_legs(seg_q, points)
