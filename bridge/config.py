@@ -385,4 +385,6 @@ def single_source(url: str) -> StudioConfig:
         data["device"][0]["points"] = {
             str(s): wire.POINT_NAMES[i] for i, s in enumerate(reader.stations[:7])
         }
+    elif reader.kind == "vmc":  # trackers named after the body points (as emulated)
+        data["device"][0]["points"] = {name: name for name in wire.POINT_NAMES}
     return from_dict(data, f"--source {url}")

@@ -27,6 +27,8 @@ class Monitor:
         self.bad = 0
         self.window: list[tuple[float, wire.Frame]] = []
         self.status: dict | None = None
+        self._previous_status: dict | None = None
+        self._status_times = (0.0, 0.0)
         self.last: wire.Frame | None = None
 
     def poll(self, duration_s: float) -> None:
@@ -43,7 +45,9 @@ class Monitor:
                         self.bad += 1
                         continue
                     if isinstance(status, dict) and status.get("format") == STATUS_FORMAT:
+                        self._previous_status = self.status
                         self.status = status
+                        self._status_times = (self._status_times[1], time.monotonic())
                     continue
                 try:
                     frame = wire.decode(data)
@@ -76,10 +80,17 @@ class Monitor:
             latency = self.status.get("latency_median_us")
             if latency is not None:
                 parts.append(f"read->sent {latency:.0f} us")
+            before = {d.get("name"): d for d in (self._previous_status or {}).get("devices", [])}
+            span = self._status_times[1] - self._status_times[0]
             for device in self.status.get("devices", []):
                 state = "up" if device.get("connected") else "DOWN"
+                rate = ""
+                old = before.get(device.get("name"))
+                if old is not None and span > 0:
+                    per_s = (device.get("records", 0) - old.get("records", 0)) / span
+                    rate = f" {per_s:.0f}/s"
                 parts.append(
-                    f"{device.get('name')}: {state} {device.get('records')} rec "
+                    f"{device.get('name')}: {state}{rate} {device.get('records')} rec "
                     f"{device.get('errors')} err"
                 )
         return " | ".join(parts)

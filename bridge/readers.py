@@ -422,6 +422,7 @@ class PerformerReader(Reader):
         self._stats = VirtualStats()
         self._k = 0
         self._start = None
+        self._batch = None
         self.time_s = 0.0
 
     @property
@@ -440,6 +441,7 @@ class PerformerReader(Reader):
                 raise urls.UrlError(f"{self.url.text}: {error}") from None
         self._start = time.monotonic()
         self._k = 0
+        self._batch = None
 
     def read(self) -> list:
         """The next sample (one per call), as ``(time_s, samples, index)``."""
@@ -456,7 +458,7 @@ class PerformerReader(Reader):
             if delay > 0:
                 time.sleep(delay)
         batch_index = self._k % self.BATCH
-        if batch_index == 0 or getattr(self, "_batch", None) is None:
+        if batch_index == 0 or self._batch is None:
             times = (self._k + np.arange(self.BATCH)) / rate
             self._batch = self.motion.sample(times)
         self._k += 1

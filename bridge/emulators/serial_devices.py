@@ -15,6 +15,7 @@ from ..rotations import euler_deg_from_quat
 from .base import SerialEmulator
 
 INCH_M = 0.0254
+MAX_PENDING = 256  # bytes of an unfinished host command kept (the longest real one is ~40)
 
 
 class FastrakEmulator(SerialEmulator):
@@ -40,7 +41,8 @@ class FastrakEmulator(SerialEmulator):
         return self.rate_hz / max(1, len(self.active))
 
     def on_host_bytes(self, data: bytes) -> None:
-        commands, self._pending = fastrak.parse_command_stream(self._pending + data)
+        commands, pending = fastrak.parse_command_stream(self._pending + data)
+        self._pending = pending[-MAX_PENDING:]  # an unterminated command cannot grow forever
         for letter, argument in commands:
             if letter == "F":
                 self.binary = False
@@ -164,6 +166,7 @@ class FlockEmulator(SerialEmulator):
             self._command(target, command, argument)
             index += 1 + needed
         del buffer[:index]
+        del buffer[:-MAX_PENDING]
 
     def _argument_bytes(self, command: bytes, buffer: bytearray, index: int) -> int | None:
         if command == flock.CMD_HEMISPHERE:
@@ -311,7 +314,7 @@ class FreedSerialEmulator(SerialEmulator):
             if poll[3] == freed.checksum(poll):
                 self.reply(self.cycle(self.sample_index))
             buffer = buffer[start + freed.D0_LENGTH :]
-        self._pending = buffer
+        self._pending = buffer[-MAX_PENDING:]
 
     def cycle(self, k: int) -> bytes:
         t = k / self.cycle_rate_hz()
@@ -339,7 +342,8 @@ class LibertyEmulator(SerialEmulator):
 
     def on_host_bytes(self, data: bytes) -> None:
         buffer = self._pending + data
-        *lines, self._pending = buffer.split(b"\r")
+        *lines, pending = buffer.split(b"\r")
+        self._pending = pending[-MAX_PENDING:]
         for line in lines:
             text = line.decode("ascii", "replace").strip()
             if text == "F1":

@@ -10,6 +10,8 @@ import time
 import numpy as np
 import pytest
 import serial
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bridge.devices import fastrak, flock, freed, glove5dt, liberty
 from bridge.emulators.faults import Faults
@@ -199,3 +201,28 @@ def test_realtime_emulator_keeps_its_rate(link):
     # 0.5 s of device time at 200 lines/s: about 100 lines, paced, not as fast as possible.
     assert 95 <= board.cycles_sent <= 102
     assert elapsed >= 0.45
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.binary(max_size=400),
+    st.sampled_from(
+        [FastrakEmulator, FlockEmulator, Glove5dtEmulator, LibertyEmulator, FreedSerialEmulator]
+    ),
+)
+def test_garbage_from_the_host_never_breaks_an_emulator(tmp_path_factory, data, cls):
+    link = PtyLink(tmp_path_factory.mktemp("fuzz") / "device")
+    try:
+        motion = (
+            open_motion("sim://camera?speed=max")
+            if cls is FreedSerialEmulator
+            else StillPerformer()
+        )
+        unit = cls(link, motion, [0, 1])
+        unit.power_on()
+        for start in range(0, len(data), 7):
+            unit.on_host_bytes(data[start : start + 7])
+        assert len(getattr(unit, "_pending", b"")) <= 256
+        unit.cycle(0)
+    finally:
+        link.close()
