@@ -33,7 +33,7 @@ from .blender.character import character_from_armature
 from .blender.rig_pose import RigArrays, rig_arrays
 from .core import quaternions as quat
 from .core.lens import LensCalibration
-from .core.pose_space import local_basis
+from .core.pose_space import local_channels
 from .core.profile import PerformerProfile
 from .core.retarget import CharacterPose, NaiveRetargeter, Retargeter
 from .core.sensors import SensorFrames
@@ -158,14 +158,6 @@ def solve_take(
     return grid, solver.solve(frames), report, solver, profile
 
 
-def _rigid(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    out = np.zeros((*rotation.shape[:-1], 4, 4))
-    out[..., :3, :3] = quat.to_matrix(rotation)
-    out[..., :3, 3] = translation
-    out[..., 3, 3] = 1.0
-    return out
-
-
 def pole_points(heads: np.ndarray, root: int, middle: int, end: int) -> np.ndarray:
     """Pole targets (N, 3) in the limb's bend plane, out from the middle joint."""
     axis = quat.unit(heads[:, end] - heads[:, root])
@@ -175,53 +167,53 @@ def pole_points(heads: np.ndarray, root: int, middle: int, end: int) -> np.ndarr
     return heads[:, middle] + quat.unit(perpendicular) * reach
 
 
-def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> np.ndarray:
-    """(N, B, 4, 4) armature-space matrices for every rig bone, controls included.
+def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray, np.ndarray]:
+    """Armature-space orientation (N, B, 4) and head (N, B, 3) of every rig bone.
 
     Deform bones take the core's rotations and positions; ``torso`` moves rigidly with
     the hips; IK targets sit at the wrists and ankles with the hands' and feet's
     orientation; poles lie in each limb's bend plane; everything else stays at rest.
     """
     c = pose.character
-    heads = pose.bone_heads()
+    pose_heads = pose.bone_heads()
     n = len(pose)
-    out = np.broadcast_to(rig.rest, (n, *rig.rest.shape)).copy()
+    rest_rotations = quat.from_matrix(rig.rest[:, :3, :3])
+    rest_heads = rig.rest[:, :3, 3]
+    rotations = np.broadcast_to(rest_rotations, (n, *rest_rotations.shape)).copy()
+    heads = np.broadcast_to(rest_heads, (n, *rest_heads.shape)).copy()
     char_index = {name: i for i, name in enumerate(c.bone_names)}
+    special = {"root", "torso", *LIMB_CHAINS, *POLES.values()}
+    rig_bones, char_bones = [], []
     for b, name in enumerate(rig.names):
-        cb = char_index.get(name)
-        if (
-            cb is None
-            or name in LIMB_CHAINS
-            or name in POLES.values()
-            or name
-            in (
-                "root",
-                "torso",
-            )
-        ):
-            continue
-        out[:, b, :3, :3] = quat.to_matrix(pose.rotations[:, cb]) @ rig.rest[b, :3, :3]
-        out[:, b, :3, 3] = heads[:, cb]
+        if name in char_index and name not in special:
+            rig_bones.append(b)
+            char_bones.append(char_index[name])
+    rotations[:, rig_bones] = quat.multiply(
+        pose.rotations[:, char_bones], rest_rotations[rig_bones]
+    )
+    heads[:, rig_bones] = pose_heads[:, char_bones]
     if "hips" in char_index and "torso" in rig.names:
         hips = char_index["hips"]
-        # The rigid motion that takes the hips from rest to pose, applied to the torso.
-        motion = _rigid(pose.rotations[:, hips], heads[:, hips]) @ np.linalg.inv(
-            _rigid(quat.IDENTITY, c.rest_heads[hips])
+        torso = rig.index("torso")
+        delta = pose.rotations[:, hips]
+        # the rigid motion taking the hips from rest to pose, applied to the torso
+        rotations[:, torso] = quat.multiply(delta, rest_rotations[torso])
+        heads[:, torso] = pose_heads[:, hips] + quat.rotate(
+            delta, rest_heads[torso] - c.rest_heads[hips]
         )
-        out[:, rig.index("torso")] = motion @ rig.rest[rig.index("torso")]
     for control, (upper, lower, end) in LIMB_CHAINS.items():
         if control not in rig.names or end not in char_index:
             continue
         e = char_index[end]
         b = rig.index(control)
-        out[:, b, :3, :3] = quat.to_matrix(pose.rotations[:, e]) @ rig.rest[b, :3, :3]
-        out[:, b, :3, 3] = heads[:, e]
+        rotations[:, b] = quat.multiply(pose.rotations[:, e], rest_rotations[b])
+        heads[:, b] = pose_heads[:, e]
         pole = POLES[control]
         if pole in rig.names:
-            out[:, rig.index(pole), :3, 3] = pole_points(
-                heads, char_index[upper], char_index[lower], e
+            heads[:, rig.index(pole)] = pole_points(
+                pose_heads, char_index[upper], char_index[lower], e
             )
-    return out
+    return rotations, heads
 
 
 def _keyed_bones(rig: RigArrays, deform: set[str], target: str) -> tuple[list[str], list[str]]:
@@ -287,10 +279,17 @@ def bake_take(
     lap("retarget")
 
     progress(0.5, "converting to pose channels")
-    matrices = armature_space_pose(pose, rig)
-    rotation, location = local_basis(matrices, rig.rest, rig.parents)
     deform = {b.name for b in arm_obj.data.bones if b.use_deform}
     rotated, located = _keyed_bones(rig, deform, options.target)
+    bone_rotations, bone_heads = armature_space_pose(pose, rig)
+    rotation, location = local_channels(
+        bone_rotations,
+        bone_heads,
+        quat.from_matrix(rig.rest[:, :3, :3]),
+        rig.rest[:, :3, 3],
+        rig.parents,
+        located=[rig.index(n) for n in located],
+    )
     lap("convert")
 
     progress(0.6, "writing keys")

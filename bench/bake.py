@@ -1,0 +1,177 @@
+"""Benchmark: bake a 10-minute take (18,000 frames at 30 fps) onto Lucy's full rig.
+
+Side by side in one run, on the same motion:
+
+- ``lucy bake`` path: read the take, resample, retarget with the core in one vectorised
+  pass, convert to pose channels, write keys with ``keyframe_points.add`` +
+  ``foreach_set`` into a slotted action (median of several runs);
+- Blender's own baker: the same solved motion applied live frame by frame (a
+  ``frame_change_pre`` handler writing the pose bones, as live driving does) and
+  ``bpy.ops.nla.bake`` with visual keying over the same frames (one run: it is slow).
+
+Writes ``docs/bench-bake.md``. Run: ``make bench`` or ``.venv/bin/python bench/bake.py``
+(``--seconds`` for a shorter take while developing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def record_take(path: Path, seconds: float) -> None:
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge",
+            "record",
+            "--source",
+            "sim://calisthenics?height=1.70&seed=1&speed=max",
+            "--out",
+            str(path),
+            "--seconds",
+            str(seconds),
+            "--quiet-network",
+        ],
+        check=True,
+        capture_output=True,
+        cwd=REPO,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=600.0, help="take length (s)")
+    parser.add_argument("--runs", type=int, default=3, help="runs of our bake (median)")
+    parser.add_argument("--out", type=Path, default=REPO / "docs" / "bench-bake.md")
+    args = parser.parse_args(argv)
+
+    work = Path(tempfile.mkdtemp(prefix="lucy-bench-bake-"))
+    os.environ.setdefault("BLENDER_USER_RESOURCES", str(work / "blender-user"))
+    take = work / "calisthenics.take"
+    started = time.perf_counter()
+    record_take(take, args.seconds)
+    print(f"recorded {take.stat().st_size / 1e6:.1f} MB in {time.perf_counter() - started:.1f} s")
+
+    import bpy
+
+    sys.path.insert(0, str(REPO / ".."))
+    from lucy_live.addon.blender.extension_loader import load_checkout_as_extension
+
+    ext = load_checkout_as_extension(REPO)
+
+    def module(name):
+        return importlib.import_module(f"{ext.__name__}.{name}")
+
+    bake = module("addon.bake")
+    build = module("rigs.build_lucy")
+    rig_pose = module("addon.blender.rig_pose")
+    pose_space = module("addon.core.pose_space")
+    character_module = module("addon.blender.character")
+    take_io = module("addon.take_io")
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    rig = build.build_lucy_rig(scene)
+    options = bake.BakeOptions(target="fk", fps=30)
+
+    ours, steps = [], []
+    for run in range(args.runs):
+        t0 = time.perf_counter()
+        result = bake.bake_take(take, rig, scene, options, report=lambda *a: None)
+        ours.append(time.perf_counter() - t0)
+        steps.append(result.timings_s)
+        print(f"our bake run {run + 1}: {ours[-1]:.2f} s for {result.frames} frames")
+    frames = result.frames
+    curves = len(module("addon.blender.action_writer").channelbag_for(rig).fcurves)
+
+    # Blender's baker on the same solved motion, applied live frame by frame.
+    character = character_module.character_from_armature(rig)
+    arrays = take_io.load_take(take)
+    _, pose, _, _, _ = bake.solve_take(arrays, 30, character, options, None)
+    arm = rig_pose.rig_arrays(rig)
+    rotations, heads = bake.armature_space_pose(pose, arm)
+    quat = module("addon.core.quaternions")
+    rotation, location = pose_space.local_channels(
+        rotations, heads, quat.from_matrix(arm.rest[:, :3, :3]), arm.rest[:, :3, 3], arm.parents
+    )
+    rig.animation_data.action = None
+    for pb in rig.pose.bones:
+        if "ik_fk" in pb:
+            pb["ik_fk"] = 0.0
+    everything = range(len(arm.names))
+
+    def live(scene_, depsgraph=None):
+        index = scene_.frame_current - 1
+        if 0 <= index < frames:
+            rig_pose.apply_pose(rig, everything, rotation[index], location[index])
+
+    bpy.app.handlers.frame_change_pre.append(live)
+    bpy.context.view_layer.objects.active = rig
+    rig.select_set(True)
+    bpy.ops.object.mode_set(mode="POSE")
+    t0 = time.perf_counter()
+    bpy.ops.nla.bake(
+        frame_start=1,
+        frame_end=frames,
+        only_selected=False,
+        visual_keying=True,
+        clear_constraints=False,
+        bake_types={"POSE"},
+    )
+    blender = time.perf_counter() - t0
+    bpy.app.handlers.frame_change_pre.remove(live)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    print(f"bpy.ops.nla.bake: {blender:.2f} s for {frames} frames")
+
+    median = statistics.median(ours)
+    step_medians = {k: statistics.median(s[k] for s in steps) for k in steps[0]}
+    lines = [
+        "# Bake benchmark",
+        "",
+        f"Made by `bench/bake.py` on {time.strftime('%Y-%m-%d')}: Blender "
+        f"{bpy.app.version_string}, Python {platform.python_version()}, "
+        f"{platform.machine()}, {os.cpu_count()} CPUs ({platform.processor() or 'unknown'}).",
+        "",
+        f"Take: `sim://calisthenics` (1.70 m performer), {args.seconds:g} s recorded by the "
+        f"bridge, baked at 30 fps = **{frames} frames** onto Lucy's full rig "
+        f"({len(arm.names)} bones; FK target: {curves} F-curves, "
+        f"{curves * frames:,} keys).",
+        "",
+        "| | time (s) |",
+        "|---|---|",
+        f"| `lucy bake` (median of {args.runs}: read, resample, retarget, keys) | "
+        f"**{median:.2f}** |",
+    ]
+    lines += [f"| &nbsp;&nbsp;{k} | {v:.2f} |" for k, v in step_medians.items()]
+    lines += [
+        f"| `bpy.ops.nla.bake`, visual keying, motion applied live per frame (1 run) | "
+        f"{blender:.2f} |",
+        "",
+        f"**Ratio: {blender / median:.1f}x faster** than Blender's own baker "
+        "(goal: 20x or more). Target: 18,000 frames in under 3 s.",
+        "",
+        f"All runs of ours: {', '.join(f'{t:.2f}' for t in ours)} s.",
+        "",
+    ]
+    args.out.write_text("\n".join(lines))
+    print(
+        f"wrote {args.out}: ours {median:.2f} s, nla.bake {blender:.2f} s, "
+        f"ratio {blender / median:.1f}x"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
