@@ -73,6 +73,7 @@ class BakeOptions:
     fps: float | None = None
     nla_strip: bool = False  # also push the action into an NLA strip named after the take
     tables: CorrespondenceTables | None = None  # None: the rig's stored tables or defaults
+    profile: PerformerProfile | None = None  # None: the calibration in the take's header
 
     def check(self) -> None:
         if self.method not in ("tables", "naive"):
@@ -104,8 +105,12 @@ def _no_progress(fraction: float, message: str) -> None:
     del fraction, message
 
 
-def performer_profile(take: TakeArrays) -> PerformerProfile:
-    """The performer calibration stored in the take's header (first performer found)."""
+def performer_profile(
+    take: TakeArrays, override: PerformerProfile | None = None
+) -> PerformerProfile:
+    """``override``, or the performer calibration in the take's header (the first found)."""
+    if override is not None:
+        return override
     performers = take.header.get("performers") or {}
     for name, calibration in performers.items():
         if calibration:
@@ -114,8 +119,8 @@ def performer_profile(take: TakeArrays) -> PerformerProfile:
             except ValueError as error:
                 raise BakeError(f"{take.path}: header performer {name!r}: {error}") from None
     raise BakeError(
-        f"{take.path}: the take's header has no performer calibration ('performers'); "
-        "record it with `lucy-bridge record`, which stores the calibration"
+        f"{take.path}: the take's header has no performer calibration ('performers'): "
+        "give a saved performer profile (lucy bake --profile PROFILE.json)"
     )
 
 
@@ -150,7 +155,7 @@ def solve_take(
     if strain is None:
         strain = np.zeros((len(grid), 9))
     frames = SensorFrames(grid, positions, orientations, np.ones(positions.shape[:2], bool), strain)
-    profile = performer_profile(take)
+    profile = performer_profile(take, options.profile)
     if options.method == "naive":
         solver = NaiveRetargeter(profile, character)
     else:

@@ -49,6 +49,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     bake.add_argument("--fps", type=float, help="scene frame rate (default: the scene's, 30)")
     bake.add_argument("--tables", type=Path, help="correspondence tables JSON to use")
+    bake.add_argument(
+        "--profile", type=Path, help="performer profile JSON (default: the take's calibration)"
+    )
     bake.add_argument("--nla", action="store_true", help="also push the take to an NLA strip")
     return parser
 
@@ -82,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                 target=args.target,
                 fps=args.fps,
                 tables=args.tables,
+                profile=args.profile,
                 nla_strip=args.nla,
             )
         return 0

@@ -45,11 +45,13 @@ def bake_file(
     target: str = "ik",
     fps: float | None = None,
     tables: Path | None = None,
+    profile: Path | None = None,
     nla_strip: bool = False,
     report: Report = _print_report,
 ):
     """Bake ``take`` onto Lucy (built anew, or the rig in ``rig``) and save ``out``."""
     from .bake import BakeOptions, bake_take
+    from .core.profile import PerformerProfile
     from .core.tables import CorrespondenceTables
 
     out = Path(out).resolve()
@@ -64,6 +66,7 @@ def bake_file(
         fps=fps,
         nla_strip=nla_strip,
         tables=CorrespondenceTables.load(tables) if tables else None,
+        profile=PerformerProfile.load(profile) if profile else None,
     )
     options.check()
     if rig is not None:

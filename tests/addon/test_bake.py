@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from ..conftest import MOCAP, run_lucy
+from ..conftest import MOCAP, REPO, run_lucy
 
 pytestmark = pytest.mark.blender
 
@@ -225,3 +225,55 @@ def test_bake_operator_cancels_on_a_bad_take(bpy, lucy_rig, tmp_path):
     with pytest.raises(RuntimeError, match="expected b'LUCYTAKE'"):
         bpy.ops.lucy.bake_take(filepath=str(bad))
     assert lucy_rig.animation_data.action is None  # nothing was half-written
+
+
+@pytest.fixture(scope="module")
+def studio_take(tmp_path_factory):
+    """A take of the embedded emulated studio: Flock of Birds on a pty, a strain-gauge
+    ADC board and a FreeD camera over UDP, recorded by the bridge in real time."""
+    path = tmp_path_factory.mktemp("takes") / "studio.take"
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge",
+            "record",
+            "--config",
+            str(REPO / "bridge" / "studios" / "emulated.toml"),
+            "--emulate",
+            "--out",
+            str(path),
+            "--seconds",
+            "2",
+            "--quiet-network",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr + result.stdout
+    return path
+
+
+def test_studio_take_bakes_body_and_camera(bpy, lucy_rig, ext_module, studio_take, tmp_path):
+    bake = ext_module("addon.bake")
+    profile_module = ext_module("addon.core.profile")
+    performers = ext_module("bridge.performers")
+    # A hardware take carries no skeleton-derived calibration: it needs a saved profile.
+    with pytest.raises(bake.BakeError, match="--profile"):
+        bake.bake_take(studio_take, lucy_rig, bpy.context.scene, bake.BakeOptions())
+    calibration = performers.open_performer("sim://calisthenics?height=1.70&seed=1").calibration()
+    profile_path = tmp_path / "performer.json"
+    profile_module.PerformerProfile.from_dict(calibration).save(profile_path)
+    profile = profile_module.PerformerProfile.load(profile_path)
+    result = bake.bake_take(
+        studio_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30, profile=profile)
+    )
+    assert result.camera_action is not None
+    camera = bpy.data.objects["Studio camera"]
+    assert camera.animation_data.action_slot is not None
+    assert bpy.context.scene.camera == camera
+    lens = ext_module("addon.core.lens").LensCalibration()
+    bpy.context.scene.frame_set(10)
+    assert lens.focal_length_mm(0x555) <= camera.data.lens <= lens.focal_length_mm(0xFFF)
