@@ -10,6 +10,7 @@ whole take give the same result. Metres, seconds; Blender axes, floor Z = 0.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,41 +47,40 @@ class FootPlanter:
 
     def __call__(self, free_xy: np.ndarray, contact: np.ndarray, times_s: np.ndarray):
         """Planted-foot positions (N, F, 2) from free targets (N, F, 2) and contact flags
-        (N, F) at ``times_s`` (N,) seconds."""
+        (N, F) at ``times_s`` (N,) seconds.
+
+        Vectorised within each run of contact or release; a Python step per run (a few a
+        second), because each lock starts where the previous release left the foot."""
         n = len(times_s)
-        idx = np.arange(n)[:, None]
-        previous = np.concatenate((self.contact[None], contact[:-1]), axis=0)
-        starts = contact & ~previous
-        ends = ~contact & previous
-        start_at = np.maximum.accumulate(np.where(starts, idx, -1), axis=0)
-        end_at = np.maximum.accumulate(np.where(ends, idx, -1), axis=0)
-        feet = np.arange(self.feet)[None, :]
-        lock = np.where(
-            (start_at >= 0)[..., None],
-            free_xy[np.maximum(start_at, 0), feet],
-            self.lock_xy[None],
-        )
-        # The offset held at release: the lock of the run that just ended minus the free
-        # target at the release frame.
-        lock_before_end = np.where(
-            (end_at >= 1)[..., None],
-            lock[np.maximum(end_at - 1, 0), feet],
-            self.lock_xy[None],
-        )
-        new_offset = lock_before_end - free_xy[np.maximum(end_at, 0), feet]
-        offset = np.where((end_at >= 0)[..., None], new_offset, self.release_offset[None])
-        release_t = np.where(end_at >= 0, times_s[np.maximum(end_at, 0)], self.release_time[None])
-        since = times_s[:, None] - release_t
-        fade = 1.0 - _smoothstep(since / max(self.release_s, 1e-6))
-        released = free_xy + offset * fade[..., None]
-        out = np.where(contact[..., None], lock, released)
-        # Carry the state into the next call.
-        self.contact = contact[-1].copy()
-        self.lock_xy = lock[-1].copy()
-        self.release_offset = offset[-1].copy()
-        self.release_time = release_t[-1].copy()
+        out = np.array(free_xy, dtype=float, copy=True)
+        for f in range(self.feet):
+            flags = contact[:, f]
+            before = np.concatenate(([self.contact[f]], flags[:-1]))
+            bounds = [0, *np.flatnonzero(flags != before).tolist(), n]
+            for a, b in itertools.pairwise(bounds):
+                if a == b:
+                    continue
+                changed = flags[a] != (self.contact[f] if a == 0 else flags[a - 1])
+                if flags[a]:
+                    if changed:
+                        # Lock where the foot is now, release fade included: no jump.
+                        fade = self._fade(times_s[a] - self.release_time[f])
+                        self.lock_xy[f] = free_xy[a, f] + self.release_offset[f] * fade
+                    out[a:b, f] = self.lock_xy[f]
+                else:
+                    if changed:
+                        self.release_offset[f] = self.lock_xy[f] - free_xy[a, f]
+                        self.release_time[f] = times_s[a]
+                    fade = self._fade(times_s[a:b] - self.release_time[f])
+                    out[a:b, f] = (
+                        free_xy[a:b, f] + self.release_offset[f] * np.asarray(fade)[..., None]
+                    )
+            self.contact[f] = flags[-1]
         self.last_time = float(times_s[-1])
         return out
+
+    def _fade(self, since):
+        return 1.0 - _smoothstep(np.asarray(since, dtype=float) / max(self.release_s, 1e-6))
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:

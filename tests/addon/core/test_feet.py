@@ -50,3 +50,16 @@ def test_flat_on_the_floor_and_never_below():
     world = lifted[..., None, :] + quat.rotate(tilted, points)
     assert world[..., 2].min() > -1e-12
     assert world[..., 2].min() < 1e-12  # just touching
+
+
+def test_replanting_during_a_release_does_not_jump():
+    times = np.arange(60) / 60
+    free = np.zeros((60, 1, 2))
+    free[:, 0, 1] = np.linspace(0, 0.3, 60)  # the free target keeps moving
+    contact = np.zeros((60, 1), bool)
+    contact[5:25] = True
+    contact[28:50] = True  # planted again while the first release is still fading
+    out = FootPlanter(1, release_s=0.2)(free, contact, times)
+    step = np.linalg.norm(np.diff(out[:, 0], axis=0), axis=-1)
+    assert step[26:29].max() < 0.02
+    np.testing.assert_allclose(out[28:50, 0], np.broadcast_to(out[28, 0], (22, 2)))
