@@ -289,8 +289,13 @@ url = "freed://TMP/freed?camera=3"
     }
     for camera in cameras[:: max(1, len(cameras) // 100)]:
         truth = truths[camera.camera_id]
+        # Pan alone repeats (the operator sweeps back and forth): match all three angles.
         pan_error = np.abs(truth.pan - camera.pan)
-        best = int(np.argmin(pan_error))
+        best = int(
+            np.argmin(
+                pan_error + np.abs(truth.tilt - camera.tilt) + np.abs(truth.roll - camera.roll)
+            )
+        )
         assert pan_error[best] <= 1 / 32768
         assert abs(truth.tilt[best] - camera.tilt) <= 1 / 32768
         assert camera.zoom == truth.zoom[best] and camera.focus == truth.focus[best]
