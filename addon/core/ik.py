@@ -98,7 +98,10 @@ def two_bone_ik(
 
 
 def swing_bend_direction(
-    axis_local: np.ndarray, reference_axis: np.ndarray, hanging_bend: np.ndarray
+    axis_local: np.ndarray,
+    reference_axis: np.ndarray,
+    hanging_bend: np.ndarray,
+    reference_bend: np.ndarray | None = None,
 ) -> np.ndarray:
     """A continuous bend direction for a limb pointing along ``axis_local`` (..., 3).
 
@@ -107,12 +110,21 @@ def swing_bend_direction(
     rotation from ``reference_axis``. This is continuous everywhere except at
     ``-reference_axis``, which is chosen where the limb cannot go (for the left arm: into
     the body, behind the back). All vectors in the body's (chest or pelvis) frame.
+    ``reference_bend`` (from :func:`reference_bend_direction`) saves recomputing the
+    constant part.
     """
-    down = np.array([0.0, 0.0, -1.0])
     reference_axis = quat.unit(np.asarray(reference_axis, dtype=float))
-    reference_bend = quat.rotate(quat.from_two_vectors(down, reference_axis), hanging_bend)
+    if reference_bend is None:
+        reference_bend = reference_bend_direction(reference_axis, hanging_bend)
     swing = quat.from_two_vectors(np.broadcast_to(reference_axis, np.shape(axis_local)), axis_local)
     return quat.rotate(swing, reference_bend)
+
+
+def reference_bend_direction(reference_axis: np.ndarray, hanging_bend: np.ndarray) -> np.ndarray:
+    """The bend direction at ``reference_axis`` used by :func:`swing_bend_direction`."""
+    down = np.array([0.0, 0.0, -1.0])
+    reference_axis = quat.unit(np.asarray(reference_axis, dtype=float))
+    return quat.rotate(quat.from_two_vectors(down, reference_axis), hanging_bend)
 
 
 def rest_limb_frames(
@@ -140,10 +152,19 @@ def limb_rotations(
     saves recomputing them."""
     if rest_frames is None:
         rest_frames = rest_limb_frames(rest_root, rest_middle, rest_end, rest_normal)
-    rest_upper, rest_lower = rest_frames
-    upper = quat.from_basis(solution.middle - solution.root, solution.normal)
-    lower = quat.from_basis(solution.end - solution.middle, solution.normal)
-    return (
-        quat.multiply(upper, quat.conjugate(rest_upper)),
-        quat.multiply(lower, quat.conjugate(rest_lower)),
+    del rest_frames  # kept for callers of the older form
+    normal = quat.unit(solution.normal)
+    rest_normal = quat.unit(rest_normal)
+    upper = quat.frame_rotation(
+        quat.unit(rest_middle - rest_root),
+        rest_normal,
+        quat.unit(solution.middle - solution.root),
+        normal,
     )
+    lower = quat.frame_rotation(
+        quat.unit(rest_end - rest_middle),
+        rest_normal,
+        quat.unit(solution.end - solution.middle),
+        normal,
+    )
+    return upper, lower

@@ -22,9 +22,8 @@ _EPS = 1e-12
 def normalise(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (w, x, y, z); zero-length input becomes the identity."""
     q = np.asarray(q, dtype=float)
-    norm = np.linalg.norm(q, axis=-1, keepdims=True)
-    safe = np.where(norm > _EPS, q / np.maximum(norm, _EPS), IDENTITY)
-    return safe
+    norm = np.sqrt(np.sum(q * q, axis=-1, keepdims=True))
+    return np.where(norm > _EPS, q / np.maximum(norm, _EPS), IDENTITY)
 
 
 def conjugate(q: np.ndarray) -> np.ndarray:
@@ -48,10 +47,31 @@ _NEXT = np.array([1, 2, 0])
 _AFTER = np.array([2, 0, 1])
 
 
+def _product_table() -> np.ndarray:
+    """(4, 16): the Hamilton product as a linear map of the outer product a_j b_k."""
+    table = np.zeros((4, 4, 4))
+    signs = {  # (j, k) -> (component, sign) for basis quaternions 1, i, j, k
+        (0, 0): (0, 1), (0, 1): (1, 1), (0, 2): (2, 1), (0, 3): (3, 1),
+        (1, 0): (1, 1), (1, 1): (0, -1), (1, 2): (3, 1), (1, 3): (2, -1),
+        (2, 0): (2, 1), (2, 1): (3, -1), (2, 2): (0, -1), (2, 3): (1, 1),
+        (3, 0): (3, 1), (3, 1): (2, 1), (3, 2): (1, -1), (3, 3): (0, -1),
+    }  # fmt: skip
+    for (j, k), (i, sign) in signs.items():
+        table[i, j, k] = sign
+    return table.reshape(4, 16).T.copy()
+
+
+_PRODUCT = _product_table()
+_SMALL = 64  # below this many quaternions one matrix product beats 28 elementwise ops
+
+
 def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` (rotate by ``b``, then by ``a``); (w, x, y, z)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
+    if a.size + b.size <= 8 * _SMALL:
+        outer = a[..., :, None] * b[..., None, :]
+        return outer.reshape((*outer.shape[:-2], 16)) @ _PRODUCT
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
@@ -201,17 +221,31 @@ def from_two_vectors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     For opposite directions the rotation is half a turn about an axis perpendicular to
     ``a`` (any such axis is equally small; this one is chosen deterministically).
     """
-    a = unit(a)
-    b = unit(b)
+    a, b = np.broadcast_arrays(unit(a), unit(b))
     d = np.sum(a * b, axis=-1, keepdims=True)
-    axis = cross(a, b)
-    q = np.concatenate((1.0 + d, axis), axis=-1)
-    # Opposite vectors: rotate about whichever of X or Z is less parallel to a.
-    fallback_axis = np.where(
-        np.abs(a[..., :1]) < 0.9, cross(a, [1.0, 0.0, 0.0]), cross(a, [0.0, 0.0, 1.0])
-    )
-    opposite = np.concatenate((np.zeros_like(d), unit(fallback_axis)), axis=-1)
-    return normalise(np.where(1.0 + d > 1e-9, q, opposite))
+    q = np.concatenate((1.0 + d, cross(a, b)), axis=-1)
+    opposite = (1.0 + d[..., 0]) <= 1e-9
+    if np.any(opposite):
+        # Opposite vectors: half a turn about whichever of X or Z is less parallel to a.
+        a_opp = a[opposite]
+        helper = np.where(np.abs(a_opp[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
+        q[opposite] = np.concatenate((np.zeros((len(a_opp), 1)), unit(cross(a_opp, helper))), -1)
+    return normalise(q)
+
+
+def frame_rotation(
+    from_axis: np.ndarray, from_normal: np.ndarray, to_axis: np.ndarray, to_normal: np.ndarray
+) -> np.ndarray:
+    """The rotation taking the frame (unit ``from_axis``, perpendicular unit
+    ``from_normal``) onto (``to_axis``, ``to_normal``): a swing of the axis, then a twist
+    about it. (Cheaper than building both bases as matrices.)"""
+    swing = from_two_vectors(from_axis, to_axis)
+    turned = rotate(swing, from_normal)
+    axis = unit(to_axis)
+    sine = np.sum(cross(turned, to_normal) * axis, axis=-1)
+    cosine = np.sum(turned * to_normal, axis=-1)
+    twist = from_axis_angle(axis, np.arctan2(sine, cosine))
+    return multiply(twist, swing)
 
 
 def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarray:
@@ -237,7 +271,7 @@ def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarray:
 def unit(v: np.ndarray) -> np.ndarray:
     """Unit vectors along ``v`` (..., 3); zero vectors stay zero."""
     v = np.asarray(v, dtype=float)
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    norm = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
     return v / np.maximum(norm, _EPS)
 
 

@@ -43,6 +43,7 @@ from .fingers import StrainMap, strain_to_curl
 from .ik import (
     DEFAULT_SOFTNESS,
     limb_rotations,
+    reference_bend_direction,
     rest_limb_frames,
     swing_bend_direction,
     two_bone_ik,
@@ -322,10 +323,8 @@ class _PipelineBase:
             hips, ankles, p.segments["thigh"], p.segments["shank"], forward, softness=0.0
         )
         front = quat.unit(quat.cross(sol.middle - hips, sol.normal))
-        thigh_q = quat.multiply(
-            quat.from_basis(sol.middle - hips, front),
-            quat.conjugate(quat.from_basis(_DOWN, _FORWARD)),
-        )
+        # The thigh's reference frame: along -Z, front -Y (as the profile's landmarks are).
+        thigh_q = quat.frame_rotation(_DOWN, _FORWARD, quat.unit(sol.middle - hips), front)
         return sol, thigh_q
 
     def _performer_arms(self, seg_q, points):
@@ -339,23 +338,22 @@ class _PipelineBase:
             shoulders, wrists, p.segments["upper_arm"], p.segments["forearm"], bend, softness=0.0
         )
 
-    @staticmethod
-    def _elbow_directions(chest_q: np.ndarray, shoulder_to_wrist: np.ndarray) -> np.ndarray:
-        local = quat.rotate_inverse(chest_q[:, None], shoulder_to_wrist)
-        out = np.empty_like(local)
-        for i, sign in ((0, 1.0), (1, -1.0)):
-            mirror = np.array([sign, 1.0, 1.0])
-            out[:, i] = (
-                swing_bend_direction(local[:, i] * mirror, ELBOW_REFERENCE_AXIS, ELBOW_WHEN_HANGING)
-                * mirror
-            )
+    _MIRROR = np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, 1.0]])  # left, right: mirror in X
+    _ELBOW_BEND = reference_bend_direction(ELBOW_REFERENCE_AXIS, ELBOW_WHEN_HANGING)
+    _KNEE_BEND = reference_bend_direction(KNEE_REFERENCE_AXIS, KNEE_WHEN_HANGING)
+
+    def _elbow_directions(self, chest_q: np.ndarray, shoulder_to_wrist: np.ndarray) -> np.ndarray:
+        local = quat.rotate_inverse(chest_q[:, None], shoulder_to_wrist) * self._MIRROR
+        out = swing_bend_direction(
+            local, ELBOW_REFERENCE_AXIS, ELBOW_WHEN_HANGING, self._ELBOW_BEND
+        )
+        out = out * self._MIRROR
         out[..., 2] -= ELBOW_DOWN_BIAS
         return quat.rotate(chest_q[:, None], out)
 
-    @staticmethod
-    def _knee_directions(pelvis_q, hip_to_ankle, foot_q):
+    def _knee_directions(self, pelvis_q, hip_to_ankle, foot_q):
         local = quat.rotate_inverse(pelvis_q[:, None], hip_to_ankle)
-        swing = swing_bend_direction(local, KNEE_REFERENCE_AXIS, KNEE_WHEN_HANGING)
+        swing = swing_bend_direction(local, KNEE_REFERENCE_AXIS, KNEE_WHEN_HANGING, self._KNEE_BEND)
         # Knees over the feet: lean the knee towards where the toes point.
         toes = quat.rotate_inverse(pelvis_q[:, None], quat.rotate(foot_q, _FORWARD))
         return quat.rotate(pelvis_q[:, None], swing + toes)
