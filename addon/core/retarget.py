@@ -472,6 +472,53 @@ class Retargeter(_PipelineBase):
         self._foot_points = np.array([c.foot_points(s) for s in SIDES])
         self._ankle_height = c.ankle_height
 
+    def performer_values(self, samples) -> np.ndarray:
+        """The performer's normalised extremity values (N, 5, 3) for these samples
+        (unfiltered; filter and planting state untouched): what a table row captured
+        from the live performer takes as its performer value."""
+        frames = SensorFrames.from_samples(samples)
+        hold = HoldLastValid(self.profile.reference_points())
+        positions, sensor_q = hold(frames)
+        seg_q = self.profile.segment_orientations(sensor_q)
+        points = self.profile.attention_points(positions, seg_q)
+        chest, pelvis = seg_q[:, NECK], seg_q[:, WAIST]
+        palms = points[:, HAND_L : HAND_L + 2] + quat.rotate(
+            seg_q[:, HAND_L : HAND_L + 2], self._perf_palm
+        )
+        relative = np.empty((len(frames), 5, 3))
+        relative[:, 0:2] = quat.rotate_inverse(chest[:, None], palms - points[:, NECK, None])
+        relative[:, 2:4] = quat.rotate_inverse(
+            pelvis[:, None], points[:, FOOT_L : FOOT_L + 2] - points[:, WAIST, None]
+        )
+        relative[:, 4] = quat.rotate_inverse(chest, points[:, HEAD] - points[:, NECK])
+        return self.perf_frames.normalise(relative)
+
+    def character_values(self, landmark: str) -> np.ndarray:
+        """The character's normalised values (5, 3) of one of its landmarks at rest (for
+        every extremity: relative to the neck base for hands and head, to the waist for
+        feet): what a captured row takes as its character value."""
+        c = self.character
+        point = c.landmark(landmark)
+        relative = np.empty((5, 3))
+        relative[0:2] = point - c.neck_base
+        relative[2:4] = point - c.waist
+        relative[4] = point - c.neck_base
+        return self.char_frames.normalise(relative)
+
+    def capture_row(self, samples, table: str, landmark: str, name: str | None = None):
+        """Tables with a row captured from the performer's last sample: the performer's
+        current value on ``table`` paired with the character's ``landmark`` (one click in
+        the UI). The solver uses the new tables from the next frame on."""
+        from .normalise import AXES, EXTREMITIES
+        from .tables import Row
+
+        extremity, _, axis = table.rpartition(".")
+        e, a = EXTREMITIES.index(extremity), AXES.index(axis)
+        performer = float(self.performer_values(samples)[-1, e, a])
+        character = float(self.character_values(landmark)[e, a])
+        self.tables = self.tables.with_row(table, Row(name or landmark, performer, character))
+        return self.tables
+
     def solve(self, samples) -> CharacterPose:
         """The character's pose for N frames of sensor samples (see :class:`CharacterPose`)."""
         frames = SensorFrames.from_samples(samples)

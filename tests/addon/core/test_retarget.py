@@ -210,3 +210,21 @@ def test_fingers_curl_with_strain_and_the_jaw_opens(solved, lucy):
     mouth = truth.joints["mouth_open"]
     assert np.corrcoef(mouth, gap)[0, 1] > 0.95  # the chin drops as the mouth opens
     del heads
+
+
+def test_a_row_captured_from_the_performer_maps_its_pose_onto_the_landmark(lucy):
+    """One click: the performer holds a hand where they want Lucy's chin; the captured
+    row makes that performer value land on Lucy's chin (on that table's axis)."""
+    performer = open_performer("sim://hands_to_face?height=1.8&seed=2&noise=0")
+    profile = PerformerProfile.from_dict(performer.calibration())
+    retargeter = Retargeter(profile, lucy)
+    truth = performer.ground_truth(np.arange(0, performer.period_s, 1 / 60))
+    at_face = np.flatnonzero(truth.contacts["LM-palm.L~LM-face"])[0]
+    sample = performer.sample(truth.times_s[at_face : at_face + 1])
+    tables = retargeter.capture_row(sample, "hand.L.z", "LM-chin", "user:chin")
+    row = {r.name: r for r in tables.rows("hand.L.z")}["user:chin"]
+    assert row.performer == pytest.approx(retargeter.performer_values(sample)[0, 0, 2])
+    assert row.character == pytest.approx(retargeter.character_values("LM-chin")[0, 2])
+    q = np.zeros((1, 5, 3))
+    q[0, 0, 2] = row.performer
+    assert tables.evaluate(q)[0, 0, 2] == pytest.approx(row.character)

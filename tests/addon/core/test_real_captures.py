@@ -1,0 +1,61 @@
+"""The retargeter on real CMU captures (short stretches; skipped without shared data)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bridge.performers import open_performer
+from lucy_live.addon.core import metrics
+from lucy_live.addon.core.character import Character
+from lucy_live.addon.core.profile import PerformerProfile
+from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
+from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
+
+MOCAP = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "mocap"
+
+
+def clip(relative: str):
+    path = MOCAP / relative
+    if not path.exists():
+        pytest.skip(f"shared mocap clip {relative} not found under {MOCAP} (needs ../shared)")
+    return open_performer(f"bvh://{path}")
+
+
+@pytest.fixture(scope="module")
+def lucy():
+    return Character.from_layout(LUCY_LAYOUT)
+
+
+def test_claps_in_14_17_stay_claps_on_lucy(lucy):
+    performer = clip("cmu_daz/14_17.bvh")
+    times = np.arange(0, 4.0, 1 / performer.rate_hz)  # claps at 1.8 and 3.0-3.3 s
+    truth = performer.ground_truth(times)
+    claps = truth.contacts["LM-palm.L~LM-palm.R"]
+    assert claps.sum() > 10
+    profile = PerformerProfile.from_dict(performer.calibration())
+    samples = performer.sample(times)
+    own = np.linalg.norm(truth.landmarks["LM-palm.L"] - truth.landmarks["LM-palm.R"], axis=-1)
+    perfect = own[claps].mean() * lucy.height / profile.height
+    tables = metrics.contact_errors(Retargeter(profile, lucy).solve(samples), truth.contacts)
+    naive = metrics.contact_errors(NaiveRetargeter(profile, lucy).solve(samples), truth.contacts)
+    assert abs(tables["LM-palm.L~LM-palm.R"] - perfect) < 0.01
+    assert naive["LM-palm.L~LM-palm.R"] > perfect + 0.04
+
+
+def test_walking_in_16_15_plants_lucys_feet_on_the_floor(lucy):
+    performer = clip("cmu_daz/16_15.bvh")
+    times = performer.frame_times()
+    truth = performer.ground_truth(times)
+    planted = np.stack((truth.contacts["foot.L~floor"], truth.contacts["foot.R~floor"]), 1)
+    profile = PerformerProfile.from_dict(performer.calibration())
+    pose = Retargeter(profile, lucy).solve(performer.sample(times))
+    assert metrics.foot_slide(pose, planted) < 0.005
+    assert metrics.lowest_foot_point(pose) > -1e-4
+    # She walks as far as her legs carry her: the leg-length ratio of the performer's path.
+    travel = np.linalg.norm(pose.hips_position[-1, :2] - pose.hips_position[0, :2])
+    own = np.linalg.norm(truth.joints["waist"][-1, :2] - truth.joints["waist"][0, :2])
+    leg_ratio = (lucy.thigh("L") + lucy.shank("L")) / profile.leg_length
+    assert travel == pytest.approx(own * leg_ratio, rel=0.05)
