@@ -56,8 +56,13 @@ extension: setup
 
 demo: setup
 	$(VENV)/bin/lucy build-rig --out $(OUT)/lucy.blend
-	$(VENV)/bin/lucy render $(OUT)/lucy.blend --out $(OUT)/render --frames 1:1
-	@echo "Lucy rendered: $(OUT)/render/"
+	$(VENV)/bin/lucy-bridge record --source "sim://calisthenics?height=1.70&seed=1&speed=max" \
+		--out $(OUT)/demo-$$$$.take --seconds 4 --quiet-network && \
+		mv $(OUT)/demo-$$$$.take $(OUT)/demo.take
+	$(VENV)/bin/lucy bake $(OUT)/demo.take --rig $(OUT)/lucy.blend --out $(OUT)/demo.blend
+	$(VENV)/bin/lucy render $(OUT)/demo.blend --out $(OUT)/render --frames 1:120:40 \
+		--resolution 960x540
+	@echo "Lucy performed the take: $(OUT)/demo.blend, frames in $(OUT)/render/"
 
 # The README picture, made by the project's own command.
 docs-image: setup

@@ -24,7 +24,9 @@ def _parser() -> argparse.ArgumentParser:
     render = sub.add_parser("render", help="render a .blend with the keying setup")
     render.add_argument("blend", type=Path, help="the .blend file to render")
     render.add_argument("--out", required=True, type=Path, help="output directory for PNGs")
-    render.add_argument("--frames", default=None, help="frame range A:B (default: the scene's)")
+    render.add_argument(
+        "--frames", default=None, help="frames A:B or A:B:STEP (default: the scene's range)"
+    )
     render.add_argument("--resolution", default="1920x1080", help="WxH pixels (default 1920x1080)")
     render.add_argument(
         "--transparent", action="store_true", help="transparent film instead of key blue"

@@ -95,16 +95,22 @@ def bake_file(
     return result
 
 
-def parse_frames(text: str) -> tuple[int, int]:
-    """``"A:B"`` (inclusive) or ``"A"`` to a frame range."""
+def parse_frames(text: str) -> range:
+    """``"A:B"`` or ``"A:B:STEP"`` (inclusive of B) or ``"A"`` to the frames to render."""
     try:
-        first, _, last = text.partition(":")
-        a, b = int(first), int(last or first)
+        parts = [int(p) for p in text.split(":")]
     except ValueError:
-        raise ValueError(f"--frames {text!r}: expected A:B, e.g. 1:30") from None
-    if b < a:
+        raise ValueError(f"--frames {text!r}: expected A:B or A:B:STEP, e.g. 1:30") from None
+    if not 1 <= len(parts) <= 3:
+        raise ValueError(f"--frames {text!r}: expected A:B or A:B:STEP, e.g. 1:30")
+    first, last, step = parts[0], parts[1] if len(parts) > 1 else parts[0], 1
+    if len(parts) == 3:
+        step = parts[2]
+    if last < first:
         raise ValueError(f"--frames {text!r}: the last frame comes before the first")
-    return a, b
+    if step < 1:
+        raise ValueError(f"--frames {text!r}: the step must be 1 or more")
+    return range(first, last + 1, step)
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
@@ -121,7 +127,7 @@ def parse_resolution(text: str) -> tuple[int, int]:
 def render_file(
     blend: Path,
     out_dir: Path,
-    frames: tuple[int, int] | None = None,
+    frames: range | None = None,
     resolution: tuple[int, int] = (1920, 1080),
     transparent: bool = False,
     report: Report = _print_report,
@@ -135,13 +141,13 @@ def render_file(
     bpy.ops.wm.open_mainfile(filepath=str(blend))
     scene = bpy.context.scene
     setup_render(scene, RenderOptions(resolution=resolution, transparent=transparent))
-    first, last = frames or (scene.frame_start, scene.frame_end)
+    frames = frames or range(scene.frame_start, scene.frame_end + 1)
     written = []
-    for frame in range(first, last + 1):
+    for count, frame in enumerate(frames, start=1):
         scene.frame_set(frame)
         path = out_dir / f"lucy_{frame:04d}.png"
         scene.render.filepath = str(path)
         bpy.ops.render.render(write_still=True)
         written.append(path)
-        report("INFO", f"frame {frame} ({frame - first + 1}/{last - first + 1}) -> {path}")
+        report("INFO", f"frame {frame} ({count}/{len(frames)}) -> {path}")
     return written

@@ -103,6 +103,15 @@ def frame_camera(scene: bpy.types.Scene, camera: bpy.types.Object, margin: float
     _look_at(camera, centre)
 
 
+def _is_tracked(camera: bpy.types.Object | None) -> bool:
+    """A camera animated from tracking data (a baked take): it must not be re-framed."""
+    return (
+        camera is not None
+        and camera.animation_data is not None
+        and camera.animation_data.action is not None
+    )
+
+
 def setup_render(scene: bpy.types.Scene, options: RenderOptions = RenderOptions()) -> None:
     """Configure ``scene`` for a keyable EEVEE render of Lucy (idempotent)."""
     render = scene.render
@@ -127,15 +136,17 @@ def setup_render(scene: bpy.types.Scene, options: RenderOptions = RenderOptions(
     scene.eevee.taa_render_samples = options.samples
     scene.world = _key_world()
 
-    camera = bpy.data.objects.get(CAMERA_NAME)
-    if camera is None:
-        cam_data = bpy.data.cameras.new(CAMERA_NAME)
-        cam_data.lens = 50.0
-        cam_data.sensor_width = 36.0
-        camera = bpy.data.objects.new(CAMERA_NAME, cam_data)
-        scene.collection.objects.link(camera)
-    scene.camera = camera
-    frame_camera(scene, camera)
+    if not _is_tracked(scene.camera):
+        # No studio camera driven by a take: frame Lucy with our own camera.
+        camera = bpy.data.objects.get(CAMERA_NAME)
+        if camera is None:
+            cam_data = bpy.data.cameras.new(CAMERA_NAME)
+            cam_data.lens = 50.0
+            cam_data.sensor_width = 36.0
+            camera = bpy.data.objects.new(CAMERA_NAME, cam_data)
+            scene.collection.objects.link(camera)
+        scene.camera = camera
+        frame_camera(scene, camera)
 
     if "Lucy key light" not in bpy.data.objects:
         for name, energy, rotation in (

@@ -277,3 +277,6 @@ def test_studio_take_bakes_body_and_camera(bpy, lucy_rig, ext_module, studio_tak
     lens = ext_module("addon.core.lens").LensCalibration()
     bpy.context.scene.frame_set(10)
     assert lens.focal_length_mm(0x555) <= camera.data.lens <= lens.focal_length_mm(0xFFF)
+    # the keying render keeps the tracked studio camera instead of framing its own
+    ext_module("addon.blender.render_setup").setup_render(bpy.context.scene)
+    assert bpy.context.scene.camera == camera

@@ -88,6 +88,7 @@ def test_render_defaults(bpy, lucy_ext, ext_module, empty_scene):
         (("--frames", "5:2"), "last frame comes before"),
         (("--resolution", "big"), "expected WxH"),
         (("--frames", "x"), "expected A:B"),
+        (("--frames", "1:5:0"), "step must be 1"),
     ],
 )
 def test_render_rejects_bad_options(built_rig_file, tmp_path, args, message):
