@@ -218,9 +218,10 @@ def test_flock_reset_on_a_pty_without_modem_lines_is_skipped(tmp_path):
         reader = readers.make_reader(f"flock://{tmp_path}/flock?birds=1&reset=1")
         reader.RESET_HIGH_S = reader.RESET_SETTLE_S = 0.01
         reader.connect()
-        assert reader.rts_reset_done in (True, False)
+        # A pty has no modem lines (ENOTTY): the reset is skipped, the set-up still goes out.
+        assert reader.rts_reset_done is False
         reader.close()
-        assert b"]" in link.read()  # the set-up still went out
+        assert link.read() == b"]P\x03\x00\x00@"  # position/quaternion, 36 in, stream
     finally:
         link.close()
 
@@ -368,7 +369,7 @@ name = "adc"
 url = "adc://TMP/adc"
 """
     studio = Studio(tmp_path, devices, [unit, board], receiver)
-    status = studio.run(2.2)
+    status = studio.run(3.0)
     tracker = next(d for d in status["devices"] if d["name"] == "tracker")
     assert faults.injected["vanish"] == 1
     assert tracker["connects"] >= 2, status

@@ -153,8 +153,12 @@ def test_vanish_unplugs_the_link_and_appear_plugs_a_new_one(tmp_path):
         port.read(1)
     port.close()
     pty.appear()
-    assert pty.path.exists() and os.readlink(pty.path) != "" and pty.present
-    assert first  # a /dev/pts name
+    assert pty.path.exists() and pty.present
+    assert first.startswith("/dev/") and os.readlink(pty.path).startswith("/dev/")
+    port = serial.Serial(str(pty.path), 115200, timeout=0.2)
+    pty.write(b"back")
+    assert port.read(4) == b"back"
+    port.close()
     pty.close()
 
 
