@@ -153,18 +153,17 @@ def limb_rotations(
     if rest_frames is None:
         rest_frames = rest_limb_frames(rest_root, rest_middle, rest_end, rest_normal)
     del rest_frames  # kept for callers of the older form
+    # Both bones in one call (a live frame pays per numpy call, not per element).
     normal = quat.unit(solution.normal)
-    rest_normal = quat.unit(rest_normal)
-    upper = quat.frame_rotation(
-        quat.unit(rest_middle - rest_root),
-        rest_normal,
-        quat.unit(solution.middle - solution.root),
-        normal,
+    rest_normal = np.broadcast_to(quat.unit(rest_normal), normal.shape)
+    rest_bones = np.stack(
+        np.broadcast_arrays(rest_middle - rest_root, rest_end - rest_middle), axis=-2
     )
-    lower = quat.frame_rotation(
-        quat.unit(rest_end - rest_middle),
-        rest_normal,
-        quat.unit(solution.end - solution.middle),
-        normal,
+    bones = np.stack((solution.middle - solution.root, solution.end - solution.middle), axis=-2)
+    both = quat.frame_rotation(
+        quat.unit(rest_bones),
+        np.stack((rest_normal, rest_normal), axis=-2),
+        quat.unit(bones),
+        np.stack((normal, normal), axis=-2),
     )
-    return upper, lower
+    return both[..., 0, :], both[..., 1, :]
