@@ -64,37 +64,29 @@ def load_take(path: str | Path) -> TakeArrays:
     Raises ``bridge.take.TakeError`` naming the file when it is not a usable take.
     """
     path = Path(path)
-    take = take_file.load(path)
-    frames = take.frames
-    if len(frames) < 2:
-        raise take_file.TakeError(f"{path}: {len(frames)} complete frame(s); a bake needs 2")
-    frames = sorted(frames, key=lambda f: f.capture_time_ns)
-    count = len(frames)
-    times = np.array([f.capture_time_ns for f in frames], dtype=np.int64)
-    positions = np.stack([f.positions for f in frames]).astype(float)
-    orientations = np.stack([f.orientations for f in frames]).astype(float)
-    valid = np.stack([f.valid for f in frames])
-    strain_width = max((len(f.strain) for f in frames), default=0)
-    strain = np.zeros((count, strain_width))
-    for i, f in enumerate(frames):
-        if f.strain_status != wire.STATUS_ABSENT and len(f.strain):
-            strain[i, : len(f.strain)] = f.strain
+    take = take_file.load(path, decode_frames=False)
+    batch = wire.decode_batch(take.datagrams)
+    take.report.bad_frames += len(batch.rejected)
+    take.report.frames = len(batch)
+    if len(batch) < 2:
+        raise take_file.TakeError(f"{path}: {len(batch)} complete frame(s); a bake needs 2")
+    order = np.argsort(batch.capture_time_ns, kind="stable")
+    times = batch.capture_time_ns[order]
+    strain = batch.strain[order].astype(float)
+    strain[batch.strain_status[order] == wire.STATUS_ABSENT] = 0.0
     camera = camera_valid = None
-    if any(f.camera is not None for f in frames):
-        camera = np.zeros((count, len(CAMERA_FIELDS)))
-        camera_valid = np.zeros(count, dtype=bool)
-        for i, f in enumerate(frames):
-            c = f.camera
-            if c is not None:
-                camera[i] = (c.pan, c.tilt, c.roll, *c.position, c.zoom, c.focus)
-                camera_valid[i] = c.status <= wire.STATUS_WARNING
+    if batch.camera_status is not None:
+        camera = np.concatenate(
+            [batch.camera_angles, batch.camera_position, batch.camera_lens], axis=1
+        )[order].astype(float)
+        camera_valid = batch.camera_status[order] <= wire.STATUS_WARNING
     return TakeArrays(
         path,
         take.header,
         (times - times[0]) / 1e9,
-        positions,
-        orientations,
-        valid,
+        batch.positions[order],
+        batch.orientations[order],
+        batch.valid[order],
         strain,
         camera,
         camera_valid,

@@ -180,8 +180,12 @@ def _check_record(data: bytes, offset: int) -> tuple[int, bytes, int] | None:
     return kind, data[payload_start:payload_end], payload_end + CRC.size
 
 
-def load(path: str | Path) -> Take:
-    """Every complete frame of a take, its header and events (see the module docstring)."""
+def load(path: str | Path, *, decode_frames: bool = True) -> Take:
+    """Every complete frame of a take, its header and events (see the module docstring).
+
+    With ``decode_frames=False`` only the checked datagrams are returned (``frames`` stays
+    empty), for a caller that decodes them all at once with :func:`wire.decode_batch`.
+    """
     report = TakeReport()
     header: dict | None = None
     frames: list[wire.Frame] = []
@@ -201,6 +205,9 @@ def load(path: str | Path) -> Take:
                     f"expected {HEADER_FORMAT!r}"
                 )
         elif kind == KIND_FRAME:
+            if not decode_frames:
+                datagrams.append(payload)
+                continue
             try:
                 frames.append(wire.decode(payload))
                 datagrams.append(payload)
@@ -213,7 +220,7 @@ def load(path: str | Path) -> Take:
                 report.bad_frames += 1
     if header is None:
         raise TakeError(f"{path}: no header record (the take was cut before it started)")
-    report.frames = len(frames)
+    report.frames = len(frames) if decode_frames else len(datagrams)
     report.events = len(events)
     return Take(header, frames, datagrams, events, report)
 

@@ -273,3 +273,191 @@ class SequenceTracker:
         self.lost += delta - 1
         self.last = sequence
         return True
+
+
+# --------------------------------------------------------------------------------------
+# Many datagrams at once (a take being baked): the same checks as decode(), vectorised.
+
+_HEADER_DTYPE = np.dtype(
+    [
+        ("magic", "S4"),
+        ("version", "u1"),
+        ("flags", "u1"),
+        ("length", "<u2"),
+        ("sequence", "<u4"),
+        ("capture", "<i8"),
+        ("sent", "<i8"),
+        ("n_points", "u1"),
+        ("n_strain", "u1"),
+        ("reserved", "<u2"),
+    ]
+)
+_POINT_DTYPE = np.dtype(
+    [
+        ("id", "u1"),
+        ("status", "u1"),
+        ("reserved", "<u2"),
+        ("position", "<f4", (3,)),
+        ("orientation", "<f4", (4,)),
+        ("age", "<u4"),
+    ]
+)
+_CAMERA_DTYPE = np.dtype(
+    [
+        ("id", "u1"),
+        ("status", "u1"),
+        ("reserved", "<u2"),
+        ("angles", "<f8", (3,)),
+        ("position", "<f4", (3,)),
+        ("zoom", "<u4"),
+        ("focus", "<u4"),
+        ("user", "<u2"),
+        ("reserved2", "<u2"),
+    ]
+)
+assert _HEADER_DTYPE.itemsize == HEADER.size and _POINT_DTYPE.itemsize == POINT.size
+assert _CAMERA_DTYPE.itemsize == CAMERA.size
+
+
+@dataclass
+class FrameBatch:
+    """Frames decoded together, as arrays over F frames (same meaning as :class:`Frame`).
+
+    ``positions`` (F, 7, 3) metres, ``orientations`` (F, 7, 4) (w, x, y, z), ``status``
+    (F, 7) (:data:`STATUS_ABSENT` where a point is not carried), ``age_us`` (F, 7),
+    ``strain`` (F, S) with S the most channels any frame has (zero-filled), ``strain_status``
+    (F,); ``camera_*`` arrays are None when no frame carries the camera, else
+    ``camera_status`` is :data:`STATUS_ABSENT` for frames without it. ``rejected`` lists
+    the input indices that failed a check (skipped, like a bad datagram on the wire).
+    """
+
+    sequence: np.ndarray
+    capture_time_ns: np.ndarray
+    sent_time_ns: np.ndarray
+    positions: np.ndarray
+    orientations: np.ndarray
+    status: np.ndarray
+    age_us: np.ndarray
+    strain: np.ndarray
+    strain_status: np.ndarray
+    camera_status: np.ndarray | None
+    camera_angles: np.ndarray | None  # (F, 3) pan, tilt, roll degrees
+    camera_position: np.ndarray | None  # (F, 3) metres
+    camera_lens: np.ndarray | None  # (F, 2) zoom, focus raw counts
+    rejected: list[int]
+
+    def __len__(self) -> int:
+        return len(self.sequence)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(F, 7) bool: points whose values can be used (ok or warning)."""
+        return self.status <= STATUS_WARNING
+
+
+def _layout_dtype(n_points: int, n_strain: int, flags: int) -> np.dtype:
+    fields = [("header", _HEADER_DTYPE), ("points", _POINT_DTYPE, (n_points,))]
+    if n_strain != 0xFF:
+        fields += [("strain_head", "<u4"), ("strain", "<f4", (n_strain,))]
+    if flags & FLAG_CAMERA:
+        fields.append(("camera", _CAMERA_DTYPE))
+    fields.append(("crc", "<u4"))
+    return np.dtype(fields)
+
+
+def decode_batch(datagrams) -> FrameBatch:
+    """Check and decode many datagrams (e.g. every frame of a take) in a few numpy passes.
+
+    Every check of :func:`decode` applies; a datagram that fails one is left out and its
+    index listed in :attr:`FrameBatch.rejected` instead of raising.
+    """
+    datagrams = [bytes(d) for d in datagrams]
+    lengths = np.fromiter((len(d) for d in datagrams), dtype=np.int64, count=len(datagrams))
+    ok = (lengths >= HEADER.size + CRC.size) & (lengths <= MAX_DATAGRAM)
+    crc_ok = np.fromiter(
+        (
+            ok[i] and zlib.crc32(d[: -CRC.size]) == int.from_bytes(d[-CRC.size :], "little")
+            for i, d in enumerate(datagrams)
+        ),
+        dtype=bool,
+        count=len(datagrams),
+    )
+    ok &= crc_ok
+    layouts: dict[tuple[int, int, int], list[int]] = {}
+    for i in np.nonzero(ok)[0]:
+        head = datagrams[i]
+        if (
+            head[:4] != MAGIC
+            or head[4] != VERSION
+            or int.from_bytes(head[6:8], "little") != len(head)
+        ):
+            ok[i] = False
+            continue
+        layouts.setdefault((head[28], head[29], head[5] & FLAG_CAMERA), []).append(int(i))
+    count = len(datagrams)
+    positions = np.zeros((count, len(POINT_NAMES), 3))
+    orientations = np.zeros((count, len(POINT_NAMES), 4))
+    orientations[..., 0] = 1.0
+    status = np.full((count, len(POINT_NAMES)), STATUS_ABSENT, np.uint8)
+    age = np.zeros((count, len(POINT_NAMES)), np.uint32)
+    widths = [n_str for (_, n_str, _) in layouts if n_str != 0xFF]
+    strain = np.zeros((count, max(widths, default=0)), np.float32)
+    strain_status = np.full(count, STATUS_ABSENT, np.uint8)
+    header = np.zeros(count, _HEADER_DTYPE)
+    has_camera = any(flags for (_, _, flags) in layouts)
+    camera_status = np.full(count, STATUS_ABSENT, np.uint8) if has_camera else None
+    camera_angles = np.zeros((count, 3)) if has_camera else None
+    camera_position = np.zeros((count, 3)) if has_camera else None
+    camera_lens = np.zeros((count, 2), np.int64) if has_camera else None
+    rows_all = np.arange(count)
+    for (n_points, n_strain, flags), rows in layouts.items():
+        dtype = _layout_dtype(n_points, n_strain, flags)
+        rows = np.array(rows)
+        fits = lengths[rows] == dtype.itemsize
+        ok[rows[~fits]] = False
+        rows = rows[fits]
+        if not len(rows):
+            continue
+        records = np.frombuffer(b"".join(datagrams[i] for i in rows), dtype=dtype)
+        points = records["points"]
+        bad = ((points["id"] >= len(POINT_NAMES)) | (points["status"] > STATUS_LOST)).any(axis=1)
+        ok[rows[bad]] = False
+        rows, records, points = rows[~bad], records[~bad], points[~bad]
+        header[rows] = records["header"]
+        ids = points["id"].astype(np.intp)
+        target = rows[:, None]
+        positions[target, ids] = points["position"]
+        orientations[target, ids] = points["orientation"]
+        status[target, ids] = points["status"]
+        age[target, ids] = points["age"]
+        if n_strain != 0xFF:
+            strain_status[rows] = records["strain_head"] & 0xFF
+            strain[rows, :n_strain] = records["strain"]
+        if flags & FLAG_CAMERA:
+            camera = records["camera"]
+            camera_status[rows] = camera["status"]
+            camera_angles[rows] = camera["angles"]
+            camera_position[rows] = camera["position"]
+            camera_lens[rows, 0] = camera["zoom"]
+            camera_lens[rows, 1] = camera["focus"]
+    keep = rows_all[ok]
+
+    def pick(array):
+        return None if array is None else array[keep]
+
+    return FrameBatch(
+        sequence=header["sequence"][keep].astype(np.int64),
+        capture_time_ns=header["capture"][keep].astype(np.int64),
+        sent_time_ns=header["sent"][keep].astype(np.int64),
+        positions=positions[keep],
+        orientations=orientations[keep],
+        status=status[keep],
+        age_us=age[keep],
+        strain=strain[keep],
+        strain_status=strain_status[keep],
+        camera_status=pick(camera_status),
+        camera_angles=pick(camera_angles),
+        camera_position=pick(camera_position),
+        camera_lens=pick(camera_lens),
+        rejected=[int(i) for i in rows_all[~ok]],
+    )
