@@ -182,7 +182,9 @@ class DeviceRunner(threading.Thread):
                     )
                     assembler.update_strain(self.device.strain, samples.strain[i], arrival_ns)
                 if self.is_clock:
-                    self.bridge.emit(capture_ns, last_byte_ns=arrival_ns)
+                    # Only a real-time source has a last byte whose delay means something.
+                    real = self.reader.realtime
+                    self.bridge.emit(capture_ns, last_byte_ns=arrival_ns if real else None)
 
 
 def camera_state(record: CameraRecord) -> wire.CameraState:
@@ -283,7 +285,12 @@ class Bridge:
         if self.take is not None:
             self.take.append_event(event)
 
-    def emit(self, capture_ns: int, last_byte_ns: int | None = None) -> None:
+    def emit(
+        self, capture_ns: int, last_byte_ns: int | None = None, *, from_clock: bool = True
+    ) -> None:
+        """Assemble, publish (and record) one frame. ``last_byte_ns``: when the record
+        that completed it arrived, for the latency figures; ``from_clock`` is False for the
+        fallback clock's frames."""
         with self._emit_lock:
             if self.stopping.is_set():
                 return
@@ -293,9 +300,9 @@ class Bridge:
             self.publisher.publish(frame, live=self.publish_live)
             now = time.monotonic_ns()
             self._last_emit_ns = now
-            if last_byte_ns is not None:  # made by the clock device, not the fallback
+            if from_clock:
                 self._last_clock_ns = now
-            if last_byte_ns is not None and capture_ns == last_byte_ns:
+            if last_byte_ns is not None:
                 self.latencies_ns.append(frame.sent_time_ns - last_byte_ns)
                 del self.latencies_ns[:-10000]
             self.frames += 1
@@ -318,7 +325,7 @@ class Bridge:
                 continue
             if clock.reader.kind == "performer" and not clock.reader.realtime:
                 continue  # a speed=max source stamps its own time; never mix clocks
-            self.emit(time.monotonic_ns())
+            self.emit(time.monotonic_ns(), from_clock=False)
             wait = period
 
     def _status_loop(self) -> None:

@@ -155,6 +155,7 @@ points = { 1 = "hand.R", 2 = "foot.L", 3 = "foot.R" }
     check_points(frames, owners, tolerance_m=1e-5, tolerance_deg=0.01)
     assert all(d["errors"] == 0 for d in status["devices"]), status
     assert receiver.tracker.lost == 0
+    assert status["latency_median_us"] > 0  # last byte -> sendto, measured live
 
 
 def test_fastrak_ascii_centimetres_with_euler_angles(tmp_path):
@@ -395,6 +396,8 @@ url = "{MOTION}"
     studio.bridge.start()
     assert studio.bridge.wait(20)
     studio.bridge.stop()
+    # A speed=max source has no wall-clock last byte: no latency figure is made up.
+    assert studio.bridge.status()["latency_median_us"] is None
     loaded = take.load(path)
     assert loaded.header["performers"]["performer"]["format"] == "lucy-live.performer-profile"
     assert loaded.header["studio"]["device"][0]["url"] == MOTION
