@@ -19,9 +19,12 @@ frame by frame gives the same result as the whole take filtered at once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+_SCALAR_LIMIT = 8  # channels up to which the per-frame loop runs on Python floats (faster)
 
 
 @dataclass(frozen=True)
@@ -79,15 +82,54 @@ class OneEuroFilter:
             out[0] = value
             start = 1
         min_cutoff, beta = p.min_cutoff_hz, p.beta
-        for i in range(start, n):
-            step = values[i] - value
-            raw_speed = np.sqrt(np.sum(step * step, axis=-1, keepdims=True)) / dt[i]
-            speed = speed + (raw_speed - speed) * speed_alpha[i]
-            alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale[i] * (min_cutoff + beta * speed)))
-            value = value + np.maximum(alpha, floor[i]) * step
-            out[i] = value
+        if value.size <= _SCALAR_LIMIT:
+            value, speed = self._scalar_loop(
+                values, out, start, value, speed, dt, speed_alpha, cutoff_scale, floor
+            )
+        else:
+            for i in range(start, n):
+                step = values[i] - value
+                raw_speed = np.sqrt(np.sum(step * step, axis=-1, keepdims=True)) / dt[i]
+                speed = speed + (raw_speed - speed) * speed_alpha[i]
+                alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale[i] * (min_cutoff + beta * speed)))
+                value = value + np.maximum(alpha, floor[i]) * step
+                out[i] = value
         last_t = float(times[-1])
         count += n
         self._value, self._speed, self._time = value, speed, last_t
         self._count = count
         return out
+
+    def _scalar_loop(self, values, out, start, value, speed, dt, speed_alpha, cutoff_scale, floor):
+        """The same recursion on plain floats: for a few channels (a quaternion, a point)
+        Python arithmetic beats numpy's per-call cost by an order of magnitude."""
+        p = self.params
+        shape = value.shape
+        width = shape[-1]
+        groups = value.size // width
+        data = values.reshape(len(values), groups, width).tolist()
+        current = value.reshape(groups, width).tolist()
+        speeds = speed.reshape(groups).tolist()
+        result = out.reshape(len(values), groups, width)
+        min_cutoff, beta = p.min_cutoff_hz, p.beta
+        dts, s_alpha, scale, floors = (
+            dt.tolist(),
+            speed_alpha.tolist(),
+            cutoff_scale.tolist(),
+            floor.tolist(),
+        )
+        rows = []
+        for i in range(start, len(data)):
+            frame = data[i]
+            for g in range(groups):
+                x, v = frame[g], current[g]
+                step = [a - b for a, b in zip(x, v, strict=True)]
+                raw = math.sqrt(sum(d * d for d in step)) / dts[i]
+                speeds[g] += (raw - speeds[g]) * s_alpha[i]
+                alpha = 1.0 / (1.0 + 1.0 / (scale[i] * (min_cutoff + beta * speeds[g])))
+                alpha = max(alpha, floors[i])
+                current[g] = [b + alpha * d for b, d in zip(v, step, strict=True)]
+            rows.append([list(c) for c in current])
+        if rows:
+            result[start:] = np.array(rows)
+        return np.array(current).reshape(shape), np.array(speeds).reshape(speed.shape)

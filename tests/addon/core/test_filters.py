@@ -38,3 +38,15 @@ def test_streamed_equals_batch_and_parameters_are_checked():
     np.testing.assert_allclose(streamed, batch, atol=1e-12)
     with pytest.raises(ValueError, match="min_cutoff_hz"):
         OneEuroParams(min_cutoff_hz=0.0)
+
+
+def test_the_float_loop_and_the_array_loop_agree(monkeypatch):
+    from lucy_live.addon.core import filters
+
+    rng = np.random.default_rng(4)
+    times = np.cumsum(rng.uniform(0.01, 0.03, size=200))
+    quats = rng.normal(size=(200, 1, 4)).cumsum(axis=0) * 0.01
+    fast = OneEuroFilter(OneEuroParams(0.3, 2.0))(quats, times)
+    monkeypatch.setattr(filters, "_SCALAR_LIMIT", 0)
+    slow = OneEuroFilter(OneEuroParams(0.3, 2.0))(quats, times)
+    np.testing.assert_allclose(fast, slow, atol=1e-12)
