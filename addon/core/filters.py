@@ -87,9 +87,10 @@ class OneEuroFilter:
                 values, out, start, value, speed, dt, speed_alpha, cutoff_scale, floor
             )
         else:
+            ones = np.ones((values.shape[-1], 1))
             for i in range(start, n):
                 step = values[i] - value
-                raw_speed = np.sqrt(np.sum(step * step, axis=-1, keepdims=True)) / dt[i]
+                raw_speed = np.sqrt((step * step) @ ones) / dt[i]
                 speed = speed + (raw_speed - speed) * speed_alpha[i]
                 alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale[i] * (min_cutoff + beta * speed)))
                 value = value + np.maximum(alpha, floor[i]) * step

@@ -17,6 +17,9 @@ import numpy as np
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 _EPS = 1e-12
+# Below this many quaternions (or vectors) per operand, fewer but fancier numpy calls win:
+# a live frame pays numpy's per-call cost, a take pays per element.
+_SMALL = 64
 
 
 def normalise(q: np.ndarray) -> np.ndarray:
@@ -37,10 +40,18 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     small arrays of a live frame)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    return np.subtract(
-        np.multiply(a.take(_NEXT, -1), b.take(_AFTER, -1)),
-        np.multiply(a.take(_AFTER, -1), b.take(_NEXT, -1)),
-    )
+    if a.size + b.size <= 6 * _SMALL:
+        return np.subtract(
+            np.multiply(a.take(_NEXT, -1), b.take(_AFTER, -1)),
+            np.multiply(a.take(_AFTER, -1), b.take(_NEXT, -1)),
+        )
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 _NEXT = np.array([1, 2, 0])
@@ -62,7 +73,6 @@ def _product_table() -> np.ndarray:
 
 
 _PRODUCT = _product_table()
-_SMALL = 64  # below this many quaternions one matrix product beats 28 elementwise ops
 
 
 def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
