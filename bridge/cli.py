@@ -185,8 +185,7 @@ def start_emulators(studio, stop: threading.Event) -> list:
         spec = device.emulate
         if spec is None:
             continue
-        if "link" in spec:
-            Path(spec["link"]).parent.mkdir(parents=True, exist_ok=True)
+
         faults = Faults(
             noise=spec.get("noise", 0.0),
             drop=spec.get("drop", 0.0),
@@ -376,6 +375,7 @@ def make_emulator(
         placement = Placement(
             values[:3], values[3:] if len(values) == 7 else Placement().orientation
         )
+    Path(link).parent.mkdir(parents=True, exist_ok=True)
     cls = SERIAL_EMULATORS[device]
     kwargs = {}
     if cls is Glove5dtEmulator:
