@@ -173,7 +173,8 @@ def pole_points(heads: np.ndarray, root: int, middle: int, end: int) -> np.ndarr
 
 
 def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray, np.ndarray]:
-    """Armature-space orientation (N, B, 4) and head (N, B, 3) of every rig bone.
+    """Every rig bone's armature-space change from rest (N, B, 4) (w, x, y, z) and head
+    (N, B, 3) metres.
 
     Deform bones take the core's rotations and positions; ``torso`` moves rigidly with
     the hips; IK targets sit at the wrists and ankles with the hands' and feet's
@@ -182,9 +183,8 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
     c = pose.character
     pose_heads = pose.bone_heads()
     n = len(pose)
-    rest_rotations = quat.from_matrix(rig.rest[:, :3, :3])
     rest_heads = rig.rest[:, :3, 3]
-    rotations = np.broadcast_to(rest_rotations, (n, *rest_rotations.shape)).copy()
+    deltas = np.broadcast_to(quat.IDENTITY, (n, len(rig.names), 4)).copy()
     heads = np.broadcast_to(rest_heads, (n, *rest_heads.shape)).copy()
     char_index = {name: i for i, name in enumerate(c.bone_names)}
     special = {"root", "torso", *LIMB_CHAINS, *POLES.values()}
@@ -193,16 +193,14 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
         if name in char_index and name not in special:
             rig_bones.append(b)
             char_bones.append(char_index[name])
-    rotations[:, rig_bones] = quat.multiply(
-        pose.rotations[:, char_bones], rest_rotations[rig_bones]
-    )
+    deltas[:, rig_bones] = pose.rotations[:, char_bones]
     heads[:, rig_bones] = pose_heads[:, char_bones]
     if "hips" in char_index and "torso" in rig.names:
         hips = char_index["hips"]
         torso = rig.index("torso")
         delta = pose.rotations[:, hips]
         # the rigid motion taking the hips from rest to pose, applied to the torso
-        rotations[:, torso] = quat.multiply(delta, rest_rotations[torso])
+        deltas[:, torso] = delta
         heads[:, torso] = pose_heads[:, hips] + quat.rotate(
             delta, rest_heads[torso] - c.rest_heads[hips]
         )
@@ -211,14 +209,14 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
             continue
         e = char_index[end]
         b = rig.index(control)
-        rotations[:, b] = quat.multiply(pose.rotations[:, e], rest_rotations[b])
+        deltas[:, b] = pose.rotations[:, e]
         heads[:, b] = pose_heads[:, e]
         pole = POLES[control]
         if pole in rig.names:
             heads[:, rig.index(pole)] = pole_points(
                 pose_heads, char_index[upper], char_index[lower], e
             )
-    return rotations, heads
+    return deltas, heads
 
 
 def _keyed_bones(rig: RigArrays, deform: set[str], target: str) -> tuple[list[str], list[str]]:
@@ -286,9 +284,9 @@ def bake_take(
     progress(0.5, "converting to pose channels")
     deform = {b.name for b in arm_obj.data.bones if b.use_deform}
     rotated, located = _keyed_bones(rig, deform, options.target)
-    bone_rotations, bone_heads = armature_space_pose(pose, rig)
+    bone_deltas, bone_heads = armature_space_pose(pose, rig)
     rotation, location = local_channels(
-        bone_rotations,
+        bone_deltas,
         bone_heads,
         quat.from_matrix(rig.rest[:, :3, :3]),
         rig.rest[:, :3, 3],

@@ -101,10 +101,10 @@ def main(argv: list[str] | None = None) -> int:
     arrays = take_io.load_take(take)
     _, pose, _, _, _ = bake.solve_take(arrays, 30, character, options, None)
     arm = rig_pose.rig_arrays(rig)
-    rotations, heads = bake.armature_space_pose(pose, arm)
+    deltas, heads = bake.armature_space_pose(pose, arm)
     quat = module("addon.core.quaternions")
     rotation, location = pose_space.local_channels(
-        rotations, heads, quat.from_matrix(arm.rest[:, :3, :3]), arm.rest[:, :3, 3], arm.parents
+        deltas, heads, quat.from_matrix(arm.rest[:, :3, :3]), arm.rest[:, :3, 3], arm.parents
     )
     rig.animation_data.action = None
     for pb in rig.pose.bones:

@@ -47,6 +47,20 @@ def matrices_from(rotations: np.ndarray, translations: np.ndarray) -> np.ndarray
     return out
 
 
+def _right_matrix(r: np.ndarray) -> np.ndarray:
+    """(..., 4, 4) M with ``q * r == M @ q`` for quaternions (w, x, y, z)."""
+    w, x, y, z = (r[..., i] for i in range(4))
+    return np.stack(
+        [
+            np.stack([w, -x, -y, -z], -1),
+            np.stack([x, w, z, -y], -1),
+            np.stack([y, -z, w, x], -1),
+            np.stack([z, y, -x, w], -1),
+        ],
+        -2,
+    )
+
+
 def _left_matrix(r: np.ndarray) -> np.ndarray:
     """(..., 4, 4) M with ``r * q == M @ q`` for quaternions (w, x, y, z)."""
     w, x, y, z = (r[..., i] for i in range(4))
@@ -62,53 +76,49 @@ def _left_matrix(r: np.ndarray) -> np.ndarray:
 
 
 def local_channels(
-    rotations: np.ndarray,
+    deltas: np.ndarray,
     heads: np.ndarray,
     rest_rotations: np.ndarray,
     rest_heads: np.ndarray,
     parents: Sequence[int],
     located: Sequence[int] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pose-bone channels from armature-space bone orientations and head positions.
+    """Pose-bone channels from each bone's armature-space change from rest, and its head.
 
-    ``rotations`` (N, B, 4) (w, x, y, z) and ``heads`` (N, B, 3) metres: each bone's
-    wanted armature-space orientation and head; ``rest_rotations`` (B, 4) and
-    ``rest_heads`` (B, 3): the same at rest (``Bone.matrix_local``); ``parents[b]`` the
-    parent's index or -1. Returns (rotation_quaternion (N, B, 4), location (N, B, 3)),
-    quaternions sign-continuous over frames. Scale is assumed 1. ``located`` limits the
-    location channels computed to those bones (the others are returned as zero), since
-    most bones of a skeleton only rotate.
+    ``deltas`` (N, B, 4) (w, x, y, z): the rotation taking each bone from its rest to its
+    wanted armature-space orientation (``Q_b = delta_b * R_b``); ``heads`` (N, B, 3)
+    metres: the wanted head positions; ``rest_rotations`` (B, 4) and ``rest_heads``
+    (B, 3): the rest pose (``Bone.matrix_local``); ``parents[b]`` the parent's index or
+    -1. Returns (rotation_quaternion (N, B, 4), location (N, B, 3)), quaternions
+    sign-continuous over frames; scale is assumed 1. ``located`` limits the location
+    channels computed to those bones (the others are returned as zero), since most bones
+    of a skeleton only rotate.
 
-    Vectorised over frames and bones; the per-bone constant rest rotations are folded
-    into one 4x4 linear map each, which keeps a 10-minute take well under a second.
+    Blender poses a bone as ``pose[parent] @ inverse(rest[parent]) @ rest[b] @ basis``,
+    so its rotation channel is ``inverse(R_b) * inverse(delta_parent) * delta_b * R_b``:
+    one quaternion product per bone and frame, then a fixed 4x4 map per bone (conjugation
+    by its rest rotation). A 10-minute take converts in a fraction of a second.
     """
-    rotations = np.asarray(rotations, dtype=float)
+    deltas = np.asarray(deltas, dtype=float)
     heads = np.asarray(heads, dtype=float)
     rest_rotations = np.asarray(rest_rotations, dtype=float)
     rest_heads = np.asarray(rest_heads, dtype=float)
     parents = np.asarray(parents, dtype=int)
     has_parent = parents >= 0
     p = np.where(has_parent, parents, 0)
-    # Each bone's channels act in its rest frame carried by the posed parent:
-    #   offset = pose[parent] @ inverse(rest[parent]) @ rest[b]   (rest[b] for a root).
-    # With the parent's change from rest  d_p = Q_p * inverse(R_p):
-    #   rotation = inverse(d_p * R_b) * Q_b = inverse(R_b) * (inverse(d_p) * Q_b).
+    relative = quat.multiply(quat.conjugate(deltas[:, p]), deltas)
+    relative = np.where(has_parent[None, :, None], relative, deltas)
     inverse_rest = quat.conjugate(rest_rotations)
-    # inverse(d_p) * Q_b = R_p * inverse(Q_p) * Q_b
-    relative = quat.multiply(quat.conjugate(rotations[:, p]), rotations)
-    relative = np.einsum("bij,nbj->nbi", _left_matrix(rest_rotations[p]), relative)
-    relative = np.where(has_parent[None, :, None], relative, rotations)
-    rotation = np.einsum("bij,nbj->nbi", _left_matrix(inverse_rest), relative)
+    # q -> inverse(R) * q * R, as one 4x4 matrix per bone
+    conjugation = _left_matrix(inverse_rest) @ _right_matrix(rest_rotations)
+    rotation = (conjugation @ relative[..., None])[..., 0]
     location = np.zeros(heads.shape)
-    if located is None:
-        located = range(len(parents))
-    for b in located:
+    for b in range(len(parents)) if located is None else located:
         if has_parent[b]:
             parent = p[b]
-            parent_delta = quat.multiply(rotations[:, parent], inverse_rest[parent])
-            offset_rotation = quat.multiply(parent_delta, rest_rotations[b])
+            offset_rotation = quat.multiply(deltas[:, parent], rest_rotations[b])
             offset_head = heads[:, parent] + quat.rotate(
-                parent_delta, rest_heads[b] - rest_heads[parent]
+                deltas[:, parent], rest_heads[b] - rest_heads[parent]
             )
         else:
             offset_rotation = np.broadcast_to(rest_rotations[b], (len(heads), 4))
@@ -124,13 +134,9 @@ def local_basis(
     bone matrices, ``rest`` (B, 4, 4) rest matrices (``Bone.matrix_local``)."""
     pose = np.asarray(pose, dtype=float)
     rest = np.asarray(rest, dtype=float)
-    return local_channels(
-        quat.from_matrix(pose[..., :3, :3]),
-        pose[..., :3, 3],
-        quat.from_matrix(rest[:, :3, :3]),
-        rest[:, :3, 3],
-        parents,
-    )
+    rest_rotations = quat.from_matrix(rest[:, :3, :3])
+    deltas = quat.multiply(quat.from_matrix(pose[..., :3, :3]), quat.conjugate(rest_rotations))
+    return local_channels(deltas, pose[..., :3, 3], rest_rotations, rest[:, :3, 3], parents)
 
 
 def armature_pose(
