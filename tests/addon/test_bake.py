@@ -193,16 +193,23 @@ def test_bad_options_are_refused(bpy, lucy_rig, ext_module, sim_take):
         bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(target="x"))
 
 
-def test_lucy_bake_command(bpy, lucy_ext, sim_take, tmp_path):
+@pytest.mark.parametrize("target", ["ik", "fk"])
+def test_lucy_bake_command_saves_the_live_pose(bpy, ext_module, sim_take, tmp_path, target):
     out = tmp_path / "baked.blend"
-    result = run_lucy("bake", str(sim_take), "--out", str(out), "--target", "fk")
+    result = run_lucy("bake", str(sim_take), "--out", str(out), "--target", target)
     assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
     assert "baked 91 frames" in result.stdout
     bpy.ops.wm.open_mainfile(filepath=str(out))
     rig = bpy.data.objects["Lucy"]
-    assert rig.animation_data.action.name == "calisthenics"
-    assert rig.animation_data.action_slot is not None
-    assert bpy.context.scene.frame_end == 91
+    action = rig.animation_data.action
+    assert action.name == "calisthenics" and rig.animation_data.action_slot == action.slots[0]
+    assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == (1, 91)
+    assert tuple(action.frame_range) == (1.0, 91.0)
+    # the saved action, evaluated after reopening, is the pose live driving would give
+    bake = ext_module("addon.bake")
+    options = bake.BakeOptions(target=target, fps=30)
+    pose, names = _live_heads(bake, ext_module, sim_take, rig, options, 30)
+    _compare(bpy, rig, pose, names, (1, 33, 91), tolerance=1e-3)
 
 
 def test_lucy_bake_names_a_missing_take(tmp_path):
