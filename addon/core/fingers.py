@@ -76,14 +76,3 @@ def strain_to_curl(raw: np.ndarray, open_raw: np.ndarray, closed_raw: np.ndarray
     """Curl in [0, 1] (N, C) from raw strain (N, C) and per-channel open/closed values."""
     span = np.asarray(closed_raw, dtype=float) - np.asarray(open_raw, dtype=float)
     return np.clip((np.asarray(raw, dtype=float) - open_raw) / span, 0.0, 1.0)
-
-
-def bend_angles(curl: np.ndarray, strain_map: StrainMap) -> dict[str, np.ndarray]:
-    """Bone role -> bend angle (N,) radians about its local X axis."""
-    out: dict[str, np.ndarray] = {}
-    for channel, bends in strain_map.bends.items():
-        if channel >= curl.shape[1]:
-            continue
-        for role, full in bends:
-            out[role] = curl[:, channel] * full
-    return out

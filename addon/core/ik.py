@@ -127,32 +127,16 @@ def reference_bend_direction(reference_axis: np.ndarray, hanging_bend: np.ndarra
     return quat.rotate(quat.from_two_vectors(down, reference_axis), hanging_bend)
 
 
-def rest_limb_frames(
-    rest_root: np.ndarray, rest_middle: np.ndarray, rest_end: np.ndarray, rest_normal: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Bend-plane frames (w, x, y, z) of a limb's upper and lower bones at rest, for
-    :func:`limb_rotations` (computed once per character)."""
-    return (
-        quat.from_basis(rest_middle - rest_root, rest_normal),
-        quat.from_basis(rest_end - rest_middle, rest_normal),
-    )
-
-
 def limb_rotations(
     solution: TwoBoneSolution,
     rest_root: np.ndarray,
     rest_middle: np.ndarray,
     rest_end: np.ndarray,
     rest_normal: np.ndarray,
-    rest_frames: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """World delta rotations (w, x, y, z) of the upper and lower bones taking the rest
     limb (positions (..., 3), bend normal) onto the solved one; bone roll follows the
-    bend plane, as Blender's IK does. ``rest_frames`` from :func:`rest_limb_frames`
-    saves recomputing them."""
-    if rest_frames is None:
-        rest_frames = rest_limb_frames(rest_root, rest_middle, rest_end, rest_normal)
-    del rest_frames  # kept for callers of the older form
+    bend plane, as Blender's IK does."""
     # Both bones in one call (a live frame pays per numpy call, not per element).
     normal = quat.unit(solution.normal)
     rest_normal = np.broadcast_to(quat.unit(rest_normal), normal.shape)

@@ -42,9 +42,9 @@ from .filters import OneEuroFilter, OneEuroParams
 from .fingers import StrainMap, strain_to_curl
 from .ik import (
     DEFAULT_SOFTNESS,
+    TwoBoneSolution,
     limb_rotations,
     reference_bend_direction,
-    rest_limb_frames,
     swing_bend_direction,
     two_bone_ik,
 )
@@ -197,7 +197,6 @@ class _PipelineBase:
         self.char_frames = character_limb_frames(character)
         c = character
         self._rest_limbs = {}
-        self._rest_frames = {}
         for kind, (a, b, tip) in {
             "arm": ("upper_arm", "forearm", "hand"),
             "leg": ("thigh", "shin", "foot"),
@@ -213,7 +212,6 @@ class _PipelineBase:
             bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
             normal[bad] = fallback[bad]
             self._rest_limbs[kind] = (root, middle, end, normal)
-            self._rest_frames[kind] = rest_limb_frames(root, middle, end, normal)
         self._lengths = {
             "arm": (
                 np.array([c.upper_arm(s) for s in SIDES]),
@@ -424,7 +422,7 @@ class _PipelineBase:
             cache[role] = sign
         return cache[role]
 
-    def _assemble(self, n, d_spine, hips, arm_rot, leg_rot, hand_q, foot_q):
+    def _assemble(self, n, d_spine, arm_rot, leg_rot, hand_q, foot_q):
         c = self.character
         r = c.roles
         rotations = np.broadcast_to(quat.IDENTITY, (n, len(c.bone_names), 4)).copy()
@@ -581,7 +579,7 @@ class Retargeter(_PipelineBase):
         legs = two_bone_ik(
             hip_joints, ankle_targets, *self._lengths["leg"], knee_dir, opts.softness
         )
-        leg_rot = limb_rotations(legs, *self._rest_limbs["leg"], self._rest_frames["leg"])
+        leg_rot = limb_rotations(legs, *self._rest_limbs["leg"])
 
         # Hands: table targets, then contact refinement against both bodies' landmarks.
         palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped[:, 0:2])
@@ -597,9 +595,9 @@ class Retargeter(_PipelineBase):
         arms = two_bone_ik(
             shoulders, wrist_targets, *self._lengths["arm"], elbow_dir, opts.softness
         )
-        arm_rot = limb_rotations(arms, *self._rest_limbs["arm"], self._rest_frames["arm"])
+        arm_rot = limb_rotations(arms, *self._rest_limbs["arm"])
 
-        rotations = self._assemble(n, d_spine, hips, arm_rot, leg_rot, hand_q, foot_q)
+        rotations = self._assemble(n, d_spine, arm_rot, leg_rot, hand_q, foot_q)
         self._fingers(frames, rotations)
         targets = np.concatenate((arms.end, legs.end), axis=1)
         poles = np.concatenate((self._poles(arms), self._poles(legs)), axis=1)
@@ -746,7 +744,7 @@ class NaiveRetargeter(_PipelineBase):
         frames = SensorFrames.from_samples(samples)
         n = len(frames)
         seg_q, points = self._segments(frames)
-        pelvis, chest = seg_q[:, WAIST], seg_q[:, NECK]
+        chest = seg_q[:, NECK]
         hand_q = seg_q[:, HAND_L : HAND_L + 2]
         foot_q = seg_q[:, FOOT_L : FOOT_L + 2]
         wrists = quat.rotate_inverse(
@@ -761,8 +759,8 @@ class NaiveRetargeter(_PipelineBase):
         arm_rot = limb_rotations(perf_arms, *self._perf_rest["arm"])
         leg_rot = limb_rotations(perf_legs, *self._perf_rest["leg"])
         char_waist = points[:, WAIST] * self.height_ratio
-        d_spine, hips, char_neck = self._spine(seg_q, char_waist)
-        rotations = self._assemble(n, d_spine, hips, arm_rot, leg_rot, hand_q, foot_q)
+        d_spine, hips, _neck = self._spine(seg_q, char_waist)
+        rotations = self._assemble(n, d_spine, arm_rot, leg_rot, hand_q, foot_q)
         self._fingers(frames, rotations)
         pose = CharacterPose(
             self.character,
@@ -772,10 +770,17 @@ class NaiveRetargeter(_PipelineBase):
             np.zeros((n, 4, 3)),
             np.zeros((n, 2), bool),
         )
+        # Targets and poles where the copied angles put the limbs (forward kinematics).
         heads = pose.bone_heads()
         r = self.character.roles
-        pose.ik_targets = heads[:, [r["hand.L"], r["hand.R"], r["foot.L"], r["foot.R"]]]
-        del pelvis, char_neck
+        limbs = [("upper_arm", "forearm", "hand"), ("thigh", "shin", "foot")]
+        order = [(a, b, c, s) for a, b, c in limbs for s in SIDES]
+        chain = np.array([[r[f"{a}.{s}"], r[f"{b}.{s}"], r[f"{c}.{s}"]] for a, b, c, s in order])
+        solved = TwoBoneSolution(
+            heads[:, chain[:, 0]], heads[:, chain[:, 1]], heads[:, chain[:, 2]], None, None
+        )
+        pose.ik_targets = solved.end
+        pose.ik_poles = self._poles(solved)
         return pose
 
 

@@ -228,3 +228,29 @@ def test_a_row_captured_from_the_performer_maps_its_pose_onto_the_landmark(lucy)
     q = np.zeros((1, 5, 3))
     q[0, 0, 2] = row.performer
     assert tables.evaluate(q)[0, 0, 2] == pytest.approx(row.character)
+
+
+@pytest.mark.parametrize("method", [Retargeter, NaiveRetargeter])
+def test_ik_targets_and_poles_describe_the_solved_limbs(method, lucy):
+    pose, _, _ = run("hands_on_knees", "1.70", lucy, method)
+    heads = pose.bone_heads()
+    r = lucy.roles
+    tips = heads[:, [r["hand.L"], r["hand.R"], r["foot.L"], r["foot.R"]]]
+    np.testing.assert_allclose(pose.ik_targets, tips, atol=1e-9)
+    for i, (a, b) in enumerate(
+        [
+            ("upper_arm.L", "forearm.L"),
+            ("upper_arm.R", "forearm.R"),
+            ("thigh.L", "shin.L"),
+            ("thigh.R", "shin.R"),
+        ]
+    ):
+        root, middle, tip = heads[:, r[a]], heads[:, r[b]], tips[:, i]
+        normal = np.cross(middle - root, tip - root)
+        # The pole lies in the limb's bend plane, on the side the middle joint bends to.
+        offset = pose.ik_poles[:, i] - root
+        assert np.abs(np.sum(offset * normal, -1) / np.linalg.norm(normal, axis=-1)).max() < 1e-6
+        axis = (tip - root) / np.linalg.norm(tip - root, axis=-1, keepdims=True)
+        bend = middle - root - np.sum((middle - root) * axis, -1, keepdims=True) * axis
+        pole = offset - np.sum(offset * axis, -1, keepdims=True) * axis
+        assert np.all(np.sum(bend * pole, -1) > 0)
