@@ -22,6 +22,8 @@ from ..rotations import Quaternion, quat_from_euler_deg, quat_normalise
 from ..samples import ParserStats, TrackerRecord
 
 INCH_M = 0.0254
+MAX_ELEVATION_DEG = 90.01  # elevation is +-90 degrees by definition (2 decimals in ASCII)
+UNIT_TOLERANCE = 0.01  # |q|^2 - 1 of a quaternion as sent (4 decimals in ASCII)
 CM_M = 0.01
 RECORD_TYPE = ord("0")
 MAX_STATIONS = 4
@@ -278,8 +280,15 @@ class FastrakParser:
                     s = self.scale_m
                     position = (values[0] * s, values[1] * s, values[2] * s)
                 elif name == "quaternion":
+                    # The unit sends unit quaternions: anything else is a damaged or
+                    # misaligned record that happened to pass the framing checks.
+                    norm_squared = sum(v * v for v in values)
+                    if abs(norm_squared - 1.0) > UNIT_TOLERANCE:
+                        return None
                     orientation = quat_normalise(values)
                 elif name == "euler":
+                    if abs(values[1]) > MAX_ELEVATION_DEG:
+                        return None
                     euler = values
         except ValueError:
             return None

@@ -21,6 +21,8 @@ from ..rotations import quat_from_euler_deg, quat_normalise
 from ..samples import ParserStats, TrackerRecord
 
 INCH_M = 0.0254
+MAX_ELEVATION_DEG = 90.1
+UNIT_TOLERANCE = 0.02  # |q|^2 - 1 of a quaternion as sent (14 bits per component)
 MAX_BIRDS = 14
 
 # Single-byte commands (ASCII letters as the manual writes them).
@@ -262,14 +264,19 @@ class FlockParser:
             s = self.scale_m
             position = (words[0] * s, words[1] * s, words[2] * s)
             index = 3
+        # Physical limits reject a record shifted by a lost or inserted byte that still
+        # happens to end on a valid-looking address byte: elevation stays within +-90
+        # degrees, and a quaternion the bird sends is of unit length (to 14 bits).
         if mode.has_angles:
             k = 180.0 / 32768.0
-            orientation = quat_from_euler_deg(
-                words[index] * k, words[index + 1] * k, words[index + 2] * k
-            )
+            elevation = words[index + 1] * k
+            if abs(elevation) > MAX_ELEVATION_DEG:
+                return None
+            orientation = quat_from_euler_deg(words[index] * k, elevation, words[index + 2] * k)
         elif mode.has_quaternion:
             q = (words[index], words[index + 1], words[index + 2], words[index + 3])
-            if q == (0, 0, 0, 0):
+            norm_squared = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) / 2.0**30
+            if abs(norm_squared - 1.0) > UNIT_TOLERANCE:
                 return None
             orientation = quat_normalise(q)
         return TrackerRecord(address, position, orientation, " ")

@@ -210,3 +210,18 @@ def test_arbitrary_bytes_never_raise_and_the_buffer_stays_bounded(data, binary):
         parser.feed(data[start : start + 37])
     assert len(parser._buffer) < output_list.record_length(binary)
     assert parser.stats.bytes_seen == len(data)
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_physically_impossible_records_are_rejected_and_counted(binary):
+    quaternion_list = fastrak.OutputList((2, 11, 1))
+    parser = fastrak.FastrakParser({1: quaternion_list}, binary=binary)
+    not_unit = fastrak.encode_record(1, quaternion_list, binary=binary, quaternion=(0.5, 0, 0, 0))
+    good = fastrak.encode_record(1, quaternion_list, binary=binary)
+    assert len(parser.feed(not_unit + good)) == 1 and parser.stats.errors == 1
+    euler_list = fastrak.OutputList((4, 1))
+    parser = fastrak.FastrakParser({1: euler_list}, binary=binary)
+    assert (
+        parser.feed(fastrak.encode_record(1, euler_list, binary=binary, euler_deg=(0.0, 95.0, 0.0)))
+        == []
+    )

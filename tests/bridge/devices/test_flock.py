@@ -161,3 +161,14 @@ def test_arbitrary_bytes_never_raise_and_the_buffer_stays_bounded(data, group):
     for start in range(0, len(data), 29):
         parser.feed(data[start : start + 29])
     assert len(parser._buffer) <= parser._longest
+
+
+def test_physically_impossible_records_are_rejected_and_counted():
+    # Elevation is +-90 degrees by definition; a quaternion the bird sends is unit length.
+    parser = flock.FlockParser({1: POSITION_ANGLES}, group=False)
+    assert parser.feed(flock.encode_record(POSITION_ANGLES, euler_deg=(0.0, 120.0, 0.0))) == []
+    assert parser.stats.errors == 1
+    parser = flock.FlockParser({1: POSITION_QUATERNION}, group=False)
+    half = (0.5, 0.0, 0.0, 0.0)
+    assert parser.feed(flock.encode_record(POSITION_QUATERNION, quaternion=half)) == []
+    assert len(parser.feed(flock.encode_record(POSITION_QUATERNION))) == 1
