@@ -272,6 +272,11 @@ class PerformerProfile:
             out.append(hip - [0, 0, self.leg_length])
         return np.array(out)
 
+    def reference_sensor_positions(self) -> np.ndarray:
+        """Sensor positions (7, 3) metres of the performer standing in the reference pose
+        at the origin (every segment at its reference orientation)."""
+        return self.reference_points() + self.sensor_positions
+
 
 def calibrate_reference_pose(profile: PerformerProfile, frames: SensorFrames) -> PerformerProfile:
     """Sensor orientation offsets from frames of the performer standing in the reference

@@ -253,7 +253,9 @@ class _PipelineBase:
 
     def reset(self) -> None:
         """Forget filter, hold and planting state (e.g. a new take)."""
-        self._hold = HoldLastValid(self.profile.reference_points())
+        self._hold = HoldLastValid(
+            self.profile.reference_sensor_positions(), self.profile.sensor_orientations
+        )
         opts = self.options
         self._twist_filter = OneEuroFilter(opts.twist_filter) if opts.twist_filter else None
         self._point_filter = OneEuroFilter(opts.position_filter) if opts.position_filter else None
@@ -475,7 +477,9 @@ class Retargeter(_PipelineBase):
         (unfiltered; filter and planting state untouched): what a table row captured
         from the live performer takes as its performer value."""
         frames = SensorFrames.from_samples(samples)
-        hold = HoldLastValid(self.profile.reference_points())
+        hold = HoldLastValid(
+            self.profile.reference_sensor_positions(), self.profile.sensor_orientations
+        )
         positions, sensor_q = hold(frames)
         seg_q = self.profile.segment_orientations(sensor_q)
         points = self.profile.attention_points(positions, seg_q)

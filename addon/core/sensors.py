@@ -81,13 +81,18 @@ class SensorFrames:
 class HoldLastValid:
     """Replaces invalid or non-finite readings by the last valid one, across calls.
 
-    Before any valid reading of a sensor, its reference-pose value (``fallback``) is used.
-    Vectorised: a whole take is filled in one call (no Python loop over frames).
+    Before any valid reading of a sensor, its reference-pose reading is used
+    (``fallback_positions`` (7, 3) metres, ``fallback_orientations`` (7, 4) (w, x, y, z),
+    the identity by default). Vectorised: a whole take is filled in one call.
     """
 
-    def __init__(self, fallback_positions: np.ndarray) -> None:
+    def __init__(
+        self, fallback_positions: np.ndarray, fallback_orientations: np.ndarray | None = None
+    ) -> None:
         self.last_positions = np.asarray(fallback_positions, dtype=float).reshape(7, 3).copy()
-        self.last_orientations = np.broadcast_to(quat.IDENTITY, (7, 4)).copy()
+        if fallback_orientations is None:
+            fallback_orientations = np.broadcast_to(quat.IDENTITY, (7, 4))
+        self.last_orientations = np.asarray(fallback_orientations, dtype=float).reshape(7, 4).copy()
 
     def __call__(self, frames: SensorFrames) -> tuple[np.ndarray, np.ndarray]:
         """Positions (N, 7, 3) and unit orientations (N, 7, 4) with gaps filled."""

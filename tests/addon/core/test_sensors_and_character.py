@@ -71,3 +71,22 @@ def test_missing_roles_and_landmarks_are_named():
     lm = [(n, "Spine2" if bone == "chest" else bone, p) for n, bone, p in landmarks]
     mapped = Character.from_bones(renamed, lm, bone_map={"chest": "Spine2"})
     assert mapped.bone_names[mapped.roles["chest"]] == "Spine2"
+
+
+def test_before_any_valid_reading_the_reference_pose_stands_in(tmp_path):
+    from lucy_live.addon.core.profile import PerformerProfile
+    from lucy_live.addon.core.retarget import Retargeter
+
+    performer = open_performer("sim://clap?seed=3")
+    profile = PerformerProfile.from_dict(performer.calibration())
+    s = performer.sample(np.arange(5) / 60)
+    valid = np.zeros((5, 7), bool)
+    blind = SensorFrames(
+        s.times_s, np.full_like(s.positions, np.nan), s.orientations, valid, s.strain
+    )
+    lucy = Character.from_layout(LUCY_LAYOUT)
+    pose = Retargeter(profile, lucy).solve(blind)
+    # No reading yet: Lucy stands in her rest pose (segments at their reference).
+    heads = pose.bone_heads()
+    np.testing.assert_allclose(heads[:, lucy.roles["hips"]], [lucy.head("hips")] * 5, atol=2e-3)
+    np.testing.assert_allclose(heads[:, lucy.roles["head"]], [lucy.head("head")] * 5, atol=5e-3)
