@@ -743,6 +743,12 @@ class NaiveRetargeter(_PipelineBase):
             end = middle + lower * _DOWN
             self._perf_rest[kind] = (root, middle, end, self._rest_limbs[kind][3])
 
+    def reset(self) -> None:
+        """As the table solver, but the chest turns as its sensor says (the paper's
+        starting point: waist and neck rotations used as measured, section 2.4)."""
+        super().reset()
+        self._twist_filter = None
+
     def solve(self, samples) -> CharacterPose:
         """The character's pose for N frames (same output as :meth:`Retargeter.solve`)."""
         frames = SensorFrames.from_samples(samples)
