@@ -282,7 +282,8 @@ class FastrakParser:
                 elif name == "quaternion":
                     # The unit sends unit quaternions: anything else is a damaged or
                     # misaligned record that happened to pass the framing checks.
-                    norm_squared = sum(v * v for v in values)
+                    w, x, y, z = values
+                    norm_squared = w * w + x * x + y * y + z * z
                     if abs(norm_squared - 1.0) > UNIT_TOLERANCE:
                         return None
                     orientation = quat_normalise(values)
