@@ -238,19 +238,10 @@ class FlockReader(SerialReader):
         )
         if self.birds == 1:
             # One bird alone: no auto-configuration and no group mode, just its mode.
+            scale_word = 1 if self.scale == 72 else 0
             steps = [
-                (
-                    flock.CMD_POSITION_QUATERNION
-                    if self.mode.name == "position_quaternion"
-                    else flock.CMD_POSITION_ANGLES,
-                    0.0,
-                ),
-                (
-                    flock.change_value(
-                        flock.PARAM_POSITION_SCALING, 1 if self.scale == 72 else 0, 0
-                    ),
-                    0.0,
-                ),
+                (self.mode.command, 0.0),
+                (flock.change_value(flock.PARAM_POSITION_SCALING, scale_word, 0), 0.0),
                 (flock.CMD_STREAM, 0.0),
             ]
         for data, pause in steps:
@@ -431,6 +422,8 @@ class PerformerReader(Reader):
 
     @property
     def realtime(self) -> bool:
+        if self.motion is None:  # not opened yet (a BVH file can take a while to load)
+            return self.url.get("speed", "1") != "max"
         return bool(getattr(self.motion, "realtime", True))
 
     def connect(self) -> None:
@@ -460,6 +453,8 @@ class PerformerReader(Reader):
         batch_index = self._k % self.BATCH
         if batch_index == 0 or self._batch is None:
             times = (self._k + np.arange(self.BATCH)) / rate
+            if duration is not None:  # the last batch must not ask past the end
+                times = np.minimum(times, duration)
             self._batch = self.motion.sample(times)
         self._k += 1
         self.time_s = t

@@ -296,6 +296,12 @@ class Bridge:
                 return
             if self._first_capture_ns is None:
                 self._first_capture_ns = capture_ns
+            if self.seconds is not None and (
+                capture_ns - self._first_capture_ns > self.seconds * 1e9
+            ):
+                # --seconds N keeps the frames captured within N seconds of the first.
+                self.stopping.set()
+                return
             frame = self.assembler.frame(capture_ns)
             self.publisher.publish(frame, live=self.publish_live)
             now = time.monotonic_ns()
@@ -308,9 +314,6 @@ class Bridge:
             self.frames += 1
             for callback in self.on_frame:
                 callback(frame)
-            elapsed_ns = capture_ns - self._first_capture_ns
-            if self.seconds is not None and elapsed_ns >= self.seconds * 1e9:
-                self.stopping.set()
 
     def _fallback_clock(self) -> None:
         # When the clock device is unplugged the others keep streaming at rate_hz.

@@ -148,3 +148,31 @@ def test_monitor_prints_rates_and_device_status(tmp_path):
     assert monitor.returncode == 0, err
     lines = out.splitlines()
     assert any("frames/s" in line and "sim0: up" in line for line in lines), out
+
+
+def test_record_a_bvh_capture_as_fast_as_possible(tmp_path):
+    clip = REPO.parent / "shared" / "data" / "mocap" / "cmu_mb2" / "13_14.bvh"
+    if not clip.exists():
+        pytest.skip(f"shared test data not found at {clip} (needs ../shared)")
+    out = tmp_path / "clip.take"
+    assert (
+        cli.main(
+            [
+                "record",
+                "--source",
+                f"bvh://{clip}?scale=0.056444&speed=max",
+                "--out",
+                str(out),
+                "--seconds",
+                "2",
+                "--quiet-network",
+            ]
+        )
+        == 0
+    )
+    loaded = take.load(out)
+    profile = loaded.header["performers"]["bvh"]
+    assert profile["format"] == "lucy-live.performer-profile" and profile["source"]
+    # 120 Hz capture, two seconds of its own time, every frame in order.
+    assert len(loaded.frames) == 241
+    assert [f.sequence for f in loaded.frames] == list(range(241))

@@ -222,7 +222,11 @@ def test_flock_reset_on_a_pty_without_modem_lines_is_skipped(tmp_path):
         # A pty has no modem lines (ENOTTY): the reset is skipped, the set-up still goes out.
         assert reader.rts_reset_done is False
         reader.close()
-        assert link.read() == b"]P\x03\x00\x00@"  # position/quaternion, 36 in, stream
+        sent = b""
+        deadline = time.monotonic() + 2
+        while len(sent) < 6 and time.monotonic() < deadline:
+            sent += link.read()
+        assert sent == b"]P\x03\x00\x00@"  # position/quaternion, 36 in, stream
     finally:
         link.close()
 
