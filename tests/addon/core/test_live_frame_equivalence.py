@@ -1,0 +1,73 @@
+"""A live stream solved one frame at a time gives the same pose as the whole take at once.
+
+Live driving calls ``solve`` with N = 1 frame per call; a bake calls it once with the whole
+take. Both keep filter, hold and planting state between calls, so the two must agree on
+every output of :class:`CharacterPose` (rotations, hips position, IK targets and poles,
+planted flags and the forward-kinematics bone heads). Small-N fast paths (Python floats
+instead of numpy for a live frame) are covered by this test: they only differ from the
+vectorised path by floating-point rounding, far below the 1e-9 tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bridge.performers import open_performer
+from lucy_live.addon.core.character import Character
+from lucy_live.addon.core.profile import PerformerProfile
+from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
+from lucy_live.addon.core.sensors import SensorFrames
+from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
+
+# Walking plants and releases feet; dropouts exercise the hold of the last valid reading;
+# clapping and hands on knees exercise the contact refinement; the turn the twist filter.
+TAKES = (
+    "sim://walk_in_place?height=1.8&seed=3",
+    "sim://clap?height=1.55&arm=1.08&leg=0.95&shoulders=0.95&seed=7&dropout=0.1",
+    "sim://hands_on_knees?height=1.9&arm=0.93&leg=1.05&shoulders=1.05&seed=2",
+    "sim://turn?height=1.7&seed=5&neck_noise_deg=2",
+    "sim://calisthenics?height=1.7&seed=1",
+)
+FRAMES = 300
+
+
+@pytest.fixture(scope="module")
+def lucy():
+    return Character.from_layout(LUCY_LAYOUT)
+
+
+def _frame(frames: SensorFrames, i: int) -> SensorFrames:
+    return SensorFrames(
+        frames.times_s[i : i + 1],
+        frames.positions[i : i + 1],
+        frames.orientations[i : i + 1],
+        frames.valid[i : i + 1],
+        frames.strain[i : i + 1],
+    )
+
+
+OUTPUTS = ("rotations", "hips_position", "ik_targets", "ik_poles", "planted")
+
+
+@pytest.mark.parametrize("method", [Retargeter, NaiveRetargeter], ids=["tables", "naive"])
+@pytest.mark.parametrize("url", TAKES)
+def test_frame_by_frame_equals_the_whole_take(url, method, lucy):
+    performer = open_performer(url)
+    profile = PerformerProfile.from_dict(performer.calibration())
+    times = np.arange(FRAMES) / performer.rate_hz
+    frames = SensorFrames.from_samples(performer.sample(times))
+    whole = method(profile, lucy).solve(frames)
+    live_solver = method(profile, lucy)
+    live = [live_solver.solve(_frame(frames, i)) for i in range(FRAMES)]
+    for name in OUTPUTS:
+        stacked = np.concatenate([getattr(pose, name) for pose in live])
+        expected = getattr(whole, name)
+        assert stacked.shape == expected.shape, name
+        if name == "planted":
+            np.testing.assert_array_equal(stacked, expected, err_msg=name)
+        else:
+            np.testing.assert_allclose(stacked, expected, rtol=0, atol=1e-9, err_msg=name)
+    heads = np.concatenate([pose.bone_heads() for pose in live])
+    np.testing.assert_allclose(heads, whole.bone_heads(), rtol=0, atol=1e-9, err_msg="heads")
+    assert np.isfinite(whole.rotations).all()
