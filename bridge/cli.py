@@ -208,8 +208,18 @@ def start_emulators(studio, stop: threading.Event) -> list:
             target=emulator.run, args=(stop,), daemon=True, name=f"emulate-{device.name}"
         )
         thread.start()
-        emulators.append((emulator, thread))
+        emulators.append((device.name, emulator, thread))
     return emulators
+
+
+def emulated_performers(emulators) -> dict:
+    """Profiles of the performers driving emulated devices, for the take header."""
+    profiles = {}
+    for name, emulator, _ in emulators:
+        calibration = getattr(emulator.motion, "calibration", None)
+        if calibration is not None and not motion_urls.is_camera(emulator.motion):
+            profiles[name] = calibration()
+    return profiles
 
 
 def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emulate=False) -> int:
@@ -219,7 +229,13 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
         raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
     emulators_stop = threading.Event()
     emulators = start_emulators(studio, emulators_stop) if emulate else []
-    bridge = Bridge(studio, take_path=take_path, seconds=seconds, publish_live=publish_live)
+    bridge = Bridge(
+        studio,
+        take_path=take_path,
+        seconds=seconds,
+        publish_live=publish_live,
+        performers=emulated_performers(emulators),
+    )
     stopped = threading.Event()
     _stop_on_signals(stopped.set)
     bridge.start()
@@ -233,7 +249,7 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
         pass
     bridge.stop()
     emulators_stop.set()
-    for emulator, thread in emulators:
+    for _, emulator, thread in emulators:
         thread.join(timeout=3)
         link = getattr(emulator, "link", None)
         if link is not None:

@@ -66,6 +66,7 @@ class StudioConfig:
     clock: str | None = None
     devices: list[DeviceConfig] = field(default_factory=list)
     raw: dict = field(default_factory=dict)  # as read, for take headers
+    lens: dict | None = None  # lens calibration for take headers (the add-on reads it)
 
     @property
     def multicast(self) -> bool:
@@ -103,10 +104,10 @@ def _number(source, table, key, prefix, default, expected, low=None, high=None) 
 
 
 def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
-    known_top = {"output", "device"}
+    known_top = {"output", "device", "lens"}
     for key in data:
         if key not in known_top:
-            raise _fail(source, key, "unknown table", "[output] and [[device]] tables")
+            raise _fail(source, key, "unknown table", "[output], [[device]] and [lens] tables")
     output = data.get("output", {})
     if not isinstance(output, dict):
         raise _fail(source, "output", "is not a table", "[output] with address, port...")
@@ -166,8 +167,29 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
             f"one of {', '.join(sorted(names))}",
         )
     config.clock = clock
+    config.lens = _lens(source, data.get("lens"))
     _check_points_unique(config)
     return config
+
+
+LENS_KEYS = ("zoom_range", "focus_range", "focal_length", "focus_distance", "sensor_width_mm")
+
+
+def _lens(source: str, table) -> dict | None:
+    """The [lens] table, copied into take headers for the add-on (which checks it fully:
+    the bridge never imports the add-on)."""
+    if table is None:
+        return None
+    expected = "[lens] with " + ", ".join(LENS_KEYS)
+    if not isinstance(table, dict):
+        raise _fail(source, "lens", "is not a table", expected)
+    for key in table:
+        if key not in LENS_KEYS:
+            raise _fail(source, f"lens.{key}", "unknown key", expected)
+    missing = [key for key in LENS_KEYS if key not in table]
+    if missing:
+        raise _fail(source, f"lens.{missing[0]}", "missing", expected)
+    return table
 
 
 def _check_points_unique(config: StudioConfig) -> None:

@@ -212,12 +212,15 @@ class Bridge:
         seconds: float | None = None,
         publish_live: bool = True,
         status_port: int | None = None,
+        performers: dict | None = None,
     ) -> None:
         self.studio = studio
         self.stopping = threading.Event()
         self.assembler = Assembler(stale_after_s=studio.stale_after_s)
         self.runners = [DeviceRunner(d, self) for d in studio.devices]
         self.seconds = seconds
+        # Performer profiles known from elsewhere (the motions driving emulated devices).
+        self.extra_calibrations = dict(performers or {})
         self.publish_live = publish_live
         self.virtual_epoch_ns = time.monotonic_ns()
         self._emit_lock = threading.Lock()
@@ -262,13 +265,14 @@ class Bridge:
         self.clock_name = clock if clock in names else names[0]
 
     def take_header(self) -> dict:
-        calibrations = {}
+        calibrations = dict(self.extra_calibrations)
         for runner in self.runners:
             reader = runner.reader
             if isinstance(reader, readers.PerformerReader):
                 reader.connect()  # opens the motion (cheap) so its calibration is known
                 calibrations[runner.device.name] = reader.calibration()
         return {
+            **({"lens": self.studio.lens} if self.studio.lens else {}),
             "studio": self.studio.raw,
             "studio_source": self.studio.source,
             "performers": calibrations,

@@ -176,3 +176,60 @@ def test_record_a_bvh_capture_as_fast_as_possible(tmp_path):
     # 120 Hz capture, two seconds of its own time, every frame in order.
     assert len(loaded.frames) == 241
     assert [f.sequence for f in loaded.frames] == list(range(241))
+
+
+LENS = """
+[lens]
+sensor_width_mm = 9.6
+zoom_range = { minimum = 1365, maximum = 4095 }
+focus_range = { minimum = 1365, maximum = 4095, inverted = false }
+focal_length = { name = "focal_length", rows = [[0.0, 4.5], [1.0, 90.0]] }
+focus_distance = { name = "focus_distance", rows = [[0.0, 0.5], [1.0, 100.0]] }
+"""
+
+
+def test_record_an_emulated_studio_carries_performer_and_lens_in_the_header(tmp_path):
+    studio = tmp_path / "studio.toml"
+    studio.write_text(
+        f"[output]\nport = {free_port()}\nrate_hz = 60\n"
+        f'[[device]]\nname = "glove"\nurl = "glove5dt://{tmp_path}/run/glove"\n'
+        'emulate = { motion = "sim://clap?seed=4&speed=1", points = "hand.R" }\n'
+        f'[[device]]\nname = "camera"\nurl = "freed+udp://127.0.0.1:{free_port()}"\n'
+        'emulate = { motion = "sim://camera?seed=4&speed=1" }\n' + LENS
+    )
+    out = tmp_path / "studio.take"
+    assert (
+        cli.main(
+            [
+                "record",
+                "--config",
+                str(studio),
+                "--emulate",
+                "--out",
+                str(out),
+                "--seconds",
+                "1",
+                "--quiet-network",
+            ]
+        )
+        == 0
+    )
+    loaded = take.load(out)
+    assert list(loaded.header["performers"]) == ["glove"]  # the camera is no performer
+    assert loaded.header["performers"]["glove"]["format"] == "lucy-live.performer-profile"
+    assert loaded.header["lens"]["sensor_width_mm"] == 9.6
+    # The add-on reads it back as its lens calibration (the consumer of this header key).
+    from lucy_live.addon.core.lens import LensCalibration
+
+    lens = LensCalibration.from_header(loaded.header)
+    assert lens.sensor_width_mm == 9.6 and lens.zoom_range.maximum == 4095
+    last = loaded.frames[-1]
+    assert last.strain_status == wire.STATUS_OK and last.camera.status == wire.STATUS_OK
+    assert not (tmp_path / "run" / "glove").exists()  # the emulator unplugged on exit
+
+
+def test_lens_table_is_checked(tmp_path, capsys):
+    studio = tmp_path / "studio.toml"
+    studio.write_text('[[device]]\nurl = "sim://clap"\n' + LENS.replace("sensor_width_mm", "w"))
+    assert cli.main(["run", "--config", str(studio)]) == 2
+    assert "studio.toml: lens.w: unknown key" in capsys.readouterr().err
