@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bridge import cli, take, wire
@@ -90,7 +91,11 @@ def test_emulate_process_then_record_process_then_dump_and_replay(tmp_path):
     # Until the tracker's first record the fallback clock sends frames with the points lost.
     first_ok = next(i for i, f in enumerate(loaded.frames) if f.status[0] == wire.STATUS_OK)
     streamed = loaded.frames[first_ok:]
-    assert 40 <= len(streamed) <= 70  # 120 Hz shared by 2 stations, for about one second
+    # 120 Hz shared by 2 stations: 60 cycles/s, one frame each, for what is left of the
+    # second after the set-up (the count is loose; the spacing says the rate).
+    assert 20 <= len(streamed) <= 70
+    spacing = np.median(np.diff([f.capture_time_ns for f in streamed])) / 1e9
+    assert 1 / 80 < spacing < 1 / 45
     assert all((f.status[[0, 2]] == wire.STATUS_OK).all() for f in streamed)
     assert all(f.status[1] == wire.STATUS_ABSENT for f in streamed)
 
@@ -139,12 +144,15 @@ def test_monitor_prints_rates_and_device_status(tmp_path):
     port = free_port()
     studio = tmp_path / "studio.toml"
     studio.write_text(f'[output]\nport = {port}\n[[device]]\nurl = "sim://clap?speed=1"\n')
-    bridge = lucy_bridge("run", "--config", str(studio), "--seconds", "3")
-    monitor = lucy_bridge("monitor", "--port", str(port), "--seconds", "2", "--interval", "0.9")
+    bridge = lucy_bridge("run", "--config", str(studio), "--seconds", "5")
+    monitor = lucy_bridge("monitor", "--port", str(port), "--seconds", "3", "--interval", "0.9")
     try:
         out, err = monitor.communicate(timeout=30)
     finally:
-        bridge.communicate(timeout=30)
+        bridge.send_signal(signal.SIGINT)  # stops cleanly, as Ctrl-C does
+        _, bridge_err = bridge.communicate(timeout=30)
+    assert bridge.returncode == 0, bridge_err
+    assert "sim0:" in bridge_err and "records" in bridge_err  # the closing summary
     assert monitor.returncode == 0, err
     lines = out.splitlines()
     assert any("frames/s" in line and "sim0: up" in line for line in lines), out
