@@ -22,17 +22,26 @@ _EPS = 1e-12
 _SMALL = 64
 
 
+def _sum_last(x: np.ndarray) -> np.ndarray:
+    """Sum over the last axis, kept (``np.sum(x, axis=-1, keepdims=True)`` without the
+    Python wrapper's cost, which is most of the time on a live frame's tiny arrays)."""
+    return np.add.reduce(x, -1, keepdims=True)
+
+
 def normalise(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (w, x, y, z); zero-length input becomes the identity."""
     q = np.asarray(q, dtype=float)
-    norm = np.sqrt(np.sum(q * q, axis=-1, keepdims=True))
+    norm = np.sqrt(_sum_last(q * q))
     return np.where(norm > _EPS, q / np.maximum(norm, _EPS), IDENTITY)
 
 
 def conjugate(q: np.ndarray) -> np.ndarray:
     """The inverse rotation of unit quaternions (w, x, y, z)."""
     q = np.asarray(q, dtype=float)
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+    return q * _CONJUGATE
+
+
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -92,10 +101,46 @@ def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _matrix_table() -> np.ndarray:
+    """(16, 9): the rotation matrix minus the identity, ``R - I = 2 (u u^T - |u|^2 I +
+    w [u]x)`` (u = (x, y, z)), as a linear map of the outer product q_j q_k."""
+    table = np.zeros((4, 4, 3, 3))
+    w, x, y, z = range(4)
+    entries = {
+        (0, 0): ((y, y, -2), (z, z, -2)),
+        (0, 1): ((x, y, 2), (w, z, -2)),
+        (0, 2): ((x, z, 2), (w, y, 2)),
+        (1, 0): ((x, y, 2), (w, z, 2)),
+        (1, 1): ((x, x, -2), (z, z, -2)),
+        (1, 2): ((y, z, 2), (w, x, -2)),
+        (2, 0): ((x, z, 2), (w, y, -2)),
+        (2, 1): ((y, z, 2), (w, x, 2)),
+        (2, 2): ((x, x, -2), (y, y, -2)),
+    }
+    for (row, col), terms in entries.items():
+        for j, k, coefficient in terms:
+            table[j, k, row, col] = coefficient
+    return table.reshape(16, 9)
+
+
+_MATRIX = _matrix_table()
+_IDENTITY_3 = np.eye(3).reshape(9)
+
+
+def _small_matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of a few unit quaternions in four numpy calls."""
+    outer = q[..., :, None] * q[..., None, :]
+    flat = outer.reshape((*q.shape[:-1], 16)) @ _MATRIX + _IDENTITY_3
+    return flat.reshape((*q.shape[:-1], 3, 3))
+
+
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4), (w, x, y, z)."""
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
+    if q.size + v.size <= 8 * _SMALL:
+        # A live frame: one matrix product instead of two cross products (fewer calls).
+        return (_small_matrices(q) @ v[..., None])[..., 0]
     w = q[..., :1]
     u = q[..., 1:]
     # v' = v + 2w (u x v) + 2 u x (u x v): fewer operations than building matrices.
@@ -105,6 +150,10 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def rotate_inverse(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors ``v`` by the inverse of ``q``: ``R(q).T @ v``."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if q.size + v.size <= 8 * _SMALL:
+        return (v[..., None, :] @ _small_matrices(q))[..., 0, :]
     return rotate(conjugate(q), v)
 
 
@@ -115,7 +164,7 @@ def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """
     axis = np.asarray(axis, dtype=float)
     angle = np.asarray(angle, dtype=float)
-    norm = np.sqrt(np.sum(axis * axis, axis=-1, keepdims=True))
+    norm = np.sqrt(_sum_last(axis * axis))
     zero = norm < _EPS
     unit = np.where(zero, 0.0, axis / np.maximum(norm, _EPS))
     half = 0.5 * angle
@@ -231,11 +280,13 @@ def from_two_vectors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     For opposite directions the rotation is half a turn about an axis perpendicular to
     ``a`` (any such axis is equally small; this one is chosen deterministically).
     """
-    a, b = np.broadcast_arrays(unit(a), unit(b))
-    d = np.sum(a * b, axis=-1, keepdims=True)
+    a, b = unit(a), unit(b)
+    if a.shape != b.shape:
+        a, b = np.broadcast_arrays(a, b)
+    d = _sum_last(a * b)
     q = np.concatenate((1.0 + d, cross(a, b)), axis=-1)
     opposite = (1.0 + d[..., 0]) <= 1e-9
-    if np.any(opposite):
+    if opposite.any():
         # Opposite vectors: half a turn about whichever of X or Z is less parallel to a.
         a_opp = a[opposite]
         helper = np.where(np.abs(a_opp[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
@@ -252,8 +303,8 @@ def frame_rotation(
     swing = from_two_vectors(from_axis, to_axis)
     turned = rotate(swing, from_normal)
     axis = unit(to_axis)
-    sine = np.sum(cross(turned, to_normal) * axis, axis=-1)
-    cosine = np.sum(turned * to_normal, axis=-1)
+    sine = np.add.reduce(cross(turned, to_normal) * axis, -1)
+    cosine = np.add.reduce(turned * to_normal, -1)
     twist = from_axis_angle(axis, np.arctan2(sine, cosine))
     return multiply(twist, swing)
 
@@ -266,10 +317,10 @@ def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     t = np.asarray(t, dtype=float)[..., None]
-    d = np.sum(a * b, axis=-1, keepdims=True)
+    d = _sum_last(a * b)
     b = np.where(d < 0.0, -b, b)
     d = np.abs(d)
-    theta = np.arccos(np.clip(d, -1.0, 1.0))
+    theta = np.arccos(np.minimum(d, 1.0))  # d >= 0 here
     sin_theta = np.sin(theta)
     close = sin_theta < 1e-6
     safe_sin = np.where(close, 1.0, sin_theta)
@@ -281,8 +332,7 @@ def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarray:
 def unit(v: np.ndarray) -> np.ndarray:
     """Unit vectors along ``v`` (..., 3); zero vectors stay zero."""
     v = np.asarray(v, dtype=float)
-    norm = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
-    return v / np.maximum(norm, _EPS)
+    return v / np.maximum(np.sqrt(_sum_last(v * v)), _EPS)
 
 
 def yaw_of(q: np.ndarray) -> np.ndarray:
