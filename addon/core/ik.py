@@ -26,6 +26,11 @@ DEFAULT_SOFTNESS = 0.02
 """Fraction of full reach over which extension is softened."""
 
 
+def _sum_last(x: np.ndarray) -> np.ndarray:
+    """``np.sum(x, axis=-1, keepdims=True)`` without its Python wrapper (per-call cost)."""
+    return np.add.reduce(x, -1, keepdims=True)
+
+
 @dataclass(frozen=True)
 class TwoBoneSolution:
     """Joint positions of a solved limb (metres) and its bend-plane normal."""
@@ -79,17 +84,28 @@ def two_bone_ik(
     upper = np.asarray(upper, dtype=float)[..., None]
     lower = np.asarray(lower, dtype=float)[..., None]
     delta = target - root
-    distance = np.linalg.norm(delta, axis=-1, keepdims=True)
-    axis = np.where(distance > 1e-9, delta / np.maximum(distance, 1e-9), [0.0, 0.0, -1.0])
+    distance = np.sqrt(_sum_last(delta * delta))
+    # The selects only matter for degenerate limbs; skipping them when none is keeps a
+    # live frame (a few dozen tiny numpy calls) fast, and gives the same numbers.
+    if (distance > 1e-9).all():
+        axis = delta / distance
+    else:
+        axis = np.where(distance > 1e-9, delta / np.maximum(distance, 1e-9), [0.0, 0.0, -1.0])
     total = upper + lower
     shortest = np.abs(upper - lower) + 1e-6 * total
     reach = np.maximum(soft_reach(distance, total, softness), shortest)
     reached = np.abs(reach - distance)[..., 0] < 1e-9
-    along = (upper * upper + reach * reach - lower * lower) / (2.0 * reach)
-    height = np.sqrt(np.maximum(upper * upper - along * along, 0.0))
-    bend = bend_direction - np.sum(bend_direction * axis, axis=-1, keepdims=True) * axis
-    bend_norm = np.linalg.norm(bend, axis=-1, keepdims=True)
-    bend = np.where(bend_norm > 1e-9, bend / np.maximum(bend_norm, 1e-9), _any_perpendicular(axis))
+    upper_sq = upper * upper
+    along = (upper_sq + reach * reach - lower * lower) / (2.0 * reach)
+    height = np.sqrt(np.maximum(upper_sq - along * along, 0.0))
+    bend = bend_direction - _sum_last(bend_direction * axis) * axis
+    bend_norm = np.sqrt(_sum_last(bend * bend))
+    if (bend_norm > 1e-9).all():
+        bend = bend / bend_norm
+    else:
+        bend = np.where(
+            bend_norm > 1e-9, bend / np.maximum(bend_norm, 1e-9), _any_perpendicular(axis)
+        )
     middle = root + axis * along + bend * height
     end = root + axis * reach
     # The same sense as cross(upper bone, lower bone), the rest limbs' bend normal.
@@ -127,27 +143,46 @@ def reference_bend_direction(reference_axis: np.ndarray, hanging_bend: np.ndarra
     return quat.rotate(quat.from_two_vectors(down, reference_axis), hanging_bend)
 
 
-def limb_rotations(
-    solution: TwoBoneSolution,
-    rest_root: np.ndarray,
-    rest_middle: np.ndarray,
-    rest_end: np.ndarray,
-    rest_normal: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """World delta rotations (w, x, y, z) of the upper and lower bones taking the rest
-    limb (positions (..., 3), bend normal) onto the solved one; bone roll follows the
-    bend plane, as Blender's IK does."""
-    # Both bones in one call (a live frame pays per numpy call, not per element).
-    normal = quat.unit(solution.normal)
-    rest_normal = np.broadcast_to(quat.unit(rest_normal), normal.shape)
+@dataclass(frozen=True)
+class RestLimb:
+    """A limb's rest pose prepared for :func:`limb_rotations`: unit rest bone directions
+    (..., 2, 3) (upper, lower) and the unit rest bend normal (..., 1, 3), shared by both
+    bones. Prepare it once per rig (:func:`rest_limb`): a live frame should not redo it."""
+
+    bones: np.ndarray
+    normal: np.ndarray
+
+
+def rest_limb(
+    rest_root: np.ndarray, rest_middle: np.ndarray, rest_end: np.ndarray, rest_normal: np.ndarray
+) -> RestLimb:
+    """The :class:`RestLimb` of rest joint positions (..., 3) metres and bend normal."""
     rest_bones = np.stack(
         np.broadcast_arrays(rest_middle - rest_root, rest_end - rest_middle), axis=-2
     )
-    bones = np.stack((solution.middle - solution.root, solution.end - solution.middle), axis=-2)
-    both = quat.frame_rotation(
-        quat.unit(rest_bones),
-        np.stack((rest_normal, rest_normal), axis=-2),
-        quat.unit(bones),
-        np.stack((normal, normal), axis=-2),
+    return RestLimb(quat.unit(rest_bones), quat.unit(np.asarray(rest_normal, float))[..., None, :])
+
+
+def limb_rotations(
+    solution: TwoBoneSolution,
+    rest_root: np.ndarray | RestLimb,
+    rest_middle: np.ndarray | None = None,
+    rest_end: np.ndarray | None = None,
+    rest_normal: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """World delta rotations (w, x, y, z) of the upper and lower bones taking the rest
+    limb (positions (..., 3), bend normal, or a prepared :class:`RestLimb`) onto the
+    solved one; bone roll follows the bend plane, as Blender's IK does."""
+    rest = (
+        rest_root
+        if isinstance(rest_root, RestLimb)
+        else rest_limb(rest_root, rest_middle, rest_end, rest_normal)
     )
+    # Both bones in one call (a live frame pays per numpy call, not per element); the
+    # normal (..., 1, 3) broadcasts over the two bones.
+    normal = quat.unit(solution.normal)[..., None, :]
+    bones = np.stack((solution.middle, solution.end), axis=-2) - np.stack(
+        (solution.root, solution.middle), axis=-2
+    )
+    both = quat.frame_rotation(rest.bones, rest.normal, quat.unit(bones), normal)
     return both[..., 0, :], both[..., 1, :]

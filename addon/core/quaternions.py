@@ -32,6 +32,8 @@ def normalise(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (w, x, y, z); zero-length input becomes the identity."""
     q = np.asarray(q, dtype=float)
     norm = np.sqrt(_sum_last(q * q))
+    if (norm > _EPS).all():  # the usual case, without the select (same numbers)
+        return q / norm
     return np.where(norm > _EPS, q / np.maximum(norm, _EPS), IDENTITY)
 
 
@@ -166,9 +168,13 @@ def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     angle = np.asarray(angle, dtype=float)
     norm = np.sqrt(_sum_last(axis * axis))
     zero = norm < _EPS
-    unit = np.where(zero, 0.0, axis / np.maximum(norm, _EPS))
     half = 0.5 * angle
-    out = np.empty((*np.broadcast_shapes(unit.shape[:-1], half.shape), 4))
+    out = np.empty((*np.broadcast(norm[..., 0], half).shape, 4))
+    if not zero.any():  # the usual case: skip the selects (a live frame pays per call)
+        out[..., 0] = np.cos(half)
+        out[..., 1:] = axis / norm * np.sin(half)[..., None]
+        return out
+    unit = np.where(zero, 0.0, axis / np.maximum(norm, _EPS))
     out[..., 0] = np.where(zero[..., 0], 1.0, np.cos(half))
     out[..., 1:] = unit * np.sin(half)[..., None]
     return out
@@ -281,12 +287,13 @@ def from_two_vectors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ``a`` (any such axis is equally small; this one is chosen deterministically).
     """
     a, b = unit(a), unit(b)
-    if a.shape != b.shape:
-        a, b = np.broadcast_arrays(a, b)
     d = _sum_last(a * b)
-    q = np.concatenate((1.0 + d, cross(a, b)), axis=-1)
+    q = np.empty((*d.shape[:-1], 4))  # a and b broadcast (np.broadcast_arrays is slow)
+    q[..., :1] = 1.0 + d
+    q[..., 1:] = cross(a, b)
     opposite = (1.0 + d[..., 0]) <= 1e-9
     if opposite.any():
+        a = np.broadcast_to(a, (*d.shape[:-1], 3))
         # Opposite vectors: half a turn about whichever of X or Z is less parallel to a.
         a_opp = a[opposite]
         helper = np.where(np.abs(a_opp[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])

@@ -45,6 +45,7 @@ from .ik import (
     TwoBoneSolution,
     limb_rotations,
     reference_bend_direction,
+    rest_limb,
     swing_bend_direction,
     two_bone_ik,
 )
@@ -212,6 +213,7 @@ class _PipelineBase:
             bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
             normal[bad] = fallback[bad]
             self._rest_limbs[kind] = (root, middle, end, normal)
+        self._rest_frames = {kind: rest_limb(*limb) for kind, limb in self._rest_limbs.items()}
         self._lengths = {
             "arm": (
                 np.array([c.upper_arm(s) for s in SIDES]),
@@ -583,7 +585,7 @@ class Retargeter(_PipelineBase):
         legs = two_bone_ik(
             hip_joints, ankle_targets, *self._lengths["leg"], knee_dir, opts.softness
         )
-        leg_rot = limb_rotations(legs, *self._rest_limbs["leg"])
+        leg_rot = limb_rotations(legs, self._rest_frames["leg"])
 
         # Hands: table targets, then contact refinement against both bodies' landmarks.
         palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped[:, 0:2])
@@ -599,7 +601,7 @@ class Retargeter(_PipelineBase):
         arms = two_bone_ik(
             shoulders, wrist_targets, *self._lengths["arm"], elbow_dir, opts.softness
         )
-        arm_rot = limb_rotations(arms, *self._rest_limbs["arm"])
+        arm_rot = limb_rotations(arms, self._rest_frames["arm"])
 
         rotations = self._assemble(n, d_spine, arm_rot, leg_rot, hand_q, foot_q)
         self._fingers(frames, rotations)
@@ -741,7 +743,7 @@ class NaiveRetargeter(_PipelineBase):
             root = np.array([p.offsets[k] for k in roots])
             middle = root + upper * _DOWN
             end = middle + lower * _DOWN
-            self._perf_rest[kind] = (root, middle, end, self._rest_limbs[kind][3])
+            self._perf_rest[kind] = rest_limb(root, middle, end, self._rest_limbs[kind][3])
 
     def reset(self) -> None:
         """As the table solver, but the chest turns as its sensor says (the paper's
@@ -766,8 +768,8 @@ class NaiveRetargeter(_PipelineBase):
         points[:, HAND_L : HAND_L + 2] = points[:, NECK, None] + quat.rotate(chest[:, None], wrists)
         perf_arms = self._performer_arms(seg_q, points)
         perf_legs, _ = self._performer_legs(seg_q, points)
-        arm_rot = limb_rotations(perf_arms, *self._perf_rest["arm"])
-        leg_rot = limb_rotations(perf_legs, *self._perf_rest["leg"])
+        arm_rot = limb_rotations(perf_arms, self._perf_rest["arm"])
+        leg_rot = limb_rotations(perf_legs, self._perf_rest["leg"])
         char_waist = points[:, WAIST] * self.height_ratio
         d_spine, hips, _neck = self._spine(seg_q, char_waist)
         rotations = self._assemble(n, d_spine, arm_rot, leg_rot, hand_q, foot_q)
