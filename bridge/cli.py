@@ -204,6 +204,7 @@ def start_emulators(studio, stop: threading.Event) -> list:
             rate=spec.get("rate"),
             faults=faults,
         )
+        emulator.motion_url = spec["motion"]
         thread = threading.Thread(
             target=emulator.run, args=(stop,), daemon=True, name=f"emulate-{device.name}"
         )
@@ -213,13 +214,16 @@ def start_emulators(studio, stop: threading.Event) -> list:
 
 
 def emulated_performers(emulators) -> dict:
-    """Profiles of the performers driving emulated devices, for the take header."""
-    profiles = {}
+    """What drives each emulated device (its motion URL and, for a performer, its
+    profile), recorded in the take header as ground truth under "emulation"."""
+    emulation = {}
     for name, emulator, _ in emulators:
+        entry = {"motion": emulator.motion_url}
         calibration = getattr(emulator.motion, "calibration", None)
         if calibration is not None and not motion_urls.is_camera(emulator.motion):
-            profiles[name] = calibration()
-    return profiles
+            entry["performer"] = calibration()
+        emulation[name] = entry
+    return emulation
 
 
 def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emulate=False) -> int:
@@ -234,7 +238,7 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
         take_path=take_path,
         seconds=seconds,
         publish_live=publish_live,
-        performers=emulated_performers(emulators),
+        emulation=emulated_performers(emulators),
     )
     stopped = threading.Event()
     _stop_on_signals(stopped.set)

@@ -212,15 +212,17 @@ class Bridge:
         seconds: float | None = None,
         publish_live: bool = True,
         status_port: int | None = None,
-        performers: dict | None = None,
+        emulation: dict | None = None,
     ) -> None:
         self.studio = studio
         self.stopping = threading.Event()
         self.assembler = Assembler(stale_after_s=studio.stale_after_s)
         self.runners = [DeviceRunner(d, self) for d in studio.devices]
         self.seconds = seconds
-        # Performer profiles known from elsewhere (the motions driving emulated devices).
-        self.extra_calibrations = dict(performers or {})
+        # The performers driving emulated devices: recorded as ground truth under
+        # "emulation", never as "performers" (an emulated studio stands for hardware, whose
+        # takes know nothing of the performer's skeleton).
+        self.emulation = dict(emulation or {})
         self.publish_live = publish_live
         self.virtual_epoch_ns = time.monotonic_ns()
         self._emit_lock = threading.Lock()
@@ -265,7 +267,7 @@ class Bridge:
         self.clock_name = clock if clock in names else names[0]
 
     def take_header(self) -> dict:
-        calibrations = dict(self.extra_calibrations)
+        calibrations = {}
         for runner in self.runners:
             reader = runner.reader
             if isinstance(reader, readers.PerformerReader):
@@ -280,6 +282,7 @@ class Bridge:
             "wire_version": wire.VERSION,
             "clock": self.clock_name,
             "rate_hz": self.studio.rate_hz,
+            **({"emulation": self.emulation} if self.emulation else {}),
         }
 
     def event(self, event: dict) -> None:
@@ -300,12 +303,6 @@ class Bridge:
                 return
             if self._first_capture_ns is None:
                 self._first_capture_ns = capture_ns
-            if self.seconds is not None and (
-                capture_ns - self._first_capture_ns > self.seconds * 1e9
-            ):
-                # --seconds N keeps the frames captured within N seconds of the first.
-                self.stopping.set()
-                return
             frame = self.assembler.frame(capture_ns)
             self.publisher.publish(frame, live=self.publish_live)
             now = time.monotonic_ns()
@@ -316,6 +313,12 @@ class Bridge:
                 self.latencies_ns.append(frame.sent_time_ns - last_byte_ns)
                 del self.latencies_ns[:-10000]
             self.frames += 1
+            # --seconds N: a take covers at least N seconds, so the frame that reaches N
+            # is the last one kept.
+            if self.seconds is not None and (
+                capture_ns - self._first_capture_ns >= self.seconds * 1e9
+            ):
+                self.stopping.set()
             for callback in self.on_frame:
                 callback(frame)
 

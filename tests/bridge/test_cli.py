@@ -181,9 +181,12 @@ def test_record_a_bvh_capture_as_fast_as_possible(tmp_path):
     loaded = take.load(out)
     profile = loaded.header["performers"]["bvh"]
     assert profile["format"] == "lucy-live.performer-profile" and profile["source"]
-    # 120 Hz capture, two seconds of its own time, every frame in order.
-    assert len(loaded.frames) == 241
-    assert [f.sequence for f in loaded.frames] == list(range(241))
+    # A 120 Hz capture on its own clock, every frame in order, covering at least two
+    # seconds: the frame that reaches 2 s is the last one.
+    times = [(f.capture_time_ns - loaded.frames[0].capture_time_ns) / 1e9 for f in loaded.frames]
+    assert times[-1] >= 2.0 > times[-2]
+    assert len(loaded.frames) in (241, 242)  # the clip's rate is 120.0005 Hz, not 120
+    assert [f.sequence for f in loaded.frames] == list(range(len(loaded.frames)))
 
 
 LENS = """
@@ -223,8 +226,12 @@ def test_record_an_emulated_studio_carries_performer_and_lens_in_the_header(tmp_
         == 0
     )
     loaded = take.load(out)
-    assert list(loaded.header["performers"]) == ["glove"]  # the camera is no performer
-    assert loaded.header["performers"]["glove"]["format"] == "lucy-live.performer-profile"
+    # An emulated studio stands for hardware: no performer calibration in "performers"
+    # (the add-on asks for a saved profile), but the driving motions as ground truth.
+    assert loaded.header["performers"] == {}
+    emulation = loaded.header["emulation"]
+    assert emulation["camera"] == {"motion": "sim://camera?seed=4&speed=1"}
+    assert emulation["glove"]["performer"]["format"] == "lucy-live.performer-profile"
     assert loaded.header["lens"]["sensor_width_mm"] == 9.6
     # The add-on reads it back as its lens calibration (the consumer of this header key).
     from lucy_live.addon.core.lens import LensCalibration
