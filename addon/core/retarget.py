@@ -233,6 +233,14 @@ class _PipelineBase:
             "head": c.head("head") - c.head("neck"),
         }
         self._waist_from_hips = c.waist - c.head("hips")
+        self._spine_steps = np.array(
+            [
+                -self._waist_from_hips,
+                self._spine_offsets["spine"],
+                self._spine_offsets["chest"],
+                self._spine_offsets["neck"],
+            ]
+        )
         solver_roles = {"hips", "spine", "chest", "neck", "head", "jaw"} | {
             f"{name}.{side}"
             for side in SIDES
@@ -249,6 +257,7 @@ class _PipelineBase:
             and b != c.roles["hips"]
         ]
         self._prepare_strain()
+        self._prepare_assembly()
         self.leg_ratio = float(self.char_frames.lengths[2:4].mean() / profile.leg_length)
         self.height_ratio = float(c.height / profile.height)
         self.reset()
@@ -297,21 +306,28 @@ class _PipelineBase:
         both = self._point_filter(np.concatenate((grounded, body), axis=1), times)
         return both[:, :3], both[:, 3:]
 
+    SPINE_ROLES = ("hips", "spine", "chest", "neck", "head")
+
     def _spine(self, seg_q: np.ndarray, waist: np.ndarray):
-        """Character spine rotations and joint positions from pelvis/chest/head."""
-        pelvis, chest, head = seg_q[:, WAIST], seg_q[:, NECK], seg_q[:, HEAD]
-        d = {
-            "hips": pelvis,
-            "spine": quat.slerp(pelvis, chest, 0.5),
-            "chest": chest,
-            "neck": quat.slerp(chest, head, 0.5),
-            "head": head,
-        }
-        hips = waist - quat.rotate(pelvis, self._waist_from_hips)
-        spine = hips + quat.rotate(d["hips"], self._spine_offsets["spine"])
-        chest_head = spine + quat.rotate(d["spine"], self._spine_offsets["chest"])
-        neck = chest_head + quat.rotate(d["chest"], self._spine_offsets["neck"])
-        return d, hips, neck
+        """Character spine rotations and joint positions from pelvis/chest/head.
+
+        Returns the rotations (N, 5, 4) in :attr:`SPINE_ROLES` order, the same as a dict
+        of views (role -> (N, 4); writing the array updates it), the hips head and the
+        neck base (N, 3) metres. Spine and neck are halfway (slerp) between their ends;
+        both halfway turns, and the four joint offsets, are one numpy call each (a live
+        frame pays per call)."""
+        n = len(seg_q)
+        spine_q = np.empty((n, 5, 4))
+        spine_q[:, 0::2] = seg_q[:, WAIST : HEAD + 1]  # pelvis, chest, head (sensor order)
+        spine_q[:, 1::2] = quat.slerp(seg_q[:, WAIST:HEAD], seg_q[:, NECK : HEAD + 1], 0.5)
+        d = {role: spine_q[:, i] for i, role in enumerate(self.SPINE_ROLES)}
+        # waist -> hips head (by the pelvis), -> spine (hips), -> chest (spine), -> neck.
+        steps = quat.rotate(spine_q[:, self._SPINE_STEP_BONES], self._spine_steps)
+        hips = waist + steps[:, 0]
+        neck = hips + steps[:, 1] + steps[:, 2] + steps[:, 3]
+        return spine_q, d, hips, neck
+
+    _SPINE_STEP_BONES = np.array([0, 0, 1, 2])  # the spine bones that turn each step
 
     def _performer_legs(self, seg_q, points):
         """Performer hip, knee and ankle (N, 2, 3) and thigh orientations (N, 2, 4)."""
@@ -426,35 +442,48 @@ class _PipelineBase:
             cache[role] = sign
         return cache[role]
 
-    def _assemble(self, n, d_spine, arm_rot, leg_rot, hand_q, foot_q):
+    def _prepare_assembly(self) -> None:
+        """Which solved rotation each solver bone takes, as two index arrays, so that
+        :meth:`_assemble` is one gather and one scatter. Source columns: the spine
+        (:attr:`SPINE_ROLES`), then upper arm, forearm, hand, thigh, shin, foot (L, R)."""
+        r = self.character.roles
+        column = {role: i for i, role in enumerate(self.SPINE_ROLES)}
+        for k, name in enumerate(("upper_arm", "forearm", "hand", "thigh", "shin", "foot")):
+            for i, s in enumerate(SIDES):
+                column[f"{name}.{s}"] = 5 + 2 * k + i
+        # Shoulders turn with the chest, toes with their foot, the jaw with the head (the
+        # strain channels bend the jaw afterwards).
+        follows = {f"shoulder.{s}": "chest" for s in SIDES}
+        follows.update({f"toe.{s}": f"foot.{s}" for s in SIDES})
+        follows["jaw"] = "head"
+        bones, sources = [], []
+        for role in (*column, *follows):
+            if role in r:
+                bones.append(r[role])
+                sources.append(column[follows.get(role, role)])
+        self._assembly_bones = np.array(bones)
+        self._assembly_sources = np.array(sources)
+
+    def _assemble(self, n, spine_q, arm_rot, leg_rot, hand_q, foot_q):
+        """World delta rotations (N, B, 4) of every bone: the solver's, identity elsewhere."""
         c = self.character
-        r = c.roles
-        rotations = np.broadcast_to(quat.IDENTITY, (n, len(c.bone_names), 4)).copy()
-        for role, q in d_spine.items():
-            rotations[:, r[role]] = q
-        for i, s in enumerate(SIDES):
-            if f"shoulder.{s}" in r:
-                rotations[:, r[f"shoulder.{s}"]] = d_spine["chest"]
-            rotations[:, r[f"upper_arm.{s}"]] = arm_rot[0][:, i]
-            rotations[:, r[f"forearm.{s}"]] = arm_rot[1][:, i]
-            rotations[:, r[f"hand.{s}"]] = hand_q[:, i]
-            rotations[:, r[f"thigh.{s}"]] = leg_rot[0][:, i]
-            rotations[:, r[f"shin.{s}"]] = leg_rot[1][:, i]
-            rotations[:, r[f"foot.{s}"]] = foot_q[:, i]
-            if f"toe.{s}" in r:
-                rotations[:, r[f"toe.{s}"]] = foot_q[:, i]
-        if "jaw" in r:
-            rotations[:, r["jaw"]] = d_spine["head"]
+        solved = np.concatenate(
+            (spine_q, arm_rot[0], arm_rot[1], hand_q, leg_rot[0], leg_rot[1], foot_q), axis=1
+        )
+        rotations = np.empty((n, len(c.bone_names), 4))
+        rotations[:] = quat.IDENTITY
+        rotations[:, self._assembly_bones] = solved[:, self._assembly_sources]
         return rotations
 
     @staticmethod
     def _poles(solution) -> np.ndarray:
         """Pole points for constraint-driven rigs: out from the middle joint, in the plane."""
-        axis = quat.unit(solution.end - solution.root)
+        reach = solution.end - solution.root
+        length = np.sqrt(np.add.reduce(reach * reach, -1, keepdims=True))
+        axis = reach / np.maximum(length, 1e-12)  # quat.unit, sharing the length
         offset = solution.middle - solution.root
-        perpendicular = offset - np.sum(offset * axis, axis=-1, keepdims=True) * axis
-        length = np.linalg.norm(solution.end - solution.root, axis=-1, keepdims=True) + 0.1
-        return solution.middle + quat.unit(perpendicular) * length
+        perpendicular = offset - np.add.reduce(offset * axis, -1, keepdims=True) * axis
+        return solution.middle + quat.unit(perpendicular) * (length + 0.1)
 
 
 class Retargeter(_PipelineBase):
@@ -556,12 +585,10 @@ class Retargeter(_PipelineBase):
         char_waist = np.empty_like(waist)
         char_waist[:, :2] = waist[:, :2] * self.leg_ratio
         char_waist[:, 2] = waist[:, 2] * (self.character.waist[2] / p.waist_height)
-        d_spine, hips, char_neck = self._spine(seg_q, char_waist)
+        spine_q, d_spine, hips, char_neck = self._spine(seg_q, char_waist)
         head_target = quat.rotate(chest, mapped[:, 4])
         head_now = quat.rotate(d_spine["neck"], self._spine_offsets["head"])
-        d_spine["neck"] = quat.multiply(
-            quat.from_two_vectors(head_now, head_target), d_spine["neck"]
-        )
+        spine_q[:, 3] = quat.multiply(quat.from_two_vectors(head_now, head_target), d_spine["neck"])
 
         # Legs and floor.
         ankle_targets = char_waist[:, None] + quat.rotate(pelvis[:, None], mapped[:, 2:4])
@@ -603,10 +630,21 @@ class Retargeter(_PipelineBase):
         )
         arm_rot = limb_rotations(arms, self._rest_frames["arm"])
 
-        rotations = self._assemble(n, d_spine, arm_rot, leg_rot, hand_q, foot_q)
+        rotations = self._assemble(n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
         self._fingers(frames, rotations)
-        targets = np.concatenate((arms.end, legs.end), axis=1)
-        poles = np.concatenate((self._poles(arms), self._poles(legs)), axis=1)
+        limbs = TwoBoneSolution(  # arms then legs, for one pole computation
+            *(
+                np.concatenate((a, b), axis=1)
+                for a, b in (
+                    (arms.root, legs.root),
+                    (arms.middle, legs.middle),
+                    (arms.end, legs.end),
+                )
+            ),
+            None,
+            None,
+        )
+        targets, poles = limbs.end, self._poles(limbs)
         return CharacterPose(self.character, rotations, hips, targets, poles, planted)
 
     def _planted(self, ankles: np.ndarray, lift: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -771,8 +809,8 @@ class NaiveRetargeter(_PipelineBase):
         arm_rot = limb_rotations(perf_arms, self._perf_rest["arm"])
         leg_rot = limb_rotations(perf_legs, self._perf_rest["leg"])
         char_waist = points[:, WAIST] * self.height_ratio
-        d_spine, hips, _neck = self._spine(seg_q, char_waist)
-        rotations = self._assemble(n, d_spine, arm_rot, leg_rot, hand_q, foot_q)
+        spine_q, _d_spine, hips, _neck = self._spine(seg_q, char_waist)
+        rotations = self._assemble(n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
         self._fingers(frames, rotations)
         pose = CharacterPose(
             self.character,
