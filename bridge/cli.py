@@ -203,6 +203,8 @@ def start_emulators(studio, stop: threading.Event) -> list:
             points=spec.get("points"),
             rate=spec.get("rate"),
             faults=faults,
+            # The emulated transmitter sits where the config says the real one does.
+            placement=device.placement,
         )
         emulator.motion_url = spec["motion"]
         thread = threading.Thread(
@@ -368,6 +370,7 @@ def make_emulator(
     transmitter=None,
     faults: Faults | None = None,
     bones: bool = False,
+    placement: Placement | None = None,
 ):
     """An emulator as ``lucy-bridge emulate`` builds it (also used by ``run --emulate``)."""
     motion = motion_urls.open_motion(motion_url)
@@ -387,9 +390,12 @@ def make_emulator(
         raise ValueError(f"{device} sends UDP: give --to HOST:PORT")
     if link is None:
         raise ValueError(f"{device}: give --link PATH (where to link the pty)")
-    placement = Placement()
+    placement = placement or Placement()
     if transmitter:
-        values = parse_triple(transmitter)
+        try:
+            values = parse_triple(transmitter)
+        except ValueError:
+            values = ()
         if len(values) not in (3, 7):
             raise ValueError(f"--transmitter {transmitter!r}: expected X,Y,Z or X,Y,Z,W,QX,QY,QZ")
         placement = Placement(

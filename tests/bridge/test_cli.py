@@ -248,3 +248,43 @@ def test_lens_table_is_checked(tmp_path, capsys):
     studio.write_text('[[device]]\nurl = "sim://clap"\n' + LENS.replace("sensor_width_mm", "w"))
     assert cli.main(["run", "--config", str(studio)]) == 2
     assert "studio.toml: lens.w: unknown key" in capsys.readouterr().err
+
+
+def test_emulated_transmitter_sits_where_the_config_puts_it(tmp_path):
+    # A transmitter moved and turned in the config: emulator and reader agree on it, so
+    # the studio positions are the performer's own.
+    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(wire.POINT_NAMES))
+    studio = tmp_path / "studio.toml"
+    studio.write_text(
+        f'[output]\nport = {free_port()}\n[[device]]\nname = "flock"\n'
+        f'url = "flock://{tmp_path}/flock?birds=7&scale=72&reset=0"\n'
+        'transmitter = { position = [30, -20, 90], euler_deg = [90, 0, 180], units = "cm" }\n'
+        'emulate = { motion = "sim://clap?seed=2&speed=max" }\n'
+        f"[device.points]\n{points}\n"
+    )
+    out = tmp_path / "moved.take"
+    assert (
+        cli.main(
+            [
+                "record",
+                "--config",
+                str(studio),
+                "--emulate",
+                "--out",
+                str(out),
+                "--seconds",
+                "0.5",
+                "--quiet-network",
+            ]
+        )
+        == 0
+    )
+    frames = [f for f in take.load(out).frames if (f.status == wire.STATUS_OK).all()]
+    assert frames
+    from bridge.motion import open_motion
+
+    # At speed=max the emulator runs far ahead of the clock: sample its whole possible run.
+    truth = open_motion("sim://clap?seed=2&speed=max").sample(np.arange(0, 20000) / 100.0)
+    for frame in frames[:: max(1, len(frames) // 20)]:
+        error = np.linalg.norm(truth.positions - frame.positions, axis=2).min(axis=0)
+        assert (error < 0.0004).all(), error  # 72 in / 8192 per axis, times sqrt(3)
