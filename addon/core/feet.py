@@ -79,6 +79,39 @@ class FootPlanter:
         self.last_time = float(times_s[-1])
         return out
 
+    def step(self, free_xy: list[list[float]], contact: list[bool], time_s: float):
+        """:meth:`__call__` for one frame on Python floats: ``free_xy`` (F lists of 2,
+        metres), ``contact`` (F bools); returns the planted positions (F lists of 2).
+        Same state and rule; the live solver's fast path (no numpy call per foot)."""
+        out = []
+        for f in range(self.feet):
+            flag = bool(contact[f])
+            changed = flag != bool(self.contact[f])
+            free = free_xy[f]
+            if flag:
+                if changed:
+                    # Lock where the foot is now, release fade included: no jump.
+                    fade = self._fade_one(time_s - float(self.release_time[f]))
+                    offset = self.release_offset[f].tolist()
+                    self.lock_xy[f] = [free[0] + offset[0] * fade, free[1] + offset[1] * fade]
+                out.append(self.lock_xy[f].tolist())
+            else:
+                if changed:
+                    lock = self.lock_xy[f].tolist()
+                    self.release_offset[f] = [lock[0] - free[0], lock[1] - free[1]]
+                    self.release_time[f] = time_s
+                fade = self._fade_one(time_s - float(self.release_time[f]))
+                offset = self.release_offset[f].tolist()
+                out.append([free[0] + offset[0] * fade, free[1] + offset[1] * fade])
+            self.contact[f] = flag
+        self.last_time = float(time_s)
+        return out
+
+    def _fade_one(self, since: float) -> float:
+        """:meth:`_fade` of one time on floats."""
+        x = min(max(since / max(self.release_s, 1e-6), 0.0), 1.0)
+        return 1.0 - x * x * (3.0 - 2.0 * x)
+
     def _fade(self, since):
         return 1.0 - _smoothstep(np.asarray(since, dtype=float) / max(self.release_s, 1e-6))
 

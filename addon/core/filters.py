@@ -112,7 +112,6 @@ class OneEuroFilter:
         current = value.reshape(groups, width).tolist()
         speeds = speed.reshape(groups).tolist()
         result = out.reshape(len(values), groups, width)
-        min_cutoff, beta = p.min_cutoff_hz, p.beta
         dts, s_alpha, scale, floors = (
             dt.tolist(),
             speed_alpha.tolist(),
@@ -121,16 +120,63 @@ class OneEuroFilter:
         )
         rows = []
         for i in range(start, len(data)):
-            frame = data[i]
-            for g in range(groups):
-                x, v = frame[g], current[g]
-                step = [a - b for a, b in zip(x, v, strict=True)]
-                raw = math.sqrt(sum(d * d for d in step)) / dts[i]
-                speeds[g] += (raw - speeds[g]) * s_alpha[i]
-                alpha = 1.0 / (1.0 + 1.0 / (scale[i] * (min_cutoff + beta * speeds[g])))
-                alpha = max(alpha, floors[i])
-                current[g] = [b + alpha * d for b, d in zip(v, step, strict=True)]
+            _step_groups(
+                data[i],
+                current,
+                speeds,
+                dts[i],
+                s_alpha[i],
+                scale[i],
+                floors[i],
+                p.min_cutoff_hz,
+                p.beta,
+            )
             rows.append([list(c) for c in current])
         if rows:
             result[start:] = np.array(rows)
         return np.array(current).reshape(shape), np.array(speeds).reshape(speed.shape)
+
+    def step(self, frame: list[list[float]], time_s: float, shape: tuple[int, ...]):
+        """Filter one frame given as Python floats, ``frame`` (G groups of D values, e.g. 6
+        points of 3 coordinates), ``shape`` the array shape :meth:`__call__` would see for
+        one frame ((6, 3), or (4,) for one quaternion). Returns the filtered groups.
+
+        The same state and recursion as :meth:`__call__` with N = 1 (so a stream may mix
+        both), without any numpy call on the values: the live solver's fast path."""
+        p = self.params
+        if self._value is None or self._value.shape != shape:
+            self._value = np.array(frame, dtype=float).reshape(shape)
+            self._speed = np.zeros((*shape[:-1], 1))
+            self._time = float(time_s)
+            self._count += 1
+            return [list(g) for g in frame]
+        dt = time_s - self._time
+        if not dt > 1e-6:
+            dt = 1.0 / 60.0  # repeated stamps: assume the usual rate
+        speed_alpha = 1.0 / (1.0 + 1.0 / (2.0 * math.pi * p.derivative_cutoff_hz * dt))
+        cutoff_scale = 2.0 * math.pi * dt
+        floor = 1.0 / (self._count + 1.0)
+        width = shape[-1]
+        current = self._value.reshape(-1, width).tolist()
+        speeds = self._speed.reshape(-1).tolist()
+        _step_groups(
+            frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, p.min_cutoff_hz, p.beta
+        )
+        self._value = np.array(current).reshape(shape)
+        self._speed = np.array(speeds).reshape(self._speed.shape)
+        self._time = float(time_s)
+        self._count += 1
+        return current
+
+
+def _step_groups(frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, min_cutoff, beta):
+    """One One Euro step for each group (a point, a quaternion) on Python floats, updating
+    ``current`` (filtered values, G lists of D) and ``speeds`` (G) in place."""
+    for g, x in enumerate(frame):
+        v = current[g]
+        step = [a - b for a, b in zip(x, v, strict=True)]
+        raw = math.sqrt(sum(d * d for d in step)) / dt
+        speeds[g] += (raw - speeds[g]) * speed_alpha
+        alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale * (min_cutoff + beta * speeds[g])))
+        alpha = max(alpha, floor)
+        current[g] = [b + alpha * d for b, d in zip(v, step, strict=True)]

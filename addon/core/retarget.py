@@ -49,6 +49,7 @@ from .ik import (
     swing_bend_direction,
     two_bone_ik,
 )
+from .live import LiveFrameSolver
 from .normalise import character_limb_frames, performer_limb_frames
 from .profile import PerformerProfile
 from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, HoldLastValid, SensorFrames
@@ -502,6 +503,7 @@ class Retargeter(_PipelineBase):
         self._prepare_touches()
         self._foot_points = np.array([c.foot_points(s) for s in SIDES])
         self._ankle_height = c.ankle_height
+        self._live = LiveFrameSolver(self)
 
     def performer_values(self, samples) -> np.ndarray:
         """The performer's normalised extremity values (N, 5, 3) for these samples
@@ -556,6 +558,10 @@ class Retargeter(_PipelineBase):
         """The character's pose for N frames of sensor samples (see :class:`CharacterPose`)."""
         frames = SensorFrames.from_samples(samples)
         n = len(frames)
+        if n == 1:
+            # One live frame: the same pipeline on Python floats (numpy's per-call cost
+            # would be nearly all of the time on arrays this small); see .live.
+            return self._live.solve(frames)
         p = self.profile
         opts = self.options
         seg_q, points = self._segments(frames)

@@ -9,6 +9,7 @@ Arrays carry a leading frame axis N: one live frame is N = 1, a take N = 18,000.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Final
 
@@ -121,3 +122,39 @@ class HoldLastValid:
         self.last_positions = pos[-1].copy()
         self.last_orientations = q[-1].copy()
         return pos, q
+
+    def step(self, frames: SensorFrames) -> tuple[list[list[float]], list[list[float]]]:
+        """:meth:`__call__` for one frame (N = 1) on Python floats: positions (7 lists of
+        3, metres) and unit orientations (7 lists of 4, w x y z), same state, same rule
+        (every orientation is normalised, a held one too). The live solver's fast path."""
+        positions = frames.positions[0].tolist()
+        orientations = frames.orientations[0].tolist()
+        valid = frames.valid[0].tolist()
+        last_positions = None
+        last_orientations = None
+        isfinite = math.isfinite
+        for i in range(7):
+            p, q = positions[i], orientations[i]
+            w, x, y, z = q
+            ok = (
+                valid[i]
+                and isfinite(p[0])
+                and isfinite(p[1])
+                and isfinite(p[2])
+                and isfinite(w)
+                and isfinite(x)
+                and isfinite(y)
+                and isfinite(z)
+                and math.sqrt(w * w + x * x + y * y + z * z) > 1e-6
+            )
+            if not ok:
+                if last_positions is None:
+                    last_positions = self.last_positions.tolist()
+                    last_orientations = self.last_orientations.tolist()
+                positions[i] = last_positions[i]
+                w, x, y, z = last_orientations[i]
+            n = math.sqrt(w * w + x * x + y * y + z * z)  # as quaternions.normalise
+            orientations[i] = [w / n, x / n, y / n, z / n] if n > 1e-12 else [1.0, 0.0, 0.0, 0.0]
+        self.last_positions = np.array(positions)
+        self.last_orientations = np.array(orientations)
+        return positions, orientations

@@ -21,6 +21,7 @@ JSON form (``lucy-live.correspondence-tables`` version 1)::
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 from dataclasses import dataclass
@@ -145,6 +146,11 @@ class CorrespondenceTables:
         self._x_last = xs[self._columns, last]
         self._y_last = ys[self._columns, last]
         self._slopes = (self._y_last - ys[:, 0]) / (self._x_last - xs[:, 0])
+        # The same rows as Python floats for :meth:`evaluate_one` (a live frame).
+        self._rows_as_floats = [
+            (xs[t, : last[t] + 1].tolist(), ys[t, : last[t] + 1].tolist(), float(self._slopes[t]))
+            for t in range(len(TABLE_NAMES))
+        ]
 
     # ----------------------------------------------------------------------------------
     def evaluate(self, performer_values: np.ndarray) -> np.ndarray:
@@ -163,6 +169,22 @@ class CorrespondenceTables:
         out = np.where(flat < self._xs[:, 0], below, inside)
         out = np.where(flat > self._x_last, above_end, out)
         return out.reshape(x.shape)
+
+    def evaluate_one(self, performer_values: list[float]) -> list[float]:
+        """:meth:`evaluate` of one frame on Python floats: the 15 performer values in
+        table order (``hand.L.x`` ...) to the 15 character values. The same interpolation
+        and extrapolation, found by bisection (a live frame pays per numpy call)."""
+        out = []
+        for x, (xs, ys, slope) in zip(performer_values, self._rows_as_floats, strict=True):
+            if x < xs[0]:
+                out.append(ys[0] + (x - xs[0]) * slope)
+            elif x > xs[-1]:
+                out.append(ys[-1] + (x - xs[-1]) * slope)
+            else:
+                upper = min(max(bisect.bisect_left(xs, x), 1), len(xs) - 1)
+                x0, x1, y0, y1 = xs[upper - 1], xs[upper], ys[upper - 1], ys[upper]
+                out.append(y0 + (x - x0) * (y1 - y0) / (x1 - x0))
+        return out
 
     def rows(self, table: str) -> list[Row]:
         if table not in self.tables:

@@ -71,3 +71,29 @@ def test_frame_by_frame_equals_the_whole_take(url, method, lucy):
     heads = np.concatenate([pose.bone_heads() for pose in live])
     np.testing.assert_allclose(heads, whole.bone_heads(), rtol=0, atol=1e-9, err_msg="heads")
     assert np.isfinite(whole.rotations).all()
+
+
+def test_a_stream_may_mix_single_frames_and_batches(lucy):
+    """The live path (N = 1) and the vectorised one share the solver's state."""
+    performer = open_performer(TAKES[0])
+    profile = PerformerProfile.from_dict(performer.calibration())
+    times = np.arange(FRAMES) / performer.rate_hz
+    frames = SensorFrames.from_samples(performer.sample(times))
+    whole = Retargeter(profile, lucy).solve(frames)
+    solver = Retargeter(profile, lucy)
+
+    def batch(a, b):
+        return SensorFrames(
+            frames.times_s[a:b],
+            frames.positions[a:b],
+            frames.orientations[a:b],
+            frames.valid[a:b],
+            frames.strain[a:b],
+        )
+
+    poses = [solver.solve(batch(0, 100))]
+    poses += [solver.solve(_frame(frames, i)) for i in range(100, 200)]
+    poses.append(solver.solve(batch(200, FRAMES)))
+    for name in ("rotations", "hips_position", "ik_targets", "ik_poles"):
+        stacked = np.concatenate([getattr(pose, name) for pose in poses])
+        np.testing.assert_allclose(stacked, getattr(whole, name), rtol=0, atol=1e-9, err_msg=name)
