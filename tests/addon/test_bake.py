@@ -105,6 +105,17 @@ def test_sim_take_bakes_to_the_live_pose(bpy, lucy_rig, ext_module, sim_take, ta
     assert len(curves) == expected
     pose, names = _live_heads(bake, ext_module, sim_take, lucy_rig, options, 30)
     _compare(bpy, lucy_rig, pose, names, (1, 17, 45, 90), tolerance=1e-3)
+    # no quaternion sign flips between keys: q and -q are one rotation, but keys that
+    # jump between them make the curves interpolate the long way round
+    quaternions: dict[str, list] = {}
+    for curve in curves:
+        if curve.data_path.endswith("rotation_quaternion"):
+            values = np.empty(2 * result.frames, dtype=np.float32)
+            curve.keyframe_points.foreach_get("co", values)
+            quaternions.setdefault(curve.data_path, [None] * 4)[curve.array_index] = values[1::2]
+    for path, components in quaternions.items():
+        q = np.stack(components, axis=1)
+        assert (np.sum(q[1:] * q[:-1], axis=1) > 0).all(), path
     stored = json.loads(action["lucy_bake"])
     assert stored["method"] == "tables" and stored["target"] == target
     assert "lucy_tables" in action and "lucy_profile" in action
