@@ -39,22 +39,119 @@ def _vectors(array) -> list[tuple[float, ...]]:
     ]
 
 
-class LiveFrameSolver:
-    """Everything the live path needs from a :class:`~.retarget.Retargeter`, as floats,
+def _rest(limb) -> tuple[list[list[tuple]], list[tuple]]:
+    """A :class:`~.ik.RestLimb` as floats: unit (upper, lower) rest bones per side and the
+    rest bend normal per side."""
+    return [_vectors(bones) for bones in limb.bones], [tuple(n[0]) for n in limb.normal.tolist()]
+
+
+class _LiveFrame:
+    """What both live solvers share: sensors to segments, spine, elbows, assembly."""
+
+    def __init__(self, solver) -> None:
+        from . import quaternions as quat
+        from .retarget import ELBOW_DOWN_BIAS, ELBOW_REFERENCE_AXIS
+
+        self.solver = solver
+        p = solver.profile
+        self.mount_conjugates = [s.conjugate(q) for q in _vectors(p.sensor_orientations)]
+        self.sensor_offsets = _vectors(p.sensor_positions)
+        self.spine_steps = _vectors(solver._spine_steps)
+        self.elbow_axis = tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist())
+        self.elbow_bend = tuple(solver._ELBOW_BEND.tolist())
+        self.elbow_down = float(ELBOW_DOWN_BIAS)
+        self.bone_count = len(solver.character.bone_names)
+
+    def _segments(self, frames: SensorFrames, time_s: float):
+        """_PipelineBase._segments: segment orientations and attention points (7 each)."""
+        solver = self.solver
+        positions, sensor_q = solver._hold.step(frames)
+        seg_q = [
+            s.multiply(tuple(q), m) for q, m in zip(sensor_q, self.mount_conjugates, strict=True)
+        ]
+        pelvis = seg_q[WAIST]
+        twist = s.positive_w(s.multiply(s.conjugate(pelvis), seg_q[NECK]))
+        if solver._twist_filter is not None:
+            (twist,) = solver._twist_filter.step([list(twist)], time_s, (4,))
+            twist = s.normalise(tuple(twist))
+        seg_q[NECK] = s.multiply(pelvis, twist)
+        points = [
+            s.sub(tuple(pos), s.rotate(q, off))
+            for pos, q, off in zip(positions, seg_q, self.sensor_offsets, strict=True)
+        ]
+        return seg_q, points
+
+    def _filtered(self, points, body, time_s: float):
+        """_PipelineBase._filtered: waist and ankles in the studio, ``body`` points as the
+        chest sees them; writes the filtered waist and ankles into ``points``."""
+        solver = self.solver
+        grounded = [points[WAIST], points[FOOT_L], points[FOOT_L + 1]]
+        if solver._point_filter is not None:
+            both = solver._point_filter.step([*grounded, *body], time_s, (3 + len(body), 3))
+            grounded = [tuple(v) for v in both[:3]]
+            body = [tuple(v) for v in both[3:]]
+        points[WAIST], points[FOOT_L], points[FOOT_L + 1] = grounded
+        return grounded, body
+
+    def _spine(self, seg_q, waist):
+        """_PipelineBase._spine: rotations (hips, spine, chest, neck, head), hips, neck."""
+        pelvis, chest, head_q = seg_q[WAIST], seg_q[NECK], seg_q[HEAD]
+        spine_q = [pelvis, s.slerp(pelvis, chest, 0.5), chest, s.slerp(chest, head_q, 0.5), head_q]
+        steps = [
+            s.rotate(spine_q[b], off) for b, off in zip((0, 0, 1, 2), self.spine_steps, strict=True)
+        ]
+        hips = s.add(waist, steps[0])
+        neck = s.add(s.add(s.add(hips, steps[1]), steps[2]), steps[3])
+        return spine_q, hips, neck
+
+    def _elbow_direction(self, chest, shoulder_to_wrist, side: int):
+        """_PipelineBase._elbow_directions for one arm (left, or the right mirrored in X)."""
+        mirror = -1.0 if side else 1.0
+        local = s.rotate_inverse(chest, shoulder_to_wrist)
+        local = (local[0] * mirror, local[1], local[2])
+        out = s.swing_bend_direction(local, self.elbow_axis, self.elbow_bend)
+        out = (out[0] * mirror, out[1], out[2] - self.elbow_down)
+        return s.rotate(chest, out)
+
+    @staticmethod
+    def _limb_rotations(limb, rest, side: int):
+        bones, normals = rest
+        root, middle, end, normal, _reached = limb
+        return s.limb_rotations(root, middle, end, normal, bones[side], normals[side])
+
+    def _rotations(self, frames, spine_q, arm_rot, leg_rot, hand_q, foot_q) -> np.ndarray:
+        """_PipelineBase._assemble then _fingers: the pose's rotations (1, B, 4)."""
+        solver = self.solver
+        solved = [
+            *spine_q,
+            arm_rot[0][0],
+            arm_rot[1][0],
+            arm_rot[0][1],
+            arm_rot[1][1],
+            *hand_q,
+            leg_rot[0][0],
+            leg_rot[1][0],
+            leg_rot[0][1],
+            leg_rot[1][1],
+            *foot_q,
+        ]
+        rotations = np.empty((1, self.bone_count, 4))
+        rotations[:] = s.IDENTITY
+        rotations[0, solver._assembly_bones] = np.array(solved)[solver._assembly_sources]
+        solver._fingers(frames, rotations)  # numpy: a few calls for all fingers at once
+        return rotations
+
+
+class LiveFrameSolver(_LiveFrame):
+    """Everything the live path of a :class:`~.retarget.Retargeter` needs, as floats,
     prepared once; :meth:`solve` then takes one frame."""
 
     def __init__(self, solver: Retargeter) -> None:
         from . import quaternions as quat
-        from .retarget import (
-            ELBOW_DOWN_BIAS,
-            ELBOW_REFERENCE_AXIS,
-            KNEE_REFERENCE_AXIS,
-        )
+        from .retarget import KNEE_REFERENCE_AXIS
 
-        self.solver = solver
+        super().__init__(solver)
         p, c = solver.profile, solver.character
-        self.mount_conjugates = [s.conjugate(q) for q in _vectors(p.sensor_orientations)]
-        self.sensor_offsets = _vectors(p.sensor_positions)
         self.perf_palm = _vectors(solver._perf_palm)
         self.palm_offsets = _vectors(solver._palm_offsets)
         # Normalisation: (relative - root) * mirror / length, per extremity and axis.
@@ -62,7 +159,6 @@ class LiveFrameSolver:
         self.char_norm = self._limb_frames(solver.char_frames)
         self.leg_ratio = solver.leg_ratio
         self.waist_z_ratio = float(c.waist[2] / p.waist_height)
-        self.spine_steps = _vectors(solver._spine_steps)
         self.head_offset = tuple(solver._spine_offsets["head"].tolist())
         self.neck_offset = tuple(solver._spine_offsets["neck"].tolist())
         self.perf_ankle_height = float(p.segments["ankle_height"])
@@ -73,19 +169,11 @@ class LiveFrameSolver:
         # (upper, lower) segment lengths per side, metres.
         self.leg_lengths = np.stack(solver._lengths["leg"], axis=-1).tolist()
         self.arm_lengths = np.stack(solver._lengths["arm"], axis=-1).tolist()
-        self.rest = {
-            kind: (
-                [_vectors(bones) for bones in frame.bones],
-                [tuple(n[0]) for n in frame.normal.tolist()],
-            )
-            for kind, frame in solver._rest_frames.items()
-        }
-        # Elbow and knee direction rules (Retargeter._elbow_directions, _knee_directions).
+        self.rest_leg = _rest(solver._rest_frames["leg"])
+        self.rest_arm = _rest(solver._rest_frames["arm"])
+        # Knee direction rule (Retargeter._knee_directions).
         self.knee_axis = tuple(quat.unit(KNEE_REFERENCE_AXIS).tolist())
         self.knee_bend = tuple(solver._KNEE_BEND.tolist())
-        self.elbow_axis = tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist())
-        self.elbow_bend = tuple(solver._ELBOW_BEND.tolist())
-        self.elbow_down = float(ELBOW_DOWN_BIAS)
         # Contact refinement.
         self.perf_hip_offsets = [tuple(p.offsets[f"hip.{side}"].tolist()) for side in "LR"]
         self.touch_perf_seg = solver._touch_perf_seg.tolist()
@@ -113,35 +201,14 @@ class LiveFrameSolver:
         fl = opts.floor
         time_s = float(frames.times_s[0])
 
-        # _segments: held readings, segment orientations, filtered twist, points.
-        positions, sensor_q = solver._hold.step(frames)
-        seg_q = [
-            s.multiply(tuple(q), m) for q, m in zip(sensor_q, self.mount_conjugates, strict=True)
-        ]
-        pelvis = seg_q[WAIST]
-        twist = s.positive_w(s.multiply(s.conjugate(pelvis), seg_q[NECK]))
-        if solver._twist_filter is not None:
-            (twist,) = solver._twist_filter.step([list(twist)], time_s, (4,))
-            twist = s.normalise(tuple(twist))
-        seg_q[NECK] = s.multiply(pelvis, twist)
-        points = [
-            s.sub(tuple(pos), s.rotate(q, off))
-            for pos, q, off in zip(positions, seg_q, self.sensor_offsets, strict=True)
-        ]
-        chest = seg_q[NECK]
+        seg_q, points = self._segments(frames, time_s)
+        pelvis, chest = seg_q[WAIST], seg_q[NECK]
         hand_q = seg_q[HAND_L : HAND_L + 2]
         foot_q = seg_q[FOOT_L : FOOT_L + 2]
         neck = points[NECK]
         palms = [s.add(points[HAND_L + i], s.rotate(hand_q[i], self.perf_palm[i])) for i in (0, 1)]
         body = [s.rotate_inverse(chest, s.sub(v, neck)) for v in (*palms, points[HEAD])]
-
-        # _filtered: waist and ankles in the studio, palms and head in the chest frame.
-        grounded = [points[WAIST], points[FOOT_L], points[FOOT_L + 1]]
-        if solver._point_filter is not None:
-            both = solver._point_filter.step([*grounded, *body], time_s, (6, 3))
-            grounded = [tuple(v) for v in both[:3]]
-            body = [tuple(v) for v in both[3:]]
-        points[WAIST], points[FOOT_L], points[FOOT_L + 1] = grounded
+        grounded, body = self._filtered(points, body, time_s)
         waist, ankles = grounded[0], grounded[1:]
 
         # Tables.
@@ -169,14 +236,7 @@ class LiveFrameSolver:
             waist[1] * self.leg_ratio,
             waist[2] * self.waist_z_ratio,
         )
-        head_q = seg_q[HEAD]
-        spine_q = [pelvis, s.slerp(pelvis, chest, 0.5), chest, s.slerp(chest, head_q, 0.5), head_q]
-        step_bones = (0, 0, 1, 2)
-        steps = [
-            s.rotate(spine_q[b], off) for b, off in zip(step_bones, self.spine_steps, strict=True)
-        ]
-        hips = s.add(char_waist, steps[0])
-        char_neck = s.add(s.add(s.add(hips, steps[1]), steps[2]), steps[3])
+        spine_q, hips, char_neck = self._spine(seg_q, char_waist)
         head_target = s.rotate(chest, mapped[4])
         head_now = s.rotate(spine_q[3], self.head_offset)
         spine_q[3] = s.multiply(s.from_two_vectors(head_now, head_target), spine_q[3])
@@ -217,7 +277,7 @@ class LiveFrameSolver:
                     hip_joint, ankle_targets[i], *self.leg_lengths[i], knee_dir, opts.softness
                 )
             )
-        leg_rot = [self._limb_rotations(leg, "leg", i) for i, leg in enumerate(legs)]
+        leg_rot = [self._limb_rotations(leg, self.rest_leg, i) for i, leg in enumerate(legs)]
 
         # Hands.
         palm_targets = [s.add(char_neck, s.rotate(chest, mapped[i])) for i in (0, 1)]
@@ -238,26 +298,9 @@ class LiveFrameSolver:
                     opts.softness,
                 )
             )
-        arm_rot = [self._limb_rotations(arm, "arm", i) for i, arm in enumerate(arms)]
+        arm_rot = [self._limb_rotations(arm, self.rest_arm, i) for i, arm in enumerate(arms)]
 
-        # _assemble, _fingers (numpy: one call per finger level), poles.
-        solved = [
-            *spine_q,
-            arm_rot[0][0],
-            arm_rot[1][0],
-            arm_rot[0][1],
-            arm_rot[1][1],
-            *hand_q,
-            leg_rot[0][0],
-            leg_rot[1][0],
-            leg_rot[0][1],
-            leg_rot[1][1],
-            *foot_q,
-        ]
-        rotations = np.empty((1, len(solver.character.bone_names), 4))
-        rotations[:] = s.IDENTITY
-        rotations[0, solver._assembly_bones] = np.array(solved)[solver._assembly_sources]
-        solver._fingers(frames, rotations)
+        rotations = self._rotations(frames, spine_q, arm_rot, leg_rot, hand_q, foot_q)
         limbs = (*arms, *legs)
         return CharacterPose(
             solver.character,
@@ -267,20 +310,6 @@ class LiveFrameSolver:
             np.array([[s.pole(*limb[:3]) for limb in limbs]]),
             np.array([planted]),
         )
-
-    def _limb_rotations(self, limb, kind: str, side: int):
-        bones, normals = self.rest[kind]
-        root, middle, end, normal, _reached = limb
-        return s.limb_rotations(root, middle, end, normal, bones[side], normals[side])
-
-    def _elbow_direction(self, chest, shoulder_to_wrist, side: int):
-        """Retargeter._elbow_directions for one arm (left, or the right mirrored in X)."""
-        mirror = -1.0 if side else 1.0
-        local = s.rotate_inverse(chest, shoulder_to_wrist)
-        local = (local[0] * mirror, local[1], local[2])
-        out = s.swing_bend_direction(local, self.elbow_axis, self.elbow_bend)
-        out = (out[0] * mirror, out[1], out[2] - self.elbow_down)
-        return s.rotate(chest, out)
 
     def _planted(self, ankles, lift, time_s: float) -> list[bool]:
         """Retargeter._planted for one frame: low and slow (speed from the last frame)."""
@@ -381,3 +410,96 @@ class LiveFrameSolver:
             tuple(out[0][a] + weight * (wanted_l[a] - out[0][a]) for a in range(3)),
             tuple(out[1][a] + weight * (wanted_r[a] - out[1][a]) for a in range(3)),
         ]
+
+
+class LiveNaiveSolver(_LiveFrame):
+    """The live path of a :class:`~.retarget.NaiveRetargeter` (the baseline): the
+    performer's own joint angles on the character, targets and poles by forward
+    kinematics of the limb bones only (the whole skeleton is left to ``bone_heads``)."""
+
+    def __init__(self, solver: NaiveRetargeter) -> None:
+        super().__init__(solver)
+        p, c = solver.profile, solver.character
+        self.height_ratio = solver.height_ratio
+        self.shoulder_offsets = [tuple(p.offsets[f"shoulder.{side}"].tolist()) for side in "LR"]
+        self.hip_offsets = [tuple(p.offsets[f"hip.{side}"].tolist()) for side in "LR"]
+        self.arm_lengths = (float(p.segments["upper_arm"]), float(p.segments["forearm"]))
+        self.leg_lengths = (float(p.segments["thigh"]), float(p.segments["shank"]))
+        self.rest_arm = _rest(solver._perf_rest["arm"])
+        self.rest_leg = _rest(solver._perf_rest["leg"])
+        # Forward kinematics (CharacterPose.bone_heads) of the limb chains and the bones
+        # between them and the hips, parent first: (bone, parent or -1 for "placed
+        # from the hips", rest offset from that parent's head or from the hips' head).
+        r = c.roles
+        self.chains = [
+            [r[f"{upper}.{side}"], r[f"{lower}.{side}"], r[f"{end}.{side}"]]
+            for upper, lower, end in (("upper_arm", "forearm", "hand"), ("thigh", "shin", "foot"))
+            for side in "LR"
+        ]
+        hips = r["hips"]
+        needed: set[int] = set()
+        for bone in (b for chain in self.chains for b in chain):
+            while bone not in needed:
+                needed.add(bone)
+                parent = int(c.parents[bone])
+                if parent < 0 or bone == hips:
+                    break
+                bone = parent
+        self.fk = []
+        for bone in sorted(needed):
+            parent = int(c.parents[bone])
+            if parent < 0 or bone == hips:
+                self.fk.append(
+                    (bone, -1, tuple((c.rest_heads[bone] - c.rest_heads[hips]).tolist()))
+                )
+            else:
+                offset = c.rest_heads[bone] - c.rest_heads[parent]
+                self.fk.append((bone, parent, tuple(offset.tolist())))
+        self.fk_parents = sorted({parent for _b, parent, _o in self.fk if parent >= 0})
+
+    def solve(self, frames: SensorFrames) -> CharacterPose:
+        """The pose of one frame, as ``NaiveRetargeter.solve`` gives."""
+        from .retarget import CharacterPose
+
+        time_s = float(frames.times_s[0])
+        seg_q, points = self._segments(frames, time_s)
+        chest = seg_q[NECK]
+        hand_q = seg_q[HAND_L : HAND_L + 2]
+        foot_q = seg_q[FOOT_L : FOOT_L + 2]
+        wrists = [s.rotate_inverse(chest, s.sub(points[HAND_L + i], points[NECK])) for i in (0, 1)]
+        _grounded, wrists = self._filtered(points, wrists, time_s)
+        for i in (0, 1):
+            points[HAND_L + i] = s.add(points[NECK], s.rotate(chest, wrists[i]))
+        arms, legs = [], []
+        for i in (0, 1):  # _performer_arms, _performer_legs
+            shoulder = s.add(points[NECK], s.rotate(chest, self.shoulder_offsets[i]))
+            wrist = points[HAND_L + i]
+            bend = self._elbow_direction(chest, s.sub(wrist, shoulder), i)
+            arms.append(s.two_bone_ik(shoulder, wrist, *self.arm_lengths, bend, 0.0))
+            hip = s.add(points[WAIST], s.rotate(seg_q[WAIST], self.hip_offsets[i]))
+            forward = s.rotate(seg_q[FOOT_L + i], _FORWARD)
+            legs.append(s.two_bone_ik(hip, points[FOOT_L + i], *self.leg_lengths, forward, 0.0))
+        arm_rot = [self._limb_rotations(arm, self.rest_arm, i) for i, arm in enumerate(arms)]
+        leg_rot = [self._limb_rotations(leg, self.rest_leg, i) for i, leg in enumerate(legs)]
+        char_waist = s.scale(points[WAIST], self.height_ratio)
+        spine_q, hips, _neck = self._spine(seg_q, char_waist)
+        rotations = self._rotations(frames, spine_q, arm_rot, leg_rot, hand_q, foot_q)
+        # Targets and poles where the copied angles put the limbs.
+        parent_q = dict(
+            zip(self.fk_parents, map(tuple, rotations[0, self.fk_parents].tolist()), strict=True)
+        )
+        heads = {}
+        for bone, parent, offset in self.fk:
+            if parent < 0:
+                heads[bone] = s.add(hips, offset)
+            else:
+                heads[bone] = s.add(heads[parent], s.rotate(parent_q[parent], offset))
+        limbs = [[heads[b] for b in chain] for chain in self.chains]
+        return CharacterPose(
+            self.solver.character,
+            rotations,
+            np.array([hips]),
+            np.array([[limb[2] for limb in limbs]]),
+            np.array([[s.pole(*limb) for limb in limbs]]),
+            np.zeros((1, 2), bool),
+        )

@@ -49,7 +49,7 @@ from .ik import (
     swing_bend_direction,
     two_bone_ik,
 )
-from .live import LiveFrameSolver
+from .live import LiveFrameSolver, LiveNaiveSolver
 from .normalise import character_limb_frames, performer_limb_frames
 from .profile import PerformerProfile
 from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, HoldLastValid, SensorFrames
@@ -788,6 +788,7 @@ class NaiveRetargeter(_PipelineBase):
             middle = root + upper * _DOWN
             end = middle + lower * _DOWN
             self._perf_rest[kind] = rest_limb(root, middle, end, self._rest_limbs[kind][3])
+        self._live = LiveNaiveSolver(self)
 
     def reset(self) -> None:
         """As the table solver, but the chest turns as its sensor says (the paper's
@@ -799,6 +800,8 @@ class NaiveRetargeter(_PipelineBase):
         """The character's pose for N frames (same output as :meth:`Retargeter.solve`)."""
         frames = SensorFrames.from_samples(samples)
         n = len(frames)
+        if n == 1:
+            return self._live.solve(frames)  # on Python floats, see .live
         seg_q, points = self._segments(frames)
         chest = seg_q[:, NECK]
         hand_q = seg_q[:, HAND_L : HAND_L + 2]
