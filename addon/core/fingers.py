@@ -75,4 +75,6 @@ class StrainMap:
 def strain_to_curl(raw: np.ndarray, open_raw: np.ndarray, closed_raw: np.ndarray) -> np.ndarray:
     """Curl in [0, 1] (N, C) from raw strain (N, C) and per-channel open/closed values."""
     span = np.asarray(closed_raw, dtype=float) - np.asarray(open_raw, dtype=float)
-    return np.clip((np.asarray(raw, dtype=float) - open_raw) / span, 0.0, 1.0)
+    # np.minimum(np.maximum()) rather than np.clip: the same values, without np.clip's
+    # Python-level overhead (a live frame calls this once per frame).
+    return np.minimum(np.maximum((np.asarray(raw, dtype=float) - open_raw) / span, 0.0), 1.0)

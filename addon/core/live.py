@@ -61,6 +61,34 @@ class _LiveFrame:
         self.elbow_bend = tuple(solver._ELBOW_BEND.tolist())
         self.elbow_down = float(ELBOW_DOWN_BIAS)
         self.bone_count = len(solver.character.bone_names)
+        self._prepare_fingers()
+
+    def _prepare_fingers(self) -> None:
+        """_PipelineBase._prepare_strain as floats: which solved rotation each solver bone
+        takes, and per strain-driven bone (parent first) its parent, hinge axis and
+        (channel, radians at full curl) bends."""
+        solver = self.solver
+        p = solver.profile
+        self.assembly = list(
+            zip(solver._assembly_bones.tolist(), solver._assembly_sources.tolist(), strict=True)
+        )
+        self.strain_open = p.strain_open.tolist()
+        span = p.strain_closed - p.strain_open
+        self.strain_span = span.tolist()
+        # A zero span divides by zero: numpy gives inf or NaN there, floats would raise.
+        self.fingers_on_floats = bool(np.all(span != 0))
+        angles = solver._curl_to_angle
+        self.finger_bones = []
+        for bones, parents, columns in solver._strain_levels:
+            for bone, parent, col in zip(
+                bones.tolist(), parents.tolist(), range(columns.start, columns.stop), strict=True
+            ):
+                bends = [(ch, float(angles[ch, col])) for ch in np.flatnonzero(angles[:, col])]
+                # The unit hinge axis, divided as quaternions.from_axis_angle divides it.
+                axis = tuple(solver._strain_axes[col].tolist())
+                length = s.norm(axis)
+                unit_axis = tuple(a / length for a in axis) if length >= 1e-12 else None
+                self.finger_bones.append((bone, parent, unit_axis, bends))
 
     def _segments(self, frames: SensorFrames, time_s: float):
         """_PipelineBase._segments: segment orientations and attention points (7 each)."""
@@ -135,11 +163,41 @@ class _LiveFrame:
             leg_rot[1][1],
             *foot_q,
         ]
-        rotations = np.empty((1, self.bone_count, 4))
-        rotations[:] = s.IDENTITY
-        rotations[0, solver._assembly_bones] = np.array(solved)[solver._assembly_sources]
-        solver._fingers(frames, rotations)  # numpy: a few calls for all fingers at once
-        return rotations
+        if not self.fingers_on_floats:
+            rotations = np.empty((1, self.bone_count, 4))
+            rotations[:] = s.IDENTITY
+            rotations[0, solver._assembly_bones] = np.array(solved)[solver._assembly_sources]
+            solver._fingers(frames, rotations)
+            return rotations
+        # _fingers: curl per channel, bend angle per bone, each bone turned from its parent
+        # (all bones as floats, then one array: numpy would cost more per bone than this).
+        strain = frames.strain[0].tolist()
+        channels = min(len(strain), len(self.strain_open))
+        curl = []
+        for raw, open_raw, span in zip(
+            strain[:channels], self.strain_open[:channels], self.strain_span[:channels], strict=True
+        ):
+            x = (raw - open_raw) / span
+            curl.append(min(max(x, 0.0), 1.0))
+        world = [s.IDENTITY] * self.bone_count
+        for bone, source in self.assembly:
+            world[bone] = solved[source]
+        sin, cos, multiply = math.sin, math.cos, s.multiply
+        for bone, parent, axis, bends in self.finger_bones:
+            angle = 0.0
+            for channel, full in bends:
+                if channel < channels:
+                    angle += curl[channel] * full
+            if angle == 0.0 or axis is None:
+                # An unbent bone (or no hinge axis): the identity turn, its parent's rotation.
+                world[bone] = world[parent]
+                continue
+            half = 0.5 * angle
+            sine = sin(half)
+            world[bone] = multiply(
+                world[parent], (cos(half), axis[0] * sine, axis[1] * sine, axis[2] * sine)
+            )
+        return np.array([world])
 
 
 class LiveFrameSolver(_LiveFrame):
@@ -358,6 +416,33 @@ class LiveFrameSolver(_LiveFrame):
             s.add(perf_origin[k], s.rotate(perf_q[k], off))
             for k, off in zip(self.touch_perf_seg, self.touch_perf_off, strict=True)
         ]
+        gaps = [[s.sub(palm, lm) for lm in perf_lm] for palm in palms]
+        distances = [[s.norm(g) for g in palm_gaps] for palm_gaps in gaps]
+        # Strength from the nearest landmark. A palm out of reach of every landmark keeps
+        # its target exactly (target + 0 * anything finite): skip the character's side.
+        strengths = [s.smoothstep(1.0 - min(d) / radius) for d in distances]
+        if strengths[0] > 0.0 or strengths[1] > 0.0:
+            targets = self._draw_to_landmarks(
+                targets, gaps, distances, strengths, spine_q, hips, char_neck, legs, leg_rot
+            )
+        # Palm to palm: both move symmetrically about their midpoint.
+        gap = s.sub(palms[0], palms[1])
+        weight = s.smoothstep(1.0 - s.norm(gap) / radius)
+        middle = tuple(0.5 * (targets[0][a] + targets[1][a]) for a in range(3))
+        wanted_l = s.add(middle, s.scale(gap, 0.5 * scale))
+        wanted_r = s.sub(middle, s.scale(gap, 0.5 * scale))
+        return [
+            tuple(targets[0][a] + weight * (wanted_l[a] - targets[0][a]) for a in range(3)),
+            tuple(targets[1][a] + weight * (wanted_r[a] - targets[1][a]) for a in range(3)),
+        ]
+
+    def _draw_to_landmarks(
+        self, targets, gaps, distances, strengths, spine_q, hips, char_neck, legs, leg_rot
+    ):
+        """The palm targets drawn towards the character's landmarks (shares by inverse
+        square distance, so the touched landmark alone decides at contact)."""
+        radius = self.solver.options.contact_radius
+        scale = self.solver.height_ratio
         # The character's landmarks, from the bones solved so far.
         chest_q, neck_q, head_q = spine_q[2], spine_q[3], spine_q[4]
         chest_head = s.sub(char_neck, s.rotate(chest_q, self.neck_offset))
@@ -387,29 +472,19 @@ class LiveFrameSolver(_LiveFrame):
         ]
         out = []
         for i in (0, 1):
-            palm, target = palms[i], targets[i]
-            gaps = [s.sub(palm, lm) for lm in perf_lm]
-            distances = [s.norm(g) for g in gaps]
-            # Strength from the nearest landmark; shares by inverse square distance.
-            strength = s.smoothstep(1.0 - min(distances) / radius)
-            shares = [s.smoothstep(1.0 - d / radius) / (d * d + 1e-8) for d in distances]
+            target, strength = targets[i], strengths[i]
+            if strength == 0.0:
+                out.append(target)
+                continue
+            shares = [s.smoothstep(1.0 - d / radius) / (d * d + 1e-8) for d in distances[i]]
             total = max(sum(shares), 1e-12)
             goal = [0.0, 0.0, 0.0]
-            for share, lm, gap in zip(shares, char_lm, gaps, strict=True):
+            for share, lm, gap in zip(shares, char_lm, gaps[i], strict=True):
                 share = share / total
                 for a in range(3):
                     goal[a] += share * (lm[a] + gap[a] * scale)
             out.append(tuple(target[a] + strength * (goal[a] - target[a]) for a in range(3)))
-        # Palm to palm: both move symmetrically about their midpoint.
-        gap = s.sub(palms[0], palms[1])
-        weight = s.smoothstep(1.0 - s.norm(gap) / radius)
-        middle = tuple(0.5 * (out[0][a] + out[1][a]) for a in range(3))
-        wanted_l = s.add(middle, s.scale(gap, 0.5 * scale))
-        wanted_r = s.sub(middle, s.scale(gap, 0.5 * scale))
-        return [
-            tuple(out[0][a] + weight * (wanted_l[a] - out[0][a]) for a in range(3)),
-            tuple(out[1][a] + weight * (wanted_r[a] - out[1][a]) for a in range(3)),
-        ]
+        return out
 
 
 class LiveNaiveSolver(_LiveFrame):

@@ -381,15 +381,22 @@ class _PipelineBase:
         """Batch the strain-driven bones by depth below the solver's bones, and the map
         from curl channels to signed bend angles, so a frame takes a few array calls."""
         c = self.character
-        bones = self._strain_bones
-        column = {b: k for k, (b, _parent, _role) in enumerate(bones)}
         depth = {}
-        for b, parent, _role in bones:
+        for b, parent, _role in self._strain_bones:
             depth[b] = depth.get(parent, 0) + 1
+        # Columns in depth order, so that each level is a contiguous slice of them.
+        bones = sorted(self._strain_bones, key=lambda bone: depth[bone[0]])
+        column = {b: k for k, (b, _parent, _role) in enumerate(bones)}
         self._strain_levels = []
         for level in sorted(set(depth.values())):
-            members = [(b, p, column[b]) for b, p, _r in bones if depth[b] == level]
-            self._strain_levels.append(tuple(np.array(x) for x in zip(*members, strict=True)))
+            members = [k for k, (b, _p, _r) in enumerate(bones) if depth[b] == level]
+            self._strain_levels.append(
+                (
+                    np.array([bones[k][0] for k in members]),
+                    np.array([bones[k][1] for k in members]),
+                    slice(members[0], members[-1] + 1),
+                )
+            )
         channels = len(self.profile.strain_open)
         angles = np.zeros((channels, len(bones)))
         strain_map = self.options.strain_map

@@ -52,8 +52,11 @@ def cross(a: Vector, b: Vector) -> Vector:
 
 def unit(v: Vector) -> Vector:
     """``v`` over its length; a zero vector stays zero (as :func:`.quaternions.unit`)."""
-    n = max(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), _EPS)
-    return (v[0] / n, v[1] / n, v[2] / n)
+    x, y, z = v
+    n = math.sqrt(x * x + y * y + z * z)
+    if n < _EPS:
+        n = _EPS
+    return (x / n, y / n, z / n)
 
 
 def normalise(q: Quaternion) -> Quaternion:
@@ -118,13 +121,18 @@ def from_axis_angle(axis: Vector, angle: float) -> Quaternion:
 def from_two_vectors(a: Vector, b: Vector) -> Quaternion:
     """The smallest rotation taking direction ``a`` to direction ``b`` (half a turn about
     X or Z made perpendicular, for opposite directions, as the numpy version)."""
-    a = unit(a)
-    b = unit(b)
-    d = dot(a, b)
+    a0, a1, a2 = unit(a)
+    b0, b1, b2 = unit(b)
+    d = a0 * b0 + a1 * b1 + a2 * b2
     if 1.0 + d <= 1e-9:
-        helper = (1.0, 0.0, 0.0) if abs(a[0]) < 0.9 else (0.0, 0.0, 1.0)
-        return normalise((0.0, *unit(cross(a, helper))))
-    return normalise((1.0 + d, *cross(a, b)))
+        helper = (1.0, 0.0, 0.0) if abs(a0) < 0.9 else (0.0, 0.0, 1.0)
+        return normalise((0.0, *unit(cross((a0, a1, a2), helper))))
+    # normalise((1 + d, a x b)), inlined: this is the live path's most frequent call.
+    w, x, y, z = 1.0 + d, a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if n > _EPS:
+        return (w / n, x / n, y / n, z / n)
+    return IDENTITY
 
 
 def frame_rotation(
@@ -133,11 +141,12 @@ def frame_rotation(
     """The rotation taking frame (axis, normal) onto (axis, normal): a swing of the axis,
     then a twist about it (as :func:`.quaternions.frame_rotation`)."""
     swing = from_two_vectors(from_axis, to_axis)
-    turned = rotate(swing, from_normal)
-    axis = unit(to_axis)
-    sine = dot(cross(turned, to_normal), axis)
-    cosine = dot(turned, to_normal)
-    return multiply(from_axis_angle(axis, math.atan2(sine, cosine)), swing)
+    n0, n1, n2 = rotate(swing, from_normal)  # the from-normal, swung
+    a0, a1, a2 = unit(to_axis)
+    m0, m1, m2 = to_normal
+    sine = (n1 * m2 - n2 * m1) * a0 + (n2 * m0 - n0 * m2) * a1 + (n0 * m1 - n1 * m0) * a2
+    cosine = n0 * m0 + n1 * m1 + n2 * m2
+    return multiply(from_axis_angle((a0, a1, a2), math.atan2(sine, cosine)), swing)
 
 
 def slerp(a: Quaternion, b: Quaternion, t: float) -> Quaternion:
@@ -164,7 +173,10 @@ def yaw_only(q: Quaternion) -> Quaternion:
 
 def smoothstep(x: float) -> float:
     """``3x^2 - 2x^3`` of ``x`` clipped to [0, 1]."""
-    x = min(max(x, 0.0), 1.0)
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
     return x * x * (3.0 - 2.0 * x)
 
 
