@@ -16,7 +16,7 @@ import pytest
 from bridge.performers import open_performer
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
-from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
+from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter, RetargetOptions
 from lucy_live.addon.core.sensors import SensorFrames
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
@@ -97,3 +97,25 @@ def test_a_stream_may_mix_single_frames_and_batches(lucy):
     for name in ("rotations", "hips_position", "ik_targets", "ik_poles"):
         stacked = np.concatenate([getattr(pose, name) for pose in poses])
         np.testing.assert_allclose(stacked, getattr(whole, name), rtol=0, atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        RetargetOptions(position_filter=None, twist_filter=None),
+        RetargetOptions(refine_contacts=False, plant_feet=False, softness=0.0),
+    ],
+    ids=["unfiltered", "no-refinement-no-planting"],
+)
+def test_options_are_honoured_frame_by_frame(options, lucy):
+    performer = open_performer(TAKES[1])
+    profile = PerformerProfile.from_dict(performer.calibration())
+    times = np.arange(120) / performer.rate_hz
+    frames = SensorFrames.from_samples(performer.sample(times))
+    for method in (Retargeter, NaiveRetargeter):
+        whole = method(profile, lucy, options=options).solve(frames)
+        solver = method(profile, lucy, options=options)
+        live = [solver.solve(_frame(frames, i)) for i in range(len(times))]
+        for name in ("rotations", "hips_position", "ik_targets", "ik_poles"):
+            stacked = np.concatenate([getattr(pose, name) for pose in live])
+            np.testing.assert_allclose(stacked, getattr(whole, name), atol=1e-9, err_msg=name)
