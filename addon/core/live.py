@@ -1,16 +1,20 @@
-"""The table retargeter's one-live-frame path, on Python floats.
+"""One live frame on Python floats: the fast path of both solvers' ``solve`` at N = 1.
 
-Live driving solves one frame per call (N = 1). The vectorised pipeline
-(:meth:`.retarget.Retargeter.solve`) then spends nearly all its time in numpy's per-call
-cost (~300 calls on arrays of a few elements), so for N = 1 the solver runs this module
-instead: the same steps in the same order, on tuples of floats (:mod:`.scalar`), sharing
-the solver's state objects (hold, One Euro filters, foot planter, planting speed), so a
-stream may mix single frames and batches. Units: metres, seconds, radians; quaternions
-(w, x, y, z); Blender axes.
+Live driving solves one frame per call. The vectorised pipelines
+(:meth:`.retarget.Retargeter.solve`, :meth:`.retarget.NaiveRetargeter.solve`) then
+spend nearly all their time in numpy's per-call cost (~300 calls on arrays of a few
+elements, ~1.9 ms), so for N = 1 they run this module instead: the same stages in the
+same order on tuples of floats (:mod:`.scalar`), about 0.25 ms. It shares the solver's
+state objects (hold, One Euro filters, foot planter, planting speed) through their
+one-frame ``step`` methods, so a stream may mix single frames and batches, and reads the
+solver's current tables each frame (rows captured live apply at once). Everything that
+depends only on the profile, character and options is converted to floats once, in
+``__init__``. Units: metres, seconds, radians; quaternions (w, x, y, z); Blender axes.
 
-Keep it in step with ``Retargeter.solve``: every stage below names the stage it mirrors,
-and ``tests/addon/core/test_live_frame_equivalence.py`` solves takes both ways (frame by
-frame and at once) and requires every pose output to agree to 1e-9.
+Keep it in step with the vectorised solvers: each stage names the method it mirrors, and
+``tests/addon/core/test_live_frame_equivalence.py`` solves takes both ways (frame by
+frame and at once, with several option sets) and requires every pose output to agree to
+1e-9 (they differ by rounding only, ~1e-14).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from .normalise import _MIRROR
 from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorFrames
 
 if TYPE_CHECKING:
-    from .retarget import CharacterPose, Retargeter
+    from .retarget import CharacterPose, NaiveRetargeter, Retargeter
 
 _FORWARD = (0.0, -1.0, 0.0)
 _DOWN = (0.0, 0.0, -1.0)
