@@ -204,7 +204,7 @@ class _LiveFrame:
         return np.array([world])
 
 
-class LiveFrameSolver(_LiveFrame):
+class LiveTablesSolver(_LiveFrame):
     """Everything the live path of a :class:`~.retarget.Retargeter` needs, as floats,
     prepared once; :meth:`solve` then takes one frame."""
 

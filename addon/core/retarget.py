@@ -49,7 +49,7 @@ from .ik import (
     swing_bend_direction,
     two_bone_ik,
 )
-from .live import LiveFrameSolver, LiveNaiveSolver
+from .live import LiveNaiveSolver, LiveTablesSolver
 from .normalise import character_limb_frames, performer_limb_frames
 from .profile import PerformerProfile
 from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, HoldLastValid, SensorFrames
@@ -510,7 +510,7 @@ class Retargeter(_PipelineBase):
         self._prepare_touches()
         self._foot_points = np.array([c.foot_points(s) for s in SIDES])
         self._ankle_height = c.ankle_height
-        self._live = LiveFrameSolver(self)
+        self._live = LiveTablesSolver(self)
 
     def performer_values(self, samples) -> np.ndarray:
         """The performer's normalised extremity values (N, 5, 3) for these samples
