@@ -19,6 +19,7 @@ frame and at once, with several option sets) and requires every pose output to a
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import TYPE_CHECKING
 
@@ -201,7 +202,9 @@ class _LiveFrame:
             world[bone] = multiply(
                 world[parent], (cos(half), axis[0] * sine, axis[1] * sine, axis[2] * sine)
             )
-        return np.array([world])
+        # np.fromiter over the flattened floats: half the cost of np.array on 62 tuples.
+        flat = itertools.chain.from_iterable(world)
+        return np.fromiter(flat, float, 4 * self.bone_count).reshape(1, self.bone_count, 4)
 
 
 class LiveTablesSolver(_LiveFrame):
