@@ -55,6 +55,18 @@ class OneEuroFilter:
         self._speed: np.ndarray | None = None
         self._time: float | None = None
         self._count = 0
+        # While a live stream runs, :meth:`step` keeps the state as Python floats (filtered
+        # values, speeds, frame shape) instead of converting it to arrays every frame;
+        # :meth:`_sync_arrays` turns it back into ``_value`` / ``_speed`` when needed.
+        self._floats: tuple[list, list, tuple[int, ...]] | None = None
+
+    def _sync_arrays(self) -> None:
+        """Bring ``_value`` and ``_speed`` up to date after :meth:`step` calls."""
+        if self._floats is not None:
+            current, speeds, shape = self._floats
+            self._value = np.array(current, dtype=float).reshape(shape)
+            self._speed = np.array(speeds, dtype=float).reshape((*shape[:-1], 1))
+            self._floats = None
 
     def __call__(self, values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
         """Filtered copy of ``values`` (N, ..., D) sampled at ``times_s`` (N,) seconds."""
@@ -62,6 +74,7 @@ class OneEuroFilter:
         times = np.asarray(times_s, dtype=float)
         out = np.empty_like(values)
         p = self.params
+        self._sync_arrays()
         value, speed, last_t = self._value, self._speed, self._time
         count = self._count
         n = len(values)
@@ -144,29 +157,32 @@ class OneEuroFilter:
         The same state and recursion as :meth:`__call__` with N = 1 (so a stream may mix
         both), without any numpy call on the values: the live solver's fast path."""
         p = self.params
-        if self._value is None or self._value.shape != shape:
-            self._value = np.array(frame, dtype=float).reshape(shape)
-            self._speed = np.zeros((*shape[:-1], 1))
-            self._time = float(time_s)
-            self._count += 1
-            return [list(g) for g in frame]
+        floats = self._floats
+        if floats is not None and floats[2] == shape:
+            current, speeds, _shape = floats
+        else:
+            self._sync_arrays()
+            if self._value is None or self._value.shape != shape:
+                self._value = np.array(frame, dtype=float).reshape(shape)
+                self._speed = np.zeros((*shape[:-1], 1))
+                self._time = float(time_s)
+                self._count += 1
+                return [list(g) for g in frame]
+            current = self._value.reshape(-1, shape[-1]).tolist()
+            speeds = self._speed.reshape(-1).tolist()
         dt = time_s - self._time
         if not dt > 1e-6:
             dt = 1.0 / 60.0  # repeated stamps: assume the usual rate
         speed_alpha = 1.0 / (1.0 + 1.0 / (2.0 * math.pi * p.derivative_cutoff_hz * dt))
         cutoff_scale = 2.0 * math.pi * dt
         floor = 1.0 / (self._count + 1.0)
-        width = shape[-1]
-        current = self._value.reshape(-1, width).tolist()
-        speeds = self._speed.reshape(-1).tolist()
         _step_groups(
             frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, p.min_cutoff_hz, p.beta
         )
-        self._value = np.array(current).reshape(shape)
-        self._speed = np.array(speeds).reshape(self._speed.shape)
+        self._floats = (current, speeds, shape)
         self._time = float(time_s)
         self._count += 1
-        return current
+        return list(current)
 
 
 def _step_groups(frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, min_cutoff, beta):

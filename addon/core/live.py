@@ -184,6 +184,8 @@ class _LiveFrame:
         ):
             x = (raw - open_raw) / span
             curl.append(min(max(x, 0.0), 1.0))
+        # Channels the frame lacks bend nothing (numpy drops their rows: the same sums).
+        curl += [0.0] * (len(self.strain_open) - channels)
         world = [s.IDENTITY] * self.bone_count
         for bone, source in self.assembly:
             world[bone] = solved[source]
@@ -191,8 +193,7 @@ class _LiveFrame:
         for bone, parent, axis, bends in self.finger_bones:
             angle = 0.0
             for channel, full in bends:
-                if channel < channels:
-                    angle += curl[channel] * full
+                angle += curl[channel] * full
             if angle == 0.0 or axis is None:
                 # An unbent bone (or no hinge axis): the identity turn, its parent's rotation.
                 world[bone] = world[parent]

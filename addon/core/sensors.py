@@ -136,17 +136,12 @@ class HoldLastValid:
         for i in range(7):
             p, q = positions[i], orientations[i]
             w, x, y, z = q
-            ok = (
-                valid[i]
-                and isfinite(p[0])
-                and isfinite(p[1])
-                and isfinite(p[2])
-                and isfinite(w)
-                and isfinite(x)
-                and isfinite(y)
-                and isfinite(z)
-                and math.sqrt(w * w + x * x + y * y + z * z) > 1e-6
+            # A finite sum means all seven are finite (NaN and inf propagate); only when it
+            # is not are they checked one by one (huge finite values can overflow the sum).
+            finite = isfinite(p[0] + p[1] + p[2] + w + x + y + z) or all(
+                isfinite(v) for v in (*p, *q)
             )
+            ok = valid[i] and finite and math.sqrt(w * w + x * x + y * y + z * z) > 1e-6
             if not ok:
                 if last_positions is None:
                     last_positions = self.last_positions.tolist()
