@@ -307,7 +307,10 @@ def speed(lucy) -> list[str]:
         f"Machine: {platform.machine()}, {platform.processor() or 'CPU'}, Python "
         f"{platform.python_version()}, numpy {np.__version__}; a shared 2-core build machine "
         "(other jobs running), so take the numbers as upper bounds. Targets from issue 3: "
-        "one frame under 0.3 ms median, 18,000 frames under 1 s.",
+        "one frame under 0.3 ms median, 18,000 frames under 1 s. A single frame (N = 1) runs "
+        "the solvers' float path (`addon/core/live.py`), a take the vectorised numpy one; "
+        "tests check they agree to 1e-9. Live median over frames 50-599 of the take, each "
+        "solved alone in order.",
         "",
         "| solver | one live frame, median (ms) | 18,000 frames (s), best of 3 |",
         "|---|---|---|",
