@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import rotations as rot
+from .. import quaternions as rot
 from .base import BODY_POINTS, LANDMARKS, PROFILE_FORMAT, PROFILE_VERSION, SEGMENT_OF_POINT, vec
 
 # Reference-pose bone frames (Blender convention: local Y along the bone, Z its front).

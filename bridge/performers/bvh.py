@@ -24,7 +24,7 @@ from urllib.parse import parse_qs, unquote
 
 import numpy as np
 
-from . import rotations as rot
+from .. import quaternions as rot
 from .base import (
     BODY_POINTS,
     STRAIN_CHANNELS,

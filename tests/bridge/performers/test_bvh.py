@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bridge import quaternions as rot
 from bridge.performers import open_performer
-from bridge.performers import rotations as rot
 from bridge.performers.bvh import BvhError, forward_kinematics, parse_bvh, read_bvh
 
 MOCAP = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "mocap"

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from bridge import quaternions as rot
 from bridge.performers import open_performer
-from bridge.performers import rotations as rot
 from bridge.performers.base import BODY_POINTS, LANDMARKS, STRAIN_CHANNELS
 from bridge.performers.body import BodyDimensions
 from bridge.performers.sim import MOTIONS

@@ -6,13 +6,39 @@ Quaternions are (w, x, y, z), unit length, and rotate column vectors actively:
 ``(..., 4)`` / ``(..., 3)`` and broadcasts the leading axes, so one call handles one live
 frame or a whole take.
 
-A copy of this module lives in ``addon/core/quaternions.py``: the bridge must run
-without the add-on, so neither imports the other; a test checks that the two agree.
+This is the one implementation for both programs: the bridge must run without the
+add-on, and the add-on ships the bridge, so the core's ``addon/core/quaternions.py``
+re-exports this module rather than keeping a copy.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+__all__ = [
+    "IDENTITY",
+    "angle",
+    "angle_between",
+    "conjugate",
+    "cross",
+    "frame_rotation",
+    "from_axis_angle",
+    "from_basis",
+    "from_matrix",
+    "from_rotation_vector",
+    "from_two_vectors",
+    "multiply",
+    "normalise",
+    "positive_w",
+    "rotate",
+    "rotate_inverse",
+    "slerp",
+    "to_matrix",
+    "to_rotation_vector",
+    "unit",
+    "yaw_of",
+    "yaw_only",
+]
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
