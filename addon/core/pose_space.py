@@ -21,6 +21,8 @@ import numpy as np
 
 from . import quaternions as quat
 
+_CHUNK_FRAMES = 1024
+
 
 def continuous_quaternions(q: np.ndarray, axis: int = 0) -> np.ndarray:
     """Flip signs along ``axis`` (frames) so consecutive quaternions have dot >= 0.
@@ -106,12 +108,17 @@ def local_channels(
     parents = np.asarray(parents, dtype=int)
     has_parent = parents >= 0
     p = np.where(has_parent, parents, 0)
-    relative = quat.multiply(quat.conjugate(deltas[:, p]), deltas)
-    relative = np.where(has_parent[None, :, None], relative, deltas)
     inverse_rest = quat.conjugate(rest_rotations)
     # q -> inverse(R) * q * R, as one 4x4 matrix per bone
     conjugation = _left_matrix(inverse_rest) @ _right_matrix(rest_rotations)
-    rotation = (conjugation @ relative[..., None])[..., 0]
+    rotation = np.empty_like(deltas)
+    # In chunks of frames: the temporaries then stay in cache instead of costing a fresh
+    # tens-of-megabytes allocation each for a long take (about twice as fast).
+    for start in range(0, len(deltas), _CHUNK_FRAMES):
+        chunk = deltas[start : start + _CHUNK_FRAMES]
+        relative = quat.multiply(quat.conjugate(chunk[:, p]), chunk)
+        relative[:, ~has_parent] = chunk[:, ~has_parent]
+        rotation[start : start + _CHUNK_FRAMES] = (conjugation @ relative[..., None])[..., 0]
     location = np.zeros(heads.shape)
     for b in range(len(parents)) if located is None else located:
         if has_parent[b]:

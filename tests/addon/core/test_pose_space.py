@@ -44,3 +44,17 @@ def test_quaternion_signs_are_made_continuous():
     smooth = continuous_quaternions(flipped)
     assert (np.sum(smooth[1:] * smooth[:-1], axis=-1) > 0).all()
     assert np.allclose(np.abs(np.sum(smooth * q, axis=-1)), 1.0)
+
+
+def test_long_takes_are_converted_in_chunks_without_seams():
+    parents = [-1, 0, 1, 2]
+    rest = _random_rest(len(parents))
+    frames = 2500  # more than two chunks
+    angle = np.linspace(0, 4 * np.pi, frames)[:, None]
+    axis = np.array([[0.3, 0.5, 0.8]] * len(parents)) / np.linalg.norm([0.3, 0.5, 0.8])
+    rotation = quat.from_axis_angle(axis[None], angle * np.arange(1, 5)[None])
+    location = np.zeros((frames, len(parents), 3))
+    pose = armature_pose(rotation, location, rest, parents)
+    got, _ = local_basis(pose, rest, parents)
+    assert np.allclose(np.abs(np.sum(got * rotation, axis=-1)), 1.0, atol=1e-9)
+    assert (np.sum(got[1:] * got[:-1], axis=-1) > 0).all()  # continuous across chunk seams
