@@ -24,11 +24,11 @@ SHARED_DATA = REPO.parent / "shared" / "data"
 MOCAP = SHARED_DATA / "mocap"
 
 
-def shared_data_or_skip(relative: str) -> Path:
-    """A file under ``../shared/data``, or skip the test with a clear message."""
-    path = SHARED_DATA / relative
+def mocap_clip_or_skip(relative: str) -> Path:
+    """A CMU clip under ``../shared/data/mocap``, or skip the test saying what is missing."""
+    path = MOCAP / relative
     if not path.exists():
-        pytest.skip(f"shared test data {relative!r} not found at {SHARED_DATA} (needs ../shared)")
+        pytest.skip(f"shared mocap clip {relative} not found under {MOCAP} (needs ../shared)")
     return path
 
 

@@ -9,11 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from ..conftest import MOCAP, REPO, run_lucy
+from ..conftest import REPO, mocap_clip_or_skip, run_lucy
 
 pytestmark = pytest.mark.blender
 
-BVH_CLIP = MOCAP / "cmu_daz" / "14_05.bvh"  # hand to mouth (SOURCES.md)
+BVH_CLIP = "cmu_daz/14_05.bvh"  # hand to mouth (SOURCES.md)
 
 
 def record(url: str, out, seconds: float) -> None:
@@ -49,10 +49,9 @@ def sim_take(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def bvh_take(tmp_path_factory):
-    if not BVH_CLIP.exists():
-        pytest.skip(f"CMU clip not found at {BVH_CLIP} (needs ../shared/data/mocap)")
+    clip = mocap_clip_or_skip(BVH_CLIP)
     path = tmp_path_factory.mktemp("takes") / "14_05.take"
-    record(f"bvh://{BVH_CLIP}?speed=max", path, 2.5)
+    record(f"bvh://{clip}?speed=max", path, 2.5)
     return path
 
 

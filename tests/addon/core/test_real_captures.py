@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -14,14 +12,11 @@ from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
-MOCAP = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "mocap"
+from ...conftest import mocap_clip_or_skip
 
 
 def clip(relative: str):
-    path = MOCAP / relative
-    if not path.exists():
-        pytest.skip(f"shared mocap clip {relative} not found under {MOCAP} (needs ../shared)")
-    return open_performer(f"bvh://{path}")
+    return open_performer(f"bvh://{mocap_clip_or_skip(relative)}")
 
 
 @pytest.fixture(scope="module")

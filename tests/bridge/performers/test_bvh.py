@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -11,15 +9,7 @@ from bridge import quaternions as rot
 from bridge.performers import open_performer
 from bridge.performers.bvh import BvhError, forward_kinematics, parse_bvh, read_bvh
 
-MOCAP = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "mocap"
-
-
-def mocap(relative: str) -> Path:
-    path = MOCAP / relative
-    if not path.exists():
-        pytest.skip(f"shared mocap clip {relative} not found under {MOCAP} (needs ../shared)")
-    return path
-
+from ...conftest import mocap_clip_or_skip as mocap
 
 TINY = """HIERARCHY
 ROOT Hips
