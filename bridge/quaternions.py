@@ -306,6 +306,10 @@ def to_matrix(q: np.ndarray) -> np.ndarray:
     )
 
 
+_OPPOSITE_SQ = 1e-24
+"""Squared length of ``a x b`` (unit vectors) below which directions count as opposite."""
+
+
 def from_two_vectors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation taking direction ``a`` to direction ``b`` (..., 3).
 
@@ -317,7 +321,10 @@ def from_two_vectors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     q = np.empty((*d.shape[:-1], 4))  # a and b broadcast (np.broadcast_arrays is slow)
     q[..., :1] = 1.0 + d
     q[..., 1:] = cross(a, b)
-    opposite = (1.0 + d[..., 0]) <= 1e-9
+    # Only truly opposite directions lack an axis: nearly opposite ones still have a good
+    # one in a x b (1 + d is tiny there, but normalising (1 + d, a x b) keeps the angle),
+    # and replacing it by an arbitrary axis would miss b by the near-miss angle.
+    opposite = (d[..., 0] < 0.0) & (_sum_last(q[..., 1:] * q[..., 1:])[..., 0] <= _OPPOSITE_SQ)
     if opposite.any():
         a = np.broadcast_to(a, (*d.shape[:-1], 3))
         # Opposite vectors: half a turn about whichever of X or Z is less parallel to a.

@@ -16,6 +16,13 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# Fuzzing explores new random examples on every developer run; CI (CI=true) replays a
+# fixed, derandomised set so that a submission's result does not depend on the draw.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="lucy-test-blender-"))
 

@@ -124,11 +124,11 @@ def from_two_vectors(a: Vector, b: Vector) -> Quaternion:
     a0, a1, a2 = unit(a)
     b0, b1, b2 = unit(b)
     d = a0 * b0 + a1 * b1 + a2 * b2
-    if 1.0 + d <= 1e-9:
+    w, x, y, z = 1.0 + d, a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    if d < 0.0 and x * x + y * y + z * z <= 1e-24:  # truly opposite (as the numpy version)
         helper = (1.0, 0.0, 0.0) if abs(a0) < 0.9 else (0.0, 0.0, 1.0)
         return normalise((0.0, *unit(cross((a0, a1, a2), helper))))
     # normalise((1 + d, a x b)), inlined: this is the live path's most frequent call.
-    w, x, y, z = 1.0 + d, a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if n > _EPS:
         return (w / n, x / n, y / n, z / n)

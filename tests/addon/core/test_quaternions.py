@@ -77,3 +77,11 @@ def test_vectorised_over_leading_axes_and_zero_inputs():
     np.testing.assert_array_equal(quat.normalise(np.zeros(4)), quat.IDENTITY)
     np.testing.assert_array_equal(quat.from_axis_angle(np.zeros(3), 1.0), quat.IDENTITY)
     np.testing.assert_array_equal(quat.unit(np.zeros(3)), np.zeros(3))
+
+
+def test_from_two_vectors_nearly_opposite_keeps_its_axis():
+    # found by hypothesis: 3e-5 rad short of opposite was once treated as opposite
+    a = np.array([0.0, 1.0, 0.0])
+    b = np.array([6.10351562e-05, -2.0, 0.0])
+    q = quat.from_two_vectors(a, b)
+    np.testing.assert_allclose(quat.rotate(q, a), quat.unit(b), atol=1e-12)
