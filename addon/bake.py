@@ -44,8 +44,7 @@ from .take_io import TakeArrays, load_take
 Report = Callable[[str, str], None]
 Progress = Callable[[float, str], None]
 
-SIDES = ("L", "R")
-LIMB_CHAINS = {  # IK control -> (upper, lower, end bone), in CharacterPose.ik_targets order
+LIMB_CHAINS = {  # IK control -> (upper, lower, end bone), in CharacterPose.ik_poles order
     "hand_ik.L": ("upper_arm.L", "forearm.L", "hand.L"),
     "hand_ik.R": ("upper_arm.R", "forearm.R", "hand.R"),
     "foot_ik.L": ("thigh.L", "shin.L", "foot.L"),
@@ -163,15 +162,6 @@ def solve_take(
     return grid, solver.solve(frames), report, solver, profile
 
 
-def pole_points(heads: np.ndarray, root: int, middle: int, end: int) -> np.ndarray:
-    """Pole targets (N, 3) in the limb's bend plane, out from the middle joint."""
-    axis = quat.unit(heads[:, end] - heads[:, root])
-    offset = heads[:, middle] - heads[:, root]
-    perpendicular = offset - np.sum(offset * axis, axis=-1, keepdims=True) * axis
-    reach = np.linalg.norm(heads[:, end] - heads[:, root], axis=-1, keepdims=True) + 0.1
-    return heads[:, middle] + quat.unit(perpendicular) * reach
-
-
 def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray, np.ndarray]:
     """Every rig bone's armature-space change from rest (N, B, 4) (w, x, y, z) and head
     (N, B, 3) metres.
@@ -204,7 +194,7 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
         heads[:, torso] = pose_heads[:, hips] + quat.rotate(
             delta, rest_heads[torso] - c.rest_heads[hips]
         )
-    for control, (upper, lower, end) in LIMB_CHAINS.items():
+    for limb, (control, (_, _, end)) in enumerate(LIMB_CHAINS.items()):
         if control not in rig.names or end not in char_index:
             continue
         e = char_index[end]
@@ -213,9 +203,8 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
         heads[:, b] = pose_heads[:, e]
         pole = POLES[control]
         if pole in rig.names:
-            heads[:, rig.index(pole)] = pole_points(
-                pose_heads, char_index[upper], char_index[lower], e
-            )
+            # the core's pole lies in the limb's bend plane, as the rig's poles do at rest
+            heads[:, rig.index(pole)] = pose.ik_poles[:, limb]
     return deltas, heads
 
 
