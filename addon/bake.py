@@ -119,7 +119,8 @@ def performer_profile(
                 raise BakeError(f"{take.path}: header performer {name!r}: {error}") from None
     raise BakeError(
         f"{take.path}: the take's header has no performer calibration ('performers'): "
-        "give a saved performer profile (lucy bake --profile PROFILE.json)"
+        "give a saved performer profile (lucy bake --profile PROFILE.json; "
+        "`lucy-bridge profile sim://...|bvh://... --out PROFILE.json` writes one)"
     )
 
 

@@ -148,6 +148,15 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="vmc: send humanoid Bone/Pos local poses instead of trackers",
     )
+    profile = sub.add_parser(
+        "profile",
+        help="write a virtual performer's calibration as a performer profile (JSON)",
+        description="Write the performer profile of a sim:// or bvh:// performer (body "
+        "dimensions and sensor offsets, derived from its skeleton) as JSON, e.g. for "
+        "`lucy bake --profile` on a take from an (emulated) hardware studio.",
+    )
+    profile.add_argument("url", metavar="URL", help="sim://MOTION?height=H... or bvh://FILE")
+    profile.add_argument("--out", required=True, type=Path, help="profile JSON to write")
     return parser
 
 
@@ -160,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         "dump": cmd_dump,
         "monitor": cmd_monitor,
         "emulate": cmd_emulate,
+        "profile": cmd_profile,
     }[args.command]
     try:
         return handler(args)
@@ -329,6 +339,20 @@ def cmd_dump(args) -> int:
     for frame in loaded.frames:
         out.write(json.dumps(takes.frame_to_json(frame)) + "\n")
     out.write(json.dumps({"summary": vars(loaded.report), "events": loaded.events}) + "\n")
+    return 0
+
+
+def cmd_profile(args) -> int:
+    performer = motion_urls.open_motion(args.url)
+    if motion_urls.is_camera(performer):
+        raise ValueError(
+            f"{args.url}: a profile comes from a virtual performer "
+            "(sim://MOTION?height=H or bvh://FILE), not from the camera operator"
+        )
+    calibration = performer.calibration()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(calibration, indent=2, sort_keys=True) + "\n")
+    print(f"lucy-bridge profile: {args.out} ({calibration.get('name', args.url)})")
     return 0
 
 

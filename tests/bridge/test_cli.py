@@ -288,3 +288,17 @@ def test_emulated_transmitter_sits_where_the_config_puts_it(tmp_path):
     for frame in frames[:: max(1, len(frames) // 20)]:
         error = np.linalg.norm(truth.positions - frame.positions, axis=2).min(axis=0)
         assert (error < 0.0004).all(), error  # 72 in / 8192 per axis, times sqrt(3)
+
+
+def test_profile_writes_a_performer_profile_the_addon_loads(tmp_path):
+    from lucy_live.addon.core.profile import PerformerProfile
+
+    out = tmp_path / "profiles" / "performer.json"
+    assert cli.main(["profile", "sim://clap?height=1.62&seed=2", "--out", str(out)]) == 0
+    profile = PerformerProfile.load(out)
+    assert profile.height == pytest.approx(1.62)
+
+
+def test_profile_refuses_the_camera_operator(tmp_path, capsys):
+    assert cli.main(["profile", "sim://camera", "--out", str(tmp_path / "p.json")]) == 2
+    assert "not from the camera operator" in capsys.readouterr().err
