@@ -70,3 +70,24 @@ class ParserStats:
         self.errors += 1
         self.bytes_skipped += skipped
         self.details[reason] = self.details.get(reason, 0) + 1
+
+
+class ResyncingParser:
+    """What every resynchronising stream parser shares: a run of bytes that did not form
+    a record is skipped and counted as one error, however long it is.
+
+    Subclasses set ``self.stats`` and set ``self._in_sync = True`` when a record parses.
+    A new parser starts in sync (the class default), also when a reader hands its stats
+    over to a fresh parser after a reconnect.
+    """
+
+    stats: ParserStats
+    _in_sync: bool = True
+
+    def _skip(self, count: int) -> None:
+        if count <= 0:
+            return
+        if self._in_sync:
+            self.stats.errors += 1
+            self._in_sync = False
+        self.stats.bytes_skipped += count

@@ -19,7 +19,7 @@ import struct
 from dataclasses import dataclass
 
 from ..rotations import Quaternion, quat_from_euler_deg, quat_normalise
-from ..samples import ParserStats, TrackerRecord
+from ..samples import ParserStats, ResyncingParser, TrackerRecord
 
 INCH_M = 0.0254
 MAX_ELEVATION_DEG = 90.01  # elevation is +-90 degrees by definition (2 decimals in ASCII)
@@ -155,7 +155,7 @@ def encode_record(
     return b"".join(parts)
 
 
-class FastrakParser:
+class FastrakParser(ResyncingParser):
     """Incremental parser for a FASTRAK byte stream (any mix of active stations).
 
     ``output_lists`` maps station number to its :class:`OutputList`; stations not in it
@@ -179,7 +179,6 @@ class FastrakParser:
         self.output_lists = dict(output_lists or {1: OutputList()})
         self.stats = ParserStats()
         self._buffer = bytearray()
-        self._in_sync = True
         # Per station: (record length, terminator, decoder); built once so that feeding
         # costs a dictionary lookup and one struct call per record.
         self._layouts: dict[int, tuple[int, int | None, object]] = {}
@@ -250,14 +249,6 @@ class FastrakParser:
 
     def _skip_one(self) -> None:
         self._skip(1)
-
-    def _skip(self, count: int) -> None:
-        if count <= 0:
-            return
-        if self._in_sync:
-            self.stats.errors += 1
-            self._in_sync = False
-        self.stats.bytes_skipped += count
 
     def _decode(self, record: bytes, decoder) -> TrackerRecord | None:
         fields, structs = decoder

@@ -18,7 +18,7 @@ import struct
 from dataclasses import dataclass
 
 from ..rotations import quat_from_euler_deg, quat_normalise
-from ..samples import ParserStats, TrackerRecord
+from ..samples import ParserStats, ResyncingParser, TrackerRecord
 
 INCH_M = 0.0254
 MAX_ELEVATION_DEG = 90.1
@@ -155,7 +155,7 @@ def encode_record(
 _PHASING = re.compile(rb"[\x80-\xff]")
 
 
-class FlockParser:
+class FlockParser(ResyncingParser):
     """Incremental parser for Flock records from one serial port.
 
     ``modes`` maps bird address to its :class:`DataMode` (all birds of a flock in group
@@ -181,7 +181,6 @@ class FlockParser:
         self.group = group
         self.stats = ParserStats()
         self._buffer = bytearray()
-        self._in_sync = True
         # Group mode: the address byte says which bird, so the record length must be
         # known before reading it; birds in one flock may use different modes, so try
         # each distinct length (shortest first is wrong: a long record's prefix passes).
@@ -236,14 +235,6 @@ class FlockParser:
     def _cut_short(self, buffer: bytearray, start: int, end: int) -> bool:
         # Another phasing bit before the data ran out: the partial record can never finish.
         return _PHASING.search(buffer, start + 1, end) is not None
-
-    def _skip(self, count: int) -> None:
-        if count <= 0:
-            return
-        if self._in_sync:
-            self.stats.errors += 1
-            self._in_sync = False
-        self.stats.bytes_skipped += count
 
     def _decode(self, buffer: bytearray, start: int, length: int) -> TrackerRecord | None:
         if self.group:

@@ -9,7 +9,7 @@ clockwise seen from behind.
 
 from __future__ import annotations
 
-from ..samples import CameraRecord, ParserStats
+from ..samples import CameraRecord, ParserStats, ResyncingParser
 
 D1 = 0xD1
 D0 = 0xD0
@@ -99,7 +99,7 @@ def encode_d0(camera_id: int = ANY_CAMERA, command: int = D1) -> bytes:
     return body + bytes((checksum(body + b"\0"),))
 
 
-class FreedParser:
+class FreedParser(ResyncingParser):
     """FreeD D1 messages from a byte stream (RS-422) or from datagrams.
 
     On a stream, a message starts at 0xD1 and must pass its checksum; otherwise one byte
@@ -112,15 +112,6 @@ class FreedParser:
         self.camera_id = camera_id
         self.stats = ParserStats()
         self._buffer = bytearray()
-        self._in_sync = True
-
-    def _skip(self, count: int) -> None:
-        if count <= 0:
-            return
-        if self._in_sync:
-            self.stats.errors += 1
-            self._in_sync = False
-        self.stats.bytes_skipped += count
 
     def _accept(self, record: CameraRecord) -> bool:
         return self.camera_id in (ANY_CAMERA, record.camera_id)

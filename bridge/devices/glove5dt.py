@@ -10,7 +10,7 @@ by the header byte and length alone) and ``frame_length=10``.
 
 from __future__ import annotations
 
-from ..samples import ParserStats, StrainRecord
+from ..samples import ParserStats, ResyncingParser, StrainRecord
 
 HEADER = 0x80
 INIT_REPLY = 0x55
@@ -45,7 +45,7 @@ def info_block(serial: str = "LUCY0001") -> bytes:
     return text.ljust(32, b"\0")
 
 
-class Glove5dtParser:
+class Glove5dtParser(ResyncingParser):
     """Incremental parser of 5DT Data Glove 5 frames; values come out as bend in [0, 1]."""
 
     def __init__(self, *, checksum: str = "sum", frame_length: int = 9) -> None:
@@ -57,15 +57,6 @@ class Glove5dtParser:
         self.frame_length = frame_length
         self.stats = ParserStats()
         self._buffer = bytearray()
-        self._in_sync = True
-
-    def _skip(self, count: int) -> None:
-        if count <= 0:
-            return
-        if self._in_sync:
-            self.stats.errors += 1
-            self._in_sync = False
-        self.stats.bytes_skipped += count
 
     def feed(self, data: bytes) -> list[StrainRecord]:
         self.stats.bytes_seen += len(data)

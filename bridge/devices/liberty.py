@@ -19,7 +19,7 @@ import math
 import struct
 
 from ..rotations import quat_normalise
-from ..samples import ParserStats, TrackerRecord
+from ..samples import ParserStats, ResyncingParser, TrackerRecord
 
 INCH_M = 0.0254
 PREAMBLES = {"liberty": b"LY", "patriot": b"PA", "latus": b"LU"}
@@ -76,7 +76,7 @@ def encode_record(
     return header + payload
 
 
-class LibertyParser:
+class LibertyParser(ResyncingParser):
     """Incremental parser of Liberty binary records (same output list on every station)."""
 
     def __init__(self, items: tuple[int, ...] = DEFAULT_ITEMS, *, model: str = "liberty") -> None:
@@ -89,16 +89,7 @@ class LibertyParser:
         self.payload_length = payload_length(self.items)
         self.stats = ParserStats()
         self._buffer = bytearray()
-        self._in_sync = True
         self.last_timestamp_ms: int | None = None
-
-    def _skip(self, count: int) -> None:
-        if count <= 0:
-            return
-        if self._in_sync:
-            self.stats.errors += 1
-            self._in_sync = False
-        self.stats.bytes_skipped += count
 
     def feed(self, data: bytes) -> list[TrackerRecord]:
         self.stats.bytes_seen += len(data)
