@@ -20,31 +20,12 @@ from typing import Final
 
 import numpy as np
 
+# The profile schema (format, segments, strain channels) is defined once, by the bridge
+# that writes profiles (bridge/performers/base.py, numpy only); this module reads it.
+from ...bridge.performers.base import PROFILE_FORMAT, PROFILE_VERSION, SEGMENTS, STRAIN_CHANNELS
 from . import quaternions as quat
-from .sensors import BODY_POINTS, STRAIN_CHANNELS, SensorFrames
+from .sensors import BODY_POINTS, SensorFrames
 
-PROFILE_FORMAT: Final = "lucy-live.performer-profile"
-PROFILE_VERSION: Final = 1
-SEGMENTS: Final = (
-    "pelvis",
-    "chest",
-    "head",
-    "hand.L",
-    "hand.R",
-    "thigh.L",
-    "thigh.R",
-    "shin.L",
-    "shin.R",
-    "foot.L",
-    "foot.R",
-)
-SEGMENT_OF_POINT: Final = dict(
-    zip(
-        BODY_POINTS,
-        ("pelvis", "chest", "head", "hand.L", "hand.R", "foot.L", "foot.R"),
-        strict=True,
-    )
-)
 _SEGMENT_LENGTHS: Final = ("upper_arm", "forearm", "thigh", "shank", "ankle_height", "foot_length")
 _OFFSETS: Final = (
     *(f"{name}.{side}" for name in ("shoulder", "hip", "palm", "heel", "toe") for side in "LR"),

@@ -11,28 +11,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Final
 
 import numpy as np
 
+# The sensor order is part of the performer-profile schema, defined once by the bridge
+# that writes profiles (bridge/performers/base.py, numpy only).
+from ...bridge.performers.base import BODY_POINTS
 from . import quaternions as quat
 
-BODY_POINTS: Final = ("waist", "neck", "head", "hand.L", "hand.R", "foot.L", "foot.R")
-"""Sensor order (the bridge's ``bridge.performers.base.BODY_POINTS`` is the same)."""
-
-WAIST, NECK, HEAD, HAND_L, HAND_R, FOOT_L, FOOT_R = range(7)
-
-STRAIN_CHANNELS: Final = (
-    "thumb.L",
-    "index.L",
-    "middle.L",
-    "ring_pinky.L",
-    "thumb.R",
-    "index.R",
-    "middle.R",
-    "ring_pinky.R",
-    "mouth",
-)
+WAIST, NECK, HEAD, HAND_L, HAND_R, FOOT_L, FOOT_R = range(len(BODY_POINTS))
 
 
 @dataclass(frozen=True)

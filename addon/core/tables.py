@@ -30,6 +30,8 @@ from typing import Final
 
 import numpy as np
 
+# Landmark names are part of the profile schema, defined once by the bridge.
+from ...bridge.performers.base import LANDMARKS
 from . import quaternions as quat
 from .normalise import AXES, EXTREMITIES, LimbFrames
 
@@ -42,22 +44,6 @@ KEY_POSES: Final = {
     "foot": ("stand", "together", "forward", "back", "side", "knee_up"),
     "head": ("upright", "nod_forward", "nod_back", "tilt_left", "tilt_right"),
 }
-LANDMARK_NAMES: Final = (
-    "LM-head_top",
-    "LM-face",
-    "LM-chin",
-    "LM-chest",
-    "LM-shoulder.L",
-    "LM-shoulder.R",
-    "LM-hip.L",
-    "LM-hip.R",
-    "LM-knee.L",
-    "LM-knee.R",
-    "LM-palm.L",
-    "LM-palm.R",
-    "LM-sole.L",
-    "LM-sole.R",
-)
 MIN_ROW_GAP: Final = 0.02
 """Default rows closer than this (normalised units) in performer value are merged: two
 rows that close would make a steep, noise-amplifying segment."""
@@ -78,7 +64,7 @@ def _known_row_name(name: str, table: str) -> bool:
     kind = table.split(".")[0]
     if name.startswith("user:") and len(name) > 5:
         return True
-    return name in LANDMARK_NAMES or name in KEY_POSES[kind]
+    return name in LANDMARKS or name in KEY_POSES[kind]
 
 
 class CorrespondenceTables:
