@@ -12,7 +12,7 @@ every mocap tool we know).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import bpy
@@ -125,9 +125,3 @@ def channelbag_for(target: bpy.types.ID) -> bpy.types.ActionChannelbag | None:
             if bag is not None:
                 return bag
     return None
-
-
-def store_json(action: bpy.types.Action, values: Mapping[str, str]) -> None:
-    """Keep JSON documents (tables, calibration used) on the action as custom properties."""
-    for key, text in values.items():
-        action[key] = text

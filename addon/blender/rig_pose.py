@@ -29,15 +29,6 @@ class RigArrays:
     def index(self, name: str) -> int:
         return self.names.index(name)
 
-    def subset(self, names: Sequence[str]) -> RigArrays:
-        """The same rig restricted to ``names``; a parent outside the subset becomes -1,
-        so use it only where those bones' parents stay at rest (e.g. a control hierarchy
-        under ``root``)."""
-        keep = [self.index(n) for n in names]
-        position = {old: new for new, old in enumerate(keep)}
-        parents = tuple(position.get(self.parents[i], -1) for i in keep)
-        return RigArrays(tuple(names), self.rest[keep], parents)
-
 
 def rig_arrays(arm_obj: bpy.types.Object) -> RigArrays:
     """Rest matrices and parent indices of every bone, in ``arm_obj.pose.bones`` order."""
