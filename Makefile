@@ -44,7 +44,8 @@ lint: $(VENV)/.installed
 	$(VENV)/bin/ruff format --check .
 
 pytest: setup
-	$(VENV)/bin/pytest
+	$(VENV)/bin/pytest -m "not blender"
+	$(VENV)/bin/pytest -m blender
 
 pytest-blender45: setup
 	$(VENV45)/bin/pytest -m blender

@@ -34,7 +34,7 @@ def record_take(path: Path, seconds: float) -> None:
         [
             sys.executable,
             "-m",
-            "bridge",
+            "lucy_live.bridge",
             "record",
             "--source",
             "sim://calisthenics?height=1.70&seed=1&speed=max",
@@ -66,7 +66,6 @@ def main(argv: list[str] | None = None) -> int:
 
     import bpy
 
-    sys.path.insert(0, str(REPO / ".."))
     from lucy_live.addon.blender.extension_loader import load_checkout_as_extension
 
     ext = load_checkout_as_extension(REPO)

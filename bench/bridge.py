@@ -19,14 +19,13 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from lucy_live.bridge import wire
+from lucy_live.bridge.devices import adc, fastrak, flock, freed, glove5dt, liberty
+from lucy_live.bridge.emulators.pty_link import PtyLink
+from lucy_live.bridge.rotations import quat_from_euler_deg
+from lucy_live.bridge.samples import CameraRecord
 
-from bridge import wire  # noqa: E402
-from bridge.devices import adc, fastrak, flock, freed, glove5dt, liberty  # noqa: E402
-from bridge.emulators.pty_link import PtyLink  # noqa: E402
-from bridge.rotations import quat_from_euler_deg  # noqa: E402
-from bridge.samples import CameraRecord  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 CHUNK = 4096  # bytes per feed: about what one read of a busy serial port returns
 
@@ -156,7 +155,7 @@ def _bridge_process(config_path: Path, seconds: float) -> subprocess.Popen:
         [
             sys.executable,
             "-m",
-            "bridge",
+            "lucy_live.bridge",
             "run",
             "--config",
             str(config_path),
@@ -194,7 +193,7 @@ def bench_cpu_share(window_s: float, repeats: int) -> dict:
                 [
                     sys.executable,
                     "-m",
-                    "bridge",
+                    "lucy_live.bridge",
                     "emulate",
                     "flock",
                     "--link",

@@ -13,22 +13,20 @@ skipped, with a note in the table, when ``../shared/data`` is absent.
 from __future__ import annotations
 
 import platform
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from lucy_live.addon.core import metrics
+from lucy_live.addon.core.character import Character
+from lucy_live.addon.core.profile import PerformerProfile, refine_landmark
+from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
+from lucy_live.addon.core.sensors import SensorFrames
+from lucy_live.bridge.performers import open_performer
+from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
-from bridge.performers import open_performer  # noqa: E402
-from lucy_live.addon.core import metrics  # noqa: E402
-from lucy_live.addon.core.character import Character  # noqa: E402
-from lucy_live.addon.core.profile import PerformerProfile, refine_landmark  # noqa: E402
-from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter  # noqa: E402
-from lucy_live.addon.core.sensors import SensorFrames  # noqa: E402
-from lucy_live.rigs.lucy_layout import LUCY_LAYOUT  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 MOCAP = REPO.parent / "shared" / "data" / "mocap"
 OUT = REPO / "docs" / "retarget-quality.md"

@@ -1,5 +1,5 @@
-"""`python -m bridge`: the same as the `lucy-bridge` command."""
+"""`python -m lucy_live.bridge`: the same as the `lucy-bridge` command."""
 
-from bridge.cli import main
+from .cli import main
 
 raise SystemExit(main())

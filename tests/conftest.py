@@ -2,8 +2,14 @@
 
 Blender-side tests run in the real bpy module with a private, temporary Blender user
 directory (set before bpy is first imported), and load this checkout as an extension
-exactly as Blender does (see ``addon/blender/extension_loader.py``). Mark them
-``@pytest.mark.blender``: ``make test`` also runs those on Blender 4.5 LTS.
+exactly as Blender does (see ``addon/blender/extension_loader.py``). Mark a whole file
+``pytestmark = pytest.mark.blender``: ``make test`` also runs those on Blender 4.5 LTS.
+
+The two sides run in separate processes (``pytest -m "not blender"``, ``pytest -m
+blender``; a bare ``pytest`` runs the pure side unless every path it is given is a Blender
+file). The pure side imports the project as ``lucy_live``; the Blender side reaches it only
+through the extension Blender loaded (``ext_module``), so that every module has one name
+in a process. Each run ends by checking that (:mod:`tests.import_names`).
 """
 
 from __future__ import annotations
@@ -18,6 +24,8 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
+from .import_names import modules_loaded_twice
+
 # Fuzzing explores new random examples on every developer run; CI (CI=true) replays a
 # fixed, derandomised set so that a submission's result does not depend on the draw.
 settings.register_profile("ci", derandomize=True, print_blob=True)
@@ -27,6 +35,41 @@ if os.environ.get("CI"):
 os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="lucy-test-blender-"))
 
 REPO = Path(__file__).resolve().parents[1]
+BLENDER_FILE_MARK = "pytestmark = pytest.mark.blender"
+
+
+def _is_blender_file(path: Path) -> bool:
+    return path.suffix == ".py" and BLENDER_FILE_MARK in path.read_text(encoding="utf-8")
+
+
+def _blender_side(config) -> bool:
+    """Whether this process runs the Blender-side test files (else the pure ones)."""
+    expression = (config.option.markexpr or "").strip()
+    if expression:
+        return expression == "blender"
+    files = [Path(arg.split("::")[0]) for arg in config.args]
+    files = [f for f in files if f.is_file()]
+    return bool(files) and all(_is_blender_file(f) for f in files)
+
+
+def pytest_ignore_collect(collection_path: Path, config):
+    """Collect only this side's files: importing the other side's would load the project
+    under its other name (a Blender file is never imported by the pure side, and back)."""
+    is_test_file = collection_path.name.startswith("test_") and collection_path.suffix == ".py"
+    if is_test_file and _is_blender_file(collection_path) != _blender_side(config):
+        return True
+    return None
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the run if any project file was loaded under two module names."""
+    twice = modules_loaded_twice(sys.modules)
+    if twice:
+        lines = "\n".join(f"  {path}: {', '.join(names)}" for path, names in twice.items())
+        sys.stderr.write(f"\nproject modules loaded under two names:\n{lines}\n")
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
 SHARED_DATA = REPO.parent / "shared" / "data"
 MOCAP = SHARED_DATA / "mocap"
 

@@ -22,7 +22,7 @@ def record(url: str, out, seconds: float) -> None:
         [
             sys.executable,
             "-m",
-            "bridge",
+            "lucy_live.bridge",
             "record",
             "--source",
             url,
@@ -253,7 +253,7 @@ def studio_take(tmp_path_factory):
         [
             sys.executable,
             "-m",
-            "bridge",
+            "lucy_live.bridge",
             "record",
             "--config",
             str(REPO / "bridge" / "studios" / "emulated.toml"),

@@ -7,12 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge import wire
-from bridge.assemble import Assembler
-from bridge.camera_sim import open_camera
-from bridge.placement import Placement
-from bridge.rotations import quat_angle_deg, quat_normalise
-from bridge.urls import UrlError, parse
+from lucy_live.bridge import wire
+from lucy_live.bridge.assemble import Assembler
+from lucy_live.bridge.camera_sim import open_camera
+from lucy_live.bridge.placement import Placement
+from lucy_live.bridge.rotations import quat_angle_deg, quat_normalise
+from lucy_live.bridge.urls import UrlError, parse
 
 SECOND = 1_000_000_000
 

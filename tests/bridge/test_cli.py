@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bridge import cli, take, wire
+from lucy_live.bridge import cli, take, wire
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[2]
 def lucy_bridge(*args: str, **kwargs) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO))
     return subprocess.Popen(
-        [sys.executable, "-m", "bridge", *args],
+        [sys.executable, "-m", "lucy_live.bridge", *args],
         cwd=REPO,
         env=env,
         stdout=subprocess.PIPE,
@@ -281,7 +281,7 @@ def test_emulated_transmitter_sits_where_the_config_puts_it(tmp_path):
     )
     frames = [f for f in take.load(out).frames if (f.status == wire.STATUS_OK).all()]
     assert frames
-    from bridge.motion import open_motion
+    from lucy_live.bridge.motion import open_motion
 
     # At speed=max the emulator runs far ahead of the clock: sample its whole possible run.
     truth = open_motion("sim://clap?seed=2&speed=max").sample(np.arange(0, 20000) / 100.0)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from bridge import config, wire
+from lucy_live.bridge import config, wire
 
 STUDIOS = Path(__file__).resolve().parents[2] / "bridge" / "studios"
 

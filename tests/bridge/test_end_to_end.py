@@ -11,20 +11,20 @@ import time
 import numpy as np
 import pytest
 
-from bridge import config, take, wire
-from bridge.emulators.base import PoseSource
-from bridge.emulators.faults import Faults
-from bridge.emulators.pty_link import PtyLink
-from bridge.emulators.serial_devices import (
+from lucy_live.bridge import config, take, wire
+from lucy_live.bridge.emulators.base import PoseSource
+from lucy_live.bridge.emulators.faults import Faults
+from lucy_live.bridge.emulators.pty_link import PtyLink
+from lucy_live.bridge.emulators.serial_devices import (
     AdcEmulator,
     FastrakEmulator,
     FlockEmulator,
     FreedSerialEmulator,
     Glove5dtEmulator,
 )
-from bridge.emulators.udp_devices import FreedUdpEmulator, VmcUdpEmulator
-from bridge.motion import open_motion
-from bridge.runtime import Bridge
+from lucy_live.bridge.emulators.udp_devices import FreedUdpEmulator, VmcUdpEmulator
+from lucy_live.bridge.motion import open_motion
+from lucy_live.bridge.runtime import Bridge
 
 MOTION = "sim://clap?height=1.7&seed=3&speed=max"
 INCH = 0.0254
@@ -212,7 +212,7 @@ url = "flock://TMP/flock?baud=115200&birds=7&scale=72&mode={mode}&reset=0"
 
 
 def test_flock_reset_on_a_pty_without_modem_lines_is_skipped(tmp_path):
-    from bridge import readers
+    from lucy_live.bridge import readers
 
     link = PtyLink(tmp_path / "flock")
     try:
@@ -417,7 +417,7 @@ url = "{MOTION}"
 
 
 def test_seven_sensors_on_one_liberty(tmp_path):
-    from bridge.emulators.serial_devices import LibertyEmulator
+    from lucy_live.bridge.emulators.serial_devices import LibertyEmulator
 
     receiver = Receiver()
     motion = open_motion(MOTION)

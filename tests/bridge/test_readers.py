@@ -7,9 +7,9 @@ import threading
 
 import pytest
 
-from bridge import readers, urls
-from bridge.emulators.pty_link import PtyLink
-from bridge.transports import TransportError
+from lucy_live.bridge import readers, urls
+from lucy_live.bridge.emulators.pty_link import PtyLink
+from lucy_live.bridge.transports import TransportError
 
 
 @pytest.mark.parametrize(

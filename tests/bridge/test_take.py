@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from bridge import take, wire
+from lucy_live.bridge import take, wire
 
 
 def datagram(sequence: int) -> bytes:
@@ -88,7 +88,7 @@ def test_take_survives_kill_9_mid_recording(tmp_path):
         f"""
         import sys, pathlib
         sys.path.insert(0, {str(os.getcwd())!r})
-        from bridge import take, wire
+        from lucy_live.bridge import take, wire
         writer = take.TakeWriter({str(path)!r}, {{"studio": {{}}}})
         sequence = 0
         while True:

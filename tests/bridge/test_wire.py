@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge import wire
-from bridge.performers.base import BODY_POINTS
+from lucy_live.bridge import wire
+from lucy_live.bridge.performers.base import BODY_POINTS
 
 
 def make_frame(**overrides) -> wire.Frame:

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge import wire
+from lucy_live.bridge import wire
 
 
 def _frame(rng: np.random.Generator, i: int) -> wire.Frame:

@@ -5,10 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
-
 from ..conftest import run_lucy
-from .test_lucy_layout import CONTROLS, DEFORM_BONES, LANDMARKS
+from .lucy_names import CONTROLS, DEFORM_BONES, LANDMARKS
 
 pytestmark = pytest.mark.blender
 
@@ -92,9 +90,9 @@ def test_ik_reaches_a_target_and_fk_switch_releases_it(bpy, rig):
     assert (forearm.tail - rest_wrist).length < 1e-4
 
 
-def test_landmarks_are_parented_empties_in_place(bpy, rig):
+def test_landmarks_are_parented_empties_in_place(bpy, rig, ext_module):
     _evaluate(bpy, rig)
-    for spec in LUCY_LAYOUT.landmarks:
+    for spec in ext_module("rigs.lucy_layout").LUCY_LAYOUT.landmarks:
         empty = bpy.data.objects[spec.name]
         assert empty.type == "EMPTY"
         assert (empty.parent, empty.parent_type, empty.parent_bone) == (rig, "BONE", spec.bone)

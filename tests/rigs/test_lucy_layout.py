@@ -8,21 +8,7 @@ import pytest
 from lucy_live.rigs.lucy_layout import FINGERS, LUCY_LAYOUT, build_layout
 from lucy_live.rigs.lucy_proportions import LUCY, Measure
 
-DEFORM_BONES = (
-    ["hips", "spine", "chest", "neck", "head", "jaw"]
-    + [
-        f"{base}.{side}"
-        for side in "LR"
-        for base in ("shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe")
-    ]
-    + [f"{finger}.{i:02d}.{side}" for side in "LR" for finger in FINGERS for i in (1, 2, 3)]
-)
-CONTROLS = ["root", "torso"] + [
-    f"{base}.{side}" for side in "LR" for base in ("hand_ik", "foot_ik", "elbow_pole", "knee_pole")
-]
-LANDMARKS = ["LM-head_top", "LM-face", "LM-chin", "LM-chest"] + [
-    f"LM-{base}.{side}" for side in "LR" for base in ("shoulder", "hip", "knee", "palm", "sole")
-]
+from .lucy_names import CONTROLS, DEFORM_BONES, LANDMARKS
 
 
 def test_every_proportion_has_unit_and_source():
@@ -101,3 +87,9 @@ def test_every_ik_chain_names_real_bones():
         assert {chain.tip_bone, chain.target, chain.pole, chain.orient_bone} <= names
         # the chain is two bones: the tip's parent is the upper segment
         assert LUCY_LAYOUT.bone(chain.tip_bone).parent in names
+
+
+def test_expected_names_use_the_layouts_fingers():
+    from . import lucy_names
+
+    assert lucy_names.FINGERS == FINGERS

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bridge.performers import open_performer
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.normalise import (
     LimbFrames,
@@ -13,6 +12,7 @@ from lucy_live.addon.core.normalise import (
     performer_limb_frames,
 )
 from lucy_live.addon.core.profile import PerformerProfile
+from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 

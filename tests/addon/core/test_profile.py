@@ -7,7 +7,6 @@ import copy
 import numpy as np
 import pytest
 
-from bridge.performers import open_performer
 from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.profile import (
     PerformerProfile,
@@ -16,6 +15,7 @@ from lucy_live.addon.core.profile import (
     refine_landmark,
 )
 from lucy_live.addon.core.sensors import SensorFrames
+from lucy_live.bridge.performers import open_performer
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bridge.performers import open_performer
 from lucy_live.addon.core.character import Character, CharacterError
 from lucy_live.addon.core.sensors import HoldLastValid, SensorFrames
+from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 from lucy_live.rigs.lucy_proportions import LUCY
 

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from bridge.performers import open_performer
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.normalise import EXTREMITIES
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import default_tables_for
 from lucy_live.addon.core.tables import TABLE_NAMES, CorrespondenceTables, Row, TableError
+from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 HAND_X = [Row("LM-shoulder.R", -0.8, -0.6), Row("LM-face", -0.4, -0.3), Row("spread", 1.1, 1.0)]

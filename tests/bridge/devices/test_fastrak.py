@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge.devices import fastrak
-from bridge.rotations import euler_deg_from_quat, quat_angle_deg
+from lucy_live.bridge.devices import fastrak
+from lucy_live.bridge.rotations import euler_deg_from_quat, quat_angle_deg
 
 EXAMPLE_ASCII = b"01   12.50  -3.25   8.00  45.00 -10.00   0.00\r\n"
 

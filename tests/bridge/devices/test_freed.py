@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge.devices import freed
-from bridge.samples import CameraRecord
+from lucy_live.bridge.devices import freed
+from lucy_live.bridge.samples import CameraRecord
 
 EXAMPLE = bytes.fromhex("d1012d0000fac00000000000fa00ff8300017700000800000400000087")
 

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge.devices import liberty
+from lucy_live.bridge.devices import liberty
 
 
 def test_record_layout_is_the_documented_header_then_floats():

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge.devices import adc, glove5dt
+from lucy_live.bridge.devices import adc, glove5dt
 
 
 def test_glove_frame_layout():

@@ -13,10 +13,10 @@ import serial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge.devices import fastrak, flock, freed, glove5dt, liberty
-from bridge.emulators.faults import Faults
-from bridge.emulators.pty_link import PtyLink
-from bridge.emulators.serial_devices import (
+from lucy_live.bridge.devices import fastrak, flock, freed, glove5dt, liberty
+from lucy_live.bridge.emulators.faults import Faults
+from lucy_live.bridge.emulators.pty_link import PtyLink
+from lucy_live.bridge.emulators.serial_devices import (
     AdcEmulator,
     FastrakEmulator,
     FlockEmulator,
@@ -24,8 +24,8 @@ from bridge.emulators.serial_devices import (
     Glove5dtEmulator,
     LibertyEmulator,
 )
-from bridge.motion import open_motion
-from bridge.performers.base import SensorSamples
+from lucy_live.bridge.motion import open_motion
+from lucy_live.bridge.performers.base import SensorSamples
 
 
 class StillPerformer:

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from bridge import quaternions as rot
-from bridge.performers import open_performer
-from bridge.performers.base import BODY_POINTS, LANDMARKS, STRAIN_CHANNELS
-from bridge.performers.body import BodyDimensions
-from bridge.performers.sim import MOTIONS
+from lucy_live.bridge import quaternions as rot
+from lucy_live.bridge.performers import open_performer
+from lucy_live.bridge.performers.base import BODY_POINTS, LANDMARKS, STRAIN_CHANNELS
+from lucy_live.bridge.performers.body import BodyDimensions
+from lucy_live.bridge.performers.sim import MOTIONS
 
 ALL_MOTIONS = (
     "calisthenics",
