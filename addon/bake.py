@@ -27,6 +27,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ..body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
 from .blender import action_writer as aw
 from .blender.camera_bake import bake_camera
 from .blender.character import character_from_armature
@@ -36,7 +37,6 @@ from .core.lens import LensCalibration
 from .core.pose_space import local_channels
 from .core.profile import PerformerProfile
 from .core.retarget import CharacterPose, NaiveRetargeter, Retargeter
-from .core.sensors import SensorFrames
 from .core.tables import CorrespondenceTables
 from .core.timeline import ResampleReport, resample
 from .take_io import TakeArrays, load_take
@@ -150,11 +150,13 @@ def solve_take(
         take.valid,
         fps,
         extra=take.strain if take.strain.shape[1] else None,
-        names=("waist", "neck", "head", "hand.L", "hand.R", "foot.L", "foot.R"),
+        names=BODY_POINTS,
     )
     if strain is None:
-        strain = np.zeros((len(grid), 9))
-    frames = SensorFrames(grid, positions, orientations, np.ones(positions.shape[:2], bool), strain)
+        strain = np.zeros((len(grid), STRAIN_CHANNEL_COUNT))
+    frames = SensorSamples(
+        grid, positions, orientations, np.ones(positions.shape[:2], bool), strain
+    )
     profile = performer_profile(take, options.profile)
     if options.method == "naive":
         solver = NaiveRetargeter(profile, character)

@@ -25,7 +25,7 @@ class TakeArrays:
 
     ``times_s`` (F,) seconds from the first frame (bridge monotonic capture time);
     ``positions`` (F, 7, 3) metres and ``orientations`` (F, 7, 4) (w, x, y, z) in the
-    studio frame, Blender axes, indexed by :data:`bridge.wire.POINT_NAMES`; ``valid``
+    studio frame, Blender axes, indexed by :data:`bridge.BODY_POINTS`; ``valid``
     (F, 7); ``strain`` (F, C) raw [0, 1] (C = 0 when the take has none); ``camera``
     (F, 8) per :data:`CAMERA_FIELDS` or None; ``camera_valid`` (F,) bool or None.
     """

@@ -19,6 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from lucy_live.body import BODY_POINTS
 from lucy_live.bridge import wire
 from lucy_live.bridge.devices import adc, fastrak, flock, freed, glove5dt, liberty
 from lucy_live.bridge.emulators.pty_link import PtyLink
@@ -211,7 +212,7 @@ def bench_cpu_share(window_s: float, repeats: int) -> dict:
             while not link.exists():
                 time.sleep(0.02)
             config_path = Path(tmp) / "studio.toml"
-            points = "\n".join(f'{i + 1} = "{n}"' for i, n in enumerate(wire.POINT_NAMES))
+            points = "\n".join(f'{i + 1} = "{n}"' for i, n in enumerate(BODY_POINTS))
             config_path.write_text(
                 f"[output]\nport = {port}\n[[device]]\n"
                 f'url = "flock://{link}?birds=7&scale=72&mode=position_quaternion&reset=0"\n'

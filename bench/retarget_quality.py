@@ -22,7 +22,7 @@ from lucy_live.addon.core import metrics
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile, refine_landmark
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
-from lucy_live.addon.core.sensors import SensorFrames
+from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
@@ -169,7 +169,7 @@ def touch_calibrated(performer, profile: PerformerProfile, lucy, times, pairs):
     closest approach: the CMU takes carry no calibration touches, so the take's own
     clearest touch stands in for one (a live session would capture it once, up front)."""
     truth = performer.ground_truth(times)
-    frames = SensorFrames.from_samples(performer.sample(times))
+    frames = SensorSamples.coerce(performer.sample(times))
     probe = Retargeter(profile, lucy)
     seg_q, points = probe._segments(frames)
     legs, thigh_q = probe._performer_legs(seg_q, points)
@@ -189,7 +189,7 @@ def touch_calibrated(performer, profile: PerformerProfile, lucy, times, pairs):
         at = slice(best, best + 1)
         segment = profile.landmarks[landmark][0]
         origin, orientation = segment_pose[segment]
-        one = SensorFrames(
+        one = SensorSamples(
             frames.times_s[at],
             frames.positions[at],
             frames.orientations[at],
@@ -204,7 +204,7 @@ def performer_distance(profile, performer, times, pair, lucy):
     """The performer's own palm-to-landmark distance per frame with ``profile``'s landmarks."""
     from lucy_live.addon.core import quaternions as quat
 
-    frames = SensorFrames.from_samples(performer.sample(times))
+    frames = SensorSamples.coerce(performer.sample(times))
     probe = Retargeter(profile, lucy)
     seg_q, points = probe._segments(frames)
     legs, thigh_q = probe._performer_legs(seg_q, points)
@@ -298,7 +298,7 @@ def speed(lucy) -> list[str]:
     performer = open_performer("sim://calisthenics?height=1.7&seed=1")
     profile = PerformerProfile.from_dict(performer.calibration())
     times = np.arange(18000) / performer.rate_hz
-    take = SensorFrames.from_samples(performer.sample(times))
+    take = SensorSamples.coerce(performer.sample(times))
     lines = [
         "## Speed",
         "",
@@ -323,7 +323,7 @@ def speed(lucy) -> list[str]:
         solver = method(profile, lucy)
         frames = []
         for i in range(600):
-            one = SensorFrames(
+            one = SensorSamples(
                 take.times_s[i : i + 1],
                 take.positions[i : i + 1],
                 take.orientations[i : i + 1],

@@ -14,10 +14,11 @@ import time
 
 import numpy as np
 
+from ..body import POINT_COUNT, STRAIN_CHANNEL_COUNT
 from . import wire
 
-N_POINTS = len(wire.POINT_NAMES)
-N_STRAIN = 9
+N_POINTS = POINT_COUNT
+N_STRAIN = STRAIN_CHANNEL_COUNT
 
 
 class Assembler:

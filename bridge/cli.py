@@ -15,6 +15,7 @@ import threading
 import time
 from pathlib import Path
 
+from ..body import BODY_POINTS
 from . import config as studio_config
 from . import motion as motion_urls
 from . import take as takes
@@ -27,12 +28,12 @@ from .placement import Placement, parse_triple
 
 DEFAULT_POINTS = {
     "fastrak": "waist,neck,head,hand.L",
-    "liberty": ",".join(wire.POINT_NAMES),
-    "flock": ",".join(wire.POINT_NAMES),
+    "liberty": ",".join(BODY_POINTS),
+    "flock": ",".join(BODY_POINTS),
     "glove5dt": "hand.R",
     "adc": "",
     "freed": "",
-    "vmc": ",".join(wire.POINT_NAMES),
+    "vmc": ",".join(BODY_POINTS),
 }
 EMULATED_DEVICES = sorted(set(SERIAL_EMULATORS) | set(UDP_EMULATORS))
 
@@ -121,7 +122,7 @@ def _parser() -> argparse.ArgumentParser:
     emulate.add_argument("--motion", required=True, metavar="URL", help=motion_urls.MOTION_FORM)
     emulate.add_argument(
         "--points",
-        help=f"body points the unit carries, in station order ({', '.join(wire.POINT_NAMES)})",
+        help=f"body points the unit carries, in station order ({', '.join(BODY_POINTS)})",
     )
     emulate.add_argument("--rate", type=float, help="records (or cycles) per second")
     emulate.add_argument(
@@ -375,12 +376,12 @@ def cmd_monitor(args) -> int:
 def _points(text: str) -> list[int]:
     names = [p.strip() for p in text.split(",") if p.strip()]
     for name in names:
-        if name not in wire.POINT_NAMES:
+        if name not in BODY_POINTS:
             raise ValueError(
                 f"--points: {name!r} is not a body point; expected a comma list "
-                f"of {', '.join(wire.POINT_NAMES)}"
+                f"of {', '.join(BODY_POINTS)}"
             )
-    return [wire.POINT_NAMES.index(n) for n in names]
+    return [BODY_POINTS.index(n) for n in names]
 
 
 def make_emulator(
@@ -429,7 +430,7 @@ def make_emulator(
     cls = SERIAL_EMULATORS[device]
     kwargs = {}
     if cls is Glove5dtEmulator:
-        kwargs["hand"] = wire.POINT_NAMES[point_list[0]] if point_list else "hand.R"
+        kwargs["hand"] = BODY_POINTS[point_list[0]] if point_list else "hand.R"
     return cls(
         PtyLink(link),
         motion,

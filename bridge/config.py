@@ -32,12 +32,13 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
 from . import readers, urls, wire
 from .placement import Placement
 from .rotations import quat_from_euler_deg
 
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
-STRAIN_SLOTS = 9
+STRAIN_SLOTS = STRAIN_CHANNEL_COUNT
 
 
 class ConfigError(ValueError):
@@ -197,13 +198,13 @@ def _check_points_unique(config: StudioConfig) -> None:
     for device in config.devices:
         carried = list(device.points.values())
         if device.reader.kind == "performer":
-            carried = list(range(len(wire.POINT_NAMES)))
+            carried = list(range(POINT_COUNT))
         for point in carried:
             if point in owner:
                 raise _fail(
                     config.source,
                     f"device {device.name!r} points",
-                    f"{wire.POINT_NAMES[point]} is also carried by {owner[point]!r}",
+                    f"{BODY_POINTS[point]} is also carried by {owner[point]!r}",
                     "each body point on one device",
                 )
             owner[point] = device.name
@@ -253,12 +254,12 @@ def _device(source: str, index: int, table) -> DeviceConfig:
             '{ 1 = "waist", ... } mapping each station to a body point',
         )
     for key, point_name in points.items():
-        if point_name not in wire.POINT_NAMES:
+        if point_name not in BODY_POINTS:
             raise _fail(
                 source,
                 f"{prefix}points.{key}",
                 f"{point_name!r} is not a body point",
-                f"one of {', '.join(wire.POINT_NAMES)}",
+                f"one of {', '.join(BODY_POINTS)}",
             )
         if reader.kind == "tracker":
             try:
@@ -277,7 +278,7 @@ def _device(source: str, index: int, table) -> DeviceConfig:
                     f"station {station} is not read by the url",
                     f"one of {','.join(map(str, reader.stations))}",
                 )
-        device.points[key] = wire.POINT_NAMES.index(point_name)
+        device.points[key] = BODY_POINTS.index(point_name)
     if "transmitter" in table:
         device.placement = _placement(source, prefix + "transmitter.", table["transmitter"])
     strain = table.get("strain")
@@ -405,8 +406,8 @@ def single_source(url: str) -> StudioConfig:
     reader = readers.make_reader(url)
     if reader.kind == "tracker":
         data["device"][0]["points"] = {
-            str(s): wire.POINT_NAMES[i] for i, s in enumerate(reader.stations[:7])
+            str(s): BODY_POINTS[i] for i, s in enumerate(reader.stations[:7])
         }
     elif reader.kind == "vmc":  # trackers named after the body points (as emulated)
-        data["device"][0]["points"] = {name: name for name in wire.POINT_NAMES}
+        data["device"][0]["points"] = {name: name for name in BODY_POINTS}
     return from_dict(data, f"--source {url}")

@@ -29,6 +29,7 @@ import time
 
 import numpy as np
 
+from ..body import STRAIN_CHANNEL_COUNT
 from . import motion as motion_urls
 from . import urls
 from .devices import adc, fastrak, flock, freed, glove5dt, liberty, vmc
@@ -313,7 +314,9 @@ class AdcReader(SerialReader):
         channels = url.integer("channels", 9, self.URL_FORM, low=1, high=64)
         full_scale = url.number("full_scale", 1023.0, self.URL_FORM, low=1e-9)
         self.parser = adc.AdcParser(channels, full_scale)
-        self.default_strain_slots = tuple(i if i < 9 else -1 for i in range(channels))
+        self.default_strain_slots = tuple(
+            i if i < STRAIN_CHANNEL_COUNT else -1 for i in range(channels)
+        )
 
 
 class FreedSerialReader(SerialReader):
@@ -372,7 +375,7 @@ class VmcUdpReader(UdpReader):
     scheme = "vmc+udp"
     kind = "vmc"
     URL_FORM = f"vmc+udp://HOST:PORT (VMC's default port is {vmc.DEFAULT_PORT})"
-    default_strain_slots = tuple(range(9))
+    default_strain_slots = tuple(range(STRAIN_CHANNEL_COUNT))
 
     def __init__(self, url: urls.DeviceUrl) -> None:
         super().__init__(url)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import serial
 
+from ..body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
 from . import readers, urls, wire
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
@@ -109,7 +110,7 @@ class DeviceRunner(threading.Thread):
         kind = self.reader.kind
         points = list(self._points_by_key.values())
         if kind == "performer":
-            points = list(range(len(wire.POINT_NAMES)))
+            points = list(range(POINT_COUNT))
         self.bridge.assembler.device_lost(
             points, strain=bool(self.device.strain), camera=kind == "camera"
         )
@@ -162,7 +163,9 @@ class DeviceRunner(threading.Thread):
                                 point, position, orientation, wire.STATUS_OK, arrival_ns
                             )
                 if packet.blend:
-                    values = [packet.blend.get(f"strain{i}", 0.0) for i in range(9)]
+                    values = [
+                        packet.blend.get(f"strain{i}", 0.0) for i in range(STRAIN_CHANNEL_COUNT)
+                    ]
                     assembler.update_strain(self.device.strain, values, arrival_ns)
                 if self.is_clock:
                     self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
@@ -241,7 +244,7 @@ class Bridge:
             if kind in ("tracker", "vmc"):
                 self.assembler.expect_points(runner.device.points.values())
             if kind == "performer":
-                self.assembler.expect_points(range(len(wire.POINT_NAMES)))
+                self.assembler.expect_points(range(POINT_COUNT))
             if runner.device.strain and kind in ("strain", "performer", "vmc"):
                 self.assembler.expect_strain()
             if kind == "camera":
@@ -278,7 +281,7 @@ class Bridge:
             "studio": self.studio.raw,
             "studio_source": self.studio.source,
             "performers": calibrations,
-            "point_names": list(wire.POINT_NAMES),
+            "point_names": list(BODY_POINTS),
             "wire_version": wire.VERSION,
             "clock": self.clock_name,
             "rate_hz": self.studio.rate_hz,

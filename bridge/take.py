@@ -27,6 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..body import BODY_POINTS
 from . import wire
 
 FILE_MAGIC = b"LUCYTAKE"
@@ -228,7 +229,7 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
 def frame_to_json(frame: wire.Frame) -> dict:
     """A frame as plain JSON values (for ``lucy-bridge dump --json``)."""
     points = {}
-    for index, name in enumerate(wire.POINT_NAMES):
+    for index, name in enumerate(BODY_POINTS):
         status = int(frame.status[index])
         if status == wire.STATUS_ABSENT:
             continue

@@ -1,8 +1,9 @@
 """Wire format v1: one UDP datagram per frame, bridge -> Blender. Encoder and decoder.
 
 This module is imported both by the bridge and by the Blender add-on, so it depends on
-nothing but the standard library and numpy (no sibling imports). The byte layout is
-documented in ``docs/wire-format.md``; the constants below are the normative copy.
+nothing but the standard library, numpy and the body vocabulary (:mod:`lucy_live.body`).
+The byte layout is documented in ``docs/wire-format.md``; the constants below are the
+normative copy.
 
 Frames carry, in the studio frame (Blender axes: right-handed, Z up, metres):
 
@@ -27,13 +28,14 @@ from typing import Final
 
 import numpy as np
 
+from ..body import POINT_COUNT
+
 MAGIC: Final = b"LUCY"
 VERSION: Final = 1
 DEFAULT_PORT: Final = 47474
 MAX_DATAGRAM: Final = 1400  # stays below a typical Ethernet MTU: never fragmented
 
-POINT_NAMES: Final = ("waist", "neck", "head", "hand.L", "hand.R", "foot.L", "foot.R")
-"""Point id on the wire = index in this tuple (the performers' BODY_POINTS order)."""
+# Point id on the wire = index in lucy_live.body.BODY_POINTS (the sensor order).
 
 STATUS_OK: Final = 0
 STATUS_WARNING: Final = 1  # the device flagged the reading (weak signal, out of range)
@@ -71,18 +73,18 @@ class CameraState:
 
 
 def _empty_positions() -> np.ndarray:
-    return np.zeros((len(POINT_NAMES), 3))
+    return np.zeros((POINT_COUNT, 3))
 
 
 def _empty_orientations() -> np.ndarray:
-    q = np.zeros((len(POINT_NAMES), 4))
+    q = np.zeros((POINT_COUNT, 4))
     q[:, 0] = 1.0
     return q
 
 
 @dataclass
 class Frame:
-    """One assembled frame. Arrays are indexed by :data:`POINT_NAMES`.
+    """One assembled frame. Arrays are indexed by :data:`lucy_live.body.BODY_POINTS`.
 
     ``positions`` (7, 3) metres and ``orientations`` (7, 4) (w, x, y, z), studio frame;
     ``status`` (7,) uint8 (:data:`STATUS_ABSENT` for points not carried); ``age_us`` (7,)
@@ -96,9 +98,9 @@ class Frame:
     positions: np.ndarray = field(default_factory=_empty_positions)
     orientations: np.ndarray = field(default_factory=_empty_orientations)
     status: np.ndarray = field(
-        default_factory=lambda: np.full(len(POINT_NAMES), STATUS_ABSENT, dtype=np.uint8)
+        default_factory=lambda: np.full(POINT_COUNT, STATUS_ABSENT, dtype=np.uint8)
     )
-    age_us: np.ndarray = field(default_factory=lambda: np.zeros(len(POINT_NAMES), np.uint32))
+    age_us: np.ndarray = field(default_factory=lambda: np.zeros(POINT_COUNT, np.uint32))
     strain: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
     strain_status: int = STATUS_ABSENT
     camera: CameraState | None = None
@@ -111,7 +113,7 @@ class Frame:
 
 def encode(frame: Frame) -> bytes:
     """The datagram for ``frame`` (points with status ABSENT are left out)."""
-    carried = [i for i in range(len(POINT_NAMES)) if frame.status[i] != STATUS_ABSENT]
+    carried = [i for i in range(POINT_COUNT) if frame.status[i] != STATUS_ABSENT]
     strain = np.asarray(frame.strain, dtype=np.float32)
     has_strain = frame.strain_status != STATUS_ABSENT
     n_strain = len(strain) if has_strain else 0
@@ -221,7 +223,7 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
     offset = HEADER.size
     for _ in range(n_points):
         (point_id, status, _, px, py, pz, qw, qx, qy, qz, age) = POINT.unpack_from(data, offset)
-        if point_id >= len(POINT_NAMES):
+        if point_id >= POINT_COUNT:
             raise WireError(f"byte {offset} (point id) is {point_id}; expected 0..6")
         if status > STATUS_LOST:
             raise WireError(f"byte {offset + 1} (status) is {status}; expected 0..3")
@@ -395,11 +397,11 @@ def decode_batch(datagrams) -> FrameBatch:
             continue
         layouts.setdefault((head[28], head[29], head[5] & FLAG_CAMERA), []).append(int(i))
     count = len(datagrams)
-    positions = np.zeros((count, len(POINT_NAMES), 3))
-    orientations = np.zeros((count, len(POINT_NAMES), 4))
+    positions = np.zeros((count, POINT_COUNT, 3))
+    orientations = np.zeros((count, POINT_COUNT, 4))
     orientations[..., 0] = 1.0
-    status = np.full((count, len(POINT_NAMES)), STATUS_ABSENT, np.uint8)
-    age = np.zeros((count, len(POINT_NAMES)), np.uint32)
+    status = np.full((count, POINT_COUNT), STATUS_ABSENT, np.uint8)
+    age = np.zeros((count, POINT_COUNT), np.uint32)
     widths = [n_str for (_, n_str, _) in layouts if n_str != 0xFF]
     strain = np.zeros((count, max(widths, default=0)), np.float32)
     strain_status = np.full(count, STATUS_ABSENT, np.uint8)
@@ -420,7 +422,7 @@ def decode_batch(datagrams) -> FrameBatch:
             continue
         records = np.frombuffer(b"".join(datagrams[i] for i in rows), dtype=dtype)
         points = records["points"]
-        bad = ((points["id"] >= len(POINT_NAMES)) | (points["status"] > STATUS_LOST)).any(axis=1)
+        bad = ((points["id"] >= POINT_COUNT) | (points["status"] > STATUS_LOST)).any(axis=1)
         ok[rows[bad]] = False
         rows, records, points = rows[~bad], records[~bad], points[~bad]
         header[rows] = records["header"]

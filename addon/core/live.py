@@ -25,9 +25,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
 from . import scalar as s
 from .normalise import _MIRROR
-from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorFrames
 
 if TYPE_CHECKING:
     from .retarget import CharacterPose, NaiveRetargeter, Retargeter
@@ -95,7 +95,7 @@ class _LiveFrame:
                 unit_axis = tuple(a / length for a in axis) if length >= 1e-12 else None
                 self.finger_bones.append((bone, parent, unit_axis, bends))
 
-    def _segments(self, frames: SensorFrames, time_s: float):
+    def _segments(self, frames: SensorSamples, time_s: float):
         """_PipelineBase._segments: segment orientations and attention points (7 each)."""
         solver = self.solver
         positions, sensor_q = solver._hold.step(frames)
@@ -258,7 +258,7 @@ class LiveTablesSolver(_LiveFrame):
         return [(roots[e], mirror[e], lengths[e]) for e in range(5)]
 
     # ----------------------------------------------------------------------------------
-    def solve(self, frames: SensorFrames) -> CharacterPose:
+    def solve(self, frames: SensorSamples) -> CharacterPose:
         """The pose of one frame (``len(frames) == 1``), as ``Retargeter.solve`` gives."""
         from .retarget import CharacterPose
 
@@ -540,7 +540,7 @@ class LiveNaiveSolver(_LiveFrame):
                 self.fk.append((bone, parent, tuple(offset.tolist())))
         self.fk_parents = sorted({parent for _b, parent, _o in self.fk if parent >= 0})
 
-    def solve(self, frames: SensorFrames) -> CharacterPose:
+    def solve(self, frames: SensorSamples) -> CharacterPose:
         """The pose of one frame, as ``NaiveRetargeter.solve`` gives."""
         from .retarget import CharacterPose
 

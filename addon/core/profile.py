@@ -22,9 +22,15 @@ import numpy as np
 
 # The profile schema (format, segments, strain channels) is defined once, by the bridge
 # that writes profiles (bridge/performers/base.py, numpy only); this module reads it.
-from ...bridge.performers.base import PROFILE_FORMAT, PROFILE_VERSION, SEGMENTS, STRAIN_CHANNELS
+from ...body import (
+    BODY_POINTS,
+    PROFILE_FORMAT,
+    PROFILE_VERSION,
+    SEGMENTS,
+    STRAIN_CHANNELS,
+    SensorSamples,
+)
 from . import quaternions as quat
-from .sensors import BODY_POINTS, SensorFrames
 
 _SEGMENT_LENGTHS: Final = ("upper_arm", "forearm", "thigh", "shank", "ankle_height", "foot_length")
 _OFFSETS: Final = (
@@ -259,7 +265,7 @@ class PerformerProfile:
         return self.reference_points() + self.sensor_positions
 
 
-def calibrate_reference_pose(profile: PerformerProfile, frames: SensorFrames) -> PerformerProfile:
+def calibrate_reference_pose(profile: PerformerProfile, frames: SensorSamples) -> PerformerProfile:
     """Sensor orientation offsets from frames of the performer standing in the reference
     pose (a second or so; averaged). Returns a new profile; positions offsets are kept."""
     valid = frames.valid & np.all(np.isfinite(frames.orientations), axis=-1)
@@ -278,7 +284,7 @@ def refine_landmark(
     profile: PerformerProfile,
     landmark: str,
     side: str,
-    frames: SensorFrames,
+    frames: SensorSamples,
     segment_pose: tuple[np.ndarray, np.ndarray],
 ) -> PerformerProfile:
     """Move ``landmark`` to where the ``side`` palm was while touching it.

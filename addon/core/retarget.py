@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
 from . import quaternions as quat
 from .character import Character
 from .feet import FloorOptions, FootPlanter, flatten_on_floor, keep_above_floor
@@ -52,7 +53,7 @@ from .ik import (
 from .live import LiveNaiveSolver, LiveTablesSolver
 from .normalise import character_limb_frames, performer_limb_frames
 from .profile import PerformerProfile
-from .sensors import FOOT_L, HAND_L, HEAD, NECK, WAIST, HoldLastValid, SensorFrames
+from .sensors import HoldLastValid
 from .tables import CorrespondenceTables, default_tables, key_points
 
 _DOWN = np.array([0.0, 0.0, -1.0])
@@ -276,7 +277,7 @@ class _PipelineBase:
         self._last_time: float | None = None
 
     # ----------------------------------------------------------------------------------
-    def _segments(self, frames: SensorFrames):
+    def _segments(self, frames: SensorSamples):
         """Segment orientations (N, 7, 4) and attention points (N, 7, 3).
 
         The chest is the pelvis times the filtered pelvis-to-chest twist. Points are not
@@ -409,7 +410,7 @@ class _PipelineBase:
         rest = c.rest_orientations[[b for b, _p, _r in bones]]
         self._strain_axes = quat.rotate(rest, np.array([1.0, 0.0, 0.0]))
 
-    def _fingers(self, frames: SensorFrames, rotations: np.ndarray) -> None:
+    def _fingers(self, frames: SensorSamples, rotations: np.ndarray) -> None:
         """Finger and jaw rotations in place, from the strain channels."""
         p = self.profile
         channels = min(frames.strain.shape[1], len(p.strain_open))
@@ -516,7 +517,7 @@ class Retargeter(_PipelineBase):
         """The performer's normalised extremity values (N, 5, 3) for these samples
         (unfiltered; filter and planting state untouched): what a table row captured
         from the live performer takes as its performer value."""
-        frames = SensorFrames.from_samples(samples)
+        frames = SensorSamples.coerce(samples)
         hold = HoldLastValid(
             self.profile.reference_sensor_positions(), self.profile.sensor_orientations
         )
@@ -563,7 +564,7 @@ class Retargeter(_PipelineBase):
 
     def solve(self, samples) -> CharacterPose:
         """The character's pose for N frames of sensor samples (see :class:`CharacterPose`)."""
-        frames = SensorFrames.from_samples(samples)
+        frames = SensorSamples.coerce(samples)
         n = len(frames)
         if n == 1:
             # One live frame: the same pipeline on Python floats (numpy's per-call cost
@@ -805,7 +806,7 @@ class NaiveRetargeter(_PipelineBase):
 
     def solve(self, samples) -> CharacterPose:
         """The character's pose for N frames (same output as :meth:`Retargeter.solve`)."""
-        frames = SensorFrames.from_samples(samples)
+        frames = SensorSamples.coerce(samples)
         n = len(frames)
         if n == 1:
             return self._live.solve(frames)  # on Python floats, see .live

@@ -10,60 +10,13 @@ Arrays carry a leading frame axis N: one live frame is N = 1, a take N = 18,000.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-# The sensor order is part of the performer-profile schema, defined once by the bridge
-# that writes profiles (bridge/performers/base.py, numpy only).
-from ...bridge.performers.base import BODY_POINTS
+# The sensor order, indices and the samples type are the body vocabulary (lucy_live.body),
+# shared with the bridge that produces them.
+from ...body import POINT_COUNT, SensorSamples
 from . import quaternions as quat
-
-WAIST, NECK, HEAD, HAND_L, HAND_R, FOOT_L, FOOT_R = range(len(BODY_POINTS))
-
-
-@dataclass(frozen=True)
-class SensorFrames:
-    """Sensor readings of N frames.
-
-    ``positions`` (N, 7, 3) metres; ``orientations`` (N, 7, 4) (w, x, y, z); ``valid``
-    (N, 7) bool; ``strain`` (N, C) raw values in [0, 1] (C = 9 by default); ``times_s``
-    (N,) seconds. Invalid readings may hold anything (NaN included).
-    """
-
-    times_s: np.ndarray
-    positions: np.ndarray
-    orientations: np.ndarray
-    valid: np.ndarray
-    strain: np.ndarray
-
-    @classmethod
-    def from_samples(cls, samples) -> SensorFrames:
-        """Accept any object with the same fields (e.g. the bridge's ``SensorSamples``),
-        checking shapes; raises ``ValueError`` naming the field and expected shape."""
-        positions = np.asarray(samples.positions, dtype=float)
-        if positions.ndim != 3 or positions.shape[1:] != (7, 3):
-            raise ValueError(f"sensor positions must be (N, 7, 3) metres, got {positions.shape}")
-        n = positions.shape[0]
-        orientations = np.asarray(samples.orientations, dtype=float)
-        if orientations.shape != (n, 7, 4):
-            raise ValueError(
-                f"sensor orientations must be (N, 7, 4) quaternions (w, x, y, z), "
-                f"got {orientations.shape} for N = {n}"
-            )
-        valid = np.asarray(samples.valid, dtype=bool)
-        if valid.shape != (n, 7):
-            raise ValueError(f"sensor valid flags must be (N, 7) bool, got {valid.shape}")
-        strain = np.asarray(samples.strain, dtype=float)
-        if strain.ndim != 2 or strain.shape[0] != n:
-            raise ValueError(f"strain must be (N, channels) in [0, 1], got {strain.shape}")
-        times = np.asarray(getattr(samples, "times_s", np.arange(n)), dtype=float)
-        if times.shape != (n,):
-            raise ValueError(f"times_s must be (N,) seconds, got {times.shape}")
-        return cls(times, positions, orientations, valid, strain)
-
-    def __len__(self) -> int:
-        return self.positions.shape[0]
 
 
 class HoldLastValid:
@@ -77,12 +30,16 @@ class HoldLastValid:
     def __init__(
         self, fallback_positions: np.ndarray, fallback_orientations: np.ndarray | None = None
     ) -> None:
-        self.last_positions = np.asarray(fallback_positions, dtype=float).reshape(7, 3).copy()
+        self.last_positions = (
+            np.asarray(fallback_positions, dtype=float).reshape(POINT_COUNT, 3).copy()
+        )
         if fallback_orientations is None:
-            fallback_orientations = np.broadcast_to(quat.IDENTITY, (7, 4))
-        self.last_orientations = np.asarray(fallback_orientations, dtype=float).reshape(7, 4).copy()
+            fallback_orientations = np.broadcast_to(quat.IDENTITY, (POINT_COUNT, 4))
+        self.last_orientations = (
+            np.asarray(fallback_orientations, dtype=float).reshape(POINT_COUNT, 4).copy()
+        )
 
-    def __call__(self, frames: SensorFrames) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, frames: SensorSamples) -> tuple[np.ndarray, np.ndarray]:
         """Positions (N, 7, 3) and unit orientations (N, 7, 4) with gaps filled."""
         pos = frames.positions
         q = frames.orientations
@@ -100,7 +57,7 @@ class HoldLastValid:
             index = np.where(ok, np.arange(n)[:, None], -1)
             np.maximum.accumulate(index, axis=0, out=index)
             safe = np.maximum(index, 0)
-            sensors = np.arange(7)[None, :]
+            sensors = np.arange(POINT_COUNT)[None, :]
             filled_pos = pos[safe, sensors]
             filled_q = q[safe, sensors]
             before = index < 0
@@ -110,7 +67,7 @@ class HoldLastValid:
         self.last_orientations = q[-1].copy()
         return pos, q
 
-    def step(self, frames: SensorFrames) -> tuple[list[list[float]], list[list[float]]]:
+    def step(self, frames: SensorSamples) -> tuple[list[list[float]], list[list[float]]]:
         """:meth:`__call__` for one frame (N = 1) on Python floats: positions (7 lists of
         3, metres) and unit orientations (7 lists of 4, w x y z), same state, same rule
         (every orientation is normalised, a held one too). The live solver's fast path."""
@@ -120,7 +77,7 @@ class HoldLastValid:
         last_positions = None
         last_orientations = None
         isfinite = math.isfinite
-        for i in range(7):
+        for i in range(POINT_COUNT):
             p, q = positions[i], orientations[i]
             w, x, y, z = q
             # A finite sum means all seven are finite (NaN and inf propagate); only when it

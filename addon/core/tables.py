@@ -31,7 +31,7 @@ from typing import Final
 import numpy as np
 
 # Landmark names are part of the profile schema, defined once by the bridge.
-from ...bridge.performers.base import LANDMARKS
+from ...body import LANDMARKS
 from . import quaternions as quat
 from .normalise import AXES, EXTREMITIES, LimbFrames
 

@@ -6,8 +6,8 @@ import socket
 import threading
 import time
 
+from ...body import BODY_POINTS
 from ..devices import freed, vmc
-from ..performers.base import BODY_POINTS
 from .base import PoseSource
 from .faults import Faults
 

@@ -9,14 +9,14 @@
 
 from __future__ import annotations
 
-from .base import BODY_POINTS, GroundTruth, Performer, SensorSamples
+from .base import GroundTruth, Performer
 
 URL_FORMS = (
     "sim://<motion>?height=1.70&seed=0&speed=1|max",
     "bvh://path/to/clip.bvh?scale=0.056444&speed=1|max",
 )
 
-__all__ = ["BODY_POINTS", "GroundTruth", "Performer", "SensorSamples", "open_performer"]
+__all__ = ["GroundTruth", "Performer", "open_performer"]
 
 
 def open_performer(url: str) -> Performer:

@@ -36,99 +36,10 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Final
 
 import numpy as np
 
-BODY_POINTS: Final = ("waist", "neck", "head", "hand.L", "hand.R", "foot.L", "foot.R")
-"""The seven attention points, in sensor order."""
-
-SEGMENT_OF_POINT: Final = {
-    "waist": "pelvis",
-    "neck": "chest",
-    "head": "head",
-    "hand.L": "hand.L",
-    "hand.R": "hand.R",
-    "foot.L": "foot.L",
-    "foot.R": "foot.R",
-}
-
-SEGMENTS: Final = (
-    "pelvis",
-    "chest",
-    "head",
-    "hand.L",
-    "hand.R",
-    "thigh.L",
-    "thigh.R",
-    "shin.L",
-    "shin.R",
-    "foot.L",
-    "foot.R",
-)
-
-STRAIN_CHANNELS: Final = (
-    "thumb.L",
-    "index.L",
-    "middle.L",
-    "ring_pinky.L",
-    "thumb.R",
-    "index.R",
-    "middle.R",
-    "ring_pinky.R",
-    "mouth",
-)
-"""The seed's nine strain-gauge channels: four per hand, then the mouth."""
-
-LANDMARKS: Final = (
-    "LM-head_top",
-    "LM-face",
-    "LM-chin",
-    "LM-chest",
-    "LM-shoulder.L",
-    "LM-shoulder.R",
-    "LM-hip.L",
-    "LM-hip.R",
-    "LM-knee.L",
-    "LM-knee.R",
-    "LM-palm.L",
-    "LM-palm.R",
-    "LM-sole.L",
-    "LM-sole.R",
-)
-
-PROFILE_FORMAT: Final = "lucy-live.performer-profile"
-PROFILE_VERSION: Final = 1
-
-
-@dataclass(frozen=True)
-class SensorSamples:
-    """Sensor readings at N sample times (see the module docstring for frames and units).
-
-    ``positions`` (N, 7, 3) metres; ``orientations`` (N, 7, 4) unit quaternions
-    (w, x, y, z), sensor frame to studio frame; ``valid`` (N, 7) bool; ``strain`` (N, 9)
-    raw values in [0, 1]; ``times_s`` (N,) seconds from the start of the performance.
-    Sensor order is :data:`BODY_POINTS`, strain order :data:`STRAIN_CHANNELS`.
-    """
-
-    times_s: np.ndarray
-    positions: np.ndarray
-    orientations: np.ndarray
-    valid: np.ndarray
-    strain: np.ndarray
-
-    def __post_init__(self) -> None:
-        n = len(self.times_s)
-        expected = {
-            "positions": (n, 7, 3),
-            "orientations": (n, 7, 4),
-            "valid": (n, 7),
-            "strain": (n, 9),
-        }
-        for name, shape in expected.items():
-            got = np.shape(getattr(self, name))
-            if got != shape:
-                raise ValueError(f"SensorSamples.{name} has shape {got}, expected {shape}")
+from ...body import SensorSamples
 
 
 @dataclass(frozen=True)

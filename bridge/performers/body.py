@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...body import BODY_POINTS, LANDMARKS, PROFILE_FORMAT, PROFILE_VERSION, SEGMENT_OF_POINT
 from .. import quaternions as rot
-from .base import BODY_POINTS, LANDMARKS, PROFILE_FORMAT, PROFILE_VERSION, SEGMENT_OF_POINT, vec
+from .base import vec
 
 # Reference-pose bone frames (Blender convention: local Y along the bone, Z its front).
 _DOWN = np.array([0.0, 0.0, -1.0])

@@ -24,15 +24,9 @@ from urllib.parse import parse_qs, unquote
 
 import numpy as np
 
+from ...body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT, STRAIN_CHANNELS, SensorSamples
 from .. import quaternions as rot
-from .base import (
-    BODY_POINTS,
-    STRAIN_CHANNELS,
-    GroundTruth,
-    Performer,
-    SensorSamples,
-    as_times,
-)
+from .base import GroundTruth, Performer, as_times
 from .body import BodyDimensions, landmarks_from_segments, make_profile, sensors_from_segments
 
 URL_FORM: Final = "bvh://path/to/clip.bvh?scale=0.056444&speed=1|max&drop_first=auto|0|1"
@@ -448,8 +442,8 @@ class BvhPerformer(Performer):
             sensor_offsets=self.sensor_offsets,
             landmark_offsets=self.landmark_offsets,
             offsets=self.offsets,
-            strain_open=np.zeros(9),
-            strain_closed=np.ones(9),
+            strain_open=np.zeros(STRAIN_CHANNEL_COUNT),
+            strain_closed=np.ones(STRAIN_CHANNEL_COUNT),
             strain_channels=STRAIN_CHANNELS,
         )
         profile["bvh"] = {"conversion": self.conversion, "scale": self.scale}
@@ -497,8 +491,8 @@ class BvhPerformer(Performer):
         origins, orientations, _ = self._segments(times)
         positions, quats = sensors_from_segments(origins, orientations, self.sensor_offsets)
         n = len(times)
-        strain = np.zeros((n, 9))
-        return SensorSamples(times, positions, quats, np.ones((n, 7), bool), strain)
+        strain = np.zeros((n, STRAIN_CHANNEL_COUNT))
+        return SensorSamples(times, positions, quats, np.ones((n, POINT_COUNT), bool), strain)
 
     def ground_truth(self, times_s, contact_m: dict[str, float] | None = None) -> GroundTruth:
         """Landmarks, joints and contacts at ``times_s``. A hand touches a landmark where

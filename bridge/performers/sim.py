@@ -22,15 +22,9 @@ from urllib.parse import parse_qs
 
 import numpy as np
 
+from ...body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT, STRAIN_CHANNELS, SensorSamples
 from .. import quaternions as rot
-from .base import (
-    BODY_POINTS,
-    STRAIN_CHANNELS,
-    GroundTruth,
-    Performer,
-    SensorSamples,
-    as_times,
-)
+from .base import GroundTruth, Performer, as_times
 from .body import (
     BodyDimensions,
     bone_rotation,
@@ -252,8 +246,8 @@ class SimPerformer(Performer):
         }
         self.landmark_offsets = self.dims.landmark_offsets()
         self.offsets = self.dims.offsets()
-        self.strain_open = rng.uniform(0.08, 0.3, size=9)
-        self.strain_closed = rng.uniform(0.6, 0.92, size=9)
+        self.strain_open = rng.uniform(0.08, 0.3, size=STRAIN_CHANNEL_COUNT)
+        self.strain_closed = rng.uniform(0.6, 0.92, size=STRAIN_CHANNEL_COUNT)
         sigma = 0.001 * noise
         self._pos_noise = rng.normal(scale=sigma, size=(_NOISE_TABLE_FRAMES, 7, 3))
         rot_noise = rng.normal(scale=np.radians(0.3) * noise, size=(_NOISE_TABLE_FRAMES, 7, 3))
@@ -262,8 +256,10 @@ class SimPerformer(Performer):
             magnitude = rng.uniform(0, np.radians(neck_noise_deg), size=(_NOISE_TABLE_FRAMES, 1))
             rot_noise[:, 1] += direction * magnitude
         self._rot_noise = rot.from_rotation_vector(rot_noise)
-        self._strain_noise = rng.normal(scale=0.004 * noise, size=(_NOISE_TABLE_FRAMES, 9))
-        self._dropout = rng.uniform(size=(_NOISE_TABLE_FRAMES, 7)) < dropout
+        self._strain_noise = rng.normal(
+            scale=0.004 * noise, size=(_NOISE_TABLE_FRAMES, STRAIN_CHANNEL_COUNT)
+        )
+        self._dropout = rng.uniform(size=(_NOISE_TABLE_FRAMES, POINT_COUNT)) < dropout
         self.knee_lean = self._lean_for_knees()
 
     # ----------------------------------------------------------------------------------
@@ -312,8 +308,8 @@ class SimPerformer(Performer):
         frame = np.arange(n) % _NOISE_TABLE_FRAMES
         positions = positions + self._pos_noise[frame]
         quats = rot.positive_w(rot.multiply(self._rot_noise[frame], quats))
-        strain = np.broadcast_to(self.strain_open, (n, 9)).copy()
-        return SensorSamples(zeros, positions, quats, np.ones((n, 7), bool), strain)
+        strain = np.broadcast_to(self.strain_open, (n, STRAIN_CHANNEL_COUNT)).copy()
+        return SensorSamples(zeros, positions, quats, np.ones((n, POINT_COUNT), bool), strain)
 
     def ground_truth(self, times_s) -> GroundTruth:
         """Exact landmarks, joints, contacts, finger curl and mouth opening at ``times_s``."""
@@ -609,7 +605,7 @@ class SimPerformer(Performer):
         contacts["foot.L~floor"] = planted[:, 0]
         contacts["foot.R~floor"] = planted[:, 1]
         # Finger curl and mouth: slow independent waves, so every channel moves.
-        phase = np.arange(9) * 0.7
+        phase = np.arange(STRAIN_CHANNEL_COUNT) * 0.7
         curl = 0.5 + 0.45 * np.sin(2 * np.pi * times[:, None] / 3.1 + phase)
         return {
             "origins": origins,

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lucy_live.body import BODY_POINTS
 from lucy_live.bridge import cli, take, wire
 
 REPO = Path(__file__).resolve().parents[2]
@@ -253,7 +254,7 @@ def test_lens_table_is_checked(tmp_path, capsys):
 def test_emulated_transmitter_sits_where_the_config_puts_it(tmp_path):
     # A transmitter moved and turned in the config: emulator and reader agree on it, so
     # the studio positions are the performer's own.
-    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(wire.POINT_NAMES))
+    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(BODY_POINTS))
     studio = tmp_path / "studio.toml"
     studio.write_text(
         f'[output]\nport = {free_port()}\n[[device]]\nname = "flock"\n'

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from lucy_live.bridge import config, wire
+from lucy_live.body import BODY_POINTS
+from lucy_live.bridge import config
 
 STUDIOS = Path(__file__).resolve().parents[2] / "bridge" / "studios"
 
@@ -121,7 +122,7 @@ def test_udp_and_virtual_sources_and_strain_slots():
 
 def test_single_source_studio_for_record():
     studio = config.single_source("fastrak:///dev/ttyUSB0?stations=1,2,3")
-    assert [wire.POINT_NAMES[p] for p in studio.devices[0].points.values()] == [
+    assert [BODY_POINTS[p] for p in studio.devices[0].points.values()] == [
         "waist",
         "neck",
         "head",

@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from lucy_live.body import BODY_POINTS
 from lucy_live.bridge import config, take, wire
 from lucy_live.bridge.emulators.base import PoseSource
 from lucy_live.bridge.emulators.faults import Faults
@@ -123,7 +124,7 @@ def check_points(frames, owners, tolerance_m, tolerance_deg, sample=200):
             distances = np.linalg.norm(positions[:, point] - frame.positions[point], axis=1)
             angles = angles_deg(orientations[:, point], frame.orientations[point])
             best = int(np.argmin(distances / tolerance_m + angles / tolerance_deg))
-            name = wire.POINT_NAMES[point]
+            name = BODY_POINTS[point]
             assert distances[best] <= tolerance_m, (name, distances[best], angles[best])
             assert angles[best] <= tolerance_deg, (name, distances[best], angles[best])
             checked += 1
@@ -322,7 +323,7 @@ def test_vmc_trackers_over_udp(tmp_path):
 [[device]]
 url = "vmc+udp://127.0.0.1:{vmc_port}"
 [device.points]
-{chr(10).join(f'"{name}" = "{name}"' for name in wire.POINT_NAMES)}
+{chr(10).join(f'"{name}" = "{name}"' for name in BODY_POINTS)}
 """
     Studio(tmp_path, devices, [emulator], receiver).run(1.0)
     frames = [f for f in receiver.frames if (f.status == wire.STATUS_OK).all()]
@@ -422,7 +423,7 @@ def test_seven_sensors_on_one_liberty(tmp_path):
     receiver = Receiver()
     motion = open_motion(MOTION)
     unit = LibertyEmulator(PtyLink(tmp_path / "liberty"), motion, list(range(7)))
-    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(wire.POINT_NAMES))
+    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(BODY_POINTS))
     devices = f"""
 [[device]]
 url = "liberty://TMP/liberty?stations=1,2,3,4,5,6,7&list=2,7,8"
@@ -500,7 +501,7 @@ def test_bvh_capture_through_a_flock_emulator(tmp_path):
     receiver = Receiver()
     motion = open_motion(f"bvh://{clip}?scale=0.056444&speed=max")
     birds = FlockEmulator(PtyLink(tmp_path / "flock"), motion, list(range(7)))
-    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(wire.POINT_NAMES))
+    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(BODY_POINTS))
     devices = f"""
 [[device]]
 url = "flock://TMP/flock?birds=7&scale=72&reset=0"
@@ -524,7 +525,7 @@ def test_flock_with_injected_faults_resyncs_on_the_phasing_bit(tmp_path):
     motion = open_motion(MOTION)
     faults = Faults(noise=0.002, drop=0.002, truncate=0.02, seed=11)
     birds = FlockEmulator(PtyLink(tmp_path / "flock"), motion, list(range(7)), faults=faults)
-    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(wire.POINT_NAMES))
+    points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(BODY_POINTS))
     devices = f"""
 [[device]]
 url = "flock://TMP/flock?birds=7&scale=72&reset=0"

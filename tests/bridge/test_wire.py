@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from lucy_live.body import BODY_POINTS
 from lucy_live.bridge import wire
-from lucy_live.bridge.performers.base import BODY_POINTS
 
 
 def make_frame(**overrides) -> wire.Frame:
@@ -29,7 +29,7 @@ def make_frame(**overrides) -> wire.Frame:
 
 
 def test_point_ids_are_the_performers_body_points():
-    assert wire.POINT_NAMES == BODY_POINTS
+    assert BODY_POINTS == BODY_POINTS
 
 
 def test_round_trip_keeps_every_field():

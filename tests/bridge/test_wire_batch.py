@@ -6,12 +6,13 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from lucy_live.body import POINT_COUNT
 from lucy_live.bridge import wire
 
 
 def _frame(rng: np.random.Generator, i: int) -> wire.Frame:
     frame = wire.Frame(sequence=i, capture_time_ns=1_000_000 * i + 7, sent_time_ns=3 * i)
-    carried = rng.random(len(wire.POINT_NAMES)) < 0.8
+    carried = rng.random(POINT_COUNT) < 0.8
     frame.status[carried] = rng.integers(0, 4, carried.sum())
     frame.positions = rng.normal(size=(7, 3))
     frame.orientations = rng.normal(size=(7, 4))

@@ -16,7 +16,7 @@ import pytest
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter, RetargetOptions
-from lucy_live.addon.core.sensors import SensorFrames
+from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
@@ -37,8 +37,8 @@ def lucy():
     return Character.from_layout(LUCY_LAYOUT)
 
 
-def _frame(frames: SensorFrames, i: int) -> SensorFrames:
-    return SensorFrames(
+def _frame(frames: SensorSamples, i: int) -> SensorSamples:
+    return SensorSamples(
         frames.times_s[i : i + 1],
         frames.positions[i : i + 1],
         frames.orientations[i : i + 1],
@@ -56,7 +56,7 @@ def test_frame_by_frame_equals_the_whole_take(url, method, lucy):
     performer = open_performer(url)
     profile = PerformerProfile.from_dict(performer.calibration())
     times = np.arange(FRAMES) / performer.rate_hz
-    frames = SensorFrames.from_samples(performer.sample(times))
+    frames = SensorSamples.coerce(performer.sample(times))
     whole = method(profile, lucy).solve(frames)
     live_solver = method(profile, lucy)
     live = [live_solver.solve(_frame(frames, i)) for i in range(FRAMES)]
@@ -78,12 +78,12 @@ def test_a_stream_may_mix_single_frames_and_batches(lucy):
     performer = open_performer(TAKES[0])
     profile = PerformerProfile.from_dict(performer.calibration())
     times = np.arange(FRAMES) / performer.rate_hz
-    frames = SensorFrames.from_samples(performer.sample(times))
+    frames = SensorSamples.coerce(performer.sample(times))
     whole = Retargeter(profile, lucy).solve(frames)
     solver = Retargeter(profile, lucy)
 
     def batch(a, b):
-        return SensorFrames(
+        return SensorSamples(
             frames.times_s[a:b],
             frames.positions[a:b],
             frames.orientations[a:b],
@@ -111,7 +111,7 @@ def test_options_are_honoured_frame_by_frame(options, lucy):
     performer = open_performer(TAKES[1])
     profile = PerformerProfile.from_dict(performer.calibration())
     times = np.arange(120) / performer.rate_hz
-    frames = SensorFrames.from_samples(performer.sample(times))
+    frames = SensorSamples.coerce(performer.sample(times))
     for method in (Retargeter, NaiveRetargeter):
         whole = method(profile, lucy, options=options).solve(frames)
         solver = method(profile, lucy, options=options)

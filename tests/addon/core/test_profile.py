@@ -14,7 +14,7 @@ from lucy_live.addon.core.profile import (
     calibrate_reference_pose,
     refine_landmark,
 )
-from lucy_live.addon.core.sensors import SensorFrames
+from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
 
 
@@ -74,7 +74,7 @@ def test_reference_pose_calibration_recovers_the_sensor_mounting(sim):
             },
         }
     )
-    frames = SensorFrames.from_samples(sim.reference_pose_samples(60))
+    frames = SensorSamples.coerce(sim.reference_pose_samples(60))
     calibrated = calibrate_reference_pose(blank, frames)
     error = quat.angle_between(calibrated.sensor_orientations, truth.sensor_orientations)
     assert np.degrees(error).max() < 0.2  # sensor noise is 0.3 deg per sample, 60 averaged
@@ -86,7 +86,7 @@ def test_landmark_touch_moves_the_landmark_to_the_palm(sim):
     truth = sim.ground_truth(times)
     touching = truth.contacts["LM-palm.L~LM-face"]
     samples = sim.sample(times[touching])
-    frames = SensorFrames.from_samples(samples)
+    frames = SensorSamples.coerce(samples)
     seg_q = profile.segment_orientations(frames.orientations)
     head_point = profile.attention_points(frames.positions, seg_q)[:, 2]
     wrong = dict(profile.landmarks)

@@ -15,7 +15,7 @@ from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
-from lucy_live.addon.core.sensors import SensorFrames
+from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
@@ -137,7 +137,7 @@ def test_targets_far_out_of_reach_stay_continuous(lucy):
         # Then round the body at shoulder height, but only over the front half.
         b = np.pi * (angle[half:] - angle[half]) / np.pi
         positions[half:, i] = np.stack((sign * 3 * np.cos(b), -3 * np.sin(b), 1.3 + 0 * b), -1)
-    frames = SensorFrames(times, positions, s.orientations, s.valid, s.strain)
+    frames = SensorSamples(times, positions, s.orientations, s.valid, s.strain)
     pose = Retargeter(profile, lucy).solve(frames)
     assert np.isfinite(pose.bone_heads()).all()
     assert metrics.largest_bend_jump(pose, "arm") < np.radians(10)
@@ -155,10 +155,10 @@ def test_live_frame_by_frame_equals_the_whole_take(lucy):
     samples = performer.sample(times)
     whole = Retargeter(profile, lucy).solve(samples)
     live = Retargeter(profile, lucy)
-    frames = SensorFrames.from_samples(samples)
+    frames = SensorSamples.coerce(samples)
     one_by_one = []
     for i in range(len(times)):
-        frame = SensorFrames(
+        frame = SensorSamples(
             frames.times_s[i : i + 1],
             frames.positions[i : i + 1],
             frames.orientations[i : i + 1],

@@ -16,8 +16,9 @@ from lucy_live.addon.core import ik, scalar
 from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.feet import FootPlanter
 from lucy_live.addon.core.filters import OneEuroFilter, OneEuroParams
-from lucy_live.addon.core.sensors import HoldLastValid, SensorFrames
+from lucy_live.addon.core.sensors import HoldLastValid
 from lucy_live.addon.core.tables import TABLE_NAMES, CorrespondenceTables, Row
+from lucy_live.body import SensorSamples
 
 RNG = np.random.default_rng(11)
 
@@ -112,12 +113,12 @@ def test_hold_step_equals_the_vectorised_hold():
     valid = RNG.random((n, 7)) > 0.3
     positions[3, 2] = np.nan
     orientations[4, 1] = 0.0
-    frames = SensorFrames(np.arange(n) / 60.0, positions, orientations, valid, np.zeros((n, 9)))
+    frames = SensorSamples(np.arange(n) / 60.0, positions, orientations, valid, np.zeros((n, 9)))
     fallback = RNG.normal(size=(7, 3))
     vectorised = HoldLastValid(fallback)
     stepped = HoldLastValid(fallback)
     for i in range(n):
-        frame = SensorFrames(
+        frame = SensorSamples(
             frames.times_s[i : i + 1],
             positions[i : i + 1],
             orientations[i : i + 1],

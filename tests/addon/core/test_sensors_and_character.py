@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from lucy_live.addon.core.character import Character, CharacterError
-from lucy_live.addon.core.sensors import HoldLastValid, SensorFrames
+from lucy_live.addon.core.sensors import HoldLastValid
+from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 from lucy_live.rigs.lucy_proportions import LUCY
@@ -14,19 +15,19 @@ from lucy_live.rigs.lucy_proportions import LUCY
 
 def test_shapes_are_checked_with_the_expected_form():
     s = open_performer("sim://clap").sample(np.arange(3) / 60)
-    frames = SensorFrames.from_samples(s)
+    frames = SensorSamples.coerce(s)
     assert len(frames) == 3
 
     class Bad:
         positions = np.zeros((3, 6, 3))
 
     with pytest.raises(ValueError, match=r"positions must be \(N, 7, 3\) metres"):
-        SensorFrames.from_samples(Bad())
+        SensorSamples.coerce(Bad())
 
 
 def test_gaps_hold_the_last_valid_reading_across_calls():
     s = open_performer("sim://clap?dropout=0.3&seed=1").sample(np.arange(200) / 60)
-    frames = SensorFrames.from_samples(s)
+    frames = SensorSamples.coerce(s)
     hold = HoldLastValid(np.zeros((7, 3)))
     positions, orientations = hold(frames)
     assert np.isfinite(positions).all() and np.isfinite(orientations).all()
@@ -81,7 +82,7 @@ def test_before_any_valid_reading_the_reference_pose_stands_in(tmp_path):
     profile = PerformerProfile.from_dict(performer.calibration())
     s = performer.sample(np.arange(5) / 60)
     valid = np.zeros((5, 7), bool)
-    blind = SensorFrames(
+    blind = SensorSamples(
         s.times_s, np.full_like(s.positions, np.nan), s.orientations, valid, s.strain
     )
     lucy = Character.from_layout(LUCY_LAYOUT)

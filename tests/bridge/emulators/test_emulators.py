@@ -13,6 +13,7 @@ import serial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from lucy_live.body import SensorSamples
 from lucy_live.bridge.devices import fastrak, flock, freed, glove5dt, liberty
 from lucy_live.bridge.emulators.faults import Faults
 from lucy_live.bridge.emulators.pty_link import PtyLink
@@ -25,7 +26,6 @@ from lucy_live.bridge.emulators.serial_devices import (
     LibertyEmulator,
 )
 from lucy_live.bridge.motion import open_motion
-from lucy_live.bridge.performers.base import SensorSamples
 
 
 class StillPerformer:

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from lucy_live.body import BODY_POINTS, LANDMARKS, STRAIN_CHANNELS
 from lucy_live.bridge import quaternions as rot
 from lucy_live.bridge.performers import open_performer
-from lucy_live.bridge.performers.base import BODY_POINTS, LANDMARKS, STRAIN_CHANNELS
 from lucy_live.bridge.performers.body import BodyDimensions
 from lucy_live.bridge.performers.sim import MOTIONS
 
