@@ -17,8 +17,10 @@ from .rotations import (
     Quaternion,
     Vector,
     quat_conjugate,
+    quat_has_direction,
     quat_multiply,
     quat_normalise,
+    quat_positive_w,
     quat_rotate,
 )
 
@@ -35,7 +37,13 @@ class Placement:
     orientation: Quaternion = DEFAULT_TRANSMITTER_ORIENTATION
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "orientation", quat_normalise(self.orientation))
+        if not quat_has_direction(self.orientation):
+            raise ValueError(
+                f"transmitter orientation {self.orientation} has no direction: expected a "
+                "non-zero quaternion [w, x, y, z]"
+            )
+        orientation = quat_positive_w(quat_normalise(self.orientation))
+        object.__setattr__(self, "orientation", orientation)
 
     def to_studio(
         self, position: Vector | None, orientation: Quaternion | None

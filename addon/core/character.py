@@ -136,10 +136,11 @@ class Character:
             landmark_bones=np.array(lm_bones, dtype=int),
             landmark_rest=np.array([lm[2] for lm in landmarks], dtype=float).reshape(-1, 3),
         )
-        character._check()
+        character.validate()
         return character
 
-    def _check(self) -> None:
+    def validate(self) -> None:
+        """Raise CharacterError if a limb bone has no length (metres)."""
         for side in "LR":
             for a, b in (("upper_arm", "forearm"), ("forearm", "hand"), ("thigh", "shin")):
                 if self.length(f"{a}.{side}", f"{b}.{side}") < 1e-4:

@@ -24,8 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-_SCALAR_LIMIT = 8  # channels up to which the per-frame loop runs on Python floats (faster)
-
 
 @dataclass(frozen=True)
 class OneEuroParams:
@@ -44,145 +42,72 @@ class OneEuroParams:
 
 
 class OneEuroFilter:
-    """A One Euro filter over arrays of shape (N, ..., D), filtered along axis 0."""
+    """A One Euro filter over arrays of shape (N, ..., D), filtered along axis 0.
+
+    One state, kept as Python floats (the filtered value and speed of each group of D
+    values, the last time and the sample count): :meth:`__call__` filters a batch,
+    :meth:`step` one frame, both through the same recursion (:func:`_step_groups`), so a
+    stream may mix them. A batch whose frame shape differs from the state's starts over."""
 
     def __init__(self, params: OneEuroParams | None = None) -> None:
         self.params = params or OneEuroParams()
         self.reset()
 
     def reset(self) -> None:
-        self._value: np.ndarray | None = None
-        self._speed: np.ndarray | None = None
-        self._time: float | None = None
-        self._count = 0
-        # While a live stream runs, :meth:`step` keeps the state as Python floats (filtered
-        # values, speeds, frame shape) instead of converting it to arrays every frame;
-        # :meth:`_sync_arrays` turns it back into ``_value`` / ``_speed`` when needed.
-        self._floats: tuple[list, list, tuple[int, ...]] | None = None
-
-    def _sync_arrays(self) -> None:
-        """Bring ``_value`` and ``_speed`` up to date after :meth:`step` calls."""
-        if self._floats is not None:
-            current, speeds, shape = self._floats
-            self._value = np.array(current, dtype=float).reshape(shape)
-            self._speed = np.array(speeds, dtype=float).reshape((*shape[:-1], 1))
-            self._floats = None
+        self.value: list[list[float]] | None = None  # G groups of D filtered values
+        self.speed: list[float] | None = None  # G speeds (units per second)
+        self.shape: tuple[int, ...] | None = None  # one frame's array shape
+        self.time: float | None = None  # seconds
+        self.count = 0
 
     def __call__(self, values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
         """Filtered copy of ``values`` (N, ..., D) sampled at ``times_s`` (N,) seconds."""
         values = np.asarray(values, dtype=float)
         times = np.asarray(times_s, dtype=float)
-        out = np.empty_like(values)
-        p = self.params
-        self._sync_arrays()
-        value, speed, last_t = self._value, self._speed, self._time
-        count = self._count
         n = len(values)
         if n == 0:
-            return out
-        # Everything that depends only on the time steps is computed for all frames at once;
-        # alpha = 1 / (1 + tau / dt), tau = 1 / (2 pi cutoff).
-        previous = np.concatenate(([times[0] if last_t is None else last_t], times[:-1]))
-        dt = times - previous
-        dt = np.where(dt > 1e-6, dt, 1.0 / 60.0)  # repeated stamps: assume the usual rate
-        speed_alpha = 1.0 / (1.0 + 1.0 / (2.0 * np.pi * p.derivative_cutoff_hz * dt))
-        cutoff_scale = 2.0 * np.pi * dt
-        floor = 1.0 / (count + 1.0 + np.arange(n))  # warm start: at least the running mean
-        start = 0
-        if value is None or value.shape != values.shape[1:]:
-            value = values[0].copy()
-            speed = np.zeros((*values.shape[1:-1], 1))
-            out[0] = value
-            start = 1
-        min_cutoff, beta = p.min_cutoff_hz, p.beta
-        if value.size <= _SCALAR_LIMIT:
-            value, speed = self._scalar_loop(
-                values, out, start, value, speed, dt, speed_alpha, cutoff_scale, floor
-            )
-        else:
-            ones = np.ones((values.shape[-1], 1))
-            for i in range(start, n):
-                step = values[i] - value
-                raw_speed = np.sqrt((step * step) @ ones) / dt[i]
-                speed = speed + (raw_speed - speed) * speed_alpha[i]
-                alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale[i] * (min_cutoff + beta * speed)))
-                value = value + np.maximum(alpha, floor[i]) * step
-                out[i] = value
-        last_t = float(times[-1])
-        count += n
-        self._value, self._speed, self._time = value, speed, last_t
-        self._count = count
-        return out
-
-    def _scalar_loop(self, values, out, start, value, speed, dt, speed_alpha, cutoff_scale, floor):
-        """The same recursion on plain floats: for a few channels (a quaternion, a point)
-        Python arithmetic beats numpy's per-call cost by an order of magnitude."""
-        p = self.params
-        shape = value.shape
+            return np.empty_like(values)
+        shape = values.shape[1:]
         width = shape[-1]
-        groups = value.size // width
-        data = values.reshape(len(values), groups, width).tolist()
-        current = value.reshape(groups, width).tolist()
-        speeds = speed.reshape(groups).tolist()
-        result = out.reshape(len(values), groups, width)
-        dts, s_alpha, scale, floors = (
-            dt.tolist(),
-            speed_alpha.tolist(),
-            cutoff_scale.tolist(),
-            floor.tolist(),
-        )
+        data = values.reshape(n, -1, width).tolist()
+        time_list = times.tolist()
         rows = []
-        for i in range(start, len(data)):
-            _step_groups(
-                data[i],
-                current,
-                speeds,
-                dts[i],
-                s_alpha[i],
-                scale[i],
-                floors[i],
-                p.min_cutoff_hz,
-                p.beta,
-            )
-            rows.append([list(c) for c in current])
-        if rows:
-            result[start:] = np.array(rows)
-        return np.array(current).reshape(shape), np.array(speeds).reshape(speed.shape)
+        for i in range(n):
+            rows.append(self.step(data[i], time_list[i], shape))
+        return np.array(rows, dtype=float).reshape(values.shape)
 
     def step(self, frame: list[list[float]], time_s: float, shape: tuple[int, ...]):
         """Filter one frame given as Python floats, ``frame`` (G groups of D values, e.g. 6
-        points of 3 coordinates), ``shape`` the array shape :meth:`__call__` would see for
-        one frame ((6, 3), or (4,) for one quaternion). Returns the filtered groups.
-
-        The same state and recursion as :meth:`__call__` with N = 1 (so a stream may mix
-        both), without any numpy call on the values: the live solver's fast path."""
+        points of 3 coordinates), ``shape`` the array shape of one frame ((6, 3), or (4,)
+        for one quaternion). Returns the filtered groups (G lists of D)."""
         p = self.params
-        floats = self._floats
-        if floats is not None and floats[2] == shape:
-            current, speeds, _shape = floats
-        else:
-            self._sync_arrays()
-            if self._value is None or self._value.shape != shape:
-                self._value = np.array(frame, dtype=float).reshape(shape)
-                self._speed = np.zeros((*shape[:-1], 1))
-                self._time = float(time_s)
-                self._count += 1
-                return [list(g) for g in frame]
-            current = self._value.reshape(-1, shape[-1]).tolist()
-            speeds = self._speed.reshape(-1).tolist()
-        dt = time_s - self._time
+        if self.value is None or self.shape != tuple(shape):
+            self.value = [list(g) for g in frame]
+            self.speed = [0.0] * len(frame)
+            self.shape = tuple(shape)
+            self.time = float(time_s)
+            self.count += 1
+            return [list(g) for g in frame]
+        dt = time_s - self.time
         if not dt > 1e-6:
             dt = 1.0 / 60.0  # repeated stamps: assume the usual rate
         speed_alpha = 1.0 / (1.0 + 1.0 / (2.0 * math.pi * p.derivative_cutoff_hz * dt))
         cutoff_scale = 2.0 * math.pi * dt
-        floor = 1.0 / (self._count + 1.0)
+        floor = 1.0 / (self.count + 1.0)  # warm start: at least the running mean
         _step_groups(
-            frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, p.min_cutoff_hz, p.beta
+            frame,
+            self.value,
+            self.speed,
+            dt,
+            speed_alpha,
+            cutoff_scale,
+            floor,
+            p.min_cutoff_hz,
+            p.beta,
         )
-        self._floats = (current, speeds, shape)
-        self._time = float(time_s)
-        self._count += 1
-        return list(current)
+        self.time = float(time_s)
+        self.count += 1
+        return list(self.value)
 
 
 def _step_groups(frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, min_cutoff, beta):

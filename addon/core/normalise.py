@@ -22,8 +22,9 @@ import numpy as np
 EXTREMITIES: Final = ("hand.L", "hand.R", "foot.L", "foot.R", "head")
 AXES: Final = ("x", "y", "z")
 
-# Outward is +X on the left, -X on the right; forward is -Y.
-_MIRROR: Final = np.array(
+# Per extremity and axis, the sign that makes "outward" (+X on the left, -X on the right)
+# and "forward" (-Y) positive.
+AXIS_SIGNS: Final = np.array(
     [[1.0, -1.0, 1.0], [-1.0, -1.0, 1.0], [1.0, -1.0, 1.0], [-1.0, -1.0, 1.0], [1.0, -1.0, 1.0]]
 )
 
@@ -49,11 +50,11 @@ class LimbFrames:
     def normalise(self, relative: np.ndarray) -> np.ndarray:
         """Normalised values (..., 5, 3) from positions relative to each extremity's
         parent point (..., 5, 3), metres, parent segment frame."""
-        return (relative - self.roots) * _MIRROR / self.lengths[:, None]
+        return (relative - self.roots) * AXIS_SIGNS / self.lengths[:, None]
 
     def denormalise(self, normalised: np.ndarray) -> np.ndarray:
         """The inverse of :meth:`normalise`: positions relative to the parent point."""
-        return normalised * _MIRROR * self.lengths[:, None] + self.roots
+        return normalised * AXIS_SIGNS * self.lengths[:, None] + self.roots
 
 
 def performer_limb_frames(profile) -> LimbFrames:

@@ -18,7 +18,7 @@ import math
 import struct
 from dataclasses import dataclass
 
-from ..rotations import Quaternion, quat_from_euler_deg, quat_normalise
+from ..rotations import Quaternion, quat_from_euler_deg, quat_normalise, quat_positive_w
 from ..samples import ParserStats, ResyncingParser, TrackerRecord
 
 INCH_M = 0.0254
@@ -277,7 +277,7 @@ class FastrakParser(ResyncingParser):
                     norm_squared = w * w + x * x + y * y + z * z
                     if abs(norm_squared - 1.0) > UNIT_TOLERANCE:
                         return None
-                    orientation = quat_normalise(values)
+                    orientation = quat_positive_w(quat_normalise(values))
                 elif name == "euler":
                     if abs(values[1]) > MAX_ELEVATION_DEG:
                         return None

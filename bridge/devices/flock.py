@@ -17,7 +17,7 @@ import re
 import struct
 from dataclasses import dataclass
 
-from ..rotations import quat_from_euler_deg, quat_normalise
+from ..rotations import quat_from_euler_deg, quat_normalise, quat_positive_w
 from ..samples import ParserStats, ResyncingParser, TrackerRecord
 
 INCH_M = 0.0254
@@ -269,7 +269,7 @@ class FlockParser(ResyncingParser):
             norm_squared = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) / 2.0**30
             if abs(norm_squared - 1.0) > UNIT_TOLERANCE:
                 return None
-            orientation = quat_normalise(q)
+            orientation = quat_positive_w(quat_normalise(q))
         return TrackerRecord(address, position, orientation, " ")
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import struct
 
-from ..rotations import quat_normalise
+from ..rotations import quat_has_direction, quat_normalise, quat_positive_w
 from ..samples import ParserStats, ResyncingParser, TrackerRecord
 
 INCH_M = 0.0254
@@ -141,10 +141,9 @@ class LibertyParser(ResyncingParser):
                 position = (x * INCH_M, y * INCH_M, z * INCH_M)
             elif item == 7:
                 q = struct.unpack_from("<4f", buffer, offset)
-                try:
-                    orientation = quat_normalise(q)
-                except ValueError:
+                if not quat_has_direction(q):
                     return None
+                orientation = quat_positive_w(quat_normalise(q))
             elif item == 8:
                 (self.last_timestamp_ms,) = struct.unpack_from("<I", buffer, offset)
             offset += ITEM_BYTES[item]

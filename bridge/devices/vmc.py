@@ -21,8 +21,10 @@ from ..rotations import (
     Quaternion,
     Vector,
     quat_conjugate,
+    quat_has_direction,
     quat_multiply,
     quat_normalise,
+    quat_positive_w,
     quat_rotate,
 )
 from ..samples import ParserStats, TrackerRecord
@@ -127,7 +129,9 @@ def _pose(args: tuple, address: str) -> tuple[str, Vector, Quaternion]:
         raise OscError(f"{address} has a non-float or non-finite pose value")
     px, py, pz, qx, qy, qz, qw = values
     position = unity_to_blender_position(px, py, pz)
-    orientation = quat_normalise(unity_to_blender_quaternion(qx, qy, qz, qw))
+    if not quat_has_direction((qw, qx, qy, qz)):
+        raise OscError(f"{address} has a zero-length orientation quaternion")
+    orientation = quat_positive_w(quat_normalise(unity_to_blender_quaternion(qx, qy, qz, qw)))
     return args[0], position, orientation
 
 

@@ -11,7 +11,7 @@ from lucy_live.bridge import wire
 from lucy_live.bridge.assemble import Assembler
 from lucy_live.bridge.camera_sim import open_camera
 from lucy_live.bridge.placement import Placement
-from lucy_live.bridge.rotations import quat_angle_deg, quat_normalise
+from lucy_live.bridge.rotations import quat_angle_deg, quat_normalise, quat_positive_w
 from lucy_live.bridge.urls import UrlError, parse
 
 SECOND = 1_000_000_000
@@ -62,7 +62,7 @@ quaternions = st.tuples(*[st.floats(-1, 1)] * 4).filter(lambda q: sum(v * v for 
 @given(vectors, quaternions, vectors, quaternions)
 def test_placement_round_trip(position, orientation, transmitter_at, transmitter_q):
     placement = Placement(transmitter_at, transmitter_q)
-    q = quat_normalise(orientation)
+    q = quat_positive_w(quat_normalise(orientation))
     device_p, device_q = placement.to_device(position, q)
     back_p, back_q = placement.to_studio(device_p, device_q)
     assert np.allclose(back_p, position, atol=1e-9)

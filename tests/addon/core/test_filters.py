@@ -40,13 +40,33 @@ def test_streamed_equals_batch_and_parameters_are_checked():
         OneEuroParams(min_cutoff_hz=0.0)
 
 
-def test_the_float_loop_and_the_array_loop_agree(monkeypatch):
-    from lucy_live.addon.core import filters
+def _one_euro_reference(values, times, params):
+    """The One Euro recursion written out on arrays, frame by frame (Casiez et al.), with
+    the warm start and the repeated-stamp rule of the module docstring."""
+    out = np.empty_like(values)
+    value, speed = values[0].copy(), np.zeros((*values.shape[1:-1], 1))
+    out[0] = value
+    for i in range(1, len(values)):
+        dt = times[i] - times[i - 1]
+        dt = dt if dt > 1e-6 else 1.0 / 60.0
+        step = values[i] - value
+        raw = np.linalg.norm(step, axis=-1, keepdims=True) / dt
+        speed = speed + (raw - speed) / (1.0 + 1.0 / (2 * np.pi * params.derivative_cutoff_hz * dt))
+        cutoff = params.min_cutoff_hz + params.beta * speed
+        alpha = 1.0 / (1.0 + 1.0 / (2 * np.pi * dt * cutoff))
+        value = value + np.maximum(alpha, 1.0 / (i + 1.0)) * step
+        out[i] = value
+    return out
 
+
+@pytest.mark.parametrize("shape", [(1, 4), (6, 3)], ids=["quaternion", "six-points"])
+def test_the_filter_follows_the_one_euro_recursion(shape):
+    """The one float recursion, for a quaternion and for many groups at once, equals the
+    formula written out on arrays."""
     rng = np.random.default_rng(4)
     times = np.cumsum(rng.uniform(0.01, 0.03, size=200))
-    quats = rng.normal(size=(200, 1, 4)).cumsum(axis=0) * 0.01
-    fast = OneEuroFilter(OneEuroParams(0.3, 2.0))(quats, times)
-    monkeypatch.setattr(filters, "_SCALAR_LIMIT", 0)
-    slow = OneEuroFilter(OneEuroParams(0.3, 2.0))(quats, times)
-    np.testing.assert_allclose(fast, slow, atol=1e-12)
+    times[50] = times[49]  # a repeated stamp
+    values = rng.normal(size=(200, *shape)).cumsum(axis=0) * 0.01
+    params = OneEuroParams(0.3, 2.0)
+    got = OneEuroFilter(params)(values, times)
+    np.testing.assert_allclose(got, _one_euro_reference(values, times, params), atol=1e-12)

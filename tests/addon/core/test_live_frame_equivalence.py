@@ -119,3 +119,30 @@ def test_options_are_honoured_frame_by_frame(options, lucy):
         for name in ("rotations", "hips_position", "ik_targets", "ik_poles"):
             stacked = np.concatenate([getattr(pose, name) for pose in live])
             np.testing.assert_allclose(stacked, getattr(whole, name), atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize("method", [Retargeter, NaiveRetargeter], ids=["tables", "naive"])
+def test_the_batch_path_at_one_frame_equals_the_live_path(method, lucy):
+    """The reference (vectorised) path is exercised at N = 1 too: forced with path="batch",
+    frame by frame, it gives what the live path gives frame by frame."""
+    performer = open_performer(TAKES[1])
+    profile = PerformerProfile.from_dict(performer.calibration())
+    times = np.arange(150) / performer.rate_hz
+    frames = SensorSamples.coerce(performer.sample(times))
+    batch_solver, live_solver = method(profile, lucy), method(profile, lucy)
+    for i in range(len(times)):
+        one = _frame(frames, i)
+        by_batch = batch_solver.solve(one, path="batch")
+        by_live = live_solver.solve(one, path="live")
+        for name in OUTPUTS:
+            np.testing.assert_allclose(
+                getattr(by_live, name), getattr(by_batch, name), rtol=0, atol=1e-9, err_msg=name
+            )
+
+
+def test_the_live_path_refuses_more_than_one_frame(lucy):
+    performer = open_performer(TAKES[0])
+    profile = PerformerProfile.from_dict(performer.calibration())
+    frames = SensorSamples.coerce(performer.sample(np.arange(3) / performer.rate_hz))
+    with pytest.raises(ValueError, match="one frame at a time, got 3"):
+        Retargeter(profile, lucy).solve(frames, path="live")

@@ -1,6 +1,7 @@
 """The Python-float helpers of the live path agree with their numpy twins.
 
-:mod:`lucy_live.addon.core.scalar` repeats :mod:`.quaternions` and :mod:`.ik` on tuples
+:mod:`lucy_live.bridge.rotations` (the one float quaternion module) repeats
+:mod:`.quaternions`, and :mod:`lucy_live.addon.core.scalar` repeats :mod:`.ik`, on tuples
 of floats (one live frame); the state-sharing one-frame steps (One Euro, hold, foot
 planter, table evaluation) repeat their vectorised methods. Each pair is checked here on
 random and degenerate inputs; the whole live solver is checked in
@@ -19,6 +20,7 @@ from lucy_live.addon.core.filters import OneEuroFilter, OneEuroParams
 from lucy_live.addon.core.sensors import HoldLastValid
 from lucy_live.addon.core.tables import TABLE_NAMES, CorrespondenceTables, Row
 from lucy_live.body import SensorSamples
+from lucy_live.bridge import rotations as rot
 
 RNG = np.random.default_rng(11)
 
@@ -39,14 +41,14 @@ def test_rotations_and_products_agree():
     q, r, v = _quats(50), _quats(50), _vectors(50)
     for i in range(50):
         qi, ri, vi = tuple(q[i]), tuple(r[i]), tuple(v[i])
-        close(scalar.rotate(qi, vi), quat.rotate(q[i], v[i]))
-        close(scalar.rotate_inverse(qi, vi), quat.rotate_inverse(q[i], v[i]))
-        close(scalar.multiply(qi, ri), quat.multiply(q[i], r[i]))
-        close(scalar.slerp(qi, ri, 0.3), quat.slerp(q[i], r[i], 0.3))
-        close(scalar.yaw_only(qi), quat.yaw_only(q[i]))
-        close(scalar.from_axis_angle(vi, 0.7), quat.from_axis_angle(v[i], 0.7))
-        close(scalar.unit(vi), quat.unit(v[i]))
-        close(scalar.cross(vi, tuple(v[i - 1])), quat.cross(v[i], v[i - 1]))
+        close(rot.quat_rotate(qi, vi), quat.rotate(q[i], v[i]))
+        close(rot.quat_rotate_inverse(qi, vi), quat.rotate_inverse(q[i], v[i]))
+        close(rot.quat_multiply(qi, ri), quat.multiply(q[i], r[i]))
+        close(rot.quat_slerp(qi, ri, 0.3), quat.slerp(q[i], r[i], 0.3))
+        close(rot.quat_yaw_only(qi), quat.yaw_only(q[i]))
+        close(rot.quat_from_axis_angle(vi, 0.7), quat.from_axis_angle(v[i], 0.7))
+        close(rot.vector_unit(vi), quat.unit(v[i]))
+        close(rot.vector_cross(vi, tuple(v[i - 1])), quat.cross(v[i], v[i - 1]))
 
 
 def test_two_vector_and_frame_rotations_agree_including_opposite_directions():
@@ -56,15 +58,32 @@ def test_two_vector_and_frame_rotations_agree_including_opposite_directions():
     a[8, 0] = 5.0
     b[8] = -a[8]  # opposite, nearly along X: the other helper axis
     for i in range(40):
-        close(scalar.from_two_vectors(tuple(a[i]), tuple(b[i])), quat.from_two_vectors(a[i], b[i]))
+        close(
+            rot.quat_from_two_vectors(tuple(a[i]), tuple(b[i])), quat.from_two_vectors(a[i], b[i])
+        )
     na = quat.unit(np.cross(a, _vectors(40)))
     nb = quat.unit(np.cross(b, _vectors(40)))
     for i in range(40):
         close(
-            scalar.frame_rotation(tuple(a[i]), tuple(na[i]), tuple(b[i]), tuple(nb[i])),
+            rot.quat_frame_rotation(tuple(a[i]), tuple(na[i]), tuple(b[i]), tuple(nb[i])),
             quat.frame_rotation(a[i], na[i], b[i], nb[i]),
         )
-    close(scalar.from_axis_angle((0.0, 0.0, 0.0), 1.0), quat.from_axis_angle(np.zeros(3), 1.0))
+    close(rot.quat_from_axis_angle((0.0, 0.0, 0.0), 1.0), quat.from_axis_angle(np.zeros(3), 1.0))
+
+
+def test_one_rule_for_degenerate_quaternions_in_both_modules():
+    """Zero, subnormal, NaN and infinite lengths give the identity, floats and arrays alike;
+    only quat_has_direction tells a caller that must reject such a reading."""
+    degenerate = [(0.0, 0.0, 0.0, 0.0), (1e-14, 0.0, 0.0, 0.0), (np.nan, 0.0, 0.0, 1.0)]
+    degenerate.append((np.inf, 0.0, 0.0, 0.0))
+    for q in degenerate:
+        assert rot.quat_normalise(q) == rot.IDENTITY
+        assert not rot.quat_has_direction(q)
+        if np.all(np.isfinite(q)):
+            close(quat.normalise(np.array(q)), rot.IDENTITY)
+    q = (-2.0, 0.0, 0.0, 0.0)  # normalising keeps the sign
+    assert rot.quat_has_direction(q) and rot.quat_normalise(q) == (-1.0, 0.0, 0.0, 0.0)
+    assert rot.quat_positive_w(rot.quat_normalise(q)) == (1.0, -0.0, -0.0, -0.0)
 
 
 @pytest.mark.parametrize("softness", [0.0, 0.02])

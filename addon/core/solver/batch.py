@@ -1,0 +1,405 @@
+"""The batch path: the solver vectorised over N frames on numpy arrays (the reference).
+
+:func:`solve_tables` is the paper's method and what we add (see
+:mod:`lucy_live.addon.core.retarget` for the stages); :func:`solve_naive` is the baseline.
+Both read only the plan (:mod:`.plan`), advance the state (:mod:`.state`) and, for the
+tables method, read the tables given. The live path (:mod:`.live`) computes the same
+thing for one frame on floats; ``tests/addon/core/test_live_frame_equivalence.py`` holds
+the two equal. Units: metres, seconds, radians; quaternions (w, x, y, z); Blender axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ....body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
+from .. import quaternions as quat
+from ..feet import flatten_on_floor, keep_above_floor
+from ..fingers import strain_to_curl
+from ..ik import TwoBoneSolution, limb_rotations, swing_bend_direction, two_bone_ik
+from ..sensors import HoldLastValid
+from ..tables import CorrespondenceTables
+from .options import (
+    DOWN,
+    ELBOW_DOWN_BIAS,
+    ELBOW_REFERENCE_AXIS,
+    ELBOW_WHEN_HANGING,
+    FORWARD,
+    KNEE_REFERENCE_AXIS,
+    KNEE_WHEN_HANGING,
+)
+from .plan import (
+    ELBOW_BEND,
+    KNEE_BEND,
+    LEFT_RIGHT_MIRROR,
+    SPINE_ROLES,
+    SPINE_STEP_BONES,
+    SolverPlan,
+)
+from .pose import CharacterPose
+from .state import SolverState
+
+GROUNDED = (WAIST, FOOT_L, FOOT_L + 1)
+"""The points where the body meets the studio (filtered in the studio frame)."""
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def segments(plan: SolverPlan, state: SolverState, frames: SensorSamples):
+    """Segment orientations (N, 7, 4) and attention points (N, 7, 3).
+
+    The chest is the pelvis times the filtered pelvis-to-chest twist. Points are not
+    filtered here (see :func:`filtered`)."""
+    p = plan.profile
+    positions, sensor_q = state.hold(frames)
+    seg_q = p.segment_orientations(sensor_q)
+    pelvis = seg_q[:, WAIST]
+    twist = quat.multiply(quat.conjugate(pelvis), seg_q[:, NECK])
+    twist = quat.positive_w(twist)  # the twist stays far from a half turn
+    if state.twist_filter is not None:
+        twist = quat.normalise(state.twist_filter(twist, frames.times_s))
+    seg_q = seg_q.copy()
+    seg_q[:, NECK] = quat.multiply(pelvis, twist)
+    return seg_q, p.attention_points(positions, seg_q)
+
+
+def filtered(state: SolverState, points: np.ndarray, body: np.ndarray, times: np.ndarray):
+    """One Euro filtered (waist and ankles (N, 3, 3) in the studio, ``body`` (N, K, 3)).
+
+    The points where the body meets the studio are filtered in the studio; hands and
+    head are filtered as the body sees them (relative to the neck base in the chest
+    frame, ``body``): a performer turning on the spot holds those still, so the filter
+    adds no lag to a turn and cannot move the hands about the chest."""
+    grounded = points[:, GROUNDED]
+    if state.point_filter is None:
+        return grounded, body
+    both = state.point_filter(np.concatenate((grounded, body), axis=1), times)
+    return both[:, :3], both[:, 3:]
+
+
+def spine(plan: SolverPlan, seg_q: np.ndarray, waist: np.ndarray):
+    """Character spine rotations and joint positions from pelvis/chest/head.
+
+    Returns the rotations (N, 5, 4) in :data:`.plan.SPINE_ROLES` order, the same as a
+    dict of views (role -> (N, 4); writing the array updates it), the hips head and the
+    neck base (N, 3) metres. Spine and neck are halfway (slerp) between their ends."""
+    n = len(seg_q)
+    spine_q = np.empty((n, 5, 4))
+    spine_q[:, 0::2] = seg_q[:, WAIST : HEAD + 1]  # pelvis, chest, head (sensor order)
+    spine_q[:, 1::2] = quat.slerp(seg_q[:, WAIST:HEAD], seg_q[:, NECK : HEAD + 1], 0.5)
+    d = {role: spine_q[:, i] for i, role in enumerate(SPINE_ROLES)}
+    # waist -> hips head (by the pelvis), -> spine (hips), -> chest (spine), -> neck.
+    steps = quat.rotate(spine_q[:, SPINE_STEP_BONES], plan.spine_steps)
+    hips = waist + steps[:, 0]
+    neck = hips + steps[:, 1] + steps[:, 2] + steps[:, 3]
+    return spine_q, d, hips, neck
+
+
+def performer_legs(plan: SolverPlan, seg_q, points):
+    """Performer hip, knee and ankle (N, 2, 3) and thigh orientations (N, 2, 4)."""
+    p = plan.profile
+    hips = points[:, WAIST, None] + quat.rotate(
+        seg_q[:, WAIST, None], np.array([p.offsets["hip.L"], p.offsets["hip.R"]])
+    )
+    ankles = points[:, FOOT_L : FOOT_L + 2]
+    forward = quat.rotate(seg_q[:, FOOT_L : FOOT_L + 2], FORWARD)
+    sol = two_bone_ik(hips, ankles, p.segments["thigh"], p.segments["shank"], forward, softness=0.0)
+    front = quat.unit(quat.cross(sol.middle - hips, sol.normal))
+    # The thigh's reference frame: along -Z, front -Y (as the profile's landmarks are).
+    thigh_q = quat.frame_rotation(DOWN, FORWARD, quat.unit(sol.middle - hips), front)
+    return sol, thigh_q
+
+
+def performer_arms(plan: SolverPlan, seg_q, points):
+    """The performer's own arms (two-bone IK with its segment lengths)."""
+    p = plan.profile
+    shoulders = points[:, NECK, None] + quat.rotate(
+        seg_q[:, NECK, None], np.array([p.offsets["shoulder.L"], p.offsets["shoulder.R"]])
+    )
+    wrists = points[:, HAND_L : HAND_L + 2]
+    bend = elbow_directions(seg_q[:, NECK], wrists - shoulders)
+    return two_bone_ik(
+        shoulders, wrists, p.segments["upper_arm"], p.segments["forearm"], bend, softness=0.0
+    )
+
+
+def elbow_directions(chest_q: np.ndarray, shoulder_to_wrist: np.ndarray) -> np.ndarray:
+    """Elbow bend directions (N, 2, 3), studio frame, from the chest and the arm axes."""
+    local = quat.rotate_inverse(chest_q[:, None], shoulder_to_wrist) * LEFT_RIGHT_MIRROR
+    out = swing_bend_direction(local, ELBOW_REFERENCE_AXIS, ELBOW_WHEN_HANGING, ELBOW_BEND)
+    out = out * LEFT_RIGHT_MIRROR
+    out[..., 2] -= ELBOW_DOWN_BIAS
+    return quat.rotate(chest_q[:, None], out)
+
+
+def knee_directions(pelvis_q, hip_to_ankle, foot_q):
+    """Knee bend directions (N, 2, 3): the swing rule, leaned towards the toes."""
+    local = quat.rotate_inverse(pelvis_q[:, None], hip_to_ankle)
+    swing = swing_bend_direction(local, KNEE_REFERENCE_AXIS, KNEE_WHEN_HANGING, KNEE_BEND)
+    # Knees over the feet: lean the knee towards where the toes point.
+    toes = quat.rotate_inverse(pelvis_q[:, None], quat.rotate(foot_q, FORWARD))
+    return quat.rotate(pelvis_q[:, None], swing + toes)
+
+
+def fingers(plan: SolverPlan, frames: SensorSamples, rotations: np.ndarray) -> None:
+    """Finger and jaw rotations in place, from the strain channels."""
+    p = plan.profile
+    channels = min(frames.strain.shape[1], len(p.strain_open))
+    curl = strain_to_curl(
+        frames.strain[:, :channels], p.strain_open[:channels], p.strain_closed[:channels]
+    )
+    angles = curl @ plan.curl_to_angle[:channels]
+    world_local = quat.from_axis_angle(plan.strain_axes, angles)
+    for bones, parents, columns in plan.strain_levels:
+        rotations[:, bones] = quat.multiply(rotations[:, parents], world_local[:, columns])
+
+
+def assemble(plan: SolverPlan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q):
+    """World delta rotations (N, B, 4) of every bone: the solver's, identity elsewhere."""
+    solved = np.concatenate(
+        (spine_q, arm_rot[0], arm_rot[1], hand_q, leg_rot[0], leg_rot[1], foot_q), axis=1
+    )
+    rotations = np.empty((n, plan.bone_count, 4))
+    rotations[:] = quat.IDENTITY
+    rotations[:, plan.assembly_bones] = solved[:, plan.assembly_sources]
+    return rotations
+
+
+def poles(solution) -> np.ndarray:
+    """Pole points for constraint-driven rigs: out from the middle joint, in the plane."""
+    reach = solution.end - solution.root
+    length = np.sqrt(np.add.reduce(reach * reach, -1, keepdims=True))
+    axis = reach / np.maximum(length, 1e-12)  # quat.unit, sharing the length
+    offset = solution.middle - solution.root
+    perpendicular = offset - np.add.reduce(offset * axis, -1, keepdims=True) * axis
+    return solution.middle + quat.unit(perpendicular) * (length + 0.1)
+
+
+def planted_feet(
+    plan: SolverPlan, state: SolverState, ankles: np.ndarray, lift: np.ndarray, times: np.ndarray
+) -> np.ndarray:
+    """Performer feet on the floor (N, 2): low and slow (speed from the last frame)."""
+    fl = plan.options.floor
+    previous = ankles[:-1]
+    prev_t = times[:-1]
+    if state.last_ankles is not None:
+        previous = np.concatenate((state.last_ankles[None], previous))
+        prev_t = np.concatenate(([state.last_time], prev_t))
+    else:
+        previous = np.concatenate((ankles[:1], previous))
+        prev_t = np.concatenate((times[:1] - 1.0, prev_t))
+    dt = np.maximum(times - prev_t, 1e-6)
+    speed = np.linalg.norm(ankles[..., :2] - previous[..., :2], axis=-1) / dt[:, None]
+    state.last_ankles = ankles[-1].copy()
+    state.last_time = float(times[-1])
+    return (lift < fl.contact_height) & (speed < fl.contact_speed)
+
+
+def solve_tables(
+    plan: SolverPlan, state: SolverState, tables: CorrespondenceTables, frames: SensorSamples
+) -> CharacterPose:
+    """The character's pose for N frames by the correspondence tables."""
+    p, opts, c = plan.profile, plan.options, plan.character
+    n = len(frames)
+    seg_q, points = segments(plan, state, frames)
+    pelvis, chest = seg_q[:, WAIST], seg_q[:, NECK]
+    hand_q = seg_q[:, HAND_L : HAND_L + 2]
+    foot_q = seg_q[:, FOOT_L : FOOT_L + 2]
+    neck = points[:, NECK]
+    palms = points[:, HAND_L : HAND_L + 2] + quat.rotate(hand_q, plan.perf_palm)
+    body = quat.rotate_inverse(
+        chest[:, None], np.concatenate((palms, points[:, HEAD, None]), axis=1) - neck[:, None]
+    )
+    grounded, body = filtered(state, points, body, frames.times_s)
+    points = points.copy()
+    points[:, GROUNDED] = grounded
+    waist, ankles = grounded[:, 0], grounded[:, 1:]
+
+    # Tables: normalise on the performer, map, denormalise on the character.
+    relative = np.empty((n, 5, 3))
+    relative[:, 0:2] = body[:, 0:2]
+    relative[:, 2:4] = quat.rotate_inverse(pelvis[:, None], ankles - waist[:, None])
+    relative[:, 4] = body[:, 2]
+    mapped = plan.char_frames.denormalise(tables.evaluate(plan.perf_frames.normalise(relative)))
+
+    # Root and spine.
+    char_waist = np.empty_like(waist)
+    char_waist[:, :2] = waist[:, :2] * plan.leg_ratio
+    char_waist[:, 2] = waist[:, 2] * plan.waist_z_ratio
+    spine_q, d_spine, hips, char_neck = spine(plan, seg_q, char_waist)
+    head_target = quat.rotate(chest, mapped[:, 4])
+    head_now = quat.rotate(d_spine["neck"], plan.spine_offsets["head"])
+    spine_q[:, 3] = quat.multiply(quat.from_two_vectors(head_now, head_target), d_spine["neck"])
+
+    # Legs and floor.
+    ankle_targets = char_waist[:, None] + quat.rotate(pelvis[:, None], mapped[:, 2:4])
+    lift = ankles[..., 2] - p.segments["ankle_height"]
+    char_lift = lift * plan.leg_ratio
+    floor_weight = 1.0 - _smoothstep(
+        (char_lift - 0.5 * opts.floor.floor_band) / opts.floor.floor_band
+    )
+    floor_z = plan.ankle_height + np.maximum(char_lift, 0.0)
+    ankle_targets[..., 2] += floor_weight * (floor_z - ankle_targets[..., 2])
+    foot_q = flatten_on_floor(foot_q, char_lift, opts.floor.flat_band)
+    planted = planted_feet(plan, state, ankles, lift, frames.times_s)
+    if opts.plant_feet:
+        ankle_targets[..., :2] = state.planter(ankle_targets[..., :2], planted, frames.times_s)
+        ankle_targets[..., 2] = np.where(planted, plan.ankle_height, ankle_targets[..., 2])
+    ankle_targets = keep_above_floor(ankle_targets, foot_q, plan.foot_points)
+    hip_joints = hips[:, None] + quat.rotate(
+        pelvis[:, None], plan.rest_limbs["leg"][0] - plan.hip_rest
+    )
+    knee_dir = knee_directions(pelvis, ankle_targets - hip_joints, foot_q)
+    legs = two_bone_ik(
+        hip_joints, ankle_targets, *plan.limb_lengths["leg"], knee_dir, opts.softness
+    )
+    leg_rot = limb_rotations(legs, plan.rest_frames["leg"])
+
+    # Hands: table targets, then contact refinement against both bodies' landmarks.
+    palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped[:, 0:2])
+    if opts.refine_contacts:
+        palm_targets = refine_contacts(
+            plan, palm_targets, palms, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
+        )
+    wrist_targets = palm_targets - quat.rotate(hand_q, plan.palm_offsets)
+    shoulders = char_neck[:, None] + quat.rotate(
+        chest[:, None], plan.rest_limbs["arm"][0] - c.neck_base
+    )
+    elbow_dir = elbow_directions(chest, wrist_targets - shoulders)
+    arms = two_bone_ik(
+        shoulders, wrist_targets, *plan.limb_lengths["arm"], elbow_dir, opts.softness
+    )
+    arm_rot = limb_rotations(arms, plan.rest_frames["arm"])
+
+    rotations = assemble(plan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
+    fingers(plan, frames, rotations)
+    limbs = TwoBoneSolution(  # arms then legs, for one pole computation
+        *(
+            np.concatenate((a, b), axis=1)
+            for a, b in ((arms.root, legs.root), (arms.middle, legs.middle), (arms.end, legs.end))
+        ),
+        None,
+        None,
+    )
+    return CharacterPose(c, rotations, hips, limbs.end, poles(limbs), planted)
+
+
+def refine_contacts(
+    plan: SolverPlan, targets, palms, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
+):
+    """Draw each palm target towards the character's landmark the performer touches."""
+    if len(plan.touch_perf_seg) == 0:
+        return targets
+    radius = plan.options.contact_radius
+    scale = plan.height_ratio
+    n = len(targets)
+    # The performer's landmarks, from its segments.
+    perf_legs, perf_thigh = performer_legs(plan, seg_q, points)
+    perf_origin = np.empty((n, 5, 3))
+    perf_q = np.empty((n, 5, 4))
+    perf_origin[:, :3] = points[:, [WAIST, NECK, HEAD]]
+    perf_q[:, :3] = seg_q[:, [WAIST, NECK, HEAD]]
+    perf_origin[:, 3:] = perf_legs.root
+    perf_q[:, 3:] = perf_thigh
+    seg = plan.touch_perf_seg
+    perf_lm = perf_origin[:, seg] + quat.rotate(perf_q[:, seg], plan.touch_perf_off)
+    # The character's landmarks, from the bones solved so far.
+    chest_q, head_q = d_spine["chest"], d_spine["head"]
+    chest_head = char_neck - quat.rotate(chest_q, plan.spine_offsets["neck"])
+    head_head = char_neck + quat.rotate(d_spine["neck"], plan.spine_offsets["head"])
+    slot_origin = np.empty((n, 8, 3))
+    slot_q = np.empty((n, 8, 4))
+    slot_origin[:, 0], slot_q[:, 0] = hips, d_spine["hips"]
+    slot_origin[:, 1], slot_q[:, 1] = chest_head, chest_q
+    slot_origin[:, 2], slot_q[:, 2] = head_head, head_q
+    slot_origin[:, 3:5], slot_q[:, 3:5] = legs.root, leg_rot[0]
+    slot_origin[:, 5:7] = chest_head[:, None] + quat.rotate(
+        chest_q[:, None], plan.char_shoulder_offsets
+    )
+    slot_q[:, 5:7] = chest_q[:, None]
+    slot_origin[:, 7] = head_head + quat.rotate(head_q, plan.jaw_offset)
+    slot_q[:, 7] = head_q
+    slot = plan.touch_char_slot
+    char_lm = slot_origin[:, slot] + quat.rotate(slot_q[:, slot], plan.touch_char_off)
+    gap = palms[:, None] - perf_lm[:, :, None]  # (N, K, 2, 3)
+    distance = np.sqrt(np.sum(gap * gap, axis=-1))  # (N, K, 2)
+    wanted = char_lm[:, :, None] + gap * scale
+    # Strength from the nearest landmark; shares by inverse square distance, so the
+    # touched landmark alone decides at contact (no pull from its neighbours).
+    strength = _smoothstep(1.0 - distance.min(axis=1) / radius)
+    share = _smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
+    share = share / np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
+    goal = np.sum(share[..., None] * wanted, axis=1)
+    targets = targets + strength[..., None] * (goal - targets)
+    # Palm to palm: both move symmetrically about their midpoint.
+    gap = palms[:, 0] - palms[:, 1]
+    weight = _smoothstep(1.0 - np.linalg.norm(gap, axis=-1) / radius)[:, None]
+    middle = 0.5 * (targets[:, 0] + targets[:, 1])
+    wanted_l = middle + 0.5 * gap * scale
+    wanted_r = middle - 0.5 * gap * scale
+    targets = targets.copy()
+    targets[:, 0] += weight * (wanted_l - targets[:, 0])
+    targets[:, 1] += weight * (wanted_r - targets[:, 1])
+    return targets
+
+
+def solve_naive(plan: SolverPlan, state: SolverState, frames: SensorSamples) -> CharacterPose:
+    """The baseline's pose for N frames: the performer's own joint angles copied onto the
+    character, the root scaled by the height ratio (the state has no twist filter)."""
+    c = plan.character
+    n = len(frames)
+    seg_q, points = segments(plan, state, frames)
+    chest = seg_q[:, NECK]
+    hand_q = seg_q[:, HAND_L : HAND_L + 2]
+    foot_q = seg_q[:, FOOT_L : FOOT_L + 2]
+    wrists = quat.rotate_inverse(
+        chest[:, None], points[:, HAND_L : HAND_L + 2] - points[:, NECK, None]
+    )
+    grounded, wrists = filtered(state, points, wrists, frames.times_s)
+    points = points.copy()
+    points[:, GROUNDED] = grounded
+    points[:, HAND_L : HAND_L + 2] = points[:, NECK, None] + quat.rotate(chest[:, None], wrists)
+    perf_arms = performer_arms(plan, seg_q, points)
+    perf_legs, _ = performer_legs(plan, seg_q, points)
+    arm_rot = limb_rotations(perf_arms, plan.perf_rest["arm"])
+    leg_rot = limb_rotations(perf_legs, plan.perf_rest["leg"])
+    char_waist = points[:, WAIST] * plan.height_ratio
+    spine_q, _d_spine, hips, _neck = spine(plan, seg_q, char_waist)
+    rotations = assemble(plan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
+    fingers(plan, frames, rotations)
+    pose = CharacterPose(
+        c, rotations, hips, np.zeros((n, 4, 3)), np.zeros((n, 4, 3)), np.zeros((n, 2), bool)
+    )
+    # Targets and poles where the copied angles put the limbs (forward kinematics).
+    heads = pose.bone_heads()
+    chain = np.array(plan.live["limb_chains"])
+    solved = TwoBoneSolution(
+        heads[:, chain[:, 0]], heads[:, chain[:, 1]], heads[:, chain[:, 2]], None, None
+    )
+    pose.ik_targets = solved.end
+    pose.ik_poles = poles(solved)
+    return pose
+
+
+def performer_values(plan: SolverPlan, frames: SensorSamples) -> np.ndarray:
+    """The performer's normalised extremity values (N, 5, 3) for these samples,
+    unfiltered and with a hold of their own (no state is read or changed)."""
+    p = plan.profile
+    hold = HoldLastValid(p.reference_sensor_positions(), p.sensor_orientations)
+    positions, sensor_q = hold(frames)
+    seg_q = p.segment_orientations(sensor_q)
+    points = p.attention_points(positions, seg_q)
+    chest, pelvis = seg_q[:, NECK], seg_q[:, WAIST]
+    palms = points[:, HAND_L : HAND_L + 2] + quat.rotate(
+        seg_q[:, HAND_L : HAND_L + 2], plan.perf_palm
+    )
+    relative = np.empty((len(frames), 5, 3))
+    relative[:, 0:2] = quat.rotate_inverse(chest[:, None], palms - points[:, NECK, None])
+    relative[:, 2:4] = quat.rotate_inverse(
+        pelvis[:, None], points[:, FOOT_L : FOOT_L + 2] - points[:, WAIST, None]
+    )
+    relative[:, 4] = quat.rotate_inverse(chest, points[:, HEAD] - points[:, NECK])
+    return plan.perf_frames.normalise(relative)

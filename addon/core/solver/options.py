@@ -1,0 +1,60 @@
+"""What an animator may tune in the solver, and the fixed rules it follows.
+
+Units: metres, seconds, Hz; directions in the body frame (Blender axes, the character
+faces -Y, its left is +X).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..feet import FloorOptions
+from ..filters import OneEuroParams
+from ..fingers import StrainMap
+from ..ik import DEFAULT_SOFTNESS
+
+DOWN = np.array([0.0, 0.0, -1.0])
+FORWARD = np.array([0.0, -1.0, 0.0])
+SIDES = ("L", "R")
+
+# Elbow and knee direction rules (body frame; left side, the right is mirrored in X).
+# The singular limb direction (-reference axis) is where the limb cannot go.
+ELBOW_REFERENCE_AXIS = np.array([0.5, -0.7, 0.5])  # singular: into the body, behind
+ELBOW_WHEN_HANGING = np.array([0.25, 0.97, 0.0])  # back and a little out
+# Elbows also sink under gravity: a constant downward pull, too weak to cancel the swing
+# direction anywhere more than 30 degrees from the singular direction (checked in tests).
+ELBOW_DOWN_BIAS = 0.5
+KNEE_REFERENCE_AXIS = np.array([0.0, -0.3, -1.0])  # singular: the foot up behind the head
+KNEE_WHEN_HANGING = np.array([0.0, -1.0, 0.0])  # forward
+
+# Landmarks a palm can touch (the other palm is handled separately).
+TOUCH_LANDMARKS = (
+    "LM-face",
+    "LM-chin",
+    "LM-head_top",
+    "LM-chest",
+    "LM-shoulder.L",
+    "LM-shoulder.R",
+    "LM-hip.L",
+    "LM-hip.R",
+    "LM-knee.L",
+    "LM-knee.R",
+)
+
+
+@dataclass(frozen=True)
+class RetargetOptions:
+    """Everything an animator may tune (metres, seconds, Hz)."""
+
+    softness: float = DEFAULT_SOFTNESS
+    contact_radius: float = 0.12  # performer metres: palm-to-landmark distance for refinement
+    refine_contacts: bool = True
+    position_filter: OneEuroParams | None = field(default_factory=OneEuroParams)
+    twist_filter: OneEuroParams | None = field(
+        default_factory=lambda: OneEuroParams(min_cutoff_hz=0.3, beta=2.0)
+    )
+    floor: FloorOptions = field(default_factory=FloorOptions)
+    plant_feet: bool = True
+    strain_map: StrainMap = field(default_factory=StrainMap.seed_default)

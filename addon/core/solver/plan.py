@@ -1,0 +1,454 @@
+"""The solver's plan: everything both solve paths need that depends only on the performer
+profile, the character and the options, computed once and then read-only.
+
+A :class:`SolverPlan` is built by :func:`build_plan` from (profile, character, options).
+The batch path (:mod:`.batch`, numpy arrays over N frames, the reference) reads its
+array fields; the live path (:mod:`.live`, one frame on Python floats) reads the same
+quantities converted to floats once, here, in the ``live_*`` fields. Neither path keeps
+anything of its own: what changes from frame to frame is in :class:`.state.SolverState`,
+the tables are passed in. Units: metres, radians; quaternions (w, x, y, z); Blender axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import quaternions as quat
+from ..character import Character
+from ..ik import reference_bend_direction, rest_limb
+from ..normalise import AXIS_SIGNS, LimbFrames, character_limb_frames, performer_limb_frames
+from ..profile import PerformerProfile
+from .options import (
+    DOWN,
+    ELBOW_DOWN_BIAS,
+    ELBOW_REFERENCE_AXIS,
+    ELBOW_WHEN_HANGING,
+    KNEE_REFERENCE_AXIS,
+    KNEE_WHEN_HANGING,
+    SIDES,
+    TOUCH_LANDMARKS,
+    RetargetOptions,
+)
+
+SPINE_ROLES = ("hips", "spine", "chest", "neck", "head")
+"""The spine rotations' order in both paths (columns 0-4 of the solved rotations)."""
+
+SPINE_STEP_BONES = np.array([0, 0, 1, 2])
+"""The spine bones that turn each step waist -> hips -> spine -> chest -> neck."""
+
+LEFT_RIGHT_MIRROR = np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, 1.0]])
+"""Left, right: the right side's rules are the left's mirrored in X."""
+
+ELBOW_BEND = reference_bend_direction(ELBOW_REFERENCE_AXIS, ELBOW_WHEN_HANGING)
+KNEE_BEND = reference_bend_direction(KNEE_REFERENCE_AXIS, KNEE_WHEN_HANGING)
+
+PERFORMER_TOUCH_SEGMENTS = ("pelvis", "chest", "head", "thigh.L", "thigh.R")
+CHARACTER_TOUCH_SLOTS = ("hips", "chest", "head", "thigh.L", "thigh.R", "shoulder.L", "shoulder.R")
+CHARACTER_TOUCH_SLOTS += ("jaw",)
+
+
+def _floats(array) -> list[tuple[float, ...]]:
+    """Rows of a (K, D) array as tuples of floats."""
+    array = np.asarray(array, dtype=float)
+    return [tuple(row) for row in array.reshape(-1, array.shape[-1]).tolist()]
+
+
+def _rest_floats(limb) -> tuple[list[list[tuple]], list[tuple]]:
+    """A :class:`~..ik.RestLimb` as floats: unit (upper, lower) rest bones per side and the
+    rest bend normal per side."""
+    return [_floats(bones) for bones in limb.bones], [tuple(n[0]) for n in limb.normal.tolist()]
+
+
+@dataclass(frozen=True)
+class SolverPlan:
+    """Everything precomputed (see the module docstring). Arrays are read-only.
+
+    Geometry (character, armature space, metres): ``rest_limbs`` kind -> (root, middle,
+    end, bend normal), each (2, 3) for L, R; ``rest_frames`` kind -> RestLimb;
+    ``limb_lengths`` kind -> (upper (2,), lower (2,)); ``palm_offsets`` (2, 3) palm from
+    wrist; ``spine_offsets`` role -> (3,) head-to-head rest offsets; ``spine_steps``
+    (4, 3); ``foot_points`` (2, K, 3) sole points from the ankle; ``ankle_height``.
+    Performer: ``perf_palm`` (2, 3); ``perf_rest`` kind -> RestLimb of the performer's
+    straight limbs (the naive baseline). Ratios: ``leg_ratio``, ``height_ratio``,
+    ``waist_z_ratio``. Assembly: ``assembly_bones``/``assembly_sources`` (one gather,
+    one scatter); strain: ``strain_levels`` [(bones, parents, column slice)],
+    ``curl_to_angle`` (channels, columns) radians, ``strain_axes`` (columns, 3).
+    Touches: ``touch_perf_seg``/``touch_perf_off``/``touch_char_slot``/``touch_char_off``,
+    ``char_shoulder_offsets`` (2, 3), ``jaw_offset`` (3,). The ``live`` dict holds the
+    float copies the live path reads (same names).
+    """
+
+    profile: PerformerProfile
+    character: Character
+    options: RetargetOptions
+    perf_frames: LimbFrames
+    char_frames: LimbFrames
+    rest_limbs: dict
+    rest_frames: dict
+    limb_lengths: dict
+    palm_offsets: np.ndarray
+    perf_palm: np.ndarray
+    hip_rest: np.ndarray
+    spine_offsets: dict
+    spine_steps: np.ndarray
+    waist_from_hips: np.ndarray
+    leg_ratio: float
+    height_ratio: float
+    waist_z_ratio: float
+    assembly_bones: np.ndarray
+    assembly_sources: np.ndarray
+    strain_levels: list
+    curl_to_angle: np.ndarray
+    strain_axes: np.ndarray
+    foot_points: np.ndarray
+    ankle_height: float
+    touch_perf_seg: np.ndarray
+    touch_perf_off: np.ndarray
+    touch_char_slot: np.ndarray
+    touch_char_off: np.ndarray
+    char_shoulder_offsets: np.ndarray
+    jaw_offset: np.ndarray
+    perf_rest: dict
+    live: dict[str, Any]
+
+    @property
+    def bone_count(self) -> int:
+        return len(self.character.bone_names)
+
+
+def build_plan(
+    profile: PerformerProfile, character: Character, options: RetargetOptions | None = None
+) -> SolverPlan:
+    """The plan for solving ``profile``'s sensors onto ``character`` with ``options``."""
+    options = options or RetargetOptions()
+    c, p = character, profile
+    rest_limbs = {}
+    for kind, (a, b, tip) in {
+        "arm": ("upper_arm", "forearm", "hand"),
+        "leg": ("thigh", "shin", "foot"),
+    }.items():
+        root = np.array([c.head(f"{a}.{s}") for s in SIDES])
+        middle = np.array([c.head(f"{b}.{s}") for s in SIDES])
+        end = np.array([c.head(f"{tip}.{s}") for s in SIDES])
+        normal = quat.unit(np.cross(middle - root, end - middle))
+        # A straight rest limb has no bend plane: assume the natural one.
+        fallback = np.array([[-1.0, 0, 0], [-1.0, 0, 0]] if kind == "arm" else [[1.0, 0, 0]] * 2)
+        bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
+        normal[bad] = fallback[bad]
+        rest_limbs[kind] = (root, middle, end, normal)
+    rest_frames = {kind: rest_limb(*limb) for kind, limb in rest_limbs.items()}
+    limb_lengths = {
+        "arm": (
+            np.array([c.upper_arm(s) for s in SIDES]),
+            np.array([c.forearm(s) for s in SIDES]),
+        ),
+        "leg": (np.array([c.thigh(s) for s in SIDES]), np.array([c.shank(s) for s in SIDES])),
+    }
+    spine_offsets = {
+        "spine": c.head("spine") - c.head("hips"),
+        "chest": c.head("chest") - c.head("spine"),
+        "neck": c.head("neck") - c.head("chest"),
+        "head": c.head("head") - c.head("neck"),
+    }
+    waist_from_hips = c.waist - c.head("hips")
+    spine_steps = np.array(
+        [-waist_from_hips, spine_offsets["spine"], spine_offsets["chest"], spine_offsets["neck"]]
+    )
+    char_frames = character_limb_frames(c)
+    assembly_bones, assembly_sources = _assembly(c)
+    strain_levels, curl_to_angle, strain_axes = _strain(p, c, options)
+    touches = _touches(p, c)
+    perf_rest = _performer_rest_limbs(p, rest_limbs)
+    fields = {
+        "profile": p,
+        "character": c,
+        "options": options,
+        "perf_frames": performer_limb_frames(p),
+        "char_frames": char_frames,
+        "rest_limbs": rest_limbs,
+        "rest_frames": rest_frames,
+        "limb_lengths": limb_lengths,
+        "palm_offsets": np.array([c.landmark(f"LM-palm.{s}") - c.head(f"hand.{s}") for s in SIDES]),
+        "perf_palm": np.array([p.offsets[f"palm.{s}"] for s in SIDES]),
+        "hip_rest": c.head("hips"),
+        "spine_offsets": spine_offsets,
+        "spine_steps": spine_steps,
+        "waist_from_hips": waist_from_hips,
+        "leg_ratio": float(char_frames.lengths[2:4].mean() / p.leg_length),
+        "height_ratio": float(c.height / p.height),
+        "waist_z_ratio": float(c.waist[2] / p.waist_height),
+        "assembly_bones": assembly_bones,
+        "assembly_sources": assembly_sources,
+        "strain_levels": strain_levels,
+        "curl_to_angle": curl_to_angle,
+        "strain_axes": strain_axes,
+        "foot_points": np.array([c.foot_points(s) for s in SIDES]),
+        "ankle_height": float(c.ankle_height),
+        **touches,
+        "perf_rest": perf_rest,
+    }
+    fields["live"] = _live_floats(fields)
+    for value in fields.values():
+        _freeze(value)
+    return SolverPlan(**fields)
+
+
+def _freeze(value) -> None:
+    """Make the arrays in a plan field read-only (a plan is shared, never changed)."""
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    elif isinstance(value, dict):
+        for item in value.values():
+            _freeze(item)
+    elif isinstance(value, list | tuple):
+        for item in value:
+            _freeze(item)
+
+
+def _assembly(c: Character) -> tuple[np.ndarray, np.ndarray]:
+    """Which solved rotation each solver bone takes, as two index arrays (one gather and
+    one scatter). Source columns: the spine (:data:`SPINE_ROLES`), then upper arm,
+    forearm, hand, thigh, shin, foot (L, R)."""
+    r = c.roles
+    column = {role: i for i, role in enumerate(SPINE_ROLES)}
+    for k, name in enumerate(("upper_arm", "forearm", "hand", "thigh", "shin", "foot")):
+        for i, s in enumerate(SIDES):
+            column[f"{name}.{s}"] = 5 + 2 * k + i
+    # Shoulders turn with the chest, toes with their foot, the jaw with the head (the
+    # strain channels bend the jaw afterwards).
+    follows = {f"shoulder.{s}": "chest" for s in SIDES}
+    follows.update({f"toe.{s}": f"foot.{s}" for s in SIDES})
+    follows["jaw"] = "head"
+    bones, sources = [], []
+    for role in (*column, *follows):
+        if role in r:
+            bones.append(r[role])
+            sources.append(column[follows.get(role, role)])
+    return np.array(bones), np.array(sources)
+
+
+def _strain(p: PerformerProfile, c: Character, options: RetargetOptions):
+    """The strain-driven bones (fingers, jaw) batched by depth below the solver's bones,
+    and the map from curl channels to signed bend angles, so a frame takes a few array
+    calls. Returns (levels, curl_to_angle (channels, columns), hinge axes (columns, 3))."""
+    solver_roles = {"hips", "spine", "chest", "neck", "head", "jaw"} | {
+        f"{name}.{side}"
+        for side in SIDES
+        for name in ("shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe")
+    }
+    role_of_bone = {i: role for role, i in c.roles.items()}
+    # Bones the solver does not set follow their parent, bent by a strain channel if one
+    # drives them; in parent-first order.
+    strain_bones = [
+        (b, int(parent))
+        for b, parent in enumerate(c.parents)
+        if parent >= 0
+        and (role_of_bone.get(b) not in solver_roles or role_of_bone.get(b) == "jaw")
+        and b != c.roles["hips"]
+    ]
+    depth: dict[int, int] = {}
+    for b, parent in strain_bones:
+        depth[b] = depth.get(parent, 0) + 1
+    # Columns in depth order, so that each level is a contiguous slice of them.
+    bones = sorted(strain_bones, key=lambda bone: depth[bone[0]])
+    column = {b: k for k, (b, _parent) in enumerate(bones)}
+    levels = []
+    for level in sorted(set(depth.values())):
+        members = [k for k, (b, _p) in enumerate(bones) if depth[b] == level]
+        levels.append(
+            (
+                np.array([bones[k][0] for k in members]),
+                np.array([bones[k][1] for k in members]),
+                slice(members[0], members[-1] + 1),
+            )
+        )
+    channels = len(p.strain_open)
+    angles = np.zeros((channels, len(bones)))
+    for channel, bends in options.strain_map.bends.items():
+        for role, full in bends:
+            if channel < channels and role in c.roles and c.roles[role] in column:
+                angles[channel, column[c.roles[role]]] = full * _bend_sign(c, role)
+    # A bend about a bone's local X axis is a turn about that axis in armature space.
+    rest = c.rest_orientations[[b for b, _p in bones]]
+    return levels, angles, quat.rotate(rest, np.array([1.0, 0.0, 0.0]))
+
+
+def _bend_sign(c: Character, role: str) -> float:
+    """+1 or -1: the sense of a positive bend that closes a finger or opens the jaw."""
+    b = c.roles[role]
+    rest = c.rest_orientations[b]
+    vector = c.rest_tails[b] - c.rest_heads[b]
+    turned = quat.rotate(
+        quat.multiply(
+            quat.multiply(rest, quat.from_axis_angle(np.array([1.0, 0, 0]), 0.3)),
+            quat.conjugate(rest),
+        ),
+        vector,
+    )
+    move = turned - vector
+    if role == "jaw":
+        return 1.0 if move[2] < 0 else -1.0  # the chin goes down
+    side = role[-1]
+    palm = c.landmark(f"LM-palm.{side}") - c.head(f"hand.{side}")
+    hand_axis = quat.unit(c.rest_tails[c.roles[f"hand.{side}"]] - c.head(f"hand.{side}"))
+    palm_side = quat.unit(palm - np.dot(palm, hand_axis) * hand_axis)
+    return 1.0 if np.dot(move, palm_side) > 0 else -1.0
+
+
+def _touches(p: PerformerProfile, c: Character) -> dict:
+    """Index arrays for the landmarks a palm can touch, on both bodies."""
+    slot_of_bone = {
+        c.roles[role]: i for i, role in enumerate(CHARACTER_TOUCH_SLOTS) if role in c.roles
+    }
+    perf_seg, perf_off, char_slot, char_off = [], [], [], []
+    for name in TOUCH_LANDMARKS:
+        if name not in p.landmarks or not c.has_landmark(name):
+            continue
+        segment, offset = p.landmarks[name]
+        li = c.landmark_names.index(name)
+        bone = int(c.landmark_bones[li])
+        if segment not in PERFORMER_TOUCH_SEGMENTS or bone not in slot_of_bone:
+            continue
+        perf_seg.append(PERFORMER_TOUCH_SEGMENTS.index(segment))
+        perf_off.append(offset)
+        char_slot.append(slot_of_bone[bone])
+        char_off.append(c.landmark_rest[li] - c.rest_heads[bone])
+    r = c.roles
+    chest = c.head("chest")
+    return {
+        "touch_perf_seg": np.array(perf_seg, dtype=int),
+        "touch_perf_off": np.array(perf_off).reshape(-1, 3),
+        "touch_char_slot": np.array(char_slot, dtype=int),
+        "touch_char_off": np.array(char_off).reshape(-1, 3),
+        # Heads of the shoulder bones (from the chest head) and of the jaw (from the head).
+        "char_shoulder_offsets": np.array(
+            [
+                c.rest_heads[r[f"shoulder.{s}"]] - chest if f"shoulder.{s}" in r else np.zeros(3)
+                for s in SIDES
+            ]
+        ),
+        "jaw_offset": c.rest_heads[r["jaw"]] - c.head("head") if "jaw" in r else np.zeros(3),
+    }
+
+
+def _performer_rest_limbs(p: PerformerProfile, rest_limbs: dict) -> dict:
+    """The performer's reference limbs hang straight; give them the character's rest bend
+    planes so that "rest" on one body means "rest" on the other (the naive baseline)."""
+    out = {}
+    for kind, (upper, lower), roots in (
+        ("arm", (p.segments["upper_arm"], p.segments["forearm"]), ("shoulder.L", "shoulder.R")),
+        ("leg", (p.segments["thigh"], p.segments["shank"]), ("hip.L", "hip.R")),
+    ):
+        root = np.array([p.offsets[k] for k in roots])
+        middle = root + upper * DOWN
+        end = middle + lower * DOWN
+        out[kind] = rest_limb(root, middle, end, rest_limbs[kind][3])
+    return out
+
+
+def _live_floats(f: dict) -> dict[str, Any]:
+    """The plan's quantities as Python floats, for the live path (:mod:`.live`)."""
+    p, c = f["profile"], f["character"]
+    span = p.strain_closed - p.strain_open
+    finger_bones = []
+    for bones, parents, columns in f["strain_levels"]:
+        for bone, parent, col in zip(
+            bones.tolist(), parents.tolist(), range(columns.start, columns.stop), strict=True
+        ):
+            angles = f["curl_to_angle"]
+            bends = [(int(ch), float(angles[ch, col])) for ch in np.flatnonzero(angles[:, col])]
+            # The unit hinge axis, divided as quaternions.from_axis_angle divides it.
+            axis = tuple(f["strain_axes"][col].tolist())
+            length = float(np.linalg.norm(axis))
+            unit_axis = tuple(a / length for a in axis) if length >= 1e-12 else None
+            finger_bones.append((bone, parent, unit_axis, bends))
+    r = c.roles
+    chains = [
+        [r[f"{upper}.{side}"], r[f"{lower}.{side}"], r[f"{end}.{side}"]]
+        for upper, lower, end in (("upper_arm", "forearm", "hand"), ("thigh", "shin", "foot"))
+        for side in SIDES
+    ]
+    fk = _limb_forward_kinematics(c, chains)
+
+    def limb_frames(frames: LimbFrames):
+        mirror = AXIS_SIGNS.tolist()
+        roots, lengths = frames.roots.tolist(), frames.lengths.tolist()
+        return [(roots[e], mirror[e], lengths[e]) for e in range(5)]
+
+    return {
+        "mount_conjugates": [(q[0], -q[1], -q[2], -q[3]) for q in _floats(p.sensor_orientations)],
+        "sensor_offsets": _floats(p.sensor_positions),
+        "spine_steps": _floats(f["spine_steps"]),
+        "elbow_axis": tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist()),
+        "elbow_bend": tuple(ELBOW_BEND.tolist()),
+        "elbow_down": float(ELBOW_DOWN_BIAS),
+        "knee_axis": tuple(quat.unit(KNEE_REFERENCE_AXIS).tolist()),
+        "knee_bend": tuple(KNEE_BEND.tolist()),
+        "assembly": list(
+            zip(f["assembly_bones"].tolist(), f["assembly_sources"].tolist(), strict=True)
+        ),
+        "strain_open": p.strain_open.tolist(),
+        "strain_span": span.tolist(),
+        # A zero span divides by zero: numpy gives inf or NaN there, floats would raise.
+        "fingers_on_floats": bool(np.all(span != 0)),
+        "finger_bones": finger_bones,
+        "perf_palm": _floats(f["perf_palm"]),
+        "palm_offsets": _floats(f["palm_offsets"]),
+        # Normalisation: (relative - root) * sign / length, per extremity and axis.
+        "perf_norm": limb_frames(f["perf_frames"]),
+        "char_norm": limb_frames(f["char_frames"]),
+        "head_offset": tuple(f["spine_offsets"]["head"].tolist()),
+        "neck_offset": tuple(f["spine_offsets"]["neck"].tolist()),
+        "perf_ankle_height": float(p.segments["ankle_height"]),
+        "foot_points": [_floats(points) for points in f["foot_points"]],
+        "hip_offsets": _floats(f["rest_limbs"]["leg"][0] - f["hip_rest"]),
+        "shoulder_offsets": _floats(f["rest_limbs"]["arm"][0] - c.neck_base),
+        # (upper, lower) segment lengths per side, metres.
+        "leg_lengths": np.stack(f["limb_lengths"]["leg"], axis=-1).tolist(),
+        "arm_lengths": np.stack(f["limb_lengths"]["arm"], axis=-1).tolist(),
+        "rest_leg": _rest_floats(f["rest_frames"]["leg"]),
+        "rest_arm": _rest_floats(f["rest_frames"]["arm"]),
+        "perf_hip_offsets": [tuple(p.offsets[f"hip.{side}"].tolist()) for side in SIDES],
+        "perf_shoulder_offsets": [tuple(p.offsets[f"shoulder.{side}"].tolist()) for side in SIDES],
+        "touch_perf_seg": f["touch_perf_seg"].tolist(),
+        "touch_perf_off": _floats(f["touch_perf_off"]),
+        "touch_char_slot": f["touch_char_slot"].tolist(),
+        "touch_char_off": _floats(f["touch_char_off"]),
+        "char_shoulder_offsets": _floats(f["char_shoulder_offsets"]),
+        "jaw_offset": tuple(f["jaw_offset"].tolist()),
+        "perf_thigh": float(p.segments["thigh"]),
+        "perf_shank": float(p.segments["shank"]),
+        "perf_arm_lengths": (float(p.segments["upper_arm"]), float(p.segments["forearm"])),
+        "perf_leg_lengths": (float(p.segments["thigh"]), float(p.segments["shank"])),
+        "perf_rest_arm": _rest_floats(f["perf_rest"]["arm"]),
+        "perf_rest_leg": _rest_floats(f["perf_rest"]["leg"]),
+        "limb_chains": chains,
+        "limb_fk": fk,
+        "limb_fk_parents": sorted({parent for _b, parent, _o in fk if parent >= 0}),
+    }
+
+
+def _limb_forward_kinematics(c: Character, chains) -> list[tuple[int, int, tuple]]:
+    """Forward kinematics (:meth:`.pose.CharacterPose.bone_heads`) of the limb chains and
+    the bones between them and the hips, parent first: (bone, parent or -1 for "placed
+    from the hips", rest offset from that parent's head or from the hips' head)."""
+    hips = c.roles["hips"]
+    needed: set[int] = set()
+    for bone in (b for chain in chains for b in chain):
+        while bone not in needed:
+            needed.add(bone)
+            parent = int(c.parents[bone])
+            if parent < 0 or bone == hips:
+                break
+            bone = parent
+    fk = []
+    for bone in sorted(needed):
+        parent = int(c.parents[bone])
+        if parent < 0 or bone == hips:
+            fk.append((bone, -1, tuple((c.rest_heads[bone] - c.rest_heads[hips]).tolist())))
+        else:
+            fk.append((bone, parent, tuple((c.rest_heads[bone] - c.rest_heads[parent]).tolist())))
+    return fk

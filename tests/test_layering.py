@@ -1,0 +1,120 @@
+"""The layers stay apart (the brief's "How to work"), checked on the import graph.
+
+- ``addon/core`` never imports ``bpy``, ``mathutils`` or ``bmesh``;
+- ``bridge/`` never imports the add-on (``addon/``, ``rigs/``);
+- no two modules of ``addon/core`` import each other, directly or round a longer circle;
+- no module of ``addon/core`` reads another object's private field (``x._name``).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+BLENDER_MODULES = {"bpy", "mathutils", "bmesh"}
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(REPO).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(["lucy_live", *parts])
+
+
+def _imports(path: Path) -> set[str]:
+    """Absolute names of every module ``path`` imports (relative imports resolved)."""
+    package = _module_name(path).split(".")
+    if path.name != "__init__.py":
+        package = package[:-1]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            module = ".".join([*base, node.module] if node.module else base)
+            found.add(module)
+            # ``from . import x`` imports the module x itself.
+            found.update(f"{module}.{alias.name}" for alias in node.names)
+    return found
+
+
+def _sources(folder: str) -> list[Path]:
+    return sorted((REPO / folder).rglob("*.py"))
+
+
+def _import_graph(folder: str) -> dict[str, set[str]]:
+    modules = {_module_name(p): p for p in _sources(folder)}
+    return {name: _imports(path) & set(modules) - {name} for name, path in modules.items()}
+
+
+def test_core_never_imports_blender():
+    for path in _sources("addon/core"):
+        roots = {name.split(".")[0] for name in _imports(path)}
+        assert not roots & BLENDER_MODULES, f"{path.relative_to(REPO)} imports {roots}"
+
+
+def test_bridge_never_imports_the_addon():
+    for path in _sources("bridge"):
+        bad = {
+            name
+            for name in _imports(path)
+            if name.startswith(("lucy_live.addon", "lucy_live.rigs")) or name in BLENDER_MODULES
+        }
+        assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}"
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected groups of more than one module (Tarjan)."""
+    index, low, stack, on_stack, groups = {}, {}, [], set(), []
+
+    def visit(node):
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for other in sorted(graph[node]):
+            if other not in index:
+                visit(other)
+                low[node] = min(low[node], low[other])
+            elif other in on_stack:
+                low[node] = min(low[node], index[other])
+        if low[node] == index[node]:
+            group = []
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                group.append(member)
+                if member == node:
+                    break
+            if len(group) > 1:
+                groups.append(sorted(group))
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return groups
+
+
+def test_circle_finder_finds_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _circles(graph) == [["a", "b", "c"]]
+    assert _circles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_two_core_modules_import_each_other():
+    # A package importing its own submodules (solver/__init__ -> solver.plan) is not a
+    # circle unless the submodule imports the package back; the graph sees both.
+    assert _circles(_import_graph("addon/core")) == []
+
+
+def test_core_reads_no_private_field_of_another_object():
+    for path in _sources("addon/core"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_"):
+                if node.attr.startswith("__"):
+                    continue
+                base = node.value
+                assert isinstance(base, ast.Name) and base.id in ("self", "cls"), (
+                    f"{path.relative_to(REPO)} line {node.lineno} reads .{node.attr}"
+                )
