@@ -68,12 +68,37 @@ class OneEuroFilter:
         if n == 0:
             return np.empty_like(values)
         shape = values.shape[1:]
-        width = shape[-1]
-        data = values.reshape(n, -1, width).tolist()
-        time_list = times.tolist()
+        data = values.reshape(n, -1, shape[-1]).tolist()
         rows = []
-        for i in range(n):
-            rows.append(self.step(data[i], time_list[i], shape))
+        start = 0
+        if self.value is None or self.shape != shape:
+            rows.append(self.step(data[0], float(times[0]), shape))
+            start = 1
+        if start < n:
+            # Everything that depends only on the time steps, for all frames at once; the
+            # recursion itself is the one :meth:`step` runs.
+            p = self.params
+            previous = np.concatenate(([self.time], times[start:-1]))
+            dt = times[start:] - previous
+            dt = np.where(dt > 1e-6, dt, 1.0 / 60.0)  # repeated stamps: the usual rate
+            speed_alpha = 1.0 / (1.0 + 1.0 / (2.0 * math.pi * p.derivative_cutoff_hz * dt))
+            cutoff_scale = 2.0 * math.pi * dt
+            floor = 1.0 / (self.count + 1.0 + np.arange(n - start))
+            value, speed = self.value, self.speed
+            for i, dt_i, alpha_i, scale_i, floor_i in zip(
+                range(start, n),
+                dt.tolist(),
+                speed_alpha.tolist(),
+                cutoff_scale.tolist(),
+                floor.tolist(),
+                strict=True,
+            ):
+                _step_groups(
+                    data[i], value, speed, dt_i, alpha_i, scale_i, floor_i, p.min_cutoff_hz, p.beta
+                )
+                rows.append(list(value))
+            self.time = float(times[-1])
+            self.count += n - start
         return np.array(rows, dtype=float).reshape(values.shape)
 
     def step(self, frame: list[list[float]], time_s: float, shape: tuple[int, ...]):
@@ -112,12 +137,22 @@ class OneEuroFilter:
 
 def _step_groups(frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, min_cutoff, beta):
     """One One Euro step for each group (a point, a quaternion) on Python floats, updating
-    ``current`` (filtered values, G lists of D) and ``speeds`` (G) in place."""
+    ``current`` (filtered values, G lists of D) and ``speeds`` (G) in place. The speed is
+    the Euclidean norm of the group's step over ``dt`` seconds."""
+    hypot = math.hypot
     for g, x in enumerate(frame):
         v = current[g]
-        step = [a - b for a, b in zip(x, v, strict=True)]
-        raw = math.sqrt(sum(d * d for d in step)) / dt
-        speeds[g] += (raw - speeds[g]) * speed_alpha
-        alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale * (min_cutoff + beta * speeds[g])))
-        alpha = max(alpha, floor)
-        current[g] = [b + alpha * d for b, d in zip(v, step, strict=True)]
+        if len(v) == 3:  # a point: unrolled, the batch path's commonest group
+            d0, d1, d2 = x[0] - v[0], x[1] - v[1], x[2] - v[2]
+            speed = speeds[g] + (hypot(d0, d1, d2) / dt - speeds[g]) * speed_alpha
+        else:
+            step = [a - b for a, b in zip(x, v, strict=True)]
+            speed = speeds[g] + (hypot(*step) / dt - speeds[g]) * speed_alpha
+        speeds[g] = speed
+        alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale * (min_cutoff + beta * speed)))
+        if alpha < floor:
+            alpha = floor
+        if len(v) == 3:
+            current[g] = [v[0] + alpha * d0, v[1] + alpha * d1, v[2] + alpha * d2]
+        else:
+            current[g] = [b + alpha * d for b, d in zip(v, step, strict=True)]
