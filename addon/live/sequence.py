@@ -1,0 +1,121 @@
+"""Exact accounting of 32-bit frame sequence numbers: every frame is exactly one of
+newest, late, repeated or too old, and a gap is lost until a late frame fills it.
+
+Why not :class:`lucy_live.bridge.wire.SequenceTracker`: it keeps no record of which
+numbers it has seen, so a duplicate of an old frame counts as late and wrongly refunds a
+lost one, and a restarted bridge (numbers starting again at 0) makes every frame "late".
+The receiver must count exactly and must survive the operator restarting the bridge, so
+this counter remembers the gaps of the last ``window`` sequence numbers.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Final
+
+SEQUENCE_MODULUS: Final = 1 << 32
+_HALF: Final = 1 << 31
+DEFAULT_WINDOW: Final = 4096
+
+
+class Arrival(enum.Enum):
+    """What one frame's sequence number turned out to be."""
+
+    NEWEST = "newest"  # newer than every frame so far (the first frame too)
+    LATE = "late"  # arrived after a newer one and filled a gap: it was counted lost
+    REPEATED = "repeated"  # a sequence number already received (a duplicate datagram)
+    TOO_OLD = "too_old"  # behind, but further back than the window or the first frame
+    RESTART = "restart"  # a new stream: sequence behind but capture time ahead
+
+
+class SequenceCounter:
+    """Classifies sequence numbers (wrapping at 2^32) and keeps exact totals.
+
+    Invariants, per stream (between restarts): ``newest - first + 1 == in_order + late +
+    lost`` where ``in_order`` counts NEWEST frames, and every frame fed is counted in
+    exactly one of ``in_order``, ``late``, ``repeated``, ``too_old`` (a RESTART frame
+    counts in ``in_order`` and ``restarts``). ``lost`` is sequence numbers skipped and not
+    (yet) filled; a gap more than ``window`` numbers behind the newest frame is final.
+
+    A bridge that restarts numbers its frames from 0 again; its capture times
+    (``time.monotonic_ns()`` of the bridge's machine) keep increasing. So a frame whose
+    number is not ahead of the newest but whose capture time is later than the newest
+    frame's starts a new stream (:attr:`Arrival.RESTART`) instead of counting as late or
+    repeated. A genuinely late or repeated datagram always has an older or equal capture
+    time, because the bridge stamps frames in sequence order.
+    """
+
+    def __init__(self, window: int = DEFAULT_WINDOW) -> None:
+        if window < 1:
+            raise ValueError(f"window must be at least 1 sequence number, got {window}")
+        self.window = window
+        self.first: int | None = None  # unwrapped number of the stream's first frame
+        self.newest: int | None = None  # unwrapped number of the newest frame
+        self.newest_capture_ns = 0
+        # Gaps within the window, oldest first (a dict keeps insertion order, and numbers
+        # are only ever added above every number already in it).
+        self._missing: dict[int, None] = {}
+        self.in_order = 0
+        self.late = 0
+        self.repeated = 0
+        self.too_old = 0
+        self.lost = 0
+        self.restarts = 0
+
+    def classify(self, sequence: int, capture_time_ns: int) -> tuple[Arrival, int, int]:
+        """Count one frame: returns (arrival kind, its unwrapped number, numbers skipped).
+
+        The unwrapped number increases without wrapping within a stream (it restarts
+        from the raw number after a :attr:`Arrival.RESTART`); "skipped" is how many
+        sequence numbers a NEWEST frame jumped over (added to :attr:`lost`).
+        """
+        sequence &= SEQUENCE_MODULUS - 1
+        if self.newest is None:
+            self._begin(sequence, capture_time_ns)
+            return Arrival.NEWEST, sequence, 0
+        delta = (sequence - self.newest) & (SEQUENCE_MODULUS - 1)
+        if delta >= _HALF:
+            delta -= SEQUENCE_MODULUS
+        unwrapped = self.newest + delta
+        if delta > 0:
+            skipped = delta - 1
+            self.lost += skipped
+            lowest_kept = unwrapped - self.window
+            for number in range(max(self.newest + 1, lowest_kept), unwrapped):
+                self._missing[number] = None
+            self.newest = unwrapped
+            self.newest_capture_ns = capture_time_ns
+            self.in_order += 1
+            self._forget_below(lowest_kept)
+            return Arrival.NEWEST, unwrapped, skipped
+        if capture_time_ns > self.newest_capture_ns:
+            self.restarts += 1
+            self._begin(sequence, capture_time_ns)
+            return Arrival.RESTART, sequence, 0
+        if delta == 0:
+            self.repeated += 1
+            return Arrival.REPEATED, unwrapped, 0
+        if unwrapped in self._missing:
+            del self._missing[unwrapped]
+            self.lost -= 1
+            self.late += 1
+            return Arrival.LATE, unwrapped, 0
+        if unwrapped < self.first or unwrapped < self.newest - self.window:
+            self.too_old += 1
+            return Arrival.TOO_OLD, unwrapped, 0
+        self.repeated += 1
+        return Arrival.REPEATED, unwrapped, 0
+
+    def _begin(self, sequence: int, capture_time_ns: int) -> None:
+        self.first = self.newest = sequence
+        self.newest_capture_ns = capture_time_ns
+        self._missing.clear()
+        self.in_order += 1
+
+    def _forget_below(self, lowest_kept: int) -> None:
+        missing = self._missing
+        while missing:
+            oldest = next(iter(missing))
+            if oldest >= lowest_kept:
+                break
+            del missing[oldest]
