@@ -198,11 +198,10 @@ def interpolate_frames(
     a_ok = _usable(a.status)
     b_ok = _usable(b.status)
     both = a_ok & b_ok
-    positions = np.where(a_ok[:, None] | ~b_ok[:, None], a.positions, b.positions).astype(float)
-    orientations = np.where(
-        a_ok[:, None] | ~b_ok[:, None], a.orientations, b.orientations
-    ).astype(float)
-    status = np.where(a_ok | ~b_ok, a.status, b.status).astype(np.uint8)
+    from_a = a_ok | ~b_ok  # a valid, or neither (then the nearer one, below)
+    positions = np.where(from_a[:, None], a.positions, b.positions).astype(float)
+    orientations = np.where(from_a[:, None], a.orientations, b.orientations).astype(float)
+    status = np.where(from_a, a.status, b.status).astype(np.uint8)
     nearer_b = ~a_ok & ~b_ok & (u >= 0.5)
     positions[nearer_b] = b.positions[nearer_b]
     orientations[nearer_b] = b.orientations[nearer_b]
