@@ -110,21 +110,33 @@ def percentile_ms(values_ns: np.ndarray, q: float) -> float | None:
 
 
 def point_health(
-    wire_status: int, last_ok_ns: int | None, now_ns: int, stale_after_s: float, lost_after_s: float
+    wire_status: int,
+    last_ok_ns: int | None,
+    last_frame_ns: int | None,
+    now_ns: int,
+    stale_after_s: float,
+    lost_after_s: float,
 ) -> str:
     """ok / stale / lost for one body point (or the strain block, or the camera).
 
-    From the newest frame's wire status and from how long ago (local monotonic clock) a
-    frame last carried the point ok or warning: never ok, wire status lost, or not ok for
-    ``lost_after_s`` -> lost; wire status stale, or not ok for ``stale_after_s`` -> stale.
-    A warning from the device counts as ok (the values are usable).
+    From the newest frame's wire status, when that frame arrived (``last_frame_ns``) and
+    when a frame last carried the point ok or warning (``last_ok_ns``; None: never), all
+    local monotonic ns. Lost: no frame for ``lost_after_s`` (the link is down), the wire
+    says lost, the point not ok for ``lost_after_s``, or never ok and not carried. Stale:
+    no frame for ``stale_after_s``, the wire says stale (the bridge repeats a last value),
+    or the point not ok for ``stale_after_s``. A warning counts as ok (usable values).
     """
-    if last_ok_ns is None or wire_status == wire.STATUS_LOST:
+    if last_frame_ns is None or wire_status == wire.STATUS_LOST:
         return POINT_LOST
-    since_ok_s = (now_ns - last_ok_ns) / 1e9
-    if since_ok_s > lost_after_s:
+    since_frame_s = (now_ns - last_frame_ns) / 1e9
+    since_ok_s = None if last_ok_ns is None else (now_ns - last_ok_ns) / 1e9
+    if since_frame_s > lost_after_s or (since_ok_s is not None and since_ok_s > lost_after_s):
         return POINT_LOST
-    if wire_status == wire.STATUS_STALE or since_ok_s > stale_after_s:
+    if wire_status == wire.STATUS_STALE or since_frame_s > stale_after_s:
+        return POINT_STALE
+    if since_ok_s is None:
+        return POINT_LOST
+    if since_ok_s > stale_after_s:
         return POINT_STALE
     return POINT_OK
 
@@ -218,9 +230,11 @@ class Health:
         self.strain_status = wire.STATUS_ABSENT
         self.camera_last_ok_ns: int | None = None
         self.camera_status = wire.STATUS_ABSENT
+        self.last_frame_ns: int | None = None
 
     def update(self, frame: wire.Frame, arrival_ns: int) -> None:
         """Take the newest frame's statuses (call for in-order frames only)."""
+        self.last_frame_ns = arrival_ns
         self.point_status = frame.status.copy()
         self.point_last_ok_ns[frame.status <= wire.STATUS_WARNING] = arrival_ns
         self.strain_status = frame.strain_status
@@ -233,6 +247,7 @@ class Health:
 
     def summary(self, now_ns: int, stale_after_s: float, lost_after_s: float):
         """(point statuses, point seconds since ok, strain status, camera status)."""
+        thresholds = (stale_after_s, lost_after_s)
         statuses = []
         ages: list[float | None] = []
         for index in range(POINT_COUNT):
@@ -240,14 +255,20 @@ class Health:
             last_ok = None if last < 0 else last
             statuses.append(
                 point_health(
-                    int(self.point_status[index]), last_ok, now_ns, stale_after_s, lost_after_s
+                    int(self.point_status[index]),
+                    last_ok,
+                    self.last_frame_ns,
+                    now_ns,
+                    stale_after_s,
+                    lost_after_s,
                 )
             )
             ages.append(None if last_ok is None else (now_ns - last_ok) / 1e9)
+        last_frame = self.last_frame_ns
         strain = point_health(
-            self.strain_status, self.strain_last_ok_ns, now_ns, stale_after_s, lost_after_s
+            self.strain_status, self.strain_last_ok_ns, last_frame, now_ns, *thresholds
         )
         camera = point_health(
-            self.camera_status, self.camera_last_ok_ns, now_ns, stale_after_s, lost_after_s
+            self.camera_status, self.camera_last_ok_ns, last_frame, now_ns, *thresholds
         )
         return tuple(statuses), tuple(ages), strain, camera

@@ -1,0 +1,260 @@
+"""LiveReceiver on real loopback sockets: datagrams sent from the test with a plain
+socket (drops, reordering, duplicates, garbage) are counted exactly; stop frees the port;
+the ring stays bounded under a flood; recording writes a take the bridge's reader loads."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from lucy_live.addon import take_io
+from lucy_live.addon.live import POINT_LOST, POINT_OK, LiveReceiver, LiveReceiverError
+from lucy_live.bridge import take, wire
+
+from .conftest import FRAME_SPACING_NS, LOOPBACK, make_frame, wait_for
+
+
+@pytest.fixture
+def receiver():
+    live = LiveReceiver(0).start()
+    yield live
+    live.stop()
+
+
+def arrived(receiver: LiveReceiver, datagrams: int):
+    """Whether the thread has taken in ``datagrams`` datagrams (good and bad)."""
+
+    def check():
+        stats = receiver.stats()
+        return stats if stats.received + stats.malformed >= datagrams else None
+
+    return check
+
+
+def test_binds_loopback_and_reports_the_granted_buffer(receiver):
+    assert receiver.running and receiver.address == LOOPBACK and receiver.port > 0
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receiver.requested_receive_buffer)
+        granted = probe.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+    assert receiver.receive_buffer_bytes == granted > 0
+    assert receiver.stats().receive_buffer_bytes == granted
+
+
+def test_drops_reordering_duplicates_and_garbage_are_counted_exactly(receiver, sender_to):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    good = list(range(0, 200))
+    dropped = {17, 18, 19, 50, 120, 121, 199 - 1}
+    order = [k for k in good if k not in dropped]
+    # Reorder: 60 sent after 64, 100 after 105 (both late, both fill their own gap).
+    order.remove(60)
+    order.insert(order.index(64) + 1, 60)
+    order.remove(100)
+    order.insert(order.index(105) + 1, 100)
+    duplicates = [5, 64, 60, 150, 150]  # each sent again right after its first copy
+    garbage = [
+        b"",
+        b"LUCY",
+        b"not a frame at all",
+        bytes(2000),  # too long for v1
+        wire.encode(make_frame(300, base))[:-1],  # cut short
+        b"X" + wire.encode(make_frame(301, base))[1:],  # bad magic
+        bytearray(wire.encode(make_frame(302, base))),  # CRC broken below
+    ]
+    garbage[-1][40] ^= 0xFF
+    sent = 0
+    for k in order:
+        sender.send_frame(k, base)
+        sent += 1
+        for _ in range(duplicates.count(k)):
+            sender.send_frame(k, base)
+            sent += 1
+        if k == 30:
+            for junk in garbage:
+                sender.send(bytes(junk))
+                sent += 1
+    stats = wait_for(arrived(receiver, sent), f"{sent} datagrams")
+    assert stats.malformed == len(garbage)
+    assert stats.received == len(order) + len(duplicates)
+    assert stats.late == 2
+    assert stats.repeated == len(duplicates)
+    assert stats.in_order == len(order) - 2
+    assert stats.too_old == 0 and stats.restarts == 0
+    assert stats.lost == len(dropped)
+    assert stats.newest_sequence == 199
+    # The last second saw them all (the whole burst is well inside one second of sending).
+    assert stats.malformed_last_s + stats.received_last_s <= sent
+    assert stats.internal_errors == 0 and stats.last_error == ""
+
+
+def test_a_restarted_bridge_is_a_new_stream(receiver, sender_to):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    for k in range(50):
+        sender.send_frame(k, base)
+    wait_for(arrived(receiver, 50), "the first stream")
+    later = base + 60 * FRAME_SPACING_NS
+    for k in range(20):
+        sender.send_frame(k, later)
+    stats = wait_for(arrived(receiver, 70), "the second stream")
+    assert stats.restarts == 1 and stats.in_order == 70
+    assert stats.late == stats.repeated == stats.lost == 0
+    assert stats.newest_sequence == 19
+    sample = receiver.sample_at(later + 5 * FRAME_SPACING_NS)
+    assert sample.before_sequence == 5 and not sample.clamped  # the new stream's frame 5
+
+
+def test_stop_joins_closes_and_frees_the_port_for_a_new_receiver():
+    first = LiveReceiver(0).start()
+    port = first.port
+    with pytest.raises(LiveReceiverError, match=str(port)):
+        LiveReceiver(port).start()  # a unicast port is exclusive
+    thread = first._thread
+    first.stop()
+    assert not thread.is_alive() and not first.running
+    assert first._socket is None
+    first.stop()  # idempotent
+    with LiveReceiver(port) as second:
+        assert second.port == port and second.running
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
+            sender.sendto(wire.encode(make_frame(0, time.monotonic_ns())), (LOOPBACK, port))
+        wait_for(arrived(second, 1), "a frame on the rebound port")
+    assert not second.running
+    with pytest.raises(LiveReceiverError, match="already started"):
+        second.start()
+
+
+def test_stop_before_start_and_threads_left_behind():
+    before = {t.ident for t in threading.enumerate()}
+    LiveReceiver(0).stop()
+    live = LiveReceiver(0).start()
+    live.stop()
+    left = [t for t in threading.enumerate() if t.ident not in before]
+    assert left == []
+
+
+def test_the_ring_stays_bounded_under_a_flood(sender_to):
+    with LiveReceiver(0, ring_capacity=64) as receiver:
+        sender = sender_to(receiver.port)
+        base = time.monotonic_ns()
+        # 1 us apart: the whole flood is within the 2 s horizon, so the capacity binds.
+        datagrams = [wire.encode(make_frame(k, base + k * 1_000)) for k in range(20_000)]
+        for datagram in datagrams:
+            sender.send(datagram)
+        # The kernel may drop some of a flood; the last frame is resent until it lands.
+        wait_for(
+            lambda: sender.send(datagrams[-1]) or receiver.stats().newest_sequence == 19_999,
+            "the flood's last frame",
+        )
+        stats = receiver.stats()
+        assert stats.ring_frames == 64
+        assert stats.in_order + stats.late + stats.lost == 20_000  # every number accounted for
+    with LiveReceiver(0, ring_capacity=100_000, horizon_s=0.5) as receiver:
+        sender = sender_to(receiver.port)
+        for k in range(2_000):
+            sender.send_frame(k, base, x=float(k))  # 10 ms apart: the horizon binds
+        wait_for(
+            lambda: sender.send_frame(1_999, base) and receiver.stats().newest_sequence == 1_999,
+            "the last frame",
+        )
+        stats = receiver.stats()
+        assert stats.ring_frames <= 51 and stats.ring_span_s <= 0.5
+
+
+def test_health_goes_stale_then_lost_and_per_point_status_follows_the_wire(sender_to):
+    with LiveReceiver(0, stale_after_s=0.25, lost_after_s=1.0) as receiver:
+        sender = sender_to(receiver.port)
+        base = time.monotonic_ns()
+        frame = make_frame(0, base)
+        frame.status[1] = wire.STATUS_STALE
+        frame.status[2] = wire.STATUS_LOST
+        frame.status[3] = wire.STATUS_ABSENT  # never carried
+        frame.status[4] = wire.STATUS_WARNING
+        frame.camera = None
+        sender.send(wire.encode(frame))
+        stats = wait_for(arrived(receiver, 1), "the frame")
+        arrival_ns = stats.time_ns - int(stats.newest_age_s * 1e9)
+        now = receiver.stats(now_ns=arrival_ns + 100_000_000)
+        assert now.point_status == ("ok", "stale", "lost", "lost", "ok", "ok", "ok")
+        assert now.strain_status == POINT_OK and now.camera_status == POINT_LOST
+        later = receiver.stats(now_ns=arrival_ns + 500_000_000)
+        assert later.point_status[0] == "stale" and later.strain_status == "stale"
+        gone = receiver.stats(now_ns=arrival_ns + 1_500_000_000)
+        assert set(gone.point_status) == {POINT_LOST}
+        assert gone.point_ok_age_s[0] == pytest.approx(1.5) and gone.point_ok_age_s[3] is None
+
+
+def test_sample_now_uses_separate_delays_for_body_camera_and_lens(receiver, sender_to):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns() - 2_000_000_000  # frames captured over the last 2 s
+    for k in range(100):
+        sender.send_frame(k, base, x=float(k))
+    wait_for(arrived(receiver, 100), "100 frames")
+    now = base + 95 * FRAME_SPACING_NS
+    sample = receiver.sample_now(0.100, 0.200, 0.305, now_ns=now)
+    assert sample.capture_time_ns == base + 85 * FRAME_SPACING_NS
+    assert sample.positions[0, 0] == pytest.approx(85.0)
+    camera = sample.camera
+    assert camera.pan == pytest.approx(75.0) and camera.pose_time_ns == now - 200_000_000
+    assert camera.lens_time_ns == now - 305_000_000
+    assert not sample.clamped
+    assert receiver.capture_time_for(0.5, now_ns=now) == now - 500_000_000
+    future = receiver.sample_now(0.0, now_ns=base + 500 * FRAME_SPACING_NS)
+    assert future.clamped and future.before_sequence == 99  # held, not extrapolated
+
+
+def test_follow_clock_maps_now_onto_the_capture_clock(sender_to):
+    with LiveReceiver(0, clock="follow") as receiver:
+        sender = sender_to(receiver.port)
+        ahead = time.monotonic_ns() + 3_600 * 1_000_000_000  # a capture clock an hour ahead
+        for k in range(10):
+            sender.send_frame(k, ahead)
+        wait_for(arrived(receiver, 10), "10 frames")
+        target = receiver.capture_time_for(0.0)
+        # "Now" lands just after the newest capture time (the fastest frame's path), not an
+        # hour away from it as the same-machine mapping would put it.
+        behind_newest_ns = target - (ahead + 9 * FRAME_SPACING_NS)
+        assert 0 <= behind_newest_ns < 60 * 1_000_000_000
+        assert receiver.sample_now(0.05).before_sequence >= 4
+
+
+def test_note_applied_is_counted(receiver):
+    for _ in range(7):
+        receiver.note_applied()
+    receiver.note_applied(3)
+    stats = receiver.stats()
+    assert stats.applied == 10 and stats.applied_per_s == 10.0
+
+
+def test_recording_writes_a_take_the_bridge_reader_loads(receiver, sender_to, tmp_path):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    sender.send_frame(0, base)  # before recording: not in the take
+    wait_for(arrived(receiver, 1), "the first frame")
+    path = receiver.start_recording(tmp_path / "live.take", header={"lens": {"x": 1}})
+    with pytest.raises(LiveReceiverError, match="already recording"):
+        receiver.start_recording(tmp_path / "other.take")
+    sent = {}
+    for k in [1, 2, 4, 3, 3, 5]:  # 3 late, then repeated: recorded once
+        sent.setdefault(k, sender.send_frame(k, base, x=float(k)))
+    sender.send(b"garbage")
+    wait_for(arrived(receiver, 8), "8 datagrams")
+    assert receiver.stats().recorded_frames == 5
+    summary = receiver.stop_recording()
+    assert summary.path == path and summary.frames == 5 and summary.errors == 0
+    assert receiver.stop_recording() is None
+    loaded = take.load(path)
+    assert [f.sequence for f in loaded.frames] == [1, 2, 4, 3, 5]  # arrival order
+    assert loaded.datagrams == [sent[k] for k in [1, 2, 4, 3, 5]]
+    assert loaded.header["format"] == take.HEADER_FORMAT
+    assert loaded.header["wire_version"] == wire.VERSION and loaded.header["lens"] == {"x": 1}
+    assert loaded.report.truncated_bytes == loaded.report.corrupt_records == 0
+    arrays = take_io.load_take(path)
+    np.testing.assert_allclose(arrays.positions[:, 0, 0], [1, 2, 3, 4, 5])  # capture order
+    with pytest.raises(FileExistsError):
+        receiver.start_recording(path)  # a take is never overwritten
+    assert not receiver.recording
