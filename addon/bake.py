@@ -211,7 +211,7 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
     return deltas, heads
 
 
-def _keyed_bones(rig: RigArrays, deform: set[str], target: str) -> tuple[list[str], list[str]]:
+def keyed_bones(rig: RigArrays, deform: set[str], target: str) -> tuple[list[str], list[str]]:
     """(bones keyed with rotation, bones keyed with location) for ``target``.
 
     The root, torso and hips are always keyed (at rest where the target does not move
@@ -275,7 +275,7 @@ def bake_take(
 
     progress(0.5, "converting to pose channels")
     deform = {b.name for b in arm_obj.data.bones if b.use_deform}
-    rotated, located = _keyed_bones(rig, deform, options.target)
+    rotated, located = keyed_bones(rig, deform, options.target)
     bone_deltas, bone_heads = armature_space_pose(pose, rig)
     rotation, location = local_channels(
         bone_deltas,

@@ -55,6 +55,16 @@ def _parser() -> argparse.ArgumentParser:
         "--profile", type=Path, help="performer profile JSON (default: the take's calibration)"
     )
     bake.add_argument("--nla", action="store_true", help="also push the take to an NLA strip")
+    live = sub.add_parser("live", help="drive Lucy live from the bridge's UDP stream, headless")
+    live.add_argument("--source", required=True, help="udp://HOST:PORT the bridge sends to")
+    live.add_argument("--profile", required=True, type=Path, help="performer profile JSON")
+    live.add_argument("--rig", type=Path, help="the rig's .blend (default: build Lucy)")
+    live.add_argument("--seconds", type=float, default=10.0, help="how long (default 10)")
+    live.add_argument("--record", type=Path, help="record the received take to this file")
+    live.add_argument("--render-every", type=int, default=0, help="render every K-th pose")
+    live.add_argument("--out", type=Path, help="directory for rendered frames")
+    live.add_argument("--method", choices=("tables", "naive"), default="tables")
+    live.add_argument("--target", choices=("ik", "fk"), default="ik")
     return parser
 
 
@@ -89,6 +99,18 @@ def main(argv: list[str] | None = None) -> int:
                 tables=args.tables,
                 profile=args.profile,
                 nla_strip=args.nla,
+            )
+        elif args.command == "live":
+            commands.live_file(
+                args.source,
+                args.profile,
+                rig=args.rig,
+                seconds=args.seconds,
+                record=args.record,
+                render_every=args.render_every,
+                out=args.out,
+                method=args.method,
+                target=args.target,
             )
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:

@@ -151,3 +151,80 @@ def render_file(
         written.append(path)
         report("INFO", f"frame {frame} ({count}/{len(frames)}) -> {path}")
     return written
+
+
+def live_file(
+    source: str,
+    profile: Path,
+    rig: Path | None = None,
+    seconds: float = 10.0,
+    record: Path | None = None,
+    render_every: int = 0,
+    out: Path | None = None,
+    method: str = "tables",
+    target: str = "ik",
+    report: Report = _print_report,
+) -> dict:
+    """Run a live session headless: receive ``source`` (``udp://HOST:PORT``) for
+    ``seconds``, ticking at the scene's frame rate (timers never run in headless bpy), and
+    optionally record the take and render every ``render_every``-th tick to ``out``.
+    Returns the link statistics and tick counts as a dict (the summary)."""
+    import time
+
+    from .blender.live_session import LiveSession
+    from .core.profile import PerformerProfile
+
+    if not source.startswith("udp://") or ":" not in source[6:]:
+        raise ValueError(f"--source {source!r}: expected udp://HOST:PORT")
+    host, _, port_text = source[6:].rpartition(":")
+    if not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise ValueError(f"--source {source!r}: the port must be 1-65535")
+    if render_every and out is None:
+        raise ValueError("--render-every needs --out DIR")
+    profile_data = PerformerProfile.load(profile)
+    if rig is not None:
+        bpy.ops.wm.open_mainfile(filepath=str(Path(rig).resolve()))
+    else:
+        bpy.ops.wm.read_homefile(use_empty=True)
+        build_lucy_rig(bpy.context.scene)
+        setup_render(bpy.context.scene, RenderOptions())
+    scene = bpy.context.scene
+    arm = next(o for o in scene.objects if o.type == "ARMATURE")
+    session = LiveSession(
+        arm.name, profile_data, port=int(port_text), address=host, method=method, target=target
+    ).start()
+    if record is not None:
+        session.receiver.start_recording(
+            record, header={"performers": {"live": profile_data.to_dict()}}
+        )
+    interval = scene.render.fps_base / scene.render.fps
+    rendered = 0
+    try:
+        start = time.monotonic()
+        next_tick = start
+        while time.monotonic() - start < seconds:
+            if session.tick(scene) and render_every and session.status.applied % render_every == 0:
+                out.mkdir(parents=True, exist_ok=True)
+                scene.render.filepath = str(Path(out) / f"live_{session.status.applied:05d}.png")
+                bpy.ops.render.render(write_still=True)
+                rendered += 1
+            next_tick += interval
+            time.sleep(max(0.0, next_tick - time.monotonic()))
+    finally:
+        summary = session.receiver.stop_recording() if record is not None else None
+        stats = session.receiver.stats()
+        session.stop()
+    result = {
+        "ticks": session.status.ticks,
+        "applied": session.status.applied,
+        "rendered": rendered,
+        "received": stats.received,
+        "lost": stats.lost,
+        "late": stats.late,
+        "malformed": stats.malformed,
+        "transit_median_ms": stats.transit_median_ms,
+        "last_error": session.status.last_error,
+        "recorded": str(record) if summary is not None else None,
+    }
+    report("INFO", "live: " + ", ".join(f"{k} {v}" for k, v in result.items()))
+    return result

@@ -16,6 +16,10 @@ def register() -> None:
 
 
 def unregister() -> None:
+    # A running live session holds a socket and a thread: close and join them first.
+    from .blender.live_session import stop_session
+
+    stop_session()
     properties.unregister_properties()
     for cls in reversed(CLASSES):
         bpy.utils.unregister_class(cls)

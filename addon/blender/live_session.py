@@ -1,0 +1,252 @@
+"""The Blender side of a live session: frames from the bridge drive the rig and the camera.
+
+:class:`LiveSession` owns a :class:`~..live.LiveReceiver` (the UDP thread, which never
+touches bpy) and, on the main thread, :meth:`LiveSession.tick`: take the frame for "now
+minus delay" (separate delays for the body, the camera pose and the lens, in frames at
+the scene's rate), solve it with the core's one-frame path on the current tables and
+performer profile, turn the pose into pose-bone channels exactly as the bake does
+(:func:`..bake.armature_space_pose` and :func:`..core.pose_space.local_channels`, so the
+baked action plays back what was shown live), write them with ``foreach_set`` +
+``update_tag()`` and move the studio camera from FreeD through the lens tables.
+
+Objects are held by name and looked up on every tick, so undo and file loads (which
+invalidate Python references) never leave the session holding a dead object. ``tick``
+never raises: errors go to :attr:`LiveSession.status`. ``bpy.app.timers`` calls
+:func:`timer_tick` in a desktop Blender; headless ``bpy`` never runs timers, so the
+``lucy live`` command and the tests call :meth:`LiveSession.tick` directly.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+from ..bake import IK_FK_PROPERTY, LIMB_CHAINS, POLES, armature_space_pose, keyed_bones
+from ..core import quaternions as quat
+from ..core.lens import LensCalibration
+from ..core.pose_space import local_channels
+from ..core.profile import PerformerProfile
+from ..core.retarget import NaiveRetargeter, Retargeter
+from ..core.tables import CorrespondenceTables
+from ..live import LiveReceiver
+from .camera_bake import camera_channels, studio_camera
+from .character import character_from_armature
+from .rig_pose import apply_pose, rig_arrays
+
+
+@dataclass
+class LiveDelays:
+    """How far behind "now" each stream is taken, in frames at the scene's rate
+    (fractional allowed): video, tracking and lens data arrive with different latencies."""
+
+    body_frames: float = 2.0
+    camera_frames: float = 2.0
+    lens_frames: float = 2.0
+
+
+@dataclass
+class LiveStatus:
+    """What the panel shows: the last tick's outcome and counts."""
+
+    state: str = "stopped"  # stopped, waiting, live, error
+    message: str = ""
+    ticks: int = 0
+    applied: int = 0
+    last_error: str = ""
+
+
+class LiveSession:
+    """One live session (see the module docstring). Units: seconds, metres."""
+
+    def __init__(
+        self,
+        rig_name: str,
+        profile: PerformerProfile,
+        *,
+        port: int = 47474,
+        address: str = "127.0.0.1",
+        multicast_group: str | None = None,
+        tables: CorrespondenceTables | None = None,
+        method: str = "tables",
+        target: str = "ik",
+        delays: LiveDelays | None = None,
+        lens: LensCalibration | None = None,
+        drive_camera: bool = True,
+    ) -> None:
+        self.rig_name = rig_name
+        self.profile = profile
+        self.method = method
+        self.target = target
+        self.delays = delays or LiveDelays()
+        self.lens = lens or LensCalibration()
+        self.drive_camera = drive_camera
+        self.receiver = LiveReceiver(port, address=address, multicast_group=multicast_group)
+        self.status = LiveStatus()
+        self._tables = tables
+        self._solver = None
+        self._prepared_for: str | None = None
+
+    # -- lifecycle ---------------------------------------------------------------------
+    def start(self) -> LiveSession:
+        self.receiver.start()
+        self.status.state = "waiting"
+        self.status.message = f"listening on {self.receiver.port}"
+        return self
+
+    def stop(self) -> None:
+        """Close the socket, join the thread, close any recording (idempotent)."""
+        self.receiver.stop()
+        self.status.state = "stopped"
+
+    @property
+    def tables(self) -> CorrespondenceTables | None:
+        return self._solver.tables if isinstance(self._solver, Retargeter) else self._tables
+
+    @tables.setter
+    def tables(self, tables: CorrespondenceTables) -> None:
+        """Edited tables apply from the next tick on."""
+        self._tables = tables
+        if isinstance(self._solver, Retargeter):
+            self._solver.tables = tables
+
+    # -- per tick ----------------------------------------------------------------------
+    def _prepare(self, arm_obj: bpy.types.Object) -> None:
+        """Solver and rig arrays for ``arm_obj`` (again after its rest pose changes)."""
+        character = character_from_armature(arm_obj)
+        if self.method == "naive":
+            self._solver = NaiveRetargeter(self.profile, character)
+        else:
+            self._solver = Retargeter(self.profile, character, self._tables)
+        self._rig = rig_arrays(arm_obj)
+        deform = {b.name for b in arm_obj.data.bones if b.use_deform}
+        if self.target == "ik":
+            missing = [
+                c for c in (*LIMB_CHAINS, *POLES.values(), "torso") if c not in self._rig.names
+            ]
+            if missing:
+                raise ValueError(
+                    f"rig {arm_obj.name!r} has no {', '.join(missing)}: use target 'fk'"
+                )
+        rotated, located = keyed_bones(self._rig, deform, self.target)
+        self._rotated = [self._rig.index(n) for n in rotated]
+        self._located = [self._rig.index(n) for n in located]
+        self._rest_q = quat.from_matrix(self._rig.rest[:, :3, :3])
+        self._rest_heads = self._rig.rest[:, :3, 3]
+        self._prepared_for = arm_obj.name
+        for control in LIMB_CHAINS:
+            if control in arm_obj.pose.bones:
+                arm_obj.pose.bones[control][IK_FK_PROPERTY] = 1.0 if self.target == "ik" else 0.0
+        for pb in arm_obj.pose.bones:
+            pb.rotation_mode = "QUATERNION"
+
+    def tick(self, scene: bpy.types.Scene | None = None, now_ns: int | None = None) -> bool:
+        """Apply the frame for "now minus delay" to the rig and the camera. Returns whether
+        a pose was applied. Never raises (errors go to :attr:`status`)."""
+        self.status.ticks += 1
+        try:
+            return self._tick(scene or bpy.context.scene, now_ns)
+        except Exception as error:  # the tick must never take Blender's timer down
+            self.status.state = "error"
+            self.status.last_error = f"{type(error).__name__}: {error}"
+            self.status.message = self.status.last_error
+            return False
+
+    def _tick(self, scene: bpy.types.Scene, now_ns: int | None) -> bool:
+        arm_obj = bpy.data.objects.get(self.rig_name)
+        if arm_obj is None or arm_obj.type != "ARMATURE":
+            self.status.state = "error"
+            self.status.message = f"no armature named {self.rig_name!r} in this file"
+            return False
+        if self._prepared_for != arm_obj.name or self._solver is None:
+            self._prepare(arm_obj)
+        frame_s = scene.render.fps_base / scene.render.fps
+        now_ns = time.monotonic_ns() if now_ns is None else now_ns
+        receiver = self.receiver
+        body_time = receiver.capture_time_for(self.delays.body_frames * frame_s, now_ns)
+        sample = receiver.sample_at(body_time)
+        if sample is None:
+            self.status.state = "waiting"
+            self.status.message = "no frames yet"
+            return False
+        pose = self._solver.solve(sample.to_sensor_samples())
+        self.write_pose(arm_obj, pose)
+        if self.drive_camera:
+            self._drive_camera(scene, frame_s, now_ns)
+        receiver.note_applied()
+        self.status.applied += 1
+        self.status.state = "live"
+        self.status.message = ""
+        return True
+
+    def write_pose(self, arm_obj: bpy.types.Object, pose) -> None:
+        """One solved frame into the rig, converted exactly as the bake converts it."""
+        deltas, heads = armature_space_pose(pose, self._rig)
+        rotation, location = local_channels(
+            deltas, heads, self._rest_q, self._rest_heads, self._rig.parents, located=self._located
+        )
+        apply_pose(arm_obj, self._rotated, rotation=rotation[0, self._rotated])
+        apply_pose(arm_obj, self._located, location=location[0, self._located])
+
+    def _drive_camera(self, scene, frame_s: float, now_ns: int) -> None:
+        receiver = self.receiver
+        pose_sample = receiver.sample_at(
+            receiver.capture_time_for(self.delays.camera_frames * frame_s, now_ns)
+        )
+        lens_sample = receiver.sample_at(
+            receiver.capture_time_for(self.delays.lens_frames * frame_s, now_ns)
+        )
+        if pose_sample is None or pose_sample.camera is None:
+            return
+        cam = pose_sample.camera
+        lens_cam = lens_sample.camera if lens_sample is not None and lens_sample.camera else cam
+        columns = np.array(
+            [[cam.pan, cam.tilt, cam.roll, *cam.position, lens_cam.zoom, lens_cam.focus]]
+        )
+        location, rotation, focal_length, focus = camera_channels(columns, self.lens)
+        camera = studio_camera(scene)
+        camera.location = location[0]
+        camera.rotation_quaternion = rotation[0]
+        camera.data.sensor_fit = "HORIZONTAL"
+        camera.data.sensor_width = self.lens.sensor_width_mm
+        camera.data.lens = float(focal_length[0])
+        camera.data.dof.use_dof = True
+        camera.data.dof.focus_distance = float(focus[0])
+        scene.camera = camera
+
+
+_ACTIVE: list[LiveSession] = []
+
+
+def active_session() -> LiveSession | None:
+    return _ACTIVE[0] if _ACTIVE else None
+
+
+def start_session(session: LiveSession) -> LiveSession:
+    """Make ``session`` the one live session (stopping any other) and register the timer."""
+    stop_session()
+    _ACTIVE.append(session.start())
+    if not bpy.app.timers.is_registered(timer_tick):
+        bpy.app.timers.register(timer_tick, first_interval=0.0, persistent=True)
+    return session
+
+
+def stop_session() -> None:
+    """Stop the live session, if any, and unregister the timer (disabling the add-on
+    calls this: the socket closes and the thread is joined)."""
+    while _ACTIVE:
+        _ACTIVE.pop().stop()
+    if bpy.app.timers.is_registered(timer_tick):
+        bpy.app.timers.unregister(timer_tick)
+
+
+def timer_tick() -> float | None:
+    """The ``bpy.app.timers`` function: one tick at the scene's frame rate."""
+    session = active_session()
+    if session is None:
+        return None
+    scene = bpy.context.scene
+    session.tick(scene)
+    return scene.render.fps_base / scene.render.fps

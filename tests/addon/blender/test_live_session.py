@@ -1,0 +1,95 @@
+"""The live session in the real bpy: the real bridge streams UDP, the tick drives Lucy."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.blender
+
+PERFORMER = "sim://calisthenics?height=1.70&seed=1"
+RUN_SECONDS = 3
+
+
+def _bridge(*args: str, **kw) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "lucy_live.bridge", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
+
+
+@pytest.fixture
+def profile(tmp_path, ext_module):
+    path = tmp_path / "performer.json"
+    process = _bridge("profile", PERFORMER, "--out", str(path))
+    _out, err = process.communicate(timeout=120)
+    assert process.returncode == 0, err
+    return ext_module("addon.core.profile").PerformerProfile.load(path)
+
+
+def test_the_bridge_stream_drives_lucy_and_the_camera(bpy, lucy_rig, profile, tmp_path, ext_module):
+    live = ext_module("addon.blender.live_session")
+    scene = bpy.context.scene
+    session = live.LiveSession(lucy_rig.name, profile, port=0).start()
+    port = session.receiver.port
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
+        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
+        '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1"\n'
+    )
+    process = _bridge("run", "--config", str(config), "--seconds", str(RUN_SECONDS))
+    rest = lucy_rig.pose.bones["hand_ik.L"].location.copy()
+    try:
+        deadline = time.monotonic() + 60
+        while process.poll() is None and time.monotonic() < deadline:
+            session.tick(scene)
+            time.sleep(1 / 30)
+        _out, err = process.communicate(timeout=60)
+        assert process.returncode == 0, err
+        stats = session.receiver.stats()
+    finally:
+        session.stop()
+    assert session.status.last_error == ""
+    assert session.status.applied >= 30, session.status
+    assert stats.received >= 60 * RUN_SECONDS * 0.8 and stats.malformed == 0
+    assert stats.applied == session.status.applied
+    moved = lucy_rig.pose.bones["hand_ik.L"].location - rest
+    assert moved.length > 0.01
+    camera = bpy.data.objects["Studio camera"]
+    assert scene.camera == camera and 8.0 <= camera.data.lens <= 171.0
+    # The port is free again: another receiver (here a plain socket) can bind it.
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", port))
+    probe.close()
+
+
+def test_the_written_pose_is_the_solvers_pose(bpy, lucy_rig, profile, ext_module):
+    """One solved frame written by the live path puts Lucy's landmarks where the core put
+    them (Blender's IK constraints solve the limbs from the keyed controls)."""
+    live = ext_module("addon.blender.live_session")
+    retarget = ext_module("addon.core.retarget")
+    character = ext_module("addon.blender.character").character_from_armature(lucy_rig)
+    performers = ext_module("bridge.performers")
+    samples = performers.open_performer(PERFORMER).sample(np.array([2.0]))
+    pose = retarget.Retargeter(profile, character).solve(samples)
+    session = live.LiveSession(lucy_rig.name, profile)
+    session.tick(bpy.context.scene)  # prepares the rig (no frames: nothing applied)
+    assert session.status.state == "waiting"
+    session.write_pose(lucy_rig, pose)
+    bpy.context.view_layer.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    expected = pose.landmarks()
+    for name in ("LM-palm.L", "LM-palm.R", "LM-sole.L", "LM-face"):
+        empty = bpy.data.objects[name].evaluated_get(depsgraph)
+        got = np.array(empty.matrix_world.translation)
+        assert np.linalg.norm(got - expected[name][0]) < 1e-3, name
+    session.stop()
