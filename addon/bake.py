@@ -7,8 +7,8 @@ written with ``keyframe_points.add`` + ``foreach_set`` into a slotted action (se
 1. read the take (every complete frame, a crash-cut take too) and resample it by capture
    time onto the scene frame rate, bridging and reporting gaps (:mod:`.core.timeline`);
 2. retarget with the correspondence tables or the naive baseline (:mod:`.core.retarget`);
-3. turn the pose into armature-space matrices for every bone and invert Blender's
-   parent chain into pose-bone channels (:mod:`.core.pose_space`);
+3. turn the pose into pose-bone channels (:mod:`.core.rig_channels`, the same plan the
+   live tick converts one frame with);
 4. key either the IK controls (hand and foot targets, poles, torso; what an animator
    edits) or the FK bones, plus each limb's ``ik_fk`` switch;
 5. bake the studio camera from the take's FreeD data through the lens tables;
@@ -31,12 +31,12 @@ from ..body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
 from .blender import action_writer as aw
 from .blender.camera_bake import bake_camera
 from .blender.character import character_from_armature
-from .blender.rig_pose import RigArrays, rig_arrays
+from .blender.rig_pose import rig_arrays
 from .core import quaternions as quat
 from .core.lens import LensCalibration
-from .core.pose_space import local_channels
 from .core.profile import PerformerProfile
 from .core.retarget import CharacterPose, NaiveRetargeter, Retargeter
+from .core.rig_channels import LIMB_CHAINS, ChannelPlanError, build_channel_plan, channels
 from .core.tables import CorrespondenceTables
 from .core.timeline import ResampleReport, resample
 from .take_io import TakeArrays, load_take
@@ -44,18 +44,6 @@ from .take_io import TakeArrays, load_take
 Report = Callable[[str, str], None]
 Progress = Callable[[float, str], None]
 
-LIMB_CHAINS = {  # IK control -> (upper, lower, end bone), in CharacterPose.ik_poles order
-    "hand_ik.L": ("upper_arm.L", "forearm.L", "hand.L"),
-    "hand_ik.R": ("upper_arm.R", "forearm.R", "hand.R"),
-    "foot_ik.L": ("thigh.L", "shin.L", "foot.L"),
-    "foot_ik.R": ("thigh.R", "shin.R", "foot.R"),
-}
-POLES = {
-    "hand_ik.L": "elbow_pole.L",
-    "hand_ik.R": "elbow_pole.R",
-    "foot_ik.L": "knee_pole.L",
-    "foot_ik.R": "knee_pole.R",
-}
 IK_FK_PROPERTY = "ik_fk"
 
 
@@ -165,75 +153,6 @@ def solve_take(
     return grid, solver.solve(frames), report, solver, profile
 
 
-def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray, np.ndarray]:
-    """Every rig bone's armature-space change from rest (N, B, 4) (w, x, y, z) and head
-    (N, B, 3) metres.
-
-    Deform bones take the core's rotations and positions; ``torso`` moves rigidly with
-    the hips; IK targets sit at the wrists and ankles with the hands' and feet's
-    orientation; poles lie in each limb's bend plane; everything else stays at rest.
-    """
-    c = pose.character
-    pose_heads = pose.bone_heads()
-    n = len(pose)
-    rest_heads = rig.rest[:, :3, 3]
-    deltas = np.broadcast_to(quat.IDENTITY, (n, len(rig.names), 4)).copy()
-    heads = np.broadcast_to(rest_heads, (n, *rest_heads.shape)).copy()
-    char_index = {name: i for i, name in enumerate(c.bone_names)}
-    special = {"root", "torso", *LIMB_CHAINS, *POLES.values()}
-    rig_bones, char_bones = [], []
-    for b, name in enumerate(rig.names):
-        if name in char_index and name not in special:
-            rig_bones.append(b)
-            char_bones.append(char_index[name])
-    deltas[:, rig_bones] = pose.rotations[:, char_bones]
-    heads[:, rig_bones] = pose_heads[:, char_bones]
-    if "hips" in char_index and "torso" in rig.names:
-        hips = char_index["hips"]
-        torso = rig.index("torso")
-        delta = pose.rotations[:, hips]
-        # the rigid motion taking the hips from rest to pose, applied to the torso
-        deltas[:, torso] = delta
-        heads[:, torso] = pose_heads[:, hips] + quat.rotate(
-            delta, rest_heads[torso] - c.rest_heads[hips]
-        )
-    for limb, (control, (_, _, end)) in enumerate(LIMB_CHAINS.items()):
-        if control not in rig.names or end not in char_index:
-            continue
-        e = char_index[end]
-        b = rig.index(control)
-        deltas[:, b] = pose.rotations[:, e]
-        heads[:, b] = pose_heads[:, e]
-        pole = POLES[control]
-        if pole in rig.names:
-            # the core's pole lies in the limb's bend plane, as the rig's poles do at rest
-            heads[:, rig.index(pole)] = pose.ik_poles[:, limb]
-    return deltas, heads
-
-
-def keyed_bones(rig: RigArrays, deform: set[str], target: str) -> tuple[list[str], list[str]]:
-    """(bones keyed with rotation, bones keyed with location) for ``target``.
-
-    The root, torso and hips are always keyed (at rest where the target does not move
-    them), so the action plays back the same whatever the rig's pose was before.
-    """
-    base = [n for n in ("root", "torso", "hips") if n in rig.names]
-    if target == "fk":
-        rotated = base + [n for n in rig.names if n in deform and n not in base]
-        return rotated, base
-    # IK: the limbs' upper and lower bones are solved by Blender's IK constraints and the
-    # hands and feet copy their controls' rotation, so those bones are not keyed.
-    solved_by_ik = {bone for chain in LIMB_CHAINS.values() for bone in chain}
-    controls = [n for n in LIMB_CHAINS if n in rig.names]
-    rotated = (
-        base
-        + [n for n in rig.names if n in deform and n not in solved_by_ik and n not in base]
-        + controls
-    )
-    located = base + controls + [p for p in POLES.values() if p in rig.names]
-    return rotated, located
-
-
 def bake_take(
     take_path: str | Path,
     arm_obj: bpy.types.Object,
@@ -258,14 +177,15 @@ def bake_take(
     report("INFO", take.describe())
     lap("read")
     rig = rig_arrays(arm_obj)
-    if options.target == "ik":
-        missing = [c for c in (*LIMB_CHAINS, *POLES.values(), "torso") if c not in rig.names]
-        if missing:
-            raise BakeError(
-                f"rig {arm_obj.name!r} has no {', '.join(missing)}: bake with target 'fk'"
-            )
-    fps = float(options.fps or scene.render.fps / scene.render.fps_base)
     character = character_from_armature(arm_obj)
+    deform = {b.name for b in arm_obj.data.bones if b.use_deform}
+    try:
+        plan = build_channel_plan(
+            character, rig.names, rig.rest, rig.parents, deform, options.target
+        )
+    except ChannelPlanError as error:
+        raise BakeError(f"rig {arm_obj.name!r}: {error}") from None
+    fps = float(options.fps or scene.render.fps / scene.render.fps_base)
     tables = options.tables or stored_tables(arm_obj)
     progress(0.1, "retargeting")
     grid, pose, resample_report, solver, profile = solve_take(take, fps, character, options, tables)
@@ -274,32 +194,24 @@ def bake_take(
     lap("retarget")
 
     progress(0.5, "converting to pose channels")
-    deform = {b.name for b in arm_obj.data.bones if b.use_deform}
-    rotated, located = keyed_bones(rig, deform, options.target)
-    bone_deltas, bone_heads = armature_space_pose(pose, rig)
-    rotation, location = local_channels(
-        bone_deltas,
-        bone_heads,
-        quat.from_matrix(rig.rest[:, :3, :3]),
-        rig.rest[:, :3, 3],
-        rig.parents,
-        located=[rig.index(n) for n in located],
-    )
+    rotation, location = channels(plan, pose)
+    rotated = [rig.names[b] for b in plan.rotated]
+    located = [rig.names[b] for b in plan.located]
     lap("convert")
 
     progress(0.6, "writing keys")
     frames = np.arange(1, len(grid) + 1, dtype=float)
     name = Path(take_path).stem
     action, slot, bag = aw.new_slotted_action(name, arm_obj)
-    channels = aw.pose_bone_channels(located, rotation=False, location=True)
-    values = [location[:, [rig.index(n) for n in located]].reshape(len(grid), -1)]
-    channels += aw.pose_bone_channels(rotated, rotation=True)
-    values.append(rotation[:, [rig.index(n) for n in rotated]].reshape(len(grid), -1))
+    curves = aw.pose_bone_channels(located, rotation=False, location=True)
+    values = [location.reshape(len(grid), -1)]
+    curves += aw.pose_bone_channels(rotated, rotation=True)
+    values.append(rotation.reshape(len(grid), -1))
     switch = 1.0 if options.target == "ik" else 0.0
     controls = [c for c in LIMB_CHAINS if c in rig.names]
-    channels += [aw.Channel(f'pose.bones["{c}"]["{IK_FK_PROPERTY}"]', 0, "IK/FK") for c in controls]
+    curves += [aw.Channel(f'pose.bones["{c}"]["{IK_FK_PROPERTY}"]', 0, "IK/FK") for c in controls]
     values.append(np.full((len(grid), len(controls)), switch))
-    aw.write_channels(bag, channels, frames, np.concatenate(values, axis=1))
+    aw.write_channels(bag, curves, frames, np.concatenate(values, axis=1))
     for pb in arm_obj.pose.bones:
         pb.rotation_mode = "QUATERNION"
     aw.assign_action(arm_obj, action, slot)

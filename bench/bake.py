@@ -100,7 +100,11 @@ def main(argv: list[str] | None = None) -> int:
     arrays = take_io.load_take(take)
     _, pose, _, _, _ = bake.solve_take(arrays, 30, character, options, None)
     arm = rig_pose.rig_arrays(rig)
-    deltas, heads = bake.armature_space_pose(pose, arm)
+    rig_channels = module("addon.core.rig_channels")
+    channel_plan = rig_channels.build_channel_plan(
+        character, arm.names, arm.rest, arm.parents, set(arm.names), "fk"
+    )
+    deltas, heads = rig_channels.armature_space_pose(channel_plan, pose)
     quat = module("addon.core.quaternions")
     rotation, location = pose_space.local_channels(
         deltas, heads, quat.from_matrix(arm.rest[:, :3, :3]), arm.rest[:, :3, 3], arm.parents

@@ -55,8 +55,16 @@ def _blender_side(config) -> bool:
 def pytest_ignore_collect(collection_path: Path, config):
     """Collect only this side's files: importing the other side's would load the project
     under its other name (a Blender file is never imported by the pure side, and back)."""
+    side = _blender_side(config)
+    if collection_path.is_dir():
+        # A folder with none of this side's files is skipped whole, so that its
+        # conftest.py (which may import the project under the other side's name) never runs.
+        tests = list(collection_path.rglob("test_*.py"))
+        if tests and not any(_is_blender_file(f) == side for f in tests):
+            return True
+        return None
     is_test_file = collection_path.name.startswith("test_") and collection_path.suffix == ".py"
-    if is_test_file and _is_blender_file(collection_path) != _blender_side(config):
+    if is_test_file and _is_blender_file(collection_path) != side:
         return True
     return None
 

@@ -5,9 +5,10 @@ touches bpy) and, on the main thread, :meth:`LiveSession.tick`: take the frame f
 minus delay" (separate delays for the body, the camera pose and the lens, in frames at
 the scene's rate), solve it with the core's one-frame path on the current tables and
 performer profile, turn the pose into pose-bone channels exactly as the bake does
-(:func:`..bake.armature_space_pose` and :func:`..core.pose_space.local_channels`, so the
-baked action plays back what was shown live), write them with ``foreach_set`` +
-``update_tag()`` and move the studio camera from FreeD through the lens tables.
+(:mod:`..core.rig_channels`: one plan, the bake's batch path and this one-frame path,
+held equal by a test, so the baked action plays back what was shown live), write them
+with ``foreach_set`` + ``update_tag()`` and move the studio camera from FreeD through the
+lens tables.
 
 Objects are held by name and looked up on every tick, so undo and file loads (which
 invalidate Python references) never leave the session holding a dead object. ``tick``
@@ -24,12 +25,11 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from ..bake import IK_FK_PROPERTY, LIMB_CHAINS, POLES, armature_space_pose, keyed_bones
-from ..core import quaternions as quat
+from ..bake import IK_FK_PROPERTY
 from ..core.lens import LensCalibration
-from ..core.pose_space import local_channels
 from ..core.profile import PerformerProfile
 from ..core.retarget import NaiveRetargeter, Retargeter
+from ..core.rig_channels import LIMB_CHAINS, build_channel_plan, channels_one
 from ..core.tables import CorrespondenceTables
 from ..live import LiveReceiver
 from .camera_bake import camera_channels, studio_camera
@@ -120,21 +120,12 @@ class LiveSession:
             self._solver = NaiveRetargeter(self.profile, character)
         else:
             self._solver = Retargeter(self.profile, character, self._tables)
-        self._rig = rig_arrays(arm_obj)
+        rig = rig_arrays(arm_obj)
         deform = {b.name for b in arm_obj.data.bones if b.use_deform}
-        if self.target == "ik":
-            missing = [
-                c for c in (*LIMB_CHAINS, *POLES.values(), "torso") if c not in self._rig.names
-            ]
-            if missing:
-                raise ValueError(
-                    f"rig {arm_obj.name!r} has no {', '.join(missing)}: use target 'fk'"
-                )
-        rotated, located = keyed_bones(self._rig, deform, self.target)
-        self._rotated = [self._rig.index(n) for n in rotated]
-        self._located = [self._rig.index(n) for n in located]
-        self._rest_q = quat.from_matrix(self._rig.rest[:, :3, :3])
-        self._rest_heads = self._rig.rest[:, :3, 3]
+        self._channel_plan = build_channel_plan(
+            character, rig.names, rig.rest, rig.parents, deform, self.target
+        )
+        self._previous_rotation = None
         self._prepared_for = arm_obj.name
         for control in LIMB_CHAINS:
             if control in arm_obj.pose.bones:
@@ -182,13 +173,13 @@ class LiveSession:
         return True
 
     def write_pose(self, arm_obj: bpy.types.Object, pose) -> None:
-        """One solved frame into the rig, converted exactly as the bake converts it."""
-        deltas, heads = armature_space_pose(pose, self._rig)
-        rotation, location = local_channels(
-            deltas, heads, self._rest_q, self._rest_heads, self._rig.parents, located=self._located
-        )
-        apply_pose(arm_obj, self._rotated, rotation=rotation[0, self._rotated])
-        apply_pose(arm_obj, self._located, location=location[0, self._located])
+        """One solved frame into the rig, converted with the plan the bake converts with
+        (:mod:`..core.rig_channels`), signs continuous with the previous tick's."""
+        plan = self._channel_plan
+        rotation, location = channels_one(plan, pose, self._previous_rotation)
+        self._previous_rotation = rotation
+        apply_pose(arm_obj, plan.rotated, rotation=rotation[0])
+        apply_pose(arm_obj, plan.located, location=location[0])
 
     def _drive_camera(self, scene, frame_s: float, now_ns: int) -> None:
         receiver = self.receiver

@@ -1,0 +1,307 @@
+"""From the solver's pose to a rig's pose-bone channels: one plan, a batch and a live path.
+
+The bake converts a whole take at once, the live tick one frame; both must give the same
+channels, so that a baked action plays back what was shown live. A :class:`ChannelPlan`
+is built once per (character, rig, target) from plain arrays (no bpy: the Blender adapter
+reads them off the armature) and holds everything both paths need:
+
+- :func:`channels` (N frames, numpy: :func:`armature_space_pose` then
+  :func:`.pose_space.local_channels`), the reference;
+- :func:`channels_one` (one frame on Python floats, for the live tick: numpy's per-call
+  cost would be most of the time on arrays this small). ``tests/addon/core/
+  test_rig_channels.py`` holds the two equal.
+
+Rig conventions (Lucy's, see ``rigs/``): deform bones take the core's rotations and
+positions; ``torso`` moves rigidly with the hips; the IK controls ``hand_ik.*`` and
+``foot_ik.*`` sit at the wrists and ankles with the hands' and feet's orientation; the
+poles lie in each limb's bend plane; everything else stays at rest. Quaternions (w, x,
+y, z); metres; armature space.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...bridge import rotations as rot
+from . import quaternions as quat
+from .character import Character
+from .pose_space import local_channels
+from .solver.pose import CharacterPose
+
+LIMB_CHAINS = {  # IK control -> (upper, lower, end bone), in CharacterPose.ik_poles order
+    "hand_ik.L": ("upper_arm.L", "forearm.L", "hand.L"),
+    "hand_ik.R": ("upper_arm.R", "forearm.R", "hand.R"),
+    "foot_ik.L": ("thigh.L", "shin.L", "foot.L"),
+    "foot_ik.R": ("thigh.R", "shin.R", "foot.R"),
+}
+POLES = {
+    "hand_ik.L": "elbow_pole.L",
+    "hand_ik.R": "elbow_pole.R",
+    "foot_ik.L": "knee_pole.L",
+    "foot_ik.R": "knee_pole.R",
+}
+IK_CONTROLS = (*LIMB_CHAINS, *POLES.values(), "torso")
+"""What a rig needs for the ``ik`` target."""
+
+
+class ChannelPlanError(ValueError):
+    """A rig that cannot take the asked target; the message names what is missing."""
+
+
+def keyed_bones(
+    names: tuple[str, ...], deform: set[str], target: str
+) -> tuple[list[str], list[str]]:
+    """(bones keyed with rotation, bones keyed with location) for ``target``.
+
+    The root, torso and hips are always keyed (at rest where the target does not move
+    them), so the action plays back the same whatever the rig's pose was before."""
+    base = [n for n in ("root", "torso", "hips") if n in names]
+    if target == "fk":
+        rotated = base + [n for n in names if n in deform and n not in base]
+        return rotated, base
+    # IK: the limbs' upper and lower bones are solved by Blender's IK constraints and the
+    # hands and feet copy their controls' rotation, so those bones are not keyed.
+    solved_by_ik = {bone for chain in LIMB_CHAINS.values() for bone in chain}
+    controls = [n for n in LIMB_CHAINS if n in names]
+    rotated = (
+        base
+        + [n for n in names if n in deform and n not in solved_by_ik and n not in base]
+        + controls
+    )
+    located = base + controls + [p for p in POLES.values() if p in names]
+    return rotated, located
+
+
+@dataclass(frozen=True)
+class ChannelPlan:
+    """Everything both conversion paths need (see the module docstring).
+
+    ``names`` (B,) rig bones in pose-bone order; ``rest_rotations`` (B, 4) and
+    ``rest_heads`` (B, 3) their rest (``Bone.matrix_local``); ``parents`` (B,) index or
+    -1; ``rotated`` / ``located`` the bones keyed with rotation / location (indices);
+    ``copied`` (rig bone, character bone) pairs that take the core's pose as is;
+    ``torso`` (rig bone, character hips, rest offset hips -> torso) or None;
+    ``controls`` (limb, control rig bone, character end bone, pole rig bone or -1).
+    ``live`` holds the float copies :func:`channels_one` reads.
+    """
+
+    character: Character
+    names: tuple[str, ...]
+    rest_rotations: np.ndarray
+    rest_heads: np.ndarray
+    parents: np.ndarray
+    rotated: tuple[int, ...]
+    located: tuple[int, ...]
+    copied: tuple[tuple[int, int], ...]
+    torso: tuple[int, int, np.ndarray] | None
+    controls: tuple[tuple[int, int, int, int], ...]
+    live: dict[str, Any]
+
+
+def build_channel_plan(
+    character: Character,
+    names,
+    rest_matrices: np.ndarray,
+    parents,
+    deform: set[str],
+    target: str = "ik",
+) -> ChannelPlan:
+    """The plan for ``character``'s poses on the rig whose bones are ``names`` with rest
+    matrices (B, 4, 4) (armature space) and ``parents``; ``target`` "ik" or "fk"."""
+    names = tuple(names)
+    if target not in ("ik", "fk"):
+        raise ChannelPlanError(f"target {target!r}: expected 'ik' or 'fk'")
+    if target == "ik":
+        missing = [c for c in IK_CONTROLS if c not in names]
+        if missing:
+            raise ChannelPlanError(f"the rig has no {', '.join(missing)}: use target 'fk'")
+    rest_matrices = np.asarray(rest_matrices, dtype=float)
+    rest_rotations = quat.from_matrix(rest_matrices[:, :3, :3])
+    rest_heads = rest_matrices[:, :3, 3].copy()
+    index = {name: i for i, name in enumerate(names)}
+    char_index = {name: i for i, name in enumerate(character.bone_names)}
+    special = {"root", "torso", *LIMB_CHAINS, *POLES.values()}
+    copied = tuple(
+        (b, char_index[name])
+        for b, name in enumerate(names)
+        if name in char_index and name not in special
+    )
+    torso = None
+    if "hips" in char_index and "torso" in index:
+        hips = char_index["hips"]
+        offset = rest_heads[index["torso"]] - character.rest_heads[hips]
+        torso = (index["torso"], hips, offset)
+    controls = tuple(
+        (limb, index[control], char_index[end], index.get(POLES[control], -1))
+        for limb, (control, (_, _, end)) in enumerate(LIMB_CHAINS.items())
+        if control in index and end in char_index
+    )
+    rotated_names, located_names = keyed_bones(names, deform, target)
+    parents = np.asarray(parents, dtype=int)
+    fields = {
+        "character": character,
+        "names": names,
+        "rest_rotations": rest_rotations,
+        "rest_heads": rest_heads,
+        "parents": parents,
+        "rotated": tuple(index[n] for n in rotated_names),
+        "located": tuple(index[n] for n in located_names),
+        "copied": copied,
+        "torso": torso,
+        "controls": controls,
+    }
+    fields["live"] = _live_floats(fields)
+    return ChannelPlan(**fields)
+
+
+def _live_floats(f: dict) -> dict[str, Any]:
+    c: Character = f["character"]
+    rest_q = [tuple(q) for q in f["rest_rotations"].tolist()]
+    rest_heads = [tuple(h) for h in f["rest_heads"].tolist()]
+    parents = f["parents"].tolist()
+    # Character forward kinematics (CharacterPose.bone_heads) as floats: parent first.
+    hips = c.roles["hips"]
+    char_fk = []
+    for b, parent in enumerate(c.parents.tolist()):
+        if parent < 0 or b == hips:
+            char_fk.append((b, -1, tuple((c.rest_heads[b] - c.rest_heads[hips]).tolist())))
+        else:
+            char_fk.append((b, parent, tuple((c.rest_heads[b] - c.rest_heads[parent]).tolist())))
+    located = []
+    for b in f["located"]:
+        parent = parents[b]
+        if parent >= 0:
+            offset = tuple(np.subtract(rest_heads[b], rest_heads[parent]).tolist())
+        else:
+            offset = None
+        located.append((b, parent, offset))
+    torso = f["torso"]
+    return {
+        "rest_rotations": rest_q,
+        "rest_heads": rest_heads,
+        "inverse_rest": [rot.quat_conjugate(q) for q in rest_q],
+        "parents": parents,
+        "char_fk": char_fk,
+        "located": located,
+        "torso": None if torso is None else (torso[0], torso[1], tuple(torso[2].tolist())),
+    }
+
+
+def armature_space_pose(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndarray, np.ndarray]:
+    """Every rig bone's armature-space change from rest (N, B, 4) (w, x, y, z) and head
+    (N, B, 3) metres (the rig conventions of the module docstring)."""
+    pose_heads = pose.bone_heads()
+    n = len(pose)
+    rest_heads = plan.rest_heads
+    deltas = np.broadcast_to(quat.IDENTITY, (n, len(plan.names), 4)).copy()
+    heads = np.broadcast_to(rest_heads, (n, *rest_heads.shape)).copy()
+    if plan.copied:
+        rig_bones, char_bones = (list(column) for column in zip(*plan.copied, strict=True))
+        deltas[:, rig_bones] = pose.rotations[:, char_bones]
+        heads[:, rig_bones] = pose_heads[:, char_bones]
+    if plan.torso is not None:
+        torso, hips, offset = plan.torso
+        delta = pose.rotations[:, hips]
+        # the rigid motion taking the hips from rest to pose, applied to the torso
+        deltas[:, torso] = delta
+        heads[:, torso] = pose_heads[:, hips] + quat.rotate(delta, offset)
+    for limb, control, end, pole in plan.controls:
+        deltas[:, control] = pose.rotations[:, end]
+        heads[:, control] = pose_heads[:, end]
+        if pole >= 0:
+            # the core's pole lies in the limb's bend plane, as the rig's poles do at rest
+            heads[:, pole] = pose.ik_poles[:, limb]
+    return deltas, heads
+
+
+def channels(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndarray, np.ndarray]:
+    """Pose-bone channels for N frames: rotation_quaternion (N, len(rotated), 4) of the
+    rotated bones and location (N, len(located), 3) of the located ones, in the plan's
+    order; quaternions sign-continuous over frames."""
+    deltas, heads = armature_space_pose(plan, pose)
+    rotation, location = local_channels(
+        deltas, heads, plan.rest_rotations, plan.rest_heads, plan.parents, located=plan.located
+    )
+    return rotation[:, list(plan.rotated)], location[:, list(plan.located)]
+
+
+def channels_one(
+    plan: ChannelPlan, pose: CharacterPose, previous_rotation: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`channels` for one frame (``len(pose) == 1``) on Python floats. Quaternion
+    signs follow ``previous_rotation`` (the last frame's rotations, as returned here) the
+    way :func:`channels` makes them continuous over a take; without it each keeps the
+    sign the conversion gives."""
+    live = plan.live
+    rotations = [tuple(q) for q in pose.rotations[0].tolist()]
+    hips_position = tuple(pose.hips_position[0].tolist())
+    char_heads: list = [None] * len(rotations)
+    for b, parent, offset in live["char_fk"]:
+        if parent < 0:
+            char_heads[b] = (
+                hips_position[0] + offset[0],
+                hips_position[1] + offset[1],
+                hips_position[2] + offset[2],
+            )
+        else:
+            r = rot.quat_rotate(rotations[parent], offset)
+            h = char_heads[parent]
+            char_heads[b] = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
+    count = len(plan.names)
+    deltas = [rot.IDENTITY] * count
+    heads = list(live["rest_heads"])
+    for rig_bone, char_bone in plan.copied:
+        deltas[rig_bone] = rotations[char_bone]
+        heads[rig_bone] = char_heads[char_bone]
+    if live["torso"] is not None:
+        torso, hips, offset = live["torso"]
+        delta = rotations[hips]
+        deltas[torso] = delta
+        r = rot.quat_rotate(delta, offset)
+        h = char_heads[hips]
+        heads[torso] = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
+    if plan.controls:
+        poles = pose.ik_poles[0].tolist()
+        for limb, control, end, pole in plan.controls:
+            deltas[control] = rotations[end]
+            heads[control] = char_heads[end]
+            if pole >= 0:
+                heads[pole] = tuple(poles[limb])
+    parents, rest_q, inverse_rest = live["parents"], live["rest_rotations"], live["inverse_rest"]
+    multiply, conjugate = rot.quat_multiply, rot.quat_conjugate
+    out_rotation = []
+    for b in plan.rotated:
+        parent = parents[b]
+        relative = deltas[b] if parent < 0 else multiply(conjugate(deltas[parent]), deltas[b])
+        out_rotation.append(multiply(multiply(inverse_rest[b], relative), rest_q[b]))
+    if previous_rotation is not None:
+        previous = previous_rotation.reshape(-1, 4).tolist()
+        out_rotation = [
+            q
+            if q[0] * p[0] + q[1] * p[1] + q[2] * p[2] + q[3] * p[3] >= 0.0
+            else (-q[0], -q[1], -q[2], -q[3])
+            for q, p in zip(out_rotation, previous, strict=True)
+        ]
+    out_location = []
+    for b, parent, offset in live["located"]:
+        head = heads[b]
+        if parent >= 0:
+            offset_rotation = multiply(deltas[parent], rest_q[b])
+            r = rot.quat_rotate(deltas[parent], offset)
+            h = heads[parent]
+            origin = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
+        else:
+            offset_rotation = rest_q[b]
+            origin = live["rest_heads"][b]
+        out_location.append(
+            rot.quat_rotate_inverse(
+                offset_rotation, (head[0] - origin[0], head[1] - origin[1], head[2] - origin[2])
+            )
+        )
+    rotation = np.fromiter(itertools.chain.from_iterable(out_rotation), float)
+    location = np.fromiter(itertools.chain.from_iterable(out_location), float)
+    return rotation.reshape(1, -1, 4), location.reshape(1, -1, 3)
