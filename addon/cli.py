@@ -57,7 +57,12 @@ def _parser() -> argparse.ArgumentParser:
     bake.add_argument("--nla", action="store_true", help="also push the take to an NLA strip")
     live = sub.add_parser("live", help="drive Lucy live from the bridge's UDP stream, headless")
     live.add_argument("--source", required=True, help="udp://HOST:PORT the bridge sends to")
-    live.add_argument("--profile", required=True, type=Path, help="performer profile JSON")
+    live.add_argument(
+        "--profile",
+        type=Path,
+        help="performer profile JSON (default: the one the bridge announces for a virtual "
+        "performer)",
+    )
     live.add_argument("--rig", type=Path, help="the rig's .blend (default: build Lucy)")
     live.add_argument("--seconds", type=float, default=10.0, help="how long (default 10)")
     live.add_argument("--record", type=Path, help="record the received take to this file")

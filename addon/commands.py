@@ -155,7 +155,7 @@ def render_file(
 
 def live_file(
     source: str,
-    profile: Path,
+    profile: Path | None = None,
     rig: Path | None = None,
     seconds: float = 10.0,
     record: Path | None = None,
@@ -181,7 +181,7 @@ def live_file(
         raise ValueError(f"--source {source!r}: the port must be 1-65535")
     if render_every and out is None:
         raise ValueError("--render-every needs --out DIR")
-    profile_data = PerformerProfile.load(profile)
+    profile_data = PerformerProfile.load(profile) if profile is not None else None
     if rig is not None:
         bpy.ops.wm.open_mainfile(filepath=str(Path(rig).resolve()))
     else:
@@ -193,17 +193,17 @@ def live_file(
     session = LiveSession(
         arm.name, profile_data, port=int(port_text), address=host, method=method, target=target
     ).start()
-    if record is not None:
-        session.receiver.start_recording(
-            record, header={"performers": {"live": profile_data.to_dict()}}
-        )
     interval = scene.render.fps_base / scene.render.fps
     rendered = 0
     try:
         start = time.monotonic()
         next_tick = start
         while time.monotonic() - start < seconds:
-            if session.tick(scene) and render_every and session.status.applied % render_every == 0:
+            applied = session.tick(scene)
+            if record is not None and applied and not session.receiver.recording:
+                # From the first live pose on: the profile (perhaps the bridge's) is known.
+                session.start_recording(record)
+            if applied and render_every and session.status.applied % render_every == 0:
                 out.mkdir(parents=True, exist_ok=True)
                 scene.render.filepath = str(Path(out) / f"live_{session.status.applied:05d}.png")
                 bpy.ops.render.render(write_still=True)
@@ -211,7 +211,7 @@ def live_file(
             next_tick += interval
             time.sleep(max(0.0, next_tick - time.monotonic()))
     finally:
-        summary = session.receiver.stop_recording() if record is not None else None
+        summary = session.receiver.stop_recording() if session.receiver.recording else None
         stats = session.receiver.stats()
         session.stop()
     result = {

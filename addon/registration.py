@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bpy
 
+from .blender import live_session
 from .ui import operators, panels, properties
 
 CLASSES = (*properties.CLASSES, *operators.CLASSES, *panels.CLASSES)
@@ -16,10 +17,9 @@ def register() -> None:
 
 
 def unregister() -> None:
-    # A running live session holds a socket and a thread: close and join them first.
-    from .blender.live_session import stop_session
-
-    stop_session()
+    # A running live session holds sockets and threads: close and join them first. (The
+    # module is imported up front: at exit the extension's files may be gone already.)
+    live_session.stop_session()
     properties.unregister_properties()
     for cls in reversed(CLASSES):
         bpy.utils.unregister_class(cls)

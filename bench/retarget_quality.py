@@ -22,6 +22,7 @@ from lucy_live.addon.core import metrics
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile, refine_landmark
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
+from lucy_live.addon.core.solver import batch
 from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
@@ -171,8 +172,8 @@ def touch_calibrated(performer, profile: PerformerProfile, lucy, times, pairs):
     truth = performer.ground_truth(times)
     frames = SensorSamples.coerce(performer.sample(times))
     probe = Retargeter(profile, lucy)
-    seg_q, points = probe._segments(frames)
-    legs, thigh_q = probe._performer_legs(seg_q, points)
+    seg_q, points = batch.segments(probe.plan, probe.state, frames)
+    legs, thigh_q = batch.performer_legs(probe.plan, seg_q, points)
     segment_pose = {
         "head": (points[:, 2], seg_q[:, 2]),
         "pelvis": (points[:, 0], seg_q[:, 0]),
@@ -206,8 +207,8 @@ def performer_distance(profile, performer, times, pair, lucy):
 
     frames = SensorSamples.coerce(performer.sample(times))
     probe = Retargeter(profile, lucy)
-    seg_q, points = probe._segments(frames)
-    legs, thigh_q = probe._performer_legs(seg_q, points)
+    seg_q, points = batch.segments(probe.plan, probe.state, frames)
+    legs, thigh_q = batch.performer_legs(probe.plan, seg_q, points)
     origin = {
         "head": (points[:, 2], seg_q[:, 2]),
         "pelvis": (points[:, 0], seg_q[:, 0]),
@@ -306,7 +307,7 @@ def speed(lucy) -> list[str]:
         f"{platform.python_version()}, numpy {np.__version__}; a shared 2-core build machine "
         "(other jobs running), so take the numbers as upper bounds. Targets from issue 3: "
         "one frame under 0.3 ms median, 18,000 frames under 1 s. A single frame (N = 1) runs "
-        "the solvers' float path (`addon/core/live.py`), a take the vectorised numpy one; "
+        "the solvers' float path (`addon/core/solver/live.py`), a take the vectorised numpy one; "
         "tests check they agree to 1e-9. Live median over frames 50-599 of the take, each "
         "solved alone in order.",
         "",

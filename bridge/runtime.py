@@ -221,6 +221,7 @@ class Bridge:
         self.stopping = threading.Event()
         self.assembler = Assembler(stale_after_s=studio.stale_after_s)
         self.runners = [DeviceRunner(d, self) for d in studio.devices]
+        self._calibrations: dict | None = None
         self.seconds = seconds
         # The performers driving emulated devices: recorded as ground truth under
         # "emulation", never as "performers" (an emulated studio stands for hardware, whose
@@ -269,13 +270,22 @@ class Bridge:
             runner.is_clock = runner.device.name == clock
         self.clock_name = clock if clock in names else names[0]
 
+    def performer_calibrations(self) -> dict:
+        """The virtual performers' profiles (device name -> profile dict), computed once:
+        in the take header and in every status datagram, so that a live session can
+        drive a character from a ``sim://`` or ``bvh://`` stream with no file by hand."""
+        if self._calibrations is None:
+            calibrations = {}
+            for runner in self.runners:
+                reader = runner.reader
+                if isinstance(reader, readers.PerformerReader):
+                    reader.connect()  # opens the motion (cheap) so its calibration is known
+                    calibrations[runner.device.name] = reader.calibration()
+            self._calibrations = calibrations
+        return self._calibrations
+
     def take_header(self) -> dict:
-        calibrations = {}
-        for runner in self.runners:
-            reader = runner.reader
-            if isinstance(reader, readers.PerformerReader):
-                reader.connect()  # opens the motion (cheap) so its calibration is known
-                calibrations[runner.device.name] = reader.calibration()
+        calibrations = self.performer_calibrations()
         return {
             **({"lens": self.studio.lens} if self.studio.lens else {}),
             "studio": self.studio.raw,
@@ -372,6 +382,7 @@ class Bridge:
             "send_errors": self.publisher.send_errors,
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
+            "performers": self.performer_calibrations(),
         }
 
     def send_status(self) -> None:

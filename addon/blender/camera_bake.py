@@ -32,11 +32,13 @@ def camera_channels(
     camera_columns: np.ndarray, lens: LensCalibration
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(location (N, 3) m, rotation (N, 4) (w, x, y, z), lens (N,) mm, focus (N,) m)
-    from camera columns pan, tilt, roll (degrees), x, y, z (m), zoom, focus (counts)."""
+    from camera columns pan, tilt, roll (degrees), x, y, z (m), zoom, focus (counts). The
+    location is the lens's entrance pupil: the FreeD position plus the mount offset and
+    the zoom-dependent nodal shift of the lens calibration."""
     cols = np.asarray(camera_columns, dtype=float)
     rotation = continuous_quaternions(freed_camera_orientation(cols[:, 0], cols[:, 1], cols[:, 2]))
     return (
-        cols[:, 3:6],
+        lens.camera_location(cols[:, 3:6], rotation, cols[:, 6]),
         rotation,
         lens.focal_length_mm(cols[:, 6]),
         lens.focus_distance_m(cols[:, 7]),

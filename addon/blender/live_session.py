@@ -31,8 +31,8 @@ from ..core.profile import PerformerProfile
 from ..core.retarget import NaiveRetargeter, Retargeter
 from ..core.rig_channels import LIMB_CHAINS, build_channel_plan, channels_one
 from ..core.tables import CorrespondenceTables
-from ..live import LiveReceiver
-from .camera_bake import camera_channels, studio_camera
+from ..live import BridgeStatusListener, LiveReceiver
+from .camera_bake import STUDIO_CAMERA_NAME, camera_channels, studio_camera
 from .character import character_from_armature
 from .rig_pose import apply_pose, rig_arrays
 
@@ -64,7 +64,7 @@ class LiveSession:
     def __init__(
         self,
         rig_name: str,
-        profile: PerformerProfile,
+        profile: PerformerProfile | None = None,
         *,
         port: int = 47474,
         address: str = "127.0.0.1",
@@ -84,6 +84,7 @@ class LiveSession:
         self.lens = lens or LensCalibration()
         self.drive_camera = drive_camera
         self.receiver = LiveReceiver(port, address=address, multicast_group=multicast_group)
+        self.bridge_status: BridgeStatusListener | None = None
         self.status = LiveStatus()
         self._tables = tables
         self._solver = None
@@ -91,15 +92,45 @@ class LiveSession:
 
     # -- lifecycle ---------------------------------------------------------------------
     def start(self) -> LiveSession:
+        """Bind the frame port (``LiveReceiverError`` if it cannot) and, to learn the
+        bridge's devices and virtual performers' profiles, the status port next to it."""
         self.receiver.start()
         self.status.state = "waiting"
         self.status.message = f"listening on {self.receiver.port}"
+        try:
+            self.bridge_status = BridgeStatusListener(
+                self.receiver.port + 1, self.receiver.address
+            ).start()
+        except OSError as error:  # frames still work; only the bridge's status is missed
+            self.bridge_status = None
+            self.status.message += f" (no bridge status: {error})"
         return self
 
     def stop(self) -> None:
-        """Close the socket, join the thread, close any recording (idempotent)."""
+        """Close the sockets, join the threads, close any recording (idempotent)."""
         self.receiver.stop()
+        if self.bridge_status is not None:
+            self.bridge_status.stop()
+            self.bridge_status = None
         self.status.state = "stopped"
+
+    def start_recording(self, path) -> None:
+        """Record every received frame to the take ``path`` (crash-safe, on the receiver's
+        thread), with a header that lets ``lucy bake`` reproduce this session: the
+        performer profile (when known) and the lens calibration."""
+        performers = {"live": self.profile.to_dict()} if self.profile is not None else {}
+        self.receiver.start_recording(
+            path, header={"performers": performers, "lens": self.lens.to_json()}
+        )
+
+    def _profile_from_bridge(self) -> PerformerProfile | None:
+        """The first virtual performer's profile the bridge announces, if any."""
+        if self.bridge_status is None:
+            return None
+        for calibration in self.bridge_status.performer_profiles().values():
+            if calibration:
+                return PerformerProfile.from_dict(calibration)
+        return None
 
     @property
     def tables(self) -> CorrespondenceTables | None:
@@ -151,6 +182,14 @@ class LiveSession:
             self.status.state = "error"
             self.status.message = f"no armature named {self.rig_name!r} in this file"
             return False
+        if self.profile is None:
+            self.profile = self._profile_from_bridge()
+            if self.profile is None:
+                self.status.state = "waiting"
+                self.status.message = (
+                    "no performer profile: calibrate, load one, or stream a virtual performer"
+                )
+                return False
         if self._prepared_for != arm_obj.name or self._solver is None:
             self._prepare(arm_obj)
         frame_s = scene.render.fps_base / scene.render.fps
@@ -197,15 +236,19 @@ class LiveSession:
             [[cam.pan, cam.tilt, cam.roll, *cam.position, lens_cam.zoom, lens_cam.focus]]
         )
         location, rotation, focal_length, focus = camera_channels(columns, self.lens)
-        camera = studio_camera(scene)
+        camera = bpy.data.objects.get(STUDIO_CAMERA_NAME)
+        if camera is None or camera.type != "CAMERA" or scene.camera != camera:
+            # Once (and again after undo or a file load): settings that never change per
+            # frame, and the scene camera, whose change rebuilds the depsgraph relations.
+            camera = studio_camera(scene)
+            camera.data.sensor_fit = "HORIZONTAL"
+            camera.data.sensor_width = self.lens.sensor_width_mm
+            camera.data.dof.use_dof = True
+            scene.camera = camera
         camera.location = location[0]
         camera.rotation_quaternion = rotation[0]
-        camera.data.sensor_fit = "HORIZONTAL"
-        camera.data.sensor_width = self.lens.sensor_width_mm
         camera.data.lens = float(focal_length[0])
-        camera.data.dof.use_dof = True
         camera.data.dof.focus_distance = float(focus[0])
-        scene.camera = camera
 
 
 _ACTIVE: list[LiveSession] = []

@@ -109,6 +109,10 @@ def _default_focus_table() -> LensTable:
     return LensTable("focus -> focus distance (m)", tuple(t), tuple(np.minimum(distance, 1000.0)))
 
 
+def _no_nodal_shift() -> LensTable:
+    return LensTable("zoom -> entrance pupil shift (m)", (0.0, 1.0), (0.0, 0.0))
+
+
 PANASONIC_RANGE = EncoderRange(0x555, 0xFFF)
 """Panasonic PTZ heads report zoom and focus over 0x555..0xFFF (PROTOCOLS.md); the
 embedded emulated studio's camera does too, so it is the default."""
@@ -116,13 +120,30 @@ embedded emulated studio's camera does too, so it is the default."""
 
 @dataclass(frozen=True)
 class LensCalibration:
-    """Everything that turns FreeD zoom/focus counts into Blender camera settings."""
+    """Everything a studio calibrates to turn FreeD tracking into a Blender camera.
+
+    ``mount_offset_m``: where the lens's entrance pupil sits from the point the FreeD
+    head reports, at the widest zoom, in the camera's own axes (x right, y up, z towards
+    the back of the camera; metres). ``nodal_shift``: how far the entrance pupil moves
+    forward along the optical axis as the lens zooms (normalised zoom -> metres): the
+    point a virtual camera must sit at so that virtual objects do not swim against the
+    real picture while zooming."""
 
     zoom_range: EncoderRange = PANASONIC_RANGE
     focus_range: EncoderRange = PANASONIC_RANGE
     focal_length: LensTable = field(default_factory=_default_zoom_table)
     focus_distance: LensTable = field(default_factory=_default_focus_table)
     sensor_width_mm: float = 9.59  # 2/3-inch broadcast sensor, 16:9 active width
+    mount_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    nodal_shift: LensTable = field(default_factory=_no_nodal_shift)
+
+    def camera_location(self, pivot_m, orientation, zoom_counts) -> np.ndarray:
+        """(N, 3) Blender camera location (the entrance pupil) from the FreeD position
+        ``pivot_m`` (N, 3), the camera object's rotation (N, 4) (w, x, y, z) and zoom."""
+        shift = self.nodal_shift(self.zoom_range.normalise(zoom_counts))
+        local = np.zeros((len(np.atleast_1d(shift)), 3)) + np.asarray(self.mount_offset_m)
+        local[:, 2] -= shift  # forward is the camera's -Z
+        return np.asarray(pivot_m, dtype=float) + quat.rotate(orientation, local)
 
     def focal_length_mm(self, zoom_counts) -> np.ndarray:
         return self.focal_length(self.zoom_range.normalise(zoom_counts))
@@ -138,6 +159,8 @@ class LensCalibration:
                 "focal_length": self.focal_length.to_json(),
                 "focus_distance": self.focus_distance.to_json(),
                 "sensor_width_mm": self.sensor_width_mm,
+                "mount_offset_m": list(self.mount_offset_m),
+                "nodal_shift": self.nodal_shift.to_json(),
             },
             sort_keys=True,
         )
@@ -156,11 +179,16 @@ class LensCalibration:
                 focal_length=LensTable.from_json(data["focal_length"]),
                 focus_distance=LensTable.from_json(data["focus_distance"]),
                 sensor_width_mm=float(data["sensor_width_mm"]),
+                mount_offset_m=_three_floats(data.get("mount_offset_m", (0.0, 0.0, 0.0))),
+                nodal_shift=LensTable.from_json(data["nodal_shift"])
+                if "nodal_shift" in data
+                else _no_nodal_shift(),
             )
         except (KeyError, TypeError) as error:
             raise LensTableError(
                 f"lens calibration JSON: missing or malformed {error}; expected the keys "
-                "zoom_range, focus_range, focal_length, focus_distance, sensor_width_mm"
+                "zoom_range, focus_range, focal_length, focus_distance, sensor_width_mm "
+                "(optional: mount_offset_m [x, y, z] m, nodal_shift)"
             ) from None
 
     @classmethod
@@ -169,6 +197,18 @@ class LensCalibration:
         :meth:`to_json` document), or the default when it has none."""
         lens = header.get("lens")
         return cls.from_json(lens) if lens else cls()
+
+
+def _three_floats(value) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise LensTableError(
+            f"lens calibration JSON: mount_offset_m {value!r}: expected [x, y, z] metres"
+        ) from None
+    if not all(np.isfinite((x, y, z))):
+        raise LensTableError(f"lens calibration JSON: mount_offset_m {value!r} is not finite")
+    return (x, y, z)
 
 
 def freed_camera_orientation(pan_deg, tilt_deg, roll_deg) -> np.ndarray:

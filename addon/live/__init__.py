@@ -62,6 +62,7 @@ the thread: bad datagrams are counted as malformed, anything else as internal er
 (``LinkStats.internal_errors``, ``last_error``).
 """
 
+from .bridge_status import BridgeStatusListener
 from .receiver import (
     CLOCK_FOLLOW,
     CLOCK_SAME_MACHINE,
@@ -82,6 +83,7 @@ __all__ = [
     "POINT_OK",
     "POINT_STALE",
     "Arrival",
+    "BridgeStatusListener",
     "FrameRing",
     "LinkStats",
     "LiveCamera",

@@ -35,10 +35,11 @@ def profile(tmp_path, ext_module):
     return ext_module("addon.core.profile").PerformerProfile.load(path)
 
 
-def test_the_bridge_stream_drives_lucy_and_the_camera(bpy, lucy_rig, profile, tmp_path, ext_module):
+def test_the_bridge_stream_drives_lucy_and_the_camera(bpy, lucy_rig, tmp_path, ext_module):
+    """No profile given by hand: the bridge announces its virtual performer's."""
     live = ext_module("addon.blender.live_session")
     scene = bpy.context.scene
-    session = live.LiveSession(lucy_rig.name, profile, port=0).start()
+    session = live.LiveSession(lucy_rig.name, port=0).start()
     port = session.receiver.port
     config = tmp_path / "studio.toml"
     config.write_text(
@@ -59,6 +60,7 @@ def test_the_bridge_stream_drives_lucy_and_the_camera(bpy, lucy_rig, profile, tm
     finally:
         session.stop()
     assert session.status.last_error == ""
+    assert session.profile is not None and abs(session.profile.height - 1.70) < 0.05
     assert session.status.applied >= 30, session.status
     assert stats.received >= 60 * RUN_SECONDS * 0.8 and stats.malformed == 0
     assert stats.applied == session.status.applied

@@ -85,3 +85,28 @@ def test_freed_axes(pan, tilt, roll, view, up):
     assert np.allclose(got_view, view, atol=1e-9)
     if up is not None:
         assert np.allclose(got_up, up, atol=1e-9)
+
+
+def test_mount_offset_and_nodal_shift_move_the_camera_along_its_own_axes():
+    from lucy_live.addon.core.lens import (
+        PANASONIC_RANGE,
+        LensCalibration,
+        LensTable,
+        freed_camera_orientation,
+    )
+
+    lens = LensCalibration(
+        mount_offset_m=(0.0, 0.1, 0.05),
+        nodal_shift=LensTable("zoom -> entrance pupil shift (m)", (0.0, 1.0), (0.0, 0.2)),
+    )
+    # Panned 90 degrees clockwise the camera looks along +X; its up stays +Z.
+    q = freed_camera_orientation([90.0, 90.0], [0.0, 0.0], [0.0, 0.0])
+    pivot = np.array([[1.0, 2.0, 1.5], [1.0, 2.0, 1.5]])
+    wide, tele = PANASONIC_RANGE.minimum, PANASONIC_RANGE.maximum
+    got = lens.camera_location(pivot, q, np.array([wide, tele]))
+    # wide: 0.1 up, 0.05 back (-X); tele: the pupil 0.2 m further forward (+X)
+    np.testing.assert_allclose(got[0], [0.95, 2.0, 1.6], atol=1e-12)
+    np.testing.assert_allclose(got[1], [1.15, 2.0, 1.6], atol=1e-12)
+    back = LensCalibration.from_json(lens.to_json())
+    assert back == lens
+    assert LensCalibration().camera_location(pivot, q, [wide, tele]).tolist() == pivot.tolist()

@@ -1,0 +1,91 @@
+"""The bridge's status datagrams (frame port + 1, ``docs/wire-format.md``), received.
+
+The bridge sends twice a second a JSON object describing its devices and, for virtual
+performers, their profiles. :class:`BridgeStatusListener` keeps the newest valid one on
+a daemon thread (never touching bpy); anything else that arrives is counted as
+malformed and dropped. Pure Python: no bpy.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+import time
+
+STATUS_FORMAT = "lucy-live.bridge-status"
+MAX_STATUS_BYTES = 65535
+
+
+class BridgeStatusListener:
+    """Newest bridge status on ``address``:``port`` (the frame port + 1 by convention).
+
+    ``latest()`` returns (dict, arrival monotonic seconds) or None; ``malformed`` counts
+    datagrams that were not a status object. ``start()``/``stop()`` as the receiver's."""
+
+    def __init__(self, port: int, address: str = "127.0.0.1") -> None:
+        self.address = address
+        self.port = port
+        self.malformed = 0
+        self.received = 0
+        self._lock = threading.Lock()
+        self._latest: tuple[dict, float] | None = None
+        self._socket: socket.socket | None = None
+        self._thread: threading.Thread | None = None
+        self._stopping = threading.Event()
+
+    def start(self) -> BridgeStatusListener:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind((self.address, self.port))
+        except OSError as error:
+            sock.close()
+            raise OSError(
+                f"bridge status port {self.address}:{self.port} cannot be bound ({error}); "
+                "it is the frame port + 1"
+            ) from None
+        sock.settimeout(0.1)
+        self._socket = sock
+        self._stopping.clear()
+        self._thread = threading.Thread(target=self._run, name="lucy-bridge-status", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stopping.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        if self._socket is not None:
+            self._socket.close()
+            self._socket = None
+
+    def _run(self) -> None:
+        sock = self._socket
+        while not self._stopping.is_set():
+            try:
+                data = sock.recv(MAX_STATUS_BYTES)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            try:
+                status = json.loads(data.decode("utf-8"))
+                if not isinstance(status, dict) or status.get("format") != STATUS_FORMAT:
+                    raise ValueError("not a bridge status object")
+            except (ValueError, UnicodeDecodeError):
+                self.malformed += 1
+                continue
+            with self._lock:
+                self.received += 1
+                self._latest = (status, time.monotonic())
+
+    def latest(self) -> tuple[dict, float] | None:
+        with self._lock:
+            return self._latest
+
+    def performer_profiles(self) -> dict:
+        """Device name -> profile dict of the bridge's virtual performers (may be empty)."""
+        latest = self.latest()
+        performers = latest[0].get("performers") if latest else None
+        return performers if isinstance(performers, dict) else {}
