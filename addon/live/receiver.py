@@ -32,7 +32,9 @@ from .stats import (
     LatencyWindow,
     LinkStats,
     SlidingCounts,
+    arrival_minus_capture_ns,
     percentile_ms,
+    recent_latencies,
 )
 
 DEFAULT_ADDRESS: Final = "127.0.0.1"
@@ -41,6 +43,7 @@ RECEIVE_SIZE: Final = 65536  # any UDP datagram fits, so an oversized one is see
 BURST: Final = 512  # datagrams drained per wake-up before the stop flag is looked at again
 CLOCK_SAME_MACHINE: Final = "same-machine"
 CLOCK_FOLLOW: Final = "follow"
+FOLLOW_REFRESH_NS: Final = 100_000_000  # the follow clock's offset is re-estimated at 10 Hz
 RECORDER_NAME: Final = "lucy-live add-on live receiver"
 
 
@@ -133,6 +136,8 @@ class LiveReceiver:
         self._receive_errors = 0
         self._last_error = ""
         self._newest_arrival_ns: int | None = None
+        self._follow_offset_ns: int | None = None
+        self._follow_estimated_ns: int | None = None
 
         self._writer: TakeWriter | None = None
         self._recorded = 0
@@ -375,11 +380,21 @@ class LiveReceiver:
         now = time.monotonic_ns() if now_ns is None else now_ns
         target = now - round(delay_s * 1e9)
         if self.clock == CLOCK_FOLLOW:
-            with self._lock:
-                offset = self._latency.arrival_minus_capture_ns(now)
+            offset = self._follow_offset(now)
             if offset is not None:
                 target -= offset
         return target
+
+    def _follow_offset(self, now_ns: int) -> int | None:
+        # The tick asks several times a frame; a scan of the latency window each time
+        # would cost the main thread for an estimate that changes slowly.
+        estimated = self._follow_estimated_ns
+        if estimated is None or not 0 <= now_ns - estimated < FOLLOW_REFRESH_NS:
+            with self._lock:
+                samples = self._latency.copy()
+            self._follow_offset_ns = arrival_minus_capture_ns(samples, now_ns)
+            self._follow_estimated_ns = now_ns
+        return self._follow_offset_ns
 
     def sample_at(self, capture_time_ns: int) -> LiveSample | None:
         """The frame at a bridge capture time (ns), interpolated between the two ring
@@ -430,7 +445,7 @@ class LiveReceiver:
         with self._lock:
             sequence = self._sequence
             last = self._counts.last_second(now)
-            latency = self._latency.recent(now)
+            latency_samples = self._latency.copy()
             points, ages, strain, camera = self._health.summary(
                 now, self.stale_after_s, self.lost_after_s
             )
@@ -473,6 +488,7 @@ class LiveReceiver:
                 recorded_frames=self._recorded,
                 recording_errors=self._recording_errors,
             )
+        latency = recent_latencies(latency_samples, now)
         return LinkStats(
             **snapshot,
             transit_median_ms=percentile_ms(latency[:, 0], 50),

@@ -74,7 +74,9 @@ class SlidingCounts:
 
 
 class LatencyWindow:
-    """(arrival, send -> arrival, capture -> send) of the newest frames, all ns."""
+    """(arrival, send -> arrival, capture -> send) of the newest frames, all ns. The
+    receiver copies it under its lock (:meth:`copy`) and computes from the copy outside,
+    so a panel redraw never holds up the receiving thread."""
 
     def __init__(self, size: int = LATENCY_SAMPLES) -> None:
         self._samples: collections.deque[tuple[int, int, int]] = collections.deque(maxlen=size)
@@ -88,18 +90,23 @@ class LatencyWindow:
             )
         )
 
-    def recent(self, now_ns: int) -> np.ndarray:
-        """(K, 2) transit and build times (ns) of the frames that arrived in the last second."""
-        cutoff = now_ns - WINDOW_NS
-        rows = [(t, b) for arrival, t, b in self._samples if arrival >= cutoff]
-        return np.array(rows, dtype=np.int64).reshape(-1, 2)
+    def copy(self) -> list[tuple[int, int, int]]:
+        return list(self._samples)
 
-    def arrival_minus_capture_ns(self, now_ns: int) -> int | None:
-        """The smallest (arrival - capture) of the last second: this machine's clock minus
-        the bridge's capture clock, for the frame that travelled fastest."""
-        cutoff = now_ns - WINDOW_NS
-        values = [t + b for arrival, t, b in self._samples if arrival >= cutoff]
-        return min(values) if values else None
+
+def recent_latencies(samples: list[tuple[int, int, int]], now_ns: int) -> np.ndarray:
+    """(K, 2) transit and build times (ns) of the frames that arrived in the last second."""
+    cutoff = now_ns - WINDOW_NS
+    rows = [(t, b) for arrival, t, b in samples if arrival >= cutoff]
+    return np.array(rows, dtype=np.int64).reshape(-1, 2)
+
+
+def arrival_minus_capture_ns(samples: list[tuple[int, int, int]], now_ns: int) -> int | None:
+    """The smallest (arrival - capture) of the last second: this machine's clock minus the
+    bridge's capture clock, for the frame that travelled fastest (None: no frame)."""
+    cutoff = now_ns - WINDOW_NS
+    values = [t + b for arrival, t, b in samples if arrival >= cutoff]
+    return min(values) if values else None
 
 
 def percentile_ms(values_ns: np.ndarray, q: float) -> float | None:

@@ -258,3 +258,10 @@ def test_recording_writes_a_take_the_bridge_reader_loads(receiver, sender_to, tm
     with pytest.raises(FileExistsError):
         receiver.start_recording(path)  # a take is never overwritten
     assert not receiver.recording
+
+
+def test_settings_that_cannot_work_are_refused_before_anything_binds():
+    with pytest.raises(ValueError, match="not a multicast address"):
+        LiveReceiver(0, multicast_group=LOOPBACK)
+    with pytest.raises(ValueError, match="clock"):
+        LiveReceiver(0, clock="wall")
