@@ -43,6 +43,7 @@ RECEIVE_SIZE: Final = 65536  # any UDP datagram fits, so an oversized one is see
 BURST: Final = 512  # datagrams drained per wake-up before the stop flag is looked at again
 CLOCK_SAME_MACHINE: Final = "same-machine"
 CLOCK_FOLLOW: Final = "follow"
+STOP_TIMEOUT_S: Final = 5.0
 FOLLOW_REFRESH_NS: Final = 100_000_000  # the follow clock's offset is re-estimated at 10 Hz
 RECORDER_NAME: Final = "lucy-live add-on live receiver"
 
@@ -210,7 +211,9 @@ class LiveReceiver:
                 with contextlib.suppress(OSError):
                     self._wake_write.send(b"\0")
             if thread is not None:
-                thread.join()
+                # The thread wakes at once; the bound only matters if a take's fsync hangs
+                # (a dead network drive), and unregistering must not hang with it.
+                thread.join(timeout=STOP_TIMEOUT_S)
             for sock in (self._socket, self._wake_read, self._wake_write):
                 if sock is not None:
                     sock.close()
