@@ -34,7 +34,7 @@ POINT_LOST: Final = "lost"
 class Count(enum.IntEnum):
     """The per-second counters kept by :class:`SlidingCounts`."""
 
-    RECEIVED = 0  # datagrams that decoded (every kind below but malformed)
+    RECEIVED = 0  # datagrams that decoded: in-order, late, repeated and too-old ones
     IN_ORDER = 1
     LATE = 2
     REPEATED = 3
