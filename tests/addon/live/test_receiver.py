@@ -265,3 +265,19 @@ def test_settings_that_cannot_work_are_refused_before_anything_binds():
         LiveReceiver(0, multicast_group=LOOPBACK)
     with pytest.raises(ValueError, match="clock"):
         LiveReceiver(0, clock="wall")
+
+
+def test_sequence_numbers_wrapping_at_two_to_the_32_interpolate_across_the_wrap(
+    receiver, sender_to
+):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    start = (1 << 32) - 3
+    for k in (0, 1, 2, 4, 3, 5):  # 0xFFFFFFFD .. 0xFFFFFFFF, 0x1, late 0x0, 0x2
+        frame = make_frame((start + k) % (1 << 32), base + k * FRAME_SPACING_NS, x=float(k))
+        sender.send(wire.encode(frame))
+    stats = wait_for(arrived(receiver, 6), "6 frames")
+    assert (stats.in_order, stats.late, stats.lost, stats.restarts) == (5, 1, 0, 0)
+    sample = receiver.sample_at(base + 2 * FRAME_SPACING_NS + FRAME_SPACING_NS // 2)
+    assert (sample.before_sequence, sample.after_sequence) == ((1 << 32) - 1, 0)
+    assert sample.positions[0, 0] == pytest.approx(2.5)
