@@ -15,7 +15,7 @@ from lucy_live.addon import take_io
 from lucy_live.addon.live import POINT_OK, LinkStats, LiveReceiver, LiveSample
 from lucy_live.bridge import take
 
-from .conftest import finish_bridge, start_bridge, studio_config, wait_for
+from .helpers import finish_bridge, start_bridge, studio_config, wait_for
 
 RUN_SECONDS = 3.0
 

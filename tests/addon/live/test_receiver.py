@@ -15,7 +15,7 @@ from lucy_live.addon import take_io
 from lucy_live.addon.live import POINT_LOST, POINT_OK, LiveReceiver, LiveReceiverError
 from lucy_live.bridge import take, wire
 
-from .conftest import FRAME_SPACING_NS, LOOPBACK, make_frame, wait_for
+from .helpers import FRAME_SPACING_NS, LOOPBACK, make_frame, wait_for
 
 
 @pytest.fixture

@@ -11,7 +11,7 @@ from lucy_live.addon.live.sample import FrameRing, interpolate_frames
 from lucy_live.body import POINT_COUNT, SensorSamples
 from lucy_live.bridge import quaternions, wire
 
-from .conftest import make_frame
+from .helpers import make_frame
 
 
 def about_z(degrees: float) -> np.ndarray:
