@@ -276,7 +276,9 @@ class LiveReceiver:
                 self._counts.add(Count.MALFORMED, arrival_ns)
             return
         with self._lock:
-            arrival, key, skipped = self._sequence.classify(frame.sequence, frame.capture_time_ns)
+            arrival, key, skipped = self._sequence.classify(
+                frame.sequence, frame.capture_time_ns, frame.sent_time_ns
+            )
             counts = self._counts
             counts.add(Count.RECEIVED, arrival_ns)
             if skipped:

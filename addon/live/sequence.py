@@ -37,12 +37,14 @@ class SequenceCounter:
     counts in ``in_order`` and ``restarts``). ``lost`` is sequence numbers skipped and not
     (yet) filled; a gap more than ``window`` numbers behind the newest frame is final.
 
-    A bridge that restarts numbers its frames from 0 again; its capture times
-    (``time.monotonic_ns()`` of the bridge's machine) keep increasing. So a frame whose
-    number is not ahead of the newest but whose capture time is later than the newest
-    frame's starts a new stream (:attr:`Arrival.RESTART`) instead of counting as late or
-    repeated. A genuinely late or repeated datagram always has an older or equal capture
-    time, because the bridge stamps frames in sequence order.
+    A bridge that restarts numbers its frames from 0 again, and its send times
+    (``time.monotonic_ns()`` read just before ``sendto``) keep increasing; so do its
+    capture times, except from a ``speed=max`` source or a ``replay --speed 0``, whose
+    capture times run ahead of the clock. So a frame whose number is not ahead of the
+    newest but whose send time or capture time is later than the newest frame's starts a
+    new stream (:attr:`Arrival.RESTART`) instead of counting as late or repeated. A
+    genuinely late or repeated datagram always has older or equal times, because the
+    bridge stamps and sends frames in sequence order (a duplicate is the same bytes).
     """
 
     def __init__(self, window: int = DEFAULT_WINDOW) -> None:
@@ -52,6 +54,7 @@ class SequenceCounter:
         self.first: int | None = None  # unwrapped number of the stream's first frame
         self.newest: int | None = None  # unwrapped number of the newest frame
         self.newest_capture_ns = 0
+        self.newest_sent_ns = 0
         # Gaps within the window, oldest first (a dict keeps insertion order, and numbers
         # are only ever added above every number already in it).
         self._missing: dict[int, None] = {}
@@ -62,8 +65,13 @@ class SequenceCounter:
         self.lost = 0
         self.restarts = 0
 
-    def classify(self, sequence: int, capture_time_ns: int) -> tuple[Arrival, int, int]:
+    def classify(
+        self, sequence: int, capture_time_ns: int, sent_time_ns: int = 0
+    ) -> tuple[Arrival, int, int]:
         """Count one frame: returns (arrival kind, its unwrapped number, numbers skipped).
+
+        ``capture_time_ns`` and ``sent_time_ns`` are the frame's wire times (bridge clock);
+        they only serve to tell a restarted bridge from late or repeated datagrams.
 
         The unwrapped number increases without wrapping within a stream (it restarts
         from the raw number after a :attr:`Arrival.RESTART`); "skipped" is how many
@@ -71,7 +79,7 @@ class SequenceCounter:
         """
         sequence &= SEQUENCE_MODULUS - 1
         if self.newest is None:
-            self._begin(sequence, capture_time_ns)
+            self._begin(sequence, capture_time_ns, sent_time_ns)
             return Arrival.NEWEST, sequence, 0
         delta = (sequence - self.newest) & (SEQUENCE_MODULUS - 1)
         if delta >= _HALF:
@@ -85,12 +93,13 @@ class SequenceCounter:
                 self._missing[number] = None
             self.newest = unwrapped
             self.newest_capture_ns = capture_time_ns
+            self.newest_sent_ns = sent_time_ns
             self.in_order += 1
             self._forget_below(lowest_kept)
             return Arrival.NEWEST, unwrapped, skipped
-        if capture_time_ns > self.newest_capture_ns:
+        if capture_time_ns > self.newest_capture_ns or sent_time_ns > self.newest_sent_ns:
             self.restarts += 1
-            self._begin(sequence, capture_time_ns)
+            self._begin(sequence, capture_time_ns, sent_time_ns)
             return Arrival.RESTART, sequence, 0
         if delta == 0:
             self.repeated += 1
@@ -106,9 +115,10 @@ class SequenceCounter:
         self.repeated += 1
         return Arrival.REPEATED, unwrapped, 0
 
-    def _begin(self, sequence: int, capture_time_ns: int) -> None:
+    def _begin(self, sequence: int, capture_time_ns: int, sent_time_ns: int) -> None:
         self.first = self.newest = sequence
         self.newest_capture_ns = capture_time_ns
+        self.newest_sent_ns = sent_time_ns
         self._missing.clear()
         self.in_order += 1
 

@@ -17,6 +17,7 @@ from lucy_live.bridge import wire
 
 LOOPBACK = "127.0.0.1"
 FRAME_SPACING_NS = 10_000_000  # 100 frames/s of capture time
+SEND_DELAY_NS = 1_000_000
 WAIT_S = 20.0  # generous: a loaded CI machine must not fail a correct receiver
 
 
@@ -30,7 +31,9 @@ def make_frame(sequence: int, capture_time_ns: int, *, x: float = 0.0) -> wire.F
     frame.strain = np.full(9, 0.5, dtype=np.float32)
     frame.strain_status = wire.STATUS_OK
     frame.camera = wire.CameraState(camera_id=1, pan=x, zoom=1000, focus=2000)
-    frame.sent_time_ns = time.monotonic_ns()
+    # Sent just after capture, as the bridge does: a resent frame is the same bytes, and a
+    # late one carries the older send time it had when the bridge sent it.
+    frame.sent_time_ns = capture_time_ns + SEND_DELAY_NS
     return frame
 
 

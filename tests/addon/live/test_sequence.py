@@ -60,6 +60,18 @@ def test_a_bridge_restart_starts_a_new_stream_instead_of_counting_late():
     assert counter.in_order == 110 and counter.lost == 0
 
 
+def test_a_restart_is_seen_by_send_time_when_capture_times_ran_ahead():
+    """A speed=max source stamps capture times ahead of the clock; the bridge started
+    after it captures "earlier" but sends later."""
+    counter = SequenceCounter()
+    for k in range(100):  # captured far ahead, sent now
+        counter.classify(k, 10**12 + k * SPACING_NS, 1_000 + k)
+    kind, unwrapped, _ = counter.classify(0, 5 * SPACING_NS, 2_000)
+    assert (kind, unwrapped, counter.restarts) == (Arrival.RESTART, 0, 1)
+    assert counter.classify(0, 5 * SPACING_NS, 2_000)[0] is Arrival.REPEATED  # same bytes
+    assert counter.classify(1, 6 * SPACING_NS, 2_001)[0] is Arrival.NEWEST
+
+
 def test_too_far_back_or_before_the_first_frame_is_too_old():
     counter = SequenceCounter(window=16)
     feed(counter, [10, 11, 40])  # skips 12..39; only the last 16 stay fillable
