@@ -181,6 +181,10 @@ class LinkStats:
     (None: never). ``strain_status`` and ``camera_status`` likewise.
     ``receive_buffer_bytes`` is the SO_RCVBUF the operating system granted (Linux reports
     double the bytes it accounts, and caps requests at net.core.rmem_max).
+    ``ring_frames`` and ``ring_span_s`` (capture seconds, oldest to newest) describe the
+    ring; ``recording_path`` (None when not recording), ``recorded_frames`` and
+    ``recording_errors`` the take being written; ``internal_errors`` counts socket errors
+    and bugs caught on the thread, the newest described in ``last_error``.
     """
 
     time_ns: int
