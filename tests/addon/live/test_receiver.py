@@ -86,8 +86,14 @@ def test_drops_reordering_duplicates_and_garbage_are_counted_exactly(receiver, s
     assert stats.too_old == 0 and stats.restarts == 0
     assert stats.lost == len(dropped)
     assert stats.newest_sequence == 199
-    # The last second saw them all (the whole burst is well inside one second of sending).
-    assert stats.malformed_last_s + stats.received_last_s <= sent
+    # The last-second counts slide: at the newest frame's arrival it is counted; two
+    # seconds later nothing is, and the totals stay.
+    newest_arrival_ns = stats.time_ns - round(stats.newest_age_s * 1e9)
+    at_newest = receiver.stats(now_ns=newest_arrival_ns)
+    assert at_newest.in_order_last_s >= 1 and at_newest.received_last_s >= 1
+    quiet = receiver.stats(now_ns=stats.time_ns + 2_000_000_000)
+    assert quiet.received_last_s == quiet.malformed_last_s == quiet.lost_last_s == 0
+    assert quiet.frames_per_s == 0.0 and quiet.received == stats.received
     assert stats.internal_errors == 0 and stats.last_error == ""
 
 
