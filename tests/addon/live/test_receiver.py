@@ -15,7 +15,7 @@ from lucy_live.addon import take_io
 from lucy_live.addon.live import POINT_LOST, POINT_OK, LiveReceiver, LiveReceiverError
 from lucy_live.bridge import take, wire
 
-from .conftest import FRAME_SPACING_NS, LOOPBACK, make_frame, wait_for
+from .helpers import FRAME_SPACING_NS, LOOPBACK, make_frame, wait_for
 
 
 @pytest.fixture
@@ -86,8 +86,14 @@ def test_drops_reordering_duplicates_and_garbage_are_counted_exactly(receiver, s
     assert stats.too_old == 0 and stats.restarts == 0
     assert stats.lost == len(dropped)
     assert stats.newest_sequence == 199
-    # The last second saw them all (the whole burst is well inside one second of sending).
-    assert stats.malformed_last_s + stats.received_last_s <= sent
+    # The last-second counts slide: at the newest frame's arrival it is counted; two
+    # seconds later nothing is, and the totals stay.
+    newest_arrival_ns = stats.time_ns - round(stats.newest_age_s * 1e9)
+    at_newest = receiver.stats(now_ns=newest_arrival_ns)
+    assert at_newest.in_order_last_s >= 1 and at_newest.received_last_s >= 1
+    quiet = receiver.stats(now_ns=stats.time_ns + 2_000_000_000)
+    assert quiet.received_last_s == quiet.malformed_last_s == quiet.lost_last_s == 0
+    assert quiet.frames_per_s == 0.0 and quiet.received == stats.received
     assert stats.internal_errors == 0 and stats.last_error == ""
 
 
@@ -258,3 +264,26 @@ def test_recording_writes_a_take_the_bridge_reader_loads(receiver, sender_to, tm
     with pytest.raises(FileExistsError):
         receiver.start_recording(path)  # a take is never overwritten
     assert not receiver.recording
+
+
+def test_settings_that_cannot_work_are_refused_before_anything_binds():
+    with pytest.raises(ValueError, match="not a multicast address"):
+        LiveReceiver(0, multicast_group=LOOPBACK)
+    with pytest.raises(ValueError, match="clock"):
+        LiveReceiver(0, clock="wall")
+
+
+def test_sequence_numbers_wrapping_at_two_to_the_32_interpolate_across_the_wrap(
+    receiver, sender_to
+):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    start = (1 << 32) - 3
+    for k in (0, 1, 2, 4, 3, 5):  # 0xFFFFFFFD .. 0xFFFFFFFF, 0x1, late 0x0, 0x2
+        frame = make_frame((start + k) % (1 << 32), base + k * FRAME_SPACING_NS, x=float(k))
+        sender.send(wire.encode(frame))
+    stats = wait_for(arrived(receiver, 6), "6 frames")
+    assert (stats.in_order, stats.late, stats.lost, stats.restarts) == (5, 1, 0, 0)
+    sample = receiver.sample_at(base + 2 * FRAME_SPACING_NS + FRAME_SPACING_NS // 2)
+    assert (sample.before_sequence, sample.after_sequence) == ((1 << 32) - 1, 0)
+    assert sample.positions[0, 0] == pytest.approx(2.5)
