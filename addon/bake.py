@@ -61,6 +61,13 @@ class BakeOptions:
     nla_strip: bool = False  # also push the action into an NLA strip named after the take
     tables: CorrespondenceTables | None = None  # None: the rig's stored tables or defaults
     profile: PerformerProfile | None = None  # None: the calibration in the take's header
+    # Explicit capture times (s, the bridge's monotonic clock, as on the wire) to key, one
+    # per frame, instead of the fps grid: a live recording is baked at the times it showed.
+    times_s: tuple[float, ...] | None = None
+    # The camera pose and the lens taken this much later than the body (s): the live
+    # session's body delay minus its camera (lens) delay, so the bake aligns them alike.
+    camera_offset_s: float = 0.0
+    lens_offset_s: float = 0.0
 
     def check(self) -> None:
         if self.method not in ("tables", "naive"):
@@ -139,6 +146,9 @@ def solve_take(
         fps,
         extra=take.strain if take.strain.shape[1] else None,
         names=BODY_POINTS,
+        at_times_s=None
+        if options.times_s is None
+        else np.asarray(options.times_s) - take.start_ns / 1e9,
     )
     if strain is None:
         strain = np.zeros((len(grid), STRAIN_CHANNEL_COUNT))
@@ -235,14 +245,22 @@ def bake_take(
     camera_action = None
     if take.camera is not None:
         progress(0.85, "baking the camera")
-        _, _, _, camera_columns, _ = resample(
-            take.times_s,
-            np.zeros((len(take.times_s), 1, 3)),
-            np.tile(quat.IDENTITY, (len(take.times_s), 1, 1)),
-            take.camera_valid[:, None],
-            fps,
-            extra=take.camera,
-        )
+        body_times = grid + float(np.min(take.times_s))  # the grid on the take's clock
+
+        def camera_at(offset_s: float) -> np.ndarray:
+            return resample(
+                take.times_s,
+                np.zeros((len(take.times_s), 1, 3)),
+                np.tile(quat.IDENTITY, (len(take.times_s), 1, 1)),
+                take.camera_valid[:, None],
+                fps,
+                extra=take.camera,
+                at_times_s=body_times + offset_s,
+            )[3]
+
+        camera_columns = camera_at(options.camera_offset_s)
+        if options.lens_offset_s != options.camera_offset_s:
+            camera_columns[:, 6:8] = camera_at(options.lens_offset_s)[:, 6:8]
         lens = LensCalibration.from_header(take.header)
         camera_action = bake_camera(scene, frames, camera_columns, lens, f"{name} camera")
         lap("camera")

@@ -40,6 +40,7 @@ class TakeArrays:
     camera: np.ndarray | None
     camera_valid: np.ndarray | None
     report: take_file.TakeReport
+    start_ns: int = 0  # the first frame's capture time (bridge monotonic ns): times_s's origin
 
     @property
     def duration_s(self) -> float:
@@ -91,4 +92,5 @@ def load_take(path: str | Path) -> TakeArrays:
         camera,
         camera_valid,
         take.report,
+        int(times[0]),
     )

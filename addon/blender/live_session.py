@@ -117,11 +117,62 @@ class LiveSession:
     def start_recording(self, path) -> None:
         """Record every received frame to the take ``path`` (crash-safe, on the receiver's
         thread), with a header that lets ``lucy bake`` reproduce this session: the
-        performer profile (when known) and the lens calibration."""
+        performer profile (when known) and the lens calibration.
+
+        The take starts like a take: at the first tick whose body frame lies inside the
+        recording, the solver's filters and planted feet start afresh, and from then on
+        the capture time of every pose shown is noted (:attr:`recorded_times_s`), so that
+        :meth:`stop_recording_and_bake` keys the very poses that were shown live."""
         performers = {"live": self.profile.to_dict()} if self.profile is not None else {}
         self.receiver.start_recording(
             path, header={"performers": performers, "lens": self.lens.to_json()}
         )
+        self._recording_path = path
+        # Frames captured from here on are in the take. The first pose noted must find its
+        # bracketing frames in it: one frame's margin, plus how much earlier than the body
+        # the camera or the lens is taken.
+        scene = bpy.context.scene
+        frame_s = scene.render.fps_base / scene.render.fps
+        earlier = max(
+            0.0,
+            self.delays.camera_frames - self.delays.body_frames,
+            self.delays.lens_frames - self.delays.body_frames,
+        )
+        margin_ns = 20_000_000 + int(earlier * frame_s * 1e9)
+        self._recording_from_ns = self.receiver.capture_time_for(0.0) + margin_ns
+        self.recorded_times_s: list[float] = []
+        self._take_started = False
+        self.recording_started = time.monotonic()
+
+    def recording_elapsed_s(self) -> float:
+        """Seconds since recording started (0 when not recording)."""
+        return time.monotonic() - self.recording_started if self.receiver.recording else 0.0
+
+    def stop_recording_and_bake(self, scene: bpy.types.Scene, progress=None, report=None):
+        """Stop recording and bake the take onto the rig with this session's profile,
+        tables, method, target and delays, keyed at the capture times shown live. Returns
+        the bake's :class:`~..bake.BakeResult`."""
+        from ..bake import BakeError, BakeOptions, bake_take
+
+        summary = self.receiver.stop_recording()
+        times = list(getattr(self, "recorded_times_s", []))
+        if summary is None or len(times) < 2:
+            raise BakeError("nothing recorded to bake: record for at least two live frames")
+        arm_obj = bpy.data.objects.get(self.rig_name)
+        if arm_obj is None:
+            raise BakeError(f"no armature named {self.rig_name!r} to bake onto")
+        frame_s = scene.render.fps_base / scene.render.fps
+        options = BakeOptions(
+            method=self.method,
+            target=self.target,
+            tables=self.tables,
+            profile=self.profile,
+            times_s=tuple(times),
+            camera_offset_s=(self.delays.body_frames - self.delays.camera_frames) * frame_s,
+            lens_offset_s=(self.delays.body_frames - self.delays.lens_frames) * frame_s,
+        )
+        kwargs = {k: v for k, v in (("progress", progress), ("report", report)) if v}
+        return bake_take(summary.path, arm_obj, scene, options, **kwargs)
 
     def _profile_from_bridge(self) -> PerformerProfile | None:
         """The first virtual performer's profile the bridge announces, if any."""
@@ -201,6 +252,12 @@ class LiveSession:
             self.status.state = "waiting"
             self.status.message = "no frames yet"
             return False
+        if self.receiver.recording and body_time >= self._recording_from_ns:
+            if not self._take_started:
+                self._take_started = True
+                self._solver.reset()
+                self._previous_rotation = None
+            self.recorded_times_s.append(body_time / 1e9)
         pose = self._solver.solve(sample.to_sensor_samples())
         self.write_pose(arm_obj, pose)
         if self.drive_camera:

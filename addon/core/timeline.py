@@ -99,28 +99,35 @@ def resample(
     extra: np.ndarray | None = None,
     names=(),
     gap_threshold_s: float | None = None,
+    at_times_s: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, ResampleReport]:
-    """Resample sensor frames onto ``fps``.
+    """Resample sensor frames onto ``fps`` (or onto the capture times ``at_times_s``).
 
     ``times_s`` (F,) capture times in seconds (any origin, increasing after sorting);
     ``positions`` (F, S, 3) metres; ``orientations`` (F, S, 4) (w, x, y, z); ``valid``
     (F, S) bool; ``extra`` (F, K) other scalar channels (strain, camera values).
     Invalid samples are ignored per sensor and bridged by interpolation.
     Returns (grid_s (G,), positions (G, S, 3), orientations (G, S, 4), extra (G, K) or
-    None, report); ``grid_s`` starts at 0 (the first capture).
+    None, report); ``grid_s`` starts at 0 (the first capture). With ``at_times_s`` (G,)
+    seconds on the same clock as ``times_s`` (e.g. the capture times a live session showed),
+    the grid is those times instead, measured from the first capture the same way.
     """
     times_s = np.asarray(times_s, dtype=float)
     if len(times_s) < 2:
         raise ValueError(f"resampling needs at least 2 frames, got {len(times_s)}")
     order = np.argsort(times_s, kind="stable")
-    times_s = times_s[order] - times_s[order[0]]
+    origin = times_s[order[0]]
+    times_s = times_s[order] - origin
     keep = np.concatenate([[True], np.diff(times_s) > 0])  # drop repeated capture times
     report = ResampleReport(source_frames=len(times_s), duplicate_times=int((~keep).sum()))
     times_s = times_s[keep]
     positions = np.asarray(positions, dtype=float)[order][keep]
     orientations = np.asarray(orientations, dtype=float)[order][keep]
     valid = np.asarray(valid, dtype=bool)[order][keep]
-    grid = frame_grid(times_s, fps)
+    if at_times_s is None:
+        grid = frame_grid(times_s, fps)
+    else:
+        grid = np.asarray(at_times_s, dtype=float) - origin
     threshold = gap_threshold_s if gap_threshold_s is not None else 2.5 / fps
     report.gaps = find_gaps(
         times_s, valid, names or [str(i) for i in range(valid.shape[1])], threshold

@@ -95,3 +95,62 @@ def test_the_written_pose_is_the_solvers_pose(bpy, lucy_rig, profile, ext_module
         got = np.array(empty.matrix_world.translation)
         assert np.linalg.norm(got - expected[name][0]) < 1e-3, name
     session.stop()
+
+
+LANDMARKS = ("LM-palm.L", "LM-palm.R", "LM-sole.L", "LM-sole.R", "LM-face", "LM-knee.L")
+
+
+def _landmarks(bpy):
+    bpy.context.view_layer.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    return np.array(
+        [bpy.data.objects[n].evaluated_get(depsgraph).matrix_world.translation for n in LANDMARKS]
+    )
+
+
+def test_record_then_bake_plays_back_what_was_shown_live(bpy, lucy_rig, tmp_path, ext_module):
+    """Stop bakes the recorded take with the session's profile, tables, target and delays,
+    keyed at the capture times shown: the action gives the live pose at every frame."""
+    live = ext_module("addon.blender.live_session")
+    scene = bpy.context.scene
+    session = live.LiveSession(
+        lucy_rig.name, port=0, delays=live.LiveDelays(body_frames=2.0, camera_frames=3.5)
+    ).start()
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
+        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
+        '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1"\n'
+    )
+    process = _bridge("run", "--config", str(config), "--seconds", "5")
+    shown = []
+    try:
+        deadline = time.monotonic() + 60
+        while session.status.applied < 5 and time.monotonic() < deadline:
+            session.tick(scene)
+            time.sleep(1 / 60)
+        session.start_recording(tmp_path / "live.take")
+        while len(shown) < 40 and time.monotonic() < deadline:
+            before = len(session.recorded_times_s)
+            applied = session.tick(scene)
+            if applied and len(session.recorded_times_s) > before:
+                camera = bpy.data.objects["Studio camera"]
+                shown.append((_landmarks(bpy), np.array(camera.matrix_world), camera.data.lens))
+            time.sleep(1 / 30)
+        result = session.stop_recording_and_bake(scene)
+    finally:
+        session.stop()
+        process.kill()
+        process.communicate()
+    assert len(shown) == 40 and result.frames == 40
+    worst = worst_camera = worst_lens = 0.0
+    for frame, (landmarks, camera_matrix, lens) in enumerate(shown, start=1):
+        scene.frame_set(frame)
+        worst = max(worst, float(np.abs(_landmarks(bpy) - landmarks).max()))
+        camera = bpy.data.objects["Studio camera"]
+        worst_camera = max(
+            worst_camera, float(np.abs(np.array(camera.matrix_world) - camera_matrix).max())
+        )
+        worst_lens = max(worst_lens, abs(camera.data.lens - lens))
+    assert worst < 1e-3, f"baked landmarks {worst * 1000:.2f} mm from the live ones"
+    assert worst_camera < 1e-4 and worst_lens < 1e-3, (worst_camera, worst_lens)
