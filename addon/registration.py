@@ -14,12 +14,14 @@ def register() -> None:
     for cls in CLASSES:
         bpy.utils.register_class(cls)
     properties.register_properties()
+    live_session.register_handlers()
 
 
 def unregister() -> None:
     # A running live session holds sockets and threads: close and join them first. (The
     # module is imported up front: at exit the extension's files may be gone already.)
     live_session.stop_session()
+    live_session.unregister_handlers()
     properties.unregister_properties()
     for cls in reversed(CLASSES):
         bpy.utils.unregister_class(cls)

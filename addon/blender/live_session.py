@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import bpy
 import numpy as np
+from bpy.app.handlers import persistent
 
 from ..bake import IK_FK_PROPERTY
 from ..core.lens import LensCalibration
@@ -75,6 +76,7 @@ class LiveSession:
         delays: LiveDelays | None = None,
         lens: LensCalibration | None = None,
         drive_camera: bool = True,
+        camera_name: str | None = None,
     ) -> None:
         self.rig_name = rig_name
         self.profile = profile
@@ -83,6 +85,7 @@ class LiveSession:
         self.delays = delays or LiveDelays()
         self.lens = lens or LensCalibration()
         self.drive_camera = drive_camera
+        self.camera_name = camera_name or STUDIO_CAMERA_NAME
         self.receiver = LiveReceiver(port, address=address, multicast_group=multicast_group)
         self.bridge_status: BridgeStatusListener | None = None
         self.status = LiveStatus()
@@ -227,6 +230,12 @@ class LiveSession:
             self.status.message = self.status.last_error
             return False
 
+    def forget_scene(self) -> None:
+        """After undo or a file load: read the rig afresh on the next tick (by name; Python
+        references to the old file's data are dead)."""
+        self._prepared_for = None
+        self._solver = None
+
     def _tick(self, scene: bpy.types.Scene, now_ns: int | None) -> bool:
         arm_obj = bpy.data.objects.get(self.rig_name)
         if arm_obj is None or arm_obj.type != "ARMATURE":
@@ -293,11 +302,14 @@ class LiveSession:
             [[cam.pan, cam.tilt, cam.roll, *cam.position, lens_cam.zoom, lens_cam.focus]]
         )
         location, rotation, focal_length, focus = camera_channels(columns, self.lens)
-        camera = bpy.data.objects.get(STUDIO_CAMERA_NAME)
+        camera = bpy.data.objects.get(self.camera_name)
         if camera is None or camera.type != "CAMERA" or scene.camera != camera:
             # Once (and again after undo or a file load): settings that never change per
             # frame, and the scene camera, whose change rebuilds the depsgraph relations.
-            camera = studio_camera(scene)
+            if camera is None or camera.type != "CAMERA":
+                camera = studio_camera(scene)
+                self.camera_name = camera.name
+            camera.rotation_mode = "QUATERNION"
             camera.data.sensor_fit = "HORIZONTAL"
             camera.data.sensor_width = self.lens.sensor_width_mm
             camera.data.dof.use_dof = True
@@ -309,6 +321,8 @@ class LiveSession:
 
 
 _ACTIVE: list[LiveSession] = []
+_REDRAW_EVERY_S = 0.25  # panels redraw a few times a second, not on every frame
+_last_redraw = [0.0]
 
 
 def active_session() -> LiveSession | None:
@@ -334,10 +348,51 @@ def stop_session() -> None:
 
 
 def timer_tick() -> float | None:
-    """The ``bpy.app.timers`` function: one tick at the scene's frame rate."""
+    """The ``bpy.app.timers`` function: one tick at the scene's frame rate, and the Lucy
+    panels redrawn a few times a second. A plain function: tests call it directly."""
     session = active_session()
     if session is None:
         return None
     scene = bpy.context.scene
     session.tick(scene)
+    now = time.monotonic()
+    if now - _last_redraw[0] >= _REDRAW_EVERY_S:
+        _last_redraw[0] = now
+        _redraw_sidebars()
     return scene.render.fps_base / scene.render.fps
+
+
+def _redraw_sidebars() -> None:
+    window_manager = bpy.context.window_manager
+    for window in window_manager.windows if window_manager else ():
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                for region in area.regions:
+                    if region.type == "UI":
+                        region.tag_redraw()
+
+
+@persistent
+def after_load_or_undo(*_args) -> None:
+    """Persistent ``load_post``/``undo_post``/``redo_post`` handler: the running session
+    (which survives a file load) reads the rig afresh by name."""
+    session = active_session()
+    if session is not None:
+        session.forget_scene()
+
+
+_HANDLER_LISTS = ("load_post", "undo_post", "redo_post")
+
+
+def register_handlers() -> None:
+    for name in _HANDLER_LISTS:
+        handlers = getattr(bpy.app.handlers, name)
+        if after_load_or_undo not in handlers:
+            handlers.append(after_load_or_undo)
+
+
+def unregister_handlers() -> None:
+    for name in _HANDLER_LISTS:
+        handlers = getattr(bpy.app.handlers, name)
+        while after_load_or_undo in handlers:
+            handlers.remove(after_load_or_undo)

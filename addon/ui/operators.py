@@ -120,4 +120,201 @@ class LUCY_OT_bake_take(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (LUCY_OT_build_rig, LUCY_OT_setup_render, LUCY_OT_bake_take)
+# -- live session -------------------------------------------------------------------------
+
+
+class LUCY_OT_live_start(bpy.types.Operator):
+    """Receive the bridge's frames and drive the rig and the camera live"""
+
+    bl_idname = "lucy.live_start"
+    bl_label = "Start Live"
+
+    @classmethod
+    def poll(cls, context):
+        from ..blender.live_session import active_session
+
+        return active_session() is None
+
+    def execute(self, context):
+        from ..blender.live_session import start_session
+        from ..blender.live_settings import session_from_settings
+
+        try:
+            session = start_session(session_from_settings(context.scene))
+        except (OSError, ValueError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Live: {session.status.message}")
+        return {"FINISHED"}
+
+
+class LUCY_OT_live_stop(bpy.types.Operator):
+    """Stop the live session (closes the socket; a recording is kept, not baked)"""
+
+    bl_idname = "lucy.live_stop"
+    bl_label = "Stop Live"
+
+    @classmethod
+    def poll(cls, context):
+        from ..blender.live_session import active_session
+
+        return active_session() is not None
+
+    def execute(self, context):
+        from ..blender.live_session import active_session, stop_session
+        from ..blender.live_settings import store_profile
+
+        session = active_session()
+        if session.profile is not None:
+            store_profile(context.scene.lucy.live, session.profile)  # kept in the .blend
+        stop_session()
+        return {"FINISHED"}
+
+
+class LUCY_OT_live_record(bpy.types.Operator):
+    """Record the live take; pressed again, stop and bake it into an action"""
+
+    bl_idname = "lucy.live_record"
+    bl_label = "Record"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        from ..blender.live_session import active_session
+
+        return active_session() is not None
+
+    def execute(self, context):
+        from ..blender.live_session import active_session
+        from ..blender.live_settings import new_take_path, store_profile
+
+        session = active_session()
+        if not session.receiver.recording:
+            path = new_take_path(context.scene)
+            try:
+                session.start_recording(path)
+            except (OSError, ValueError) as error:
+                self.report({"ERROR"}, str(error))
+                return {"CANCELLED"}
+            self.report({"INFO"}, f"Recording to {path}")
+            return {"FINISHED"}
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        try:
+            result = session.stop_recording_and_bake(
+                context.scene,
+                progress=lambda fraction, _message: wm.progress_update(int(fraction * 100)),
+                report=lambda level, message: self.report({level}, message),
+            )
+        except (OSError, ValueError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        if session.profile is not None:
+            store_profile(context.scene.lucy.live, session.profile)
+        self.report({"INFO"}, f"Baked {result.frames} frames into {result.action.name!r}")
+        return {"FINISHED"}
+
+
+class LUCY_OT_live_load_profile(bpy.types.Operator):
+    """Load a performer profile (JSON) for the live session and the next bakes"""
+
+    bl_idname = "lucy.live_load_profile"
+    bl_label = "Load Profile"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: bpy.props.StringProperty(name="Profile", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..blender.live_session import active_session
+        from ..blender.live_settings import store_profile
+        from ..core.profile import PerformerProfile
+
+        try:
+            profile = PerformerProfile.load(bpy.path.abspath(self.filepath))
+        except (OSError, ValueError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        store_profile(context.scene.lucy.live, profile)
+        session = active_session()
+        if session is not None:
+            session.profile = profile
+            session.forget_scene()
+        self.report({"INFO"}, f"Performer profile {profile.name!r} ({profile.height:.2f} m)")
+        return {"FINISHED"}
+
+
+class LUCY_OT_camera_preset_save(bpy.types.Operator):
+    """Save the studio camera's calibration (lens tables, mount, nodal shift) as JSON"""
+
+    bl_idname = "lucy.camera_preset_save"
+    bl_label = "Save Camera Preset"
+
+    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def invoke(self, context, event):
+        self.filepath = "studio-camera.json"
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..blender.live_settings import save_lens_preset
+
+        try:
+            path = save_lens_preset(context.scene.lucy.live, self.filepath)
+        except (OSError, ValueError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Camera preset saved to {path}")
+        return {"FINISHED"}
+
+
+class LUCY_OT_camera_preset_load(bpy.types.Operator):
+    """Load a studio camera calibration preset (JSON)"""
+
+    bl_idname = "lucy.camera_preset_load"
+    bl_label = "Load Camera Preset"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..blender.live_session import active_session
+        from ..blender.live_settings import lens_from_settings, load_lens_preset
+
+        live = context.scene.lucy.live
+        try:
+            load_lens_preset(live, self.filepath)
+        except (OSError, ValueError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        session = active_session()
+        if session is not None:
+            session.lens = lens_from_settings(live)
+        self.report({"INFO"}, "Camera preset loaded")
+        return {"FINISHED"}
+
+
+CLASSES = (
+    LUCY_OT_build_rig,
+    LUCY_OT_setup_render,
+    LUCY_OT_bake_take,
+    LUCY_OT_live_start,
+    LUCY_OT_live_stop,
+    LUCY_OT_live_record,
+    LUCY_OT_live_load_profile,
+    LUCY_OT_camera_preset_save,
+    LUCY_OT_camera_preset_load,
+)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import bpy
 
+from ...body import BODY_POINTS
+
 IK_CONTROLS = ("hand_ik.L", "hand_ik.R", "foot_ik.L", "foot_ik.R")
 
 
@@ -63,4 +65,100 @@ class LUCY_PT_takes(bpy.types.Panel):
             layout.label(text=f"Baked: {action.name}", icon="CHECKMARK")
 
 
-CLASSES = (LUCY_PT_main, LUCY_PT_render, LUCY_PT_takes)
+STATUS_ICONS = {"ok": "CHECKMARK", "stale": "TIME", "lost": "CANCEL"}
+
+
+def live_status_line(session) -> str:
+    """One line for the panel: state, frames and applied per second, losses, latency."""
+    status = session.status
+    if status.state in ("stopped", "error"):
+        return f"{status.state}: {status.message}" if status.message else status.state
+    stats = session.receiver.stats()
+    latency = (
+        f"{stats.transit_median_ms:.1f}/{stats.transit_p95_ms:.1f} ms"
+        if stats.transit_median_ms is not None
+        else "- ms"
+    )
+    line = (
+        f"{stats.frames_per_s:.0f} fps in, {stats.applied_per_s:.0f} shown, "
+        f"lost {stats.lost_last_s}/s ({stats.lost} all), latency {latency}"
+    )
+    return f"{status.state}: {line}" + (f" - {status.message}" if status.message else "")
+
+
+class LUCY_PT_live(bpy.types.Panel):
+    bl_label = "Live"
+    bl_idname = "LUCY_PT_live"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Lucy"
+    bl_parent_id = "LUCY_PT_main"
+
+    def draw(self, context):
+        from ..blender.live_session import active_session
+
+        live = context.scene.lucy.live
+        session = active_session()
+        layout = self.layout
+        row = layout.row(align=True)
+        row.prop(live, "address", text="")
+        row.prop(live, "port", text="")
+        layout.prop(live, "rig")
+        row = layout.row(align=True)
+        row.prop(live, "method", text="")
+        row.prop(live, "target", text="")
+        if session is None:
+            layout.operator("lucy.live_start", icon="PLAY")
+            return
+        layout.operator("lucy.live_stop", icon="PAUSE")
+        layout.label(text=live_status_line(session))
+        if session.receiver.running:
+            stats = session.receiver.stats()
+            grid = layout.grid_flow(columns=4, even_columns=True)
+            for name, health in zip(BODY_POINTS, stats.point_status, strict=False):
+                grid.label(text=name, icon=STATUS_ICONS.get(health, "QUESTION"))
+        if session.profile is not None:
+            layout.label(text=f"Performer: {session.profile.name} ({session.profile.height:.2f} m)")
+        layout.operator("lucy.live_load_profile", icon="FILE")
+        col = layout.column(align=True)
+        col.prop(live, "body_delay")
+        col.prop(live, "camera_delay")
+        col.prop(live, "lens_delay")
+        if session.receiver.recording:
+            elapsed = session.recording_elapsed_s()
+            layout.operator(
+                "lucy.live_record", text=f"Stop and Bake ({elapsed:.1f} s)", icon="SNAP_FACE"
+            )
+        else:
+            layout.operator("lucy.live_record", text="Record", icon="REC")
+
+
+class LUCY_PT_live_camera(bpy.types.Panel):
+    bl_label = "Studio Camera"
+    bl_idname = "LUCY_PT_live_camera"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Lucy"
+    bl_parent_id = "LUCY_PT_live"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        live = context.scene.lucy.live
+        layout = self.layout
+        layout.prop(live, "drive_camera")
+        layout.prop(live, "camera")
+        layout.prop(live, "sensor_width")
+        layout.prop(live, "mount_offset")
+        layout.prop(live, "nodal_shift_tele")
+        row = layout.row(align=True)
+        row.prop(live, "zoom_min")
+        row.prop(live, "zoom_max")
+        row = layout.row(align=True)
+        row.prop(live, "focus_min")
+        row.prop(live, "focus_max")
+        row = layout.row(align=True)
+        row.operator("lucy.camera_preset_save", icon="EXPORT")
+        row.operator("lucy.camera_preset_load", icon="IMPORT")
+
+
+CLASSES = (LUCY_PT_main, LUCY_PT_live, LUCY_PT_live_camera, LUCY_PT_render, LUCY_PT_takes)

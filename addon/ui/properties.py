@@ -5,8 +5,134 @@ from __future__ import annotations
 import bpy
 
 
+def _is_armature(_self, obj) -> bool:
+    return obj.type == "ARMATURE"
+
+
+def _is_camera(_self, obj) -> bool:
+    return obj.type == "CAMERA"
+
+
+class LucyLiveSettings(bpy.types.PropertyGroup):
+    """The live session and the studio camera's calibration, saved in the .blend.
+
+    The camera calibration (mount, nodal shift, encoder ranges, sensor) is what a studio
+    measures once; it is exported and imported as a JSON preset (the lens calibration
+    format of ``lucy_live.addon.core.lens``)."""
+
+    address: bpy.props.StringProperty(
+        name="Address",
+        description="Address the bridge sends frames to: this machine's loopback, or a "
+        "multicast group such as 239.255.76.67",
+        default="127.0.0.1",
+    )
+    port: bpy.props.IntProperty(
+        name="Port",
+        description="UDP port of the frames (status on port + 1)",
+        default=47474,
+        min=1,
+        max=65534,
+    )
+    rig: bpy.props.PointerProperty(
+        name="Rig",
+        type=bpy.types.Object,
+        poll=_is_armature,
+        description="The character the performer drives",
+    )
+    camera: bpy.props.PointerProperty(
+        name="Camera",
+        type=bpy.types.Object,
+        poll=_is_camera,
+        description="The camera the studio camera's tracking drives (empty: 'Studio camera')",
+    )
+    drive_camera: bpy.props.BoolProperty(
+        name="Drive Camera", description="Move the camera from the FreeD tracking", default=True
+    )
+    method: bpy.props.EnumProperty(
+        name="Method",
+        items=(
+            ("tables", "Correspondence Tables", "Retarget by meaning (contacts kept)"),
+            ("naive", "Naive", "Copy the performer's joint angles (baseline)"),
+        ),
+        default="tables",
+    )
+    target: bpy.props.EnumProperty(
+        name="Drive",
+        items=(
+            ("ik", "IK Controls", "Drive hand and foot targets, poles and torso"),
+            ("fk", "FK Bones", "Drive every bone's rotation"),
+        ),
+        default="ik",
+    )
+    body_delay: bpy.props.FloatProperty(
+        name="Body Delay",
+        description="Frames (at the scene's rate) the body is shown late",
+        default=2.0,
+        min=0.0,
+        max=30.0,
+    )
+    camera_delay: bpy.props.FloatProperty(
+        name="Camera Delay",
+        description="Frames the camera pose is taken late",
+        default=2.0,
+        min=0.0,
+        max=30.0,
+    )
+    lens_delay: bpy.props.FloatProperty(
+        name="Lens Delay",
+        description="Frames zoom and focus are taken late",
+        default=2.0,
+        min=0.0,
+        max=30.0,
+    )
+    profile_json: bpy.props.StringProperty(
+        name="Performer Profile",
+        description="The performer profile in use (JSON)",
+        options={"HIDDEN"},
+    )
+    take_folder: bpy.props.StringProperty(
+        name="Takes",
+        subtype="DIR_PATH",
+        default="//takes/",
+        description="Where recorded takes are written",
+    )
+    # The studio camera's calibration.
+    sensor_width: bpy.props.FloatProperty(
+        name="Sensor Width",
+        description="Active sensor width in mm (2/3-inch 16:9: 9.59)",
+        default=9.59,
+        min=1.0,
+        max=100.0,
+        unit="CAMERA",
+    )
+    mount_offset: bpy.props.FloatVectorProperty(
+        name="Mount Offset",
+        size=3,
+        subtype="TRANSLATION",
+        unit="LENGTH",
+        description="Entrance pupil from the tracked point, in the camera's axes (x right, "
+        "y up, z back), at the widest zoom",
+    )
+    nodal_shift_tele: bpy.props.FloatProperty(
+        name="Nodal Shift at Tele",
+        unit="LENGTH",
+        description="How far the entrance pupil moves forward from wide to full zoom "
+        "(linear in the zoom encoder)",
+    )
+    zoom_min: bpy.props.IntProperty(name="Zoom Min", default=0x555, min=0)
+    zoom_max: bpy.props.IntProperty(name="Zoom Max", default=0xFFF, min=1)
+    focus_min: bpy.props.IntProperty(name="Focus Min", default=0x555, min=0)
+    focus_max: bpy.props.IntProperty(name="Focus Max", default=0xFFF, min=1)
+    lens_tables_json: bpy.props.StringProperty(
+        name="Lens Tables",
+        options={"HIDDEN"},
+        description="Zoom -> focal length and focus -> distance tables (JSON); empty: the "
+        "default 20x zoom",
+    )
+
+
 class LucySceneSettings(bpy.types.PropertyGroup):
-    """Scene-level Lucy Live settings (render setup for now)."""
+    """Scene-level Lucy Live settings: render setup and the live session (``live``)."""
 
     render_width: bpy.props.IntProperty(
         name="Width", description="Render width in pixels", default=1920, min=4, max=16384
@@ -22,9 +148,10 @@ class LucySceneSettings(bpy.types.PropertyGroup):
         description="Render with transparent film instead of the key-blue background",
         default=False,
     )
+    live: bpy.props.PointerProperty(type=LucyLiveSettings)
 
 
-CLASSES = (LucySceneSettings,)
+CLASSES = (LucyLiveSettings, LucySceneSettings)
 
 
 def register_properties() -> None:

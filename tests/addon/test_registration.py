@@ -16,6 +16,8 @@ HANDLER_LISTS = (
     "depsgraph_update_post",
     "frame_change_post",
     "frame_change_pre",
+    "undo_post",
+    "redo_post",
 )
 
 
@@ -25,6 +27,16 @@ def _lucy_types(bpy):
 
 def _handler_counts(bpy):
     return {name: len(getattr(bpy.app.handlers, name)) for name in HANDLER_LISTS}
+
+
+def _lucy_handlers(bpy):
+    """The add-on's own handlers (the live session's persistent load/undo handler)."""
+    return sorted(
+        f"{name}:{handler.__name__}"
+        for name in HANDLER_LISTS
+        for handler in getattr(bpy.app.handlers, name)
+        if "lucy_live" in getattr(handler, "__module__", "")
+    )
 
 
 def test_loaded_as_an_extension(bpy, lucy_ext):
@@ -49,10 +61,21 @@ def test_register_unregister_register_leaves_nothing_stale(bpy, lucy_ext):
     handlers = _handler_counts(bpy)
     assert registered, "no LUCY_ classes registered"
 
+    ours = _lucy_handlers(bpy)
+    assert ours == [
+        "load_post:after_load_or_undo",
+        "redo_post:after_load_or_undo",
+        "undo_post:after_load_or_undo",
+    ]
+
     bpy.ops.preferences.addon_disable(module=module)
     assert _lucy_types(bpy) == []
     assert not hasattr(bpy.types.Scene, "lucy")
-    assert _handler_counts(bpy) == handlers
+    assert _lucy_handlers(bpy) == []
+    assert _handler_counts(bpy) == {
+        name: count - sum(1 for h in ours if h.startswith(name + ":"))
+        for name, count in handlers.items()
+    }
     with pytest.raises(KeyError):
         bpy.ops.lucy.build_rig.get_rna_type()
 

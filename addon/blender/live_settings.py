@@ -1,0 +1,134 @@
+"""The live session's settings (``Scene.lucy.live``) to and from the objects they describe.
+
+Plain functions the operators call: a :class:`.live_session.LiveSession` from the
+settings, the lens calibration from and into them (and as a JSON preset file), the
+performer profile stored in the .blend.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import bpy
+
+from ..core.lens import EncoderRange, LensCalibration, LensTable, LensTableError
+from ..core.profile import PerformerProfile
+from .live_session import LiveDelays, LiveSession
+
+
+def lens_from_settings(live) -> LensCalibration:
+    """The studio camera's calibration as the settings describe it."""
+    default = LensCalibration()
+    tables = json.loads(live.lens_tables_json) if live.lens_tables_json else {}
+    try:
+        focal = LensTable.from_json(tables["focal_length"]) if tables else default.focal_length
+        focus = LensTable.from_json(tables["focus_distance"]) if tables else default.focus_distance
+    except KeyError as error:
+        raise LensTableError(f"stored lens tables lack {error}") from None
+    return LensCalibration(
+        zoom_range=EncoderRange(live.zoom_min, live.zoom_max),
+        focus_range=EncoderRange(live.focus_min, live.focus_max),
+        focal_length=focal,
+        focus_distance=focus,
+        sensor_width_mm=live.sensor_width,
+        mount_offset_m=tuple(live.mount_offset),
+        nodal_shift=LensTable(
+            "zoom -> entrance pupil shift (m)", (0.0, 1.0), (0.0, live.nodal_shift_tele)
+        ),
+    )
+
+
+def store_lens(live, lens: LensCalibration) -> None:
+    """Write a lens calibration into the settings (the nodal shift as its tele end)."""
+    live.zoom_min, live.zoom_max = lens.zoom_range.minimum, lens.zoom_range.maximum
+    live.focus_min, live.focus_max = lens.focus_range.minimum, lens.focus_range.maximum
+    live.sensor_width = lens.sensor_width_mm
+    live.mount_offset = lens.mount_offset_m
+    live.nodal_shift_tele = float(lens.nodal_shift(1.0))
+    live.lens_tables_json = json.dumps(
+        {
+            "focal_length": lens.focal_length.to_json(),
+            "focus_distance": lens.focus_distance.to_json(),
+        }
+    )
+
+
+def save_lens_preset(live, path: str | Path) -> Path:
+    """The settings' lens calibration as a JSON preset file."""
+    path = Path(bpy.path.abspath(str(path)))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(lens_from_settings(live).to_json())
+    return path
+
+
+def load_lens_preset(live, path: str | Path) -> LensCalibration:
+    """Read a JSON preset into the settings; ``LensTableError`` names what is wrong."""
+    path = Path(bpy.path.abspath(str(path)))
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise LensTableError(f"{path}: {error.strerror or error}") from None
+    try:
+        lens = LensCalibration.from_json(text)
+    except LensTableError as error:
+        raise LensTableError(f"{path}: {error}") from None
+    store_lens(live, lens)
+    return lens
+
+
+def stored_profile(live) -> PerformerProfile | None:
+    """The performer profile kept in the .blend, if any."""
+    return PerformerProfile.from_dict(json.loads(live.profile_json)) if live.profile_json else None
+
+
+def store_profile(live, profile: PerformerProfile) -> None:
+    live.profile_json = json.dumps(profile.to_dict(), sort_keys=True)
+
+
+def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
+    """A live session (not started) configured by ``scene.lucy.live``."""
+    live = scene.lucy.live
+    rig = live.rig or next((o for o in scene.objects if o.type == "ARMATURE"), None)
+    if rig is None:
+        raise ValueError("no rig: build Lucy or pick an armature in Lucy > Live > Rig")
+    group = live.address if _is_multicast(live.address) else None
+    return LiveSession(
+        rig.name,
+        stored_profile(live),
+        port=live.port,
+        address=live.address,
+        multicast_group=group,
+        method=live.method,
+        target=live.target,
+        delays=LiveDelays(live.body_delay, live.camera_delay, live.lens_delay),
+        lens=lens_from_settings(live),
+        drive_camera=live.drive_camera,
+        camera_name=live.camera.name if live.camera else None,
+    )
+
+
+def _is_multicast(address: str) -> bool:
+    first = address.split(".")[0]
+    return first.isdigit() and 224 <= int(first) <= 239
+
+
+def new_take_path(scene: bpy.types.Scene) -> Path:
+    """A fresh take file in the settings' take folder (a temporary one for an unsaved
+    file whose folder is relative)."""
+    import tempfile
+    import time
+
+    folder = scene.lucy.live.take_folder or "//takes/"
+    if folder.startswith("//") and not bpy.data.filepath:
+        base = Path(tempfile.gettempdir()) / "lucy-takes"
+    else:
+        base = Path(bpy.path.abspath(folder))
+    base.mkdir(parents=True, exist_ok=True)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    path = base / f"take-{stamp}.take"
+    index = 1
+    while path.exists():
+        index += 1
+        path = base / f"take-{stamp}-{index}.take"
+    return path

@@ -1,0 +1,193 @@
+"""The Live panel and its operators, headless: through bpy.ops, the properties, and the
+panels' draw functions on a stub layout (timers never run in the bpy module, so the
+timer's function is called directly)."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytestmark = pytest.mark.blender
+
+PERFORMER = "sim://calisthenics?height=1.70&seed=1"
+
+
+class StubLayout:
+    """Records what a panel draws: labels and operators (and props), nested freely."""
+
+    def __init__(self, log=None):
+        self.log = [] if log is None else log
+
+    def label(self, text="", icon="NONE", **_):
+        self.log.append(("label", text, icon))
+
+    def operator(self, idname, text="", icon="NONE", **_):
+        self.log.append(("operator", idname, text))
+
+    def prop(self, data, name, **_):
+        assert hasattr(data, name), name
+        self.log.append(("prop", name))
+
+    def row(self, **_):
+        return self
+
+    column = box = grid_flow = row
+
+
+def _draw(bpy, panel_name):
+    layout = StubLayout()
+    panel = getattr(bpy.types, panel_name)
+    panel.draw(type("P", (), {"layout": layout})(), bpy.context)
+    return layout.log
+
+
+def _free_port() -> int:
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    return port
+
+
+def _bridge_to(tmp_path, port: int, seconds: float) -> subprocess.Popen:
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
+        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
+        '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1"\n'
+    )
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "lucy_live.bridge",
+            "run",
+            "--config",
+            str(config),
+            "--seconds",
+            str(seconds),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _tick_until(live, predicate, seconds=60.0):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        live.timer_tick()
+        if predicate():
+            return
+        time.sleep(1 / 60)
+    pytest.fail("the live session never got there")
+
+
+def test_start_record_stop_bake_and_the_panel(bpy, lucy_rig, tmp_path, ext_module):
+    live = ext_module("addon.blender.live_session")
+    settings = bpy.context.scene.lucy.live
+    settings.port = port = _free_port()
+    settings.take_folder = str(tmp_path / "takes")
+    assert any(e[1] == "lucy.live_start" for e in _draw(bpy, "LUCY_PT_live"))
+    assert bpy.ops.lucy.live_start() == {"FINISHED"}
+    assert not bpy.ops.lucy.live_start.poll()  # one session at a time
+    session = live.active_session()
+    process = _bridge_to(tmp_path, port, 6)
+    try:
+        _tick_until(live, lambda: session.status.applied >= 10)
+        drawn = _draw(bpy, "LUCY_PT_live")
+        labels = [e[1] for e in drawn if e[0] == "label"]
+        assert any(text.startswith("live: ") and "fps in" in text for text in labels), labels
+        assert ("label", "hand.L", "CHECKMARK") in drawn
+        assert any("Performer: " in text for text in labels)
+        assert bpy.ops.lucy.live_record() == {"FINISHED"}
+        assert session.receiver.recording
+        assert any(
+            e[1] == "lucy.live_record" and "Stop and Bake" in e[2]
+            for e in drawn + _draw(bpy, "LUCY_PT_live")
+        )
+        _tick_until(live, lambda: len(session.recorded_times_s) >= 20)
+        assert bpy.ops.lucy.live_record() == {"FINISHED"}  # stop and bake
+        action = lucy_rig.animation_data.action
+        assert action is not None and json.loads(action["lucy_bake"])["frames"] >= 20
+        assert bpy.ops.lucy.live_stop() == {"FINISHED"}
+    finally:
+        live.stop_session()
+        process.kill()
+        process.communicate()
+    assert live.active_session() is None
+    assert settings.profile_json  # the bridge's profile is kept in the .blend
+    camera_log = _draw(bpy, "LUCY_PT_live_camera")
+    assert ("operator", "lucy.camera_preset_save", "") in camera_log
+
+
+def test_a_file_load_mid_stream_keeps_the_session_driving(
+    bpy, lucy_rig, tmp_path, ext_module, built_rig_file
+):
+    live = ext_module("addon.blender.live_session")
+    settings = bpy.context.scene.lucy.live
+    settings.port = port = _free_port()
+    assert bpy.ops.lucy.live_start() == {"FINISHED"}
+    session = live.active_session()
+    process = _bridge_to(tmp_path, port, 6)
+    try:
+        _tick_until(live, lambda: session.status.applied >= 5)
+        bpy.ops.wm.open_mainfile(filepath=str(built_rig_file))  # the old objects are dead
+        before = session.status.applied
+        _tick_until(live, lambda: session.status.applied >= before + 10)
+        assert session.status.last_error == ""
+        rig = bpy.data.objects["Lucy"]
+        assert rig.pose.bones["hand_ik.L"].location.length > 0.0
+    finally:
+        live.stop_session()
+        process.kill()
+        process.communicate()
+
+
+def test_disable_frees_the_port_and_enable_rebinds_it(bpy, lucy_ext, lucy_rig, ext_module):
+    live = ext_module("addon.blender.live_session")
+    settings = bpy.context.scene.lucy.live
+    settings.port = port = _free_port()
+    assert bpy.ops.lucy.live_start() == {"FINISHED"}
+    assert live.active_session() is not None
+    bpy.ops.preferences.addon_disable(module=lucy_ext.__name__)
+    try:
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        probe.bind(("127.0.0.1", port))  # free again: the socket was closed
+        probe.close()
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        probe.bind(("127.0.0.1", port + 1))  # and the status port
+        probe.close()
+    finally:
+        bpy.ops.preferences.addon_enable(module=lucy_ext.__name__)
+    live = ext_module("addon.blender.live_session")
+    bpy.context.scene.lucy.live.port = port
+    assert bpy.ops.lucy.live_start() == {"FINISHED"}
+    assert live.active_session().receiver.port == port
+    assert bpy.ops.lucy.live_stop() == {"FINISHED"}
+
+
+def test_camera_preset_round_trip_and_bad_file(bpy, empty_scene, tmp_path):
+    settings = bpy.context.scene.lucy.live
+    settings.mount_offset = (0.01, 0.12, 0.05)
+    settings.nodal_shift_tele = 0.18
+    settings.sensor_width = 8.8
+    path = tmp_path / "camera.json"
+    assert bpy.ops.lucy.camera_preset_save(filepath=str(path)) == {"FINISHED"}
+    saved = json.loads(path.read_text())
+    assert saved["mount_offset_m"] == pytest.approx([0.01, 0.12, 0.05])
+    settings.mount_offset = (0.0, 0.0, 0.0)
+    settings.sensor_width = 9.59
+    assert bpy.ops.lucy.camera_preset_load(filepath=str(path)) == {"FINISHED"}
+    assert tuple(settings.mount_offset) == pytest.approx((0.01, 0.12, 0.05))
+    assert settings.sensor_width == pytest.approx(8.8)
+    assert settings.nodal_shift_tele == pytest.approx(0.18)
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"zoom_range": 3}')
+    with pytest.raises(RuntimeError, match=r"bad\.json"):
+        bpy.ops.lucy.camera_preset_load(filepath=str(bad))
