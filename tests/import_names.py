@@ -34,8 +34,9 @@ def project_file(module: ModuleType, repo: Path = REPO) -> Path | None:
     if not name:
         return None
     path = Path(name).resolve()  # Blender loads the extension through a symlink
-    if repo not in path.parents or ".venv" in path.parts:
-        return None
+    inside = path.relative_to(repo).parts if repo in path.parents else None
+    if inside is None or any(p.startswith(".venv") or p == "site-packages" for p in inside):
+        return None  # not ours: outside the checkout, or an installed package in a venv
     return path
 
 

@@ -21,6 +21,11 @@ def test_a_file_under_two_names_is_reported():
         "bridge.take": _module("bridge.take", take),
         "lucy_live.bridge.wire": _module("lucy_live.bridge.wire", REPO / "bridge" / "wire.py"),
         "json": _module("json", "/usr/lib/python3.11/json/__init__.py"),
+        # an installed package inside a venv in the checkout is not the project's
+        "py.path": _module("py.path", REPO / ".venv-blender45/lib/site-packages/_pytest/p.py"),
+        "_pytest.path": _module(
+            "_pytest.path", REPO / ".venv-blender45/lib/site-packages/_pytest/p.py"
+        ),
     }
     assert modules_loaded_twice(modules) == {take: ["bridge.take", "lucy_live.bridge.take"]}
 
