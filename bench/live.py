@@ -94,7 +94,7 @@ def main() -> int:
     )
     process = _bridge("run", "--config", str(config), "--seconds", str(seconds))
     tick_s, depsgraph_s, both_s = [], [], []
-    samples = []
+    stages: dict[str, list[float]] = {}
     try:
         while session.status.applied < 5 and process.poll() is None:
             session.tick(scene)
@@ -109,8 +109,8 @@ def main() -> int:
                 tick_s.append(middle - start)
                 depsgraph_s.append(end - middle)
                 both_s.append(end - start)
-                if len(samples) < 300:
-                    samples.append(session.receiver.sample_now(body_delay_s=2 / 30))
+                for name, seconds in session.stage_s.items():
+                    stages.setdefault(name, []).append(seconds)
             time.sleep(max(0.0, 1 / 120 - (time.perf_counter() - start)))
         stats = session.receiver.stats()
     finally:
@@ -120,41 +120,16 @@ def main() -> int:
     if len(tick_s) < args.ticks:
         print(f"only {len(tick_s)} ticks applied before the bridge ended", file=sys.stderr)
 
-    # Stage breakdown on recorded samples, with the same public pieces the tick uses.
     wire = module("bridge.wire")
-    retarget = module("addon.core.retarget")
-    rig_channels = module("addon.core.rig_channels")
-    rig_pose = module("addon.blender.rig_pose")
-    character = module("addon.blender.character").character_from_armature(rig)
-    arrays = rig_pose.rig_arrays(rig)
-    deform = {b.name for b in rig.data.bones if b.use_deform}
-    plan = rig_channels.build_channel_plan(
-        character, arrays.names, arrays.rest, arrays.parents, deform, "ik"
-    )
-    solver = retarget.Retargeter(profile, character)
-    stages = {"align": [], "solve": [], "channels": [], "write": [], "decode": []}
     frame = wire.Frame(sequence=1, capture_time_ns=1)
     frame.status[:] = wire.STATUS_OK
     datagram = wire.encode(frame)
-    previous = None
-    for sample in samples:
-        if sample is None:
-            continue
-        t0 = time.perf_counter()
-        sensors = sample.to_sensor_samples()
-        t1 = time.perf_counter()
-        pose = solver.solve(sensors)
-        t2 = time.perf_counter()
-        rotation, location = rig_channels.channels_one(plan, pose, previous)
-        previous = rotation
-        t3 = time.perf_counter()
-        rig_pose.apply_pose(rig, plan.rotated, rotation=rotation[0])
-        rig_pose.apply_pose(rig, plan.located, location=location[0])
-        t4 = time.perf_counter()
+    decode_s = []
+    for _ in range(500):
+        start = time.perf_counter()
         wire.decode(datagram)
-        t5 = time.perf_counter()
-        for name, value in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
-            stages[name].append(value)
+        decode_s.append(time.perf_counter() - start)
+    stages["decode"] = decode_s
 
     tick, deps, both = _ms(tick_s), _ms(depsgraph_s), _ms(both_s)
     lines = [
@@ -174,9 +149,10 @@ def main() -> int:
         f"| tick + depsgraph | {both[0]:.3f} | {both[1]:.3f} | {both[2]:.3f} | "
         "median under 1.5, p99 under 3 |",
         "",
-        "Stages of the tick, timed alone on the same frames (median, ms): "
+        "Stages of the same ticks, timed by the session itself (median, ms): "
         + ", ".join(f"{name} {np.median(v) * 1000:.3f}" for name, v in stages.items())
-        + " (decode: one datagram, on the receiver's thread, not in the tick).",
+        + " (align: the frame for now-minus-delay from the ring, interpolated; decode: one "
+        "datagram, timed alone; it runs on the receiver's thread, not in the tick).",
         "",
         f"Link over the run: {stats.received} frames received, {stats.lost} lost, "
         f"{stats.late} late, {stats.malformed} malformed; transit median "

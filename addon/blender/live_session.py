@@ -23,7 +23,6 @@ import time
 from dataclasses import dataclass
 
 import bpy
-import numpy as np
 from bpy.app.handlers import persistent
 
 from ..bake import IK_FK_PROPERTY
@@ -33,7 +32,7 @@ from ..core.retarget import NaiveRetargeter, Retargeter
 from ..core.rig_channels import LIMB_CHAINS, build_channel_plan, channels_one
 from ..core.tables import CorrespondenceTables
 from ..live import BridgeStatusListener, LiveReceiver
-from .camera_bake import STUDIO_CAMERA_NAME, camera_channels, studio_camera
+from .camera_bake import STUDIO_CAMERA_NAME, studio_camera
 from .character import character_from_armature
 from .rig_pose import apply_pose, rig_arrays
 
@@ -89,6 +88,9 @@ class LiveSession:
         self.receiver = LiveReceiver(port, address=address, multicast_group=multicast_group)
         self.bridge_status: BridgeStatusListener | None = None
         self.status = LiveStatus()
+        # Seconds each stage of the last applied tick took (align, solve,
+        # channels_and_write, camera): for the benchmark and for "where does time go".
+        self.stage_s: dict[str, float] = {}
         self._tables = tables
         self._solver = None
         self._prepared_for: str | None = None
@@ -255,6 +257,7 @@ class LiveSession:
         frame_s = scene.render.fps_base / scene.render.fps
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
         receiver = self.receiver
+        started = time.perf_counter()
         body_time = receiver.capture_time_for(self.delays.body_frames * frame_s, now_ns)
         sample = receiver.sample_at(body_time)
         if sample is None:
@@ -267,10 +270,20 @@ class LiveSession:
                 self._solver.reset()
                 self._previous_rotation = None
             self.recorded_times_s.append(body_time / 1e9)
+        clock = time.perf_counter
+        aligned = clock()
         pose = self._solver.solve(sample.to_sensor_samples())
+        solved = clock()
         self.write_pose(arm_obj, pose)
+        written = clock()
         if self.drive_camera:
             self._drive_camera(scene, frame_s, now_ns)
+        self.stage_s = {
+            "align": aligned - started,
+            "solve": solved - aligned,
+            "channels_and_write": written - solved,
+            "camera": clock() - written,
+        }
         receiver.note_applied()
         self.status.applied += 1
         self.status.state = "live"
@@ -288,20 +301,19 @@ class LiveSession:
 
     def _drive_camera(self, scene, frame_s: float, now_ns: int) -> None:
         receiver = self.receiver
-        pose_sample = receiver.sample_at(
-            receiver.capture_time_for(self.delays.camera_frames * frame_s, now_ns)
-        )
-        lens_sample = receiver.sample_at(
-            receiver.capture_time_for(self.delays.lens_frames * frame_s, now_ns)
-        )
-        if pose_sample is None or pose_sample.camera is None:
+        delays = self.delays
+        cam = receiver.camera_at(receiver.capture_time_for(delays.camera_frames * frame_s, now_ns))
+        if cam is None:
             return
-        cam = pose_sample.camera
-        lens_cam = lens_sample.camera if lens_sample is not None and lens_sample.camera else cam
-        columns = np.array(
-            [[cam.pan, cam.tilt, cam.roll, *cam.position, lens_cam.zoom, lens_cam.focus]]
+        lens_cam = cam
+        if delays.lens_frames != delays.camera_frames:
+            lens_cam = (
+                receiver.camera_at(receiver.capture_time_for(delays.lens_frames * frame_s, now_ns))
+                or cam
+            )
+        location, rotation, focal_length, focus = self.lens.camera_one(
+            cam.pan, cam.tilt, cam.roll, cam.position, lens_cam.zoom, lens_cam.focus
         )
-        location, rotation, focal_length, focus = camera_channels(columns, self.lens)
         camera = bpy.data.objects.get(self.camera_name)
         if camera is None or camera.type != "CAMERA" or scene.camera != camera:
             # Once (and again after undo or a file load): settings that never change per
@@ -314,10 +326,10 @@ class LiveSession:
             camera.data.sensor_width = self.lens.sensor_width_mm
             camera.data.dof.use_dof = True
             scene.camera = camera
-        camera.location = location[0]
-        camera.rotation_quaternion = rotation[0]
-        camera.data.lens = float(focal_length[0])
-        camera.data.dof.focus_distance = float(focus[0])
+        camera.location = location
+        camera.rotation_quaternion = rotation
+        camera.data.lens = focal_length
+        camera.data.dof.focus_distance = focus
 
 
 _ACTIVE: list[LiveSession] = []

@@ -13,10 +13,12 @@ from behind. A Blender camera looks down its local -Z with local +Y up.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...bridge import rotations
 from . import quaternions as quat
 
 
@@ -145,6 +147,24 @@ class LensCalibration:
         local[:, 2] -= shift  # forward is the camera's -Z
         return np.asarray(pivot_m, dtype=float) + quat.rotate(orientation, local)
 
+    def camera_one(self, pan, tilt, roll, position, zoom, focus):
+        """One frame of :meth:`camera_location` and the lens, on floats (the live tick):
+        (location (x, y, z) m, rotation (w, x, y, z), focal length mm, focus distance m)
+        from FreeD degrees, metres and raw counts. ``tests/addon/core/test_lens.py`` holds
+        it equal to the array path."""
+        rotation = freed_camera_orientation_one(pan, tilt, roll)
+        zoom_t = _normalised_one(self.zoom_range, zoom)
+        focus_t = _normalised_one(self.focus_range, focus)
+        shift = float(np.interp(zoom_t, self.nodal_shift.inputs, self.nodal_shift.outputs))
+        mx, my, mz = self.mount_offset_m
+        offset = rotations.quat_rotate(rotation, (mx, my, mz - shift))
+        location = (position[0] + offset[0], position[1] + offset[1], position[2] + offset[2])
+        focal = float(np.interp(zoom_t, self.focal_length.inputs, self.focal_length.outputs))
+        distance = float(
+            np.interp(focus_t, self.focus_distance.inputs, self.focus_distance.outputs)
+        )
+        return location, rotation, focal, distance
+
     def focal_length_mm(self, zoom_counts) -> np.ndarray:
         return self.focal_length(self.zoom_range.normalise(zoom_counts))
 
@@ -197,6 +217,29 @@ class LensCalibration:
         :meth:`to_json` document), or the default when it has none."""
         lens = header.get("lens")
         return cls.from_json(lens) if lens else cls()
+
+
+def _normalised_one(encoder: EncoderRange, raw: float) -> float:
+    """:meth:`EncoderRange.normalise` of one count, on floats."""
+    if encoder.maximum == encoder.minimum:
+        raise LensTableError(f"encoder range {encoder.minimum}..{encoder.maximum} is empty")
+    t = (float(raw) - encoder.minimum) / (encoder.maximum - encoder.minimum)
+    t = min(max(t, 0.0), 1.0)
+    return 1.0 - t if encoder.inverted else t
+
+
+def freed_camera_orientation_one(pan_deg: float, tilt_deg: float, roll_deg: float):
+    """:func:`freed_camera_orientation` of one reading, on floats: (w, x, y, z)."""
+    body = rotations.quat_multiply(
+        rotations.quat_multiply(
+            rotations.quat_from_axis_angle((0.0, 0.0, 1.0), -math.radians(pan_deg)),
+            rotations.quat_from_axis_angle((1.0, 0.0, 0.0), math.radians(tilt_deg)),
+        ),
+        rotations.quat_from_axis_angle((0.0, 1.0, 0.0), math.radians(roll_deg)),
+    )
+    return rotations.quat_multiply(
+        body, rotations.quat_from_axis_angle((1.0, 0.0, 0.0), math.pi / 2)
+    )
 
 
 def _three_floats(value) -> tuple[float, float, float]:

@@ -22,7 +22,15 @@ from typing import Final
 from ...body import BODY_POINTS
 from ...bridge import wire
 from ...bridge.take import TakeWriter
-from .sample import DEFAULT_CAPACITY, DEFAULT_HORIZON_S, FrameRing, LiveSample, interpolate_frames
+from .sample import (
+    DEFAULT_CAPACITY,
+    DEFAULT_HORIZON_S,
+    FrameRing,
+    LiveCamera,
+    LiveSample,
+    interpolate_cameras,
+    interpolate_frames,
+)
 from .sequence import DEFAULT_WINDOW, Arrival, SequenceCounter
 from .stats import (
     DEFAULT_LOST_AFTER_S,
@@ -411,6 +419,18 @@ class LiveReceiver:
             return None
         before, after, fraction, clamped = bracket
         return interpolate_frames(before, after, fraction, capture_time_ns, clamped=clamped)
+
+    def camera_at(self, capture_time_ns: int) -> LiveCamera | None:
+        """The studio camera alone at a bridge capture time (ns), interpolated as in
+        :meth:`sample_at` (the tick takes the camera pose and the lens at their own
+        delays; interpolating the whole body for them would be wasted)."""
+        with self._lock:
+            bracket = self._ring.bracket(capture_time_ns)
+        if bracket is None:
+            return None
+        before, after, fraction, _clamped = bracket
+        u = float(min(max(fraction, 0.0), 1.0))
+        return interpolate_cameras(before.camera, after.camera, u, capture_time_ns)
 
     def sample_now(
         self,

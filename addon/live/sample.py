@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ...body import POINT_COUNT, SensorSamples
-from ...bridge import quaternions, wire
+from ...bridge import rotations, wire
 
 DEFAULT_HORIZON_S = 2.0
 DEFAULT_CAPACITY = 1024  # 2 s at 500 frames/s; bounds memory whatever arrives
@@ -208,7 +208,11 @@ def interpolate_frames(
     status[nearer_b] = b.status[nearer_b]
     if both.any() and a is not b:
         positions[both] = a.positions[both] + u * (b.positions[both] - a.positions[both])
-        orientations[both] = quaternions.slerp(a.orientations[both], b.orientations[both], u)
+        # One frame of seven points: the float slerp beats numpy's per-call cost tenfold.
+        for i in np.flatnonzero(both).tolist():
+            orientations[i] = rotations.quat_slerp(
+                tuple(a.orientations[i].tolist()), tuple(b.orientations[i].tolist()), u
+            )
         status[both] = np.maximum(a.status[both], b.status[both])
     held = (a_ok ^ b_ok) if a is not b else np.zeros(POINT_COUNT, dtype=bool)
 

@@ -110,3 +110,26 @@ def test_mount_offset_and_nodal_shift_move_the_camera_along_its_own_axes():
     back = LensCalibration.from_json(lens.to_json())
     assert back == lens
     assert LensCalibration().camera_location(pivot, q, [wide, tele]).tolist() == pivot.tolist()
+
+
+def test_one_frame_camera_equals_the_array_path():
+    from lucy_live.addon.core.lens import LensCalibration, LensTable, freed_camera_orientation
+
+    rng = np.random.default_rng(3)
+    lens = LensCalibration(
+        mount_offset_m=(0.02, 0.1, 0.04),
+        nodal_shift=LensTable("zoom -> entrance pupil shift (m)", (0.0, 1.0), (0.0, 0.15)),
+    )
+    for _ in range(50):
+        pan, tilt, roll = rng.uniform(-180, 180), rng.uniform(-60, 60), rng.uniform(-5, 5)
+        position = tuple(rng.uniform(-5, 5, 3))
+        zoom, focus = rng.uniform(1000, 4400, 2)
+        location, rotation, focal, distance = lens.camera_one(
+            pan, tilt, roll, position, zoom, focus
+        )
+        q = freed_camera_orientation([pan], [tilt], [roll])
+        np.testing.assert_allclose(rotation, q[0], atol=1e-12)
+        expected = lens.camera_location(np.array([position]), q, [zoom])[0]
+        np.testing.assert_allclose(location, expected, atol=1e-12)
+        assert abs(focal - lens.focal_length_mm(zoom)) < 1e-9
+        assert abs(distance - lens.focus_distance_m(focus)) < 1e-9
