@@ -33,6 +33,7 @@ from .blender.camera_bake import bake_camera
 from .blender.character import character_from_armature
 from .blender.rig_pose import RigArrays, rig_arrays
 from .core import quaternions as quat
+from .core.bone_map import BoneMap
 from .core.lens import LensCalibration
 from .core.pose_space import local_channels
 from .core.profile import PerformerProfile
@@ -73,6 +74,7 @@ class BakeOptions:
     nla_strip: bool = False  # also push the action into an NLA strip named after the take
     tables: CorrespondenceTables | None = None  # None: the rig's stored tables or defaults
     profile: PerformerProfile | None = None  # None: the calibration in the take's header
+    bone_map: BoneMap | None = None  # None: the rig's stored bone map, else detected
 
     def check(self) -> None:
         if self.method not in ("tables", "naive"):
@@ -172,9 +174,13 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
     Deform bones take the core's rotations and positions; ``torso`` moves rigidly with
     the hips; IK targets sit at the wrists and ankles with the hands' and feet's
     orientation; poles lie in each limb's bend plane; everything else stays at rest.
+    The core's character frame is taken back into the armature's own space.
     """
     c = pose.character
-    pose_heads = pose.bone_heads()
+    frame = c.frame
+    pose_heads = frame.points_to_armature(pose.bone_heads())
+    pose_rotations = frame.deltas_to_armature(pose.rotations)
+    ik_poles = frame.points_to_armature(pose.ik_poles)
     n = len(pose)
     rest_heads = rig.rest[:, :3, 3]
     deltas = np.broadcast_to(quat.IDENTITY, (n, len(rig.names), 4)).copy()
@@ -186,38 +192,41 @@ def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray
         if name in char_index and name not in special:
             rig_bones.append(b)
             char_bones.append(char_index[name])
-    deltas[:, rig_bones] = pose.rotations[:, char_bones]
+    deltas[:, rig_bones] = pose_rotations[:, char_bones]
     heads[:, rig_bones] = pose_heads[:, char_bones]
-    if "hips" in char_index and "torso" in rig.names:
-        hips = char_index["hips"]
+    if "torso" in rig.names:
+        hips = c.roles["hips"]
         torso = rig.index("torso")
-        delta = pose.rotations[:, hips]
+        delta = pose_rotations[:, hips]
         # the rigid motion taking the hips from rest to pose, applied to the torso
         deltas[:, torso] = delta
         heads[:, torso] = pose_heads[:, hips] + quat.rotate(
-            delta, rest_heads[torso] - c.rest_heads[hips]
+            delta, rest_heads[torso] - rest_heads[rig.index(c.bone_names[hips])]
         )
     for limb, (control, (_, _, end)) in enumerate(LIMB_CHAINS.items()):
         if control not in rig.names or end not in char_index:
             continue
         e = char_index[end]
         b = rig.index(control)
-        deltas[:, b] = pose.rotations[:, e]
+        deltas[:, b] = pose_rotations[:, e]
         heads[:, b] = pose_heads[:, e]
         pole = POLES[control]
         if pole in rig.names:
             # the core's pole lies in the limb's bend plane, as the rig's poles do at rest
-            heads[:, rig.index(pole)] = pose.ik_poles[:, limb]
+            heads[:, rig.index(pole)] = ik_poles[:, limb]
     return deltas, heads
 
 
-def _keyed_bones(rig: RigArrays, deform: set[str], target: str) -> tuple[list[str], list[str]]:
+def _keyed_bones(
+    rig: RigArrays, deform: set[str], target: str, hips: str = "hips"
+) -> tuple[list[str], list[str]]:
     """(bones keyed with rotation, bones keyed with location) for ``target``.
 
-    The root, torso and hips are always keyed (at rest where the target does not move
-    them), so the action plays back the same whatever the rig's pose was before.
+    The root, torso and the bone playing the hips are always keyed (at rest where the
+    target does not move them), so the action plays back the same whatever the rig's
+    pose was before. ``deform``: the bones the core moves.
     """
-    base = [n for n in ("root", "torso", "hips") if n in rig.names]
+    base = list(dict.fromkeys(n for n in ("root", "torso", hips) if n in rig.names))
     if target == "fk":
         rotated = base + [n for n in rig.names if n in deform and n not in base]
         return rotated, base
@@ -265,7 +274,7 @@ def bake_take(
                 f"rig {arm_obj.name!r} has no {', '.join(missing)}: bake with target 'fk'"
             )
     fps = float(options.fps or scene.render.fps / scene.render.fps_base)
-    character = character_from_armature(arm_obj)
+    character = character_from_armature(arm_obj, options.bone_map)
     tables = options.tables or stored_tables(arm_obj)
     progress(0.1, "retargeting")
     grid, pose, resample_report, solver, profile = solve_take(take, fps, character, options, tables)
@@ -274,8 +283,12 @@ def bake_take(
     lap("retarget")
 
     progress(0.5, "converting to pose channels")
+    # Deform bones, and the bones playing a role (a metarig or mocap skeleton may not
+    # mark them deforming).
+    hips = character.bone_names[character.roles["hips"]]
     deform = {b.name for b in arm_obj.data.bones if b.use_deform}
-    rotated, located = _keyed_bones(rig, deform, options.target)
+    deform |= {character.bone_names[i] for i in character.roles.values()}
+    rotated, located = _keyed_bones(rig, deform, options.target, hips)
     bone_deltas, bone_heads = armature_space_pose(pose, rig)
     rotation, location = local_channels(
         bone_deltas,
@@ -313,6 +326,9 @@ def bake_take(
             "target": options.target,
             "fps": fps,
             "frames": len(grid),
+            "bone_map": {
+                role: character.bone_names[i] for role, i in sorted(character.roles.items())
+            },
         },
         sort_keys=True,
     )

@@ -55,6 +55,11 @@ def _parser() -> argparse.ArgumentParser:
         "--profile", type=Path, help="performer profile JSON (default: the take's calibration)"
     )
     bake.add_argument("--nla", action="store_true", help="also push the take to an NLA strip")
+    bake.add_argument(
+        "--bone-map",
+        type=Path,
+        help="bone-map preset JSON for the rig (default: stored on the rig, else detected)",
+    )
     return parser
 
 
@@ -89,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
                 tables=args.tables,
                 profile=args.profile,
                 nla_strip=args.nla,
+                bone_map=args.bone_map,
             )
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:

@@ -47,10 +47,15 @@ def bake_file(
     tables: Path | None = None,
     profile: Path | None = None,
     nla_strip: bool = False,
+    bone_map: Path | None = None,
     report: Report = _print_report,
 ):
-    """Bake ``take`` onto Lucy (built anew, or the rig in ``rig``) and save ``out``."""
+    """Bake ``take`` onto Lucy (built anew, or the rig in ``rig``) and save ``out``.
+
+    ``bone_map``: a bone-map preset (JSON) for the rig; without one the rig's stored map
+    is used, or the roles are detected from its bone names and hierarchy."""
     from .bake import BakeOptions, bake_take
+    from .core.bone_map import BoneMap
     from .core.profile import PerformerProfile
     from .core.tables import CorrespondenceTables
 
@@ -67,6 +72,7 @@ def bake_file(
         nla_strip=nla_strip,
         tables=CorrespondenceTables.load(tables) if tables else None,
         profile=PerformerProfile.load(profile) if profile else None,
+        bone_map=BoneMap.load(bone_map) if bone_map else None,
     )
     options.check()
     if rig is not None:
@@ -151,3 +157,62 @@ def render_file(
         written.append(path)
         report("INFO", f"frame {frame} ({count}/{len(frames)}) -> {path}")
     return written
+
+
+# --------------------------------------------------------------------------------------
+# Bone maps and landmarks (behind the Lucy tab's Bone Map panel)
+
+
+def detect_bone_map(arm_obj: bpy.types.Object, report: Report = _print_report):
+    """Detect ``arm_obj``'s bone map from names and hierarchy and keep it on the armature
+    (replacing an edited one). Returns the :class:`..core.bone_map.Detection`."""
+    from .blender.character import detect_armature_bone_map, store_bone_map
+
+    detection = detect_armature_bone_map(arm_obj)
+    store_bone_map(arm_obj, detection.bone_map)
+    report("WARNING" if detection.missing_required else "INFO", detection.describe())
+    return detection
+
+
+def save_bone_map(arm_obj: bpy.types.Object, path: Path, report: Report = _print_report) -> Path:
+    """Save the armature's bone map (stored, else detected) as a JSON preset."""
+    from .blender.character import bone_map_for
+
+    path = Path(path)
+    if path.suffix.lower() != ".json":
+        raise ValueError(f"{path}: a bone-map preset is a .json file")
+    bone_map = bone_map_for(arm_obj)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    bone_map.save(path)
+    report("INFO", f"bone map ({len(bone_map.bones)} roles) saved to {path}")
+    return path
+
+
+def load_bone_map(arm_obj: bpy.types.Object, path: Path, report: Report = _print_report):
+    """Load a JSON preset and keep it on the armature; raises ``ValueError`` naming the
+    field, or the roles whose bones this armature does not have."""
+    from .blender.character import store_bone_map
+    from .core.bone_map import BoneMap
+
+    bone_map = BoneMap.load(path)
+    missing = bone_map.missing_bones([b.name for b in arm_obj.data.bones])
+    if missing:
+        shown = ", ".join(f"{role} -> {bone!r}" for role, bone in list(missing.items())[:4])
+        raise ValueError(
+            f"{path}: armature {arm_obj.name!r} has no bone for {len(missing)} role(s) of the "
+            f"preset ({shown})"
+        )
+    store_bone_map(arm_obj, bone_map)
+    report("INFO", f"bone map {bone_map.kind!r} ({len(bone_map.bones)} roles) loaded from {path}")
+    return bone_map
+
+
+def place_landmarks(
+    arm_obj: bpy.types.Object, replace: bool = False, report: Report = _print_report
+) -> list:
+    """Create the ``LM-*`` landmark empties the armature lacks (all with ``replace``)."""
+    from .blender.character import create_landmark_empties
+
+    made = create_landmark_empties(arm_obj, replace=replace)
+    report("INFO", f"{len(made)} landmarks placed on {arm_obj.name!r}")
+    return made

@@ -2,18 +2,35 @@
 
 The core works on plain arrays (:class:`..core.character.Character`); this gathers them
 from an armature object in the rest pose, whatever its current pose: bone heads, tails
-and rest orientations (``Bone.matrix_local``, armature space, metres) in parent-first
-order, and the landmark empties (``LM-*``) parented to its bones.
+and rest orientations (``Bone.matrix_local``) in parent-first order, taken into the
+character frame (:mod:`..core.character_frame`: metres, Z up, facing -Y, soles on the
+floor) from the object's rotation and scale, so an FBX or BVH import works as it is.
+
+Which bone plays which role comes from, in order: a bone map given by the caller, the one
+stored on the armature (``Armature.lucy.bone_map``, edited in the Lucy tab), or
+detection (:func:`..core.bone_map.detect_bone_map`). Landmarks are the ``LM-*`` empties
+parented to the armature's bones; those missing are placed automatically
+(:func:`..core.landmarks.place_landmarks`, on the rig's mesh where it has one), and
+:func:`create_landmark_empties` makes them empties the animator can move.
 """
 
 from __future__ import annotations
 
-import bpy
-from mathutils import Matrix
+from collections.abc import Mapping
+from dataclasses import dataclass
 
-from ..core.character import Character
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+from ..core import quaternions as quat
+from ..core.bone_map import BoneMap, Detection, detect_bone_map
+from ..core.character import REQUIRED_ROLES, Character, CharacterError
+from ..core.character_frame import CharacterFrame
+from ..core.landmarks import LANDMARK_NAMES, place_landmarks
 
 LANDMARK_PREFIX = "LM-"
+LANDMARK_COLLECTION = "Lucy landmarks"
 
 
 def _parent_first(bones) -> list:
@@ -32,6 +49,122 @@ def _parent_first(bones) -> list:
     return ordered
 
 
+@dataclass(frozen=True)
+class RestSkeleton:
+    """An armature's rest bones in parent-first order, in the character frame."""
+
+    names: tuple[str, ...]
+    parents: tuple[int, ...]
+    heads: np.ndarray  # (B, 3) metres
+    tails: np.ndarray  # (B, 3)
+    orientations: np.ndarray  # (B, 4) rest bone matrices (w, x, y, z)
+    z_axes: np.ndarray  # (B, 3) rest local Z axes (roll)
+    frame: CharacterFrame
+
+
+def rest_skeleton(arm_obj: bpy.types.Object, frame: CharacterFrame | None = None) -> RestSkeleton:
+    """The rest bones of ``arm_obj`` in ``frame`` (default: the object's rotation and
+    scale, no floor offset yet)."""
+    if frame is None:
+        try:
+            frame = CharacterFrame.from_matrix(np.array(arm_obj.matrix_world))
+        except ValueError as error:
+            raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
+    bones = _parent_first(arm_obj.data.bones)
+    names = tuple(b.name for b in bones)
+    index = {n: i for i, n in enumerate(names)}
+    parents = tuple(index[b.parent.name] if b.parent else -1 for b in bones)
+    heads = np.array([tuple(b.head_local) for b in bones], float).reshape(-1, 3)
+    tails = np.array([tuple(b.tail_local) for b in bones], float).reshape(-1, 3)
+    orientations = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones], float)
+    z_axes = np.array([tuple(b.matrix_local.col[2][:3]) for b in bones], float).reshape(-1, 3)
+    return RestSkeleton(
+        names,
+        parents,
+        frame.points_to_character(heads),
+        frame.points_to_character(tails),
+        frame.orientations_to_character(orientations.reshape(-1, 4)),
+        quat.rotate(frame.rotation, z_axes),
+        frame,
+    )
+
+
+def _standing(skeleton: RestSkeleton, bones: Mapping[str, str]) -> RestSkeleton:
+    """The skeleton moved so that its rest soles stand on the floor (Z = 0)."""
+    index = {n: i for i, n in enumerate(skeleton.names)}
+    feet = [
+        index[bones[r]]
+        for r in ("foot.L", "foot.R", "toe.L", "toe.R")
+        if r in bones and bones[r] in index
+    ]
+    if not feet:
+        return skeleton
+    lowest = float(min(skeleton.heads[feet, 2].min(), skeleton.tails[feet, 2].min()))
+    frame = skeleton.frame.standing_on_floor(lowest)
+    shift = frame.offset - skeleton.frame.offset
+    return RestSkeleton(
+        skeleton.names,
+        skeleton.parents,
+        skeleton.heads + shift,
+        skeleton.tails + shift,
+        skeleton.orientations,
+        skeleton.z_axes,
+        frame,
+    )
+
+
+# --------------------------------------------------------------------------------------
+def stored_bone_map(arm_obj: bpy.types.Object) -> BoneMap | None:
+    """The bone map kept on the armature (``Armature.lucy.bone_map``), or None if empty."""
+    settings = getattr(arm_obj.data, "lucy", None)
+    if settings is None or len(settings.bone_map) == 0:
+        return None
+    bones = {item.role: item.bone for item in settings.bone_map if item.bone}
+    return BoneMap(bones, settings.bone_map_kind or "custom")
+
+
+def store_bone_map(arm_obj: bpy.types.Object, bone_map: BoneMap) -> None:
+    """Keep ``bone_map`` on the armature: one row per role (the unmapped ones empty), so
+    the Lucy tab lists every role and what is still unmapped."""
+    from ..core.bone_map import ROLES
+
+    settings = arm_obj.data.lucy
+    settings.bone_map.clear()
+    for role in ROLES:
+        item = settings.bone_map.add()
+        item.role = role
+        item.bone = bone_map.bones.get(role, "")
+    settings.bone_map_kind = bone_map.kind
+
+
+def detect_armature_bone_map(arm_obj: bpy.types.Object) -> Detection:
+    """Detect the roles of ``arm_obj``'s bones from their names and hierarchy."""
+    skeleton = rest_skeleton(arm_obj)
+    return detect_bone_map(skeleton.names, skeleton.parents, skeleton.heads, skeleton.tails)
+
+
+def bone_map_for(
+    arm_obj: bpy.types.Object, bone_map: BoneMap | Mapping[str, str] | None = None
+) -> BoneMap:
+    """The bone map to use: ``bone_map`` (a plain dict overrides single roles of the
+    detected map), else the stored one, else the detected one."""
+    if isinstance(bone_map, BoneMap):
+        return bone_map
+    base = stored_bone_map(arm_obj)
+    if base is None:
+        base = detect_armature_bone_map(arm_obj).bone_map
+    if bone_map:
+        bones = {r: b for r, b in base.bones.items() if b not in bone_map.values()}
+        bones.update(bone_map)
+        base = BoneMap(bones, "custom")
+    return base
+
+
+# --------------------------------------------------------------------------------------
+def _rest_tail_matrix(arm_obj: bpy.types.Object, bone) -> Matrix:
+    return bone.matrix_local @ Matrix.Translation((0.0, bone.length, 0.0))
+
+
 def landmark_rest_positions(arm_obj: bpy.types.Object) -> list[tuple[str, str, tuple]]:
     """(name, bone, armature-space rest position) of every ``LM-*`` empty on ``arm_obj``."""
     out = []
@@ -43,38 +176,151 @@ def landmark_rest_positions(arm_obj: bpy.types.Object) -> list[tuple[str, str, t
             continue
         # A child of a bone hangs from the bone's tail: rest tail matrix, then the child's
         # parent inverse and its own transform (independent of the current pose).
-        tail = bone.matrix_local @ Matrix.Translation((0.0, bone.length, 0.0))
-        rest = tail @ obj.matrix_parent_inverse @ obj.matrix_basis
-        out.append((obj.name, bone.name, tuple(rest.translation)))
+        rest = _rest_tail_matrix(arm_obj, bone) @ obj.matrix_parent_inverse @ obj.matrix_basis
+        out.append((_landmark_name(obj.name), bone.name, tuple(rest.translation)))
     return out
 
 
-def character_from_armature(
-    arm_obj: bpy.types.Object, bone_map: dict[str, str] | None = None
-) -> Character:
-    """The core's character description of ``arm_obj`` (rest pose, armature space).
+def _landmark_name(object_name: str) -> str:
+    # A second character's empties get Blender's ".001" suffixes: "LM-palm.L.001".
+    base, dot, number = object_name.rpartition(".")
+    return base if dot and number.isdigit() and len(number) == 3 else object_name
 
-    ``bone_map`` maps the core's role names (``upper_arm.L`` ...) to this rig's bone
-    names where they differ; Lucy's own rig needs none. Raises
-    ``core.character.CharacterError`` naming a missing role or landmark.
-    """
-    bones = []
-    rest_orientations = {}
-    for bone in _parent_first(arm_obj.data.bones):
-        matrix = bone.matrix_local
-        bones.append(
-            (
-                bone.name,
-                tuple(bone.head_local),
-                tuple(bone.tail_local),
-                bone.parent.name if bone.parent else None,
-                tuple(matrix.col[2][:3]),
-            )
+
+def rest_surface(arm_obj: bpy.types.Object) -> np.ndarray | None:
+    """Rest vertices (V, 3) of the meshes the armature moves (armature modifier, or
+    parented to it or its bones), in armature space; None if it has none."""
+    inverse = arm_obj.matrix_world.inverted()
+    chunks = []
+    for obj in bpy.data.objects:
+        if obj.type != "MESH":
+            continue
+        deformed = any(m.type == "ARMATURE" and m.object == arm_obj for m in obj.modifiers)
+        if obj.parent == arm_obj and obj.parent_type == "BONE":
+            bone = arm_obj.data.bones.get(obj.parent_bone)
+            if bone is None:
+                continue
+            to_armature = _rest_tail_matrix(arm_obj, bone) @ obj.matrix_parent_inverse
+            to_armature = to_armature @ obj.matrix_basis
+        elif deformed or obj.parent == arm_obj:
+            to_armature = inverse @ obj.matrix_world
+        else:
+            continue
+        count = len(obj.data.vertices)
+        if count == 0:
+            continue
+        co = np.empty(count * 3, dtype=np.float32)
+        obj.data.vertices.foreach_get("co", co)
+        m = np.array(to_armature)
+        co = co.reshape(-1, 3).astype(float)
+        chunks.append(co @ m[:3, :3].T + m[:3, 3])
+    return np.concatenate(chunks) if chunks else None
+
+
+def _placed(skeleton: RestSkeleton, bones: Mapping[str, str], arm_obj, names):
+    surface = rest_surface(arm_obj)
+    if surface is not None:
+        surface = skeleton.frame.points_to_character(surface)
+    try:
+        return place_landmarks(
+            skeleton.names, skeleton.parents, skeleton.heads, skeleton.tails, bones, surface, names
         )
-        rest_orientations[bone.name] = tuple(matrix.to_quaternion())
+    except KeyError as error:
+        raise CharacterError(f"armature {arm_obj.name!r}: {error.args[0]}") from None
+
+
+def _missing_required(bone_map: BoneMap, arm_obj) -> None:
+    missing = [r for r in REQUIRED_ROLES if r not in bone_map.bones]
+    if missing:
+        raise CharacterError(
+            f"armature {arm_obj.name!r}: no bone for role {missing[0]!r}"
+            + (f" (nor {', '.join(missing[1:])})" if len(missing) > 1 else "")
+            + ": map it in the Lucy tab (Bone Map) or with lucy bake --bone-map FILE.json"
+        )
+
+
+def character_from_armature(
+    arm_obj: bpy.types.Object, bone_map: BoneMap | Mapping[str, str] | None = None
+) -> Character:
+    """The core's character description of ``arm_obj`` (rest pose, character frame).
+
+    ``bone_map``: a :class:`..core.bone_map.BoneMap`, or role -> bone name overrides of
+    the stored or detected map (see :func:`bone_map_for`). Landmarks missing as empties
+    are placed automatically. Raises ``core.character.CharacterError`` naming a missing
+    role, landmark or bone.
+    """
+    resolved = bone_map_for(arm_obj, bone_map)
+    _missing_required(resolved, arm_obj)
+    skeleton = _standing(rest_skeleton(arm_obj), resolved.bones)
+    frame = skeleton.frame
+    landmarks = [
+        (name, bone, tuple(frame.points_to_character(np.array(position))))
+        for name, bone, position in landmark_rest_positions(arm_obj)
+    ]
+    have = {lm[0] for lm in landmarks}
+    wanted = [n for n in LANDMARK_NAMES if n not in have]
+    if wanted and all(resolved.bones[r] in skeleton.names for r in REQUIRED_ROLES):
+        placed = _placed(skeleton, resolved.bones, arm_obj, wanted)
+        landmarks += [(lm.name, lm.bone, lm.position) for lm in placed]
+    bones = [
+        (name, tuple(skeleton.heads[i]), tuple(skeleton.tails[i]), None, tuple(skeleton.z_axes[i]))
+        for i, name in enumerate(skeleton.names)
+    ]
+    bones = [
+        (name, head, tail, skeleton.names[p] if p >= 0 else None, z)
+        for (name, head, tail, _, z), p in zip(bones, skeleton.parents, strict=True)
+    ]
     return Character.from_bones(
         bones,
-        landmark_rest_positions(arm_obj),
-        bone_map=bone_map,
-        rest_orientations=rest_orientations,
+        landmarks,
+        bone_map=dict(resolved.bones),
+        rest_orientations=dict(zip(skeleton.names, skeleton.orientations, strict=True)),
+        frame=frame,
     )
+
+
+def create_landmark_empties(
+    arm_obj: bpy.types.Object,
+    bone_map: BoneMap | Mapping[str, str] | None = None,
+    replace: bool = False,
+) -> list[bpy.types.Object]:
+    """Make the landmarks ``arm_obj`` lacks (all of them with ``replace``) as ``LM-*``
+    empties parented to their bones, where :func:`..core.landmarks.place_landmarks` puts
+    them; the animator can move them, and the next bake or live session reads them."""
+    resolved = bone_map_for(arm_obj, bone_map)
+    _missing_required(resolved, arm_obj)
+    existing = {
+        _landmark_name(o.name): o
+        for o in arm_obj.children
+        if o.name.startswith(LANDMARK_PREFIX) and o.parent_type == "BONE"
+    }
+    if replace:
+        for obj in existing.values():
+            bpy.data.objects.remove(obj)
+        existing = {}
+    wanted = [n for n in LANDMARK_NAMES if n not in existing]
+    if not wanted:
+        return []
+    skeleton = _standing(rest_skeleton(arm_obj), resolved.bones)
+    placed = _placed(skeleton, resolved.bones, arm_obj, wanted)
+    collection = bpy.data.collections.get(LANDMARK_COLLECTION)
+    if collection is None:
+        collection = bpy.data.collections.new(LANDMARK_COLLECTION)
+    if collection.name not in bpy.context.scene.collection.children:
+        bpy.context.scene.collection.children.link(collection)
+    world = arm_obj.matrix_world
+    made = []
+    for lm in placed:
+        bone = arm_obj.data.bones[lm.bone]
+        position = skeleton.frame.points_to_armature(np.array(lm.position))
+        empty = bpy.data.objects.new(lm.name, None)
+        empty.empty_display_type = "SPHERE"
+        empty.empty_display_size = 0.01
+        collection.objects.link(empty)
+        empty.parent = arm_obj
+        empty.parent_type = "BONE"
+        empty.parent_bone = lm.bone
+        empty.matrix_parent_inverse = (world @ _rest_tail_matrix(arm_obj, bone)).inverted()
+        empty.matrix_basis = Matrix.Translation(world @ Vector(tuple(position)))
+        made.append(empty)
+    return made

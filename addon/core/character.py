@@ -12,12 +12,13 @@ quaternions (w, x, y, z).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Final
 
 import numpy as np
 
 from . import quaternions as quat
+from .character_frame import CharacterFrame
 
 REQUIRED_ROLES: Final = (
     "hips",
@@ -71,6 +72,8 @@ class Character:
     landmark_names: tuple[str, ...]
     landmark_bones: np.ndarray  # (L,) bone index
     landmark_rest: np.ndarray  # (L, 3)
+    # How the armature's own space maps to this description's frame (identity for Lucy).
+    frame: CharacterFrame = field(default_factory=CharacterFrame)
 
     # ----------------------------------------------------------------------------------
     @classmethod
@@ -80,13 +83,16 @@ class Character:
         landmarks: list[tuple[str, str, tuple]],
         bone_map: dict[str, str] | None = None,
         rest_orientations: dict[str, np.ndarray] | None = None,
+        frame: CharacterFrame | None = None,
     ) -> Character:
         """From ``bones`` = [(name, head, tail, parent, z_axis)] in parent-first order and
         ``landmarks`` = [(name, bone, position)] (metres, armature space).
 
         ``bone_map`` maps role -> bone name (identity by default); ``rest_orientations``
         gives exact bone matrices as quaternions (e.g. from Blender's ``matrix_local``);
-        otherwise they are built from head, tail and the ``z_axis`` roll hint.
+        otherwise they are built from head, tail and the ``z_axis`` roll hint. Positions
+        and orientations are already in the character frame; ``frame`` records how the
+        armature's space maps to it (see :mod:`.character_frame`).
         """
         bone_map = dict(bone_map or {})
         names = tuple(b[0] for b in bones)
@@ -114,7 +120,7 @@ class Character:
             elif role in REQUIRED_ROLES:
                 raise CharacterError(
                     f"character: no bone for role {role!r} (looked for {name!r}); "
-                    "map it with bone_map={role: bone name}"
+                    "map it in the Lucy tab (Bone Map) or with lucy bake --bone-map FILE.json"
                 )
         lm_names = tuple(lm[0] for lm in landmarks)
         for lm in REQUIRED_LANDMARKS:
@@ -135,6 +141,7 @@ class Character:
             landmark_names=lm_names,
             landmark_bones=np.array(lm_bones, dtype=int),
             landmark_rest=np.array([lm[2] for lm in landmarks], dtype=float).reshape(-1, 3),
+            frame=frame or CharacterFrame(),
         )
         character._check()
         return character

@@ -120,4 +120,131 @@ class LUCY_OT_bake_take(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (LUCY_OT_build_rig, LUCY_OT_setup_render, LUCY_OT_bake_take)
+def _armature(context) -> bpy.types.Object | None:
+    obj = context.object
+    return obj if obj is not None and obj.type == "ARMATURE" else None
+
+
+def _reporter(operator):
+    def report(level: str, message: str) -> None:
+        operator.report({level}, message)
+
+    return report
+
+
+class LUCY_OT_detect_bone_map(bpy.types.Operator):
+    """Detect which bone plays which role from the bone names and the hierarchy"""
+
+    bl_idname = "lucy.detect_bone_map"
+    bl_label = "Detect Bone Map"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _armature(context) is not None
+
+    def execute(self, context):
+        from ..commands import detect_bone_map
+
+        try:
+            detect_bone_map(_armature(context), _reporter(self))
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class LUCY_OT_save_bone_map(bpy.types.Operator):
+    """Save the armature's bone map as a JSON preset"""
+
+    bl_idname = "lucy.save_bone_map"
+    bl_label = "Save Bone Map Preset"
+
+    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        return _armature(context) is not None
+
+    def invoke(self, context, event):
+        if not self.filepath:
+            self.filepath = f"{_armature(context).name}_bone_map.json"
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..commands import save_bone_map
+
+        try:
+            save_bone_map(_armature(context), self.filepath, _reporter(self))
+        except (ValueError, OSError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class LUCY_OT_load_bone_map(bpy.types.Operator):
+    """Load a bone-map preset (JSON) onto the armature"""
+
+    bl_idname = "lucy.load_bone_map"
+    bl_label = "Load Bone Map Preset"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        return _armature(context) is not None
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..commands import load_bone_map
+
+        try:
+            load_bone_map(_armature(context), self.filepath, _reporter(self))
+        except (ValueError, OSError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class LUCY_OT_place_landmarks(bpy.types.Operator):
+    """Place the landmark empties (LM-*) the armature lacks from its mapped bones and mesh"""
+
+    bl_idname = "lucy.place_landmarks"
+    bl_label = "Place Landmarks"
+    bl_options = {"REGISTER", "UNDO"}
+
+    replace: bpy.props.BoolProperty(
+        name="Replace", description="Replace the landmarks already there too"
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT" and _armature(context) is not None
+
+    def execute(self, context):
+        from ..commands import place_landmarks
+
+        try:
+            place_landmarks(_armature(context), self.replace, _reporter(self))
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+CLASSES = (
+    LUCY_OT_build_rig,
+    LUCY_OT_setup_render,
+    LUCY_OT_bake_take,
+    LUCY_OT_detect_bone_map,
+    LUCY_OT_save_bone_map,
+    LUCY_OT_load_bone_map,
+    LUCY_OT_place_landmarks,
+)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.character import REQUIRED_ROLES
+
 IK_CONTROLS = ("hand_ik.L", "hand_ik.R", "foot_ik.L", "foot_ik.R")
 
 
@@ -63,4 +65,55 @@ class LUCY_PT_takes(bpy.types.Panel):
             layout.label(text=f"Baked: {action.name}", icon="CHECKMARK")
 
 
-CLASSES = (LUCY_PT_main, LUCY_PT_render, LUCY_PT_takes)
+# The map lists the required roles first (core.bone_map.ROLES): a character needs those.
+REQUIRED_ROLE_COUNT = len(REQUIRED_ROLES)
+
+
+class LUCY_UL_bone_map(bpy.types.UIList):
+    """Bone map rows: the role, and the bone playing it (red while a needed one is empty)."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0):
+        del icon, active_data, active_property
+        row = layout.row(align=True)
+        row.alert = not item.bone and index < REQUIRED_ROLE_COUNT
+        row.label(text=item.role)
+        row.prop_search(item, "bone", data.id_data, "bones", text="")
+
+
+class LUCY_PT_bone_map(bpy.types.Panel):
+    bl_label = "Bone Map"
+    bl_idname = "LUCY_PT_bone_map"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Lucy"
+    bl_parent_id = "LUCY_PT_main"
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and context.object.type == "ARMATURE"
+
+    def draw(self, context):
+        layout = self.layout
+        settings = context.object.data.lucy
+        row = layout.row(align=True)
+        row.operator("lucy.detect_bone_map", icon="VIEWZOOM")
+        row.operator("lucy.load_bone_map", text="", icon="IMPORT")
+        row.operator("lucy.save_bone_map", text="", icon="EXPORT")
+        if len(settings.bone_map) == 0:
+            layout.label(text="Not mapped yet: Detect (bakes detect it too)", icon="INFO")
+        else:
+            unmapped = [item.role for item in settings.bone_map if not item.bone]
+            needed = [
+                item.role for item in settings.bone_map[:REQUIRED_ROLE_COUNT] if not item.bone
+            ]
+            layout.label(text=f"Kind: {settings.bone_map_kind or 'custom'}")
+            if needed:
+                layout.label(text=f"Needed, unmapped: {', '.join(needed)}", icon="ERROR")
+            layout.label(text=f"Unmapped roles: {len(unmapped)}")
+            layout.template_list(
+                "LUCY_UL_bone_map", "", settings, "bone_map", settings, "bone_map_index", rows=8
+            )
+        layout.operator("lucy.place_landmarks", icon="EMPTY_AXIS")
+
+
+CLASSES = (LUCY_PT_main, LUCY_PT_render, LUCY_PT_takes, LUCY_UL_bone_map, LUCY_PT_bone_map)

@@ -1,4 +1,5 @@
-"""Property groups: everything the add-on stores lives under ``Scene.lucy``."""
+"""Property groups: the add-on stores its settings under ``Scene.lucy`` and, per
+armature, ``Armature.lucy`` (the bone map)."""
 
 from __future__ import annotations
 
@@ -24,12 +25,33 @@ class LucySceneSettings(bpy.types.PropertyGroup):
     )
 
 
-CLASSES = (LucySceneSettings,)
+class LucyBoneMapItem(bpy.types.PropertyGroup):
+    """One row of the bone map: a role and the bone that plays it (empty: unmapped)."""
+
+    role: bpy.props.StringProperty(name="Role", description="The role the core knows")
+    bone: bpy.props.StringProperty(
+        name="Bone", description="The armature's bone that plays this role (empty: unmapped)"
+    )
+
+
+class LucyArmatureSettings(bpy.types.PropertyGroup):
+    """Per-armature Lucy Live settings: which bone plays which role."""
+
+    bone_map: bpy.props.CollectionProperty(type=LucyBoneMapItem)
+    bone_map_index: bpy.props.IntProperty(name="Active Role")
+    bone_map_kind: bpy.props.StringProperty(
+        name="Rig Kind", description="Where the bone map came from (detected kind or custom)"
+    )
+
+
+CLASSES = (LucySceneSettings, LucyBoneMapItem, LucyArmatureSettings)
 
 
 def register_properties() -> None:
     bpy.types.Scene.lucy = bpy.props.PointerProperty(type=LucySceneSettings)
+    bpy.types.Armature.lucy = bpy.props.PointerProperty(type=LucyArmatureSettings)
 
 
 def unregister_properties() -> None:
+    del bpy.types.Armature.lucy
     del bpy.types.Scene.lucy

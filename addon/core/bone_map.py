@@ -1,0 +1,395 @@
+"""Which bone of a rig plays which role: detection from names and hierarchy, and presets.
+
+The core finds bones by *role* (:data:`.character.REQUIRED_ROLES` and
+:data:`.character.OPTIONAL_ROLES`: ``hips``, ``upper_arm.L`` ...). A :class:`BoneMap`
+maps roles to one armature's bone names. :func:`detect_bone_map` finds it without help:
+
+1. by names, against every known rig kind (:mod:`.rig_names`: Lucy, Rigify metarig and
+   generated ``DEF-`` bones, Mixamo, Unreal mannequin, VRM/VRoid, CMU BVH as Blender's
+   importer builds it), keeping the kind that matches the most roles;
+2. by hierarchy, for the required roles names did not find: a walk from the hips along
+   the chains that end at the feet, the top of the head and the farthest points of the
+   arms; left and right from the X position (the character faces -Y, its left is +X).
+
+The result lists what stayed unmapped. Presets are JSON (:meth:`BoneMap.save`,
+:meth:`BoneMap.load`); a bad preset raises :class:`BoneMapError` naming the field.
+
+Geometry is in the character frame (metres, Z up, facing -Y), see
+:mod:`.character_frame`; only relative sizes matter for the walk.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from .character import OPTIONAL_ROLES, REQUIRED_ROLES
+from .rig_names import RigNames, bvh_cmu, lucy, mixamo, rigify_deform, rigify_metarig, unreal, vrm
+
+ROLES: Final = REQUIRED_ROLES + OPTIONAL_ROLES
+RIG_KINDS: Final[tuple[RigNames, ...]] = (
+    lucy.NAMES,
+    rigify_metarig.NAMES,
+    rigify_deform.NAMES,
+    mixamo.NAMES,
+    unreal.NAMES,
+    vrm.NAMES,
+    bvh_cmu.MOTIONBUILDER,
+    bvh_cmu.MAX,
+    bvh_cmu.DAZ,
+)
+PRESET_FORMAT: Final = "lucy-bone-map"
+PRESET_VERSION: Final = 1
+
+# Hierarchy walk thresholds, as fractions of the rig's height.
+_LONG_LEG_BONE = 0.12  # thigh and shin are longer (hip-joint offsets are shorter)
+_LONG_ARM_BONE = 0.06  # upper arm and forearm (or their first twist part) are longer
+_COLLAR_START = 0.06  # a collar bone's head is this close to the middle, an upper arm's not
+_HEAD_TOP_FRACTION = 0.97  # a bone starting above this is a head-top end bone, not the head
+
+
+class BoneMapError(ValueError):
+    """A bone map or preset that cannot be used; the message names the field or role."""
+
+
+def plain_name(name: str) -> str:
+    """A bone name without namespace (``mixamorig1:Hips`` -> ``hips``), lower case."""
+    for separator in (":", "|"):
+        name = name.rpartition(separator)[2]
+    return name.lower()
+
+
+@dataclass(frozen=True)
+class BoneMap:
+    """Role -> bone name for one rig. ``kind`` says where it came from (a rig kind of
+    :mod:`.rig_names`, ``"hierarchy"``, ``"custom"`` for an edited one)."""
+
+    bones: Mapping[str, str]
+    kind: str = "custom"
+
+    def __post_init__(self) -> None:
+        _check_bones(dict(self.bones), "bones")
+
+    def unmapped(self) -> tuple[str, ...]:
+        """Every role (required and optional) with no bone, in role order."""
+        return tuple(role for role in ROLES if role not in self.bones)
+
+    def missing_required(self) -> tuple[str, ...]:
+        return tuple(role for role in REQUIRED_ROLES if role not in self.bones)
+
+    def missing_bones(self, bone_names: Sequence[str]) -> dict[str, str]:
+        """Roles whose bone is not among ``bone_names`` (role -> bone name)."""
+        present = set(bone_names)
+        return {role: bone for role, bone in self.bones.items() if bone not in present}
+
+    def with_bone(self, role: str, bone: str | None) -> BoneMap:
+        """A copy with ``role`` mapped to ``bone`` (``None`` or "" unmaps it)."""
+        bones = dict(self.bones)
+        if bone:
+            bones[role] = bone
+        else:
+            bones.pop(role, None)
+        return BoneMap(bones, "custom")
+
+    # ----------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        ordered = {role: self.bones[role] for role in ROLES if role in self.bones}
+        return {
+            "format": PRESET_FORMAT,
+            "version": PRESET_VERSION,
+            "kind": self.kind,
+            "bones": ordered,
+        }
+
+    @classmethod
+    def from_dict(cls, data: object, source: str = "bone map") -> BoneMap:
+        """From :meth:`to_dict`'s form; raises :class:`BoneMapError` naming the field."""
+        if not isinstance(data, dict):
+            raise BoneMapError(f"{source}: expected a JSON object, got {type(data).__name__}")
+        if data.get("format") != PRESET_FORMAT:
+            raise BoneMapError(
+                f"{source}: field 'format': expected {PRESET_FORMAT!r}, got {data.get('format')!r}"
+            )
+        if data.get("version") != PRESET_VERSION:
+            raise BoneMapError(
+                f"{source}: field 'version': expected {PRESET_VERSION}, got {data.get('version')!r}"
+            )
+        kind = data.get("kind", "custom")
+        if not isinstance(kind, str):
+            raise BoneMapError(f"{source}: field 'kind': expected a string, got {kind!r}")
+        bones = data.get("bones")
+        if not isinstance(bones, dict):
+            raise BoneMapError(
+                f"{source}: field 'bones': expected an object of role -> bone name, "
+                f"got {type(bones).__name__}"
+            )
+        try:
+            return cls(dict(bones), kind)
+        except BoneMapError as error:
+            raise BoneMapError(f"{source}: {error}") from None
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> BoneMap:
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as error:
+            raise BoneMapError(f"{path}: not JSON ({error})") from None
+        return cls.from_dict(data, str(path))
+
+
+def _check_bones(bones: dict, where: str) -> None:
+    owner: dict[str, str] = {}
+    for role, bone in bones.items():
+        if role not in ROLES:
+            raise BoneMapError(
+                f"field '{where}.{role}': unknown role (roles: {', '.join(ROLES[:17])}, "
+                "shoulder/toe/jaw and fingers such as f_index.01.L)"
+            )
+        if not isinstance(bone, str) or not bone:
+            raise BoneMapError(f"field '{where}.{role}': expected a bone name, got {bone!r}")
+        if bone in owner:
+            raise BoneMapError(
+                f"field '{where}.{role}': bone {bone!r} already plays role {owner[bone]!r}"
+            )
+        owner[bone] = role
+
+
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Detection:
+    """What :func:`detect_bone_map` found: the map, how each role was found (``"name"``
+    or ``"hierarchy"``), the roles left unmapped, and each rig kind's name score."""
+
+    bone_map: BoneMap
+    found_by: Mapping[str, str]
+    unmapped: tuple[str, ...]
+    missing_required: tuple[str, ...]
+    scores: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """Every required role has a bone (the character can be built)."""
+        return not self.missing_required
+
+    def describe(self) -> str:
+        by_hierarchy = [r for r, how in self.found_by.items() if how == "hierarchy"]
+        text = f"bone map: {self.bone_map.kind}, {len(self.bone_map.bones)} roles mapped"
+        if by_hierarchy:
+            text += f" ({len(by_hierarchy)} from the hierarchy: {', '.join(by_hierarchy)})"
+        if self.missing_required:
+            text += f"; required roles unmapped: {', '.join(self.missing_required)}"
+        return text
+
+
+def map_by_names(bone_names: Sequence[str], rig: RigNames) -> dict[str, str]:
+    """Role -> bone for the roles whose names ``rig`` knows (first candidate present)."""
+    by_plain: dict[str, str] = {}
+    for name in bone_names:
+        by_plain.setdefault(plain_name(name), name)
+    out: dict[str, str] = {}
+    used: set[str] = set()
+    for role, candidates in rig.bones.items():
+        for candidate in candidates:
+            bone = by_plain.get(plain_name(candidate))
+            if bone is not None and bone not in used:
+                out[role] = bone
+                used.add(bone)
+                break
+    return out
+
+
+def _name_score(mapping: Mapping[str, str]) -> int:
+    # Required roles count double: a kind that names the whole body beats one that only
+    # names fingers.
+    return sum(2 if role in REQUIRED_ROLES else 1 for role in mapping)
+
+
+def detect_bone_map(
+    bone_names: Sequence[str],
+    parents: Sequence[int],
+    heads: np.ndarray,
+    tails: np.ndarray,
+) -> Detection:
+    """Detect the role of each bone of a rig (see the module docstring).
+
+    ``bone_names`` (B,), ``parents`` (B,) parent index or -1, ``heads`` and ``tails``
+    (B, 3) rest positions in the character frame (Z up, facing -Y, left +X).
+    """
+    scores, best, best_kind = {}, {}, "hierarchy"
+    for rig in RIG_KINDS:
+        mapping = map_by_names(bone_names, rig)
+        scores[rig.kind] = _name_score(mapping)
+        if scores[rig.kind] > _name_score(best):
+            best, best_kind = mapping, rig.kind
+    found_by = dict.fromkeys(best, "name")
+    mapping = dict(best)
+    if any(role not in mapping for role in REQUIRED_ROLES):
+        index = {name: i for i, name in enumerate(bone_names)}
+        known = {role: index[bone] for role, bone in mapping.items()}
+        walked = map_by_hierarchy(parents, heads, tails, known)
+        used = set(mapping.values())
+        for role, b in walked.items():
+            if role not in mapping and bone_names[b] not in used:
+                mapping[role] = bone_names[b]
+                used.add(bone_names[b])
+                found_by[role] = "hierarchy"
+        if not best:
+            best_kind = "hierarchy"
+    bone_map = BoneMap(mapping, best_kind)
+    return Detection(
+        bone_map,
+        found_by,
+        bone_map.unmapped(),
+        bone_map.missing_required(),
+        scores,
+    )
+
+
+# --------------------------------------------------------------------------------------
+def _path_to_root(b: int, parents: Sequence[int]) -> list[int]:
+    path = []
+    while b >= 0:
+        path.append(b)
+        b = parents[b]
+    return path[::-1]
+
+
+def _after(path: list[int], bone: int) -> list[int]:
+    return path[path.index(bone) + 1 :] if bone in path else []
+
+
+def map_by_hierarchy(
+    parents: Sequence[int],
+    heads: np.ndarray,
+    tails: np.ndarray,
+    known: Mapping[str, int] | None = None,
+) -> dict[str, int]:
+    """Roles (-> bone index) from the shape of the skeleton alone.
+
+    The feet are the lowest tails on each side (X of the root's head splits the sides),
+    the head the highest point near the middle, the hands the farthest points out from
+    the middle that are not in a leg. The hips are the last bone the head's and both
+    feet's chains share; along a leg the first two long bones are thigh and shin, then
+    the foot and its most forward child, the toe; the arms branch from the chest; the
+    neck is the bone above the chest. ``known`` roles (e.g. from names) are trusted.
+    """
+    parents = [int(p) for p in parents]
+    heads = np.asarray(heads, float)
+    tails = np.asarray(tails, float)
+    n = len(parents)
+    out: dict[str, int] = dict(known or {})
+    if n < 8:
+        return out
+    children: list[list[int]] = [[] for _ in range(n)]
+    for b, p in enumerate(parents):
+        if p >= 0:
+            children[p].append(b)
+    roots = [b for b in range(n) if parents[b] < 0]
+    centre_x = float(np.mean(heads[roots, 0]))
+    floor = float(min(heads[:, 2].min(), tails[:, 2].min()))
+    top = float(max(heads[:, 2].max(), tails[:, 2].max()))
+    height = max(top - floor, 1e-6)
+    lengths = np.linalg.norm(tails - heads, axis=1)
+    dx = tails[:, 0] - centre_x
+
+    # The head: the highest tail, preferring the middle.
+    top_bone = int(np.argmax(tails[:, 2] - np.abs(dx)))
+    top_path = _path_to_root(top_bone, parents)
+    # The feet: the lowest tail on each side.
+    foot_paths = {}
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        candidates = np.flatnonzero(sign * dx > 0.01 * height)
+        if len(candidates) == 0:
+            return out
+        # Among the lowest tails (IK controls sit there too), the one deepest in the tree.
+        low_z = tails[candidates, 2].min()
+        low = [int(b) for b in candidates if tails[b, 2] <= low_z + 0.01 * height]
+        lowest = max(low, key=lambda b: (len(_path_to_root(b, parents)), -tails[b, 2]))
+        foot_paths[side] = _path_to_root(lowest, parents)
+    shared = [b for b in top_path if b in foot_paths["L"] and b in foot_paths["R"]]
+    if not shared:
+        return out
+    hips = out.setdefault("hips", shared[-1])
+
+    leg_bones: set[int] = set()
+    for side, path in foot_paths.items():
+        chain = _after(path, hips)
+        long = [b for b in chain if lengths[b] >= _LONG_LEG_BONE * height]
+        if len(long) < 2:
+            continue
+        thigh = out.setdefault(f"thigh.{side}", long[0])
+        shin = out.setdefault(f"shin.{side}", long[1])
+        below = _after(path, shin)
+        if below:
+            foot = out.setdefault(f"foot.{side}", below[0])
+            forward = [c for c in children[foot] if tails[c, 1] < heads[foot, 1]]
+            if forward and f"toe.{side}" not in out:
+                out[f"toe.{side}"] = min(forward, key=lambda c: tails[c, 1])
+        stack = [thigh]
+        while stack:
+            b = stack.pop()
+            leg_bones.add(b)
+            stack.extend(children[b])
+
+    # The arms: the farthest tails out on each side below the hips that are not in a leg
+    # or the top path.
+    below_hips: set[int] = set()
+    stack = [hips]
+    while stack:
+        b = stack.pop()
+        below_hips.add(b)
+        stack.extend(children[b])
+    chest = out.get("chest")
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        candidates = [
+            b
+            for b in below_hips
+            if b not in leg_bones and b not in top_path and sign * dx[b] > 0.05 * height
+        ]
+        if not candidates:
+            continue
+        tip = max(candidates, key=lambda b: sign * dx[b])
+        path = _path_to_root(tip, parents)
+        on_top = [b for b in path if b in top_path]
+        if not on_top or on_top[-1] == hips:
+            continue
+        branch = on_top[-1]
+        if chest is None:
+            chest = out.setdefault("chest", branch)
+        chain = _after(path, branch)
+        # A collar bone starts near the middle; the upper arm starts at the shoulder joint.
+        inner = [b for b in chain if abs(heads[b, 0] - centre_x) < _COLLAR_START * height]
+        if inner:
+            out.setdefault(f"shoulder.{side}", inner[-1])
+            chain = _after(chain, inner[-1])
+        long = [b for b in chain if lengths[b] >= _LONG_ARM_BONE * height]
+        if len(long) < 2:
+            continue
+        out.setdefault(f"upper_arm.{side}", long[0])
+        out.setdefault(f"forearm.{side}", long[1])
+        hand = _after(path, out[f"forearm.{side}"])
+        if hand:
+            out.setdefault(f"hand.{side}", hand[0])
+
+    # Spine, neck and head along the top path.
+    if chest is not None and chest in top_path:
+        between = top_path[top_path.index(hips) + 1 : top_path.index(chest)]
+        if between:
+            out.setdefault("spine", between[0])
+        above = _after(top_path, chest)
+        head_candidates = [b for b in above if heads[b, 2] - floor < _HEAD_TOP_FRACTION * height]
+        if len(head_candidates) >= 2:
+            out.setdefault("neck", head_candidates[0])
+            out.setdefault("head", head_candidates[-1])
+    return out

@@ -1,0 +1,184 @@
+"""Bone-map detection from names and hierarchy, and bone-map presets."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lucy_live.addon.core import bone_map as bm
+from lucy_live.addon.core.character import REQUIRED_ROLES, Character
+from lucy_live.addon.core.character_frame import CharacterFrame
+from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
+
+from ...humanoids import humanoid
+
+
+def _lucy_skeleton():
+    names = [b.name for b in LUCY_LAYOUT.bones]
+    index = {n: i for i, n in enumerate(names)}
+    parents = [index[b.parent] if b.parent else -1 for b in LUCY_LAYOUT.bones]
+    heads = np.array([b.head for b in LUCY_LAYOUT.bones])
+    tails = np.array([b.tail for b in LUCY_LAYOUT.bones])
+    return names, parents, heads, tails
+
+
+def test_lucy_maps_to_herself_by_name_and_by_hierarchy():
+    names, parents, heads, tails = _lucy_skeleton()
+    detection = bm.detect_bone_map(names, parents, heads, tails)
+    assert detection.bone_map.kind == "lucy" and detection.complete
+    assert all(detection.bone_map.bones[r] == r for r in bm.ROLES)
+    assert detection.unmapped == ()
+    # The walk alone (names ignored) finds the same body, controls and all.
+    walked = bm.map_by_hierarchy(parents, heads, tails)
+    assert {r: names[b] for r, b in walked.items()} == {r: r for r in walked}
+    assert set(REQUIRED_ROLES) <= set(walked)
+
+
+@pytest.mark.parametrize("pose", ["T", "A"])
+@pytest.mark.parametrize("kind", ["mixamo", "unreal", "vrm", "unnamed"])
+def test_other_rigs_are_detected(kind, pose):
+    rig = humanoid(kind, pose, fbx=kind == "mixamo")
+    detection = bm.detect_bone_map(
+        rig.names, rig.parents, rig.world(rig.heads), rig.world(rig.tails)
+    )
+    assert detection.bone_map.kind == ("hierarchy" if kind == "unnamed" else kind)
+    assert detection.complete, detection.describe()
+    for role, bone in rig.expected.items():
+        assert detection.bone_map.bones.get(role) == bone, role
+    if kind == "unnamed":
+        assert all(detection.found_by[r] == "hierarchy" for r in REQUIRED_ROLES)
+        # fingers have no names to go by: listed as unmapped
+        assert "f_index.01.L" in detection.unmapped
+        assert "hierarchy" in detection.describe()
+
+
+def test_names_with_namespaces_and_case_are_matched():
+    names = ["Armature|MIXAMORIG1:Hips", "mixamorig1:LeftUpLeg"]
+    found = bm.map_by_names(names, bm.mixamo.NAMES)
+    assert found == {"hips": names[0], "thigh.L": names[1]}
+
+
+def test_the_best_kind_wins_over_shared_names():
+    # Rigify's metarig shares hand.L etc. with Lucy but calls its pelvis "spine".
+    metarig = ["spine", "spine.001", "spine.002", "spine.003", "spine.004", "spine.006"]
+    sides = ["shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe"]
+    metarig += [f"{n}.{s}" for n in sides for s in "LR"]
+    chain = list(range(-1, len(metarig) - 1))
+    zeros = np.zeros((len(metarig), 3))
+    detection = bm.detect_bone_map(metarig, chain, zeros, zeros + 1)
+    assert detection.bone_map.kind == "rigify_metarig"
+    assert detection.bone_map.bones["hips"] == "spine"
+    assert detection.bone_map.bones["head"] == "spine.006"
+    assert detection.scores["rigify_metarig"] > detection.scores["lucy"]
+    deform = [f"DEF-{n}" for n in metarig]
+    assert bm.detect_bone_map(deform, chain, zeros, zeros + 1).bone_map.kind == "rigify_deform"
+
+
+def test_cmu_bvh_conversions_are_told_apart():
+    mb = ["Hips", "LowerBack", "Spine", "Spine1", "Neck", "Head", "LeftShoulder", "LeftArm"]
+    mb += ["LThumb"]  # only the CMU conversion has it: Mixamo names the rest the same
+    mx = ["Hips", "lowerback", "Chest", "Chest2", "lowerneck", "Head", "LeftCollar"]
+    mx += ["LeftShoulder", "LeftElbow"]
+    for names, kind, upper in ((mb, "bvh_cmu", "LeftArm"), (mx, "bvh_cmu_max", "LeftShoulder")):
+        zeros = np.zeros((len(names), 3))
+        found = bm.detect_bone_map(names, list(range(-1, len(names) - 1)), zeros, zeros)
+        assert found.bone_map.kind == kind
+        assert found.bone_map.bones["upper_arm.L"] == upper
+
+
+def test_a_detected_map_builds_a_character_in_any_rest_pose():
+    rig = humanoid("vrm", "A")
+    detection = bm.detect_bone_map(rig.names, rig.parents, rig.heads, rig.tails)
+    bones = [
+        (n, tuple(h), tuple(t), rig.names[p] if p >= 0 else None, tuple(z))
+        for n, h, t, p, z in zip(
+            rig.names, rig.heads, rig.tails, rig.parents, rig.z_hints, strict=True
+        )
+    ]
+    lms = [
+        ("LM-palm.L", "J_Bip_L_Hand", (0.7, 0, 1.2)),
+        ("LM-palm.R", "J_Bip_R_Hand", (-0.7, 0, 1.2)),
+        ("LM-sole.L", "J_Bip_L_Foot", (0.09, 0, 0)),
+        ("LM-sole.R", "J_Bip_R_Foot", (-0.09, 0, 0)),
+    ]
+    character = Character.from_bones(bones, lms, bone_map=dict(detection.bone_map.bones))
+    assert character.upper_arm("L") == pytest.approx(0.29)
+    assert character.bone_names[character.roles["chest"]] == "J_Bip_C_UpperChest"
+    assert character.frame.is_identity
+
+
+# --------------------------------------------------------------------------------------
+def test_preset_round_trip(tmp_path):
+    rig = humanoid("unreal")
+    found = bm.detect_bone_map(rig.names, rig.parents, rig.heads, rig.tails).bone_map
+    path = found.save(tmp_path / "unreal.json")
+    loaded = bm.BoneMap.load(path)
+    assert loaded == found and loaded.kind == "unreal"
+    data = json.loads(path.read_text())
+    assert data["format"] == "lucy-bone-map" and next(iter(data["bones"])) == "hips"
+    edited = loaded.with_bone("jaw", "spine_02").with_bone("toe.L", None)
+    assert edited.bones["jaw"] == "spine_02" and "toe.L" not in edited.bones
+    assert edited.kind == "custom" and "toe.L" in edited.unmapped()
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"format": "other"}, r"field 'format': expected 'lucy-bone-map'"),
+        ({"version": 9}, r"field 'version': expected 1"),
+        ({"bones": []}, r"field 'bones': expected an object"),
+        ({"bones": {"hnad.L": "hand_l"}}, r"field 'bones.hnad.L': unknown role"),
+        ({"bones": {"hand.L": 3}}, r"field 'bones.hand.L': expected a bone name, got 3"),
+        (
+            {"bones": {"hand.L": "hand", "hand.R": "hand"}},
+            r"field 'bones.hand.R': bone 'hand' already plays role 'hand.L'",
+        ),
+        ({"kind": 4}, r"field 'kind': expected a string"),
+    ],
+)
+def test_bad_presets_name_the_field(tmp_path, change, message):
+    data = {"format": "lucy-bone-map", "version": 1, "kind": "x", "bones": {"hips": "pelvis"}}
+    data.update(change)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(bm.BoneMapError, match=message) as error:
+        bm.BoneMap.load(path)
+    assert str(path) in str(error.value)
+
+
+def test_not_json_is_reported(tmp_path):
+    path = tmp_path / "broken.json"
+    path.write_text("{")
+    with pytest.raises(bm.BoneMapError, match="not JSON"):
+        bm.BoneMap.load(path)
+
+
+# --------------------------------------------------------------------------------------
+def test_character_frame_of_an_fbx_import_is_metres_z_up():
+    rig = humanoid("mixamo", fbx=True)
+    frame = CharacterFrame.from_matrix(rig.object_matrix)
+    assert frame.scale == pytest.approx(0.01)
+    np.testing.assert_allclose(
+        frame.points_to_character(rig.heads), rig.world(rig.heads), atol=1e-12
+    )
+    back = frame.points_to_armature(frame.points_to_character(rig.heads))
+    np.testing.assert_allclose(back, rig.heads, atol=1e-9)
+    # a turn about world Z is the same turn about the armature's (local Y) axis
+    from lucy_live.addon.core import quaternions as quat
+
+    turn = quat.from_axis_angle(np.array([0.0, 0, 1]), 0.7)
+    local = frame.deltas_to_armature(turn)
+    np.testing.assert_allclose(quat.rotate(local, [0, 1.0, 0]), [0, 1.0, 0], atol=1e-9)
+    np.testing.assert_allclose(quat.to_rotation_vector(local), [0, 0.7, 0], atol=1e-9)
+    standing = frame.standing_on_floor(-0.9)
+    np.testing.assert_allclose(standing.offset, [0, 0, 0.9])
+    assert frame.standing_on_floor(0.02) is frame
+
+
+def test_character_frame_refuses_non_uniform_scale():
+    with pytest.raises(ValueError, match="expected a uniform scale"):
+        CharacterFrame.from_matrix(np.diag([1.0, 2.0, 1.0, 1.0]))
+    with pytest.raises(ValueError, match="mirrored"):
+        CharacterFrame.from_matrix(np.diag([-1.0, 1.0, 1.0, 1.0]))
