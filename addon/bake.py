@@ -37,6 +37,7 @@ from .core.bone_map import BoneMap
 from .core.lens import LensCalibration
 from .core.pose_space import local_channels
 from .core.profile import PerformerProfile
+from .core.reference_pose import ReferencePose, reference_pose
 from .core.retarget import CharacterPose, NaiveRetargeter, Retargeter
 from .core.tables import CorrespondenceTables
 from .core.timeline import ResampleReport, resample
@@ -167,19 +168,24 @@ def solve_take(
     return grid, solver.solve(frames), report, solver, profile
 
 
-def armature_space_pose(pose: CharacterPose, rig: RigArrays) -> tuple[np.ndarray, np.ndarray]:
+def armature_space_pose(
+    pose: CharacterPose, rig: RigArrays, reference: ReferencePose | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Every rig bone's armature-space change from rest (N, B, 4) (w, x, y, z) and head
     (N, B, 3) metres.
 
     Deform bones take the core's rotations and positions; ``torso`` moves rigidly with
     the hips; IK targets sit at the wrists and ankles with the hands' and feet's
     orientation; poles lie in each limb's bend plane; everything else stays at rest.
-    The core's character frame is taken back into the armature's own space.
+    The core's character frame is taken back into the armature's own space, and, for a
+    pose solved on the character turned into the reference pose (``reference``), its
+    changes back to the rig's own rest.
     """
     c = pose.character
     frame = c.frame
+    rotations = pose.rotations if reference is None else reference.to_rest(pose.rotations)
     pose_heads = frame.points_to_armature(pose.bone_heads())
-    pose_rotations = frame.deltas_to_armature(pose.rotations)
+    pose_rotations = frame.deltas_to_armature(rotations)
     ik_poles = frame.points_to_armature(pose.ik_poles)
     n = len(pose)
     rest_heads = rig.rest[:, :3, 3]
@@ -274,7 +280,12 @@ def bake_take(
                 f"rig {arm_obj.name!r} has no {', '.join(missing)}: bake with target 'fk'"
             )
     fps = float(options.fps or scene.render.fps / scene.render.fps_base)
-    character = character_from_armature(arm_obj, options.bone_map)
+    # The solver works on the character in the performer's reference pose (arms
+    # hanging); a T- or A-pose rig's changes are taken back to its own rest below.
+    reference = reference_pose(character_from_armature(arm_obj, options.bone_map))
+    character = reference.character
+    if reference.turned:
+        report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
     tables = options.tables or stored_tables(arm_obj)
     progress(0.1, "retargeting")
     grid, pose, resample_report, solver, profile = solve_take(take, fps, character, options, tables)
@@ -289,7 +300,7 @@ def bake_take(
     deform = {b.name for b in arm_obj.data.bones if b.use_deform}
     deform |= {character.bone_names[i] for i in character.roles.values()}
     rotated, located = _keyed_bones(rig, deform, options.target, hips)
-    bone_deltas, bone_heads = armature_space_pose(pose, rig)
+    bone_deltas, bone_heads = armature_space_pose(pose, rig, reference)
     rotation, location = local_channels(
         bone_deltas,
         bone_heads,

@@ -97,9 +97,10 @@ def lucy_ext(bpy):
     return load_checkout_as_extension(REPO)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def ext_module(lucy_ext):
-    """Import a submodule of the loaded extension: ``ext_module("rigs.build_lucy")``."""
+    """Import a submodule of the loaded extension: ``ext_module("rigs.build_lucy")``
+    (session scope, so module-scoped fixtures that build a rig once can use it)."""
 
     def load(relative: str):
         return importlib.import_module(f"{lucy_ext.__name__}.{relative}")
