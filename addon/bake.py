@@ -268,10 +268,6 @@ def bake_take(
         timings[name] = now - clock
         clock = now
 
-    progress(0.0, "reading the take")
-    take = load_take(take_path)
-    report("INFO", take.describe())
-    lap("read")
     rig = rig_arrays(arm_obj)
     if options.target == "ik":
         missing = [c for c in (*LIMB_CHAINS, *POLES.values(), "torso") if c not in rig.names]
@@ -279,6 +275,10 @@ def bake_take(
             raise BakeError(
                 f"rig {arm_obj.name!r} has no {', '.join(missing)}: bake with target 'fk'"
             )
+    progress(0.0, "reading the take")
+    take = load_take(take_path)
+    report("INFO", take.describe())
+    lap("read")
     fps = float(options.fps or scene.render.fps / scene.render.fps_base)
     # The solver works on the character in the performer's reference pose (arms
     # hanging); a T- or A-pose rig's changes are taken back to its own rest below.

@@ -25,12 +25,19 @@ class LucySceneSettings(bpy.types.PropertyGroup):
     )
 
 
+def _bone_map_edited(item, context) -> None:
+    del context
+    item.id_data.lucy.bone_map_kind = "custom"  # no longer what detection or a preset said
+
+
 class LucyBoneMapItem(bpy.types.PropertyGroup):
     """One row of the bone map: a role and the bone that plays it (empty: unmapped)."""
 
     role: bpy.props.StringProperty(name="Role", description="The role the core knows")
     bone: bpy.props.StringProperty(
-        name="Bone", description="The armature's bone that plays this role (empty: unmapped)"
+        name="Bone",
+        description="The armature's bone that plays this role (empty: unmapped)",
+        update=_bone_map_edited,
     )
 
 
