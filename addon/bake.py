@@ -249,6 +249,34 @@ def _keyed_bones(
     return rotated, located
 
 
+def _warn_about_the_rig(arm_obj: bpy.types.Object, character, report: Report) -> None:
+    """Say so when the keys will not show as expected: a character of implausible size
+    (an armature in centimetres), or mapped bones that constraints drive (Rigify's
+    generated DEF- bones follow its controls, which override keys on them)."""
+    if not 0.3 <= character.height <= 4.0:
+        report(
+            "WARNING",
+            f"{arm_obj.name}: the character stands {character.height:.2f} m tall; if the "
+            "armature is in centimetres, scale the object by 0.01 (or import at Scale 0.01)",
+        )
+    # Lucy's own limb constraints are switched off by the keyed ik_fk for an FK bake.
+    switched = {bone for chain in LIMB_CHAINS.values() for bone in chain}
+    mapped = [character.bone_names[i] for i in character.roles.values()]
+    driven = [
+        name
+        for name in mapped
+        if name not in switched
+        and any(c.enabled and c.influence > 0 for c in arm_obj.pose.bones[name].constraints)
+    ]
+    if driven:
+        report(
+            "WARNING",
+            f"{arm_obj.name}: constraints drive {len(driven)} mapped bone(s) "
+            f"({', '.join(driven[:3])}...), so their keys may not show; bake onto a rig "
+            "whose mapped bones are free (for Rigify: the metarig)",
+        )
+
+
 def bake_take(
     take_path: str | Path,
     arm_obj: bpy.types.Object,
@@ -286,6 +314,7 @@ def bake_take(
     character = reference.character
     if reference.turned:
         report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
+    _warn_about_the_rig(arm_obj, character, report)
     tables = options.tables or stored_tables(arm_obj)
     progress(0.1, "retargeting")
     grid, pose, resample_report, solver, profile = solve_take(take, fps, character, options, tables)

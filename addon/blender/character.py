@@ -62,12 +62,22 @@ class RestSkeleton:
     frame: CharacterFrame
 
 
+def world_matrix(obj: bpy.types.Object) -> Matrix:
+    """``obj.matrix_world`` from its own channels up the parent chain, so a transform
+    set by a script is seen before the depsgraph has evaluated it."""
+    if obj.parent is None:
+        return obj.matrix_basis.copy()
+    if obj.parent_type != "OBJECT":
+        return obj.matrix_world.copy()
+    return world_matrix(obj.parent) @ obj.matrix_parent_inverse @ obj.matrix_basis
+
+
 def rest_skeleton(arm_obj: bpy.types.Object, frame: CharacterFrame | None = None) -> RestSkeleton:
     """The rest bones of ``arm_obj`` in ``frame`` (default: the object's rotation and
     scale, no floor offset yet)."""
     if frame is None:
         try:
-            frame = CharacterFrame.from_matrix(np.array(arm_obj.matrix_world))
+            frame = CharacterFrame.from_matrix(np.array(world_matrix(arm_obj)))
         except ValueError as error:
             raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
     bones = _parent_first(arm_obj.data.bones)
@@ -190,7 +200,7 @@ def _landmark_name(object_name: str) -> str:
 def rest_surface(arm_obj: bpy.types.Object) -> np.ndarray | None:
     """Rest vertices (V, 3) of the meshes the armature moves (armature modifier, or
     parented to it or its bones), in armature space; None if it has none."""
-    inverse = arm_obj.matrix_world.inverted()
+    inverse = world_matrix(arm_obj).inverted()
     chunks = []
     for obj in bpy.data.objects:
         if obj.type != "MESH":
@@ -203,7 +213,7 @@ def rest_surface(arm_obj: bpy.types.Object) -> np.ndarray | None:
             to_armature = _rest_tail_matrix(arm_obj, bone) @ obj.matrix_parent_inverse
             to_armature = to_armature @ obj.matrix_basis
         elif deformed or obj.parent == arm_obj:
-            to_armature = inverse @ obj.matrix_world
+            to_armature = inverse @ world_matrix(obj)
         else:
             continue
         count = len(obj.data.vertices)
@@ -308,7 +318,7 @@ def create_landmark_empties(
         collection = bpy.data.collections.new(LANDMARK_COLLECTION)
     if collection.name not in bpy.context.scene.collection.children:
         bpy.context.scene.collection.children.link(collection)
-    world = arm_obj.matrix_world
+    world = world_matrix(arm_obj)
     made = []
     for lm in placed:
         bone = arm_obj.data.bones[lm.bone]

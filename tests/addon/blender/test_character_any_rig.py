@@ -1,0 +1,114 @@
+"""The adapter on armatures that are not Lucy: mesh surfaces, units, missing roles."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ...humanoids import humanoid
+from ..test_bake_any_rig import _build_procedural
+
+pytestmark = pytest.mark.blender
+
+
+def _head_sphere(bpy, arm, centre, radius):
+    """A UV sphere skinned to the armature (an Armature modifier, as a real character)."""
+    import bmesh
+
+    mesh = bpy.data.meshes.new("head")
+    shape = bmesh.new()
+    bmesh.ops.create_uvsphere(shape, u_segments=32, v_segments=16, radius=radius)
+    shape.to_mesh(mesh)
+    shape.free()
+    obj = bpy.data.objects.new("head", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    obj.location = centre
+    modifier = obj.modifiers.new("Armature", "ARMATURE")
+    modifier.object = arm
+    return obj
+
+
+def test_landmarks_go_onto_the_mesh_surface(bpy, empty_scene, ext_module):
+    rig = humanoid("vrm", "T")
+    arm = _build_procedural(bpy, "vrm", rig)
+    adapter = ext_module("addon.blender.character")
+    bare = adapter.character_from_armature(arm)
+    centre, radius = (0.0, -0.02, 1.67), 0.115
+    _head_sphere(bpy, arm, centre, radius)  # placed by its location alone, not yet evaluated
+    skinned = adapter.character_from_armature(arm)
+    top = skinned.landmark("LM-head_top")
+    face = skinned.landmark("LM-face")
+    # on the sphere (a 32x16 UV sphere's vertices), not where the bones alone put them
+    assert top[2] == pytest.approx(centre[2] + radius, abs=0.002)
+    assert np.linalg.norm(face - centre) == pytest.approx(radius, abs=0.01)
+    assert abs(bare.landmark("LM-face")[1] - face[1]) > 0.005
+
+
+def test_an_fbx_style_armature_is_read_in_metres_z_up(bpy, empty_scene, ext_module):
+    rig = humanoid("mixamo", "T", fbx=True)
+    arm = _build_procedural(bpy, "mixamo", rig)
+    character = ext_module("addon.blender.character").character_from_armature(arm)
+    assert character.frame.scale == pytest.approx(0.01)
+    assert character.height == pytest.approx(1.80, abs=0.01)
+    np.testing.assert_allclose(
+        character.head("hand.L"),
+        rig.world(rig.heads[rig.names.index("mixamorig:LeftHand")]),
+        atol=1e-6,
+    )
+    assert min(character.landmark("LM-sole.L")[2], character.landmark("LM-sole.R")[2]) == 0.0
+
+
+def test_a_rig_without_a_body_names_what_is_missing(bpy, empty_scene, ext_module):
+    arm = bpy.data.objects.new("stick", bpy.data.armatures.new("stick"))
+    empty_scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    for i in range(3):
+        bone = arm.data.edit_bones.new(f"b{i}")
+        bone.head, bone.tail = (0, 0, i), (0, 0, i + 1)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    error = ext_module("addon.core.character").CharacterError
+    with pytest.raises(error, match=r"no bone for role 'hips'.*Lucy tab.*--bone-map"):
+        ext_module("addon.blender.character").character_from_armature(arm)
+
+
+def test_the_bake_warns_about_centimetres_and_driven_bones(bpy, empty_scene, ext_module, tmp_path):
+    take = tmp_path / "clap.take"
+    recorded = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lucy_live.bridge",
+            "record",
+            "--source",
+            "sim://clap",
+            "--out",
+            str(take),
+            "--seconds",
+            "0.5",
+            "--quiet-network",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert recorded.returncode == 0, recorded.stderr
+    arm = _build_procedural(bpy, "unreal", humanoid("unreal", "A"))
+    arm.scale = (100.0, 100.0, 100.0)  # as if imported in centimetres at scale 1
+    arm.pose.bones["head"].constraints.new("COPY_ROTATION")
+    messages = []
+    bake = ext_module("addon.bake")
+    bake.bake_take(
+        take,
+        arm,
+        empty_scene,
+        bake.BakeOptions(target="fk"),
+        report=lambda level, text: messages.append((level, text)),
+    )
+    warnings = [text for level, text in messages if level == "WARNING"]
+    assert any("stands 175.28 m tall" in w and "scale the object by 0.01" in w for w in warnings)
+    assert any("constraints drive 1 mapped bone(s) (head" in w for w in warnings)
