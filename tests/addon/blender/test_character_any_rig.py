@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+from ...conftest import mocap_clip_or_skip
 from ...humanoids import humanoid
 from ..test_bake_any_rig import _build_procedural
 
@@ -112,3 +113,22 @@ def test_the_bake_warns_about_centimetres_and_driven_bones(bpy, empty_scene, ext
     warnings = [text for level, text in messages if level == "WARNING"]
     assert any("stands 175.28 m tall" in w and "scale the object by 0.01" in w for w in warnings)
     assert any("constraints drive 1 mapped bone(s) (head" in w for w in warnings)
+
+
+@pytest.mark.parametrize(
+    ("clip", "kind"),
+    [
+        ("cmu_daz/14_05.bvh", "bvh_daz"),
+        ("cmu_mb2/13_14.bvh", "bvh_cmu"),
+        ("cmu_max/14_14_short.bvh", "bvh_cmu_max"),
+    ],
+)
+def test_each_cmu_conversion_as_blenders_importer_names_it(
+    bpy, empty_scene, ext_module, clip, kind
+):
+    bpy.ops.import_anim.bvh(filepath=str(mocap_clip_or_skip(clip)))
+    arm = bpy.context.object
+    detection = ext_module("addon.blender.character").detect_armature_bone_map(arm)
+    assert detection.bone_map.kind == kind
+    assert detection.complete, detection.describe()
+    assert all(how == "name" for how in detection.found_by.values())
