@@ -24,7 +24,7 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from ..core import quaternions as quat
-from ..core.bone_map import BoneMap, Detection, detect_bone_map
+from ..core.bone_map import ROLES, BoneMap, Detection, detect_bone_map
 from ..core.character import REQUIRED_ROLES, Character, CharacterError
 from ..core.character_frame import CharacterFrame
 from ..core.landmarks import LANDMARK_NAMES, place_landmarks
@@ -136,8 +136,6 @@ def stored_bone_map(arm_obj: bpy.types.Object) -> BoneMap | None:
 def store_bone_map(arm_obj: bpy.types.Object, bone_map: BoneMap) -> None:
     """Keep ``bone_map`` on the armature: one row per role (the unmapped ones empty), so
     the Lucy tab lists every role and what is still unmapped."""
-    from ..core.bone_map import ROLES
-
     settings = arm_obj.data.lucy
     settings.bone_map.clear()
     for role in ROLES:
@@ -280,10 +278,13 @@ def character_from_armature(
         (name, head, tail, skeleton.names[p] if p >= 0 else None, z)
         for (name, head, tail, _, z), p in zip(bones, skeleton.parents, strict=True)
     ]
+    # Every role named: one left unmapped stays so (no fallback to a bone that happens
+    # to be called like the role).
+    roles = {role: resolved.bones.get(role, "") for role in ROLES}
     return Character.from_bones(
         bones,
         landmarks,
-        bone_map=dict(resolved.bones),
+        bone_map=roles,
         rest_orientations=dict(zip(skeleton.names, skeleton.orientations, strict=True)),
         frame=frame,
     )

@@ -359,7 +359,11 @@ def map_by_hierarchy(
         ]
         if not candidates:
             continue
-        tip = max(candidates, key=lambda b: sign * dx[b])
+        # The farthest out; among bones as far out (an arm hanging straight down), the
+        # one deepest in the tree, so the chain runs to the hand.
+        reach = max(sign * dx[b] for b in candidates)
+        far = [b for b in candidates if sign * dx[b] >= reach - 0.01 * height]
+        tip = max(far, key=lambda b: (len(_path_to_root(b, parents)), sign * dx[b]))
         path = _path_to_root(tip, parents)
         on_top = [b for b in path if b in top_path]
         if not on_top or on_top[-1] == hips:

@@ -128,7 +128,16 @@ def test_each_cmu_conversion_as_blenders_importer_names_it(
 ):
     bpy.ops.import_anim.bvh(filepath=str(mocap_clip_or_skip(clip)))
     arm = bpy.context.object
-    detection = ext_module("addon.blender.character").detect_armature_bone_map(arm)
+    adapter = ext_module("addon.blender.character")
+    detection = adapter.detect_armature_bone_map(arm)
     assert detection.bone_map.kind == kind
     assert detection.complete, detection.describe()
     assert all(how == "name" for how in detection.found_by.values())
+    # names ignored, the walk finds the same body (the 3ds Max one hangs its arms
+    # straight down, the others rest in a T-pose)
+    skeleton = adapter.rest_skeleton(arm)
+    walked = ext_module("addon.core.bone_map").map_by_hierarchy(
+        skeleton.parents, skeleton.heads, skeleton.tails
+    )
+    for role in ext_module("addon.core.character").REQUIRED_ROLES:
+        assert skeleton.names[walked[role]] == detection.bone_map.bones[role], role
