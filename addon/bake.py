@@ -224,15 +224,17 @@ def armature_space_pose(
 
 
 def _keyed_bones(
-    rig: RigArrays, deform: set[str], target: str, hips: str = "hips"
+    rig: RigArrays, deform: set[str], target: str, hips: str = "hips", above_hips=()
 ) -> tuple[list[str], list[str]]:
     """(bones keyed with rotation, bones keyed with location) for ``target``.
 
-    The root, torso and the bone playing the hips are always keyed (at rest where the
-    target does not move them), so the action plays back the same whatever the rig's
-    pose was before. ``deform``: the bones the core moves.
+    The root, torso, the bone playing the hips and the bones it hangs from
+    (``above_hips``) are always keyed (at rest where the target does not move them), so
+    the action plays back the same whatever the rig's pose was before; the core carries
+    the bones above the hips along with the hips' position, so they need location keys
+    whatever they are called. ``deform``: the bones the core moves.
     """
-    base = list(dict.fromkeys(n for n in ("root", "torso", hips) if n in rig.names))
+    base = list(dict.fromkeys(n for n in ("root", "torso", *above_hips, hips) if n in rig.names))
     if target == "fk":
         rotated = base + [n for n in rig.names if n in deform and n not in base]
         return rotated, base
@@ -328,7 +330,8 @@ def bake_take(
     hips = character.bone_names[character.roles["hips"]]
     deform = {b.name for b in arm_obj.data.bones if b.use_deform}
     deform |= {character.bone_names[i] for i in character.roles.values()}
-    rotated, located = _keyed_bones(rig, deform, options.target, hips)
+    above_hips = [b.name for b in arm_obj.data.bones[hips].parent_recursive]
+    rotated, located = _keyed_bones(rig, deform, options.target, hips, above_hips[::-1])
     bone_deltas, bone_heads = armature_space_pose(pose, rig, reference)
     rotation, location = local_channels(
         bone_deltas,
