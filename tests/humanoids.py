@@ -1,4 +1,5 @@
-"""Procedural humanoid skeletons named as other tools name them (numpy only).
+"""Procedural humanoid skeletons named as other tools name them (numpy; only
+:func:`build_armature` needs the ``bpy`` its caller passes in).
 
 Mixamo, the Unreal mannequin, VRoid/VRM and a skeleton with meaningless names, in a
 T-pose or an A-pose, optionally stored the way an FBX import stores them (centimetres,
@@ -322,3 +323,26 @@ def humanoid(kind: str, pose: str = "T", fbx: bool = False) -> Humanoid:
         # hierarchy finds the body, not the fingers
         expected = {r: b for r, b in expected.items() if r.split(".")[0] not in FINGERS}
     return Humanoid(kind, tuple(names), tuple(parents), heads, tails, hints, expected, fbx)
+
+
+def build_armature(bpy, name: str, rig: Humanoid):
+    """``rig`` built as an armature object ``name`` in the context scene (Blender-side
+    tests only: it needs ``bpy``, passed in by the caller's fixture)."""
+    from mathutils import Matrix, Vector
+
+    arm = bpy.data.objects.new(name, bpy.data.armatures.new(name))
+    bpy.context.scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    edit = arm.data.edit_bones
+    for bone_name, head, tail, parent, hint in zip(
+        rig.names, rig.heads, rig.tails, rig.parents, rig.z_hints, strict=True
+    ):
+        eb = edit.new(bone_name)
+        eb.head, eb.tail = Vector(head), Vector(tail)
+        eb.align_roll(Vector(hint))
+        if parent >= 0:
+            eb.parent = edit[rig.names[parent]]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    arm.matrix_world = Matrix([list(row) for row in rig.object_matrix])
+    return arm

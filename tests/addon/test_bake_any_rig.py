@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from ..conftest import mocap_clip_or_skip
-from ..humanoids import humanoid
+from ..humanoids import build_armature, humanoid
 
 pytestmark = pytest.mark.blender
 
@@ -66,27 +66,6 @@ def _record(out, url: str = TAKE_URL) -> None:
         check=False,
     )
     assert result.returncode == 0, result.stderr + result.stdout
-
-
-def _build_procedural(bpy, name: str, rig) -> object:
-    from mathutils import Matrix, Vector
-
-    arm = bpy.data.objects.new(name, bpy.data.armatures.new(name))
-    bpy.context.scene.collection.objects.link(arm)
-    bpy.context.view_layer.objects.active = arm
-    bpy.ops.object.mode_set(mode="EDIT")
-    edit = arm.data.edit_bones
-    for bone_name, head, tail, parent, hint in zip(
-        rig.names, rig.heads, rig.tails, rig.parents, rig.z_hints, strict=True
-    ):
-        eb = edit.new(bone_name)
-        eb.head, eb.tail = Vector(head), Vector(tail)
-        eb.align_roll(Vector(hint))
-        if parent >= 0:
-            eb.parent = edit[rig.names[parent]]
-    bpy.ops.object.mode_set(mode="OBJECT")
-    arm.matrix_world = Matrix([list(row) for row in rig.object_matrix])
-    return arm
 
 
 def _landmark_world(arm, character, name: str) -> np.ndarray:
@@ -145,7 +124,7 @@ def baked(bpy, lucy_ext, ext_module, tmp_path_factory):
         bpy.ops.import_anim.bvh(filepath=str(clip), global_scale=0.01)
         rigs["bvh"] = bpy.context.object
     for name, (kind, pose, fbx) in PROCEDURAL.items():
-        rigs[name] = _build_procedural(bpy, name, humanoid(kind, pose, fbx))
+        rigs[name] = build_armature(bpy, name, humanoid(kind, pose, fbx))
     adapter = ext_module("addon.blender.character")
     bake = ext_module("addon.bake")
     options = bake.BakeOptions(target="fk", fps=FPS)

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from ...conftest import mocap_clip_or_skip
-from ...humanoids import humanoid
-from ..test_bake_any_rig import _build_procedural
+from ...humanoids import build_armature, humanoid
 
 pytestmark = pytest.mark.blender
 
@@ -34,7 +33,7 @@ def _head_sphere(bpy, arm, centre, radius):
 
 def test_landmarks_go_onto_the_mesh_surface(bpy, empty_scene, ext_module):
     rig = humanoid("vrm", "T")
-    arm = _build_procedural(bpy, "vrm", rig)
+    arm = build_armature(bpy, "vrm", rig)
     adapter = ext_module("addon.blender.character")
     bare = adapter.character_from_armature(arm)
     centre, radius = (0.0, -0.02, 1.67), 0.115
@@ -50,7 +49,7 @@ def test_landmarks_go_onto_the_mesh_surface(bpy, empty_scene, ext_module):
 
 def test_an_fbx_style_armature_is_read_in_metres_z_up(bpy, empty_scene, ext_module):
     rig = humanoid("mixamo", "T", fbx=True)
-    arm = _build_procedural(bpy, "mixamo", rig)
+    arm = build_armature(bpy, "mixamo", rig)
     character = ext_module("addon.blender.character").character_from_armature(arm)
     assert character.frame.scale == pytest.approx(0.01)
     assert character.height == pytest.approx(1.80, abs=0.01)
@@ -98,7 +97,7 @@ def test_the_bake_warns_about_centimetres_and_driven_bones(bpy, empty_scene, ext
         check=False,
     )
     assert recorded.returncode == 0, recorded.stderr
-    arm = _build_procedural(bpy, "unreal", humanoid("unreal", "A"))
+    arm = build_armature(bpy, "unreal", humanoid("unreal", "A"))
     arm.scale = (100.0, 100.0, 100.0)  # as if imported in centimetres at scale 1
     arm.pose.bones["head"].constraints.new("COPY_ROTATION")
     messages = []
