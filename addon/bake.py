@@ -33,8 +33,10 @@ from .blender.camera_bake import bake_camera
 from .blender.character import character_from_armature
 from .blender.rig_pose import rig_arrays
 from .core import quaternions as quat
+from .core.bone_map import BoneMap
 from .core.lens import LensCalibration
 from .core.profile import PerformerProfile
+from .core.reference_pose import reference_pose
 from .core.retarget import CharacterPose, NaiveRetargeter, Retargeter
 from .core.rig_channels import LIMB_CHAINS, ChannelPlanError, build_channel_plan, channels
 from .core.tables import CorrespondenceTables
@@ -68,6 +70,7 @@ class BakeOptions:
     # session's body delay minus its camera (lens) delay, so the bake aligns them alike.
     camera_offset_s: float = 0.0
     lens_offset_s: float = 0.0
+    bone_map: BoneMap | None = None  # None: the rig's stored bone map, else detected
 
     def check(self) -> None:
         if self.method not in ("tables", "naive"):
@@ -163,6 +166,34 @@ def solve_take(
     return grid, solver.solve(frames), report, solver, profile
 
 
+def _warn_about_the_rig(arm_obj: bpy.types.Object, character, report: Report) -> None:
+    """Say so when the keys will not show as expected: a character of implausible size
+    (an armature in centimetres), or mapped bones that constraints drive (Rigify's
+    generated DEF- bones follow its controls, which override keys on them)."""
+    if not 0.3 <= character.height <= 4.0:
+        report(
+            "WARNING",
+            f"{arm_obj.name}: the character stands {character.height:.2f} m tall; if the "
+            "armature is in centimetres, scale the object by 0.01 (or import at Scale 0.01)",
+        )
+    # Lucy's own limb constraints are switched off by the keyed ik_fk for an FK bake.
+    switched = {bone for chain in LIMB_CHAINS.values() for bone in chain}
+    mapped = [character.bone_names[i] for i in character.roles.values()]
+    driven = [
+        name
+        for name in mapped
+        if name not in switched
+        and any(c.enabled and c.influence > 0 for c in arm_obj.pose.bones[name].constraints)
+    ]
+    if driven:
+        report(
+            "WARNING",
+            f"{arm_obj.name}: constraints drive {len(driven)} mapped bone(s) "
+            f"({', '.join(driven[:3])}...), so their keys may not show; bake onto a rig "
+            "whose mapped bones are free (for Rigify: the metarig)",
+        )
+
+
 def bake_take(
     take_path: str | Path,
     arm_obj: bpy.types.Object,
@@ -182,20 +213,35 @@ def bake_take(
         timings[name] = now - clock
         clock = now
 
+    rig = rig_arrays(arm_obj)
+    # The solver works on the character in the performer's reference pose (arms
+    # hanging); a T- or A-pose rig's changes are taken back to its own rest (the plan).
+    reference = reference_pose(character_from_armature(arm_obj, options.bone_map))
+    character = reference.character
+    # Deform bones, and the bones playing a role (a metarig or mocap skeleton may not
+    # mark them deforming).
+    deform = {b.name for b in arm_obj.data.bones if b.use_deform}
+    deform |= {character.bone_names[i] for i in character.roles.values()}
+    try:
+        plan = build_channel_plan(
+            character,
+            rig.names,
+            rig.rest,
+            rig.parents,
+            deform,
+            options.target,
+            turns=reference.turns if reference.turned else None,
+        )
+    except ChannelPlanError as error:
+        raise BakeError(f"rig {arm_obj.name!r}: {error}") from None
     progress(0.0, "reading the take")
     take = load_take(take_path)
     report("INFO", take.describe())
     lap("read")
-    rig = rig_arrays(arm_obj)
-    character = character_from_armature(arm_obj)
-    deform = {b.name for b in arm_obj.data.bones if b.use_deform}
-    try:
-        plan = build_channel_plan(
-            character, rig.names, rig.rest, rig.parents, deform, options.target
-        )
-    except ChannelPlanError as error:
-        raise BakeError(f"rig {arm_obj.name!r}: {error}") from None
     fps = float(options.fps or scene.render.fps / scene.render.fps_base)
+    if reference.turned:
+        report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
+    _warn_about_the_rig(arm_obj, character, report)
     tables = options.tables or stored_tables(arm_obj)
     progress(0.1, "retargeting")
     grid, pose, resample_report, solver, profile = solve_take(take, fps, character, options, tables)
@@ -235,6 +281,9 @@ def bake_take(
             "target": options.target,
             "fps": fps,
             "frames": len(grid),
+            "bone_map": {
+                role: character.bone_names[i] for role, i in sorted(character.roles.items())
+            },
         },
         sort_keys=True,
     )

@@ -70,6 +70,11 @@ def _parser() -> argparse.ArgumentParser:
     live.add_argument("--out", type=Path, help="directory for rendered frames")
     live.add_argument("--method", choices=("tables", "naive"), default="tables")
     live.add_argument("--target", choices=("ik", "fk"), default="ik")
+    bake.add_argument(
+        "--bone-map",
+        type=Path,
+        help="bone-map preset JSON for the rig (default: stored on the rig, else detected)",
+    )
     return parser
 
 
@@ -104,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
                 tables=args.tables,
                 profile=args.profile,
                 nla_strip=args.nla,
+                bone_map=args.bone_map,
             )
         elif args.command == "live":
             commands.live_file(

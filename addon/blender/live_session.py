@@ -28,6 +28,7 @@ from bpy.app.handlers import persistent
 from ..bake import IK_FK_PROPERTY
 from ..core.lens import LensCalibration
 from ..core.profile import PerformerProfile
+from ..core.reference_pose import reference_pose
 from ..core.retarget import NaiveRetargeter, Retargeter
 from ..core.rig_channels import LIMB_CHAINS, build_channel_plan, channels_one
 from ..core.tables import CorrespondenceTables
@@ -202,15 +203,25 @@ class LiveSession:
     # -- per tick ----------------------------------------------------------------------
     def _prepare(self, arm_obj: bpy.types.Object) -> None:
         """Solver and rig arrays for ``arm_obj`` (again after its rest pose changes)."""
-        character = character_from_armature(arm_obj)
+        # As the bake does: solve on the character in the performer's reference pose; a
+        # T- or A-pose rig's changes go back to its own rest through the channel plan.
+        reference = reference_pose(character_from_armature(arm_obj))
+        character = reference.character
         if self.method == "naive":
             self._solver = NaiveRetargeter(self.profile, character)
         else:
             self._solver = Retargeter(self.profile, character, self._tables)
         rig = rig_arrays(arm_obj)
         deform = {b.name for b in arm_obj.data.bones if b.use_deform}
+        deform |= {character.bone_names[i] for i in character.roles.values()}
         self._channel_plan = build_channel_plan(
-            character, rig.names, rig.rest, rig.parents, deform, self.target
+            character,
+            rig.names,
+            rig.rest,
+            rig.parents,
+            deform,
+            self.target,
+            turns=reference.turns if reference.turned else None,
         )
         self._previous_rotation = None
         self._prepared_for = arm_obj.name

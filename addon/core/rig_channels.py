@@ -53,13 +53,16 @@ class ChannelPlanError(ValueError):
 
 
 def keyed_bones(
-    names: tuple[str, ...], deform: set[str], target: str
+    names: tuple[str, ...], deform: set[str], target: str, hips: str = "hips", above_hips=()
 ) -> tuple[list[str], list[str]]:
     """(bones keyed with rotation, bones keyed with location) for ``target``.
 
-    The root, torso and hips are always keyed (at rest where the target does not move
-    them), so the action plays back the same whatever the rig's pose was before."""
-    base = [n for n in ("root", "torso", "hips") if n in names]
+    The root, torso, the bone playing the hips and the bones it hangs from
+    (``above_hips``, top first) are always keyed (at rest where the target does not move
+    them), so the action plays back the same whatever the rig's pose was before; the core
+    carries the bones above the hips along with the hips' position, so they need location
+    keys whatever they are called. ``deform``: the bones the core moves."""
+    base = list(dict.fromkeys(n for n in ("root", "torso", *above_hips, hips) if n in names))
     if target == "fk":
         rotated = base + [n for n in names if n in deform and n not in base]
         return rotated, base
@@ -86,6 +89,9 @@ class ChannelPlan:
     ``copied`` (rig bone, character bone) pairs that take the core's pose as is;
     ``torso`` (rig bone, character hips, rest offset hips -> torso) or None;
     ``controls`` (limb, control rig bone, character end bone, pole rig bone or -1).
+    ``turns`` (B_character, 4) or None: each character bone's turn from the rig's own rest
+    to the reference pose the character was solved in (:mod:`.reference_pose`); the
+    character's ``frame`` maps its space back to the armature's (:mod:`.character_frame`).
     ``live`` holds the float copies :func:`channels_one` reads.
     """
 
@@ -99,6 +105,7 @@ class ChannelPlan:
     copied: tuple[tuple[int, int], ...]
     torso: tuple[int, int, np.ndarray] | None
     controls: tuple[tuple[int, int, int, int], ...]
+    turns: np.ndarray | None
     live: dict[str, Any]
 
 
@@ -109,16 +116,20 @@ def build_channel_plan(
     parents,
     deform: set[str],
     target: str = "ik",
+    turns: np.ndarray | None = None,
 ) -> ChannelPlan:
     """The plan for ``character``'s poses on the rig whose bones are ``names`` with rest
-    matrices (B, 4, 4) (armature space) and ``parents``; ``target`` "ik" or "fk"."""
+    matrices (B, 4, 4) (armature space) and ``parents``; ``target`` "ik" or "fk";
+    ``turns`` the reference-pose turns of a T- or A-pose rig (None: none)."""
     names = tuple(names)
     if target not in ("ik", "fk"):
         raise ChannelPlanError(f"target {target!r}: expected 'ik' or 'fk'")
     if target == "ik":
         missing = [c for c in IK_CONTROLS if c not in names]
         if missing:
-            raise ChannelPlanError(f"the rig has no {', '.join(missing)}: use target 'fk'")
+            raise ChannelPlanError(
+                f"the rig has no {', '.join(missing)}: bake with target 'fk' (live: drive FK)"
+            )
     rest_matrices = np.asarray(rest_matrices, dtype=float)
     rest_rotations = quat.from_matrix(rest_matrices[:, :3, :3])
     rest_heads = rest_matrices[:, :3, 3].copy()
@@ -130,18 +141,28 @@ def build_channel_plan(
         for b, name in enumerate(names)
         if name in char_index and name not in special
     )
+    hips_name = character.bone_names[character.roles["hips"]]
     torso = None
-    if "hips" in char_index and "torso" in index:
-        hips = char_index["hips"]
-        offset = rest_heads[index["torso"]] - character.rest_heads[hips]
-        torso = (index["torso"], hips, offset)
+    if "torso" in index and hips_name in index:
+        # the torso moves rigidly with the hips: its rest offset from them, armature space
+        offset = rest_heads[index["torso"]] - rest_heads[index[hips_name]]
+        torso = (index["torso"], character.roles["hips"], offset)
     controls = tuple(
         (limb, index[control], char_index[end], index.get(POLES[control], -1))
         for limb, (control, (_, _, end)) in enumerate(LIMB_CHAINS.items())
         if control in index and end in char_index
     )
-    rotated_names, located_names = keyed_bones(names, deform, target)
     parents = np.asarray(parents, dtype=int)
+    above_hips = []
+    bone = index.get(hips_name, -1)
+    while bone >= 0 and parents[bone] >= 0:
+        bone = int(parents[bone])
+        above_hips.append(names[bone])
+    rotated_names, located_names = keyed_bones(names, deform, target, hips_name, above_hips[::-1])
+    if turns is not None:
+        turns = np.asarray(turns, dtype=float)
+        if np.abs(turns - quat.IDENTITY).max() < 1e-12:
+            turns = None
     fields = {
         "character": character,
         "names": names,
@@ -153,6 +174,7 @@ def build_channel_plan(
         "copied": copied,
         "torso": torso,
         "controls": controls,
+        "turns": turns,
     }
     fields["live"] = _live_floats(fields)
     return ChannelPlan(**fields)
@@ -180,7 +202,16 @@ def _live_floats(f: dict) -> dict[str, Any]:
             offset = None
         located.append((b, parent, offset))
     torso = f["torso"]
+    frame = c.frame
     return {
+        "frame": None
+        if frame.is_identity
+        else (
+            tuple(np.asarray(frame.rotation, float).tolist()),
+            float(frame.scale),
+            tuple(np.asarray(frame.offset, float).tolist()),
+        ),
+        "turns": None if f["turns"] is None else [tuple(q) for q in f["turns"].tolist()],
         "rest_rotations": rest_q,
         "rest_heads": rest_heads,
         "inverse_rest": [rot.quat_conjugate(q) for q in rest_q],
@@ -194,27 +225,31 @@ def _live_floats(f: dict) -> dict[str, Any]:
 def armature_space_pose(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndarray, np.ndarray]:
     """Every rig bone's armature-space change from rest (N, B, 4) (w, x, y, z) and head
     (N, B, 3) metres (the rig conventions of the module docstring)."""
-    pose_heads = pose.bone_heads()
+    frame = plan.character.frame
+    rotations = pose.rotations if plan.turns is None else quat.multiply(pose.rotations, plan.turns)
+    pose_heads = frame.points_to_armature(pose.bone_heads())
+    pose_rotations = frame.deltas_to_armature(rotations)
+    ik_poles = frame.points_to_armature(pose.ik_poles)
     n = len(pose)
     rest_heads = plan.rest_heads
     deltas = np.broadcast_to(quat.IDENTITY, (n, len(plan.names), 4)).copy()
     heads = np.broadcast_to(rest_heads, (n, *rest_heads.shape)).copy()
     if plan.copied:
         rig_bones, char_bones = (list(column) for column in zip(*plan.copied, strict=True))
-        deltas[:, rig_bones] = pose.rotations[:, char_bones]
+        deltas[:, rig_bones] = pose_rotations[:, char_bones]
         heads[:, rig_bones] = pose_heads[:, char_bones]
     if plan.torso is not None:
         torso, hips, offset = plan.torso
-        delta = pose.rotations[:, hips]
+        delta = pose_rotations[:, hips]
         # the rigid motion taking the hips from rest to pose, applied to the torso
         deltas[:, torso] = delta
         heads[:, torso] = pose_heads[:, hips] + quat.rotate(delta, offset)
     for limb, control, end, pole in plan.controls:
-        deltas[:, control] = pose.rotations[:, end]
+        deltas[:, control] = pose_rotations[:, end]
         heads[:, control] = pose_heads[:, end]
         if pole >= 0:
             # the core's pole lies in the limb's bend plane, as the rig's poles do at rest
-            heads[:, pole] = pose.ik_poles[:, limb]
+            heads[:, pole] = ik_poles[:, limb]
     return deltas, heads
 
 
@@ -251,6 +286,24 @@ def channels_one(
             r = rot.quat_rotate(rotations[parent], offset)
             h = char_heads[parent]
             char_heads[b] = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
+    if live["turns"] is not None:
+        rotations = [
+            rot.quat_multiply(q, turn) for q, turn in zip(rotations, live["turns"], strict=True)
+        ]
+    poles = pose.ik_poles[0].tolist() if plan.controls else []
+    if live["frame"] is not None:
+        # The character frame back to the armature's: p_a = R^-1 (p - offset) / scale,
+        # delta_a = R^-1 delta R.
+        frame_q, scale, offset = live["frame"]
+        inverse = rot.quat_conjugate(frame_q)
+
+        def to_armature(p):
+            r = rot.quat_rotate(inverse, (p[0] - offset[0], p[1] - offset[1], p[2] - offset[2]))
+            return (r[0] / scale, r[1] / scale, r[2] / scale)
+
+        char_heads = [to_armature(h) for h in char_heads]
+        poles = [to_armature(p) for p in poles]
+        rotations = [rot.quat_multiply(rot.quat_multiply(inverse, q), frame_q) for q in rotations]
     count = len(plan.names)
     deltas = [rot.IDENTITY] * count
     heads = list(live["rest_heads"])
@@ -265,7 +318,6 @@ def channels_one(
         h = char_heads[hips]
         heads[torso] = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
     if plan.controls:
-        poles = pose.ik_poles[0].tolist()
         for limb, control, end, pole in plan.controls:
             deltas[control] = rotations[end]
             heads[control] = char_heads[end]
