@@ -32,6 +32,7 @@ from .blender import action_writer as aw
 from .blender.camera_bake import bake_camera
 from .blender.character import character_from_armature
 from .blender.rig_pose import rig_arrays
+from .blender.tables_editor import tables_from_armature
 from .core import quaternions as quat
 from .core.bone_map import BoneMap
 from .core.lens import LensCalibration
@@ -123,11 +124,9 @@ def performer_profile(
 
 
 def stored_tables(arm_obj: bpy.types.Object) -> CorrespondenceTables | None:
-    """Tables kept on the rig (``Object["lucy_tables"]``, JSON), e.g. after an edit."""
-    text = arm_obj.get("lucy_tables")
-    if not text:
-        return None
-    return CorrespondenceTables.from_dict(json.loads(text))
+    """Tables edited on the rig (Lucy > Tables, kept on the armature; or the older
+    ``Object["lucy_tables"]`` JSON), or None for the defaults."""
+    return tables_from_armature(arm_obj)
 
 
 def solve_take(

@@ -36,6 +36,7 @@ from ..live import BridgeStatusListener, LiveReceiver
 from .camera_bake import STUDIO_CAMERA_NAME, studio_camera
 from .character import character_from_armature
 from .rig_pose import apply_pose, rig_arrays
+from .tables_editor import tables_from_armature
 
 
 @dataclass
@@ -95,6 +96,7 @@ class LiveSession:
         self._tables = tables
         self._solver = None
         self._prepared_for: str | None = None
+        self._tables_revision = -1
 
     # -- lifecycle ---------------------------------------------------------------------
     def start(self) -> LiveSession:
@@ -243,11 +245,39 @@ class LiveSession:
             self.status.message = self.status.last_error
             return False
 
+    def current_samples(self, scene: bpy.types.Scene | None = None):
+        """The body's sensor samples (N = 1) shown now (now minus the body delay), or
+        None before the first frame: what a captured table row takes."""
+        scene = scene or bpy.context.scene
+        frame_s = scene.render.fps_base / scene.render.fps
+        receiver = self.receiver
+        sample = receiver.sample_at(receiver.capture_time_for(self.delays.body_frames * frame_s))
+        return None if sample is None else sample.to_sensor_samples()
+
+    def retargeter(self) -> Retargeter:
+        """The session's correspondence-table solver (for capturing rows)."""
+        if not isinstance(self._solver, Retargeter):
+            raise ValueError("rows are captured with the correspondence-tables method, live")
+        return self._solver
+
+    def live_table_value(self, table: str) -> tuple[float, float] | None:
+        """(performer value, character value) on ``table`` now, for the panel's curve."""
+        samples = self.current_samples() if isinstance(self._solver, Retargeter) else None
+        if samples is None:
+            return None
+        from ..core.tables import TABLE_NAMES
+
+        performer = self._solver.performer_values(samples)[0]  # (5, 3)
+        character = self._solver.tables.evaluate(performer)
+        index = TABLE_NAMES.index(table)
+        return float(performer.reshape(-1)[index]), float(character.reshape(-1)[index])
+
     def forget_scene(self) -> None:
         """After undo or a file load: read the rig afresh on the next tick (by name; Python
         references to the old file's data are dead)."""
         self._prepared_for = None
         self._solver = None
+        self._tables_revision = -1
 
     def _tick(self, scene: bpy.types.Scene, now_ns: int | None) -> bool:
         arm_obj = bpy.data.objects.get(self.rig_name)
@@ -265,6 +295,13 @@ class LiveSession:
                 return False
         if self._prepared_for != arm_obj.name or self._solver is None:
             self._prepare(arm_obj)
+        revision = arm_obj.data.lucy.tables_revision
+        if revision != self._tables_revision:
+            # The animator edited the tables: this very frame uses them.
+            self._tables_revision = revision
+            edited = tables_from_armature(arm_obj)
+            if edited is not None:
+                self.tables = edited
         frame_s = scene.render.fps_base / scene.render.fps
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
         receiver = self.receiver

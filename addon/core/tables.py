@@ -67,6 +67,35 @@ def _known_row_name(name: str, table: str) -> bool:
     return name in LANDMARKS or name in KEY_POSES[kind]
 
 
+def row_problems(table: str, rows: list[Row]) -> list[str | None]:
+    """What is wrong with each row of ``table`` (None where nothing is): the one rule set
+    the tables are validated by, per row, so an editor can show each message on its row.
+    A row whose performer value does not exceed the previous row's is the one flagged."""
+    kind = table.split(".")[0]
+    problems: list[str | None] = []
+    previous = None
+    for row in rows:
+        problem = None
+        if not isinstance(row.name, str) or not _known_row_name(row.name, table):
+            problem = (
+                "unknown landmark; expected a landmark (LM-...), a key pose "
+                f"({', '.join(KEY_POSES[kind])}) or 'user:<name>'"
+            )
+        for field in ("performer", "character"):
+            value = getattr(row, field)
+            if problem is None and (not isinstance(value, int | float) or not math.isfinite(value)):
+                problem = f"{field} value must be a finite number, got {value!r}"
+        if problem is None and previous is not None and not row.performer > previous:
+            problem = (
+                f"performer values must be strictly increasing, {row.performer!r} follows "
+                f"{previous!r}"
+            )
+        if isinstance(row.performer, int | float) and math.isfinite(row.performer):
+            previous = row.performer
+        problems.append(problem)
+    return problems
+
+
 class CorrespondenceTables:
     """The fifteen tables, validated, with vectorised evaluation."""
 
@@ -83,27 +112,9 @@ class CorrespondenceTables:
 
     @staticmethod
     def _validate(table: str, rows: list[Row]) -> None:
-        previous = None
-        for i, row in enumerate(rows):
-            where = f"table {table!r} row {i} ({row.name!r})"
-            if not isinstance(row.name, str) or not _known_row_name(row.name, table):
-                kind = table.split(".")[0]
-                raise TableError(
-                    f"{where}: unknown landmark; expected a landmark (LM-...), a key pose "
-                    f"({', '.join(KEY_POSES[kind])}) or 'user:<name>'"
-                )
-            for field in ("performer", "character"):
-                value = getattr(row, field)
-                if not isinstance(value, int | float) or not math.isfinite(value):
-                    raise TableError(
-                        f"{where}: {field} value must be a finite number, got {value!r}"
-                    )
-            if previous is not None and not row.performer > previous:
-                raise TableError(
-                    f"{where}: performer values must be strictly increasing, "
-                    f"{row.performer!r} follows {previous!r}"
-                )
-            previous = row.performer
+        for i, problem in enumerate(row_problems(table, rows)):
+            if problem is not None:
+                raise TableError(f"table {table!r} row {i} ({rows[i].name!r}): {problem}")
 
     def _compile(self) -> None:
         """Pad every table to the same row count so evaluation is one array operation."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bpy
 
+from ...body import LANDMARKS as LANDMARK_NAMES
 from ...rigs.build_lucy import ARMATURE_NAME, build_lucy_rig
 from ..blender.render_setup import RenderOptions, setup_render
 
@@ -426,6 +427,246 @@ class LUCY_OT_place_landmarks(bpy.types.Operator):
         return {"FINISHED"}
 
 
+# -- correspondence tables -------------------------------------------------------------
+
+
+def _table_context(context):
+    """(armature object, selected table name) or (None, None)."""
+    rig = _rig_for(context)
+    return (rig, rig.data.lucy.table) if rig is not None else (None, None)
+
+
+def _profile_for(context):
+    """The performer profile in use: the live session's, else the one kept in the .blend."""
+    from ..blender.live_session import active_session
+    from ..blender.live_settings import stored_profile
+
+    session = active_session()
+    if session is not None and session.profile is not None:
+        return session.profile
+    return stored_profile(context.scene.lucy.live)
+
+
+class LUCY_OT_table_row_add(bpy.types.Operator):
+    """Add a row to the selected correspondence table"""
+
+    bl_idname = "lucy.table_row_add"
+    bl_label = "Add Row"
+    bl_options = {"REGISTER", "UNDO"}
+
+    name: bpy.props.StringProperty(name="Name", default="user:row")
+    performer: bpy.props.FloatProperty(name="Performer")
+    character: bpy.props.FloatProperty(name="Character")
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_for(context) is not None
+
+    def execute(self, context):
+        from ..blender.tables_editor import add_row
+        from ..core.tables import Row
+
+        rig, table = _table_context(context)
+        index = add_row(rig, table, Row(self.name, self.performer, self.character))
+        rig.data.lucy.tables[table].row_index = index
+        return {"FINISHED"}
+
+
+class LUCY_OT_table_row_remove(bpy.types.Operator):
+    """Remove the active row of the selected table"""
+
+    bl_idname = "lucy.table_row_remove"
+    bl_label = "Remove Row"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        rig = _rig_for(context)
+        group = rig.data.lucy.tables.get(rig.data.lucy.table) if rig else None
+        return group is not None and len(group.rows) > 0
+
+    def execute(self, context):
+        from ..blender.tables_editor import remove_row
+
+        rig, table = _table_context(context)
+        group = rig.data.lucy.tables[table]
+        remove_row(rig, table, group.row_index)
+        group.row_index = min(group.row_index, len(group.rows) - 1)
+        return {"FINISHED"}
+
+
+class LUCY_OT_table_row_move(bpy.types.Operator):
+    """Move the active row up or down"""
+
+    bl_idname = "lucy.table_row_move"
+    bl_label = "Move Row"
+    bl_options = {"REGISTER", "UNDO"}
+
+    direction: bpy.props.EnumProperty(items=(("UP", "Up", ""), ("DOWN", "Down", "")))
+
+    @classmethod
+    def poll(cls, context):
+        return LUCY_OT_table_row_remove.poll(context)
+
+    def execute(self, context):
+        from ..blender.tables_editor import move_row
+
+        rig, table = _table_context(context)
+        group = rig.data.lucy.tables[table]
+        step = -1 if self.direction == "UP" else 1
+        group.row_index = move_row(rig, table, group.row_index, step)
+        return {"FINISHED"}
+
+
+class LUCY_OT_tables_reset(bpy.types.Operator):
+    """Reset every table to the defaults from the performer profile and the landmarks"""
+
+    bl_idname = "lucy.tables_reset"
+    bl_label = "Reset to Defaults"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_for(context) is not None
+
+    def execute(self, context):
+        from ..blender.character import character_from_armature
+        from ..blender.tables_editor import store_tables
+        from ..core.reference_pose import reference_pose
+        from ..core.retarget import default_tables_for
+
+        rig = _rig_for(context)
+        profile = _profile_for(context)
+        if profile is None:
+            self.report({"ERROR"}, "no performer profile: start live, calibrate or load one")
+            return {"CANCELLED"}
+        character = reference_pose(character_from_armature(rig)).character
+        store_tables(rig, default_tables_for(profile, character))
+        self.report({"INFO"}, f"Tables reset for {profile.name!r} on {rig.name!r}")
+        return {"FINISHED"}
+
+
+class LUCY_OT_tables_save(bpy.types.Operator):
+    """Save the tables in use as a JSON preset"""
+
+    bl_idname = "lucy.tables_save"
+    bl_label = "Save Tables Preset"
+
+    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_for(context) is not None
+
+    def invoke(self, context, event):
+        self.filepath = f"{_rig_for(context).name}_tables.json"
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..blender.tables_editor import tables_from_armature
+
+        try:
+            tables = tables_from_armature(_rig_for(context))
+            if tables is None:
+                raise ValueError("no edited tables yet: Reset to Defaults first")
+            tables.save(bpy.path.abspath(self.filepath))
+        except (OSError, ValueError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Tables saved to {self.filepath}")
+        return {"FINISHED"}
+
+
+class LUCY_OT_tables_load(bpy.types.Operator):
+    """Load a tables preset (JSON) onto the rig"""
+
+    bl_idname = "lucy.tables_load"
+    bl_label = "Load Tables Preset"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_for(context) is not None
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..blender.tables_editor import store_tables
+        from ..core.tables import CorrespondenceTables
+
+        try:
+            tables = CorrespondenceTables.load(bpy.path.abspath(self.filepath))
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        store_tables(_rig_for(context), tables)
+        return {"FINISHED"}
+
+
+class LUCY_OT_table_capture_row(bpy.types.Operator):
+    """The performer holds a pose meaning a landmark: add it as a row to that extremity's
+    three tables (live session needed)"""
+
+    bl_idname = "lucy.table_capture_row"
+    bl_label = "Capture Row"
+    bl_options = {"REGISTER", "UNDO"}
+
+    extremity: bpy.props.EnumProperty(
+        name="Extremity",
+        items=[(e, e, "") for e in ("hand.L", "hand.R", "foot.L", "foot.R", "head")],
+    )
+    landmark: bpy.props.EnumProperty(
+        name="Landmark", items=[(name, name, "") for name in LANDMARK_NAMES]
+    )
+    row_name: bpy.props.StringProperty(
+        name="Row Name", description="Empty: the landmark's name; or user:<name>"
+    )
+
+    @classmethod
+    def poll(cls, context):
+        from ..blender.live_session import active_session
+
+        session = active_session()
+        return session is not None and session.profile is not None and _rig_for(context)
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_props_dialog(self)
+
+    def execute(self, context):
+        from ..blender.live_session import active_session
+        from ..blender.tables_editor import capture_rows
+
+        session = active_session()
+        rig = _rig_for(context)
+        samples = session.current_samples()
+        if samples is None:
+            self.report({"ERROR"}, "no live frame to capture: is the bridge streaming?")
+            return {"CANCELLED"}
+        try:
+            changed = capture_rows(
+                rig,
+                session.retargeter(),
+                samples,
+                self.extremity,
+                self.landmark,
+                self.row_name or self.landmark,
+            )
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report(
+            {"INFO"}, f"Captured {self.row_name or self.landmark} into {', '.join(changed)}"
+        )
+        return {"FINISHED"}
+
+
 CLASSES = (
     LUCY_OT_build_rig,
     LUCY_OT_setup_render,
@@ -440,4 +681,11 @@ CLASSES = (
     LUCY_OT_save_bone_map,
     LUCY_OT_load_bone_map,
     LUCY_OT_place_landmarks,
+    LUCY_OT_table_row_add,
+    LUCY_OT_table_row_remove,
+    LUCY_OT_table_row_move,
+    LUCY_OT_tables_reset,
+    LUCY_OT_tables_save,
+    LUCY_OT_tables_load,
+    LUCY_OT_table_capture_row,
 )

@@ -213,6 +213,80 @@ class LUCY_PT_bone_map(bpy.types.Panel):
         layout.operator("lucy.place_landmarks", icon="EMPTY_AXIS")
 
 
+class LUCY_UL_table_rows(bpy.types.UIList):
+    """Table rows: name, performer value, character value; a row's problem in red."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0):
+        del context, icon, active_data, active_property
+        from ..blender.tables_editor import problems
+
+        problem = problems(data.id_data, data.name)[index]
+        row = layout.row(align=True)
+        row.alert = problem is not None
+        row.prop(item, "name", text="", emboss=False)
+        row.prop(item, "performer", text="")
+        row.prop(item, "character", text="")
+        if problem is not None:
+            row.label(text="", icon="ERROR")
+
+
+class LUCY_PT_tables(bpy.types.Panel):
+    bl_label = "Correspondence Tables"
+    bl_idname = "LUCY_PT_tables"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Lucy"
+    bl_parent_id = "LUCY_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return _table_rig(context) is not None
+
+    def draw(self, context):
+        from ..blender.live_session import active_session
+        from ..blender.tables_editor import curve_for_panel, problems
+
+        rig = _table_rig(context)
+        settings = rig.data.lucy
+        layout = self.layout
+        layout.prop(settings, "table")
+        group = settings.tables.get(settings.table)
+        if group is None:
+            layout.label(text="Default tables in use (from the profile and landmarks)")
+        else:
+            layout.template_list("LUCY_UL_table_rows", "", group, "rows", group, "row_index")
+            row = layout.row(align=True)
+            row.operator("lucy.table_row_add", icon="ADD", text="")
+            row.operator("lucy.table_row_remove", icon="REMOVE", text="")
+            row.operator("lucy.table_row_move", icon="TRIA_UP", text="").direction = "UP"
+            row.operator("lucy.table_row_move", icon="TRIA_DOWN", text="").direction = "DOWN"
+            for index, problem in enumerate(problems(rig, settings.table)):
+                if problem is not None:
+                    layout.label(text=f"Row {index}: {problem}", icon="ERROR")
+            node = curve_for_panel()
+            if node is not None:
+                layout.template_curve_mapping(node, "mapping")
+        session = active_session()
+        if session is not None:
+            value = session.live_table_value(settings.table)
+            if value is not None:
+                layout.label(text=f"Live: performer {value[0]:+.3f} -> character {value[1]:+.3f}")
+            layout.operator("lucy.table_capture_row", icon="REC")
+        row = layout.row(align=True)
+        row.operator("lucy.tables_reset", icon="LOOP_BACK")
+        row.operator("lucy.tables_load", text="", icon="IMPORT")
+        row.operator("lucy.tables_save", text="", icon="EXPORT")
+
+
+def _table_rig(context):
+    obj = context.object
+    if obj is not None and obj.type == "ARMATURE":
+        return obj
+    rig = context.scene.objects.get("Lucy")
+    return rig if rig is not None and rig.type == "ARMATURE" else None
+
+
 CLASSES = (
     LUCY_PT_main,
     LUCY_PT_live,
@@ -221,4 +295,6 @@ CLASSES = (
     LUCY_PT_takes,
     LUCY_UL_bone_map,
     LUCY_PT_bone_map,
+    LUCY_UL_table_rows,
+    LUCY_PT_tables,
 )

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.tables import TABLE_NAMES
+
 
 def _is_armature(_self, obj) -> bool:
     return obj.type == "ARMATURE"
@@ -168,8 +170,64 @@ class LucyBoneMapItem(bpy.types.PropertyGroup):
     )
 
 
+def _tables_edited(item, context) -> None:
+    """Any edit of a table row: the live session and the next bake use it at once (the
+    live tick compares this counter, a cheap int, instead of re-reading every row)."""
+    del context
+    from ..blender.tables_editor import refresh_curve
+
+    item.id_data.lucy.tables_revision += 1
+    refresh_curve(item.id_data)
+
+
+def _table_chosen(settings, context) -> None:
+    del context
+    from ..blender.tables_editor import refresh_curve
+
+    refresh_curve(settings.id_data)
+
+
+TABLE_ITEMS = tuple((name, name, f"Correspondence table {name}") for name in TABLE_NAMES)
+
+
+class LucyTableRow(bpy.types.PropertyGroup):
+    """One row of a correspondence table: a named key pose or landmark, the performer's
+    normalised value and the character's."""
+
+    name: bpy.props.StringProperty(
+        name="Name",
+        description="A landmark (LM-...), a key pose or user:<name>",
+        update=_tables_edited,
+    )
+    performer: bpy.props.FloatProperty(
+        name="Performer",
+        description="The performer's normalised value",
+        precision=3,
+        update=_tables_edited,
+    )
+    character: bpy.props.FloatProperty(
+        name="Character",
+        description="The character's normalised value",
+        precision=3,
+        update=_tables_edited,
+    )
+
+
+class LucyTable(bpy.types.PropertyGroup):
+    """One of the fifteen correspondence tables (``name`` is its table name)."""
+
+    name: bpy.props.StringProperty(name="Table")
+    rows: bpy.props.CollectionProperty(type=LucyTableRow)
+    row_index: bpy.props.IntProperty(name="Active Row")
+
+
 class LucyArmatureSettings(bpy.types.PropertyGroup):
-    """Per-armature Lucy Live settings: which bone plays which role."""
+    """Per-armature Lucy Live settings: which bone plays which role, and the character's
+    correspondence tables (empty: the defaults from the performer and the landmarks)."""
+
+    tables: bpy.props.CollectionProperty(type=LucyTable)
+    table: bpy.props.EnumProperty(name="Table", items=TABLE_ITEMS, update=_table_chosen)
+    tables_revision: bpy.props.IntProperty(name="Tables Revision", options={"HIDDEN"})
 
     bone_map: bpy.props.CollectionProperty(type=LucyBoneMapItem)
     bone_map_index: bpy.props.IntProperty(name="Active Role")
@@ -178,7 +236,14 @@ class LucyArmatureSettings(bpy.types.PropertyGroup):
     )
 
 
-CLASSES = (LucyLiveSettings, LucySceneSettings, LucyBoneMapItem, LucyArmatureSettings)
+CLASSES = (
+    LucyLiveSettings,
+    LucySceneSettings,
+    LucyBoneMapItem,
+    LucyTableRow,
+    LucyTable,
+    LucyArmatureSettings,
+)
 
 
 def register_properties() -> None:

@@ -12,38 +12,11 @@ import time
 
 import pytest
 
+from .stub_layout import draw
+
 pytestmark = pytest.mark.blender
 
 PERFORMER = "sim://calisthenics?height=1.70&seed=1"
-
-
-class StubLayout:
-    """Records what a panel draws: labels and operators (and props), nested freely."""
-
-    def __init__(self, log=None):
-        self.log = [] if log is None else log
-
-    def label(self, text="", icon="NONE", **_):
-        self.log.append(("label", text, icon))
-
-    def operator(self, idname, text="", icon="NONE", **_):
-        self.log.append(("operator", idname, text))
-
-    def prop(self, data, name, **_):
-        assert hasattr(data, name), name
-        self.log.append(("prop", name))
-
-    def row(self, **_):
-        return self
-
-    column = box = grid_flow = row
-
-
-def _draw(bpy, panel_name):
-    layout = StubLayout()
-    panel = getattr(bpy.types, panel_name)
-    panel.draw(type("P", (), {"layout": layout})(), bpy.context)
-    return layout.log
 
 
 def _free_port() -> int:
@@ -93,14 +66,14 @@ def test_start_record_stop_bake_and_the_panel(bpy, lucy_rig, tmp_path, ext_modul
     settings = bpy.context.scene.lucy.live
     settings.port = port = _free_port()
     settings.take_folder = str(tmp_path / "takes")
-    assert any(e[1] == "lucy.live_start" for e in _draw(bpy, "LUCY_PT_live"))
+    assert any(e[1] == "lucy.live_start" for e in draw(bpy, "LUCY_PT_live"))
     assert bpy.ops.lucy.live_start() == {"FINISHED"}
     assert not bpy.ops.lucy.live_start.poll()  # one session at a time
     session = live.active_session()
     process = _bridge_to(tmp_path, port, 6)
     try:
         _tick_until(live, lambda: session.status.applied >= 10)
-        drawn = _draw(bpy, "LUCY_PT_live")
+        drawn = draw(bpy, "LUCY_PT_live")
         labels = [e[1] for e in drawn if e[0] == "label"]
         assert any(text.startswith("live: ") and "fps in" in text for text in labels), labels
         assert ("label", "hand.L", "CHECKMARK") in drawn
@@ -109,7 +82,7 @@ def test_start_record_stop_bake_and_the_panel(bpy, lucy_rig, tmp_path, ext_modul
         assert session.receiver.recording
         assert any(
             e[1] == "lucy.live_record" and "Stop and Bake" in e[2]
-            for e in drawn + _draw(bpy, "LUCY_PT_live")
+            for e in drawn + draw(bpy, "LUCY_PT_live")
         )
         _tick_until(live, lambda: len(session.recorded_times_s) >= 20)
         assert bpy.ops.lucy.live_record() == {"FINISHED"}  # stop and bake
@@ -122,7 +95,7 @@ def test_start_record_stop_bake_and_the_panel(bpy, lucy_rig, tmp_path, ext_modul
         process.communicate()
     assert live.active_session() is None
     assert settings.profile_json  # the bridge's profile is kept in the .blend
-    camera_log = _draw(bpy, "LUCY_PT_live_camera")
+    camera_log = draw(bpy, "LUCY_PT_live_camera")
     assert ("operator", "lucy.camera_preset_save", "") in camera_log
 
 
