@@ -4,6 +4,10 @@ The emulator keeps the master end; a reader opens ``path`` (a symlink to the sla
 e.g. ``/dev/pts/7``) with pyserial exactly as it would open ``/dev/ttyUSB0``.
 :meth:`PtyLink.vanish` unplugs it (the link disappears and the reader's reads fail);
 :meth:`PtyLink.appear` plugs a fresh one back in at the same path.
+
+The link never replaces anything: a path that exists (a user's file, a real device node
+such as ``/dev/ttyUSB0``, a link left by another program) is refused with
+:class:`LinkError`, and only the very link this object made is ever removed.
 """
 
 from __future__ import annotations
@@ -11,9 +15,14 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import stat
 import termios
 import tty
 from pathlib import Path
+
+
+class LinkError(FileExistsError):
+    """The link's path is taken by something this emulator did not make."""
 
 
 class PtyLink:
@@ -21,6 +30,7 @@ class PtyLink:
         self.path = Path(path)
         self.master = -1
         self._slave = -1
+        self._made: tuple[int, int] | None = None  # (st_dev, st_ino) of the link we made
         self.appear()
 
     def appear(self) -> None:
@@ -31,17 +41,36 @@ class PtyLink:
         os.set_blocking(master, False)
         self.master, self._slave = master, slave
         target = os.ttyname(slave)
-        temporary = self.path.with_name(self.path.name + ".new")
-        with contextlib.suppress(FileNotFoundError):
-            temporary.unlink()
-        os.symlink(target, temporary)
-        # Atomic replace: a reader never sees a half-made link.
-        os.replace(temporary, self.path)
+        try:
+            # symlink() is atomic and never replaces: a reader never sees a half-made
+            # link, and whatever is at the path already is left alone.
+            os.symlink(target, self.path)
+        except FileExistsError:
+            os.close(master)
+            os.close(slave)
+            self.master = self._slave = -1
+            raise LinkError(
+                f"{self.path} already exists and this emulator did not make it; refusing to "
+                "replace it (give --link a path that does not exist, or remove a stale link "
+                "yourself)"
+            ) from None
+        except OSError as error:
+            os.close(master)
+            os.close(slave)
+            self.master = self._slave = -1
+            raise LinkError(f"{self.path}: cannot make the link: {error.strerror}") from None
+        made = os.lstat(self.path)
+        self._made = (made.st_dev, made.st_ino)
 
     def vanish(self) -> None:
-        """Unplug: remove the link and close both ends (the reader sees the port die)."""
-        with contextlib.suppress(FileNotFoundError):
-            self.path.unlink()
+        """Unplug: remove the link and close both ends (the reader sees the port die).
+        Only the link this object made is removed; anything since put in its place stays."""
+        if self._made is not None:
+            with contextlib.suppress(FileNotFoundError):
+                now = os.lstat(self.path)
+                if stat.S_ISLNK(now.st_mode) and (now.st_dev, now.st_ino) == self._made:
+                    self.path.unlink()
+            self._made = None
         for fd in (self.master, self._slave):
             if fd >= 0:
                 os.close(fd)
