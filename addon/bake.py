@@ -256,6 +256,11 @@ def bake_take(
     progress(0.0, "reading the take")
     take = load_take(take_path)
     report("INFO", take.describe())
+    if not take.valid.any():
+        raise BakeError(
+            f"{take_path}: no valid samples: every point of all {len(take.times_s)} frames is "
+            "lost or absent (did the devices deliver?); nothing to bake"
+        )
     lap("read")
     rig = rig_arrays(arm_obj)
     if options.target == "ik":
@@ -288,6 +293,11 @@ def bake_take(
     lap("convert")
 
     progress(0.6, "writing keys")
+    bad = int((~np.isfinite(rotation)).sum() + (~np.isfinite(location)).sum())
+    if bad:
+        # The take's values are finite (the decoder refuses anything else), so this is the
+        # retargeting's doing; keys that are NaN would silently wreck the action.
+        raise BakeError(f"{take_path}: the retarget produced {bad} non-finite key values")
     frames = np.arange(1, len(grid) + 1, dtype=float)
     name = Path(take_path).stem
     action, slot, bag = aw.new_slotted_action(name, arm_obj)

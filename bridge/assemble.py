@@ -4,7 +4,9 @@ Readers hand over studio-frame samples as they arrive (from their own threads); 
 device's cycle completing makes a frame at once, so the delay from the last byte of a
 tracker record to the datagram is one conversion and one ``sendto``. A point that has not
 been refreshed for ``stale_after_s`` is marked stale; a device that is disconnected has
-its points marked lost.
+its points marked lost. A non-finite value is never taken: the update is refused and its
+reason counted in :attr:`Assembler.refused` (the parsers' plausibility checks should
+have caught it; this is the last line before the wire).
 """
 
 from __future__ import annotations
@@ -36,6 +38,10 @@ class Assembler:
         self.camera: wire.CameraState | None = None
         self.camera_arrival_ns = 0
         self.sequence = 0
+        self.refused: dict[str, int] = {}
+
+    def _refuse(self, reason: str) -> None:
+        self.refused[reason] = self.refused.get(reason, 0) + 1
 
     def expect_points(self, points) -> None:
         """Points some device will carry: they are in every frame, LOST until first seen."""
@@ -57,6 +63,12 @@ class Assembler:
 
     def update_point(self, point, position, orientation, status, arrival_ns) -> None:
         with self._lock:
+            if position is not None and not np.isfinite(position).all():
+                self._refuse("non-finite position")
+                return
+            if orientation is not None and not np.isfinite(orientation).all():
+                self._refuse("non-finite orientation")
+                return
             if position is not None:
                 self.positions[point] = position
             if orientation is not None:
@@ -67,10 +79,19 @@ class Assembler:
 
     def update_points(self, positions, orientations, valid, arrival_ns) -> None:
         """All seven at once (a performer source): arrays (7, 3), (7, 4), (7,)."""
+        positions = np.asarray(positions, dtype=float)
+        orientations = np.asarray(orientations, dtype=float)
+        valid = np.asarray(valid, dtype=bool)
+        finite = np.isfinite(positions).all(axis=1) & np.isfinite(orientations).all(axis=1)
         with self._lock:
-            self.positions[:] = positions
-            self.orientations[:] = orientations
-            self.device_status[:] = np.where(valid, wire.STATUS_OK, wire.STATUS_LOST)
+            refused = int((valid & ~finite).sum())
+            if refused:
+                self.refused["non-finite point"] = self.refused.get("non-finite point", 0) + refused
+            use = valid & finite
+            # Invalid readings may hold anything (NaN included): only usable ones are kept.
+            self.positions[use] = positions[use]
+            self.orientations[use] = orientations[use]
+            self.device_status[:] = np.where(use, wire.STATUS_OK, wire.STATUS_LOST)
             self.arrival_ns[:] = arrival_ns
             self.carried[:] = True
 
@@ -78,6 +99,9 @@ class Assembler:
         """Strain values in [0, 1]; ``slots`` maps each value to a strain slot (-1 skips).
         Values landing on the same slot (ring and little finger) are averaged."""
         with self._lock:
+            if not np.isfinite(np.asarray(values, dtype=float)).all():
+                self._refuse("non-finite strain")
+                return
             sums: dict[int, list[float]] = {}
             for slot, value in zip(slots, values, strict=False):
                 if 0 <= slot < len(self.strain):
@@ -89,6 +113,10 @@ class Assembler:
 
     def update_camera(self, camera: wire.CameraState, arrival_ns) -> None:
         with self._lock:
+            values = (camera.pan, camera.tilt, camera.roll, *camera.position)
+            if not np.isfinite(np.asarray(values, dtype=float)).all():
+                self._refuse("non-finite camera value")
+                return
             self.camera = camera
             self.camera_arrival_ns = arrival_ns
 

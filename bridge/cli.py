@@ -133,6 +133,7 @@ def _parser() -> argparse.ArgumentParser:
     emulate.add_argument("--noise", type=float, default=0.0, help="random bytes inserted, per byte")
     emulate.add_argument("--drop", type=float, default=0.0, help="bytes lost, per byte")
     emulate.add_argument("--truncate", type=float, default=0.0, help="records cut, per record")
+    emulate.add_argument("--flip", type=float, default=0.0, help="one-bit flips, per byte")
     emulate.add_argument(
         "--vanish",
         type=float,
@@ -201,6 +202,7 @@ def start_emulators(studio, stop: threading.Event) -> list:
             noise=spec.get("noise", 0.0),
             drop=spec.get("drop", 0.0),
             truncate=spec.get("truncate", 0.0),
+            flip=spec.get("flip", 0.0),
             vanish_s=spec.get("vanish", 0.0),
             vanish_at_s=spec.get("vanish_at", 2.0),
             vanish_every_s=spec.get("vanish_every", 0.0),
@@ -447,6 +449,7 @@ def cmd_emulate(args) -> int:
         noise=args.noise,
         drop=args.drop,
         truncate=args.truncate,
+        flip=args.flip,
         vanish_s=args.vanish,
         vanish_at_s=args.vanish_at,
         vanish_every_s=args.vanish_every,

@@ -317,6 +317,7 @@ EMULATE_KEYS = {
     "noise": float,
     "drop": float,
     "truncate": float,
+    "flip": float,
     "vanish": float,
     "vanish_at": float,
     "vanish_every": float,

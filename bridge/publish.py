@@ -24,12 +24,19 @@ class Publisher:
         self.take = take
         self.sent = 0
         self.send_errors = 0
+        self.refused: dict[str, int] = {}  # frames the encoder refused, by reason
         self.last_latency_ns = 0
 
     def publish(self, frame: wire.Frame, *, live: bool = True) -> bytes:
-        """Encode, send and record one frame; returns the datagram."""
+        """Encode, send and record one frame; returns the datagram (empty when the
+        encoder refused the frame: counted in :attr:`refused`, neither sent nor recorded)."""
         frame.sent_time_ns = time.monotonic_ns()
-        datagram = wire.encode(frame)
+        try:
+            datagram = wire.encode(frame)
+        except wire.WireError as error:
+            reason = str(error)
+            self.refused[reason] = self.refused.get(reason, 0) + 1
+            return b""
         if live:
             try:
                 self.socket.sendto(datagram, self.destination)

@@ -368,7 +368,15 @@ class FreedUdpReader(UdpReader):
 
     def read(self) -> list:
         data = self.receive()
-        return [] if data is None else self.parser.feed_datagram(data)
+        if data is None:
+            return []
+        records = self.parser.feed_datagram(data)
+        if len(records) > 1:
+            # One datagram is one video frame's reading: a datagram stuffed with thousands
+            # of messages must not become thousands of frames. The newest one counts.
+            self.parser.stats.count_error("extra messages in one datagram")
+            records = records[-1:]
+        return records
 
 
 class VmcUdpReader(UdpReader):
@@ -384,7 +392,7 @@ class VmcUdpReader(UdpReader):
 
     def read(self) -> list:
         data = self.receive()
-        return [] if data is None else [self.parser.feed_datagram(data)]
+        return [] if data is None else self.parser.feed_datagram(data)
 
 
 class VirtualStats:
@@ -395,6 +403,7 @@ class VirtualStats:
         self.errors = 0
         self.bytes_skipped = 0
         self.bytes_seen = 0
+        self.rejected = 0
         self.details: dict[str, int] = {}
 
 

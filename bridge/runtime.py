@@ -41,6 +41,7 @@ class DeviceState:
     last_error: str = ""
     records: int = 0
     finished: bool = False
+    merged: int = 0  # network clock readings too close to the previous frame to make one
     arrival_times: list[int] = field(default_factory=list)
 
 
@@ -53,6 +54,23 @@ class DeviceRunner(threading.Thread):
         self.state = DeviceState(device.name, device.url)
         self.is_clock = False
         self._points_by_key = dict(device.points)
+        # A device fed by datagrams clocks at most twice the frame rate: whoever can send
+        # to its port must not be able to make frames by sending faster.
+        network = isinstance(self.reader, readers.UdpReader)
+        self._min_clock_gap_ns = int(0.5e9 / bridge.studio.rate_hz) if network else 0
+        self._last_clock_ns: int | None = None
+
+    def _clock(self, capture_ns: int) -> None:
+        last = self._last_clock_ns
+        if (
+            self._min_clock_gap_ns
+            and last is not None
+            and capture_ns - last < self._min_clock_gap_ns
+        ):
+            self.state.merged += 1
+            return
+        self._last_clock_ns = capture_ns
+        self.bridge.emit(capture_ns, last_byte_ns=capture_ns)
 
     def run(self) -> None:
         bridge = self.bridge
@@ -144,7 +162,7 @@ class DeviceRunner(threading.Thread):
             for record in records:
                 assembler.update_camera(camera_state(record), arrival_ns)
                 if self.is_clock:
-                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+                    self._clock(arrival_ns)
         elif kind == "vmc":
             for packet in records:
                 for serial_name, tracker in packet.trackers.items():
@@ -168,7 +186,7 @@ class DeviceRunner(threading.Thread):
                     ]
                     assembler.update_strain(self.device.strain, values, arrival_ns)
                 if self.is_clock:
-                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+                    self._clock(arrival_ns)
         else:  # a virtual source: (time_s, samples, index)
             for t, samples, i in records:
                 if not self.reader.realtime:
@@ -361,6 +379,8 @@ class Bridge:
                     "records": stats.records,
                     "errors": stats.errors,
                     "bytes_skipped": stats.bytes_skipped,
+                    "rejected": getattr(stats, "rejected", 0),
+                    "merged": runner.state.merged,
                     "clock": runner.is_clock,
                 }
             )
@@ -370,6 +390,7 @@ class Bridge:
             "frames": self.frames,
             "sent": self.publisher.sent,
             "send_errors": self.publisher.send_errors,
+            "refused": {**self.assembler.refused, **self.publisher.refused},
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
         }

@@ -7,10 +7,11 @@ of the transmitter in the studio to :mod:`bridge.placement`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from .rotations import Quaternion, Vector
+from .rotations import Quaternion, Vector, quat_normalise
 
 
 class TrackerRecord(NamedTuple):
@@ -64,11 +65,16 @@ class ParserStats:
     errors: int = 0  # resynchronisations: each run of bytes that did not form a record
     bytes_skipped: int = 0
     bytes_seen: int = 0
+    rejected: int = 0  # records that framed and checked but were physically implausible
     details: dict[str, int] = field(default_factory=dict)
 
     def count_error(self, reason: str, skipped: int = 0) -> None:
         self.errors += 1
         self.bytes_skipped += skipped
+        self.details[reason] = self.details.get(reason, 0) + 1
+
+    def count_rejected(self, reason: str) -> None:
+        self.rejected += 1
         self.details[reason] = self.details.get(reason, 0) + 1
 
 
@@ -83,6 +89,22 @@ class ResyncingParser:
 
     stats: ParserStats
     _in_sync: bool = True
+    tracker_limits: TrackerLimits | None = None  # a device's own limits (class attribute)
+    strain_limits: StrainLimits | None = None
+    camera_limits: CameraLimits | None = None
+    _plausibility: Plausibility | None = None
+
+    def _admit(self, record, key=None):
+        """``record`` made plausible (quaternions normalised), or None when it is not:
+        the reason is counted in ``stats.rejected`` and ``stats.details``, and the caller
+        treats the bytes as not a record (drop one, hunt on)."""
+        checker = self._plausibility
+        if checker is None:
+            checker = self._plausibility = Plausibility(
+                self.stats, self.tracker_limits, self.strain_limits, self.camera_limits
+            )
+        checker.stats = self.stats  # a reader may hand its stats to a fresh parser
+        return checker.check(record, key)
 
     def _skip(self, count: int) -> None:
         if count <= 0:
@@ -91,3 +113,165 @@ class ResyncingParser:
             self.stats.errors += 1
             self._in_sync = False
         self.stats.bytes_skipped += count
+
+
+# --------------------------------------------------------------------------------------
+# Physical plausibility: a record that frames and passes its checksum can still be
+# damaged (a one-bit flip in a float's exponent makes 1e19 m and keeps the framing
+# intact). Every reading passes its device's limits before it becomes a sample.
+
+
+@dataclass(frozen=True)
+class TrackerLimits:
+    """What a 6-DOF sensor can physically report, in the device's own frame.
+
+    ``max_range_m``: the largest distance from the transmitter a reading may have;
+    ``max_step_m`` and ``max_turn_deg``: the largest change between two consecutive
+    records of one sensor (a real jump, after a drop-out or a reconnect, is accepted
+    once a second record agrees with it); ``unit_tolerance``: the largest
+    ``abs(|q|^2 - 1)`` of a quaternion as the device sends it.
+    """
+
+    max_range_m: float = 5.0
+    max_step_m: float = 0.5
+    max_turn_deg: float = 90.0
+    unit_tolerance: float = 0.01
+
+
+@dataclass(frozen=True)
+class StrainLimits:
+    """Bend values in [0, 1]; ``max_step`` the largest change between two records."""
+
+    max_step: float = 0.6
+
+
+@dataclass(frozen=True)
+class CameraLimits:
+    """A camera head: ``max_angle_deg`` for pan and roll (tilt within +-90),
+    ``max_range_m`` from the tracking origin, largest change between two messages."""
+
+    max_angle_deg: float = 360.0
+    max_range_m: float = 100.0
+    max_step_deg: float = 45.0
+    max_step_m: float = 1.0
+
+
+def _finite(values) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+class Plausibility:
+    """Checks readings of one device against its limits, keeping the last accepted
+    reading of each sensor (for the rate of change). :meth:`check` returns the reading
+    to use (quaternions normalised) or None, counting the reason in ``stats``.
+
+    A reading that jumps further than the limits allow is refused; if the next one of
+    the same sensor agrees with it (within the same limits) the sensor really moved
+    (or was put down elsewhere while unplugged) and that next one is accepted.
+    """
+
+    def __init__(
+        self,
+        stats: ParserStats,
+        tracker: TrackerLimits | None = None,
+        strain: StrainLimits | None = None,
+        camera: CameraLimits | None = None,
+    ) -> None:
+        self.stats = stats
+        self.tracker = tracker or TrackerLimits()
+        self.strain = strain or StrainLimits()
+        self.camera = camera or CameraLimits()
+        self._last: dict = {}
+        self._candidate: dict = {}
+
+    def check(self, record, key=None):
+        """``key`` names the sensor for the rate of change (default: its station)."""
+        if isinstance(record, TrackerRecord):
+            reason, record = self._tracker(record, key)
+        elif isinstance(record, StrainRecord):
+            reason = self._strain(record, key)
+        elif isinstance(record, CameraRecord):
+            reason = self._camera(record, key)
+        else:  # pragma: no cover - a parser bug
+            raise TypeError(f"no plausibility check for {type(record).__name__}")
+        if reason is not None:
+            self.stats.count_rejected(reason)
+            return None
+        return record
+
+    def _continuity(self, key, value, jumped) -> str | None:
+        last = self._last.get(key)
+        if last is not None and jumped(last, value):
+            candidate = self._candidate.get(key)
+            self._candidate[key] = value
+            if candidate is None or jumped(candidate, value):
+                return "jump between consecutive records"
+        self._last[key] = value
+        self._candidate.pop(key, None)
+        return None
+
+    def _tracker(self, record: TrackerRecord, key) -> tuple[str | None, TrackerRecord]:
+        limits = self.tracker
+        position, orientation = record.position, record.orientation
+        if position is not None:
+            if not _finite(position):
+                return "non-finite position", record
+            if math.hypot(*position) > limits.max_range_m:
+                return "position outside the working range", record
+        if orientation is not None:
+            if not _finite(orientation):
+                return "non-finite orientation", record
+            norm_squared = sum(c * c for c in orientation)
+            if abs(norm_squared - 1.0) > limits.unit_tolerance:
+                return "orientation not a unit quaternion", record
+            orientation = quat_normalise(orientation)
+            record = record._replace(orientation=orientation)
+        cos_half = math.cos(math.radians(limits.max_turn_deg) / 2.0)
+
+        def jumped(a, b) -> bool:
+            (pa, qa), (pb, qb) = a, b
+            if pa is not None and pb is not None and math.dist(pa, pb) > limits.max_step_m:
+                return True
+            if qa is not None and qb is not None:
+                return abs(sum(x * y for x, y in zip(qa, qb, strict=True))) < cos_half
+            return False
+
+        key = ("tracker", record.station) if key is None else key
+        reason = self._continuity(key, (position, orientation), jumped)
+        return reason, record
+
+    def _strain(self, record: StrainRecord, key) -> str | None:
+        values = record.values
+        if not _finite(values):
+            return "non-finite strain"
+        if any(not 0.0 <= v <= 1.0 for v in values):
+            return "strain outside 0..1"
+        step = self.strain.max_step
+
+        def jumped(a, b) -> bool:
+            return len(a) != len(b) or any(abs(x - y) > step for x, y in zip(a, b, strict=True))
+
+        return self._continuity(("strain",) if key is None else key, values, jumped)
+
+    def _camera(self, record: CameraRecord, key) -> str | None:
+        limits = self.camera
+        angles = (record.pan, record.tilt, record.roll)
+        if not _finite(angles) or not _finite(record.position):
+            return "non-finite camera value"
+        if abs(record.tilt) > 90.0 or max(abs(record.pan), abs(record.roll)) > limits.max_angle_deg:
+            return "camera angle outside its range"
+        if math.hypot(*record.position) > limits.max_range_m:
+            return "camera position outside the working range"
+
+        def jumped(a, b) -> bool:
+            (aa, pa), (ab, pb) = a, b
+            if math.dist(pa, pb) > limits.max_step_m:
+                return True
+            # Pan may wrap (359 -> -1 degrees is a small turn).
+            return any(
+                abs((x - y + 180.0) % 360.0 - 180.0) > limits.max_step_deg
+                for x, y in zip(aa, ab, strict=True)
+            )
+
+        key = ("camera", record.camera_id) if key is None else key
+        return self._continuity(key, (angles, record.position), jumped)

@@ -21,6 +21,7 @@ CRC-32 of everything before it. :func:`decode` checks all of that and raises
 
 from __future__ import annotations
 
+import math
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -28,7 +29,7 @@ from typing import Final
 
 import numpy as np
 
-from ..body import POINT_COUNT
+from ..body import BODY_POINTS, POINT_COUNT
 
 MAGIC: Final = b"LUCY"
 VERSION: Final = 1
@@ -112,10 +113,26 @@ class Frame:
 
 
 def encode(frame: Frame) -> bytes:
-    """The datagram for ``frame`` (points with status ABSENT are left out)."""
+    """The datagram for ``frame`` (points with status ABSENT are left out).
+
+    Raises :class:`WireError` naming the field for a non-finite value anywhere in the
+    datagram: no NaN or infinity ever goes on the wire (or into a take)."""
     carried = [i for i in range(POINT_COUNT) if frame.status[i] != STATUS_ABSENT]
     strain = np.asarray(frame.strain, dtype=np.float32)
     has_strain = frame.strain_status != STATUS_ABSENT
+    for i in carried:
+        if not (np.isfinite(frame.positions[i]).all() and np.isfinite(frame.orientations[i]).all()):
+            raise WireError(f"point {i} ({BODY_POINTS[i]}) has a non-finite value")
+    if has_strain and not np.isfinite(strain).all():
+        raise WireError("strain has a non-finite value")
+    camera = frame.camera
+    if (
+        camera is not None
+        and not np.isfinite(
+            np.asarray((camera.pan, camera.tilt, camera.roll, *camera.position), dtype=float)
+        ).all()
+    ):
+        raise WireError("camera has a non-finite value")
     n_strain = len(strain) if has_strain else 0
     if n_strain > 64:
         raise WireError(f"{n_strain} strain channels; at most 64 fit a v1 datagram")
@@ -227,6 +244,10 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
             raise WireError(f"byte {offset} (point id) is {point_id}; expected 0..6")
         if status > STATUS_LOST:
             raise WireError(f"byte {offset + 1} (status) is {status}; expected 0..3")
+        if not all(math.isfinite(v) for v in (px, py, pz, qw, qx, qy, qz)):
+            raise WireError(
+                f"bytes {offset + 4}-{offset + 31} (point {point_id}) hold a non-finite value"
+            )
         frame.positions[point_id] = (px, py, pz)
         frame.orientations[point_id] = (qw, qx, qy, qz)
         frame.status[point_id] = status
@@ -236,11 +257,17 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
         (frame.strain_status, _, _) = STRAIN_HEADER.unpack_from(data, offset)
         offset += STRAIN_HEADER.size
         frame.strain = np.frombuffer(data, dtype="<f4", count=n_strain, offset=offset).copy()
+        if not np.isfinite(frame.strain).all():
+            raise WireError(
+                f"bytes {offset}-{offset + 4 * n_strain - 1} (strain) hold a non-finite value"
+            )
         offset += 4 * n_strain
     if flags & FLAG_CAMERA:
         (cid, status, _, pan, tilt, roll, x, y, z, zoom, focus, user, _) = CAMERA.unpack_from(
             data, offset
         )
+        if not all(math.isfinite(v) for v in (pan, tilt, roll, x, y, z)):
+            raise WireError(f"bytes {offset + 4}-{offset + 39} (camera) hold a non-finite value")
         frame.camera = CameraState(cid, status, pan, tilt, roll, (x, y, z), zoom, focus, user)
     return frame
 
@@ -423,6 +450,13 @@ def decode_batch(datagrams) -> FrameBatch:
         records = np.frombuffer(b"".join(datagrams[i] for i in rows), dtype=dtype)
         points = records["points"]
         bad = ((points["id"] >= POINT_COUNT) | (points["status"] > STATUS_LOST)).any(axis=1)
+        bad |= ~np.isfinite(points["position"]).all(axis=(1, 2))
+        bad |= ~np.isfinite(points["orientation"]).all(axis=(1, 2))
+        if n_strain != 0xFF:
+            bad |= ~np.isfinite(records["strain"]).all(axis=1)
+        if flags & FLAG_CAMERA:
+            bad |= ~np.isfinite(records["camera"]["angles"]).all(axis=1)
+            bad |= ~np.isfinite(records["camera"]["position"]).all(axis=1)
         ok[rows[bad]] = False
         rows, records, points = rows[~bad], records[~bad], points[~bad]
         header[rows] = records["header"]

@@ -1,19 +1,22 @@
 """A simple ADC board that prints one line per sample: comma-separated channel values.
 
 Example line for nine channels at 10 bits: ``512,1023,0,300,301,302,303,304,10\\r\\n``.
-Values are divided by ``full_scale`` (1023 for a 10-bit converter) and clamped to [0, 1]
-so that they mean the same as the glove's bend values. A line with the wrong number of
-values, or anything but numbers, is dropped and counted; so is a line longer than
-:data:`MAX_LINE` bytes (a board that lost its line ends must not grow the buffer).
+Values are divided by ``full_scale`` (1023 for a 10-bit converter) so that they mean the
+same as the glove's bend values. A line with the wrong number of values, or anything but
+numbers, is dropped and counted; so is a line longer than :data:`MAX_LINE` bytes (a board
+that lost its line ends must not grow the buffer). A value outside 0..full_scale cannot
+come from the converter (a damaged line): the line is refused and counted in
+``stats.rejected``, as is a line whose values jump further than :data:`LIMITS` allow.
 """
 
 from __future__ import annotations
 
-from ..samples import ParserStats, StrainRecord
+from ..samples import ParserStats, Plausibility, StrainLimits, StrainRecord
 
 MAX_LINE = 256
 # Only plain decimal numbers: float() would also take "nan", "inf" and "1_000".
 _NUMBER_BYTES = frozenset(b"+-.0123456789eE")
+LIMITS = StrainLimits(max_step=0.6)
 
 
 class AdcError(ValueError):
@@ -39,6 +42,7 @@ class AdcParser:
         self.stats = ParserStats()
         self._buffer = bytearray()
         self._overlong = False
+        self._plausibility = Plausibility(self.stats, strain=LIMITS)
 
     def feed(self, data: bytes) -> list[StrainRecord]:
         self.stats.bytes_seen += len(data)
@@ -59,7 +63,10 @@ class AdcParser:
             record = self._parse(line)
             if record is None:
                 self.stats.count_error("bad line", len(line) + 1)
-            else:
+                continue
+            self._plausibility.stats = self.stats
+            record = self._plausibility.check(record)
+            if record is not None:
                 records.append(record)
         del buffer[:start]
         if len(buffer) > MAX_LINE:
@@ -83,7 +90,5 @@ class AdcParser:
         except ValueError:
             return None
         scale = self.full_scale
-        values = []
-        for raw in raws:
-            values.append(min(1.0, max(0.0, raw / scale)))
-        return StrainRecord(tuple(values))
+        # Out-of-range values stay as they are: the plausibility check refuses them.
+        return StrainRecord(tuple(raw / scale for raw in raws))

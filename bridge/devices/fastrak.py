@@ -19,7 +19,7 @@ import struct
 from dataclasses import dataclass
 
 from ..rotations import Quaternion, quat_from_euler_deg, quat_normalise
-from ..samples import ParserStats, ResyncingParser, TrackerRecord
+from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
 
 INCH_M = 0.0254
 MAX_ELEVATION_DEG = 90.01  # elevation is +-90 degrees by definition (2 decimals in ASCII)
@@ -28,6 +28,11 @@ CM_M = 0.01
 RECORD_TYPE = ord("0")
 MAX_STATIONS = 4
 DEFAULT_OUTPUT_LIST = (2, 4, 1)
+LIMITS = TrackerLimits(
+    max_range_m=4.6, max_step_m=0.5, max_turn_deg=90.0, unit_tolerance=UNIT_TOLERANCE
+)
+"""FASTRAK's plausible readings: within 15 ft (4.6 m, the Long Ranger's reach) of the
+transmitter, at most 0.5 m and 90 degrees between two records of one station."""
 
 
 @dataclass(frozen=True)
@@ -165,6 +170,8 @@ class FastrakParser(ResyncingParser):
     :meth:`feed`); every run of skipped bytes counts as one error in :attr:`stats`.
     """
 
+    tracker_limits = LIMITS
+
     def __init__(
         self,
         output_lists: dict[int, OutputList] | None = None,
@@ -236,6 +243,8 @@ class FastrakParser(ResyncingParser):
                 start += 1
                 continue
             record = self._decode(bytes(buffer[start : start + length]), decoder)
+            if record is not None:
+                record = self._admit(record)
             if record is None:
                 self._skip_one()
                 start += 1

@@ -18,12 +18,17 @@ import struct
 from dataclasses import dataclass
 
 from ..rotations import quat_from_euler_deg, quat_normalise
-from ..samples import ParserStats, ResyncingParser, TrackerRecord
+from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
 
 INCH_M = 0.0254
 MAX_ELEVATION_DEG = 90.1
 UNIT_TOLERANCE = 0.02  # |q|^2 - 1 of a quaternion as sent (14 bits per component)
 MAX_BIRDS = 14
+LIMITS = TrackerLimits(
+    max_range_m=3.7, max_step_m=0.5, max_turn_deg=90.0, unit_tolerance=UNIT_TOLERANCE
+)
+"""A bird's plausible readings: within 144 in (the extended-range transmitter) of the
+transmitter, at most 0.5 m and 90 degrees between two records of one bird."""
 
 # Single-byte commands (ASCII letters as the manual writes them).
 CMD_POINT = b"B"
@@ -165,6 +170,8 @@ class FlockParser(ResyncingParser):
     only key of ``modes``.
     """
 
+    tracker_limits = LIMITS
+
     def __init__(
         self,
         modes: dict[int, DataMode],
@@ -217,6 +224,8 @@ class FlockParser(ResyncingParser):
                 if _PHASING.search(buffer, start + 1, start + total):
                     continue
                 record = self._decode(buffer, start, length)
+                if record is not None:
+                    record = self._admit(record)
                 if record is not None:
                     start += total
                     break

@@ -139,7 +139,11 @@ class FreedParser(ResyncingParser):
                 self._skip(1)
                 start += 1
                 continue
-            record = decode_d1(message)
+            record = self._admit(decode_d1(message), key=message[1])
+            if record is None:
+                self._skip(1)
+                start += 1
+                continue
             if self._accept(record):
                 records.append(record)
             self._in_sync = True

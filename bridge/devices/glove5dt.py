@@ -81,7 +81,12 @@ class Glove5dtParser(ResyncingParser):
                 self._skip(1)
                 start += 1
                 continue
-            records.append(StrainRecord(tuple(b / 255.0 for b in frame[1:6])))
+            record = self._admit(StrainRecord(tuple(b / 255.0 for b in frame[1:6])))
+            if record is None:
+                self._skip(1)
+                start += 1
+                continue
+            records.append(record)
             self._in_sync = True
             start += length
         del buffer[:start]

@@ -15,11 +15,9 @@ output-list command ``O*,2,7,8\\r`` (all stations) follows FASTRAK's form and is
 
 from __future__ import annotations
 
-import math
 import struct
 
-from ..rotations import quat_normalise
-from ..samples import ParserStats, ResyncingParser, TrackerRecord
+from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
 
 INCH_M = 0.0254
 PREAMBLES = {"liberty": b"LY", "patriot": b"PA", "latus": b"LU"}
@@ -76,8 +74,19 @@ def encode_record(
     return header + payload
 
 
+LIMITS = TrackerLimits(max_range_m=5.0, max_step_m=0.5, max_turn_deg=90.0, unit_tolerance=0.01)
+"""Liberty's plausible readings: the transmitter's working range (a few metres), at most
+0.5 m and 90 degrees between two records of one sensor (240 records/s), unit quaternions."""
+
+
 class LibertyParser(ResyncingParser):
-    """Incremental parser of Liberty binary records (same output list on every station)."""
+    """Incremental parser of Liberty binary records (same output list on every station).
+
+    A record that frames but is not physically plausible (:data:`LIMITS`) is refused,
+    counted in ``stats.rejected``, and its bytes hunted through like any other damage.
+    """
+
+    tracker_limits = LIMITS
 
     def __init__(self, items: tuple[int, ...] = DEFAULT_ITEMS, *, model: str = "liberty") -> None:
         if model not in PREAMBLES:
@@ -119,6 +128,8 @@ class LibertyParser(ResyncingParser):
             if end - start < total:
                 break
             record = self._decode(buffer, start + HEADER.size, station, error)
+            if record is not None:
+                record = self._admit(record)
             if record is None:
                 self._skip(1)
                 start += 1
@@ -136,15 +147,9 @@ class LibertyParser(ResyncingParser):
         for item in self.items:
             if item == 2:
                 x, y, z = struct.unpack_from("<3f", buffer, offset)
-                if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-                    return None
                 position = (x * INCH_M, y * INCH_M, z * INCH_M)
             elif item == 7:
-                q = struct.unpack_from("<4f", buffer, offset)
-                try:
-                    orientation = quat_normalise(q)
-                except ValueError:
-                    return None
+                orientation = struct.unpack_from("<4f", buffer, offset)
             elif item == 8:
                 (self.last_timestamp_ms,) = struct.unpack_from("<I", buffer, offset)
             offset += ITEM_BYTES[item]

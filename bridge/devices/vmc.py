@@ -22,10 +22,9 @@ from ..rotations import (
     Vector,
     quat_conjugate,
     quat_multiply,
-    quat_normalise,
     quat_rotate,
 )
-from ..samples import ParserStats, TrackerRecord
+from ..samples import ParserStats, Plausibility, TrackerLimits, TrackerRecord
 from .osc import OscError, OscMessage, encode_bundle, encode_message, parse_packet
 
 DEFAULT_PORT = 39539
@@ -120,64 +119,128 @@ class VmcPacket:
 
 
 def _pose(args: tuple, address: str) -> tuple[str, Vector, Quaternion]:
+    """(name, position, orientation) in Blender axes, the quaternion as sent (not yet
+    normalised: the plausibility check wants to see its length)."""
     if len(args) < 8 or not isinstance(args[0], str):
         raise OscError(f"{address} needs (s name, f px py pz qx qy qz qw); got {len(args)} args")
     values = args[1:8]
-    if not all(isinstance(v, float) and math.isfinite(v) for v in values):
-        raise OscError(f"{address} has a non-float or non-finite pose value")
+    if not all(isinstance(v, float) for v in values):
+        raise OscError(f"{address} has a non-float pose value")
     px, py, pz, qx, qy, qz, qw = values
     position = unity_to_blender_position(px, py, pz)
-    orientation = quat_normalise(unity_to_blender_quaternion(qx, qy, qz, qw))
+    orientation = unity_to_blender_quaternion(qx, qy, qz, qw)
     return args[0], position, orientation
 
 
+LIMITS = TrackerLimits(max_range_m=50.0, max_step_m=1.0, max_turn_deg=120.0, unit_tolerance=0.05)
+"""A VMC pose: within 50 m of the origin (a room, a stage), at most 1 m and 120 degrees
+between two frames of one tracker or bone (60 frames/s), a unit quaternion."""
+MAX_NAMES = 256
+"""Trackers, bones or blend shapes one frame may name (VRM has about 60 blend shapes):
+a sender naming more is refused, so memory fed from the network stays bounded."""
+FRAME_ADDRESSES = ("/VMC/Ext/OK", "/VMC/Ext/T")
+POSE_ADDRESSES = {
+    "/VMC/Ext/Tra/Pos": "trackers",
+    "/VMC/Ext/Bone/Pos": "bones",
+    "/VMC/Ext/Root/Pos": "root",
+}
+
+
 class VmcParser:
-    """Parses VMC datagrams; every bad datagram or message is dropped and counted."""
+    """Parses VMC datagrams into frames; every bad datagram or message is dropped and
+    counted, and every implausible pose or blend value refused and counted.
+
+    Frames: a bundle is one frame as senders send it; messages sent one per datagram
+    gather into a frame that is complete when ``/VMC/Ext/OK`` or ``/VMC/Ext/T`` (the
+    first messages of each frame) arrives, or when a tracker or bone already in it
+    arrives again. A datagram that adds no pose and no blend shapes makes no frame, so
+    junk never clocks frames by itself.
+    """
 
     def __init__(self) -> None:
         self.stats = ParserStats()
+        self._plausibility = Plausibility(self.stats, tracker=LIMITS)
+        self._pending = VmcPacket()
         self._pending_blend: dict[str, float] = {}
 
-    def feed_datagram(self, datagram: bytes) -> VmcPacket:
+    def feed_datagram(self, datagram: bytes) -> list[VmcPacket]:
+        """Every frame this datagram completes (usually none or one)."""
         self.stats.bytes_seen += len(datagram)
-        packet = VmcPacket()
         try:
             messages = parse_packet(datagram)
         except (OscError, UnicodeDecodeError):
             self.stats.count_error("malformed packet", len(datagram))
-            return packet
+            return []
+        complete: list[VmcPacket] = []
         for message in messages:
+            if message.address in FRAME_ADDRESSES:
+                self._complete(complete)
             try:
-                self._apply(message, packet)
+                self._apply(message, complete)
             except (OscError, ValueError):
-                self.stats.count_error(f"bad {message.address}")
-        self.stats.records += len(packet.trackers) + len(packet.bones)
-        return packet
+                self.stats.count_error(f"bad {_printable(message.address)}")
+        if datagram[:8] == b"#bundle\0":
+            self._complete(complete)
+        return complete
 
-    def _apply(self, message: OscMessage, packet: VmcPacket) -> None:
+    def _complete(self, out: list[VmcPacket]) -> None:
+        packet = self._pending
+        if packet.trackers or packet.bones or packet.root or packet.blend:
+            self.stats.records += len(packet.trackers) + len(packet.bones)
+            out.append(packet)
+            self._pending = VmcPacket()
+
+    def _apply(self, message: OscMessage, complete: list) -> None:
         address, args = message
-        if address == "/VMC/Ext/Tra/Pos":
+        kind = POSE_ADDRESSES.get(address)
+        if kind is not None:
             name, position, orientation = _pose(args, address)
-            packet.trackers[name] = TrackerRecord(0, position, orientation, " ")
-        elif address == "/VMC/Ext/Bone/Pos":
-            name, position, orientation = _pose(args, address)
-            packet.bones[name] = (position, orientation)
-        elif address == "/VMC/Ext/Root/Pos":
-            _, position, orientation = _pose(args, address)
-            packet.root = (position, orientation)
-        elif address == "/VMC/Ext/Blend/Val":
+            packet = self._pending
+            table = getattr(packet, kind) if kind != "root" else None
+            if (packet.root is not None) if table is None else (name in table):
+                # The same pose again: the sender's frame ended without OK or T.
+                self._complete(complete)
+                packet = self._pending
+                table = getattr(packet, kind) if kind != "root" else None
+            if table is not None and len(table) >= MAX_NAMES:
+                raise OscError(f"{address}: more than {MAX_NAMES} names in one frame")
+            record = self._plausibility.check(
+                TrackerRecord(0, position, orientation, " "), key=(kind, name)
+            )
+            if record is None:
+                return
+            if kind == "trackers":
+                table[name] = record
+            elif kind == "bones":
+                table[name] = (record.position, record.orientation)
+            else:
+                packet.root = (record.position, record.orientation)
+            return
+        packet = self._pending
+        if address == "/VMC/Ext/Blend/Val":
             if len(args) < 2 or not isinstance(args[0], str) or not isinstance(args[1], float):
                 raise OscError(f"{address} needs (s name, f value)")
-            self._pending_blend[args[0]] = args[1]
+            name, value = args[0], args[1]
+            if not math.isfinite(value) or not 0.0 <= value <= 1.0:
+                self.stats.count_rejected("blend value outside 0..1")
+                return
+            if name not in self._pending_blend and len(self._pending_blend) >= MAX_NAMES:
+                raise OscError(f"{address}: more than {MAX_NAMES} blend shapes before an Apply")
+            self._pending_blend[name] = value
         elif address == "/VMC/Ext/Blend/Apply":
             packet.blend.update(self._pending_blend)
             self._pending_blend.clear()
         elif address == "/VMC/Ext/T":
-            if args and isinstance(args[0], float):
+            if args and isinstance(args[0], float) and math.isfinite(args[0]):
                 packet.time_s = args[0]
         elif address == "/VMC/Ext/OK" and args and isinstance(args[0], int):
             packet.ok = args[0] == 1
         # Anything else is another VMC extension this bridge does not use.
+
+
+def _printable(text: str) -> str:
+    """``text`` from the network, safe to print: control characters escaped, cut short."""
+    return text[:64].encode("unicode_escape").decode("ascii")
 
 
 def encode_frame(

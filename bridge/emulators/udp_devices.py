@@ -61,10 +61,11 @@ class UdpEmulator:
                 if self.faults.drop and self.faults.rng.random() < self.faults.drop:
                     self.faults.injected["drop"] += 1
                     continue
-                if self.faults.noise or self.faults.truncate:
+                if self.faults.noise or self.faults.truncate or self.faults.flip:
                     data = Faults(
                         noise=self.faults.noise,
                         truncate=self.faults.truncate,
+                        flip=self.faults.flip,
                         seed=int(self.faults.rng.integers(1 << 31)),
                     ).apply(data)
                 try:

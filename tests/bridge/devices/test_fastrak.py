@@ -159,6 +159,10 @@ def test_garbage_anywhere_costs_at_most_one_record(
 ):
     output_list = fastrak.OutputList(items)
     stations = {s: output_list for s in (1, 2, 3, 4)}
+    # Each station keeps one pose: the stream is physically plausible, so whatever the
+    # parser drops is the garbage's doing (a station jumping metres between two records
+    # would be refused as implausible).
+    poses = [poses[(i % 4) % len(poses)] for i in range(len(poses))]
     raw = [
         fastrak.encode_record(
             1 + i % 4,

@@ -121,6 +121,9 @@ def test_garbage_anywhere_costs_at_most_one_record(
     mode, poses, garbage, garbage_at, cuts, group, check_resync
 ):
     birds = 3 if group else 1
+    # Each bird keeps one pose: a plausible stream, so what the parser drops is the
+    # garbage's doing (a bird jumping metres between two records is refused).
+    poses = [poses[(i % birds) % len(poses)] for i in range(len(poses))]
     raw, expected = [], []
     for i, (x, y, z, euler) in enumerate(poses):
         address = 1 + i % birds

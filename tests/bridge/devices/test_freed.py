@@ -58,7 +58,7 @@ cameras = st.builds(
     st.floats(-180, 180),
     st.floats(-90, 90),
     st.floats(-180, 180),
-    st.tuples(*[st.floats(-100, 100)] * 3),
+    st.tuples(*[st.floats(-50, 50)] * 3),  # within the working range (100 m)
     st.integers(0, (1 << 24) - 1),
     st.integers(0, (1 << 24) - 1),
     st.integers(0, 0xFFFF),
@@ -67,7 +67,8 @@ cameras = st.builds(
 
 @settings(max_examples=150, deadline=None)
 @given(
-    records=st.lists(cameras, min_size=3, max_size=6),
+    # One message per camera: consecutive messages of one camera must not jump.
+    records=st.lists(cameras, min_size=3, max_size=6, unique_by=lambda r: r.camera_id),
     garbage=st.binary(max_size=60),
     garbage_at=st.integers(0, 5),
     cuts=st.lists(st.integers(0, 200), max_size=5),

@@ -53,6 +53,13 @@ bends = st.tuples(*[st.integers(0, 255).map(lambda v: v / 255)] * 5)
     cuts=st.lists(st.integers(0, 120), max_size=5),
 )
 def test_glove_garbage_costs_at_most_one_frame(frames, garbage, garbage_at, cuts, check_resync):
+    # Fingers bend at most 0.5 between two frames: a plausible stream, so what the parser
+    # drops is the garbage's doing (a larger jump is refused as implausible).
+    for i in range(1, len(frames)):
+        frames[i] = tuple(
+            round((p + max(-0.5, min(0.5, v - p))) * 255) / 255
+            for p, v in zip(frames[i - 1], frames[i], strict=True)
+        )
     raw = [glove5dt.encode_frame(f) for f in frames]
 
     def same(got, want):
@@ -64,11 +71,17 @@ def test_glove_garbage_costs_at_most_one_frame(frames, garbage, garbage_at, cuts
     )
 
 
-def test_adc_lines_scale_and_clamp():
+def test_adc_lines_scale_and_a_value_beyond_full_scale_is_refused_not_clamped():
+    # A 10-bit converter cannot print 2000: the line is damaged, and clamping it to 1.0
+    # would hand a damaged reading on as a good one.
     parser = adc.AdcParser(channels=3, full_scale=1023)
-    records = parser.feed(b"0,511.5,2000\r\n1023,0,0\n")
-    assert records[0].values == pytest.approx((0.0, 0.5, 1.0))
-    assert records[1].values == (1.0, 0.0, 0.0)
+    records = parser.feed(b"0,511.5,2000\r\n0,511.5,1023\n1023,0,0\n")
+    assert [r.values for r in records] == [pytest.approx((0.0, 0.5, 1.0))]
+    assert parser.stats.rejected == 2
+    assert parser.stats.details == {
+        "strain outside 0..1": 1,
+        "jump between consecutive records": 1,
+    }
 
 
 def test_adc_encode_line_round_trips():

@@ -59,7 +59,7 @@ def test_frame_round_trip_in_blender_axes():
     q = (math.cos(0.3), 0.0, 0.0, math.sin(0.3))
     data = vmc.encode_frame({"hand.L": ((0.3, -0.1, 1.2), q)}, time_s=2.5, blend={"A": 0.5})
     parser = vmc.VmcParser()
-    packet = parser.feed_datagram(data)
+    (packet,) = parser.feed_datagram(data)
     position, orientation = (
         packet.trackers["hand.L"].position,
         packet.trackers["hand.L"].orientation,
@@ -78,7 +78,7 @@ def test_bone_messages_are_kept_and_unknown_addresses_ignored():
         ]
     )
     parser = vmc.VmcParser()
-    packet = parser.feed_datagram(data)
+    (packet,) = parser.feed_datagram(data)
     assert packet.bones["Hips"][0] == pytest.approx((0.0, 0.0, 1.0))
     assert parser.stats.errors == 0
 
