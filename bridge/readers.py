@@ -179,7 +179,7 @@ class LibertyReader(SerialReader):
         model = url.choice("model", "liberty", tuple(liberty.PREAMBLES), self.URL_FORM)
         try:
             self.items = tuple(int(i) for i in url.get("list", "2,7").split(","))
-            self.parser = liberty.LibertyParser(self.items, model=model)
+            self.parser = liberty.LibertyParser(self.items, model=model, stations=self.stations)
         except (ValueError, liberty.LibertyError) as error:
             raise urls.UrlError(f"{url.text}: list: {error} ({self.URL_FORM})") from None
 

@@ -82,13 +82,16 @@ LIMITS = TrackerLimits(max_range_m=5.0, max_step_m=0.5, max_turn_deg=90.0, unit_
 class LibertyParser(ResyncingParser):
     """Incremental parser of Liberty binary records (same output list on every station).
 
-    A record that frames but is not physically plausible (:data:`LIMITS`) is refused,
+    ``stations``: the sensors plugged in (default all 16); a record from any other is
+    damaged. A record that frames but is not physically plausible (:data:`LIMITS`) is refused,
     counted in ``stats.rejected``, and its bytes hunted through like any other damage.
     """
 
     tracker_limits = LIMITS
 
-    def __init__(self, items: tuple[int, ...] = DEFAULT_ITEMS, *, model: str = "liberty") -> None:
+    def __init__(
+        self, items: tuple[int, ...] = DEFAULT_ITEMS, *, model: str = "liberty", stations=None
+    ) -> None:
         if model not in PREAMBLES:
             raise LibertyError(
                 f"model {model!r} is unknown; expected one of {', '.join(PREAMBLES)}"
@@ -96,6 +99,8 @@ class LibertyParser(ResyncingParser):
         self.items = check_items(tuple(items))
         self.preamble = PREAMBLES[model]
         self.payload_length = payload_length(self.items)
+        # The sensors plugged in: a record naming another is a damaged station byte.
+        self.stations = frozenset(stations or range(1, MAX_STATIONS + 1))
         self.stats = ParserStats()
         self._buffer = bytearray()
         self.last_timestamp_ms: int | None = None
@@ -121,7 +126,7 @@ class LibertyParser(ResyncingParser):
             if end - start < HEADER.size:
                 break
             _, station, _command, error, _reserved, length = HEADER.unpack_from(buffer, start)
-            if not 1 <= station <= MAX_STATIONS or length != self.payload_length:
+            if station not in self.stations or length != self.payload_length:
                 self._skip(1)
                 start += 1
                 continue
