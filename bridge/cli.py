@@ -21,7 +21,7 @@ from . import motion as motion_urls
 from . import take as takes
 from . import urls, wire
 from .emulators.faults import Faults
-from .emulators.pty_link import PtyLink
+from .emulators.pty_link import LinkError, PtyLink
 from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator
 from .emulators.udp_devices import UDP_EMULATORS
 from .placement import Placement, parse_triple
@@ -175,7 +175,13 @@ def main(argv: list[str] | None = None) -> int:
     }[args.command]
     try:
         return handler(args)
-    except (studio_config.ConfigError, urls.UrlError, takes.TakeError, ValueError) as error:
+    except (
+        studio_config.ConfigError,
+        urls.UrlError,
+        takes.TakeError,
+        ValueError,
+        LinkError,
+    ) as error:
         print(f"lucy-bridge {args.command}: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -192,33 +198,22 @@ def _stop_on_signals(stop) -> None:
 
 def start_emulators(studio, stop: threading.Event) -> list:
     """Emulators for every device with an ``emulate`` table, running in threads."""
+    made = []
+    try:
+        for device in studio.devices:
+            spec = device.emulate
+            if spec is not None:
+                made.append((device, spec, _emulator_for(device, spec)))
+    except BaseException:
+        # One link refused (say, the config names a real /dev/ttyUSB0): the links made
+        # so far are this program's own, and go again; nothing else is touched.
+        for _, _, emulator in made:
+            link = getattr(emulator, "link", None)
+            if link is not None:
+                link.close()
+        raise
     emulators = []
-    for device in studio.devices:
-        spec = device.emulate
-        if spec is None:
-            continue
-
-        faults = Faults(
-            noise=spec.get("noise", 0.0),
-            drop=spec.get("drop", 0.0),
-            truncate=spec.get("truncate", 0.0),
-            flip=spec.get("flip", 0.0),
-            vanish_s=spec.get("vanish", 0.0),
-            vanish_at_s=spec.get("vanish_at", 2.0),
-            vanish_every_s=spec.get("vanish_every", 0.0),
-            seed=spec.get("seed", 0),
-        )
-        emulator = make_emulator(
-            spec["device"],
-            link=spec.get("link"),
-            to=spec.get("to"),
-            motion_url=spec["motion"],
-            points=spec.get("points"),
-            rate=spec.get("rate"),
-            faults=faults,
-            # The emulated transmitter sits where the config says the real one does.
-            placement=device.placement,
-        )
+    for device, spec, emulator in made:
         emulator.motion_url = spec["motion"]
         thread = threading.Thread(
             target=emulator.run, args=(stop,), daemon=True, name=f"emulate-{device.name}"
@@ -226,6 +221,31 @@ def start_emulators(studio, stop: threading.Event) -> list:
         thread.start()
         emulators.append((device.name, emulator, thread))
     return emulators
+
+
+def _emulator_for(device, spec):
+    """The emulator one ``[device.emulate]`` table asks for (its link made, not started)."""
+    faults = Faults(
+        noise=spec.get("noise", 0.0),
+        drop=spec.get("drop", 0.0),
+        truncate=spec.get("truncate", 0.0),
+        flip=spec.get("flip", 0.0),
+        vanish_s=spec.get("vanish", 0.0),
+        vanish_at_s=spec.get("vanish_at", 2.0),
+        vanish_every_s=spec.get("vanish_every", 0.0),
+        seed=spec.get("seed", 0),
+    )
+    return make_emulator(
+        spec["device"],
+        link=spec.get("link"),
+        to=spec.get("to"),
+        motion_url=spec["motion"],
+        points=spec.get("points"),
+        rate=spec.get("rate"),
+        faults=faults,
+        # The emulated transmitter sits where the config says the real one does.
+        placement=device.placement,
+    )
 
 
 def emulated_performers(emulators) -> dict:
@@ -242,12 +262,34 @@ def emulated_performers(emulators) -> dict:
 
 
 def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emulate=False) -> int:
-    from .runtime import Bridge
-
     if take_path is not None and Path(take_path).exists():
         raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
     emulators_stop = threading.Event()
     emulators = start_emulators(studio, emulators_stop) if emulate else []
+    try:
+        status = _stream(studio, take_path, seconds, publish_live, emulators)
+    finally:
+        # The emulators' links are this program's own: they go, whatever happened.
+        emulators_stop.set()
+        for _, emulator, thread in emulators:
+            thread.join(timeout=3)
+            link = getattr(emulator, "link", None)
+            if link is not None:
+                link.close()
+    print(f"lucy-bridge: {status['frames']} frames", file=sys.stderr)
+    for device in status["devices"]:
+        print(
+            f"  {device['name']}: {device['records']} records, {device['errors']} errors, "
+            f"{device['connects']} connects"
+            + (f", last error: {device['last_error']}" if device["last_error"] else ""),
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _stream(studio, take_path, seconds, publish_live, emulators) -> dict:
+    from .runtime import Bridge
+
     bridge = Bridge(
         studio,
         take_path=take_path,
@@ -264,25 +306,12 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
         + (f", recording {take_path}" if take_path else ""),
         file=sys.stderr,
     )
-    while not stopped.is_set() and not bridge.wait(0.2):
-        pass
-    bridge.stop()
-    emulators_stop.set()
-    for _, emulator, thread in emulators:
-        thread.join(timeout=3)
-        link = getattr(emulator, "link", None)
-        if link is not None:
-            link.close()
-    status = bridge.status()
-    print(f"lucy-bridge: {status['frames']} frames", file=sys.stderr)
-    for device in status["devices"]:
-        print(
-            f"  {device['name']}: {device['records']} records, {device['errors']} errors, "
-            f"{device['connects']} connects"
-            + (f", last error: {device['last_error']}" if device["last_error"] else ""),
-            file=sys.stderr,
-        )
-    return 0
+    try:
+        while not stopped.is_set() and not bridge.wait(0.2):
+            pass
+    finally:
+        bridge.stop()
+    return bridge.status()
 
 
 def cmd_run(args) -> int:
