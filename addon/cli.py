@@ -58,8 +58,27 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _output_folder_or_error(args) -> str | None:
+    """Make the output's folder now, before Blender boots and the work is done: an
+    output that cannot be written is an error after a full bake otherwise."""
+    folder = args.out if args.command == "render" else args.out.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        return f"--out {args.out}: cannot create the folder {folder}: {error.strerror}"
+    if not folder.is_dir():
+        return f"--out {args.out}: {folder} is not a folder"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"--out {args.out}: the folder {folder} is not writable"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    problem = _output_folder_or_error(args)
+    if problem is not None:
+        print(f"lucy {args.command}: error: {problem}", file=sys.stderr)
+        return 2
     user_dir = tempfile.mkdtemp(prefix="lucy-blender-user-")
     os.environ["BLENDER_USER_RESOURCES"] = user_dir  # read by bpy at import
     try:
@@ -94,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"lucy {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"lucy {args.command}: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        return 1
     finally:
         shutil.rmtree(user_dir, ignore_errors=True)
 

@@ -7,7 +7,9 @@ configuration (reported before anything starts).
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
+import os
 import signal
 import socket
 import sys
@@ -25,6 +27,8 @@ from .emulators.pty_link import LinkError, PtyLink
 from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator
 from .emulators.udp_devices import UDP_EMULATORS
 from .placement import Placement, parse_triple
+from .text import printable
+from .transports import TransportError
 
 DEFAULT_POINTS = {
     "fastrak": "waist,neck,head,hand.L",
@@ -38,12 +42,75 @@ DEFAULT_POINTS = {
 EMULATED_DEVICES = sorted(set(SERIAL_EMULATORS) | set(UDP_EMULATORS))
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: the argument, what was wrong, the form expected."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {printable(message)} (see {self.prog} --help)\n")
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a UDP port 1..65535") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{value} is not a UDP port 1..65535")
+    return value
+
+
+def _status_port(text: str) -> int:
+    value = _port(text)
+    if value == 65535:
+        raise argparse.ArgumentTypeError("65535: the status port is PORT + 1; expected 1..65534")
+    return value
+
+
+def _ip(text: str) -> str:
+    try:
+        ipaddress.ip_address(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not an IP address (such as 127.0.0.1 or 239.255.76.67)"
+        ) from None
+    return text
+
+
+def _host(text: str) -> str:
+    try:
+        socket.getaddrinfo(text, None, type=socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} does not resolve; expected an IP address or a host name"
+        ) from None
+    return text
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number >= 0")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _non_negative(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError(f"{text} must be a number > 0")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="lucy-bridge",
         description="The Lucy Live bridge: studio devices -> frames over UDP -> Blender.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
 
     run = sub.add_parser(
         "run",
@@ -52,7 +119,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--config", required=True, help="studio config (TOML)")
     run.add_argument("--record", metavar="TAKE", help="also record a take to this new file")
-    run.add_argument("--seconds", type=float, help="stop after this many seconds")
+    run.add_argument("--seconds", type=_positive, help="stop after this many seconds")
     run.add_argument(
         "--emulate",
         action="store_true",
@@ -70,7 +137,7 @@ def _parser() -> argparse.ArgumentParser:
         "--source", metavar="URL", help="one device or performer URL, e.g. sim://clap?speed=max"
     )
     record.add_argument("--out", required=True, metavar="TAKE", help="take file to create")
-    record.add_argument("--seconds", type=float, help="stop after this many seconds of capture")
+    record.add_argument("--seconds", type=_positive, help="stop after this many seconds of capture")
     record.add_argument(
         "--quiet-network", action="store_true", help="record only, send no datagrams"
     )
@@ -82,11 +149,11 @@ def _parser() -> argparse.ArgumentParser:
 
     replay = sub.add_parser("replay", help="stream a take again at its own timing")
     replay.add_argument("take", metavar="TAKE")
-    replay.add_argument("--address", default="127.0.0.1")
-    replay.add_argument("--port", type=int, default=wire.DEFAULT_PORT)
+    replay.add_argument("--address", type=_host, default="127.0.0.1")
+    replay.add_argument("--port", type=_port, default=wire.DEFAULT_PORT)
     replay.add_argument(
         "--speed",
-        type=float,
+        type=_non_negative,
         default=1.0,
         help="playback speed (1 = real time; 0 = as fast as possible)",
     )
@@ -102,11 +169,16 @@ def _parser() -> argparse.ArgumentParser:
 
     monitor = sub.add_parser("monitor", help="live rates, gaps, latency and errors")
     monitor.add_argument(
-        "--address", default="127.0.0.1", help="address to listen on (a multicast group joins it)"
+        "--address",
+        type=_ip,
+        default="127.0.0.1",
+        help="address to listen on (a multicast group joins it)",
     )
-    monitor.add_argument("--port", type=int, default=wire.DEFAULT_PORT)
-    monitor.add_argument("--seconds", type=float, help="stop after this many seconds")
-    monitor.add_argument("--interval", type=float, default=1.0, help="seconds between lines")
+    monitor.add_argument(
+        "--port", type=_status_port, default=wire.DEFAULT_PORT, help="frames; status on PORT + 1"
+    )
+    monitor.add_argument("--seconds", type=_positive, help="stop after this many seconds")
+    monitor.add_argument("--interval", type=_positive, default=1.0, help="seconds between lines")
 
     emulate = sub.add_parser(
         "emulate",
@@ -181,9 +253,16 @@ def main(argv: list[str] | None = None) -> int:
         takes.TakeError,
         ValueError,
         LinkError,
+        TransportError,
     ) as error:
-        print(f"lucy-bridge {args.command}: {error}", file=sys.stderr)
+        print(f"lucy-bridge {args.command}: {printable(error)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # `dump | head`: the reader has all it wanted. Point stdout at /dev/null so that
+        # the interpreter's own flush at exit does not complain either.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         return 0
 
@@ -262,12 +341,19 @@ def emulated_performers(emulators) -> dict:
 
 
 def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emulate=False) -> int:
-    if take_path is not None and Path(take_path).exists():
-        raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
+    if take_path is not None:
+        folder = Path(take_path).parent
+        if not folder.is_dir():
+            raise takes.TakeError(
+                f"{take_path}: the folder {folder} does not exist (create it, or give a take "
+                "path in an existing folder)"
+            )
+        if os.path.lexists(take_path):
+            raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
     emulators_stop = threading.Event()
     emulators = start_emulators(studio, emulators_stop) if emulate else []
     try:
-        status = _stream(studio, take_path, seconds, publish_live, emulators)
+        result = _stream(studio, take_path, seconds, publish_live, emulators)
     finally:
         # The emulators' links are this program's own: they go, whatever happened.
         emulators_stop.set()
@@ -276,18 +362,38 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
             link = getattr(emulator, "link", None)
             if link is not None:
                 link.close()
+    status, silent = result
     print(f"lucy-bridge: {status['frames']} frames", file=sys.stderr)
     for device in status["devices"]:
         print(
-            f"  {device['name']}: {device['records']} records, {device['errors']} errors, "
-            f"{device['connects']} connects"
-            + (f", last error: {device['last_error']}" if device["last_error"] else ""),
+            f"  {printable(device['name'])}: {device['records']} records, "
+            f"{device['errors']} errors, {device['rejected']} refused as implausible, "
+            f"{device['connects']} connects",
             file=sys.stderr,
         )
-    return 0
+    for state in silent:
+        print(
+            f"lucy-bridge: {printable(state.name)} never delivered a record"
+            + (f" (last error: {printable(state.last_error)})" if state.last_error else ""),
+            file=sys.stderr,
+        )
+    # A take of a device that never delivered is all lost frames: say so in the status.
+    return 1 if silent else 0
 
 
-def _stream(studio, take_path, seconds, publish_live, emulators) -> dict:
+def _report_error(event: dict) -> None:
+    # Each failure is reported the moment it happens (once per distinct message), not
+    # only in the summary at the end; the device keeps being retried.
+    if event.get("event") == "error":
+        print(
+            f"lucy-bridge: {printable(event.get('device'))}: {printable(event.get('error'))}"
+            " (retrying)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _stream(studio, take_path, seconds, publish_live, emulators):
     from .runtime import Bridge
 
     bridge = Bridge(
@@ -297,6 +403,7 @@ def _stream(studio, take_path, seconds, publish_live, emulators) -> dict:
         publish_live=publish_live,
         emulation=emulated_performers(emulators),
     )
+    bridge.on_event.append(_report_error)
     stopped = threading.Event()
     _stop_on_signals(stopped.set)
     bridge.start()
@@ -311,7 +418,7 @@ def _stream(studio, take_path, seconds, publish_live, emulators) -> dict:
             pass
     finally:
         bridge.stop()
-    return bridge.status()
+    return bridge.status(), bridge.silent_devices()
 
 
 def cmd_run(args) -> int:
@@ -341,9 +448,11 @@ def cmd_replay(args) -> int:
     if not loaded.datagrams:
         print(f"lucy-bridge replay: {args.take} has no frames", file=sys.stderr)
         return 1
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    family = socket.getaddrinfo(args.address, args.port, type=socket.SOCK_DGRAM)[0][0]
+    sock = socket.socket(family, socket.SOCK_DGRAM)
     stopped = threading.Event()
     _stop_on_signals(stopped.set)
+    sent = 0
     first = loaded.frames[0].capture_time_ns
     start = time.monotonic_ns()
     for frame in loaded.frames:
@@ -352,15 +461,26 @@ def cmd_replay(args) -> int:
         if args.speed > 0:
             due = start + (frame.capture_time_ns - first) / args.speed
             delay = (due - time.monotonic_ns()) / 1e9
-            if delay > 0:
-                time.sleep(delay)
+            # Waiting on the event, not sleeping: Ctrl-C and SIGTERM end a long gap at once.
+            if delay > 0 and stopped.wait(delay):
+                break
         # Same sequence numbers (gaps stay visible); capture time moved to now, so a
         # receiver's latency figures stay meaningful.
         frame.capture_time_ns = start + (frame.capture_time_ns - first)
         frame.sent_time_ns = time.monotonic_ns()
-        sock.sendto(wire.encode(frame), (args.address, args.port))
+        try:
+            sock.sendto(wire.encode(frame), (args.address, args.port))
+        except OSError as error:
+            sock.close()
+            print(
+                f"lucy-bridge replay: cannot send to {args.address}:{args.port}: "
+                f"{error.strerror or error}",
+                file=sys.stderr,
+            )
+            return 1
+        sent += 1
     sock.close()
-    print(f"lucy-bridge replay: {len(loaded.frames)} frames sent", file=sys.stderr)
+    print(f"lucy-bridge replay: {sent} frames sent", file=sys.stderr)
     return 0
 
 

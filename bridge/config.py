@@ -132,9 +132,17 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
             'an address such as "127.0.0.1" or a multicast group "239.255.76.67"',
         ) from None
     config.address = address
+    # The status datagram goes to port + 1, so the frame port stops one short of 65535.
     config.port = int(
         _number(
-            source, output, "port", "output.", wire.DEFAULT_PORT, "a UDP port 1..65535", 1, 65535
+            source,
+            output,
+            "port",
+            "output.",
+            wire.DEFAULT_PORT,
+            "a UDP port 1..65534 (status goes to port + 1)",
+            1,
+            65534,
         )
     )
     config.rate_hz = _number(
@@ -170,7 +178,29 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
     config.clock = clock
     config.lens = _lens(source, data.get("lens"))
     _check_points_unique(config)
+    _check_udp_ports(config, source)
     return config
+
+
+def _check_udp_ports(config: StudioConfig, source: str) -> None:
+    """Two receivers on one UDP port would split its datagrams (one gets nothing), and a
+    receiver on the bridge's own frame or status port would read the bridge's output."""
+    taken: dict[int, str] = {
+        config.port: "output.port (frames)",
+        config.port + 1: "output.port + 1 (status)",
+    }
+    for index, device in enumerate(config.devices):
+        port = getattr(device.reader, "port_number", None)
+        if not isinstance(port, int) or not isinstance(device.reader, readers.UdpReader):
+            continue
+        if port in taken:
+            raise _fail(
+                source,
+                f"device[{index}].url",
+                f"UDP port {port} is already taken by {taken[port]}",
+                "a UDP port of its own for every device that listens",
+            )
+        taken[port] = f"device {device.name!r}"
 
 
 LENS_KEYS = ("zoom_range", "focus_range", "focal_length", "focus_distance", "sensor_width_mm")

@@ -13,6 +13,7 @@ import select
 import time
 
 from . import wire
+from .text import printable
 from .transports import udp
 
 STATUS_FORMAT = "lucy-live.bridge-status"
@@ -44,10 +45,13 @@ class Monitor:
                     except (UnicodeDecodeError, json.JSONDecodeError):
                         self.bad += 1
                         continue
-                    if isinstance(status, dict) and status.get("format") == STATUS_FORMAT:
-                        self._previous_status = self.status
-                        self.status = status
-                        self._status_times = (self._status_times[1], time.monotonic())
+                    status = _checked_status(status)
+                    if status is None:
+                        self.bad += 1
+                        continue
+                    self._previous_status = self.status
+                    self.status = status
+                    self._status_times = (self._status_times[1], time.monotonic())
                     continue
                 try:
                     frame = wire.decode(data)
@@ -90,11 +94,40 @@ class Monitor:
                     per_s = (device.get("records", 0) - old.get("records", 0)) / span
                     rate = f" {per_s:.0f}/s"
                 parts.append(
-                    f"{device.get('name')}: {state}{rate} {device.get('records')} rec "
-                    f"{device.get('errors')} err"
+                    f"{printable(device.get('name'), 40)}: {state}{rate} "
+                    f"{device.get('records')} rec {device.get('errors')} err"
                 )
         return " | ".join(parts)
 
     def close(self) -> None:
         self.frames_socket.close()
         self.status_socket.close()
+
+
+_COUNTS = ("records", "errors", "bytes_skipped", "rejected", "connects", "failures")
+
+
+def _checked_status(status) -> dict | None:
+    """A status datagram's JSON if it has the documented shape (numbers where numbers
+    belong), else None: a datagram is from the network, so one malformed one must be a
+    count, never a crash. Names are kept as text and escaped when printed."""
+    if not isinstance(status, dict) or status.get("format") != STATUS_FORMAT:
+        return None
+    latency = status.get("latency_median_us")
+    if latency is not None and (isinstance(latency, bool) or not isinstance(latency, int | float)):
+        return None
+    devices = status.get("devices", [])
+    if not isinstance(devices, list):
+        return None
+    checked = []
+    for device in devices:
+        if not isinstance(device, dict):
+            return None
+        entry = {"name": str(device.get("name", "?")), "connected": bool(device.get("connected"))}
+        for key in _COUNTS:
+            value = device.get(key, 0)
+            if isinstance(value, bool) or not isinstance(value, int):
+                return None
+            entry[key] = value
+        checked.append(entry)
+    return {"format": STATUS_FORMAT, "latency_median_us": latency, "devices": checked}

@@ -25,6 +25,7 @@ error about a URL quotes that scheme's form.
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import time
 
 import numpy as np
@@ -97,6 +98,8 @@ class SerialReader(Reader):
 
     def __init__(self, url: urls.DeviceUrl) -> None:
         super().__init__(url)
+        if not url.target.strip():
+            raise urls.UrlError(f"{url.text}: no device path (expected {self.URL_FORM})")
         self.baud = url.integer("baud", self.default_baud, self.URL_FORM, low=50, high=4_000_000)
         self.port = None
 
@@ -336,6 +339,15 @@ class UdpReader(Reader):
     def __init__(self, url: urls.DeviceUrl) -> None:
         super().__init__(url)
         self.host, self.port_number = url.host_port(self.URL_FORM)
+        try:
+            ipaddress.ip_address(self.host)
+        except ValueError:
+            # Checked now, not at the first connect: a host name would only fail there,
+            # retried for ever while the studio runs without the device.
+            raise urls.UrlError(
+                f"{url.text}: {self.host!r} is not an IP address to listen on "
+                f"(expected {self.URL_FORM}; 0.0.0.0 listens on every interface)"
+            ) from None
         self.socket = None
 
     def connect(self) -> None:

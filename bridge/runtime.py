@@ -253,6 +253,7 @@ class Bridge:
         self.frames = 0
         self.latencies_ns: list[int] = []  # last byte of a clock record -> datagram sent
         self.on_frame = []
+        self.on_event = []  # callbacks for every event, e.g. to report an error at once
         self.events: list[dict] = []
         self.take: TakeWriter | None = None
         self._pending_take_events: list[dict] = []
@@ -289,16 +290,21 @@ class Bridge:
 
     def take_header(self) -> dict:
         calibrations = {}
+        cameras = {}
         for runner in self.runners:
             reader = runner.reader
             if isinstance(reader, readers.PerformerReader):
                 reader.connect()  # opens the motion (cheap) so its calibration is known
-                calibrations[runner.device.name] = reader.calibration()
+                # The camera operator's calibration is no performer's: among the
+                # performers it stopped a bake that took it for the performer's profile.
+                table = calibrations if reader.kind == "performer" else cameras
+                table[runner.device.name] = reader.calibration()
         return {
             **({"lens": self.studio.lens} if self.studio.lens else {}),
             "studio": self.studio.raw,
             "studio_source": self.studio.source,
             "performers": calibrations,
+            **({"cameras": cameras} if cameras else {}),
             "point_names": list(BODY_POINTS),
             "wire_version": wire.VERSION,
             "clock": self.clock_name,
@@ -312,6 +318,8 @@ class Bridge:
         del self.events[:-200]  # bounded
         if self.take is not None:
             self.take.append_event(event)
+        for callback in self.on_event:
+            callback(event)
 
     def emit(
         self, capture_ns: int, last_byte_ns: int | None = None, *, from_clock: bool = True
@@ -362,6 +370,10 @@ class Bridge:
     def _status_loop(self) -> None:
         while not self.stopping.wait(STATUS_INTERVAL_S):
             self.send_status()
+
+    def silent_devices(self) -> list[DeviceState]:
+        """Devices that never delivered a record (their last error says why)."""
+        return [r.state for r in self.runners if r.state.records == 0]
 
     def status(self) -> dict:
         devices = []

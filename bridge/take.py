@@ -136,7 +136,7 @@ class Take:
 def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, int, bytes]]:
     """(offset, kind, payload) of every record that checks, in file order."""
     path = Path(path)
-    data = path.read_bytes()
+    data = _read(path)
     if len(data) < FILE_HEADER.size:
         raise TakeError(f"{path}: {len(data)} bytes is too short for a take file header")
     magic, version, _ = FILE_HEADER.unpack_from(data, 0)
@@ -163,6 +163,19 @@ def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, in
         report.corrupt_records += 1
         report.skipped_bytes += hunt - offset
         offset = hunt
+
+
+def _read(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise TakeError(f"{path}: no such take file") from None
+    except IsADirectoryError:
+        raise TakeError(f"{path}: is a directory; expected a take file") from None
+    except PermissionError:
+        raise TakeError(f"{path}: permission denied (cannot read the take)") from None
+    except OSError as error:
+        raise TakeError(f"{path}: cannot read the take: {error.strerror}") from None
 
 
 def _check_record(data: bytes, offset: int) -> tuple[int, bytes, int] | None:
@@ -200,6 +213,11 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
                 raise TakeError(
                     f"{path}: header record at byte {offset} is not JSON: {error}"
                 ) from None
+            if not isinstance(header, dict):
+                raise TakeError(
+                    f"{path}: header record at byte {offset} is a JSON "
+                    f"{type(header).__name__}; expected an object"
+                )
             if header.get("format") != HEADER_FORMAT:
                 raise TakeError(
                     f"{path}: header 'format' is {header.get('format')!r}; "

@@ -25,6 +25,7 @@ from ..rotations import (
     quat_rotate,
 )
 from ..samples import ParserStats, Plausibility, TrackerLimits, TrackerRecord
+from ..text import printable
 from .osc import OscError, OscMessage, encode_bundle, encode_message, parse_packet
 
 DEFAULT_PORT = 39539
@@ -178,7 +179,7 @@ class VmcParser:
             try:
                 self._apply(message, complete)
             except (OscError, ValueError):
-                self.stats.count_error(f"bad {_printable(message.address)}")
+                self.stats.count_error(f"bad {printable(message.address, 64)}")
         if datagram[:8] == b"#bundle\0":
             self._complete(complete)
         return complete
@@ -236,11 +237,6 @@ class VmcParser:
         elif address == "/VMC/Ext/OK" and args and isinstance(args[0], int):
             packet.ok = args[0] == 1
         # Anything else is another VMC extension this bridge does not use.
-
-
-def _printable(text: str) -> str:
-    """``text`` from the network, safe to print: control characters escaped, cut short."""
-    return text[:64].encode("unicode_escape").decode("ascii")
 
 
 def encode_frame(

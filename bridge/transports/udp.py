@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import errno
 import ipaddress
 import socket
 import struct
@@ -24,9 +25,10 @@ def open_receiver(url_text: str, host: str, port: int, form: str, timeout_s: flo
     family = socket.AF_INET6 if address.version == 6 else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_DGRAM)
     try:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
         if address.is_multicast and family == socket.AF_INET:
+            # A multicast group is shared by design: every receiver on the machine joins.
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             sock.bind(("", port))
             membership = struct.pack("4s4s", address.packed, socket.inet_aton("0.0.0.0"))
             sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
@@ -35,8 +37,16 @@ def open_receiver(url_text: str, host: str, port: int, form: str, timeout_s: flo
         sock.settimeout(timeout_s)
     except OSError as error:
         sock.close()
+        if error.errno == errno.EADDRINUSE:
+            # Unicast ports are bound exclusively (no SO_REUSEADDR): another program
+            # bound to it would otherwise share, or take, the device's datagrams.
+            raise TransportError(
+                f"{url_text}: cannot listen on {host}:{port}: the port is taken by another "
+                "program (the bridge binds it exclusively: stop that program or choose "
+                f"another port; expected {form})"
+            ) from None
         raise TransportError(
-            f"{url_text}: cannot listen on {host}:{port}: {error} (expected {form})"
+            f"{url_text}: cannot listen on {host}:{port}: {error.strerror} (expected {form})"
         ) from None
     return sock
 

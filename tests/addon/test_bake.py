@@ -222,6 +222,33 @@ def test_lucy_bake_command_saves_the_live_pose(bpy, ext_module, sim_take, tmp_pa
     _compare(bpy, rig, pose, names, (1, 33, 91), tolerance=1e-3)
 
 
+def _all_lost_take(ext_module, sim_take, path):
+    take, wire = ext_module("bridge.take"), ext_module("bridge.wire")
+    original = take.load(sim_take)
+    with take.TakeWriter(
+        path, {k: v for k, v in original.header.items() if k not in ("format", "version")}
+    ) as writer:
+        for frame in original.frames:
+            frame.status[:] = wire.STATUS_LOST  # the devices never delivered
+            writer.append_frame(wire.encode(frame))
+    return path
+
+
+def test_a_take_with_no_valid_samples_is_refused(bpy, lucy_rig, ext_module, sim_take, tmp_path):
+    path = _all_lost_take(ext_module, sim_take, tmp_path / "lost.take")
+    bake = ext_module("addon.bake")
+    with pytest.raises(bake.BakeError, match=r"no valid samples: every point of all \d+ frames"):
+        bake.bake_take(path, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30))
+
+
+def test_lucy_bake_of_a_take_with_no_valid_samples_exits_2(ext_module, sim_take, tmp_path):
+    path = _all_lost_take(ext_module, sim_take, tmp_path / "lost.take")
+    out = tmp_path / "o.blend"
+    result = run_lucy("bake", str(path), "--out", str(out))
+    assert result.returncode == 2 and "no valid samples" in result.stderr
+    assert not out.exists()
+
+
 def test_lucy_bake_names_a_missing_take(tmp_path):
     result = run_lucy("bake", str(tmp_path / "none.take"), "--out", str(tmp_path / "o.blend"))
     assert result.returncode == 2 and "no such take file" in result.stderr

@@ -57,3 +57,22 @@ def test_a_take_without_frames_is_refused(tmp_path):
     _write(path, 1)
     with pytest.raises(take.TakeError, match="needs 2"):
         load_take(path)
+
+
+def test_frames_carrying_non_finite_values_are_refused_as_bad_frames(tmp_path):
+    # A take written before the encoder refused NaN (or damaged on disk with a CRC that
+    # still matches) must not hand NaN to the bake.
+    import struct
+    import zlib
+
+    path = tmp_path / "nan.take"
+    with take.TakeWriter(path, {"studio": {"name": "test"}}) as writer:
+        for i in range(6):
+            datagram = bytearray(wire.encode(_frame(i, camera=False)))
+            if i % 2:
+                struct.pack_into("<f", datagram, wire.HEADER.size + 4, float("nan"))
+                datagram[-4:] = struct.pack("<I", zlib.crc32(bytes(datagram[:-4])))
+            writer.append_frame(bytes(datagram))
+    arrays = load_take(path)
+    assert len(arrays.times_s) == 3 and arrays.report.bad_frames == 3
+    assert np.isfinite(arrays.positions).all()

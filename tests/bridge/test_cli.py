@@ -303,3 +303,36 @@ def test_profile_writes_a_performer_profile_the_addon_loads(tmp_path):
 def test_profile_refuses_the_camera_operator(tmp_path, capsys):
     assert cli.main(["profile", "sim://camera", "--out", str(tmp_path / "p.json")]) == 2
     assert "not from the camera operator" in capsys.readouterr().err
+
+
+def test_a_device_that_cannot_be_opened_is_reported_at_once_and_fails_the_run(tmp_path):
+    # The issue: a missing port recorded a take of all-lost frames and exited 0, the
+    # error only in the final summary, cut at 200 characters.
+    missing = tmp_path / "no" / "such" / ("ttyUSB" + "9" * 250)
+    studio = tmp_path / "studio.toml"
+    studio.write_text(
+        f"""
+[output]
+port = {free_port()}
+rate_hz = 50
+clock = "performer"
+[[device]]
+name = "performer"
+url = "sim://clap?speed=1"
+[[device]]
+name = "strain"
+url = "adc://{missing}?channels=9"
+"""
+    )
+    process = lucy_bridge(
+        "record", "--config", str(studio), "--out", str(tmp_path / "t.take"), "--seconds", "1"
+    )
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 1, err
+    lines = err.splitlines()
+    first = next(i for i, line in enumerate(lines) if "(retrying)" in line)
+    assert lines[first].startswith("lucy-bridge: strain: ") and str(missing) in lines[first]
+    summary = next(i for i, line in enumerate(lines) if line.endswith(" frames"))
+    assert first < summary  # reported while running, not only at the end
+    assert any("strain never delivered a record" in line and str(missing) in line for line in lines)
+    assert "Traceback" not in err

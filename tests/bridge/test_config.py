@@ -54,7 +54,12 @@ def test_multicast_output():
         (
             ("port = 50000", "port = 70000"),
             r"bad\.toml: output\.port: 70000 is out of range "
-            r"\(expected a UDP port 1\.\.65535\)",
+            r"\(expected a UDP port 1\.\.65534 \(status goes to port \+ 1\)\)",
+        ),
+        (
+            # The status datagram goes to port + 1: 65535 would make it 65536.
+            ("port = 50000", "port = 65535"),
+            r"output\.port: 65535 is out of range \(expected a UDP port 1\.\.65534",
         ),
         (("port = 50000", 'address = "localhost"'), r"output\.address: 'localhost' is not an IP"),
         (("port = 50000", "colour = 1"), r"output\.colour: unknown key"),
@@ -127,3 +132,32 @@ def test_single_source_studio_for_record():
         "neck",
         "head",
     ]
+
+
+def test_two_devices_on_one_udp_port_are_refused():
+    text = """
+[[device]]
+name = "camera"
+url = "freed+udp://0.0.0.0:40000"
+[[device]]
+name = "camera2"
+url = "freed+udp://127.0.0.1:40000"
+"""
+    with pytest.raises(
+        config.ConfigError,
+        match=r"device\[1\]\.url: UDP port 40000 is already "
+        r"taken by device 'camera'",
+    ):
+        config.loads(text)
+
+
+def test_a_device_listening_on_the_bridge_s_own_status_port_is_refused():
+    text = """
+[output]
+port = 47474
+[[device]]
+name = "camera"
+url = "freed+udp://127.0.0.1:47475"
+"""
+    with pytest.raises(config.ConfigError, match=r"47475 is already taken by output\.port \+ 1"):
+        config.loads(text)

@@ -114,5 +114,31 @@ def test_udp_port_in_use_is_reported():
             reader.connect()
     with pytest.raises(urls.UrlError, match="port 0 is out of range"):
         readers.make_reader("freed+udp://127.0.0.1:0")
-    with pytest.raises(TransportError, match="is not an IP address"):
-        readers.make_reader("vmc+udp://not-an-ip:39539").connect()
+    # Checked when the config is read, not at the first connect (retried for ever).
+    with pytest.raises(urls.UrlError, match="'not-an-ip' is not an IP address to listen on"):
+        readers.make_reader("vmc+udp://not-an-ip:39539")
+    with pytest.raises(urls.UrlError, match=r"nosuchhost\.invalid"):
+        readers.make_reader("freed+udp://nosuchhost.invalid:40000")
+
+
+def test_a_udp_receiver_binds_exclusively():
+    # Another local program must not be able to share (and so take) a device's port,
+    # even when it asks for SO_REUSEADDR.
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    reader = readers.make_reader(f"freed+udp://127.0.0.1:{port}")
+    reader.connect()
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as intruder:
+            intruder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            with pytest.raises(OSError):
+                intruder.bind(("127.0.0.1", port))
+    finally:
+        reader.close()
+
+
+@pytest.mark.parametrize("scheme", ["fastrak", "liberty", "flock", "glove5dt", "adc", "freed"])
+def test_a_serial_url_without_a_device_path_is_refused_up_front(scheme):
+    with pytest.raises(urls.UrlError, match=rf"{scheme}://: no device path \(expected {scheme}://"):
+        readers.make_reader(f"{scheme}://")
