@@ -54,6 +54,8 @@ class TakeArrays:
             damage.append(f"{r.corrupt_records} corrupt records skipped")
         if r.bad_frames:
             damage.append(f"{r.bad_frames} undecodable frames")
+        if r.header_damage:
+            damage.append(r.header_damage)
         tail = f" ({'; '.join(damage)})" if damage else ""
         return f"{self.path.name}: {len(self.times_s)} frames, {self.duration_s:.2f} s{tail}"
 

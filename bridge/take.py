@@ -8,9 +8,11 @@ Layout (little-endian; full description in ``docs/take-format.md``)::
 
 Kinds: 1 header (UTF-8 JSON: studio config, performer calibrations, ...), 2 frame (one
 wire-format v1 datagram, exactly as sent), 3 event (UTF-8 JSON: device connected, lost,
-...). Every record is written with one ``write`` and flushed to the operating system at
-once, so a ``kill -9`` of the bridge loses at most the record being written; an fsync
-every second bounds what a power cut can take. A reader stops at a torn tail (counted in
+...), 4 header copy (the header's payload again, right after it: a damaged header must
+not cost the frames behind it; readers that do not know kind 4 skip it). Every record is
+written with one ``write`` and flushed to the operating system at once, so a ``kill -9``
+of the bridge loses at most the record being written; an fsync every second bounds what
+a power cut can take. A reader stops at a torn tail (counted in
 :attr:`TakeReport.truncated_bytes`) and skips a corrupt record in the middle by hunting
 for the next sync that checks (counted in :attr:`TakeReport.corrupt_records`).
 """
@@ -39,6 +41,7 @@ CRC = struct.Struct("<I")
 KIND_HEADER = 1
 KIND_FRAME = 2
 KIND_EVENT = 3
+KIND_HEADER_COPY = 4
 MAX_PAYLOAD = 16 * 1024 * 1024  # a header with a large studio config still fits
 HEADER_FORMAT = "lucy-live.take"
 
@@ -68,7 +71,11 @@ class TakeWriter:
         self._lock = threading.Lock()
         # Exclusive create: a take is never silently overwritten.
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
-        self._write(FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0) + _record(KIND_HEADER, payload))
+        self._write(
+            FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
+            + _record(KIND_HEADER, payload)
+            + _record(KIND_HEADER_COPY, payload)
+        )
         os.fsync(self._fd)
         self._last_sync = time.monotonic()
         self.frames = 0
@@ -122,6 +129,7 @@ class TakeReport:
     bad_frames: int = 0  # records whose CRC held but whose datagram did not decode
     truncated_bytes: int = 0  # a torn record at the end (the recorder was killed)
     skipped_bytes: int = 0
+    header_damage: str = ""  # empty when the file header and the header record were intact
 
 
 @dataclass
@@ -140,10 +148,18 @@ def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, in
     if len(data) < FILE_HEADER.size:
         raise TakeError(f"{path}: {len(data)} bytes is too short for a take file header")
     magic, version, _ = FILE_HEADER.unpack_from(data, 0)
-    if magic != FILE_MAGIC:
-        raise TakeError(f"{path}: bytes 0-7 are {magic!r}; expected {FILE_MAGIC!r}")
-    if version != FORMAT_VERSION:
-        raise TakeError(f"{path}: take format version {version}; this reader reads 1")
+    if magic != FILE_MAGIC or version != FORMAT_VERSION:
+        # A damaged file header in front of records that check is a take all the same;
+        # anything else is not a take (or a later format) and is refused.
+        first = _check_record(data, FILE_HEADER.size)
+        if first is None or first[0] not in (KIND_HEADER, KIND_HEADER_COPY):
+            if magic != FILE_MAGIC:
+                raise TakeError(f"{path}: bytes 0-7 are {magic!r}; expected {FILE_MAGIC!r}")
+            raise TakeError(f"{path}: take format version {version}; this reader reads 1")
+        report.header_damage = (
+            f"file header damaged (bytes 0-11 are {data[: FILE_HEADER.size].hex()}); "
+            "its records check and were read"
+        )
     offset = FILE_HEADER.size
     end = len(data)
     while offset < end:
@@ -205,8 +221,10 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
     frames: list[wire.Frame] = []
     datagrams: list[bytes] = []
     events: list[dict] = []
+    header_kind = None
     for offset, kind, payload in iter_records(path, report):
-        if kind == KIND_HEADER and header is None:
+        if kind in (KIND_HEADER, KIND_HEADER_COPY) and header is None:
+            header_kind = kind
             try:
                 header = json.loads(payload.decode("utf-8"))
             except (UnicodeDecodeError, json.JSONDecodeError) as error:
@@ -238,10 +256,34 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
             except (UnicodeDecodeError, json.JSONDecodeError):
                 report.bad_frames += 1
     if header is None:
-        raise TakeError(f"{path}: no header record (the take was cut before it started)")
+        if not datagrams and not frames:
+            raise TakeError(f"{path}: no header record (the take was cut before it started)")
+        # Header and copy both lost (or a take from before the copy): the frames carry
+        # everything but the studio, the performers and the lens. Recover, and say so.
+        header = {
+            "format": HEADER_FORMAT,
+            "version": FORMAT_VERSION,
+            "point_names": list(BODY_POINTS),
+            "wire_version": wire.VERSION,
+            "performers": {},
+            "recovered": True,
+        }
+        report.header_damage = _join(
+            report.header_damage,
+            "header record lost: the frames were read without it (no studio, performers or "
+            "lens; give the bake --profile)",
+        )
+    elif header_kind == KIND_HEADER_COPY:
+        report.header_damage = _join(
+            report.header_damage, "header record damaged: its copy was used"
+        )
     report.frames = len(frames) if decode_frames else len(datagrams)
     report.events = len(events)
     return Take(header, frames, datagrams, events, report)
+
+
+def _join(first: str, second: str) -> str:
+    return f"{first}; {second}" if first else second
 
 
 def frame_to_json(frame: wire.Frame) -> dict:

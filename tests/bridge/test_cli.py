@@ -127,7 +127,8 @@ def test_record_killed_with_sigkill_leaves_a_loadable_take(tmp_path):
     )
     try:
         deadline = time.monotonic() + 30
-        while not out.exists() or out.stat().st_size < 20_000:
+        # The header and its copy take about 10 kB; 40 frames take about 12 kB more.
+        while not out.exists() or out.stat().st_size < 30_000:
             assert recorder.poll() is None, recorder.communicate()
             assert time.monotonic() < deadline, "the recorder never got going"
             time.sleep(0.05)

@@ -9,6 +9,7 @@ import sys
 import textwrap
 import time
 
+import numpy as np
 import pytest
 
 from lucy_live.bridge import take, wire
@@ -116,3 +117,60 @@ def test_take_survives_kill_9_mid_recording(tmp_path):
     assert len(sequences) >= 200
     assert sequences == list(range(len(sequences)))
     assert loaded.report.corrupt_records == 0
+
+
+def _header_span(data: bytes) -> int:
+    """Bytes of the file header, the header record and its copy."""
+    offset = take.FILE_HEADER.size
+    for _ in range(2):
+        (length,) = take.struct.unpack_from("<I", data, offset + 3)
+        offset += take.RECORD_HEAD.size + length + take.CRC.size
+    return offset
+
+
+def test_a_one_bit_flip_anywhere_in_the_header_loses_no_frame_and_is_reported(tmp_path):
+    # The issue: one flipped bit in the header record made a take of 601 intact frames
+    # unreadable ("no header record").
+    path = tmp_path / "a.take"
+    write_take(path, 601)
+    data = path.read_bytes()
+    span = _header_span(data)
+    rng = np.random.default_rng(601)
+    bits = sorted({int(b) for b in rng.integers(0, span * 8, 60)} | {0, 12 * 8, 12 * 8 + 20})
+    for bit in bits:
+        damaged = bytearray(data)
+        damaged[bit // 8] ^= 1 << (bit % 8)
+        (tmp_path / "b.take").write_bytes(bytes(damaged))
+        loaded = take.load(tmp_path / "b.take")
+        assert len(loaded.frames) == 601, bit
+        assert loaded.header["studio"]["output"]["rate_hz"] == 120, bit
+        report = loaded.report
+        assert report.header_damage or report.corrupt_records, bit
+
+
+def test_header_and_copy_both_lost_recovers_the_frames_and_says_so(tmp_path):
+    path = tmp_path / "a.take"
+    write_take(path, 601)
+    damaged = bytearray(path.read_bytes())
+    header_at = take.FILE_HEADER.size
+    (length,) = take.struct.unpack_from("<I", damaged, header_at + 3)
+    copy_at = header_at + take.RECORD_HEAD.size + length + take.CRC.size
+    damaged[header_at + 10] ^= 0x01
+    damaged[copy_at + 10] ^= 0x01
+    (tmp_path / "b.take").write_bytes(bytes(damaged))
+    loaded = take.load(tmp_path / "b.take")
+    assert len(loaded.frames) == 601
+    assert loaded.header["recovered"] is True and loaded.header["performers"] == {}
+    assert "header record lost" in loaded.report.header_damage
+    assert loaded.report.corrupt_records == 1  # one damaged run: header and copy
+
+
+def test_a_file_that_is_not_a_take_is_still_refused(tmp_path):
+    path = tmp_path / "x.take"
+    path.write_bytes(b"NOTATAKE" + bytes(200))
+    with pytest.raises(take.TakeError, match=r"bytes 0-7 are b'NOTATAKE'; expected b'LUCYTAKE'"):
+        take.load(path)
+    only_header = tmp_path / "y.take"
+    only_header.write_bytes(take.FILE_HEADER.pack(take.FILE_MAGIC, 1, 0))
+    with pytest.raises(take.TakeError, match="no header record"):
+        take.load(only_header)
