@@ -34,6 +34,7 @@ from pathlib import Path
 
 from ..body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
 from . import readers, urls, wire
+from .devices import vmc
 from .placement import Placement
 from .rotations import quat_from_euler_deg
 
@@ -226,7 +227,7 @@ def _lens(source: str, table) -> dict | None:
 def _check_points_unique(config: StudioConfig) -> None:
     owner: dict[int, str] = {}
     for device in config.devices:
-        carried = list(device.points.values())
+        carried = sorted(set(device.points.values()))  # several names may share a point
         if device.reader.kind == "performer":
             carried = list(range(POINT_COUNT))
         for point in carried:
@@ -276,7 +277,11 @@ def _device(source: str, index: int, table) -> DeviceConfig:
             "is not a table",
             '{ 1 = "waist", 2 = "neck" } (station or tracker serial = body point)',
         )
-    if reader.kind in ("tracker", "vmc") and not points:
+    if reader.kind == "vmc" and not points:
+        # A VMC sender names trackers after the body points (as emulated) or sends the
+        # humanoid bones (Hips, Head, LeftHand...): both map by default.
+        points = dict(vmc.DEFAULT_POINTS)
+    if reader.kind == "tracker" and not points:
         raise _fail(
             source,
             prefix + "points",
@@ -439,6 +444,6 @@ def single_source(url: str) -> StudioConfig:
         data["device"][0]["points"] = {
             str(s): BODY_POINTS[i] for i, s in enumerate(reader.stations[:7])
         }
-    elif reader.kind == "vmc":  # trackers named after the body points (as emulated)
-        data["device"][0]["points"] = {name: name for name in BODY_POINTS}
+    elif reader.kind == "vmc":  # trackers named after the body points, or humanoid bones
+        data["device"][0]["points"] = dict(vmc.DEFAULT_POINTS)
     return from_dict(data, f"--source {url}")

@@ -313,28 +313,52 @@ def _parse_ascii_number(record: bytes, offset: int, width: int) -> float:
     return float(field)
 
 
+ERROR_RECORD = b"2 E *ERROR*\r\n"
+"""What the unit answers to an unknown or malformed command."""
+COMMAND_LETTERS = "FfUuCcPSW"
+PARAMETER_COMMANDS = "Ol"
+_PARAMETER_BYTES = frozenset(b"0123456789, ")
+MAX_PARAMETER = 64  # the longest real parameter list is about 40 characters
+
+
 def parse_command_stream(data: bytes) -> tuple[list[tuple[str, str]], bytes]:
     """Split host-to-device bytes into FASTRAK commands, for the emulator.
 
     Returns ``([(command letter, argument text), ...], unconsumed tail)``. Commands with
-    parameters (``O``, ``l``) end with CR; single-letter commands stand alone; ``^Y``
-    (0x19) is reinitialise.
+    parameters (``O``, ``l``) end with CR, LF or CR LF (the manual asks for CR; drivers
+    send all three); single-letter commands stand alone; ``^Y`` (0x19) is reinitialise.
+    An unknown letter, or a parameter command cut short by a byte that cannot be part
+    of it, comes out as ``("E", what)``: the unit answers :data:`ERROR_RECORD`, and the
+    next command is read at once (a partial command never holds up the ones after it).
     """
     commands: list[tuple[str, str]] = []
     index = 0
-    while index < len(data):
+    length = len(data)
+    while index < length:
         byte = data[index]
         letter = chr(byte)
-        if letter in "Ol":
-            end = data.find(b"\r", index)
-            if end < 0:
-                break
-            commands.append((letter, data[index + 1 : end].decode("ascii", "replace")))
-            index = end + 1
+        if letter in PARAMETER_COMMANDS:
+            end = index + 1
+            while end < length and data[end] in _PARAMETER_BYTES and end - index <= MAX_PARAMETER:
+                end += 1
+            if end == length and end - index <= MAX_PARAMETER:
+                break  # the rest may still come
+            argument = data[index + 1 : end].decode("ascii")
+            if end < length and data[end] in b"\r\n":
+                commands.append((letter, argument))
+                index = end + 1
+                if data[end] == 13 and index < length and data[index] == 10:
+                    index += 1  # CR LF
+                continue
+            commands.append(("E", letter + argument))
+            index = end
             continue
-        if letter in "FfUuCcPSW" or byte == 0x19:
+        if letter in COMMAND_LETTERS or byte == 0x19:
             commands.append(("^Y" if byte == 0x19 else letter, ""))
-        # Anything else (CR, LF, unknown letters) is ignored, as the device does.
+        elif byte not in b"\r\n ":
+            # Line ends and spaces between commands are nothing; anything else is an
+            # unknown command.
+            commands.append(("E", repr(letter)))
         index += 1
     return commands, data[index:]
 

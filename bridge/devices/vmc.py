@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+from ...body import BODY_POINTS
 from ..rotations import (
     Quaternion,
     Vector,
@@ -55,6 +56,24 @@ HUMANOID_PARENTS: dict[str, str | None] = {
         )
     },
 }
+
+
+HUMANOID_POINTS: dict[str, str] = {
+    "Hips": "waist",
+    "Neck": "neck",
+    "Head": "head",
+    "LeftHand": "hand.L",
+    "RightHand": "hand.R",
+    "LeftFoot": "foot.L",
+    "RightFoot": "foot.R",
+}
+"""The humanoid bone standing for each body point, for senders that send only bones."""
+DEFAULT_POINTS: dict[str, str] = {
+    **{name: name for name in BODY_POINTS},
+    **HUMANOID_POINTS,
+}
+"""A VMC device's points when the config names none: trackers named after the body
+points (as the emulator sends them) and the humanoid bones."""
 
 
 def bone_world_poses(packet: VmcPacket) -> dict[str, tuple[Vector, Quaternion]]:

@@ -64,6 +64,8 @@ class FastrakEmulator(SerialEmulator):
                 self._set_output_list(argument)
             elif letter == "l":
                 self._set_station(argument)
+            elif letter == "E":
+                self.reply(fastrak.ERROR_RECORD)
             elif letter == "S":
                 # Status record: "2", station, "S", then configuration flags (layout
                 # *unconfirmed*; hosts here only check that it arrives).
@@ -73,15 +75,20 @@ class FastrakEmulator(SerialEmulator):
         station_text, _, items = argument.partition(",")
         try:
             station = int(station_text)
+            if not 1 <= station <= fastrak.MAX_STATIONS:
+                raise ValueError(station)
             self.output_lists[station] = fastrak.OutputList.parse(items)
         except (ValueError, fastrak.FastrakError):
-            return  # the real unit ignores a malformed command too
+            self.reply(fastrak.ERROR_RECORD)
 
     def _set_station(self, argument: str) -> None:
         try:
             station_text, state = argument.split(",")
             station = int(station_text)
+            if not 1 <= station <= fastrak.MAX_STATIONS or state.strip() not in ("0", "1"):
+                raise ValueError(argument)
         except ValueError:
+            self.reply(fastrak.ERROR_RECORD)
             return
         if station > len(self.points):
             return  # no sensor plugged into that socket

@@ -442,7 +442,8 @@ url = "liberty://TMP/liberty?stations=1,2,3,4,5,6,7&list=2,7,8"
     )
 
 
-def test_vmc_humanoid_bones_by_forward_kinematics(tmp_path):
+@pytest.mark.parametrize("mapped", ["explicitly", "by default"])
+def test_vmc_humanoid_bones_by_forward_kinematics(tmp_path, mapped):
     receiver = Receiver()
     probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     probe.bind(("127.0.0.1", 0))
@@ -455,6 +456,8 @@ def test_vmc_humanoid_bones_by_forward_kinematics(tmp_path):
 url = "vmc+udp://127.0.0.1:{vmc_port}"
 points = {{ Hips = "waist", Neck = "neck", Head = "head", LeftHand = "hand.L", RightHand = "hand.R", LeftFoot = "foot.L", RightFoot = "foot.R" }}
 """  # noqa: E501
+    if mapped == "by default":  # a bone-only sender needs no points table
+        devices = devices.split("points =")[0]
     Studio(tmp_path, devices, [emulator], receiver).run(1.0)
     frames = [f for f in receiver.frames if (f.status == wire.STATUS_OK).all()]
     assert len(frames) > 20

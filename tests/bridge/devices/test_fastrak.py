@@ -229,3 +229,20 @@ def test_physically_impossible_records_are_rejected_and_counted(binary):
         parser.feed(fastrak.encode_record(1, euler_list, binary=binary, euler_deg=(0.0, 95.0, 0.0)))
         == []
     )
+
+
+@pytest.mark.parametrize("ending", [b"\r", b"\n", b"\r\n"])
+def test_parameter_commands_end_with_cr_lf_or_crlf(ending):
+    stream = b"f" + b"O1,2,11,1" + ending + b"l2,0" + ending + b"C"
+    commands, rest = fastrak.parse_command_stream(stream)
+    assert commands == [("f", ""), ("O", "1,2,11,1"), ("l", "2,0"), ("C", "")]
+    assert rest == b""
+
+
+def test_a_partial_or_unknown_command_is_an_error_and_never_holds_up_the_next():
+    # The issue: one unterminated command blocked every later one.
+    commands, rest = fastrak.parse_command_stream(b"O1,2,11Cl1,1\rXc")
+    assert commands == [("E", "O1,2,11"), ("C", ""), ("l", "1,1"), ("E", "'X'"), ("c", "")]
+    assert rest == b""
+    commands, rest = fastrak.parse_command_stream(b"CO1,2,1")  # may still be coming
+    assert commands == [("C", "")] and rest == b"O1,2,1"

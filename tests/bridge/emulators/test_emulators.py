@@ -230,3 +230,15 @@ def test_garbage_from_the_host_never_breaks_an_emulator(tmp_path_factory, data, 
         unit.cycle(0)
     finally:
         link.close()
+
+
+def test_fastrak_answers_lf_terminated_commands_and_errors_as_the_unit_does(link):
+    # The PyPI driver fastrakserialdriver ends parameter commands with LF.
+    unit = FastrakEmulator(link, StillPerformer(), [0, 1])
+    unit.power_on()
+    unit.on_host_bytes(b"fO1,2,11,1\nO2,2,11,1\nC")
+    assert unit.streaming and unit.binary
+    assert unit.output_lists[1].items == (2, 11, 1) and bytes(unit._out) == b""
+    unit.on_host_bytes(b"O1,2,99\rO7,2\rl1,5\rZ")
+    assert bytes(unit._out) == fastrak.ERROR_RECORD * 4
+    assert unit.output_lists[1].items == (2, 11, 1)
