@@ -384,10 +384,11 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
 def _report_error(event: dict) -> None:
     # Each failure is reported the moment it happens (once per distinct message), not
     # only in the summary at the end; the device keeps being retried.
-    if event.get("event") == "error":
+    kind = event.get("event")
+    if kind in ("error", "warning"):
         print(
             f"lucy-bridge: {printable(event.get('device'))}: {printable(event.get('error'))}"
-            " (retrying)",
+            + (" (retrying)" if kind == "error" else ""),
             file=sys.stderr,
             flush=True,
         )

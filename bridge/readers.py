@@ -57,6 +57,7 @@ class Reader:
     def __init__(self, url: urls.DeviceUrl) -> None:
         self.url = url
         self.parser = None
+        self.warnings: list[str] = []  # for the runner to report (the device streams on)
 
     @property
     def stats(self):
@@ -147,11 +148,53 @@ class FastrakReader(SerialReader):
         except fastrak.FastrakError as error:
             raise urls.UrlError(f"{url.text}: list: {error} ({self.URL_FORM})") from None
         self.parser = self._new_parser()
+        self._cycle_station = self.stations[-1]
+        self._check_at: float | None = None
+
+    CHECK_AFTER_S = 1.0
+    """How long after the set-up the first records are checked against it."""
 
     def _new_parser(self):
         return fastrak.FastrakParser(
             {s: self.output_list for s in self.stations}, binary=self.binary, units=self.units
         )
+
+    def read(self) -> list:
+        records = super().read()
+        if self._check_at is not None:
+            self._seen.update(r.station for r in records)
+            if time.monotonic() >= self._check_at:
+                self._check_at = None
+                self._check_first_records()
+        return records
+
+    def _check_first_records(self) -> None:
+        """Say what is wrong when the unit's first second of records does not match the
+        set-up: nothing at all, records of another layout (the output list not applied),
+        or stations that never report (no sensor in that socket)."""
+        stats = self.parser.stats
+        arrived = stats.bytes_seen - self._bytes_at_start
+        listed = ",".join(str(i) for i in self.output_list.items)
+        form = "binary" if self.binary else "ascii"
+        if not self._seen:
+            if arrived == 0:
+                raise DeviceError(
+                    f"{self.url.text}: no bytes in {self.CHECK_AFTER_S:.0f} s after the set-up "
+                    f"(is a FASTRAK connected, at {self.baud} baud?)"
+                )
+            raise DeviceError(
+                f"{self.url.text}: {arrived} bytes in {self.CHECK_AFTER_S:.0f} s but no record "
+                f"of format={form} list={listed} (did the unit apply the output list and "
+                "format? another unit or baud rate?)"
+            )
+        missing = [s for s in self.stations if s not in self._seen]
+        if missing:
+            self._cycle_station = max(self._seen)
+            names = ", ".join(str(s) for s in missing)
+            self.warnings.append(
+                f"station(s) {names} sent no record in the first {self.CHECK_AFTER_S:.0f} s "
+                f"(no sensor in that socket?); cycles now end at station {self._cycle_station}"
+            )
 
     def initialise(self) -> None:
         commands = fastrak.init_commands(
@@ -165,9 +208,13 @@ class FastrakReader(SerialReader):
         stats = self.parser.stats
         self.parser = self._new_parser()
         self.parser.stats = stats
+        self._cycle_station = self.stations[-1]
+        self._seen: set[int] = set()
+        self._bytes_at_start = stats.bytes_seen
+        self._check_at = time.monotonic() + self.CHECK_AFTER_S
 
     def cycle_end(self, record) -> bool:
-        return record.station == self.stations[-1]
+        return record.station == self._cycle_station
 
 
 class LibertyReader(SerialReader):
@@ -380,15 +427,9 @@ class FreedUdpReader(UdpReader):
 
     def read(self) -> list:
         data = self.receive()
-        if data is None:
-            return []
-        records = self.parser.feed_datagram(data)
-        if len(records) > 1:
-            # One datagram is one video frame's reading: a datagram stuffed with thousands
-            # of messages must not become thousands of frames. The newest one counts.
-            self.parser.stats.count_error("extra messages in one datagram")
-            records = records[-1:]
-        return records
+        # One datagram is one video frame's reading, at most one record (see
+        # FreedParser.feed_datagram): a datagram stuffed with messages is not many frames.
+        return [] if data is None else self.parser.feed_datagram(data)
 
 
 class VmcUdpReader(UdpReader):

@@ -98,6 +98,11 @@ class DeviceRunner(threading.Thread):
                     records = self.reader.read()
                     if records:
                         self.deliver(records, time.monotonic_ns())
+                    while self.reader.warnings:
+                        warning = self.reader.warnings.pop(0)
+                        bridge.event(
+                            {"event": "warning", "device": self.device.name, "error": warning}
+                        )
             except EOFError:
                 self.state.finished = True
                 bridge.event({"event": "finished", "device": self.device.name})

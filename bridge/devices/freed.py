@@ -153,10 +153,30 @@ class FreedParser(ResyncingParser):
         return records
 
     def feed_datagram(self, datagram: bytes) -> list[CameraRecord]:
-        """One UDP payload: whole messages only; a partial message is not kept."""
+        """One UDP payload: a sender puts one D1 message at its start, one datagram per
+        video frame. Anything else is counted and dropped: a datagram that does not start
+        with a message that checks (hunting through junk would let 1 in 256 false
+        messages through the one-byte checksum), and whatever follows the message (more
+        messages included: a datagram must not become many frames)."""
+        self.stats.bytes_seen += len(datagram)
         self._buffer.clear()
-        self._in_sync = True
-        records = self.feed(datagram)
-        self._skip(len(self._buffer))
-        self._buffer.clear()
-        return records
+        if len(datagram) < D1_LENGTH:
+            self.stats.count_error("datagram shorter than a D1 message", len(datagram))
+            return []
+        message = bytes(datagram[:D1_LENGTH])
+        if message[0] != D1 or message[28] != checksum(message):
+            self.stats.count_error("datagram does not start with a D1 message", len(datagram))
+            return []
+        extra = len(datagram) - D1_LENGTH
+        if extra:
+            reason = (
+                "extra messages in one datagram"
+                if datagram[D1_LENGTH] == D1
+                else "bytes after the D1 message"
+            )
+            self.stats.count_error(reason, extra)
+        record = self._admit(decode_d1(message), key=message[1])
+        if record is None or not self._accept(record):
+            return []
+        self.stats.records += 1
+        return [record]

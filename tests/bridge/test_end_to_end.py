@@ -179,6 +179,49 @@ points = { 1 = "waist", 2 = "hand.L" }
     )
 
 
+def test_a_fastrak_station_with_no_sensor_is_named_and_the_unit_still_clocks(tmp_path):
+    # The issue: stations=1,2,3 on a unit with two sensors left every frame to the
+    # fallback clock with no word.
+    receiver = Receiver()
+    unit = FastrakEmulator(PtyLink(tmp_path / "fastrak"), open_motion(MOTION), [0, 3])
+    devices = """
+[[device]]
+name = "unit"
+url = "fastrak://TMP/fastrak?stations=1,2,3"
+points = { 1 = "waist", 2 = "hand.L", 3 = "head" }
+"""
+    studio = Studio(tmp_path, devices, [unit], receiver)
+    studio.run(6.0, until=lambda _: any(e["event"] == "warning" for e in studio.bridge.events))
+    (warning,) = [e for e in studio.bridge.events if e["event"] == "warning"]
+    assert warning["device"] == "unit"
+    assert "station(s) 3 sent no record" in warning["error"]
+    assert "cycles now end at station 2" in warning["error"]
+    assert studio.bridge.runners[0].state.records > 0
+
+
+class StubbornFastrak(FastrakEmulator):
+    """A unit that ignores the output-list command and keeps its default list."""
+
+    def _set_output_list(self, argument: str) -> None:
+        pass
+
+
+def test_a_fastrak_that_did_not_apply_the_output_list_is_reported(tmp_path):
+    receiver = Receiver()
+    unit = StubbornFastrak(PtyLink(tmp_path / "fastrak"), open_motion(MOTION), [0, 3])
+    devices = """
+[[device]]
+name = "unit"
+url = "fastrak://TMP/fastrak?stations=1,2&list=2,11,1"
+points = { 1 = "waist", 2 = "hand.L" }
+"""
+    studio = Studio(tmp_path, devices, [unit], receiver)
+    studio.run(6.0, until=lambda _: any(e["event"] == "error" for e in studio.bridge.events))
+    errors = [e["error"] for e in studio.bridge.events if e["event"] == "error"]
+    assert errors and "no record of format=binary list=2,11,1" in errors[0]
+    assert "did the unit apply the output list" in errors[0]
+
+
 @pytest.mark.parametrize("mode", ["position_quaternion", "position_angles"])
 def test_flock_of_seven_birds_in_group_mode(tmp_path, mode):
     receiver = Receiver()

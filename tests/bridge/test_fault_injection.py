@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import socket
 import struct
+import time
 import zlib
 
 import numpy as np
@@ -433,3 +434,104 @@ def test_the_wire_decoder_refuses_a_datagram_carrying_non_finite_values():
         wire.decode(bad)
     batch = wire.decode_batch([good, bad, good])
     assert batch.rejected == [1] and len(batch) == 2
+
+
+# --- hostile UDP at every receiver ------------------------------------------------------
+
+
+def test_hostile_datagrams_at_a_running_bridge_never_reach_a_frame(tmp_path):
+    from lucy_live.bridge import config
+    from lucy_live.bridge.runtime import Bridge
+
+    vmc_port, freed_port, out_port = _free_udp_port(), _free_udp_port(), _free_udp_port()
+    studio = config.loads(
+        f"""
+[output]
+port = {out_port}
+rate_hz = 50
+clock = "vmc"
+[[device]]
+name = "vmc"
+url = "vmc+udp://127.0.0.1:{vmc_port}"
+[[device]]
+name = "camera"
+url = "freed+udp://127.0.0.1:{freed_port}"
+"""
+    )
+    bridge = Bridge(studio, status_port=0, publish_live=False)
+    frames: list[wire.Frame] = []
+    bridge.on_frame.append(frames.append)
+    rng = np.random.default_rng(17)
+    camera = open_motion(CAMERA)
+    d1 = freed.encode_d1(camera.sample([0.0]).record(0, camera.camera_id))
+    nan = float("nan")
+    hostile = [
+        *(
+            rng.integers(0, 256, int(rng.integers(1, 1500)), dtype=np.uint8).tobytes()
+            for _ in range(300)
+        ),
+        *(osc.encode_message("/VMC/Ext/Blend/Val", f"s{i}", 0.5) for i in range(600)),
+        _tracker("waist", 1e30),
+        _tracker("head", nan),
+        osc.encode_bundle([_tracker("hand.L", nan), osc.encode_message("/VMC/Ext/OK", 1)]),
+    ]
+    bridge.start()
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
+            for datagram in hostile:
+                sender.sendto(datagram, ("127.0.0.1", vmc_port))
+                sender.sendto(datagram, ("127.0.0.1", freed_port))
+            sender.sendto(d1 * 50, ("127.0.0.1", freed_port))
+        vmc_runner, camera_runner = bridge.runners
+        deadline = time.monotonic() + 20
+        while vmc_runner.reader.stats.bytes_seen < sum(len(d) for d in hostile):
+            assert time.monotonic() < deadline, "datagrams did not arrive"
+            bridge.wait(0.05)
+        while camera_runner.state.records == 0:
+            assert time.monotonic() < deadline, "the FreeD datagram did not arrive"
+            bridge.wait(0.05)
+    finally:
+        bridge.stop()
+    vmc_stats = vmc_runner.reader.stats
+    assert vmc_runner.state.records == 0  # nothing the VMC port got became a sample
+    assert len(vmc_runner.reader.parser._pending_blend) <= vmc.MAX_NAMES
+    assert vmc_stats.errors >= 300 and vmc_stats.rejected >= 2
+    assert camera_runner.state.records == 1  # 50 messages in one datagram: one reading
+    for frame in frames:  # the fallback clock's frames: finite, VMC points never ok
+        assert np.isfinite(frame.positions).all() and np.isfinite(frame.orientations).all()
+        assert (frame.status[frame.status != wire.STATUS_ABSENT] == wire.STATUS_LOST).all()
+
+
+def test_hostile_datagrams_at_the_monitor_are_counted_not_fatal():
+    from lucy_live.bridge.monitor import Monitor
+
+    port = _free_udp_port()
+    while True:  # the monitor needs port and port + 1
+        try:
+            monitor = Monitor("127.0.0.1", port)
+            break
+        except OSError:
+            port = _free_udp_port()
+    rng = np.random.default_rng(23)
+    status = '{"format": "lucy-live.bridge-status", "devices": %s}'
+    datagrams = [
+        (port, rng.integers(0, 256, 200, dtype=np.uint8).tobytes()),
+        (port + 1, rng.integers(0, 256, 200, dtype=np.uint8).tobytes()),
+        (port + 1, (status % "[1]").encode()),
+        (port + 1, (status % '{"a": 1}').encode()),
+        (port + 1, (status % '[{"name": "x", "records": "many"}]').encode()),
+        (port + 1, (status % '[{"name": "\\u001b[2J\\u001b]0;owned\\u0007"}]').encode()),
+    ]
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
+            for target, data in datagrams:
+                sender.sendto(data, ("127.0.0.1", target))
+        deadline = time.monotonic() + 20
+        while monitor.bad < 5 or monitor.status is None:
+            assert time.monotonic() < deadline, monitor.bad
+            monitor.poll(0.05)
+        line = monitor.report_line()
+    finally:
+        monitor.close()
+    assert monitor.bad == 5
+    assert "\x1b" not in line and "\x07" not in line and "\\x1b[2J" in line
