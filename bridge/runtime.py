@@ -432,7 +432,8 @@ class Bridge:
     def stop(self) -> None:
         self.stopping.set()
         for runner in self.runners:
-            runner.join(timeout=3.0)
+            if runner.ident is not None:  # started (a bridge may stop before it starts)
+                runner.join(timeout=3.0)
         for thread in self._threads:
             thread.join(timeout=1.0)
         self.send_status()

@@ -69,8 +69,16 @@ class TakeWriter:
         full_header.setdefault("created_utc", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
         payload = json.dumps(full_header, sort_keys=True).encode("utf-8")
         self._lock = threading.Lock()
-        # Exclusive create: a take is never silently overwritten.
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
+        # Exclusive create: a take is never silently overwritten (and of two recorders
+        # racing for one path, the loser is told so).
+        try:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
+        except FileExistsError:
+            raise TakeError(
+                f"{self.path}: already exists (another recorder?); a take is never overwritten"
+            ) from None
+        except OSError as error:
+            raise TakeError(f"{self.path}: cannot create the take: {error.strerror}") from None
         self._write(
             FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
             + _record(KIND_HEADER, payload)

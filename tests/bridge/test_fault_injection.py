@@ -535,3 +535,20 @@ def test_hostile_datagrams_at_the_monitor_are_counted_not_fatal():
         monitor.close()
     assert monitor.bad == 5
     assert "\x1b" not in line and "\x07" not in line and "\\x1b[2J" in line
+
+
+@pytest.mark.parametrize("fault", list(FAULTS))
+def test_freed_datagrams_through_faults_give_only_plausible_readings(fault):
+    from lucy_live.bridge.emulators.udp_devices import FreedUdpEmulator
+
+    emulator = FreedUdpEmulator(("127.0.0.1", 9), open_motion(CAMERA))
+    emulator.socket.close()
+    faults = Faults(seed=19, **FAULTS[fault])
+    parser = freed.FreedParser()
+    out = []
+    for k in range(CYCLES):
+        out.extend(parser.feed_datagram(faults.apply(emulator.datagram(k))))
+    assert out and len(out) <= CYCLES
+    for record in out:
+        _assert_plausible(record, None)
+    assert parser.stats.errors + parser.stats.rejected > 0

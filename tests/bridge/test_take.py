@@ -43,7 +43,7 @@ def test_round_trip(tmp_path):
 def test_existing_take_is_never_overwritten(tmp_path):
     path = tmp_path / "a.take"
     write_take(path, 1)
-    with pytest.raises(FileExistsError):
+    with pytest.raises(take.TakeError, match="already exists"):
         take.TakeWriter(path, {})
 
 
@@ -174,3 +174,14 @@ def test_a_file_that_is_not_a_take_is_still_refused(tmp_path):
     only_header.write_bytes(take.FILE_HEADER.pack(take.FILE_MAGIC, 1, 0))
     with pytest.raises(take.TakeError, match="no header record"):
         take.load(only_header)
+
+
+def test_the_loser_of_two_recorders_racing_for_one_path_gets_a_take_error(tmp_path):
+    path = tmp_path / "race.take"
+    with take.TakeWriter(path, {}) as winner:
+        winner.append_frame(datagram(0))
+        with pytest.raises(take.TakeError, match=r"race\.take: already exists \(another recorder"):
+            take.TakeWriter(path, {})
+    assert len(take.load(path).frames) == 1
+    with pytest.raises(take.TakeError, match="cannot create the take"):
+        take.TakeWriter(tmp_path / "missing" / "t.take", {})
