@@ -552,3 +552,30 @@ def test_freed_datagrams_through_faults_give_only_plausible_readings(fault):
     for record in out:
         _assert_plausible(record, None)
     assert parser.stats.errors + parser.stats.rejected > 0
+
+
+@pytest.mark.parametrize("device", ["fastrak-binary", "liberty", "flock", "glove5dt", "freed"])
+def test_an_unplug_mid_record_and_a_reconnect_elsewhere_resume_cleanly(device):
+    # Unplugged in the middle of a record; plugged back in 2 s of motion later, so every
+    # sensor is somewhere else. Readers that set a unit up again hand their stats to a
+    # fresh parser (FASTRAK, Flock); the others keep theirs, torn record and all: either
+    # way the new positions are followed (a jump is confirmed by the next record).
+    emulator, make_parser, limits = DEVICES[device]()
+    rng = np.random.default_rng(29)
+    before = b"".join(emulator.cycle(k) for k in range(100))
+    cut = int(rng.integers(len(before) // 2, len(before)))
+    after = b"".join(emulator.cycle(k) for k in range(300, 400))
+    first = make_parser()
+    out = first.feed(before[:cut])
+    second = make_parser()
+    second.stats = first.stats
+    resumed = second.feed(after)
+    expected = len(make_parser().feed(after))
+    assert len(resumed) == expected  # nothing lost after the reconnect
+    kept = first.feed(after)  # the same parser, its torn record still buffered
+    sensors = len(make_parser().feed(emulator.cycle(0)))
+    # At most the record joined to the torn one, and each sensor's first (a jump), lost.
+    assert len(kept) >= expected - 1 - sensors
+    assert first.stats.errors + first.stats.rejected > 0
+    for record in out + resumed + kept:
+        _assert_plausible(record, limits)
