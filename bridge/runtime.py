@@ -29,6 +29,7 @@ BACKOFF_START_S = 0.1
 BACKOFF_MAX_S = 2.0
 STATUS_INTERVAL_S = 0.5
 STATUS_MAGIC = "lucy-live.bridge-status"
+BURST_WINDOW_NS = 1_000_000  # clock frames stamped alike within this are one read's cycles
 
 
 @dataclass
@@ -253,6 +254,8 @@ class Bridge:
         self.virtual_epoch_ns = time.monotonic_ns()
         self._emit_lock = threading.Lock()
         self._first_capture_ns: int | None = None
+        self._last_capture_ns: int | None = None
+        self.out_of_order = 0  # frames not made: capture time not after the previous one
         self._last_emit_ns = 0
         self._last_clock_ns = 0
         self.frames = 0
@@ -335,6 +338,17 @@ class Bridge:
         with self._emit_lock:
             if self.stopping.is_set():
                 return
+            # Capture times only go forward. The cycles of one read (a burst after a stall,
+            # a speed=max emulator) arrived together: each is a frame, 1 ns apart. Anything
+            # else not after the previous frame (a fallback frame stamped just before a
+            # clock frame took the lock) is not sent.
+            last = self._last_capture_ns
+            if last is not None and capture_ns <= last:
+                if not from_clock or last - capture_ns >= BURST_WINDOW_NS:
+                    self.out_of_order += 1
+                    return
+                capture_ns = last + 1
+            self._last_capture_ns = capture_ns
             if self._first_capture_ns is None:
                 self._first_capture_ns = capture_ns
             frame = self.assembler.frame(capture_ns)
@@ -408,6 +422,7 @@ class Bridge:
             "sent": self.publisher.sent,
             "send_errors": self.publisher.send_errors,
             "refused": {**self.assembler.refused, **self.publisher.refused},
+            "out_of_order": self.out_of_order,
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
         }
