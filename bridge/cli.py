@@ -7,7 +7,9 @@ configuration (reported before anything starts).
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
+import os
 import signal
 import socket
 import sys
@@ -21,10 +23,12 @@ from . import motion as motion_urls
 from . import take as takes
 from . import urls, wire
 from .emulators.faults import Faults
-from .emulators.pty_link import PtyLink
+from .emulators.pty_link import LinkError, PtyLink
 from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator
 from .emulators.udp_devices import UDP_EMULATORS
 from .placement import Placement, parse_triple
+from .text import printable
+from .transports import TransportError
 
 DEFAULT_POINTS = {
     "fastrak": "waist,neck,head,hand.L",
@@ -38,12 +42,75 @@ DEFAULT_POINTS = {
 EMULATED_DEVICES = sorted(set(SERIAL_EMULATORS) | set(UDP_EMULATORS))
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: the argument, what was wrong, the form expected."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {printable(message)} (see {self.prog} --help)\n")
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a UDP port 1..65535") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{value} is not a UDP port 1..65535")
+    return value
+
+
+def _status_port(text: str) -> int:
+    value = _port(text)
+    if value == 65535:
+        raise argparse.ArgumentTypeError("65535: the status port is PORT + 1; expected 1..65534")
+    return value
+
+
+def _ip(text: str) -> str:
+    try:
+        ipaddress.ip_address(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not an IP address (such as 127.0.0.1 or 239.255.76.67)"
+        ) from None
+    return text
+
+
+def _host(text: str) -> str:
+    try:
+        socket.getaddrinfo(text, None, type=socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} does not resolve; expected an IP address or a host name"
+        ) from None
+    return text
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number >= 0")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _non_negative(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError(f"{text} must be a number > 0")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="lucy-bridge",
         description="The Lucy Live bridge: studio devices -> frames over UDP -> Blender.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
 
     run = sub.add_parser(
         "run",
@@ -52,7 +119,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--config", required=True, help="studio config (TOML)")
     run.add_argument("--record", metavar="TAKE", help="also record a take to this new file")
-    run.add_argument("--seconds", type=float, help="stop after this many seconds")
+    run.add_argument("--seconds", type=_positive, help="stop after this many seconds")
     run.add_argument(
         "--emulate",
         action="store_true",
@@ -70,7 +137,7 @@ def _parser() -> argparse.ArgumentParser:
         "--source", metavar="URL", help="one device or performer URL, e.g. sim://clap?speed=max"
     )
     record.add_argument("--out", required=True, metavar="TAKE", help="take file to create")
-    record.add_argument("--seconds", type=float, help="stop after this many seconds of capture")
+    record.add_argument("--seconds", type=_positive, help="stop after this many seconds of capture")
     record.add_argument(
         "--quiet-network", action="store_true", help="record only, send no datagrams"
     )
@@ -82,11 +149,11 @@ def _parser() -> argparse.ArgumentParser:
 
     replay = sub.add_parser("replay", help="stream a take again at its own timing")
     replay.add_argument("take", metavar="TAKE")
-    replay.add_argument("--address", default="127.0.0.1")
-    replay.add_argument("--port", type=int, default=wire.DEFAULT_PORT)
+    replay.add_argument("--address", type=_host, default="127.0.0.1")
+    replay.add_argument("--port", type=_port, default=wire.DEFAULT_PORT)
     replay.add_argument(
         "--speed",
-        type=float,
+        type=_non_negative,
         default=1.0,
         help="playback speed (1 = real time; 0 = as fast as possible)",
     )
@@ -102,11 +169,16 @@ def _parser() -> argparse.ArgumentParser:
 
     monitor = sub.add_parser("monitor", help="live rates, gaps, latency and errors")
     monitor.add_argument(
-        "--address", default="127.0.0.1", help="address to listen on (a multicast group joins it)"
+        "--address",
+        type=_ip,
+        default="127.0.0.1",
+        help="address to listen on (a multicast group joins it)",
     )
-    monitor.add_argument("--port", type=int, default=wire.DEFAULT_PORT)
-    monitor.add_argument("--seconds", type=float, help="stop after this many seconds")
-    monitor.add_argument("--interval", type=float, default=1.0, help="seconds between lines")
+    monitor.add_argument(
+        "--port", type=_status_port, default=wire.DEFAULT_PORT, help="frames; status on PORT + 1"
+    )
+    monitor.add_argument("--seconds", type=_positive, help="stop after this many seconds")
+    monitor.add_argument("--interval", type=_positive, default=1.0, help="seconds between lines")
 
     emulate = sub.add_parser(
         "emulate",
@@ -133,6 +205,7 @@ def _parser() -> argparse.ArgumentParser:
     emulate.add_argument("--noise", type=float, default=0.0, help="random bytes inserted, per byte")
     emulate.add_argument("--drop", type=float, default=0.0, help="bytes lost, per byte")
     emulate.add_argument("--truncate", type=float, default=0.0, help="records cut, per record")
+    emulate.add_argument("--flip", type=float, default=0.0, help="one-bit flips, per byte")
     emulate.add_argument(
         "--vanish",
         type=float,
@@ -174,9 +247,22 @@ def main(argv: list[str] | None = None) -> int:
     }[args.command]
     try:
         return handler(args)
-    except (studio_config.ConfigError, urls.UrlError, takes.TakeError, ValueError) as error:
-        print(f"lucy-bridge {args.command}: {error}", file=sys.stderr)
+    except (
+        studio_config.ConfigError,
+        urls.UrlError,
+        takes.TakeError,
+        ValueError,
+        LinkError,
+        TransportError,
+    ) as error:
+        print(f"lucy-bridge {args.command}: {printable(error)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # `dump | head`: the reader has all it wanted. Point stdout at /dev/null so that
+        # the interpreter's own flush at exit does not complain either.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         return 0
 
@@ -191,32 +277,22 @@ def _stop_on_signals(stop) -> None:
 
 def start_emulators(studio, stop: threading.Event) -> list:
     """Emulators for every device with an ``emulate`` table, running in threads."""
+    made = []
+    try:
+        for device in studio.devices:
+            spec = device.emulate
+            if spec is not None:
+                made.append((device, spec, _emulator_for(device, spec)))
+    except BaseException:
+        # One link refused (say, the config names a real /dev/ttyUSB0): the links made
+        # so far are this program's own, and go again; nothing else is touched.
+        for _, _, emulator in made:
+            link = getattr(emulator, "link", None)
+            if link is not None:
+                link.close()
+        raise
     emulators = []
-    for device in studio.devices:
-        spec = device.emulate
-        if spec is None:
-            continue
-
-        faults = Faults(
-            noise=spec.get("noise", 0.0),
-            drop=spec.get("drop", 0.0),
-            truncate=spec.get("truncate", 0.0),
-            vanish_s=spec.get("vanish", 0.0),
-            vanish_at_s=spec.get("vanish_at", 2.0),
-            vanish_every_s=spec.get("vanish_every", 0.0),
-            seed=spec.get("seed", 0),
-        )
-        emulator = make_emulator(
-            spec["device"],
-            link=spec.get("link"),
-            to=spec.get("to"),
-            motion_url=spec["motion"],
-            points=spec.get("points"),
-            rate=spec.get("rate"),
-            faults=faults,
-            # The emulated transmitter sits where the config says the real one does.
-            placement=device.placement,
-        )
+    for device, spec, emulator in made:
         emulator.motion_url = spec["motion"]
         thread = threading.Thread(
             target=emulator.run, args=(stop,), daemon=True, name=f"emulate-{device.name}"
@@ -224,6 +300,31 @@ def start_emulators(studio, stop: threading.Event) -> list:
         thread.start()
         emulators.append((device.name, emulator, thread))
     return emulators
+
+
+def _emulator_for(device, spec):
+    """The emulator one ``[device.emulate]`` table asks for (its link made, not started)."""
+    faults = Faults(
+        noise=spec.get("noise", 0.0),
+        drop=spec.get("drop", 0.0),
+        truncate=spec.get("truncate", 0.0),
+        flip=spec.get("flip", 0.0),
+        vanish_s=spec.get("vanish", 0.0),
+        vanish_at_s=spec.get("vanish_at", 2.0),
+        vanish_every_s=spec.get("vanish_every", 0.0),
+        seed=spec.get("seed", 0),
+    )
+    return make_emulator(
+        spec["device"],
+        link=spec.get("link"),
+        to=spec.get("to"),
+        motion_url=spec["motion"],
+        points=spec.get("points"),
+        rate=spec.get("rate"),
+        faults=faults,
+        # The emulated transmitter sits where the config says the real one does.
+        placement=device.placement,
+    )
 
 
 def emulated_performers(emulators) -> dict:
@@ -240,12 +341,62 @@ def emulated_performers(emulators) -> dict:
 
 
 def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emulate=False) -> int:
-    from .runtime import Bridge
-
-    if take_path is not None and Path(take_path).exists():
-        raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
+    if take_path is not None:
+        folder = Path(take_path).parent
+        if not folder.is_dir():
+            raise takes.TakeError(
+                f"{take_path}: the folder {folder} does not exist (create it, or give a take "
+                "path in an existing folder)"
+            )
+        if os.path.lexists(take_path):
+            raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
     emulators_stop = threading.Event()
     emulators = start_emulators(studio, emulators_stop) if emulate else []
+    try:
+        result = _stream(studio, take_path, seconds, publish_live, emulators)
+    finally:
+        # The emulators' links are this program's own: they go, whatever happened.
+        emulators_stop.set()
+        for _, emulator, thread in emulators:
+            thread.join(timeout=3)
+            link = getattr(emulator, "link", None)
+            if link is not None:
+                link.close()
+    status, silent = result
+    print(f"lucy-bridge: {status['frames']} frames", file=sys.stderr)
+    for device in status["devices"]:
+        print(
+            f"  {printable(device['name'])}: {device['records']} records, "
+            f"{device['errors']} errors, {device['rejected']} refused as implausible, "
+            f"{device['connects']} connects",
+            file=sys.stderr,
+        )
+    for state in silent:
+        print(
+            f"lucy-bridge: {printable(state.name)} never delivered a record"
+            + (f" (last error: {printable(state.last_error)})" if state.last_error else ""),
+            file=sys.stderr,
+        )
+    # A take of a device that never delivered is all lost frames: say so in the status.
+    return 1 if silent else 0
+
+
+def _report_error(event: dict) -> None:
+    # Each failure is reported the moment it happens (once per distinct message), not
+    # only in the summary at the end; the device keeps being retried.
+    kind = event.get("event")
+    if kind in ("error", "warning"):
+        print(
+            f"lucy-bridge: {printable(event.get('device'))}: {printable(event.get('error'))}"
+            + (" (retrying)" if kind == "error" else ""),
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _stream(studio, take_path, seconds, publish_live, emulators):
+    from .runtime import Bridge
+
     bridge = Bridge(
         studio,
         take_path=take_path,
@@ -253,6 +404,7 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
         publish_live=publish_live,
         emulation=emulated_performers(emulators),
     )
+    bridge.on_event.append(_report_error)
     stopped = threading.Event()
     _stop_on_signals(stopped.set)
     bridge.start()
@@ -262,25 +414,12 @@ def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emul
         + (f", recording {take_path}" if take_path else ""),
         file=sys.stderr,
     )
-    while not stopped.is_set() and not bridge.wait(0.2):
-        pass
-    bridge.stop()
-    emulators_stop.set()
-    for _, emulator, thread in emulators:
-        thread.join(timeout=3)
-        link = getattr(emulator, "link", None)
-        if link is not None:
-            link.close()
-    status = bridge.status()
-    print(f"lucy-bridge: {status['frames']} frames", file=sys.stderr)
-    for device in status["devices"]:
-        print(
-            f"  {device['name']}: {device['records']} records, {device['errors']} errors, "
-            f"{device['connects']} connects"
-            + (f", last error: {device['last_error']}" if device["last_error"] else ""),
-            file=sys.stderr,
-        )
-    return 0
+    try:
+        while not stopped.is_set() and not bridge.wait(0.2):
+            pass
+    finally:
+        bridge.stop()
+    return bridge.status(), bridge.silent_devices()
 
 
 def cmd_run(args) -> int:
@@ -310,9 +449,11 @@ def cmd_replay(args) -> int:
     if not loaded.datagrams:
         print(f"lucy-bridge replay: {args.take} has no frames", file=sys.stderr)
         return 1
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    family = socket.getaddrinfo(args.address, args.port, type=socket.SOCK_DGRAM)[0][0]
+    sock = socket.socket(family, socket.SOCK_DGRAM)
     stopped = threading.Event()
     _stop_on_signals(stopped.set)
+    sent = 0
     first = loaded.frames[0].capture_time_ns
     start = time.monotonic_ns()
     for frame in loaded.frames:
@@ -321,15 +462,26 @@ def cmd_replay(args) -> int:
         if args.speed > 0:
             due = start + (frame.capture_time_ns - first) / args.speed
             delay = (due - time.monotonic_ns()) / 1e9
-            if delay > 0:
-                time.sleep(delay)
+            # Waiting on the event, not sleeping: Ctrl-C and SIGTERM end a long gap at once.
+            if delay > 0 and stopped.wait(delay):
+                break
         # Same sequence numbers (gaps stay visible); capture time moved to now, so a
         # receiver's latency figures stay meaningful.
         frame.capture_time_ns = start + (frame.capture_time_ns - first)
         frame.sent_time_ns = time.monotonic_ns()
-        sock.sendto(wire.encode(frame), (args.address, args.port))
+        try:
+            sock.sendto(wire.encode(frame), (args.address, args.port))
+        except OSError as error:
+            sock.close()
+            print(
+                f"lucy-bridge replay: cannot send to {args.address}:{args.port}: "
+                f"{error.strerror or error}",
+                file=sys.stderr,
+            )
+            return 1
+        sent += 1
     sock.close()
-    print(f"lucy-bridge replay: {len(loaded.frames)} frames sent", file=sys.stderr)
+    print(f"lucy-bridge replay: {sent} frames sent", file=sys.stderr)
     return 0
 
 
@@ -447,6 +599,7 @@ def cmd_emulate(args) -> int:
         noise=args.noise,
         drop=args.drop,
         truncate=args.truncate,
+        flip=args.flip,
         vanish_s=args.vanish,
         vanish_at_s=args.vanish_at,
         vanish_every_s=args.vanish_every,

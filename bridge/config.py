@@ -34,6 +34,7 @@ from pathlib import Path
 
 from ..body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
 from . import readers, urls, wire
+from .devices import vmc
 from .placement import Placement
 from .rotations import quat_from_euler_deg
 
@@ -132,9 +133,17 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
             'an address such as "127.0.0.1" or a multicast group "239.255.76.67"',
         ) from None
     config.address = address
+    # The status datagram goes to port + 1, so the frame port stops one short of 65535.
     config.port = int(
         _number(
-            source, output, "port", "output.", wire.DEFAULT_PORT, "a UDP port 1..65535", 1, 65535
+            source,
+            output,
+            "port",
+            "output.",
+            wire.DEFAULT_PORT,
+            "a UDP port 1..65534 (status goes to port + 1)",
+            1,
+            65534,
         )
     )
     config.rate_hz = _number(
@@ -170,7 +179,29 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
     config.clock = clock
     config.lens = _lens(source, data.get("lens"))
     _check_points_unique(config)
+    _check_udp_ports(config, source)
     return config
+
+
+def _check_udp_ports(config: StudioConfig, source: str) -> None:
+    """Two receivers on one UDP port would split its datagrams (one gets nothing), and a
+    receiver on the bridge's own frame or status port would read the bridge's output."""
+    taken: dict[int, str] = {
+        config.port: "output.port (frames)",
+        config.port + 1: "output.port + 1 (status)",
+    }
+    for index, device in enumerate(config.devices):
+        port = getattr(device.reader, "port_number", None)
+        if not isinstance(port, int) or not isinstance(device.reader, readers.UdpReader):
+            continue
+        if port in taken:
+            raise _fail(
+                source,
+                f"device[{index}].url",
+                f"UDP port {port} is already taken by {taken[port]}",
+                "a UDP port of its own for every device that listens",
+            )
+        taken[port] = f"device {device.name!r}"
 
 
 LENS_KEYS = ("zoom_range", "focus_range", "focal_length", "focus_distance", "sensor_width_mm")
@@ -196,7 +227,7 @@ def _lens(source: str, table) -> dict | None:
 def _check_points_unique(config: StudioConfig) -> None:
     owner: dict[int, str] = {}
     for device in config.devices:
-        carried = list(device.points.values())
+        carried = sorted(set(device.points.values()))  # several names may share a point
         if device.reader.kind == "performer":
             carried = list(range(POINT_COUNT))
         for point in carried:
@@ -246,7 +277,11 @@ def _device(source: str, index: int, table) -> DeviceConfig:
             "is not a table",
             '{ 1 = "waist", 2 = "neck" } (station or tracker serial = body point)',
         )
-    if reader.kind in ("tracker", "vmc") and not points:
+    if reader.kind == "vmc" and not points:
+        # A VMC sender names trackers after the body points (as emulated) or sends the
+        # humanoid bones (Hips, Head, LeftHand...): both map by default.
+        points = dict(vmc.DEFAULT_POINTS)
+    if reader.kind == "tracker" and not points:
         raise _fail(
             source,
             prefix + "points",
@@ -317,6 +352,7 @@ EMULATE_KEYS = {
     "noise": float,
     "drop": float,
     "truncate": float,
+    "flip": float,
     "vanish": float,
     "vanish_at": float,
     "vanish_every": float,
@@ -408,6 +444,6 @@ def single_source(url: str) -> StudioConfig:
         data["device"][0]["points"] = {
             str(s): BODY_POINTS[i] for i, s in enumerate(reader.stations[:7])
         }
-    elif reader.kind == "vmc":  # trackers named after the body points (as emulated)
-        data["device"][0]["points"] = {name: name for name in BODY_POINTS}
+    elif reader.kind == "vmc":  # trackers named after the body points, or humanoid bones
+        data["device"][0]["points"] = dict(vmc.DEFAULT_POINTS)
     return from_dict(data, f"--source {url}")

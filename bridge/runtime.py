@@ -29,6 +29,7 @@ BACKOFF_START_S = 0.1
 BACKOFF_MAX_S = 2.0
 STATUS_INTERVAL_S = 0.5
 STATUS_MAGIC = "lucy-live.bridge-status"
+BURST_WINDOW_NS = 1_000_000  # clock frames stamped alike within this are one read's cycles
 
 
 @dataclass
@@ -41,6 +42,7 @@ class DeviceState:
     last_error: str = ""
     records: int = 0
     finished: bool = False
+    merged: int = 0  # network clock readings too close to the previous frame to make one
     arrival_times: list[int] = field(default_factory=list)
 
 
@@ -53,6 +55,23 @@ class DeviceRunner(threading.Thread):
         self.state = DeviceState(device.name, device.url)
         self.is_clock = False
         self._points_by_key = dict(device.points)
+        # A device fed by datagrams clocks at most twice the frame rate: whoever can send
+        # to its port must not be able to make frames by sending faster.
+        network = isinstance(self.reader, readers.UdpReader)
+        self._min_clock_gap_ns = int(0.5e9 / bridge.studio.rate_hz) if network else 0
+        self._last_clock_ns: int | None = None
+
+    def _clock(self, capture_ns: int) -> None:
+        last = self._last_clock_ns
+        if (
+            self._min_clock_gap_ns
+            and last is not None
+            and capture_ns - last < self._min_clock_gap_ns
+        ):
+            self.state.merged += 1
+            return
+        self._last_clock_ns = capture_ns
+        self.bridge.emit(capture_ns, last_byte_ns=capture_ns)
 
     def run(self) -> None:
         bridge = self.bridge
@@ -80,6 +99,11 @@ class DeviceRunner(threading.Thread):
                     records = self.reader.read()
                     if records:
                         self.deliver(records, time.monotonic_ns())
+                    while self.reader.warnings:
+                        warning = self.reader.warnings.pop(0)
+                        bridge.event(
+                            {"event": "warning", "device": self.device.name, "error": warning}
+                        )
             except EOFError:
                 self.state.finished = True
                 bridge.event({"event": "finished", "device": self.device.name})
@@ -144,7 +168,7 @@ class DeviceRunner(threading.Thread):
             for record in records:
                 assembler.update_camera(camera_state(record), arrival_ns)
                 if self.is_clock:
-                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+                    self._clock(arrival_ns)
         elif kind == "vmc":
             for packet in records:
                 for serial_name, tracker in packet.trackers.items():
@@ -168,7 +192,7 @@ class DeviceRunner(threading.Thread):
                     ]
                     assembler.update_strain(self.device.strain, values, arrival_ns)
                 if self.is_clock:
-                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
+                    self._clock(arrival_ns)
         else:  # a virtual source: (time_s, samples, index)
             for t, samples, i in records:
                 if not self.reader.realtime:
@@ -221,7 +245,7 @@ class Bridge:
         self.stopping = threading.Event()
         self.assembler = Assembler(stale_after_s=studio.stale_after_s)
         self.runners = [DeviceRunner(d, self) for d in studio.devices]
-        self._calibrations: dict | None = None
+        self._calibrations: tuple[dict, dict] | None = None  # (performers, cameras)
         self.seconds = seconds
         # The performers driving emulated devices: recorded as ground truth under
         # "emulation", never as "performers" (an emulated studio stands for hardware, whose
@@ -231,11 +255,14 @@ class Bridge:
         self.virtual_epoch_ns = time.monotonic_ns()
         self._emit_lock = threading.Lock()
         self._first_capture_ns: int | None = None
+        self._last_capture_ns: int | None = None
+        self.out_of_order = 0  # frames not made: capture time not after the previous one
         self._last_emit_ns = 0
         self._last_clock_ns = 0
         self.frames = 0
         self.latencies_ns: list[int] = []  # last byte of a clock record -> datagram sent
         self.on_frame = []
+        self.on_event = []  # callbacks for every event, e.g. to report an error at once
         self.events: list[dict] = []
         self.take: TakeWriter | None = None
         self._pending_take_events: list[dict] = []
@@ -275,22 +302,32 @@ class Bridge:
         in the take header and in every status datagram, so that a live session can
         drive a character from a ``sim://`` or ``bvh://`` stream with no file by hand."""
         if self._calibrations is None:
-            calibrations = {}
+            performers, cameras = {}, {}
             for runner in self.runners:
                 reader = runner.reader
                 if isinstance(reader, readers.PerformerReader):
                     reader.connect()  # opens the motion (cheap) so its calibration is known
-                    calibrations[runner.device.name] = reader.calibration()
-            self._calibrations = calibrations
-        return self._calibrations
+                    # The camera operator's calibration is no performer's: among the
+                    # performers it stopped a bake that took it for the performer's profile.
+                    table = performers if reader.kind == "performer" else cameras
+                    table[runner.device.name] = reader.calibration()
+            self._calibrations = (performers, cameras)
+        return self._calibrations[0]
+
+    def camera_calibrations(self) -> dict:
+        """The virtual camera operators' calibrations (device name -> dict)."""
+        self.performer_calibrations()
+        return self._calibrations[1]
 
     def take_header(self) -> dict:
         calibrations = self.performer_calibrations()
+        cameras = self.camera_calibrations()
         return {
             **({"lens": self.studio.lens} if self.studio.lens else {}),
             "studio": self.studio.raw,
             "studio_source": self.studio.source,
             "performers": calibrations,
+            **({"cameras": cameras} if cameras else {}),
             "point_names": list(BODY_POINTS),
             "wire_version": wire.VERSION,
             "clock": self.clock_name,
@@ -304,6 +341,8 @@ class Bridge:
         del self.events[:-200]  # bounded
         if self.take is not None:
             self.take.append_event(event)
+        for callback in self.on_event:
+            callback(event)
 
     def emit(
         self, capture_ns: int, last_byte_ns: int | None = None, *, from_clock: bool = True
@@ -314,6 +353,17 @@ class Bridge:
         with self._emit_lock:
             if self.stopping.is_set():
                 return
+            # Capture times only go forward. The cycles of one read (a burst after a stall,
+            # a speed=max emulator) arrived together: each is a frame, 1 ns apart. Anything
+            # else not after the previous frame (a fallback frame stamped just before a
+            # clock frame took the lock) is not sent.
+            last = self._last_capture_ns
+            if last is not None and capture_ns <= last:
+                if not from_clock or last - capture_ns >= BURST_WINDOW_NS:
+                    self.out_of_order += 1
+                    return
+                capture_ns = last + 1
+            self._last_capture_ns = capture_ns
             if self._first_capture_ns is None:
                 self._first_capture_ns = capture_ns
             frame = self.assembler.frame(capture_ns)
@@ -355,6 +405,10 @@ class Bridge:
         while not self.stopping.wait(STATUS_INTERVAL_S):
             self.send_status()
 
+    def silent_devices(self) -> list[DeviceState]:
+        """Devices that never delivered a record (their last error says why)."""
+        return [r.state for r in self.runners if r.state.records == 0]
+
     def status(self) -> dict:
         devices = []
         for runner in self.runners:
@@ -371,6 +425,8 @@ class Bridge:
                     "records": stats.records,
                     "errors": stats.errors,
                     "bytes_skipped": stats.bytes_skipped,
+                    "rejected": getattr(stats, "rejected", 0),
+                    "merged": runner.state.merged,
                     "clock": runner.is_clock,
                 }
             )
@@ -380,6 +436,8 @@ class Bridge:
             "frames": self.frames,
             "sent": self.publisher.sent,
             "send_errors": self.publisher.send_errors,
+            "refused": {**self.assembler.refused, **self.publisher.refused},
+            "out_of_order": self.out_of_order,
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
             "performers": self.performer_calibrations(),
@@ -405,7 +463,8 @@ class Bridge:
     def stop(self) -> None:
         self.stopping.set()
         for runner in self.runners:
-            runner.join(timeout=3.0)
+            if runner.ident is not None:  # started (a bridge may stop before it starts)
+                runner.join(timeout=3.0)
         for thread in self._threads:
             thread.join(timeout=1.0)
         self.send_status()

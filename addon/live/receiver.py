@@ -334,7 +334,8 @@ class LiveReceiver:
         empty, ``studio_source`` naming this receiver), updated with ``header`` (e.g. the
         ``lens`` calibration and ``performers`` profiles the .blend holds). Frames are in
         arrival order (a late frame after newer ones; ``take_io`` sorts by capture time).
-        Raises ``FileExistsError`` (a take is never overwritten), another ``OSError``, or
+        Raises :class:`lucy_live.bridge.take.TakeError` (a take is never overwritten), an
+        ``OSError``, or
         :class:`LiveReceiverError` when already recording.
         """
         path = Path(path)

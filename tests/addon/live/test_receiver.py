@@ -261,7 +261,7 @@ def test_recording_writes_a_take_the_bridge_reader_loads(receiver, sender_to, tm
     assert loaded.report.truncated_bytes == loaded.report.corrupt_records == 0
     arrays = take_io.load_take(path)
     np.testing.assert_allclose(arrays.positions[:, 0, 0], [1, 2, 3, 4, 5])  # capture order
-    with pytest.raises(FileExistsError):
+    with pytest.raises(take.TakeError, match="already exists"):
         receiver.start_recording(path)  # a take is never overwritten
     assert not receiver.recording
 
