@@ -272,6 +272,11 @@ class LiveSession:
         index = TABLE_NAMES.index(table)
         return float(performer.reshape(-1)[index]), float(character.reshape(-1)[index])
 
+    def replaced_readings(self) -> dict[str, int]:
+        """Sensor readings the solver did not use, by reason (flagged invalid, non-finite,
+        no direction): each was replaced by the last good one (see ``HoldLastValid``)."""
+        return dict(self._solver.state.hold.replaced) if self._solver is not None else {}
+
     def forget_scene(self) -> None:
         """After undo or a file load: read the rig afresh on the next tick (by name; Python
         references to the old file's data are dead)."""

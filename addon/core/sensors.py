@@ -25,6 +25,10 @@ class HoldLastValid:
     Before any valid reading of a sensor, its reference-pose reading is used
     (``fallback_positions`` (7, 3) metres, ``fallback_orientations`` (7, 4) (w, x, y, z),
     the identity by default). Vectorised: a whole take is filled in one call.
+
+    Every replaced reading is counted by reason in :attr:`replaced`: ``flagged`` (the
+    device or the link said it is not valid), ``non_finite`` (NaN or infinity in it: the
+    core never solves with one) and ``no_direction`` (a zero-length quaternion).
     """
 
     def __init__(
@@ -38,17 +42,20 @@ class HoldLastValid:
         self.last_orientations = (
             np.asarray(fallback_orientations, dtype=float).reshape(POINT_COUNT, 4).copy()
         )
+        self.replaced = {"flagged": 0, "non_finite": 0, "no_direction": 0}
 
     def __call__(self, frames: SensorSamples) -> tuple[np.ndarray, np.ndarray]:
         """Positions (N, 7, 3) and unit orientations (N, 7, 4) with gaps filled."""
         pos = frames.positions
         q = frames.orientations
-        ok = (
-            frames.valid
-            & np.all(np.isfinite(pos), axis=-1)
-            & np.all(np.isfinite(q), axis=-1)
-            & (np.linalg.norm(np.nan_to_num(q), axis=-1) > 1e-6)
-        )
+        finite = np.all(np.isfinite(pos), axis=-1) & np.all(np.isfinite(q), axis=-1)
+        directed = np.linalg.norm(np.nan_to_num(q), axis=-1) > 1e-6
+        ok = frames.valid & finite & directed
+        if not ok.all():
+            replaced = self.replaced
+            replaced["flagged"] += int(np.count_nonzero(~frames.valid))
+            replaced["non_finite"] += int(np.count_nonzero(frames.valid & ~finite))
+            replaced["no_direction"] += int(np.count_nonzero(frames.valid & finite & ~directed))
         if ok.all():
             q = quat.normalise(q)
         else:
@@ -85,8 +92,13 @@ class HoldLastValid:
             finite = isfinite(p[0] + p[1] + p[2] + w + x + y + z) or all(
                 isfinite(v) for v in (*p, *q)
             )
-            ok = valid[i] and finite and math.sqrt(w * w + x * x + y * y + z * z) > 1e-6
+            directed = finite and math.sqrt(w * w + x * x + y * y + z * z) > 1e-6
+            ok = valid[i] and directed
             if not ok:
+                reason = (
+                    "flagged" if not valid[i] else "non_finite" if not finite else ("no_direction")
+                )
+                self.replaced[reason] += 1
                 if last_positions is None:
                     last_positions = self.last_positions.tolist()
                     last_orientations = self.last_orientations.tolist()

@@ -118,6 +118,10 @@ class LUCY_PT_live(bpy.types.Panel):
             grid = layout.grid_flow(columns=4, even_columns=True)
             for name, health in zip(BODY_POINTS, stats.point_status, strict=False):
                 grid.label(text=name, icon=STATUS_ICONS.get(health, "QUESTION"))
+        replaced = session.replaced_readings()
+        if any(replaced.values()):
+            counts = ", ".join(f"{reason} {count}" for reason, count in replaced.items())
+            layout.label(text=f"Readings held: {counts}", icon="ERROR")
         if session.profile is not None:
             layout.label(text=f"Performer: {session.profile.name} ({session.profile.height:.2f} m)")
         layout.operator("lucy.live_load_profile", icon="FILE")

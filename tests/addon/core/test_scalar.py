@@ -132,6 +132,7 @@ def test_hold_step_equals_the_vectorised_hold():
     valid = RNG.random((n, 7)) > 0.3
     positions[3, 2] = np.nan
     orientations[4, 1] = 0.0
+    valid[3, 2] = valid[4, 1] = True  # so those count as non-finite and as no direction
     frames = SensorSamples(np.arange(n) / 60.0, positions, orientations, valid, np.zeros((n, 9)))
     fallback = RNG.normal(size=(7, 3))
     vectorised = HoldLastValid(fallback)
@@ -148,6 +149,15 @@ def test_hold_step_equals_the_vectorised_hold():
         got_p, got_q = stepped.step(frame)
         close(got_p, want_p[0])
         close(got_q, want_q[0])
+    assert stepped.replaced == vectorised.replaced
+    assert stepped.replaced == {
+        "flagged": int(np.count_nonzero(~valid)),
+        "non_finite": 1,
+        "no_direction": 1,
+    }
+    whole = HoldLastValid(fallback)
+    whole(frames)
+    assert whole.replaced == stepped.replaced  # a whole take counts the same
 
 
 def test_planter_step_equals_the_vectorised_planter():
