@@ -93,22 +93,13 @@ def _use_live(path: SolvePath, n: int) -> bool:
     raise ValueError(f"path must be 'auto', 'batch' or 'live', got {path!r}")
 
 
-class Retargeter:
-    """The correspondence-table retargeter (see the module docstring).
+class _Solver:
+    """What both solvers' facades share: the plan (read-only, shared by both paths) and
+    this stream's state."""
 
-    ``plan`` (read-only, shared by both paths), ``state`` (this stream's), ``tables``
-    (replace them at any time: the next frame uses them)."""
-
-    def __init__(
-        self,
-        profile: PerformerProfile,
-        character: Character,
-        tables: CorrespondenceTables | None = None,
-        options: RetargetOptions | None = None,
-    ) -> None:
-        self.plan = build_plan(profile, character, options)
-        self.state = SolverState(self.plan)
-        self.tables = tables if tables is not None else default_tables_for(profile, character)
+    def __init__(self, plan: SolverPlan, state: SolverState) -> None:
+        self.plan = plan
+        self.state = state
 
     @property
     def profile(self) -> PerformerProfile:
@@ -125,6 +116,24 @@ class Retargeter:
     def reset(self) -> None:
         """Forget filter, hold and planting state (e.g. a new take)."""
         self.state.reset()
+
+
+class Retargeter(_Solver):
+    """The correspondence-table retargeter (see the module docstring).
+
+    ``plan`` (read-only, shared by both paths), ``state`` (this stream's), ``tables``
+    (replace them at any time: the next frame uses them)."""
+
+    def __init__(
+        self,
+        profile: PerformerProfile,
+        character: Character,
+        tables: CorrespondenceTables | None = None,
+        options: RetargetOptions | None = None,
+    ) -> None:
+        plan = build_plan(profile, character, options)
+        super().__init__(plan, SolverState(plan))
+        self.tables = tables if tables is not None else default_tables_for(profile, character)
 
     def solve(self, samples, path: SolvePath = "auto") -> CharacterPose:
         """The character's pose for N frames of sensor samples (see :class:`CharacterPose`)."""
@@ -163,7 +172,7 @@ class Retargeter:
         return self.tables
 
 
-class NaiveRetargeter:
+class NaiveRetargeter(_Solver):
     """The baseline: the performer's own joint angles copied, root scaled by height. The
     chest turns as its sensor says (the paper's starting point: waist and neck rotations
     used as measured, section 2.4), so its state has no twist filter."""
@@ -174,24 +183,8 @@ class NaiveRetargeter:
         character: Character,
         options: RetargetOptions | None = None,
     ) -> None:
-        self.plan = build_plan(profile, character, options)
-        self.state = SolverState(self.plan, filter_twist=False)
-
-    @property
-    def profile(self) -> PerformerProfile:
-        return self.plan.profile
-
-    @property
-    def character(self) -> Character:
-        return self.plan.character
-
-    @property
-    def options(self) -> RetargetOptions:
-        return self.plan.options
-
-    def reset(self) -> None:
-        """Forget filter, hold and planting state (e.g. a new take)."""
-        self.state.reset()
+        plan = build_plan(profile, character, options)
+        super().__init__(plan, SolverState(plan, filter_twist=False))
 
     def solve(self, samples, path: SolvePath = "auto") -> CharacterPose:
         """The character's pose for N frames (same output as :meth:`Retargeter.solve`)."""
