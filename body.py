@@ -75,6 +75,55 @@ LANDMARKS: Final = (
     "LM-sole.R",
 )
 
+PERFORMER_HEIGHT_RANGE_M: Final = (1.0, 2.3)
+"""Statures a performer may have (metres); outside it the units are almost surely wrong."""
+
+
+def anatomical_landmarks(
+    height: float,
+    *,
+    head_top: np.ndarray,
+    shoulders: dict[str, np.ndarray],
+    hips: dict[str, np.ndarray],
+    palms: dict[str, np.ndarray],
+    thigh: float,
+    ankle_height: float,
+    foot_length: float,
+) -> dict[str, tuple[str, np.ndarray]]:
+    """A performer's landmarks by anatomy, name -> (segment, offset from the segment
+    origin in the reference pose), metres.
+
+    The one rule every performer without touches (simulated, BVH, VMC) and the
+    calibration's defaults share, with the character's definitions: ``head_top`` from the
+    head point; ``shoulders``/``hips`` side -> the joint from the neck base / the waist
+    point (so a hip landmark sits on the hip joint, not on the root); ``palms`` side ->
+    palm centre from the wrist; ``thigh``, ``ankle_height``, ``foot_length`` metres.
+    """
+    h = float(height)
+    lm = {
+        "LM-head_top": ("head", np.asarray(head_top, dtype=float)),
+        "LM-face": ("head", np.array([0.0, -0.058 * h, 0.035 * h])),
+        "LM-chin": ("head", np.array([0.0, -0.05 * h, -0.018 * h])),
+        "LM-chest": ("chest", np.array([0.0, -0.06 * h, -0.06 * h])),
+    }
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        lm[f"LM-shoulder.{side}"] = (
+            "chest",
+            np.asarray(shoulders[side], dtype=float) + np.array([0.0, -0.005 * h, 0.025 * h]),
+        )
+        lm[f"LM-hip.{side}"] = (
+            "pelvis",
+            np.asarray(hips[side], dtype=float) + np.array([sign * 0.045 * h, 0.0, 0.055 * h]),
+        )
+        lm[f"LM-knee.{side}"] = (f"thigh.{side}", np.array([0.0, -0.028 * h, -thigh + 0.006 * h]))
+        lm[f"LM-palm.{side}"] = (f"hand.{side}", np.asarray(palms[side], dtype=float))
+        lm[f"LM-sole.{side}"] = (
+            f"foot.{side}",
+            np.array([0.0, -0.2 * foot_length, -ankle_height]),
+        )
+    return lm
+
+
 PROFILE_FORMAT: Final = "lucy-live.performer-profile"
 PROFILE_VERSION: Final = 1
 

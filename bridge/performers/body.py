@@ -17,7 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...body import BODY_POINTS, LANDMARKS, PROFILE_FORMAT, PROFILE_VERSION, SEGMENT_OF_POINT
+from ...body import (
+    BODY_POINTS,
+    LANDMARKS,
+    PROFILE_FORMAT,
+    PROFILE_VERSION,
+    SEGMENT_OF_POINT,
+    anatomical_landmarks,
+)
 from .. import quaternions as rot
 from .base import vec
 
@@ -102,30 +109,19 @@ class BodyDimensions:
         return out
 
     def landmark_offsets(self) -> dict[str, tuple[str, np.ndarray]]:
-        """Landmark name -> (segment, offset from the segment origin), reference pose."""
-        h = self.height
+        """Landmark name -> (segment, offset from the segment origin), reference pose
+        (the shared anatomical rule, :func:`body.anatomical_landmarks`)."""
         off = self.offsets()
-        lm = {
-            "LM-head_top": ("head", np.array([0.0, 0.0, self.head])),
-            "LM-face": ("head", np.array([0.0, -0.058 * h, 0.035 * h])),
-            "LM-chin": ("head", np.array([0.0, -0.05 * h, -0.018 * h])),
-            "LM-chest": ("chest", np.array([0.0, -0.06 * h, -0.06 * h])),
-        }
-        for side, sign in (("L", 1.0), ("R", -1.0)):
-            lm[f"LM-shoulder.{side}"] = (
-                "chest",
-                off[f"shoulder.{side}"] + np.array([0.0, -0.005 * h, 0.025 * h]),
-            )
-            lm[f"LM-hip.{side}"] = ("pelvis", np.array([sign * 0.095 * h, 0.0, 0.055 * h]))
-            lm[f"LM-knee.{side}"] = (
-                "thigh." + side,
-                np.array([0.0, -0.028 * h, -self.thigh + 0.006 * h]),
-            )
-            lm[f"LM-palm.{side}"] = (f"hand.{side}", off[f"palm.{side}"])
-            lm[f"LM-sole.{side}"] = (
-                f"foot.{side}",
-                np.array([0.0, -0.2 * self.foot_length, -self.ankle_height]),
-            )
+        lm = anatomical_landmarks(
+            self.height,
+            head_top=np.array([0.0, 0.0, self.head]),
+            shoulders={s: off[f"shoulder.{s}"] for s in "LR"},
+            hips={s: off[f"hip.{s}"] for s in "LR"},
+            palms={s: off[f"palm.{s}"] for s in "LR"},
+            thigh=self.thigh,
+            ankle_height=self.ankle_height,
+            foot_length=self.foot_length,
+        )
         assert set(lm) == set(LANDMARKS)
         return lm
 

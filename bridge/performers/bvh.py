@@ -24,7 +24,15 @@ from urllib.parse import parse_qs, unquote
 
 import numpy as np
 
-from ...body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT, STRAIN_CHANNELS, SensorSamples
+from ...body import (
+    BODY_POINTS,
+    PERFORMER_HEIGHT_RANGE_M,
+    POINT_COUNT,
+    STRAIN_CHANNEL_COUNT,
+    STRAIN_CHANNELS,
+    SensorSamples,
+    anatomical_landmarks,
+)
 from .. import quaternions as rot
 from .base import GroundTruth, Performer, as_times
 from .body import BodyDimensions, landmarks_from_segments, make_profile, sensors_from_segments
@@ -300,6 +308,23 @@ def detect_conversion(clip: BvhClip) -> str:
     )
 
 
+def _unit_mistake(path: str, stature: float, scale: float) -> str:
+    """The error for a skeleton of an impossible stature, naming the likely unit mistake."""
+    low, high = PERFORMER_HEIGHT_RANGE_M
+    guesses = {"centimetres": 0.01, "millimetres": 0.001, "inches": 0.0254}
+    guesses |= {"CMU ASF units": CMU_UNIT_M, "metres": 1.0}
+    fits = [
+        f"{unit} (scale={value:g}: {stature / scale * value:.2f} m)"
+        for unit, value in guesses.items()
+        if low <= stature / scale * value <= high and abs(value - scale) > 1e-12
+    ]
+    hint = f"; the file is probably in {' or '.join(fits)}" if fits else ""
+    return (
+        f"{path}: the performer would be {stature:.2f} m tall at scale={scale:g} metres per "
+        f"BVH unit, outside {low:g}-{high:g} m: wrong units{hint} ({URL_FORM})"
+    )
+
+
 _DEFAULT_CONTACT_M: Final = {"palm": 0.05, "face": 0.08, "knee": 0.08, "hip": 0.08}
 
 
@@ -377,6 +402,9 @@ class BvhPerformer(Performer):
         def length(a: str, b: str) -> float:
             return float(np.linalg.norm(rest[r[b]] - rest[r[a]]))
 
+        low, high = PERFORMER_HEIGHT_RANGE_M
+        if not low <= stature <= high:
+            raise BvhError(_unit_mistake(clip.path, stature, self.scale))
         h = stature
         self.dims = BodyDimensions(
             height=h,
@@ -408,18 +436,23 @@ class BvhPerformer(Performer):
             offsets[f"heel.{side}"] = np.array([0.0, 0.25 * foot_length, -ankle_height])
             offsets[f"toe.{side}"] = np.array([0.0, -0.75 * foot_length, -ankle_height])
         self.offsets = offsets
-        landmarks = self.dims.landmark_offsets()
-        landmarks["LM-head_top"] = ("head", head_top - rest[r["head"]])
+        # The shared anatomical rule on this skeleton's own joints (the hip landmark
+        # from the hip joint, not from the root; the knee from the thigh's real length).
+        landmarks = anatomical_landmarks(
+            h,
+            head_top=head_top - rest[r["head"]],
+            shoulders={s: offsets[f"shoulder.{s}"] for s in "LR"},
+            hips={s: offsets[f"hip.{s}"] for s in "LR"},
+            palms={s: offsets[f"palm.{s}"] for s in "LR"},
+            thigh=self.dims.thigh,
+            ankle_height=ankle_height,
+            foot_length=foot_length,
+        )
         for side in ("L", "R"):
             knee = rest[r[f"knee.{side}"]] - rest[r[f"hip.{side}"]]
             landmarks[f"LM-knee.{side}"] = (
                 "thigh." + side,
                 knee + np.array([0.0, -0.028 * h, 0.006 * h]),
-            )
-            landmarks[f"LM-palm.{side}"] = (f"hand.{side}", offsets[f"palm.{side}"])
-            landmarks[f"LM-shoulder.{side}"] = (
-                "chest",
-                offsets[f"shoulder.{side}"] + np.array([0.0, -0.005 * h, 0.025 * h]),
             )
         self.landmark_offsets = landmarks
         identity = rot.IDENTITY

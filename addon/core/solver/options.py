@@ -6,7 +6,7 @@ faces -Y, its left is +X).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -49,7 +49,11 @@ class RetargetOptions:
     """Everything an animator may tune (metres, seconds, Hz)."""
 
     softness: float = DEFAULT_SOFTNESS
-    contact_radius: float = 0.12  # performer metres: palm-to-landmark distance for refinement
+    # Palm-to-landmark distance (performer metres) under which a touch is refined: an
+    # absolute value, or None for ``contact_radius_fraction`` of the performer's height
+    # (0.12 m for a 1.70 m performer), resolved once by :meth:`for_performer`.
+    contact_radius: float | None = None
+    contact_radius_fraction: float = 0.12 / 1.70
     refine_contacts: bool = True
     position_filter: OneEuroParams | None = field(default_factory=OneEuroParams)
     twist_filter: OneEuroParams | None = field(
@@ -58,3 +62,10 @@ class RetargetOptions:
     floor: FloorOptions = field(default_factory=FloorOptions)
     plant_feet: bool = True
     strain_map: StrainMap = field(default_factory=StrainMap.seed_default)
+
+    def for_performer(self, height: float) -> RetargetOptions:
+        """These options with every size-relative threshold resolved for a performer of
+        stature ``height`` (metres): ``contact_radius`` becomes metres."""
+        if self.contact_radius is not None:
+            return self
+        return replace(self, contact_radius=float(self.contact_radius_fraction * height))

@@ -123,7 +123,8 @@ def build_plan(
     profile: PerformerProfile, character: Character, options: RetargetOptions | None = None
 ) -> SolverPlan:
     """The plan for solving ``profile``'s sensors onto ``character`` with ``options``."""
-    options = options or RetargetOptions()
+    # Size-relative thresholds become metres for this performer (both paths read them).
+    options = (options or RetargetOptions()).for_performer(profile.height)
     c, p = character, profile
     rest_limbs = {}
     for kind, (a, b, tip) in {
