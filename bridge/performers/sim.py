@@ -1,9 +1,9 @@
 # URL form: sim://<motion>?height=1.70&arm=1.0&leg=1.0&shoulders=1.0&seed=0&speed=1|max
-#           &loops=N&noise=1.0&neck_noise_deg=0&dropout=0
+#           &loops=N&noise=1.0&neck_noise_deg=0&dropout=0&mount=worn|points
 """Simulated performers: a parametric human (:mod:`.body`) doing scripted motions.
 
 Motions (``MOTIONS``): calisthenics, clap, hands_to_face, hands_on_head, hands_on_knees,
-hands_on_hips, arms_spread, arms_overhead, walk_in_place, step, turn. Each is a loop of
+hands_on_hips, arms_spread, arms_overhead, walk_in_place, step, turn, calibration. Each is a loop of
 key poses; contacts in the key poses are exact on the performer's own body (a palm on
 its own face, knee, hip, or the other palm), so the ground truth knows the contact frames.
 
@@ -11,7 +11,13 @@ Sensors carry realistic noise: position 1 mm and orientation 0.3 degrees (standa
 deviation, ``noise`` scales both), white per frame, deterministic for a seed and frame;
 ``neck_noise_deg`` adds uniform noise of up to that many degrees to the neck sensor (the
 turning-drift test); ``dropout`` marks that fraction of sensor readings invalid (their
-values are NaN). Native rate 60 Hz. Motions loop endlessly unless ``loops`` is given.
+values are NaN); ``mount=points`` puts every sensor on its attention point (zero position
+offsets; the default ``worn`` mounts them a few centimetres off, as on a suit). Native
+rate 60 Hz. Motions loop endlessly unless ``loops`` is given.
+
+``calibration`` performs the calibration sequence (``addon/core/calibration.py``
+STEPS): twelve key poses, each held 1.5 s with 1 s moves between (30 s a loop), the
+fingers and mouth closed while the arms hang (key 1) and open while spread (key 2).
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ from .body import (
 
 URL_FORM: Final = (
     "sim://<motion>?height=1.70&arm=1.0&leg=1.0&shoulders=1.0&seed=0&speed=1|max"
-    "&loops=N&noise=1.0&neck_noise_deg=0&dropout=0"
+    "&loops=N&noise=1.0&neck_noise_deg=0&dropout=0&mount=worn|points"
 )
 
 RATE_HZ: Final = 60.0
@@ -57,6 +63,7 @@ class Key:
     lean: float = 0.0  # forward lean of the pelvis, radians
     hold: float = 0.6  # seconds held (contacts are exact while held)
     move: float = 0.6  # seconds to blend to the next key
+    curl: float | None = None  # finger curl and mouth opening 0..1 (None: slow waves)
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,7 @@ class Step:
     end: float
     lift: float  # peak ankle lift, fraction of stature
     forward: float = 0.0  # where it lands, forward of the start, fraction of stature
+    inward: float = 0.0  # where it lands, towards the midline, fraction of stature
 
 
 def _keys(*keys: Key) -> tuple[Key, ...]:
@@ -125,6 +133,21 @@ MOTIONS: Final = {
         Key("swing_back", "swing_fwd", hold=0.05, move=0.45),
     ),
     "step": _keys(Key("rest", "rest", hold=4.0, move=0.0)),
+    # The calibration sequence (addon/core/calibration.py STEPS), each pose held 1.5 s.
+    "calibration": _keys(
+        Key("hang", "hang", hold=1.5, move=1.0),  # reference pose
+        Key("hang", "hang", hold=1.5, move=1.0, curl=1.0),  # arms hanging (fists, mouth open)
+        Key("spread_straight", "spread_straight", hold=1.5, move=1.0, curl=0.0),
+        Key("shoulder", "shoulder", hold=1.5, move=1.0),
+        Key("face", "face", hold=1.5, move=1.0),
+        Key("clap", "clap", hold=1.5, move=1.0),
+        Key("opposite_shoulder", "opposite_shoulder", hold=1.5, move=1.0),
+        Key("hip", "hip", hold=1.5, move=1.0),
+        Key("knee", "knee", squat=0.12, lean=-1.0, hold=1.5, move=1.0),
+        Key("head_top", "head_top", hold=1.5, move=1.0),
+        Key("hang", "hang", hold=1.5, move=1.0),  # feet together
+        Key("hang", "hang", squat=0.05, hold=1.5, move=1.0),  # one step
+    ),
     "turn": _keys(Key("front", "front", hold=8.0, move=0.0)),
 }
 
@@ -135,6 +158,8 @@ _CONTACT_POSES: Final = {
     "head_top": "LM-head_top",
     "knee": "LM-knee.{side}",
     "hip": "LM-hip.{side}",
+    "shoulder": "LM-shoulder.{side}",
+    "opposite_shoulder": "LM-shoulder.{other}",
 }
 
 
@@ -149,6 +174,18 @@ def _steps(motion: str) -> tuple[tuple[Step, ...], float]:
             Step("L", 2.2, 2.8, 0.05, forward=0.0),
             Step("R", 3.1, 3.7, 0.05, forward=0.0),
         ), 0.18
+    if motion == "calibration":
+        # Feet together for key 10 and the left foot one step forward for key 11, put
+        # down while moving into the key; the loop ends with both feet back in place.
+        starts = np.cumsum([0.0] + [k.hold + k.move for k in MOTIONS[motion]])
+        together, step, end = starts[10], starts[11], starts[12]
+        return (
+            Step("L", together - 1.0, together - 0.55, 0.02, inward=0.025),
+            Step("R", together - 0.5, together - 0.05, 0.02, inward=0.025),
+            Step("L", step - 1.0, step - 0.55, 0.03, forward=0.12),
+            Step("R", step - 0.5, step - 0.05, 0.02),
+            Step("L", end - 0.95, end - 0.1, 0.03),
+        ), 0.0
     if motion == "turn":
         steps = []
         for i in range(8):
@@ -208,6 +245,7 @@ class SimPerformer(Performer):
         noise: float = 1.0,
         neck_noise_deg: float = 0.0,
         dropout: float = 0.0,
+        mount: str = "worn",
         source: str = "",
     ) -> None:
         if motion not in MOTIONS:
@@ -215,6 +253,8 @@ class SimPerformer(Performer):
                 f"unknown sim motion {motion!r}: expected one of {', '.join(sorted(MOTIONS))} "
                 f"({URL_FORM})"
             )
+        if mount not in ("worn", "points"):
+            raise ValueError(f"sim mount must be worn or points, got {mount!r} ({URL_FORM})")
         if not 0.0 <= dropout < 1.0:
             raise ValueError(f"sim dropout must be in [0, 1), got {dropout} ({URL_FORM})")
         self.motion = motion
@@ -239,6 +279,8 @@ class SimPerformer(Performer):
             "foot.L": [0.0, -0.04 * h, 0.0],
             "foot.R": [0.0, -0.04 * h, 0.0],
         }
+        if mount == "points":  # sensors on their attention points (turned all the same)
+            position_offsets = {point: [0.0, 0.0, 0.0] for point in position_offsets}
         mounts = rot.normalise(rng.normal(size=(7, 4)))
         self.sensor_offsets = {
             point: {"position_offset": np.array(position_offsets[point]), "orientation_offset": m}
@@ -346,10 +388,10 @@ class SimPerformer(Performer):
         foot_yaw = np.zeros((n, 2))
         planted = np.ones((n, 2), bool)
 
-        def stand(side_sign, forward, body_yaw):
+        def stand(side_sign, forward, body_yaw, inward):
             local_pos = np.stack(
                 (
-                    np.full_like(forward, side_sign * self.dims.hip_half_spacing),
+                    side_sign * (self.dims.hip_half_spacing - inward),
                     -forward,
                     np.full_like(forward, self.dims.ankle_height),
                 ),
@@ -364,7 +406,8 @@ class SimPerformer(Performer):
             t_points = [prev_t] + [s.end for s in own]
             fwd_points = [0.0] + [s.forward for s in own]
             yaw_points = [0.0] + [self._yaw_at(s.end) for s in own]
-            position = stand(sign, np.array(fwd_points) * h, np.array(yaw_points))
+            inward = np.array([0.0] + [s.inward for s in own]) * h
+            position = stand(sign, np.array(fwd_points) * h, np.array(yaw_points), inward)
             seg = np.clip(np.searchsorted(np.array(t_points), local, side="right") - 1, 0, None)
             ankles[:, col] = position[seg]
             foot_yaw[:, col] = np.array(yaw_points)[seg]
@@ -484,6 +527,15 @@ class SimPerformer(Performer):
 
         if name == "rest":
             return from_wrist(limb([0.06, 0.0, -1.0]), [0, 0, -1], [-1, 0, 0])
+        if name == "hang":  # the reference pose: straight down, palm to the thigh
+            return from_wrist(limb([0.0, 0.0, -1.0], 1.0), [0, 0, -1], [-1, 0, 0])
+        if name == "spread_straight":
+            return from_wrist(limb([1.0, 0.0, 0.0], 1.0), [1, 0, 0], [0, 0, -1])
+        if name == "shoulder":
+            return at_landmark(f"LM-shoulder.{side}", [0, 1, 0], [0, 0, -1])
+        if name == "opposite_shoulder":
+            other = "R" if side == "L" else "L"
+            return at_landmark(f"LM-shoulder.{other}", [-0.5, 0.866, 0], [0, 0, -1])
         if name == "swing_fwd":
             return from_wrist(limb([0.06, -0.42, -0.9]), [0, -0.4, -0.9], [-1, 0, 0])
         if name == "swing_back":
@@ -598,15 +650,25 @@ class SimPerformer(Performer):
                 if not np.any(at) and pose not in names:
                     continue
                 other = "LM-palm.R" if side == "L" else "LM-palm.L"
-                target = other if landmark is None else landmark.format(side=side)
+                target = (
+                    other
+                    if landmark is None
+                    else landmark.format(side=side, other="R" if side == "L" else "L")
+                )
                 name = f"LM-palm.{side}~{target}"
                 contacts[name] = contacts.get(name, np.zeros(n, bool)) | at
         contacts.pop("LM-palm.R~LM-palm.L", None)
         contacts["foot.L~floor"] = planted[:, 0]
         contacts["foot.R~floor"] = planted[:, 1]
-        # Finger curl and mouth: slow independent waves, so every channel moves.
-        phase = np.arange(STRAIN_CHANNEL_COUNT) * 0.7
-        curl = 0.5 + 0.45 * np.sin(2 * np.pi * times[:, None] / 3.1 + phase)
+        # Finger curl and mouth: slow independent waves, so every channel moves, unless
+        # the keys set it (the calibration's fists and open hands).
+        if any(k.curl is not None for k in keys):
+            level = np.array([0.5 if k.curl is None else k.curl for k in keys])
+            value = level[index] + (level[nxt] - level[index]) * blend
+            curl = np.repeat(value[:, None], STRAIN_CHANNEL_COUNT, axis=1)
+        else:
+            phase = np.arange(STRAIN_CHANNEL_COUNT) * 0.7
+            curl = 0.5 + 0.45 * np.sin(2 * np.pi * times[:, None] / 3.1 + phase)
         return {
             "origins": origins,
             "orientations": orientations,
@@ -638,6 +700,8 @@ def open_sim(rest: str, query: str, source: str) -> SimPerformer:
                 raise ValueError(
                     f"sim parameter {key}={value!r} is not an integer ({URL_FORM})"
                 ) from None
+        elif key == "mount":
+            kwargs["mount"] = value
         elif key == "speed":
             if value == "max":
                 kwargs["speed"] = None

@@ -1,0 +1,836 @@
+"""Calibrating a performer from the sensors: the steps, the hold detector, the profile.
+
+Pure numpy; the live wizard (Blender) and ``lucy calibrate`` (a take file) both drive it.
+Frames and units are those of :class:`body.SensorSamples`: metres, studio frame with
+Blender axes (Z up, the performer facing -Y, their left +X), quaternions (w, x, y, z)
+sensor frame to studio frame, strain raw [0, 1], seconds.
+
+The sequence (:data:`STEPS`, in order), each a :class:`CalibrationStep` with a ``name``
+and a one-line ``instruction`` for the performer: ``reference`` (sensor orientations),
+``arms_hanging`` (fists and mouth open: strain closed), ``arms_spread`` (hands open,
+mouth shut: strain open; with the hanging arms it gives shoulders and arm length),
+``hands_on_shoulders``, ``hands_to_face``, ``hands_together``,
+``hands_on_opposite_shoulders``, ``hands_on_hips``, ``hands_on_knees``, ``hands_on_head``
+(touches: landmarks where the palms were; the head's top gives the stature),
+``feet_together``, ``one_step`` (kept for the tables: poses in the profile).
+
+Live use (one frame at a time)::
+
+    session = CalibrationSession(height_guess=1.75)     # thresholds scale with it
+    status = session.feed(frame)     # frame: SensorSamples of one (or a few) samples
+    status.step, status.progress     # the step to perform, 0..1 of the hold
+    status.captured                  # True on the frame a step's hold completed
+    session.redo("hands_on_hips")    # perform that step again (and those after it)
+    profile = session.profile()      # once session.done (PerformerProfile)
+
+:class:`HoldDetector` alone says when the performer has held still long enough: every
+valid sensor within ``still_fraction`` x height of its mean over the hold, orientations
+within ``still_deg``, strain within ``still_strain``; for the next hold to count the
+performer must first move (a sensor ``moved_fraction`` x height away from the last
+captured pose, or the strain by ``moved_strain``).
+
+Offline, :func:`find_held_poses` (samples) -> ``[(step, frames)]`` finds the held poses of
+a whole calibration take in order (each step's hold is the first later hold that looks
+like it; :class:`CalibrationError` names the step not found), and
+:func:`calibrate_take` does both. :func:`calibrate` (held poses -> PerformerProfile)
+computes:
+
+- sensor orientation offsets from the reference pose (every segment's orientation is
+  the identity there); sensor *position* offsets are mounting data (where each sensor
+  sits on its segment, metres, segment frame): given (``mounting``, e.g. the previous
+  profile's), zero by default (the sensor on its attention point);
+- waist and neck-base heights, the head offset, hip joints and leg length (ankles under
+  the hips) from the reference pose; shoulder joints and arm length from the straight
+  hanging and spread arms (the wrist's circle about the shoulder); upper/lower splits,
+  foot length and palm offsets by Winter's ratios;
+- stature from the palms on the head; landmarks in their segment frames from the touches
+  (both palms averaged where both touch); the rest (chin, chest, soles) by the anatomical
+  rule shared with the bridge (:func:`body.anatomical_landmarks`);
+- strain open/closed per channel from the spread and hanging steps where the gauge moved
+  (``MIN_STRAIN_RANGE``), else 0 and 1;
+- ``extra["calibration"]``: each step's averaged sensor pose (for the tables' rows).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Final
+
+import numpy as np
+
+from ...body import (
+    BODY_POINTS,
+    FOOT_L,
+    FOOT_R,
+    HAND_L,
+    HAND_R,
+    HEAD,
+    NECK,
+    PERFORMER_HEIGHT_RANGE_M,
+    POINT_COUNT,
+    STRAIN_CHANNEL_COUNT,
+    STRAIN_CHANNELS,
+    WAIST,
+    SensorSamples,
+    anatomical_landmarks,
+)
+from . import quaternions as quat
+from .ik import two_bone_ik
+from .profile import PerformerProfile, ProfileError
+
+SIDES: Final = ("L", "R")
+_DOWN = np.array([0.0, 0.0, -1.0])
+_FORWARD = np.array([0.0, -1.0, 0.0])
+_UP = np.array([0.0, 0.0, 1.0])
+
+# Winter's segment ratios (of stature) for what the sensors cannot separate.
+UPPER_ARM_SHARE: Final = 0.186 / (0.186 + 0.146)
+THIGH_SHARE: Final = 0.245 / (0.245 + 0.246)
+FOOT_LENGTH_RATIO: Final = 0.152
+HAND_RATIO: Final = 0.108
+NECK_BASE_RATIO: Final = 0.818  # neck base height / stature, for the first size guess
+MIN_STRAIN_RANGE: Final = 0.05
+
+
+class CalibrationError(ValueError):
+    """A calibration that cannot be completed; the message names the step."""
+
+
+@dataclass(frozen=True)
+class CalibrationStep:
+    """One pose of the sequence: ``name``, the ``instruction`` shown to the performer,
+    and ``touches`` ((side, landmark) pairs: that palm is on that landmark)."""
+
+    name: str
+    instruction: str
+    touches: tuple[tuple[str, str], ...] = ()
+
+
+STEPS: Final = (
+    CalibrationStep(
+        "reference",
+        "Stand straight facing the camera, feet under the hips, arms hanging straight "
+        "down, palms on the thighs",
+    ),
+    CalibrationStep(
+        "arms_hanging", "Arms still hanging straight down: make fists and open the mouth wide"
+    ),
+    CalibrationStep(
+        "arms_spread",
+        "Spread the arms straight out to the sides at shoulder height, hands open, mouth shut",
+    ),
+    CalibrationStep(
+        "hands_on_shoulders",
+        "Put each hand on top of its own shoulder",
+        (("L", "LM-shoulder.L"), ("R", "LM-shoulder.R")),
+    ),
+    CalibrationStep(
+        "hands_to_face",
+        "Put both palms on the face",
+        (("L", "LM-face"), ("R", "LM-face")),
+    ),
+    CalibrationStep("hands_together", "Press the palms together in front of the chest"),
+    CalibrationStep(
+        "hands_on_opposite_shoulders",
+        "Cross the arms: each hand on top of the other shoulder",
+        (("L", "LM-shoulder.R"), ("R", "LM-shoulder.L")),
+    ),
+    CalibrationStep(
+        "hands_on_hips",
+        "Put the hands on the hips",
+        (("L", "LM-hip.L"), ("R", "LM-hip.R")),
+    ),
+    CalibrationStep(
+        "hands_on_knees",
+        "Bend forward and put the hands on the knees",
+        (("L", "LM-knee.L"), ("R", "LM-knee.R")),
+    ),
+    CalibrationStep(
+        "hands_on_head",
+        "Put both palms flat on top of the head",
+        (("L", "LM-head_top"), ("R", "LM-head_top")),
+    ),
+    CalibrationStep("feet_together", "Arms hanging, stand with the feet together"),
+    CalibrationStep("one_step", "Take one step forward with the left foot and stay there"),
+)
+STEP_NAMES: Final = tuple(step.name for step in STEPS)
+
+_SEGMENT_POINT: Final = {"pelvis": WAIST, "chest": NECK, "head": HEAD}
+
+
+def step(name: str) -> CalibrationStep:
+    """The step called ``name``."""
+    for s in STEPS:
+        if s.name == name:
+            return s
+    raise CalibrationError(f"unknown calibration step {name!r}: expected one of {STEP_NAMES}")
+
+
+# --------------------------------------------------------------------------------------
+# Held poses
+
+
+@dataclass(frozen=True)
+class HeldPose:
+    """The frames a step was held for, and their average (one sample)."""
+
+    step: str
+    frames: SensorSamples
+
+    def mean(self) -> SensorSamples:
+        return average_samples(self.frames)
+
+
+def average_samples(frames: SensorSamples) -> SensorSamples:
+    """One sample: the mean of ``frames``' valid readings (quaternions averaged on one
+    hemisphere); a sensor never valid stays invalid."""
+    valid = frames.valid & np.all(np.isfinite(frames.positions), axis=-1)
+    valid &= np.all(np.isfinite(frames.orientations), axis=-1)
+    positions = np.full((1, POINT_COUNT, 3), np.nan)
+    orientations = np.full((1, POINT_COUNT, 4), np.nan)
+    ok = valid.any(axis=0)
+    for i in np.flatnonzero(ok):
+        positions[0, i] = frames.positions[valid[:, i], i].mean(axis=0)
+        q = frames.orientations[valid[:, i], i]
+        q = np.where(np.sum(q * q[0], axis=-1, keepdims=True) < 0, -q, q)
+        orientations[0, i] = quat.normalise(q.mean(axis=0))
+    strain = np.nanmean(frames.strain, axis=0)[None] if len(frames.strain) else frames.strain
+    times = np.array([float(np.mean(frames.times_s))])
+    return SensorSamples(times, positions, orientations, ok[None], strain)
+
+
+def _frames(samples: SensorSamples, index) -> SensorSamples:
+    return SensorSamples(
+        samples.times_s[index],
+        samples.positions[index],
+        samples.orientations[index],
+        samples.valid[index],
+        samples.strain[index],
+    )
+
+
+@dataclass(frozen=True)
+class HoldStatus:
+    """What :meth:`HoldDetector.feed` saw: ``still`` (within the thresholds since
+    ``still_since_s``), ``progress`` 0..1 of the hold, ``moved`` (away from the last
+    capture, so a hold may count), ``held`` (the hold just completed; ``frames`` its
+    samples)."""
+
+    still: bool
+    progress: float
+    moved: bool
+    held: bool = False
+    frames: SensorSamples | None = None
+    still_since_s: float = 0.0
+
+
+@dataclass
+class HoldDetector:
+    """Says when the performer has held a pose long enough (see the module docstring).
+
+    ``height`` (m) scales the position thresholds; ``hold_s`` seconds to hold."""
+
+    height: float = 1.70
+    hold_s: float = 1.0
+    still_fraction: float = 0.012
+    still_deg: float = 4.0
+    still_strain: float = 0.04
+    moved_fraction: float = 0.06
+    moved_strain: float = 0.25
+    _run: list = field(default_factory=list, repr=False)
+    _last: SensorSamples | None = field(default=None, repr=False)
+    _moved: bool = field(default=True, repr=False)
+    _sums: list = field(default_factory=list, repr=False)
+
+    def reset(self, last: SensorSamples | None = None) -> None:
+        """Forget the current hold; ``last``: a pose the performer must move away from
+        before the next hold counts (None: any hold counts)."""
+        self._run = []
+        self._last = last
+        self._moved = last is None
+
+    def _differs(self, a: SensorSamples, b: SensorSamples, tol: float, tol_strain: float):
+        both = a.valid[0] & b.valid[0]
+        gap = np.linalg.norm(a.positions[0] - b.positions[0], axis=-1)
+        if np.any(both & (gap > tol * self.height)):
+            return True
+        if a.strain.shape == b.strain.shape and a.strain.size:
+            return bool(np.any(np.abs(a.strain[0] - b.strain[0]) > tol_strain))
+        return False
+
+    def feed(self, samples) -> HoldStatus:
+        """Take the next sample(s) (a :class:`SensorSamples`, oldest first); the status
+        after the last one."""
+        samples = SensorSamples.coerce(samples)
+        status = HoldStatus(False, 0.0, self._moved)
+        for i in range(len(samples)):
+            status = self._feed_one(_frames(samples, slice(i, i + 1)))
+        return status
+
+    def _run_mean(self) -> SensorSamples:
+        """The current run's mean as one sample, from running sums (O(1) a frame)."""
+        count, pos, quats, valid, strain, first_q = self._sums
+        n = np.maximum(valid, 1)[:, None]
+        q = quats / np.maximum(np.linalg.norm(quats, axis=-1, keepdims=True), 1e-12)
+        q = np.where(valid[:, None] > 0, q, first_q)
+        return SensorSamples(
+            np.zeros(1), (pos / n)[None], q[None], (valid > 0)[None], (strain / count)[None]
+        )
+
+    def _add(self, frame: SensorSamples) -> None:
+        ok = frame.valid[0] & np.all(np.isfinite(frame.positions[0]), axis=-1)
+        ok &= np.all(np.isfinite(frame.orientations[0]), axis=-1)
+        pos = np.where(ok[:, None], frame.positions[0], 0.0)
+        q = np.where(ok[:, None], frame.orientations[0], 0.0)
+        strain = np.nan_to_num(frame.strain[0])
+        if not self._run:
+            first_q = np.where(ok[:, None], q, quat.IDENTITY)
+            self._sums = [1, pos, q, ok.astype(int), strain, first_q]
+            return
+        count, s_pos, s_q, s_valid, s_strain, first_q = self._sums
+        # Quaternions summed on the hemisphere of the run's first reading.
+        unset = (s_valid == 0) & ok
+        first_q = np.where(unset[:, None], q, first_q)
+        q = np.where(np.sum(q * first_q, axis=-1, keepdims=True) < 0, -q, q)
+        self._sums = [count + 1, s_pos + pos, s_q + q, s_valid + ok, s_strain + strain, first_q]
+
+    def _feed_one(self, frame: SensorSamples) -> HoldStatus:
+        if not self._moved and self._last is not None:
+            self._moved = self._differs(frame, self._last, self.moved_fraction, self.moved_strain)
+        if self._run:
+            mean = self._run_mean()
+            if self._differs(frame, mean, self.still_fraction, self.still_strain) or (
+                self._turned(frame, mean)
+            ):
+                self._run = []
+        self._add(frame)
+        self._run.append(frame)
+        start = float(self._run[0].times_s[0])
+        now = float(frame.times_s[0])
+        progress = min(1.0, (now - start) / self.hold_s) if self.hold_s > 0 else 1.0
+        held = progress >= 1.0 and self._moved
+        if held:
+            frames = _concat(self._run)
+            self.reset(average_samples(frames))
+            return HoldStatus(True, 1.0, True, True, frames, start)
+        return HoldStatus(len(self._run) > 1, progress, self._moved, still_since_s=start)
+
+    @property
+    def moved(self) -> bool:
+        """Whether the performer has moved away from the last captured pose."""
+        return self._moved
+
+    def still_at(self, frame: SensorSamples, pose: SensorSamples) -> bool:
+        """Whether one-sample ``frame`` is within the stillness thresholds of ``pose``."""
+        if self._differs(frame, pose, self.still_fraction, self.still_strain):
+            return False
+        return not self._turned(frame, pose)
+
+    def _turned(self, a: SensorSamples, b: SensorSamples) -> bool:
+        both = a.valid[0] & b.valid[0]
+        dot = np.abs(np.sum(a.orientations[0] * b.orientations[0], axis=-1))
+        angle = 2.0 * np.degrees(np.arccos(np.clip(dot, -1.0, 1.0)))
+        return bool(np.any(both & (angle > self.still_deg)))
+
+
+def _concat(frames: Sequence[SensorSamples]) -> SensorSamples:
+    return SensorSamples(
+        np.concatenate([f.times_s for f in frames]),
+        np.concatenate([f.positions for f in frames]),
+        np.concatenate([f.orientations for f in frames]),
+        np.concatenate([f.valid for f in frames]),
+        np.concatenate([f.strain for f in frames]),
+    )
+
+
+@dataclass(frozen=True)
+class SessionStatus:
+    """The wizard's view: the ``step`` to perform (None when done), its ``index`` of
+    ``count``, the hold's ``progress`` 0..1, whether the performer is ``still`` and has
+    ``moved`` since the last capture, and ``captured`` (a step completed on this feed;
+    ``captured_step`` names it)."""
+
+    step: CalibrationStep | None
+    index: int
+    count: int
+    progress: float
+    still: bool
+    moved: bool
+    captured: bool = False
+    captured_step: str | None = None
+
+
+class CalibrationSession:
+    """The steps performed live, in order, with a hold detector (see the module docstring).
+
+    ``height_guess`` (m) sets the thresholds until the reference pose gives a better one;
+    ``hold_s`` seconds each pose is held; ``mounting`` (7, 3) sensor position offsets."""
+
+    def __init__(
+        self,
+        height_guess: float = 1.70,
+        hold_s: float = 1.0,
+        mounting: np.ndarray | None = None,
+        steps: Sequence[CalibrationStep] = STEPS,
+    ) -> None:
+        self.steps = tuple(steps)
+        self.mounting = mounting
+        self.detector = HoldDetector(height=height_guess, hold_s=hold_s)
+        self.held: dict[str, HeldPose] = {}
+        self.index = 0
+
+    @property
+    def done(self) -> bool:
+        return self.index >= len(self.steps)
+
+    @property
+    def current(self) -> CalibrationStep | None:
+        return None if self.done else self.steps[self.index]
+
+    def feed(self, samples) -> SessionStatus:
+        """Take the next sample(s); capture the current step when its hold completes."""
+        if self.done:
+            return self._status(HoldStatus(False, 1.0, False))
+        samples = SensorSamples.coerce(samples)
+        status = HoldStatus(False, 0.0, self.detector.moved)
+        for i in range(len(samples)):
+            status = self.detector.feed(_frames(samples, slice(i, i + 1)))
+            if status.held:
+                name = self.steps[self.index].name
+                self.held[name] = HeldPose(name, status.frames)
+                if name == "reference":
+                    self.detector.height = _height_guess(self.held[name].mean())
+                self.index += 1
+                return self._status(status, captured=name)
+        return self._status(status)
+
+    def redo(self, name: str | None = None) -> None:
+        """Perform ``name`` (default: the last captured step) again, and those after it."""
+        names = [s.name for s in self.steps]
+        if name is None:
+            name = names[max(self.index - 1, 0)]
+        if name not in names:
+            raise CalibrationError(f"redo: unknown step {name!r}: expected one of {names}")
+        self.index = names.index(name)
+        for later in names[self.index :]:
+            self.held.pop(later, None)
+        self.detector.reset(None)
+
+    def profile(self, name: str = "calibrated performer") -> PerformerProfile:
+        """The performer profile from the captured steps (all of them)."""
+        return calibrate(self.held, mounting=self.mounting, name=name)
+
+    def _status(self, hold: HoldStatus, captured: str | None = None) -> SessionStatus:
+        return SessionStatus(
+            self.current,
+            self.index,
+            len(self.steps),
+            0.0 if captured else hold.progress,
+            hold.still,
+            hold.moved,
+            captured is not None,
+            captured,
+        )
+
+
+def _height_guess(reference: SensorSamples) -> float:
+    z = reference.positions[0, NECK, 2]
+    if not np.isfinite(z) or z <= 0:
+        return 1.70
+    return float(np.clip(z / NECK_BASE_RATIO, *PERFORMER_HEIGHT_RANGE_M))
+
+
+# --------------------------------------------------------------------------------------
+# Offline: a whole take
+
+
+def hold_intervals(
+    samples: SensorSamples, height: float, hold_s: float = 1.0, **thresholds
+) -> list[tuple[int, int]]:
+    """Every still run of at least ``hold_s`` in ``samples``: (first, end) frame indices
+    (end exclusive), in order, each as long as the stillness lasts."""
+    samples = SensorSamples.coerce(samples)
+    detector = HoldDetector(height=height, hold_s=hold_s, **thresholds)
+    runs: list[tuple[int, int]] = []
+    count = len(samples)
+    i = 0
+    while i < count:
+        detector.reset(None)
+        status = None
+        while i < count:
+            status = detector.feed(_frames(samples, slice(i, i + 1)))
+            if status.held:
+                break
+            i += 1
+        if i >= count:
+            break
+        first = int(np.searchsorted(samples.times_s, status.still_since_s))
+        # Extend the run while the frames stay within the thresholds of its mean.
+        mean = average_samples(status.frames)
+        end = i + 1
+        while end < count and detector.still_at(_frames(samples, slice(end, end + 1)), mean):
+            end += 1
+        runs.append((first, end))
+        i = end
+    return runs
+
+
+def _local(q: np.ndarray, origin: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return quat.rotate_inverse(q, points - origin)
+
+
+class _PoseView:
+    """A held pose's attention points and frames, read with the reference mounts."""
+
+    def __init__(self, mean: SensorSamples, mounts: np.ndarray, mounting: np.ndarray) -> None:
+        self.q = quat.multiply(mean.orientations[0], quat.conjugate(mounts))
+        self.points = mean.positions[0] - quat.rotate(self.q, mounting)
+        self.strain = mean.strain[0] if mean.strain.size else np.zeros(0)
+
+    def in_chest(self, point: int) -> np.ndarray:
+        return _local(self.q[NECK], self.points[NECK], self.points[point])
+
+    def in_pelvis(self, point: int) -> np.ndarray:
+        return _local(self.q[WAIST], self.points[WAIST], self.points[point])
+
+
+def _looks_like(name: str, v: _PoseView, h: float) -> bool:
+    """Whether a held pose looks like step ``name`` (thresholds in statures ``h``)."""
+    wl, wr = v.in_chest(HAND_L), v.in_chest(HAND_R)
+    hanging = wl[2] < -0.22 * h and wr[2] < -0.22 * h and abs(wl[1]) < 0.12 * h
+    hanging &= abs(wr[1]) < 0.12 * h
+    fl, fr = v.in_pelvis(FOOT_L), v.in_pelvis(FOOT_R)
+    if name in ("reference", "arms_hanging"):
+        return bool(hanging and abs(fl[0] - fr[0]) > 0.075 * h and abs(fl[1] - fr[1]) < 0.06 * h)
+    if name == "arms_spread":
+        return bool(wl[0] > 0.3 * h and wr[0] < -0.3 * h and min(wl[2], wr[2]) > -0.2 * h)
+    if name == "hands_on_shoulders":
+        return bool(wl[0] > 0.02 * h and wr[0] < -0.02 * h and _near_chest(wl, wr, h))
+    if name == "hands_on_opposite_shoulders":
+        return bool(wl[0] < -0.02 * h and wr[0] > 0.02 * h and _near_chest(wl, wr, h))
+    if name == "hands_to_face":
+        return bool(0.0 < wl[2] < 0.2 * h and 0.0 < wr[2] < 0.2 * h and wl[1] < 0 and wr[1] < 0)
+    if name == "hands_on_head":
+        return bool(wl[2] > 0.12 * h and wr[2] > 0.12 * h)
+    if name == "hands_together":
+        gap = np.linalg.norm(wl - wr)
+        return bool(gap < 0.15 * h and wl[1] < -0.08 * h and wl[2] < 0.0)
+    if name == "hands_on_hips":
+        pl, pr = v.in_pelvis(HAND_L), v.in_pelvis(HAND_R)
+        return bool(
+            -0.06 * h < pl[2] < 0.2 * h
+            and -0.06 * h < pr[2] < 0.2 * h
+            and pl[0] > 0.06 * h
+            and pr[0] < -0.06 * h
+        )
+    if name == "hands_on_knees":
+        top = v.points[WAIST, 2] - 0.12 * h
+        return bool(v.points[HAND_L, 2] < top and v.points[HAND_R, 2] < top and wl[1] < 0)
+    if name == "feet_together":
+        return bool(hanging and abs(fl[0] - fr[0]) < 0.075 * h)
+    if name == "one_step":
+        return bool(abs(fl[1] - fr[1]) > 0.08 * h)
+    raise CalibrationError(f"unknown calibration step {name!r}")
+
+
+def _near_chest(wl: np.ndarray, wr: np.ndarray, h: float) -> bool:
+    return bool(
+        np.linalg.norm(wl) < 0.3 * h
+        and np.linalg.norm(wr) < 0.3 * h
+        and min(wl[2], wr[2]) > -0.15 * h
+        and max(wl[2], wr[2]) < 0.1 * h
+    )
+
+
+def find_held_poses(
+    samples,
+    *,
+    hold_s: float = 1.0,
+    mounting: np.ndarray | None = None,
+    steps: Sequence[CalibrationStep] = STEPS,
+) -> list[tuple[str, SensorSamples]]:
+    """The held poses of a calibration take, in order: [(step name, frames)].
+
+    The first hold is the reference pose; every later step takes the first later hold
+    that looks like it (a hold long enough for two may serve two consecutive steps that
+    look alike, e.g. the reference and the hanging arms). Raises
+    :class:`CalibrationError` naming the first step not found."""
+    samples = SensorSamples.coerce(samples)
+    mounting = np.zeros((POINT_COUNT, 3)) if mounting is None else np.asarray(mounting, float)
+    if len(samples) == 0:
+        raise CalibrationError("calibration take is empty: no reference pose found")
+    first = _frames(samples, slice(0, min(len(samples), 5)))
+    height = _height_guess(average_samples(first))
+    runs = hold_intervals(samples, height, hold_s)
+    if not runs:
+        raise CalibrationError(
+            f"step 'reference' ({steps[0].instruction}) not found: the take has no pose "
+            f"held still for {hold_s:g} s"
+        )
+    reference = average_samples(_frames(samples, slice(*runs[0])))
+    height = _height_guess(reference)
+    mounts = reference.orientations[0]
+    views = [
+        _PoseView(average_samples(_frames(samples, slice(a, b))), mounts, mounting) for a, b in runs
+    ]
+    out: list[tuple[str, SensorSamples]] = []
+    k = 0  # the next run to look at
+    split_from: int | None = None  # a run whose second half is still free
+    for index, s in enumerate(steps):
+        if index == 0:
+            out.append((s.name, _frames(samples, slice(*runs[0]))))
+            split_from, k = 0, 1
+            continue
+        if split_from is not None and _looks_like(s.name, views[split_from], height):
+            a, b = runs[split_from]
+            rate = max(
+                1.0, (len(samples) - 1) / max(samples.times_s[-1] - samples.times_s[0], 1e-9)
+            )
+            if (b - a) / rate >= 2.0 * hold_s:
+                middle = (a + b) // 2
+                name, _ = out[-1]
+                out[-1] = (name, _frames(samples, slice(a, middle)))
+                out.append((s.name, _frames(samples, slice(middle, b))))
+                split_from = None
+                continue
+        found = next(
+            (j for j in range(k, len(runs)) if _looks_like(s.name, views[j], height)), None
+        )
+        if found is None:
+            after = f" after step {out[-1][0]!r}" if out else ""
+            raise CalibrationError(
+                f"step {s.name!r} ({s.instruction}) not found{after}: no later pose held "
+                f"for {hold_s:g} s looks like it"
+            )
+        out.append((s.name, _frames(samples, slice(*runs[found]))))
+        split_from, k = found, found + 1
+    return out
+
+
+def calibrate_take(
+    samples,
+    *,
+    hold_s: float = 1.0,
+    mounting: np.ndarray | None = None,
+    name: str = "calibrated performer",
+    source: str = "",
+) -> PerformerProfile:
+    """:func:`find_held_poses` then :func:`calibrate`."""
+    poses = find_held_poses(samples, hold_s=hold_s, mounting=mounting)
+    return calibrate(dict(poses), mounting=mounting, name=name, source=source)
+
+
+# --------------------------------------------------------------------------------------
+# The profile
+
+
+def calibrate(
+    held,
+    *,
+    mounting: np.ndarray | None = None,
+    name: str = "calibrated performer",
+    source: str = "",
+) -> PerformerProfile:
+    """A :class:`PerformerProfile` from held poses (see the module docstring).
+
+    ``held``: step name -> frames (:class:`SensorSamples`, averaged here) or
+    :class:`HeldPose`, for every step of :data:`STEPS`; ``mounting`` (7, 3) metres,
+    each sensor's position on its segment (segment frame), default zeros."""
+    poses: dict[str, SensorSamples] = {}
+    for key, value in dict(held).items():
+        frames = value.frames if isinstance(value, HeldPose) else SensorSamples.coerce(value)
+        poses[key] = average_samples(frames)
+    missing = [s.name for s in STEPS if s.name not in poses]
+    if missing:
+        raise CalibrationError(
+            f"calibration: step {missing[0]!r} ({step(missing[0]).instruction}) was not captured"
+        )
+    mounting = np.zeros((POINT_COUNT, 3)) if mounting is None else np.asarray(mounting, float)
+    if mounting.shape != (POINT_COUNT, 3):
+        raise CalibrationError(f"calibration mounting must be (7, 3) metres, got {mounting.shape}")
+    ref = poses["reference"]
+    for i, point in enumerate(BODY_POINTS):
+        if not ref.valid[0, i]:
+            raise CalibrationError(
+                f"step 'reference': no valid reading of the {point} sensor while held"
+            )
+    mounts = ref.orientations[0].copy()
+    views = {key: _PoseView(p, mounts, mounting) for key, p in poses.items()}
+    for key, p in poses.items():
+        bad = [BODY_POINTS[i] for i in range(POINT_COUNT) if not p.valid[0, i]]
+        if bad:
+            raise CalibrationError(f"step {key!r}: no valid reading of the {bad[0]} sensor")
+    r = views["reference"]
+    waist, neck = r.points[WAIST], r.points[NECK]
+    offsets: dict[str, np.ndarray] = {"head": r.points[HEAD] - neck}
+    # Legs: ankles under the hip joints, which sit level with the waist point.
+    ankle_heights = r.points[[FOOT_L, FOOT_R], 2]
+    leg = float(waist[2] - ankle_heights.mean())
+    for side, foot in zip(SIDES, (FOOT_L, FOOT_R), strict=True):
+        hip = r.points[foot] - waist
+        offsets[f"hip.{side}"] = np.array([hip[0], hip[1], 0.0])
+    # Arms: the wrist hanging straight and spread straight lies on a circle about the
+    # shoulder: shoulder = hanging + L * up, |spread - shoulder| = L.
+    hang, spread = views["arms_hanging"], views["arms_spread"]
+    arms = []
+    for side, hand in zip(SIDES, (HAND_L, HAND_R), strict=True):
+        down, out = hang.in_chest(hand), spread.in_chest(hand)
+        d = out - down
+        if d[2] < 0.05:
+            raise CalibrationError(
+                f"step 'arms_spread': the {side} wrist is not raised above its hanging "
+                f"position ({d[2]:.3f} m); {step('arms_spread').instruction}"
+            )
+        length = float(np.dot(d, d) / (2.0 * d[2]))
+        arms.append(length)
+        offsets[f"shoulder.{side}"] = down + length * _UP
+    arm = float(np.mean(arms))
+    # Stature from the palms on the head (palm offsets depend on it: a few fixed-point
+    # steps converge to well under a millimetre).
+    head_view = views["hands_on_head"]
+    h = _height_guess(ref)
+    for _ in range(6):
+        palms = _palm_offsets(h)
+        top = []
+        for side, hand in zip(SIDES, (HAND_L, HAND_R), strict=True):
+            palm = head_view.points[hand] + quat.rotate(head_view.q[hand], palms[side])
+            top.append(_local(head_view.q[HEAD], head_view.points[HEAD], palm))
+        head_top = np.mean(top, axis=0)
+        h = float(r.points[HEAD, 2] + head_top[2])
+    low, high = PERFORMER_HEIGHT_RANGE_M
+    if not low <= h <= high:
+        raise CalibrationError(
+            f"step 'hands_on_head': the stature comes out {h:.2f} m, outside {low:g}-{high:g} m "
+            "(sensor units or placement wrong?)"
+        )
+    palms = _palm_offsets(h)
+    for side in SIDES:
+        offsets[f"palm.{side}"] = palms[side]
+    foot_length = FOOT_LENGTH_RATIO * h
+    ankle = float(ankle_heights.mean())
+    for side in SIDES:
+        offsets[f"heel.{side}"] = np.array([0.0, 0.25 * foot_length, -ankle])
+        offsets[f"toe.{side}"] = np.array([0.0, -0.75 * foot_length, -ankle])
+    segments = {
+        "upper_arm": UPPER_ARM_SHARE * arm,
+        "forearm": (1.0 - UPPER_ARM_SHARE) * arm,
+        "thigh": THIGH_SHARE * leg,
+        "shank": (1.0 - THIGH_SHARE) * leg,
+        "ankle_height": ankle,
+        "foot_length": foot_length,
+    }
+    landmarks = anatomical_landmarks(
+        h,
+        head_top=head_top,
+        shoulders={s: offsets[f"shoulder.{s}"] for s in SIDES},
+        hips={s: offsets[f"hip.{s}"] for s in SIDES},
+        palms=palms,
+        thigh=segments["thigh"],
+        ankle_height=ankle,
+        foot_length=foot_length,
+    )
+    # Touches: where the palms were, in the touched segment's frame.
+    touched: dict[str, list[np.ndarray]] = {}
+    for s in STEPS:
+        view = views[s.name]
+        for side, landmark in s.touches:
+            if landmark == "LM-head_top":
+                continue  # already measured (it also gave the stature)
+            hand = HAND_L if side == "L" else HAND_R
+            palm = view.points[hand] + quat.rotate(view.q[hand], palms[side])
+            segment = landmarks[landmark][0]
+            origin, q = _segment_pose(view, segment, offsets, segments)
+            touched.setdefault(landmark, []).append(_local(q, origin, palm))
+    for landmark, values in touched.items():
+        landmarks[landmark] = (landmarks[landmark][0], np.mean(values, axis=0))
+    strain_open, strain_closed, moved = _strain(views["arms_spread"], views["arms_hanging"])
+    profile = PerformerProfile(
+        name=name,
+        height=h,
+        segments={k: float(v) for k, v in segments.items()},
+        offsets={k: np.asarray(v, dtype=float) for k, v in offsets.items()},
+        waist_height=float(waist[2]),
+        neck_base_height=float(neck[2]),
+        sensor_positions=mounting.copy(),
+        sensor_orientations=mounts,
+        landmarks=landmarks,
+        strain_open=strain_open,
+        strain_closed=strain_closed,
+        strain_channels=STRAIN_CHANNELS,
+        source=source,
+        extra={
+            "calibration": {
+                "steps": list(STEP_NAMES),
+                "strain_calibrated": [bool(m) for m in moved],
+                "poses": {
+                    key: {
+                        "positions": _floats(p.positions[0]),
+                        "orientations": _floats(p.orientations[0]),
+                        "strain": _floats(p.strain[0]) if p.strain.size else [],
+                    }
+                    for key, p in poses.items()
+                },
+            }
+        },
+    )
+    # Round-trip through the validator, so a profile from here is always a valid one.
+    try:
+        return PerformerProfile.from_dict(profile.to_dict())
+    except ProfileError as error:
+        raise CalibrationError(f"calibration produced an invalid profile: {error}") from None
+
+
+def _floats(a) -> list:
+    return np.asarray(a, dtype=float).tolist()
+
+
+def _palm_offsets(h: float) -> dict[str, np.ndarray]:
+    """Palm centre from the wrist (reference pose): a third of the hand down, on the
+    palm side (Winter's hand length)."""
+    return {
+        side: np.array([-sign * 0.012 * h, 0.0, -0.33 * HAND_RATIO * h])
+        for side, sign in (("L", 1.0), ("R", -1.0))
+    }
+
+
+def _segment_pose(view: _PoseView, segment: str, offsets, segments):
+    """Origin (3,) and orientation (4,) of a performer segment in a held pose; thighs as
+    the solver's performer legs build them (two-bone, bending towards the foot's front)."""
+    if segment in _SEGMENT_POINT:
+        i = _SEGMENT_POINT[segment]
+        return view.points[i], view.q[i]
+    if segment.startswith("thigh."):
+        side = segment[-1]
+        foot = FOOT_L if side == "L" else FOOT_R
+        hip = view.points[WAIST] + quat.rotate(view.q[WAIST], offsets[f"hip.{side}"])
+        forward = quat.rotate(view.q[foot], _FORWARD)
+        sol = two_bone_ik(
+            hip[None],
+            view.points[foot][None],
+            segments["thigh"],
+            segments["shank"],
+            forward[None],
+            softness=0.0,
+        )
+        front = quat.unit(np.cross(sol.middle[0] - hip, sol.normal[0]))
+        q = quat.frame_rotation(_DOWN, _FORWARD, quat.unit(sol.middle[0] - hip), front)
+        return hip, q
+    raise CalibrationError(f"calibration: no pose for segment {segment!r}")
+
+
+def _strain(spread: _PoseView, hanging: _PoseView):
+    count = STRAIN_CHANNEL_COUNT
+    s_open, s_closed = np.zeros(count), np.ones(count)
+    moved = np.zeros(count, bool)
+    if spread.strain.shape == (count,) and hanging.strain.shape == (count,):
+        moved = np.abs(hanging.strain - spread.strain) >= MIN_STRAIN_RANGE
+        moved &= np.isfinite(hanging.strain) & np.isfinite(spread.strain)
+        s_open = np.where(moved, spread.strain, 0.0)
+        s_closed = np.where(moved, hanging.strain, 1.0)
+    return s_open, s_closed, moved
+
+
+def with_mounting(profile: PerformerProfile, mounting: np.ndarray) -> PerformerProfile:
+    """``profile`` with other sensor position offsets (7, 3) metres."""
+    return replace(profile, sensor_positions=np.asarray(mounting, dtype=float).copy())
