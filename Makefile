@@ -1,5 +1,5 @@
 # Lucy Live: every target sets up what it needs from nothing (Python 3.11 only).
-#   make demo       set up, build Lucy and render her (later: the whole emulated studio)
+#   make demo       set up, build Lucy, calibrate an emulated performer, record, bake, render
 #   make test       set up, lint, and run all tests on Blender 5.0 and on Blender 4.5 LTS
 #   make extension  validate the manifest and build the installable zip into dist/
 #   make bench      run the benchmarks, results written to docs/
@@ -55,12 +55,22 @@ test: lint pytest pytest-blender45
 extension: setup
 	$(PY) tools/extension.py build --out-dir dist
 
+# The emulated studio (Flock of Birds, strain ADC, FreeD camera) as hardware: the performer
+# first performs the calibration sequence, `lucy calibrate` makes the profile from the
+# sensors, then a take is recorded and baked with that profile.
+DEMO_PERFORMER := height=1.70&seed=1&mount=points
 demo: setup
 	$(VENV)/bin/lucy build-rig --out $(OUT)/lucy.blend
-	$(VENV)/bin/lucy-bridge record --source "sim://calisthenics?height=1.70&seed=1&speed=max" \
-		--out $(OUT)/demo-$$$$.take --seconds 4 --quiet-network && \
-		mv $(OUT)/demo-$$$$.take $(OUT)/demo.take
-	$(VENV)/bin/lucy bake $(OUT)/demo.take --rig $(OUT)/lucy.blend --out $(OUT)/demo.blend
+	rm -f $(OUT)/calibration.take $(OUT)/demo.take
+	$(VENV)/bin/lucy-bridge record --config bridge/studios/emulated.toml --emulate \
+		--emulate-motion "sim://calibration?$(DEMO_PERFORMER)&speed=2" \
+		--out $(OUT)/calibration.take --seconds 15.5 --quiet-network
+	$(VENV)/bin/lucy calibrate $(OUT)/calibration.take --out $(OUT)/performer.json
+	$(VENV)/bin/lucy-bridge record --config bridge/studios/emulated.toml --emulate \
+		--emulate-motion "sim://calisthenics?$(DEMO_PERFORMER)&speed=1" \
+		--out $(OUT)/demo.take --seconds 4 --quiet-network
+	$(VENV)/bin/lucy bake $(OUT)/demo.take --rig $(OUT)/lucy.blend --out $(OUT)/demo.blend \
+		--profile $(OUT)/performer.json
 	$(VENV)/bin/lucy render $(OUT)/demo.blend --out $(OUT)/render --frames 1:120:40 \
 		--resolution 960x540
 	@echo "Lucy performed the take: $(OUT)/demo.blend, frames in $(OUT)/render/"

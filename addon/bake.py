@@ -34,6 +34,7 @@ from .blender.character import character_from_armature
 from .blender.rig_pose import rig_arrays
 from .core import quaternions as quat
 from .core.bone_map import BoneMap
+from .core.calibration import CalibrationError, calibrate_take
 from .core.lens import LensCalibration
 from .core.profile import PerformerProfile
 from .core.reference_pose import reference_pose
@@ -105,7 +106,9 @@ def _no_progress(fraction: float, message: str) -> None:
 def performer_profile(
     take: TakeArrays, override: PerformerProfile | None = None
 ) -> PerformerProfile:
-    """``override``, or the performer calibration in the take's header (the first found)."""
+    """``override``, or the performer calibration in the take's header (the first found),
+    or, for a take that performs the calibration sequence (``lucy calibrate``), the
+    profile calibrated from the take itself."""
     if override is not None:
         return override
     performers = take.header.get("performers") or {}
@@ -115,9 +118,14 @@ def performer_profile(
                 return PerformerProfile.from_dict(calibration)
             except ValueError as error:
                 raise BakeError(f"{take.path}: header performer {name!r}: {error}") from None
+    try:
+        return calibrate_take(take, name=Path(take.path).stem, source=str(take.path))
+    except CalibrationError as error:
+        why = str(error)
     raise BakeError(
-        f"{take.path}: the take's header has no performer calibration ('performers'): "
-        "give a saved performer profile (lucy bake --profile PROFILE.json; "
+        f"{take.path}: the take's header has no performer calibration ('performers') and "
+        f"it is not a calibration take ({why}): give a saved performer profile (lucy bake "
+        "--profile PROFILE.json; `lucy calibrate CALIBRATION.take --out PROFILE.json` or "
         "`lucy-bridge profile sim://...|bvh://... --out PROFILE.json` writes one)"
     )
 

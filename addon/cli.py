@@ -1,4 +1,4 @@
-"""The ``lucy`` command: headless Blender-side jobs (build the rig, render).
+"""The ``lucy`` command: headless Blender-side jobs (build the rig, bake, calibrate, render).
 
 It boots the bpy module with a private, temporary Blender user directory (so a user's
 own preferences and add-ons cannot change the result), loads this checkout as an
@@ -55,6 +55,21 @@ def _parser() -> argparse.ArgumentParser:
         "--profile", type=Path, help="performer profile JSON (default: the take's calibration)"
     )
     bake.add_argument("--nla", action="store_true", help="also push the take to an NLA strip")
+    calibrate = sub.add_parser(
+        "calibrate", help="calibrate the performer of a calibration take into a profile"
+    )
+    calibrate.add_argument("take", type=Path, help="the calibration take (lucy-bridge record)")
+    calibrate.add_argument("--out", required=True, type=Path, help="output PERFORMER.json")
+    calibrate.add_argument(
+        "--mounting",
+        type=Path,
+        help="a performer profile JSON whose sensor position offsets to use (default: "
+        "the sensors sit on their attention points)",
+    )
+    calibrate.add_argument(
+        "--hold", type=float, default=0.5, help="seconds each pose is held at least (default 0.5)"
+    )
+    calibrate.add_argument("--name", help="the performer's name (default: the take's)")
     live = sub.add_parser("live", help="drive Lucy live from the bridge's UDP stream, headless")
     live.add_argument("--source", required=True, help="udp://HOST:PORT the bridge sends to")
     live.add_argument(
@@ -110,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
                 profile=args.profile,
                 nla_strip=args.nla,
                 bone_map=args.bone_map,
+            )
+        elif args.command == "calibrate":
+            commands.calibrate_file(
+                args.take, args.out, mounting=args.mounting, hold_s=args.hold, name=args.name
             )
         elif args.command == "live":
             commands.live_file(

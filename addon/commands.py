@@ -101,6 +101,57 @@ def bake_file(
     return result
 
 
+def calibrate_file(
+    take: Path,
+    out: Path,
+    mounting: Path | None = None,
+    hold_s: float = 0.5,
+    name: str | None = None,
+    report: Report = _print_report,
+):
+    """Calibrate the performer of a calibration take (the steps of
+    ``addon/core/calibration.py``, held in order) and save the profile as ``out`` (JSON).
+
+    ``mounting``: a performer profile JSON whose sensor position offsets (where each
+    sensor sits on its segment) are used; without one the sensors are taken to sit on
+    their attention points. ``hold_s``: how long each pose was held (seconds).
+    Errors (:class:`ValueError`) name the step that was not found."""
+    from .core.calibration import STEP_NAMES, calibrate_take
+    from .core.profile import PerformerProfile
+    from .take_io import load_take
+
+    take = Path(take)
+    out = Path(out)
+    if out.suffix != ".json":
+        raise ValueError(f"{out}: the profile is saved as JSON (expected PERFORMER.json)")
+    if not take.is_file():
+        raise FileNotFoundError(f"{take}: no such take file")
+    if hold_s <= 0:
+        raise ValueError(f"--hold {hold_s}: expected a positive number of seconds")
+    offsets = PerformerProfile.load(mounting).sensor_positions if mounting else None
+    arrays = load_take(take)
+    try:
+        profile = calibrate_take(
+            arrays,
+            hold_s=hold_s,
+            mounting=offsets,
+            name=name or take.stem,
+            source=str(take),
+        )
+    except ValueError as error:
+        raise ValueError(f"{take}: {error}") from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    profile.save(out)
+    if offsets is None:
+        report("INFO", "sensor position offsets taken as zero (no --mounting profile given)")
+    report(
+        "INFO",
+        f"calibrated {len(STEP_NAMES)} steps: stature {profile.height:.3f} m, arm "
+        f"{profile.arm_length:.3f} m, leg {profile.leg_length:.3f} m; saved {out}",
+    )
+    return profile
+
+
 def parse_frames(text: str) -> range:
     """``"A:B"`` or ``"A:B:STEP"`` (inclusive of B) or ``"A"`` to the frames to render."""
     try:

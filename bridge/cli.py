@@ -58,6 +58,12 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also start the emulators in the config's [device.emulate] tables",
     )
+    run.add_argument(
+        "--emulate-motion",
+        metavar="URL",
+        help="with --emulate: the performer every emulated device follows instead of its "
+        "table's (the camera keeps its own)",
+    )
 
     record = sub.add_parser(
         "record",
@@ -78,6 +84,12 @@ def _parser() -> argparse.ArgumentParser:
         "--emulate",
         action="store_true",
         help="also start the emulators in the config's [device.emulate] tables",
+    )
+    record.add_argument(
+        "--emulate-motion",
+        metavar="URL",
+        help="with --emulate: the performer every emulated device follows instead of its "
+        "table's (the camera keeps its own), e.g. sim://calibration?speed=1&mount=points",
     )
 
     replay = sub.add_parser("replay", help="stream a take again at its own timing")
@@ -189,13 +201,22 @@ def _stop_on_signals(stop) -> None:
         signal.signal(signum, handler)
 
 
-def start_emulators(studio, stop: threading.Event) -> list:
-    """Emulators for every device with an ``emulate`` table, running in threads."""
+def start_emulators(studio, stop: threading.Event, motion: str | None = None) -> list:
+    """Emulators for every device with an ``emulate`` table, running in threads.
+
+    ``motion``: a performer URL every emulated performer device follows instead of its
+    table's (the camera keeps its own)."""
+    if motion is not None and motion_urls.is_camera(motion_urls.open_motion(motion)):
+        raise ValueError(f"--emulate-motion {motion}: expected a performer, not the camera")
     emulators = []
     for device in studio.devices:
         spec = device.emulate
         if spec is None:
             continue
+        if motion is not None and not motion_urls.is_camera(
+            motion_urls.open_motion(spec["motion"])
+        ):
+            spec = {**spec, "motion": motion}
 
         faults = Faults(
             noise=spec.get("noise", 0.0),
@@ -239,13 +260,23 @@ def emulated_performers(emulators) -> dict:
     return emulation
 
 
-def _run_bridge(studio, *, take_path=None, seconds=None, publish_live=True, emulate=False) -> int:
+def _run_bridge(
+    studio,
+    *,
+    take_path=None,
+    seconds=None,
+    publish_live=True,
+    emulate=False,
+    emulate_motion=None,
+) -> int:
     from .runtime import Bridge
 
     if take_path is not None and Path(take_path).exists():
         raise takes.TakeError(f"{take_path}: already exists; a take is never overwritten")
     emulators_stop = threading.Event()
-    emulators = start_emulators(studio, emulators_stop) if emulate else []
+    if emulate_motion is not None and not emulate:
+        raise ValueError("--emulate-motion needs --emulate")
+    emulators = start_emulators(studio, emulators_stop, emulate_motion) if emulate else []
     bridge = Bridge(
         studio,
         take_path=take_path,
@@ -289,6 +320,7 @@ def cmd_run(args) -> int:
         take_path=args.record,
         seconds=args.seconds,
         emulate=args.emulate,
+        emulate_motion=args.emulate_motion,
     )
 
 
@@ -302,6 +334,7 @@ def cmd_record(args) -> int:
         seconds=args.seconds,
         publish_live=not args.quiet_network,
         emulate=args.emulate,
+        emulate_motion=args.emulate_motion,
     )
 
 

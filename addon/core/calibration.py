@@ -90,6 +90,7 @@ THIGH_SHARE: Final = 0.245 / (0.245 + 0.246)
 FOOT_LENGTH_RATIO: Final = 0.152
 HAND_RATIO: Final = 0.108
 NECK_BASE_RATIO: Final = 0.818  # neck base height / stature, for the first size guess
+OFFLINE_HOLD_S: Final = 0.5  # a take's holds: still this long (the live wizard asks 1 s)
 MIN_STRAIN_RANGE: Final = 0.05
 
 
@@ -546,7 +547,7 @@ def _near_chest(wl: np.ndarray, wr: np.ndarray, h: float) -> bool:
 def find_held_poses(
     samples,
     *,
-    hold_s: float = 1.0,
+    hold_s: float = OFFLINE_HOLD_S,
     mounting: np.ndarray | None = None,
     steps: Sequence[CalibrationStep] = STEPS,
 ) -> list[tuple[str, SensorSamples]]:
@@ -611,7 +612,7 @@ def find_held_poses(
 def calibrate_take(
     samples,
     *,
-    hold_s: float = 1.0,
+    hold_s: float = OFFLINE_HOLD_S,
     mounting: np.ndarray | None = None,
     name: str = "calibrated performer",
     source: str = "",

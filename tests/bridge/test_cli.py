@@ -303,3 +303,28 @@ def test_profile_writes_a_performer_profile_the_addon_loads(tmp_path):
 def test_profile_refuses_the_camera_operator(tmp_path, capsys):
     assert cli.main(["profile", "sim://camera", "--out", str(tmp_path / "p.json")]) == 2
     assert "not from the camera operator" in capsys.readouterr().err
+
+
+def test_emulate_motion_replaces_the_performer_of_every_emulated_device(tmp_path, capsys):
+    studio = tmp_path / "studio.toml"
+    studio.write_text(
+        f"[output]\nport = {free_port()}\nrate_hz = 60\n"
+        f'[[device]]\nname = "glove"\nurl = "glove5dt://{tmp_path}/run/glove"\n'
+        'emulate = { motion = "sim://clap?seed=4&speed=1", points = "hand.R" }\n'
+        f'[[device]]\nname = "camera"\nurl = "freed+udp://127.0.0.1:{free_port()}"\n'
+        'emulate = { motion = "sim://camera?seed=4&speed=1" }\n'
+    )
+    out = tmp_path / "calibration.take"
+    motion = "sim://calibration?height=1.8&seed=2&speed=1&mount=points"
+    args = ["record", "--config", str(studio), "--out", str(out), "--quiet-network"]
+    assert cli.main([*args, "--emulate", "--emulate-motion", motion, "--seconds", "0.5"]) == 0
+    emulation = take.load(out).header["emulation"]
+    assert emulation["glove"]["motion"] == motion
+    assert emulation["glove"]["performer"]["height"] == 1.8
+    assert emulation["camera"]["motion"] == "sim://camera?seed=4&speed=1"
+    # Without --emulate, or with the camera as the performer: a clear error.
+    assert cli.main([*args[:-2], str(tmp_path / "b.take"), "--emulate-motion", motion]) == 2
+    assert "--emulate-motion needs --emulate" in capsys.readouterr().err
+    camera = ["--emulate", "--emulate-motion", "sim://camera?seed=1"]
+    assert cli.main([*args[:-2], str(tmp_path / "c.take"), *camera]) == 2
+    assert "expected a performer" in capsys.readouterr().err
