@@ -583,21 +583,23 @@ def find_held_poses(
             out.append((s.name, _frames(samples, slice(*runs[0]))))
             split_from, k = 0, 1
             continue
-        if split_from is not None and _looks_like(s.name, views[split_from], height):
-            a, b = runs[split_from]
-            rate = max(
-                1.0, (len(samples) - 1) / max(samples.times_s[-1] - samples.times_s[0], 1e-9)
-            )
-            if (b - a) / rate >= 2.0 * hold_s:
-                middle = (a + b) // 2
-                name, _ = out[-1]
-                out[-1] = (name, _frames(samples, slice(a, middle)))
-                out.append((s.name, _frames(samples, slice(middle, b))))
-                split_from = None
-                continue
         found = next(
             (j for j in range(k, len(runs)) if _looks_like(s.name, views[j], height)), None
         )
+        if (
+            found is None
+            and split_from is not None
+            and _looks_like(s.name, views[split_from], height)
+        ):
+            # No later hold: the previous one, held long enough for two, serves both.
+            a, b = runs[split_from]
+            span = samples.times_s[b - 1] - samples.times_s[a]
+            if span >= 2.0 * hold_s:
+                middle = int(np.searchsorted(samples.times_s, samples.times_s[a] + span / 2))
+                out[-1] = (out[-1][0], _frames(samples, slice(a, middle)))
+                out.append((s.name, _frames(samples, slice(middle, b))))
+                split_from = None
+                continue
         if found is None:
             after = f" after step {out[-1][0]!r}" if out else ""
             raise CalibrationError(
