@@ -254,3 +254,23 @@ def test_ik_targets_and_poles_describe_the_solved_limbs(method, lucy):
         bend = middle - root - np.sum((middle - root) * axis, -1, keepdims=True) * axis
         pole = offset - np.sum(offset * axis, -1, keepdims=True) * axis
         assert np.all(np.sum(bend * pole, -1) > 0)
+
+
+def test_contact_radius_is_relative_to_the_performer(lucy):
+    from lucy_live.addon.core.solver.options import RetargetOptions
+    from lucy_live.addon.core.solver.plan import build_plan
+
+    radii = {}
+    for height in (1.20, 1.70, 2.10):
+        sim = open_performer(f"sim://clap?height={height}")
+        plan = build_plan(PerformerProfile.from_dict(sim.calibration()), lucy)
+        radii[height] = plan.options.contact_radius
+    assert radii[1.70] == pytest.approx(0.12)  # today's value for a 1.70 m performer
+    assert radii[1.20] == pytest.approx(0.12 * 1.20 / 1.70)
+    assert radii[2.10] == pytest.approx(0.12 * 2.10 / 1.70)
+    # An absolute radius stays what it was given.
+    sim = open_performer("sim://clap?height=2.10")
+    plan = build_plan(
+        PerformerProfile.from_dict(sim.calibration()), lucy, RetargetOptions(contact_radius=0.1)
+    )
+    assert plan.options.contact_radius == 0.1

@@ -144,3 +144,30 @@ def test_bvh_url_errors():
         open_performer("bvh://x.bvh?fps=30")
     with pytest.raises(ValueError, match="drop_first='yes'"):
         open_performer("bvh://x.bvh?drop_first=yes")
+
+
+@pytest.mark.parametrize(
+    "scale, unit", [(1.0, "CMU ASF units"), (0.01 * 0.056444, "CMU ASF units"), (0.0254, "CMU ASF")]
+)
+def test_impossible_stature_names_the_unit_mistake(scale, unit):
+    path = mocap("cmu_max/131_01.bvh")
+    with pytest.raises(BvhError, match=rf"tall at scale={scale:g}.*outside 1-2.3 m.*{unit}"):
+        open_performer(f"bvh://{path}?scale={scale}")
+
+
+def test_hip_landmark_is_placed_from_the_hip_joint():
+    # The same anatomical rule as the simulated body's, on this skeleton's own hip joint
+    # (131_01's root sits well above its hip joints).
+    performer = open_performer(f"bvh://{mocap('cmu_max/131_01.bvh')}")
+    profile = performer.calibration()
+    h = profile["height"]
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        hip = np.array(profile["offsets"][f"hip.{side}"])
+        landmark = profile["landmarks"][f"LM-hip.{side}"]
+        assert landmark["segment"] == "pelvis"
+        expected = hip + np.array([sign * 0.045 * h, 0.0, 0.055 * h])
+        np.testing.assert_allclose(landmark["offset"], expected, atol=1e-12)
+        times = np.linspace(0, performer.duration_s, 20)
+        truth = performer.ground_truth(times)
+        gap = truth.landmarks[f"LM-hip.{side}"] - truth.joints[f"hip.{side}"]
+        assert np.all(np.linalg.norm(gap, axis=-1) < 0.12 * h)
