@@ -19,6 +19,7 @@ never raises: errors go to :attr:`LiveSession.status`. ``bpy.app.timers`` calls
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 
@@ -26,6 +27,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..bake import IK_FK_PROPERTY
+from ..core.calibration import CalibrationSession, SessionStatus
 from ..core.lens import LensCalibration
 from ..core.profile import PerformerProfile
 from ..core.reference_pose import reference_pose
@@ -60,6 +62,22 @@ class LiveStatus:
     last_error: str = ""
 
 
+@dataclass
+class CalibrationWizard:
+    """The guided calibration on the live stream: the core's session (steps, hold
+    detection, the profile), a countdown before each step (seconds, the performer gets
+    into the pose), and the last status for the panel."""
+
+    session: CalibrationSession
+    countdown_s: float = 3.0
+    countdown_until: float = 0.0  # time.monotonic() seconds
+    status: SessionStatus | None = None
+    message: str = ""
+
+    def countdown_left(self) -> float:
+        return max(0.0, self.countdown_until - time.monotonic())
+
+
 class LiveSession:
     """One live session (see the module docstring). Units: seconds, metres."""
 
@@ -89,6 +107,8 @@ class LiveSession:
         self.camera_name = camera_name or STUDIO_CAMERA_NAME
         self.receiver = LiveReceiver(port, address=address, multicast_group=multicast_group)
         self.bridge_status: BridgeStatusListener | None = None
+        self.calibration: CalibrationWizard | None = None
+        self.last_calibration_message = ""
         self.status = LiveStatus()
         # Seconds each stage of the last applied tick took (align, solve,
         # channels_and_write, camera): for the benchmark and for "where does time go".
@@ -245,6 +265,50 @@ class LiveSession:
             self.status.message = self.status.last_error
             return False
 
+    def start_calibration(self, height_guess_m: float = 1.70, countdown_s: float = 3.0):
+        """Begin the guided calibration: the steps of :data:`..core.calibration.STEPS`,
+        each captured automatically when the performer holds still; when the last is
+        captured the new profile drives the character at once."""
+        self.calibration = CalibrationWizard(
+            CalibrationSession(height_guess=height_guess_m), countdown_s
+        )
+        self.calibration.countdown_until = time.monotonic() + countdown_s
+        return self.calibration
+
+    def redo_calibration_step(self, name: str | None = None) -> None:
+        """Perform ``name`` (default: the last captured step) again, and those after it."""
+        if self.calibration is None:
+            raise ValueError("no calibration under way: start one first")
+        self.calibration.session.redo(name)
+        self.calibration.countdown_until = time.monotonic() + self.calibration.countdown_s
+
+    def cancel_calibration(self) -> None:
+        self.calibration = None
+
+    def _calibrate(self, scene: bpy.types.Scene, frame_s: float, now_ns: int) -> None:
+        """Feed the calibration the body frame shown now (after the countdown)."""
+        wizard = self.calibration
+        if wizard.countdown_left() > 0.0:
+            return
+        receiver = self.receiver
+        sample = receiver.sample_at(
+            receiver.capture_time_for(self.delays.body_frames * frame_s, now_ns)
+        )
+        if sample is None:
+            return
+        status = wizard.session.feed(sample.to_sensor_samples())
+        wizard.status = status
+        if status.captured:
+            wizard.countdown_until = time.monotonic() + wizard.countdown_s
+            wizard.message = f"captured {status.captured_step}"
+        if wizard.session.done:
+            self.profile = wizard.session.profile(name="calibrated performer")
+            self.forget_scene()  # the solver is rebuilt on the new profile
+            scene.lucy.live.profile_json = json.dumps(self.profile.to_dict(), sort_keys=True)
+            wizard.message = f"calibrated: {self.profile.height:.2f} m"
+            self.calibration = None
+            self.last_calibration_message = wizard.message
+
     def current_samples(self, scene: bpy.types.Scene | None = None):
         """The body's sensor samples (N = 1) shown now (now minus the body delay), or
         None before the first frame: what a captured table row takes."""
@@ -290,6 +354,9 @@ class LiveSession:
             self.status.state = "error"
             self.status.message = f"no armature named {self.rig_name!r} in this file"
             return False
+        if self.calibration is not None:
+            frame_s = scene.render.fps_base / scene.render.fps
+            self._calibrate(scene, frame_s, time.monotonic_ns() if now_ns is None else now_ns)
         if self.profile is None:
             self.profile = self._profile_from_bridge()
             if self.profile is None:

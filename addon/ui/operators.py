@@ -667,6 +667,72 @@ class LUCY_OT_table_capture_row(bpy.types.Operator):
         return {"FINISHED"}
 
 
+# -- calibration ---------------------------------------------------------------------------
+
+
+def _live_session():
+    from ..blender.live_session import active_session
+
+    return active_session()
+
+
+class LUCY_OT_calibrate_start(bpy.types.Operator):
+    """Calibrate the performer on the live stream: each pose is captured when held still"""
+
+    bl_idname = "lucy.calibrate_start"
+    bl_label = "Calibrate Performer"
+
+    @classmethod
+    def poll(cls, context):
+        session = _live_session()
+        return session is not None and session.calibration is None
+
+    def execute(self, context):
+        live = context.scene.lucy.live
+        wizard = _live_session().start_calibration(
+            live.calibration_height, live.calibration_countdown
+        )
+        self.report({"INFO"}, f"Calibration: {wizard.session.current.instruction}")
+        return {"FINISHED"}
+
+
+class LUCY_OT_calibrate_redo(bpy.types.Operator):
+    """Perform a calibration step again (and the steps after it)"""
+
+    bl_idname = "lucy.calibrate_redo"
+    bl_label = "Redo Step"
+
+    step: bpy.props.StringProperty(name="Step", description="Empty: the last captured step")
+
+    @classmethod
+    def poll(cls, context):
+        session = _live_session()
+        return session is not None and session.calibration is not None
+
+    def execute(self, context):
+        try:
+            _live_session().redo_calibration_step(self.step or None)
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class LUCY_OT_calibrate_cancel(bpy.types.Operator):
+    """Stop the calibration (the profile in use stays)"""
+
+    bl_idname = "lucy.calibrate_cancel"
+    bl_label = "Cancel Calibration"
+
+    @classmethod
+    def poll(cls, context):
+        return LUCY_OT_calibrate_redo.poll(context)
+
+    def execute(self, context):
+        _live_session().cancel_calibration()
+        return {"FINISHED"}
+
+
 CLASSES = (
     LUCY_OT_build_rig,
     LUCY_OT_setup_render,
@@ -688,4 +754,7 @@ CLASSES = (
     LUCY_OT_tables_save,
     LUCY_OT_tables_load,
     LUCY_OT_table_capture_row,
+    LUCY_OT_calibrate_start,
+    LUCY_OT_calibrate_redo,
+    LUCY_OT_calibrate_cancel,
 )

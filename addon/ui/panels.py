@@ -138,6 +138,58 @@ class LUCY_PT_live(bpy.types.Panel):
             layout.operator("lucy.live_record", text="Record", icon="REC")
 
 
+class LUCY_PT_calibration(bpy.types.Panel):
+    bl_label = "Performer Calibration"
+    bl_idname = "LUCY_PT_calibration"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Lucy"
+    bl_parent_id = "LUCY_PT_live"
+
+    @classmethod
+    def poll(cls, context):
+        from ..blender.live_session import active_session
+
+        return active_session() is not None
+
+    def draw(self, context):
+        from ..blender.live_session import active_session
+
+        session = active_session()
+        live = context.scene.lucy.live
+        layout = self.layout
+        wizard = session.calibration
+        if wizard is None:
+            row = layout.row(align=True)
+            row.prop(live, "calibration_height")
+            row.prop(live, "calibration_countdown")
+            layout.operator("lucy.calibrate_start", icon="OUTLINER_OB_ARMATURE")
+            if session.last_calibration_message:
+                layout.label(text=session.last_calibration_message, icon="CHECKMARK")
+            return
+        steps = wizard.session.steps
+        index = wizard.session.index
+        step = wizard.session.current
+        layout.label(text=f"Step {index + 1} of {len(steps)}: {step.name}")
+        layout.label(text=step.instruction)
+        left = wizard.countdown_left()
+        if left > 0.0:
+            layout.label(text=f"Get into the pose: {left:.1f} s", icon="TIME")
+        else:
+            status = wizard.status
+            progress = status.progress if status is not None else 0.0
+            still = "holding still" if status is not None and status.still else "hold still"
+            layout.label(text=f"{still}: {progress * 100:.0f}%", icon="REC")
+        if wizard.message:
+            layout.label(text=wizard.message)
+        grid = layout.grid_flow(columns=2, even_columns=True)
+        for i, done in enumerate(steps):
+            grid.label(text=done.name, icon="CHECKMARK" if i < index else "BLANK1")
+        row = layout.row(align=True)
+        row.operator("lucy.calibrate_redo", icon="LOOP_BACK")
+        row.operator("lucy.calibrate_cancel", icon="CANCEL")
+
+
 class LUCY_PT_live_camera(bpy.types.Panel):
     bl_label = "Studio Camera"
     bl_idname = "LUCY_PT_live_camera"
@@ -294,6 +346,7 @@ def _table_rig(context):
 CLASSES = (
     LUCY_PT_main,
     LUCY_PT_live,
+    LUCY_PT_calibration,
     LUCY_PT_live_camera,
     LUCY_PT_render,
     LUCY_PT_takes,

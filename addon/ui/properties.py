@@ -88,6 +88,22 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
         min=0.0,
         max=30.0,
     )
+    calibration_height: bpy.props.FloatProperty(
+        name="Performer Height",
+        description="About how tall the performer is (sets the "
+        "stillness thresholds until the reference pose measures it)",
+        default=1.70,
+        min=1.0,
+        max=2.3,
+        unit="LENGTH",
+    )
+    calibration_countdown: bpy.props.FloatProperty(
+        name="Countdown",
+        description="Seconds to get into each pose before it is captured",
+        default=3.0,
+        min=0.0,
+        max=10.0,
+    )
     profile_json: bpy.props.StringProperty(
         name="Performer Profile",
         description="The performer profile in use (JSON)",
