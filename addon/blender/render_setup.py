@@ -66,29 +66,59 @@ def _look_at(obj: bpy.types.Object, target: Vector) -> None:
     obj.rotation_euler = direction.to_track_quat("-Z", "Y").to_euler()
 
 
-def _subject_bounds(scene: bpy.types.Scene) -> tuple[Vector, Vector]:
-    """World bounding box of every visible mesh in the scene (metres)."""
-    lo = Vector((math.inf,) * 3)
-    hi = Vector((-math.inf,) * 3)
+def _armature_of(obj: bpy.types.Object) -> bpy.types.Object | None:
+    """The armature that carries ``obj``: its parent chain, or an Armature modifier."""
+    parent = obj.parent
+    while parent is not None:
+        if parent.type == "ARMATURE":
+            return parent
+        parent = parent.parent
+    for modifier in getattr(obj, "modifiers", ()):
+        if modifier.type == "ARMATURE" and modifier.object is not None:
+            return modifier.object
+    return None
+
+
+def _character_points(scene: bpy.types.Scene) -> list[Vector]:
+    """World points that outline the character: the bounding-box corners of every visible
+    mesh carried by an armature (Lucy's bone meshes ride on her bones), and, for an
+    armature with no such mesh, its posed bones. Props, the default cube and lights are
+    not the character and are never framed."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    found = False
+    armatures = [o for o in scene.objects if o.type == "ARMATURE" and not o.hide_render]
+    points: list[Vector] = []
+    dressed = set()
     for obj in scene.objects:
         if obj.type != "MESH" or obj.hide_render:
             continue
+        armature = _armature_of(obj)
+        if armature is None or armature not in armatures:
+            continue
+        dressed.add(armature.name)
         evaluated = obj.evaluated_get(depsgraph)
-        for corner in evaluated.bound_box:
-            p = evaluated.matrix_world @ Vector(corner)
-            lo = Vector(map(min, lo, p))
-            hi = Vector(map(max, hi, p))
-            found = True
-    if not found:  # nothing to frame: a 1.05 m figure at the origin
+        points += [evaluated.matrix_world @ Vector(c) for c in evaluated.bound_box]
+    for armature in armatures:
+        if armature.name in dressed:
+            continue
+        evaluated = armature.evaluated_get(depsgraph)
+        for bone in evaluated.pose.bones:
+            points += [evaluated.matrix_world @ bone.head, evaluated.matrix_world @ bone.tail]
+    return points
+
+
+def _subject_bounds(scene: bpy.types.Scene) -> tuple[Vector, Vector]:
+    """World bounding box of the character (metres): the meshes its armatures carry."""
+    points = _character_points(scene)
+    if not points:  # no character: a 1.05 m figure at the origin
         return Vector((-0.3, -0.2, 0.0)), Vector((0.3, 0.2, 1.05))
+    lo = Vector(tuple(min(p[i] for p in points) for i in range(3)))
+    hi = Vector(tuple(max(p[i] for p in points) for i in range(3)))
     return lo, hi
 
 
 def frame_camera(scene: bpy.types.Scene, camera: bpy.types.Object, margin: float = 1.15) -> None:
-    """Point ``camera`` at the scene's meshes from a three-quarter front view, filling the
-    frame height with ``margin`` to spare."""
+    """Point ``camera`` at the character (its armature and the meshes it carries, nothing
+    else) from a three-quarter front view, filling the frame with ``margin`` to spare."""
     lo, hi = _subject_bounds(scene)
     centre = (lo + hi) / 2
     height = (hi.z - lo.z) * margin

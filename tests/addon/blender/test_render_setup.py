@@ -100,3 +100,58 @@ def test_render_rejects_bad_options(built_rig_file, tmp_path, args, message):
 def test_render_missing_file(tmp_path):
     result = run_lucy("render", str(tmp_path / "nope.blend"), "--out", str(tmp_path))
     assert result.returncode == 2 and "no such .blend file" in result.stderr
+
+
+def _frame_of(bpy, scene, points):
+    """(N, 2) points in the scene camera's picture: 0..1 across width and height."""
+    from bpy_extras.object_utils import world_to_camera_view
+
+    bpy.context.view_layer.update()
+    return np.array([tuple(world_to_camera_view(scene, scene.camera, p))[:2] for p in points])
+
+
+def _box_corners(bpy, objects):
+    from mathutils import Vector
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    corners = []
+    for obj in objects:
+        evaluated = obj.evaluated_get(depsgraph)
+        corners += [evaluated.matrix_world @ Vector(c) for c in evaluated.bound_box]
+    return corners
+
+
+def test_setup_render_frames_lucy_not_the_default_cube(bpy, ext_module, lucy_ext):
+    """The factory startup file (cube, camera, light) plus Lucy: *Set Up Keying Render*
+    frames her, and the 2 m cube at the origin does not widen the shot."""
+    bpy.ops.wm.read_homefile(use_empty=False)
+    scene = bpy.context.scene
+    assert "Cube" in scene.objects
+    cube = scene.objects["Cube"]
+    cube.location = (3.0, 2.0, 0.0)  # a prop beside her, not around her
+    cube.scale = (2.0, 2.0, 2.0)
+    ext_module("rigs.build_lucy").build_lucy_rig(scene)
+    assert bpy.ops.lucy.setup_render() == {"FINISHED"}
+    lucy = [o for o in scene.objects if o.type == "MESH" and o.parent is not None]
+    assert len(lucy) > 20
+    picture = _frame_of(bpy, scene, _box_corners(bpy, lucy))
+    assert picture.min() > 0.0 and picture.max() < 1.0  # all of her, inside the frame
+    assert np.ptp(picture[:, 1]) > 0.75  # and filling the height (margin 1.15)
+    cube_picture = _frame_of(bpy, scene, _box_corners(bpy, [cube]))
+    assert ((cube_picture < 0) | (cube_picture > 1)).any()  # the cube was not framed
+
+
+def test_setup_render_frames_a_bare_armature_by_its_bones(bpy, ext_module, empty_scene):
+    """No meshes on the armature: its posed bones are the character."""
+    scene = empty_scene
+    ext_module("rigs.build_lucy").build_lucy_rig(scene)
+    for obj in [o for o in scene.objects if o.type == "MESH"]:
+        bpy.data.objects.remove(obj)
+    bpy.ops.mesh.primitive_plane_add(size=20.0, location=(0.0, 0.0, -0.01))  # a floor
+    render_setup = ext_module("addon.blender.render_setup")
+    render_setup.setup_render(scene)
+    arm = next(o for o in scene.objects if o.type == "ARMATURE")
+    heads = [arm.matrix_world @ b.head for b in arm.pose.bones if b.bone.use_deform]
+    picture = _frame_of(bpy, scene, heads)
+    assert picture.min() > 0.0 and picture.max() < 1.0
+    assert np.ptp(picture[:, 1]) > 0.6
