@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import re
+import socket
 import subprocess
 import sys
 import textwrap
@@ -102,3 +104,112 @@ def test_zip_installs_into_bpy_and_works(extension_zip, tmp_path):
         / f"python{sys.version_info[0]}.{sys.version_info[1]}"
     )
     assert (site / "site-packages" / "serial" / "__init__.py").is_file()
+
+
+# Blender's own Python has no pyserial: hide the one in this virtual environment, so that
+# only the wheel Blender unpacks for the extension can be found (PathFinder over sys.path
+# without this environment's site-packages; everything else imports as usual).
+HIDE_VENV_SERIAL = """
+import importlib.abc, importlib.machinery, os, sys, sysconfig
+VENV_SITE = os.path.realpath(sysconfig.get_paths()["purelib"])
+class BlendersOwnPython(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name != "serial":
+            return None
+        search = [p for p in sys.path if os.path.realpath(p) != VENV_SITE]
+        spec = importlib.machinery.PathFinder.find_spec(name, search)
+        if spec is None:
+            raise ModuleNotFoundError("No module named 'serial'", name=name)
+        return spec
+sys.meta_path.insert(0, BlendersOwnPython())
+"""
+
+
+def test_installed_bridge_finds_the_bundled_pyserial_in_blender_and_in_a_new_process(
+    extension_zip, tmp_path
+):
+    """Installed from the zip: inside Blender the bridge's serial modules import with the
+    wheel Blender unpacked; and ``bridge/standalone.py`` runs the emulated studio (Flock
+    of Birds on a pty, through pyserial) in a new process of a Python that has numpy but
+    no pyserial, as Blender's own has."""
+    numpy_only = tmp_path / "blender-python"
+    numpy_only.mkdir()
+    import numpy
+
+    for name in ("numpy", "numpy.libs"):
+        source = os.path.join(os.path.dirname(os.path.dirname(numpy.__file__)), name)
+        if os.path.exists(source):
+            (numpy_only / name).symlink_to(source)
+    studio = (REPO / "bridge" / "studios" / "emulated.toml").read_text()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:  # a free UDP port
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    studio = studio.replace("/tmp/lucy-live/", f"{tmp_path}/pty-").replace("40000", str(port))
+    (tmp_path / "studio.toml").write_text(studio)
+    script = HIDE_VENV_SERIAL + textwrap.dedent(
+        f"""
+        import importlib, subprocess
+        import bpy
+        try:
+            import serial
+            raise SystemExit("pyserial found before the extension was installed")
+        except ModuleNotFoundError:
+            pass
+        result = bpy.ops.extensions.package_install_files(
+            filepath={str(extension_zip)!r}, repo="user_default", enable_on_install=True)
+        assert result == {{"FINISHED"}}, result
+        ext = "bl_ext.user_default.lucy_live"
+        for name in ("bridge.transports.serial_port", "bridge.runtime", "bridge.cli"):
+            importlib.import_module(f"{{ext}}.{{name}}")
+        import serial
+        print("SERIAL", serial.__file__)
+        standalone = importlib.import_module(f"{{ext}}.bridge.standalone")
+        command = standalone.bridge_command(
+            "record", "--config", {str(tmp_path / "studio.toml")!r}, "--emulate",
+            "--seconds", "1", "--out", {str(tmp_path / "studio.take")!r}, "--quiet-network",
+            python=[sys.executable, "-S"])
+        print("COMMAND", command[2])
+        child = subprocess.run(command, capture_output=True, text=True, timeout=60,
+                               env=dict(os.environ, PYTHONPATH={str(numpy_only)!r}))
+        print(child.stdout, child.stderr)
+        print("RC", child.returncode)
+        """
+    )
+    user = tmp_path / "user"
+    result = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, BLENDER_USER_RESOURCES=str(user)),
+        check=False,
+        timeout=300,
+    )
+    out = result.stdout
+    assert "RC 0" in out, out[-3000:] + result.stderr[-3000:]
+    local = user / "extensions" / ".local"
+    assert f"SERIAL {local}" in out  # the wheel Blender unpacked, not this venv's
+    extension = user / "extensions" / "user_default" / "lucy_live"
+    assert f"COMMAND {extension / 'bridge' / 'standalone.py'}" in out
+    flock = re.search(r"flock: (\d+) records, (\d+) errors", out)
+    assert flock and int(flock[1]) > 100 and flock[2] == "0", out[-2000:]
+    assert (tmp_path / "studio.take").stat().st_size > 1000
+
+
+def test_standalone_bridge_without_the_wheel_says_serial_is_missing(tmp_path):
+    """The same Python with no wheel beside the copy: the failure the issue reported, so
+    the test above can fail."""
+    numpy_only = tmp_path / "blender-python"
+    numpy_only.mkdir()
+    import numpy
+
+    (numpy_only / "numpy").symlink_to(os.path.dirname(numpy.__file__))
+    command = [sys.executable, "-S", str(REPO / "bridge" / "standalone.py"), "--help"]
+    child = subprocess.run(
+        command,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(numpy_only)),
+        timeout=60,
+        check=False,
+    )
+    assert child.returncode != 0 and "No module named 'serial'" in child.stderr
