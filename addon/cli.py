@@ -16,6 +16,13 @@ import tempfile
 from pathlib import Path
 
 
+def _samples(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 4096:
+        raise argparse.ArgumentTypeError(f"{text}: EEVEE samples must be 1 to 4096")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lucy", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -23,13 +30,19 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--out", required=True, type=Path, help="output FILE.blend")
     render = sub.add_parser("render", help="render a .blend with the keying setup")
     render.add_argument("blend", type=Path, help="the .blend file to render")
-    render.add_argument("--out", required=True, type=Path, help="output directory for PNGs")
+    render.add_argument("--out", type=Path, help="output directory for PNGs")
+    render.add_argument(
+        "--video", type=Path, help="also (or only) render the frames to this FILE.mp4 (H.264)"
+    )
     render.add_argument(
         "--frames", default=None, help="frames A:B or A:B:STEP (default: the scene's range)"
     )
     render.add_argument("--resolution", default="1920x1080", help="WxH pixels (default 1920x1080)")
     render.add_argument(
         "--transparent", action="store_true", help="transparent film instead of key blue"
+    )
+    render.add_argument(
+        "--samples", type=_samples, default=16, help="EEVEE samples per pixel (default 16)"
     )
     bake = sub.add_parser("bake", help="bake a take into an action on Lucy's rig")
     bake.add_argument("take", type=Path, help="the take file (lucy-bridge record)")
@@ -68,6 +81,9 @@ def _parser() -> argparse.ArgumentParser:
     live.add_argument("--record", type=Path, help="record the received take to this file")
     live.add_argument("--render-every", type=int, default=0, help="render every K-th pose")
     live.add_argument("--out", type=Path, help="directory for rendered frames")
+    live.add_argument("--resolution", help="WxH pixels for the renders (default: the file's)")
+    live.add_argument("--samples", type=_samples, help="EEVEE samples (default: the file's)")
+    live.add_argument("--summary", type=Path, help="write the session's summary as JSON")
     live.add_argument("--method", choices=("tables", "naive"), default="tables")
     live.add_argument("--target", choices=("ik", "fk"), default="ik")
     return parser
@@ -92,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
                 frames=frames,
                 resolution=commands.parse_resolution(args.resolution),
                 transparent=args.transparent,
+                video=args.video,
+                samples=args.samples,
             )
         elif args.command == "bake":
             commands.bake_file(
@@ -116,6 +134,9 @@ def main(argv: list[str] | None = None) -> int:
                 out=args.out,
                 method=args.method,
                 target=args.target,
+                resolution=commands.parse_resolution(args.resolution) if args.resolution else None,
+                summary_json=args.summary,
+                samples=args.samples,
             )
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:

@@ -6,11 +6,13 @@ level ``"INFO"``, ``"WARNING"`` or ``"ERROR"``), so operators stay thin.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 
 import bpy
 
+from ..body import BODY_POINTS
 from ..rigs.build_lucy import build_lucy_rig
 from .blender.render_setup import RenderOptions, setup_render
 
@@ -126,31 +128,70 @@ def parse_resolution(text: str) -> tuple[int, int]:
 
 def render_file(
     blend: Path,
-    out_dir: Path,
+    out_dir: Path | None,
     frames: range | None = None,
     resolution: tuple[int, int] = (1920, 1080),
     transparent: bool = False,
     report: Report = _print_report,
+    video: Path | None = None,
+    samples: int = RenderOptions.samples,
 ) -> list[Path]:
-    """Open ``blend``, set up the keying render and write ``lucy_####.png`` per frame."""
+    """Open ``blend``, set up the keying render and write ``lucy_####.png`` per frame to
+    ``out_dir``, and/or the same frames as one MP4 (H.264) to ``video`` through Blender's
+    own FFMPEG output, played at the scene's rate over the frame step (real time)."""
     blend = Path(blend).resolve()
     if not blend.is_file():
         raise FileNotFoundError(f"{blend}: no such .blend file")
-    out_dir = Path(out_dir).resolve()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir is None and video is None:
+        raise ValueError("nothing to write: give --out DIR, --video FILE.mp4 or both")
+    if video is not None and Path(video).suffix.lower() != ".mp4":
+        raise ValueError(f"--video {video}: expected a FILE.mp4")
     bpy.ops.wm.open_mainfile(filepath=str(blend))
     scene = bpy.context.scene
-    setup_render(scene, RenderOptions(resolution=resolution, transparent=transparent))
+    options = RenderOptions(resolution=resolution, transparent=transparent, samples=samples)
+    setup_render(scene, options)
     frames = frames or range(scene.frame_start, scene.frame_end + 1)
     written = []
-    for count, frame in enumerate(frames, start=1):
-        scene.frame_set(frame)
-        path = out_dir / f"lucy_{frame:04d}.png"
-        scene.render.filepath = str(path)
-        bpy.ops.render.render(write_still=True)
-        written.append(path)
-        report("INFO", f"frame {frame} ({count}/{len(frames)}) -> {path}")
+    if out_dir is not None:
+        out_dir = Path(out_dir).resolve()
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for count, frame in enumerate(frames, start=1):
+            scene.frame_set(frame)
+            path = out_dir / f"lucy_{frame:04d}.png"
+            scene.render.filepath = str(path)
+            bpy.ops.render.render(write_still=True)
+            written.append(path)
+            report("INFO", f"frame {frame} ({count}/{len(frames)}) -> {path}")
+    if video is not None:
+        written.append(_render_video(scene, frames, Path(video).resolve()))
+        report("INFO", f"{len(frames)} frames -> {written[-1]}")
     return written
+
+
+def _render_video(scene, frames: range, path: Path) -> Path:
+    """Render ``frames`` into one MP4 with Blender's FFMPEG output (4.4 to 5.0)."""
+    if not bpy.app.build_options.codec_ffmpeg:
+        raise RuntimeError("this Blender is built without FFmpeg: no video output")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    render = scene.render
+    image = render.image_settings
+    if hasattr(image, "media_type"):  # Blender 5.0: video is its own media type
+        image.media_type = "VIDEO"
+    image.file_format = "FFMPEG"
+    image.color_mode = "RGB"  # H.264 has no alpha: a transparent film shows black
+    ffmpeg = render.ffmpeg
+    ffmpeg.format = "MPEG4"
+    ffmpeg.codec = "H264"
+    ffmpeg.constant_rate_factor = "MEDIUM"
+    ffmpeg.audio_codec = "NONE"
+    render.fps_base = float(frames.step)  # every STEP-th frame, still in real time
+    render.use_file_extension = False
+    render.filepath = str(path)
+    scene.frame_start, scene.frame_end, scene.frame_step = frames.start, frames[-1], frames.step
+    bpy.ops.render.render(animation=True)
+    if not path.is_file():
+        raise RuntimeError(f"Blender wrote no video at {path}")
+    return path
 
 
 def live_file(
@@ -164,11 +205,18 @@ def live_file(
     method: str = "tables",
     target: str = "ik",
     report: Report = _print_report,
+    resolution: tuple[int, int] | None = None,
+    summary_json: Path | None = None,
+    samples: int | None = None,
 ) -> dict:
     """Run a live session headless: receive ``source`` (``udp://HOST:PORT``) for
     ``seconds``, ticking at the scene's frame rate (timers never run in headless bpy), and
-    optionally record the take and render every ``render_every``-th tick to ``out``.
-    Returns the link statistics and tick counts as a dict (the summary)."""
+    optionally record the take and render every ``render_every``-th tick to ``out`` (at
+    ``resolution`` with ``samples`` EEVEE samples, default the file's). A tick that falls
+    behind (a render takes seconds) does not burst to catch up: the next tick takes the
+    newest frame anyway.
+    Returns the link statistics and tick counts as a dict (the summary), also written
+    to ``summary_json`` when given."""
     import time
 
     from .blender.live_session import LiveSession
@@ -189,16 +237,26 @@ def live_file(
         build_lucy_rig(bpy.context.scene)
         setup_render(bpy.context.scene, RenderOptions())
     scene = bpy.context.scene
+    if resolution is not None:
+        scene.render.resolution_x, scene.render.resolution_y = resolution
+        scene.render.resolution_percentage = 100
+    if samples is not None:
+        scene.eevee.taa_render_samples = samples
     arm = next(o for o in scene.objects if o.type == "ARMATURE")
     session = LiveSession(
         arm.name, profile_data, port=int(port_text), address=host, method=method, target=target
     ).start()
     interval = scene.render.fps_base / scene.render.fps
     rendered = 0
+    seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
     try:
         start = time.monotonic()
         next_tick = start
+        next_stats = start + 1.0
         while time.monotonic() - start < seconds:
+            if time.monotonic() >= next_stats:
+                seconds_stats.append(session.receiver.stats())
+                next_stats += 1.0
             applied = session.tick(scene)
             if record is not None and applied and not session.receiver.recording:
                 # From the first live pose on: the profile (perhaps the bridge's) is known.
@@ -208,7 +266,7 @@ def live_file(
                 scene.render.filepath = str(Path(out) / f"live_{session.status.applied:05d}.png")
                 bpy.ops.render.render(write_still=True)
                 rendered += 1
-            next_tick += interval
+            next_tick = max(next_tick + interval, time.monotonic())
             time.sleep(max(0.0, next_tick - time.monotonic()))
     finally:
         summary = session.receiver.stop_recording() if session.receiver.recording else None
@@ -225,6 +283,23 @@ def live_file(
         "transit_median_ms": stats.transit_median_ms,
         "last_error": session.status.last_error,
         "recorded": str(record) if summary is not None else None,
+        "in_order": stats.in_order,
+        "repeated": stats.repeated,
+        "too_old": stats.too_old,
+        "restarts": stats.restarts,
+        "recorded_frames": stats.recorded_frames,
+        "seconds": seconds,
+        "resolution": [scene.render.resolution_x, scene.render.resolution_y],
+        "point_status": dict(zip(BODY_POINTS, stats.point_status, strict=True)),
+        "camera_status": stats.camera_status,
+        # Per-second medians and 95th percentiles (ms) over the run, None where no frame.
+        "transit_ms_per_s": [(s.transit_median_ms, s.transit_p95_ms) for s in seconds_stats],
+        "build_ms_per_s": [(s.build_median_ms, s.build_p95_ms) for s in seconds_stats],
+        "frames_per_s": [s.frames_per_s for s in seconds_stats],
     }
-    report("INFO", "live: " + ", ".join(f"{k} {v}" for k, v in result.items()))
+    if summary_json is not None:
+        Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
+        Path(summary_json).write_text(json.dumps(result, indent=1))
+    brief = {k: v for k, v in result.items() if not isinstance(v, list | dict)}
+    report("INFO", "live: " + ", ".join(f"{k} {v}" for k, v in brief.items()))
     return result

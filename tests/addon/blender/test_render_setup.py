@@ -155,3 +155,57 @@ def test_setup_render_frames_a_bare_armature_by_its_bones(bpy, ext_module, empty
     picture = _frame_of(bpy, scene, heads)
     assert picture.min() > 0.0 and picture.max() < 1.0
     assert np.ptp(picture[:, 1]) > 0.6
+
+
+def _mp4_boxes(data: bytes, start: int = 0, end: int | None = None):
+    """(type, payload) of the ISO-BMFF boxes in ``data[start:end]``."""
+    end = len(data) if end is None else end
+    while start + 8 <= end:
+        size = int.from_bytes(data[start : start + 4], "big")
+        kind = data[start + 4 : start + 8].decode("latin-1")
+        if size < 8:
+            return
+        yield kind, start + 8, start + size
+        start += size
+
+
+def _mp4_video_samples(data: bytes) -> tuple[int, int]:
+    """(sample count, width) of the first video track: moov/trak/mdia/minf/stbl/stsz."""
+    path = ("moov", "trak", "mdia", "minf", "stbl")
+    begin, end = 0, len(data)
+    for name in path:
+        begin, end = next((b, e) for k, b, e in _mp4_boxes(data, begin, end) if k == name)
+    boxes = {k: (b, e) for k, b, e in _mp4_boxes(data, begin, end)}
+    stsz = boxes["stsz"][0]
+    count = int.from_bytes(data[stsz + 8 : stsz + 12], "big")
+    stsd = boxes["stsd"][0]
+    assert data[stsd + 12 : stsd + 16] == b"avc1"  # H.264
+    width = int.from_bytes(data[stsd + 8 + 32 : stsd + 8 + 34], "big")
+    return count, width
+
+
+def test_render_video_is_an_h264_mp4_of_the_frames(built_rig_file, tmp_path):
+    """``lucy render --video``: Blender's own FFMPEG output, one video sample per frame."""
+    video = tmp_path / "clip" / "lucy.mp4"
+    result = run_lucy(
+        "render",
+        str(built_rig_file),
+        "--video",
+        str(video),
+        "--frames",
+        "1:9:2",
+        "--resolution",
+        "64x36",
+        "--samples",
+        "1",
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    data = video.read_bytes()
+    assert data[4:8] == b"ftyp"
+    assert _mp4_video_samples(data) == (5, 64)  # frames 1, 3, 5, 7, 9 at 64 px wide
+    assert not list(tmp_path.glob("*.png"))  # no --out: the video only
+
+
+def test_render_needs_out_or_video(built_rig_file):
+    result = run_lucy("render", str(built_rig_file))
+    assert result.returncode == 2 and "--out DIR, --video FILE.mp4" in result.stderr
