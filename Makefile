@@ -1,5 +1,5 @@
 # Lucy Live: every target sets up what it needs from nothing (Python 3.11 only).
-#   make demo       set up, build Lucy and render her (later: the whole emulated studio)
+#   make demo       set up, then the whole emulated studio: bridge -> live -> bake -> video
 #   make test       set up, lint, and run all tests on Blender 5.0 and on Blender 4.5 LTS
 #   make extension  validate the manifest and build the installable zip into dist/
 #   make bench      run the benchmarks, results written to docs/
@@ -56,14 +56,7 @@ extension: setup
 	$(PY) tools/extension.py build --out-dir dist
 
 demo: setup
-	$(VENV)/bin/lucy build-rig --out $(OUT)/lucy.blend
-	$(VENV)/bin/lucy-bridge record --source "sim://calisthenics?height=1.70&seed=1&speed=max" \
-		--out $(OUT)/demo-$$$$.take --seconds 4 --quiet-network && \
-		mv $(OUT)/demo-$$$$.take $(OUT)/demo.take
-	$(VENV)/bin/lucy bake $(OUT)/demo.take --rig $(OUT)/lucy.blend --out $(OUT)/demo.blend
-	$(VENV)/bin/lucy render $(OUT)/demo.blend --out $(OUT)/render --frames 1:120:40 \
-		--resolution 960x540
-	@echo "Lucy performed the take: $(OUT)/demo.blend, frames in $(OUT)/render/"
+	VENV=$(VENV) OUT=$(OUT) tools/demo.sh
 
 # The README picture, made by the project's own command.
 docs-image: setup

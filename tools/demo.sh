@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# `make demo`: the whole emulated studio on one machine.
+#
+#   lucy build-rig -> lucy-bridge run --emulate (Flock of Birds on a pty, ADC strain gauges,
+#   FreeD camera over UDP) in the background -> UDP -> lucy live (records the take, renders
+#   the live pose through the studio camera) -> lucy bake -> lucy render --video (Blender's
+#   own FFMPEG output) -> a one-screen summary.
+#
+# The bridge is stopped whatever happens (an error, Ctrl-C), and everything temporary (the
+# studio's pty links, logs, the take while it is written) lives in this run's own mktemp
+# directory, so two runs never share a file. Outputs go to $OUT (default out/).
+set -euo pipefail
+
+VENV=${VENV:-.venv}
+OUT=${OUT:-out}
+LIVE_SECONDS=${LIVE_SECONDS:-20}   # how long Lucy performs live
+RENDER_EVERY=${RENDER_EVERY:-45}   # render every K-th live pose (30 poses/s)
+RESOLUTION=${RESOLUTION:-480x270}  # EEVEE on a CPU takes seconds per frame: keep it small
+SAMPLES=${SAMPLES:-4}
+VIDEO_FRAMES=${VIDEO_FRAMES:-1:120:4}  # 30 frames of the baked take, 4 s at 7.5 frames/s
+PORT=47474                         # bridge/studios/emulated.toml [output]
+
+started=$(date +%s)
+work=$(mktemp -d "${TMPDIR:-/tmp}/lucy-demo.XXXXXX")
+bridge_pid=""
+
+stop_bridge() {
+  if [ -n "$bridge_pid" ] && kill -0 "$bridge_pid" 2>/dev/null; then
+    kill -TERM "$bridge_pid" 2>/dev/null || true
+    wait "$bridge_pid" 2>/dev/null || true
+  fi
+  bridge_pid=""
+}
+cleanup() {
+  stop_bridge
+  rm -rf "$work"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM HUP
+
+step() { printf '\n== %s\n' "$*"; }
+fail() {
+  echo "make demo: $1 failed; its log:" >&2
+  tail -n 30 "$2" >&2
+  exit 1
+}
+
+mkdir -p "$OUT"
+# This run's own copy of the studio: the pty links in its temporary directory.
+sed "s|/tmp/lucy-live/|$work/|g" bridge/studios/emulated.toml >"$work/studio.toml"
+
+step "build Lucy"
+"$VENV/bin/lucy" build-rig --out "$OUT/lucy.blend"
+
+step "the performer's profile (an emulated studio stands for hardware: no calibration)"
+"$VENV/bin/lucy-bridge" profile "sim://calisthenics?height=1.70&seed=1" \
+  --out "$OUT/performer.json"
+
+step "the emulated studio streams to udp://127.0.0.1:$PORT"
+"$VENV/bin/lucy-bridge" run --config "$work/studio.toml" --emulate \
+  --seconds $((LIVE_SECONDS + 120)) >"$work/bridge.log" 2>&1 &
+bridge_pid=$!
+
+step "Lucy performs live for $LIVE_SECONDS s (recording, a render every $RENDER_EVERY poses)"
+"$VENV/bin/lucy" live --source "udp://127.0.0.1:$PORT" --rig "$OUT/lucy.blend" \
+  --profile "$OUT/performer.json" --record "$work/live.take" \
+  --render-every "$RENDER_EVERY" --out "$work/live-frames" --seconds "$LIVE_SECONDS" \
+  --resolution "$RESOLUTION" --samples "$SAMPLES" --summary "$work/live.json" \
+  >"$work/live.log" 2>&1 || fail "lucy live" "$work/live.log"
+grep '^INFO: live:' "$work/live.log" || true
+stop_bridge
+
+# The run's results into $OUT, replacing the last run's.
+rm -rf "$OUT/live-frames" "$OUT/live.take"
+mv "$work/live.take" "$OUT/live.take"
+mv "$work/live-frames" "$OUT/live-frames" 2>/dev/null || mkdir -p "$OUT/live-frames"
+cp "$work/live.json" "$OUT/live.json"
+cp "$work/bridge.log" "$OUT/bridge.log"
+
+step "bake the live take"
+"$VENV/bin/lucy" bake "$OUT/live.take" --rig "$OUT/lucy.blend" --out "$OUT/demo.blend"
+
+step "render the baked take to a video ($VIDEO_FRAMES, $RESOLUTION)"
+"$VENV/bin/lucy" render "$OUT/demo.blend" --video "$OUT/demo.mp4" --frames "$VIDEO_FRAMES" \
+  --resolution "$RESOLUTION" --samples "$SAMPLES" >"$work/render.log" 2>&1 ||
+  fail "lucy render" "$work/render.log"
+
+"$VENV/bin/python" tools/demo_summary.py --out "$OUT" --seconds $(($(date +%s) - started))
