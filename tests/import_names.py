@@ -34,7 +34,7 @@ def project_file(module: ModuleType, repo: Path = REPO) -> Path | None:
     if not name:
         return None
     path = Path(name).resolve()  # Blender loads the extension through a symlink
-    if repo not in path.parents or ".venv" in path.parts:
+    if repo not in path.parents or any(part.startswith(".venv") for part in path.parts):
         return None
     return path
 
