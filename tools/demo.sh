@@ -23,6 +23,7 @@ PORT=47474                         # bridge/studios/emulated.toml [output]
 started=$(date +%s)
 work=$(mktemp -d "${TMPDIR:-/tmp}/lucy-demo.XXXXXX")
 bridge_pid=""
+step_pid=""
 
 stop_bridge() {
   if [ -n "$bridge_pid" ] && kill -0 "$bridge_pid" 2>/dev/null; then
@@ -32,11 +33,23 @@ stop_bridge() {
   bridge_pid=""
 }
 cleanup() {
+  if [ -n "$step_pid" ]; then kill -TERM "$step_pid" 2>/dev/null || true; fi
   stop_bridge
   rm -rf "$work"
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM HUP
+
+# Each step runs in the background and is waited for: `wait` returns at once on a signal,
+# so Ctrl-C stops the demo even when the step itself (bpy) handles the interrupt.
+run() {
+  "$@" &
+  step_pid=$!
+  local status=0
+  wait "$step_pid" || status=$?
+  step_pid=""
+  return "$status"
+}
 
 step() { printf '\n== %s\n' "$*"; }
 fail() {
@@ -50,7 +63,7 @@ mkdir -p "$OUT"
 sed "s|/tmp/lucy-live/|$work/|g" bridge/studios/emulated.toml >"$work/studio.toml"
 
 step "build Lucy"
-"$VENV/bin/lucy" build-rig --out "$OUT/lucy.blend"
+run "$VENV/bin/lucy" build-rig --out "$OUT/lucy.blend"
 
 step "the performer's profile (an emulated studio stands for hardware: no calibration)"
 "$VENV/bin/lucy-bridge" profile "sim://calisthenics?height=1.70&seed=1" \
@@ -62,7 +75,7 @@ step "the emulated studio streams to udp://127.0.0.1:$PORT"
 bridge_pid=$!
 
 step "Lucy performs live for $LIVE_SECONDS s (recording, a render every $RENDER_EVERY poses)"
-"$VENV/bin/lucy" live --source "udp://127.0.0.1:$PORT" --rig "$OUT/lucy.blend" \
+run "$VENV/bin/lucy" live --source "udp://127.0.0.1:$PORT" --rig "$OUT/lucy.blend" \
   --profile "$OUT/performer.json" --record "$work/live.take" \
   --render-every "$RENDER_EVERY" --out "$work/live-frames" --seconds "$LIVE_SECONDS" \
   --resolution "$RESOLUTION" --samples "$SAMPLES" --summary "$work/live.json" \
@@ -78,10 +91,10 @@ cp "$work/live.json" "$OUT/live.json"
 cp "$work/bridge.log" "$OUT/bridge.log"
 
 step "bake the live take"
-"$VENV/bin/lucy" bake "$OUT/live.take" --rig "$OUT/lucy.blend" --out "$OUT/demo.blend"
+run "$VENV/bin/lucy" bake "$OUT/live.take" --rig "$OUT/lucy.blend" --out "$OUT/demo.blend"
 
 step "render the baked take to a video ($VIDEO_FRAMES, $RESOLUTION)"
-"$VENV/bin/lucy" render "$OUT/demo.blend" --video "$OUT/demo.mp4" --frames "$VIDEO_FRAMES" \
+run "$VENV/bin/lucy" render "$OUT/demo.blend" --video "$OUT/demo.mp4" --frames "$VIDEO_FRAMES" \
   --resolution "$RESOLUTION" --samples "$SAMPLES" >"$work/render.log" 2>&1 ||
   fail "lucy render" "$work/render.log"
 
