@@ -18,7 +18,7 @@ RENDER_EVERY=${RENDER_EVERY:-45}   # render every K-th live pose (30 poses/s)
 RESOLUTION=${RESOLUTION:-480x270}  # EEVEE on a CPU takes seconds per frame: keep it small
 SAMPLES=${SAMPLES:-4}
 VIDEO_FRAMES=${VIDEO_FRAMES:-1:120:4}  # 30 frames of the baked take, 4 s at 7.5 frames/s
-PORT=47474                         # bridge/studios/emulated.toml [output]
+PORT=${PORT:-47474}                # the bridge's output (bridge/studios/emulated.toml)
 
 started=$(date +%s)
 work=$(mktemp -d "${TMPDIR:-/tmp}/lucy-demo.XXXXXX")
@@ -59,8 +59,13 @@ fail() {
 }
 
 mkdir -p "$OUT"
-# This run's own copy of the studio: the pty links in its temporary directory.
-sed "s|/tmp/lucy-live/|$work/|g" bridge/studios/emulated.toml >"$work/studio.toml"
+# This run's own copy of the studio: the pty links in its temporary directory, the FreeD
+# camera head on a free UDP port (a test or another studio may hold 40000).
+freed_port=$("$VENV/bin/python" -c 'import socket
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0))
+print(s.getsockname()[1])')
+sed -e "s|/tmp/lucy-live/|$work/|g" -e "s|127.0.0.1:40000|127.0.0.1:$freed_port|" \
+  -e "s|^port = 47474|port = $PORT|" bridge/studios/emulated.toml >"$work/studio.toml"
 
 step "build Lucy"
 run "$VENV/bin/lucy" build-rig --out "$OUT/lucy.blend"
@@ -98,4 +103,4 @@ run "$VENV/bin/lucy" render "$OUT/demo.blend" --video "$OUT/demo.mp4" --frames "
   --resolution "$RESOLUTION" --samples "$SAMPLES" >"$work/render.log" 2>&1 ||
   fail "lucy render" "$work/render.log"
 
-"$VENV/bin/python" tools/demo_summary.py --out "$OUT" --seconds $(($(date +%s) - started))
+"$VENV/bin/python" tools/demo_summary.py --out "$OUT" --port "$PORT" --seconds $(($(date +%s) - started))

@@ -38,7 +38,7 @@ def _size(path: Path) -> str:
     return f"{size / 1024:.0f} KiB" if size < 1 << 20 else f"{size / (1 << 20):.1f} MiB"
 
 
-def summary(out: Path, seconds: float) -> str:
+def summary(out: Path, seconds: float, port: int = 47474) -> str:
     live = json.loads((out / "live.json").read_text())
     bridge = (out / "bridge.log").read_text() if (out / "bridge.log").is_file() else ""
     sent = re.search(r"lucy-bridge: (\d+) frames", bridge)
@@ -52,7 +52,7 @@ def summary(out: Path, seconds: float) -> str:
     video = out / "demo.mp4"
     lines = [
         f"Lucy Live demo: the emulated studio on one machine, {seconds:.0f} s in all",
-        f"  bridge   {sent[1] if sent else '?'} frames sent to udp://127.0.0.1:47474; "
+        f"  bridge   {sent[1] if sent else '?'} frames sent to udp://127.0.0.1:{port}; "
         + ", ".join(f"{n} {r} records {e} errors" for n, r, e in devices),
         f"  link     {live['received']} frames received in {live['seconds']:.0f} s"
         f" ({statistics.median(rates) if rates else 0:.0f}/s): {live['lost']} lost,"
@@ -77,8 +77,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out"))
     parser.add_argument("--seconds", type=float, default=0.0, help="the demo's run time")
+    parser.add_argument("--port", type=int, default=47474, help="the bridge's output port")
     args = parser.parse_args()
-    print("\n" + summary(args.out, args.seconds))
+    print("\n" + summary(args.out, args.seconds, args.port))
     return 0
 
 
