@@ -109,18 +109,31 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _output_folders(args) -> list[tuple[str, Path, Path]]:
+    """(option, value, folder that must be writable) for each output the command asks
+    for: a directory option is its own folder, a file option its parent."""
+    directories = {"render": ("out",), "live": ("out",)}.get(args.command, ())
+    outputs = []
+    for option in ("out", "video", "record", "summary"):
+        value = getattr(args, option, None)
+        if value is not None:
+            folder = value if option in directories else value.parent
+            outputs.append((f"--{option}", value, folder))
+    return outputs
+
+
 def _output_folder_or_error(args) -> str | None:
-    """Make the output's folder now, before Blender boots and the work is done: an
+    """Make the outputs' folders now, before Blender boots and the work is done: an
     output that cannot be written is an error after a full bake otherwise."""
-    folder = args.out if args.command == "render" else args.out.parent
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        return f"--out {args.out}: cannot create the folder {folder}: {error.strerror}"
-    if not folder.is_dir():
-        return f"--out {args.out}: {folder} is not a folder"
-    if not os.access(folder, os.W_OK | os.X_OK):
-        return f"--out {args.out}: the folder {folder} is not writable"
+    for option, value, folder in _output_folders(args):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            return f"{option} {value}: cannot create the folder {folder}: {error.strerror}"
+        if not folder.is_dir():
+            return f"{option} {value}: {folder} is not a folder"
+        if not os.access(folder, os.W_OK | os.X_OK):
+            return f"{option} {value}: the folder {folder} is not writable"
     return None
 
 

@@ -265,12 +265,14 @@ class LiveSession:
             self.status.message = self.status.last_error
             return False
 
-    def start_calibration(self, height_guess_m: float = 1.70, countdown_s: float = 3.0):
+    def start_calibration(
+        self, height_guess_m: float = 1.70, countdown_s: float = 3.0, hold_s: float = 1.0
+    ):
         """Begin the guided calibration: the steps of :data:`..core.calibration.STEPS`,
-        each captured automatically when the performer holds still; when the last is
-        captured the new profile drives the character at once."""
+        each captured automatically when the performer holds still for ``hold_s`` seconds;
+        when the last is captured the new profile drives the character at once."""
         self.calibration = CalibrationWizard(
-            CalibrationSession(height_guess=height_guess_m), countdown_s
+            CalibrationSession(height_guess=height_guess_m, hold_s=hold_s), countdown_s
         )
         self.calibration.countdown_until = time.monotonic() + countdown_s
         return self.calibration

@@ -13,6 +13,9 @@ def test_the_add_on_command_checks_its_output_folder_before_the_work(tmp_path, c
         ["bake", str(tmp_path / "t.take"), "--out", str(blocker / "sub" / "o.blend")],
         ["build-rig", "--out", str(blocker / "sub" / "lucy.blend")],
         ["render", str(tmp_path / "x.blend"), "--out", str(blocker / "frames")],
+        ["render", str(tmp_path / "x.blend"), "--video", str(blocker / "v" / "demo.mp4")],
+        ["live", "--source", "udp://127.0.0.1:47474", "--record", str(blocker / "t.take")],
+        ["live", "--source", "udp://127.0.0.1:47474", "--summary", str(blocker / "s.json")],
     ):
         assert lucy.main(argv) == 2
         err = capsys.readouterr().err.strip()
