@@ -2,8 +2,9 @@
 
 Writes ``docs/retarget-quality.md``: per simulated performer (1.55, 1.70, 1.90 m, with
 different limb ratios) and per real CMU capture (``../shared/data/mocap``), the contact
-error at the performer's own contact frames, the spread of Lucy's palms across
-performers, planted-foot slide, the lowest foot point and the turning drift; then the
+error at the performer's own contact frames (real clips: the joint and landmark gaps at
+the performer's own contacts from its joint distances, at real size and 0.85x and 1.15x),
+the spread of Lucy's palms across performers, planted-foot slide, the lowest foot point and the turning drift; then the
 solver's speed (one live frame, median; a whole 18,000-frame take).
 
 Run: ``.venv/bin/python bench/retarget_quality.py`` (``make bench``). Real clips are
@@ -41,16 +42,45 @@ CONTACT_MOTIONS = ("clap", "hands_to_face", "hands_on_head", "hands_on_knees", "
 FOOT_MOTIONS = ("walk_in_place", "step", "turn", "calisthenics")
 SPREAD_MOTIONS = (*CONTACT_MOTIONS, "arms_spread", "arms_overhead", "calisthenics")
 
-# Real clips: (file, contact pairs, walking?). Contacts are the performer's own frames.
-CLIPS = (
-    ("cmu_daz/14_17.bvh", ("LM-palm.L~LM-palm.R",), False, "claps"),
-    ("cmu_daz/14_05.bvh", ("LM-palm.L~LM-face",), False, "left hand to the mouth"),
-    ("cmu_daz/14_32.bvh", ("LM-palm.L~LM-knee.L", "LM-palm.R~LM-knee.R"), False, "hands on knees"),
-    ("cmu_max/131_01.bvh", ("LM-palm.L~LM-hip.L",), True, "hand on hip, walk"),
-    ("cmu_daz/16_15.bvh", (), True, "walk"),
+# Real clips: (file, what, [(performer joint, joint, palm landmark, landmark)], fraction).
+# A contact is the performer's own joint distance under ``fraction`` x stature, set once
+# from SOURCES.md's descriptions of the clips (claps: wrists < 6 cm; hand on hip and
+# hands on knees: wrist about 7 cm from the joint), never from the scores below.
+CONTACT_CLIPS = (
+    ("cmu_daz/14_17.bvh", "claps", (("wrist.L", "wrist.R", "LM-palm.L", "LM-palm.R"),), 0.045),
+    (
+        "cmu_max/131_01.bvh",
+        "hand on hip",
+        (
+            ("wrist.L", "hip.L", "LM-palm.L", "LM-hip.L"),
+            ("wrist.R", "hip.R", "LM-palm.R", "LM-hip.R"),
+        ),
+        0.055,
+    ),
+    (
+        "cmu_daz/14_32.bvh",
+        "hands on knees",
+        (
+            ("wrist.L", "knee.L", "LM-palm.L", "LM-knee.L"),
+            ("wrist.R", "knee.R", "LM-palm.R", "LM-knee.R"),
+        ),
+        0.055,
+    ),
 )
-PALM_CONTACT_M = 0.05  # palms this close count as touching (wrists < 6 cm, SOURCES.md)
-TOUCH_CONTACT_M = 0.05  # a palm this close to a (touch-calibrated) landmark touches it
+WALK_CLIPS = ("cmu_max/131_01.bvh", "cmu_daz/16_15.bvh")
+SCALES = (0.85, 1.0, 1.15)
+BAKE_FPS = 30.0  # the scene rate `lucy bake` resamples a take to
+EPISODE_GAP_S = 0.5  # contact runs closer than this are one episode
+GOAL_GAP_M = 0.015  # issue 10: within 1.5 cm of the performer's own scaled distance
+GOAL_SLIDE_M = 0.002  # and planted feet under 2 mm per frame
+CHARACTER_JOINT = {
+    "wrist.L": "hand.L",
+    "wrist.R": "hand.R",
+    "hip.L": "thigh.L",
+    "hip.R": "thigh.R",
+    "knee.L": "shin.L",
+    "knee.R": "shin.R",
+}
 
 
 def cm(value: float) -> str:
@@ -165,134 +195,238 @@ def simulated(lucy) -> tuple[list[str], dict]:
     return lines, worst
 
 
-def touch_calibrated(performer, profile: PerformerProfile, lucy, times, pairs):
-    """Move each landmark a hand touches in this take to where the palm is at the take's
-    closest approach: the CMU takes carry no calibration touches, so the take's own
-    clearest touch stands in for one (a live session would capture it once, up front)."""
-    truth = performer.ground_truth(times)
-    frames = SensorSamples.coerce(performer.sample(times))
+def _segment_poses(profile, frames, lucy):
+    """The performer's segment poses as the solver sees them: name -> (origins, quats)."""
     probe = Retargeter(profile, lucy)
     seg_q, points = batch.segments(probe.plan, probe.state, frames)
     legs, thigh_q = batch.performer_legs(probe.plan, seg_q, points)
-    segment_pose = {
-        "head": (points[:, 2], seg_q[:, 2]),
+    return {
         "pelvis": (points[:, 0], seg_q[:, 0]),
         "chest": (points[:, 1], seg_q[:, 1]),
-        "thigh.L": (legs.root[:, 0], thigh_q[:, 0]),
-        "thigh.R": (legs.root[:, 1], thigh_q[:, 1]),
-    }
-    for pair in pairs:
-        palm, landmark = pair.split("~")
-        if landmark.startswith("LM-palm"):
-            continue
-        distance = np.linalg.norm(truth.landmarks[palm] - truth.landmarks[landmark], axis=-1)
-        best = int(np.argmin(distance))
-        at = slice(best, best + 1)
-        segment = profile.landmarks[landmark][0]
-        origin, orientation = segment_pose[segment]
-        one = SensorSamples(
-            frames.times_s[at],
-            frames.positions[at],
-            frames.orientations[at],
-            frames.valid[at],
-            frames.strain[at],
-        )
-        profile = refine_landmark(profile, landmark, palm[-1], one, (origin[at], orientation[at]))
-    return profile
-
-
-def performer_distance(profile, performer, times, pair, lucy):
-    """The performer's own palm-to-landmark distance per frame with ``profile``'s landmarks."""
-    from lucy_live.addon.core import quaternions as quat
-
-    frames = SensorSamples.coerce(performer.sample(times))
-    probe = Retargeter(profile, lucy)
-    seg_q, points = batch.segments(probe.plan, probe.state, frames)
-    legs, thigh_q = batch.performer_legs(probe.plan, seg_q, points)
-    origin = {
         "head": (points[:, 2], seg_q[:, 2]),
-        "pelvis": (points[:, 0], seg_q[:, 0]),
-        "chest": (points[:, 1], seg_q[:, 1]),
-        "thigh.L": (legs.root[:, 0], thigh_q[:, 0]),
-        "thigh.R": (legs.root[:, 1], thigh_q[:, 1]),
         "hand.L": (points[:, 3], seg_q[:, 3]),
         "hand.R": (points[:, 4], seg_q[:, 4]),
+        "thigh.L": (legs.root[:, 0], thigh_q[:, 0]),
+        "thigh.R": (legs.root[:, 1], thigh_q[:, 1]),
     }
+
+
+def touched_on(profile: PerformerProfile, samples, lucy, landmark: str, side: str, frames):
+    """``profile`` with ``landmark`` moved to where the ``side`` palm was at ``frames``
+    (bool (N,)): a calibration touch, taken from other episodes than the scored ones."""
+    if landmark.startswith("LM-palm") or not frames.any():
+        return profile
+    frames_s = SensorSamples.coerce(samples)
+    index = np.flatnonzero(frames)
+    touch = SensorSamples(
+        frames_s.times_s[index],
+        frames_s.positions[index],
+        frames_s.orientations[index],
+        frames_s.valid[index],
+        frames_s.strain[index],
+    )
+    origin, orientation = _segment_poses(profile, touch, lucy)[profile.landmarks[landmark][0]]
+    return refine_landmark(profile, landmark, side, touch, (origin, orientation))
+
+
+def landmark_distance(profile, samples, lucy, a: str, b: str) -> np.ndarray:
+    """The performer's own distance (N,) between two of ``profile``'s landmarks."""
+    from lucy_live.addon.core import quaternions as quat
+
+    poses = _segment_poses(profile, SensorSamples.coerce(samples), lucy)
 
     def position(name):
         segment, offset = profile.landmarks[name]
-        o, q = origin[segment]
-        return o + quat.rotate(q, offset)
+        origin, q = poses[segment]
+        return origin + quat.rotate(q, offset)
 
-    a, b = pair.split("~")
     return np.linalg.norm(position(a) - position(b), axis=-1)
+
+
+def episodes(contact: np.ndarray, fps: float) -> list[np.ndarray]:
+    """The contact frames split into episodes (bool masks), runs closer than
+    :data:`EPISODE_GAP_S` merged."""
+    index = np.flatnonzero(contact)
+    if len(index) == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(index) > EPISODE_GAP_S * fps)
+    out = []
+    for run in np.split(index, breaks + 1):
+        mask = np.zeros(len(contact), bool)
+        mask[run] = True
+        out.append(mask)
+    return out
+
+
+def _joint_distance(pose, lucy, a: str, b: str) -> np.ndarray:
+    heads = pose.bone_heads()
+    ia, ib = lucy.roles[CHARACTER_JOINT[a]], lucy.roles[CHARACTER_JOINT[b]]
+    return np.linalg.norm(heads[:, ia] - heads[:, ib], axis=-1)
+
+
+def _score(pose, lucy, pair, own_joint, own_lm, ratio, frames):
+    """(Lucy's joint distance, joint gap, landmark gap) means at ``frames``, metres."""
+    a, b, la, lb = pair
+    joint = _joint_distance(pose, lucy, a, b)
+    lms = pose.landmarks((la, lb))
+    lm = np.linalg.norm(lms[la] - lms[lb], axis=-1)
+    joint_gap = np.abs(joint - own_joint * ratio)[frames].mean()
+    lm_gap = np.abs(lm - own_lm * ratio)[frames].mean()
+    return joint[frames].mean(), joint_gap, lm_gap
+
+
+def _slide(points: np.ndarray, held: np.ndarray):
+    """Horizontal steps (N-1, F) of ``points`` (N, F, 3) at ``held``: max and mean as mm
+    text, and the max in metres."""
+    step = np.linalg.norm(np.diff(points[..., :2], axis=0), axis=-1)[held]
+    return f"{step.max() * 1000:.1f}", f"{step.mean() * 1000:.2f}", float(step.max())
 
 
 def real_clips(lucy) -> list[str]:
     lines = [
         "## Real captures (CMU, `../shared/data/mocap`)",
         "",
-        "Played through `bvh://` virtual sensors (no added noise; frame 1 dropped where it "
-        "is a T or rest pose), calibrated from each skeleton. Contact frames are the "
-        f"performer's own: palms closer than {cm(PALM_CONTACT_M)} cm, or a palm within "
-        f"{cm(TOUCH_CONTACT_M)} cm of a landmark after that landmark was touch-calibrated at "
-        "the take's closest approach (the takes have no calibration touches). 'performer' "
-        "is the performer's own mean distance at those frames, scaled by Lucy's height "
-        "ratio: what a perfect retarget would give.",
+        "The plain product path: each clip played through `bvh://` virtual sensors (what "
+        "`lucy-bridge record bvh://...` records; frame 1 dropped where it is a T or rest "
+        f"pose), resampled to {BAKE_FPS:g} frames/s as `lucy bake` does, retargeted with the "
+        "profile the take carries (derived from the skeleton: landmarks by the anatomical "
+        "rule shared with the character, no touches), at real size and with the skeleton "
+        "scaled 0.85x and 1.15x (`scale=` in the URL). Contact frames are the performer's "
+        "own, from its joint distances (wrist to wrist, wrist to hip joint, wrist to knee "
+        "joint under a fraction of its stature fixed from SOURCES.md: "
+        + ", ".join(f"{what} {frac:g}" for _, what, _, frac in CONTACT_CLIPS)
+        + "). 'performer' is its own joint distance there scaled by Lucy's height ratio "
+        "(what a perfect retarget gives); 'Lucy' her distance between the same joints; "
+        "'joint gap' and 'landmark gap' the mean absolute difference from the performer's "
+        "own scaled distance between the joints and between the landmarks (palm to "
+        "landmark). Rows 'touched on other episodes' first move the touched landmark to "
+        "where the palm was in the clip's *other* contact episodes (a calibration touch; "
+        "never the episode scored), then score each episode in turn. Issue 10's goal: "
+        f"joint gap under {cm(GOAL_GAP_M)} cm, planted slide under "
+        f"{GOAL_SLIDE_M * 1000:g} mm per frame.",
         "",
-        "| clip | what | contact | frames | performer | tables | naive |",
-        "|---|---|---|---|---|---|---|",
+        "| clip | contact | landmarks | scale | frames | performer | Lucy, tables | joint gap, "
+        "tables | landmark gap, tables | joint gap, naive | goal |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     foot_lines = [
         "",
-        "Walking on real captures (cm): largest and mean slide of a planted sole per frame "
-        "(planted: the performer's ankle within 3 cm of its standing height and slower "
-        "than 0.25 m/s), and the lowest foot point.",
+        f"Walking on real captures (mm per frame at {BAKE_FPS:g} frames/s) at the frames "
+        "where the performer's foot is planted (its ankle within 3 cm of its standing "
+        "height and slower than 0.25 m/s, both for a 1.70 m performer and scaled to its "
+        "stature): the largest and mean horizontal slide of Lucy's sole landmark and of "
+        "her ankle (the point the planter holds), the performer's own sole scaled to Lucy "
+        "(a foot pivoting on the floor moves its sole), and the lowest foot point (cm).",
         "",
-        "| clip | planted frames | slide max, tables | mean, tables | max, naive | mean, naive "
-        "| lowest, tables | lowest, naive |",
-        "|---|---|---|---|---|---|---|---|",
+        "| clip | scale | planted frames | sole max, tables | sole mean, tables | ankle max, "
+        "tables | ankle mean, tables | sole max, naive | sole mean, naive | performer's sole "
+        "max, scaled | lowest, tables | lowest, naive | goal (ankle max) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for relative, pairs, walking, what in CLIPS:
+    met: dict[str, list[str]] = {"yes": [], "no": []}
+    for relative, what, pairs, fraction in CONTACT_CLIPS:
         path = MOCAP / relative
         if not path.exists():
-            lines.append(f"| {relative} | {what} | (clip not found under {MOCAP}) | | | | |")
+            lines.append(f"| {relative} | {what} | (clip not found under {MOCAP}) |" + " |" * 8)
             continue
-        performer = open_performer(f"bvh://{path}")
-        times = performer.frame_times()
-        profile = PerformerProfile.from_dict(performer.calibration())
-        profile = touch_calibrated(performer, profile, lucy, times, pairs)
-        samples = performer.sample(times)
-        tables, naive = solve_both(profile, lucy, samples)
-        ratio = lucy.height / profile.height
-        t_lm, n_lm = tables.landmarks(), naive.landmarks()
-        for pair in pairs:
-            own = performer_distance(profile, performer, times, pair, lucy)
-            limit = PALM_CONTACT_M if pair.count("LM-palm") == 2 else TOUCH_CONTACT_M
-            frames = own < limit
-            if not frames.any():
-                lines.append(f"| {relative} | {what} | {pair} | 0 | | | |")
-                continue
-            a, b = pair.split("~")
-            t_d = np.linalg.norm(t_lm[a] - t_lm[b], axis=-1)[frames].mean()
-            n_d = np.linalg.norm(n_lm[a] - n_lm[b], axis=-1)[frames].mean()
-            lines.append(
-                f"| {relative} | {what} | {pair} | {int(frames.sum())} "
-                f"| {cm(own[frames].mean() * ratio)} | {cm(t_d)} | {cm(n_d)} |"
-            )
-        if walking:
+        base = open_performer(f"bvh://{path}").scale
+        for k in SCALES:
+            performer = open_performer(f"bvh://{path}?scale={base * k}")
+            times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
+            samples = performer.sample(times)
             truth = performer.ground_truth(times)
+            plain = PerformerProfile.from_dict(performer.calibration())
+            ratio = lucy.height / plain.height
+            tables = Retargeter(plain, lucy).solve(samples)
+            naive = NaiveRetargeter(plain, lucy).solve(samples)
+            for pair in pairs:
+                a, b, la, lb = pair
+                own = np.linalg.norm(truth.joints[a] - truth.joints[b], axis=-1)
+                contact = own < fraction * plain.height
+                label = f"{a}~{b}"
+                if not contact.any():
+                    lines.append(f"| {relative} | {label} | skeleton | {k:g} | 0 |" + " |" * 6)
+                    continue
+                own_lm = landmark_distance(plain, samples, lucy, la, lb)
+                lucy_d, t_gap, t_lm = _score(tables, lucy, pair, own, own_lm, ratio, contact)
+                _, n_gap, _ = _score(naive, lucy, pair, own, own_lm, ratio, contact)
+                met["yes" if t_gap < GOAL_GAP_M else "no"].append(f"{relative} {label} {k:g}x")
+                lines.append(
+                    f"| {relative} | {label} | skeleton | {k:g} | {int(contact.sum())} "
+                    f"| {cm(own[contact].mean() * ratio)} | {cm(lucy_d)} | {cm(t_gap)} "
+                    f"| {cm(t_lm)} | {cm(n_gap)} | {'yes' if t_gap < GOAL_GAP_M else 'no'} |"
+                )
+                parts = episodes(contact, BAKE_FPS)
+                if lb.startswith("LM-palm"):
+                    continue
+                if len(parts) < 2:
+                    lines.append(
+                        f"| {relative} | {label} | touched on other episodes | {k:g} | "
+                        f"{int(contact.sum())} | (one episode only: nothing to calibrate "
+                        "on) |" + " |" * 5
+                    )
+                    continue
+                scored = {"lucy": [], "gap": [], "lm": [], "perf": [], "n": []}
+                for i, scored_frames in enumerate(parts):
+                    others = np.any([m for j, m in enumerate(parts) if j != i], axis=0)
+                    profile = touched_on(plain, samples, lucy, lb, la[-1], others)
+                    pose = Retargeter(profile, lucy).solve(samples)
+                    lm_own = landmark_distance(profile, samples, lucy, la, lb)
+                    d, gap, lm_gap = _score(pose, lucy, pair, own, lm_own, ratio, scored_frames)
+                    count = int(scored_frames.sum())
+                    scored["lucy"].append(d * count)
+                    scored["gap"].append(gap * count)
+                    scored["lm"].append(lm_gap * count)
+                    scored["perf"].append(own[scored_frames].mean() * ratio * count)
+                    scored["n"].append(count)
+                total = sum(scored["n"])
+                mean = {key: sum(v) / total for key, v in scored.items() if key != "n"}
+                lines.append(
+                    f"| {relative} | {label} | touched on other episodes ({len(parts)}) "
+                    f"| {k:g} | {total} | {cm(mean['perf'])} | {cm(mean['lucy'])} "
+                    f"| {cm(mean['gap'])} | {cm(mean['lm'])} | | "
+                    f"{'yes' if mean['gap'] < GOAL_GAP_M else 'no'} |"
+                )
+    for relative in WALK_CLIPS:
+        path = MOCAP / relative
+        if not path.exists():
+            foot_lines.append(f"| {relative} | (clip not found under {MOCAP}) |" + " |" * 8)
+            continue
+        base = open_performer(f"bvh://{path}").scale
+        for k in SCALES:
+            performer = open_performer(f"bvh://{path}?scale={base * k}")
+            times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
+            samples = performer.sample(times)
+            truth = performer.ground_truth(times)
+            profile = PerformerProfile.from_dict(performer.calibration())
+            tables, naive = solve_both(profile, lucy, samples)
             planted = np.stack((truth.contacts["foot.L~floor"], truth.contacts["foot.R~floor"]), 1)
-            row = [relative, str(int(planted.any(axis=1).sum()))]
-            for pose in (tables, naive):
-                soles = pose.landmarks(("LM-sole.L", "LM-sole.R"))
-                both = np.stack((soles["LM-sole.L"], soles["LM-sole.R"]), 1)
-                step = np.linalg.norm(np.diff(both[..., :2], axis=0), axis=-1)
-                held = planted[1:] & planted[:-1]
-                row += [cm(step[held].max()), cm(step[held].mean())]
+            held = planted[1:] & planted[:-1]
+
+            def soles(pose):
+                lm = pose.landmarks(("LM-sole.L", "LM-sole.R"))
+                return np.stack((lm["LM-sole.L"], lm["LM-sole.R"]), 1)
+
+            feet = [lucy.roles["foot.L"], lucy.roles["foot.R"]]
+            t_sole = _slide(soles(tables), held)
+            t_ankle = _slide(tables.bone_heads()[:, feet], held)
+            n_sole = _slide(soles(naive), held)
+            own = np.stack((truth.landmarks["LM-sole.L"], truth.landmarks["LM-sole.R"]), 1)
+            own_sole = _slide(own * (lucy.height / profile.height), held)
+            row = [relative, f"{k:g}", str(int(planted.any(axis=1).sum()))]
+            row += [*t_sole[:2], *t_ankle[:2], *n_sole[:2], own_sole[0]]
             row += [cm(metrics.lowest_foot_point(tables)), cm(metrics.lowest_foot_point(naive))]
+            row.append("yes" if t_ankle[2] < GOAL_SLIDE_M else "no")
+            met["yes" if t_ankle[2] < GOAL_SLIDE_M else "no"].append(f"{relative} feet {k:g}x")
             foot_lines.append("| " + " | ".join(row) + " |")
-    return lines + foot_lines + [""]
+    summary = [
+        "",
+        "Issue 10's goal on the plain product path (skeleton landmarks; joint gap under "
+        f"{cm(GOAL_GAP_M)} cm, planted ankle under {GOAL_SLIDE_M * 1000:g} mm per frame): "
+        f"met for {', '.join(met['yes']) or 'none'}; **not met** for "
+        f"{', '.join(met['no']) or 'none'}.",
+    ]
+    return lines + foot_lines + summary + [""]
 
 
 def speed(lucy) -> list[str]:

@@ -11,7 +11,7 @@ whole take give the same result. Metres, seconds; Blender axes, floor Z = 0.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -27,6 +27,22 @@ class FloorOptions:
     release_s: float = 0.2
     flat_band: float = 0.04  # character ankle lift over which the foot goes from flat to free
     floor_band: float = 0.12  # lift over which height goes from floor-referenced to table
+    # The performer-side thresholds (contact_height, contact_speed) hold for a performer
+    # of this stature (metres) and scale with theirs; None: they are absolute.
+    reference_height: float | None = 1.70
+
+    def for_performer(self, height: float) -> FloorOptions:
+        """These options with the performer-side thresholds in metres for a performer of
+        stature ``height`` (m); absolute options are returned as they are."""
+        if self.reference_height is None:
+            return self
+        k = float(height) / self.reference_height
+        return replace(
+            self,
+            contact_height=self.contact_height * k,
+            contact_speed=self.contact_speed * k,
+            reference_height=None,
+        )
 
 
 class FootPlanter:

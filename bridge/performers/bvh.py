@@ -551,8 +551,10 @@ class BvhPerformer(Performer):
                 step = np.linalg.norm(np.diff(ankle[:, :2], axis=0), axis=-1)
                 speed[1:] = step / np.maximum(np.diff(times), 1e-9)
                 speed[0] = speed[1]
-            low = ankle[:, 2] < self.dims.ankle_height + 0.03
-            contacts[f"foot.{side}~floor"] = low & (speed < 0.25)
+            # Thresholds for a 1.70 m performer, scaled to this one's stature.
+            k = self.dims.height / 1.70
+            low = ankle[:, 2] < self.dims.ankle_height + 0.03 * k
+            contacts[f"foot.{side}~floor"] = low & (speed < 0.25 * k)
         return GroundTruth(times, landmarks, joints, contacts)
 
 

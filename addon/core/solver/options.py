@@ -59,13 +59,30 @@ class RetargetOptions:
     twist_filter: OneEuroParams | None = field(
         default_factory=lambda: OneEuroParams(min_cutoff_hz=0.3, beta=2.0)
     )
+    # The position filter's beta (Hz per m/s of the performer's points) holds for a
+    # performer of this stature and scales inversely with theirs (None: absolute).
+    filter_reference_height: float | None = 1.70
     floor: FloorOptions = field(default_factory=FloorOptions)
     plant_feet: bool = True
     strain_map: StrainMap = field(default_factory=StrainMap.seed_default)
 
     def for_performer(self, height: float) -> RetargetOptions:
         """These options with every size-relative threshold resolved for a performer of
-        stature ``height`` (metres): ``contact_radius`` becomes metres."""
-        if self.contact_radius is not None:
-            return self
-        return replace(self, contact_radius=float(self.contact_radius_fraction * height))
+        stature ``height`` (metres): ``contact_radius`` becomes metres, the floor's
+        performer-side thresholds scale with the stature (:meth:`FloorOptions.for_performer`)
+        and so does the position filter's speed term: a performer twice the size moving the
+        same way is filtered the same way."""
+        radius = self.contact_radius
+        if radius is None:
+            radius = float(self.contact_radius_fraction * height)
+        position_filter = self.position_filter
+        if position_filter is not None and self.filter_reference_height is not None:
+            beta = position_filter.beta * self.filter_reference_height / float(height)
+            position_filter = replace(position_filter, beta=beta)
+        return replace(
+            self,
+            contact_radius=radius,
+            floor=self.floor.for_performer(height),
+            position_filter=position_filter,
+            filter_reference_height=None,
+        )

@@ -54,3 +54,27 @@ def test_walking_in_16_15_plants_lucys_feet_on_the_floor(lucy):
     own = np.linalg.norm(truth.joints["waist"][-1, :2] - truth.joints["waist"][0, :2])
     leg_ratio = (lucy.thigh("L") + lucy.shank("L")) / profile.leg_length
     assert travel == pytest.approx(own * leg_ratio, rel=0.05)
+
+
+def test_a_capture_at_another_scale_gives_lucy_the_same_motion(lucy):
+    # Thresholds relative to the performer's size (contact radius, foot contact): the same
+    # clip played 0.85x and 1.15x its size retargets to the same motion on Lucy, and its
+    # claps keep Lucy's wrists within 1.5 cm of the performer's own scaled distance.
+    path = mocap_clip_or_skip("cmu_daz/14_17.bvh")
+    base = open_performer(f"bvh://{path}").scale
+    times = np.arange(1.5, 3.5, 1 / 30)  # claps at 1.8 and 3.0-3.3 s
+    wrists = {}
+    for k in (0.85, 1.15):
+        performer = open_performer(f"bvh://{path}?scale={base * k}")
+        profile = PerformerProfile.from_dict(performer.calibration())
+        pose = Retargeter(profile, lucy).solve(performer.sample(times))
+        heads = pose.bone_heads()
+        wrists[k] = heads[:, [lucy.roles["hand.L"], lucy.roles["hand.R"]]] - heads[:, :1]
+        truth = performer.ground_truth(times)
+        own = np.linalg.norm(truth.joints["wrist.L"] - truth.joints["wrist.R"], axis=-1)
+        claps = own < 0.045 * profile.height
+        assert claps.sum() >= 5
+        lucy_d = np.linalg.norm(wrists[k][:, 0] - wrists[k][:, 1], axis=-1)
+        gap = np.abs(lucy_d - own * lucy.height / profile.height)[claps].mean()
+        assert gap < 0.015, (k, gap)
+    assert np.abs(wrists[0.85] - wrists[1.15]).max() < 0.003
