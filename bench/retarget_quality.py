@@ -4,8 +4,8 @@ Writes ``docs/retarget-quality.md``: per simulated performer (1.55, 1.70, 1.90 m
 different limb ratios) and per real CMU capture (``../shared/data/mocap``), the contact
 error at the performer's own contact frames (real clips: the joint and landmark gaps at
 the performer's own contacts from its joint distances, at real size and 0.85x and 1.15x),
-the spread of Lucy's palms across performers, planted-foot slide, the lowest foot point and the turning drift; then the
-solver's speed (one live frame, median; a whole 18,000-frame take).
+the spread of Lucy's palms across performers, planted-foot slide, the lowest foot point
+and the turning drift; then the solver's speed (one live frame, median; a whole 18,000-frame take).
 
 Run: ``.venv/bin/python bench/retarget_quality.py`` (``make bench``). Real clips are
 skipped, with a note in the table, when ``../shared/data`` is absent.

@@ -101,11 +101,14 @@ class CalibrationError(ValueError):
 @dataclass(frozen=True)
 class CalibrationStep:
     """One pose of the sequence: ``name``, the ``instruction`` shown to the performer,
-    and ``touches`` ((side, landmark) pairs: that palm is on that landmark)."""
+    ``touches`` ((side, landmark) pairs: that palm is on that landmark), and
+    ``same_pose_as_previous`` (the body may stay as in the previous step: a live session
+    then captures it after a second hold without asking the performer to move first)."""
 
     name: str
     instruction: str
     touches: tuple[tuple[str, str], ...] = ()
+    same_pose_as_previous: bool = False
 
 
 STEPS: Final = (
@@ -115,7 +118,9 @@ STEPS: Final = (
         "down, palms on the thighs",
     ),
     CalibrationStep(
-        "arms_hanging", "Arms still hanging straight down: make fists and open the mouth wide"
+        "arms_hanging",
+        "Arms still hanging straight down: make fists and open the mouth wide",
+        same_pose_as_previous=True,
     ),
     CalibrationStep(
         "arms_spread",
@@ -403,6 +408,8 @@ class CalibrationSession:
                 if name == "reference":
                     self.detector.height = _height_guess(self.held[name].mean())
                 self.index += 1
+                if not self.done and self.steps[self.index].same_pose_as_previous:
+                    self.detector.reset(None)
                 return self._status(status, captured=name)
         return self._status(status)
 

@@ -177,3 +177,26 @@ def test_gauges_that_do_not_move_get_default_ranges():
     profile = calibrate_take(flat, mounting=truth.sensor_positions)
     assert np.all(profile.strain_open == 0.0) and np.all(profile.strain_closed == 1.0)
     assert profile.extra["calibration"]["strain_calibrated"] == [False] * 9
+
+
+def test_live_session_without_gauges_captures_the_hanging_arms_after_the_reference():
+    # No strain device: the reference and the hanging arms look the same; the session
+    # takes the second hold as the next step instead of waiting for a movement.
+    _, samples, truth = _take(PERFORMERS[0])
+    flat = SensorSamples(
+        samples.times_s,
+        samples.positions,
+        samples.orientations,
+        samples.valid,
+        np.zeros((len(samples), 0)),
+    )
+    session = CalibrationSession(height_guess=1.60, mounting=truth.sensor_positions)
+    captured = []
+    for i in range(len(flat)):
+        status = session.feed(_slice(flat, i, i + 1))
+        if status.captured:
+            captured.append((status.captured_step, flat.times_s[i]))
+    assert [name for name, _ in captured] == list(STEP_NAMES)
+    assert captured[1][1] - captured[0][1] == pytest.approx(1.0, abs=0.05)
+    profile = session.profile()
+    assert np.all(profile.strain_open == 0) and np.all(profile.strain_closed == 1)
