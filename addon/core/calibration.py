@@ -16,12 +16,21 @@ mouth shut: strain open; with the hanging arms it gives shoulders and arm length
 
 Live use (one frame at a time)::
 
-    session = CalibrationSession(height_guess=1.75)     # thresholds scale with it
+    session = CalibrationSession(height_guess=1.75, hold_s=1.0, mounting=None)
     status = session.feed(frame)     # frame: SensorSamples of one (or a few) samples
-    status.step, status.progress     # the step to perform, 0..1 of the hold
-    status.captured                  # True on the frame a step's hold completed
+    status.step                      # the CalibrationStep to perform (None when done)
+    status.index, status.count       # its place in the sequence (0-based), of 12
+    status.progress                  # 0..1 of the hold; status.still, status.moved
+    status.captured                  # True on the feed a step's hold completed
+    status.captured_step             # ... and which step that was
+    session.held                     # step name -> HeldPose (frames; .mean())
     session.redo("hands_on_hips")    # perform that step again (and those after it)
+    session.redo()                   # the last captured step again
     profile = session.profile()      # once session.done (PerformerProfile)
+
+The position thresholds scale with the height: the guess until the reference pose is
+captured, then the neck-base height / 0.818. A step with ``same_pose_as_previous`` (the
+hanging arms after the reference) is captured on a second hold without moving first.
 
 :class:`HoldDetector` alone says when the performer has held still long enough: every
 valid sensor within ``still_fraction`` x height of its mean over the hold, orientations
@@ -29,11 +38,13 @@ within ``still_deg``, strain within ``still_strain``; for the next hold to count
 performer must first move (a sensor ``moved_fraction`` x height away from the last
 captured pose, or the strain by ``moved_strain``).
 
-Offline, :func:`find_held_poses` (samples) -> ``[(step, frames)]`` finds the held poses of
-a whole calibration take in order (each step's hold is the first later hold that looks
-like it; :class:`CalibrationError` names the step not found), and
-:func:`calibrate_take` does both. :func:`calibrate` (held poses -> PerformerProfile)
-computes:
+Offline, :func:`find_held_poses` (samples, hold_s=0.5, mounting=None) ->
+``[(step name, SensorSamples)]`` finds the held poses of a whole calibration take in
+order (each step's hold is the first later hold that looks like it;
+:class:`CalibrationError` names the step not found), and
+:func:`calibrate_take` (samples, hold_s, mounting, name, source) does both.
+:func:`calibrate` (held: step name -> SensorSamples or HeldPose; mounting (7, 3) m) ->
+:class:`PerformerProfile` computes:
 
 - sensor orientation offsets from the reference pose (every segment's orientation is
   the identity there); sensor *position* offsets are mounting data (where each sensor
