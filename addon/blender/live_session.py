@@ -303,8 +303,13 @@ class LiveSession:
         if status.captured:
             wizard.countdown_until = time.monotonic() + wizard.countdown_s
             wizard.message = f"captured {status.captured_step}"
-        if wizard.session.done:
-            self.profile = wizard.session.profile(name="calibrated performer")
+        if wizard.session.done and status.captured:  # the last step: once, not every tick
+            try:
+                profile = wizard.session.profile(name="calibrated performer")
+            except ValueError as error:  # CalibrationError names the step to redo
+                wizard.message = f"{error}: redo that step"
+                return
+            self.profile = profile
             self.forget_scene()  # the solver is rebuilt on the new profile
             scene.lucy.live.profile_json = json.dumps(self.profile.to_dict(), sort_keys=True)
             wizard.message = f"calibrated: {self.profile.height:.2f} m"

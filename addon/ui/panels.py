@@ -170,8 +170,11 @@ class LUCY_PT_calibration(bpy.types.Panel):
         steps = wizard.session.steps
         index = wizard.session.index
         step = wizard.session.current
-        layout.label(text=f"Step {index + 1} of {len(steps)}: {step.name}")
-        layout.label(text=step.instruction)
+        if step is None:  # every step captured, but the profile could not be made
+            layout.label(text=wizard.message, icon="ERROR")
+        else:
+            layout.label(text=f"Step {index + 1} of {len(steps)}: {step.name}")
+            layout.label(text=step.instruction)
         left = wizard.countdown_left()
         if left > 0.0:
             layout.label(text=f"Get into the pose: {left:.1f} s", icon="TIME")

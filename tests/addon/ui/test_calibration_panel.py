@@ -17,7 +17,7 @@ from .stub_layout import draw
 pytestmark = pytest.mark.blender
 
 HEIGHT = 1.82
-PERFORMER = f"sim://calibration?height={HEIGHT}&seed=3&mount=points&speed=2"
+PERFORMER = f"sim://calibration?height={HEIGHT}&seed=3&mount=points&speed=1"
 
 
 def _free_port() -> int:
@@ -34,26 +34,16 @@ def test_the_wizard_calibrates_the_performer_on_the_live_stream(
     live = ext_module("addon.blender.live_session")
     settings = bpy.context.scene.lucy.live
     settings.port = port = _free_port()
+    # The bridge's virtual performer doing the calibration sequence (sensors, strain
+    # gauges and all). It also announces its own profile; the wizard's must replace it.
     config = tmp_path / "studio.toml"
-    # A studio of hardware: the bridge announces no profile, so only the wizard makes one.
     config.write_text(
         f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
-        f'[[device]]\nname = "flock"\nurl = "flock://{tmp_path}/flock?birds=7&scale=72"\n'
-        "transmitter = { position = [0.0, 0.0, 1.0], orientation = [0.0, 1.0, 0.0, 0.0] }\n"
-        "[device.points]\n"
-        + "".join(
-            f'{i + 1} = "{name}"\n'
-            for i, name in enumerate(
-                ("waist", "neck", "head", "hand.L", "hand.R", "foot.L", "foot.R")
-            )
-        )
-        + f'[device.emulate]\nmotion = "{PERFORMER}"\n'
-        'points = "waist,neck,head,hand.L,hand.R,foot.L,foot.R"\n'
+        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
     )
     assert bpy.ops.lucy.live_start() == {"FINISHED"}
     session = live.active_session()
-    assert session.profile is None
-    session.start_calibration(height_guess_m=1.7, countdown_s=0.0, hold_s=0.5)
+    session.start_calibration(height_guess_m=1.7, countdown_s=0.0, hold_s=1.0)
     log = draw(bpy, "LUCY_PT_calibration")
     assert any(e[0] == "label" and e[1].startswith("Step 1 of ") for e in log), log
     process = subprocess.Popen(
@@ -74,16 +64,20 @@ def test_the_wizard_calibrates_the_performer_on_the_live_stream(
     )
     captured = []
     try:
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + 100
         while session.calibration is not None and time.monotonic() < deadline:
             live.timer_tick()
             status = session.calibration.status if session.calibration else None
             if status is not None and status.captured:
                 captured.append(status.captured_step)
             time.sleep(1 / 60)
-        assert session.calibration is None, (captured, session.status)
-        assert session.profile is not None
-        assert abs(session.profile.height - HEIGHT) < 0.05, session.profile.height
+        if session.calibration is not None:
+            process.kill()
+            _out, err = process.communicate()
+            message = session.calibration.message
+            pytest.fail(f"calibration incomplete: {captured}, {message}, {session.status}; {err}")
+        assert session.profile.name == "calibrated performer"
+        assert abs(session.profile.height - HEIGHT) < 0.02, session.profile.height
         stored = json.loads(settings.profile_json)
         assert abs(stored["height"] - session.profile.height) < 1e-9
         before = session.status.applied
