@@ -35,18 +35,35 @@ from .blender.rig_pose import rig_arrays
 from .core import quaternions as quat
 from .core.bone_map import BoneMap
 from .core.lens import LensCalibration
+from .core.pose_space import QuaternionContinuity
 from .core.profile import PerformerProfile
 from .core.reference_pose import reference_pose
 from .core.retarget import CharacterPose, NaiveRetargeter, Retargeter
 from .core.rig_channels import LIMB_CHAINS, ChannelPlanError, build_channel_plan, channels
 from .core.tables import CorrespondenceTables
-from .core.timeline import ResampleReport, resample
+from .core.timeline import Resampler, ResampleReport, resample
 from .take_io import TakeArrays, load_take
 
 Report = Callable[[str, str], None]
 Progress = Callable[[float, str], None]
 
 IK_FK_PROPERTY = "ik_fk"
+BLOCK_FRAMES = 1024
+"""Frames resampled, solved and converted at a time by :func:`bake_take`."""
+MIN_BLOCK_FRAMES = 160
+"""No block is shorter (but a take that is): the core's quaternion functions take a
+different (live, one-frame) arithmetic path for arrays of under 128 frames, which would
+round differently from the whole take."""
+
+
+def block_bounds(total: int, block_frames: int = BLOCK_FRAMES) -> list[tuple[int, int]]:
+    """(start, stop) of each block of a ``total``-frame take: ``block_frames`` (at least
+    :data:`MIN_BLOCK_FRAMES`) each, a short remainder joined to the last block."""
+    size = max(int(block_frames), MIN_BLOCK_FRAMES)
+    starts = list(range(0, total, size))
+    if len(starts) > 1 and total - starts[-1] < MIN_BLOCK_FRAMES:
+        starts.pop()
+    return [(a, b) for a, b in zip(starts, [*starts[1:], total], strict=True)]
 
 
 class BakeError(ValueError):
@@ -130,18 +147,10 @@ def stored_tables(arm_obj: bpy.types.Object) -> CorrespondenceTables | None:
     return CorrespondenceTables.from_dict(json.loads(text))
 
 
-def solve_take(
-    take: TakeArrays,
-    fps: float,
-    character,
-    options: BakeOptions,
-    tables: CorrespondenceTables | None,
-) -> tuple[np.ndarray, CharacterPose, ResampleReport, object, PerformerProfile]:
-    """Resample the take to ``fps`` and retarget all of it in one pass.
-
-    Returns (grid_s, pose, resample report, solver, profile).
-    """
-    grid, positions, orientations, strain, report = resample(
+def take_resampler(take: TakeArrays, fps: float, options: BakeOptions) -> Resampler:
+    """The take's body sensors and strain, resampled to ``fps`` (or at ``options.times_s``)
+    block by block (:class:`.core.timeline.Resampler`)."""
+    return Resampler(
         take.times_s,
         take.positions,
         take.orientations,
@@ -153,17 +162,44 @@ def solve_take(
         if options.times_s is None
         else np.asarray(options.times_s) - take.start_ns / 1e9,
     )
+
+
+def _samples(resampler: Resampler, start: int, stop: int) -> SensorSamples:
+    positions, orientations, strain = resampler.block(start, stop)
     if strain is None:
-        strain = np.zeros((len(grid), STRAIN_CHANNEL_COUNT))
-    frames = SensorSamples(
-        grid, positions, orientations, np.ones(positions.shape[:2], bool), strain
+        strain = np.zeros((len(positions), STRAIN_CHANNEL_COUNT))
+    return SensorSamples(
+        resampler.grid[start:stop],
+        positions,
+        orientations,
+        np.ones(positions.shape[:2], bool),
+        strain,
     )
+
+
+def _solver(take: TakeArrays, character, options: BakeOptions, tables):
     profile = performer_profile(take, options.profile)
     if options.method == "naive":
-        solver = NaiveRetargeter(profile, character)
-    else:
-        solver = Retargeter(profile, character, tables)
-    return grid, solver.solve(frames), report, solver, profile
+        return NaiveRetargeter(profile, character), profile
+    return Retargeter(profile, character, tables), profile
+
+
+def solve_take(
+    take: TakeArrays,
+    fps: float,
+    character,
+    options: BakeOptions,
+    tables: CorrespondenceTables | None,
+) -> tuple[np.ndarray, CharacterPose, ResampleReport, object, PerformerProfile]:
+    """Resample the take to ``fps`` and retarget all of it in one pass (the whole-take
+    reference the streaming bake is held equal to; memory grows with the take).
+
+    Returns (grid_s, pose, resample report, solver, profile).
+    """
+    resampler = take_resampler(take, fps, options)
+    solver, profile = _solver(take, character, options, tables)
+    pose = solver.solve(_samples(resampler, 0, len(resampler)))
+    return resampler.grid, pose, resampler.report, solver, profile
 
 
 def _warn_about_the_rig(arm_obj: bpy.types.Object, character, report: Report) -> None:
@@ -201,8 +237,12 @@ def bake_take(
     options: BakeOptions = BakeOptions(),
     report: Report = _print_report,
     progress: Progress = _no_progress,
+    block_frames: int = BLOCK_FRAMES,
 ) -> BakeResult:
-    """Bake ``take_path`` onto ``arm_obj`` (see the module docstring)."""
+    """Bake ``take_path`` onto ``arm_obj`` (see the module docstring). The take is
+    resampled, solved and converted ``block_frames`` frames at a time, the solver's and
+    filters' state carried from block to block: the keys are exactly those of the whole
+    take solved at once, and memory is bounded by a block (plus the keys)."""
     options.check()
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -211,6 +251,12 @@ def bake_take(
         nonlocal clock
         now = time.perf_counter()
         timings[name] = now - clock
+        clock = now
+
+    def lap_to(name: str) -> None:  # a stage run in blocks: its time summed
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] += now - clock
         clock = now
 
     rig = rig_arrays(arm_obj)
@@ -243,31 +289,45 @@ def bake_take(
         report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
     _warn_about_the_rig(arm_obj, character, report)
     tables = options.tables or stored_tables(arm_obj)
-    progress(0.1, "retargeting")
-    grid, pose, resample_report, solver, profile = solve_take(take, fps, character, options, tables)
+    resampler = take_resampler(take, fps, options)
+    resample_report = resampler.report
     if resample_report.gaps:
         report("WARNING", resample_report.describe())
-    lap("retarget")
+    solver, profile = _solver(take, character, options, tables)
+    grid = resampler.grid
+    total = len(grid)
 
-    progress(0.5, "converting to pose channels")
-    rotation, location = channels(plan, pose)
     rotated = [rig.names[b] for b in plan.rotated]
     located = [rig.names[b] for b in plan.located]
-    lap("convert")
-
-    progress(0.6, "writing keys")
-    frames = np.arange(1, len(grid) + 1, dtype=float)
-    name = Path(take_path).stem
-    action, slot, bag = aw.new_slotted_action(name, arm_obj)
     curves = aw.pose_bone_channels(located, rotation=False, location=True)
-    values = [location.reshape(len(grid), -1)]
     curves += aw.pose_bone_channels(rotated, rotation=True)
-    values.append(rotation.reshape(len(grid), -1))
     switch = 1.0 if options.target == "ik" else 0.0
     controls = [c for c in LIMB_CHAINS if c in rig.names]
     curves += [aw.Channel(f'pose.bones["{c}"]["{IK_FK_PROPERTY}"]', 0, "IK/FK") for c in controls]
-    values.append(np.full((len(grid), len(controls)), switch))
-    aw.write_channels(bag, curves, frames, np.concatenate(values, axis=1))
+    # Every curve's values for the whole take (float32, what the keys hold), filled block
+    # by block: the only array that grows with the take.
+    columns = np.empty((len(curves), total), dtype=np.float32)
+    n_located, n_rotated = 3 * len(located), 4 * len(rotated)
+    columns[n_located + n_rotated :] = switch
+    continuity = QuaternionContinuity()
+    timings["retarget"] = timings["convert"] = 0.0
+    for start, stop in block_bounds(total, block_frames):
+        progress(0.1 + 0.6 * start / total, "retargeting")
+        pose = solver.solve(_samples(resampler, start, stop), path="batch")
+        lap_to("retarget")
+        rotation, location = channels(plan, pose, continuity)
+        del pose
+        block = columns[:, start:stop]
+        block[:n_located] = location.reshape(stop - start, -1).T
+        block[n_located : n_located + n_rotated] = rotation.reshape(stop - start, -1).T
+        lap_to("convert")
+
+    progress(0.7, "writing keys")
+    frames = np.arange(1, total + 1, dtype=float)
+    name = Path(take_path).stem
+    action, slot, bag = aw.new_slotted_action(name, arm_obj)
+    aw.write_curves(bag, curves, frames, columns)
+    del columns
     for pb in arm_obj.pose.bones:
         pb.rotation_mode = "QUATERNION"
     aw.assign_action(arm_obj, action, slot)

@@ -70,18 +70,37 @@ def write_channels(
     between captured samples and no handle computation for tens of thousands of keys.
     """
     channels = list(channels)
-    frames = np.asarray(frames, dtype=np.float32)
     values = np.asarray(values, dtype=np.float32)
     if values.shape != (len(frames), len(channels)):
         raise ValueError(
             f"values have shape {values.shape}; expected ({len(frames)}, {len(channels)})"
         )
+    return write_curves(channelbag, channels, frames, values.T, interpolation)
+
+
+def write_curves(
+    channelbag: bpy.types.ActionChannelbag,
+    channels: Iterable[Channel],
+    frames: np.ndarray,
+    columns: np.ndarray,
+    interpolation: str = "LINEAR",
+) -> list[bpy.types.FCurve]:
+    """:func:`write_channels` with the values curve by curve: ``columns`` is
+    (n_channels, n_frames) (float32 best: what the keys hold, so no copy is made)."""
+    channels = list(channels)
+    frames = np.asarray(frames, dtype=np.float32)
+    columns = np.asarray(columns, dtype=np.float32)
+    if columns.shape != (len(channels), len(frames)):
+        raise ValueError(
+            f"columns have shape {columns.shape}; expected ({len(channels)}, {len(frames)})"
+        )
     groups: dict[str, bpy.types.ActionGroup] = {g.name: g for g in channelbag.groups}
     interpolation_codes = np.full(len(frames), _interpolation_code(interpolation), np.int32)
     coordinates = np.empty((len(frames), 2), dtype=np.float32)
     coordinates[:, 0] = frames
+    flat = coordinates.ravel()
     curves = []
-    for column, channel in enumerate(channels):
+    for column, channel in zip(columns, channels, strict=True):
         group = groups.get(channel.group)
         if group is None:
             group = groups[channel.group] = channelbag.groups.new(channel.group)
@@ -92,8 +111,8 @@ def write_channels(
         curve.group = group
         points = curve.keyframe_points
         points.add(len(frames))
-        coordinates[:, 1] = values[:, column]
-        points.foreach_set("co", coordinates.ravel())
+        coordinates[:, 1] = column
+        points.foreach_set("co", flat)
         points.foreach_set("interpolation", interpolation_codes)
         curve.update()
         curves.append(curve)

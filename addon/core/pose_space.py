@@ -39,6 +39,33 @@ def continuous_quaternions(q: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.moveaxis(q * signs[..., None], 0, axis)
 
 
+class QuaternionContinuity:
+    """:func:`continuous_quaternions` over a stream of blocks of frames: each block's signs
+    continue from the last one's, so the blocks together get exactly the signs the whole
+    stream would (the same flips, multiplied up the same way)."""
+
+    def __init__(self) -> None:
+        self.last: np.ndarray | None = None  # the last frame as given (..., 4)
+        self.sign: np.ndarray | None = None  # the sign it was given (...)
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        """``q`` (N, ..., 4) with signs flipped to continue the stream."""
+        q = np.asarray(q, dtype=float)
+        if len(q) == 0:
+            return q.copy()
+        if self.last is None:
+            dots = np.sum(q[1:] * q[:-1], axis=-1)
+            flips = np.where(dots < 0.0, -1.0, 1.0)
+            signs = np.concatenate([np.ones_like(q[:1, ..., 0]), np.cumprod(flips, axis=0)])
+        else:
+            dots = np.sum(q * np.concatenate((self.last[None], q[:-1])), axis=-1)
+            flips = np.where(dots < 0.0, -1.0, 1.0)
+            signs = np.cumprod(np.concatenate((self.sign[None], flips)), axis=0)[1:]
+        self.last = q[-1].copy()
+        self.sign = signs[-1].copy()
+        return q * signs[..., None]
+
+
 def matrices_from(rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
     """4x4 matrices (..., 4, 4) from quaternions (..., 4) and translations (..., 3)."""
     rotations = np.asarray(rotations, dtype=float)
@@ -84,6 +111,7 @@ def local_channels(
     rest_heads: np.ndarray,
     parents: Sequence[int],
     located: Sequence[int] | None = None,
+    continuous: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Pose-bone channels from each bone's armature-space change from rest, and its head.
 
@@ -94,7 +122,9 @@ def local_channels(
     -1. Returns (rotation_quaternion (N, B, 4), location (N, B, 3)), quaternions
     sign-continuous over frames; scale is assumed 1. ``located`` limits the location
     channels computed to those bones (the others are returned as zero), since most bones
-    of a skeleton only rotate.
+    of a skeleton only rotate. ``continuous`` False leaves the quaternions' signs as the
+    conversion gives them (a stream makes them continuous with
+    :class:`QuaternionContinuity`).
 
     Blender poses a bone as ``pose[parent] @ inverse(rest[parent]) @ rest[b] @ basis``,
     so its rotation channel is ``inverse(R_b) * inverse(delta_parent) * delta_b * R_b``:
@@ -131,7 +161,7 @@ def local_channels(
             offset_rotation = np.broadcast_to(rest_rotations[b], (len(heads), 4))
             offset_head = rest_heads[b]
         location[:, b] = quat.rotate_inverse(offset_rotation, heads[:, b] - offset_head)
-    return continuous_quaternions(rotation), location
+    return (continuous_quaternions(rotation) if continuous else rotation), location
 
 
 def local_basis(

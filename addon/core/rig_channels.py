@@ -29,7 +29,7 @@ import numpy as np
 from ...bridge import rotations as rot
 from . import quaternions as quat
 from .character import Character
-from .pose_space import local_channels
+from .pose_space import QuaternionContinuity, local_channels
 from .solver.pose import CharacterPose
 
 LIMB_CHAINS = {  # IK control -> (upper, lower, end bone), in CharacterPose.ik_poles order
@@ -253,15 +253,28 @@ def armature_space_pose(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndar
     return deltas, heads
 
 
-def channels(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndarray, np.ndarray]:
+def channels(
+    plan: ChannelPlan, pose: CharacterPose, continuity: QuaternionContinuity | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Pose-bone channels for N frames: rotation_quaternion (N, len(rotated), 4) of the
     rotated bones and location (N, len(located), 3) of the located ones, in the plan's
-    order; quaternions sign-continuous over frames."""
+    order; quaternions sign-continuous over frames. A take converted block by block
+    passes one ``continuity`` for all its blocks: the signs then continue across them
+    exactly as over the whole take."""
     deltas, heads = armature_space_pose(plan, pose)
     rotation, location = local_channels(
-        deltas, heads, plan.rest_rotations, plan.rest_heads, plan.parents, located=plan.located
+        deltas,
+        heads,
+        plan.rest_rotations,
+        plan.rest_heads,
+        plan.parents,
+        located=plan.located,
+        continuous=continuity is None,
     )
-    return rotation[:, list(plan.rotated)], location[:, list(plan.located)]
+    rotation = rotation[:, list(plan.rotated)]
+    if continuity is not None:
+        rotation = continuity(rotation)
+    return rotation, location[:, list(plan.located)]
 
 
 def channels_one(

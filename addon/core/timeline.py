@@ -89,6 +89,94 @@ def _interp_columns(grid: np.ndarray, times: np.ndarray, values: np.ndarray) -> 
     return values[index] * (1.0 - w) + values[index + 1] * w
 
 
+class Resampler:
+    """:func:`resample` prepared once for a take, then evaluated block by block.
+
+    Sorting, dropping repeated capture times, finding gaps and making each sensor's
+    quaternions sign-continuous are done on the take's own samples (small: the take as
+    recorded); :meth:`block` interpolates any stretch of the output grid, so a long take
+    is resampled in bounded memory, and every block holds exactly the samples the whole
+    grid would (interpolation is per output sample). Arguments as :func:`resample`.
+    """
+
+    def __init__(
+        self,
+        times_s: np.ndarray,
+        positions: np.ndarray,
+        orientations: np.ndarray,
+        valid: np.ndarray,
+        fps: float,
+        *,
+        extra: np.ndarray | None = None,
+        names=(),
+        gap_threshold_s: float | None = None,
+        at_times_s: np.ndarray | None = None,
+    ) -> None:
+        times_s = np.asarray(times_s, dtype=float)
+        if len(times_s) < 2:
+            raise ValueError(f"resampling needs at least 2 frames, got {len(times_s)}")
+        order = np.argsort(times_s, kind="stable")
+        origin = times_s[order[0]]
+        times_s = times_s[order] - origin
+        keep = np.concatenate([[True], np.diff(times_s) > 0])  # drop repeated capture times
+        report = ResampleReport(source_frames=len(times_s), duplicate_times=int((~keep).sum()))
+        times_s = times_s[keep]
+        positions = np.asarray(positions, dtype=float)[order][keep]
+        orientations = np.asarray(orientations, dtype=float)[order][keep]
+        valid = np.asarray(valid, dtype=bool)[order][keep]
+        if at_times_s is None:
+            grid = frame_grid(times_s, fps)
+        else:
+            grid = np.asarray(at_times_s, dtype=float) - origin
+        threshold = gap_threshold_s if gap_threshold_s is not None else 2.5 / fps
+        report.gaps = find_gaps(
+            times_s, valid, names or [str(i) for i in range(valid.shape[1])], threshold
+        )
+        report.output_frames = len(grid)
+        self.grid = grid
+        self.report = report
+        # Per sensor: (times, positions, continuous quaternions) of its valid samples, or
+        # the held (position, orientation) when there are fewer than two.
+        self._sensors: list[tuple] = []
+        for s in range(positions.shape[1]):
+            good = valid[:, s]
+            if good.sum() < 2:  # nothing to interpolate from: hold what there is
+                held_pos = positions[good][0, s] if good.any() else 0.0
+                held_rot = orientations[good][0, s] if good.any() else quat.IDENTITY
+                self._sensors.append((None, held_pos, held_rot))
+                continue
+            t = times_s[good]
+            self._sensors.append(
+                (t, positions[good, s], continuous_quaternions(orientations[good, s]))
+            )
+        self._times = times_s
+        self._extra = None if extra is None else np.asarray(extra, dtype=float)[order][keep]
+
+    def __len__(self) -> int:
+        return len(self.grid)
+
+    def block(
+        self, start: int = 0, stop: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(positions (G, S, 3), orientations (G, S, 4), extra (G, K) or None) for
+        ``grid[start:stop]``."""
+        grid = self.grid[start:stop]
+        n_sensors = len(self._sensors)
+        out_pos = np.empty((len(grid), n_sensors, 3))
+        out_rot = np.empty((len(grid), n_sensors, 4))
+        for s, (t, p, q) in enumerate(self._sensors):
+            if t is None:
+                out_pos[:, s] = p
+                out_rot[:, s] = q
+                continue
+            out_pos[:, s] = _interp_columns(grid, t, p)
+            out_rot[:, s] = quat.normalise(_interp_columns(grid, t, q))
+        out_extra = None
+        if self._extra is not None:
+            out_extra = _interp_columns(grid, self._times, self._extra)
+        return out_pos, out_rot, out_extra
+
+
 def resample(
     times_s: np.ndarray,
     positions: np.ndarray,
@@ -111,43 +199,17 @@ def resample(
     None, report); ``grid_s`` starts at 0 (the first capture). With ``at_times_s`` (G,)
     seconds on the same clock as ``times_s`` (e.g. the capture times a live session showed),
     the grid is those times instead, measured from the first capture the same way.
+    Block by block: :class:`Resampler`.
     """
-    times_s = np.asarray(times_s, dtype=float)
-    if len(times_s) < 2:
-        raise ValueError(f"resampling needs at least 2 frames, got {len(times_s)}")
-    order = np.argsort(times_s, kind="stable")
-    origin = times_s[order[0]]
-    times_s = times_s[order] - origin
-    keep = np.concatenate([[True], np.diff(times_s) > 0])  # drop repeated capture times
-    report = ResampleReport(source_frames=len(times_s), duplicate_times=int((~keep).sum()))
-    times_s = times_s[keep]
-    positions = np.asarray(positions, dtype=float)[order][keep]
-    orientations = np.asarray(orientations, dtype=float)[order][keep]
-    valid = np.asarray(valid, dtype=bool)[order][keep]
-    if at_times_s is None:
-        grid = frame_grid(times_s, fps)
-    else:
-        grid = np.asarray(at_times_s, dtype=float) - origin
-    threshold = gap_threshold_s if gap_threshold_s is not None else 2.5 / fps
-    report.gaps = find_gaps(
-        times_s, valid, names or [str(i) for i in range(valid.shape[1])], threshold
+    resampler = Resampler(
+        times_s,
+        positions,
+        orientations,
+        valid,
+        fps,
+        extra=extra,
+        names=names,
+        gap_threshold_s=gap_threshold_s,
+        at_times_s=at_times_s,
     )
-    report.output_frames = len(grid)
-
-    n_sensors = positions.shape[1]
-    out_pos = np.empty((len(grid), n_sensors, 3))
-    out_rot = np.empty((len(grid), n_sensors, 4))
-    for s in range(n_sensors):
-        good = valid[:, s]
-        if good.sum() < 2:  # nothing to interpolate from: hold what there is
-            out_pos[:, s] = positions[good][0] if good.any() else 0.0
-            out_rot[:, s] = orientations[good][0] if good.any() else quat.IDENTITY
-            continue
-        t = times_s[good]
-        out_pos[:, s] = _interp_columns(grid, t, positions[good, s])
-        q = continuous_quaternions(orientations[good, s])
-        out_rot[:, s] = quat.normalise(_interp_columns(grid, t, q))
-    out_extra = None
-    if extra is not None:
-        out_extra = _interp_columns(grid, times_s, np.asarray(extra, dtype=float)[order][keep])
-    return grid, out_pos, out_rot, out_extra, report
+    return (resampler.grid, *resampler.block(), resampler.report)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.pose_space import (
+    QuaternionContinuity,
     armature_pose,
     continuous_quaternions,
     local_basis,
@@ -58,3 +61,15 @@ def test_long_takes_are_converted_in_chunks_without_seams():
     got, _ = local_basis(pose, rest, parents)
     assert np.allclose(np.abs(np.sum(got * rotation, axis=-1)), 1.0, atol=1e-9)
     assert (np.sum(got[1:] * got[:-1], axis=-1) > 0).all()  # continuous across chunk seams
+
+
+def test_quaternion_continuity_over_blocks_is_the_whole_streams():
+    rng = np.random.default_rng(4)
+    q = rng.normal(size=(300, 5, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    whole = continuous_quaternions(q)
+    continuity = QuaternionContinuity()
+    bounds = [0, 1, 2, 50, 51, 300]
+    blocks = [continuity(q[a:b]) for a, b in itertools.pairwise(bounds)]
+    assert np.array_equal(np.concatenate(blocks), whole)
+    assert not np.array_equal(whole, q)  # signs were flipped

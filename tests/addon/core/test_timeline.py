@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from lucy_live.addon.core import quaternions as quat
-from lucy_live.addon.core.timeline import frame_grid, resample
+from lucy_live.addon.core.timeline import Resampler, frame_grid, resample
 
 
 def _take(times):
@@ -60,3 +62,19 @@ def test_needs_two_frames():
 
 def test_frame_grid_covers_the_span():
     assert frame_grid(np.array([0.0, 1.0]), 30).tolist()[-1] == pytest.approx(1.0)
+
+
+def test_resampler_blocks_hold_exactly_the_whole_grids_samples():
+    rng = np.random.default_rng(8)
+    times = np.sort(rng.uniform(0, 3.0, 400))
+    positions, orientations, valid = _take(times)
+    orientations[::7] *= -1.0  # sign jumps the resampler makes continuous
+    valid[50:90, 1] = False
+    extra = rng.uniform(size=(400, 3))
+    whole = resample(times, positions, orientations, valid, 30, extra=extra)
+    resampler = Resampler(times, positions, orientations, valid, 30, extra=extra)
+    assert np.array_equal(resampler.grid, whole[0]) and len(resampler) == len(whole[0])
+    bounds = [0, 1, 17, 40, len(whole[0])]
+    blocks = [resampler.block(a, b) for a, b in itertools.pairwise(bounds)]
+    for i in range(3):
+        assert np.array_equal(np.concatenate([b[i] for b in blocks]), whole[i + 1])
