@@ -9,14 +9,21 @@ Side by side in one run, on the same motion:
   ``frame_change_pre`` handler writing the pose bones, as live driving does) and
   ``bpy.ops.nla.bake`` with visual keying over the same frames (one run: it is slow).
 
+- the same bake on a take ``--long-seconds`` long (a one-hour rehearsal): its cost
+  against the short take's (linear in the take's length?), in the same process;
+- the whole ``lucy bake`` command (build Lucy, bake, save the .blend) as a subprocess on
+  each take, with its peak memory (the child's peak resident set, ``getrusage``).
+
 Writes ``docs/bench-bake.md``. Run: ``make bench`` or ``.venv/bin/python bench/bake.py``
-(``--seconds`` for a shorter take while developing).
+(``--seconds`` for a shorter take while developing, ``--long-seconds 0`` to skip the
+long take, ``--takes DIR`` to keep the recorded takes for the next run).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import os
 import platform
 import statistics
@@ -50,19 +57,88 @@ def record_take(path: Path, seconds: float) -> None:
     )
 
 
+def take_of(directory: Path, seconds: float) -> Path:
+    """The take of ``seconds`` in ``directory``, recorded when it is not there yet."""
+    path = directory / f"calisthenics-{seconds:g}s.take"
+    if not path.exists():
+        started = time.perf_counter()
+        record_take(path.with_suffix(".part"), seconds)
+        path.with_suffix(".part").rename(path)
+        print(
+            f"recorded {path.name}: {path.stat().st_size / 1e6:.1f} MB in "
+            f"{time.perf_counter() - started:.1f} s",
+            flush=True,
+        )
+    return path
+
+
+MEASURE = """
+import json, resource, subprocess, sys, time
+t0 = time.perf_counter()
+done = subprocess.run(sys.argv[1:], capture_output=True, text=True)
+wall = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+print(json.dumps({"rc": done.returncode, "wall_s": wall, "peak_bytes": peak,
+                  "tail": (done.stdout + done.stderr)[-2000:]}))
+"""
+
+
+def lucy_bake_process(take: Path, out: Path) -> dict:
+    """Run ``lucy bake`` (FK, 30 fps) as a child of a fresh interpreter; its wall time and
+    peak resident memory (bytes, the whole process: Blender, the add-on, the keys)."""
+    command = [
+        sys.executable,
+        "-m",
+        "lucy_live.addon.cli",
+        "bake",
+        str(take),
+        "--out",
+        str(out),
+        "--target",
+        "fk",
+        "--fps",
+        "30",
+    ]
+    done = subprocess.run(
+        [sys.executable, "-c", MEASURE, *command],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+    )
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    if result["rc"] != 0:
+        raise RuntimeError(f"lucy bake failed: {result['tail']}")
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=600.0, help="take length (s)")
     parser.add_argument("--runs", type=int, default=3, help="runs of our bake (median)")
+    parser.add_argument(
+        "--long-seconds", type=float, default=3600.0, help="the long take's length (s); 0: skip it"
+    )
+    parser.add_argument("--takes", type=Path, help="keep (and reuse) the recorded takes here")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "bench-bake.md")
     args = parser.parse_args(argv)
 
     work = Path(tempfile.mkdtemp(prefix="lucy-bench-bake-"))
     os.environ.setdefault("BLENDER_USER_RESOURCES", str(work / "blender-user"))
-    take = work / "calisthenics.take"
-    started = time.perf_counter()
-    record_take(take, args.seconds)
-    print(f"recorded {take.stat().st_size / 1e6:.1f} MB in {time.perf_counter() - started:.1f} s")
+    takes = args.takes or work
+    takes.mkdir(parents=True, exist_ok=True)
+    take = take_of(takes, args.seconds)
+    long_take = take_of(takes, args.long_seconds) if args.long_seconds else None
+
+    # The whole command, each take, before this process loads Blender (one run each).
+    processes = {"short": lucy_bake_process(take, work / "short.blend")}
+    if long_take is not None:
+        processes["long"] = lucy_bake_process(long_take, work / "long.blend")
+    for key, p in processes.items():
+        print(
+            f"lucy bake ({key}): {p['wall_s']:.1f} s, peak {p['peak_bytes'] / 2**30:.2f} GiB",
+            flush=True,
+        )
 
     import bpy
 
@@ -94,6 +170,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"our bake run {run + 1}: {ours[-1]:.2f} s for {result.frames} frames")
     frames = result.frames
     curves = len(module("addon.blender.action_writer").channelbag_for(rig).fcurves)
+    long_result = long_time = None
+    if long_take is not None:
+        t0 = time.perf_counter()
+        long_result = bake.bake_take(long_take, rig, scene, options, report=lambda *a: None)
+        long_time = time.perf_counter() - t0
+        print(f"our bake, long take: {long_time:.2f} s for {long_result.frames} frames")
+        bake.bake_take(take, rig, scene, options, report=lambda *a: None)  # the short again
 
     # Blender's baker on the same solved motion, applied live frame by frame.
     character = character_module.character_from_armature(rig)
@@ -139,7 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bpy.ops.nla.bake: {blender:.2f} s for {frames} frames")
 
     median = statistics.median(ours)
+    ratio = blender / median
     step_medians = {k: statistics.median(s[k] for s in steps) for k in steps[0]}
+    gib = 2**30
     lines = [
         "# Bake benchmark",
         "",
@@ -150,7 +235,9 @@ def main(argv: list[str] | None = None) -> int:
         f"Take: `sim://calisthenics` (1.70 m performer), {args.seconds:g} s recorded by the "
         f"bridge, baked at 30 fps = **{frames} frames** onto Lucy's full rig "
         f"({len(arm.names)} bones; FK target: {curves} F-curves, "
-        f"{curves * frames:,} keys).",
+        f"{curves * frames:,} keys). The bake streams the take in blocks of "
+        f"{bake.BLOCK_FRAMES} frames (read, resample, solve, convert), keys written once "
+        "per curve.",
         "",
         "| | time (s) |",
         "|---|---|",
@@ -162,17 +249,47 @@ def main(argv: list[str] | None = None) -> int:
         f"| `bpy.ops.nla.bake`, visual keying, motion applied live per frame (1 run) | "
         f"{blender:.2f} |",
         "",
-        f"**Ratio: {blender / median:.1f}x faster** than Blender's own baker "
-        "(goal: 20x or more). Target: 18,000 frames in under 3 s.",
+        f"**Ratio: {ratio:.1f}x faster** than Blender's own baker (goal: 30x or more: "
+        f"{'met' if ratio >= 30 else 'not met'}). Target: under 1.5 s "
+        f"({'met' if median < 1.5 else 'not met'}).",
         "",
         f"All runs of ours: {', '.join(f'{t:.2f}' for t in ours)} s.",
         "",
     ]
+    if long_result is not None:
+        growth = long_time / median
+        length = long_result.frames / frames
+        long_steps = ", ".join(f"{k} {v:.2f}" for k, v in long_result.timings_s.items())
+        lines += [
+            "## A long take",
+            "",
+            f"{args.long_seconds:g} s = {long_result.frames} frames "
+            f"({length:.1f}x the frames), same process, one run: **{long_time:.2f} s**, "
+            f"**{growth:.2f}x** the {args.seconds:g} s take (goal: at most 6.6x: "
+            f"{'met' if growth <= 6.6 else 'not met'}). Steps (s): {long_steps}.",
+            "",
+        ]
+    lines += [
+        "## The whole `lucy bake` process",
+        "",
+        "Build Lucy, bake (FK, 30 fps), save the .blend; a subprocess, one run each, peak "
+        "resident memory from `getrusage(RUSAGE_CHILDREN)`.",
+        "",
+        "| take | wall (s) | peak memory (GiB) |",
+        "|---|---|---|",
+        f"| {args.seconds:g} s | {processes['short']['wall_s']:.1f} | "
+        f"{processes['short']['peak_bytes'] / gib:.2f} |",
+    ]
+    if "long" in processes:
+        peak = processes["long"]["peak_bytes"] / gib
+        lines += [
+            f"| {args.long_seconds:g} s | {processes['long']['wall_s']:.1f} | **{peak:.2f}** |",
+            "",
+            f"Goal: under 2.6 GiB for the long take: {'met' if peak < 2.6 else 'not met'}.",
+        ]
+    lines.append("")
     args.out.write_text("\n".join(lines))
-    print(
-        f"wrote {args.out}: ours {median:.2f} s, nla.bake {blender:.2f} s, "
-        f"ratio {blender / median:.1f}x"
-    )
+    print(f"wrote {args.out}: ours {median:.2f} s, nla.bake {blender:.2f} s, ratio {ratio:.1f}x")
     return 0
 
 
