@@ -112,6 +112,7 @@ def local_channels(
     parents: Sequence[int],
     located: Sequence[int] | None = None,
     continuous: bool = True,
+    rotated: Sequence[int] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Pose-bone channels from each bone's armature-space change from rest, and its head.
 
@@ -124,7 +125,8 @@ def local_channels(
     channels computed to those bones (the others are returned as zero), since most bones
     of a skeleton only rotate. ``continuous`` False leaves the quaternions' signs as the
     conversion gives them (a stream makes them continuous with
-    :class:`QuaternionContinuity`).
+    :class:`QuaternionContinuity`). ``rotated`` computes the rotation channels of those
+    bones only, returned in that order (N, len(rotated), 4).
 
     Blender poses a bone as ``pose[parent] @ inverse(rest[parent]) @ rest[b] @ basis``,
     so its rotation channel is ``inverse(R_b) * inverse(delta_parent) * delta_b * R_b``:
@@ -138,16 +140,20 @@ def local_channels(
     parents = np.asarray(parents, dtype=int)
     has_parent = parents >= 0
     p = np.where(has_parent, parents, 0)
-    inverse_rest = quat.conjugate(rest_rotations)
+    bones = np.arange(len(parents)) if rotated is None else np.asarray(rotated, dtype=int)
+    inverse_rest = quat.conjugate(rest_rotations[bones])
     # q -> inverse(R) * q * R, as one 4x4 matrix per bone
-    conjugation = _left_matrix(inverse_rest) @ _right_matrix(rest_rotations)
-    rotation = np.empty_like(deltas)
+    conjugation = _left_matrix(inverse_rest) @ _right_matrix(rest_rotations[bones])
+    rotation = np.empty((len(deltas), len(bones), 4))
+    parent_of = p[bones]
+    root = ~has_parent[bones]
     # In chunks of frames: the temporaries then stay in cache instead of costing a fresh
     # tens-of-megabytes allocation each for a long take (about twice as fast).
     for start in range(0, len(deltas), _CHUNK_FRAMES):
         chunk = deltas[start : start + _CHUNK_FRAMES]
-        relative = quat.multiply(quat.conjugate(chunk[:, p]), chunk)
-        relative[:, ~has_parent] = chunk[:, ~has_parent]
+        own = chunk[:, bones]
+        relative = quat.multiply(quat.conjugate(chunk[:, parent_of]), own)
+        relative[:, root] = own[:, root]
         rotation[start : start + _CHUNK_FRAMES] = (conjugation @ relative[..., None])[..., 0]
     location = np.zeros(heads.shape)
     for b in range(len(parents)) if located is None else located:

@@ -253,6 +253,41 @@ def armature_space_pose(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndar
     return deltas, heads
 
 
+def _heads_needed(plan: ChannelPlan) -> tuple[int, ...]:
+    """The character bones whose heads :func:`channels` reads: those that place a located
+    rig bone or its parent (and the bones they hang from, parent first)."""
+    parents = plan.parents
+    rig_needed = set(plan.located) | {int(parents[b]) for b in plan.located if parents[b] >= 0}
+    wanted = {char for rig, char in plan.copied if rig in rig_needed}
+    if plan.torso is not None and plan.torso[0] in rig_needed:
+        wanted.add(plan.torso[1])
+    wanted |= {end for _, control, end, _ in plan.controls if control in rig_needed}
+    c = plan.character
+    hips = c.roles["hips"]
+    chain = set()
+    for b in wanted:
+        while b >= 0 and b not in chain:
+            chain.add(b)
+            b = -1 if b == hips else int(c.parents[b])
+    return tuple(b for b in range(len(c.bone_names)) if b in chain)  # parents come first
+
+
+def _some_bone_heads(pose: CharacterPose, bones: tuple[int, ...]) -> np.ndarray:
+    """:meth:`CharacterPose.bone_heads` for ``bones`` only (each with its ancestors, parent
+    first; the same arithmetic, so the same values); the other heads are left zero."""
+    c = pose.character
+    heads = np.zeros((len(pose), len(c.bone_names), 3))
+    hips = c.roles["hips"]
+    for b in bones:
+        parent = c.parents[b]
+        if parent < 0 or b == hips:
+            heads[:, b] = pose.hips_position + (c.rest_heads[b] - c.rest_heads[hips])
+            continue
+        offset = c.rest_heads[b] - c.rest_heads[parent]
+        heads[:, b] = heads[:, parent] + quat.rotate(pose.rotations[:, parent], offset)
+    return heads
+
+
 def channels(
     plan: ChannelPlan, pose: CharacterPose, continuity: QuaternionContinuity | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -260,8 +295,41 @@ def channels(
     rotated bones and location (N, len(located), 3) of the located ones, in the plan's
     order; quaternions sign-continuous over frames. A take converted block by block
     passes one ``continuity`` for all its blocks: the signs then continue across them
-    exactly as over the whole take."""
-    deltas, heads = armature_space_pose(plan, pose)
+    exactly as over the whole take.
+
+    The same as :func:`armature_space_pose` then :func:`.pose_space.local_channels`, but
+    only for what is keyed: the heads of the bones that place a located bone (forward
+    kinematics for those alone) and the rotations of the rotated bones."""
+    frame = plan.character.frame
+    identity = frame.is_identity  # then its maps change nothing (the live path skips too)
+    rotations = pose.rotations if plan.turns is None else quat.multiply(pose.rotations, plan.turns)
+    needed = _heads_needed(plan)
+    pose_heads = _some_bone_heads(pose, needed)
+    ik_poles = pose.ik_poles
+    if not identity:
+        pose_heads[:, list(needed)] = frame.points_to_armature(pose_heads[:, list(needed)])
+        rotations = frame.deltas_to_armature(rotations)
+        ik_poles = frame.points_to_armature(ik_poles)
+    n = len(pose)
+    rest_heads = plan.rest_heads
+    deltas = np.empty((n, len(plan.names), 4))
+    deltas[:] = quat.IDENTITY
+    heads = np.empty((n, *rest_heads.shape))
+    heads[:] = rest_heads
+    if plan.copied:
+        rig_bones, char_bones = (list(column) for column in zip(*plan.copied, strict=True))
+        deltas[:, rig_bones] = rotations[:, char_bones]
+        heads[:, rig_bones] = pose_heads[:, char_bones]
+    if plan.torso is not None:
+        torso, hips, offset = plan.torso
+        delta = rotations[:, hips]
+        deltas[:, torso] = delta
+        heads[:, torso] = pose_heads[:, hips] + quat.rotate(delta, offset)
+    for limb, control, end, pole in plan.controls:
+        deltas[:, control] = rotations[:, end]
+        heads[:, control] = pose_heads[:, end]
+        if pole >= 0:
+            heads[:, pole] = ik_poles[:, limb]
     rotation, location = local_channels(
         deltas,
         heads,
@@ -270,8 +338,8 @@ def channels(
         plan.parents,
         located=plan.located,
         continuous=continuity is None,
+        rotated=plan.rotated,
     )
-    rotation = rotation[:, list(plan.rotated)]
     if continuity is not None:
         rotation = continuity(rotation)
     return rotation, location[:, list(plan.located)]
