@@ -68,11 +68,11 @@ class OneEuroFilter:
         if n == 0:
             return np.empty_like(values)
         shape = values.shape[1:]
-        data = values.reshape(n, -1, shape[-1]).tolist()
         rows = []
         start = 0
         if self.value is None or self.shape != shape:
-            rows.append(self.step(data[0], float(times[0]), shape))
+            first = self.step(values[0].reshape(-1, shape[-1]).tolist(), float(times[0]), shape)
+            rows.append([c for group in first for c in group])
             start = 1
         if start < n:
             # Everything that depends only on the time steps, for all frames at once; the
@@ -84,19 +84,32 @@ class OneEuroFilter:
             speed_alpha = 1.0 / (1.0 + 1.0 / (2.0 * math.pi * p.derivative_cutoff_hz * dt))
             cutoff_scale = 2.0 * math.pi * dt
             floor = 1.0 / (self.count + 1.0 + np.arange(n - start))
-            value, speed = self.value, self.speed
-            for i, dt_i, alpha_i, scale_i, floor_i in zip(
-                range(start, n),
+            steps = zip(
+                values[start:].reshape(n - start, -1).tolist(),
                 dt.tolist(),
                 speed_alpha.tolist(),
                 cutoff_scale.tolist(),
                 floor.tolist(),
                 strict=True,
-            ):
-                _step_groups(
-                    data[i], value, speed, dt_i, alpha_i, scale_i, floor_i, p.min_cutoff_hz, p.beta
-                )
-                rows.append(list(value))
+            )
+            if shape[-1] == 3:
+                rows += _points(steps, self.value, self.speed, p.min_cutoff_hz, p.beta)
+            else:
+                value, speed, size = self.value, self.speed, shape[-1]
+                for flat, dt_i, alpha_i, scale_i, floor_i in steps:
+                    frame = [flat[k : k + size] for k in range(0, len(flat), size)]
+                    _step_groups(
+                        frame,
+                        value,
+                        speed,
+                        dt_i,
+                        alpha_i,
+                        scale_i,
+                        floor_i,
+                        p.min_cutoff_hz,
+                        p.beta,
+                    )
+                    rows.append([c for group in value for c in group])
             self.time = float(times[-1])
             self.count += n - start
         return np.array(rows, dtype=float).reshape(values.shape)
@@ -156,3 +169,32 @@ def _step_groups(frame, current, speeds, dt, speed_alpha, cutoff_scale, floor, m
             current[g] = [v[0] + alpha * d0, v[1] + alpha * d1, v[2] + alpha * d2]
         else:
             current[g] = [b + alpha * d for b, d in zip(v, step, strict=True)]
+
+
+def _points(steps, current, speeds, min_cutoff, beta) -> list[list[float]]:
+    """:func:`_step_groups` over many frames of 3-D points (the batch path's filter),
+    inlined: ``steps`` yields (frame as a flat list of G * 3 floats, dt, speed alpha,
+    cutoff scale, floor); ``current`` (G lists of 3) and ``speeds`` (G) are updated in
+    place. Returns each frame's filtered values, flat. The same arithmetic, in the same
+    order, as :func:`_step_groups`."""
+    hypot = math.hypot
+    flat = [c for v in current for c in v]
+    speed = list(speeds)
+    groups = range(len(speed))
+    rows = []
+    for x, dt, speed_alpha, cutoff_scale, floor in steps:
+        for g in groups:
+            k = 3 * g
+            v0, v1, v2 = flat[k], flat[k + 1], flat[k + 2]
+            d0, d1, d2 = x[k] - v0, x[k + 1] - v1, x[k + 2] - v2
+            s = speed[g]
+            s = s + (hypot(d0, d1, d2) / dt - s) * speed_alpha
+            speed[g] = s
+            alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale * (min_cutoff + beta * s)))
+            if alpha < floor:
+                alpha = floor
+            flat[k], flat[k + 1], flat[k + 2] = v0 + alpha * d0, v1 + alpha * d1, v2 + alpha * d2
+        rows.append(flat[:])
+    current[:] = [flat[k : k + 3] for k in range(0, len(flat), 3)]
+    speeds[:] = speed
+    return rows
