@@ -94,6 +94,8 @@ class OneEuroFilter:
             )
             if shape[-1] == 3:
                 rows += _points(steps, self.value, self.speed, p.min_cutoff_hz, p.beta)
+            elif shape == (4,):
+                rows += _quaternion(steps, self.value, self.speed, p.min_cutoff_hz, p.beta)
             else:
                 value, speed, size = self.value, self.speed, shape[-1]
                 for flat, dt_i, alpha_i, scale_i, floor_i in steps:
@@ -197,4 +199,24 @@ def _points(steps, current, speeds, min_cutoff, beta) -> list[list[float]]:
         rows.append(flat[:])
     current[:] = [flat[k : k + 3] for k in range(0, len(flat), 3)]
     speeds[:] = speed
+    return rows
+
+
+def _quaternion(steps, current, speeds, min_cutoff, beta) -> list[list[float]]:
+    """:func:`_step_groups` over many frames of one group of 4 (a quaternion, the chest
+    twist), inlined as :func:`_points` is; the same arithmetic, in the same order."""
+    hypot = math.hypot
+    v0, v1, v2, v3 = current[0]
+    s = speeds[0]
+    rows = []
+    for x, dt, speed_alpha, cutoff_scale, floor in steps:
+        d0, d1, d2, d3 = x[0] - v0, x[1] - v1, x[2] - v2, x[3] - v3
+        s = s + (hypot(d0, d1, d2, d3) / dt - s) * speed_alpha
+        alpha = 1.0 / (1.0 + 1.0 / (cutoff_scale * (min_cutoff + beta * s)))
+        if alpha < floor:
+            alpha = floor
+        v0, v1, v2, v3 = v0 + alpha * d0, v1 + alpha * d1, v2 + alpha * d2, v3 + alpha * d3
+        rows.append([v0, v1, v2, v3])
+    current[0] = [v0, v1, v2, v3]
+    speeds[0] = s
     return rows
