@@ -95,7 +95,9 @@ def write_curves(
             f"columns have shape {columns.shape}; expected ({len(channels)}, {len(frames)})"
         )
     groups: dict[str, bpy.types.ActionGroup] = {g.name: g for g in channelbag.groups}
-    interpolation_codes = np.full(len(frames), _interpolation_code(interpolation), np.int32)
+    # uint8: the keys' own type (BezTriple.ipo), which foreach_set copies without a
+    # conversion per key (int32 costs about 20 times more)
+    interpolation_codes = np.full(len(frames), _interpolation_code(interpolation), np.uint8)
     coordinates = np.empty((len(frames), 2), dtype=np.float32)
     coordinates[:, 0] = frames
     flat = coordinates.ravel()

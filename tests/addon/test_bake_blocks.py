@@ -19,14 +19,19 @@ def take(tmp_path_factory):
     return path
 
 
-def _keys(ext_module, arm):
-    """Every curve's (data_path, index) -> its keys' co (K, 2) as stored."""
+def _keys(bpy, ext_module, arm):
+    """Every curve's (data_path, index) -> its keys' co (K, 2) as stored; every key is
+    LINEAR."""
     bag = ext_module("addon.blender.action_writer").channelbag_for(arm)
+    linear = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value
     out = {}
     for curve in bag.fcurves:
         co = np.empty(2 * len(curve.keyframe_points), dtype=np.float32)
         curve.keyframe_points.foreach_get("co", co)
         out[curve.data_path, curve.array_index] = co.reshape(-1, 2)
+        interpolation = np.empty(len(curve.keyframe_points), dtype=np.int32)
+        curve.keyframe_points.foreach_get("interpolation", interpolation)
+        assert set(interpolation.tolist()) == {linear}, curve.data_path
     return out
 
 
@@ -42,10 +47,10 @@ def test_blocks_write_exactly_the_keys_of_one_block(
     whole = bake.bake_take(
         take, lucy_rig, scene, options, report=lambda *_: None, block_frames=10**6
     )
-    expected = _keys(ext_module, lucy_rig)
+    expected = _keys(bpy, ext_module, lucy_rig)
     # 601 frames in blocks of the least size: three boundaries, a longer last block
     blocks = bake.bake_take(take, lucy_rig, scene, options, report=lambda *_: None, block_frames=1)
-    got = _keys(ext_module, lucy_rig)
+    got = _keys(bpy, ext_module, lucy_rig)
     assert whole.frames == blocks.frames == 601
     assert got.keys() == expected.keys() and len(got) > 100
     for channel, co in expected.items():
@@ -61,7 +66,7 @@ def test_blocks_key_the_whole_take_solve(bpy, lucy_rig, ext_module, take):
     bake.bake_take(
         take, lucy_rig, bpy.context.scene, options, report=lambda *_: None, block_frames=5
     )
-    got = _keys(ext_module, lucy_rig)
+    got = _keys(bpy, ext_module, lucy_rig)
     character = ext_module("addon.blender.character").character_from_armature(lucy_rig)
     arrays = ext_module("addon.take_io").load_take(take)
     _, pose, _, _, _ = bake.solve_take(arrays, 30, character, options, None)
