@@ -1,8 +1,11 @@
 """Bake a take into an ordinary, editable Blender action on the rig (and the camera).
 
-The whole take goes through the core in one vectorised pass, then every channel is
-written with ``keyframe_points.add`` + ``foreach_set`` into a slotted action (see
-:mod:`.blender.action_writer`). Steps:
+The take streams through the core in blocks of :data:`BLOCK_FRAMES` frames (steps 1-3
+per block, the solver's, filters' and quaternion signs' state carried from block to
+block, so the keys are exactly those of the whole take solved at once and the memory
+is bounded by a block); every channel's values fill one float32 array for the take, then
+each curve is written once with ``keyframe_points.add`` + ``foreach_set`` into a slotted
+action (see :mod:`.blender.action_writer`). Steps:
 
 1. read the take (every complete frame, a crash-cut take too) and resample it by capture
    time onto the scene frame rate, bridging and reporting gaps (:mod:`.core.timeline`);
