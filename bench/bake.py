@@ -161,8 +161,17 @@ def main(argv: list[str] | None = None) -> int:
     rig = build.build_lucy_rig(scene)
     options = bake.BakeOptions(target="fk", fps=30)
 
+    def forget_earlier_bakes() -> None:
+        """Each run bakes as a fresh ``lucy bake`` would: the actions of earlier runs
+        (hundreds of megabytes of keys each) are removed first."""
+        if rig.animation_data is not None:
+            rig.animation_data.action = None
+        for action in list(bpy.data.actions):
+            bpy.data.actions.remove(action)
+
     ours, steps = [], []
     for run in range(args.runs):
+        forget_earlier_bakes()
         t0 = time.perf_counter()
         result = bake.bake_take(take, rig, scene, options, report=lambda *a: None)
         ours.append(time.perf_counter() - t0)
@@ -172,10 +181,12 @@ def main(argv: list[str] | None = None) -> int:
     curves = len(module("addon.blender.action_writer").channelbag_for(rig).fcurves)
     long_result = long_time = None
     if long_take is not None:
+        forget_earlier_bakes()
         t0 = time.perf_counter()
         long_result = bake.bake_take(long_take, rig, scene, options, report=lambda *a: None)
         long_time = time.perf_counter() - t0
         print(f"our bake, long take: {long_time:.2f} s for {long_result.frames} frames")
+        forget_earlier_bakes()
         bake.bake_take(take, rig, scene, options, report=lambda *a: None)  # the short again
 
     # Blender's baker on the same solved motion, applied live frame by frame.
