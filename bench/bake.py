@@ -83,6 +83,45 @@ print(json.dumps({"rc": done.returncode, "wall_s": wall, "peak_bytes": peak,
 """
 
 
+STAGES = """
+import importlib, json, sys
+from pathlib import Path
+import bpy
+from lucy_live.addon.blender.extension_loader import load_checkout_as_extension
+
+def peak():  # this process's peak resident memory so far (bytes; Linux)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+    return 0
+
+ext = load_checkout_as_extension(Path(sys.argv[1]))
+module = lambda name: importlib.import_module(f"{ext.__name__}.{name}")
+bake = module("addon.bake")
+bpy.ops.wm.read_homefile(use_empty=True)
+rig = module("rigs.build_lucy").build_lucy_rig(bpy.context.scene)
+before = peak()
+bake.bake_take(sys.argv[2], rig, bpy.context.scene, bake.BakeOptions(target="fk", fps=30),
+               report=lambda *a: None)
+baked = peak()
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[3], compress=False)
+print(json.dumps({"rig": before, "baked": baked, "saved": peak()}))
+"""
+
+
+def peak_by_stage(take: Path, out: Path) -> dict:
+    """Peak resident memory (bytes) of a bake in a fresh process after building Lucy,
+    after the bake, and after saving the .blend (Linux ``/proc``; zeros elsewhere)."""
+    done = subprocess.run(
+        [sys.executable, "-c", STAGES, str(REPO), str(take), str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def lucy_bake_process(take: Path, out: Path) -> dict:
     """Run ``lucy bake`` (FK, 30 fps) as a child of a fresh interpreter; its wall time and
     peak resident memory (bytes, the whole process: Blender, the add-on, the keys)."""
@@ -134,6 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     processes = {"short": lucy_bake_process(take, work / "short.blend")}
     if long_take is not None:
         processes["long"] = lucy_bake_process(long_take, work / "long.blend")
+    stages = peak_by_stage(long_take or take, work / "stages.blend")
     for key, p in processes.items():
         print(
             f"lucy bake ({key}): {p['wall_s']:.1f} s, peak {p['peak_bytes'] / 2**30:.2f} GiB",
@@ -298,6 +338,15 @@ def main(argv: list[str] | None = None) -> int:
             "",
             f"Goal: under 2.6 GiB for the long take: {'met' if peak < 2.6 else 'not met'}.",
         ]
+    lines += [
+        "",
+        f"Where the {(args.long_seconds or args.seconds):g} s take's memory goes (a fresh "
+        "process, peak resident memory after each stage, GiB): Blender with Lucy built "
+        f"{stages['rig'] / gib:.2f}; after the bake {stages['baked'] / gib:.2f}; after "
+        f"saving the .blend {stages['saved'] / gib:.2f}. Saving evaluates the depsgraph "
+        "(as `view_layer.update()` does, which grows the process as much), and the "
+        "evaluated copy of the action holds every key a second time.",
+    ]
     lines.append("")
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}: ours {median:.2f} s, nla.bake {blender:.2f} s, ratio {ratio:.1f}x")
