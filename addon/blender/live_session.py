@@ -34,7 +34,7 @@ from ..core.reference_pose import reference_pose
 from ..core.retarget import NaiveRetargeter, Retargeter
 from ..core.rig_channels import LIMB_CHAINS, build_channel_plan, channels_one
 from ..core.tables import CorrespondenceTables
-from ..live import BridgeStatusListener, LiveReceiver
+from ..live import BridgeStatusListener, LiveReceiver, interpolate_frames
 from .camera_bake import STUDIO_CAMERA_NAME, studio_camera
 from .character import character_from_armature
 from .rig_pose import apply_pose, rig_arrays
@@ -73,6 +73,7 @@ class CalibrationWizard:
     countdown_until: float = 0.0  # time.monotonic() seconds
     status: SessionStatus | None = None
     message: str = ""
+    last_sequence: int | None = None  # the last frame fed
 
     def countdown_left(self) -> float:
         return max(0.0, self.countdown_until - time.monotonic())
@@ -292,12 +293,13 @@ class LiveSession:
         wizard = self.calibration
         if wizard.countdown_left() > 0.0:
             return
-        receiver = self.receiver
-        sample = receiver.sample_at(
-            receiver.capture_time_for(self.delays.body_frames * frame_s, now_ns)
-        )
-        if sample is None:
+        # Every new frame once, as it arrived (not the tick's interpolation, which repeats
+        # a frame when the tick outruns the stream): holds are timed on capture times.
+        frame = self.receiver.newest()
+        if frame is None or frame.sequence == wizard.last_sequence:
             return
+        wizard.last_sequence = frame.sequence
+        sample = interpolate_frames(frame, frame, 0.0, frame.capture_time_ns)
         status = wizard.session.feed(sample.to_sensor_samples())
         wizard.status = status
         if status.captured:
