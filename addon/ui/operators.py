@@ -7,6 +7,7 @@ import bpy
 from ...body import LANDMARKS as LANDMARK_NAMES
 from ...rigs.build_lucy import ARMATURE_NAME, build_lucy_rig
 from ..blender.render_setup import RenderOptions, setup_render
+from .properties import METHOD_ITEMS, TARGET_ITEMS
 
 
 class LUCY_OT_build_rig(bpy.types.Operator):
@@ -63,22 +64,8 @@ class LUCY_OT_bake_take(bpy.types.Operator):
 
     filepath: bpy.props.StringProperty(name="Take", subtype="FILE_PATH")
     filter_glob: bpy.props.StringProperty(default="*.take", options={"HIDDEN"})
-    method: bpy.props.EnumProperty(
-        name="Method",
-        items=(
-            ("tables", "Correspondence Tables", "Retarget by meaning (contacts kept)"),
-            ("naive", "Naive", "Copy the performer's joint angles (baseline)"),
-        ),
-        default="tables",
-    )
-    target: bpy.props.EnumProperty(
-        name="Keys",
-        items=(
-            ("ik", "IK Controls", "Key hand and foot targets, poles and torso"),
-            ("fk", "FK Bones", "Key every bone's rotation"),
-        ),
-        default="ik",
-    )
+    method: bpy.props.EnumProperty(name="Method", items=METHOD_ITEMS, default="tables")
+    target: bpy.props.EnumProperty(name="Keys", items=TARGET_ITEMS, default="ik")
     fps: bpy.props.IntProperty(
         name="Frame Rate", description="0 keeps the scene's frame rate", default=0, min=0
     )

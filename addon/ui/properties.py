@@ -7,6 +7,15 @@ import bpy
 
 from ..core.tables import TABLE_NAMES
 
+METHOD_ITEMS = (
+    ("tables", "Correspondence Tables", "Retarget by meaning (contacts kept)"),
+    ("naive", "Naive", "Copy the performer's joint angles (baseline)"),
+)
+TARGET_ITEMS = (
+    ("ik", "IK Controls", "Hand and foot targets, poles and torso (Blender's IK solves)"),
+    ("fk", "FK Bones", "Every bone's rotation"),
+)
+
 
 def _is_armature(_self, obj) -> bool:
     return obj.type == "ARMATURE"
@@ -51,22 +60,8 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
     drive_camera: bpy.props.BoolProperty(
         name="Drive Camera", description="Move the camera from the FreeD tracking", default=True
     )
-    method: bpy.props.EnumProperty(
-        name="Method",
-        items=(
-            ("tables", "Correspondence Tables", "Retarget by meaning (contacts kept)"),
-            ("naive", "Naive", "Copy the performer's joint angles (baseline)"),
-        ),
-        default="tables",
-    )
-    target: bpy.props.EnumProperty(
-        name="Drive",
-        items=(
-            ("ik", "IK Controls", "Drive hand and foot targets, poles and torso"),
-            ("fk", "FK Bones", "Drive every bone's rotation"),
-        ),
-        default="ik",
-    )
+    method: bpy.props.EnumProperty(name="Method", items=METHOD_ITEMS, default="tables")
+    target: bpy.props.EnumProperty(name="Drive", items=TARGET_ITEMS, default="ik")
     body_delay: bpy.props.FloatProperty(
         name="Body Delay",
         description="Frames (at the scene's rate) the body is shown late",

@@ -17,6 +17,8 @@ import pytest
 from lucy_live.body import BODY_POINTS
 from lucy_live.bridge import cli, take, wire
 
+from ..ports import free_udp_port
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -31,12 +33,6 @@ def lucy_bridge(*args: str, **kwargs) -> subprocess.Popen:
         text=True,
         **kwargs,
     )
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 @pytest.mark.parametrize("command", ["run", "record", "replay", "dump", "monitor", "emulate"])
@@ -75,7 +71,7 @@ def test_emulate_process_then_record_process_then_dump_and_replay(tmp_path):
             time.sleep(0.02)
         studio = tmp_path / "studio.toml"
         studio.write_text(
-            f"[output]\nport = {free_port()}\n[[device]]\n"
+            f"[output]\nport = {free_udp_port()}\n[[device]]\n"
             f'url = "fastrak://{link}?format=binary&stations=1,2"\n'
             'points = { 1 = "waist", 2 = "head" }\n'
         )
@@ -143,7 +139,7 @@ def test_record_killed_with_sigkill_leaves_a_loadable_take(tmp_path):
 
 
 def test_monitor_prints_rates_and_device_status(tmp_path):
-    port = free_port()
+    port = free_udp_port()
     studio = tmp_path / "studio.toml"
     studio.write_text(f'[output]\nport = {port}\n[[device]]\nurl = "sim://clap?speed=1"\n')
     bridge = lucy_bridge("run", "--config", str(studio), "--seconds", "5")
@@ -204,10 +200,10 @@ focus_distance = { name = "focus_distance", rows = [[0.0, 0.5], [1.0, 100.0]] }
 def test_record_an_emulated_studio_carries_performer_and_lens_in_the_header(tmp_path):
     studio = tmp_path / "studio.toml"
     studio.write_text(
-        f"[output]\nport = {free_port()}\nrate_hz = 60\n"
+        f"[output]\nport = {free_udp_port()}\nrate_hz = 60\n"
         f'[[device]]\nname = "glove"\nurl = "glove5dt://{tmp_path}/run/glove"\n'
         'emulate = { motion = "sim://clap?seed=4&speed=1", points = "hand.R" }\n'
-        f'[[device]]\nname = "camera"\nurl = "freed+udp://127.0.0.1:{free_port()}"\n'
+        f'[[device]]\nname = "camera"\nurl = "freed+udp://127.0.0.1:{free_udp_port()}"\n'
         'emulate = { motion = "sim://camera?seed=4&speed=1" }\n' + LENS
     )
     out = tmp_path / "studio.take"
@@ -258,7 +254,7 @@ def test_emulated_transmitter_sits_where_the_config_puts_it(tmp_path):
     points = "\n".join(f'{i + 1} = "{name}"' for i, name in enumerate(BODY_POINTS))
     studio = tmp_path / "studio.toml"
     studio.write_text(
-        f'[output]\nport = {free_port()}\n[[device]]\nname = "flock"\n'
+        f'[output]\nport = {free_udp_port()}\n[[device]]\nname = "flock"\n'
         f'url = "flock://{tmp_path}/flock?birds=7&scale=72&reset=0"\n'
         'transmitter = { position = [30, -20, 90], euler_deg = [90, 0, 180], units = "cm" }\n'
         'emulate = { motion = "sim://clap?seed=2&speed=max" }\n'
@@ -314,7 +310,7 @@ def test_a_device_that_cannot_be_opened_is_reported_at_once_and_fails_the_run(tm
     studio.write_text(
         f"""
 [output]
-port = {free_port()}
+port = {free_udp_port()}
 rate_hz = 50
 clock = "performer"
 [[device]]
@@ -342,10 +338,10 @@ url = "adc://{missing}?channels=9"
 def test_emulate_motion_replaces_the_performer_of_every_emulated_device(tmp_path, capsys):
     studio = tmp_path / "studio.toml"
     studio.write_text(
-        f"[output]\nport = {free_port()}\nrate_hz = 60\n"
+        f"[output]\nport = {free_udp_port()}\nrate_hz = 60\n"
         f'[[device]]\nname = "glove"\nurl = "glove5dt://{tmp_path}/run/glove"\n'
         'emulate = { motion = "sim://clap?seed=4&speed=1", points = "hand.R" }\n'
-        f'[[device]]\nname = "camera"\nurl = "freed+udp://127.0.0.1:{free_port()}"\n'
+        f'[[device]]\nname = "camera"\nurl = "freed+udp://127.0.0.1:{free_udp_port()}"\n'
         'emulate = { motion = "sim://camera?seed=4&speed=1" }\n'
     )
     out = tmp_path / "calibration.take"

@@ -16,13 +16,9 @@ import pytest
 
 from lucy_live.bridge import cli, take, wire
 
+from ..ports import free_udp_port
+
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 def _take(path: Path, count: int = 3, gap_ns: int = 10_000_000) -> Path:
@@ -193,7 +189,7 @@ def test_dump_into_a_closed_pipe_ends_quietly(tmp_path):
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_replay_ends_at_a_signal_while_it_waits_out_a_gap(tmp_path, signum):
     path = _take(tmp_path / "gap.take", count=2, gap_ns=600 * 10**9)  # ten minutes apart
-    port = _free_port()
+    port = free_udp_port()
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as receiver:
         receiver.bind(("127.0.0.1", port))
         receiver.settimeout(30)

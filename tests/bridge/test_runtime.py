@@ -2,16 +2,10 @@
 
 from __future__ import annotations
 
-import socket
-
 from lucy_live.bridge import config
 from lucy_live.bridge.runtime import Bridge
 
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
+from ..ports import free_udp_port
 
 
 def test_the_camera_operator_is_not_stored_among_the_performers():
@@ -20,7 +14,7 @@ def test_the_camera_operator_is_not_stored_among_the_performers():
     studio = config.loads(
         f"""
 [output]
-port = {_free_port()}
+port = {free_udp_port()}
 [[device]]
 name = "camera"
 url = "sim://camera?speed=max"
@@ -44,7 +38,7 @@ def test_frames_go_out_in_capture_time_order_only():
     # backward capture times. However frames come to be asked for, none goes out with a
     # capture time that is not after the previous frame's.
     studio = config.loads(
-        f'[output]\nport = {_free_port()}\n[[device]]\nname = "p"\nurl = "sim://clap"\n'
+        f'[output]\nport = {free_udp_port()}\n[[device]]\nname = "p"\nurl = "sim://clap"\n'
     )
     bridge = Bridge(studio, status_port=0, publish_live=False)
     frames = []

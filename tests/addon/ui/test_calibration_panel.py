@@ -4,27 +4,18 @@ tests/addon/core/test_calibration.py, offline and frame by frame.)"""
 
 from __future__ import annotations
 
-import socket
-
 import pytest
 
+from ...ports import free_udp_port
 from .stub_layout import draw
 
 pytestmark = pytest.mark.blender
 
 
-def _free_port() -> int:
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    probe.bind(("127.0.0.1", 0))
-    port = probe.getsockname()[1]
-    probe.close()
-    return port
-
-
 def test_start_redo_and_cancel_the_wizard(bpy, lucy_rig, ext_module):
     live = ext_module("addon.blender.live_session")
     settings = bpy.context.scene.lucy.live
-    settings.port = _free_port()
+    settings.port = free_udp_port()
     settings.calibration_countdown = 2.5
     assert bpy.ops.lucy.live_start() == {"FINISHED"}
     try:

@@ -12,19 +12,12 @@ import time
 
 import pytest
 
+from ...ports import free_udp_port
 from .stub_layout import draw
 
 pytestmark = pytest.mark.blender
 
 PERFORMER = "sim://calisthenics?height=1.70&seed=1"
-
-
-def _free_port() -> int:
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    probe.bind(("127.0.0.1", 0))
-    port = probe.getsockname()[1]
-    probe.close()
-    return port
 
 
 def _bridge_to(tmp_path, port: int, seconds: float) -> subprocess.Popen:
@@ -64,7 +57,7 @@ def _tick_until(live, predicate, seconds=60.0):
 def test_start_record_stop_bake_and_the_panel(bpy, lucy_rig, tmp_path, ext_module):
     live = ext_module("addon.blender.live_session")
     settings = bpy.context.scene.lucy.live
-    settings.port = port = _free_port()
+    settings.port = port = free_udp_port()
     settings.take_folder = str(tmp_path / "takes")
     assert any(e[1] == "lucy.live_start" for e in draw(bpy, "LUCY_PT_live"))
     assert bpy.ops.lucy.live_start() == {"FINISHED"}
@@ -104,7 +97,7 @@ def test_a_file_load_mid_stream_keeps_the_session_driving(
 ):
     live = ext_module("addon.blender.live_session")
     settings = bpy.context.scene.lucy.live
-    settings.port = port = _free_port()
+    settings.port = port = free_udp_port()
     assert bpy.ops.lucy.live_start() == {"FINISHED"}
     session = live.active_session()
     process = _bridge_to(tmp_path, port, 6)
@@ -125,7 +118,7 @@ def test_a_file_load_mid_stream_keeps_the_session_driving(
 def test_disable_frees_the_port_and_enable_rebinds_it(bpy, lucy_ext, lucy_rig, ext_module):
     live = ext_module("addon.blender.live_session")
     settings = bpy.context.scene.lucy.live
-    settings.port = port = _free_port()
+    settings.port = port = free_udp_port()
     assert bpy.ops.lucy.live_start() == {"FINISHED"}
     assert live.active_session() is not None
     bpy.ops.preferences.addon_disable(module=lucy_ext.__name__)

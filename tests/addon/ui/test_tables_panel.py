@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import socket
 import subprocess
 import sys
 import time
 
 import pytest
 
+from ...ports import free_udp_port
 from .stub_layout import draw
 
 pytestmark = pytest.mark.blender
@@ -111,21 +111,13 @@ def test_the_panel_draws_rows_and_the_curve(bpy, rig_with_tables):
     assert points[0] == pytest.approx((rows[0].performer, rows[0].character), abs=1e-6)
 
 
-def _free_port() -> int:
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    probe.bind(("127.0.0.1", 0))
-    port = probe.getsockname()[1]
-    probe.close()
-    return port
-
-
 def test_live_uses_an_edit_at_once_and_a_row_is_captured(
     bpy, rig_with_tables, tmp_path, ext_module
 ):
     live = ext_module("addon.blender.live_session")
     editor = ext_module("addon.blender.tables_editor")
     settings = bpy.context.scene.lucy.live
-    settings.port = port = _free_port()
+    settings.port = port = free_udp_port()
     config = tmp_path / "studio.toml"
     config.write_text(
         f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
