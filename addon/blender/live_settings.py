@@ -7,6 +7,7 @@ performer profile stored in the .blend.
 
 from __future__ import annotations
 
+import ipaddress
 import json
 from pathlib import Path
 
@@ -109,8 +110,10 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
 
 
 def _is_multicast(address: str) -> bool:
-    first = address.split(".")[0]
-    return first.isdigit() and 224 <= int(first) <= 239
+    try:
+        return ipaddress.ip_address(address).is_multicast
+    except ValueError:  # a host name: never a group
+        return False
 
 
 def new_take_path(scene: bpy.types.Scene) -> Path:

@@ -106,8 +106,16 @@ def move_row(arm_obj: bpy.types.Object, table: str, index: int, step: int) -> in
 
 def _write_rows(arm_obj: bpy.types.Object, table: str, rows: list[Row]) -> None:
     settings = _settings(arm_obj)
-    if len(settings.tables) == 0:  # the first edit starts from the tables in use
-        store_tables(arm_obj, CorrespondenceTables({}))
+    if len(settings.tables) == 0:
+        # The first edit starts from the tables in use: the older JSON on the object, or
+        # (they need the profile and the character) the defaults, made by Reset first.
+        in_use = tables_from_armature(arm_obj)
+        if in_use is None:
+            raise TableError(
+                f"{arm_obj.name}: the default tables are in use; Reset to Defaults first, "
+                "then edit their rows"
+            )
+        store_tables(arm_obj, in_use)
     group = settings.tables[table]
     group.rows.clear()
     for row in rows:

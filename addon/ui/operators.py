@@ -447,7 +447,10 @@ class LUCY_OT_table_row_add(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return _rig_for(context) is not None
+        from ..blender.tables_editor import has_tables
+
+        rig = _rig_for(context)
+        return rig is not None and has_tables(rig)
 
     def execute(self, context):
         from ..blender.tables_editor import add_row

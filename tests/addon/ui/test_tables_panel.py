@@ -164,3 +164,16 @@ def test_live_uses_an_edit_at_once_and_a_row_is_captured(
         live.stop_session()
         process.kill()
         process.communicate()
+
+
+def test_rows_are_edited_only_after_the_defaults_are_made(bpy, lucy_rig, ext_module):
+    """Before Reset the defaults (from the profile and the landmarks) are in use; an edit
+    must not silently replace them by empty (identity) tables."""
+    editor = ext_module("addon.blender.tables_editor")
+    tables = ext_module("addon.core.tables")
+    bpy.context.view_layer.objects.active = lucy_rig
+    assert not editor.has_tables(lucy_rig)
+    assert not bpy.ops.lucy.table_row_add.poll()
+    with pytest.raises(tables.TableError, match="Reset to Defaults first"):
+        editor.add_row(lucy_rig, "hand.L.x", tables.Row("user:a", 0.0, 0.0))
+    assert len(lucy_rig.data.lucy.tables) == 0
