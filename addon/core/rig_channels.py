@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -203,6 +204,7 @@ def _live_floats(f: dict) -> dict[str, Any]:
         located.append((b, parent, offset))
     torso = f["torso"]
     frame = c.frame
+    needed = set(_heads_needed(SimpleNamespace(**f)))
     return {
         "frame": None
         if frame.is_identity
@@ -216,7 +218,9 @@ def _live_floats(f: dict) -> dict[str, Any]:
         "rest_heads": rest_heads,
         "inverse_rest": [rot.quat_conjugate(q) for q in rest_q],
         "parents": parents,
-        "char_fk": char_fk,
+        # Only the heads the conversion reads (as :func:`channels` does): on Lucy's IK
+        # target a handful of bones instead of all 62, every live frame.
+        "char_fk": [entry for entry in char_fk if entry[0] in needed],
         "located": located,
         "torso": None if torso is None else (torso[0], torso[1], tuple(torso[2].tolist())),
     }
@@ -382,7 +386,7 @@ def channels_one(
             r = rot.quat_rotate(inverse, (p[0] - offset[0], p[1] - offset[1], p[2] - offset[2]))
             return (r[0] / scale, r[1] / scale, r[2] / scale)
 
-        char_heads = [to_armature(h) for h in char_heads]
+        char_heads = [None if h is None else to_armature(h) for h in char_heads]
         poles = [to_armature(p) for p in poles]
         rotations = [rot.quat_multiply(rot.quat_multiply(inverse, q), frame_q) for q in rotations]
     count = len(plan.names)
