@@ -27,6 +27,7 @@ from .options import (
     FORWARD,
     KNEE_REFERENCE_AXIS,
     KNEE_WHEN_HANGING,
+    UP,
 )
 from .plan import (
     ELBOW_BEND,
@@ -105,8 +106,10 @@ def performer_legs(plan: SolverPlan, seg_q, points):
         seg_q[:, WAIST, None], np.array([p.offsets["hip.L"], p.offsets["hip.R"]])
     )
     ankles = points[:, FOOT_L : FOOT_L + 2]
-    forward = quat.rotate(seg_q[:, FOOT_L : FOOT_L + 2], FORWARD)
-    sol = two_bone_ik(hips, ankles, p.segments["thigh"], p.segments["shank"], forward, softness=0.0)
+    # The character's knee rule (one rule for both bodies; better than the toes alone on
+    # every CMU clip but the sitting one, which the quality bench scores and did not choose).
+    bend = knee_directions(seg_q[:, WAIST], ankles - hips, seg_q[:, FOOT_L : FOOT_L + 2])
+    sol = two_bone_ik(hips, ankles, p.segments["thigh"], p.segments["shank"], bend, softness=0.0)
     front = quat.unit(quat.cross(sol.middle - hips, sol.normal))
     # The thigh's reference frame: along -Z, front -Y (as the profile's landmarks are).
     thigh_q = quat.frame_rotation(DOWN, FORWARD, quat.unit(sol.middle - hips), front)
@@ -213,6 +216,7 @@ def solve_tables(
     body = quat.rotate_inverse(
         chest[:, None], np.concatenate((palms, points[:, HEAD, None]), axis=1) - neck[:, None]
     )
+    raw_ankles = points[:, FOOT_L : FOOT_L + 2].copy()
     grounded, body = filtered(state, points, body, frames.times_s)
     points = points.copy()
     points[:, GROUNDED] = grounded
@@ -244,7 +248,9 @@ def solve_tables(
     floor_z = plan.ankle_height + np.maximum(char_lift, 0.0)
     ankle_targets[..., 2] += floor_weight * (floor_z - ankle_targets[..., 2])
     foot_q = flatten_on_floor(foot_q, char_lift, opts.floor.flat_band)
-    planted = planted_feet(plan, state, ankles, lift, frames.times_s)
+    # Contact from the unfiltered ankles: the filter's lag would plant a foot late.
+    raw_lift = raw_ankles[..., 2] - p.segments["ankle_height"]
+    planted = planted_feet(plan, state, raw_ankles, raw_lift, frames.times_s)
     if opts.plant_feet:
         ankle_targets[..., :2] = state.planter(ankle_targets[..., :2], planted, frames.times_s)
         ankle_targets[..., 2] = np.where(planted, plan.ankle_height, ankle_targets[..., 2])
@@ -252,6 +258,10 @@ def solve_tables(
     hip_joints = hips[:, None] + quat.rotate(
         pelvis[:, None], plan.rest_limbs["leg"][0] - plan.hip_rest
     )
+    drop = reach_drop(plan, hip_joints, ankle_targets, floor_weight)
+    hips = hips - drop[:, None] * UP
+    hip_joints = hip_joints - drop[:, None, None] * UP
+    char_neck = char_neck - drop[:, None] * UP
     knee_dir = knee_directions(pelvis, ankle_targets - hip_joints, foot_q)
     legs = two_bone_ik(
         hip_joints, ankle_targets, *plan.limb_lengths["leg"], knee_dir, opts.softness
@@ -262,7 +272,17 @@ def solve_tables(
     palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped[:, 0:2])
     if opts.refine_contacts:
         palm_targets = refine_contacts(
-            plan, palm_targets, palms, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
+            plan,
+            palm_targets,
+            palms,
+            hand_q,
+            seg_q,
+            points,
+            d_spine,
+            hips,
+            char_neck,
+            legs,
+            leg_rot,
         )
     wrist_targets = palm_targets - quat.rotate(hand_q, plan.palm_offsets)
     shoulders = char_neck[:, None] + quat.rotate(
@@ -287,10 +307,27 @@ def solve_tables(
     return CharacterPose(c, rotations, hips, limbs.end, poles(limbs), planted)
 
 
+def reach_drop(plan: SolverPlan, hip_joints, ankle_targets, on_floor):
+    """How far (N,) metres to lower the hips so that every foot on the floor (weight
+    ``on_floor`` (N, 2) in [0, 1]) is within ``plan.leg_reach_limit`` of its hip joint, at
+    most ``reach_drop_fraction`` of the leg's length. Continuous in the targets and faded
+    with the floor weight, so the hips never jump."""
+    opts = plan.options
+    if opts.reach_drop_fraction <= 0.0:
+        return np.zeros(len(hip_joints))
+    upper, lower = plan.limb_lengths["leg"]
+    limit = plan.leg_reach_limit
+    d = ankle_targets - hip_joints
+    vertical = np.sqrt(np.maximum(limit * limit - d[..., 0] ** 2 - d[..., 1] ** 2, 0.0))
+    need = np.clip(-vertical - d[..., 2], 0.0, opts.reach_drop_fraction * (upper + lower))
+    return np.max(on_floor * need, axis=1)
+
+
 def refine_contacts(
-    plan: SolverPlan, targets, palms, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
+    plan: SolverPlan, targets, palms, hand_q, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
 ):
-    """Draw each palm target towards the character's landmark the performer touches."""
+    """Draw each palm target towards the character's landmark the performer touches (a
+    joint anchor: the wrist towards the joint, the palm following with the hand)."""
     if len(plan.touch_perf_seg) == 0:
         return targets
     radius = plan.options.contact_radius
@@ -324,9 +361,13 @@ def refine_contacts(
     slot_q[:, 7] = head_q
     slot = plan.touch_char_slot
     char_lm = slot_origin[:, slot] + quat.rotate(slot_q[:, slot], plan.touch_char_off)
-    gap = palms[:, None] - perf_lm[:, :, None]  # (N, K, 2, 3)
+    from_wrist = plan.touch_from_wrist[None, :, None, None]
+    wrists = palms - quat.rotate(hand_q, plan.perf_palm)
+    reference = np.where(from_wrist, wrists[:, None], palms[:, None])
+    gap = reference - perf_lm[:, :, None]  # (N, K, 2, 3)
     distance = np.sqrt(np.sum(gap * gap, axis=-1))  # (N, K, 2)
     wanted = char_lm[:, :, None] + gap * scale
+    wanted = wanted + np.where(from_wrist, quat.rotate(hand_q, plan.palm_offsets)[:, None], 0.0)
     # Strength from the nearest landmark; shares by inverse square distance, so the
     # touched landmark alone decides at contact (no pull from its neighbours).
     strength = _smoothstep(1.0 - distance.min(axis=1) / radius)

@@ -178,6 +178,7 @@ def solve_tables(
     perf_palm = live["perf_palm"]
     palms = [s.add(points[HAND_L + i], rot.quat_rotate(hand_q[i], perf_palm[i])) for i in (0, 1)]
     body = [rot.quat_rotate_inverse(chest, s.sub(v, neck)) for v in (*palms, points[HEAD])]
+    raw_ankles = (points[FOOT_L], points[FOOT_L + 1])
     grounded, body = _filtered(state, points, body, time_s)
     waist, ankles = grounded[0], grounded[1:]
 
@@ -215,8 +216,10 @@ def solve_tables(
     ]
     lift = [ankles[i][2] - live["perf_ankle_height"] for i in (0, 1)]
     char_lift = [x * leg_ratio for x in lift]
+    floor_weights = []
     for i in (0, 1):
         floor_weight = 1.0 - s.smoothstep((char_lift[i] - 0.5 * fl.floor_band) / fl.floor_band)
+        floor_weights.append(floor_weight)
         floor_z = ankle_height + max(char_lift[i], 0.0)
         ankle_targets[i][2] += floor_weight * (floor_z - ankle_targets[i][2])
     foot_q = [  # flatten_on_floor
@@ -225,7 +228,8 @@ def solve_tables(
         )
         for i, q in enumerate(foot_q)
     ]
-    planted = _planted(plan, state, ankles, lift, time_s)
+    raw_lift = [raw_ankles[i][2] - live["perf_ankle_height"] for i in (0, 1)]
+    planted = _planted(plan, state, raw_ankles, raw_lift, time_s)
     if opts.plant_feet:
         xy = state.planter.step([t[:2] for t in ankle_targets], planted, time_s)
         for i in (0, 1):
@@ -237,13 +241,16 @@ def solve_tables(
         lowest = min(z + rot.quat_rotate(foot_q[i], pt)[2] for pt in live["foot_points"][i])
         ankle_targets[i][2] = z + max(0.0, -lowest)
     ankle_targets = [tuple(t) for t in ankle_targets]
+    hip_joints = [s.add(hips, rot.quat_rotate(pelvis, live["hip_offsets"][i])) for i in (0, 1)]
+    drop = _reach_drop(plan, hip_joints, ankle_targets, floor_weights)
+    if drop > 0.0:
+        hips = (hips[0], hips[1], hips[2] - drop)
+        hip_joints = [(h[0], h[1], h[2] - drop) for h in hip_joints]
+        char_neck = (char_neck[0], char_neck[1], char_neck[2] - drop)
     legs = []
     for i in (0, 1):
-        hip_joint = s.add(hips, rot.quat_rotate(pelvis, live["hip_offsets"][i]))
-        local = rot.quat_rotate_inverse(pelvis, s.sub(ankle_targets[i], hip_joint))
-        swing = s.swing_bend_direction(local, live["knee_axis"], live["knee_bend"])
-        toes = rot.quat_rotate_inverse(pelvis, rot.quat_rotate(foot_q[i], _FORWARD))
-        knee_dir = rot.quat_rotate(pelvis, s.add(swing, toes))
+        hip_joint = hip_joints[i]
+        knee_dir = _knee_direction(plan, pelvis, s.sub(ankle_targets[i], hip_joint), foot_q[i])
         legs.append(
             s.two_bone_ik(
                 hip_joint, ankle_targets[i], *live["leg_lengths"][i], knee_dir, opts.softness
@@ -255,7 +262,17 @@ def solve_tables(
     palm_targets = [s.add(char_neck, rot.quat_rotate(chest, mapped[i])) for i in (0, 1)]
     if opts.refine_contacts and live["touch_perf_seg"]:
         palm_targets = _refine_contacts(
-            plan, palm_targets, palms, seg_q, points, spine_q, hips, char_neck, legs, leg_rot
+            plan,
+            palm_targets,
+            palms,
+            hand_q,
+            seg_q,
+            points,
+            spine_q,
+            hips,
+            char_neck,
+            legs,
+            leg_rot,
         )
     arms = []
     for i in (0, 1):
@@ -284,6 +301,31 @@ def solve_tables(
     )
 
 
+def _knee_direction(plan: SolverPlan, pelvis, hip_to_ankle, foot_q):
+    """batch.knee_directions for one leg: the swing rule, leaned towards the toes."""
+    live = plan.live
+    local = rot.quat_rotate_inverse(pelvis, hip_to_ankle)
+    swing = s.swing_bend_direction(local, live["knee_axis"], live["knee_bend"])
+    toes = rot.quat_rotate_inverse(pelvis, rot.quat_rotate(foot_q, _FORWARD))
+    return rot.quat_rotate(pelvis, s.add(swing, toes))
+
+
+def _reach_drop(plan: SolverPlan, hip_joints, ankle_targets, on_floor) -> float:
+    """batch.reach_drop for one frame (metres)."""
+    opts = plan.options
+    if opts.reach_drop_fraction <= 0.0:
+        return 0.0
+    drop = 0.0
+    for i in (0, 1):
+        upper, lower = plan.live["leg_lengths"][i]
+        limit = plan.live["leg_reach_limit"][i]
+        dx, dy, dz = s.sub(ankle_targets[i], hip_joints[i])
+        vertical = math.sqrt(max(limit * limit - dx * dx - dy * dy, 0.0))
+        need = min(max(-vertical - dz, 0.0), opts.reach_drop_fraction * (upper + lower))
+        drop = max(drop, on_floor[i] * need)
+    return drop
+
+
 def _planted(plan: SolverPlan, state: SolverState, ankles, lift, time_s: float) -> list[bool]:
     """batch.planted_feet for one frame: low and slow (speed from the last frame)."""
     fl = plan.options.floor
@@ -306,7 +348,7 @@ def _planted(plan: SolverPlan, state: SolverState, ankles, lift, time_s: float) 
 
 
 def _refine_contacts(
-    plan: SolverPlan, targets, palms, seg_q, points, spine_q, hips, neck, legs, leg_rot
+    plan: SolverPlan, targets, palms, hand_q, seg_q, points, spine_q, hips, neck, legs, leg_rot
 ):
     """batch.refine_contacts for one frame."""
     live = plan.live
@@ -317,9 +359,10 @@ def _refine_contacts(
     perf_q = [seg_q[WAIST], seg_q[NECK], seg_q[HEAD]]
     for i in (0, 1):
         hip = s.add(points[WAIST], rot.quat_rotate(seg_q[WAIST], live["perf_hip_offsets"][i]))
-        forward = rot.quat_rotate(seg_q[FOOT_L + i], _FORWARD)
+        ankle = points[FOOT_L + i]
+        bend = _knee_direction(plan, seg_q[WAIST], s.sub(ankle, hip), seg_q[FOOT_L + i])
         _root, middle, _end, normal, _ = s.two_bone_ik(
-            hip, points[FOOT_L + i], live["perf_thigh"], live["perf_shank"], forward, 0.0
+            hip, ankle, live["perf_thigh"], live["perf_shank"], bend, 0.0
         )
         thigh_axis = s.sub(middle, hip)
         front = rot.vector_unit(rot.vector_cross(thigh_axis, normal))
@@ -329,14 +372,20 @@ def _refine_contacts(
         s.add(perf_origin[k], rot.quat_rotate(perf_q[k], off))
         for k, off in zip(live["touch_perf_seg"], live["touch_perf_off"], strict=True)
     ]
-    gaps = [[s.sub(palm, lm) for lm in perf_lm] for palm in palms]
+    # A joint anchor is referenced from the wrist (batch.refine_contacts).
+    wrists = [s.sub(palms[i], rot.quat_rotate(hand_q[i], live["perf_palm"][i])) for i in (0, 1)]
+    from_wrist = live["touch_from_wrist"]
+    gaps = [
+        [s.sub(wrist if w else palm, lm) for lm, w in zip(perf_lm, from_wrist, strict=True)]
+        for palm, wrist in zip(palms, wrists, strict=True)
+    ]
     distances = [[s.norm(g) for g in palm_gaps] for palm_gaps in gaps]
     # Strength from the nearest landmark. A palm out of reach of every landmark keeps its
     # target exactly (target + 0 * anything finite): skip the character's side.
     strengths = [s.smoothstep(1.0 - min(d) / radius) for d in distances]
     if strengths[0] > 0.0 or strengths[1] > 0.0:
         targets = _draw_to_landmarks(
-            plan, targets, gaps, distances, strengths, spine_q, hips, neck, legs, leg_rot
+            plan, targets, gaps, distances, strengths, hand_q, spine_q, hips, neck, legs, leg_rot
         )
     # Palm to palm: both move symmetrically about their midpoint.
     gap = s.sub(palms[0], palms[1])
@@ -351,7 +400,17 @@ def _refine_contacts(
 
 
 def _draw_to_landmarks(
-    plan: SolverPlan, targets, gaps, distances, strengths, spine_q, hips, neck, legs, leg_rot
+    plan: SolverPlan,
+    targets,
+    gaps,
+    distances,
+    strengths,
+    hand_q,
+    spine_q,
+    hips,
+    neck,
+    legs,
+    leg_rot,
 ):
     """The palm targets drawn towards the character's landmarks (shares by inverse
     square distance, so the touched landmark alone decides at contact)."""
@@ -387,11 +446,14 @@ def _draw_to_landmarks(
             continue
         shares = [s.smoothstep(1.0 - d / radius) / (d * d + 1e-8) for d in distances[i]]
         total = max(sum(shares), 1e-12)
+        palm_shift = rot.quat_rotate(hand_q[i], live["palm_offsets"][i])
         goal = [0.0, 0.0, 0.0]
-        for share, lm, gap in zip(shares, char_lm, gaps[i], strict=True):
+        for share, lm, gap, w in zip(
+            shares, char_lm, gaps[i], live["touch_from_wrist"], strict=True
+        ):
             share = share / total
             for a in range(3):
-                goal[a] += share * (lm[a] + gap[a] * scale)
+                goal[a] += share * (lm[a] + gap[a] * scale + (palm_shift[a] if w else 0.0))
         out.append(tuple(target[a] + strength * (goal[a] - target[a]) for a in range(3)))
     return out
 
@@ -418,8 +480,9 @@ def solve_naive(plan: SolverPlan, state: SolverState, frames: SensorSamples) -> 
         bend = _elbow_direction(plan, chest, s.sub(wrist, shoulder), i)
         arms.append(s.two_bone_ik(shoulder, wrist, *live["perf_arm_lengths"], bend, 0.0))
         hip = s.add(points[WAIST], rot.quat_rotate(seg_q[WAIST], live["perf_hip_offsets"][i]))
-        forward = rot.quat_rotate(seg_q[FOOT_L + i], _FORWARD)
-        legs.append(s.two_bone_ik(hip, points[FOOT_L + i], *live["perf_leg_lengths"], forward, 0.0))
+        ankle = points[FOOT_L + i]
+        bend = _knee_direction(plan, seg_q[WAIST], s.sub(ankle, hip), seg_q[FOOT_L + i])
+        legs.append(s.two_bone_ik(hip, ankle, *live["perf_leg_lengths"], bend, 0.0))
     arm_rot = [_limb_rotations(arm, live["perf_rest_arm"], i) for i, arm in enumerate(arms)]
     leg_rot = [_limb_rotations(leg, live["perf_rest_leg"], i) for i, leg in enumerate(legs)]
     char_waist = s.scale(points[WAIST], plan.height_ratio)

@@ -16,6 +16,7 @@ from ..fingers import StrainMap
 from ..ik import DEFAULT_SOFTNESS
 
 DOWN = np.array([0.0, 0.0, -1.0])
+UP = np.array([0.0, 0.0, 1.0])
 FORWARD = np.array([0.0, -1.0, 0.0])
 SIDES = ("L", "R")
 
@@ -64,6 +65,13 @@ class RetargetOptions:
     filter_reference_height: float | None = 1.70
     floor: FloorOptions = field(default_factory=FloorOptions)
     plant_feet: bool = True
+    # Lower the hips (never by more than this fraction of the leg's length) so a foot on
+    # the floor stays within the leg's exact reach: a planted foot whose target is out of
+    # reach would otherwise be dragged along by the stretched leg. 0 switches it off.
+    # 0.15: the smallest cap beyond which the planted ankles' slide stops falling on the
+    # CMU clips the quality bench does not score (14_14, 14_07, 13_14, 14_05, 14_17 walking;
+    # their table in docs/retarget-quality.md), chosen before scoring 131_01 and 16_15.
+    reach_drop_fraction: float = 0.15
     strain_map: StrainMap = field(default_factory=StrainMap.seed_default)
 
     def for_performer(self, height: float) -> RetargetOptions:

@@ -89,6 +89,7 @@ class SolverPlan:
     rest_limbs: dict
     rest_frames: dict
     limb_lengths: dict
+    leg_reach_limit: np.ndarray
     palm_offsets: np.ndarray
     perf_palm: np.ndarray
     hip_rest: np.ndarray
@@ -109,6 +110,7 @@ class SolverPlan:
     touch_perf_off: np.ndarray
     touch_char_slot: np.ndarray
     touch_char_off: np.ndarray
+    touch_from_wrist: np.ndarray
     char_shoulder_offsets: np.ndarray
     jaw_offset: np.ndarray
     perf_rest: dict
@@ -172,6 +174,7 @@ def build_plan(
         "rest_limbs": rest_limbs,
         "rest_frames": rest_frames,
         "limb_lengths": limb_lengths,
+        "leg_reach_limit": _leg_reach_limit(c, limb_lengths, options),
         "palm_offsets": np.array([c.landmark(f"LM-palm.{s}") - c.head(f"hand.{s}") for s in SIDES]),
         "perf_palm": np.array([p.offsets[f"palm.{s}"] for s in SIDES]),
         "hip_rest": c.head("hips"),
@@ -299,12 +302,22 @@ def _bend_sign(c: Character, role: str) -> float:
     return 1.0 if np.dot(move, palm_side) > 0 else -1.0
 
 
+def _leg_reach_limit(c: Character, limb_lengths: dict, options: RetargetOptions) -> np.ndarray:
+    """Hip joint to ankle distance (2,) metres up to which the hips are never lowered: the
+    soft IK's exact reach, or the rest stance's reach where that is longer (a rig that
+    stands with straight legs must not crouch when the performer stands)."""
+    upper, lower = limb_lengths["leg"]
+    exact = (1.0 - options.softness) * (np.asarray(upper) + np.asarray(lower))
+    rest = [np.linalg.norm(c.head(f"foot.{s}") - c.head(f"thigh.{s}")) for s in SIDES]
+    return np.maximum(exact, np.array(rest))
+
+
 def _touches(p: PerformerProfile, c: Character) -> dict:
     """Index arrays for the landmarks a palm can touch, on both bodies."""
     slot_of_bone = {
         c.roles[role]: i for i, role in enumerate(CHARACTER_TOUCH_SLOTS) if role in c.roles
     }
-    perf_seg, perf_off, char_slot, char_off = [], [], [], []
+    perf_seg, perf_off, char_slot, char_off, from_wrist = [], [], [], [], []
     for name in TOUCH_LANDMARKS:
         if name not in p.landmarks or not c.has_landmark(name):
             continue
@@ -317,6 +330,23 @@ def _touches(p: PerformerProfile, c: Character) -> dict:
         perf_off.append(offset)
         char_slot.append(slot_of_bone[bone])
         char_off.append(c.landmark_rest[li] - c.rest_heads[bone])
+        from_wrist.append(False)
+    # The hip and knee joints are correspondences too, referenced from the wrist (a joint
+    # to a joint, scaled by the height ratio): a hand resting on the hip or the knee
+    # nearer the joint than the surface landmark keeps its place relative to the joint.
+    for side in SIDES:
+        thigh = f"thigh.{side}"
+        if thigh not in c.roles or c.roles[thigh] not in slot_of_bone:
+            continue
+        for perf_joint, char_joint in (
+            (np.zeros(3), np.zeros(3)),  # the hip joint: the thigh's origin
+            (np.array([0.0, 0.0, -p.segments["thigh"]]), c.head(f"shin.{side}") - c.head(thigh)),
+        ):
+            perf_seg.append(PERFORMER_TOUCH_SEGMENTS.index(thigh))
+            perf_off.append(perf_joint)
+            char_slot.append(slot_of_bone[c.roles[thigh]])
+            char_off.append(char_joint)
+            from_wrist.append(True)
     r = c.roles
     chest = c.head("chest")
     return {
@@ -324,6 +354,7 @@ def _touches(p: PerformerProfile, c: Character) -> dict:
         "touch_perf_off": np.array(perf_off).reshape(-1, 3),
         "touch_char_slot": np.array(char_slot, dtype=int),
         "touch_char_off": np.array(char_off).reshape(-1, 3),
+        "touch_from_wrist": np.array(from_wrist, dtype=bool),
         # Heads of the shoulder bones (from the chest head) and of the jaw (from the head).
         "char_shoulder_offsets": np.array(
             [
@@ -409,6 +440,7 @@ def _live_floats(f: dict) -> dict[str, Any]:
         "shoulder_offsets": _floats(f["rest_limbs"]["arm"][0] - c.neck_base),
         # (upper, lower) segment lengths per side, metres.
         "leg_lengths": np.stack(f["limb_lengths"]["leg"], axis=-1).tolist(),
+        "leg_reach_limit": f["leg_reach_limit"].tolist(),
         "arm_lengths": np.stack(f["limb_lengths"]["arm"], axis=-1).tolist(),
         "rest_leg": _rest_floats(f["rest_frames"]["leg"]),
         "rest_arm": _rest_floats(f["rest_frames"]["arm"]),
@@ -418,6 +450,7 @@ def _live_floats(f: dict) -> dict[str, Any]:
         "touch_perf_off": _floats(f["touch_perf_off"]),
         "touch_char_slot": f["touch_char_slot"].tolist(),
         "touch_char_off": _floats(f["touch_char_off"]),
+        "touch_from_wrist": [bool(v) for v in f["touch_from_wrist"]],
         "char_shoulder_offsets": _floats(f["char_shoulder_offsets"]),
         "jaw_offset": tuple(f["jaw_offset"].tolist()),
         "perf_thigh": float(p.segments["thigh"]),
