@@ -68,6 +68,15 @@ CONTACT_CLIPS = (
     ),
 )
 WALK_CLIPS = ("cmu_max/131_01.bvh", "cmu_daz/16_15.bvh")
+# Clips never scored against the goal: the solver's choices were made on these (the
+# performer's knee rule, the hips' reach drop cap); their slide is shown for the record.
+HELD_OUT_CLIPS = (
+    "cmu_max/14_14.bvh",
+    "cmu_daz/14_07.bvh",
+    "cmu_daz/13_14.bvh",
+    "cmu_daz/14_05.bvh",
+    "cmu_daz/14_17.bvh",
+)
 SCALES = (0.85, 1.0, 1.15)
 BAKE_FPS = 30.0  # the scene rate `lucy bake` resamples a take to
 EPISODE_GAP_S = 0.5  # contact runs closer than this are one episode
@@ -301,7 +310,12 @@ def real_clips(lucy) -> list[str]:
         "own scaled distance between the joints and between the landmarks (palm to "
         "landmark). Rows 'touched on other episodes' first move the touched landmark to "
         "where the palm was in the clip's *other* contact episodes (a calibration touch; "
-        "never the episode scored), then score each episode in turn. Issue 10's goal: "
+        "never the episode scored), then score each episode in turn. The solver takes the "
+        "hip and knee joints as correspondences too (a wrist near the performer's joint is "
+        "placed as near Lucy's, scaled), estimates the performer's knees with Lucy's knee "
+        "rule, plants a foot from its unfiltered ankle and lowers the hips (up to 15% of "
+        "the leg) to keep a planted foot within reach; those choices were made on the "
+        "held-out clips below, never on the scored ones. Issue 10's goal: "
         f"joint gap under {cm(GOAL_GAP_M)} cm, planted slide under "
         f"{GOAL_SLIDE_M * 1000:g} mm per frame.",
         "",
@@ -387,13 +401,25 @@ def real_clips(lucy) -> list[str]:
                     f"| {cm(mean['gap'])} | {cm(mean['lm'])} | | "
                     f"{'yes' if mean['gap'] < GOAL_GAP_M else 'no'} |"
                 )
-    for relative in WALK_CLIPS:
+    held_out_heading = [
+        "",
+        "Held-out clips (never scored against the goal; the solver's choices were made on "
+        "them: the performer's knee rule and the cap on lowering the hips for reach), at "
+        "real size, same columns:",
+        "",
+        foot_lines[-2],
+        foot_lines[-1],
+    ]
+    for relative in (*WALK_CLIPS, *HELD_OUT_CLIPS):
+        if relative == HELD_OUT_CLIPS[0]:
+            foot_lines += held_out_heading
+        held_out = relative in HELD_OUT_CLIPS
         path = MOCAP / relative
         if not path.exists():
             foot_lines.append(f"| {relative} | (clip not found under {MOCAP}) |" + " |" * 8)
             continue
         base = open_performer(f"bvh://{path}").scale
-        for k in SCALES:
+        for k in (1.0,) if held_out else SCALES:
             performer = open_performer(f"bvh://{path}?scale={base * k}")
             times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
             samples = performer.sample(times)
@@ -417,7 +443,8 @@ def real_clips(lucy) -> list[str]:
             row += [*t_sole[:2], *t_ankle[:2], *n_sole[:2], own_sole[0]]
             row += [cm(metrics.lowest_foot_point(tables)), cm(metrics.lowest_foot_point(naive))]
             row.append("yes" if t_ankle[2] < GOAL_SLIDE_M else "no")
-            met["yes" if t_ankle[2] < GOAL_SLIDE_M else "no"].append(f"{relative} feet {k:g}x")
+            if not held_out:
+                met["yes" if t_ankle[2] < GOAL_SLIDE_M else "no"].append(f"{relative} feet {k:g}x")
             foot_lines.append("| " + " | ".join(row) + " |")
     summary = [
         "",
