@@ -238,6 +238,42 @@ class LUCY_OT_live_load_profile(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class LUCY_OT_live_save_profile(bpy.types.Operator):
+    """Save the performer profile in use (the live session's, else the one kept in the
+    .blend) as JSON, to reuse it in another file, a bake on the command line or a bridge"""
+
+    bl_idname = "lucy.live_save_profile"
+    bl_label = "Save Profile"
+    bl_options = {"REGISTER"}
+
+    filepath: bpy.props.StringProperty(name="Profile", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        return _profile_for(context) is not None
+
+    def invoke(self, context, event):
+        if not self.filepath:
+            self.filepath = bpy.path.ensure_ext(_profile_for(context).name or "performer", ".json")
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        profile = _profile_for(context)
+        if profile is None:
+            self.report({"ERROR"}, "no performer profile: start live, calibrate or load one")
+            return {"CANCELLED"}
+        path = bpy.path.abspath(self.filepath)
+        try:
+            profile.save(path)
+        except OSError as error:
+            self.report({"ERROR"}, f"{path}: {error.strerror or error}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Performer profile {profile.name!r} saved to {path}")
+        return {"FINISHED"}
+
+
 class LUCY_OT_camera_preset_save(bpy.types.Operator):
     """Save the studio camera's calibration (lens tables, mount, nodal shift) as JSON"""
 
@@ -731,6 +767,7 @@ CLASSES = (
     LUCY_OT_live_stop,
     LUCY_OT_live_record,
     LUCY_OT_live_load_profile,
+    LUCY_OT_live_save_profile,
     LUCY_OT_camera_preset_save,
     LUCY_OT_camera_preset_load,
     LUCY_OT_detect_bone_map,

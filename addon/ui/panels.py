@@ -97,6 +97,7 @@ class LUCY_PT_live(bpy.types.Panel):
 
     def draw(self, context):
         from ..blender.live_session import active_session
+        from ..blender.live_settings import stored_profile
 
         live = context.scene.lucy.live
         session = active_session()
@@ -108,6 +109,16 @@ class LUCY_PT_live(bpy.types.Panel):
         row = layout.row(align=True)
         row.prop(live, "method", text="")
         row.prop(live, "target", text="")
+        # The performer profile: the session's, else the one kept in the .blend (the bakes
+        # use it too, so it can be loaded and saved with no session running).
+        profile = session.profile if session is not None else None
+        if profile is None:
+            profile = stored_profile(live)
+        if profile is not None:
+            layout.label(text=f"Performer: {profile.name} ({profile.height:.2f} m)")
+        row = layout.row(align=True)
+        row.operator("lucy.live_load_profile", icon="FILE")
+        row.operator("lucy.live_save_profile", icon="EXPORT")
         if session is None:
             layout.operator("lucy.live_start", icon="PLAY")
             return
@@ -122,9 +133,6 @@ class LUCY_PT_live(bpy.types.Panel):
         if any(replaced.values()):
             counts = ", ".join(f"{reason} {count}" for reason, count in replaced.items())
             layout.label(text=f"Readings held: {counts}", icon="ERROR")
-        if session.profile is not None:
-            layout.label(text=f"Performer: {session.profile.name} ({session.profile.height:.2f} m)")
-        layout.operator("lucy.live_load_profile", icon="FILE")
         col = layout.column(align=True)
         col.prop(live, "body_delay")
         col.prop(live, "camera_delay")

@@ -157,3 +157,31 @@ def test_camera_preset_round_trip_and_bad_file(bpy, empty_scene, tmp_path):
     bad.write_text('{"zoom_range": 3}')
     with pytest.raises(RuntimeError, match=r"bad\.json"):
         bpy.ops.lucy.camera_preset_load(filepath=str(bad))
+
+
+def test_a_profile_loaded_is_kept_in_the_blend_and_saved_back_as_json(bpy, tmp_path, ext_module):
+    profile_mod = ext_module("addon.core.profile")
+    settings_mod = ext_module("addon.blender.live_settings")
+    performers = ext_module("bridge.performers")
+    source = profile_mod.PerformerProfile.from_dict(
+        performers.open_performer("sim://calibration?height=1.62&seed=2").calibration()
+    )
+    path = tmp_path / "performer.json"
+    source.save(path)
+    if settings_mod.stored_profile(bpy.context.scene.lucy.live) is None:
+        assert not bpy.ops.lucy.live_save_profile.poll()  # nothing to save yet
+    assert bpy.ops.lucy.live_load_profile(filepath=str(path)) == {"FINISHED"}
+    kept = settings_mod.stored_profile(bpy.context.scene.lucy.live)
+    assert kept is not None and abs(kept.height - 1.62) < 1e-6
+    log = draw(bpy, "LUCY_PT_live")
+    assert ("operator", "lucy.live_save_profile", "") in [e for e in log if e[0] == "operator"]
+    out = tmp_path / "exported.json"
+    assert bpy.ops.lucy.live_save_profile(filepath=str(out)) == {"FINISHED"}
+    assert json.loads(out.read_text()) == json.loads(path.read_text())
+    # A bad file: a clear error naming it, and the profile in use is kept.
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"format": "lucy-live.performer-profile", "version": 1}')
+    with pytest.raises(RuntimeError, match=r"broken\.json"):
+        bpy.ops.lucy.live_load_profile(filepath=str(broken))
+    again = settings_mod.stored_profile(bpy.context.scene.lucy.live)
+    assert again is not None and again.to_dict() == kept.to_dict()
