@@ -177,3 +177,40 @@ def test_rows_are_edited_only_after_the_defaults_are_made(bpy, lucy_rig, ext_mod
     with pytest.raises(tables.TableError, match="Reset to Defaults first"):
         editor.add_row(lucy_rig, "hand.L.x", tables.Row("user:a", 0.0, 0.0))
     assert len(lucy_rig.data.lucy.tables) == 0
+
+
+def test_row_edits_are_undone_and_redone(bpy, rig_with_tables, ext_module):
+    """The rows live in the armature's ID properties, so Blender's undo takes an edit back
+    and the tables in use follow. Each row operator carries the UNDO flag; the bpy module
+    runs no window manager, which is what pushes a step after such an operator, so the test
+    pushes the step itself where Blender would."""
+    editor = ext_module("addon.blender.tables_editor")
+    for op in ("table_row_add", "table_row_remove", "table_row_move", "tables_reset"):
+        assert "UNDO" in getattr(bpy.types, f"LUCY_OT_{op}").bl_options, op
+    name = rig_with_tables.name
+    rig_with_tables.data.lucy.table = "hand.L.x"
+
+    def rows():  # re-resolved: an undo step reloads the data, old references die
+        return [r.name for r in bpy.data.objects[name].data.lucy.tables["hand.L.x"].rows]
+
+    def in_use():
+        tables = editor.tables_from_armature(bpy.data.objects[name])
+        return [row.name for row in tables.tables["hand.L.x"]]
+
+    bpy.ops.ed.undo_push(message="before the edits")
+    before = rows()
+    assert bpy.ops.lucy.table_row_add(name="user:wide", performer=3.0, character=3.5) == {
+        "FINISHED"
+    }
+    bpy.ops.ed.undo_push(message="Add Row")
+    added = rows()
+    assert "user:wide" in added and len(added) == len(before) + 1
+    assert bpy.ops.lucy.table_row_remove() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="Remove Row")
+    assert rows() == before
+    assert bpy.ops.ed.undo() == {"FINISHED"}
+    assert rows() == added and "user:wide" in in_use(), "undo brings the removed row back"
+    assert bpy.ops.ed.undo() == {"FINISHED"}
+    assert rows() == before and "user:wide" not in in_use(), "and then takes the added one"
+    assert bpy.ops.ed.redo() == {"FINISHED"}
+    assert rows() == added
