@@ -23,6 +23,21 @@ def _print_report(level: str, message: str) -> None:
     print(f"{level}: {message}")
 
 
+def save_blend(out: Path) -> None:
+    """Save the open file as ``out`` (uncompressed), without evaluating the scene first.
+
+    ``bpy.ops.wm.save_as_mainfile(...)`` runs ``view_layer.update()`` before and after the
+    operator (the Python wrapper in ``bpy/ops.py`` does so for every operator). After a bake
+    that evaluation makes the depsgraph's copy-on-evaluation duplicate of the new action, every
+    key a second time (1.35 GiB for an hour's take), only for the file writer to ignore it: a
+    .blend holds the original data, and Blender evaluates it again on load. So the operator is
+    called the way that wrapper calls it, without the updates; the file is the same.
+    """
+    import _bpy  # Blender's own C module behind bpy.ops, in every bpy build
+
+    _bpy.ops.call("wm.save_as_mainfile", {"filepath": str(out), "compress": False})
+
+
 def build_rig_file(out: Path, report: Report = _print_report) -> Path:
     """Build Lucy into a new empty file, set up the render, and save it as ``out``."""
     out = Path(out).resolve()
@@ -34,7 +49,7 @@ def build_rig_file(out: Path, report: Report = _print_report) -> Path:
     scene.name = "Lucy"
     arm = build_lucy_rig(scene)
     setup_render(scene, RenderOptions())
-    bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=False)
+    save_blend(out)
     report("INFO", f"Lucy built: {len(arm.data.bones)} bones, saved to {out}")
     return out
 
@@ -97,7 +112,7 @@ def bake_file(
 
     result = bake_take(take, arm, scene, options, report=report, progress=progress)
     out.parent.mkdir(parents=True, exist_ok=True)
-    bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=False)
+    save_blend(out)
     timings = ", ".join(f"{k} {v:.2f} s" for k, v in result.timings_s.items())
     report("INFO", f"saved {out} ({timings})")
     return result

@@ -104,7 +104,7 @@ before = peak()
 bake.bake_take(sys.argv[2], rig, bpy.context.scene, bake.BakeOptions(target="fk", fps=30),
                report=lambda *a: None)
 baked = peak()
-bpy.ops.wm.save_as_mainfile(filepath=sys.argv[3], compress=False)
+module("addon.commands").save_blend(sys.argv[3])  # as `lucy bake` saves
 print(json.dumps({"rig": before, "baked": baked, "saved": peak()}))
 """
 
@@ -343,9 +343,10 @@ def main(argv: list[str] | None = None) -> int:
         f"Where the {(args.long_seconds or args.seconds):g} s take's memory goes (a fresh "
         "process, peak resident memory after each stage, GiB): Blender with Lucy built "
         f"{stages['rig'] / gib:.2f}; after the bake {stages['baked'] / gib:.2f}; after "
-        f"saving the .blend {stages['saved'] / gib:.2f}. Saving evaluates the depsgraph "
-        "(as `view_layer.update()` does, which grows the process as much), and the "
-        "evaluated copy of the action holds every key a second time.",
+        f"saving the .blend {stages['saved'] / gib:.2f}. `lucy bake` saves without "
+        "evaluating the scene first (`bpy.ops` runs `view_layer.update()` around every "
+        "operator, which would make the depsgraph's evaluated copy of the action: every key "
+        "a second time).",
     ]
     lines.append("")
     args.out.write_text("\n".join(lines))

@@ -223,6 +223,63 @@ def test_lucy_bake_command_saves_the_live_pose(bpy, ext_module, sim_take, tmp_pa
     _compare(bpy, rig, pose, names, (1, 33, 91), tolerance=1e-3)
 
 
+KEY_PROPERTIES = ("co", "handle_left", "handle_right", "interpolation", "handle_left_type")
+
+
+def _every_key(bpy, ext_module, arm) -> dict:
+    """(data_path, index, property) -> the values of every key of ``arm``'s action."""
+    bag = ext_module("addon.blender.action_writer").channelbag_for(arm)
+    out = {}
+    for curve in bag.fcurves:
+        points = curve.keyframe_points
+        for name in KEY_PROPERTIES:
+            width = 2 if name in ("co", "handle_left", "handle_right") else 1
+            values = np.empty(width * len(points), np.float32 if width == 2 else np.int32)
+            points.foreach_get(name, values)
+            out[curve.data_path, curve.array_index, name] = values
+    return out
+
+
+def test_saving_a_bake_does_not_evaluate_the_scene(bpy, lucy_rig, ext_module, sim_take, tmp_path):
+    """The save writes the keys as they are: no depsgraph evaluation first, which would
+    make an evaluated copy of the whole action (every key a second time)."""
+    bake, commands = ext_module("addon.bake"), ext_module("addon.commands")
+    options = bake.BakeOptions(target="fk", fps=30)
+    bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
+    evaluations = []
+
+    def count(*_):
+        evaluations.append(1)
+
+    bpy.app.handlers.depsgraph_update_pre.append(count)
+    try:
+        commands.save_blend(tmp_path / "baked.blend")
+    finally:
+        bpy.app.handlers.depsgraph_update_pre.remove(count)
+    assert (tmp_path / "baked.blend").is_file()
+    assert evaluations == []
+
+
+def test_the_saved_bake_reopens_with_every_key(bpy, lucy_rig, ext_module, sim_take, tmp_path):
+    """``lucy bake``'s file, opened in another process, holds the action assigned with
+    its slot and exactly the keys a bake in this process makes."""
+    out = tmp_path / "baked.blend"
+    result = run_lucy("bake", str(sim_take), "--out", str(out), "--target", "fk", "--fps", "30")
+    assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
+    bake = ext_module("addon.bake")
+    options = bake.BakeOptions(target="fk", fps=30)
+    bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
+    expected = _every_key(bpy, ext_module, lucy_rig)
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    rig = bpy.data.objects["Lucy"]
+    action = rig.animation_data.action
+    assert action.name == "calisthenics" and rig.animation_data.action_slot == action.slots[0]
+    got = _every_key(bpy, ext_module, rig)
+    assert got.keys() == expected.keys() and len(got) > 100 * len(KEY_PROPERTIES)
+    for key, values in expected.items():
+        assert np.array_equal(got[key], values), key
+
+
 def _all_lost_take(ext_module, sim_take, path):
     take, wire = ext_module("bridge.take"), ext_module("bridge.wire")
     original = take.load(sim_take)
