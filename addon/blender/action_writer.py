@@ -5,9 +5,15 @@ writes through the layered API on all of 4.4, 4.5 and 5.0: action -> slot (one p
 animated ID) -> layer -> keyframe strip -> channelbag -> F-curves, and always assigns
 ``animation_data.action_slot`` explicitly.
 
-Keys go in with ``keyframe_points.add(n)`` and one ``foreach_set("co", ...)`` per curve:
-a handful of C calls per channel instead of one Python call per key (the slow path of
-every mocap tool we know).
+Keys go in with a handful of C calls per channel instead of one Python call per key (the
+slow path of every mocap tool we know). Linear keys at whole, consecutive frames (a bake)
+go in as Blender's own baked samples: ``convert_to_samples`` makes the curve's sample
+array, one ``foreach_set("co", ...)`` fills it (plain floats, copied directly), and
+``convert_to_keyframes`` turns the samples into LINEAR keys and computes their handles
+with the same function ``fcurve.update()`` calls (``BKE_fcurve_handles_recalc``), so every
+key is what ``keyframe_points.add`` + ``foreach_set`` + ``update()`` gives, for about two
+thirds of the time: that ``co`` goes through a setter call per key. Other keys go in the
+general way.
 """
 
 from __future__ import annotations
@@ -95,12 +101,16 @@ def write_curves(
             f"columns have shape {columns.shape}; expected ({len(channels)}, {len(frames)})"
         )
     groups: dict[str, bpy.types.ActionGroup] = {g.name: g for g in channelbag.groups}
-    # uint8: the keys' own type (BezTriple.ipo), which foreach_set copies without a
-    # conversion per key (int32 costs about 20 times more)
-    interpolation_codes = np.full(len(frames), _interpolation_code(interpolation), np.uint8)
     coordinates = np.empty((len(frames), 2), dtype=np.float32)
     coordinates[:, 0] = frames
     flat = coordinates.ravel()
+    write = _write_samples if _as_samples(frames, interpolation) else _write_keys
+    interpolation_codes = None
+    if write is _write_keys:
+        # uint8: the keys' own type (BezTriple.ipo), which foreach_set copies without a
+        # conversion per key (int32 costs about 20 times more)
+        code = _interpolation_code(interpolation)
+        interpolation_codes = np.full(len(frames), code, np.uint8)
     curves = []
     for column, channel in zip(columns, channels, strict=True):
         group = groups.get(channel.group)
@@ -111,14 +121,49 @@ def write_curves(
             channelbag.fcurves.remove(curve)
         curve = channelbag.fcurves.new(channel.data_path, index=channel.index)
         curve.group = group
-        points = curve.keyframe_points
-        points.add(len(frames))
         coordinates[:, 1] = column
-        points.foreach_set("co", flat)
-        points.foreach_set("interpolation", interpolation_codes)
-        curve.update()
+        write(curve, flat, frames, interpolation_codes)
         curves.append(curve)
     return curves
+
+
+def _as_samples(frames: np.ndarray, interpolation: str) -> bool:
+    """Whether keys at ``frames`` can go in as baked samples (:func:`_write_samples`):
+    LINEAR, at least two (a single key keeps the handles ``add`` gives it), on consecutive
+    whole frames."""
+    if interpolation != "LINEAR" or len(frames) < 2 or not float(frames[0]).is_integer():
+        return False
+    return bool(np.array_equal(frames, frames[0] + np.arange(len(frames), dtype=np.float32)))
+
+
+def _write_samples(curve, flat, frames, _interpolation_codes) -> None:
+    """Keys at consecutive whole ``frames`` through Blender's baked samples: the curve
+    sampled (one key first, as an empty curve has nothing to sample) over the frames
+    [first, first + n), the samples overwritten with ``flat`` (n (frame, value) pairs)
+    and turned into LINEAR keys, their handles computed (see the module docstring)."""
+    start = int(frames[0])
+    stop = start + len(frames)
+    curve.keyframe_points.add(1)
+    curve.convert_to_samples(start, stop)
+    samples = curve.sampled_points
+    if len(samples) != len(frames):  # a Blender whose sample range differs: the usual way
+        curve.convert_to_keyframes(start, start + len(samples))
+        curve.keyframe_points.clear()
+        codes = np.full(len(frames), _interpolation_code("LINEAR"), np.uint8)
+        _write_keys(curve, flat, frames, codes)
+        return
+    samples.foreach_set("co", flat)
+    curve.convert_to_keyframes(start, stop)
+
+
+def _write_keys(curve, flat, frames, interpolation_codes) -> None:
+    """Keys at any ``frames``: added, ``co`` and interpolation set, then sorted and their
+    handles computed by ``fcurve.update()``."""
+    points = curve.keyframe_points
+    points.add(len(frames))
+    points.foreach_set("co", flat)
+    points.foreach_set("interpolation", interpolation_codes)
+    curve.update()
 
 
 def pose_bone_channels(
