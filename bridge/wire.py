@@ -405,24 +405,32 @@ def decode_batch(datagrams) -> FrameBatch:
     ok = (lengths >= HEADER.size + CRC.size) & (lengths <= MAX_DATAGRAM)
     crc_ok = np.fromiter(
         (
-            ok[i] and zlib.crc32(d[: -CRC.size]) == int.from_bytes(d[-CRC.size :], "little")
-            for i, d in enumerate(datagrams)
+            fits and zlib.crc32(d[: -CRC.size]) == int.from_bytes(d[-CRC.size :], "little")
+            for fits, d in zip(ok.tolist(), datagrams, strict=True)
         ),
         dtype=bool,
         count=len(datagrams),
     )
     ok &= crc_ok
-    layouts: dict[tuple[int, int, int], list[int]] = {}
-    for i in np.nonzero(ok)[0]:
-        head = datagrams[i]
-        if (
-            head[:4] != MAGIC
-            or head[4] != VERSION
-            or int.from_bytes(head[6:8], "little") != len(head)
-        ):
-            ok[i] = False
-            continue
-        layouts.setdefault((head[28], head[29], head[5] & FLAG_CAMERA), []).append(int(i))
+    # The header checks and each datagram's layout (point count, strain width, camera),
+    # on the headers of all datagrams at once.
+    layouts: dict[tuple[int, int, int], np.ndarray] = {}
+    checked = np.nonzero(ok)[0]
+    if len(checked):
+        heads = np.frombuffer(
+            b"".join(datagrams[i][: HEADER.size] for i in checked), np.uint8
+        ).reshape(-1, HEADER.size)
+        fits = (heads[:, :4] == np.frombuffer(MAGIC, np.uint8)).all(axis=1)
+        fits &= heads[:, 4] == VERSION
+        fits &= heads[:, 6] + (heads[:, 7].astype(np.int64) << 8) == lengths[checked]
+        ok[checked[~fits]] = False
+        checked, heads = checked[fits], heads[fits]
+        # (point count, strain width, camera flag) as one number per datagram
+        flag_byte, n_points, n_strain = heads[:, [5, 28, 29]].astype(np.int64).T
+        codes = (n_points << 9) | (n_strain << 1) | ((flag_byte & FLAG_CAMERA) != 0)
+        for code in np.unique(codes).tolist():
+            flags = FLAG_CAMERA if code & 1 else 0
+            layouts[code >> 9, (code >> 1) & 0xFF, flags] = checked[codes == code]
     count = len(datagrams)
     positions = np.zeros((count, POINT_COUNT, 3))
     orientations = np.zeros((count, POINT_COUNT, 4))
@@ -441,7 +449,6 @@ def decode_batch(datagrams) -> FrameBatch:
     rows_all = np.arange(count)
     for (n_points, n_strain, flags), rows in layouts.items():
         dtype = _layout_dtype(n_points, n_strain, flags)
-        rows = np.array(rows)
         fits = lengths[rows] == dtype.itemsize
         ok[rows[~fits]] = False
         rows = rows[fits]
