@@ -337,6 +337,16 @@ def bake_take(
         block[n_located : n_located + n_rotated] = rotation.reshape(stop - start, -1).T
         lap_to("convert")
 
+    # From here on only the camera's columns of the take are read: the body's samples (a
+    # hundred megabytes for an hour's take) go before the keys are made, when the process
+    # peaks.
+    times_s, camera, camera_valid, header = (
+        take.times_s,
+        take.camera,
+        take.camera_valid,
+        take.header,
+    )
+    del take, resampler
     progress(0.7, "writing keys")
     bad = int(np.count_nonzero(~np.isfinite(columns)))
     if bad:
@@ -372,25 +382,25 @@ def bake_take(
     lap("keys")
 
     camera_action = None
-    if take.camera is not None:
+    if camera is not None:
         progress(0.85, "baking the camera")
-        body_times = grid + float(np.min(take.times_s))  # the grid on the take's clock
+        body_times = grid + float(np.min(times_s))  # the grid on the take's clock
 
         def camera_at(offset_s: float) -> np.ndarray:
             return resample(
-                take.times_s,
-                np.zeros((len(take.times_s), 1, 3)),
-                np.tile(quat.IDENTITY, (len(take.times_s), 1, 1)),
-                take.camera_valid[:, None],
+                times_s,
+                np.zeros((len(times_s), 1, 3)),
+                np.tile(quat.IDENTITY, (len(times_s), 1, 1)),
+                camera_valid[:, None],
                 fps,
-                extra=take.camera,
+                extra=camera,
                 at_times_s=body_times + offset_s,
             )[3]
 
         camera_columns = camera_at(options.camera_offset_s)
         if options.lens_offset_s != options.camera_offset_s:
             camera_columns[:, 6:8] = camera_at(options.lens_offset_s)[:, 6:8]
-        lens = LensCalibration.from_header(take.header)
+        lens = LensCalibration.from_header(header)
         camera_action = bake_camera(scene, frames, camera_columns, lens, f"{name} camera")
         lap("camera")
 
