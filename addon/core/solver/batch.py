@@ -323,6 +323,30 @@ def reach_drop(plan: SolverPlan, hip_joints, ankle_targets, on_floor):
     return np.max(on_floor * need, axis=1)
 
 
+def _character_landmarks(plan: SolverPlan, rows, d_spine, hips, char_neck, legs, leg_rot):
+    """The character's touchable landmarks (len(rows), K, 3) at frames ``rows``, from the
+    bones solved so far (metres, armature space)."""
+    n = len(rows)
+    chest_q, head_q = d_spine["chest"][rows], d_spine["head"][rows]
+    neck = char_neck[rows]
+    chest_head = neck - quat.rotate(chest_q, plan.spine_offsets["neck"])
+    head_head = neck + quat.rotate(d_spine["neck"][rows], plan.spine_offsets["head"])
+    slot_origin = np.empty((n, 8, 3))
+    slot_q = np.empty((n, 8, 4))
+    slot_origin[:, 0], slot_q[:, 0] = hips[rows], d_spine["hips"][rows]
+    slot_origin[:, 1], slot_q[:, 1] = chest_head, chest_q
+    slot_origin[:, 2], slot_q[:, 2] = head_head, head_q
+    slot_origin[:, 3:5], slot_q[:, 3:5] = legs.root[rows], leg_rot[0][rows]
+    slot_origin[:, 5:7] = chest_head[:, None] + quat.rotate(
+        chest_q[:, None], plan.char_shoulder_offsets
+    )
+    slot_q[:, 5:7] = chest_q[:, None]
+    slot_origin[:, 7] = head_head + quat.rotate(head_q, plan.jaw_offset)
+    slot_q[:, 7] = head_q
+    slot = plan.touch_char_slot
+    return slot_origin[:, slot] + quat.rotate(slot_q[:, slot], plan.touch_char_off)
+
+
 def refine_contacts(
     plan: SolverPlan, targets, palms, hand_q, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
 ):
@@ -343,38 +367,28 @@ def refine_contacts(
     perf_q[:, 3:] = perf_thigh
     seg = plan.touch_perf_seg
     perf_lm = perf_origin[:, seg] + quat.rotate(perf_q[:, seg], plan.touch_perf_off)
-    # The character's landmarks, from the bones solved so far.
-    chest_q, head_q = d_spine["chest"], d_spine["head"]
-    chest_head = char_neck - quat.rotate(chest_q, plan.spine_offsets["neck"])
-    head_head = char_neck + quat.rotate(d_spine["neck"], plan.spine_offsets["head"])
-    slot_origin = np.empty((n, 8, 3))
-    slot_q = np.empty((n, 8, 4))
-    slot_origin[:, 0], slot_q[:, 0] = hips, d_spine["hips"]
-    slot_origin[:, 1], slot_q[:, 1] = chest_head, chest_q
-    slot_origin[:, 2], slot_q[:, 2] = head_head, head_q
-    slot_origin[:, 3:5], slot_q[:, 3:5] = legs.root, leg_rot[0]
-    slot_origin[:, 5:7] = chest_head[:, None] + quat.rotate(
-        chest_q[:, None], plan.char_shoulder_offsets
-    )
-    slot_q[:, 5:7] = chest_q[:, None]
-    slot_origin[:, 7] = head_head + quat.rotate(head_q, plan.jaw_offset)
-    slot_q[:, 7] = head_q
-    slot = plan.touch_char_slot
-    char_lm = slot_origin[:, slot] + quat.rotate(slot_q[:, slot], plan.touch_char_off)
     from_wrist = plan.touch_from_wrist[None, :, None, None]
     wrists = palms - quat.rotate(hand_q, plan.perf_palm)
     reference = np.where(from_wrist, wrists[:, None], palms[:, None])
     gap = reference - perf_lm[:, :, None]  # (N, K, 2, 3)
-    distance = np.sqrt(np.sum(gap * gap, axis=-1))  # (N, K, 2)
-    wanted = char_lm[:, :, None] + gap * scale
-    wanted = wanted + np.where(from_wrist, quat.rotate(hand_q, plan.palm_offsets)[:, None], 0.0)
+    distance = np.sqrt(np.einsum("nkpi,nkpi->nkp", gap, gap))  # (N, K, 2)
     # Strength from the nearest landmark; shares by inverse square distance, so the
     # touched landmark alone decides at contact (no pull from its neighbours).
     strength = _smoothstep(1.0 - distance.min(axis=1) / radius)
-    share = _smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
-    share = share / np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
-    goal = np.sum(share[..., None] * wanted, axis=1)
-    targets = targets + strength[..., None] * (goal - targets)
+    # The character's side only where a palm is in reach of something (most frames of a
+    # take touch nothing; a palm out of reach keeps its target exactly either way).
+    near = np.flatnonzero((strength > 0.0).any(axis=1))
+    if len(near):
+        targets = targets.copy()
+        char_lm = _character_landmarks(plan, near, d_spine, hips, char_neck, legs, leg_rot)
+        gap, distance = gap[near], distance[near]
+        wanted = char_lm[:, :, None] + gap * scale
+        palm_shift = quat.rotate(hand_q[near], plan.palm_offsets)[:, None]
+        wanted = wanted + np.where(from_wrist, palm_shift, 0.0)
+        share = _smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
+        share = share / np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
+        goal = np.sum(share[..., None] * wanted, axis=1)
+        targets[near] = targets[near] + strength[near, :, None] * (goal - targets[near])
     # Palm to palm: both move symmetrically about their midpoint.
     gap = palms[:, 0] - palms[:, 1]
     weight = _smoothstep(1.0 - np.linalg.norm(gap, axis=-1) / radius)[:, None]
