@@ -491,12 +491,18 @@ class PerformerReader(Reader):
             return self.url.get("speed", "1") != "max"
         return bool(getattr(self.motion, "realtime", True))
 
-    def connect(self) -> None:
+    def open(self) -> None:
+        """Open the motion (once), leaving the performance's clock alone: what asking for
+        its calibration needs while it may already be streaming."""
         if self.motion is None:
             try:
                 self.motion = motion_urls.open_motion(self.url.text)
             except (ValueError, OSError) as error:
                 raise urls.UrlError(f"{self.url.text}: {error}") from None
+
+    def connect(self) -> None:
+        """Open the motion and (re)start the performance from its beginning."""
+        self.open()
         self._start = time.monotonic()
         self._k = 0
         self._batch = None

@@ -306,7 +306,10 @@ class Bridge:
             for runner in self.runners:
                 reader = runner.reader
                 if isinstance(reader, readers.PerformerReader):
-                    reader.connect()  # opens the motion (cheap) so its calibration is known
+                    # Open the motion (cheap) so its calibration is known. Not connect():
+                    # the first status datagram comes while the performance streams, and
+                    # restarting its clock there replayed the first half second.
+                    reader.open()
                     # The camera operator's calibration is no performer's: among the
                     # performers it stopped a bake that took it for the performer's profile.
                     table = performers if reader.kind == "performer" else cameras

@@ -55,3 +55,24 @@ def test_frames_go_out_in_capture_time_order_only():
     assert [f.capture_time_ns for f in frames] == [late, late + 1, late + 2, late + 3_000_000]
     assert bridge.out_of_order == 2
     assert bridge.status()["out_of_order"] == 2
+
+
+def test_asking_for_the_calibration_does_not_restart_a_streaming_performance():
+    # The issue: the first status datagram (half a second in) asked for the performers'
+    # calibrations by reconnecting the running reader, which restarted the performance
+    # from its first frame: a live sim://calibration held its reference pose 0.5 s longer
+    # than it does, and the calibration wizard captured two steps from that one hold.
+    studio = config.loads(
+        f'[output]\nport = {free_udp_port()}\n[[device]]\nname = "p"\n'
+        'url = "sim://calibration?speed=max"\n'
+    )
+    bridge = Bridge(studio, status_port=0, publish_live=False)
+    reader = bridge.runners[0].reader
+    try:
+        reader.connect()
+        times = [reader.read()[0][0] for _ in range(5)]
+        assert bridge.status()["performers"]["p"]["format"] == "lucy-live.performer-profile"
+        times += [reader.read()[0][0] for _ in range(3)]
+    finally:
+        bridge.stop()
+    assert times == [k / 60.0 for k in range(8)]
