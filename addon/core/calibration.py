@@ -23,14 +23,20 @@ Live use (one frame at a time)::
     status.progress                  # 0..1 of the hold; status.still, status.moved
     status.captured                  # True on the feed a step's hold completed
     status.captured_step             # ... and which step that was
+    status.rejected                  # a hold that does not look like the step (not taken)
     session.held                     # step name -> HeldPose (frames; .mean())
     session.redo("hands_on_hips")    # perform that step again (and those after it)
     session.redo()                   # the last captured step again
     profile = session.profile()      # once session.done (PerformerProfile)
 
 The position thresholds scale with the height: the guess until the reference pose is
-captured, then the neck-base height / 0.818. A step with ``same_pose_as_previous`` (the
-hanging arms after the reference) is captured on a second hold without moving first.
+captured, then the neck-base height / 0.818. As offline, a step is the first hold that
+looks like it (the reference: the first hold); a hold that does not is not captured
+(``status.rejected``). After each capture the performer must move before the next hold
+counts, except for a step with ``same_pose_as_previous`` (the hanging arms after the
+reference) when no strain gauge reads: without gauges the two poses are the same (only
+the fists and open mouth tell them apart), so a second hold, even the reference held on,
+is captured; with gauges the gauges must move first (the fists).
 
 :class:`HoldDetector` alone says when the performer has held still long enough: every
 valid sensor within ``still_fraction`` x height of its mean over the hold, orientations
@@ -113,8 +119,9 @@ class CalibrationError(ValueError):
 class CalibrationStep:
     """One pose of the sequence: ``name``, the ``instruction`` shown to the performer,
     ``touches`` ((side, landmark) pairs: that palm is on that landmark), and
-    ``same_pose_as_previous`` (the body may stay as in the previous step: a live session
-    then captures it after a second hold without asking the performer to move first)."""
+    ``same_pose_as_previous`` (the body may stay as in the previous step: when no strain
+    gauge reads, a live session then captures it after a second hold without asking the
+    performer to move first)."""
 
     name: str
     instruction: str
@@ -366,7 +373,8 @@ class SessionStatus:
     """The wizard's view: the ``step`` to perform (None when done), its ``index`` of
     ``count``, the hold's ``progress`` 0..1, whether the performer is ``still`` and has
     ``moved`` since the last capture, and ``captured`` (a step completed on this feed;
-    ``captured_step`` names it)."""
+    ``captured_step`` names it). ``rejected``: a hold completed on this feed that does not
+    look like the step (not captured: the performer is not in its pose yet)."""
 
     step: CalibrationStep | None
     index: int
@@ -376,6 +384,7 @@ class SessionStatus:
     moved: bool
     captured: bool = False
     captured_step: str | None = None
+    rejected: bool = False
 
 
 class CalibrationSession:
@@ -396,6 +405,7 @@ class CalibrationSession:
         self.detector = HoldDetector(height=height_guess, hold_s=hold_s)
         self.held: dict[str, HeldPose] = {}
         self.index = 0
+        self._leave: SensorSamples | None = None  # the current step needs a move from it
 
     @property
     def done(self) -> bool:
@@ -413,16 +423,32 @@ class CalibrationSession:
         status = HoldStatus(False, 0.0, self.detector.moved)
         for i in range(len(samples)):
             status = self.detector.feed(_frames(samples, slice(i, i + 1)))
-            if status.held:
-                name = self.steps[self.index].name
-                self.held[name] = HeldPose(name, status.frames)
-                if name == "reference":
-                    self.detector.height = _height_guess(self.held[name].mean())
-                self.index += 1
-                if not self.done and self.steps[self.index].same_pose_as_previous:
-                    self.detector.reset(None)
-                return self._status(status, captured=name)
+            if not status.held:
+                continue
+            current = self.steps[self.index]
+            held = HeldPose(current.name, status.frames)
+            mean = held.mean()
+            if self.index > 0 and not self._looks_like(current.name, mean):
+                # As offline: a step is the first hold that looks like it.
+                self.detector.reset(self._leave)
+                return self._status(status, rejected=True)
+            self.held[current.name] = held
+            if current.name == "reference":
+                self.detector.height = _height_guess(mean)
+            self.index += 1
+            following = None if self.done else self.steps[self.index]
+            self._leave = None if _may_share_hold(following, status.frames) else mean
+            self.detector.reset(self._leave)
+            return self._status(status, captured=current.name)
         return self._status(status)
+
+    def _looks_like(self, name: str, mean: SensorSamples) -> bool:
+        reference = self.held.get("reference")
+        if reference is None:
+            return True
+        mounting = np.zeros((POINT_COUNT, 3)) if self.mounting is None else self.mounting
+        view = _PoseView(mean, reference.mean().orientations[0], np.asarray(mounting, float))
+        return _looks_like(name, view, self.detector.height)
 
     def redo(self, name: str | None = None) -> None:
         """Perform ``name`` (default: the last captured step) again, and those after it."""
@@ -434,23 +460,45 @@ class CalibrationSession:
         self.index = names.index(name)
         for later in names[self.index :]:
             self.held.pop(later, None)
+        self._leave = None
         self.detector.reset(None)
 
     def profile(self, name: str = "calibrated performer") -> PerformerProfile:
         """The performer profile from the captured steps (all of them)."""
         return calibrate(self.held, mounting=self.mounting, name=name)
 
-    def _status(self, hold: HoldStatus, captured: str | None = None) -> SessionStatus:
+    def _status(
+        self, hold: HoldStatus, captured: str | None = None, rejected: bool = False
+    ) -> SessionStatus:
         return SessionStatus(
             self.current,
             self.index,
             len(self.steps),
-            0.0 if captured else hold.progress,
+            0.0 if captured or rejected else hold.progress,
             hold.still,
             hold.moved,
             captured is not None,
             captured,
+            rejected,
         )
+
+
+def has_strain(frames: SensorSamples) -> bool:
+    """Whether ``frames`` carry strain-gauge readings (any finite channel)."""
+    return bool(frames.strain.size) and bool(np.isfinite(frames.strain).any())
+
+
+def _may_share_hold(following: CalibrationStep | None, frames: SensorSamples) -> bool:
+    """Whether step ``following`` may be captured live from the hold just captured
+    (``frames``) without the performer moving first. Only a ``same_pose_as_previous``
+    step (the hanging arms after the reference), and only when no strain gauge reads:
+    the gauges (fists, open mouth) are all that tells those two poses apart, so with
+    gauges the performer must move them first (else the reference held a little longer
+    is taken for the fists, and the gauges' ranges are lost); without gauges the two
+    poses are one and the same, and the reference's hold, held on, serves both."""
+    if following is None or not following.same_pose_as_previous:
+        return False
+    return not has_strain(frames)
 
 
 def _height_guess(reference: SensorSamples) -> float:

@@ -200,3 +200,59 @@ def test_live_session_without_gauges_captures_the_hanging_arms_after_the_referen
     assert captured[1][1] - captured[0][1] == pytest.approx(1.0, abs=0.05)
     profile = session.profile()
     assert np.all(profile.strain_open == 0) and np.all(profile.strain_closed == 1)
+
+
+ENDLESS = PERFORMERS[0].replace("&loops=1", "")
+
+
+def _performed(url: str, sim_times: np.ndarray, times: np.ndarray):
+    """The performer at ``sim_times`` of its script, stamped ``times`` (a performer who
+    holds a pose longer, or skips one, than the script says)."""
+    sim = open_performer(url)
+    s = sim.sample(sim_times)
+    truth = PerformerProfile.from_dict(sim.calibration())
+    return SensorSamples(times, s.positions, s.orientations, s.valid, s.strain), truth
+
+
+def _feed_all(session, samples, every=3):
+    statuses = []
+    for i in range(0, len(samples), every):
+        statuses.append(session.feed(_slice(samples, i, i + every)))
+    return statuses
+
+
+def test_live_session_with_gauges_waits_for_the_fists_after_a_long_reference():
+    # The issue: a reference held a second longer than the hold (the live bridge once
+    # replayed its first half second) served the hanging arms too, without the fists;
+    # every later step then took the previous step's hold. With gauges the hanging arms
+    # are the hold after the gauges moved.
+    times = np.arange(int(31.0 * 60)) / 60.0
+    # The first second: the reference of the script's second round (other noise).
+    script = np.where(times < 1.0, times + 30.0, times - 1.0)
+    samples, truth = _performed(ENDLESS, script, times)
+    session = CalibrationSession(height_guess=1.75, mounting=truth.sensor_positions)
+    statuses = _feed_all(session, samples)
+    assert [s.captured_step for s in statuses if s.captured] == list(STEP_NAMES)
+    hanging = session.held["arms_hanging"].frames
+    assert hanging.times_s[0] > 1.0 + 1.5  # after the fists were made (key 1, +1 s late)
+    np.testing.assert_allclose(hanging.strain.mean(axis=0), truth.strain_closed, atol=0.02)
+    _assert_matches(session.profile(), truth)
+
+
+def test_live_session_takes_a_step_from_the_first_hold_that_looks_like_it():
+    # A performer who skips the spread arms (holds the hands on the shoulders instead)
+    # and does the sequence again: the shoulders' hold is not taken for the spread arms;
+    # the spread arms of the second round are.
+    skipped = np.arange(60 * 60) / 60.0
+    skipped = skipped[(skipped < 4.0) | (skipped >= 7.5)]
+    samples, truth = _performed(ENDLESS, skipped, np.arange(len(skipped)) / 60.0)
+    session = CalibrationSession(height_guess=1.75, mounting=truth.sensor_positions)
+    statuses = _feed_all(session, samples)
+    captured = [s.captured_step for s in statuses if s.captured]
+    assert captured == list(STEP_NAMES), captured
+    rejected = [s.step.name for s in statuses if s.rejected]
+    assert rejected and set(rejected) == {"arms_spread"}, rejected
+    # The spread arms come from the second round (sim time 30 + 5.0 .. 6.5 s).
+    spread = session.held["arms_spread"].frames
+    assert spread.times_s[0] > 30.0 - 3.5
+    _assert_matches(session.profile(), truth)
