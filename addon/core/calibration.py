@@ -447,8 +447,11 @@ class CalibrationSession:
         if reference is None:
             return True
         mounting = np.zeros((POINT_COUNT, 3)) if self.mounting is None else self.mounting
-        view = _PoseView(mean, reference.mean().orientations[0], np.asarray(mounting, float))
-        return _looks_like(name, view, self.detector.height)
+        mounting = np.asarray(mounting, float)
+        ref = reference.mean()
+        mounts = ref.orientations[0]
+        view = _PoseView(mean, mounts, mounting)
+        return _looks_like(name, view, self.detector.height, _PoseView(ref, mounts, mounting))
 
     def redo(self, name: str | None = None) -> None:
         """Perform ``name`` (default: the last captured step) again, and those after it."""
@@ -562,8 +565,31 @@ class _PoseView:
         return _local(self.q[WAIST], self.points[WAIST], self.points[point])
 
 
-def _looks_like(name: str, v: _PoseView, h: float) -> bool:
-    """Whether a held pose looks like step ``name`` (thresholds in statures ``h``)."""
+_HANGING_ARMS: Final = frozenset(("reference", "arms_hanging", "feet_together", "one_step"))
+_HAND_MOVED_FRACTION: Final = 0.04  # of the stature: a hand away from hanging
+_HAND_MOVED_DEG: Final = 15.0
+
+
+def _hands_moved(v: _PoseView, reference: _PoseView, h: float) -> bool:
+    """Whether both hands are away from where they hung in the reference pose (relative
+    to the chest: the hands on the hips are a few centimetres from hanging for a
+    long-armed performer, but turned)."""
+    for hand in (HAND_L, HAND_R):
+        gap = np.linalg.norm(v.in_chest(hand) - reference.in_chest(hand))
+        a = quat.multiply(quat.conjugate(v.q[NECK]), v.q[hand])
+        b = quat.multiply(quat.conjugate(reference.q[NECK]), reference.q[hand])
+        angle = 2.0 * np.degrees(np.arccos(min(1.0, abs(float(np.sum(a * b))))))
+        if gap < _HAND_MOVED_FRACTION * h and angle < _HAND_MOVED_DEG:
+            return False
+    return True
+
+
+def _looks_like(name: str, v: _PoseView, h: float, reference: _PoseView | None = None) -> bool:
+    """Whether a held pose looks like step ``name`` (thresholds in statures ``h``); given
+    the ``reference`` pose, a step whose arms do not hang needs both hands away from
+    their hanging place (the hanging arms are near enough the hands on the hips)."""
+    if reference is not None and name not in _HANGING_ARMS and not _hands_moved(v, reference, h):
+        return False
     wl, wr = v.in_chest(HAND_L), v.in_chest(HAND_R)
     hanging = wl[2] < -0.22 * h and wr[2] < -0.22 * h and abs(wl[1]) < 0.12 * h
     hanging &= abs(wr[1]) < 0.12 * h
@@ -573,16 +599,18 @@ def _looks_like(name: str, v: _PoseView, h: float) -> bool:
     if name == "arms_spread":
         return bool(wl[0] > 0.3 * h and wr[0] < -0.3 * h and min(wl[2], wr[2]) > -0.2 * h)
     if name == "hands_on_shoulders":
-        return bool(wl[0] > 0.02 * h and wr[0] < -0.02 * h and _near_chest(wl, wr, h))
+        return bool(wl[0] > 0.02 * h and wr[0] < -0.02 * h and _near_chest(v, wl, wr, h))
     if name == "hands_on_opposite_shoulders":
-        return bool(wl[0] < -0.02 * h and wr[0] > 0.02 * h and _near_chest(wl, wr, h))
-    if name == "hands_to_face":
-        return bool(0.0 < wl[2] < 0.2 * h and 0.0 < wr[2] < 0.2 * h and wl[1] < 0 and wr[1] < 0)
+        return bool(wl[0] < -0.02 * h and wr[0] > 0.02 * h and _near_chest(v, wl, wr, h))
+    if name == "hands_to_face":  # in front of the face, near the midline
+        near = max(abs(wl[0]), abs(wr[0])) < 0.08 * h
+        return bool(near and 0.0 < wl[2] < 0.2 * h and 0.0 < wr[2] < 0.2 * h and wl[1] < 0 < -wr[1])
     if name == "hands_on_head":
         return bool(wl[2] > 0.12 * h and wr[2] > 0.12 * h)
     if name == "hands_together":
         gap = np.linalg.norm(wl - wr)
-        return bool(gap < 0.15 * h and wl[1] < -0.08 * h and wl[2] < 0.0)
+        above_waist = v.points[HAND_L, 2] > v.points[WAIST, 2]  # not down on the knees
+        return bool(gap < 0.15 * h and wl[1] < -0.08 * h and wl[2] < 0.0 and above_waist)
     if name == "hands_on_hips":
         pl, pr = v.in_pelvis(HAND_L), v.in_pelvis(HAND_R)
         return bool(
@@ -601,9 +629,11 @@ def _looks_like(name: str, v: _PoseView, h: float) -> bool:
     raise CalibrationError(f"unknown calibration step {name!r}")
 
 
-def _near_chest(wl: np.ndarray, wr: np.ndarray, h: float) -> bool:
+def _near_chest(v: _PoseView, wl: np.ndarray, wr: np.ndarray, h: float) -> bool:
+    above_waist = min(v.points[HAND_L, 2], v.points[HAND_R, 2]) > v.points[WAIST, 2]
     return bool(
-        np.linalg.norm(wl) < 0.3 * h
+        above_waist  # bent forward, the hands on the knees come near the chest
+        and np.linalg.norm(wl) < 0.3 * h
         and np.linalg.norm(wr) < 0.3 * h
         and min(wl[2], wr[2]) > -0.15 * h
         and max(wl[2], wr[2]) < 0.1 * h
@@ -650,12 +680,13 @@ def find_held_poses(
             split_from, k = 0, 1
             continue
         found = next(
-            (j for j in range(k, len(runs)) if _looks_like(s.name, views[j], height)), None
+            (j for j in range(k, len(runs)) if _looks_like(s.name, views[j], height, views[0])),
+            None,
         )
         if (
             found is None
             and split_from is not None
-            and _looks_like(s.name, views[split_from], height)
+            and _looks_like(s.name, views[split_from], height, views[0])
         ):
             # No later hold: the previous one, held long enough for two, serves both.
             a, b = runs[split_from]
