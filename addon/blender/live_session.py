@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import bpy
+import numpy as np
 from bpy.app.handlers import persistent
 
 from ..bake import IK_FK_PROPERTY
@@ -300,8 +301,13 @@ class LiveSession:
             return
         wizard.last_sequence = frame.sequence
         sample = interpolate_frames(frame, frame, 0.0, frame.capture_time_ns)
-        status = wizard.session.feed(sample.to_sensor_samples())
+        samples = sample.to_sensor_samples()
+        if not sample.strain_valid:  # no gauges (their zeros are no reading)
+            samples = replace(samples, strain=np.zeros((1, 0)))
+        status = wizard.session.feed(samples)
         wizard.status = status
+        if status.rejected:
+            wizard.message = f"that pose is not {status.step.name}: {status.step.instruction}"
         if status.captured:
             wizard.countdown_until = time.monotonic() + wizard.countdown_s
             wizard.message = f"captured {status.captured_step}"

@@ -680,7 +680,7 @@ class LUCY_OT_calibrate_start(bpy.types.Operator):
     def execute(self, context):
         live = context.scene.lucy.live
         wizard = _live_session().start_calibration(
-            live.calibration_height, live.calibration_countdown
+            live.calibration_height, live.calibration_countdown, live.calibration_hold
         )
         self.report({"INFO"}, f"Calibration: {wizard.session.current.instruction}")
         return {"FINISHED"}

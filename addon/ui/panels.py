@@ -163,6 +163,7 @@ class LUCY_PT_calibration(bpy.types.Panel):
             row = layout.row(align=True)
             row.prop(live, "calibration_height")
             row.prop(live, "calibration_countdown")
+            row.prop(live, "calibration_hold")
             layout.operator("lucy.calibrate_start", icon="OUTLINER_OB_ARMATURE")
             if session.last_calibration_message:
                 layout.label(text=session.last_calibration_message, icon="CHECKMARK")

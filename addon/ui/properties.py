@@ -99,6 +99,13 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
         min=0.0,
         max=10.0,
     )
+    calibration_hold: bpy.props.FloatProperty(
+        name="Hold",
+        description="Seconds the performer holds each pose still before it is captured",
+        default=1.0,
+        min=0.2,
+        max=5.0,
+    )
     profile_json: bpy.props.StringProperty(
         name="Performer Profile",
         description="The performer profile in use (JSON)",
