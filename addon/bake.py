@@ -22,6 +22,8 @@ action (see :mod:`.blender.action_writer`). Steps:
 from __future__ import annotations
 
 import json
+import queue
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -187,6 +189,72 @@ def _samples(resampler: Resampler, start: int, stop: int) -> SensorSamples:
     )
 
 
+class SolvedBlocks:
+    """The solver's poses of a take's blocks, in order, solved one block ahead on a worker
+    thread: ``with SolvedBlocks(...) as blocks: for start, stop, pose in blocks: ...``.
+
+    The worker touches only the solver and the resampler (numpy, never bpy); an error there
+    is raised again in the caller's thread, and leaving the ``with`` early stops the
+    worker. ``busy_s`` is the worker's solving time, ``wall_s`` the whole loop's."""
+
+    def __init__(self, solver, resampler: Resampler, bounds: list[tuple[int, int]]) -> None:
+        self._solver = solver
+        self._resampler = resampler
+        self._bounds = bounds
+        self._queue: queue.Queue = queue.Queue(maxsize=2)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._work, name="lucy-bake-solver", daemon=True)
+        self.busy_s = 0.0
+        self.wall_s = 0.0
+        self._started = 0.0
+
+    def _work(self) -> None:
+        try:
+            for start, stop in self._bounds:
+                if self._stop.is_set():
+                    return
+                began = time.perf_counter()
+                samples = _samples(self._resampler, start, stop)
+                pose = self._solver.solve(samples, path="batch")
+                self.busy_s += time.perf_counter() - began
+                self._put((start, stop, pose))
+            self._put(None)
+        except BaseException as error:  # handed to the caller's thread
+            self._put(error)
+
+    def _put(self, item) -> None:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    @property
+    def running(self) -> bool:
+        """Whether the worker thread is still solving (or waiting to hand a block over)."""
+        return self._thread.is_alive()
+
+    def __enter__(self) -> SolvedBlocks:
+        self._started = time.perf_counter()
+        self._thread.start()
+        return self
+
+    def __iter__(self):
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.wall_s = time.perf_counter() - self._started
+
+
 def _solver(take: TakeArrays, character, options: BakeOptions, tables):
     profile = performer_profile(take, options.profile)
     if options.method == "naive":
@@ -263,6 +331,10 @@ def bake_take(
         timings[name] = now - clock
         clock = now
 
+    def restart() -> None:  # a wait that belongs to no stage
+        nonlocal clock
+        clock = time.perf_counter()
+
     def lap_to(name: str) -> None:  # a stage run in blocks: its time summed
         nonlocal clock
         now = time.perf_counter()
@@ -325,17 +397,24 @@ def bake_take(
     n_located, n_rotated = 3 * len(located), 4 * len(rotated)
     columns[n_located + n_rotated :] = switch
     continuity = QuaternionContinuity()
-    timings["retarget"] = timings["convert"] = 0.0
-    for start, stop in block_bounds(total, block_frames):
-        progress(0.1 + 0.6 * start / total, "retargeting")
-        pose = solver.solve(_samples(resampler, start, stop), path="batch")
-        lap_to("retarget")
-        rotation, location = channels(plan, pose, continuity)
-        del pose
-        block = columns[:, start:stop]
-        block[:n_located] = location.reshape(stop - start, -1).T
-        block[n_located : n_located + n_rotated] = rotation.reshape(stop - start, -1).T
-        lap_to("convert")
+    lap("setup")  # the solver's plan and tables, the curves
+    timings["convert"] = 0.0
+    # The solver runs a block ahead on a worker thread (numpy only: no bpy there) while
+    # this thread converts the block before: numpy lets go of the GIL inside its loops,
+    # so the two overlap by about a quarter on two cores, with the same numbers.
+    blocks = SolvedBlocks(solver, resampler, block_bounds(total, block_frames))
+    with blocks:
+        for start, stop, pose in blocks:
+            progress(0.1 + 0.6 * start / total, "retargeting")
+            restart()  # the wait for the worker is not conversion
+            rotation, location = channels(plan, pose, continuity)
+            del pose
+            block = columns[:, start:stop]
+            block[:n_located] = location.reshape(stop - start, -1).T
+            block[n_located : n_located + n_rotated] = rotation.reshape(stop - start, -1).T
+            lap_to("convert")
+    timings["retarget"] = blocks.busy_s
+    timings["retarget_and_convert"] = blocks.wall_s
 
     # From here on only the camera's columns of the take are read: the body's samples (a
     # hundred megabytes for an hour's take) go before the keys are made, when the process

@@ -288,7 +288,9 @@ def main(argv: list[str] | None = None) -> int:
         f"({len(arm.names)} bones; FK target: {curves} F-curves, "
         f"{curves * frames:,} keys). The bake streams the take in blocks of "
         f"{bake.BLOCK_FRAMES} frames (read, resample, solve, convert), keys written once "
-        "per curve.",
+        "per curve. The solver runs a block ahead on a worker thread while the main thread "
+        "converts: *retarget* (the worker's busy time) and *convert* overlap, "
+        "*retarget_and_convert* is their wall time; the steps do not add up to the total.",
         "",
         "| | time (s) |",
         "|---|---|",

@@ -105,3 +105,55 @@ def test_block_bounds_cover_the_take_with_no_short_block(ext_module):
         assert bounds[0][0] == 0 and bounds[-1][1] == total
         assert all(a[1] == b[0] for a, b in itertools.pairwise(bounds))
         assert all(stop - start >= min(least, total) for start, stop in bounds)
+
+
+class _Counting:
+    """A stand-in solver that counts its blocks and fails at ``fail_at`` (a block index)."""
+
+    def __init__(self, fail_at: int | None = None) -> None:
+        self.solved = 0
+        self.fail_at = fail_at
+
+    def solve(self, samples, path="auto"):
+        if self.solved == self.fail_at:
+            raise ValueError(f"block {self.solved} cannot be solved")
+        self.solved += 1
+        return len(samples)
+
+
+class _Resampler:
+    grid = np.arange(0.0, 100.0, 0.1)
+
+    def block(self, start, stop):
+        return np.zeros((stop - start, 7, 3)), np.zeros((stop - start, 7, 4)), None
+
+
+def test_the_solver_thread_hands_over_every_block_in_order(ext_module):
+    bake = ext_module("addon.bake")
+    bounds = bake.block_bounds(1000, 160)
+    with bake.SolvedBlocks(_Counting(), _Resampler(), bounds) as blocks:
+        got = [(start, stop, n) for start, stop, n in blocks]
+    assert got == [(a, b, b - a) for a, b in bounds]
+    assert blocks.busy_s > 0.0 and blocks.wall_s > 0.0
+    assert not blocks.running
+
+
+def test_an_error_on_the_solver_thread_is_raised_in_the_bake(ext_module):
+    bake = ext_module("addon.bake")
+    bounds = bake.block_bounds(1000, 160)
+    with (
+        pytest.raises(ValueError, match="block 2 cannot be solved"),
+        bake.SolvedBlocks(_Counting(fail_at=2), _Resampler(), bounds) as blocks,
+    ):
+        list(blocks)
+
+
+def test_leaving_the_bake_early_stops_the_solver_thread(ext_module):
+    bake = ext_module("addon.bake")
+    solver = _Counting()
+    bounds = bake.block_bounds(10_000, 160)
+    with bake.SolvedBlocks(solver, _Resampler(), bounds) as blocks:
+        next(iter(blocks))
+    # The worker stopped a few blocks ahead (the hand-over holds two), not at the end.
+    assert not blocks.running
+    assert solver.solved <= 4 < len(bounds)
