@@ -69,14 +69,17 @@ class SolverPlan:
     Geometry (character, armature space, metres): ``rest_limbs`` kind -> (root, middle,
     end, bend normal), each (2, 3) for L, R; ``rest_frames`` kind -> RestLimb;
     ``limb_lengths`` kind -> (upper (2,), lower (2,)); ``palm_offsets`` (2, 3) palm from
-    wrist; ``spine_offsets`` role -> (3,) head-to-head rest offsets; ``spine_steps``
+    wrist; ``leg_reach_limit`` (2,) metres, hip joint to ankle, beyond which a foot on the
+    floor lowers the hips; ``spine_offsets`` role -> (3,) head-to-head rest offsets; ``spine_steps``
     (4, 3); ``foot_points`` (2, K, 3) sole points from the ankle; ``ankle_height``.
     Performer: ``perf_palm`` (2, 3); ``perf_rest`` kind -> RestLimb of the performer's
     straight limbs (the naive baseline). Ratios: ``leg_ratio``, ``height_ratio``,
     ``waist_z_ratio``. Assembly: ``assembly_bones``/``assembly_sources`` (one gather,
     one scatter); strain: ``strain_levels`` [(bones, parents, column slice)],
     ``curl_to_angle`` (channels, columns) radians, ``strain_axes`` (columns, 3).
-    Touches: ``touch_perf_seg``/``touch_perf_off``/``touch_char_slot``/``touch_char_off``,
+    Touches: ``touch_perf_seg``/``touch_perf_off``/``touch_char_slot``/``touch_char_off``
+    (the touchable landmarks, then the hip and knee joints as anchors), ``touch_from_wrist``
+    (K,) bool (an anchor measured from the wrist, not the palm),
     ``char_shoulder_offsets`` (2, 3), ``jaw_offset`` (3,). The ``live`` dict holds the
     float copies the live path reads (same names).
     """
