@@ -191,7 +191,8 @@ def _samples(resampler: Resampler, start: int, stop: int) -> SensorSamples:
 
 class SolvedBlocks:
     """The solver's poses of a take's blocks, in order, solved one block ahead on a worker
-    thread: ``with SolvedBlocks(...) as blocks: for start, stop, pose in blocks: ...``.
+    thread: ``with SolvedBlocks(...) as blocks: for start, stop, pose, samples in blocks``;
+    the poses come without their fingers (``solver.add_fingers(pose, samples)``).
 
     The worker touches only the solver and the resampler (numpy, never bpy); an error there
     is raised again in the caller's thread, and leaving the ``with`` early stops the
@@ -215,9 +216,11 @@ class SolvedBlocks:
                     return
                 began = time.perf_counter()
                 samples = _samples(self._resampler, start, stop)
-                pose = self._solver.solve(samples, path="batch")
+                # The fingers (stateless) are left to the caller's thread, which has less
+                # to do: the two threads then take about as long.
+                pose = self._solver.solve(samples, path="batch", fingers=False)
                 self.busy_s += time.perf_counter() - began
-                self._put((start, stop, pose))
+                self._put((start, stop, pose, samples))
             self._put(None)
         except BaseException as error:  # handed to the caller's thread
             self._put(error)
@@ -404,9 +407,10 @@ def bake_take(
     # so the two overlap by about a quarter on two cores, with the same numbers.
     blocks = SolvedBlocks(solver, resampler, block_bounds(total, block_frames))
     with blocks:
-        for start, stop, pose in blocks:
+        for start, stop, pose, samples in blocks:
             progress(0.1 + 0.6 * start / total, "retargeting")
             restart()  # the wait for the worker is not conversion
+            solver.add_fingers(pose, samples)
             rotation, location = channels(plan, pose, continuity)
             del pose
             block = columns[:, start:stop]

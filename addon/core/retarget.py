@@ -81,12 +81,14 @@ SolvePath = Literal["auto", "batch", "live"]
 """``auto``: the live path for one frame, the batch path for more."""
 
 
-def _use_live(path: SolvePath, n: int) -> bool:
+def _use_live(path: SolvePath, n: int, fingers: bool = True) -> bool:
     if path == "auto":
-        return n == 1
+        return n == 1 and fingers  # leaving the fingers out is the batch path's
     if path == "live":
         if n != 1:
             raise ValueError(f"the live path solves one frame at a time, got {n} frames")
+        if not fingers:
+            raise ValueError("the live path always turns the fingers; fingers=False is batch")
         return True
     if path == "batch":
         return False
@@ -117,6 +119,13 @@ class _Solver:
         """Forget filter, hold and planting state (e.g. a new take)."""
         self.state.reset()
 
+    def add_fingers(self, pose: CharacterPose, samples) -> CharacterPose:
+        """``pose`` (solved with ``fingers=False`` from ``samples``) with its finger and
+        jaw rotations filled in place from the strain channels; returned. Reads only the
+        plan, so a bake can do it on one thread while the next block solves on another."""
+        batch.fingers(self.plan, SensorSamples.coerce(samples), pose.rotations)
+        return pose
+
 
 class Retargeter(_Solver):
     """The correspondence-table retargeter (see the module docstring).
@@ -135,12 +144,14 @@ class Retargeter(_Solver):
         super().__init__(plan, SolverState(plan))
         self.tables = tables if tables is not None else default_tables_for(profile, character)
 
-    def solve(self, samples, path: SolvePath = "auto") -> CharacterPose:
-        """The character's pose for N frames of sensor samples (see :class:`CharacterPose`)."""
+    def solve(self, samples, path: SolvePath = "auto", fingers: bool = True) -> CharacterPose:
+        """The character's pose for N frames of sensor samples (see :class:`CharacterPose`).
+        ``fingers`` False (the batch path only) leaves the fingers and jaw for
+        :meth:`add_fingers`."""
         frames = SensorSamples.coerce(samples)
-        if _use_live(path, len(frames)):
+        if _use_live(path, len(frames), fingers):
             return live.solve_tables(self.plan, self.state, self.tables, frames)
-        return batch.solve_tables(self.plan, self.state, self.tables, frames)
+        return batch.solve_tables(self.plan, self.state, self.tables, frames, fingers)
 
     def performer_values(self, samples) -> np.ndarray:
         """The performer's normalised extremity values (N, 5, 3) for these samples
@@ -186,12 +197,12 @@ class NaiveRetargeter(_Solver):
         plan = build_plan(profile, character, options)
         super().__init__(plan, SolverState(plan, filter_twist=False))
 
-    def solve(self, samples, path: SolvePath = "auto") -> CharacterPose:
+    def solve(self, samples, path: SolvePath = "auto", fingers: bool = True) -> CharacterPose:
         """The character's pose for N frames (same output as :meth:`Retargeter.solve`)."""
         frames = SensorSamples.coerce(samples)
-        if _use_live(path, len(frames)):
+        if _use_live(path, len(frames), fingers):
             return live.solve_naive(self.plan, self.state, frames)
-        return batch.solve_naive(self.plan, self.state, frames)
+        return batch.solve_naive(self.plan, self.state, frames, fingers)
 
 
 def default_tables_for(profile: PerformerProfile, character: Character) -> CorrespondenceTables:

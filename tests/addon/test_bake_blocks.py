@@ -114,7 +114,7 @@ class _Counting:
         self.solved = 0
         self.fail_at = fail_at
 
-    def solve(self, samples, path="auto"):
+    def solve(self, samples, path="auto", fingers=True):
         if self.solved == self.fail_at:
             raise ValueError(f"block {self.solved} cannot be solved")
         self.solved += 1
@@ -132,7 +132,7 @@ def test_the_solver_thread_hands_over_every_block_in_order(ext_module):
     bake = ext_module("addon.bake")
     bounds = bake.block_bounds(1000, 160)
     with bake.SolvedBlocks(_Counting(), _Resampler(), bounds) as blocks:
-        got = [(start, stop, n) for start, stop, n in blocks]
+        got = [(start, stop, n) for start, stop, n, _samples in blocks]
     assert got == [(a, b, b - a) for a, b in bounds]
     assert blocks.busy_s > 0.0 and blocks.wall_s > 0.0
     assert not blocks.running

@@ -148,7 +148,9 @@ def knee_directions(pelvis_q, hip_to_ankle, foot_q):
 
 
 def fingers(plan: SolverPlan, frames: SensorSamples, rotations: np.ndarray) -> None:
-    """Finger and jaw rotations in place, from the strain channels."""
+    """Finger and jaw rotations in place, from the strain channels: ``rotations`` (N, B,
+    4) world deltas (w, x, y, z) with the hands' already solved. Stateless (the plan
+    only), so it may run apart from the solve, on another thread."""
     p = plan.profile
     channels = min(frames.strain.shape[1], len(p.strain_open))
     curl = strain_to_curl(
@@ -202,9 +204,14 @@ def planted_feet(
 
 
 def solve_tables(
-    plan: SolverPlan, state: SolverState, tables: CorrespondenceTables, frames: SensorSamples
+    plan: SolverPlan,
+    state: SolverState,
+    tables: CorrespondenceTables,
+    frames: SensorSamples,
+    with_fingers: bool = True,
 ) -> CharacterPose:
-    """The character's pose for N frames by the correspondence tables."""
+    """The character's pose for N frames by the correspondence tables (``with_fingers``
+    False leaves the finger and jaw bones unturned, for :func:`fingers` later)."""
     p, opts, c = plan.profile, plan.options, plan.character
     n = len(frames)
     seg_q, points = segments(plan, state, frames)
@@ -295,7 +302,8 @@ def solve_tables(
     arm_rot = limb_rotations(arms, plan.rest_frames["arm"])
 
     rotations = assemble(plan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
-    fingers(plan, frames, rotations)
+    if with_fingers:
+        fingers(plan, frames, rotations)
     limbs = TwoBoneSolution(  # arms then legs, for one pole computation
         *(
             np.concatenate((a, b), axis=1)
@@ -401,9 +409,12 @@ def refine_contacts(
     return targets
 
 
-def solve_naive(plan: SolverPlan, state: SolverState, frames: SensorSamples) -> CharacterPose:
+def solve_naive(
+    plan: SolverPlan, state: SolverState, frames: SensorSamples, with_fingers: bool = True
+) -> CharacterPose:
     """The baseline's pose for N frames: the performer's own joint angles copied onto the
-    character, the root scaled by the height ratio (the state has no twist filter)."""
+    character, the root scaled by the height ratio (the state has no twist filter);
+    ``with_fingers`` as for :func:`solve_tables`."""
     c = plan.character
     n = len(frames)
     seg_q, points = segments(plan, state, frames)
@@ -424,7 +435,8 @@ def solve_naive(plan: SolverPlan, state: SolverState, frames: SensorSamples) -> 
     char_waist = points[:, WAIST] * plan.height_ratio
     spine_q, _d_spine, hips, _neck = spine(plan, seg_q, char_waist)
     rotations = assemble(plan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
-    fingers(plan, frames, rotations)
+    if with_fingers:
+        fingers(plan, frames, rotations)
     pose = CharacterPose(
         c, rotations, hips, np.zeros((n, 4, 3)), np.zeros((n, 4, 3)), np.zeros((n, 2), bool)
     )

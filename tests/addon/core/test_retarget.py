@@ -274,3 +274,28 @@ def test_contact_radius_is_relative_to_the_performer(lucy):
         PerformerProfile.from_dict(sim.calibration()), lucy, RetargetOptions(contact_radius=0.1)
     )
     assert plan.options.contact_radius == 0.1
+
+
+@pytest.mark.parametrize("make", [Retargeter, NaiveRetargeter], ids=["tables", "naive"])
+def test_fingers_added_apart_equal_the_whole_solve(make, lucy):
+    """A bake solves on one thread and adds the fingers on another: the same pose."""
+    performer = open_performer("sim://clap?height=1.7&seed=2")
+    profile = PerformerProfile.from_dict(performer.calibration())
+    samples = SensorSamples.coerce(performer.sample(np.arange(300) / performer.rate_hz))
+    whole = make(profile, lucy).solve(samples, path="batch")
+    solver = make(profile, lucy)
+    apart = solver.solve(samples, path="batch", fingers=False)
+    fingers = [i for role, i in lucy.roles.items() if role.startswith(("f_", "thumb"))]
+    assert fingers
+    assert not np.allclose(apart.rotations[:, fingers], whole.rotations[:, fingers])
+    solver.add_fingers(apart, samples)
+    np.testing.assert_array_equal(apart.rotations, whole.rotations)
+    one = SensorSamples(
+        samples.times_s[:1],
+        samples.positions[:1],
+        samples.orientations[:1],
+        samples.valid[:1],
+        samples.strain[:1],
+    )
+    with pytest.raises(ValueError, match="fingers=False is batch"):
+        solver.solve(one, path="live", fingers=False)
