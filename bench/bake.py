@@ -158,6 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--long-seconds", type=float, default=3600.0, help="the long take's length (s); 0: skip it"
     )
+    parser.add_argument("--long-runs", type=int, default=3, help="runs of the long take (median)")
     parser.add_argument("--takes", type=Path, help="keep (and reuse) the recorded takes here")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "bench-bake.md")
     args = parser.parse_args(argv)
@@ -220,12 +221,15 @@ def main(argv: list[str] | None = None) -> int:
     frames = result.frames
     curves = len(module("addon.blender.action_writer").channelbag_for(rig).fcurves)
     long_result = long_time = None
+    long_times: list[float] = []
     if long_take is not None:
-        forget_earlier_bakes()
-        t0 = time.perf_counter()
-        long_result = bake.bake_take(long_take, rig, scene, options, report=lambda *a: None)
-        long_time = time.perf_counter() - t0
-        print(f"our bake, long take: {long_time:.2f} s for {long_result.frames} frames")
+        for run in range(max(args.long_runs, 1)):
+            forget_earlier_bakes()
+            t0 = time.perf_counter()
+            long_result = bake.bake_take(long_take, rig, scene, options, report=lambda *a: None)
+            long_times.append(time.perf_counter() - t0)
+            print(f"our bake, long take run {run + 1}: {long_times[-1]:.2f} s")
+        long_time = statistics.median(long_times)
         forget_earlier_bakes()
         bake.bake_take(take, rig, scene, options, report=lambda *a: None)  # the short again
 
@@ -317,9 +321,10 @@ def main(argv: list[str] | None = None) -> int:
             "## A long take",
             "",
             f"{args.long_seconds:g} s = {long_result.frames} frames "
-            f"({length:.1f}x the frames), same process, one run: **{long_time:.2f} s**, "
+            f"({length:.1f}x the frames), same process, median of {len(long_times)} "
+            f"({', '.join(f'{t:.2f}' for t in long_times)} s): **{long_time:.2f} s**, "
             f"**{growth:.2f}x** the {args.seconds:g} s take (goal: at most 6.6x: "
-            f"{'met' if growth <= 6.6 else 'not met'}). Steps (s): {long_steps}.",
+            f"{'met' if growth <= 6.6 else 'not met'}). Steps of the last run (s): {long_steps}.",
             "",
         ]
     lines += [
