@@ -10,6 +10,26 @@ from ..blender.render_setup import RenderOptions, setup_render
 from .properties import METHOD_ITEMS, TARGET_ITEMS
 
 
+class _FileBrowser:
+    """What the operators that read or write a file share: ``filepath``, chosen in the
+    file browser when run from the UI (given directly from Python or a test), and, for a
+    save, :meth:`default_name` to propose one. The file type is ``filter_glob``'s default
+    (JSON unless a subclass redefines it)."""
+
+    filepath: bpy.props.StringProperty(name="File", subtype="FILE_PATH")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def default_name(self, context) -> str:
+        """The file name proposed when none is given yet ("" proposes none)."""
+        return ""
+
+    def invoke(self, context, event):
+        if not self.filepath:
+            self.filepath = self.default_name(context)
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+
 class LUCY_OT_build_rig(bpy.types.Operator):
     """Build the Lucy skeleton rig (armature, bone meshes, IK controls, landmarks)"""
 
@@ -55,14 +75,13 @@ def _rig_for(context) -> bpy.types.Object | None:
     return rig if rig is not None and rig.type == "ARMATURE" else None
 
 
-class LUCY_OT_bake_take(bpy.types.Operator):
+class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
     """Bake a recorded take into an editable action on the rig (and the studio camera)"""
 
     bl_idname = "lucy.bake_take"
     bl_label = "Bake Take"
     bl_options = {"REGISTER", "UNDO"}
 
-    filepath: bpy.props.StringProperty(name="Take", subtype="FILE_PATH")
     filter_glob: bpy.props.StringProperty(default="*.take", options={"HIDDEN"})
     method: bpy.props.EnumProperty(name="Method", items=METHOD_ITEMS, default="tables")
     target: bpy.props.EnumProperty(name="Keys", items=TARGET_ITEMS, default="ik")
@@ -74,10 +93,6 @@ class LUCY_OT_bake_take(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         return context.mode in {"OBJECT", "POSE"} and _rig_for(context) is not None
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def execute(self, context):
         from ..bake import BakeOptions, bake_take
@@ -205,19 +220,12 @@ class LUCY_OT_live_record(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_live_load_profile(bpy.types.Operator):
+class LUCY_OT_live_load_profile(_FileBrowser, bpy.types.Operator):
     """Load a performer profile (JSON) for the live session and the next bakes"""
 
     bl_idname = "lucy.live_load_profile"
     bl_label = "Load Profile"
     bl_options = {"REGISTER", "UNDO"}
-
-    filepath: bpy.props.StringProperty(name="Profile", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def execute(self, context):
         from ..blender.live_session import active_session
@@ -238,7 +246,7 @@ class LUCY_OT_live_load_profile(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_live_save_profile(bpy.types.Operator):
+class LUCY_OT_live_save_profile(_FileBrowser, bpy.types.Operator):
     """Save the performer profile in use (the live session's, else the one kept in the
     .blend) as JSON, to reuse it in another file, a bake on the command line or a bridge"""
 
@@ -246,18 +254,12 @@ class LUCY_OT_live_save_profile(bpy.types.Operator):
     bl_label = "Save Profile"
     bl_options = {"REGISTER"}
 
-    filepath: bpy.props.StringProperty(name="Profile", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
     @classmethod
     def poll(cls, context):
         return _profile_for(context) is not None
 
-    def invoke(self, context, event):
-        if not self.filepath:
-            self.filepath = bpy.path.ensure_ext(_profile_for(context).name or "performer", ".json")
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
+    def default_name(self, context) -> str:
+        return bpy.path.ensure_ext(_profile_for(context).name or "performer", ".json")
 
     def execute(self, context):
         profile = _profile_for(context)
@@ -274,19 +276,14 @@ class LUCY_OT_live_save_profile(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_camera_preset_save(bpy.types.Operator):
+class LUCY_OT_camera_preset_save(_FileBrowser, bpy.types.Operator):
     """Save the studio camera's calibration (lens tables, mount, nodal shift) as JSON"""
 
     bl_idname = "lucy.camera_preset_save"
     bl_label = "Save Camera Preset"
 
-    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
-    def invoke(self, context, event):
-        self.filepath = "studio-camera.json"
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
+    def default_name(self, context) -> str:
+        return "studio-camera.json"
 
     def execute(self, context):
         from ..blender.live_settings import save_lens_preset
@@ -300,19 +297,12 @@ class LUCY_OT_camera_preset_save(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_camera_preset_load(bpy.types.Operator):
+class LUCY_OT_camera_preset_load(_FileBrowser, bpy.types.Operator):
     """Load a studio camera calibration preset (JSON)"""
 
     bl_idname = "lucy.camera_preset_load"
     bl_label = "Load Camera Preset"
     bl_options = {"REGISTER", "UNDO"}
-
-    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def execute(self, context):
         from ..blender.live_session import active_session
@@ -365,24 +355,18 @@ class LUCY_OT_detect_bone_map(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_save_bone_map(bpy.types.Operator):
+class LUCY_OT_save_bone_map(_FileBrowser, bpy.types.Operator):
     """Save the armature's bone map as a JSON preset"""
 
     bl_idname = "lucy.save_bone_map"
     bl_label = "Save Bone Map Preset"
 
-    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
     @classmethod
     def poll(cls, context):
         return _armature(context) is not None
 
-    def invoke(self, context, event):
-        if not self.filepath:
-            self.filepath = f"{_armature(context).name}_bone_map.json"
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
+    def default_name(self, context) -> str:
+        return f"{_armature(context).name}_bone_map.json"
 
     def execute(self, context):
         from ..commands import save_bone_map
@@ -395,23 +379,16 @@ class LUCY_OT_save_bone_map(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_load_bone_map(bpy.types.Operator):
+class LUCY_OT_load_bone_map(_FileBrowser, bpy.types.Operator):
     """Load a bone-map preset (JSON) onto the armature"""
 
     bl_idname = "lucy.load_bone_map"
     bl_label = "Load Bone Map Preset"
     bl_options = {"REGISTER", "UNDO"}
 
-    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
     @classmethod
     def poll(cls, context):
         return _armature(context) is not None
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def execute(self, context):
         from ..commands import load_bone_map
@@ -572,23 +549,18 @@ class LUCY_OT_tables_reset(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_tables_save(bpy.types.Operator):
+class LUCY_OT_tables_save(_FileBrowser, bpy.types.Operator):
     """Save the tables in use as a JSON preset"""
 
     bl_idname = "lucy.tables_save"
     bl_label = "Save Tables Preset"
 
-    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
     @classmethod
     def poll(cls, context):
         return _rig_for(context) is not None
 
-    def invoke(self, context, event):
-        self.filepath = f"{_rig_for(context).name}_tables.json"
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
+    def default_name(self, context) -> str:
+        return f"{_rig_for(context).name}_tables.json"
 
     def execute(self, context):
         from ..blender.tables_editor import tables_from_armature
@@ -605,23 +577,16 @@ class LUCY_OT_tables_save(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LUCY_OT_tables_load(bpy.types.Operator):
+class LUCY_OT_tables_load(_FileBrowser, bpy.types.Operator):
     """Load a tables preset (JSON) onto the rig"""
 
     bl_idname = "lucy.tables_load"
     bl_label = "Load Tables Preset"
     bl_options = {"REGISTER", "UNDO"}
 
-    filepath: bpy.props.StringProperty(name="Preset", subtype="FILE_PATH")
-    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
-
     @classmethod
     def poll(cls, context):
         return _rig_for(context) is not None
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def execute(self, context):
         from ..blender.tables_editor import store_tables

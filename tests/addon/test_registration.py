@@ -106,3 +106,29 @@ def test_setup_render_operator_reads_scene_settings(bpy, empty_scene):
     render = bpy.context.scene.render
     assert (render.resolution_x, render.resolution_y) == (640, 360)
     assert render.film_transparent
+
+
+FILE_OPERATORS = {
+    "LUCY_OT_bake_take": "*.take",
+    "LUCY_OT_live_load_profile": "*.json",
+    "LUCY_OT_live_save_profile": "*.json",
+    "LUCY_OT_camera_preset_save": "*.json",
+    "LUCY_OT_camera_preset_load": "*.json",
+    "LUCY_OT_save_bone_map": "*.json",
+    "LUCY_OT_load_bone_map": "*.json",
+    "LUCY_OT_tables_save": "*.json",
+    "LUCY_OT_tables_load": "*.json",
+}
+
+
+@pytest.mark.parametrize(("operator", "glob"), FILE_OPERATORS.items())
+def test_file_operators_get_a_path_and_their_file_type_from_one_mixin(
+    bpy, lucy_ext, operator, glob
+):
+    """The file browser operators share one definition of ``filepath`` and ``invoke``; a
+    Blender that stopped collecting a mixin's properties would register them without."""
+    module, name = getattr(bpy.types, operator).bl_idname.split(".")
+    properties = getattr(getattr(bpy.ops, module), name).get_rna_type().properties
+    assert properties["filepath"].subtype == "FILE_PATH"
+    assert properties["filter_glob"].default == glob
+    assert properties["filter_glob"].is_hidden
