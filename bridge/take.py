@@ -171,23 +171,13 @@ def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, in
     offset = FILE_HEADER.size
     end = len(data)
     view = memoryview(data)  # the CRC reads slices of it without copying them
-    unpack_head, unpack_crc, crc32 = RECORD_HEAD.unpack_from, CRC.unpack_from, zlib.crc32
-    head_size, crc_size = RECORD_HEAD.size, CRC.size
     while offset < end:
-        # The record that checks, inline (what _check_record does, without a call per
-        # record: a take holds tens of thousands of them).
-        if offset + head_size + crc_size <= end:
-            sync, kind, length = unpack_head(data, offset)
-            payload_end = offset + head_size + length
-            if (
-                sync == SYNC
-                and length <= MAX_PAYLOAD
-                and payload_end + crc_size <= end
-                and unpack_crc(data, payload_end)[0] == crc32(view[offset + 2 : payload_end])
-            ):
-                yield offset, kind, data[offset + head_size : payload_end]
-                offset = payload_end + crc_size
-                continue
+        complete = _check_record(data, offset, view)
+        if complete is not None:
+            kind, payload, next_offset = complete
+            yield offset, kind, payload
+            offset = next_offset
+            continue
         # Torn or corrupt: find the next record that checks; none means a torn tail.
         hunt = data.find(SYNC, offset + 1)
         while hunt >= 0 and _check_record(data, hunt) is None:
@@ -213,7 +203,11 @@ def _read(path: Path) -> bytes:
         raise TakeError(f"{path}: cannot read the take: {error.strerror}") from None
 
 
-def _check_record(data: bytes, offset: int) -> tuple[int, bytes, int] | None:
+def _check_record(
+    data: bytes, offset: int, view: memoryview | None = None
+) -> tuple[int, bytes, int] | None:
+    """(kind, payload, next offset) of the record at ``offset`` if it checks, else None;
+    ``view`` (a memoryview of ``data``) lets the CRC read without copying the record."""
     if offset + RECORD_HEAD.size + CRC.size > len(data):
         return None
     sync, kind, length = RECORD_HEAD.unpack_from(data, offset)
@@ -224,7 +218,7 @@ def _check_record(data: bytes, offset: int) -> tuple[int, bytes, int] | None:
     if payload_end + CRC.size > len(data):
         return None
     (crc,) = CRC.unpack_from(data, payload_end)
-    if crc != zlib.crc32(data[offset + 2 : payload_end]):
+    if crc != zlib.crc32((data if view is None else view)[offset + 2 : payload_end]):
         return None
     return kind, data[payload_start:payload_end], payload_end + CRC.size
 
