@@ -376,7 +376,7 @@ def refine_contacts(
     seg = plan.touch_perf_seg
     perf_lm = perf_origin[:, seg] + quat.rotate(perf_q[:, seg], plan.touch_perf_off)
     from_wrist = plan.touch_from_wrist[None, :, None, None]
-    wrists = palms - quat.rotate(hand_q, plan.perf_palm)
+    wrists = points[:, HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
     reference = np.where(from_wrist, wrists[:, None], palms[:, None])
     gap = reference - perf_lm[:, :, None]  # (N, K, 2, 3)
     distance = np.sqrt(np.einsum("nkpi,nkpi->nkp", gap, gap))  # (N, K, 2)

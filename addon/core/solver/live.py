@@ -373,7 +373,7 @@ def _refine_contacts(
         for k, off in zip(live["touch_perf_seg"], live["touch_perf_off"], strict=True)
     ]
     # A joint anchor is referenced from the wrist (batch.refine_contacts).
-    wrists = [s.sub(palms[i], rot.quat_rotate(hand_q[i], live["perf_palm"][i])) for i in (0, 1)]
+    wrists = points[HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
     from_wrist = live["touch_from_wrist"]
     gaps = [
         [s.sub(wrist if w else palm, lm) for lm, w in zip(perf_lm, from_wrist, strict=True)]
