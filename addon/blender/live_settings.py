@@ -7,6 +7,7 @@ performer profile stored in the .blend.
 
 from __future__ import annotations
 
+import functools
 import ipaddress
 import json
 from pathlib import Path
@@ -79,8 +80,15 @@ def load_lens_preset(live, path: str | Path) -> LensCalibration:
 
 
 def stored_profile(live) -> PerformerProfile | None:
-    """The performer profile kept in the .blend, if any."""
-    return PerformerProfile.from_dict(json.loads(live.profile_json)) if live.profile_json else None
+    """The performer profile kept in the .blend, if any. Parsed once per stored text: the
+    Live panel and the Save Profile button's poll ask on every redraw."""
+    return _profile_from_json(live.profile_json) if live.profile_json else None
+
+
+@functools.lru_cache(maxsize=4)
+def _profile_from_json(text: str) -> PerformerProfile:
+    # PerformerProfile is frozen, so the one parsed instance can be shared.
+    return PerformerProfile.from_dict(json.loads(text))
 
 
 def store_profile(live, profile: PerformerProfile) -> None:
