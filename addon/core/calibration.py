@@ -604,7 +604,8 @@ def _looks_like(name: str, v: _PoseView, h: float, reference: _PoseView | None =
         return bool(wl[0] < -0.02 * h and wr[0] > 0.02 * h and _near_chest(v, wl, wr, h))
     if name == "hands_to_face":  # in front of the face, near the midline
         near = max(abs(wl[0]), abs(wr[0])) < 0.08 * h
-        return bool(near and 0.0 < wl[2] < 0.2 * h and 0.0 < wr[2] < 0.2 * h and wl[1] < 0 < -wr[1])
+        in_front = max(wl[1], wr[1]) < 0
+        return bool(near and in_front and 0.0 < wl[2] < 0.2 * h and 0.0 < wr[2] < 0.2 * h)
     if name == "hands_on_head":
         return bool(wl[2] > 0.12 * h and wr[2] > 0.12 * h)
     if name == "hands_together":
