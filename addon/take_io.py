@@ -73,23 +73,34 @@ def load_take(path: str | Path) -> TakeArrays:
     take.report.frames = len(batch)
     if len(batch) < 2:
         raise take_file.TakeError(f"{path}: {len(batch)} complete frame(s); a bake needs 2")
-    order = np.argsort(batch.capture_time_ns, kind="stable")
-    times = batch.capture_time_ns[order]
-    strain = batch.strain[order].astype(float)
-    strain[batch.strain_status[order] == wire.STATUS_ABSENT] = 0.0
+    times = batch.capture_time_ns
+    if (np.diff(times) >= 0).all():  # recorded in capture order (the usual take)
+
+        def ordered(array):  # a stable sort would not move anything: no copy
+            return array
+
+    else:
+        order = np.argsort(times, kind="stable")
+
+        def ordered(array):
+            return array[order]
+
+    times = ordered(times)
+    strain = ordered(batch.strain).astype(float)
+    strain[ordered(batch.strain_status) == wire.STATUS_ABSENT] = 0.0
     camera = camera_valid = None
     if batch.camera_status is not None:
-        camera = np.concatenate(
-            [batch.camera_angles, batch.camera_position, batch.camera_lens], axis=1
-        )[order].astype(float)
-        camera_valid = batch.camera_status[order] <= wire.STATUS_WARNING
+        camera = ordered(
+            np.concatenate([batch.camera_angles, batch.camera_position, batch.camera_lens], axis=1)
+        ).astype(float)
+        camera_valid = ordered(batch.camera_status) <= wire.STATUS_WARNING
     return TakeArrays(
         path,
         take.header,
         (times - times[0]) / 1e9,
-        batch.positions[order],
-        batch.orientations[order],
-        batch.valid[order],
+        ordered(batch.positions),
+        ordered(batch.orientations),
+        ordered(batch.valid),
         strain,
         camera,
         camera_valid,

@@ -394,6 +394,9 @@ def _layout_dtype(n_points: int, n_strain: int, flags: int) -> np.dtype:
     return np.dtype(fields)
 
 
+_EVERY_POINT = np.arange(POINT_COUNT)
+
+
 def decode_batch(datagrams) -> FrameBatch:
     """Check and decode many datagrams (e.g. every frame of a take) in a few numpy passes.
 
@@ -468,11 +471,18 @@ def decode_batch(datagrams) -> FrameBatch:
         rows, records, points = rows[~bad], records[~bad], points[~bad]
         header[rows] = records["header"]
         ids = points["id"].astype(np.intp)
-        target = rows[:, None]
-        positions[target, ids] = points["position"]
-        orientations[target, ids] = points["orientation"]
-        status[target, ids] = points["status"]
-        age[target, ids] = points["age"]
+        if n_points == POINT_COUNT and (ids == _EVERY_POINT).all():
+            # Every point, in body order (what the bridge sends): rows, not a scatter.
+            positions[rows] = points["position"]
+            orientations[rows] = points["orientation"]
+            status[rows] = points["status"]
+            age[rows] = points["age"]
+        else:
+            target = rows[:, None]
+            positions[target, ids] = points["position"]
+            orientations[target, ids] = points["orientation"]
+            status[target, ids] = points["status"]
+            age[target, ids] = points["age"]
         if n_strain != 0xFF:
             strain_status[rows] = records["strain_head"] & 0xFF
             strain[rows, :n_strain] = records["strain"]
@@ -483,21 +493,23 @@ def decode_batch(datagrams) -> FrameBatch:
             camera_position[rows] = camera["position"]
             camera_lens[rows, 0] = camera["zoom"]
             camera_lens[rows, 1] = camera["focus"]
-    keep = rows_all[ok]
+    keep = None if ok.all() else rows_all[ok]
 
     def pick(array):
-        return None if array is None else array[keep]
+        # Nothing rejected (the usual take): the arrays as they are. An hour's take is
+        # hundreds of megabytes of them, and a copy is not free.
+        return array if array is None or keep is None else array[keep]
 
     return FrameBatch(
-        sequence=header["sequence"][keep].astype(np.int64),
-        capture_time_ns=header["capture"][keep].astype(np.int64),
-        sent_time_ns=header["sent"][keep].astype(np.int64),
-        positions=positions[keep],
-        orientations=orientations[keep],
-        status=status[keep],
-        age_us=age[keep],
-        strain=strain[keep],
-        strain_status=strain_status[keep],
+        sequence=pick(header["sequence"]).astype(np.int64),
+        capture_time_ns=pick(header["capture"]).astype(np.int64),
+        sent_time_ns=pick(header["sent"]).astype(np.int64),
+        positions=pick(positions),
+        orientations=pick(orientations),
+        status=pick(status),
+        age_us=pick(age),
+        strain=pick(strain),
+        strain_status=pick(strain_status),
         camera_status=pick(camera_status),
         camera_angles=pick(camera_angles),
         camera_position=pick(camera_position),

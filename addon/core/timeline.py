@@ -121,9 +121,17 @@ class Resampler:
         keep = np.concatenate([[True], np.diff(times_s) > 0])  # drop repeated capture times
         report = ResampleReport(source_frames=len(times_s), duplicate_times=int((~keep).sum()))
         times_s = times_s[keep]
-        positions = np.asarray(positions, dtype=float)[order][keep]
-        orientations = np.asarray(orientations, dtype=float)[order][keep]
-        valid = np.asarray(valid, dtype=bool)[order][keep]
+        # The samples in that order without the repeats: the arrays themselves when that
+        # changes nothing (a take as read), not two copies of each.
+        picked = None if keep.all() and (order == np.arange(len(order))).all() else order[keep]
+
+        def pick(values, dtype=float):
+            values = np.asarray(values, dtype=dtype)
+            return values if picked is None else values[picked]
+
+        positions = pick(positions)
+        orientations = pick(orientations)
+        valid = pick(valid, bool)
         if at_times_s is None:
             grid = frame_grid(times_s, fps)
         else:
@@ -145,12 +153,13 @@ class Resampler:
                 held_rot = orientations[good][0, s] if good.any() else quat.IDENTITY
                 self._sensors.append((None, held_pos, held_rot))
                 continue
-            t = times_s[good]
-            self._sensors.append(
-                (t, positions[good, s], continuous_quaternions(orientations[good, s]))
-            )
+            if good.all():  # views, not copies (the usual sensor)
+                t, p, q = times_s, positions[:, s], orientations[:, s]
+            else:
+                t, p, q = times_s[good], positions[good, s], orientations[good, s]
+            self._sensors.append((t, p, continuous_quaternions(q)))
         self._times = times_s
-        self._extra = None if extra is None else np.asarray(extra, dtype=float)[order][keep]
+        self._extra = None if extra is None else pick(extra)
 
     def __len__(self) -> int:
         return len(self.grid)

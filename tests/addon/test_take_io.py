@@ -42,6 +42,21 @@ def test_take_to_arrays(tmp_path):
     assert "10 frames" in arrays.describe()
 
 
+def test_frames_recorded_out_of_capture_order_come_back_in_it(tmp_path):
+    """A datagram that arrived late is recorded after later frames; the arrays are in
+    capture order, every column moved with its frame."""
+    path = tmp_path / "late.take"
+    recorded = [0, 1, 4, 2, 3, 5, 6]
+    with take.TakeWriter(path, {}) as writer:
+        for i in recorded:
+            writer.append_frame(wire.encode(_frame(i, camera=True)))
+    arrays = load_take(path)
+    assert np.allclose(arrays.times_s, np.arange(7) * 8_333_333 / 1e9)
+    assert np.allclose(arrays.positions[:, 0, 0], np.arange(7) * 0.01, atol=1e-6)
+    assert arrays.camera[:, 0].tolist() == list(range(7))
+    assert not arrays.valid[3, 2] and arrays.valid[4, 2]  # frame 3's lost point moved too
+
+
 def test_crash_cut_take_keeps_every_complete_frame(tmp_path):
     path = tmp_path / "cut.take"
     _write(path, 20, camera=False)

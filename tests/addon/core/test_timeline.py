@@ -78,3 +78,26 @@ def test_resampler_blocks_hold_exactly_the_whole_grids_samples():
     blocks = [resampler.block(a, b) for a, b in itertools.pairwise(bounds)]
     for i in range(3):
         assert np.array_equal(np.concatenate([b[i] for b in blocks]), whole[i + 1])
+
+
+def test_shuffled_samples_with_repeated_times_resample_as_the_sorted_take():
+    """Samples that arrive out of order, some at a repeated capture time, give exactly the
+    sorted take's samples (the first of each repeated time kept); and the caller's arrays,
+    which a take in capture order is resampled from without a copy, are left as they were."""
+    rng = np.random.default_rng(11)
+    times = np.sort(rng.uniform(0, 2.0, 240))
+    positions, orientations, valid = _take(times)
+    valid[30:60, 1] = False
+    extra = rng.uniform(size=(240, 2))
+    sorted_take = [a.copy() for a in (times, positions, orientations, valid, extra)]
+    expected = resample(*sorted_take[:4], 30, extra=sorted_take[4])
+    originals = (times, positions, orientations, valid, extra)
+    for array, kept in zip(originals, sorted_take, strict=True):
+        assert np.array_equal(array, kept)  # untouched by the resampler
+    repeats = rng.choice(240, 20, replace=False)  # a second sample at 20 capture times
+    order = rng.permutation(240 + 20)
+    shuffled = [np.concatenate([a, a[repeats]])[order] for a in sorted_take]
+    got = resample(*shuffled[:4], 30, extra=shuffled[4])
+    for i in range(4):
+        assert np.array_equal(got[i], expected[i])
+    assert got[4].duplicate_times == 20 and expected[4].duplicate_times == 0
