@@ -395,6 +395,8 @@ def _layout_dtype(n_points: int, n_strain: int, flags: int) -> np.dtype:
 
 
 _EVERY_POINT = np.arange(POINT_COUNT)
+_CRC_RESIDUE = 0x2144DF1C
+"""``zlib.crc32`` of any message followed by its own CRC-32, little-endian."""
 
 
 def decode_batch(datagrams) -> FrameBatch:
@@ -404,25 +406,41 @@ def decode_batch(datagrams) -> FrameBatch:
     index listed in :attr:`FrameBatch.rejected` instead of raising.
     """
     datagrams = [bytes(d) for d in datagrams]
-    lengths = np.fromiter((len(d) for d in datagrams), dtype=np.int64, count=len(datagrams))
+    count = len(datagrams)
+    lengths = np.fromiter(map(len, datagrams), dtype=np.int64, count=count)
     ok = (lengths >= HEADER.size + CRC.size) & (lengths <= MAX_DATAGRAM)
+    # A datagram's CRC-32 run on through its own (little-endian) CRC always leaves the
+    # same residue, and only the right CRC does (4 appended bytes map one-to-one onto the
+    # result): the check without a copy of each datagram less its tail.
     crc_ok = np.fromiter(
-        (
-            fits and zlib.crc32(d[: -CRC.size]) == int.from_bytes(d[-CRC.size :], "little")
-            for fits, d in zip(ok.tolist(), datagrams, strict=True)
-        ),
-        dtype=bool,
-        count=len(datagrams),
+        (zlib.crc32(d) == _CRC_RESIDUE for d in datagrams), dtype=bool, count=count
     )
     ok &= crc_ok
+    # Every datagram one after the other. Datagrams all of one length (a take's frames,
+    # as the bridge sends them) are then rows of one array, read without copies.
+    joined = b"".join(datagrams)
+    same_length = count > 0 and bool((lengths == lengths[0]).all())
+    table = np.frombuffer(joined, np.uint8).reshape(count, -1) if same_length else None
+
+    def heads_of(rows: np.ndarray) -> np.ndarray:
+        if table is not None:
+            return table[rows, : HEADER.size]
+        head = b"".join(datagrams[i][: HEADER.size] for i in rows)
+        return np.frombuffer(head, np.uint8).reshape(-1, HEADER.size)
+
+    def records_of(rows: np.ndarray, dtype: np.dtype) -> np.ndarray:
+        if table is not None and len(rows) == count:  # all of them: the datagrams as read
+            return np.frombuffer(joined, dtype=dtype)
+        if table is not None:
+            return table[rows].view(dtype)[:, 0]
+        return np.frombuffer(b"".join(datagrams[i] for i in rows), dtype=dtype)
+
     # The header checks and each datagram's layout (point count, strain width, camera),
     # on the headers of all datagrams at once.
     layouts: dict[tuple[int, int, int], np.ndarray] = {}
     checked = np.nonzero(ok)[0]
     if len(checked):
-        heads = np.frombuffer(
-            b"".join(datagrams[i][: HEADER.size] for i in checked), np.uint8
-        ).reshape(-1, HEADER.size)
+        heads = heads_of(checked)
         fits = (heads[:, :4] == np.frombuffer(MAGIC, np.uint8)).all(axis=1)
         fits &= heads[:, 4] == VERSION
         fits &= heads[:, 6] + (heads[:, 7].astype(np.int64) << 8) == lengths[checked]
@@ -434,7 +452,6 @@ def decode_batch(datagrams) -> FrameBatch:
         for code in np.unique(codes).tolist():
             flags = FLAG_CAMERA if code & 1 else 0
             layouts[code >> 9, (code >> 1) & 0xFF, flags] = checked[codes == code]
-    count = len(datagrams)
     positions = np.zeros((count, POINT_COUNT, 3))
     orientations = np.zeros((count, POINT_COUNT, 4))
     orientations[..., 0] = 1.0
@@ -457,7 +474,7 @@ def decode_batch(datagrams) -> FrameBatch:
         rows = rows[fits]
         if not len(rows):
             continue
-        records = np.frombuffer(b"".join(datagrams[i] for i in rows), dtype=dtype)
+        records = records_of(rows, dtype)
         points = records["points"]
         bad = ((points["id"] >= POINT_COUNT) | (points["status"] > STATUS_LOST)).any(axis=1)
         bad |= ~np.isfinite(points["position"]).all(axis=(1, 2))
@@ -467,8 +484,9 @@ def decode_batch(datagrams) -> FrameBatch:
         if flags & FLAG_CAMERA:
             bad |= ~np.isfinite(records["camera"]["angles"]).all(axis=1)
             bad |= ~np.isfinite(records["camera"]["position"]).all(axis=1)
-        ok[rows[bad]] = False
-        rows, records, points = rows[~bad], records[~bad], points[~bad]
+        if bad.any():
+            ok[rows[bad]] = False
+            rows, records, points = rows[~bad], records[~bad], points[~bad]
         header[rows] = records["header"]
         ids = points["id"].astype(np.intp)
         if n_points == POINT_COUNT and (ids == _EVERY_POINT).all():
