@@ -7,7 +7,7 @@ Side by side in one run, on the same motion:
   ``foreach_set`` into a slotted action (median of several runs);
 - Blender's own baker: the same solved motion applied live frame by frame (a
   ``frame_change_pre`` handler writing the pose bones, as live driving does) and
-  ``bpy.ops.nla.bake`` with visual keying over the same frames (one run: it is slow).
+  ``bpy.ops.nla.bake`` with visual keying over the same frames (``--blender-runs``, median).
 
 - the same bake on a take ``--long-seconds`` long (a one-hour rehearsal): its cost
   against the short take's (linear in the take's length?), in the same process;
@@ -109,6 +109,34 @@ print(json.dumps({"rig": before, "baked": baked, "saved": peak()}))
 """
 
 
+FRESH_MEMORY = """
+import json, sys, time
+import numpy as np
+size = int(sys.argv[1]) * 2**20
+t0 = time.perf_counter()
+block = np.ones(size // 8)  # memory this process has never touched
+t1 = time.perf_counter()
+block[:] = 2.0  # the same memory again
+t2 = time.perf_counter()
+print(json.dumps({"first_s": t1 - t0, "again_s": t2 - t1}))
+"""
+
+
+def fresh_memory_cost(megabytes: int = 512) -> dict:
+    """Milliseconds per MB to write memory a fresh process has never touched, and to
+    write it again: on a virtual machine whose host backs guest memory on first touch,
+    the first is several times the second, and every new megabyte the bake's keys take
+    (1.8 GB for an hour) pays it."""
+    done = subprocess.run(
+        [sys.executable, "-c", FRESH_MEMORY, str(megabytes)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    return {k: 1e3 * v / megabytes for k, v in result.items()}
+
+
 def peak_by_stage(take: Path, out: Path) -> dict:
     """Peak resident memory (bytes) of a bake in a fresh process after building Lucy,
     after the bake, and after saving the .blend (Linux ``/proc``; zeros elsewhere)."""
@@ -154,11 +182,14 @@ def lucy_bake_process(take: Path, out: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=600.0, help="take length (s)")
-    parser.add_argument("--runs", type=int, default=3, help="runs of our bake (median)")
+    parser.add_argument("--runs", type=int, default=9, help="runs of our bake (median)")
     parser.add_argument(
         "--long-seconds", type=float, default=3600.0, help="the long take's length (s); 0: skip it"
     )
     parser.add_argument("--long-runs", type=int, default=3, help="runs of the long take (median)")
+    parser.add_argument(
+        "--blender-runs", type=int, default=3, help="runs of bpy.ops.nla.bake (median)"
+    )
     parser.add_argument("--takes", type=Path, help="keep (and reuse) the recorded takes here")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "bench-bake.md")
     args = parser.parse_args(argv)
@@ -175,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     if long_take is not None:
         processes["long"] = lucy_bake_process(long_take, work / "long.blend")
     stages = peak_by_stage(long_take or take, work / "stages.blend")
+    memory = fresh_memory_cost()
     for key, p in processes.items():
         print(
             f"lucy bake ({key}): {p['wall_s']:.1f} s, peak {p['peak_bytes'] / 2**30:.2f} GiB",
@@ -262,19 +294,24 @@ def main(argv: list[str] | None = None) -> int:
     bpy.context.view_layer.objects.active = rig
     rig.select_set(True)
     bpy.ops.object.mode_set(mode="POSE")
-    t0 = time.perf_counter()
-    bpy.ops.nla.bake(
-        frame_start=1,
-        frame_end=frames,
-        only_selected=False,
-        visual_keying=True,
-        clear_constraints=False,
-        bake_types={"POSE"},
-    )
-    blender = time.perf_counter() - t0
+    blender_times = []
+    for run in range(max(args.blender_runs, 1)):
+        for action in list(bpy.data.actions):  # the last run's baked action
+            bpy.data.actions.remove(action)
+        t0 = time.perf_counter()
+        bpy.ops.nla.bake(
+            frame_start=1,
+            frame_end=frames,
+            only_selected=False,
+            visual_keying=True,
+            clear_constraints=False,
+            bake_types={"POSE"},
+        )
+        blender_times.append(time.perf_counter() - t0)
+        print(f"bpy.ops.nla.bake run {run + 1}: {blender_times[-1]:.2f} s for {frames} frames")
+    blender = statistics.median(blender_times)
     bpy.app.handlers.frame_change_pre.remove(live)
     bpy.ops.object.mode_set(mode="OBJECT")
-    print(f"bpy.ops.nla.bake: {blender:.2f} s for {frames} frames")
 
     median = statistics.median(ours)
     ratio = blender / median
@@ -286,6 +323,11 @@ def main(argv: list[str] | None = None) -> int:
         f"Made by `bench/bake.py` on {time.strftime('%Y-%m-%d')}: Blender "
         f"{bpy.app.version_string}, Python {platform.python_version()}, "
         f"{platform.machine()}, {os.cpu_count()} CPUs ({platform.processor() or 'unknown'}).",
+        f"Memory this machine has not touched before costs {memory['first_s']:.2f} ms per MB "
+        f"to write the first time and {memory['again_s']:.2f} ms per MB after (a fresh "
+        "process, 512 MB): on a virtual machine whose host backs memory on first touch, "
+        "every new megabyte the keys take is paid for at the first rate, so the times "
+        "below move with what the process had touched before.",
         "",
         f"Take: `sim://calisthenics` (1.70 m performer), {args.seconds:g} s recorded by the "
         f"bridge, baked at 30 fps = **{frames} frames** onto Lucy's full rig "
@@ -303,7 +345,8 @@ def main(argv: list[str] | None = None) -> int:
     ]
     lines += [f"| &nbsp;&nbsp;{k} | {v:.2f} |" for k, v in step_medians.items()]
     lines += [
-        f"| `bpy.ops.nla.bake`, visual keying, motion applied live per frame (1 run) | "
+        f"| `bpy.ops.nla.bake`, visual keying, motion applied live per frame (median of "
+        f"{len(blender_times)}: {', '.join(f'{t:.1f}' for t in blender_times)}) | "
         f"{blender:.2f} |",
         "",
         f"**Ratio: {ratio:.1f}x faster** than Blender's own baker (goal: 30x or more: "
