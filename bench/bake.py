@@ -186,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--long-seconds", type=float, default=3600.0, help="the long take's length (s); 0: skip it"
     )
-    parser.add_argument("--long-runs", type=int, default=3, help="runs of the long take (median)")
+    parser.add_argument("--long-runs", type=int, default=5, help="runs of the long take (median)")
     parser.add_argument(
         "--blender-runs", type=int, default=3, help="runs of bpy.ops.nla.bake (median)"
     )
@@ -242,28 +242,36 @@ def main(argv: list[str] | None = None) -> int:
         for action in list(bpy.data.actions):
             bpy.data.actions.remove(action)
 
+    # The long take's runs spread evenly among the short take's, so that the machine's
+    # drift over the minutes of the run reaches both medians alike.
+    long_runs = max(args.long_runs, 1) if long_take is not None else 0
+    schedule = ["short"] * args.runs
+    for k in range(long_runs):
+        schedule.insert(round((k + 1) * len(schedule) / (long_runs + 1)), "long")
     ours, steps = [], []
-    for run in range(args.runs):
-        forget_earlier_bakes()
-        t0 = time.perf_counter()
-        result = bake.bake_take(take, rig, scene, options, report=lambda *a: None)
-        ours.append(time.perf_counter() - t0)
-        steps.append(result.timings_s)
-        print(f"our bake run {run + 1}: {ours[-1]:.2f} s for {result.frames} frames")
-    frames = result.frames
-    curves = len(module("addon.blender.action_writer").channelbag_for(rig).fcurves)
     long_result = long_time = None
     long_times: list[float] = []
-    if long_take is not None:
-        for run in range(max(args.long_runs, 1)):
-            forget_earlier_bakes()
-            t0 = time.perf_counter()
-            long_result = bake.bake_take(long_take, rig, scene, options, report=lambda *a: None)
-            long_times.append(time.perf_counter() - t0)
-            print(f"our bake, long take run {run + 1}: {long_times[-1]:.2f} s")
+    for which in schedule:
+        forget_earlier_bakes()
+        path = take if which == "short" else long_take
+        t0 = time.perf_counter()
+        outcome = bake.bake_take(path, rig, scene, options, report=lambda *a: None)
+        elapsed = time.perf_counter() - t0
+        if which == "short":
+            result = outcome
+            ours.append(elapsed)
+            steps.append(outcome.timings_s)
+            print(f"our bake run {len(ours)}: {elapsed:.2f} s for {outcome.frames} frames")
+        else:
+            long_result = outcome
+            long_times.append(elapsed)
+            print(f"our bake, long take run {len(long_times)}: {elapsed:.2f} s")
+    if long_times:
         long_time = statistics.median(long_times)
         forget_earlier_bakes()
-        bake.bake_take(take, rig, scene, options, report=lambda *a: None)  # the short again
+        result = bake.bake_take(take, rig, scene, options, report=lambda *a: None)
+    frames = result.frames
+    curves = len(module("addon.blender.action_writer").channelbag_for(rig).fcurves)
 
     # Blender's baker on the same solved motion, applied live frame by frame.
     character = character_module.character_from_armature(rig)
@@ -364,7 +372,8 @@ def main(argv: list[str] | None = None) -> int:
             "## A long take",
             "",
             f"{args.long_seconds:g} s = {long_result.frames} frames "
-            f"({length:.1f}x the frames), same process, median of {len(long_times)} "
+            f"({length:.1f}x the frames), same process, its runs spread among the short "
+            f"take's, median of {len(long_times)} "
             f"({', '.join(f'{t:.2f}' for t in long_times)} s): **{long_time:.2f} s**, "
             f"**{growth:.2f}x** the {args.seconds:g} s take (goal: at most 6.6x: "
             f"{'met' if growth <= 6.6 else 'not met'}). Steps of the last run (s): {long_steps}.",
