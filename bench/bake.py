@@ -124,9 +124,8 @@ print(json.dumps({"first_s": t1 - t0, "again_s": t2 - t1}))
 
 def fresh_memory_cost(megabytes: int = 512) -> dict:
     """Milliseconds per MB to write memory a fresh process has never touched, and to
-    write it again: on a virtual machine whose host backs guest memory on first touch,
-    the first is several times the second, and every new megabyte the bake's keys take
-    (1.8 GB for an hour) pays it."""
+    write it again (context for reading the times: on a virtual machine whose host backs
+    guest memory on first touch, the first is several times the second)."""
     done = subprocess.run(
         [sys.executable, "-c", FRESH_MEMORY, str(megabytes)],
         capture_output=True,
@@ -331,11 +330,10 @@ def main(argv: list[str] | None = None) -> int:
         f"Made by `bench/bake.py` on {time.strftime('%Y-%m-%d')}: Blender "
         f"{bpy.app.version_string}, Python {platform.python_version()}, "
         f"{platform.machine()}, {os.cpu_count()} CPUs ({platform.processor() or 'unknown'}).",
-        f"Memory this machine has not touched before costs {memory['first_s']:.2f} ms per MB "
-        f"to write the first time and {memory['again_s']:.2f} ms per MB after (a fresh "
-        "process, 512 MB): on a virtual machine whose host backs memory on first touch, "
-        "every new megabyte the keys take is paid for at the first rate, so the times "
-        "below move with what the process had touched before.",
+        f"On this machine a fresh process writes 512 MB it has never touched at "
+        f"{memory['first_s']:.2f} ms per MB, and the same memory again at "
+        f"{memory['again_s']:.2f} ms per MB (a virtual machine's host backs memory on first "
+        "touch). Noise of that kind moves single runs by 10-20%; compare medians.",
         "",
         f"Take: `sim://calisthenics` (1.70 m performer), {args.seconds:g} s recorded by the "
         f"bridge, baked at 30 fps = **{frames} frames** onto Lucy's full rig "
