@@ -418,8 +418,8 @@ def decode_batch(datagrams) -> FrameBatch:
     ok &= crc_ok
     # Every datagram one after the other. Datagrams all of one length (a take's frames,
     # as the bridge sends them) are then rows of one array, read without copies.
-    joined = b"".join(datagrams)
-    same_length = count > 0 and bool((lengths == lengths[0]).all())
+    same_length = count > 0 and lengths[0] > 0 and bool((lengths == lengths[0]).all())
+    joined = b"".join(datagrams) if same_length else b""
     table = np.frombuffer(joined, np.uint8).reshape(count, -1) if same_length else None
 
     def heads_of(rows: np.ndarray) -> np.ndarray:

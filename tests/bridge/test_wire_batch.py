@@ -103,3 +103,6 @@ def test_garbage_is_rejected_not_raised():
     good = wire.encode(_frame(np.random.default_rng(1), 5))
     batch = wire.decode_batch([b"", b"LUCY", b"\x00" * 60, good, good[:-1]])
     assert batch.rejected == [0, 1, 2, 4] and len(batch) == 1 and batch.sequence[0] == 5
+    for same_length in ([b"", b""], [b"\x00" * 60] * 3, [good[:-1]] * 2):
+        batch = wire.decode_batch(same_length)
+        assert len(batch) == 0 and batch.rejected == list(range(len(same_length)))
