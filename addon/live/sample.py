@@ -195,49 +195,62 @@ def interpolate_frames(
     (``held``); a point valid in neither is invalid, with the nearer frame's values.
     """
     u = float(min(max(fraction, 0.0), 1.0))
-    a_ok = _usable(a.status)
-    b_ok = _usable(b.status)
-    both = a_ok & b_ok
-    from_a = a_ok | ~b_ok  # a valid, or neither (then the nearer one, below)
-    positions = np.where(from_a[:, None], a.positions, b.positions).astype(float)
-    orientations = np.where(from_a[:, None], a.orientations, b.orientations).astype(float)
-    status = np.where(from_a, a.status, b.status).astype(np.uint8)
-    nearer_b = ~a_ok & ~b_ok & (u >= 0.5)
-    positions[nearer_b] = b.positions[nearer_b]
-    orientations[nearer_b] = b.orientations[nearer_b]
-    status[nearer_b] = b.status[nearer_b]
-    if both.any() and a is not b:
-        positions[both] = a.positions[both] + u * (b.positions[both] - a.positions[both])
-        # One frame of seven points: the float slerp beats numpy's per-call cost tenfold.
-        for i in np.flatnonzero(both).tolist():
-            orientations[i] = rotations.quat_slerp(
-                tuple(a.orientations[i].tolist()), tuple(b.orientations[i].tolist()), u
+    same = a is b
+    # One frame of seven points, on Python floats: a tick pays numpy's per-call cost for
+    # every operation on arrays this small, and more when its caches are cold.
+    warning = wire.STATUS_WARNING
+    a_status, b_status = a.status.tolist(), b.status.tolist()
+    a_positions, b_positions = a.positions.tolist(), b.positions.tolist()
+    a_rotations, b_rotations = a.orientations.tolist(), b.orientations.tolist()
+    positions, orientations, status, valid, held = [], [], [], [], []
+    for i in range(POINT_COUNT):
+        a_ok, b_ok = a_status[i] <= warning, b_status[i] <= warning
+        if a_ok and b_ok and not same:
+            pa, pb = a_positions[i], b_positions[i]
+            positions.append(
+                (
+                    pa[0] + u * (pb[0] - pa[0]),
+                    pa[1] + u * (pb[1] - pa[1]),
+                    pa[2] + u * (pb[2] - pa[2]),
+                )
             )
-        status[both] = np.maximum(a.status[both], b.status[both])
-    held = (a_ok ^ b_ok) if a is not b else np.zeros(POINT_COUNT, dtype=bool)
+            orientations.append(
+                rotations.quat_slerp(tuple(a_rotations[i]), tuple(b_rotations[i]), u)
+            )
+            status.append(max(a_status[i], b_status[i]))
+        elif not a_ok and (b_ok or u >= 0.5):  # b alone is valid, or neither and b is nearer
+            positions.append(b_positions[i])
+            orientations.append(b_rotations[i])
+            status.append(b_status[i])
+        else:  # a alone is valid (or both, in one frame), or neither and a is nearer
+            positions.append(a_positions[i])
+            orientations.append(a_rotations[i])
+            status.append(a_status[i])
+        valid.append(a_ok or b_ok)
+        held.append(a_ok != b_ok and not same)
 
-    strain_a_ok = bool(_usable(a.strain_status)) and len(a.strain) > 0
-    strain_b_ok = bool(_usable(b.strain_status)) and len(b.strain) > 0
-    width = max(len(a.strain), len(b.strain))
-    if strain_a_ok and strain_b_ok and len(a.strain) == len(b.strain):
-        strain = a.strain.astype(float) + u * (b.strain.astype(float) - a.strain.astype(float))
+    a_strain, b_strain = a.strain.tolist(), b.strain.tolist()  # float32 values, as floats
+    strain_a_ok = bool(a.strain_status <= warning) and len(a_strain) > 0
+    strain_b_ok = bool(b.strain_status <= warning) and len(b_strain) > 0
+    if strain_a_ok and strain_b_ok and len(a_strain) == len(b_strain):
+        strain = np.array([x + u * (y - x) for x, y in zip(a_strain, b_strain, strict=True)])
     elif strain_a_ok or strain_b_ok:
-        strain = (a.strain if strain_a_ok else b.strain).astype(float)
+        strain = np.array(a_strain if strain_a_ok else b_strain, dtype=float)
     else:
-        strain = np.zeros(width)
+        strain = np.zeros(max(len(a_strain), len(b_strain)))
     return LiveSample(
         capture_time_ns=int(capture_time_ns),
-        positions=positions,
-        orientations=orientations,
-        valid=a_ok | b_ok,
-        status=status,
-        held=held,
+        positions=np.array(positions, dtype=float),
+        orientations=np.array(orientations, dtype=float),
+        valid=np.array(valid, dtype=bool),
+        status=np.array(status, dtype=np.uint8),
+        held=np.array(held, dtype=bool),
         strain=strain,
         strain_valid=strain_a_ok or strain_b_ok,
         camera=interpolate_cameras(a.camera, b.camera, u, int(capture_time_ns)),
         before_sequence=a.sequence,
         after_sequence=b.sequence,
-        fraction=u if a is not b else 0.0,
+        fraction=0.0 if same else u,
         clamped=clamped,
     )
 

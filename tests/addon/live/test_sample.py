@@ -138,3 +138,38 @@ def test_ring_is_bounded_by_capacity_and_by_horizon():
     assert len(ring) == 101 and ring.capture_span_ns() == 1_000_000_000
     ring.insert(5_000 - 200, make_frame(4_800, 4_800 * 10_000_000))  # far too old
     assert len(ring) == 101 and ring.oldest.sequence == 4_899
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_each_point_follows_the_bracket_rules_for_any_statuses(seed):
+    """Every point of an interpolated frame, for random statuses in both brackets (the
+    same frame twice included): valid in both is interpolated (positions exactly
+    ``a + u (b - a)``, orientations slerped, the worse status); valid in one holds that
+    one and says so; valid in neither takes the nearer frame and is invalid."""
+    rng = np.random.default_rng(seed)
+    statuses = [wire.STATUS_OK, wire.STATUS_WARNING, wire.STATUS_LOST, wire.STATUS_ABSENT]
+    a = make_frame(10, 1_000_000_000, x=0.0)
+    b = a if seed % 5 == 0 else make_frame(11, 1_010_000_000, x=1.0)
+    for frame in {id(a): a, id(b): b}.values():
+        frame.status[:] = rng.choice(statuses, POINT_COUNT)
+        frame.positions[:] = rng.normal(size=(POINT_COUNT, 3))
+        frame.orientations[:] = quaternions.normalise(rng.normal(size=(POINT_COUNT, 4)))
+    u = float(rng.choice([0.0, 0.3, 0.5, 0.8, 1.0]))
+    sample = interpolate_frames(a, b, u, 1_000_000_000 + round(u * 10_000_000))
+    usable = wire.STATUS_WARNING
+    for i in range(POINT_COUNT):
+        a_ok, b_ok = a.status[i] <= usable, b.status[i] <= usable
+        assert sample.valid[i] == (a_ok or b_ok)
+        assert sample.held[i] == (a_ok != b_ok and a is not b)
+        if a_ok and b_ok and a is not b:
+            expected = a.positions[i] + u * (b.positions[i] - a.positions[i])
+            assert np.array_equal(sample.positions[i], expected)
+            slerped = quaternions.slerp(a.orientations[i], b.orientations[i], u)
+            np.testing.assert_allclose(np.abs(slerped @ sample.orientations[i]), 1.0, atol=1e-12)
+            assert sample.status[i] == max(a.status[i], b.status[i])
+            continue
+        source = b if (not a_ok and (b_ok or u >= 0.5)) else a
+        assert np.array_equal(sample.positions[i], source.positions[i])
+        assert np.array_equal(sample.orientations[i], source.orientations[i])
+        assert sample.status[i] == source.status[i]
+    assert sample.positions.dtype == float and sample.status.dtype == np.uint8
