@@ -109,33 +109,6 @@ print(json.dumps({"rig": before, "baked": baked, "saved": peak()}))
 """
 
 
-FRESH_MEMORY = """
-import json, sys, time
-import numpy as np
-size = int(sys.argv[1]) * 2**20
-t0 = time.perf_counter()
-block = np.ones(size // 8)  # memory this process has never touched
-t1 = time.perf_counter()
-block[:] = 2.0  # the same memory again
-t2 = time.perf_counter()
-print(json.dumps({"first_s": t1 - t0, "again_s": t2 - t1}))
-"""
-
-
-def fresh_memory_cost(megabytes: int = 512) -> dict:
-    """Milliseconds per MB to write memory a fresh process has never touched, and to
-    write it again (context for reading the times: on a virtual machine whose host backs
-    guest memory on first touch, the first is several times the second)."""
-    done = subprocess.run(
-        [sys.executable, "-c", FRESH_MEMORY, str(megabytes)],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    result = json.loads(done.stdout.strip().splitlines()[-1])
-    return {k: 1e3 * v / megabytes for k, v in result.items()}
-
-
 def peak_by_stage(take: Path, out: Path) -> dict:
     """Peak resident memory (bytes) of a bake in a fresh process after building Lucy,
     after the bake, and after saving the .blend (Linux ``/proc``; zeros elsewhere)."""
@@ -205,7 +178,6 @@ def main(argv: list[str] | None = None) -> int:
     if long_take is not None:
         processes["long"] = lucy_bake_process(long_take, work / "long.blend")
     stages = peak_by_stage(long_take or take, work / "stages.blend")
-    memory = fresh_memory_cost()
     for key, p in processes.items():
         print(
             f"lucy bake ({key}): {p['wall_s']:.1f} s, peak {p['peak_bytes'] / 2**30:.2f} GiB",
@@ -330,10 +302,6 @@ def main(argv: list[str] | None = None) -> int:
         f"Made by `bench/bake.py` on {time.strftime('%Y-%m-%d')}: Blender "
         f"{bpy.app.version_string}, Python {platform.python_version()}, "
         f"{platform.machine()}, {os.cpu_count()} CPUs ({platform.processor() or 'unknown'}).",
-        f"On this machine a fresh process writes 512 MB it has never touched at "
-        f"{memory['first_s']:.2f} ms per MB, and the same memory again at "
-        f"{memory['again_s']:.2f} ms per MB (a virtual machine's host backs memory on first "
-        "touch). Noise of that kind moves single runs by 10-20%; compare medians.",
         "",
         f"Take: `sim://calisthenics` (1.70 m performer), {args.seconds:g} s recorded by the "
         f"bridge, baked at 30 fps = **{frames} frames** onto Lucy's full rig "
