@@ -32,13 +32,13 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
+from ..common import rotation_arrays as quat
+from ..common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
 from .blender import action_writer as aw
 from .blender.camera_bake import bake_camera
 from .blender.character import character_from_armature
 from .blender.rig_pose import rig_arrays
 from .blender.tables_editor import tables_from_armature
-from .core import quaternions as quat
 from .core.bone_map import BoneMap
 from .core.calibration import CalibrationError, calibrate_take
 from .core.lens import LensCalibration

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import bpy
 
-from ..body import BODY_POINTS
+from ..common.body import BODY_POINTS
 from ..rigs.build_lucy import build_lucy_rig
 from .blender.render_setup import RenderOptions, setup_render
 

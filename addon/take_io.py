@@ -1,8 +1,8 @@
 """Takes as arrays: the bridge's take file turned into what the core and the bake use.
 
-No bpy here. The take format and the wire decoder belong to the bridge (``bridge.take``,
-``bridge.wire``); the add-on reads them through the same modules so the two can never
-disagree about a byte.
+No bpy here. The take format and the wire decoder sit in the layer below both programs
+(``common.take``, ``common.wire``); the bridge writes and the add-on reads through the
+same modules, so the two can never disagree about a byte.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bridge import take as take_file
-from ..bridge import wire
+from ..common import take as take_file
+from ..common import wire
 
 CAMERA_FIELDS = ("pan", "tilt", "roll", "x", "y", "z", "zoom", "focus")
 """Columns of :attr:`TakeArrays.camera`: degrees (FreeD meaning), metres, raw counts."""
@@ -64,7 +64,7 @@ class TakeArrays:
 def load_take(path: str | Path) -> TakeArrays:
     """Read a take (a crash-cut one too: every complete frame) into arrays.
 
-    Raises ``bridge.take.TakeError`` naming the file when it is not a usable take.
+    Raises ``common.take.TakeError`` naming the file when it is not a usable take.
     """
     path = Path(path)
     take = take_file.load(path, decode_frames=False)

@@ -254,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         character, arm.names, arm.rest, arm.parents, set(arm.names), "fk"
     )
     deltas, heads = rig_channels.armature_space_pose(channel_plan, pose)
-    quat = module("addon.core.quaternions")
+    quat = module("common.rotation_arrays")
     rotation, location = pose_space.local_channels(
         deltas, heads, quat.from_matrix(arm.rest[:, :3, :3]), arm.rest[:, :3, 3], arm.parents
     )

@@ -19,12 +19,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from lucy_live.body import BODY_POINTS
-from lucy_live.bridge import wire
 from lucy_live.bridge.devices import adc, fastrak, flock, freed, glove5dt, liberty
 from lucy_live.bridge.emulators.pty_link import PtyLink
-from lucy_live.bridge.rotations import quat_from_euler_deg
 from lucy_live.bridge.samples import CameraRecord
+from lucy_live.common import wire
+from lucy_live.common.body import BODY_POINTS
+from lucy_live.common.rotation_floats import quat_from_euler_deg
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -120,7 +120,7 @@ def main() -> int:
     if len(tick_s) < args.ticks:
         print(f"only {len(tick_s)} ticks applied before the bridge ended", file=sys.stderr)
 
-    wire = module("bridge.wire")
+    wire = module("common.wire")
     frame = wire.Frame(sequence=1, capture_time_ns=1)
     frame.status[:] = wire.STATUS_OK
     datagram = wire.encode(frame)

@@ -24,8 +24,8 @@ from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile, refine_landmark
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
 from lucy_live.addon.core.solver import batch
-from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
+from lucy_live.common.body import SensorSamples
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 REPO = Path(__file__).resolve().parents[1]
@@ -240,7 +240,7 @@ def touched_on(profile: PerformerProfile, samples, lucy, landmark: str, side: st
 
 def landmark_distance(profile, samples, lucy, a: str, b: str) -> np.ndarray:
     """The performer's own distance (N,) between two of ``profile``'s landmarks."""
-    from lucy_live.addon.core import quaternions as quat
+    from lucy_live.common import rotation_arrays as quat
 
     poses = _segment_poses(profile, SensorSamples.coerce(samples), lucy)
 

@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from ..body import POINT_COUNT, STRAIN_CHANNEL_COUNT
-from . import wire
+from ..common import wire
+from ..common.body import POINT_COUNT, STRAIN_CHANNEL_COUNT
 
 N_POINTS = POINT_COUNT
 N_STRAIN = STRAIN_CHANNEL_COUNT

@@ -17,11 +17,12 @@ import threading
 import time
 from pathlib import Path
 
-from ..body import BODY_POINTS
+from ..common import take as takes
+from ..common import wire
+from ..common.body import BODY_POINTS
 from . import config as studio_config
 from . import motion as motion_urls
-from . import take as takes
-from . import urls, wire
+from . import urls
 from .emulators.faults import Faults
 from .emulators.pty_link import LinkError, PtyLink
 from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator

@@ -32,11 +32,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
-from . import readers, urls, wire
+from ..common import wire
+from ..common.body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
+from ..common.rotation_floats import quat_from_euler_deg
+from . import readers, urls
 from .devices import vmc
 from .placement import Placement
-from .rotations import quat_from_euler_deg
 
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 STRAIN_SLOTS = STRAIN_CHANNEL_COUNT

@@ -12,7 +12,8 @@ import json
 import select
 import time
 
-from . import wire
+from ..common import wire
+from ..common.sequence import SequenceCounter
 from .text import printable
 from .transports import udp
 
@@ -24,7 +25,7 @@ class Monitor:
         form = "monitor --address IP --port N"
         self.frames_socket = udp.open_receiver("monitor", address, port, form, timeout_s=0.1)
         self.status_socket = udp.open_receiver("monitor", address, port + 1, form, 0.1)
-        self.tracker = wire.SequenceTracker()
+        self.tracker = SequenceCounter()
         self.bad = 0
         self.window: list[tuple[float, wire.Frame]] = []
         self.status: dict | None = None
@@ -58,7 +59,7 @@ class Monitor:
                 except wire.WireError:
                     self.bad += 1
                     continue
-                self.tracker.update(frame.sequence)
+                self.tracker.classify(frame.sequence, frame.capture_time_ns, frame.sent_time_ns)
                 self.last = frame
                 self.window.append((time.monotonic(), frame))
         cutoff = time.monotonic() - 2.0

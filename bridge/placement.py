@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .rotations import (
+from ..common.rotation_floats import (
     Quaternion,
     Vector,
     quat_conjugate,

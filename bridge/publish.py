@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import time
 
-from . import wire
-from .take import TakeWriter
+from ..common import wire
+from ..common.take import TakeWriter
 from .transports import udp
 
 

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from ..body import STRAIN_CHANNEL_COUNT
+from ..common.body import STRAIN_CHANNEL_COUNT
 from . import motion as motion_urls
 from . import urls
 from .devices import adc, fastrak, flock, freed, glove5dt, liberty, vmc

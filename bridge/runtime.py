@@ -15,14 +15,15 @@ from dataclasses import dataclass, field
 
 import serial
 
-from ..body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
-from . import readers, urls, wire
+from ..common import wire
+from ..common.body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
+from ..common.take import TakeWriter
+from . import readers, urls
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
 from .devices import vmc
 from .publish import Publisher
 from .samples import CameraRecord
-from .take import TakeWriter
 from .transports import TransportError, udp
 
 BACKOFF_START_S = 0.1

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from .rotations import Quaternion, Vector, quat_normalise, quat_positive_w
+from ..common.rotation_floats import Quaternion, Vector, quat_normalise, quat_positive_w
 
 
 class TrackerRecord(NamedTuple):

@@ -1,6 +1,6 @@
 """One import name per module: find project files loaded under more than one name.
 
-A module imported twice under two names (``bridge.take`` and ``lucy_live.bridge.take``,
+A module imported twice under two names (``common.take`` and ``lucy_live.common.take``,
 or ``lucy_live.addon.core.ik`` and Blender's ``bl_ext.<repo>.lucy_live.addon.core.ik``) is
 two copies: an ``isinstance`` or an ``except`` across them fails silently. The pure tests
 import the project as ``lucy_live``; the Blender-side tests reach it only through the

@@ -15,11 +15,11 @@ def _module(name: str, file) -> ModuleType:
 
 
 def test_a_file_under_two_names_is_reported():
-    take = REPO / "bridge" / "take.py"
+    take = REPO / "common" / "take.py"
     modules = {
-        "lucy_live.bridge.take": _module("lucy_live.bridge.take", take),
-        "bridge.take": _module("bridge.take", take),
-        "lucy_live.bridge.wire": _module("lucy_live.bridge.wire", REPO / "bridge" / "wire.py"),
+        "lucy_live.common.take": _module("lucy_live.common.take", take),
+        "common.take": _module("common.take", take),
+        "lucy_live.common.wire": _module("lucy_live.common.wire", REPO / "common" / "wire.py"),
         "json": _module("json", "/usr/lib/python3.11/json/__init__.py"),
         # an installed package inside a venv in the checkout is not the project's
         "py.path": _module("py.path", REPO / ".venv-blender45/lib/site-packages/_pytest/p.py"),
@@ -27,7 +27,7 @@ def test_a_file_under_two_names_is_reported():
             "_pytest.path", REPO / ".venv-blender45/lib/site-packages/_pytest/p.py"
         ),
     }
-    assert modules_loaded_twice(modules) == {take: ["bridge.take", "lucy_live.bridge.take"]}
+    assert modules_loaded_twice(modules) == {take: ["common.take", "lucy_live.common.take"]}
 
 
 def test_one_name_each_passes_and_launcher_packages_are_allowed():
@@ -35,7 +35,7 @@ def test_one_name_each_passes_and_launcher_packages_are_allowed():
     modules = {
         "lucy_live": _module("lucy_live", root),
         "bl_ext.repo.lucy_live": _module("bl_ext.repo.lucy_live", root),
-        "lucy_live.bridge.take": _module("lucy_live.bridge.take", REPO / "bridge" / "take.py"),
+        "lucy_live.common.take": _module("lucy_live.common.take", REPO / "common" / "take.py"),
     }
     assert modules_loaded_twice(modules) == {}
 

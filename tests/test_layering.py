@@ -2,6 +2,8 @@
 
 - ``addon/core`` never imports ``bpy``, ``mathutils`` or ``bmesh``;
 - ``bridge/`` never imports the add-on (``addon/``, ``rigs/``);
+- ``common/``, the layer below both programs, imports neither of them, nor ``rigs/``
+  nor Blender; both programs import it;
 - no two modules of ``addon/core`` import each other, directly or round a longer circle;
 - no module of ``addon/core`` reads another object's private field (``x._name``).
 """
@@ -65,6 +67,33 @@ def test_bridge_never_imports_the_addon():
         assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}"
 
 
+def test_common_imports_neither_program():
+    for path in _sources("common"):
+        bad = {
+            name
+            for name in _imports(path)
+            if name.startswith(("lucy_live.addon", "lucy_live.bridge", "lucy_live.rigs"))
+            or name.split(".")[0] in BLENDER_MODULES
+        }
+        assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}"
+
+
+def test_both_programs_stand_on_common():
+    for program in ("bridge", "addon"):
+        users = [
+            p
+            for p in _sources(program)
+            if any(n.startswith("lucy_live.common") for n in _imports(p))
+        ]
+        assert users, f"nothing in {program}/ imports lucy_live.common"
+
+
+def test_nothing_but_the_packages_sits_at_the_root():
+    # The shared layer is a package, not loose modules beside the extension's __init__.py.
+    loose = sorted(p.name for p in REPO.glob("*.py") if p.name != "__init__.py")
+    assert loose == [], f"modules at the repository root: {loose}"
+
+
 def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
     """Strongly connected groups of more than one module (Tarjan)."""
     index, low, stack, on_stack, groups = {}, {}, [], set(), []
@@ -100,6 +129,10 @@ def test_circle_finder_finds_a_circle():
     graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert _circles(graph) == [["a", "b", "c"]]
     assert _circles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_two_common_modules_import_each_other():
+    assert _circles(_import_graph("common")) == []
 
 
 def test_no_two_core_modules_import_each_other():

@@ -23,7 +23,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from ..core import quaternions as quat
+from ...common import rotation_arrays as quat
 from ..core.bone_map import ROLES, BoneMap, Detection, detect_bone_map
 from ..core.character import REQUIRED_ROLES, Character, CharacterError
 from ..core.character_frame import CharacterFrame

@@ -76,7 +76,8 @@ from typing import Final
 
 import numpy as np
 
-from ...body import (
+from ...common import rotation_arrays as quat
+from ...common.body import (
     BODY_POINTS,
     FOOT_L,
     FOOT_R,
@@ -92,7 +93,6 @@ from ...body import (
     SensorSamples,
     anatomical_landmarks,
 )
-from . import quaternions as quat
 from .ik import two_bone_ik
 from .profile import PerformerProfile, ProfileError
 

@@ -17,7 +17,7 @@ from typing import Final
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 from .character_frame import CharacterFrame
 
 REQUIRED_ROLES: Final = (

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 
 # A rig whose lowest foot point is this close above its origin already stands on it.
 STANDING_TOLERANCE = 0.05  # metres

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 
 
 @dataclass(frozen=True)

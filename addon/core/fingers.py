@@ -14,7 +14,7 @@ from typing import Final
 
 import numpy as np
 
-from ...body import STRAIN_CHANNELS
+from ...common.body import STRAIN_CHANNELS
 
 # Full-curl angles (radians) of the three joints of a finger and of the thumb.
 FINGER_CURL: Final = (1.25, 1.5, 1.0)

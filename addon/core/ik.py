@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 
 DEFAULT_SOFTNESS = 0.02
 """Fraction of full reach over which extension is softened."""

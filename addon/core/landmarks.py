@@ -22,7 +22,7 @@ from typing import Final
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 
 SIDES: Final = ("L", "R")
 LANDMARK_NAMES: Final = (

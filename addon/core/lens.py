@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...bridge import rotations
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
+from ...common import rotation_floats as rotations
 
 
 class LensTableError(ValueError):

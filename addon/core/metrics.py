@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 
 
 def contact_errors(pose, contacts: dict[str, np.ndarray]) -> dict[str, float]:

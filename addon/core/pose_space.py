@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 
 _CHUNK_FRAMES = 1024
 

@@ -20,9 +20,11 @@ from typing import Final
 
 import numpy as np
 
+from ...common import rotation_arrays as quat
+
 # The profile schema (format, segments, strain channels) is defined once, by the bridge
 # that writes profiles (bridge/performers/base.py, numpy only); this module reads it.
-from ...body import (
+from ...common.body import (
     BODY_POINTS,
     PROFILE_FORMAT,
     PROFILE_VERSION,
@@ -30,7 +32,6 @@ from ...body import (
     STRAIN_CHANNELS,
     SensorSamples,
 )
-from . import quaternions as quat
 
 _SEGMENT_LENGTHS: Final = ("upper_arm", "forearm", "thigh", "shank", "ankle_height", "foot_length")
 _OFFSETS: Final = (

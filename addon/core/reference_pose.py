@@ -25,7 +25,7 @@ from typing import Final
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 from .character import Character
 
 # Shoulder to wrist in the reference pose (left arm; the right is mirrored): straight

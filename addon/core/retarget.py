@@ -41,7 +41,7 @@ from typing import Literal
 
 import numpy as np
 
-from ...body import SensorSamples
+from ...common.body import SensorSamples
 from .character import Character
 from .normalise import AXES, EXTREMITIES, character_limb_frames, performer_limb_frames
 from .profile import PerformerProfile

@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ...bridge import rotations as rot
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
+from ...common import rotation_floats as rot
 from .character import Character
 from .pose_space import QuaternionContinuity, local_channels
 from .solver.pose import CharacterPose

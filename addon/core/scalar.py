@@ -2,7 +2,7 @@
 
 The same mathematics as :mod:`.ik` on tuples instead of arrays: vectors ``(x, y, z)`` of
 Python floats, metres. Quaternions come from the project's one float quaternion module,
-:mod:`lucy_live.bridge.rotations` ((w, x, y, z), its rule for degenerate input included).
+:mod:`lucy_live.common.rotation_floats` ((w, x, y, z), its rule for degenerate input included).
 
 Why a second implementation: a live frame (N = 1) pays numpy's per-call cost (about a
 microsecond) on arrays of a few elements, while the same arithmetic on floats costs
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ...bridge.rotations import (
+from ...common.rotation_floats import (
     Vector,
     quat_frame_rotation,
     quat_from_two_vectors,

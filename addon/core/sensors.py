@@ -13,10 +13,11 @@ import math
 
 import numpy as np
 
-# The sensor order, indices and the samples type are the body vocabulary (lucy_live.body),
+from ...common import rotation_arrays as quat
+
+# The sensor order, indices and the samples type are the body vocabulary (lucy_live.common.body),
 # shared with the bridge that produces them.
-from ...body import POINT_COUNT, SensorSamples
-from . import quaternions as quat
+from ...common.body import POINT_COUNT, SensorSamples
 
 
 class HoldLastValid:

@@ -30,9 +30,10 @@ from typing import Final
 
 import numpy as np
 
+from ...common import rotation_arrays as quat
+
 # Landmark names are part of the profile schema, defined once by the bridge.
-from ...body import LANDMARKS
-from . import quaternions as quat
+from ...common.body import LANDMARKS
 from .normalise import AXES, EXTREMITIES, LimbFrames
 
 TABLES_FORMAT: Final = "lucy-live.correspondence-tables"

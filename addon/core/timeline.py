@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import quaternions as quat
+from ...common import rotation_arrays as quat
 from .pose_space import continuous_quaternions
 
 

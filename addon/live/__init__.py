@@ -9,7 +9,7 @@ Typical use by the tick::
     ...
     sample = receiver.sample_now(body_delay_s=0.040, camera_delay_s=0.060, lens_delay_s=0.080)
     if sample is not None:
-        sensors = sample.to_sensor_samples()           # lucy_live.body.SensorSamples, N = 1
+        sensors = sample.to_sensor_samples()           # lucy_live.common.body.SensorSamples, N = 1
         camera = sample.camera                         # LiveCamera or None
         ...solve and write the pose...
         receiver.note_applied()
@@ -51,8 +51,8 @@ API (every name is exported here):
   ``note_applied(count=1)`` counts what the tick applied.
 - ``start_recording(path, header=None)`` / ``stop_recording() -> RecordingSummary``:
   every in-order and late frame, raw, appended on the receiver thread by the bridge's
-  crash-safe :class:`lucy_live.bridge.take.TakeWriter`; loads with
-  :func:`lucy_live.bridge.take.load` and ``addon.take_io.load_take``.
+  crash-safe :class:`lucy_live.common.take.TakeWriter`; loads with
+  :func:`lucy_live.common.take.load` and ``addon.take_io.load_take``.
 
 Clocks: capture and sent times on the wire are ``time.monotonic_ns()`` of the bridge's
 machine (CLOCK_MONOTONIC on Linux); arrival times are ``time.monotonic_ns()`` here. With
@@ -62,6 +62,7 @@ the thread: bad datagrams are counted as malformed, anything else as internal er
 (``LinkStats.internal_errors``, ``last_error``).
 """
 
+from ...common.sequence import Arrival, SequenceCounter
 from .bridge_status import BridgeStatusListener
 from .receiver import (
     CLOCK_FOLLOW,
@@ -72,7 +73,6 @@ from .receiver import (
     RecordingSummary,
 )
 from .sample import FrameRing, LiveCamera, LiveSample, interpolate_cameras, interpolate_frames
-from .sequence import Arrival, SequenceCounter
 from .stats import POINT_LOST, POINT_OK, POINT_STALE, LinkStats
 
 __all__ = [

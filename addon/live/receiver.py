@@ -19,9 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
-from ...body import BODY_POINTS
-from ...bridge import wire
-from ...bridge.take import TakeWriter
+from ...common import wire
+from ...common.body import BODY_POINTS
+from ...common.sequence import DEFAULT_WINDOW, Arrival, SequenceCounter
+from ...common.take import TakeWriter
 from .sample import (
     DEFAULT_CAPACITY,
     DEFAULT_HORIZON_S,
@@ -31,7 +32,6 @@ from .sample import (
     interpolate_cameras,
     interpolate_frames,
 )
-from .sequence import DEFAULT_WINDOW, Arrival, SequenceCounter
 from .stats import (
     DEFAULT_LOST_AFTER_S,
     DEFAULT_STALE_AFTER_S,
@@ -327,14 +327,14 @@ class LiveReceiver:
     def start_recording(self, path: str | Path, header: dict | None = None) -> Path:
         """Append every frame received from now on (in-order and late ones, each once, as
         the raw datagram) to a new take file at ``path``, written by the bridge's own
-        crash-safe :class:`lucy_live.bridge.take.TakeWriter` on the receiver thread.
+        crash-safe :class:`lucy_live.common.take.TakeWriter` on the receiver thread.
 
         The take header has the bridge's fields this side knows (``point_names``,
         ``wire_version``, ``rate_hz`` as measured from the ring or None, ``performers``
         empty, ``studio_source`` naming this receiver), updated with ``header`` (e.g. the
         ``lens`` calibration and ``performers`` profiles the .blend holds). Frames are in
         arrival order (a late frame after newer ones; ``take_io`` sorts by capture time).
-        Raises :class:`lucy_live.bridge.take.TakeError` (a take is never overwritten), an
+        Raises :class:`lucy_live.common.take.TakeError` (a take is never overwritten), an
         ``OSError``, or
         :class:`LiveReceiverError` when already recording.
         """

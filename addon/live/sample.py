@@ -18,8 +18,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ...body import POINT_COUNT, SensorSamples
-from ...bridge import rotations, wire
+from ...common import rotation_floats as rotations
+from ...common import wire
+from ...common.body import POINT_COUNT, SensorSamples
 
 DEFAULT_HORIZON_S = 2.0
 DEFAULT_CAPACITY = 1024  # 2 s at 500 frames/s; bounds memory whatever arrives
@@ -79,7 +80,7 @@ class LiveSample:
     """The body (and camera) at one capture time, interpolated from the ring.
 
     ``capture_time_ns`` is the time asked for (bridge capture clock, ns). Arrays are
-    indexed by :data:`lucy_live.body.BODY_POINTS`: ``positions`` (7, 3) metres,
+    indexed by :data:`lucy_live.common.body.BODY_POINTS`: ``positions`` (7, 3) metres,
     ``orientations`` (7, 4) unit quaternions (w, x, y, z), ``valid`` (7,) bool,
     ``status`` (7,) wire status of what was used, ``held`` (7,) bool: the point was valid
     in only one of the two bracketing frames, whose value it holds (not interpolated).
@@ -107,7 +108,7 @@ class LiveSample:
     clamped: bool
 
     def to_sensor_samples(self) -> SensorSamples:
-        """As :class:`lucy_live.body.SensorSamples` with N = 1 (``times_s``: the capture
+        """As :class:`lucy_live.common.body.SensorSamples` with N = 1 (``times_s``: the capture
         time in seconds of the bridge's monotonic clock)."""
         return SensorSamples(
             times_s=np.array([self.capture_time_ns / 1e9]),

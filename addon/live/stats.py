@@ -17,8 +17,8 @@ from typing import Final
 
 import numpy as np
 
-from ...body import POINT_COUNT
-from ...bridge import wire
+from ...common import wire
+from ...common.body import POINT_COUNT
 
 WINDOW_NS: Final = 1_000_000_000  # "the last second"
 BUCKETS: Final = 100  # 10 ms steps: the last-second counts move in 10 ms steps
@@ -176,7 +176,7 @@ class LinkStats:
     only). ``newest_age_s``: seconds since the newest frame arrived (local clock);
     ``newest_capture_age_s``: local now minus its capture time (same-machine assumption).
 
-    ``point_status``: per :data:`lucy_live.body.BODY_POINTS`, ``"ok"``, ``"stale"`` or
+    ``point_status``: per :data:`lucy_live.common.body.BODY_POINTS`, ``"ok"``, ``"stale"`` or
     ``"lost"`` (:func:`point_health`); ``point_ok_age_s`` seconds since each was last ok
     (None: never). ``strain_status`` and ``camera_status`` likewise.
     ``receive_buffer_bytes`` is the SO_RCVBUF the operating system granted (Linux reports

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bpy
 
-from ...body import LANDMARKS as LANDMARK_NAMES
+from ...common.body import LANDMARKS as LANDMARK_NAMES
 from ...rigs.build_lucy import ARMATURE_NAME, build_lucy_rig
 from ..blender.render_setup import RenderOptions, setup_render
 from .properties import METHOD_ITEMS, TARGET_ITEMS

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bpy
 
-from ...body import BODY_POINTS
+from ...common.body import BODY_POINTS
 from ..core.character import REQUIRED_ROLES
 
 IK_CONTROLS = ("hand_ik.L", "hand_ik.R", "foot_ik.L", "foot_ik.R")

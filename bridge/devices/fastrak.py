@@ -18,7 +18,12 @@ import math
 import struct
 from dataclasses import dataclass
 
-from ..rotations import Quaternion, quat_from_euler_deg, quat_normalise, quat_positive_w
+from ...common.rotation_floats import (
+    Quaternion,
+    quat_from_euler_deg,
+    quat_normalise,
+    quat_positive_w,
+)
 from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
 
 INCH_M = 0.0254

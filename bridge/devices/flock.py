@@ -17,7 +17,7 @@ import re
 import struct
 from dataclasses import dataclass
 
-from ..rotations import quat_from_euler_deg, quat_normalise, quat_positive_w
+from ...common.rotation_floats import quat_from_euler_deg, quat_normalise, quat_positive_w
 from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
 
 INCH_M = 0.0254

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import math
 
-from ...body import BODY_POINTS
-from ..rotations import (
+from ...common.body import BODY_POINTS
+from ...common.rotation_floats import (
     Quaternion,
     Vector,
     quat_conjugate,

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import contextlib
 
+from ...common.rotation_floats import euler_deg_from_quat
 from ..devices import adc, fastrak, flock, freed, glove5dt, liberty
-from ..rotations import euler_deg_from_quat
 from .base import SerialEmulator
 
 INCH_M = 0.0254

@@ -6,7 +6,7 @@ import socket
 import threading
 import time
 
-from ...body import BODY_POINTS
+from ...common.body import BODY_POINTS
 from ..devices import freed, vmc
 from .base import PoseSource
 from .faults import Faults

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...body import SensorSamples
+from ...common.body import SensorSamples
 
 
 @dataclass(frozen=True)

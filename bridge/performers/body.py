@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...body import (
+from ...common import rotation_arrays as rot
+from ...common.body import (
     BODY_POINTS,
     LANDMARKS,
     PROFILE_FORMAT,
@@ -25,7 +26,6 @@ from ...body import (
     SEGMENT_OF_POINT,
     anatomical_landmarks,
 )
-from .. import quaternions as rot
 from .base import vec
 
 # Reference-pose bone frames (Blender convention: local Y along the bone, Z its front).

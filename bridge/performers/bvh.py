@@ -24,7 +24,8 @@ from urllib.parse import parse_qs, unquote
 
 import numpy as np
 
-from ...body import (
+from ...common import rotation_arrays as rot
+from ...common.body import (
     BODY_POINTS,
     PERFORMER_HEIGHT_RANGE_M,
     POINT_COUNT,
@@ -33,7 +34,6 @@ from ...body import (
     SensorSamples,
     anatomical_landmarks,
 )
-from .. import quaternions as rot
 from .base import GroundTruth, Performer, as_times
 from .body import BodyDimensions, landmarks_from_segments, make_profile, sensors_from_segments
 

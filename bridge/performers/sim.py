@@ -28,8 +28,14 @@ from urllib.parse import parse_qs
 
 import numpy as np
 
-from ...body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT, STRAIN_CHANNELS, SensorSamples
-from .. import quaternions as rot
+from ...common import rotation_arrays as rot
+from ...common.body import (
+    BODY_POINTS,
+    POINT_COUNT,
+    STRAIN_CHANNEL_COUNT,
+    STRAIN_CHANNELS,
+    SensorSamples,
+)
 from .base import GroundTruth, Performer, as_times
 from .body import (
     BodyDimensions,

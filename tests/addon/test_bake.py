@@ -165,7 +165,7 @@ def test_rebake_follows_edited_tables(bpy, lucy_rig, ext_module, sim_take):
 
 
 def test_gaps_are_interpolated_and_reported(bpy, lucy_rig, ext_module, sim_take, tmp_path):
-    take = ext_module("bridge.take")
+    take = ext_module("common.take")
     original = take.load(sim_take)
     cut = tmp_path / "gappy.take"
     with take.TakeWriter(
@@ -281,7 +281,7 @@ def test_the_saved_bake_reopens_with_every_key(bpy, lucy_rig, ext_module, sim_ta
 
 
 def _all_lost_take(ext_module, sim_take, path):
-    take, wire = ext_module("bridge.take"), ext_module("bridge.wire")
+    take, wire = ext_module("common.take"), ext_module("common.wire")
     original = take.load(sim_take)
     with take.TakeWriter(
         path, {k: v for k, v in original.header.items() if k not in ("format", "version")}

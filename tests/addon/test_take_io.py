@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lucy_live.addon.take_io import load_take
-from lucy_live.bridge import take, wire  # the add-on's own copy of the bridge modules
+from lucy_live.common import take, wire  # the add-on's own copy of the bridge modules
 
 
 def _frame(i: int, camera: bool) -> wire.Frame:

@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lucy_live.body import BODY_POINTS
-from lucy_live.bridge import cli, take, wire
+from lucy_live.bridge import cli
+from lucy_live.common import take, wire
+from lucy_live.common.body import BODY_POINTS
 
 from ..ports import free_udp_port
 

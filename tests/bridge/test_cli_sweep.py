@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from lucy_live.bridge import cli, take, wire
+from lucy_live.bridge import cli
+from lucy_live.common import take, wire
 
 from ..ports import free_udp_port
 

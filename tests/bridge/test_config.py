@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from lucy_live.body import BODY_POINTS
 from lucy_live.bridge import config
+from lucy_live.common.body import BODY_POINTS
 
 STUDIOS = Path(__file__).resolve().parents[2] / "bridge" / "studios"
 

@@ -11,8 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from lucy_live.body import BODY_POINTS
-from lucy_live.bridge import config, take, wire
+from lucy_live.bridge import config
 from lucy_live.bridge.emulators.base import PoseSource
 from lucy_live.bridge.emulators.faults import Faults
 from lucy_live.bridge.emulators.pty_link import PtyLink
@@ -26,6 +25,9 @@ from lucy_live.bridge.emulators.serial_devices import (
 from lucy_live.bridge.emulators.udp_devices import FreedUdpEmulator, VmcUdpEmulator
 from lucy_live.bridge.motion import open_motion
 from lucy_live.bridge.runtime import Bridge
+from lucy_live.common import take, wire
+from lucy_live.common.body import BODY_POINTS
+from lucy_live.common.sequence import SequenceCounter
 
 MOTION = "sim://clap?height=1.7&seed=3&speed=max"
 INCH = 0.0254
@@ -41,7 +43,7 @@ class Receiver:
         self.socket.settimeout(0.05)
         self.port = self.socket.getsockname()[1]
         self.frames: list[wire.Frame] = []
-        self.tracker = wire.SequenceTracker()
+        self.tracker = SequenceCounter()
 
     def drain(self, seconds: float, until=None) -> None:
         deadline = time.monotonic() + seconds
@@ -51,7 +53,7 @@ class Receiver:
             except TimeoutError:
                 continue
             frame = wire.decode(data)
-            self.tracker.update(frame.sequence)
+            self.tracker.classify(frame.sequence, frame.capture_time_ns, frame.sent_time_ns)
             self.frames.append(frame)
             if until is not None and until(self.frames):
                 return

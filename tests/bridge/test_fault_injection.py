@@ -18,8 +18,7 @@ import zlib
 import numpy as np
 import pytest
 
-from lucy_live.body import POINT_COUNT
-from lucy_live.bridge import readers, wire
+from lucy_live.bridge import readers
 from lucy_live.bridge.assemble import Assembler
 from lucy_live.bridge.devices import adc, fastrak, flock, freed, glove5dt, liberty, osc, vmc
 from lucy_live.bridge.emulators.faults import Faults
@@ -34,6 +33,8 @@ from lucy_live.bridge.emulators.serial_devices import (
 from lucy_live.bridge.emulators.udp_devices import VmcUdpEmulator
 from lucy_live.bridge.motion import open_motion
 from lucy_live.bridge.samples import CameraRecord, StrainRecord, TrackerRecord
+from lucy_live.common import wire
+from lucy_live.common.body import POINT_COUNT
 
 MOTION = "sim://calisthenics?height=1.8&seed=5&speed=max"
 CAMERA = "sim://camera?seed=4&speed=max"

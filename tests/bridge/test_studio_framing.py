@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.lens import LensCalibration, freed_camera_orientation
 from lucy_live.addon.core.profile import PerformerProfile
@@ -17,6 +16,7 @@ from lucy_live.bridge import config
 from lucy_live.bridge.camera_sim import open_camera
 from lucy_live.bridge.performers import open_performer
 from lucy_live.bridge.urls import UrlError, parse
+from lucy_live.common import rotation_arrays as quat
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 from ..conftest import REPO

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ....body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
-from .. import quaternions as quat
+from ....common import rotation_arrays as quat
+from ....common.body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
 from ..feet import flatten_on_floor, keep_above_floor
 from ..fingers import strain_to_curl
 from ..ik import TwoBoneSolution, limb_rotations, swing_bend_direction, two_bone_ik

@@ -3,7 +3,7 @@
 Live driving solves one frame per call. The batch path (:mod:`.batch`) would then spend
 nearly all its time in numpy's per-call cost (~300 calls on arrays of a few elements,
 ~1.9 ms), so one frame runs here instead: the same stages in the same order on tuples of
-floats (:mod:`lucy_live.bridge.rotations`, :mod:`..scalar`), about 0.25 ms. It reads the
+floats (:mod:`lucy_live.common.rotation_floats`, :mod:`..scalar`), about 0.25 ms. It reads the
 plan's float copies (``plan.live``), advances the same :class:`.state.SolverState`
 through the state objects' one-frame ``step`` methods (so a stream may mix single frames
 and batches), and reads the tables it is given each frame (rows captured live apply at
@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from ....body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
-from ....bridge import rotations as rot
+from ....common import rotation_floats as rot
+from ....common.body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
 from .. import scalar as s
 from ..tables import CorrespondenceTables
 from .plan import SolverPlan

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import quaternions as quat
+from ....common import rotation_arrays as quat
 from ..character import Character
 from ..ik import reference_bend_direction, rest_limb
 from ..normalise import AXIS_SIGNS, LimbFrames, character_limb_frames, performer_limb_frames

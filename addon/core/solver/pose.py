@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import quaternions as quat
+from ....common import rotation_arrays as quat
 from ..character import Character
 
 

@@ -11,7 +11,7 @@ pytestmark = pytest.mark.blender
 def test_camera_action_has_object_and_data_slots(bpy, empty_scene, ext_module):
     camera_bake = ext_module("addon.blender.camera_bake")
     lens_module = ext_module("addon.core.lens")
-    quat = ext_module("addon.core.quaternions")
+    quat = ext_module("common.rotation_arrays")
     count = 90
     t = np.arange(count) / 30.0
     columns = np.stack(

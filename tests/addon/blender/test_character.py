@@ -24,7 +24,7 @@ def test_lucy_rig_gives_the_layouts_character(bpy, lucy_rig, ext_module):
     for name in from_layout.landmark_names:
         np.testing.assert_allclose(from_rig.landmark(name), from_layout.landmark(name), atol=1e-5)
     # Blender's own bone matrices and the layout's head/tail/roll agree.
-    quat = ext_module("addon.core.quaternions")
+    quat = ext_module("common.rotation_arrays")
     for role, index in from_layout.roles.items():
         a = from_layout.rest_orientations[index]
         b = from_rig.rest_orientations[from_rig.roles[role]]

@@ -43,7 +43,7 @@ def _place(pose_bone, position):
 
 def test_analytic_ik_agrees_with_blender_ik_within_1_mm(bpy, lucy_rig, ext_module):
     ik = ext_module("addon.core.ik")
-    quat = ext_module("addon.core.quaternions")
+    quat = ext_module("common.rotation_arrays")
     character = ext_module("addon.blender.character").character_from_armature(lucy_rig)
     bones = lucy_rig.pose.bones
     for pb in bones:

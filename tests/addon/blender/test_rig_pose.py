@@ -24,7 +24,7 @@ def test_rest_arrays_match_blender(bpy, lucy_rig, ext_module):
 def test_apply_pose_matches_core_forward_kinematics(bpy, lucy_rig, ext_module):
     rig_pose = ext_module("addon.blender.rig_pose")
     pose_space = ext_module("addon.core.pose_space")
-    quat = ext_module("addon.core.quaternions")
+    quat = ext_module("common.rotation_arrays")
     for pb in lucy_rig.pose.bones:
         if "ik_fk" in pb:
             pb["ik_fk"] = 0.0  # FK: the channels alone decide the pose

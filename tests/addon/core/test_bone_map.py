@@ -166,7 +166,7 @@ def test_character_frame_of_an_fbx_import_is_metres_z_up():
     back = frame.points_to_armature(frame.points_to_character(rig.heads))
     np.testing.assert_allclose(back, rig.heads, atol=1e-9)
     # a turn about world Z is the same turn about the armature's (local Y) axis
-    from lucy_live.addon.core import quaternions as quat
+    from lucy_live.common import rotation_arrays as quat
 
     turn = quat.from_axis_angle(np.array([0.0, 0, 1]), 0.7)
     local = frame.deltas_to_armature(turn)

@@ -17,8 +17,8 @@ from lucy_live.addon.core.calibration import (
     find_held_poses,
 )
 from lucy_live.addon.core.profile import PerformerProfile
-from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
+from lucy_live.common.body import SensorSamples
 
 PERFORMERS = (
     "sim://calibration?height=1.55&arm=1.2&shoulders=0.9&seed=3&loops=1",

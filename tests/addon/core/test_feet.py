@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.feet import FootPlanter, flatten_on_floor, keep_above_floor
+from lucy_live.common import rotation_arrays as quat
 
 
 def test_planted_foot_holds_its_place_and_releases_smoothly():

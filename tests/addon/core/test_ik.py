@@ -8,7 +8,6 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.ik import (
     limb_rotations,
     soft_reach,
@@ -22,6 +21,7 @@ from lucy_live.addon.core.retarget import (
     KNEE_REFERENCE_AXIS,
     KNEE_WHEN_HANGING,
 )
+from lucy_live.common import rotation_arrays as quat
 
 lengths = st.floats(0.1, 0.5)
 

@@ -16,13 +16,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import Retargeter, RetargetOptions
 from lucy_live.addon.core.solver import batch
-from lucy_live.body import FOOT_L, HAND_L, WAIST, SensorSamples
 from lucy_live.bridge.performers import open_performer
+from lucy_live.common import rotation_arrays as quat
+from lucy_live.common.body import FOOT_L, HAND_L, WAIST, SensorSamples
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 RATE_HZ = 60.0

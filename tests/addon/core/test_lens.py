@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.lens import (
     EncoderRange,
     LensCalibration,
@@ -13,6 +12,7 @@ from lucy_live.addon.core.lens import (
     LensTableError,
     freed_camera_orientation,
 )
+from lucy_live.common import rotation_arrays as quat
 
 
 def test_encoder_normalisation_and_inversion():

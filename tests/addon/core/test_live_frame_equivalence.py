@@ -16,8 +16,8 @@ import pytest
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter, RetargetOptions
-from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
+from lucy_live.common.body import SensorSamples
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 # Walking plants and releases feet; dropouts exercise the hold of the last valid reading;

@@ -6,7 +6,6 @@ import itertools
 
 import numpy as np
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.pose_space import (
     QuaternionContinuity,
     armature_pose,
@@ -14,6 +13,7 @@ from lucy_live.addon.core.pose_space import (
     local_basis,
     matrices_from,
 )
+from lucy_live.common import rotation_arrays as quat
 
 RNG = np.random.default_rng(7)
 

@@ -7,15 +7,15 @@ import copy
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.profile import (
     PerformerProfile,
     ProfileError,
     calibrate_reference_pose,
     refine_landmark,
 )
-from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
+from lucy_live.common import rotation_arrays as quat
+from lucy_live.common.body import SensorSamples
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from lucy_live.addon.core import quaternions as quat
+from lucy_live.common import rotation_arrays as quat
 
 finite = st.floats(-10, 10, allow_nan=False)
 quats = arrays(float, 4, elements=finite).filter(lambda q: np.linalg.norm(q) > 0.1)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from lucy_live.addon.core import bone_map as bm
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.landmarks import place_landmarks
 from lucy_live.addon.core.reference_pose import HANGING, reference_pose
 from lucy_live.addon.core.retarget import CharacterPose
+from lucy_live.common import rotation_arrays as quat
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 from ...humanoids import humanoid

@@ -7,7 +7,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.character_frame import CharacterFrame
 from lucy_live.addon.core.profile import PerformerProfile
@@ -18,8 +17,9 @@ from lucy_live.addon.core.rig_channels import (
     channels,
     channels_one,
 )
-from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
+from lucy_live.common import rotation_arrays as quat
+from lucy_live.common.body import SensorSamples
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 

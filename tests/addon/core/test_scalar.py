@@ -1,10 +1,10 @@
 """The Python-float helpers of the live path agree with their numpy twins.
 
-:mod:`lucy_live.bridge.rotations` (the one float quaternion module) repeats
-:mod:`.quaternions`, and :mod:`lucy_live.addon.core.scalar` repeats :mod:`.ik`, on tuples
-of floats (one live frame); the state-sharing one-frame steps (One Euro, hold, foot
-planter, table evaluation) repeat their vectorised methods. Each pair is checked here on
-random and degenerate inputs; the whole live solver is checked in
+:mod:`lucy_live.common.rotation_floats` (the one float quaternion module) repeats
+:mod:`lucy_live.common.rotation_arrays`, and :mod:`lucy_live.addon.core.scalar` repeats
+:mod:`.ik`, on tuples of floats (one live frame); the state-sharing one-frame steps (One
+Euro, hold, foot planter, table evaluation) repeat their vectorised methods. Each pair is
+checked here on random and degenerate inputs; the whole live solver is checked in
 ``test_live_frame_equivalence.py``.
 """
 
@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 from lucy_live.addon.core import ik, scalar
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.feet import FootPlanter
 from lucy_live.addon.core.filters import OneEuroFilter, OneEuroParams
 from lucy_live.addon.core.sensors import HoldLastValid
 from lucy_live.addon.core.tables import TABLE_NAMES, CorrespondenceTables, Row
-from lucy_live.body import SensorSamples
-from lucy_live.bridge import rotations as rot
+from lucy_live.common import rotation_arrays as quat
+from lucy_live.common import rotation_floats as rot
+from lucy_live.common.body import SensorSamples
 
 RNG = np.random.default_rng(11)
 

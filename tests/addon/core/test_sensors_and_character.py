@@ -7,8 +7,8 @@ import pytest
 
 from lucy_live.addon.core.character import Character, CharacterError
 from lucy_live.addon.core.sensors import HoldLastValid
-from lucy_live.body import SensorSamples
 from lucy_live.bridge.performers import open_performer
+from lucy_live.common.body import SensorSamples
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 from lucy_live.rigs.lucy_proportions import LUCY
 

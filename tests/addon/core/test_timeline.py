@@ -7,8 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import quaternions as quat
 from lucy_live.addon.core.timeline import Resampler, frame_grid, resample
+from lucy_live.common import rotation_arrays as quat
 
 
 def _take(times):

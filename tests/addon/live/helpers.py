@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lucy_live.bridge import wire
+from lucy_live.common import wire
 
 LOOPBACK = "127.0.0.1"
 FRAME_SPACING_NS = 10_000_000  # 100 frames/s of capture time

@@ -13,7 +13,7 @@ import pytest
 
 from lucy_live.addon import take_io
 from lucy_live.addon.live import POINT_OK, LinkStats, LiveReceiver, LiveSample
-from lucy_live.bridge import take
+from lucy_live.common import take
 
 from .helpers import finish_bridge, start_bridge, studio_config, wait_for
 

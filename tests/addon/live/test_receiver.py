@@ -13,7 +13,7 @@ import pytest
 
 from lucy_live.addon import take_io
 from lucy_live.addon.live import POINT_LOST, POINT_OK, LiveReceiver, LiveReceiverError
-from lucy_live.bridge import take, wire
+from lucy_live.common import take, wire
 
 from .helpers import FRAME_SPACING_NS, LOOPBACK, make_frame, wait_for
 

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from lucy_live.addon.live.sample import FrameRing, interpolate_frames
-from lucy_live.body import POINT_COUNT, SensorSamples
-from lucy_live.bridge import quaternions, wire
+from lucy_live.common import rotation_arrays as quaternions
+from lucy_live.common import wire
+from lucy_live.common.body import POINT_COUNT, SensorSamples
 
 from .helpers import make_frame
 

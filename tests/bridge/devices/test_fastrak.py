@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lucy_live.bridge.devices import fastrak
-from lucy_live.bridge.rotations import euler_deg_from_quat, quat_angle_deg
+from lucy_live.common.rotation_floats import euler_deg_from_quat, quat_angle_deg
 
 EXAMPLE_ASCII = b"01   12.50  -3.25   8.00  45.00 -10.00   0.00\r\n"
 

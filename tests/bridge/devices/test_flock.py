@@ -9,7 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lucy_live.bridge.devices import flock
-from lucy_live.bridge.rotations import euler_deg_from_quat, quat_angle_deg, quat_from_euler_deg
+from lucy_live.common.rotation_floats import (
+    euler_deg_from_quat,
+    quat_angle_deg,
+    quat_from_euler_deg,
+)
 
 EXAMPLE_Y = bytes.fromhex("80205572 2a050020 00707b3f")
 POSITION_ANGLES = flock.DATA_MODES["position_angles"]

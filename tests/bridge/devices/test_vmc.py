@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lucy_live.bridge.devices import osc, vmc
-from lucy_live.bridge.rotations import quat_rotate
+from lucy_live.common.rotation_floats import quat_rotate
 
 
 def test_osc_message_bytes_are_padded_big_endian():

@@ -13,7 +13,6 @@ import serial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lucy_live.body import SensorSamples
 from lucy_live.bridge.devices import fastrak, flock, freed, glove5dt, liberty
 from lucy_live.bridge.emulators.faults import Faults
 from lucy_live.bridge.emulators.pty_link import PtyLink
@@ -26,6 +25,7 @@ from lucy_live.bridge.emulators.serial_devices import (
     LibertyEmulator,
 )
 from lucy_live.bridge.motion import open_motion
+from lucy_live.common.body import SensorSamples
 
 
 class StillPerformer:

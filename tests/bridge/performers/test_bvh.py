@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lucy_live.bridge import quaternions as rot
 from lucy_live.bridge.performers import open_performer
 from lucy_live.bridge.performers.bvh import BvhError, forward_kinematics, parse_bvh, read_bvh
+from lucy_live.common import rotation_arrays as rot
 
 from ...conftest import mocap_clip_or_skip as mocap
 

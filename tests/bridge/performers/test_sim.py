@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from lucy_live.body import BODY_POINTS, LANDMARKS, STRAIN_CHANNELS
-from lucy_live.bridge import quaternions as rot
 from lucy_live.bridge.performers import open_performer
 from lucy_live.bridge.performers.body import BodyDimensions
 from lucy_live.bridge.performers.sim import MOTIONS
+from lucy_live.common import rotation_arrays as rot
+from lucy_live.common.body import BODY_POINTS, LANDMARKS, STRAIN_CHANNELS
 
 ALL_MOTIONS = (
     "calisthenics",

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lucy_live.body import BODY_POINTS
-from lucy_live.bridge import wire
+from lucy_live.common import wire
+from lucy_live.common.body import BODY_POINTS
 
 
 def make_frame(**overrides) -> wire.Frame:
@@ -95,10 +95,3 @@ def test_any_single_corrupted_byte_is_caught(index, flip):
     data[index % len(data)] ^= flip
     with pytest.raises(wire.WireError):
         wire.decode(bytes(data))
-
-
-def test_sequence_tracker_counts_gaps_late_and_repeats_across_wrap():
-    tracker = wire.SequenceTracker()
-    shown = [tracker.update(s) for s in [0xFFFFFFFE, 0xFFFFFFFF, 2, 1, 2, 3]]
-    assert shown == [True, True, True, False, False, True]
-    assert tracker.late == 1 and tracker.repeated == 1 and tracker.lost == 1

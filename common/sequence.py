@@ -1,11 +1,12 @@
 """Exact accounting of 32-bit frame sequence numbers: every frame is exactly one of
 newest, late, repeated or too old, and a gap is lost until a late frame fills it.
 
-Why not :class:`lucy_live.bridge.wire.SequenceTracker`: it keeps no record of which
-numbers it has seen, so a duplicate of an old frame counts as late and wrongly refunds a
-lost one, and a restarted bridge (numbers starting again at 0) makes every frame "late".
-The receiver must count exactly and must survive the operator restarting the bridge, so
-this counter remembers the gaps of the last ``window`` sequence numbers.
+The one sequence counter of the project (the add-on's receiver and ``lucy-bridge
+monitor`` both count with it). A counter that only remembers the newest number gets two
+things wrong: a duplicate of an old frame counts as late and wrongly refunds a lost one,
+and a restarted bridge (numbers starting again at 0) makes every frame "late". A
+receiver must count exactly and survive the operator restarting the bridge, so this
+counter remembers the gaps of the last ``window`` sequence numbers.
 """
 
 from __future__ import annotations

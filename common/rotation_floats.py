@@ -2,7 +2,7 @@
 
 The one float quaternion module of the project: the bridge's device parsers and
 emulators and the retargeting core's live path (:mod:`lucy_live.addon.core.solver.live`)
-all use it. Its array twin is :mod:`lucy_live.bridge.quaternions`; each function here
+all use it. Its array twin is :mod:`.rotation_arrays`; each function here
 follows its twin operation by operation (same formulas, same guards), so the two agree
 to rounding (``tests/addon/core/test_scalar.py`` holds them together).
 

@@ -1,16 +1,10 @@
-"""One rotation module for the bridge and the add-on core."""
+"""The array rotation module both programs use (``common/rotation_arrays.py``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from lucy_live.addon.core import quaternions as core_quaternions
-from lucy_live.bridge import quaternions
-
-
-def test_the_core_uses_the_bridge_module_itself():
-    for name in quaternions.__all__:
-        assert getattr(core_quaternions, name) is getattr(quaternions, name), name
+from lucy_live.common import rotation_arrays as quaternions
 
 
 def test_public_names_are_all_exported():

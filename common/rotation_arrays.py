@@ -6,9 +6,9 @@ Quaternions are (w, x, y, z), unit length, and rotate column vectors actively:
 ``(..., 4)`` / ``(..., 3)`` and broadcasts the leading axes, so one call handles one live
 frame or a whole take.
 
-This is the one implementation for both programs: the bridge must run without the
-add-on, and the add-on ships the bridge, so the core's ``addon/core/quaternions.py``
-re-exports this module rather than keeping a copy.
+This is the one implementation for both programs (the bridge's performers and the
+add-on's core import it from here). Its float twin, one record at a time, is
+:mod:`.rotation_floats`.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from lucy_live.addon.live.sequence import SEQUENCE_MODULUS, Arrival, SequenceCounter
+from lucy_live.common.sequence import SEQUENCE_MODULUS, Arrival, SequenceCounter
 
 SPACING_NS = 10_000_000
 
@@ -124,3 +124,14 @@ def test_every_frame_counts_once_and_lost_is_what_never_arrived(
 def test_window_must_be_positive():
     with pytest.raises(ValueError, match="window"):
         SequenceCounter(window=0)
+
+
+def test_sequence_counter_counts_gaps_late_and_repeats_across_wrap():
+    # Formerly the test of wire.SequenceTracker (the monitor's counter), whose place
+    # this counter took: the same sequence, the same counts.
+    counter = SequenceCounter()
+    shown = [
+        counter.classify(s, 0)[0] is Arrival.NEWEST for s in [0xFFFFFFFE, 0xFFFFFFFF, 2, 1, 2, 3]
+    ]
+    assert shown == [True, True, True, False, False, True]
+    assert counter.late == 1 and counter.repeated == 1 and counter.lost == 1

@@ -1,7 +1,7 @@
 """Wire format v1: one UDP datagram per frame, bridge -> Blender. Encoder and decoder.
 
 This module is imported both by the bridge and by the Blender add-on, so it depends on
-nothing but the standard library, numpy and the body vocabulary (:mod:`lucy_live.body`).
+nothing but the standard library, numpy and the body vocabulary (:mod:`lucy_live.common.body`).
 The byte layout is documented in ``docs/wire-format.md``; the constants below are the
 normative copy.
 
@@ -29,14 +29,14 @@ from typing import Final
 
 import numpy as np
 
-from ..body import BODY_POINTS, POINT_COUNT
+from .body import BODY_POINTS, POINT_COUNT
 
 MAGIC: Final = b"LUCY"
 VERSION: Final = 1
 DEFAULT_PORT: Final = 47474
 MAX_DATAGRAM: Final = 1400  # stays below a typical Ethernet MTU: never fragmented
 
-# Point id on the wire = index in lucy_live.body.BODY_POINTS (the sensor order).
+# Point id on the wire = index in lucy_live.common.body.BODY_POINTS (the sensor order).
 
 STATUS_OK: Final = 0
 STATUS_WARNING: Final = 1  # the device flagged the reading (weak signal, out of range)
@@ -85,7 +85,7 @@ def _empty_orientations() -> np.ndarray:
 
 @dataclass
 class Frame:
-    """One assembled frame. Arrays are indexed by :data:`lucy_live.body.BODY_POINTS`.
+    """One assembled frame. Arrays are indexed by :data:`lucy_live.common.body.BODY_POINTS`.
 
     ``positions`` (7, 3) metres and ``orientations`` (7, 4) (w, x, y, z), studio frame;
     ``status`` (7,) uint8 (:data:`STATUS_ABSENT` for points not carried); ``age_us`` (7,)
@@ -270,38 +270,6 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
             raise WireError(f"bytes {offset + 4}-{offset + 39} (camera) hold a non-finite value")
         frame.camera = CameraState(cid, status, pan, tilt, roll, (x, y, z), zoom, focus, user)
     return frame
-
-
-class SequenceTracker:
-    """Counts lost, repeated and late frames from their 32-bit sequence numbers.
-
-    Feed every decoded sequence number to :meth:`update`; it returns True for a frame that
-    is newer than every one seen (the one to show) and False for a late or repeated one.
-    """
-
-    def __init__(self) -> None:
-        self.last: int | None = None
-        self.received = 0
-        self.lost = 0  # gaps: frames never seen (may be corrected by late arrivals)
-        self.late = 0
-        self.repeated = 0
-
-    def update(self, sequence: int) -> bool:
-        self.received += 1
-        if self.last is None:
-            self.last = sequence
-            return True
-        delta = (sequence - self.last) & 0xFFFFFFFF
-        if delta == 0:
-            self.repeated += 1
-            return False
-        if delta >= 0x80000000:  # behind the newest: arrived late (reordered)
-            self.late += 1
-            self.lost = max(0, self.lost - 1)
-            return False
-        self.lost += delta - 1
-        self.last = sequence
-        return True
 
 
 # --------------------------------------------------------------------------------------

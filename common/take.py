@@ -29,8 +29,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..body import BODY_POINTS
 from . import wire
+from .body import BODY_POINTS
 
 FILE_MAGIC = b"LUCYTAKE"
 FORMAT_VERSION = 1

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from lucy_live.bridge import take, wire
+from lucy_live.common import take, wire
 
 
 def datagram(sequence: int) -> bytes:
@@ -89,7 +89,7 @@ def test_take_survives_kill_9_mid_recording(tmp_path):
         f"""
         import sys, pathlib
         sys.path.insert(0, {str(os.getcwd())!r})
-        from lucy_live.bridge import take, wire
+        from lucy_live.common import take, wire
         writer = take.TakeWriter({str(path)!r}, {{"studio": {{}}}})
         sequence = 0
         while True:

@@ -9,8 +9,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lucy_live.body import POINT_COUNT
-from lucy_live.bridge import wire
+from lucy_live.common import wire
+from lucy_live.common.body import POINT_COUNT
 
 
 def _frame(rng: np.random.Generator, i: int, uniform: bool = False) -> wire.Frame:
