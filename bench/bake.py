@@ -97,7 +97,7 @@ def peak():  # this process's peak resident memory so far (bytes; Linux)
 
 ext = load_checkout_as_extension(Path(sys.argv[1]))
 module = lambda name: importlib.import_module(f"{ext.__name__}.{name}")
-bake = module("addon.bake")
+bake = module("addon.blender.bake")
 bpy.ops.wm.read_homefile(use_empty=True)
 rig = module("rigs.build_lucy").build_lucy_rig(bpy.context.scene)
 before = peak()
@@ -193,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     def module(name):
         return importlib.import_module(f"{ext.__name__}.{name}")
 
-    bake = module("addon.bake")
+    bake = module("addon.blender.bake")
     build = module("rigs.build_lucy")
     rig_pose = module("addon.blender.rig_pose")
     pose_space = module("addon.core.pose_space")
@@ -259,9 +259,10 @@ def main(argv: list[str] | None = None) -> int:
         deltas, heads, quat.from_matrix(arm.rest[:, :3, :3]), arm.rest[:, :3, 3], arm.parents
     )
     rig.animation_data.action = None
+    ik_fk = module("rigs.lucy_layout").IK_FK_PROPERTY
     for pb in rig.pose.bones:
-        if "ik_fk" in pb:
-            pb["ik_fk"] = 0.0
+        if ik_fk in pb:
+            pb[ik_fk] = 0.0
     everything = range(len(arm.names))
 
     def live(scene_, depsgraph=None):

@@ -19,12 +19,11 @@ import bpy
 from mathutils import Matrix, Vector
 
 from .bone_meshes import build_bone_meshes
-from .lucy_layout import LUCY_LAYOUT, LucyLayout
+from .lucy_layout import IK_FK_PROPERTY, LUCY_LAYOUT, LucyLayout
 
 COLLECTION_NAME = "Lucy"
 ARMATURE_NAME = "Lucy"
 BONE_COLOUR = (0.80, 0.74, 0.62, 1.0)  # linear RGBA: aged ivory, like fossil bone
-IK_FK_PROPERTY = "ik_fk"
 
 
 def _signed_angle(u: Vector, v: Vector, normal: Vector) -> float:
@@ -106,7 +105,7 @@ def _influence_driver(arm_obj: bpy.types.Object, constraint, control: str) -> No
     driver = fcurve.driver
     driver.type = "AVERAGE"  # no Python expression: works with auto-run scripts off
     var = driver.variables.new()
-    var.name = "ik_fk"
+    var.name = IK_FK_PROPERTY  # AVERAGE: the name is only a label
     var.type = "SINGLE_PROP"
     var.targets[0].id_type = "OBJECT"
     var.targets[0].id = arm_obj

@@ -22,6 +22,11 @@ Vector = tuple[float, float, float]
 
 FINGERS: Final = ("thumb", "f_index", "f_middle", "f_ring", "f_pinky")
 SIDES: Final = ("L", "R")
+IK_FK_PROPERTY: Final = "ik_fk"
+"""The custom property on each limb's IK control (``hand_ik.L``, ``foot_ik.R``, ...) that
+switches the limb between IK (1.0: the constraints follow the control) and FK (0.0: the
+bones' own rotations); the rig builder drives the constraints' influence from it, the bake
+keys it and the live session sets it."""
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import bpy
 
 from ...common.body import BODY_POINTS
+from ...rigs.lucy_layout import IK_FK_PROPERTY
 from ..core.character import REQUIRED_ROLES
 
 IK_CONTROLS = ("hand_ik.L", "hand_ik.R", "foot_ik.L", "foot_ik.R")
@@ -26,8 +27,8 @@ class LUCY_PT_main(bpy.types.Panel):
             box.label(text="IK/FK (1 = IK)")
             for name in IK_CONTROLS:
                 pose_bone = rig.pose.bones.get(name)
-                if pose_bone is not None and "ik_fk" in pose_bone:
-                    box.prop(pose_bone, '["ik_fk"]', text=name, slider=True)
+                if pose_bone is not None and IK_FK_PROPERTY in pose_bone:
+                    box.prop(pose_bone, f'["{IK_FK_PROPERTY}"]', text=name, slider=True)
 
 
 class LUCY_PT_render(bpy.types.Panel):
