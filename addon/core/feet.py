@@ -16,6 +16,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ...common import rotation_arrays as quat
+from ...common import rotation_floats as rot
+from . import scalar
 
 
 @dataclass(frozen=True)
@@ -124,15 +126,16 @@ class FootPlanter:
         return out
 
     def _fade_one(self, since: float) -> float:
-        """:meth:`_fade` of one time on floats."""
-        x = min(max(since / max(self.release_s, 1e-6), 0.0), 1.0)
-        return 1.0 - x * x * (3.0 - 2.0 * x)
+        """Float twin of :meth:`_fade`: one time (seconds) on floats."""
+        return 1.0 - scalar.smoothstep(since / max(self.release_s, 1e-6))
 
     def _fade(self, since):
-        return 1.0 - _smoothstep(np.asarray(since, dtype=float) / max(self.release_s, 1e-6))
+        return 1.0 - smoothstep(np.asarray(since, dtype=float) / max(self.release_s, 1e-6))
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
+def smoothstep(x: np.ndarray) -> np.ndarray:
+    """``3x^2 - 2x^3`` of ``x`` clipped to [0, 1] (the floor's and the contacts' blend);
+    :func:`.scalar.smoothstep` is its float twin."""
     x = np.clip(x, 0.0, 1.0)
     return x * x * (3.0 - 2.0 * x)
 
@@ -140,8 +143,17 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
 def flatten_on_floor(foot_orientations: np.ndarray, lift: np.ndarray, band: float) -> np.ndarray:
     """Foot orientations (..., 4) blended towards their heading alone (flat on the floor)
     as the ankle ``lift`` (...,) above standing height (metres) goes to zero."""
-    weight = 1.0 - _smoothstep(np.maximum(lift, 0.0) / band)
+    weight = 1.0 - smoothstep(np.maximum(lift, 0.0) / band)
     return quat.slerp(foot_orientations, quat.yaw_only(foot_orientations), weight)
+
+
+def flatten_on_floor_one(foot_orientations, lift, band: float) -> list[tuple]:
+    """Float twin of :func:`flatten_on_floor` for one frame: ``foot_orientations`` F
+    quaternions (w, x, y, z), ``lift`` F floats (metres); F quaternions."""
+    return [
+        rot.quat_slerp(q, rot.quat_yaw_only(q), 1.0 - scalar.smoothstep(max(up, 0.0) / band))
+        for q, up in zip(foot_orientations, lift, strict=True)
+    ]
 
 
 def keep_above_floor(
@@ -153,4 +165,15 @@ def keep_above_floor(
     lowest = np.min(ankles[..., None, 2] + rotated[..., 2], axis=-1)
     lifted = ankles.copy()
     lifted[..., 2] += np.maximum(0.0, -lowest)
+    return lifted
+
+
+def keep_above_floor_one(ankles, foot_orientations, foot_points) -> list[tuple]:
+    """Float twin of :func:`keep_above_floor` for one frame: ``ankles`` F points (metres),
+    ``foot_orientations`` F quaternions (w, x, y, z), ``foot_points`` F sequences of
+    offsets from the ankle (rest frame); the F lifted ankles."""
+    lifted = []
+    for (x, y, z), q, points in zip(ankles, foot_orientations, foot_points, strict=True):
+        lowest = min(z + rot.quat_rotate(q, point)[2] for point in points)
+        lifted.append((x, y, z + max(0.0, -lowest)))
     return lifted

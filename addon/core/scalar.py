@@ -25,29 +25,36 @@ from ...common.rotation_floats import (
     vector_unit,
 )
 
+# Vector arithmetic: numpy's operators (+, -, *, dot, norm) on one (x, y, z).
+
 
 def add(a: Vector, b: Vector) -> Vector:
+    """``a + b`` of two vectors."""
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 def sub(a: Vector, b: Vector) -> Vector:
+    """``a - b`` of two vectors."""
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
 def scale(a: Vector, s: float) -> Vector:
+    """``a * s``: a vector times a number."""
     return (a[0] * s, a[1] * s, a[2] * s)
 
 
 def dot(a: Vector, b: Vector) -> float:
+    """``np.dot(a, b)`` of two vectors."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def norm(a: Vector) -> float:
+    """``np.linalg.norm(a)``: a vector's length."""
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
 def smoothstep(x: float) -> float:
-    """``3x^2 - 2x^3`` of ``x`` clipped to [0, 1]."""
+    """Float twin of :func:`.feet.smoothstep`: ``3x^2 - 2x^3`` of ``x`` clipped to [0, 1]."""
     if x <= 0.0:
         return 0.0
     if x >= 1.0:
@@ -55,12 +62,33 @@ def smoothstep(x: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
+def strain_to_curl(raw, open_raw, span) -> list[float]:
+    """Float twin of :func:`.fingers.strain_to_curl` for one frame: curls in [0, 1] of C
+    raw strain readings, with each channel's open reading and ``span`` (closed minus
+    open, given once by the plan). Zero spans and NaN readings give numpy's values
+    (+-inf clipped to 0 or 1, NaN for 0 / 0 and NaN kept, as ``np.minimum``/``np.maximum``
+    keep it)."""
+    curl = []
+    for reading, open_reading, width in zip(raw, open_raw, span, strict=True):
+        if width == 0.0:  # numpy's division: +-inf, or NaN for 0 / 0
+            if reading != open_reading:
+                x = math.copysign(math.inf, reading - open_reading)
+            else:
+                x = math.nan
+        else:
+            x = (reading - open_reading) / width
+        # A NaN stays NaN (max and min return a NaN first argument), as numpy's does.
+        curl.append(min(max(x, 0.0), 1.0))
+    return curl
+
+
 # ----------------------------------------------------------------------------------------
-# Two-bone IK (see :mod:`.ik`, whose numpy functions these follow line by line).
+# Two-bone IK: float twins of :mod:`.ik`'s numpy functions, line by line.
 
 
 def soft_reach(distance: float, total: float, softness: float) -> float:
-    """Reached distance for a target at ``distance`` of a limb of length ``total``."""
+    """Float twin of :func:`.ik.soft_reach`: the reached distance (metres) for a target at
+    ``distance`` of a limb of length ``total``."""
     if softness <= 0:
         return min(distance, total * (1.0 - 1e-9))
     start = (1.0 - softness) * total
@@ -73,7 +101,8 @@ def soft_reach(distance: float, total: float, softness: float) -> float:
 def two_bone_ik(
     root: Vector, target: Vector, upper: float, lower: float, bend_direction: Vector, softness
 ):
-    """One limb of :func:`.ik.two_bone_ik`: (root, middle, end, normal, reached)."""
+    """Float twin of :func:`.ik.two_bone_ik` for one limb: (root, middle, end, normal,
+    reached), the :class:`~.ik.TwoBoneSolution` fields as a tuple (metres)."""
     delta = sub(target, root)
     distance = norm(delta)
     if distance > 1e-9:
@@ -111,8 +140,9 @@ def two_bone_ik(
 def limb_rotations(
     root: Vector, middle: Vector, end: Vector, normal: Vector, rest_bones, rest_normal: Vector
 ) -> tuple[tuple, tuple]:
-    """Upper and lower bone rotations of one solved limb, as :func:`.ik.limb_rotations`
-    (``rest_bones``: the unit rest upper and lower bone directions)."""
+    """Float twin of :func:`.ik.limb_rotations` for one limb: the upper and lower bones'
+    world delta rotations (w, x, y, z) (``rest_bones``: the unit rest upper and lower bone
+    directions, ``rest_normal`` the unit rest bend normal)."""
     normal = vector_unit(normal)
     upper = quat_frame_rotation(rest_bones[0], rest_normal, vector_unit(sub(middle, root)), normal)
     lower = quat_frame_rotation(rest_bones[1], rest_normal, vector_unit(sub(end, middle)), normal)
@@ -120,12 +150,14 @@ def limb_rotations(
 
 
 def swing_bend_direction(axis_local: Vector, reference_axis: Vector, reference_bend: Vector):
-    """:func:`.ik.swing_bend_direction` with a unit ``reference_axis``."""
+    """Float twin of :func:`.ik.swing_bend_direction` with a unit ``reference_axis`` and
+    its ``reference_bend`` (:func:`.ik.reference_bend_direction`) given."""
     return quat_rotate(quat_from_two_vectors(reference_axis, axis_local), reference_bend)
 
 
 def pole(root: Vector, middle: Vector, end: Vector) -> Vector:
-    """A pole point out from the middle joint in the limb's plane (see the solver)."""
+    """Float twin of :func:`.solver.batch.poles` for one limb: a pole point (metres) out
+    from the middle joint in the limb's plane."""
     reach = sub(end, root)
     length = norm(reach)
     safe = max(length, 1e-12)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ....common import rotation_arrays as quat
 from ....common.body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
-from ..feet import flatten_on_floor, keep_above_floor
+from ..feet import flatten_on_floor, keep_above_floor, smoothstep
 from ..fingers import strain_to_curl
 from ..ik import TwoBoneSolution, limb_rotations, swing_bend_direction, two_bone_ik
 from ..sensors import HoldLastValid
@@ -30,10 +30,13 @@ from .options import (
     UP,
 )
 from .plan import (
+    CHEST_COLUMN,
     ELBOW_BEND,
+    HEAD_COLUMN,
+    HIPS_COLUMN,
     KNEE_BEND,
     LEFT_RIGHT_MIRROR,
-    SPINE_ROLES,
+    NECK_COLUMN,
     SPINE_STEP_BONES,
     SolverPlan,
 )
@@ -42,11 +45,6 @@ from .state import SolverState
 
 GROUNDED = (WAIST, FOOT_L, FOOT_L + 1)
 """The points where the body meets the studio (filtered in the studio frame)."""
-
-
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 def segments(plan: SolverPlan, state: SolverState, frames: SensorSamples):
@@ -84,19 +82,35 @@ def filtered(state: SolverState, points: np.ndarray, body: np.ndarray, times: np
 def spine(plan: SolverPlan, seg_q: np.ndarray, waist: np.ndarray):
     """Character spine rotations and joint positions from pelvis/chest/head.
 
-    Returns the rotations (N, 5, 4) in :data:`.plan.SPINE_ROLES` order, the same as a
-    dict of views (role -> (N, 4); writing the array updates it), the hips head and the
-    neck base (N, 3) metres. Spine and neck are halfway (slerp) between their ends."""
+    Returns the rotations (N, 5, 4) in :data:`.plan.SPINE_ROLES` order (columns
+    :data:`.plan.HIPS_COLUMN` ...), the hips head and the neck base (N, 3) metres. Spine
+    and neck are halfway (slerp) between their ends."""
     n = len(seg_q)
     spine_q = np.empty((n, 5, 4))
     spine_q[:, 0::2] = seg_q[:, WAIST : HEAD + 1]  # pelvis, chest, head (sensor order)
     spine_q[:, 1::2] = quat.slerp(seg_q[:, WAIST:HEAD], seg_q[:, NECK : HEAD + 1], 0.5)
-    d = {role: spine_q[:, i] for i, role in enumerate(SPINE_ROLES)}
     # waist -> hips head (by the pelvis), -> spine (hips), -> chest (spine), -> neck.
     steps = quat.rotate(spine_q[:, SPINE_STEP_BONES], plan.spine_steps)
     hips = waist + steps[:, 0]
     neck = hips + steps[:, 1] + steps[:, 2] + steps[:, 3]
-    return spine_q, d, hips, neck
+    return spine_q, hips, neck
+
+
+def root_and_spine(plan: SolverPlan, seg_q: np.ndarray, waist: np.ndarray, head_target):
+    """The character's waist (N, 3) (the performer's moved by the leg-length ratio, its
+    height by the waist-height ratio), spine rotations (N, 5, 4), hips head and neck base
+    (N, 3); the neck aimed at ``head_target`` (N, 3), the head's table target in the
+    chest frame. Metres, studio frame."""
+    char_waist = np.empty_like(waist)
+    char_waist[:, :2] = waist[:, :2] * plan.leg_ratio
+    char_waist[:, 2] = waist[:, 2] * plan.waist_z_ratio
+    spine_q, hips, char_neck = spine(plan, seg_q, char_waist)
+    head_target = quat.rotate(seg_q[:, NECK], head_target)
+    head_now = quat.rotate(spine_q[:, NECK_COLUMN], plan.spine_offsets["head"])
+    spine_q[:, NECK_COLUMN] = quat.multiply(
+        quat.from_two_vectors(head_now, head_target), spine_q[:, NECK_COLUMN]
+    )
+    return char_waist, spine_q, hips, char_neck
 
 
 def performer_legs(plan: SolverPlan, seg_q, points):
@@ -203,21 +217,13 @@ def planted_feet(
     return (lift < fl.contact_height) & (speed < fl.contact_speed)
 
 
-def solve_tables(
-    plan: SolverPlan,
-    state: SolverState,
-    tables: CorrespondenceTables,
-    frames: SensorSamples,
-    with_fingers: bool = True,
-) -> CharacterPose:
-    """The character's pose for N frames by the correspondence tables (``with_fingers``
-    False leaves the finger and jaw bones unturned, for :func:`fingers` later)."""
-    p, opts, c = plan.profile, plan.options, plan.character
-    n = len(frames)
+def performer_extremities(plan: SolverPlan, state: SolverState, frames: SensorSamples):
+    """The performer's side of a frame: (segment orientations (N, 7, 4), points (N, 7, 3)
+    with the waist and ankles filtered, palms (N, 2, 3), body points (N, 3, 3) (palm L,
+    palm R, head relative to the neck base in the chest frame, filtered), the unfiltered
+    ankles (N, 2, 3)). Metres, studio frame unless said."""
     seg_q, points = segments(plan, state, frames)
-    pelvis, chest = seg_q[:, WAIST], seg_q[:, NECK]
-    hand_q = seg_q[:, HAND_L : HAND_L + 2]
-    foot_q = seg_q[:, FOOT_L : FOOT_L + 2]
+    chest, hand_q = seg_q[:, NECK], seg_q[:, HAND_L : HAND_L + 2]
     neck = points[:, NECK]
     palms = points[:, HAND_L : HAND_L + 2] + quat.rotate(hand_q, plan.perf_palm)
     body = quat.rotate_inverse(
@@ -227,56 +233,84 @@ def solve_tables(
     grounded, body = filtered(state, points, body, frames.times_s)
     points = points.copy()
     points[:, GROUNDED] = grounded
-    waist, ankles = grounded[:, 0], grounded[:, 1:]
+    return seg_q, points, palms, body, raw_ankles
 
-    # Tables: normalise on the performer, map, denormalise on the character.
+
+def table_targets(plan: SolverPlan, tables: CorrespondenceTables, seg_q, points, body):
+    """The character's extremity targets (N, 5, 3) (hand L, hand R, foot L, foot R, head;
+    metres, each in its segment's frame): normalised on the performer, mapped by the
+    tables, denormalised on the character."""
+    n = len(seg_q)
+    pelvis, waist = seg_q[:, WAIST], points[:, WAIST]
     relative = np.empty((n, 5, 3))
     relative[:, 0:2] = body[:, 0:2]
-    relative[:, 2:4] = quat.rotate_inverse(pelvis[:, None], ankles - waist[:, None])
+    relative[:, 2:4] = quat.rotate_inverse(
+        pelvis[:, None], points[:, FOOT_L : FOOT_L + 2] - waist[:, None]
+    )
     relative[:, 4] = body[:, 2]
-    mapped = plan.char_frames.denormalise(tables.evaluate(plan.perf_frames.normalise(relative)))
+    return plan.char_frames.denormalise(tables.evaluate(plan.perf_frames.normalise(relative)))
 
-    # Root and spine.
-    char_waist = np.empty_like(waist)
-    char_waist[:, :2] = waist[:, :2] * plan.leg_ratio
-    char_waist[:, 2] = waist[:, 2] * plan.waist_z_ratio
-    spine_q, d_spine, hips, char_neck = spine(plan, seg_q, char_waist)
-    head_target = quat.rotate(chest, mapped[:, 4])
-    head_now = quat.rotate(d_spine["neck"], plan.spine_offsets["head"])
-    spine_q[:, 3] = quat.multiply(quat.from_two_vectors(head_now, head_target), d_spine["neck"])
 
-    # Legs and floor.
-    ankle_targets = char_waist[:, None] + quat.rotate(pelvis[:, None], mapped[:, 2:4])
+def ankle_targets(
+    plan: SolverPlan,
+    state: SolverState,
+    times: np.ndarray,
+    seg_q,
+    char_waist,
+    ankles,
+    raw_ankles,
+    mapped_feet,
+):
+    """The feet against the floor: (ankle targets (N, 2, 3) metres, floor weights (N, 2)
+    in [0, 1], foot orientations (N, 2, 4), planted flags (N, 2)). Near the floor a
+    target's height is the character's ankle height plus the scaled lift, the foot turns
+    flat, a planted foot keeps its place, and no sole point goes below the floor."""
+    p, opts = plan.profile, plan.options
+    fl = opts.floor
+    pelvis = seg_q[:, WAIST]
+    targets = char_waist[:, None] + quat.rotate(pelvis[:, None], mapped_feet)
     lift = ankles[..., 2] - p.segments["ankle_height"]
     char_lift = lift * plan.leg_ratio
-    floor_weight = 1.0 - _smoothstep(
-        (char_lift - 0.5 * opts.floor.floor_band) / opts.floor.floor_band
-    )
+    floor_weight = 1.0 - smoothstep((char_lift - 0.5 * fl.floor_band) / fl.floor_band)
     floor_z = plan.ankle_height + np.maximum(char_lift, 0.0)
-    ankle_targets[..., 2] += floor_weight * (floor_z - ankle_targets[..., 2])
-    foot_q = flatten_on_floor(foot_q, char_lift, opts.floor.flat_band)
+    targets[..., 2] += floor_weight * (floor_z - targets[..., 2])
+    foot_q = flatten_on_floor(seg_q[:, FOOT_L : FOOT_L + 2], char_lift, fl.flat_band)
     # Contact from the unfiltered ankles: the filter's lag would plant a foot late.
     raw_lift = raw_ankles[..., 2] - p.segments["ankle_height"]
-    planted = planted_feet(plan, state, raw_ankles, raw_lift, frames.times_s)
+    planted = planted_feet(plan, state, raw_ankles, raw_lift, times)
     if opts.plant_feet:
-        ankle_targets[..., :2] = state.planter(ankle_targets[..., :2], planted, frames.times_s)
-        ankle_targets[..., 2] = np.where(planted, plan.ankle_height, ankle_targets[..., 2])
-    ankle_targets = keep_above_floor(ankle_targets, foot_q, plan.foot_points)
+        targets[..., :2] = state.planter(targets[..., :2], planted, times)
+        targets[..., 2] = np.where(planted, plan.ankle_height, targets[..., 2])
+    targets = keep_above_floor(targets, foot_q, plan.foot_points)
+    return targets, floor_weight, foot_q, planted
+
+
+def solve_legs(plan: SolverPlan, pelvis, hips, char_neck, targets, floor_weight, foot_q):
+    """The legs: (solution, (upper, lower) rotations, hips head (N, 3), neck base (N, 3)),
+    the hips and neck lowered (:func:`reach_drop`) where a foot on the floor is out of
+    reach. Metres, studio frame."""
     hip_joints = hips[:, None] + quat.rotate(
         pelvis[:, None], plan.rest_limbs["leg"][0] - plan.hip_rest
     )
-    drop = reach_drop(plan, hip_joints, ankle_targets, floor_weight)
+    drop = reach_drop(plan, hip_joints, targets, floor_weight)
     hips = hips - drop[:, None] * UP
     hip_joints = hip_joints - drop[:, None, None] * UP
     char_neck = char_neck - drop[:, None] * UP
-    knee_dir = knee_directions(pelvis, ankle_targets - hip_joints, foot_q)
+    knee_dir = knee_directions(pelvis, targets - hip_joints, foot_q)
     legs = two_bone_ik(
-        hip_joints, ankle_targets, *plan.limb_lengths["leg"], knee_dir, opts.softness
+        hip_joints, targets, *plan.limb_lengths["leg"], knee_dir, plan.options.softness
     )
-    leg_rot = limb_rotations(legs, plan.rest_frames["leg"])
+    return legs, limb_rotations(legs, plan.rest_frames["leg"]), hips, char_neck
 
-    # Hands: table targets, then contact refinement against both bodies' landmarks.
-    palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped[:, 0:2])
+
+def solve_arms(
+    plan: SolverPlan, seg_q, points, palms, spine_q, hips, char_neck, legs, leg_rot, mapped_hands
+):
+    """The arms: (solution, (upper, lower) rotations) reaching the palms' table targets
+    (``mapped_hands`` (N, 2, 3), chest frame), refined against both bodies' landmarks."""
+    opts = plan.options
+    chest, hand_q = seg_q[:, NECK], seg_q[:, HAND_L : HAND_L + 2]
+    palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped_hands)
     if opts.refine_contacts:
         palm_targets = refine_contacts(
             plan,
@@ -285,7 +319,7 @@ def solve_tables(
             hand_q,
             seg_q,
             points,
-            d_spine,
+            spine_q,
             hips,
             char_neck,
             legs,
@@ -293,15 +327,43 @@ def solve_tables(
         )
     wrist_targets = palm_targets - quat.rotate(hand_q, plan.palm_offsets)
     shoulders = char_neck[:, None] + quat.rotate(
-        chest[:, None], plan.rest_limbs["arm"][0] - c.neck_base
+        chest[:, None], plan.rest_limbs["arm"][0] - plan.character.neck_base
     )
     elbow_dir = elbow_directions(chest, wrist_targets - shoulders)
     arms = two_bone_ik(
         shoulders, wrist_targets, *plan.limb_lengths["arm"], elbow_dir, opts.softness
     )
-    arm_rot = limb_rotations(arms, plan.rest_frames["arm"])
+    return arms, limb_rotations(arms, plan.rest_frames["arm"])
 
-    rotations = assemble(plan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
+
+def solve_tables(
+    plan: SolverPlan,
+    state: SolverState,
+    tables: CorrespondenceTables,
+    frames: SensorSamples,
+    with_fingers: bool = True,
+) -> CharacterPose:
+    """The character's pose for N frames by the correspondence tables (``with_fingers``
+    False leaves the finger and jaw bones unturned, for :func:`fingers` later). The
+    stages, in order: the performer's extremities, the table targets, root and spine, the
+    feet against the floor, the legs, the arms, then the assembled rotations."""
+    seg_q, points, palms, body, raw_ankles = performer_extremities(plan, state, frames)
+    mapped = table_targets(plan, tables, seg_q, points, body)
+    char_waist, spine_q, hips, char_neck = root_and_spine(
+        plan, seg_q, points[:, WAIST], mapped[:, 4]
+    )
+    ankles = points[:, FOOT_L : FOOT_L + 2]
+    targets, floor_weight, foot_q, planted = ankle_targets(
+        plan, state, frames.times_s, seg_q, char_waist, ankles, raw_ankles, mapped[:, 2:4]
+    )
+    legs, leg_rot, hips, char_neck = solve_legs(
+        plan, seg_q[:, WAIST], hips, char_neck, targets, floor_weight, foot_q
+    )
+    arms, arm_rot = solve_arms(
+        plan, seg_q, points, palms, spine_q, hips, char_neck, legs, leg_rot, mapped[:, 0:2]
+    )
+    hand_q = seg_q[:, HAND_L : HAND_L + 2]
+    rotations = assemble(plan, len(frames), spine_q, arm_rot, leg_rot, hand_q, foot_q)
     if with_fingers:
         fingers(plan, frames, rotations)
     limbs = TwoBoneSolution(  # arms then legs, for one pole computation
@@ -312,7 +374,7 @@ def solve_tables(
         None,
         None,
     )
-    return CharacterPose(c, rotations, hips, limbs.end, poles(limbs), planted)
+    return CharacterPose(plan.character, rotations, hips, limbs.end, poles(limbs), planted)
 
 
 def reach_drop(plan: SolverPlan, hip_joints, ankle_targets, on_floor):
@@ -331,17 +393,32 @@ def reach_drop(plan: SolverPlan, hip_joints, ankle_targets, on_floor):
     return np.max(on_floor * need, axis=1)
 
 
-def _character_landmarks(plan: SolverPlan, rows, d_spine, hips, char_neck, legs, leg_rot):
+def performer_landmarks(plan: SolverPlan, seg_q, points) -> np.ndarray:
+    """The performer's touchable landmarks (N, K, 3) from its segments (pelvis, chest,
+    head and the thighs of :func:`performer_legs`), metres, studio frame."""
+    n = len(seg_q)
+    perf_legs, perf_thigh = performer_legs(plan, seg_q, points)
+    perf_origin = np.empty((n, 5, 3))
+    perf_q = np.empty((n, 5, 4))
+    perf_origin[:, :3] = points[:, [WAIST, NECK, HEAD]]
+    perf_q[:, :3] = seg_q[:, [WAIST, NECK, HEAD]]
+    perf_origin[:, 3:] = perf_legs.root
+    perf_q[:, 3:] = perf_thigh
+    seg = plan.touch_perf_seg
+    return perf_origin[:, seg] + quat.rotate(perf_q[:, seg], plan.touch_perf_off)
+
+
+def character_landmarks(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, leg_rot):
     """The character's touchable landmarks (len(rows), K, 3) at frames ``rows``, from the
     bones solved so far (metres, armature space)."""
     n = len(rows)
-    chest_q, head_q = d_spine["chest"][rows], d_spine["head"][rows]
+    chest_q, head_q = spine_q[rows, CHEST_COLUMN], spine_q[rows, HEAD_COLUMN]
     neck = char_neck[rows]
     chest_head = neck - quat.rotate(chest_q, plan.spine_offsets["neck"])
-    head_head = neck + quat.rotate(d_spine["neck"][rows], plan.spine_offsets["head"])
+    head_head = neck + quat.rotate(spine_q[rows, NECK_COLUMN], plan.spine_offsets["head"])
     slot_origin = np.empty((n, 8, 3))
     slot_q = np.empty((n, 8, 4))
-    slot_origin[:, 0], slot_q[:, 0] = hips[rows], d_spine["hips"][rows]
+    slot_origin[:, 0], slot_q[:, 0] = hips[rows], spine_q[rows, HIPS_COLUMN]
     slot_origin[:, 1], slot_q[:, 1] = chest_head, chest_q
     slot_origin[:, 2], slot_q[:, 2] = head_head, head_q
     slot_origin[:, 3:5], slot_q[:, 3:5] = legs.root[rows], leg_rot[0][rows]
@@ -355,51 +432,49 @@ def _character_landmarks(plan: SolverPlan, rows, d_spine, hips, char_neck, legs,
     return slot_origin[:, slot] + quat.rotate(slot_q[:, slot], plan.touch_char_off)
 
 
-def refine_contacts(
-    plan: SolverPlan, targets, palms, hand_q, seg_q, points, d_spine, hips, char_neck, legs, leg_rot
+def draw_to_landmarks(
+    plan: SolverPlan,
+    targets,
+    gap,
+    distance,
+    strength,
+    hand_q,
+    spine_q,
+    hips,
+    char_neck,
+    legs,
+    leg_rot,
 ):
-    """Draw each palm target towards the character's landmark the performer touches (a
-    joint anchor: the wrist towards the joint, the palm following with the hand)."""
-    if len(plan.touch_perf_seg) == 0:
-        return targets
-    radius = plan.options.contact_radius
-    scale = plan.height_ratio
-    n = len(targets)
-    # The performer's landmarks, from its segments.
-    perf_legs, perf_thigh = performer_legs(plan, seg_q, points)
-    perf_origin = np.empty((n, 5, 3))
-    perf_q = np.empty((n, 5, 4))
-    perf_origin[:, :3] = points[:, [WAIST, NECK, HEAD]]
-    perf_q[:, :3] = seg_q[:, [WAIST, NECK, HEAD]]
-    perf_origin[:, 3:] = perf_legs.root
-    perf_q[:, 3:] = perf_thigh
-    seg = plan.touch_perf_seg
-    perf_lm = perf_origin[:, seg] + quat.rotate(perf_q[:, seg], plan.touch_perf_off)
-    from_wrist = plan.touch_from_wrist[None, :, None, None]
-    wrists = points[:, HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
-    reference = np.where(from_wrist, wrists[:, None], palms[:, None])
-    gap = reference - perf_lm[:, :, None]  # (N, K, 2, 3)
-    distance = np.sqrt(np.einsum("nkpi,nkpi->nkp", gap, gap))  # (N, K, 2)
-    # Strength from the nearest landmark; shares by inverse square distance, so the
-    # touched landmark alone decides at contact (no pull from its neighbours).
-    strength = _smoothstep(1.0 - distance.min(axis=1) / radius)
-    # The character's side only where a palm is in reach of something (most frames of a
-    # take touch nothing; a palm out of reach keeps its target exactly either way).
+    """The palm targets (N, 2, 3) drawn towards the character's landmarks, from the
+    performer's ``gap`` (N, K, 2, 3) and ``distance`` (N, K, 2) to each landmark and the
+    pull ``strength`` (N, 2). Shares by inverse square distance, so the touched landmark
+    alone decides at contact (no pull from its neighbours). The character's side is solved
+    only at frames where a palm is in reach of something (most frames of a take touch
+    nothing; a palm out of reach keeps its target exactly either way)."""
     near = np.flatnonzero((strength > 0.0).any(axis=1))
-    if len(near):
-        targets = targets.copy()
-        char_lm = _character_landmarks(plan, near, d_spine, hips, char_neck, legs, leg_rot)
-        gap, distance = gap[near], distance[near]
-        wanted = char_lm[:, :, None] + gap * scale
-        palm_shift = quat.rotate(hand_q[near], plan.palm_offsets)[:, None]
-        wanted = wanted + np.where(from_wrist, palm_shift, 0.0)
-        share = _smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
-        share = share / np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
-        goal = np.sum(share[..., None] * wanted, axis=1)
-        targets[near] = targets[near] + strength[near, :, None] * (goal - targets[near])
-    # Palm to palm: both move symmetrically about their midpoint.
+    if not len(near):
+        return targets
+    radius, scale = plan.options.contact_radius, plan.height_ratio
+    from_wrist = plan.touch_from_wrist[None, :, None, None]
+    targets = targets.copy()
+    char_lm = character_landmarks(plan, near, spine_q, hips, char_neck, legs, leg_rot)
+    gap, distance = gap[near], distance[near]
+    wanted = char_lm[:, :, None] + gap * scale
+    palm_shift = quat.rotate(hand_q[near], plan.palm_offsets)[:, None]
+    wanted = wanted + np.where(from_wrist, palm_shift, 0.0)
+    share = smoothstep(1.0 - distance / radius) / (distance * distance + 1e-8)
+    share = share / np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
+    goal = np.sum(share[..., None] * wanted, axis=1)
+    targets[near] = targets[near] + strength[near, :, None] * (goal - targets[near])
+    return targets
+
+
+def palm_to_palm(plan: SolverPlan, targets, palms):
+    """Palm targets (N, 2, 3) moved, for palms near each other, symmetrically about their
+    midpoint to the performer's palm gap scaled by the height ratio."""
+    radius, scale = plan.options.contact_radius, plan.height_ratio
     gap = palms[:, 0] - palms[:, 1]
-    weight = _smoothstep(1.0 - np.linalg.norm(gap, axis=-1) / radius)[:, None]
+    weight = smoothstep(1.0 - np.linalg.norm(gap, axis=-1) / radius)[:, None]
     middle = 0.5 * (targets[:, 0] + targets[:, 1])
     wanted_l = middle + 0.5 * gap * scale
     wanted_r = middle - 0.5 * gap * scale
@@ -407,6 +482,38 @@ def refine_contacts(
     targets[:, 0] += weight * (wanted_l - targets[:, 0])
     targets[:, 1] += weight * (wanted_r - targets[:, 1])
     return targets
+
+
+def refine_contacts(
+    plan: SolverPlan,
+    targets,
+    palms,
+    hand_q,
+    seg_q,
+    points,
+    spine_q,
+    hips,
+    char_neck,
+    legs,
+    leg_rot,
+):
+    """Draw each palm target towards the character's landmark the performer touches (a
+    joint anchor: the wrist towards the joint, the palm following with the hand), then
+    the palms towards each other."""
+    if len(plan.touch_perf_seg) == 0:
+        return targets
+    perf_lm = performer_landmarks(plan, seg_q, points)
+    from_wrist = plan.touch_from_wrist[None, :, None, None]
+    wrists = points[:, HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
+    reference = np.where(from_wrist, wrists[:, None], palms[:, None])
+    gap = reference - perf_lm[:, :, None]  # (N, K, 2, 3)
+    distance = np.sqrt(np.einsum("nkpi,nkpi->nkp", gap, gap))  # (N, K, 2)
+    # Strength from the nearest landmark.
+    strength = smoothstep(1.0 - distance.min(axis=1) / plan.options.contact_radius)
+    targets = draw_to_landmarks(
+        plan, targets, gap, distance, strength, hand_q, spine_q, hips, char_neck, legs, leg_rot
+    )
+    return palm_to_palm(plan, targets, palms)
 
 
 def solve_naive(
@@ -433,7 +540,7 @@ def solve_naive(
     arm_rot = limb_rotations(perf_arms, plan.perf_rest["arm"])
     leg_rot = limb_rotations(perf_legs, plan.perf_rest["leg"])
     char_waist = points[:, WAIST] * plan.height_ratio
-    spine_q, _d_spine, hips, _neck = spine(plan, seg_q, char_waist)
+    spine_q, hips, _neck = spine(plan, seg_q, char_waist)
     rotations = assemble(plan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q)
     if with_fingers:
         fingers(plan, frames, rotations)
@@ -442,7 +549,7 @@ def solve_naive(
     )
     # Targets and poles where the copied angles put the limbs (forward kinematics).
     heads = pose.bone_heads()
-    chain = np.array(plan.live["limb_chains"])
+    chain = plan.limb_chains
     solved = TwoBoneSolution(
         heads[:, chain[:, 0]], heads[:, chain[:, 1]], heads[:, chain[:, 2]], None, None
     )

@@ -12,7 +12,7 @@ the tables are passed in. Units: metres, radians; quaternions (w, x, y, z); Blen
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 
@@ -36,6 +36,9 @@ from .options import (
 SPINE_ROLES = ("hips", "spine", "chest", "neck", "head")
 """The spine rotations' order in both paths (columns 0-4 of the solved rotations)."""
 
+HIPS_COLUMN, SPINE_COLUMN, CHEST_COLUMN, NECK_COLUMN, HEAD_COLUMN = range(5)
+"""Each spine bone's column in the solved spine rotations (:data:`SPINE_ROLES` order)."""
+
 SPINE_STEP_BONES = np.array([0, 0, 1, 2])
 """The spine bones that turn each step waist -> hips -> spine -> chest -> neck."""
 
@@ -56,10 +59,161 @@ def _floats(array) -> list[tuple[float, ...]]:
     return [tuple(row) for row in array.reshape(-1, array.shape[-1]).tolist()]
 
 
-def _rest_floats(limb) -> tuple[list[list[tuple]], list[tuple]]:
-    """A :class:`~..ik.RestLimb` as floats: unit (upper, lower) rest bones per side and the
-    rest bend normal per side."""
-    return [_floats(bones) for bones in limb.bones], [tuple(n[0]) for n in limb.normal.tolist()]
+Vector = tuple[float, float, float]
+"""Three Python floats (x, y, z); metres for points and offsets."""
+Quaternion = tuple[float, float, float, float]
+"""Four Python floats (w, x, y, z)."""
+_Item = TypeVar("_Item")
+PerSide = tuple[_Item, _Item]
+"""Two items, left then right (:data:`~.options.SIDES` order)."""
+
+
+class RestLimbFloats(NamedTuple):
+    """A :class:`~..ik.RestLimb` on floats: per side (L, R), the unit rest directions of
+    the upper and lower bones, and the unit rest bend normal (armature space)."""
+
+    bones: tuple[tuple[Vector, Vector], tuple[Vector, Vector]]
+    normals: tuple[Vector, Vector]
+
+
+class LimbFrameFloats(NamedTuple):
+    """One extremity's normalisation frame (:class:`~..normalise.LimbFrames`) on floats:
+    normalised = (relative - root) * sign / length, per axis."""
+
+    root: Vector
+    """Metres, in the extremity's reference frame (chest for hands and head, pelvis for
+    feet): the shoulder or hip it hangs from, zero for the head."""
+    signs: Vector
+    """+-1 per axis: mirrors the right side onto the left (:data:`~..normalise.AXIS_SIGNS`)."""
+    length: float
+    """Metres: the limb's (or neck's) length."""
+
+
+class FingerBone(NamedTuple):
+    """A strain-driven bone (finger or jaw), in parent-first order."""
+
+    bone: int
+    parent: int
+    axis: Vector | None
+    """The unit hinge axis in armature space (the bone's rest local X), or None where the
+    axis has no length (the bone then follows its parent, as the batch path's identity)."""
+    bends: tuple[tuple[int, float], ...]
+    """(strain channel, signed bend angle in radians at full curl) for each channel that
+    bends this bone."""
+
+
+class ForwardStep(NamedTuple):
+    """One bone of the limbs' forward kinematics (parent first)."""
+
+    bone: int
+    parent: int
+    """The parent bone, or -1 for a bone placed from the hips' head."""
+    offset: Vector
+    """Metres, armature space at rest: from the parent's head (or the hips' head) to this
+    bone's head."""
+
+
+@dataclass(frozen=True, slots=True)
+class LivePlan:
+    """The plan's quantities as Python floats, read by the live path (:mod:`.live`).
+
+    Each field is the float copy of a :class:`SolverPlan` field or of a profile or
+    character quantity, converted once here so that a live frame pays no numpy call for
+    it. Per-side tuples are (left, right); units metres and radians; quaternions (w, x,
+    y, z). "Performer" quantities are in the performer's segment frames, "character"
+    ones in the character's armature space at rest.
+    """
+
+    # Sensors to segments (performer).
+    mount_conjugates: tuple[Quaternion, ...]
+    """Seven sensors (body order): the conjugate of each sensor's mounting orientation;
+    segment orientation = sensor orientation * this."""
+    sensor_offsets: tuple[Vector, ...]
+    """Seven sensors: the sensor's position from its attention point, segment frame, m."""
+    # Spine (character).
+    spine_steps: tuple[Vector, ...]
+    """Four rest offsets (m): waist -> hips head, hips -> spine, spine -> chest, chest ->
+    neck (the spine bones turn them as :data:`SPINE_STEP_BONES`)."""
+    head_offset: Vector
+    """Neck head to head head at rest (m)."""
+    neck_offset: Vector
+    """Chest head to neck head at rest (m)."""
+    # Bend rules (:mod:`.options`).
+    elbow_axis: Vector
+    """Unit :data:`~.options.ELBOW_REFERENCE_AXIS`, chest frame (the left arm's)."""
+    elbow_bend: Vector
+    """:data:`ELBOW_BEND`: the elbow's bend at the reference axis, chest frame."""
+    elbow_down: float
+    """:data:`~.options.ELBOW_DOWN_BIAS`: subtracted from the bend direction's Z."""
+    knee_axis: Vector
+    """Unit :data:`~.options.KNEE_REFERENCE_AXIS`, pelvis frame."""
+    knee_bend: Vector
+    """:data:`KNEE_BEND`: the knee's bend at the reference axis, pelvis frame."""
+    # Tables: normalisation frames per extremity (hand L, hand R, foot L, foot R, head).
+    perf_norm: tuple[LimbFrameFloats, ...]
+    char_norm: tuple[LimbFrameFloats, ...]
+    # Hands and feet.
+    perf_palm: PerSide[Vector]
+    """Performer palm from wrist (m), hand segment frame, per side."""
+    palm_offsets: PerSide[Vector]
+    """Character palm from wrist (m), rest, per side."""
+    perf_ankle_height: float
+    """The performer's ankle above the floor when standing (m)."""
+    foot_points: PerSide[tuple[Vector, ...]]
+    """Per side: the character's sole points (heel, sole, toe) from the ankle, rest (m)."""
+    # Limbs (character).
+    hip_offsets: PerSide[Vector]
+    """Hip joints from the hips head at rest (m), per side."""
+    shoulder_offsets: PerSide[Vector]
+    """Shoulder joints from the neck base at rest (m), per side."""
+    leg_lengths: PerSide[tuple[float, float]]
+    """Per side (upper, lower) = (thigh, shin) lengths (m)."""
+    arm_lengths: PerSide[tuple[float, float]]
+    """Per side (upper, lower) = (upper arm, forearm) lengths (m)."""
+    leg_reach_limit: PerSide[float]
+    """Per side: :attr:`SolverPlan.leg_reach_limit` (m)."""
+    rest_leg: RestLimbFloats
+    rest_arm: RestLimbFloats
+    # Limbs (performer).
+    perf_hip_offsets: PerSide[Vector]
+    """Performer hip joints from the waist point, pelvis frame (m), per side."""
+    perf_shoulder_offsets: PerSide[Vector]
+    """Performer shoulder joints from the neck base, chest frame (m), per side."""
+    perf_arm_lengths: tuple[float, float]
+    """The performer's (upper arm, forearm) (m)."""
+    perf_leg_lengths: tuple[float, float]
+    """The performer's (thigh, shank) (m)."""
+    perf_rest_arm: RestLimbFloats
+    perf_rest_leg: RestLimbFloats
+    # Touches (:attr:`SolverPlan.touch_perf_seg` and the rest, K landmarks).
+    touch_perf_seg: tuple[int, ...]
+    touch_perf_off: tuple[Vector, ...]
+    touch_char_slot: tuple[int, ...]
+    touch_char_off: tuple[Vector, ...]
+    touch_from_wrist: tuple[bool, ...]
+    char_shoulder_offsets: PerSide[Vector]
+    """Shoulder bone heads from the chest head at rest (m), per side."""
+    jaw_offset: Vector
+    """Jaw head from the head's head at rest (m)."""
+    # Assembly and fingers.
+    assembly: tuple[tuple[int, int], ...]
+    """(bone, source column) pairs: :attr:`SolverPlan.assembly_bones` and ``_sources``."""
+    strain_open: tuple[float, ...]
+    """Per strain channel: the raw reading of the open hand (or closed jaw)."""
+    strain_span: tuple[float, ...]
+    """Per strain channel: closed minus open raw reading (zero gives numpy's inf or NaN)."""
+    finger_bones: tuple[FingerBone, ...]
+    # Forward kinematics of the naive baseline's limbs.
+    limb_chains: tuple[tuple[int, int, int], ...]
+    """:attr:`SolverPlan.limb_chains` as tuples."""
+    limb_fk: tuple[ForwardStep, ...]
+    """Forward kinematics of :attr:`limb_chains` and the bones between them and the hips."""
+
+
+def _rest_floats(limb) -> RestLimbFloats:
+    """A :class:`~..ik.RestLimb` as floats (see :class:`RestLimbFloats`)."""
+    bones = tuple(tuple(_floats(side)) for side in limb.bones)
+    return RestLimbFloats(bones, tuple(tuple(n[0]) for n in limb.normal.tolist()))
 
 
 @dataclass(frozen=True)
@@ -80,8 +234,9 @@ class SolverPlan:
     Touches: ``touch_perf_seg``/``touch_perf_off``/``touch_char_slot``/``touch_char_off``
     (the touchable landmarks, then the hip and knee joints as anchors), ``touch_from_wrist``
     (K,) bool (an anchor measured from the wrist, not the palm),
-    ``char_shoulder_offsets`` (2, 3), ``jaw_offset`` (3,). The ``live`` dict holds the
-    float copies the live path reads (same names).
+    ``char_shoulder_offsets`` (2, 3), ``jaw_offset`` (3,). Limbs: ``limb_chains`` (4, 3)
+    bone indices (upper, lower, end) of arm L, arm R, leg L, leg R. ``live``: the
+    :class:`LivePlan`, the float copies the live path reads.
     """
 
     profile: PerformerProfile
@@ -117,7 +272,8 @@ class SolverPlan:
     char_shoulder_offsets: np.ndarray
     jaw_offset: np.ndarray
     perf_rest: dict
-    live: dict[str, Any]
+    limb_chains: np.ndarray
+    live: LivePlan
 
     @property
     def bone_count(self) -> int:
@@ -196,8 +352,9 @@ def build_plan(
         "ankle_height": float(c.ankle_height),
         **touches,
         "perf_rest": perf_rest,
+        "limb_chains": _limb_chains(c),
     }
-    fields["live"] = _live_floats(fields)
+    fields["live"] = _live_plan(fields)
     for value in fields.values():
         _freeze(value)
     return SolverPlan(**fields)
@@ -369,6 +526,18 @@ def _touches(p: PerformerProfile, c: Character) -> dict:
     }
 
 
+def _limb_chains(c: Character) -> np.ndarray:
+    """Bone indices (4, 3): (upper, lower, end) of arm L, arm R, leg L, leg R."""
+    r = c.roles
+    return np.array(
+        [
+            [r[f"{upper}.{side}"], r[f"{lower}.{side}"], r[f"{end}.{side}"]]
+            for upper, lower, end in (("upper_arm", "forearm", "hand"), ("thigh", "shin", "foot"))
+            for side in SIDES
+        ]
+    )
+
+
 def _performer_rest_limbs(p: PerformerProfile, rest_limbs: dict) -> dict:
     """The performer's reference limbs hang straight; give them the character's rest bend
     planes so that "rest" on one body means "rest" on the other (the naive baseline)."""
@@ -384,94 +553,89 @@ def _performer_rest_limbs(p: PerformerProfile, rest_limbs: dict) -> dict:
     return out
 
 
-def _live_floats(f: dict) -> dict[str, Any]:
+def _live_plan(f: dict) -> LivePlan:
     """The plan's quantities as Python floats, for the live path (:mod:`.live`)."""
     p, c = f["profile"], f["character"]
-    span = p.strain_closed - p.strain_open
-    finger_bones = []
+    fk = _limb_forward_kinematics(c, f["limb_chains"].tolist())
+    return LivePlan(
+        mount_conjugates=tuple((q[0], -q[1], -q[2], -q[3]) for q in _floats(p.sensor_orientations)),
+        sensor_offsets=tuple(_floats(p.sensor_positions)),
+        spine_steps=tuple(_floats(f["spine_steps"])),
+        head_offset=tuple(f["spine_offsets"]["head"].tolist()),
+        neck_offset=tuple(f["spine_offsets"]["neck"].tolist()),
+        elbow_axis=tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist()),
+        elbow_bend=tuple(ELBOW_BEND.tolist()),
+        elbow_down=float(ELBOW_DOWN_BIAS),
+        knee_axis=tuple(quat.unit(KNEE_REFERENCE_AXIS).tolist()),
+        knee_bend=tuple(KNEE_BEND.tolist()),
+        perf_norm=_limb_frame_floats(f["perf_frames"]),
+        char_norm=_limb_frame_floats(f["char_frames"]),
+        perf_palm=tuple(_floats(f["perf_palm"])),
+        palm_offsets=tuple(_floats(f["palm_offsets"])),
+        perf_ankle_height=float(p.segments["ankle_height"]),
+        foot_points=tuple(tuple(_floats(points)) for points in f["foot_points"]),
+        hip_offsets=tuple(_floats(f["rest_limbs"]["leg"][0] - f["hip_rest"])),
+        shoulder_offsets=tuple(_floats(f["rest_limbs"]["arm"][0] - c.neck_base)),
+        leg_lengths=tuple(map(tuple, np.stack(f["limb_lengths"]["leg"], axis=-1).tolist())),
+        arm_lengths=tuple(map(tuple, np.stack(f["limb_lengths"]["arm"], axis=-1).tolist())),
+        leg_reach_limit=tuple(f["leg_reach_limit"].tolist()),
+        rest_leg=_rest_floats(f["rest_frames"]["leg"]),
+        rest_arm=_rest_floats(f["rest_frames"]["arm"]),
+        perf_hip_offsets=tuple(tuple(p.offsets[f"hip.{side}"].tolist()) for side in SIDES),
+        perf_shoulder_offsets=tuple(
+            tuple(p.offsets[f"shoulder.{side}"].tolist()) for side in SIDES
+        ),
+        perf_arm_lengths=(float(p.segments["upper_arm"]), float(p.segments["forearm"])),
+        perf_leg_lengths=(float(p.segments["thigh"]), float(p.segments["shank"])),
+        perf_rest_arm=_rest_floats(f["perf_rest"]["arm"]),
+        perf_rest_leg=_rest_floats(f["perf_rest"]["leg"]),
+        touch_perf_seg=tuple(f["touch_perf_seg"].tolist()),
+        touch_perf_off=tuple(_floats(f["touch_perf_off"])),
+        touch_char_slot=tuple(f["touch_char_slot"].tolist()),
+        touch_char_off=tuple(_floats(f["touch_char_off"])),
+        touch_from_wrist=tuple(bool(v) for v in f["touch_from_wrist"]),
+        char_shoulder_offsets=tuple(_floats(f["char_shoulder_offsets"])),
+        jaw_offset=tuple(f["jaw_offset"].tolist()),
+        assembly=tuple(
+            zip(f["assembly_bones"].tolist(), f["assembly_sources"].tolist(), strict=True)
+        ),
+        strain_open=tuple(p.strain_open.tolist()),
+        strain_span=tuple((p.strain_closed - p.strain_open).tolist()),
+        finger_bones=_finger_bones(f),
+        limb_chains=tuple(map(tuple, f["limb_chains"].tolist())),
+        limb_fk=tuple(fk),
+    )
+
+
+def _limb_frame_floats(frames: LimbFrames) -> tuple[LimbFrameFloats, ...]:
+    """A :class:`~..normalise.LimbFrames` per extremity as floats (five records)."""
+    signs = AXIS_SIGNS.tolist()
+    roots, lengths = frames.roots.tolist(), frames.lengths.tolist()
+    return tuple(LimbFrameFloats(tuple(roots[e]), tuple(signs[e]), lengths[e]) for e in range(5))
+
+
+def _finger_bones(f: dict) -> tuple[FingerBone, ...]:
+    """The strain-driven bones in parent-first order, with their hinge and bends."""
+    angles = f["curl_to_angle"]
+    out = []
     for bones, parents, columns in f["strain_levels"]:
         for bone, parent, col in zip(
             bones.tolist(), parents.tolist(), range(columns.start, columns.stop), strict=True
         ):
-            angles = f["curl_to_angle"]
-            bends = [(int(ch), float(angles[ch, col])) for ch in np.flatnonzero(angles[:, col])]
-            # The unit hinge axis, divided as quaternions.from_axis_angle divides it.
+            bends = tuple(
+                (int(ch), float(angles[ch, col])) for ch in np.flatnonzero(angles[:, col])
+            )
+            # The unit hinge axis, divided as rotation_arrays.from_axis_angle divides it.
             axis = tuple(f["strain_axes"][col].tolist())
             length = float(np.linalg.norm(axis))
             unit_axis = tuple(a / length for a in axis) if length >= 1e-12 else None
-            finger_bones.append((bone, parent, unit_axis, bends))
-    r = c.roles
-    chains = [
-        [r[f"{upper}.{side}"], r[f"{lower}.{side}"], r[f"{end}.{side}"]]
-        for upper, lower, end in (("upper_arm", "forearm", "hand"), ("thigh", "shin", "foot"))
-        for side in SIDES
-    ]
-    fk = _limb_forward_kinematics(c, chains)
-
-    def limb_frames(frames: LimbFrames):
-        mirror = AXIS_SIGNS.tolist()
-        roots, lengths = frames.roots.tolist(), frames.lengths.tolist()
-        return [(roots[e], mirror[e], lengths[e]) for e in range(5)]
-
-    return {
-        "mount_conjugates": [(q[0], -q[1], -q[2], -q[3]) for q in _floats(p.sensor_orientations)],
-        "sensor_offsets": _floats(p.sensor_positions),
-        "spine_steps": _floats(f["spine_steps"]),
-        "elbow_axis": tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist()),
-        "elbow_bend": tuple(ELBOW_BEND.tolist()),
-        "elbow_down": float(ELBOW_DOWN_BIAS),
-        "knee_axis": tuple(quat.unit(KNEE_REFERENCE_AXIS).tolist()),
-        "knee_bend": tuple(KNEE_BEND.tolist()),
-        "assembly": list(
-            zip(f["assembly_bones"].tolist(), f["assembly_sources"].tolist(), strict=True)
-        ),
-        "strain_open": p.strain_open.tolist(),
-        "strain_span": span.tolist(),
-        # A zero span divides by zero: numpy gives inf or NaN there, floats would raise.
-        "fingers_on_floats": bool(np.all(span != 0)),
-        "finger_bones": finger_bones,
-        "perf_palm": _floats(f["perf_palm"]),
-        "palm_offsets": _floats(f["palm_offsets"]),
-        # Normalisation: (relative - root) * sign / length, per extremity and axis.
-        "perf_norm": limb_frames(f["perf_frames"]),
-        "char_norm": limb_frames(f["char_frames"]),
-        "head_offset": tuple(f["spine_offsets"]["head"].tolist()),
-        "neck_offset": tuple(f["spine_offsets"]["neck"].tolist()),
-        "perf_ankle_height": float(p.segments["ankle_height"]),
-        "foot_points": [_floats(points) for points in f["foot_points"]],
-        "hip_offsets": _floats(f["rest_limbs"]["leg"][0] - f["hip_rest"]),
-        "shoulder_offsets": _floats(f["rest_limbs"]["arm"][0] - c.neck_base),
-        # (upper, lower) segment lengths per side, metres.
-        "leg_lengths": np.stack(f["limb_lengths"]["leg"], axis=-1).tolist(),
-        "leg_reach_limit": f["leg_reach_limit"].tolist(),
-        "arm_lengths": np.stack(f["limb_lengths"]["arm"], axis=-1).tolist(),
-        "rest_leg": _rest_floats(f["rest_frames"]["leg"]),
-        "rest_arm": _rest_floats(f["rest_frames"]["arm"]),
-        "perf_hip_offsets": [tuple(p.offsets[f"hip.{side}"].tolist()) for side in SIDES],
-        "perf_shoulder_offsets": [tuple(p.offsets[f"shoulder.{side}"].tolist()) for side in SIDES],
-        "touch_perf_seg": f["touch_perf_seg"].tolist(),
-        "touch_perf_off": _floats(f["touch_perf_off"]),
-        "touch_char_slot": f["touch_char_slot"].tolist(),
-        "touch_char_off": _floats(f["touch_char_off"]),
-        "touch_from_wrist": [bool(v) for v in f["touch_from_wrist"]],
-        "char_shoulder_offsets": _floats(f["char_shoulder_offsets"]),
-        "jaw_offset": tuple(f["jaw_offset"].tolist()),
-        "perf_thigh": float(p.segments["thigh"]),
-        "perf_shank": float(p.segments["shank"]),
-        "perf_arm_lengths": (float(p.segments["upper_arm"]), float(p.segments["forearm"])),
-        "perf_leg_lengths": (float(p.segments["thigh"]), float(p.segments["shank"])),
-        "perf_rest_arm": _rest_floats(f["perf_rest"]["arm"]),
-        "perf_rest_leg": _rest_floats(f["perf_rest"]["leg"]),
-        "limb_chains": chains,
-        "limb_fk": fk,
-        "limb_fk_parents": sorted({parent for _b, parent, _o in fk if parent >= 0}),
-    }
+            out.append(FingerBone(bone, parent, unit_axis, bends))
+    return tuple(out)
 
 
-def _limb_forward_kinematics(c: Character, chains) -> list[tuple[int, int, tuple]]:
+def _limb_forward_kinematics(c: Character, chains) -> list[ForwardStep]:
     """Forward kinematics (:meth:`.pose.CharacterPose.bone_heads`) of the limb chains and
-    the bones between them and the hips, parent first: (bone, parent or -1 for "placed
-    from the hips", rest offset from that parent's head or from the hips' head)."""
+    the bones between them and the hips, parent first (see :class:`ForwardStep`)."""
     hips = c.roles["hips"]
     needed: set[int] = set()
     for bone in (b for chain in chains for b in chain):
@@ -485,7 +649,9 @@ def _limb_forward_kinematics(c: Character, chains) -> list[tuple[int, int, tuple
     for bone in sorted(needed):
         parent = int(c.parents[bone])
         if parent < 0 or bone == hips:
-            fk.append((bone, -1, tuple((c.rest_heads[bone] - c.rest_heads[hips]).tolist())))
+            offset = tuple((c.rest_heads[bone] - c.rest_heads[hips]).tolist())
+            fk.append(ForwardStep(bone, -1, offset))
         else:
-            fk.append((bone, parent, tuple((c.rest_heads[bone] - c.rest_heads[parent]).tolist())))
+            offset = tuple((c.rest_heads[bone] - c.rest_heads[parent]).tolist())
+            fk.append(ForwardStep(bone, parent, offset))
     return fk
