@@ -29,17 +29,17 @@ from ...common.rotation_floats import (
 
 
 def add(a: Vector, b: Vector) -> Vector:
-    """``a + b`` of two vectors."""
+    """``np.add(a, b)``: ``a + b`` of two vectors."""
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 def sub(a: Vector, b: Vector) -> Vector:
-    """``a - b`` of two vectors."""
+    """``np.subtract(a, b)``: ``a - b`` of two vectors."""
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
 def scale(a: Vector, s: float) -> Vector:
-    """``a * s``: a vector times a number."""
+    """``np.multiply(a, s)``: a vector times a number."""
     return (a[0] * s, a[1] * s, a[2] * s)
 
 
