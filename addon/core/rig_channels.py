@@ -22,8 +22,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from types import SimpleNamespace
-from typing import Any
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,6 +30,7 @@ from ...common import rotation_arrays as quat
 from ...common import rotation_floats as rot
 from .character import Character
 from .pose_space import QuaternionContinuity, local_channels
+from .solver.plan import ForwardStep, Quaternion, Vector
 from .solver.pose import CharacterPose
 
 LIMB_CHAINS = {  # IK control -> (upper, lower, end bone), in CharacterPose.ik_poles order
@@ -80,6 +80,60 @@ def keyed_bones(
     return rotated, located
 
 
+class FrameFloats(NamedTuple):
+    """A non-identity :class:`~.character_frame.CharacterFrame` on floats: character
+    space = rotation * armature space * scale + offset."""
+
+    rotation: Quaternion
+    scale: float
+    offset: Vector
+    """Metres, character space."""
+
+
+class LocatedFloats(NamedTuple):
+    """A rig bone keyed with location, in the plan's ``located`` order."""
+
+    bone: int
+    parent: int
+    """The rig parent, or -1."""
+    offset: Vector | None
+    """Metres, armature space at rest: the parent's head to this bone's head (None
+    without a parent)."""
+
+
+class TorsoFloats(NamedTuple):
+    """:attr:`ChannelPlan.torso` on floats."""
+
+    bone: int
+    """The rig's torso bone."""
+    hips: int
+    """The character's hips bone."""
+    offset: Vector
+    """Metres, armature space at rest: the hips' head to the torso's head."""
+
+
+@dataclass(frozen=True, slots=True)
+class LiveChannelPlan:
+    """The float copies :func:`channels_one` reads (per rig bone B, in pose-bone order,
+    unless said; quaternions (w, x, y, z), metres, armature space)."""
+
+    frame: FrameFloats | None
+    """The character's frame, or None where it is the identity (nothing to map)."""
+    turns: tuple[Quaternion, ...] | None
+    """:attr:`ChannelPlan.turns` (per character bone), or None."""
+    rest_rotations: tuple[Quaternion, ...]
+    rest_heads: tuple[Vector, ...]
+    inverse_rest: tuple[Quaternion, ...]
+    """The conjugates of :attr:`rest_rotations`."""
+    parents: tuple[int, ...]
+    char_fk: tuple[ForwardStep, ...]
+    """The character's forward kinematics, parent first, for only the heads the
+    conversion reads (as :func:`channels` does): on Lucy's IK target a handful of bones
+    instead of all 62, every live frame."""
+    located: tuple[LocatedFloats, ...]
+    torso: TorsoFloats | None
+
+
 @dataclass(frozen=True)
 class ChannelPlan:
     """Everything both conversion paths need (see the module docstring).
@@ -93,7 +147,7 @@ class ChannelPlan:
     ``turns`` (B_character, 4) or None: each character bone's turn from the rig's own rest
     to the reference pose the character was solved in (:mod:`.reference_pose`); the
     character's ``frame`` maps its space back to the armature's (:mod:`.character_frame`).
-    ``live`` holds the float copies :func:`channels_one` reads.
+    ``live``: the :class:`LiveChannelPlan`, the float copies :func:`channels_one` reads.
     """
 
     character: Character
@@ -107,7 +161,7 @@ class ChannelPlan:
     torso: tuple[int, int, np.ndarray] | None
     controls: tuple[tuple[int, int, int, int], ...]
     turns: np.ndarray | None
-    live: dict[str, Any]
+    live: LiveChannelPlan
 
 
 def build_channel_plan(
@@ -177,53 +231,57 @@ def build_channel_plan(
         "controls": controls,
         "turns": turns,
     }
-    fields["live"] = _live_floats(fields)
+    fields["live"] = _live_plan(fields)
     return ChannelPlan(**fields)
 
 
-def _live_floats(f: dict) -> dict[str, Any]:
+def _live_plan(f: dict) -> LiveChannelPlan:
+    """The float copies of a channel plan's fields ``f`` (see :class:`LiveChannelPlan`)."""
     c: Character = f["character"]
-    rest_q = [tuple(q) for q in f["rest_rotations"].tolist()]
-    rest_heads = [tuple(h) for h in f["rest_heads"].tolist()]
-    parents = f["parents"].tolist()
+    rest_q = tuple(tuple(q) for q in f["rest_rotations"].tolist())
+    rest_heads = tuple(tuple(h) for h in f["rest_heads"].tolist())
+    parents = tuple(f["parents"].tolist())
+    needed = set(
+        _heads_needed(c, f["parents"], f["located"], f["copied"], f["torso"], f["controls"])
+    )
     # Character forward kinematics (CharacterPose.bone_heads) as floats: parent first.
     hips = c.roles["hips"]
     char_fk = []
     for b, parent in enumerate(c.parents.tolist()):
+        if b not in needed:
+            continue
         if parent < 0 or b == hips:
-            char_fk.append((b, -1, tuple((c.rest_heads[b] - c.rest_heads[hips]).tolist())))
+            char_fk.append(
+                ForwardStep(b, -1, tuple((c.rest_heads[b] - c.rest_heads[hips]).tolist()))
+            )
         else:
-            char_fk.append((b, parent, tuple((c.rest_heads[b] - c.rest_heads[parent]).tolist())))
+            offset = tuple((c.rest_heads[b] - c.rest_heads[parent]).tolist())
+            char_fk.append(ForwardStep(b, parent, offset))
     located = []
     for b in f["located"]:
         parent = parents[b]
+        offset = None
         if parent >= 0:
             offset = tuple(np.subtract(rest_heads[b], rest_heads[parent]).tolist())
-        else:
-            offset = None
-        located.append((b, parent, offset))
-    torso = f["torso"]
-    frame = c.frame
-    needed = set(_heads_needed(SimpleNamespace(**f)))
-    return {
-        "frame": None
+        located.append(LocatedFloats(b, parent, offset))
+    torso, frame = f["torso"], c.frame
+    return LiveChannelPlan(
+        frame=None
         if frame.is_identity
-        else (
+        else FrameFloats(
             tuple(np.asarray(frame.rotation, float).tolist()),
             float(frame.scale),
             tuple(np.asarray(frame.offset, float).tolist()),
         ),
-        "turns": None if f["turns"] is None else [tuple(q) for q in f["turns"].tolist()],
-        "rest_rotations": rest_q,
-        "rest_heads": rest_heads,
-        "inverse_rest": [rot.quat_conjugate(q) for q in rest_q],
-        "parents": parents,
-        # Only the heads the conversion reads (as :func:`channels` does): on Lucy's IK
-        # target a handful of bones instead of all 62, every live frame.
-        "char_fk": [entry for entry in char_fk if entry[0] in needed],
-        "located": located,
-        "torso": None if torso is None else (torso[0], torso[1], tuple(torso[2].tolist())),
-    }
+        turns=None if f["turns"] is None else tuple(tuple(q) for q in f["turns"].tolist()),
+        rest_rotations=rest_q,
+        rest_heads=rest_heads,
+        inverse_rest=tuple(rot.quat_conjugate(q) for q in rest_q),
+        parents=parents,
+        char_fk=tuple(char_fk),
+        located=tuple(located),
+        torso=None if torso is None else TorsoFloats(torso[0], torso[1], tuple(torso[2].tolist())),
+    )
 
 
 def armature_space_pose(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndarray, np.ndarray]:
@@ -257,16 +315,15 @@ def armature_space_pose(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndar
     return deltas, heads
 
 
-def _heads_needed(plan: ChannelPlan) -> tuple[int, ...]:
-    """The character bones whose heads :func:`channels` reads: those that place a located
-    rig bone or its parent (and the bones they hang from, parent first)."""
-    parents = plan.parents
-    rig_needed = set(plan.located) | {int(parents[b]) for b in plan.located if parents[b] >= 0}
-    wanted = {char for rig, char in plan.copied if rig in rig_needed}
-    if plan.torso is not None and plan.torso[0] in rig_needed:
-        wanted.add(plan.torso[1])
-    wanted |= {end for _, control, end, _ in plan.controls if control in rig_needed}
-    c = plan.character
+def _heads_needed(c: Character, parents, located, copied, torso, controls) -> tuple[int, ...]:
+    """The character bones whose heads :func:`channels` reads (the :class:`ChannelPlan`
+    fields of those names): those that place a located rig bone or its parent (and the
+    bones they hang from, parent first)."""
+    rig_needed = set(located) | {int(parents[b]) for b in located if parents[b] >= 0}
+    wanted = {char for rig, char in copied if rig in rig_needed}
+    if torso is not None and torso[0] in rig_needed:
+        wanted.add(torso[1])
+    wanted |= {end for _, control, end, _ in controls if control in rig_needed}
     hips = c.roles["hips"]
     chain = set()
     for b in wanted:
@@ -307,7 +364,9 @@ def channels(
     frame = plan.character.frame
     identity = frame.is_identity  # then its maps change nothing (the live path skips too)
     rotations = pose.rotations if plan.turns is None else quat.multiply(pose.rotations, plan.turns)
-    needed = _heads_needed(plan)
+    needed = _heads_needed(
+        plan.character, plan.parents, plan.located, plan.copied, plan.torso, plan.controls
+    )
     pose_heads = _some_bone_heads(pose, needed)
     ik_poles = pose.ik_poles
     if not identity:
@@ -352,7 +411,7 @@ def channels(
 def channels_one(
     plan: ChannelPlan, pose: CharacterPose, previous_rotation: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`channels` for one frame (``len(pose) == 1``) on Python floats. Quaternion
+    """Float twin of :func:`channels` for one frame (``len(pose) == 1``). Quaternion
     signs follow ``previous_rotation`` (the last frame's rotations, as returned here) the
     way :func:`channels` makes them continuous over a take; without it each keeps the
     sign the conversion gives."""
@@ -360,7 +419,7 @@ def channels_one(
     rotations = [tuple(q) for q in pose.rotations[0].tolist()]
     hips_position = tuple(pose.hips_position[0].tolist())
     char_heads: list = [None] * len(rotations)
-    for b, parent, offset in live["char_fk"]:
+    for b, parent, offset in live.char_fk:
         if parent < 0:
             char_heads[b] = (
                 hips_position[0] + offset[0],
@@ -371,15 +430,15 @@ def channels_one(
             r = rot.quat_rotate(rotations[parent], offset)
             h = char_heads[parent]
             char_heads[b] = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
-    if live["turns"] is not None:
+    if live.turns is not None:
         rotations = [
-            rot.quat_multiply(q, turn) for q, turn in zip(rotations, live["turns"], strict=True)
+            rot.quat_multiply(q, turn) for q, turn in zip(rotations, live.turns, strict=True)
         ]
     poles = pose.ik_poles[0].tolist() if plan.controls else []
-    if live["frame"] is not None:
+    if live.frame is not None:
         # The character frame back to the armature's: p_a = R^-1 (p - offset) / scale,
         # delta_a = R^-1 delta R.
-        frame_q, scale, offset = live["frame"]
+        frame_q, scale, offset = live.frame
         inverse = rot.quat_conjugate(frame_q)
 
         def to_armature(p):
@@ -391,12 +450,12 @@ def channels_one(
         rotations = [rot.quat_multiply(rot.quat_multiply(inverse, q), frame_q) for q in rotations]
     count = len(plan.names)
     deltas = [rot.IDENTITY] * count
-    heads = list(live["rest_heads"])
+    heads = list(live.rest_heads)
     for rig_bone, char_bone in plan.copied:
         deltas[rig_bone] = rotations[char_bone]
         heads[rig_bone] = char_heads[char_bone]
-    if live["torso"] is not None:
-        torso, hips, offset = live["torso"]
+    if live.torso is not None:
+        torso, hips, offset = live.torso
         delta = rotations[hips]
         deltas[torso] = delta
         r = rot.quat_rotate(delta, offset)
@@ -408,7 +467,7 @@ def channels_one(
             heads[control] = char_heads[end]
             if pole >= 0:
                 heads[pole] = tuple(poles[limb])
-    parents, rest_q, inverse_rest = live["parents"], live["rest_rotations"], live["inverse_rest"]
+    parents, rest_q, inverse_rest = live.parents, live.rest_rotations, live.inverse_rest
     multiply, conjugate = rot.quat_multiply, rot.quat_conjugate
     out_rotation = []
     for b in plan.rotated:
@@ -424,7 +483,7 @@ def channels_one(
             for q, p in zip(out_rotation, previous, strict=True)
         ]
     out_location = []
-    for b, parent, offset in live["located"]:
+    for b, parent, offset in live.located:
         head = heads[b]
         if parent >= 0:
             offset_rotation = multiply(deltas[parent], rest_q[b])
@@ -433,7 +492,7 @@ def channels_one(
             origin = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
         else:
             offset_rotation = rest_q[b]
-            origin = live["rest_heads"][b]
+            origin = live.rest_heads[b]
         out_location.append(
             rot.quat_rotate_inverse(
                 offset_rotation, (head[0] - origin[0], head[1] - origin[1], head[2] - origin[2])
