@@ -98,7 +98,7 @@ class FootPlanter:
         return out
 
     def step(self, free_xy: list[list[float]], contact: list[bool], time_s: float):
-        """:meth:`__call__` for one frame on Python floats: ``free_xy`` (F lists of 2,
+        """Float twin of :meth:`__call__` for one frame: ``free_xy`` (F lists of 2,
         metres), ``contact`` (F bools); returns the planted positions (F lists of 2).
         Same state and rule; the live solver's fast path (no numpy call per foot)."""
         out = []

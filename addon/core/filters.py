@@ -117,9 +117,10 @@ class OneEuroFilter:
         return np.array(rows, dtype=float).reshape(values.shape)
 
     def step(self, frame: list[list[float]], time_s: float, shape: tuple[int, ...]):
-        """Filter one frame given as Python floats, ``frame`` (G groups of D values, e.g. 6
-        points of 3 coordinates), ``shape`` the array shape of one frame ((6, 3), or (4,)
-        for one quaternion). Returns the filtered groups (G lists of D)."""
+        """Float twin of :meth:`__call__` for one frame given as Python floats, ``frame`` (G
+        groups of D values, e.g. 6 points of 3 coordinates), ``shape`` the array shape of
+        one frame ((6, 3), or (4,) for one quaternion); the same state. Returns the
+        filtered groups (G lists of D)."""
         p = self.params
         if self.value is None or self.shape != tuple(shape):
             self.value = [list(g) for g in frame]

@@ -76,7 +76,7 @@ class HoldLastValid:
         return pos, q
 
     def step(self, frames: SensorSamples) -> tuple[list[list[float]], list[list[float]]]:
-        """:meth:`__call__` for one frame (N = 1) on Python floats: positions (7 lists of
+        """Float twin of :meth:`__call__` for one frame (N = 1): positions (7 lists of
         3, metres) and unit orientations (7 lists of 4, w x y z), same state, same rule
         (every orientation is normalised, a held one too). The live solver's fast path."""
         positions = frames.positions[0].tolist()

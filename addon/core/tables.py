@@ -169,7 +169,7 @@ class CorrespondenceTables:
         return out.reshape(x.shape)
 
     def evaluate_one(self, performer_values: list[float]) -> list[float]:
-        """:meth:`evaluate` of one frame on Python floats: the 15 performer values in
+        """Float twin of :meth:`evaluate` for one frame: the 15 performer values in
         table order (``hand.L.x`` ...) to the 15 character values. The same interpolation
         and extrapolation, found by bisection (a live frame pays per numpy call)."""
         out = []

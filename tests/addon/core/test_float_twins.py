@@ -8,8 +8,9 @@ realistic frame of a simulated take, turned and moved at random, then every stag
 inputs taken from the batch path at N = 1); ``test_every_float_function_has_a_twin``
 fails when a float function is added without a pair, or when its docstring stops naming
 its twin, so the pairing cannot drift silently. The state-sharing ``step`` methods (hold,
-One Euro, planter) and table evaluation are paired in ``test_scalar.py``, the rig
-channels in ``test_rig_channels.py``; whole takes in ``test_live_frame_equivalence.py``.
+One Euro, planter), table evaluation and the rig channels are in the table too (with
+their longer checks in ``test_scalar.py`` and ``test_rig_channels.py``); whole takes are
+in ``test_live_frame_equivalence.py``.
 """
 
 from __future__ import annotations
@@ -20,13 +21,17 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import feet, fingers, ik, scalar
+from lucy_live.addon.core import feet, fingers, ik, rig_channels, scalar
 from lucy_live.addon.core.character import Character
+from lucy_live.addon.core.feet import FootPlanter
+from lucy_live.addon.core.filters import OneEuroFilter
 from lucy_live.addon.core.normalise import LimbFrames
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import Retargeter
+from lucy_live.addon.core.sensors import HoldLastValid
 from lucy_live.addon.core.solver import batch, live
 from lucy_live.addon.core.solver.state import SolverState
+from lucy_live.addon.core.tables import CorrespondenceTables
 from lucy_live.bridge.performers import open_performer
 from lucy_live.common import rotation_arrays as quat
 from lucy_live.common.body import FOOT_L, HAND_L, WAIST, SensorSamples
@@ -521,6 +526,70 @@ def check_solve_naive(f: Frame):
     _poses_equal(got, want)
 
 
+def check_hold_step(f: Frame):
+    live_hold, batch_hold = f.state().hold, f.state().hold
+    for step in range(3):
+        frames = f.frames
+        valid = RNG.random(frames.valid.shape) > 0.3
+        one = SensorSamples(
+            frames.times_s + step, frames.positions, frames.orientations, valid, frames.strain
+        )
+        got_p, got_q = live_hold.step(one)
+        want_p, want_q = batch_hold(one)
+        close(got_p, want_p[0])
+        close(got_q, want_q[0])
+
+
+def check_one_euro_step(f: Frame):
+    live_filter, batch_filter = f.state().point_filter, f.state().point_filter
+    values = f.points[0] + RNG.normal(size=(4, 7, 3)).cumsum(axis=0) * 0.01
+    for step in range(4):
+        time_s = float(f.frames.times_s[0]) + step / 60
+        got = live_filter.step(values[step].tolist(), time_s, (7, 3))
+        close(got, batch_filter(values[step][None], np.array([time_s]))[0])
+
+
+def check_planter_step(f: Frame):
+    live_planter, batch_planter = f.state().planter, f.state().planter
+    free = RNG.normal(size=(6, 2, 2)).cumsum(axis=0) * 0.01
+    contact = RNG.random((6, 2)) > 0.4
+    for step in range(6):
+        time_s = step / 60
+        got = live_planter.step(free[step].tolist(), contact[step].tolist(), time_s)
+        want = batch_planter(free[step][None], contact[step][None], np.array([time_s]))
+        close(got, want[0])
+
+
+def check_evaluate_one(f: Frame):
+    values = RNG.normal(size=(5, 3)) * 1.5
+    got = f.solver.tables.evaluate_one(values.reshape(15).tolist())
+    close(got, f.solver.tables.evaluate(values[None])[0])
+
+
+def _rest_matrices(c: Character) -> np.ndarray:
+    rest = np.zeros((len(c.bone_names), 4, 4))
+    rest[:, :3, :3] = quat.to_matrix(c.rest_orientations)
+    rest[:, :3, 3] = c.rest_heads
+    rest[:, 3, 3] = 1.0
+    return rest
+
+
+def check_channels_one(f: Frame):
+    c = f.plan.character
+    pose = batch.solve_tables(f.plan, f.state(), f.solver.tables, f.frames)
+    deform = {b.name for b in LUCY_LAYOUT.deform_bones}
+    for target in ("ik", "fk"):
+        channel_plan = rig_channels.build_channel_plan(
+            c, c.bone_names, _rest_matrices(c), c.parents, deform, target
+        )
+        rotation, location = rig_channels.channels_one(channel_plan, pose)
+        want_rotation, want_location = rig_channels.channels(channel_plan, pose)
+        # Without a previous frame each quaternion keeps the sign its conversion gives.
+        sign = np.where(np.sum(rotation * want_rotation, axis=-1, keepdims=True) < 0, -1.0, 1.0)
+        close(rotation * sign, want_rotation)
+        close(location, want_location)
+
+
 # ----------------------------------------------------------------------------------------
 # The table: float function, numpy twin (the name its docstring gives), check.
 
@@ -566,13 +635,19 @@ TWINS = [
     (live.fingers, batch.fingers, check_fingers),
     (live.solve_tables, batch.solve_tables, check_solve_tables),
     (live.solve_naive, batch.solve_naive, check_solve_naive),
+    # The one-frame methods and functions beside their numpy ones.
+    (HoldLastValid.step, HoldLastValid.__call__, check_hold_step),
+    (OneEuroFilter.step, OneEuroFilter.__call__, check_one_euro_step),
+    (FootPlanter.step, FootPlanter.__call__, check_planter_step),
+    (CorrespondenceTables.evaluate_one, CorrespondenceTables.evaluate, check_evaluate_one),
+    (rig_channels.channels_one, rig_channels.channels, check_channels_one),
 ]
 
 
 @pytest.mark.parametrize(
     ("float_twin", "numpy_twin", "check"),
     TWINS,
-    ids=[f"{f.__module__.rsplit('.', 1)[-1]}.{f.__name__}" for f, _n, _c in TWINS],
+    ids=[f"{f.__module__.rsplit('.', 1)[-1]}.{f.__qualname__}" for f, _n, _c in TWINS],
 )
 def test_each_float_function_equals_its_numpy_twin(float_twin, numpy_twin, check, random_frames):
     for frame in random_frames:
