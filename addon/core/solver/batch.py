@@ -106,7 +106,7 @@ def root_and_spine(plan: SolverPlan, seg_q: np.ndarray, waist: np.ndarray, head_
     char_waist[:, 2] = waist[:, 2] * plan.waist_z_ratio
     spine_q, hips, char_neck = spine(plan, seg_q, char_waist)
     head_target = quat.rotate(seg_q[:, NECK], head_target)
-    head_now = quat.rotate(spine_q[:, NECK_COLUMN], plan.spine_offsets["head"])
+    head_now = quat.rotate(spine_q[:, NECK_COLUMN], plan.spine_offsets.head)
     spine_q[:, NECK_COLUMN] = quat.multiply(
         quat.from_two_vectors(head_now, head_target), spine_q[:, NECK_COLUMN]
     )
@@ -290,17 +290,15 @@ def solve_legs(plan: SolverPlan, pelvis, hips, char_neck, targets, floor_weight,
     the hips and neck lowered (:func:`reach_drop`) where a foot on the floor is out of
     reach. Metres, studio frame."""
     hip_joints = hips[:, None] + quat.rotate(
-        pelvis[:, None], plan.rest_limbs["leg"][0] - plan.hip_rest
+        pelvis[:, None], plan.rest_limbs.leg.root - plan.hip_rest
     )
     drop = reach_drop(plan, hip_joints, targets, floor_weight)
     hips = hips - drop[:, None] * UP
     hip_joints = hip_joints - drop[:, None, None] * UP
     char_neck = char_neck - drop[:, None] * UP
     knee_dir = knee_directions(pelvis, targets - hip_joints, foot_q)
-    legs = two_bone_ik(
-        hip_joints, targets, *plan.limb_lengths["leg"], knee_dir, plan.options.softness
-    )
-    return legs, limb_rotations(legs, plan.rest_frames["leg"]), hips, char_neck
+    legs = two_bone_ik(hip_joints, targets, *plan.limb_lengths.leg, knee_dir, plan.options.softness)
+    return legs, limb_rotations(legs, plan.rest_frames.leg), hips, char_neck
 
 
 def solve_arms(
@@ -327,13 +325,11 @@ def solve_arms(
         )
     wrist_targets = palm_targets - quat.rotate(hand_q, plan.palm_offsets)
     shoulders = char_neck[:, None] + quat.rotate(
-        chest[:, None], plan.rest_limbs["arm"][0] - plan.character.neck_base
+        chest[:, None], plan.rest_limbs.arm.root - plan.character.neck_base
     )
     elbow_dir = elbow_directions(chest, wrist_targets - shoulders)
-    arms = two_bone_ik(
-        shoulders, wrist_targets, *plan.limb_lengths["arm"], elbow_dir, opts.softness
-    )
-    return arms, limb_rotations(arms, plan.rest_frames["arm"])
+    arms = two_bone_ik(shoulders, wrist_targets, *plan.limb_lengths.arm, elbow_dir, opts.softness)
+    return arms, limb_rotations(arms, plan.rest_frames.arm)
 
 
 def solve_tables(
@@ -385,7 +381,7 @@ def reach_drop(plan: SolverPlan, hip_joints, ankle_targets, on_floor):
     opts = plan.options
     if opts.reach_drop_fraction <= 0.0:
         return np.zeros(len(hip_joints))
-    upper, lower = plan.limb_lengths["leg"]
+    upper, lower = plan.limb_lengths.leg
     limit = plan.leg_reach_limit
     d = ankle_targets - hip_joints
     vertical = np.sqrt(np.maximum(limit * limit - d[..., 0] ** 2 - d[..., 1] ** 2, 0.0))
@@ -414,8 +410,8 @@ def character_landmarks(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, 
     n = len(rows)
     chest_q, head_q = spine_q[rows, CHEST_COLUMN], spine_q[rows, HEAD_COLUMN]
     neck = char_neck[rows]
-    chest_head = neck - quat.rotate(chest_q, plan.spine_offsets["neck"])
-    head_head = neck + quat.rotate(spine_q[rows, NECK_COLUMN], plan.spine_offsets["head"])
+    chest_head = neck - quat.rotate(chest_q, plan.spine_offsets.neck)
+    head_head = neck + quat.rotate(spine_q[rows, NECK_COLUMN], plan.spine_offsets.head)
     slot_origin = np.empty((n, 8, 3))
     slot_q = np.empty((n, 8, 4))
     slot_origin[:, 0], slot_q[:, 0] = hips[rows], spine_q[rows, HIPS_COLUMN]
@@ -537,8 +533,8 @@ def solve_naive(
     points[:, HAND_L : HAND_L + 2] = points[:, NECK, None] + quat.rotate(chest[:, None], wrists)
     perf_arms = performer_arms(plan, seg_q, points)
     perf_legs, _ = performer_legs(plan, seg_q, points)
-    arm_rot = limb_rotations(perf_arms, plan.perf_rest["arm"])
-    leg_rot = limb_rotations(perf_legs, plan.perf_rest["leg"])
+    arm_rot = limb_rotations(perf_arms, plan.perf_rest.arm)
+    leg_rot = limb_rotations(perf_legs, plan.perf_rest.leg)
     char_waist = points[:, WAIST] * plan.height_ratio
     spine_q, hips, _neck = spine(plan, seg_q, char_waist)
     rotations = assemble(plan, n, spine_q, arm_rot, leg_rot, hand_q, foot_q)

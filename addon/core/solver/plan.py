@@ -11,14 +11,15 @@ the tables are passed in. Units: metres, radians; quaternions (w, x, y, z); Blen
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import NamedTuple, TypeVar
+from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 
 from ....common import rotation_arrays as quat
 from ..character import Character
-from ..ik import reference_bend_direction, rest_limb
+from ..ik import RestLimb, reference_bend_direction, rest_limb
 from ..normalise import AXIS_SIGNS, LimbFrames, character_limb_frames, performer_limb_frames
 from ..profile import PerformerProfile
 from .options import (
@@ -53,6 +54,44 @@ CHARACTER_TOUCH_SLOTS = ("hips", "chest", "head", "thigh.L", "thigh.R", "shoulde
 CHARACTER_TOUCH_SLOTS += ("jaw",)
 
 
+_Item = TypeVar("_Item")
+
+
+@dataclass(frozen=True)
+class ArmAndLeg(Generic[_Item]):
+    """One quantity for the arms and for the legs (each holding left and right)."""
+
+    arm: _Item
+    leg: _Item
+
+
+class RestJoints(NamedTuple):
+    """A limb kind's rest joints, each (2, 3) metres for L, R, armature space: shoulder or
+    hip, elbow or knee, wrist or ankle, and the unit bend-plane normal."""
+
+    root: np.ndarray
+    middle: np.ndarray
+    end: np.ndarray
+    normal: np.ndarray
+
+
+class SegmentLengths(NamedTuple):
+    """A limb kind's (upper, lower) bone lengths, each (2,) metres for L, R."""
+
+    upper: np.ndarray
+    lower: np.ndarray
+
+
+class SpineOffsets(NamedTuple):
+    """Head-to-head rest offsets (3,) metres up the character's spine: hips -> spine,
+    spine -> chest, chest -> neck, neck -> head."""
+
+    spine: np.ndarray
+    chest: np.ndarray
+    neck: np.ndarray
+    head: np.ndarray
+
+
 def _floats(array) -> list[tuple[float, ...]]:
     """Rows of a (K, D) array as tuples of floats."""
     array = np.asarray(array, dtype=float)
@@ -63,7 +102,6 @@ Vector = tuple[float, float, float]
 """Three Python floats (x, y, z); metres for points and offsets."""
 Quaternion = tuple[float, float, float, float]
 """Four Python floats (w, x, y, z)."""
-_Item = TypeVar("_Item")
 PerSide = tuple[_Item, _Item]
 """Two items, left then right (:data:`~.options.SIDES` order)."""
 
@@ -220,13 +258,13 @@ def _rest_floats(limb) -> RestLimbFloats:
 class SolverPlan:
     """Everything precomputed (see the module docstring). Arrays are read-only.
 
-    Geometry (character, armature space, metres): ``rest_limbs`` kind -> (root, middle,
-    end, bend normal), each (2, 3) for L, R; ``rest_frames`` kind -> RestLimb;
-    ``limb_lengths`` kind -> (upper (2,), lower (2,)); ``palm_offsets`` (2, 3) palm from
+    Geometry (character, armature space, metres): ``rest_limbs`` arm and leg
+    :class:`RestJoints`; ``rest_frames`` arm and leg :class:`~..ik.RestLimb`;
+    ``limb_lengths`` arm and leg :class:`SegmentLengths`; ``palm_offsets`` (2, 3) palm from
     wrist; ``leg_reach_limit`` (2,) metres, hip joint to ankle, beyond which a foot on the
-    floor lowers the hips; ``spine_offsets`` role -> (3,) head-to-head rest offsets; ``spine_steps``
+    floor lowers the hips; ``spine_offsets`` the :class:`SpineOffsets`; ``spine_steps``
     (4, 3); ``foot_points`` (2, K, 3) sole points from the ankle; ``ankle_height``.
-    Performer: ``perf_palm`` (2, 3); ``perf_rest`` kind -> RestLimb of the performer's
+    Performer: ``perf_palm`` (2, 3); ``perf_rest`` arm and leg RestLimb of the performer's
     straight limbs (the naive baseline). Ratios: ``leg_ratio``, ``height_ratio``,
     ``waist_z_ratio``. Assembly: ``assembly_bones``/``assembly_sources`` (one gather,
     one scatter); strain: ``strain_levels`` [(bones, parents, column slice)],
@@ -244,14 +282,14 @@ class SolverPlan:
     options: RetargetOptions
     perf_frames: LimbFrames
     char_frames: LimbFrames
-    rest_limbs: dict
-    rest_frames: dict
-    limb_lengths: dict
+    rest_limbs: ArmAndLeg[RestJoints]
+    rest_frames: ArmAndLeg[RestLimb]
+    limb_lengths: ArmAndLeg[SegmentLengths]
     leg_reach_limit: np.ndarray
     palm_offsets: np.ndarray
     perf_palm: np.ndarray
     hip_rest: np.ndarray
-    spine_offsets: dict
+    spine_offsets: SpineOffsets
     spine_steps: np.ndarray
     waist_from_hips: np.ndarray
     leg_ratio: float
@@ -271,7 +309,7 @@ class SolverPlan:
     touch_from_wrist: np.ndarray
     char_shoulder_offsets: np.ndarray
     jaw_offset: np.ndarray
-    perf_rest: dict
+    perf_rest: ArmAndLeg[RestLimb]
     limb_chains: np.ndarray
     live: LivePlan
 
@@ -287,37 +325,28 @@ def build_plan(
     # Size-relative thresholds become metres for this performer (both paths read them).
     options = (options or RetargetOptions()).for_performer(profile.height)
     c, p = character, profile
-    rest_limbs = {}
-    for kind, (a, b, tip) in {
-        "arm": ("upper_arm", "forearm", "hand"),
-        "leg": ("thigh", "shin", "foot"),
-    }.items():
-        root = np.array([c.head(f"{a}.{s}") for s in SIDES])
-        middle = np.array([c.head(f"{b}.{s}") for s in SIDES])
-        end = np.array([c.head(f"{tip}.{s}") for s in SIDES])
-        normal = quat.unit(np.cross(middle - root, end - middle))
-        # A straight rest limb has no bend plane: assume the natural one.
-        fallback = np.array([[-1.0, 0, 0], [-1.0, 0, 0]] if kind == "arm" else [[1.0, 0, 0]] * 2)
-        bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
-        normal[bad] = fallback[bad]
-        rest_limbs[kind] = (root, middle, end, normal)
-    rest_frames = {kind: rest_limb(*limb) for kind, limb in rest_limbs.items()}
-    limb_lengths = {
-        "arm": (
-            np.array([c.upper_arm(s) for s in SIDES]),
-            np.array([c.forearm(s) for s in SIDES]),
+    rest_limbs = ArmAndLeg(
+        arm=_rest_joints(c, ("upper_arm", "forearm", "hand"), fallback_normal=(-1.0, 0.0, 0.0)),
+        leg=_rest_joints(c, ("thigh", "shin", "foot"), fallback_normal=(1.0, 0.0, 0.0)),
+    )
+    rest_frames = ArmAndLeg(arm=rest_limb(*rest_limbs.arm), leg=rest_limb(*rest_limbs.leg))
+    limb_lengths = ArmAndLeg(
+        arm=SegmentLengths(
+            np.array([c.upper_arm(s) for s in SIDES]), np.array([c.forearm(s) for s in SIDES])
         ),
-        "leg": (np.array([c.thigh(s) for s in SIDES]), np.array([c.shank(s) for s in SIDES])),
-    }
-    spine_offsets = {
-        "spine": c.head("spine") - c.head("hips"),
-        "chest": c.head("chest") - c.head("spine"),
-        "neck": c.head("neck") - c.head("chest"),
-        "head": c.head("head") - c.head("neck"),
-    }
+        leg=SegmentLengths(
+            np.array([c.thigh(s) for s in SIDES]), np.array([c.shank(s) for s in SIDES])
+        ),
+    )
+    spine_offsets = SpineOffsets(
+        spine=c.head("spine") - c.head("hips"),
+        chest=c.head("chest") - c.head("spine"),
+        neck=c.head("neck") - c.head("chest"),
+        head=c.head("head") - c.head("neck"),
+    )
     waist_from_hips = c.waist - c.head("hips")
     spine_steps = np.array(
-        [-waist_from_hips, spine_offsets["spine"], spine_offsets["chest"], spine_offsets["neck"]]
+        [-waist_from_hips, spine_offsets.spine, spine_offsets.chest, spine_offsets.neck]
     )
     char_frames = character_limb_frames(c)
     assembly_bones, assembly_sources = _assembly(c)
@@ -360,10 +389,23 @@ def build_plan(
     return SolverPlan(**fields)
 
 
+def _rest_joints(c: Character, bones: tuple[str, str, str], fallback_normal) -> RestJoints:
+    """The rest joints of the limbs whose (upper, lower, end) bones are ``bones`` (L, R)."""
+    root, middle, end = (np.array([c.head(f"{bone}.{s}") for s in SIDES]) for bone in bones)
+    normal = quat.unit(np.cross(middle - root, end - middle))
+    # A straight rest limb has no bend plane: assume the natural one.
+    bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
+    normal[bad] = np.array([fallback_normal] * 2)[bad]
+    return RestJoints(root, middle, end, normal)
+
+
 def _freeze(value) -> None:
     """Make the arrays in a plan field read-only (a plan is shared, never changed)."""
     if isinstance(value, np.ndarray):
         value.flags.writeable = False
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for item in dataclasses.fields(value):
+            _freeze(getattr(value, item.name))
     elif isinstance(value, dict):
         for item in value.values():
             _freeze(item)
@@ -462,11 +504,13 @@ def _bend_sign(c: Character, role: str) -> float:
     return 1.0 if np.dot(move, palm_side) > 0 else -1.0
 
 
-def _leg_reach_limit(c: Character, limb_lengths: dict, options: RetargetOptions) -> np.ndarray:
+def _leg_reach_limit(
+    c: Character, limb_lengths: ArmAndLeg[SegmentLengths], options: RetargetOptions
+) -> np.ndarray:
     """Hip joint to ankle distance (2,) metres up to which the hips are never lowered: the
     soft IK's exact reach, or the rest stance's reach where that is longer (a rig that
     stands with straight legs must not crouch when the performer stands)."""
-    upper, lower = limb_lengths["leg"]
+    upper, lower = limb_lengths.leg
     exact = (1.0 - options.softness) * (np.asarray(upper) + np.asarray(lower))
     rest = [np.linalg.norm(c.head(f"foot.{s}") - c.head(f"thigh.{s}")) for s in SIDES]
     return np.maximum(exact, np.array(rest))
@@ -538,19 +582,22 @@ def _limb_chains(c: Character) -> np.ndarray:
     )
 
 
-def _performer_rest_limbs(p: PerformerProfile, rest_limbs: dict) -> dict:
+def _performer_rest_limbs(
+    p: PerformerProfile, rest_limbs: ArmAndLeg[RestJoints]
+) -> ArmAndLeg[RestLimb]:
     """The performer's reference limbs hang straight; give them the character's rest bend
     planes so that "rest" on one body means "rest" on the other (the naive baseline)."""
-    out = {}
-    for kind, (upper, lower), roots in (
-        ("arm", (p.segments["upper_arm"], p.segments["forearm"]), ("shoulder.L", "shoulder.R")),
-        ("leg", (p.segments["thigh"], p.segments["shank"]), ("hip.L", "hip.R")),
-    ):
+
+    def hanging(lengths, roots, normal) -> RestLimb:
+        upper, lower = (p.segments[name] for name in lengths)
         root = np.array([p.offsets[k] for k in roots])
         middle = root + upper * DOWN
-        end = middle + lower * DOWN
-        out[kind] = rest_limb(root, middle, end, rest_limbs[kind][3])
-    return out
+        return rest_limb(root, middle, middle + lower * DOWN, normal)
+
+    return ArmAndLeg(
+        arm=hanging(("upper_arm", "forearm"), ("shoulder.L", "shoulder.R"), rest_limbs.arm.normal),
+        leg=hanging(("thigh", "shank"), ("hip.L", "hip.R"), rest_limbs.leg.normal),
+    )
 
 
 def _live_plan(f: dict) -> LivePlan:
@@ -561,8 +608,8 @@ def _live_plan(f: dict) -> LivePlan:
         mount_conjugates=tuple((q[0], -q[1], -q[2], -q[3]) for q in _floats(p.sensor_orientations)),
         sensor_offsets=tuple(_floats(p.sensor_positions)),
         spine_steps=tuple(_floats(f["spine_steps"])),
-        head_offset=tuple(f["spine_offsets"]["head"].tolist()),
-        neck_offset=tuple(f["spine_offsets"]["neck"].tolist()),
+        head_offset=tuple(f["spine_offsets"].head.tolist()),
+        neck_offset=tuple(f["spine_offsets"].neck.tolist()),
         elbow_axis=tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist()),
         elbow_bend=tuple(ELBOW_BEND.tolist()),
         elbow_down=float(ELBOW_DOWN_BIAS),
@@ -574,21 +621,21 @@ def _live_plan(f: dict) -> LivePlan:
         palm_offsets=tuple(_floats(f["palm_offsets"])),
         perf_ankle_height=float(p.segments["ankle_height"]),
         foot_points=tuple(tuple(_floats(points)) for points in f["foot_points"]),
-        hip_offsets=tuple(_floats(f["rest_limbs"]["leg"][0] - f["hip_rest"])),
-        shoulder_offsets=tuple(_floats(f["rest_limbs"]["arm"][0] - c.neck_base)),
-        leg_lengths=tuple(map(tuple, np.stack(f["limb_lengths"]["leg"], axis=-1).tolist())),
-        arm_lengths=tuple(map(tuple, np.stack(f["limb_lengths"]["arm"], axis=-1).tolist())),
+        hip_offsets=tuple(_floats(f["rest_limbs"].leg.root - f["hip_rest"])),
+        shoulder_offsets=tuple(_floats(f["rest_limbs"].arm.root - c.neck_base)),
+        leg_lengths=tuple(map(tuple, np.stack(f["limb_lengths"].leg, axis=-1).tolist())),
+        arm_lengths=tuple(map(tuple, np.stack(f["limb_lengths"].arm, axis=-1).tolist())),
         leg_reach_limit=tuple(f["leg_reach_limit"].tolist()),
-        rest_leg=_rest_floats(f["rest_frames"]["leg"]),
-        rest_arm=_rest_floats(f["rest_frames"]["arm"]),
+        rest_leg=_rest_floats(f["rest_frames"].leg),
+        rest_arm=_rest_floats(f["rest_frames"].arm),
         perf_hip_offsets=tuple(tuple(p.offsets[f"hip.{side}"].tolist()) for side in SIDES),
         perf_shoulder_offsets=tuple(
             tuple(p.offsets[f"shoulder.{side}"].tolist()) for side in SIDES
         ),
         perf_arm_lengths=(float(p.segments["upper_arm"]), float(p.segments["forearm"])),
         perf_leg_lengths=(float(p.segments["thigh"]), float(p.segments["shank"])),
-        perf_rest_arm=_rest_floats(f["perf_rest"]["arm"]),
-        perf_rest_leg=_rest_floats(f["perf_rest"]["leg"]),
+        perf_rest_arm=_rest_floats(f["perf_rest"].arm),
+        perf_rest_leg=_rest_floats(f["perf_rest"].leg),
         touch_perf_seg=tuple(f["touch_perf_seg"].tolist()),
         touch_perf_off=tuple(_floats(f["touch_perf_off"])),
         touch_char_slot=tuple(f["touch_char_slot"].tolist()),

@@ -222,7 +222,7 @@ def check_scalar_limb_rotations(f: Frame):
     root, target, bend, upper, lower = _random_limb()
     want = ik.two_bone_ik(root, target, upper, lower, bend, 0.0)
     got = scalar.two_bone_ik(tuple(root), tuple(target), upper, lower, tuple(bend), 0.0)
-    rest = f.plan.rest_frames["arm"]
+    rest = f.plan.rest_frames.arm
     want_rot = ik.limb_rotations(want, ik.RestLimb(rest.bones[0], rest.normal[0]))
     got_rot = scalar.limb_rotations(
         *got[:4], floats(rest.bones[0]), tuple(rest.normal[0, 0].tolist())
@@ -334,7 +334,7 @@ def check_knee_directions(f: Frame):
 
 def check_limb_rotations(f: Frame):
     uppers, lowers = live.limb_rotations(limb_floats(f.legs), f.plan.live.rest_leg)
-    want = ik.limb_rotations(f.legs, f.plan.rest_frames["leg"])
+    want = ik.limb_rotations(f.legs, f.plan.rest_frames.leg)
     close(uppers, want[0][0])
     close(lowers, want[1][0])
 
