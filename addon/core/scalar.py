@@ -6,10 +6,13 @@ Python floats, metres. Quaternions come from the project's one float quaternion 
 
 Why a second implementation: a live frame (N = 1) pays numpy's per-call cost (about a
 microsecond) on arrays of a few elements, while the same arithmetic on floats costs
-tens of nanoseconds, so the live solver (:mod:`.solver.live`) runs on these. Each function
-follows its numpy twin operation by operation (same formulas, same guards), so the two
-agree to rounding; ``tests/addon/core/test_scalar.py`` checks them against each other and
-``test_live_frame_equivalence.py`` checks the whole live path against a vectorised take.
+tens of nanoseconds, so the live solver (:mod:`.solver.live`, whose docstring has the
+measured difference) runs on these. Each function is the float twin of the numpy function
+its docstring names and follows it operation by operation (same formulas, same guards), so
+the two agree to rounding; ``tests/addon/core/test_float_twins.py`` pairs every function
+here with its twin and checks them against each other, ``test_scalar.py`` more
+thoroughly, and ``test_live_frame_equivalence.py`` the whole live path against a
+vectorised take.
 """
 
 from __future__ import annotations
