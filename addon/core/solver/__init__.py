@@ -5,7 +5,9 @@
   character, options), holding every precomputed quantity both paths need;
 - :mod:`.state`: the :class:`~.state.SolverState` of one stream, with ``reset()``;
 - :mod:`.batch`: the vectorised path over N frames (the reference);
-- :mod:`.live`: the one-frame path on Python floats (the live tick);
+- :mod:`.live`: the one-frame path on Python floats (the live tick), each function the
+  float twin of the :mod:`.batch` function of the same name, reading the plan's
+  :class:`~.plan.LivePlan`;
 - :mod:`.pose`: the result, :class:`~.pose.CharacterPose`.
 
 The facade that chooses the path is :mod:`lucy_live.addon.core.retarget`. The two paths

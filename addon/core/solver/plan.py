@@ -4,7 +4,8 @@ profile, the character and the options, computed once and then read-only.
 A :class:`SolverPlan` is built by :func:`build_plan` from (profile, character, options).
 The batch path (:mod:`.batch`, numpy arrays over N frames, the reference) reads its
 array fields; the live path (:mod:`.live`, one frame on Python floats) reads the same
-quantities converted to floats once, here, in the ``live_*`` fields. Neither path keeps
+quantities converted to floats once, here, into a :class:`LivePlan` (``plan.live``, every
+field named and documented). Neither path keeps
 anything of its own: what changes from frame to frame is in :class:`.state.SolverState`,
 the tables are passed in. Units: metres, radians; quaternions (w, x, y, z); Blender axes.
 """
