@@ -7,16 +7,16 @@ floats (:mod:`lucy_live.common.rotation_floats`, :mod:`..scalar`).
 
 Measured (``bench/solver.py --paths-only``, ``docs/bench-solver.md``; the two paths
 alternated frame by frame in one process over frames 50-599 of the bench's take, 10
-repetitions, on the shared 2-core build machine under load): the batch path at N = 1
-takes 10.1x this path's time for the tables solver (12.18 ms against 1.21 ms median),
-13.3x for the naive baseline, and ``rig_channels.channels`` at N = 1 14.8x
-``channels_one``. An earlier, lighter-loaded run gave 5.6x for the tables solver
-(4.49 ms against 0.80 ms). The live bench's idle-machine tick (``docs/bench-live.md``:
-1.14 ms median, solve stage 0.48 ms, 2.17 ms with the depsgraph, p99 3.58 ms) would grow
-by 2.2 ms (at 5.6x) to 6.5 ms (at 10x) with the batch path: a tick median of 3.3 ms or
-more against the 0.8 ms target, tick + depsgraph 4.3 ms or more against 1.5 ms. So the
-float path stays, for about 1,000 lines (this module, :mod:`..scalar` and the one-frame
-twins beside their numpy functions).
+repetitions, on the shared 2-core build machine): the batch path at N = 1 takes 5.64x
+this path's time for the tables solver (5.35 ms against 0.95 ms median), 7.56x for the
+naive baseline, and ``rig_channels.channels`` at N = 1 5.41x ``channels_one`` (a run
+under heavier load gave 10.1x, 13.3x and 14.8x). Scaled onto the live bench's idle-machine
+tick (``docs/bench-live.md``: 1.14 ms median, solve stage 0.48 ms, 2.17 ms with the
+depsgraph, p99 3.58 ms), the batch path would add about 3.1 ms: a tick median near 4.2 ms
+against the 0.8 ms target, 5.2 ms with the depsgraph against 1.5 ms, p99 near 6.6 ms
+against 3 ms. The batch path's solve stage alone (0.48 ms x 5.64 = 2.7 ms) misses every
+target, so the float path stays, for about 1,000 lines (this module, :mod:`..scalar` and
+the one-frame twins beside their numpy functions).
 
 It reads the plan's float copies (:class:`.plan.LivePlan`, ``plan.live``), advances the
 same :class:`.state.SolverState` through the state objects' one-frame ``step`` methods
