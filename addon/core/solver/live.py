@@ -14,8 +14,8 @@ under heavier load gave 10.1x, 13.3x and 14.8x). Scaled onto the live bench's id
 tick (``docs/bench-live.md``: 1.14 ms median, solve stage 0.48 ms, 2.17 ms with the
 depsgraph, p99 3.58 ms), the batch path would add about 3.1 ms: a tick median near 4.2 ms
 against the 0.8 ms target, 5.2 ms with the depsgraph against 1.5 ms, p99 near 6.6 ms
-against 3 ms. The batch path's solve stage alone (0.48 ms x 5.64 = 2.7 ms) misses every
-target, so the float path stays, for about 1,000 lines (this module, :mod:`..scalar` and
+against 3 ms. The batch path's solve stage alone (0.48 ms x 5.64 = 2.7 ms) is over both
+median targets, so the float path stays, for about 1,000 lines (this module, :mod:`..scalar` and
 the one-frame twins beside their numpy functions).
 
 It reads the plan's float copies (:class:`.plan.LivePlan`, ``plan.live``), advances the
