@@ -118,10 +118,20 @@ def compare_paths(repeats: int) -> dict:
     take = performer.sample(np.arange(600) / performer.rate_hz)
     kind = type(take)
     frames = [
-        kind(*(field[i : i + 1] for field in (take.times_s, take.positions, take.orientations,
-                                               take.valid, take.strain)))
+        kind(
+            *(
+                field[i : i + 1]
+                for field in (
+                    take.times_s,
+                    take.positions,
+                    take.orientations,
+                    take.valid,
+                    take.strain,
+                )
+            )
+        )
         for i in range(600)
-    ]  # fmt: skip
+    ]
     rest = np.zeros((len(lucy.bone_names), 4, 4))
     rest[:, :3, :3] = quat.to_matrix(lucy.rest_orientations)
     rest[:, :3, 3] = lucy.rest_heads
@@ -132,8 +142,12 @@ def compare_paths(repeats: int) -> dict:
     out = {}
     for name, method in (("tables", Retargeter), ("naive", NaiveRetargeter)):
         by_path = {"live": method(profile, lucy), "batch": method(profile, lucy)}
-        times: dict[str, list[float]] = {"live": [], "batch": [], "channels_one": [],
-                                         "channels": []}  # fmt: skip
+        times: dict[str, list[float]] = {
+            "live": [],
+            "batch": [],
+            "channels_one": [],
+            "channels": [],
+        }
         for repeat in range(repeats):
             order = ("live", "batch") if repeat % 2 == 0 else ("batch", "live")
             for solver in by_path.values():

@@ -16,7 +16,7 @@ in ``test_live_frame_equivalence.py``.
 from __future__ import annotations
 
 import inspect
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -83,26 +83,40 @@ def close_limbs(got, solution):
         assert got[i][4] == bool(solution.reached[0, i])
 
 
-@dataclass
+@dataclass(frozen=True)
 class Frame:
-    """One random frame and every batch stage's value for it (N = 1)."""
+    """One random frame (N = 1) and every batch stage's value for it, in stage order
+    (the names of :func:`batch.solve_tables`; ``legs_hips``, ``legs_neck`` as the legs
+    lowered them)."""
 
     solver: Retargeter
     frames: SensorSamples
-    values: dict = field(default_factory=dict)
+    seg_q: np.ndarray
+    points: np.ndarray
+    palms: np.ndarray
+    body: np.ndarray
+    raw_ankles: np.ndarray
+    mapped: np.ndarray
+    char_waist: np.ndarray
+    spine_q: np.ndarray
+    hips: np.ndarray
+    char_neck: np.ndarray
+    targets: np.ndarray
+    floor_weight: np.ndarray
+    foot_q: np.ndarray
+    planted: np.ndarray
+    legs: ik.TwoBoneSolution
+    leg_rot: tuple[np.ndarray, np.ndarray]
+    legs_hips: np.ndarray
+    legs_neck: np.ndarray
 
     @property
     def plan(self):
         return self.solver.plan
 
     def state(self) -> SolverState:
+        """A fresh state (each path of a pair gets its own)."""
         return SolverState(self.plan)
-
-    def __getattr__(self, name):
-        try:
-            return self.__dict__["values"][name]
-        except KeyError:
-            raise AttributeError(name) from None
 
 
 def _random_frame(solver: Retargeter, samples: SensorSamples, i: int) -> SensorSamples:
@@ -126,30 +140,40 @@ def _random_frame(solver: Retargeter, samples: SensorSamples, i: int) -> SensorS
 def _stages(solver: Retargeter, frames: SensorSamples) -> Frame:
     """Every stage of :func:`batch.solve_tables` on one frame, from a fresh state."""
     plan, state = solver.plan, SolverState(solver.plan)
-    frame = Frame(solver, frames)
-    v = frame.values
-    v["seg_q"], v["points"], v["palms"], v["body"], v["raw_ankles"] = batch.performer_extremities(
-        plan, state, frames
+    seg_q, points, palms, body, raw_ankles = batch.performer_extremities(plan, state, frames)
+    mapped = batch.table_targets(plan, solver.tables, seg_q, points, body)
+    char_waist, spine_q, hips, char_neck = batch.root_and_spine(
+        plan, seg_q, points[:, WAIST], mapped[:, 4]
     )
-    v["mapped"] = batch.table_targets(plan, solver.tables, v["seg_q"], v["points"], v["body"])
-    v["char_waist"], v["spine_q"], v["hips"], v["char_neck"] = batch.root_and_spine(
-        plan, v["seg_q"], v["points"][:, WAIST], v["mapped"][:, 4]
+    ankles = points[:, FOOT_L : FOOT_L + 2]
+    targets, floor_weight, foot_q, planted = batch.ankle_targets(
+        plan, state, frames.times_s, seg_q, char_waist, ankles, raw_ankles, mapped[:, 2:4]
     )
-    v["targets"], v["floor_weight"], v["foot_q"], v["planted"] = batch.ankle_targets(
-        plan,
-        state,
-        frames.times_s,
-        v["seg_q"],
-        v["char_waist"],
-        v["points"][:, FOOT_L : FOOT_L + 2],
-        v["raw_ankles"],
-        v["mapped"][:, 2:4],
+    legs, leg_rot, legs_hips, legs_neck = batch.solve_legs(
+        plan, seg_q[:, WAIST], hips, char_neck, targets, floor_weight, foot_q
     )
-    v["legs"], v["leg_rot"], v["legs_hips"], v["legs_neck"] = batch.solve_legs(
-        plan, v["seg_q"][:, WAIST], v["hips"], v["char_neck"], v["targets"],
-        v["floor_weight"], v["foot_q"],
-    )  # fmt: skip
-    return frame
+    return Frame(
+        solver,
+        frames,
+        seg_q,
+        points,
+        palms,
+        body,
+        raw_ankles,
+        mapped,
+        char_waist,
+        spine_q,
+        hips,
+        char_neck,
+        targets,
+        floor_weight,
+        foot_q,
+        planted,
+        legs,
+        leg_rot,
+        legs_hips,
+        legs_neck,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -414,9 +438,13 @@ def _leg_rot_floats(f: Frame):
 
 def check_character_landmarks(f: Frame):
     got = live.character_landmarks(
-        f.plan, floats(f.spine_q[0]), tuple(f.legs_hips[0]), tuple(f.legs_neck[0]),
-        limb_floats(f.legs), _leg_rot_floats(f),
-    )  # fmt: skip
+        f.plan,
+        floats(f.spine_q[0]),
+        tuple(f.legs_hips[0]),
+        tuple(f.legs_neck[0]),
+        limb_floats(f.legs),
+        _leg_rot_floats(f),
+    )
     want = batch.character_landmarks(
         f.plan, np.array([0]), f.spine_q, f.legs_hips, f.legs_neck, f.legs, f.leg_rot
     )
@@ -433,14 +461,31 @@ def check_draw_to_landmarks(f: Frame):
     targets = f.palms + RNG.normal(size=(1, 2, 3)) * 0.05
     hand_q = f.seg_q[:, HAND_L : HAND_L + 2]
     want = batch.draw_to_landmarks(
-        f.plan, targets, gap, distance, strength, hand_q, f.spine_q, f.legs_hips, f.legs_neck,
-        f.legs, f.leg_rot,
-    )  # fmt: skip
+        f.plan,
+        targets,
+        gap,
+        distance,
+        strength,
+        hand_q,
+        f.spine_q,
+        f.legs_hips,
+        f.legs_neck,
+        f.legs,
+        f.leg_rot,
+    )
     got = live.draw_to_landmarks(
-        f.plan, floats(targets[0]), [floats(gap[0, :, i]) for i in (0, 1)],
-        distance[0].T.tolist(), strength[0].tolist(), floats(hand_q[0]), floats(f.spine_q[0]),
-        tuple(f.legs_hips[0]), tuple(f.legs_neck[0]), limb_floats(f.legs), _leg_rot_floats(f),
-    )  # fmt: skip
+        f.plan,
+        floats(targets[0]),
+        [floats(gap[0, :, i]) for i in (0, 1)],
+        distance[0].T.tolist(),
+        strength[0].tolist(),
+        floats(hand_q[0]),
+        floats(f.spine_q[0]),
+        tuple(f.legs_hips[0]),
+        tuple(f.legs_neck[0]),
+        limb_floats(f.legs),
+        _leg_rot_floats(f),
+    )
     close(got, want[0])
 
 
@@ -456,14 +501,27 @@ def _hand_inputs(f: Frame):
     """(live, batch) arguments of refine_contacts after the targets."""
     hand_q = f.seg_q[:, HAND_L : HAND_L + 2]
     batch_args = (
-        f.palms, hand_q, f.seg_q, f.points, f.spine_q, f.legs_hips, f.legs_neck, f.legs,
+        f.palms,
+        hand_q,
+        f.seg_q,
+        f.points,
+        f.spine_q,
+        f.legs_hips,
+        f.legs_neck,
+        f.legs,
         f.leg_rot,
-    )  # fmt: skip
+    )
     live_args = (
-        floats(f.palms[0]), floats(hand_q[0]), floats(f.seg_q[0]), floats(f.points[0]),
-        floats(f.spine_q[0]), tuple(f.legs_hips[0]), tuple(f.legs_neck[0]),
-        limb_floats(f.legs), _leg_rot_floats(f),
-    )  # fmt: skip
+        floats(f.palms[0]),
+        floats(hand_q[0]),
+        floats(f.seg_q[0]),
+        floats(f.points[0]),
+        floats(f.spine_q[0]),
+        tuple(f.legs_hips[0]),
+        tuple(f.legs_neck[0]),
+        limb_floats(f.legs),
+        _leg_rot_floats(f),
+    )
     return live_args, batch_args
 
 
@@ -495,9 +553,13 @@ def check_assemble(f: Frame):
     hand_q = f.seg_q[:, HAND_L : HAND_L + 2]
     want = batch.assemble(f.plan, 1, f.spine_q, arm_rot, f.leg_rot, hand_q, f.foot_q)
     got = live.assemble(
-        f.plan, floats(f.spine_q[0]), (floats(arm_rot[0][0]), floats(arm_rot[1][0])),
-        _leg_rot_floats(f), floats(hand_q[0]), floats(f.foot_q[0]),
-    )  # fmt: skip
+        f.plan,
+        floats(f.spine_q[0]),
+        (floats(arm_rot[0][0]), floats(arm_rot[1][0])),
+        _leg_rot_floats(f),
+        floats(hand_q[0]),
+        floats(f.foot_q[0]),
+    )
     close(got, want[0])
 
 
