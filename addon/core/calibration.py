@@ -71,7 +71,7 @@ order (each step's hold is the first later hold that looks like it;
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Final
 
 import numpy as np
@@ -930,8 +930,3 @@ def _strain(spread: _PoseView, hanging: _PoseView):
         s_open = np.where(moved, spread.strain, 0.0)
         s_closed = np.where(moved, hanging.strain, 1.0)
     return s_open, s_closed, moved
-
-
-def with_mounting(profile: PerformerProfile, mounting: np.ndarray) -> PerformerProfile:
-    """``profile`` with other sensor position offsets (7, 3) metres."""
-    return replace(profile, sensor_positions=np.asarray(mounting, dtype=float).copy())
