@@ -2,12 +2,72 @@
 
 from __future__ import annotations
 
+import contextlib
+import functools
+
 import bpy
 
 from ...common.body import LANDMARKS as LANDMARK_NAMES
 from ...rigs.build_lucy import ARMATURE_NAME, build_lucy_rig
 from ..blender.render_setup import RenderOptions, setup_render
 from .properties import METHOD_ITEMS, TARGET_ITEMS
+
+# The errors an operator shows the user and is cancelled by: the project's own (all
+# ValueError subclasses: a bad take, profile, table, preset or calibration step) and the
+# system's (OSError: a file or a socket). Any other exception is a programming error and
+# goes through to Blender, which prints its traceback.
+USER_ERRORS = (OSError, ValueError)
+
+NO_PROFILE = "no performer profile: start live, calibrate or load one"
+
+
+class OperatorError(Exception):
+    """A failure that is no exception of its own (nothing to save, no live frame):
+    raised in an operator's body, it cancels the operator with its message."""
+
+
+def reports_errors(execute):
+    """Wrap an operator's ``execute(self, context)``: an :class:`OperatorError` or one of
+    :data:`USER_ERRORS` becomes one ``self.report({"ERROR"}, str(error))`` and
+    ``{"CANCELLED"}`` (a script calling ``bpy.ops`` gets a RuntimeError with the message);
+    anything else is raised unchanged. The wrapper keeps the ``(self, context)`` signature
+    Blender checks when it registers the class."""
+
+    @functools.wraps(execute)
+    def execute_reporting_errors(self, context):
+        try:
+            return execute(self, context)
+        except (OperatorError, *USER_ERRORS) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+
+    return execute_reporting_errors
+
+
+@contextlib.contextmanager
+def _progress_bar(context):
+    """Blender's progress bar over a long step: yields ``progress(fraction, message)``
+    (fraction 0..1; the bar shows no text, so the message is dropped) and ends the bar
+    however the step ends."""
+    wm = context.window_manager
+
+    def progress(fraction: float, message: str) -> None:
+        wm.progress_update(int(fraction * 100))
+
+    wm.progress_begin(0, 100)
+    try:
+        yield progress
+    finally:
+        wm.progress_end()
+
+
+def _reporter(operator):
+    """``report(level, message)`` for the plain functions: the operator's own report."""
+
+    def report(level: str, message: str) -> None:
+        operator.report({level}, message)
+
+    return report
 
 
 class _FileBrowser:
@@ -94,18 +154,9 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
     def poll(cls, context):
         return context.mode in {"OBJECT", "POSE"} and _rig_for(context) is not None
 
+    @reports_errors
     def execute(self, context):
         from ..bake import BakeOptions, bake_take
-
-        wm = context.window_manager
-        wm.progress_begin(0, 100)
-
-        def progress(fraction: float, message: str) -> None:
-            wm.progress_update(int(fraction * 100))
-            del message
-
-        def report(level: str, message: str) -> None:
-            self.report({level}, message)
 
         options = BakeOptions(
             method=self.method,
@@ -113,13 +164,9 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
             fps=self.fps or None,
             nla_strip=self.nla_strip,
         )
-        try:
-            bake_take(self.filepath, _rig_for(context), context.scene, options, report, progress)
-        except (ValueError, OSError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        finally:
-            wm.progress_end()
+        with _progress_bar(context) as progress:
+            rig = _rig_for(context)
+            bake_take(self.filepath, rig, context.scene, options, _reporter(self), progress)
         return {"FINISHED"}
 
 
@@ -138,15 +185,12 @@ class LUCY_OT_live_start(bpy.types.Operator):
 
         return active_session() is None
 
+    @reports_errors
     def execute(self, context):
         from ..blender.live_session import start_session
         from ..blender.live_settings import session_from_settings
 
-        try:
-            session = start_session(session_from_settings(context.scene))
-        except (OSError, ValueError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        session = start_session(session_from_settings(context.scene))
         self.report({"INFO"}, f"Live: {session.status.message}")
         return {"FINISHED"}
 
@@ -187,6 +231,7 @@ class LUCY_OT_live_record(bpy.types.Operator):
 
         return active_session() is not None
 
+    @reports_errors
     def execute(self, context):
         from ..blender.live_session import active_session
         from ..blender.live_settings import new_take_path, store_profile
@@ -194,26 +239,13 @@ class LUCY_OT_live_record(bpy.types.Operator):
         session = active_session()
         if not session.receiver.recording:
             path = new_take_path(context.scene)
-            try:
-                session.start_recording(path)
-            except (OSError, ValueError) as error:
-                self.report({"ERROR"}, str(error))
-                return {"CANCELLED"}
+            session.start_recording(path)
             self.report({"INFO"}, f"Recording to {path}")
             return {"FINISHED"}
-        wm = context.window_manager
-        wm.progress_begin(0, 100)
-        try:
+        with _progress_bar(context) as progress:
             result = session.stop_recording_and_bake(
-                context.scene,
-                progress=lambda fraction, _message: wm.progress_update(int(fraction * 100)),
-                report=lambda level, message: self.report({level}, message),
+                context.scene, progress=progress, report=_reporter(self)
             )
-        except (OSError, ValueError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        finally:
-            wm.progress_end()
         if session.profile is not None:
             store_profile(context.scene.lucy.live, session.profile)
         self.report({"INFO"}, f"Baked {result.frames} frames into {result.action.name!r}")
@@ -227,16 +259,13 @@ class LUCY_OT_live_load_profile(_FileBrowser, bpy.types.Operator):
     bl_label = "Load Profile"
     bl_options = {"REGISTER", "UNDO"}
 
+    @reports_errors
     def execute(self, context):
         from ..blender.live_session import active_session
         from ..blender.live_settings import store_profile
         from ..core.profile import PerformerProfile
 
-        try:
-            profile = PerformerProfile.load(bpy.path.abspath(self.filepath))
-        except (OSError, ValueError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        profile = PerformerProfile.load(bpy.path.abspath(self.filepath))
         store_profile(context.scene.lucy.live, profile)
         session = active_session()
         if session is not None:
@@ -261,17 +290,16 @@ class LUCY_OT_live_save_profile(_FileBrowser, bpy.types.Operator):
     def default_name(self, context) -> str:
         return bpy.path.ensure_ext(_profile_for(context).name or "performer", ".json")
 
+    @reports_errors
     def execute(self, context):
         profile = _profile_for(context)
         if profile is None:
-            self.report({"ERROR"}, "no performer profile: start live, calibrate or load one")
-            return {"CANCELLED"}
+            raise OperatorError(NO_PROFILE)
         path = bpy.path.abspath(self.filepath)
         try:
             profile.save(path)
-        except OSError as error:
-            self.report({"ERROR"}, f"{path}: {error.strerror or error}")
-            return {"CANCELLED"}
+        except OSError as error:  # "<path>: Permission denied", not "[Errno 13] ...: <path>"
+            raise OperatorError(f"{path}: {error.strerror or error}") from error
         self.report({"INFO"}, f"Performer profile {profile.name!r} saved to {path}")
         return {"FINISHED"}
 
@@ -285,14 +313,11 @@ class LUCY_OT_camera_preset_save(_FileBrowser, bpy.types.Operator):
     def default_name(self, context) -> str:
         return "studio-camera.json"
 
+    @reports_errors
     def execute(self, context):
         from ..blender.live_settings import save_lens_preset
 
-        try:
-            path = save_lens_preset(context.scene.lucy.live, self.filepath)
-        except (OSError, ValueError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        path = save_lens_preset(context.scene.lucy.live, self.filepath)
         self.report({"INFO"}, f"Camera preset saved to {path}")
         return {"FINISHED"}
 
@@ -304,16 +329,13 @@ class LUCY_OT_camera_preset_load(_FileBrowser, bpy.types.Operator):
     bl_label = "Load Camera Preset"
     bl_options = {"REGISTER", "UNDO"}
 
+    @reports_errors
     def execute(self, context):
         from ..blender.live_session import active_session
         from ..blender.live_settings import lens_from_settings, load_lens_preset
 
         live = context.scene.lucy.live
-        try:
-            load_lens_preset(live, self.filepath)
-        except (OSError, ValueError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        load_lens_preset(live, self.filepath)
         session = active_session()
         if session is not None:
             session.lens = lens_from_settings(live)
@@ -324,13 +346,6 @@ class LUCY_OT_camera_preset_load(_FileBrowser, bpy.types.Operator):
 def _armature(context) -> bpy.types.Object | None:
     obj = context.object
     return obj if obj is not None and obj.type == "ARMATURE" else None
-
-
-def _reporter(operator):
-    def report(level: str, message: str) -> None:
-        operator.report({level}, message)
-
-    return report
 
 
 class LUCY_OT_detect_bone_map(bpy.types.Operator):
@@ -344,14 +359,11 @@ class LUCY_OT_detect_bone_map(bpy.types.Operator):
     def poll(cls, context):
         return _armature(context) is not None
 
+    @reports_errors
     def execute(self, context):
         from ..commands import detect_bone_map
 
-        try:
-            detect_bone_map(_armature(context), _reporter(self))
-        except ValueError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        detect_bone_map(_armature(context), _reporter(self))
         return {"FINISHED"}
 
 
@@ -368,14 +380,11 @@ class LUCY_OT_save_bone_map(_FileBrowser, bpy.types.Operator):
     def default_name(self, context) -> str:
         return f"{_armature(context).name}_bone_map.json"
 
+    @reports_errors
     def execute(self, context):
         from ..commands import save_bone_map
 
-        try:
-            save_bone_map(_armature(context), self.filepath, _reporter(self))
-        except (ValueError, OSError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        save_bone_map(_armature(context), self.filepath, _reporter(self))
         return {"FINISHED"}
 
 
@@ -390,14 +399,11 @@ class LUCY_OT_load_bone_map(_FileBrowser, bpy.types.Operator):
     def poll(cls, context):
         return _armature(context) is not None
 
+    @reports_errors
     def execute(self, context):
         from ..commands import load_bone_map
 
-        try:
-            load_bone_map(_armature(context), self.filepath, _reporter(self))
-        except (ValueError, OSError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        load_bone_map(_armature(context), self.filepath, _reporter(self))
         return {"FINISHED"}
 
 
@@ -416,14 +422,11 @@ class LUCY_OT_place_landmarks(bpy.types.Operator):
     def poll(cls, context):
         return context.mode == "OBJECT" and _armature(context) is not None
 
+    @reports_errors
     def execute(self, context):
         from ..commands import place_landmarks
 
-        try:
-            place_landmarks(_armature(context), self.replace, _reporter(self))
-        except ValueError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        place_landmarks(_armature(context), self.replace, _reporter(self))
         return {"FINISHED"}
 
 
@@ -532,6 +535,7 @@ class LUCY_OT_tables_reset(bpy.types.Operator):
     def poll(cls, context):
         return _rig_for(context) is not None
 
+    @reports_errors
     def execute(self, context):
         from ..blender.character import character_from_armature
         from ..blender.tables_editor import store_tables
@@ -541,8 +545,7 @@ class LUCY_OT_tables_reset(bpy.types.Operator):
         rig = _rig_for(context)
         profile = _profile_for(context)
         if profile is None:
-            self.report({"ERROR"}, "no performer profile: start live, calibrate or load one")
-            return {"CANCELLED"}
+            raise OperatorError(NO_PROFILE)
         character = reference_pose(character_from_armature(rig)).character
         store_tables(rig, default_tables_for(profile, character))
         self.report({"INFO"}, f"Tables reset for {profile.name!r} on {rig.name!r}")
@@ -562,17 +565,14 @@ class LUCY_OT_tables_save(_FileBrowser, bpy.types.Operator):
     def default_name(self, context) -> str:
         return f"{_rig_for(context).name}_tables.json"
 
+    @reports_errors
     def execute(self, context):
         from ..blender.tables_editor import tables_from_armature
 
-        try:
-            tables = tables_from_armature(_rig_for(context))
-            if tables is None:
-                raise ValueError("no edited tables yet: Reset to Defaults first")
-            tables.save(bpy.path.abspath(self.filepath))
-        except (OSError, ValueError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        tables = tables_from_armature(_rig_for(context))
+        if tables is None:
+            raise OperatorError("no edited tables yet: Reset to Defaults first")
+        tables.save(bpy.path.abspath(self.filepath))
         self.report({"INFO"}, f"Tables saved to {self.filepath}")
         return {"FINISHED"}
 
@@ -588,15 +588,12 @@ class LUCY_OT_tables_load(_FileBrowser, bpy.types.Operator):
     def poll(cls, context):
         return _rig_for(context) is not None
 
+    @reports_errors
     def execute(self, context):
         from ..blender.tables_editor import store_tables
         from ..core.tables import CorrespondenceTables
 
-        try:
-            tables = CorrespondenceTables.load(bpy.path.abspath(self.filepath))
-        except ValueError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        tables = CorrespondenceTables.load(bpy.path.abspath(self.filepath))
         store_tables(_rig_for(context), tables)
         return {"FINISHED"}
 
@@ -630,6 +627,7 @@ class LUCY_OT_table_capture_row(bpy.types.Operator):
     def invoke(self, context, event):
         return context.window_manager.invoke_props_dialog(self)
 
+    @reports_errors
     def execute(self, context):
         from ..blender.live_session import active_session
         from ..blender.tables_editor import capture_rows
@@ -638,20 +636,15 @@ class LUCY_OT_table_capture_row(bpy.types.Operator):
         rig = _rig_for(context)
         samples = session.current_samples()
         if samples is None:
-            self.report({"ERROR"}, "no live frame to capture: is the bridge streaming?")
-            return {"CANCELLED"}
-        try:
-            changed = capture_rows(
-                rig,
-                session.retargeter(),
-                samples,
-                self.extremity,
-                self.landmark,
-                self.row_name or self.landmark,
-            )
-        except ValueError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+            raise OperatorError("no live frame to capture: is the bridge streaming?")
+        changed = capture_rows(
+            rig,
+            session.retargeter(),
+            samples,
+            self.extremity,
+            self.landmark,
+            self.row_name or self.landmark,
+        )
         self.report(
             {"INFO"}, f"Captured {self.row_name or self.landmark} into {', '.join(changed)}"
         )
@@ -700,12 +693,9 @@ class LUCY_OT_calibrate_redo(bpy.types.Operator):
         session = _live_session()
         return session is not None and session.calibration is not None
 
+    @reports_errors
     def execute(self, context):
-        try:
-            _live_session().redo_calibration_step(self.step or None)
-        except ValueError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        _live_session().redo_calibration_step(self.step or None)
         return {"FINISHED"}
 
 
