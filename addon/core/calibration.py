@@ -738,6 +738,61 @@ def calibrate(
     ``held``: step name -> frames (:class:`SensorSamples`, averaged here) or
     :class:`HeldPose`, for every step of :data:`STEPS`; ``mounting`` (7, 3) metres,
     each sensor's position on its segment (segment frame), default zeros."""
+    poses = _averaged_poses(held)
+    mounting = _checked_mounting(mounting)
+    _check_readings(poses)
+    mounts = poses["reference"].orientations[0].copy()
+    views = {key: _PoseView(p, mounts, mounting) for key, p in poses.items()}
+    reference = views["reference"]
+    body = _BodyMeasures(offsets={"head": reference.points[HEAD] - reference.points[NECK]})
+    _measure_legs(reference, body)
+    _measure_arms(views["arms_hanging"], views["arms_spread"], body)
+    h, head_top = _stature(views["hands_on_head"], reference, _height_guess(poses["reference"]))
+    palms = _palm_offsets(h)
+    for side in SIDES:
+        body.offsets[f"palm.{side}"] = palms[side]
+    segments = _segments_and_feet(h, body)
+    landmarks = anatomical_landmarks(
+        h,
+        head_top=head_top,
+        shoulders={s: body.offsets[f"shoulder.{s}"] for s in SIDES},
+        hips={s: body.offsets[f"hip.{s}"] for s in SIDES},
+        palms=palms,
+        thigh=segments["thigh"],
+        ankle_height=segments["ankle_height"],
+        foot_length=segments["foot_length"],
+    )
+    landmarks.update(_touched_landmarks(views, palms, landmarks, body.offsets, segments))
+    strain_open, strain_closed, moved = _strain(views["arms_spread"], views["arms_hanging"])
+    profile = PerformerProfile(
+        name=name,
+        height=h,
+        segments={k: float(v) for k, v in segments.items()},
+        offsets={k: np.asarray(v, dtype=float) for k, v in body.offsets.items()},
+        waist_height=float(reference.points[WAIST][2]),
+        neck_base_height=float(reference.points[NECK][2]),
+        sensor_positions=mounting.copy(),
+        sensor_orientations=mounts,
+        landmarks=landmarks,
+        strain_open=strain_open,
+        strain_closed=strain_closed,
+        strain_channels=STRAIN_CHANNELS,
+        source=source,
+        extra={"calibration": _calibration_record(poses, moved)},
+    )
+    # Round-trip through the validator, so a profile from here is always a valid one.
+    try:
+        return PerformerProfile.from_dict(profile.to_dict())
+    except ProfileError as error:
+        raise CalibrationError(f"calibration produced an invalid profile: {error}") from None
+
+
+# The stages of :func:`calibrate`, in its order.
+
+
+def _averaged_poses(held) -> dict[str, SensorSamples]:
+    """Each held step's frames averaged into one sample; raises naming the first step of
+    :data:`STEPS` that was not captured."""
     poses: dict[str, SensorSamples] = {}
     for key, value in dict(held).items():
         frames = value.frames if isinstance(value, HeldPose) else SensorSamples.coerce(value)
@@ -747,33 +802,60 @@ def calibrate(
         raise CalibrationError(
             f"calibration: step {missing[0]!r} ({step(missing[0]).instruction}) was not captured"
         )
+    return poses
+
+
+def _checked_mounting(mounting: np.ndarray | None) -> np.ndarray:
+    """The sensors' positions on their segments, (7, 3) metres (zeros when not given)."""
     mounting = np.zeros((POINT_COUNT, 3)) if mounting is None else np.asarray(mounting, float)
     if mounting.shape != (POINT_COUNT, 3):
         raise CalibrationError(f"calibration mounting must be (7, 3) metres, got {mounting.shape}")
-    ref = poses["reference"]
+    return mounting
+
+
+def _check_readings(poses: dict[str, SensorSamples]) -> None:
+    """Every sensor read validly in every held pose (the reference's message first: its
+    orientations become the mounts)."""
+    reference = poses["reference"]
     for i, point in enumerate(BODY_POINTS):
-        if not ref.valid[0, i]:
+        if not reference.valid[0, i]:
             raise CalibrationError(
                 f"step 'reference': no valid reading of the {point} sensor while held"
             )
-    mounts = ref.orientations[0].copy()
-    views = {key: _PoseView(p, mounts, mounting) for key, p in poses.items()}
     for key, p in poses.items():
         bad = [BODY_POINTS[i] for i in range(POINT_COUNT) if not p.valid[0, i]]
         if bad:
             raise CalibrationError(f"step {key!r}: no valid reading of the {bad[0]} sensor")
-    r = views["reference"]
-    waist, neck = r.points[WAIST], r.points[NECK]
-    offsets: dict[str, np.ndarray] = {"head": r.points[HEAD] - neck}
-    # Legs: ankles under the hip joints, which sit level with the waist point.
-    ankle_heights = r.points[[FOOT_L, FOOT_R], 2]
-    leg = float(waist[2] - ankle_heights.mean())
+
+
+@dataclass
+class _BodyMeasures:
+    """What :func:`calibrate`'s stages measure, filled in stage by stage: ``offsets``
+    (joint and point offsets, metres, as :attr:`PerformerProfile.offsets`), ``leg`` and
+    ``arm`` lengths (metres) and the mean ankle height over the floor (metres)."""
+
+    offsets: dict[str, np.ndarray] = field(default_factory=dict)
+    leg: float = 0.0
+    arm: float = 0.0
+    ankle: float = 0.0
+
+
+def _measure_legs(reference: _PoseView, body: _BodyMeasures) -> None:
+    """Hip joints and leg length: the ankles stand under the hip joints, which sit level
+    with the waist point (reference pose)."""
+    waist = reference.points[WAIST]
+    ankle_heights = reference.points[[FOOT_L, FOOT_R], 2]
+    body.leg = float(waist[2] - ankle_heights.mean())
+    body.ankle = float(ankle_heights.mean())
     for side, foot in zip(SIDES, (FOOT_L, FOOT_R), strict=True):
-        hip = r.points[foot] - waist
-        offsets[f"hip.{side}"] = np.array([hip[0], hip[1], 0.0])
-    # Arms: the wrist hanging straight and spread straight lies on a circle about the
-    # shoulder: shoulder = hanging + L * up, |spread - shoulder| = L.
-    hang, spread = views["arms_hanging"], views["arms_spread"]
+        hip = reference.points[foot] - waist
+        body.offsets[f"hip.{side}"] = np.array([hip[0], hip[1], 0.0])
+
+
+def _measure_arms(hang: _PoseView, spread: _PoseView, body: _BodyMeasures) -> None:
+    """Shoulder joints and arm length: the wrist hanging straight and spread straight
+    lies on a circle about the shoulder: shoulder = hanging + L * up, |spread - shoulder|
+    = L (chest frame)."""
     arms = []
     for side, hand in zip(SIDES, (HAND_L, HAND_R), strict=True):
         down, out = hang.in_chest(hand), spread.in_chest(hand)
@@ -785,12 +867,15 @@ def calibrate(
             )
         length = float(np.dot(d, d) / (2.0 * d[2]))
         arms.append(length)
-        offsets[f"shoulder.{side}"] = down + length * _UP
-    arm = float(np.mean(arms))
-    # Stature from the palms on the head (palm offsets depend on it: a few fixed-point
-    # steps converge to well under a millimetre).
-    head_view = views["hands_on_head"]
-    h = _height_guess(ref)
+        body.offsets[f"shoulder.{side}"] = down + length * _UP
+    body.arm = float(np.mean(arms))
+
+
+def _stature(head_view: _PoseView, reference: _PoseView, h: float) -> tuple[float, np.ndarray]:
+    """(stature in metres, the head's top (3,) in the head's frame) from the palms on the
+    head, starting from the guess ``h``: the palm offsets depend on the stature, and a few
+    fixed-point steps converge to well under a millimetre. Raises outside
+    :data:`PERFORMER_HEIGHT_RANGE_M`."""
     for _ in range(6):
         palms = _palm_offsets(h)
         top = []
@@ -798,88 +883,69 @@ def calibrate(
             palm = head_view.points[hand] + quat.rotate(head_view.q[hand], palms[side])
             top.append(_local(head_view.q[HEAD], head_view.points[HEAD], palm))
         head_top = np.mean(top, axis=0)
-        h = float(r.points[HEAD, 2] + head_top[2])
+        h = float(reference.points[HEAD, 2] + head_top[2])
     low, high = PERFORMER_HEIGHT_RANGE_M
     if not low <= h <= high:
         raise CalibrationError(
             f"step 'hands_on_head': the stature comes out {h:.2f} m, outside {low:g}-{high:g} m "
             "(sensor units or placement wrong?)"
         )
-    palms = _palm_offsets(h)
-    for side in SIDES:
-        offsets[f"palm.{side}"] = palms[side]
+    return h, head_top
+
+
+def _segments_and_feet(h: float, body: _BodyMeasures) -> dict[str, float]:
+    """The profile's segment lengths (metres; upper/lower splits and the foot by Winter's
+    ratios of the stature ``h``); adds the heel and toe offsets to ``body.offsets``."""
     foot_length = FOOT_LENGTH_RATIO * h
-    ankle = float(ankle_heights.mean())
     for side in SIDES:
-        offsets[f"heel.{side}"] = np.array([0.0, 0.25 * foot_length, -ankle])
-        offsets[f"toe.{side}"] = np.array([0.0, -0.75 * foot_length, -ankle])
-    segments = {
-        "upper_arm": UPPER_ARM_SHARE * arm,
-        "forearm": (1.0 - UPPER_ARM_SHARE) * arm,
-        "thigh": THIGH_SHARE * leg,
-        "shank": (1.0 - THIGH_SHARE) * leg,
-        "ankle_height": ankle,
+        body.offsets[f"heel.{side}"] = np.array([0.0, 0.25 * foot_length, -body.ankle])
+        body.offsets[f"toe.{side}"] = np.array([0.0, -0.75 * foot_length, -body.ankle])
+    return {
+        "upper_arm": UPPER_ARM_SHARE * body.arm,
+        "forearm": (1.0 - UPPER_ARM_SHARE) * body.arm,
+        "thigh": THIGH_SHARE * body.leg,
+        "shank": (1.0 - THIGH_SHARE) * body.leg,
+        "ankle_height": body.ankle,
         "foot_length": foot_length,
     }
-    landmarks = anatomical_landmarks(
-        h,
-        head_top=head_top,
-        shoulders={s: offsets[f"shoulder.{s}"] for s in SIDES},
-        hips={s: offsets[f"hip.{s}"] for s in SIDES},
-        palms=palms,
-        thigh=segments["thigh"],
-        ankle_height=ankle,
-        foot_length=foot_length,
-    )
-    # Touches: where the palms were, in the touched segment's frame.
+
+
+def _touched_landmarks(views, palms, landmarks, offsets, segments) -> dict:
+    """Landmark -> (segment, (3,) metres in its frame) for every landmark a step's palm
+    touched: where the palm was, in the touched segment's frame, averaged over the touches
+    (the head's top is left as measured: it also gave the stature)."""
     touched: dict[str, list[np.ndarray]] = {}
     for s in STEPS:
         view = views[s.name]
         for side, landmark in s.touches:
             if landmark == "LM-head_top":
-                continue  # already measured (it also gave the stature)
+                continue
             hand = HAND_L if side == "L" else HAND_R
             palm = view.points[hand] + quat.rotate(view.q[hand], palms[side])
             segment = landmarks[landmark][0]
             origin, q = _segment_pose(view, segment, offsets, segments)
             touched.setdefault(landmark, []).append(_local(q, origin, palm))
-    for landmark, values in touched.items():
-        landmarks[landmark] = (landmarks[landmark][0], np.mean(values, axis=0))
-    strain_open, strain_closed, moved = _strain(views["arms_spread"], views["arms_hanging"])
-    profile = PerformerProfile(
-        name=name,
-        height=h,
-        segments={k: float(v) for k, v in segments.items()},
-        offsets={k: np.asarray(v, dtype=float) for k, v in offsets.items()},
-        waist_height=float(waist[2]),
-        neck_base_height=float(neck[2]),
-        sensor_positions=mounting.copy(),
-        sensor_orientations=mounts,
-        landmarks=landmarks,
-        strain_open=strain_open,
-        strain_closed=strain_closed,
-        strain_channels=STRAIN_CHANNELS,
-        source=source,
-        extra={
-            "calibration": {
-                "steps": list(STEP_NAMES),
-                "strain_calibrated": [bool(m) for m in moved],
-                "poses": {
-                    key: {
-                        "positions": _floats(p.positions[0]),
-                        "orientations": _floats(p.orientations[0]),
-                        "strain": _floats(p.strain[0]) if p.strain.size else [],
-                    }
-                    for key, p in poses.items()
-                },
+    return {
+        landmark: (landmarks[landmark][0], np.mean(values, axis=0))
+        for landmark, values in touched.items()
+    }
+
+
+def _calibration_record(poses: dict[str, SensorSamples], moved: np.ndarray) -> dict:
+    """``extra["calibration"]``: the steps, which strain gauges were calibrated, and each
+    step's averaged sensor pose (positions metres, orientations (w, x, y, z), strain raw)."""
+    return {
+        "steps": list(STEP_NAMES),
+        "strain_calibrated": [bool(m) for m in moved],
+        "poses": {
+            key: {
+                "positions": _floats(p.positions[0]),
+                "orientations": _floats(p.orientations[0]),
+                "strain": _floats(p.strain[0]) if p.strain.size else [],
             }
+            for key, p in poses.items()
         },
-    )
-    # Round-trip through the validator, so a profile from here is always a valid one.
-    try:
-        return PerformerProfile.from_dict(profile.to_dict())
-    except ProfileError as error:
-        raise CalibrationError(f"calibration produced an invalid profile: {error}") from None
+    }
 
 
 def _floats(a) -> list:
