@@ -284,48 +284,110 @@ def map_by_hierarchy(
     the foot and its most forward child, the toe; the arms branch from the chest; the
     neck is the bone above the chest. ``known`` roles (e.g. from names) are trusted.
     """
-    parents = [int(p) for p in parents]
-    heads = np.asarray(heads, float)
-    tails = np.asarray(tails, float)
-    n = len(parents)
     out: dict[str, int] = dict(known or {})
-    if n < 8:
+    if len(parents) < 8:
         return out
-    children: list[list[int]] = [[] for _ in range(n)]
-    for b, p in enumerate(parents):
-        if p >= 0:
-            children[p].append(b)
-    roots = [b for b in range(n) if parents[b] < 0]
-    centre_x = float(np.mean(heads[roots, 0]))
-    floor = float(min(heads[:, 2].min(), tails[:, 2].min()))
-    top = float(max(heads[:, 2].max(), tails[:, 2].max()))
-    height = max(top - floor, 1e-6)
-    lengths = np.linalg.norm(tails - heads, axis=1)
-    dx = tails[:, 0] - centre_x
-
+    skeleton = _Skeleton.of(parents, heads, tails)
     # The head: the highest tail, preferring the middle.
-    top_bone = int(np.argmax(tails[:, 2] - np.abs(dx)))
-    top_path = _path_to_root(top_bone, parents)
-    # The feet: the lowest tail on each side.
-    foot_paths = {}
-    for side, sign in (("L", 1.0), ("R", -1.0)):
-        candidates = np.flatnonzero(sign * dx > 0.01 * height)
-        if len(candidates) == 0:
-            return out
-        # Among the lowest tails (IK controls sit there too), the one deepest in the tree.
-        low_z = tails[candidates, 2].min()
-        low = [int(b) for b in candidates if tails[b, 2] <= low_z + 0.01 * height]
-        lowest = max(low, key=lambda b: (len(_path_to_root(b, parents)), -tails[b, 2]))
-        foot_paths[side] = _path_to_root(lowest, parents)
+    top_bone = int(np.argmax(skeleton.tails[:, 2] - np.abs(skeleton.dx)))
+    top_path = skeleton.path_to_root(top_bone)
+    foot_paths = _foot_paths(skeleton)
+    if foot_paths is None:
+        return out
     shared = [b for b in top_path if b in foot_paths["L"] and b in foot_paths["R"]]
     if not shared:
         return out
     hips = out.setdefault("hips", shared[-1])
+    leg_bones = _map_legs(skeleton, foot_paths, hips, out)
+    chest = _map_arms(skeleton, top_path, hips, leg_bones, out)
+    if chest is not None and chest in top_path:
+        _map_spine_neck_and_head(skeleton, top_path, hips, chest, out)
+    return out
 
+
+@dataclass(frozen=True)
+class _Skeleton:
+    """A rig's rest skeleton as :func:`map_by_hierarchy` walks it: ``parents`` (B,) index
+    or -1, ``heads`` and ``tails`` (B, 3) (character frame), each bone's ``children``,
+    ``centre_x`` (the roots' mean head X), ``floor`` and ``height`` (lowest Z and the
+    span up from it, units of the rig), bone ``lengths`` (B,), and ``dx`` (B,) the tails'
+    X from the centre (positive: the character's left)."""
+
+    parents: list[int]
+    heads: np.ndarray
+    tails: np.ndarray
+    children: list[list[int]]
+    centre_x: float
+    floor: float
+    height: float
+    lengths: np.ndarray
+    dx: np.ndarray
+
+    @classmethod
+    def of(cls, parents: Sequence[int], heads: np.ndarray, tails: np.ndarray) -> _Skeleton:
+        parents = [int(p) for p in parents]
+        heads = np.asarray(heads, float)
+        tails = np.asarray(tails, float)
+        children: list[list[int]] = [[] for _ in range(len(parents))]
+        for b, p in enumerate(parents):
+            if p >= 0:
+                children[p].append(b)
+        roots = [b for b in range(len(parents)) if parents[b] < 0]
+        centre_x = float(np.mean(heads[roots, 0]))
+        floor = float(min(heads[:, 2].min(), tails[:, 2].min()))
+        top = float(max(heads[:, 2].max(), tails[:, 2].max()))
+        return cls(
+            parents=parents,
+            heads=heads,
+            tails=tails,
+            children=children,
+            centre_x=centre_x,
+            floor=floor,
+            height=max(top - floor, 1e-6),
+            lengths=np.linalg.norm(tails - heads, axis=1),
+            dx=tails[:, 0] - centre_x,
+        )
+
+    def path_to_root(self, b: int) -> list[int]:
+        """The bones from the root down to ``b`` (both included)."""
+        return _path_to_root(b, self.parents)
+
+    def subtree(self, b: int) -> set[int]:
+        """``b`` and every bone below it."""
+        found: set[int] = set()
+        stack = [b]
+        while stack:
+            bone = stack.pop()
+            found.add(bone)
+            stack.extend(self.children[bone])
+        return found
+
+
+def _foot_paths(skeleton: _Skeleton) -> dict[str, list[int]] | None:
+    """Side -> the path from the root to that foot's lowest tail, or None when a side has
+    no bone out from the middle."""
+    height, tails = skeleton.height, skeleton.tails
+    foot_paths = {}
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        candidates = np.flatnonzero(sign * skeleton.dx > 0.01 * height)
+        if len(candidates) == 0:
+            return None
+        # Among the lowest tails (IK controls sit there too), the one deepest in the tree.
+        low_z = tails[candidates, 2].min()
+        low = [int(b) for b in candidates if tails[b, 2] <= low_z + 0.01 * height]
+        lowest = max(low, key=lambda b: (len(skeleton.path_to_root(b)), -tails[b, 2]))
+        foot_paths[side] = skeleton.path_to_root(lowest)
+    return foot_paths
+
+
+def _map_legs(skeleton: _Skeleton, foot_paths, hips: int, out: dict[str, int]) -> set[int]:
+    """Thigh, shin, foot and toe of each leg into ``out`` (roles already there are kept);
+    returns the bones of the legs (each thigh and all below it)."""
+    heads, tails, children = skeleton.heads, skeleton.tails, skeleton.children
     leg_bones: set[int] = set()
     for side, path in foot_paths.items():
         chain = _after(path, hips)
-        long = [b for b in chain if lengths[b] >= _LONG_LEG_BONE * height]
+        long = [b for b in chain if skeleton.lengths[b] >= _LONG_LEG_BONE * skeleton.height]
         if len(long) < 2:
             continue
         thigh = out.setdefault(f"thigh.{side}", long[0])
@@ -336,20 +398,18 @@ def map_by_hierarchy(
             forward = [c for c in children[foot] if tails[c, 1] < heads[foot, 1]]
             if forward and f"toe.{side}" not in out:
                 out[f"toe.{side}"] = min(forward, key=lambda c: tails[c, 1])
-        stack = [thigh]
-        while stack:
-            b = stack.pop()
-            leg_bones.add(b)
-            stack.extend(children[b])
+        leg_bones |= skeleton.subtree(thigh)
+    return leg_bones
 
-    # The arms: the farthest tails out on each side below the hips that are not in a leg
-    # or the top path.
-    below_hips: set[int] = set()
-    stack = [hips]
-    while stack:
-        b = stack.pop()
-        below_hips.add(b)
-        stack.extend(children[b])
+
+def _map_arms(
+    skeleton: _Skeleton, top_path: list[int], hips: int, leg_bones: set[int], out: dict[str, int]
+) -> int | None:
+    """Chest, shoulder, upper arm, forearm and hand of each arm into ``out`` (roles
+    already there are kept): each arm's tip is the farthest tail out on its side below
+    the hips that is not in a leg or the top path. Returns the chest (None if none)."""
+    height, heads, dx = skeleton.height, skeleton.heads, skeleton.dx
+    below_hips = skeleton.subtree(hips)
     chest = out.get("chest")
     for side, sign in (("L", 1.0), ("R", -1.0)):
         candidates = [
@@ -363,8 +423,8 @@ def map_by_hierarchy(
         # one deepest in the tree, so the chain runs to the hand.
         reach = max(sign * dx[b] for b in candidates)
         far = [b for b in candidates if sign * dx[b] >= reach - 0.01 * height]
-        tip = max(far, key=lambda b: (len(_path_to_root(b, parents)), sign * dx[b]))
-        path = _path_to_root(tip, parents)
+        tip = max(far, key=lambda b: (len(skeleton.path_to_root(b)), sign * dx[b]))
+        path = skeleton.path_to_root(tip)
         on_top = [b for b in path if b in top_path]
         if not on_top or on_top[-1] == hips:
             continue
@@ -373,11 +433,11 @@ def map_by_hierarchy(
             chest = out.setdefault("chest", branch)
         chain = _after(path, branch)
         # A collar bone starts near the middle; the upper arm starts at the shoulder joint.
-        inner = [b for b in chain if abs(heads[b, 0] - centre_x) < _COLLAR_START * height]
+        inner = [b for b in chain if abs(heads[b, 0] - skeleton.centre_x) < _COLLAR_START * height]
         if inner:
             out.setdefault(f"shoulder.{side}", inner[-1])
             chain = _after(chain, inner[-1])
-        long = [b for b in chain if lengths[b] >= _LONG_ARM_BONE * height]
+        long = [b for b in chain if skeleton.lengths[b] >= _LONG_ARM_BONE * height]
         if len(long) < 2:
             continue
         out.setdefault(f"upper_arm.{side}", long[0])
@@ -385,15 +445,23 @@ def map_by_hierarchy(
         hand = _after(path, out[f"forearm.{side}"])
         if hand:
             out.setdefault(f"hand.{side}", hand[0])
+    return chest
 
-    # Spine, neck and head along the top path.
-    if chest is not None and chest in top_path:
-        between = top_path[top_path.index(hips) + 1 : top_path.index(chest)]
-        if between:
-            out.setdefault("spine", between[0])
-        above = _after(top_path, chest)
-        head_candidates = [b for b in above if heads[b, 2] - floor < _HEAD_TOP_FRACTION * height]
-        if len(head_candidates) >= 2:
-            out.setdefault("neck", head_candidates[0])
-            out.setdefault("head", head_candidates[-1])
-    return out
+
+def _map_spine_neck_and_head(
+    skeleton: _Skeleton, top_path: list[int], hips: int, chest: int, out: dict[str, int]
+) -> None:
+    """Spine (between the hips and the chest), neck and head (above the chest, below a
+    head-top end bone) along the top path into ``out`` (roles already there are kept)."""
+    between = top_path[top_path.index(hips) + 1 : top_path.index(chest)]
+    if between:
+        out.setdefault("spine", between[0])
+    above = _after(top_path, chest)
+    head_candidates = [
+        b
+        for b in above
+        if skeleton.heads[b, 2] - skeleton.floor < _HEAD_TOP_FRACTION * skeleton.height
+    ]
+    if len(head_candidates) >= 2:
+        out.setdefault("neck", head_candidates[0])
+        out.setdefault("head", head_candidates[-1])
