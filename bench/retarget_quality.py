@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from lucy_live.addon.core import metrics
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile, refine_landmark
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
 from lucy_live.addon.core.solver import batch
 from lucy_live.bridge.performers import open_performer
 from lucy_live.common.body import SensorSamples
+from lucy_live.quality import metrics
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 REPO = Path(__file__).resolve().parents[1]

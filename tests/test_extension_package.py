@@ -40,7 +40,7 @@ def test_manifest_fields():
     for wheel in manifest["wheels"]:
         assert (REPO / wheel).is_file(), f"{wheel} missing: run `make setup`"
     excluded = manifest["build"]["paths_exclude_pattern"]
-    for path in ("/tests/", "/docs/", "/bench/", "/.venv/"):
+    for path in ("/tests/", "/docs/", "/bench/", "/quality/", "/.venv/"):
         assert path in excluded
 
 
@@ -64,8 +64,9 @@ def test_zip_holds_the_extension_and_not_the_project_tooling(extension_zip):
     assert "blender_manifest.toml" in names and "__init__.py" in names
     assert "wheels/pyserial-3.5-py2.py3-none-any.whl" in names
     assert "rigs/build_lucy.py" in names and "addon/registration.py" in names
-    for prefix in ("tests/", "docs/", "bench/", ".venv", ".git/", "tools/"):
+    for prefix in ("tests/", "docs/", "bench/", "quality/", ".venv", ".git/", "tools/"):
         assert not any(n.startswith(prefix) for n in names), prefix
+    assert not any(n.endswith("metrics.py") for n in names)  # the tests' and benches' only
     assert not any("__pycache__" in n or n.endswith(".blend") for n in names)
 
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lucy_live.addon.core import metrics
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
 from lucy_live.bridge.performers import open_performer
+from lucy_live.quality import metrics
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 from ...conftest import mocap_clip_or_skip

@@ -1,6 +1,7 @@
 """Quality metrics of a retargeted take (used by the tests and ``bench/retarget_quality``).
 
-All distances in metres on the character; frames as in :class:`~.retarget.CharacterPose`.
+All distances in metres on the character; frames as in
+:class:`lucy_live.addon.core.retarget.CharacterPose` (quaternions (w, x, y, z)).
 Contacts are named ``"<landmark>~<landmark>"`` (e.g. ``"LM-palm.L~LM-face"``) and given
 as (N,) bool arrays of the performer's own contact frames.
 """
@@ -9,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...common import rotation_arrays as quat
+from ..common import rotation_arrays as quat
 
 
 def contact_errors(pose, contacts: dict[str, np.ndarray]) -> dict[str, float]:
