@@ -78,21 +78,91 @@ class ParserStats:
         self.details[reason] = self.details.get(reason, 0) + 1
 
 
-class ResyncingParser:
-    """What every resynchronising stream parser shares: a run of bytes that did not form
-    a record is skipped and counted as one error, however long it is.
+NEED_MORE = object()
+"""What :meth:`ResyncingParser._read_record` answers when the record at the start is not
+all there yet: the scan stops and waits for more bytes."""
 
-    Subclasses set ``self.stats`` and set ``self._in_sync = True`` when a record parses.
-    A new parser starts in sync (the class default), also when a reader hands its stats
-    over to a fresh parser after a reconnect.
+NOT_A_RECORD = object()
+"""What :meth:`ResyncingParser._read_record` answers when the bytes at the start do not
+form a record: one byte is dropped and the hunt goes on."""
+
+
+class ResyncingParser:
+    """The scan loop every resynchronising stream parser shares, as pyserial's
+    ``Packetizer`` owns framing: find a record start, read one record there, and skip
+    whatever did not form a record. A run of skipped bytes counts as one error in
+    ``stats.errors`` however long it is, and every skipped byte in ``stats.bytes_skipped``.
+
+    A protocol supplies :attr:`record_start` (the bytes a record starts with; or
+    overrides :meth:`_find_start`) and :meth:`_read_record` (validate and decode the
+    record at a start, or say it needs more bytes or is not one). Subclasses set
+    ``self.stats`` and ``self._buffer = bytearray()``. A new parser starts in sync (the
+    class default), also when a reader hands its stats over to a fresh parser after a
+    reconnect.
     """
 
     stats: ParserStats
+    _buffer: bytearray
     _in_sync: bool = True
+    record_start: bytes | int = b""
     tracker_limits: TrackerLimits | None = None  # a device's own limits (class attribute)
     strain_limits: StrainLimits | None = None
     camera_limits: CameraLimits | None = None
     _plausibility: Plausibility | None = None
+
+    def feed(self, data: bytes) -> list:
+        """Add bytes from the wire; return every record completed by them."""
+        self.stats.bytes_seen += len(data)
+        buffer = self._buffer
+        buffer += data
+        records: list = []
+        start = 0
+        end = len(buffer)
+        while True:
+            found = self._find_start(buffer, start, end)
+            if found < 0:
+                keep = self._kept_tail(buffer, start, end)
+                self._skip(end - keep - start)
+                start = end - keep
+                break
+            self._skip(found - start)
+            start = found
+            result = self._read_record(buffer, start, end)
+            if result is NEED_MORE:
+                break
+            if result is NOT_A_RECORD:
+                self._skip(1)
+                start += 1
+                continue
+            record, length = result
+            if record is not None:  # None: a record the parser filters out (another camera)
+                records.append(record)
+            self._in_sync = True
+            start += length
+        del buffer[:start]
+        self.stats.records += len(records)
+        return records
+
+    def _find_start(self, buffer: bytearray, start: int, end: int) -> int:
+        """Where the next record may start at or after ``start`` (-1: nowhere)."""
+        return buffer.find(self.record_start, start, end)
+
+    def _kept_tail(self, buffer: bytearray, start: int, end: int) -> int:
+        """How many bytes at the end to keep when no record start was found: a tail that
+        may be the first bytes of a multi-byte :attr:`record_start`."""
+        marker = self.record_start
+        if isinstance(marker, int) or len(marker) < 2:
+            return 0
+        for keep in range(min(len(marker) - 1, end - start), 0, -1):
+            if buffer[end - keep : end] == marker[:keep]:
+                return keep
+        return 0
+
+    def _read_record(self, buffer: bytearray, start: int, end: int):
+        """The record at ``buffer[start]``: ``(record, length)`` (the record admitted by
+        :meth:`_admit`, or None when it is valid but filtered out), :data:`NEED_MORE`
+        or :data:`NOT_A_RECORD`."""
+        raise NotImplementedError
 
     def _admit(self, record, key=None):
         """``record`` made plausible (quaternions normalised), or None when it is not:

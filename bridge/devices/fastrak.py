@@ -24,7 +24,14 @@ from ...common.rotation_floats import (
     quat_normalise,
     quat_positive_w,
 )
-from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
+from ..samples import (
+    NEED_MORE,
+    NOT_A_RECORD,
+    ParserStats,
+    ResyncingParser,
+    TrackerLimits,
+    TrackerRecord,
+)
 
 INCH_M = 0.0254
 MAX_ELEVATION_DEG = 90.01  # elevation is +-90 degrees by definition (2 decimals in ASCII)
@@ -176,6 +183,7 @@ class FastrakParser(ResyncingParser):
     """
 
     tracker_limits = LIMITS
+    record_start = b"0"
 
     def __init__(
         self,
@@ -216,53 +224,25 @@ class FastrakParser(ResyncingParser):
         structs = {layout.count: struct.Struct(f"<{layout.count}f") for _, _, layout in fields}
         return fields, structs
 
-    def feed(self, data: bytes) -> list[TrackerRecord]:
-        """Add bytes from the wire; return every record completed by them."""
-        self.stats.bytes_seen += len(data)
-        buffer = self._buffer
-        buffer += data
-        records: list[TrackerRecord] = []
-        start = 0
-        end = len(buffer)
-        layouts = self._layouts
-        while True:
-            found = buffer.find(b"0", start)
-            if found < 0:
-                self._skip(end - start)
-                start = end
-                break
-            self._skip(found - start)
-            start = found
-            if end - start < 3:
-                break
-            layout = layouts.get(buffer[start + 1])
-            if layout is None or not _is_status_byte(buffer[start + 2]):
-                self._skip_one()
-                start += 1
-                continue
-            length, terminator, decoder = layout
-            if end - start < length:
-                break
-            if terminator is not None and buffer[start + length - 1] != terminator:
-                self._skip_one()
-                start += 1
-                continue
-            record = self._decode(bytes(buffer[start : start + length]), decoder)
-            if record is not None:
-                record = self._admit(record)
-            if record is None:
-                self._skip_one()
-                start += 1
-                continue
-            records.append(record)
-            self._in_sync = True
-            start += length
-        del buffer[:start]
-        self.stats.records += len(records)
-        return records
-
-    def _skip_one(self) -> None:
-        self._skip(1)
+    def _read_record(self, buffer: bytearray, start: int, end: int):
+        """A record: "0", a configured station's digit, a status byte, then that
+        station's output list (and its terminator, in ASCII)."""
+        if end - start < 3:
+            return NEED_MORE
+        layout = self._layouts.get(buffer[start + 1])
+        if layout is None or not _is_status_byte(buffer[start + 2]):
+            return NOT_A_RECORD
+        length, terminator, decoder = layout
+        if end - start < length:
+            return NEED_MORE
+        if terminator is not None and buffer[start + length - 1] != terminator:
+            return NOT_A_RECORD
+        record = self._decode(bytes(buffer[start : start + length]), decoder)
+        if record is not None:
+            record = self._admit(record)
+        if record is None:
+            return NOT_A_RECORD
+        return record, length
 
     def _decode(self, record: bytes, decoder) -> TrackerRecord | None:
         fields, structs = decoder

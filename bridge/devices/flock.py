@@ -18,7 +18,14 @@ import struct
 from dataclasses import dataclass
 
 from ...common.rotation_floats import quat_from_euler_deg, quat_normalise, quat_positive_w
-from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
+from ..samples import (
+    NEED_MORE,
+    NOT_A_RECORD,
+    ParserStats,
+    ResyncingParser,
+    TrackerLimits,
+    TrackerRecord,
+)
 
 INCH_M = 0.0254
 MAX_ELEVATION_DEG = 90.1
@@ -196,50 +203,32 @@ class FlockParser(ResyncingParser):
         self._structs = {n: struct.Struct(f"<{n // 2}H") for n in self._lengths}
         self._single_address = next(iter(self.modes)) if not group else None
 
-    def feed(self, data: bytes) -> list[TrackerRecord]:
-        """Add bytes from the wire; return every record completed by them."""
-        self.stats.bytes_seen += len(data)
-        buffer = self._buffer
-        buffer += data
-        records: list[TrackerRecord] = []
-        start = 0
-        end = len(buffer)
+    def _find_start(self, buffer: bytearray, start: int, end: int) -> int:
+        # A record starts at the byte with the phasing bit (the only one that has it).
+        match = _PHASING.search(buffer, start, end)
+        return -1 if match is None else match.start()
+
+    def _read_record(self, buffer: bytearray, start: int, end: int):
+        """A record of one of the flock's lengths (longest first) that decodes and is
+        plausible; the address byte follows it in group mode."""
         extra = 1 if self.group else 0
-        while True:
-            match = _PHASING.search(buffer, start)
-            if match is None:
-                self._skip(end - start)
-                start = end
-                break
-            self._skip(match.start() - start)
-            start = match.start()
-            record = None
-            waiting = False
-            for length in self._lengths:
-                total = length + extra
-                if end - start < total:
-                    waiting = True
-                    continue
-                # A later phasing bit inside the record means this record was cut short.
-                if _PHASING.search(buffer, start + 1, start + total):
-                    continue
-                record = self._decode(buffer, start, length)
-                if record is not None:
-                    record = self._admit(record)
-                if record is not None:
-                    start += total
-                    break
-            if record is not None:
-                records.append(record)
-                self._in_sync = True
+        waiting = False
+        for length in self._lengths:
+            total = length + extra
+            if end - start < total:
+                waiting = True
                 continue
-            if waiting and not self._cut_short(buffer, start, end):
-                break
-            self._skip(1)
-            start += 1
-        del buffer[:start]
-        self.stats.records += len(records)
-        return records
+            # A later phasing bit inside the record means this record was cut short.
+            if _PHASING.search(buffer, start + 1, start + total):
+                continue
+            record = self._decode(buffer, start, length)
+            if record is not None:
+                record = self._admit(record)
+            if record is not None:
+                return record, total
+        if waiting and not self._cut_short(buffer, start, end):
+            return NEED_MORE
+        return NOT_A_RECORD
 
     def _cut_short(self, buffer: bytearray, start: int, end: int) -> bool:
         # Another phasing bit before the data ran out: the partial record can never finish.

@@ -9,7 +9,7 @@ clockwise seen from behind.
 
 from __future__ import annotations
 
-from ..samples import CameraRecord, ParserStats, ResyncingParser
+from ..samples import NEED_MORE, NOT_A_RECORD, CameraRecord, ParserStats, ResyncingParser
 
 D1 = 0xD1
 D0 = 0xD0
@@ -108,6 +108,8 @@ class FreedParser(ResyncingParser):
     ``camera_id`` filters messages (0xFF accepts every camera).
     """
 
+    record_start = D1
+
     def __init__(self, camera_id: int = ANY_CAMERA) -> None:
         self.camera_id = camera_id
         self.stats = ParserStats()
@@ -116,41 +118,18 @@ class FreedParser(ResyncingParser):
     def _accept(self, record: CameraRecord) -> bool:
         return self.camera_id in (ANY_CAMERA, record.camera_id)
 
-    def feed(self, data: bytes) -> list[CameraRecord]:
-        """Add stream bytes; return every D1 message they complete."""
-        self.stats.bytes_seen += len(data)
-        buffer = self._buffer
-        buffer += data
-        records: list[CameraRecord] = []
-        start = 0
-        end = len(buffer)
-        while True:
-            found = buffer.find(D1, start)
-            if found < 0:
-                self._skip(end - start)
-                start = end
-                break
-            self._skip(found - start)
-            start = found
-            if end - start < D1_LENGTH:
-                break
-            message = bytes(buffer[start : start + D1_LENGTH])
-            if message[28] != checksum(message):
-                self._skip(1)
-                start += 1
-                continue
-            record = self._admit(decode_d1(message), key=message[1])
-            if record is None:
-                self._skip(1)
-                start += 1
-                continue
-            if self._accept(record):
-                records.append(record)
-            self._in_sync = True
-            start += D1_LENGTH
-        del buffer[:start]
-        self.stats.records += len(records)
-        return records
+    def _read_record(self, buffer: bytearray, start: int, end: int):
+        """A D1 message that passes its checksum and is plausible (None when it is
+        another camera's: consumed, in sync, not delivered)."""
+        if end - start < D1_LENGTH:
+            return NEED_MORE
+        message = bytes(buffer[start : start + D1_LENGTH])
+        if message[28] != checksum(message):
+            return NOT_A_RECORD
+        record = self._admit(decode_d1(message), key=message[1])
+        if record is None:
+            return NOT_A_RECORD
+        return (record if self._accept(record) else None), D1_LENGTH
 
     def feed_datagram(self, datagram: bytes) -> list[CameraRecord]:
         """One UDP payload: a sender puts one D1 message at its start, one datagram per

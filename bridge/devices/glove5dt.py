@@ -10,7 +10,7 @@ by the header byte and length alone) and ``frame_length=10``.
 
 from __future__ import annotations
 
-from ..samples import ParserStats, ResyncingParser, StrainRecord
+from ..samples import NEED_MORE, NOT_A_RECORD, ParserStats, ResyncingParser, StrainRecord
 
 HEADER = 0x80
 INIT_REPLY = 0x55
@@ -48,6 +48,8 @@ def info_block(serial: str = "LUCY0001") -> bytes:
 class Glove5dtParser(ResyncingParser):
     """Incremental parser of 5DT Data Glove 5 frames; values come out as bend in [0, 1]."""
 
+    record_start = HEADER
+
     def __init__(self, *, checksum: str = "sum", frame_length: int = 9) -> None:
         if checksum not in CHECKSUMS:
             raise GloveError(f"checksum {checksum!r} is unknown; expected 'sum' or 'none'")
@@ -58,37 +60,16 @@ class Glove5dtParser(ResyncingParser):
         self.stats = ParserStats()
         self._buffer = bytearray()
 
-    def feed(self, data: bytes) -> list[StrainRecord]:
-        self.stats.bytes_seen += len(data)
-        buffer = self._buffer
-        buffer += data
-        records: list[StrainRecord] = []
-        start = 0
-        end = len(buffer)
+    def _read_record(self, buffer: bytearray, start: int, end: int):
+        """A frame of the configured length whose checksum (if any) matches and whose
+        bend values are plausible."""
         length = self.frame_length
-        while True:
-            found = buffer.find(HEADER, start)
-            if found < 0:
-                self._skip(end - start)
-                start = end
-                break
-            self._skip(found - start)
-            start = found
-            if end - start < length:
-                break
-            frame = buffer[start : start + length]
-            if self.check and frame[8] != frame_checksum(frame):
-                self._skip(1)
-                start += 1
-                continue
-            record = self._admit(StrainRecord(tuple(b / 255.0 for b in frame[1:6])))
-            if record is None:
-                self._skip(1)
-                start += 1
-                continue
-            records.append(record)
-            self._in_sync = True
-            start += length
-        del buffer[:start]
-        self.stats.records += len(records)
-        return records
+        if end - start < length:
+            return NEED_MORE
+        frame = buffer[start : start + length]
+        if self.check and frame[8] != frame_checksum(frame):
+            return NOT_A_RECORD
+        record = self._admit(StrainRecord(tuple(b / 255.0 for b in frame[1:6])))
+        if record is None:
+            return NOT_A_RECORD
+        return record, length

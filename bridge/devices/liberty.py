@@ -17,7 +17,14 @@ from __future__ import annotations
 
 import struct
 
-from ..samples import ParserStats, ResyncingParser, TrackerLimits, TrackerRecord
+from ..samples import (
+    NEED_MORE,
+    NOT_A_RECORD,
+    ParserStats,
+    ResyncingParser,
+    TrackerLimits,
+    TrackerRecord,
+)
 
 INCH_M = 0.0254
 PREAMBLES = {"liberty": b"LY", "patriot": b"PA", "latus": b"LU"}
@@ -98,6 +105,7 @@ class LibertyParser(ResyncingParser):
             )
         self.items = check_items(tuple(items))
         self.preamble = PREAMBLES[model]
+        self.record_start = self.preamble
         self.payload_length = payload_length(self.items)
         # The sensors plugged in: a record naming another is a damaged station byte.
         self.stations = frozenset(stations or range(1, MAX_STATIONS + 1))
@@ -105,46 +113,23 @@ class LibertyParser(ResyncingParser):
         self._buffer = bytearray()
         self.last_timestamp_ms: int | None = None
 
-    def feed(self, data: bytes) -> list[TrackerRecord]:
-        self.stats.bytes_seen += len(data)
-        buffer = self._buffer
-        buffer += data
-        records: list[TrackerRecord] = []
-        start = 0
-        end = len(buffer)
+    def _read_record(self, buffer: bytearray, start: int, end: int):
+        """A header naming a plugged-in station and this output list's payload length,
+        then a payload that decodes to a plausible record."""
+        if end - start < HEADER.size:
+            return NEED_MORE
+        _, station, _command, error, _reserved, length = HEADER.unpack_from(buffer, start)
+        if station not in self.stations or length != self.payload_length:
+            return NOT_A_RECORD
         total = HEADER.size + self.payload_length
-        while True:
-            found = buffer.find(self.preamble, start)
-            if found < 0:
-                # Keep a last byte that may be the first half of the preamble.
-                keep = 1 if end > start and buffer[end - 1] == self.preamble[0] else 0
-                self._skip(end - keep - start)
-                start = end - keep
-                break
-            self._skip(found - start)
-            start = found
-            if end - start < HEADER.size:
-                break
-            _, station, _command, error, _reserved, length = HEADER.unpack_from(buffer, start)
-            if station not in self.stations or length != self.payload_length:
-                self._skip(1)
-                start += 1
-                continue
-            if end - start < total:
-                break
-            record = self._decode(buffer, start + HEADER.size, station, error)
-            if record is not None:
-                record = self._admit(record)
-            if record is None:
-                self._skip(1)
-                start += 1
-                continue
-            records.append(record)
-            self._in_sync = True
-            start += total
-        del buffer[:start]
-        self.stats.records += len(records)
-        return records
+        if end - start < total:
+            return NEED_MORE
+        record = self._decode(buffer, start + HEADER.size, station, error)
+        if record is not None:
+            record = self._admit(record)
+        if record is None:
+            return NOT_A_RECORD
+        return record, total
 
     def _decode(self, buffer, offset: int, station: int, error: int) -> TrackerRecord | None:
         position = None
