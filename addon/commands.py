@@ -12,6 +12,7 @@ from pathlib import Path
 
 import bpy
 
+from ..common import urls
 from ..common.body import BODY_POINTS
 from ..rigs.build_lucy import build_lucy_rig
 from .blender.render_setup import RenderOptions, setup_render
@@ -294,11 +295,13 @@ def live_file(
     from .blender.live_session import LiveSession
     from .core.profile import PerformerProfile
 
-    if not source.startswith("udp://") or ":" not in source[6:]:
-        raise ValueError(f"--source {source!r}: expected udp://HOST:PORT")
-    host, _, port_text = source[6:].rpartition(":")
-    if not port_text.isdigit() or not 0 < int(port_text) < 65536:
-        raise ValueError(f"--source {source!r}: the port must be 1-65535")
+    # The one URL parser of both programs; an empty host stays empty (every interface).
+    form = "udp://HOST:PORT (the bridge's frames, e.g. udp://127.0.0.1:47474)"
+    url = urls.parse(source, form)
+    if url.scheme != "udp":
+        raise urls.UrlError(f"{source}: scheme {url.scheme!r} is not udp (expected {form})")
+    url.check_known(set(), form)
+    host, port = url.host_port(form, default_host="")
     if render_every and out is None:
         raise ValueError("--render-every needs --out DIR")
     profile_data = PerformerProfile.load(profile) if profile is not None else None
@@ -316,7 +319,7 @@ def live_file(
         scene.eevee.taa_render_samples = samples
     arm = next(o for o in scene.objects if o.type == "ARMATURE")
     session = LiveSession(
-        arm.name, profile_data, port=int(port_text), address=host, method=method, target=target
+        arm.name, profile_data, port=port, address=host, method=method, target=target
     ).start()
     interval = scene.render.fps_base / scene.render.fps
     rendered = 0

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..common.urls import DeviceUrl, UrlError
 from .samples import CameraRecord
-from .urls import DeviceUrl, UrlError
 
 URL_FORM = "sim://camera?seed=N&speed=1|max&rate=HZ&id=I&tilt=DEG&pan=DEG&zoom_min=N&zoom_max=N"
 

@@ -18,11 +18,10 @@ import time
 from pathlib import Path
 
 from ..common import take as takes
-from ..common import wire
+from ..common import urls, wire
 from ..common.body import BODY_POINTS
 from . import config as studio_config
 from . import motion as motion_urls
-from . import urls
 from .emulators.faults import Faults
 from .emulators.pty_link import LinkError, PtyLink
 from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator
@@ -591,13 +590,9 @@ def make_emulator(
     if to is not None:
         if device not in UDP_EMULATORS:
             raise ValueError(f"--to: {device} is a serial device; give --link PATH instead")
-        host, _, port = to.rpartition(":")
-        if not host or not port.isdigit():
-            raise ValueError(f"--to {to!r}: expected HOST:PORT such as 127.0.0.1:40000")
+        host, port = urls.host_port(to, "--to HOST:PORT such as 127.0.0.1:40000")
         kwargs = {"points": point_list, "bones": bones} if device == "vmc" else {}
-        return UDP_EMULATORS[device](
-            (host, int(port)), motion, faults=faults, rate_hz=rate, **kwargs
-        )
+        return UDP_EMULATORS[device]((host, port), motion, faults=faults, rate_hz=rate, **kwargs)
     if device not in SERIAL_EMULATORS:
         raise ValueError(f"{device} sends UDP: give --to HOST:PORT")
     if link is None:

@@ -32,10 +32,10 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..common import wire
+from ..common import urls, wire
 from ..common.body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
 from ..common.rotation_floats import quat_from_euler_deg
-from . import readers, urls
+from . import readers
 from .devices import vmc
 from .placement import Placement
 

@@ -7,7 +7,7 @@ other ``sim://`` motion and every ``bvh://`` file is a performer from
 
 from __future__ import annotations
 
-from . import urls
+from ..common import urls
 from .camera_sim import CameraOperator, open_camera
 
 MOTION_FORM = (

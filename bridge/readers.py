@@ -30,9 +30,9 @@ import time
 
 import numpy as np
 
+from ..common import urls
 from ..common.body import STRAIN_CHANNEL_COUNT
 from . import motion as motion_urls
-from . import urls
 from .devices import adc, fastrak, flock, freed, glove5dt, liberty, vmc
 from .transports import TransportError, serial_port, udp
 

@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 
 import serial
 
-from ..common import wire
+from ..common import urls, wire
 from ..common.body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
 from ..common.take import TakeWriter
-from . import readers, urls
+from . import readers
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
 from .devices import vmc

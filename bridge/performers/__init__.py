@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+from ...common import urls
 from .base import GroundTruth, Performer
 
 URL_FORMS = (
@@ -21,18 +22,14 @@ __all__ = ["GroundTruth", "Performer", "open_performer"]
 
 def open_performer(url: str) -> Performer:
     """A performer from its URL (see the module docstring for the forms)."""
-    scheme, sep, rest = url.partition("://")
-    if not sep:
-        raise ValueError(f"performer URL {url!r} has no scheme: expected {' or '.join(URL_FORMS)}")
-    rest, _, query = rest.partition("?")
-    if scheme == "sim":
+    form = " or ".join(URL_FORMS)
+    parsed = urls.parse(url, form)
+    if parsed.scheme == "sim":
         from .sim import open_sim
 
-        return open_sim(rest, query, url)
-    if scheme == "bvh":
+        return open_sim(parsed)
+    if parsed.scheme == "bvh":
         from .bvh import open_bvh
 
-        return open_bvh(rest, query, url)
-    raise ValueError(
-        f"unknown performer scheme {scheme!r} in {url!r}: expected {' or '.join(URL_FORMS)}"
-    )
+        return open_bvh(parsed)
+    raise urls.UrlError(f"unknown performer scheme {parsed.scheme!r} in {url!r}: expected {form}")

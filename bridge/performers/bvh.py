@@ -20,11 +20,11 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from typing import Final
-from urllib.parse import parse_qs, unquote
 
 import numpy as np
 
 from ...common import rotation_arrays as rot
+from ...common.urls import DeviceUrl, UrlError
 from ...common.body import (
     BODY_POINTS,
     PERFORMER_HEIGHT_RANGE_M,
@@ -558,33 +558,19 @@ class BvhPerformer(Performer):
         return GroundTruth(times, landmarks, joints, contacts)
 
 
-def open_bvh(rest: str, query: str, source: str) -> BvhPerformer:
-    """Parse the ``bvh://`` URL remainder (path and query) into a performer."""
-    path = unquote(rest)
-    if not path:
-        raise ValueError(f"bvh URL without a file path ({URL_FORM})")
-    params = {k: v[-1] for k, v in parse_qs(query, keep_blank_values=True).items()}
+def open_bvh(url: DeviceUrl) -> BvhPerformer:
+    """The performer of a parsed ``bvh://FILE?...`` URL (see :data:`URL_FORM`)."""
+    if not url.target:
+        raise UrlError(f"{url.text}: bvh URL without a file path ({URL_FORM})")
     kwargs: dict = {}
-    for key, value in params.items():
+    for key in url.params:
         if key == "scale":
-            try:
-                kwargs["scale"] = float(value)
-            except ValueError:
-                raise ValueError(f"bvh scale={value!r} is not a number ({URL_FORM})") from None
+            kwargs["scale"] = url.number("scale", 0.0, URL_FORM)
         elif key == "speed":
-            if value == "max":
-                kwargs["speed"] = None
-            else:
-                try:
-                    kwargs["speed"] = float(value)
-                except ValueError:
-                    raise ValueError(
-                        f"bvh speed={value!r}: expected a number or max ({URL_FORM})"
-                    ) from None
+            kwargs["speed"] = url.number_or("speed", "max", URL_FORM)
         elif key == "drop_first":
-            if value not in ("auto", "0", "1"):
-                raise ValueError(f"bvh drop_first={value!r}: expected auto, 0 or 1 ({URL_FORM})")
+            value = url.choice("drop_first", "auto", ("auto", "0", "1"), URL_FORM)
             kwargs["drop_first"] = None if value == "auto" else value == "1"
         else:
-            raise ValueError(f"unknown bvh parameter {key!r} ({URL_FORM})")
-    return BvhPerformer(path, source=source, **kwargs)
+            raise UrlError(f"{url.text}: unknown bvh parameter {key!r} ({URL_FORM})")
+    return BvhPerformer(url.target, source=url.text, **kwargs)

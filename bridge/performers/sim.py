@@ -24,11 +24,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Final
-from urllib.parse import parse_qs
 
 import numpy as np
 
 from ...common import rotation_arrays as rot
+from ...common.urls import DeviceUrl, UrlError
 from ...common.body import (
     BODY_POINTS,
     POINT_COUNT,
@@ -684,40 +684,22 @@ class SimPerformer(Performer):
         }
 
 
-def open_sim(rest: str, query: str, source: str) -> SimPerformer:
-    """Parse the ``sim://`` URL remainder (``motion`` and query) into a performer."""
-    motion = rest.strip("/")
-    params = {k: v[-1] for k, v in parse_qs(query, keep_blank_values=True).items()}
-    floats = {"height": 1.70, "arm": 1.0, "leg": 1.0, "shoulders": 1.0, "noise": 1.0}
-    floats |= {"neck_noise_deg": 0.0, "dropout": 0.0}
+SIM_FLOATS = ("height", "arm", "leg", "shoulders", "noise", "neck_noise_deg", "dropout")
+SIM_INTEGERS = ("seed", "loops")
+
+
+def open_sim(url: DeviceUrl) -> SimPerformer:
+    """The performer of a parsed ``sim://MOTION?...`` URL (see :data:`URL_FORM`)."""
     kwargs: dict = {}
-    for key, value in params.items():
-        if key in floats:
-            try:
-                kwargs[key] = float(value)
-            except ValueError:
-                raise ValueError(
-                    f"sim parameter {key}={value!r} is not a number ({URL_FORM})"
-                ) from None
-        elif key in ("seed", "loops"):
-            try:
-                kwargs[key] = int(value)
-            except ValueError:
-                raise ValueError(
-                    f"sim parameter {key}={value!r} is not an integer ({URL_FORM})"
-                ) from None
+    for key in url.params:
+        if key in SIM_FLOATS:
+            kwargs[key] = url.number(key, 0.0, URL_FORM)
+        elif key in SIM_INTEGERS:
+            kwargs[key] = url.integer(key, 0, URL_FORM)
         elif key == "mount":
-            kwargs["mount"] = value
+            kwargs["mount"] = url.get("mount")
         elif key == "speed":
-            if value == "max":
-                kwargs["speed"] = None
-            else:
-                try:
-                    kwargs["speed"] = float(value)
-                except ValueError:
-                    raise ValueError(
-                        f"sim parameter speed={value!r}: expected a number or max ({URL_FORM})"
-                    ) from None
+            kwargs["speed"] = url.number_or("speed", "max", URL_FORM)
         else:
-            raise ValueError(f"unknown sim parameter {key!r} ({URL_FORM})")
-    return SimPerformer(motion, source=source, **kwargs)
+            raise UrlError(f"{url.text}: unknown sim parameter {key!r} ({URL_FORM})")
+    return SimPerformer(url.target.strip("/"), source=url.text, **kwargs)

@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 from lucy_live.bridge.assemble import Assembler
 from lucy_live.bridge.camera_sim import open_camera
 from lucy_live.bridge.placement import Placement
-from lucy_live.bridge.urls import UrlError, parse
 from lucy_live.common import wire
 from lucy_live.common.rotation_floats import quat_angle_deg, quat_normalise, quat_positive_w
+from lucy_live.common.urls import UrlError, parse
 
 SECOND = 1_000_000_000
 

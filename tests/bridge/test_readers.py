@@ -7,9 +7,10 @@ import threading
 
 import pytest
 
-from lucy_live.bridge import readers, urls
+from lucy_live.bridge import readers
 from lucy_live.bridge.emulators.pty_link import PtyLink
 from lucy_live.bridge.transports import TransportError
+from lucy_live.common import urls
 
 
 @pytest.mark.parametrize(

@@ -15,8 +15,8 @@ from lucy_live.addon.core.retarget import Retargeter
 from lucy_live.bridge import config
 from lucy_live.bridge.camera_sim import open_camera
 from lucy_live.bridge.performers import open_performer
-from lucy_live.bridge.urls import UrlError, parse
 from lucy_live.common import rotation_arrays as quat
+from lucy_live.common.urls import UrlError, parse
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 from ..conftest import REPO

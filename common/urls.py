@@ -1,8 +1,11 @@
-"""Device URLs: ``scheme://target?key=value&...`` parsed with errors that quote the form.
+"""URLs and ``HOST:PORT``: ``scheme://target?key=value&...`` parsed with errors that quote
+the form and name the bad part. The one parser of both programs (pure stdlib): the bridge's
+device, performer and emulator URLs, and the add-on's ``udp://HOST:PORT`` live source.
 
 Serial targets are device paths (``fastrak:///dev/ttyUSB0`` or ``fastrak://COM3``); UDP
-targets are ``HOST:PORT``; file targets are paths. Each reader module states its form in
-``URL_FORM`` and every error about its URL repeats it, as pyserial's URL handlers do.
+targets are ``HOST:PORT``; file targets are paths. Each device states its form in its
+registration (``bridge/registry.py``) and every error about its URL repeats it, as
+pyserial's URL handlers do.
 """
 
 from __future__ import annotations
@@ -58,26 +61,55 @@ class DeviceUrl:
         if unknown:
             raise UrlError(f"{self.text}: unknown parameter {', '.join(unknown)} (expected {form})")
 
-    def host_port(self, form: str, default_host: str = "127.0.0.1") -> tuple[str, int]:
-        host, sep, port = self.target.rpartition(":")
-        if not sep:
-            raise UrlError(f"{self.text}: no port in {self.target!r} (expected {form})")
+    def number_or(self, key: str, word: str, form: str) -> float | None:
+        """``key`` as a number, or None when it is ``word`` (``speed=1|max``); the key
+        must be given (check ``key in url.params`` first)."""
+        raw = self.params[key]
+        if raw == word:
+            return None
         try:
-            number = int(port)
+            return float(raw)
         except ValueError:
             raise UrlError(
-                f"{self.text}: port {port!r} is not a number (expected {form})"
+                f"{self.text}: {key}={raw!r}: expected a number or {word} ({form})"
             ) from None
-        if not 0 < number < 65536:
-            raise UrlError(f"{self.text}: port {number} is out of range 1..65535 ({form})")
-        return (host.strip("[]") or default_host), number
+
+    def host_port(self, form: str, default_host: str | None = "127.0.0.1") -> tuple[str, int]:
+        """The target as ``(host, port)`` (see :func:`host_port`)."""
+        return _split_host_port(self.text, self.target, form, default_host)
+
+
+def host_port(text: str, form: str, default_host: str | None = None) -> tuple[str, int]:
+    """``HOST:PORT`` (``[::1]:PORT`` for IPv6) as ``(host, port)``, port 1..65535. An
+    empty host is ``default_host``, or an error when that is None."""
+    return _split_host_port(text, text, form, default_host)
+
+
+def _split_host_port(
+    text: str, target: str, form: str, default_host: str | None
+) -> tuple[str, int]:
+    host, sep, port = target.rpartition(":")
+    if not sep:
+        raise UrlError(f"{text}: no port in {target!r} (expected {form})")
+    try:
+        number = int(port)
+    except ValueError:
+        raise UrlError(f"{text}: port {port!r} is not a number (expected {form})") from None
+    if not 0 < number < 65536:
+        raise UrlError(f"{text}: port {number} is out of range 1..65535 ({form})")
+    host = host.strip("[]")
+    if not host:
+        if default_host is None:
+            raise UrlError(f"{text}: no host before the port (expected {form})")
+        host = default_host
+    return host, number
 
 
 def parse(text: str, form: str) -> DeviceUrl:
     """Split ``text``; ``form`` is quoted in the error when it has no ``scheme://``."""
     scheme, sep, rest = text.partition("://")
     if not sep or not scheme:
-        raise UrlError(f"{text!r} is not a device URL (expected {form})")
+        raise UrlError(f"{text!r} is not a device URL: it has no scheme (expected {form})")
     target, _, query = rest.partition("?")
     try:
         pairs = parse_qsl(query, keep_blank_values=True, strict_parsing=bool(query))

@@ -1,0 +1,51 @@
+"""The one URL and HOST:PORT parser of both programs: typed accessors, and errors that
+quote the form and name the bad part."""
+
+import pytest
+
+from lucy_live.bridge.cli import make_emulator
+from lucy_live.bridge.performers import open_performer
+from lucy_live.common import urls
+
+FORM = "x://HOST:PORT"
+
+
+def test_host_port_splits_ipv4_and_ipv6():
+    assert urls.host_port("127.0.0.1:40000", FORM) == ("127.0.0.1", 40000)
+    assert urls.host_port("[::1]:40000", FORM) == ("::1", 40000)
+    assert urls.host_port(":40000", FORM, default_host="") == ("", 40000)
+
+
+@pytest.mark.parametrize(
+    "text, bad",
+    [
+        ("127.0.0.1", "no port in '127.0.0.1'"),
+        ("127.0.0.1:http", "port 'http' is not a number"),
+        ("127.0.0.1:70000", "port 70000 is out of range"),
+        (":40000", "no host before the port"),
+    ],
+)
+def test_host_port_errors_name_the_bad_part_and_quote_the_form(text, bad):
+    with pytest.raises(urls.UrlError, match=bad) as error:
+        urls.host_port(text, FORM)
+    assert FORM in str(error.value)
+
+
+def test_number_or_a_word():
+    url = urls.parse("sim://clap?speed=max&rate=2.5", "sim://MOTION")
+    assert url.number_or("speed", "max", "F") is None
+    assert url.number_or("rate", "max", "F") == 2.5
+
+
+def test_performer_urls_go_through_the_one_parser():
+    # The typed parser refuses a parameter given twice (the hand-split one kept the last).
+    with pytest.raises(urls.UrlError, match="parameter seed is given twice"):
+        open_performer("sim://clap?seed=1&seed=2")
+    with pytest.raises(urls.UrlError, match="seed=1.5 is not a whole number"):
+        open_performer("sim://clap?seed=1.5")
+
+
+def test_an_emulator_destination_goes_through_the_one_parser():
+    with pytest.raises(urls.UrlError, match=r"--to HOST:PORT.*") as error:
+        make_emulator("freed", to="127.0.0.1", motion_url="sim://camera")
+    assert "no port in '127.0.0.1'" in str(error.value)
