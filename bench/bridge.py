@@ -170,12 +170,6 @@ def _bridge_process(config_path: Path, seconds: float) -> subprocess.Popen:
     )
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
 def bench_cpu_share(window_s: float, repeats: int) -> dict:
     """Seven birds at 120 Hz from an emulator process; the bridge in another process
     reading them, assembling and publishing 120 frames/s; its CPU over a steady window."""

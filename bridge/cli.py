@@ -22,24 +22,13 @@ from ..common import urls, wire
 from ..common.body import BODY_POINTS
 from . import config as studio_config
 from . import motion as motion_urls
+from . import registry
 from .emulators.faults import Faults
 from .emulators.pty_link import LinkError, PtyLink
-from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator
-from .emulators.udp_devices import UDP_EMULATORS
 from .placement import Placement, parse_triple
+from .registry import EMULATED_DEVICES
 from .text import printable
 from .transports import TransportError
-
-DEFAULT_POINTS = {
-    "fastrak": "waist,neck,head,hand.L",
-    "liberty": ",".join(BODY_POINTS),
-    "flock": ",".join(BODY_POINTS),
-    "glove5dt": "hand.R",
-    "adc": "",
-    "freed": "",
-    "vmc": ",".join(BODY_POINTS),
-}
-EMULATED_DEVICES = sorted(set(SERIAL_EMULATORS) | set(UDP_EMULATORS))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -416,11 +405,11 @@ def _run_bridge(
 def _report_error(event: dict) -> None:
     # Each failure is reported the moment it happens (once per distinct message), not
     # only in the summary at the end; the device keeps being retried.
-    kind = event.get("event")
-    if kind in ("error", "warning"):
+    event_name = event.get("event")
+    if event_name in ("error", "warning"):
         print(
             f"lucy-bridge: {printable(event.get('device'))}: {printable(event.get('error'))}"
-            + (" (retrying)" if kind == "error" else ""),
+            + (" (retrying)" if event_name == "error" else ""),
             file=sys.stderr,
             flush=True,
         )
@@ -584,44 +573,45 @@ def make_emulator(
     placement: Placement | None = None,
 ):
     """An emulator as ``lucy-bridge emulate`` builds it (also used by ``run --emulate``)."""
-    motion = motion_urls.open_motion(motion_url)
-    point_list = _points(points if points is not None else DEFAULT_POINTS[device])
-    faults = faults or Faults()
-    if to is not None:
-        if device not in UDP_EMULATORS:
+    over_udp = to is not None
+    spec = registry.emulator_spec(device, over_udp=over_udp)
+    if spec is None:
+        if over_udp:
             raise ValueError(f"--to: {device} is a serial device; give --link PATH instead")
-        host, port = urls.host_port(to, "--to HOST:PORT such as 127.0.0.1:40000")
-        kwargs = {"points": point_list, "bones": bones} if device == "vmc" else {}
-        return UDP_EMULATORS[device]((host, port), motion, faults=faults, rate_hz=rate, **kwargs)
-    if device not in SERIAL_EMULATORS:
         raise ValueError(f"{device} sends UDP: give --to HOST:PORT")
+    motion = motion_urls.open_motion(motion_url)
+    point_list = _points(points if points is not None else spec.emulator_points)
+    faults = faults or Faults()
+    options = spec.emulator.cli_options(point_list, bones)
+    if over_udp:
+        host, port = urls.host_port(to, "--to HOST:PORT such as 127.0.0.1:40000")
+        return spec.emulator((host, port), motion, faults=faults, rate_hz=rate, **options)
     if link is None:
         raise ValueError(f"{device}: give --link PATH (where to link the pty)")
-    placement = placement or Placement()
-    if transmitter:
-        try:
-            values = parse_triple(transmitter)
-        except ValueError:
-            values = ()
-        if len(values) not in (3, 7):
-            raise ValueError(f"--transmitter {transmitter!r}: expected X,Y,Z or X,Y,Z,W,QX,QY,QZ")
-        placement = Placement(
-            values[:3], values[3:] if len(values) == 7 else Placement().orientation
-        )
+    placement = _transmitter_placement(transmitter, placement or Placement())
     Path(link).parent.mkdir(parents=True, exist_ok=True)
-    cls = SERIAL_EMULATORS[device]
-    kwargs = {}
-    if cls is Glove5dtEmulator:
-        kwargs["hand"] = BODY_POINTS[point_list[0]] if point_list else "hand.R"
-    return cls(
+    return spec.emulator(
         PtyLink(link),
         motion,
         point_list,
         faults=faults,
         placement=placement,
         rate_hz=rate,
-        **kwargs,
+        **options,
     )
+
+
+def _transmitter_placement(transmitter: str | None, placement: Placement) -> Placement:
+    """``--transmitter X,Y,Z[,W,QX,QY,QZ]`` (metres, quaternion), else ``placement``."""
+    if not transmitter:
+        return placement
+    try:
+        values = parse_triple(transmitter)
+    except ValueError:
+        values = ()
+    if len(values) not in (3, 7):
+        raise ValueError(f"--transmitter {transmitter!r}: expected X,Y,Z or X,Y,Z,W,QX,QY,QZ")
+    return Placement(values[:3], values[3:] if len(values) == 7 else Placement().orientation)
 
 
 def cmd_emulate(args) -> int:

@@ -33,10 +33,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..common import urls, wire
-from ..common.body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
+from ..common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT
 from ..common.rotation_floats import quat_from_euler_deg
-from . import readers
-from .devices import vmc
+from . import readers, registry
 from .placement import Placement
 
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
@@ -192,9 +191,9 @@ def _check_udp_ports(config: StudioConfig, source: str) -> None:
         config.port + 1: "output.port + 1 (status)",
     }
     for index, device in enumerate(config.devices):
-        port = getattr(device.reader, "port_number", None)
-        if not isinstance(port, int) or not isinstance(device.reader, readers.UdpReader):
+        if not isinstance(device.reader, readers.UdpReader):
             continue
+        port = device.reader.port_number
         if port in taken:
             raise _fail(
                 source,
@@ -228,9 +227,8 @@ def _lens(source: str, table) -> dict | None:
 def _check_points_unique(config: StudioConfig) -> None:
     owner: dict[int, str] = {}
     for device in config.devices:
-        carried = sorted(set(device.points.values()))  # several names may share a point
-        if device.reader.kind == "performer":
-            carried = list(range(POINT_COUNT))
+        # Several names may share a point; a performer carries every point.
+        carried = device.reader.carried_points(device.points.values())
         for point in carried:
             if point in owner:
                 raise _fail(
@@ -263,7 +261,7 @@ def _device(source: str, index: int, table) -> DeviceConfig:
             'url = "fastrak:///dev/ttyUSB0?baud=115200" or another reader URL',
         )
     try:
-        reader = readers.make_reader(url)
+        reader = registry.make_reader(url)
     except urls.UrlError as error:
         raise ConfigError(f"{source}: {prefix}url: {error}") from None
     name = table.get("name", f"{reader.scheme}{index}")
@@ -278,11 +276,9 @@ def _device(source: str, index: int, table) -> DeviceConfig:
             "is not a table",
             '{ 1 = "waist", 2 = "neck" } (station or tracker serial = body point)',
         )
-    if reader.kind == "vmc" and not points:
-        # A VMC sender names trackers after the body points (as emulated) or sends the
-        # humanoid bones (Hips, Head, LeftHand...): both map by default.
-        points = dict(vmc.DEFAULT_POINTS)
-    if reader.kind == "tracker" and not points:
+    if not points:
+        points = dict(reader.default_point_map)
+    if reader.stations and not points:  # a tracker: its stations must be mapped
         raise _fail(
             source,
             prefix + "points",
@@ -297,7 +293,7 @@ def _device(source: str, index: int, table) -> DeviceConfig:
                 f"{point_name!r} is not a body point",
                 f"one of {', '.join(BODY_POINTS)}",
             )
-        if reader.kind == "tracker":
+        if reader.stations:
             try:
                 station = int(key)
             except ValueError:
@@ -335,17 +331,6 @@ def _device(source: str, index: int, table) -> DeviceConfig:
     return device
 
 
-# Scheme -> the emulator that speaks it (``lucy-bridge emulate DEVICE``).
-EMULATED_SCHEMES = {
-    "fastrak": "fastrak",
-    "liberty": "liberty",
-    "flock": "flock",
-    "glove5dt": "glove5dt",
-    "adc": "adc",
-    "freed": "freed",
-    "freed+udp": "freed",
-    "vmc+udp": "vmc",
-}
 EMULATE_KEYS = {
     "motion": str,
     "points": str,
@@ -365,29 +350,32 @@ def _emulate(source: str, prefix: str, table, reader) -> dict:
     expected = '{ motion = "sim://radio?speed=1", points = "waist,neck", noise = 0.0, ... }'
     if not isinstance(table, dict):
         raise _fail(source, prefix.rstrip("."), "is not a table", expected)
-    if reader.scheme not in EMULATED_SCHEMES:
+    if reader.spec.emulator is None:
+        emulated = sorted(spec.scheme for spec in registry.DEVICES if spec.emulator)
         raise _fail(
             source,
             prefix.rstrip("."),
             f"{reader.scheme}:// has no emulator",
-            f"a device of {', '.join(sorted(EMULATED_SCHEMES))}",
+            f"a device of {', '.join(emulated)}",
         )
     for key, value in table.items():
-        kind = EMULATE_KEYS.get(key)
-        if kind is None:
+        expected_type = EMULATE_KEYS.get(key)
+        if expected_type is None:
             raise _fail(source, prefix + key, "unknown key", ", ".join(EMULATE_KEYS))
         ok = (
             isinstance(value, str)
-            if kind is str
+            if expected_type is str
             else (isinstance(value, int | float) and not isinstance(value, bool))
         )
         if not ok:
-            raise _fail(source, prefix + key, f"{value!r} has the wrong type", f"a {kind.__name__}")
+            raise _fail(
+                source, prefix + key, f"{value!r} has the wrong type", f"a {expected_type.__name__}"
+            )
     if "motion" not in table:
         raise _fail(source, prefix + "motion", "missing", 'motion = "sim://clap?speed=1"')
     emulate = dict(table)
-    emulate["device"] = EMULATED_SCHEMES[reader.scheme]
-    if reader.scheme.endswith("+udp"):
+    emulate["device"] = reader.spec.emulate_as
+    if reader.spec.over_udp:
         emulate["to"] = reader.url.target
     else:
         emulate["link"] = reader.url.target
@@ -438,13 +426,13 @@ def _numbers(value, count: int) -> bool:
 
 def single_source(url: str) -> StudioConfig:
     """A studio of one device, for ``lucy-bridge record --source URL``."""
-    reader_url = urls.parse(url, readers.FORMS)
+    reader_url = urls.parse(url, registry.FORMS)
     data: dict = {"device": [{"name": reader_url.scheme, "url": url}]}
-    reader = readers.make_reader(url)
-    if reader.kind == "tracker":
+    reader = registry.make_reader(url)
+    if reader.stations:  # a tracker: its first stations on the body points in order
         data["device"][0]["points"] = {
             str(s): BODY_POINTS[i] for i, s in enumerate(reader.stations[:7])
         }
-    elif reader.kind == "vmc":  # trackers named after the body points, or humanoid bones
-        data["device"][0]["points"] = dict(vmc.DEFAULT_POINTS)
+    # Otherwise the reader's default point map applies (VMC: trackers named after the
+    # body points, or humanoid bones).
     return from_dict(data, f"--source {url}")

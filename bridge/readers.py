@@ -1,25 +1,11 @@
-"""Readers: a parser on a transport, chosen by URL. The URL forms are the user's.
-
-====================  ==================================================================
-URL                   device
-====================  ==================================================================
-fastrak://DEVICE      ?baud=115200&format=binary|ascii&stations=1,2,3,4&units=in|cm
-                      &list=2,11,1 (output list)
-liberty://DEVICE      ?baud=115200&stations=1,...,16&list=2,7&model=liberty|patriot|latus
-flock://DEVICE        ?baud=115200&birds=7&scale=36|72&mode=position_angles|
-                      position_quaternion&reset=1|0&hemisphere=forward
-glove5dt://DEVICE     ?baud=19200&checksum=sum|none&frame_length=9|10
-adc://DEVICE          ?baud=115200&channels=9&full_scale=1023
-freed://DEVICE        ?baud=38400&camera=255  (8 data bits, odd parity, 1 stop bit)
-freed+udp://HOST:PORT ?camera=255
-vmc+udp://HOST:PORT
-sim://MOTION          ?height=H&seed=N&speed=1|max  (sim://camera: camera operator)
-bvh://FILE            ?scale=S&speed=1|max
-====================  ==================================================================
+"""Readers: a parser on a transport, chosen by URL (the URL forms are the user's; each is
+registered with its reader in :mod:`bridge.registry`, the one table of devices).
 
 A reader's ``connect()`` opens its transport and sends the device's real set-up; its
-``read()`` blocks for at most about 0.1 s and returns the records that arrived. Every
-error about a URL quotes that scheme's form.
+``read()`` blocks for at most about 0.1 s and returns the records that arrived;
+``updates(records, point_keys)`` turns them into the typed updates of
+:mod:`bridge.updates` that the running bridge applies. Every error about a URL quotes
+that scheme's form.
 """
 
 from __future__ import annotations
@@ -30,16 +16,20 @@ import time
 
 import numpy as np
 
-from ..common import urls
-from ..common.body import STRAIN_CHANNEL_COUNT
+from ..common import urls, wire
+from ..common.body import POINT_COUNT, STRAIN_CHANNEL_COUNT
 from . import motion as motion_urls
 from .devices import adc, fastrak, flock, freed, glove5dt, liberty, vmc
+from .samples import CameraRecord
 from .transports import TransportError, serial_port, udp
-
-FORMS = (
-    "fastrak://DEVICE?..., liberty://DEVICE?..., flock://DEVICE?..., glove5dt://DEVICE, "
-    "adc://DEVICE?channels=9, freed://DEVICE, freed+udp://HOST:PORT, vmc+udp://HOST:PORT, "
-    "sim://MOTION?..., bvh://FILE?..."
+from .updates import (
+    CYCLE_END,
+    BodyUpdate,
+    CameraUpdate,
+    CycleEnd,
+    PerformanceTime,
+    PointUpdate,
+    StrainUpdate,
 )
 
 
@@ -47,17 +37,39 @@ class DeviceError(OSError):
     """A device that answered its set-up wrongly (or not at all)."""
 
 
-class Reader:
-    scheme = ""
-    kind = ""  # tracker | strain | camera | vmc | performer
-    URL_FORM = ""
-    stations: list[int] = []
-    default_strain_slots: tuple[int, ...] = ()
+# Which device a studio without a configured clock takes as its clock: the lowest rank
+# (trackers first, whose cycles are the capture's natural frames; strain last).
+CLOCK_RANK_TRACKER, CLOCK_RANK_PERFORMER, CLOCK_RANK_VMC = 0, 1, 2
+CLOCK_RANK_CAMERA, CLOCK_RANK_STRAIN = 3, 4
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
+
+class Reader:
+    """One device URL's source. ``spec`` is its registration (:mod:`bridge.registry`).
+
+    ``kind`` is a label for the status datagram and people; nothing compares it: what a
+    reader carries is ``yields``, the update types its :meth:`updates` produces."""
+
+    kind = ""
+    yields: frozenset[type] = frozenset()
+    clock_rank = CLOCK_RANK_STRAIN
+    realtime = True  # False: a virtual source that stamps its own capture times
+    stations: list[int] = []  # station-keyed points (trackers): the stations read
+    default_strain_slots: tuple[int, ...] = ()
+    default_point_map: dict[str, str] = {}  # key -> body point name when none is configured
+
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
         self.url = url
+        self.spec = spec
         self.parser = None
         self.warnings: list[str] = []  # for the runner to report (the device streams on)
+
+    @property
+    def scheme(self) -> str:
+        return self.spec.scheme
+
+    @property
+    def URL_FORM(self) -> str:  # noqa: N802 - the form as every error quotes it
+        return self.spec.url_form
 
     @property
     def stats(self):
@@ -69,6 +81,15 @@ class Reader:
     def read(self) -> list:
         raise NotImplementedError
 
+    def updates(self, records: list, point_keys) -> list:
+        """The typed updates of ``records`` (``point_keys``: the keys the studio maps to
+        body points, for a reader that only works out the poses asked for)."""
+        raise NotImplementedError
+
+    def carried_points(self, configured) -> list[int]:
+        """The body points this device carries, given the config's point indices."""
+        return sorted(set(configured))
+
     def close(self) -> None:
         pass
 
@@ -76,8 +97,20 @@ class Reader:
         """Whether ``record`` completes one output cycle of the device (a frame is due)."""
         return True
 
-    def description(self) -> dict:
-        return {"url": self.url.text, "scheme": self.scheme, "kind": self.kind}
+
+def camera_state(record: CameraRecord) -> wire.CameraState:
+    """A camera record as the wire carries it (a reading that arrived is OK)."""
+    return wire.CameraState(
+        camera_id=record.camera_id,
+        status=wire.STATUS_OK,
+        pan=record.pan,
+        tilt=record.tilt,
+        roll=record.roll,
+        position=record.position,
+        zoom=record.zoom,
+        focus=record.focus,
+        user=record.user,
+    )
 
 
 def _stations(url: urls.DeviceUrl, default: str, high: int, form: str) -> list[int]:
@@ -97,8 +130,8 @@ class SerialReader(Reader):
     default_baud = 115200
     parity = "none"
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         if not url.target.strip():
             raise urls.UrlError(f"{url.text}: no device path (expected {self.URL_FORM})")
         self.baud = url.integer("baud", self.default_baud, self.URL_FORM, low=50, high=4_000_000)
@@ -130,15 +163,61 @@ class SerialReader(Reader):
             self.port = None
 
 
-class FastrakReader(SerialReader):
-    scheme = "fastrak"
-    kind = "tracker"
-    URL_FORM = (
-        "fastrak://DEVICE?baud=115200&format=binary|ascii&stations=1,2,3,4&units=in|cm&list=2,11,1"
-    )
+class StationReader(SerialReader):
+    """A 6-DOF tracker on a serial port: records by station, poses in the transmitter's
+    frame, a cycle ending at the last station."""
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+    kind = "tracker"
+    yields = frozenset({PointUpdate, CycleEnd})
+    clock_rank = CLOCK_RANK_TRACKER
+
+    def updates(self, records: list, point_keys) -> list:
+        out = []
+        for record in records:
+            status = wire.STATUS_OK if record.status == " " else wire.STATUS_WARNING
+            out.append(
+                PointUpdate(str(record.station), record.position, record.orientation, status, True)
+            )
+            # Each completed cycle is a frame, even when a read brought several (a burst
+            # after a stall, or a speed=max emulator): none is merged away.
+            if self.cycle_end(record):
+                out.append(CYCLE_END)
+        return out
+
+
+class StrainReader(SerialReader):
+    """A strain-gauge device on a serial port: every record is one cycle."""
+
+    kind = "strain"
+    yields = frozenset({StrainUpdate, CycleEnd})
+    clock_rank = CLOCK_RANK_STRAIN
+
+    def updates(self, records: list, point_keys) -> list:
+        out = []
+        for record in records:
+            out.append(StrainUpdate(record.values))
+            out.append(CYCLE_END)
+        return out
+
+
+class CameraReader(Reader):
+    """What the FreeD readers share: every D1 message is one camera reading and cycle."""
+
+    kind = "camera"
+    yields = frozenset({CameraUpdate, CycleEnd})
+    clock_rank = CLOCK_RANK_CAMERA
+
+    def updates(self, records: list, point_keys) -> list:
+        out = []
+        for record in records:
+            out.append(CameraUpdate(camera_state(record)))
+            out.append(CYCLE_END)
+        return out
+
+
+class FastrakReader(StationReader):
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known({"baud", "format", "stations", "units", "list"}, self.URL_FORM)
         self.binary = url.choice("format", "binary", ("binary", "ascii"), self.URL_FORM) == "binary"
         self.units = url.choice("units", "in", ("in", "cm"), self.URL_FORM)
@@ -217,13 +296,9 @@ class FastrakReader(SerialReader):
         return record.station == self._cycle_station
 
 
-class LibertyReader(SerialReader):
-    scheme = "liberty"
-    kind = "tracker"
-    URL_FORM = "liberty://DEVICE?baud=115200&stations=1,...,16&list=2,7&model=liberty"
-
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+class LibertyReader(StationReader):
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known({"baud", "stations", "list", "model"}, self.URL_FORM)
         self.stations = _stations(url, "1,2,3,4,5,6,7,8", liberty.MAX_STATIONS, self.URL_FORM)
         model = url.choice("model", "liberty", tuple(liberty.PREAMBLES), self.URL_FORM)
@@ -242,18 +317,12 @@ class LibertyReader(SerialReader):
         return record.station == self.stations[-1]
 
 
-class FlockReader(SerialReader):
-    scheme = "flock"
-    kind = "tracker"
-    URL_FORM = (
-        "flock://DEVICE?baud=115200&birds=7&scale=36|72&mode=position_angles|"
-        "position_quaternion&reset=1|0&hemisphere=forward"
-    )
+class FlockReader(StationReader):
     RESET_HIGH_S = 1.0
     RESET_SETTLE_S = 2.0
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known({"baud", "birds", "scale", "mode", "reset", "hemisphere"}, self.URL_FORM)
         self.birds = url.integer("birds", 1, self.URL_FORM, low=1, high=flock.MAX_BIRDS)
         self.scale = int(url.choice("scale", "36", ("36", "72"), self.URL_FORM))
@@ -307,15 +376,12 @@ class FlockReader(SerialReader):
         return record.station == self.stations[-1]
 
 
-class Glove5dtReader(SerialReader):
-    scheme = "glove5dt"
-    kind = "strain"
-    URL_FORM = "glove5dt://DEVICE?baud=19200&checksum=sum|none&frame_length=9|10"
+class Glove5dtReader(StrainReader):
     default_baud = 19200
     default_strain_slots = (4, 5, 6, 7, -1)  # right hand; little finger shares ring's slot
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known({"baud", "checksum", "frame_length"}, self.URL_FORM)
         checksum = url.choice("checksum", "sum", glove5dt.CHECKSUMS, self.URL_FORM)
         frame_length = int(url.choice("frame_length", "9", ("9", "10"), self.URL_FORM))
@@ -353,13 +419,9 @@ class Glove5dtReader(SerialReader):
         self.send(b"D")
 
 
-class AdcReader(SerialReader):
-    scheme = "adc"
-    kind = "strain"
-    URL_FORM = "adc://DEVICE?baud=115200&channels=9&full_scale=1023"
-
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+class AdcReader(StrainReader):
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known({"baud", "channels", "full_scale"}, self.URL_FORM)
         channels = url.integer("channels", 9, self.URL_FORM, low=1, high=64)
         full_scale = url.number("full_scale", 1023.0, self.URL_FORM, low=1e-9)
@@ -369,22 +431,19 @@ class AdcReader(SerialReader):
         )
 
 
-class FreedSerialReader(SerialReader):
-    scheme = "freed"
-    kind = "camera"
-    URL_FORM = "freed://DEVICE?baud=38400&camera=255 (8 data bits, odd parity, 1 stop bit)"
+class FreedSerialReader(CameraReader, SerialReader):
     default_baud = 38400
     parity = "odd"
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known({"baud", "camera"}, self.URL_FORM)
         self.parser = freed.FreedParser(url.integer("camera", 255, self.URL_FORM, low=0, high=255))
 
 
 class UdpReader(Reader):
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         self.host, self.port_number = url.host_port(self.URL_FORM)
         try:
             ipaddress.ip_address(self.host)
@@ -415,13 +474,9 @@ class UdpReader(Reader):
             self.socket = None
 
 
-class FreedUdpReader(UdpReader):
-    scheme = "freed+udp"
-    kind = "camera"
-    URL_FORM = "freed+udp://HOST:PORT?camera=255 (common ports 40000, 1111, 52380, 8001, 6301)"
-
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+class FreedUdpReader(CameraReader, UdpReader):
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known({"camera"}, self.URL_FORM)
         self.parser = freed.FreedParser(url.integer("camera", 255, self.URL_FORM, low=0, high=255))
 
@@ -433,19 +488,44 @@ class FreedUdpReader(UdpReader):
 
 
 class VmcUdpReader(UdpReader):
-    scheme = "vmc+udp"
-    kind = "vmc"
-    URL_FORM = f"vmc+udp://HOST:PORT (VMC's default port is {vmc.DEFAULT_PORT})"
-    default_strain_slots = tuple(range(STRAIN_CHANNEL_COUNT))
+    """A VMC (OSC) sender: tracker poses by serial, humanoid bone poses, blend shapes as
+    strain; one cycle per datagram's frame. Poses arrive in studio frame (Blender axes)."""
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
+    kind = "vmc"
+    yields = frozenset({PointUpdate, StrainUpdate, CycleEnd})
+    clock_rank = CLOCK_RANK_VMC
+    default_strain_slots = tuple(range(STRAIN_CHANNEL_COUNT))
+    # A VMC sender names trackers after the body points (as emulated) or sends the
+    # humanoid bones (Hips, Head, LeftHand...): both map by default.
+    default_point_map = vmc.DEFAULT_POINTS
+
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         url.check_known(set(), self.URL_FORM)
         self.parser = vmc.VmcParser()
 
     def read(self) -> list:
         data = self.receive()
         return [] if data is None else self.parser.feed_datagram(data)
+
+    def updates(self, packets: list, point_keys) -> list:
+        out = []
+        ok = wire.STATUS_OK
+        for packet in packets:
+            for serial_name, tracker in packet.trackers.items():
+                out.append(
+                    PointUpdate(serial_name, tracker.position, tracker.orientation, ok, False)
+                )
+            if packet.bones and any(k in packet.bones for k in point_keys):
+                # Points named after humanoid bones (Hips, LeftHand...): world poses by
+                # forward kinematics through the bones' local poses (only when asked for).
+                for bone, (position, orientation) in vmc.bone_world_poses(packet).items():
+                    out.append(PointUpdate(bone, position, orientation, ok, False))
+            if packet.blend:
+                values = [packet.blend.get(f"strain{i}", 0.0) for i in range(STRAIN_CHANNEL_COUNT)]
+                out.append(StrainUpdate(values))
+            out.append(CYCLE_END)
+        return out
 
 
 class VirtualStats:
@@ -464,16 +544,20 @@ class PerformerReader(Reader):
     """``sim://`` and ``bvh://`` performers (and ``sim://camera``), sampled at their rate:
     in real time by default, as fast as possible with ``speed=max``."""
 
-    scheme = "sim"
-    URL_FORM = motion_urls.MOTION_FORM
     BATCH = 32
 
-    def __init__(self, url: urls.DeviceUrl) -> None:
-        super().__init__(url)
-        self.scheme = url.scheme
+    def __init__(self, url: urls.DeviceUrl, spec) -> None:
+        super().__init__(url, spec)
         self.motion = None
-        self.kind = "camera" if url.scheme == "sim" and url.target == "camera" else "performer"
-        self.default_strain_slots = tuple(range(9)) if self.kind == "performer" else ()
+        if url.scheme == "sim" and url.target == "camera":  # the camera operator
+            self.kind = "camera"
+            self.yields = frozenset({CameraUpdate, PerformanceTime, CycleEnd})
+            self.clock_rank = CLOCK_RANK_CAMERA
+        else:
+            self.kind = "performer"
+            self.yields = frozenset({BodyUpdate, StrainUpdate, PerformanceTime, CycleEnd})
+            self.clock_rank = CLOCK_RANK_PERFORMER
+            self.default_strain_slots = tuple(range(9))
         self.parser = None
         self._stats = VirtualStats()
         self._k = 0
@@ -490,6 +574,10 @@ class PerformerReader(Reader):
         if self.motion is None:  # not opened yet (a BVH file can take a while to load)
             return self.url.get("speed", "1") != "max"
         return bool(getattr(self.motion, "realtime", True))
+
+    def carried_points(self, configured) -> list[int]:
+        # A performer carries every body point (the camera operator none).
+        return list(range(POINT_COUNT)) if BodyUpdate in self.yields else []
 
     def open(self) -> None:
         """Open the motion (once), leaving the performance's clock alone: what asking for
@@ -532,31 +620,25 @@ class PerformerReader(Reader):
         self._stats.records += 1
         return [(t, self._batch, batch_index)]
 
+    def updates(self, records: list, point_keys) -> list:
+        out = []
+        realtime = self.realtime
+        for t, samples, i in records:
+            if not realtime:
+                # As fast as possible: frames are stamped with the performance's own clock.
+                out.append(PerformanceTime(t))
+            if BodyUpdate in self.yields:
+                out.append(
+                    BodyUpdate(samples.positions[i], samples.orientations[i], samples.valid[i])
+                )
+                out.append(StrainUpdate(samples.strain[i]))
+            else:
+                out.append(CameraUpdate(camera_state(samples.record(i, self.motion.camera_id))))
+            out.append(CYCLE_END)
+        return out
+
     def calibration(self) -> dict | None:
         try:
             return self.motion.calibration()
         except (AttributeError, NotImplementedError):
             return None
-
-
-READERS = {
-    "fastrak": FastrakReader,
-    "liberty": LibertyReader,
-    "flock": FlockReader,
-    "glove5dt": Glove5dtReader,
-    "adc": AdcReader,
-    "freed": FreedSerialReader,
-    "freed+udp": FreedUdpReader,
-    "vmc+udp": VmcUdpReader,
-    "sim": PerformerReader,
-    "bvh": PerformerReader,
-}
-
-
-def make_reader(text: str) -> Reader:
-    """The reader for a device URL (checked now; nothing is opened until ``connect``)."""
-    url = urls.parse(text, FORMS)
-    cls = READERS.get(url.scheme)
-    if cls is None:
-        raise urls.UrlError(f"{text}: unknown scheme {url.scheme!r} (expected {FORMS})")
-    return cls(url)

@@ -16,15 +16,21 @@ from dataclasses import dataclass, field
 import serial
 
 from ..common import urls, wire
-from ..common.body import BODY_POINTS, POINT_COUNT, STRAIN_CHANNEL_COUNT
+from ..common.body import BODY_POINTS
 from ..common.take import TakeWriter
 from . import readers
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
-from .devices import vmc
 from .publish import Publisher
-from .samples import CameraRecord
 from .transports import TransportError, udp
+from .updates import (
+    BodyUpdate,
+    CameraUpdate,
+    CycleEnd,
+    PerformanceTime,
+    PointUpdate,
+    StrainUpdate,
+)
 
 BACKOFF_START_S = 0.1
 BACKOFF_MAX_S = 2.0
@@ -62,7 +68,9 @@ class DeviceRunner(threading.Thread):
         self._min_clock_gap_ns = int(0.5e9 / bridge.studio.rate_hz) if network else 0
         self._last_clock_ns: int | None = None
 
-    def _clock(self, capture_ns: int) -> None:
+    def _clock(self, capture_ns: int, last_byte_ns: int | None) -> None:
+        """A cycle of the clock device ended: make a frame, unless a network device
+        clocks faster than it may (see ``_min_clock_gap_ns``)."""
         last = self._last_clock_ns
         if (
             self._min_clock_gap_ns
@@ -72,7 +80,7 @@ class DeviceRunner(threading.Thread):
             self.state.merged += 1
             return
         self._last_clock_ns = capture_ns
-        self.bridge.emit(capture_ns, last_byte_ns=capture_ns)
+        self.bridge.emit(capture_ns, last_byte_ns=last_byte_ns)
 
     def run(self) -> None:
         bridge = self.bridge
@@ -132,101 +140,45 @@ class DeviceRunner(threading.Thread):
         self.state.last_error = message
 
     def _lost(self) -> None:
-        kind = self.reader.kind
-        points = list(self._points_by_key.values())
-        if kind == "performer":
-            points = list(range(POINT_COUNT))
+        reader = self.reader
         self.bridge.assembler.device_lost(
-            points, strain=bool(self.device.strain), camera=kind == "camera"
+            reader.carried_points(self._points_by_key.values()),
+            strain=bool(self.device.strain),
+            camera=CameraUpdate in reader.yields,
         )
         self.bridge.event({"event": "lost", "device": self.device.name})
 
     def deliver(self, records: list, arrival_ns: int) -> None:
-        """Hand samples to the assembler; make a frame when the clock device's cycle ends."""
+        """Apply the updates of ``records`` to the assembler, making a frame at each cycle
+        end when this device is the clock. ``arrival_ns``: when the read returned."""
         assembler = self.bridge.assembler
-        kind = self.reader.kind
+        points = self._points_by_key
+        placement = self.device.placement
         self.state.records += len(records)
-        capture_ns = arrival_ns
-        if kind == "tracker":
-            placement = self.device.placement
-            points = self._points_by_key
-            for record in records:
-                point = points.get(str(record.station))
-                if point is not None:
-                    position, orientation = placement.to_studio(record.position, record.orientation)
-                    status = wire.STATUS_OK if record.status == " " else wire.STATUS_WARNING
+        capture_ns = last_byte_ns = arrival_ns
+        for update in self.reader.updates(records, points):
+            match update:
+                case PointUpdate(key, position, orientation, status, in_transmitter_frame):
+                    point = points.get(key)
+                    if point is None:
+                        continue  # a sensor the studio does not map to a body point
+                    if in_transmitter_frame:
+                        position, orientation = placement.to_studio(position, orientation)
                     assembler.update_point(point, position, orientation, status, arrival_ns)
-                # Each completed cycle is a frame, even when a read brought several (a
-                # burst after a stall, or a speed=max emulator): none is merged away.
-                if self.is_clock and self.reader.cycle_end(record):
-                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
-        elif kind == "strain":
-            for record in records:
-                assembler.update_strain(self.device.strain, record.values, arrival_ns)
-                if self.is_clock:
-                    self.bridge.emit(arrival_ns, last_byte_ns=arrival_ns)
-        elif kind == "camera" and isinstance(records[0], CameraRecord):
-            for record in records:
-                assembler.update_camera(camera_state(record), arrival_ns)
-                if self.is_clock:
-                    self._clock(arrival_ns)
-        elif kind == "vmc":
-            for packet in records:
-                for serial_name, tracker in packet.trackers.items():
-                    point = self._points_by_key.get(serial_name)
-                    if point is not None:
-                        assembler.update_point(
-                            point, tracker.position, tracker.orientation, wire.STATUS_OK, arrival_ns
-                        )
-                if packet.bones and any(k in packet.bones for k in self._points_by_key):
-                    # Points named after humanoid bones (Hips, LeftHand...): world poses by
-                    # forward kinematics through the bones' local poses.
-                    for bone, (position, orientation) in vmc.bone_world_poses(packet).items():
-                        point = self._points_by_key.get(bone)
-                        if point is not None:
-                            assembler.update_point(
-                                point, position, orientation, wire.STATUS_OK, arrival_ns
-                            )
-                if packet.blend:
-                    values = [
-                        packet.blend.get(f"strain{i}", 0.0) for i in range(STRAIN_CHANNEL_COUNT)
-                    ]
+                case BodyUpdate(positions, orientations, valid):
+                    assembler.update_points(positions, orientations, valid, arrival_ns)
+                case StrainUpdate(values):
                     assembler.update_strain(self.device.strain, values, arrival_ns)
-                if self.is_clock:
-                    self._clock(arrival_ns)
-        else:  # a virtual source: (time_s, samples, index)
-            for t, samples, i in records:
-                if not self.reader.realtime:
-                    # As fast as possible: stamp frames with the performance's own clock.
-                    capture_ns = self.bridge.virtual_epoch_ns + int(t * 1e9)
-                    arrival_ns = capture_ns
-                if kind == "camera":
-                    assembler.update_camera(
-                        camera_state(samples.record(i, self.reader.motion.camera_id)), arrival_ns
-                    )
-                else:
-                    assembler.update_points(
-                        samples.positions[i], samples.orientations[i], samples.valid[i], arrival_ns
-                    )
-                    assembler.update_strain(self.device.strain, samples.strain[i], arrival_ns)
-                if self.is_clock:
-                    # Only a real-time source has a last byte whose delay means something.
-                    real = self.reader.realtime
-                    self.bridge.emit(capture_ns, last_byte_ns=arrival_ns if real else None)
-
-
-def camera_state(record: CameraRecord) -> wire.CameraState:
-    return wire.CameraState(
-        camera_id=record.camera_id,
-        status=wire.STATUS_OK,
-        pan=record.pan,
-        tilt=record.tilt,
-        roll=record.roll,
-        position=record.position,
-        zoom=record.zoom,
-        focus=record.focus,
-        user=record.user,
-    )
+                case CameraUpdate(state):
+                    assembler.update_camera(state, arrival_ns)
+                case PerformanceTime(time_s):
+                    # Faster than real time: stamped with the performance's own clock, and
+                    # no last byte whose delay would mean something.
+                    capture_ns = arrival_ns = self.bridge.virtual_epoch_ns + int(time_s * 1e9)
+                    last_byte_ns = None
+                case CycleEnd():
+                    if self.is_clock:
+                        self._clock(capture_ns, last_byte_ns)
 
 
 class Bridge:
@@ -269,14 +221,13 @@ class Bridge:
         self._pending_take_events: list[dict] = []
         self._choose_clock()
         for runner in self.runners:
-            kind = runner.reader.kind
-            if kind in ("tracker", "vmc"):
-                self.assembler.expect_points(runner.device.points.values())
-            if kind == "performer":
-                self.assembler.expect_points(range(POINT_COUNT))
-            if runner.device.strain and kind in ("strain", "performer", "vmc"):
+            reader, device = runner.reader, runner.device
+            carried = reader.carried_points(device.points.values())
+            if carried:
+                self.assembler.expect_points(carried)
+            if device.strain and StrainUpdate in reader.yields:
                 self.assembler.expect_strain()
-            if kind == "camera":
+            if CameraUpdate in reader.yields:
                 self.assembler.expect_camera()
         if take_path is not None:
             self.take = TakeWriter(take_path, self.take_header())
@@ -288,12 +239,8 @@ class Bridge:
     def _choose_clock(self) -> None:
         names = [r.device.name for r in self.runners]
         clock = self.studio.clock
-        if clock is None:
-            for preferred in ("tracker", "performer", "vmc", "camera", "strain"):
-                found = [r for r in self.runners if r.reader.kind == preferred]
-                if found:
-                    clock = found[0].device.name
-                    break
+        if clock is None:  # the first device of the best clock rank (trackers first)
+            clock = min(self.runners, key=lambda r: r.reader.clock_rank).device.name
         for runner in self.runners:
             runner.is_clock = runner.device.name == clock
         self.clock_name = clock if clock in names else names[0]
@@ -313,7 +260,7 @@ class Bridge:
                     reader.open()
                     # The camera operator's calibration is no performer's: among the
                     # performers it stopped a bake that took it for the performer's profile.
-                    table = performers if reader.kind == "performer" else cameras
+                    table = performers if BodyUpdate in reader.yields else cameras
                     table[runner.device.name] = reader.calibration()
             self._calibrations = (performers, cameras)
         return self._calibrations[0]
@@ -400,7 +347,7 @@ class Bridge:
             if time.monotonic_ns() - self._last_clock_ns < 2.5 * period * 1e9:
                 wait = 0.1
                 continue
-            if clock.reader.kind == "performer" and not clock.reader.realtime:
+            if not clock.reader.realtime:
                 continue  # a speed=max source stamps its own time; never mix clocks
             self.emit(time.monotonic_ns(), from_clock=False)
             wait = period

@@ -212,26 +212,26 @@ class VmcParser:
 
     def _apply(self, message: OscMessage, complete: list) -> None:
         address, args = message
-        kind = POSE_ADDRESSES.get(address)
-        if kind is not None:
+        pose_table = POSE_ADDRESSES.get(address)
+        if pose_table is not None:
             name, position, orientation = _pose(args, address)
             packet = self._pending
-            table = getattr(packet, kind) if kind != "root" else None
+            table = getattr(packet, pose_table) if pose_table != "root" else None
             if (packet.root is not None) if table is None else (name in table):
                 # The same pose again: the sender's frame ended without OK or T.
                 self._complete(complete)
                 packet = self._pending
-                table = getattr(packet, kind) if kind != "root" else None
+                table = getattr(packet, pose_table) if pose_table != "root" else None
             if table is not None and len(table) >= MAX_NAMES:
                 raise OscError(f"{address}: more than {MAX_NAMES} names in one frame")
             record = self._plausibility.check(
-                TrackerRecord(0, position, orientation, " "), key=(kind, name)
+                TrackerRecord(0, position, orientation, " "), key=(pose_table, name)
             )
             if record is None:
                 return
-            if kind == "trackers":
+            if pose_table == "trackers":
                 table[name] = record
-            elif kind == "bones":
+            elif pose_table == "bones":
                 table[name] = (record.position, record.orientation)
             else:
                 packet.root = (record.position, record.orientation)

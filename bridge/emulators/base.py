@@ -79,6 +79,12 @@ class SerialEmulator:
         self.bytes_lost = 0  # did not fit the line (the host was not reading)
         self._out = bytearray()
 
+    @classmethod
+    def cli_options(cls, points: list[int], bones: bool) -> dict:
+        """Keyword arguments of this emulator that ``lucy-bridge emulate`` derives from
+        its ``--points`` (body point indices) and ``--bones`` (none by default)."""
+        return {}
+
     # --- protocol hooks -------------------------------------------------------------
     def power_on(self) -> None:
         """Reset to the power-up state (also after :meth:`PtyLink.vanish`)."""

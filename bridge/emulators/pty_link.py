@@ -108,8 +108,3 @@ class PtyLink:
             if error.errno == errno.EIO:
                 return 0
             raise
-
-    def drain_host_input(self) -> None:
-        """Drop what is queued towards the host (the device's output buffer on unplug)."""
-        if self._slave >= 0:
-            termios.tcflush(self._slave, termios.TCIFLUSH)

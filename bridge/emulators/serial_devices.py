@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 
+from ...common.body import BODY_POINTS
 from ...common.rotation_floats import euler_deg_from_quat
 from ..devices import adc, fastrak, flock, freed, glove5dt, liberty
 from .base import SerialEmulator
@@ -247,6 +248,11 @@ class Glove5dtEmulator(SerialEmulator):
     device = "glove5dt"
     default_rate_hz = 60.0  # *unconfirmed*
 
+    @classmethod
+    def cli_options(cls, points: list[int], bones: bool) -> dict:
+        # The glove is worn on the first point given (a hand).
+        return {"hand": BODY_POINTS[points[0]] if points else "hand.R"}
+
     def __init__(self, *args, hand: str = "hand.R", frame_length: int = 9, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         if hand not in GLOVE_CHANNELS:
@@ -389,13 +395,3 @@ class LibertyEmulator(SerialEmulator):
                 )
             )
         return b"".join(parts)
-
-
-SERIAL_EMULATORS = {
-    "liberty": LibertyEmulator,
-    "fastrak": FastrakEmulator,
-    "flock": FlockEmulator,
-    "glove5dt": Glove5dtEmulator,
-    "adc": AdcEmulator,
-    "freed": FreedSerialEmulator,
-}

@@ -38,6 +38,12 @@ class UdpEmulator:
         family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
         self.socket = socket.socket(family, socket.SOCK_DGRAM)
 
+    @classmethod
+    def cli_options(cls, points: list[int], bones: bool) -> dict:
+        """Keyword arguments of this emulator that ``lucy-bridge emulate`` derives from
+        its ``--points`` (body point indices) and ``--bones`` (none by default)."""
+        return {}
+
     def datagram(self, k: int) -> bytes:
         raise NotImplementedError
 
@@ -95,6 +101,10 @@ class VmcUdpEmulator(UdpEmulator):
     device = "vmc"
     default_rate_hz = 60.0
 
+    @classmethod
+    def cli_options(cls, points: list[int], bones: bool) -> dict:
+        return {"points": points, "bones": bones}
+
     def __init__(
         self, *args, points: list[int] | None = None, bones: bool = False, **kwargs
     ) -> None:
@@ -144,6 +154,3 @@ def humanoid_locals(world: dict) -> dict:
                 bones[side + bone] = IDENTITY_POSE
             bones[side + end] = vmc.local_pose(hips, world[point])
     return bones
-
-
-UDP_EMULATORS = {"freed": FreedUdpEmulator, "vmc": VmcUdpEmulator}

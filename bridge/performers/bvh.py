@@ -24,7 +24,6 @@ from typing import Final
 import numpy as np
 
 from ...common import rotation_arrays as rot
-from ...common.urls import DeviceUrl, UrlError
 from ...common.body import (
     BODY_POINTS,
     PERFORMER_HEIGHT_RANGE_M,
@@ -34,6 +33,7 @@ from ...common.body import (
     SensorSamples,
     anatomical_landmarks,
 )
+from ...common.urls import DeviceUrl, UrlError
 from .base import GroundTruth, Performer, as_times
 from .body import BodyDimensions, landmarks_from_segments, make_profile, sensors_from_segments
 

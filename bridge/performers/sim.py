@@ -28,7 +28,6 @@ from typing import Final
 import numpy as np
 
 from ...common import rotation_arrays as rot
-from ...common.urls import DeviceUrl, UrlError
 from ...common.body import (
     BODY_POINTS,
     POINT_COUNT,
@@ -36,6 +35,7 @@ from ...common.body import (
     STRAIN_CHANNELS,
     SensorSamples,
 )
+from ...common.urls import DeviceUrl, UrlError
 from .base import GroundTruth, Performer, as_times
 from .body import (
     BodyDimensions,

@@ -258,11 +258,11 @@ url = "flock://TMP/flock?baud=115200&birds=7&scale=72&mode={mode}&reset=0"
 
 
 def test_flock_reset_on_a_pty_without_modem_lines_is_skipped(tmp_path):
-    from lucy_live.bridge import readers
+    from lucy_live.bridge import registry
 
     link = PtyLink(tmp_path / "flock")
     try:
-        reader = readers.make_reader(f"flock://{tmp_path}/flock?birds=1&reset=1")
+        reader = registry.make_reader(f"flock://{tmp_path}/flock?birds=1&reset=1")
         reader.RESET_HIGH_S = reader.RESET_SETTLE_S = 0.01
         reader.connect()
         # A pty has no modem lines (ENOTTY): the reset is skipped, the set-up still goes out.

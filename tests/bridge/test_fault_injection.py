@@ -18,7 +18,7 @@ import zlib
 import numpy as np
 import pytest
 
-from lucy_live.bridge import readers
+from lucy_live.bridge import registry
 from lucy_live.bridge.assemble import Assembler
 from lucy_live.bridge.devices import adc, fastrak, flock, freed, glove5dt, liberty, osc, vmc
 from lucy_live.bridge.emulators.faults import Faults
@@ -362,7 +362,7 @@ def _free_udp_port() -> int:
 
 def test_a_freed_datagram_stuffed_with_messages_is_one_reading():
     # The issue: 2,068 valid D1 messages in one datagram became 2,068 frames.
-    reader = readers.make_reader(f"freed+udp://127.0.0.1:{_free_udp_port()}")
+    reader = registry.make_reader(f"freed+udp://127.0.0.1:{_free_udp_port()}")
     reader.connect()
     try:
         camera = open_motion(CAMERA)

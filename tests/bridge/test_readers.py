@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from lucy_live.bridge import readers
+from lucy_live.bridge import readers, registry
 from lucy_live.bridge.emulators.pty_link import PtyLink
 from lucy_live.bridge.transports import TransportError
 from lucy_live.common import urls
@@ -32,16 +32,16 @@ from lucy_live.common import urls
 )
 def test_bad_urls_quote_their_form(url, form):
     with pytest.raises(urls.UrlError) as error:
-        reader = readers.make_reader(url)
+        reader = registry.make_reader(url)
         reader.connect()  # sim:// checks its motion when it is opened
     assert form in str(error.value) and url.split("?")[0] in str(error.value)
 
 
 def test_unknown_scheme_and_no_scheme():
     with pytest.raises(urls.UrlError, match="unknown scheme 'polhemus'"):
-        readers.make_reader("polhemus:///dev/ttyUSB0")
+        registry.make_reader("polhemus:///dev/ttyUSB0")
     with pytest.raises(urls.UrlError, match="is not a device URL"):
-        readers.make_reader("/dev/ttyUSB0")
+        registry.make_reader("/dev/ttyUSB0")
 
 
 def test_url_forms_from_the_issue_parse():
@@ -57,11 +57,11 @@ def test_url_forms_from_the_issue_parse():
         "sim://clap?height=1.7&seed=1&speed=max",
         "bvh://clip.bvh?scale=0.056444&speed=1",
     ]:
-        assert readers.make_reader(url).url.text == url
+        assert registry.make_reader(url).url.text == url
 
 
 def test_missing_serial_device_quotes_the_form():
-    reader = readers.make_reader("fastrak:///dev/lucy-no-such-port?baud=115200")
+    reader = registry.make_reader("fastrak:///dev/lucy-no-such-port?baud=115200")
     with pytest.raises(
         TransportError,
         match=r"cannot open /dev/lucy-no-such-port.*"
@@ -73,7 +73,7 @@ def test_missing_serial_device_quotes_the_form():
 def test_a_silent_port_is_not_taken_for_a_glove(tmp_path):
     link = PtyLink(tmp_path / "quiet")
     try:
-        reader = readers.make_reader(f"glove5dt://{link.path}")
+        reader = registry.make_reader(f"glove5dt://{link.path}")
         with pytest.raises(readers.DeviceError, match=r"no reply to A \(init\) from the glove"):
             reader.connect()
     finally:
@@ -93,7 +93,7 @@ def test_a_wrong_answer_is_named(tmp_path):
     thread = threading.Thread(target=wrong_device)
     thread.start()
     try:
-        reader = readers.make_reader(f"glove5dt://{link.path}")
+        reader = registry.make_reader(f"glove5dt://{link.path}")
         with pytest.raises(readers.DeviceError, match="answered A with 0x42; expected 0x55"):
             reader.connect()
     finally:
@@ -106,7 +106,7 @@ def test_udp_port_in_use_is_reported():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as blocker:
         blocker.bind(("127.0.0.1", 0))
         port = blocker.getsockname()[1]
-        reader = readers.make_reader(f"freed+udp://127.0.0.1:{port}")
+        reader = registry.make_reader(f"freed+udp://127.0.0.1:{port}")
         with pytest.raises(
             TransportError,
             match=rf"cannot listen on 127\.0\.0\.1:{port}.*"
@@ -114,12 +114,12 @@ def test_udp_port_in_use_is_reported():
         ):
             reader.connect()
     with pytest.raises(urls.UrlError, match="port 0 is out of range"):
-        readers.make_reader("freed+udp://127.0.0.1:0")
+        registry.make_reader("freed+udp://127.0.0.1:0")
     # Checked when the config is read, not at the first connect (retried for ever).
     with pytest.raises(urls.UrlError, match="'not-an-ip' is not an IP address to listen on"):
-        readers.make_reader("vmc+udp://not-an-ip:39539")
+        registry.make_reader("vmc+udp://not-an-ip:39539")
     with pytest.raises(urls.UrlError, match=r"nosuchhost\.invalid"):
-        readers.make_reader("freed+udp://nosuchhost.invalid:40000")
+        registry.make_reader("freed+udp://nosuchhost.invalid:40000")
 
 
 def test_a_udp_receiver_binds_exclusively():
@@ -128,7 +128,7 @@ def test_a_udp_receiver_binds_exclusively():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    reader = readers.make_reader(f"freed+udp://127.0.0.1:{port}")
+    reader = registry.make_reader(f"freed+udp://127.0.0.1:{port}")
     reader.connect()
     try:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as intruder:
@@ -142,4 +142,4 @@ def test_a_udp_receiver_binds_exclusively():
 @pytest.mark.parametrize("scheme", ["fastrak", "liberty", "flock", "glove5dt", "adc", "freed"])
 def test_a_serial_url_without_a_device_path_is_refused_up_front(scheme):
     with pytest.raises(urls.UrlError, match=rf"{scheme}://: no device path \(expected {scheme}://"):
-        readers.make_reader(f"{scheme}://")
+        registry.make_reader(f"{scheme}://")
