@@ -93,6 +93,7 @@ def _positive(text: str) -> float:
 
 
 def _parser() -> argparse.ArgumentParser:
+    """The ``lucy-bridge`` command line: one stage per subcommand."""
     parser = _Parser(
         prog="lucy-bridge",
         description="The Lucy Live bridge: studio devices -> frames over UDP -> Blender.",
@@ -100,7 +101,18 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(
         dest="command", required=True, metavar="COMMAND", parser_class=_Parser
     )
+    _add_run(sub)
+    _add_record(sub)
+    _add_replay(sub)
+    _add_dump(sub)
+    _add_monitor(sub)
+    _add_emulate(sub)
+    _add_profile(sub)
+    return parser
 
+
+def _add_run(sub) -> None:
+    """``run``: stream a studio config."""
     run = sub.add_parser(
         "run",
         help="read the studio's devices and stream frames",
@@ -121,6 +133,9 @@ def _parser() -> argparse.ArgumentParser:
         "table's (the camera keeps its own)",
     )
 
+
+def _add_record(sub) -> None:
+    """``record``: a take from a config or one source URL."""
     record = sub.add_parser(
         "record",
         help="record a take (also streams it)",
@@ -148,6 +163,9 @@ def _parser() -> argparse.ArgumentParser:
         "table's (the camera keeps its own), e.g. sim://calibration?speed=1&mount=points",
     )
 
+
+def _add_replay(sub) -> None:
+    """``replay``: stream a take again."""
     replay = sub.add_parser("replay", help="stream a take again at its own timing")
     replay.add_argument("take", metavar="TAKE")
     replay.add_argument("--address", type=_host, default="127.0.0.1")
@@ -159,6 +177,9 @@ def _parser() -> argparse.ArgumentParser:
         help="playback speed (1 = real time; 0 = as fast as possible)",
     )
 
+
+def _add_dump(sub) -> None:
+    """``dump``: a take as JSON Lines."""
     dump = sub.add_parser("dump", help="print a take's header and frames")
     dump.add_argument("take", metavar="TAKE")
     dump.add_argument(
@@ -168,6 +189,9 @@ def _parser() -> argparse.ArgumentParser:
         help="JSON Lines: a header line, one line per frame, a summary line",
     )
 
+
+def _add_monitor(sub) -> None:
+    """``monitor``: live rates and errors."""
     monitor = sub.add_parser("monitor", help="live rates, gaps, latency and errors")
     monitor.add_argument(
         "--address",
@@ -181,6 +205,9 @@ def _parser() -> argparse.ArgumentParser:
     monitor.add_argument("--seconds", type=_positive, help="stop after this many seconds")
     monitor.add_argument("--interval", type=_positive, default=1.0, help="seconds between lines")
 
+
+def _add_emulate(sub) -> None:
+    """``emulate``: a device on a pty or over UDP."""
     emulate = sub.add_parser(
         "emulate",
         help="behave as a device on a pty (or over UDP)",
@@ -223,6 +250,10 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="vmc: send humanoid Bone/Pos local poses instead of trackers",
     )
+
+
+def _add_profile(sub) -> None:
+    """``profile``: a virtual performer's profile."""
     profile = sub.add_parser(
         "profile",
         help="write a virtual performer's calibration as a performer profile (JSON)",
@@ -232,7 +263,6 @@ def _parser() -> argparse.ArgumentParser:
     )
     profile.add_argument("url", metavar="URL", help="sim://MOTION?height=H... or bvh://FILE")
     profile.add_argument("--out", required=True, type=Path, help="profile JSON to write")
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -367,138 +367,185 @@ _CRC_RESIDUE = 0x2144DF1C
 """``zlib.crc32`` of any message followed by its own CRC-32, little-endian."""
 
 
+class _Datagrams:
+    """The datagrams of one batch, read as numpy rows. Datagrams all of one length (a
+    take's frames, as the bridge sends them) are rows of one array, read without copies;
+    others are joined for just the rows asked for."""
+
+    def __init__(self, datagrams) -> None:
+        self.datagrams = [bytes(d) for d in datagrams]
+        self.count = len(self.datagrams)
+        self.lengths = np.fromiter(map(len, self.datagrams), dtype=np.int64, count=self.count)
+        lengths = self.lengths
+        same_length = self.count > 0 and lengths[0] > 0 and bool((lengths == lengths[0]).all())
+        self.joined = b"".join(self.datagrams) if same_length else b""
+        self.table = (
+            np.frombuffer(self.joined, np.uint8).reshape(self.count, -1) if same_length else None
+        )
+
+    def heads(self, rows: np.ndarray) -> np.ndarray:
+        """The header bytes of ``rows``, (len(rows), HEADER.size) uint8."""
+        if self.table is not None:
+            return self.table[rows, : HEADER.size]
+        head = b"".join(self.datagrams[i][: HEADER.size] for i in rows)
+        return np.frombuffer(head, np.uint8).reshape(-1, HEADER.size)
+
+    def records(self, rows: np.ndarray, dtype: np.dtype) -> np.ndarray:
+        """``rows`` (all of one layout) as structured records of ``dtype``."""
+        table = self.table
+        if table is not None and len(rows) == self.count:  # all of them: as read
+            return np.frombuffer(self.joined, dtype=dtype)
+        if table is not None:
+            return table[rows].view(dtype)[:, 0]
+        return np.frombuffer(b"".join(self.datagrams[i] for i in rows), dtype=dtype)
+
+
+def _framing_ok(source: _Datagrams) -> np.ndarray:
+    """Stage 1: (F,) bool, the datagrams of a possible length whose CRC-32 holds."""
+    lengths = source.lengths
+    ok = (lengths >= HEADER.size + CRC.size) & (lengths <= MAX_DATAGRAM)
+    # A datagram's CRC-32 run on through its own (little-endian) CRC always leaves the
+    # same residue, and only the right CRC does (4 appended bytes map one-to-one onto the
+    # result): the check without a copy of each datagram less its tail.
+    ok &= np.fromiter(
+        (zlib.crc32(d) == _CRC_RESIDUE for d in source.datagrams), dtype=bool, count=source.count
+    )
+    return ok
+
+
+def _layouts_of(source: _Datagrams, ok: np.ndarray) -> dict[tuple[int, int, int], np.ndarray]:
+    """Stage 2: the header checks, and the rows of each layout (point count, strain
+    width, camera flag), on the headers of all datagrams at once. Clears ``ok`` where a
+    header does not check."""
+    layouts: dict[tuple[int, int, int], np.ndarray] = {}
+    checked = np.nonzero(ok)[0]
+    if not len(checked):
+        return layouts
+    heads = source.heads(checked)
+    fits = (heads[:, :4] == np.frombuffer(MAGIC, np.uint8)).all(axis=1)
+    fits &= heads[:, 4] == VERSION
+    fits &= heads[:, 6] + (heads[:, 7].astype(np.int64) << 8) == source.lengths[checked]
+    ok[checked[~fits]] = False
+    checked, heads = checked[fits], heads[fits]
+    # (point count, strain width, camera flag) as one number per datagram
+    flag_byte, n_points, n_strain = heads[:, [5, 28, 29]].astype(np.int64).T
+    codes = (n_points << 9) | (n_strain << 1) | ((flag_byte & FLAG_CAMERA) != 0)
+    for code in np.unique(codes).tolist():
+        flags = FLAG_CAMERA if code & 1 else 0
+        layouts[code >> 9, (code >> 1) & 0xFF, flags] = checked[codes == code]
+    return layouts
+
+
+class _BatchArrays:
+    """Stage 3: the output arrays over every input datagram, as a frame without data
+    would leave them (points absent at the origin, identity orientations)."""
+
+    def __init__(self, count: int, layouts: dict) -> None:
+        self.header = np.zeros(count, _HEADER_DTYPE)
+        self.positions = np.zeros((count, POINT_COUNT, 3))
+        self.orientations = np.zeros((count, POINT_COUNT, 4))
+        self.orientations[..., 0] = 1.0
+        self.status = np.full((count, POINT_COUNT), STATUS_ABSENT, np.uint8)
+        self.age = np.zeros((count, POINT_COUNT), np.uint32)
+        widths = [n_str for (_, n_str, _) in layouts if n_str != 0xFF]
+        self.strain = np.zeros((count, max(widths, default=0)), np.float32)
+        self.strain_status = np.full(count, STATUS_ABSENT, np.uint8)
+        has_camera = any(flags for (_, _, flags) in layouts)
+        self.camera_status = np.full(count, STATUS_ABSENT, np.uint8) if has_camera else None
+        self.camera_angles = np.zeros((count, 3)) if has_camera else None
+        self.camera_position = np.zeros((count, 3)) if has_camera else None
+        self.camera_lens = np.zeros((count, 2), np.int64) if has_camera else None
+
+    def fill(self, rows: np.ndarray, records: np.ndarray, n_strain: int, flags: int) -> None:
+        """Copy checked ``records`` (one layout) into their ``rows``."""
+        self.header[rows] = records["header"]
+        points = records["points"]
+        ids = points["id"].astype(np.intp)
+        if points.shape[1] == POINT_COUNT and (ids == _EVERY_POINT).all():
+            # Every point, in body order (what the bridge sends): rows, not a scatter.
+            target, ids = rows, slice(None)
+        else:
+            target = rows[:, None]
+        self.positions[target, ids] = points["position"]
+        self.orientations[target, ids] = points["orientation"]
+        self.status[target, ids] = points["status"]
+        self.age[target, ids] = points["age"]
+        if n_strain != 0xFF:
+            self.strain_status[rows] = records["strain_head"] & 0xFF
+            self.strain[rows, :n_strain] = records["strain"]
+        if flags & FLAG_CAMERA:
+            camera = records["camera"]
+            self.camera_status[rows] = camera["status"]
+            self.camera_angles[rows] = camera["angles"]
+            self.camera_position[rows] = camera["position"]
+            self.camera_lens[rows, 0] = camera["zoom"]
+            self.camera_lens[rows, 1] = camera["focus"]
+
+
+def _implausible(records: np.ndarray, n_strain: int, flags: int) -> np.ndarray:
+    """Stage 4: (R,) bool, records with an unknown point or status or a non-finite value."""
+    points = records["points"]
+    bad = ((points["id"] >= POINT_COUNT) | (points["status"] > STATUS_LOST)).any(axis=1)
+    bad |= ~np.isfinite(points["position"]).all(axis=(1, 2))
+    bad |= ~np.isfinite(points["orientation"]).all(axis=(1, 2))
+    if n_strain != 0xFF:
+        bad |= ~np.isfinite(records["strain"]).all(axis=1)
+    if flags & FLAG_CAMERA:
+        bad |= ~np.isfinite(records["camera"]["angles"]).all(axis=1)
+        bad |= ~np.isfinite(records["camera"]["position"]).all(axis=1)
+    return bad
+
+
 def decode_batch(datagrams) -> FrameBatch:
     """Check and decode many datagrams (e.g. every frame of a take) in a few numpy passes.
 
     Every check of :func:`decode` applies; a datagram that fails one is left out and its
     index listed in :attr:`FrameBatch.rejected` instead of raising.
     """
-    datagrams = [bytes(d) for d in datagrams]
-    count = len(datagrams)
-    lengths = np.fromiter(map(len, datagrams), dtype=np.int64, count=count)
-    ok = (lengths >= HEADER.size + CRC.size) & (lengths <= MAX_DATAGRAM)
-    # A datagram's CRC-32 run on through its own (little-endian) CRC always leaves the
-    # same residue, and only the right CRC does (4 appended bytes map one-to-one onto the
-    # result): the check without a copy of each datagram less its tail.
-    crc_ok = np.fromiter(
-        (zlib.crc32(d) == _CRC_RESIDUE for d in datagrams), dtype=bool, count=count
-    )
-    ok &= crc_ok
-    # Every datagram one after the other. Datagrams all of one length (a take's frames,
-    # as the bridge sends them) are then rows of one array, read without copies.
-    same_length = count > 0 and lengths[0] > 0 and bool((lengths == lengths[0]).all())
-    joined = b"".join(datagrams) if same_length else b""
-    table = np.frombuffer(joined, np.uint8).reshape(count, -1) if same_length else None
-
-    def heads_of(rows: np.ndarray) -> np.ndarray:
-        if table is not None:
-            return table[rows, : HEADER.size]
-        head = b"".join(datagrams[i][: HEADER.size] for i in rows)
-        return np.frombuffer(head, np.uint8).reshape(-1, HEADER.size)
-
-    def records_of(rows: np.ndarray, dtype: np.dtype) -> np.ndarray:
-        if table is not None and len(rows) == count:  # all of them: the datagrams as read
-            return np.frombuffer(joined, dtype=dtype)
-        if table is not None:
-            return table[rows].view(dtype)[:, 0]
-        return np.frombuffer(b"".join(datagrams[i] for i in rows), dtype=dtype)
-
-    # The header checks and each datagram's layout (point count, strain width, camera),
-    # on the headers of all datagrams at once.
-    layouts: dict[tuple[int, int, int], np.ndarray] = {}
-    checked = np.nonzero(ok)[0]
-    if len(checked):
-        heads = heads_of(checked)
-        fits = (heads[:, :4] == np.frombuffer(MAGIC, np.uint8)).all(axis=1)
-        fits &= heads[:, 4] == VERSION
-        fits &= heads[:, 6] + (heads[:, 7].astype(np.int64) << 8) == lengths[checked]
-        ok[checked[~fits]] = False
-        checked, heads = checked[fits], heads[fits]
-        # (point count, strain width, camera flag) as one number per datagram
-        flag_byte, n_points, n_strain = heads[:, [5, 28, 29]].astype(np.int64).T
-        codes = (n_points << 9) | (n_strain << 1) | ((flag_byte & FLAG_CAMERA) != 0)
-        for code in np.unique(codes).tolist():
-            flags = FLAG_CAMERA if code & 1 else 0
-            layouts[code >> 9, (code >> 1) & 0xFF, flags] = checked[codes == code]
-    positions = np.zeros((count, POINT_COUNT, 3))
-    orientations = np.zeros((count, POINT_COUNT, 4))
-    orientations[..., 0] = 1.0
-    status = np.full((count, POINT_COUNT), STATUS_ABSENT, np.uint8)
-    age = np.zeros((count, POINT_COUNT), np.uint32)
-    widths = [n_str for (_, n_str, _) in layouts if n_str != 0xFF]
-    strain = np.zeros((count, max(widths, default=0)), np.float32)
-    strain_status = np.full(count, STATUS_ABSENT, np.uint8)
-    header = np.zeros(count, _HEADER_DTYPE)
-    has_camera = any(flags for (_, _, flags) in layouts)
-    camera_status = np.full(count, STATUS_ABSENT, np.uint8) if has_camera else None
-    camera_angles = np.zeros((count, 3)) if has_camera else None
-    camera_position = np.zeros((count, 3)) if has_camera else None
-    camera_lens = np.zeros((count, 2), np.int64) if has_camera else None
-    rows_all = np.arange(count)
+    source = _Datagrams(datagrams)
+    ok = _framing_ok(source)
+    layouts = _layouts_of(source, ok)
+    arrays = _BatchArrays(source.count, layouts)
     for (n_points, n_strain, flags), rows in layouts.items():
         dtype = _layout_dtype(n_points, n_strain, flags)
-        fits = lengths[rows] == dtype.itemsize
+        fits = source.lengths[rows] == dtype.itemsize
         ok[rows[~fits]] = False
         rows = rows[fits]
         if not len(rows):
             continue
-        records = records_of(rows, dtype)
-        points = records["points"]
-        bad = ((points["id"] >= POINT_COUNT) | (points["status"] > STATUS_LOST)).any(axis=1)
-        bad |= ~np.isfinite(points["position"]).all(axis=(1, 2))
-        bad |= ~np.isfinite(points["orientation"]).all(axis=(1, 2))
-        if n_strain != 0xFF:
-            bad |= ~np.isfinite(records["strain"]).all(axis=1)
-        if flags & FLAG_CAMERA:
-            bad |= ~np.isfinite(records["camera"]["angles"]).all(axis=1)
-            bad |= ~np.isfinite(records["camera"]["position"]).all(axis=1)
+        records = source.records(rows, dtype)
+        bad = _implausible(records, n_strain, flags)
         if bad.any():
             ok[rows[bad]] = False
-            rows, records, points = rows[~bad], records[~bad], points[~bad]
-        header[rows] = records["header"]
-        ids = points["id"].astype(np.intp)
-        if n_points == POINT_COUNT and (ids == _EVERY_POINT).all():
-            # Every point, in body order (what the bridge sends): rows, not a scatter.
-            positions[rows] = points["position"]
-            orientations[rows] = points["orientation"]
-            status[rows] = points["status"]
-            age[rows] = points["age"]
-        else:
-            target = rows[:, None]
-            positions[target, ids] = points["position"]
-            orientations[target, ids] = points["orientation"]
-            status[target, ids] = points["status"]
-            age[target, ids] = points["age"]
-        if n_strain != 0xFF:
-            strain_status[rows] = records["strain_head"] & 0xFF
-            strain[rows, :n_strain] = records["strain"]
-        if flags & FLAG_CAMERA:
-            camera = records["camera"]
-            camera_status[rows] = camera["status"]
-            camera_angles[rows] = camera["angles"]
-            camera_position[rows] = camera["position"]
-            camera_lens[rows, 0] = camera["zoom"]
-            camera_lens[rows, 1] = camera["focus"]
-    keep = None if ok.all() else rows_all[ok]
+            rows, records = rows[~bad], records[~bad]
+        arrays.fill(rows, records, n_strain, flags)
+    return _picked(arrays, ok)
+
+
+def _picked(arrays: _BatchArrays, ok: np.ndarray) -> FrameBatch:
+    """Stage 5: the batch of the datagrams that passed every check."""
+    every = np.arange(len(ok))
+    keep = None if ok.all() else every[ok]
 
     def pick(array):
         # Nothing rejected (the usual take): the arrays as they are. An hour's take is
         # hundreds of megabytes of them, and a copy is not free.
         return array if array is None or keep is None else array[keep]
 
+    header = arrays.header
     return FrameBatch(
         sequence=pick(header["sequence"]).astype(np.int64),
         capture_time_ns=pick(header["capture"]).astype(np.int64),
         sent_time_ns=pick(header["sent"]).astype(np.int64),
-        positions=pick(positions),
-        orientations=pick(orientations),
-        status=pick(status),
-        age_us=pick(age),
-        strain=pick(strain),
-        strain_status=pick(strain_status),
-        camera_status=pick(camera_status),
-        camera_angles=pick(camera_angles),
-        camera_position=pick(camera_position),
-        camera_lens=pick(camera_lens),
-        rejected=[int(i) for i in rows_all[~ok]],
+        positions=pick(arrays.positions),
+        orientations=pick(arrays.orientations),
+        status=pick(arrays.status),
+        age_us=pick(arrays.age),
+        strain=pick(arrays.strain),
+        strain_status=pick(arrays.strain_status),
+        camera_status=pick(arrays.camera_status),
+        camera_angles=pick(arrays.camera_angles),
+        camera_position=pick(arrays.camera_position),
+        camera_lens=pick(arrays.camera_lens),
+        rejected=[int(i) for i in every[~ok]],
     )
