@@ -87,7 +87,8 @@ class Reader:
         raise NotImplementedError
 
     def carried_points(self, configured) -> list[int]:
-        """The body points this device carries, given the config's point indices."""
+        """The body points this device answers for, given the config's point indices (each
+        on one device only; marked lost when the device is)."""
         return sorted(set(configured))
 
     def close(self) -> None:
@@ -576,8 +577,10 @@ class PerformerReader(Reader):
         return bool(getattr(self.motion, "realtime", True))
 
     def carried_points(self, configured) -> list[int]:
-        # A performer carries every body point (the camera operator none).
-        return list(range(POINT_COUNT)) if BodyUpdate in self.yields else []
+        # A performer carries every body point; the camera operator what is configured.
+        if BodyUpdate in self.yields:
+            return list(range(POINT_COUNT))
+        return super().carried_points(configured)
 
     def open(self) -> None:
         """Open the motion (once), leaving the performance's clock alone: what asking for

@@ -222,9 +222,8 @@ class Bridge:
         self._choose_clock()
         for runner in self.runners:
             reader, device = runner.reader, runner.device
-            carried = reader.carried_points(device.points.values())
-            if carried:
-                self.assembler.expect_points(carried)
+            if PointUpdate in reader.yields or BodyUpdate in reader.yields:
+                self.assembler.expect_points(reader.carried_points(device.points.values()))
             if device.strain and StrainUpdate in reader.yields:
                 self.assembler.expect_strain()
             if CameraUpdate in reader.yields:
