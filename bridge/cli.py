@@ -18,29 +18,17 @@ import time
 from pathlib import Path
 
 from ..common import take as takes
-from ..common import wire
+from ..common import urls, wire
 from ..common.body import BODY_POINTS
 from . import config as studio_config
 from . import motion as motion_urls
-from . import urls
+from . import registry
 from .emulators.faults import Faults
 from .emulators.pty_link import LinkError, PtyLink
-from .emulators.serial_devices import SERIAL_EMULATORS, Glove5dtEmulator
-from .emulators.udp_devices import UDP_EMULATORS
 from .placement import Placement, parse_triple
+from .registry import EMULATED_DEVICES
 from .text import printable
 from .transports import TransportError
-
-DEFAULT_POINTS = {
-    "fastrak": "waist,neck,head,hand.L",
-    "liberty": ",".join(BODY_POINTS),
-    "flock": ",".join(BODY_POINTS),
-    "glove5dt": "hand.R",
-    "adc": "",
-    "freed": "",
-    "vmc": ",".join(BODY_POINTS),
-}
-EMULATED_DEVICES = sorted(set(SERIAL_EMULATORS) | set(UDP_EMULATORS))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -105,6 +93,7 @@ def _positive(text: str) -> float:
 
 
 def _parser() -> argparse.ArgumentParser:
+    """The ``lucy-bridge`` command line: one stage per subcommand."""
     parser = _Parser(
         prog="lucy-bridge",
         description="The Lucy Live bridge: studio devices -> frames over UDP -> Blender.",
@@ -112,7 +101,18 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(
         dest="command", required=True, metavar="COMMAND", parser_class=_Parser
     )
+    _add_run(sub)
+    _add_record(sub)
+    _add_replay(sub)
+    _add_dump(sub)
+    _add_monitor(sub)
+    _add_emulate(sub)
+    _add_profile(sub)
+    return parser
 
+
+def _add_run(sub) -> None:
+    """``run``: stream a studio config."""
     run = sub.add_parser(
         "run",
         help="read the studio's devices and stream frames",
@@ -133,6 +133,9 @@ def _parser() -> argparse.ArgumentParser:
         "table's (the camera keeps its own)",
     )
 
+
+def _add_record(sub) -> None:
+    """``record``: a take from a config or one source URL."""
     record = sub.add_parser(
         "record",
         help="record a take (also streams it)",
@@ -160,6 +163,9 @@ def _parser() -> argparse.ArgumentParser:
         "table's (the camera keeps its own), e.g. sim://calibration?speed=1&mount=points",
     )
 
+
+def _add_replay(sub) -> None:
+    """``replay``: stream a take again."""
     replay = sub.add_parser("replay", help="stream a take again at its own timing")
     replay.add_argument("take", metavar="TAKE")
     replay.add_argument("--address", type=_host, default="127.0.0.1")
@@ -171,6 +177,9 @@ def _parser() -> argparse.ArgumentParser:
         help="playback speed (1 = real time; 0 = as fast as possible)",
     )
 
+
+def _add_dump(sub) -> None:
+    """``dump``: a take as JSON Lines."""
     dump = sub.add_parser("dump", help="print a take's header and frames")
     dump.add_argument("take", metavar="TAKE")
     dump.add_argument(
@@ -180,6 +189,9 @@ def _parser() -> argparse.ArgumentParser:
         help="JSON Lines: a header line, one line per frame, a summary line",
     )
 
+
+def _add_monitor(sub) -> None:
+    """``monitor``: live rates and errors."""
     monitor = sub.add_parser("monitor", help="live rates, gaps, latency and errors")
     monitor.add_argument(
         "--address",
@@ -193,6 +205,9 @@ def _parser() -> argparse.ArgumentParser:
     monitor.add_argument("--seconds", type=_positive, help="stop after this many seconds")
     monitor.add_argument("--interval", type=_positive, default=1.0, help="seconds between lines")
 
+
+def _add_emulate(sub) -> None:
+    """``emulate``: a device on a pty or over UDP."""
     emulate = sub.add_parser(
         "emulate",
         help="behave as a device on a pty (or over UDP)",
@@ -235,6 +250,10 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="vmc: send humanoid Bone/Pos local poses instead of trackers",
     )
+
+
+def _add_profile(sub) -> None:
+    """``profile``: a virtual performer's profile."""
     profile = sub.add_parser(
         "profile",
         help="write a virtual performer's calibration as a performer profile (JSON)",
@@ -244,7 +263,6 @@ def _parser() -> argparse.ArgumentParser:
     )
     profile.add_argument("url", metavar="URL", help="sim://MOTION?height=H... or bvh://FILE")
     profile.add_argument("--out", required=True, type=Path, help="profile JSON to write")
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -417,11 +435,11 @@ def _run_bridge(
 def _report_error(event: dict) -> None:
     # Each failure is reported the moment it happens (once per distinct message), not
     # only in the summary at the end; the device keeps being retried.
-    kind = event.get("event")
-    if kind in ("error", "warning"):
+    event_name = event.get("event")
+    if event_name in ("error", "warning"):
         print(
             f"lucy-bridge: {printable(event.get('device'))}: {printable(event.get('error'))}"
-            + (" (retrying)" if kind == "error" else ""),
+            + (" (retrying)" if event_name == "error" else ""),
             file=sys.stderr,
             flush=True,
         )
@@ -585,48 +603,45 @@ def make_emulator(
     placement: Placement | None = None,
 ):
     """An emulator as ``lucy-bridge emulate`` builds it (also used by ``run --emulate``)."""
-    motion = motion_urls.open_motion(motion_url)
-    point_list = _points(points if points is not None else DEFAULT_POINTS[device])
-    faults = faults or Faults()
-    if to is not None:
-        if device not in UDP_EMULATORS:
+    over_udp = to is not None
+    spec = registry.emulator_spec(device, over_udp=over_udp)
+    if spec is None:
+        if over_udp:
             raise ValueError(f"--to: {device} is a serial device; give --link PATH instead")
-        host, _, port = to.rpartition(":")
-        if not host or not port.isdigit():
-            raise ValueError(f"--to {to!r}: expected HOST:PORT such as 127.0.0.1:40000")
-        kwargs = {"points": point_list, "bones": bones} if device == "vmc" else {}
-        return UDP_EMULATORS[device](
-            (host, int(port)), motion, faults=faults, rate_hz=rate, **kwargs
-        )
-    if device not in SERIAL_EMULATORS:
         raise ValueError(f"{device} sends UDP: give --to HOST:PORT")
+    motion = motion_urls.open_motion(motion_url)
+    point_list = _points(points if points is not None else spec.emulator_points)
+    faults = faults or Faults()
+    options = spec.emulator.cli_options(point_list, bones)
+    if over_udp:
+        host, port = urls.host_port(to, "--to HOST:PORT such as 127.0.0.1:40000")
+        return spec.emulator((host, port), motion, faults=faults, rate_hz=rate, **options)
     if link is None:
         raise ValueError(f"{device}: give --link PATH (where to link the pty)")
-    placement = placement or Placement()
-    if transmitter:
-        try:
-            values = parse_triple(transmitter)
-        except ValueError:
-            values = ()
-        if len(values) not in (3, 7):
-            raise ValueError(f"--transmitter {transmitter!r}: expected X,Y,Z or X,Y,Z,W,QX,QY,QZ")
-        placement = Placement(
-            values[:3], values[3:] if len(values) == 7 else Placement().orientation
-        )
+    placement = _transmitter_placement(transmitter, placement or Placement())
     Path(link).parent.mkdir(parents=True, exist_ok=True)
-    cls = SERIAL_EMULATORS[device]
-    kwargs = {}
-    if cls is Glove5dtEmulator:
-        kwargs["hand"] = BODY_POINTS[point_list[0]] if point_list else "hand.R"
-    return cls(
+    return spec.emulator(
         PtyLink(link),
         motion,
         point_list,
         faults=faults,
         placement=placement,
         rate_hz=rate,
-        **kwargs,
+        **options,
     )
+
+
+def _transmitter_placement(transmitter: str | None, placement: Placement) -> Placement:
+    """``--transmitter X,Y,Z[,W,QX,QY,QZ]`` (metres, quaternion), else ``placement``."""
+    if not transmitter:
+        return placement
+    try:
+        values = parse_triple(transmitter)
+    except ValueError:
+        values = ()
+    if len(values) not in (3, 7):
+        raise ValueError(f"--transmitter {transmitter!r}: expected X,Y,Z or X,Y,Z,W,QX,QY,QZ")
+    return Placement(values[:3], values[3:] if len(values) == 7 else Placement().orientation)
 
 
 def cmd_emulate(args) -> int:
