@@ -4,21 +4,23 @@ profile, the character and the options, computed once and then read-only.
 A :class:`SolverPlan` is built by :func:`build_plan` from (profile, character, options).
 The batch path (:mod:`.batch`, numpy arrays over N frames, the reference) reads its
 array fields; the live path (:mod:`.live`, one frame on Python floats) reads the same
-quantities converted to floats once, here, in the ``live_*`` fields. Neither path keeps
+quantities converted to floats once, here, into a :class:`LivePlan` (``plan.live``, every
+field named and documented). Neither path keeps
 anything of its own: what changes from frame to frame is in :class:`.state.SolverState`,
 the tables are passed in. Units: metres, radians; quaternions (w, x, y, z); Blender axes.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 
 from ....common import rotation_arrays as quat
 from ..character import Character
-from ..ik import reference_bend_direction, rest_limb
+from ..ik import RestLimb, reference_bend_direction, rest_limb
 from ..normalise import AXIS_SIGNS, LimbFrames, character_limb_frames, performer_limb_frames
 from ..profile import PerformerProfile
 from .options import (
@@ -36,6 +38,9 @@ from .options import (
 SPINE_ROLES = ("hips", "spine", "chest", "neck", "head")
 """The spine rotations' order in both paths (columns 0-4 of the solved rotations)."""
 
+HIPS_COLUMN, SPINE_COLUMN, CHEST_COLUMN, NECK_COLUMN, HEAD_COLUMN = range(5)
+"""Each spine bone's column in the solved spine rotations (:data:`SPINE_ROLES` order)."""
+
 SPINE_STEP_BONES = np.array([0, 0, 1, 2])
 """The spine bones that turn each step waist -> hips -> spine -> chest -> neck."""
 
@@ -50,29 +55,217 @@ CHARACTER_TOUCH_SLOTS = ("hips", "chest", "head", "thigh.L", "thigh.R", "shoulde
 CHARACTER_TOUCH_SLOTS += ("jaw",)
 
 
+_Item = TypeVar("_Item")
+
+
+@dataclass(frozen=True)
+class ArmAndLeg(Generic[_Item]):
+    """One quantity for the arms and for the legs (each holding left and right)."""
+
+    arm: _Item
+    leg: _Item
+
+
+class RestJoints(NamedTuple):
+    """A limb kind's rest joints, each (2, 3) metres for L, R, armature space: shoulder or
+    hip, elbow or knee, wrist or ankle, and the unit bend-plane normal."""
+
+    root: np.ndarray
+    middle: np.ndarray
+    end: np.ndarray
+    normal: np.ndarray
+
+
+class SegmentLengths(NamedTuple):
+    """A limb kind's (upper, lower) bone lengths, each (2,) metres for L, R."""
+
+    upper: np.ndarray
+    lower: np.ndarray
+
+
+class SpineOffsets(NamedTuple):
+    """Head-to-head rest offsets (3,) metres up the character's spine: hips -> spine,
+    spine -> chest, chest -> neck, neck -> head."""
+
+    spine: np.ndarray
+    chest: np.ndarray
+    neck: np.ndarray
+    head: np.ndarray
+
+
 def _floats(array) -> list[tuple[float, ...]]:
     """Rows of a (K, D) array as tuples of floats."""
     array = np.asarray(array, dtype=float)
     return [tuple(row) for row in array.reshape(-1, array.shape[-1]).tolist()]
 
 
-def _rest_floats(limb) -> tuple[list[list[tuple]], list[tuple]]:
-    """A :class:`~..ik.RestLimb` as floats: unit (upper, lower) rest bones per side and the
-    rest bend normal per side."""
-    return [_floats(bones) for bones in limb.bones], [tuple(n[0]) for n in limb.normal.tolist()]
+Vector = tuple[float, float, float]
+"""Three Python floats (x, y, z); metres for points and offsets."""
+Quaternion = tuple[float, float, float, float]
+"""Four Python floats (w, x, y, z)."""
+PerSide = tuple[_Item, _Item]
+"""Two items, left then right (:data:`~.options.SIDES` order)."""
+
+
+class RestLimbFloats(NamedTuple):
+    """A :class:`~..ik.RestLimb` on floats: per side (L, R), the unit rest directions of
+    the upper and lower bones, and the unit rest bend normal (armature space)."""
+
+    bones: tuple[tuple[Vector, Vector], tuple[Vector, Vector]]
+    normals: tuple[Vector, Vector]
+
+
+class LimbFrameFloats(NamedTuple):
+    """One extremity's normalisation frame (:class:`~..normalise.LimbFrames`) on floats:
+    normalised = (relative - root) * sign / length, per axis."""
+
+    root: Vector
+    """Metres, in the extremity's reference frame (chest for hands and head, pelvis for
+    feet): the shoulder or hip it hangs from, zero for the head."""
+    signs: Vector
+    """+-1 per axis: mirrors the right side onto the left (:data:`~..normalise.AXIS_SIGNS`)."""
+    length: float
+    """Metres: the limb's (or neck's) length."""
+
+
+class FingerBone(NamedTuple):
+    """A strain-driven bone (finger or jaw), in parent-first order."""
+
+    bone: int
+    parent: int
+    axis: Vector | None
+    """The unit hinge axis in armature space (the bone's rest local X), or None where the
+    axis has no length (the bone then follows its parent, as the batch path's identity)."""
+    bends: tuple[tuple[int, float], ...]
+    """(strain channel, signed bend angle in radians at full curl) for each channel that
+    bends this bone."""
+
+
+class ForwardStep(NamedTuple):
+    """One bone of the limbs' forward kinematics (parent first)."""
+
+    bone: int
+    parent: int
+    """The parent bone, or -1 for a bone placed from the hips' head."""
+    offset: Vector
+    """Metres, armature space at rest: from the parent's head (or the hips' head) to this
+    bone's head."""
+
+
+@dataclass(frozen=True, slots=True)
+class LivePlan:
+    """The plan's quantities as Python floats, read by the live path (:mod:`.live`).
+
+    Each field is the float copy of a :class:`SolverPlan` field or of a profile or
+    character quantity, converted once here so that a live frame pays no numpy call for
+    it. Per-side tuples are (left, right); units metres and radians; quaternions (w, x,
+    y, z). "Performer" quantities are in the performer's segment frames, "character"
+    ones in the character's armature space at rest.
+    """
+
+    # Sensors to segments (performer).
+    mount_conjugates: tuple[Quaternion, ...]
+    """Seven sensors (body order): the conjugate of each sensor's mounting orientation;
+    segment orientation = sensor orientation * this."""
+    sensor_offsets: tuple[Vector, ...]
+    """Seven sensors: the sensor's position from its attention point, segment frame, m."""
+    # Spine (character).
+    spine_steps: tuple[Vector, ...]
+    """Four rest offsets (m): waist -> hips head, hips -> spine, spine -> chest, chest ->
+    neck (the spine bones turn them as :data:`SPINE_STEP_BONES`)."""
+    head_offset: Vector
+    """Neck head to head head at rest (m)."""
+    neck_offset: Vector
+    """Chest head to neck head at rest (m)."""
+    # Bend rules (:mod:`.options`).
+    elbow_axis: Vector
+    """Unit :data:`~.options.ELBOW_REFERENCE_AXIS`, chest frame (the left arm's)."""
+    elbow_bend: Vector
+    """:data:`ELBOW_BEND`: the elbow's bend at the reference axis, chest frame."""
+    elbow_down: float
+    """:data:`~.options.ELBOW_DOWN_BIAS`: subtracted from the bend direction's Z."""
+    knee_axis: Vector
+    """Unit :data:`~.options.KNEE_REFERENCE_AXIS`, pelvis frame."""
+    knee_bend: Vector
+    """:data:`KNEE_BEND`: the knee's bend at the reference axis, pelvis frame."""
+    # Tables: normalisation frames per extremity (hand L, hand R, foot L, foot R, head).
+    perf_norm: tuple[LimbFrameFloats, ...]
+    char_norm: tuple[LimbFrameFloats, ...]
+    # Hands and feet.
+    perf_palm: PerSide[Vector]
+    """Performer palm from wrist (m), hand segment frame, per side."""
+    palm_offsets: PerSide[Vector]
+    """Character palm from wrist (m), rest, per side."""
+    perf_ankle_height: float
+    """The performer's ankle above the floor when standing (m)."""
+    foot_points: PerSide[tuple[Vector, ...]]
+    """Per side: the character's sole points (heel, sole, toe) from the ankle, rest (m)."""
+    # Limbs (character).
+    hip_offsets: PerSide[Vector]
+    """Hip joints from the hips head at rest (m), per side."""
+    shoulder_offsets: PerSide[Vector]
+    """Shoulder joints from the neck base at rest (m), per side."""
+    leg_lengths: PerSide[tuple[float, float]]
+    """Per side (upper, lower) = (thigh, shin) lengths (m)."""
+    arm_lengths: PerSide[tuple[float, float]]
+    """Per side (upper, lower) = (upper arm, forearm) lengths (m)."""
+    leg_reach_limit: PerSide[float]
+    """Per side: :attr:`SolverPlan.leg_reach_limit` (m)."""
+    rest_leg: RestLimbFloats
+    rest_arm: RestLimbFloats
+    # Limbs (performer).
+    perf_hip_offsets: PerSide[Vector]
+    """Performer hip joints from the waist point, pelvis frame (m), per side."""
+    perf_shoulder_offsets: PerSide[Vector]
+    """Performer shoulder joints from the neck base, chest frame (m), per side."""
+    perf_arm_lengths: tuple[float, float]
+    """The performer's (upper arm, forearm) (m)."""
+    perf_leg_lengths: tuple[float, float]
+    """The performer's (thigh, shank) (m)."""
+    perf_rest_arm: RestLimbFloats
+    perf_rest_leg: RestLimbFloats
+    # Touches (:attr:`SolverPlan.touch_perf_seg` and the rest, K landmarks).
+    touch_perf_seg: tuple[int, ...]
+    touch_perf_off: tuple[Vector, ...]
+    touch_char_slot: tuple[int, ...]
+    touch_char_off: tuple[Vector, ...]
+    touch_from_wrist: tuple[bool, ...]
+    char_shoulder_offsets: PerSide[Vector]
+    """Shoulder bone heads from the chest head at rest (m), per side."""
+    jaw_offset: Vector
+    """Jaw head from the head's head at rest (m)."""
+    # Assembly and fingers.
+    assembly: tuple[tuple[int, int], ...]
+    """(bone, source column) pairs: :attr:`SolverPlan.assembly_bones` and ``_sources``."""
+    strain_open: tuple[float, ...]
+    """Per strain channel: the raw reading of the open hand (or closed jaw)."""
+    strain_span: tuple[float, ...]
+    """Per strain channel: closed minus open raw reading (zero gives numpy's inf or NaN)."""
+    finger_bones: tuple[FingerBone, ...]
+    # Forward kinematics of the naive baseline's limbs.
+    limb_chains: tuple[tuple[int, int, int], ...]
+    """:attr:`SolverPlan.limb_chains` as tuples."""
+    limb_fk: tuple[ForwardStep, ...]
+    """Forward kinematics of :attr:`limb_chains` and the bones between them and the hips."""
+
+
+def _rest_floats(limb) -> RestLimbFloats:
+    """A :class:`~..ik.RestLimb` as floats (see :class:`RestLimbFloats`)."""
+    bones = tuple(tuple(_floats(side)) for side in limb.bones)
+    return RestLimbFloats(bones, tuple(tuple(n[0]) for n in limb.normal.tolist()))
 
 
 @dataclass(frozen=True)
 class SolverPlan:
     """Everything precomputed (see the module docstring). Arrays are read-only.
 
-    Geometry (character, armature space, metres): ``rest_limbs`` kind -> (root, middle,
-    end, bend normal), each (2, 3) for L, R; ``rest_frames`` kind -> RestLimb;
-    ``limb_lengths`` kind -> (upper (2,), lower (2,)); ``palm_offsets`` (2, 3) palm from
+    Geometry (character, armature space, metres): ``rest_limbs`` arm and leg
+    :class:`RestJoints`; ``rest_frames`` arm and leg :class:`~..ik.RestLimb`;
+    ``limb_lengths`` arm and leg :class:`SegmentLengths`; ``palm_offsets`` (2, 3) palm from
     wrist; ``leg_reach_limit`` (2,) metres, hip joint to ankle, beyond which a foot on the
-    floor lowers the hips; ``spine_offsets`` role -> (3,) head-to-head rest offsets; ``spine_steps``
+    floor lowers the hips; ``spine_offsets`` the :class:`SpineOffsets`; ``spine_steps``
     (4, 3); ``foot_points`` (2, K, 3) sole points from the ankle; ``ankle_height``.
-    Performer: ``perf_palm`` (2, 3); ``perf_rest`` kind -> RestLimb of the performer's
+    Performer: ``perf_palm`` (2, 3); ``perf_rest`` arm and leg RestLimb of the performer's
     straight limbs (the naive baseline). Ratios: ``leg_ratio``, ``height_ratio``,
     ``waist_z_ratio``. Assembly: ``assembly_bones``/``assembly_sources`` (one gather,
     one scatter); strain: ``strain_levels`` [(bones, parents, column slice)],
@@ -80,8 +273,9 @@ class SolverPlan:
     Touches: ``touch_perf_seg``/``touch_perf_off``/``touch_char_slot``/``touch_char_off``
     (the touchable landmarks, then the hip and knee joints as anchors), ``touch_from_wrist``
     (K,) bool (an anchor measured from the wrist, not the palm),
-    ``char_shoulder_offsets`` (2, 3), ``jaw_offset`` (3,). The ``live`` dict holds the
-    float copies the live path reads (same names).
+    ``char_shoulder_offsets`` (2, 3), ``jaw_offset`` (3,). Limbs: ``limb_chains`` (4, 3)
+    bone indices (upper, lower, end) of arm L, arm R, leg L, leg R. ``live``: the
+    :class:`LivePlan`, the float copies the live path reads.
     """
 
     profile: PerformerProfile
@@ -89,14 +283,14 @@ class SolverPlan:
     options: RetargetOptions
     perf_frames: LimbFrames
     char_frames: LimbFrames
-    rest_limbs: dict
-    rest_frames: dict
-    limb_lengths: dict
+    rest_limbs: ArmAndLeg[RestJoints]
+    rest_frames: ArmAndLeg[RestLimb]
+    limb_lengths: ArmAndLeg[SegmentLengths]
     leg_reach_limit: np.ndarray
     palm_offsets: np.ndarray
     perf_palm: np.ndarray
     hip_rest: np.ndarray
-    spine_offsets: dict
+    spine_offsets: SpineOffsets
     spine_steps: np.ndarray
     waist_from_hips: np.ndarray
     leg_ratio: float
@@ -116,8 +310,9 @@ class SolverPlan:
     touch_from_wrist: np.ndarray
     char_shoulder_offsets: np.ndarray
     jaw_offset: np.ndarray
-    perf_rest: dict
-    live: dict[str, Any]
+    perf_rest: ArmAndLeg[RestLimb]
+    limb_chains: np.ndarray
+    live: LivePlan
 
     @property
     def bone_count(self) -> int:
@@ -131,37 +326,28 @@ def build_plan(
     # Size-relative thresholds become metres for this performer (both paths read them).
     options = (options or RetargetOptions()).for_performer(profile.height)
     c, p = character, profile
-    rest_limbs = {}
-    for kind, (a, b, tip) in {
-        "arm": ("upper_arm", "forearm", "hand"),
-        "leg": ("thigh", "shin", "foot"),
-    }.items():
-        root = np.array([c.head(f"{a}.{s}") for s in SIDES])
-        middle = np.array([c.head(f"{b}.{s}") for s in SIDES])
-        end = np.array([c.head(f"{tip}.{s}") for s in SIDES])
-        normal = quat.unit(np.cross(middle - root, end - middle))
-        # A straight rest limb has no bend plane: assume the natural one.
-        fallback = np.array([[-1.0, 0, 0], [-1.0, 0, 0]] if kind == "arm" else [[1.0, 0, 0]] * 2)
-        bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
-        normal[bad] = fallback[bad]
-        rest_limbs[kind] = (root, middle, end, normal)
-    rest_frames = {kind: rest_limb(*limb) for kind, limb in rest_limbs.items()}
-    limb_lengths = {
-        "arm": (
-            np.array([c.upper_arm(s) for s in SIDES]),
-            np.array([c.forearm(s) for s in SIDES]),
+    rest_limbs = ArmAndLeg(
+        arm=_rest_joints(c, ("upper_arm", "forearm", "hand"), fallback_normal=(-1.0, 0.0, 0.0)),
+        leg=_rest_joints(c, ("thigh", "shin", "foot"), fallback_normal=(1.0, 0.0, 0.0)),
+    )
+    rest_frames = ArmAndLeg(arm=rest_limb(*rest_limbs.arm), leg=rest_limb(*rest_limbs.leg))
+    limb_lengths = ArmAndLeg(
+        arm=SegmentLengths(
+            np.array([c.upper_arm(s) for s in SIDES]), np.array([c.forearm(s) for s in SIDES])
         ),
-        "leg": (np.array([c.thigh(s) for s in SIDES]), np.array([c.shank(s) for s in SIDES])),
-    }
-    spine_offsets = {
-        "spine": c.head("spine") - c.head("hips"),
-        "chest": c.head("chest") - c.head("spine"),
-        "neck": c.head("neck") - c.head("chest"),
-        "head": c.head("head") - c.head("neck"),
-    }
+        leg=SegmentLengths(
+            np.array([c.thigh(s) for s in SIDES]), np.array([c.shank(s) for s in SIDES])
+        ),
+    )
+    spine_offsets = SpineOffsets(
+        spine=c.head("spine") - c.head("hips"),
+        chest=c.head("chest") - c.head("spine"),
+        neck=c.head("neck") - c.head("chest"),
+        head=c.head("head") - c.head("neck"),
+    )
     waist_from_hips = c.waist - c.head("hips")
     spine_steps = np.array(
-        [-waist_from_hips, spine_offsets["spine"], spine_offsets["chest"], spine_offsets["neck"]]
+        [-waist_from_hips, spine_offsets.spine, spine_offsets.chest, spine_offsets.neck]
     )
     char_frames = character_limb_frames(c)
     assembly_bones, assembly_sources = _assembly(c)
@@ -196,17 +382,31 @@ def build_plan(
         "ankle_height": float(c.ankle_height),
         **touches,
         "perf_rest": perf_rest,
+        "limb_chains": _limb_chains(c),
     }
-    fields["live"] = _live_floats(fields)
+    fields["live"] = _live_plan(fields)
     for value in fields.values():
         _freeze(value)
     return SolverPlan(**fields)
+
+
+def _rest_joints(c: Character, bones: tuple[str, str, str], fallback_normal) -> RestJoints:
+    """The rest joints of the limbs whose (upper, lower, end) bones are ``bones`` (L, R)."""
+    root, middle, end = (np.array([c.head(f"{bone}.{s}") for s in SIDES]) for bone in bones)
+    normal = quat.unit(np.cross(middle - root, end - middle))
+    # A straight rest limb has no bend plane: assume the natural one.
+    bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
+    normal[bad] = np.array([fallback_normal] * 2)[bad]
+    return RestJoints(root, middle, end, normal)
 
 
 def _freeze(value) -> None:
     """Make the arrays in a plan field read-only (a plan is shared, never changed)."""
     if isinstance(value, np.ndarray):
         value.flags.writeable = False
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for item in dataclasses.fields(value):
+            _freeze(getattr(value, item.name))
     elif isinstance(value, dict):
         for item in value.values():
             _freeze(item)
@@ -305,11 +505,13 @@ def _bend_sign(c: Character, role: str) -> float:
     return 1.0 if np.dot(move, palm_side) > 0 else -1.0
 
 
-def _leg_reach_limit(c: Character, limb_lengths: dict, options: RetargetOptions) -> np.ndarray:
+def _leg_reach_limit(
+    c: Character, limb_lengths: ArmAndLeg[SegmentLengths], options: RetargetOptions
+) -> np.ndarray:
     """Hip joint to ankle distance (2,) metres up to which the hips are never lowered: the
     soft IK's exact reach, or the rest stance's reach where that is longer (a rig that
     stands with straight legs must not crouch when the performer stands)."""
-    upper, lower = limb_lengths["leg"]
+    upper, lower = limb_lengths.leg
     exact = (1.0 - options.softness) * (np.asarray(upper) + np.asarray(lower))
     rest = [np.linalg.norm(c.head(f"foot.{s}") - c.head(f"thigh.{s}")) for s in SIDES]
     return np.maximum(exact, np.array(rest))
@@ -369,109 +571,119 @@ def _touches(p: PerformerProfile, c: Character) -> dict:
     }
 
 
-def _performer_rest_limbs(p: PerformerProfile, rest_limbs: dict) -> dict:
+def _limb_chains(c: Character) -> np.ndarray:
+    """Bone indices (4, 3): (upper, lower, end) of arm L, arm R, leg L, leg R."""
+    r = c.roles
+    return np.array(
+        [
+            [r[f"{upper}.{side}"], r[f"{lower}.{side}"], r[f"{end}.{side}"]]
+            for upper, lower, end in (("upper_arm", "forearm", "hand"), ("thigh", "shin", "foot"))
+            for side in SIDES
+        ]
+    )
+
+
+def _performer_rest_limbs(
+    p: PerformerProfile, rest_limbs: ArmAndLeg[RestJoints]
+) -> ArmAndLeg[RestLimb]:
     """The performer's reference limbs hang straight; give them the character's rest bend
     planes so that "rest" on one body means "rest" on the other (the naive baseline)."""
-    out = {}
-    for kind, (upper, lower), roots in (
-        ("arm", (p.segments["upper_arm"], p.segments["forearm"]), ("shoulder.L", "shoulder.R")),
-        ("leg", (p.segments["thigh"], p.segments["shank"]), ("hip.L", "hip.R")),
-    ):
+
+    def hanging(lengths, roots, normal) -> RestLimb:
+        upper, lower = (p.segments[name] for name in lengths)
         root = np.array([p.offsets[k] for k in roots])
         middle = root + upper * DOWN
-        end = middle + lower * DOWN
-        out[kind] = rest_limb(root, middle, end, rest_limbs[kind][3])
-    return out
+        return rest_limb(root, middle, middle + lower * DOWN, normal)
+
+    return ArmAndLeg(
+        arm=hanging(("upper_arm", "forearm"), ("shoulder.L", "shoulder.R"), rest_limbs.arm.normal),
+        leg=hanging(("thigh", "shank"), ("hip.L", "hip.R"), rest_limbs.leg.normal),
+    )
 
 
-def _live_floats(f: dict) -> dict[str, Any]:
+def _live_plan(f: dict) -> LivePlan:
     """The plan's quantities as Python floats, for the live path (:mod:`.live`)."""
     p, c = f["profile"], f["character"]
-    span = p.strain_closed - p.strain_open
-    finger_bones = []
+    fk = _limb_forward_kinematics(c, f["limb_chains"].tolist())
+    return LivePlan(
+        mount_conjugates=tuple((q[0], -q[1], -q[2], -q[3]) for q in _floats(p.sensor_orientations)),
+        sensor_offsets=tuple(_floats(p.sensor_positions)),
+        spine_steps=tuple(_floats(f["spine_steps"])),
+        head_offset=tuple(f["spine_offsets"].head.tolist()),
+        neck_offset=tuple(f["spine_offsets"].neck.tolist()),
+        elbow_axis=tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist()),
+        elbow_bend=tuple(ELBOW_BEND.tolist()),
+        elbow_down=float(ELBOW_DOWN_BIAS),
+        knee_axis=tuple(quat.unit(KNEE_REFERENCE_AXIS).tolist()),
+        knee_bend=tuple(KNEE_BEND.tolist()),
+        perf_norm=_limb_frame_floats(f["perf_frames"]),
+        char_norm=_limb_frame_floats(f["char_frames"]),
+        perf_palm=tuple(_floats(f["perf_palm"])),
+        palm_offsets=tuple(_floats(f["palm_offsets"])),
+        perf_ankle_height=float(p.segments["ankle_height"]),
+        foot_points=tuple(tuple(_floats(points)) for points in f["foot_points"]),
+        hip_offsets=tuple(_floats(f["rest_limbs"].leg.root - f["hip_rest"])),
+        shoulder_offsets=tuple(_floats(f["rest_limbs"].arm.root - c.neck_base)),
+        leg_lengths=tuple(map(tuple, np.stack(f["limb_lengths"].leg, axis=-1).tolist())),
+        arm_lengths=tuple(map(tuple, np.stack(f["limb_lengths"].arm, axis=-1).tolist())),
+        leg_reach_limit=tuple(f["leg_reach_limit"].tolist()),
+        rest_leg=_rest_floats(f["rest_frames"].leg),
+        rest_arm=_rest_floats(f["rest_frames"].arm),
+        perf_hip_offsets=tuple(tuple(p.offsets[f"hip.{side}"].tolist()) for side in SIDES),
+        perf_shoulder_offsets=tuple(
+            tuple(p.offsets[f"shoulder.{side}"].tolist()) for side in SIDES
+        ),
+        perf_arm_lengths=(float(p.segments["upper_arm"]), float(p.segments["forearm"])),
+        perf_leg_lengths=(float(p.segments["thigh"]), float(p.segments["shank"])),
+        perf_rest_arm=_rest_floats(f["perf_rest"].arm),
+        perf_rest_leg=_rest_floats(f["perf_rest"].leg),
+        touch_perf_seg=tuple(f["touch_perf_seg"].tolist()),
+        touch_perf_off=tuple(_floats(f["touch_perf_off"])),
+        touch_char_slot=tuple(f["touch_char_slot"].tolist()),
+        touch_char_off=tuple(_floats(f["touch_char_off"])),
+        touch_from_wrist=tuple(bool(v) for v in f["touch_from_wrist"]),
+        char_shoulder_offsets=tuple(_floats(f["char_shoulder_offsets"])),
+        jaw_offset=tuple(f["jaw_offset"].tolist()),
+        assembly=tuple(
+            zip(f["assembly_bones"].tolist(), f["assembly_sources"].tolist(), strict=True)
+        ),
+        strain_open=tuple(p.strain_open.tolist()),
+        strain_span=tuple((p.strain_closed - p.strain_open).tolist()),
+        finger_bones=_finger_bones(f),
+        limb_chains=tuple(map(tuple, f["limb_chains"].tolist())),
+        limb_fk=tuple(fk),
+    )
+
+
+def _limb_frame_floats(frames: LimbFrames) -> tuple[LimbFrameFloats, ...]:
+    """A :class:`~..normalise.LimbFrames` per extremity as floats (five records)."""
+    signs = AXIS_SIGNS.tolist()
+    roots, lengths = frames.roots.tolist(), frames.lengths.tolist()
+    return tuple(LimbFrameFloats(tuple(roots[e]), tuple(signs[e]), lengths[e]) for e in range(5))
+
+
+def _finger_bones(f: dict) -> tuple[FingerBone, ...]:
+    """The strain-driven bones in parent-first order, with their hinge and bends."""
+    angles = f["curl_to_angle"]
+    out = []
     for bones, parents, columns in f["strain_levels"]:
         for bone, parent, col in zip(
             bones.tolist(), parents.tolist(), range(columns.start, columns.stop), strict=True
         ):
-            angles = f["curl_to_angle"]
-            bends = [(int(ch), float(angles[ch, col])) for ch in np.flatnonzero(angles[:, col])]
-            # The unit hinge axis, divided as quaternions.from_axis_angle divides it.
+            bends = tuple(
+                (int(ch), float(angles[ch, col])) for ch in np.flatnonzero(angles[:, col])
+            )
+            # The unit hinge axis, divided as rotation_arrays.from_axis_angle divides it.
             axis = tuple(f["strain_axes"][col].tolist())
             length = float(np.linalg.norm(axis))
             unit_axis = tuple(a / length for a in axis) if length >= 1e-12 else None
-            finger_bones.append((bone, parent, unit_axis, bends))
-    r = c.roles
-    chains = [
-        [r[f"{upper}.{side}"], r[f"{lower}.{side}"], r[f"{end}.{side}"]]
-        for upper, lower, end in (("upper_arm", "forearm", "hand"), ("thigh", "shin", "foot"))
-        for side in SIDES
-    ]
-    fk = _limb_forward_kinematics(c, chains)
-
-    def limb_frames(frames: LimbFrames):
-        mirror = AXIS_SIGNS.tolist()
-        roots, lengths = frames.roots.tolist(), frames.lengths.tolist()
-        return [(roots[e], mirror[e], lengths[e]) for e in range(5)]
-
-    return {
-        "mount_conjugates": [(q[0], -q[1], -q[2], -q[3]) for q in _floats(p.sensor_orientations)],
-        "sensor_offsets": _floats(p.sensor_positions),
-        "spine_steps": _floats(f["spine_steps"]),
-        "elbow_axis": tuple(quat.unit(ELBOW_REFERENCE_AXIS).tolist()),
-        "elbow_bend": tuple(ELBOW_BEND.tolist()),
-        "elbow_down": float(ELBOW_DOWN_BIAS),
-        "knee_axis": tuple(quat.unit(KNEE_REFERENCE_AXIS).tolist()),
-        "knee_bend": tuple(KNEE_BEND.tolist()),
-        "assembly": list(
-            zip(f["assembly_bones"].tolist(), f["assembly_sources"].tolist(), strict=True)
-        ),
-        "strain_open": p.strain_open.tolist(),
-        "strain_span": span.tolist(),
-        # A zero span divides by zero: numpy gives inf or NaN there, floats would raise.
-        "fingers_on_floats": bool(np.all(span != 0)),
-        "finger_bones": finger_bones,
-        "perf_palm": _floats(f["perf_palm"]),
-        "palm_offsets": _floats(f["palm_offsets"]),
-        # Normalisation: (relative - root) * sign / length, per extremity and axis.
-        "perf_norm": limb_frames(f["perf_frames"]),
-        "char_norm": limb_frames(f["char_frames"]),
-        "head_offset": tuple(f["spine_offsets"]["head"].tolist()),
-        "neck_offset": tuple(f["spine_offsets"]["neck"].tolist()),
-        "perf_ankle_height": float(p.segments["ankle_height"]),
-        "foot_points": [_floats(points) for points in f["foot_points"]],
-        "hip_offsets": _floats(f["rest_limbs"]["leg"][0] - f["hip_rest"]),
-        "shoulder_offsets": _floats(f["rest_limbs"]["arm"][0] - c.neck_base),
-        # (upper, lower) segment lengths per side, metres.
-        "leg_lengths": np.stack(f["limb_lengths"]["leg"], axis=-1).tolist(),
-        "leg_reach_limit": f["leg_reach_limit"].tolist(),
-        "arm_lengths": np.stack(f["limb_lengths"]["arm"], axis=-1).tolist(),
-        "rest_leg": _rest_floats(f["rest_frames"]["leg"]),
-        "rest_arm": _rest_floats(f["rest_frames"]["arm"]),
-        "perf_hip_offsets": [tuple(p.offsets[f"hip.{side}"].tolist()) for side in SIDES],
-        "perf_shoulder_offsets": [tuple(p.offsets[f"shoulder.{side}"].tolist()) for side in SIDES],
-        "touch_perf_seg": f["touch_perf_seg"].tolist(),
-        "touch_perf_off": _floats(f["touch_perf_off"]),
-        "touch_char_slot": f["touch_char_slot"].tolist(),
-        "touch_char_off": _floats(f["touch_char_off"]),
-        "touch_from_wrist": [bool(v) for v in f["touch_from_wrist"]],
-        "char_shoulder_offsets": _floats(f["char_shoulder_offsets"]),
-        "jaw_offset": tuple(f["jaw_offset"].tolist()),
-        "perf_thigh": float(p.segments["thigh"]),
-        "perf_shank": float(p.segments["shank"]),
-        "perf_arm_lengths": (float(p.segments["upper_arm"]), float(p.segments["forearm"])),
-        "perf_leg_lengths": (float(p.segments["thigh"]), float(p.segments["shank"])),
-        "perf_rest_arm": _rest_floats(f["perf_rest"]["arm"]),
-        "perf_rest_leg": _rest_floats(f["perf_rest"]["leg"]),
-        "limb_chains": chains,
-        "limb_fk": fk,
-        "limb_fk_parents": sorted({parent for _b, parent, _o in fk if parent >= 0}),
-    }
+            out.append(FingerBone(bone, parent, unit_axis, bends))
+    return tuple(out)
 
 
-def _limb_forward_kinematics(c: Character, chains) -> list[tuple[int, int, tuple]]:
+def _limb_forward_kinematics(c: Character, chains) -> list[ForwardStep]:
     """Forward kinematics (:meth:`.pose.CharacterPose.bone_heads`) of the limb chains and
-    the bones between them and the hips, parent first: (bone, parent or -1 for "placed
-    from the hips", rest offset from that parent's head or from the hips' head)."""
+    the bones between them and the hips, parent first (see :class:`ForwardStep`)."""
     hips = c.roles["hips"]
     needed: set[int] = set()
     for bone in (b for chain in chains for b in chain):
@@ -485,7 +697,9 @@ def _limb_forward_kinematics(c: Character, chains) -> list[tuple[int, int, tuple
     for bone in sorted(needed):
         parent = int(c.parents[bone])
         if parent < 0 or bone == hips:
-            fk.append((bone, -1, tuple((c.rest_heads[bone] - c.rest_heads[hips]).tolist())))
+            offset = tuple((c.rest_heads[bone] - c.rest_heads[hips]).tolist())
+            fk.append(ForwardStep(bone, -1, offset))
         else:
-            fk.append((bone, parent, tuple((c.rest_heads[bone] - c.rest_heads[parent]).tolist())))
+            offset = tuple((c.rest_heads[bone] - c.rest_heads[parent]).tolist())
+            fk.append(ForwardStep(bone, parent, offset))
     return fk
