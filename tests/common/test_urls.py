@@ -41,7 +41,7 @@ def test_performer_urls_go_through_the_one_parser():
     # The typed parser refuses a parameter given twice (the hand-split one kept the last).
     with pytest.raises(urls.UrlError, match="parameter seed is given twice"):
         open_performer("sim://clap?seed=1&seed=2")
-    with pytest.raises(urls.UrlError, match="seed=1.5 is not a whole number"):
+    with pytest.raises(urls.UrlError, match=r"seed=1\.5 is not a whole number"):
         open_performer("sim://clap?seed=1.5")
 
 
