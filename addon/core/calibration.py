@@ -324,8 +324,12 @@ class HoldDetector:
             self._moved = self._differs(frame, self._last, self.moved_fraction, self.moved_strain)
         if self._run:
             mean = self._run_mean()
-            if self._differs(frame, mean, self.still_fraction, self.still_strain) or (
-                self._turned(frame, mean)
+            # A glove that stops or starts reading changes what a frame holds (no strain
+            # channels, or some): the hold starts again rather than mixing the two.
+            if (
+                frame.strain.shape != mean.strain.shape
+                or self._differs(frame, mean, self.still_fraction, self.still_strain)
+                or self._turned(frame, mean)
             ):
                 self._run = []
         self._add(frame)

@@ -3,6 +3,8 @@ the simulated performer's own (ground-truth) profile."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -137,6 +139,24 @@ def test_hold_needs_stillness_for_the_whole_hold():
 
 
 _FIELDS = ("positions", "orientations", "valid", "strain")
+
+
+def test_a_glove_dropping_out_mid_hold_starts_the_hold_again():
+    # The live wizard feeds a frame without strain when the gauges have no reading; a hold
+    # that had strain must neither crash on it nor mix the two (it starts again).
+    sim = open_performer("sim://calisthenics?height=1.70&seed=2")
+    still = sim.reference_pose_samples(200)
+    still = SensorSamples(np.arange(200) / 60.0, *(getattr(still, f) for f in _FIELDS))
+    assert still.strain.shape[1] > 0
+    detector = HoldDetector(height=1.70, hold_s=1.0)
+    held = []
+    for i in range(200):
+        frame = _slice(still, i, i + 1)
+        if 30 <= i < 40:  # the glove drops out for ten frames
+            frame = dataclasses.replace(frame, strain=np.zeros((1, 0)))
+        held.append(detector.feed(frame).held)
+    # Held once, a second after the glove came back (frame 40), not after frame 0.
+    assert sum(held) == 1 and held.index(True) == 100
 
 
 def test_thresholds_scale_with_the_performer():
