@@ -15,6 +15,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from .core.methods import DriveTarget, RetargetMethod
+
 
 def _samples(text: str) -> int:
     value = int(text)
@@ -52,14 +54,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     bake.add_argument(
         "--method",
-        choices=("tables", "naive"),
-        default="tables",
+        choices=[m.value for m in RetargetMethod],
+        default=RetargetMethod.TABLES.value,
         help="correspondence tables (default) or the naive joint-angle copy",
     )
     bake.add_argument(
         "--target",
-        choices=("ik", "fk"),
-        default="ik",
+        choices=[t.value for t in DriveTarget],
+        default=DriveTarget.IK.value,
         help="key the IK controls (default) or the FK bones",
     )
     bake.add_argument("--fps", type=float, help="scene frame rate (default: the scene's, 30)")
@@ -99,8 +101,12 @@ def _parser() -> argparse.ArgumentParser:
     live.add_argument("--resolution", help="WxH pixels for the renders (default: the file's)")
     live.add_argument("--samples", type=_samples, help="EEVEE samples (default: the file's)")
     live.add_argument("--summary", type=Path, help="write the session's summary as JSON")
-    live.add_argument("--method", choices=("tables", "naive"), default="tables")
-    live.add_argument("--target", choices=("ik", "fk"), default="ik")
+    live.add_argument(
+        "--method", choices=[m.value for m in RetargetMethod], default=RetargetMethod.TABLES.value
+    )
+    live.add_argument(
+        "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
+    )
     bake.add_argument(
         "--bone-map",
         type=Path,

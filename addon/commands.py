@@ -7,7 +7,6 @@ level ``"INFO"``, ``"WARNING"`` or ``"ERROR"``), so operators stay thin.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from pathlib import Path
 
 import bpy
@@ -16,12 +15,9 @@ from ..common import urls
 from ..common.body import BODY_POINTS
 from ..rigs.build_lucy import build_lucy_rig
 from .blender.render_setup import RenderOptions, setup_render
-
-Report = Callable[[str, str], None]
-
-
-def _print_report(level: str, message: str) -> None:
-    print(f"{level}: {message}")
+from .blender.report import Report
+from .blender.report import print_report as _print_report
+from .core.methods import DriveTarget, RetargetMethod
 
 
 def save_blend(out: Path) -> None:
@@ -59,8 +55,8 @@ def bake_file(
     take: Path,
     out: Path,
     rig: Path | None = None,
-    method: str = "tables",
-    target: str = "ik",
+    method: RetargetMethod | str = RetargetMethod.TABLES,
+    target: DriveTarget | str = DriveTarget.IK,
     fps: float | None = None,
     tables: Path | None = None,
     profile: Path | None = None,
@@ -72,7 +68,7 @@ def bake_file(
 
     ``bone_map``: a bone-map preset (JSON) for the rig; without one the rig's stored map
     is used, or the roles are detected from its bone names and hierarchy."""
-    from .bake import BakeOptions, bake_take
+    from .blender.bake import BakeOptions, bake_take
     from .core.bone_map import BoneMap
     from .core.profile import PerformerProfile
     from .core.tables import CorrespondenceTables
@@ -275,8 +271,8 @@ def live_file(
     record: Path | None = None,
     render_every: int = 0,
     out: Path | None = None,
-    method: str = "tables",
-    target: str = "ik",
+    method: RetargetMethod | str = RetargetMethod.TABLES,
+    target: DriveTarget | str = DriveTarget.IK,
     report: Report = _print_report,
     resolution: tuple[int, int] | None = None,
     summary_json: Path | None = None,

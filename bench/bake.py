@@ -203,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     rig = build.build_lucy_rig(scene)
-    options = bake.BakeOptions(target="fk", fps=30)
+    fk = module("addon.core.methods").DriveTarget.FK
+    options = bake.BakeOptions(target=fk, fps=30)
 
     def forget_earlier_bakes() -> None:
         """Each run bakes as a fresh ``lucy bake`` would: the actions of earlier runs
@@ -251,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     arm = rig_pose.rig_arrays(rig)
     rig_channels = module("addon.core.rig_channels")
     channel_plan = rig_channels.build_channel_plan(
-        character, arm.names, arm.rest, arm.parents, set(arm.names), "fk"
+        character, arm.names, arm.rest, arm.parents, set(arm.names), fk
     )
     deltas, heads = rig_channels.armature_space_pose(channel_plan, pose)
     quat = module("common.rotation_arrays")

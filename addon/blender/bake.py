@@ -5,12 +5,12 @@ per block, the solver's, filters' and quaternion signs' state carried from block
 block, so the keys are exactly those of the whole take solved at once and the memory
 is bounded by a block); every channel's values fill one float32 array for the take, then
 each curve is written once with ``keyframe_points.add`` + ``foreach_set`` into a slotted
-action (see :mod:`.blender.action_writer`). Steps:
+action (see :mod:`.action_writer`). Steps:
 
 1. read the take (every complete frame, a crash-cut take too) and resample it by capture
-   time onto the scene frame rate, bridging and reporting gaps (:mod:`.core.timeline`);
-2. retarget with the correspondence tables or the naive baseline (:mod:`.core.retarget`);
-3. turn the pose into pose-bone channels (:mod:`.core.rig_channels`, the same plan the
+   time onto the scene frame rate, bridging and reporting gaps (:mod:`..core.timeline`);
+2. retarget with the correspondence tables or the naive baseline (:mod:`..core.retarget`);
+3. turn the pose into pose-bone channels (:mod:`..core.rig_channels`, the same plan the
    live tick converts one frame with);
 4. key either the IK controls (hand and foot targets, poles, torso; what an animator
    edits) or the FK bones, plus each limb's ``ik_fk`` switch;
@@ -32,29 +32,36 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..common import rotation_arrays as quat
-from ..common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
-from .blender import action_writer as aw
-from .blender.camera_bake import bake_camera
-from .blender.character import character_from_armature
-from .blender.rig_pose import rig_arrays
-from .blender.tables_editor import tables_from_armature
-from .core.bone_map import BoneMap
-from .core.calibration import CalibrationError, calibrate_take
-from .core.lens import LensCalibration
-from .core.pose_space import QuaternionContinuity
-from .core.profile import PerformerProfile
-from .core.reference_pose import reference_pose
-from .core.retarget import CharacterPose, NaiveRetargeter, Retargeter
-from .core.rig_channels import LIMB_CHAINS, ChannelPlanError, build_channel_plan, channels
-from .core.tables import CorrespondenceTables
-from .core.timeline import Resampler, ResampleReport, resample
-from .take_io import TakeArrays, load_take
+from ...common import rotation_arrays as quat
+from ...common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
+from ...rigs.lucy_layout import IK_FK_PROPERTY
+from ..core.bone_map import BoneMap
+from ..core.calibration import CalibrationError, calibrate_take
+from ..core.delays import LiveDelays
+from ..core.lens import LensCalibration
+from ..core.methods import DriveTarget, RetargetMethod, choices
+from ..core.pose_space import QuaternionContinuity
+from ..core.profile import PerformerProfile
+from ..core.retarget import CharacterPose
+from ..core.rig_channels import LIMB_CHAINS, ChannelPlanError, channels
+from ..core.tables import CorrespondenceTables
+from ..core.timeline import Resampler, ResampleReport, resample
+from ..take_io import TakeArrays, load_take
+from . import action_writer as aw
+from .camera_bake import bake_camera
+from .report import Report, print_report
+from .rig_preparation import (
+    PreparedRig,
+    RigPlan,
+    Solver,
+    make_solver,
+    plan_rig,
+    use_quaternion_rotation,
+)
+from .tables_editor import tables_from_armature
 
-Report = Callable[[str, str], None]
 Progress = Callable[[float, str], None]
 
-IK_FK_PROPERTY = "ik_fk"
 BLOCK_FRAMES = 1024
 """Frames resampled, solved and converted at a time by :func:`bake_take`."""
 MIN_BLOCK_FRAMES = 160
@@ -81,8 +88,8 @@ class BakeError(ValueError):
 class BakeOptions:
     """How to bake. ``fps`` None keeps the scene's frame rate."""
 
-    method: str = "tables"  # "tables" (correspondence tables) or "naive" (joint angles)
-    target: str = "ik"  # "ik": key the IK controls; "fk": key the bones
+    method: RetargetMethod = RetargetMethod.TABLES
+    target: DriveTarget = DriveTarget.IK
     fps: float | None = None
     nla_strip: bool = False  # also push the action into an NLA strip named after the take
     tables: CorrespondenceTables | None = None  # None: the rig's stored tables or defaults
@@ -90,17 +97,17 @@ class BakeOptions:
     # Explicit capture times (s, the bridge's monotonic clock, as on the wire) to key, one
     # per frame, instead of the fps grid: a live recording is baked at the times it showed.
     times_s: tuple[float, ...] | None = None
-    # The camera pose and the lens taken this much later than the body (s): the live
-    # session's body delay minus its camera (lens) delay, so the bake aligns them alike.
-    camera_offset_s: float = 0.0
-    lens_offset_s: float = 0.0
+    # The live session's delays (frames at the scene's rate) a recording was shown with:
+    # the camera pose and the lens are keyed at the capture times shown with each body
+    # frame. None: every stream at the body's capture time.
+    delays: LiveDelays | None = None
     bone_map: BoneMap | None = None  # None: the rig's stored bone map, else detected
 
     def check(self) -> None:
-        if self.method not in ("tables", "naive"):
-            raise BakeError(f"method {self.method!r}: expected 'tables' or 'naive'")
-        if self.target not in ("ik", "fk"):
-            raise BakeError(f"target {self.target!r}: expected 'ik' or 'fk'")
+        if self.method not in tuple(RetargetMethod):
+            raise BakeError(f"method {self.method!r}: expected {choices(RetargetMethod)}")
+        if self.target not in tuple(DriveTarget):
+            raise BakeError(f"target {self.target!r}: expected {choices(DriveTarget)}")
         if self.fps is not None and not (1 <= self.fps <= 1000):
             raise BakeError(f"fps {self.fps}: expected a frame rate from 1 to 1000")
 
@@ -116,10 +123,6 @@ class BakeResult:
     resample: ResampleReport
     take: str
     timings_s: dict[str, float] = field(default_factory=dict)
-
-
-def _print_report(level: str, message: str) -> None:
-    print(f"{level}: {message}")
 
 
 def _no_progress(fraction: float, message: str) -> None:
@@ -153,15 +156,9 @@ def performer_profile(
     )
 
 
-def stored_tables(arm_obj: bpy.types.Object) -> CorrespondenceTables | None:
-    """Tables edited on the rig (Lucy > Tables, kept on the armature; or the older
-    ``Object["lucy_tables"]`` JSON), or None for the defaults."""
-    return tables_from_armature(arm_obj)
-
-
 def take_resampler(take: TakeArrays, fps: float, options: BakeOptions) -> Resampler:
     """The take's body sensors and strain, resampled to ``fps`` (or at ``options.times_s``)
-    block by block (:class:`.core.timeline.Resampler`)."""
+    block by block (:class:`..core.timeline.Resampler`)."""
     return Resampler(
         take.times_s,
         take.positions,
@@ -258,27 +255,21 @@ class SolvedBlocks:
         self.wall_s = time.perf_counter() - self._started
 
 
-def _solver(take: TakeArrays, character, options: BakeOptions, tables):
-    profile = performer_profile(take, options.profile)
-    if options.method == "naive":
-        return NaiveRetargeter(profile, character), profile
-    return Retargeter(profile, character, tables), profile
-
-
 def solve_take(
     take: TakeArrays,
     fps: float,
     character,
     options: BakeOptions,
     tables: CorrespondenceTables | None,
-) -> tuple[np.ndarray, CharacterPose, ResampleReport, object, PerformerProfile]:
+) -> tuple[np.ndarray, CharacterPose, ResampleReport, Solver, PerformerProfile]:
     """Resample the take to ``fps`` and retarget all of it in one pass (the whole-take
     reference the streaming bake is held equal to; memory grows with the take).
 
     Returns (grid_s, pose, resample report, solver, profile).
     """
     resampler = take_resampler(take, fps, options)
-    solver, profile = _solver(take, character, options, tables)
+    profile = performer_profile(take, options.profile)
+    solver = make_solver(options.method, profile, character, tables)
     pose = solver.solve(_samples(resampler, 0, len(resampler)))
     return resampler.grid, pose, resampler.report, solver, profile
 
@@ -311,61 +302,54 @@ def _warn_about_the_rig(arm_obj: bpy.types.Object, character, report: Report) ->
         )
 
 
-def bake_take(
-    take_path: str | Path,
-    arm_obj: bpy.types.Object,
-    scene: bpy.types.Scene,
-    options: BakeOptions = BakeOptions(),
-    report: Report = _print_report,
-    progress: Progress = _no_progress,
-    block_frames: int = BLOCK_FRAMES,
-) -> BakeResult:
-    """Bake ``take_path`` onto ``arm_obj`` (see the module docstring). The take is
-    resampled, solved and converted ``block_frames`` frames at a time, the solver's and
-    filters' state carried from block to block: the keys are exactly those of the whole
-    take solved at once, and memory is bounded by a block (plus the keys)."""
-    options.check()
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
+class StageClock:
+    """Seconds each stage of a bake took (:attr:`BakeResult.timings_s`, in stage order;
+    ``bench/bake.py`` reads them): :meth:`lap` ends a stage, :meth:`lap_to` adds to one
+    run in blocks, :meth:`restart` skips a wait that belongs to no stage."""
 
-    def lap(name: str) -> None:
-        nonlocal clock
+    def __init__(self) -> None:
+        self.timings: dict[str, float] = {}
+        self._clock = time.perf_counter()
+
+    def lap(self, name: str) -> None:
         now = time.perf_counter()
-        timings[name] = now - clock
-        clock = now
+        self.timings[name] = now - self._clock
+        self._clock = now
 
-    def restart() -> None:  # a wait that belongs to no stage
-        nonlocal clock
-        clock = time.perf_counter()
-
-    def lap_to(name: str) -> None:  # a stage run in blocks: its time summed
-        nonlocal clock
+    def lap_to(self, name: str) -> None:
         now = time.perf_counter()
-        timings[name] += now - clock
-        clock = now
+        self.timings[name] = self.timings.get(name, 0.0) + now - self._clock
+        self._clock = now
 
-    rig = rig_arrays(arm_obj)
-    # The solver works on the character in the performer's reference pose (arms
-    # hanging); a T- or A-pose rig's changes are taken back to its own rest (the plan).
-    reference = reference_pose(character_from_armature(arm_obj, options.bone_map))
-    character = reference.character
-    # Deform bones, and the bones playing a role (a metarig or mocap skeleton may not
-    # mark them deforming).
-    deform = {b.name for b in arm_obj.data.bones if b.use_deform}
-    deform |= {character.bone_names[i] for i in character.roles.values()}
+    def restart(self) -> None:
+        self._clock = time.perf_counter()
+
+
+@dataclass
+class BodyCurves:
+    """The body's curves and every curve's values for the whole take (float32, what the
+    keys hold; the only array that grows with the take): the located bones' locations
+    (3 rows each), then the rotated bones' quaternions (4 rows each, w, x, y, z), then
+    each limb's IK/FK switch (1 row each, the target's value throughout)."""
+
+    curves: list[aw.Channel]
+    columns: np.ndarray
+    n_located: int
+    n_rotated: int
+
+
+def _read_rig(arm_obj: bpy.types.Object, options: BakeOptions) -> RigPlan:
+    """Stage "read" (first half): the rig, before the take (a rig that the target cannot be
+    keyed on is refused before a long take is read)."""
     try:
-        plan = build_channel_plan(
-            character,
-            rig.names,
-            rig.rest,
-            rig.parents,
-            deform,
-            options.target,
-            turns=reference.turns if reference.turned else None,
-        )
+        return plan_rig(arm_obj, options.target, options.bone_map)
     except ChannelPlanError as error:
         raise BakeError(f"rig {arm_obj.name!r}: {error}") from None
-    progress(0.0, "reading the take")
+
+
+def _read_take(take_path: str | Path, report: Report) -> TakeArrays:
+    """Stage "read" (second half): every complete frame of the take, refused when no
+    point of any frame is valid."""
     take = load_take(take_path)
     report("INFO", take.describe())
     if not take.valid.any():
@@ -373,87 +357,91 @@ def bake_take(
             f"{take_path}: no valid samples: every point of all {len(take.times_s)} frames is "
             "lost or absent (did the devices deliver?); nothing to bake"
         )
-    lap("read")
-    fps = float(options.fps or scene.render.fps / scene.render.fps_base)
-    if reference.turned:
-        report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
-    _warn_about_the_rig(arm_obj, character, report)
-    tables = options.tables or stored_tables(arm_obj)
-    resampler = take_resampler(take, fps, options)
-    resample_report = resampler.report
-    if resample_report.gaps:
-        report("WARNING", resample_report.describe())
-    solver, profile = _solver(take, character, options, tables)
-    grid = resampler.grid
-    total = len(grid)
+    return take
 
-    rotated = [rig.names[b] for b in plan.rotated]
-    located = [rig.names[b] for b in plan.located]
+
+def _body_curves(rig: RigPlan, total: int) -> BodyCurves:
+    """The curves the channel plan keys, their value rows allocated for ``total`` frames
+    and the IK/FK switches' rows filled."""
+    names = rig.arrays.names
+    rotated = [names[b] for b in rig.channel_plan.rotated]
+    located = [names[b] for b in rig.channel_plan.located]
     curves = aw.pose_bone_channels(located, rotation=False, location=True)
     curves += aw.pose_bone_channels(rotated, rotation=True)
-    switch = 1.0 if options.target == "ik" else 0.0
-    controls = [c for c in LIMB_CHAINS if c in rig.names]
-    curves += [aw.Channel(f'pose.bones["{c}"]["{IK_FK_PROPERTY}"]', 0, "IK/FK") for c in controls]
-    # Every curve's values for the whole take (float32, what the keys hold), filled block
-    # by block: the only array that grows with the take.
+    curves += [
+        aw.Channel(f'pose.bones["{c}"]["{IK_FK_PROPERTY}"]', 0, "IK/FK") for c in rig.ik_fk_controls
+    ]
     columns = np.empty((len(curves), total), dtype=np.float32)
     n_located, n_rotated = 3 * len(located), 4 * len(rotated)
-    columns[n_located + n_rotated :] = switch
+    columns[n_located + n_rotated :] = rig.target.ik_fk_switch
+    return BodyCurves(curves, columns, n_located, n_rotated)
+
+
+def _solve_and_convert(
+    prepared: PreparedRig,
+    resampler: Resampler,
+    body: BodyCurves,
+    block_frames: int,
+    clock: StageClock,
+    progress: Progress,
+) -> None:
+    """Stages "retarget" and "convert": every block solved and its channels written into
+    ``body.columns``. The solver runs a block ahead on a worker thread (numpy only: no bpy
+    there) while this thread converts the block before: numpy lets go of the GIL inside
+    its loops, so the two overlap by about a quarter on two cores, with the same numbers.
+    """
+    solver, plan = prepared.solver, prepared.channel_plan
+    n_located, n_rotated = body.n_located, body.n_rotated
+    total = body.columns.shape[1]
     continuity = QuaternionContinuity()
-    lap("setup")  # the solver's plan and tables, the curves
-    timings["convert"] = 0.0
-    # The solver runs a block ahead on a worker thread (numpy only: no bpy there) while
-    # this thread converts the block before: numpy lets go of the GIL inside its loops,
-    # so the two overlap by about a quarter on two cores, with the same numbers.
+    clock.timings["convert"] = 0.0
     blocks = SolvedBlocks(solver, resampler, block_bounds(total, block_frames))
     with blocks:
         for start, stop, pose, samples in blocks:
             progress(0.1 + 0.6 * start / total, "retargeting")
-            restart()  # the wait for the worker is not conversion
+            clock.restart()  # the wait for the worker is not conversion
             solver.add_fingers(pose, samples)
             rotation, location = channels(plan, pose, continuity)
             del pose
-            block = columns[:, start:stop]
+            block = body.columns[:, start:stop]
             block[:n_located] = location.reshape(stop - start, -1).T
             block[n_located : n_located + n_rotated] = rotation.reshape(stop - start, -1).T
-            lap_to("convert")
-    timings["retarget"] = blocks.busy_s
-    timings["retarget_and_convert"] = blocks.wall_s
+            clock.lap_to("convert")
+    clock.timings["retarget"] = blocks.busy_s
+    clock.timings["retarget_and_convert"] = blocks.wall_s
 
-    # From here on only the camera's columns of the take are read: the body's samples (a
-    # hundred megabytes for an hour's take) go before the keys are made, when the process
-    # peaks.
-    times_s, camera, camera_valid, header = (
-        take.times_s,
-        take.camera,
-        take.camera_valid,
-        take.header,
-    )
-    del take, resampler
-    progress(0.7, "writing keys")
-    bad = int(np.count_nonzero(~np.isfinite(columns)))
+
+def _write_body_action(
+    take_path: str | Path,
+    arm_obj: bpy.types.Object,
+    prepared: PreparedRig,
+    profile: PerformerProfile,
+    body: BodyCurves,
+    frames: np.ndarray,
+    fps: float,
+) -> tuple[bpy.types.Action, bpy.types.ActionSlot]:
+    """Stage "keys": the action of the body's curves at ``frames``, assigned to the rig,
+    with the tables, profile and options used stored on it (a re-bake is one call)."""
+    bad = int(np.count_nonzero(~np.isfinite(body.columns)))
     if bad:
         # The take's values are finite (the decoder refuses anything else), so this is the
         # retargeting's doing; keys that are NaN would silently wreck the action.
         raise BakeError(f"{take_path}: the retarget produced {bad} non-finite key values")
-    frames = np.arange(1, total + 1, dtype=float)
-    name = Path(take_path).stem
-    action, slot, bag = aw.new_slotted_action(name, arm_obj)
-    aw.write_curves(bag, curves, frames, columns)
-    del columns
-    for pb in arm_obj.pose.bones:
-        pb.rotation_mode = "QUATERNION"
+    action, slot, bag = aw.new_slotted_action(Path(take_path).stem, arm_obj)
+    aw.write_curves(bag, body.curves, frames, body.columns)
+    use_quaternion_rotation(arm_obj)
     aw.assign_action(arm_obj, action, slot)
+    solver, character = prepared.solver, prepared.character
     if hasattr(solver, "tables"):
         action["lucy_tables"] = json.dumps(solver.tables.to_dict(), sort_keys=True)
     action["lucy_profile"] = json.dumps(profile.to_dict(), sort_keys=True)
     action["lucy_bake"] = json.dumps(
         {
             "take": str(Path(take_path).resolve()),
-            "method": options.method,
-            "target": options.target,
+            "method": prepared.method,
+            "target": prepared.target,
             "fps": fps,
-            "frames": len(grid),
+            "frames": len(frames),
             "bone_map": {
                 role: character.bone_names[i] for role, i in sorted(character.roles.items())
             },
@@ -461,42 +449,147 @@ def bake_take(
         sort_keys=True,
     )
     action.use_frame_range = True
-    action.frame_start, action.frame_end = 1, len(grid)
-    lap("keys")
+    action.frame_start, action.frame_end = 1, len(frames)
+    return action, slot
 
-    camera_action = None
-    if camera is not None:
-        progress(0.85, "baking the camera")
-        body_times = grid + float(np.min(times_s))  # the grid on the take's clock
 
-        def camera_at(offset_s: float) -> np.ndarray:
-            return resample(
-                times_s,
-                np.zeros((len(times_s), 1, 3)),
-                np.tile(quat.IDENTITY, (len(times_s), 1, 1)),
-                camera_valid[:, None],
-                fps,
-                extra=camera,
-                at_times_s=body_times + offset_s,
-            )[3]
+@dataclass(frozen=True)
+class TakeCamera:
+    """The take's studio camera columns (FreeD: pan, tilt, roll, x, y, z, zoom, focus),
+    kept when the body's samples are let go: ``times_s`` (N,) the take's capture times,
+    ``columns`` (N, 8), ``valid`` (N,), and the take's header (its lens calibration)."""
 
-        camera_columns = camera_at(options.camera_offset_s)
-        if options.lens_offset_s != options.camera_offset_s:
-            camera_columns[:, 6:8] = camera_at(options.lens_offset_s)[:, 6:8]
-        lens = LensCalibration.from_header(header)
-        camera_action = bake_camera(scene, frames, camera_columns, lens, f"{name} camera")
-        lap("camera")
+    times_s: np.ndarray
+    columns: np.ndarray
+    valid: np.ndarray
+    header: dict
 
+
+def _bake_take_camera(
+    scene: bpy.types.Scene,
+    camera: TakeCamera,
+    grid_s: np.ndarray,
+    frames: np.ndarray,
+    fps: float,
+    camera_after_body_s: tuple[float, float],
+    action_name: str,
+) -> bpy.types.Action:
+    """Stage "camera": the studio camera keyed at ``frames``, its pose and its lens each
+    sampled ``camera_after_body_s`` (pose, lens) seconds after the body's grid times
+    ``grid_s`` (seconds from the take's first frame)."""
+    times_s = camera.times_s
+    body_times = grid_s + float(np.min(times_s))  # the grid on the take's clock
+
+    def camera_at(offset_s: float) -> np.ndarray:
+        return resample(
+            times_s,
+            np.zeros((len(times_s), 1, 3)),
+            np.tile(quat.IDENTITY, (len(times_s), 1, 1)),
+            camera.valid[:, None],
+            fps,
+            extra=camera.columns,
+            at_times_s=body_times + offset_s,
+        )[3]
+
+    pose_after_s, lens_after_s = camera_after_body_s
+    camera_columns = camera_at(pose_after_s)
+    if lens_after_s != pose_after_s:
+        camera_columns[:, 6:8] = camera_at(lens_after_s)[:, 6:8]
+    lens = LensCalibration.from_header(camera.header)
+    return bake_camera(scene, frames, camera_columns, lens, action_name)
+
+
+def _finish_scene(
+    take_path: str | Path,
+    scene: bpy.types.Scene,
+    arm_obj: bpy.types.Object,
+    action: bpy.types.Action,
+    slot: bpy.types.ActionSlot,
+    options: BakeOptions,
+    frames: int,
+    fps: float,
+) -> None:
+    """The scene plays the take: its frame range and rate; the action also pushed into an
+    NLA strip named after the take when ``options.nla_strip``."""
     if options.nla_strip:
+        name = Path(take_path).stem
         track = arm_obj.animation_data.nla_tracks.new()
         track.name = name
         strip = track.strips.new(name, 1, action)
         strip.action_slot = slot
-    scene.frame_start, scene.frame_end = 1, len(grid)
+    scene.frame_start, scene.frame_end = 1, frames
     scene.render.fps, scene.render.fps_base = _fps_fraction(fps)
+
+
+def bake_take(
+    take_path: str | Path,
+    arm_obj: bpy.types.Object,
+    scene: bpy.types.Scene,
+    options: BakeOptions = BakeOptions(),
+    report: Report = print_report,
+    progress: Progress = _no_progress,
+    block_frames: int = BLOCK_FRAMES,
+) -> BakeResult:
+    """Bake ``take_path`` onto ``arm_obj`` (see the module docstring). The take is
+    resampled, solved and converted ``block_frames`` frames at a time, the solver's and
+    filters' state carried from block to block: the keys are exactly those of the whole
+    take solved at once, and memory is bounded by a block (plus the keys). The seconds
+    each stage took are in :attr:`BakeResult.timings_s`: read, setup, convert, retarget,
+    retarget_and_convert, keys and (with a camera) camera."""
+    options.check()
+    clock = StageClock()
+    # The delays are frames at the scene's rate as it was live, before the bake sets it.
+    scene_frame_s = scene.render.fps_base / scene.render.fps
+    rig = _read_rig(arm_obj, options)
+    progress(0.0, "reading the take")
+    take = _read_take(take_path, report)
+    clock.lap("read")
+
+    fps = float(options.fps or scene.render.fps / scene.render.fps_base)
+    if rig.reference.turned:
+        report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
+    _warn_about_the_rig(arm_obj, rig.character, report)
+    tables = options.tables or tables_from_armature(arm_obj)
+    resampler = take_resampler(take, fps, options)
+    if resampler.report.gaps:
+        report("WARNING", resampler.report.describe())
+    profile = performer_profile(take, options.profile)
+    prepared = rig.with_solver(profile, tables, options.method)
+    grid = resampler.grid
+    body = _body_curves(rig, len(grid))
+    clock.lap("setup")  # the solver's plan and tables, the curves
+
+    _solve_and_convert(prepared, resampler, body, block_frames, clock, progress)
+    resample_report = resampler.report
+    # From here on only the camera's columns of the take are read: the body's samples (a
+    # hundred megabytes for an hour's take) go before the keys are made, when the process
+    # peaks.
+    camera = None
+    if take.camera is not None:
+        camera = TakeCamera(take.times_s, take.camera, take.camera_valid, take.header)
+    del take, resampler
+    progress(0.7, "writing keys")
+    frames = np.arange(1, len(grid) + 1, dtype=float)
+    action, slot = _write_body_action(take_path, arm_obj, prepared, profile, body, frames, fps)
+    del body
+    clock.lap("keys")
+
+    camera_action = None
+    if camera is not None:
+        progress(0.85, "baking the camera")
+        delays = options.delays or LiveDelays()
+        camera_after_body_s = delays.after_body_s(scene_frame_s)
+        name = f"{Path(take_path).stem} camera"
+        camera_action = _bake_take_camera(
+            scene, camera, grid, frames, fps, camera_after_body_s, name
+        )
+        clock.lap("camera")
+
+    _finish_scene(take_path, scene, arm_obj, action, slot, options, len(grid), fps)
     progress(1.0, "done")
     report("INFO", f"baked {len(grid)} frames at {fps:g} fps into {action.name!r}")
-    return BakeResult(action, camera_action, len(grid), fps, resample_report, name, timings)
+    name = Path(take_path).stem
+    return BakeResult(action, camera_action, len(grid), fps, resample_report, name, clock.timings)
 
 
 def _fps_fraction(fps: float) -> tuple[int, float]:

@@ -14,9 +14,10 @@ from pathlib import Path
 
 import bpy
 
+from ..core.delays import LiveDelays
 from ..core.lens import EncoderRange, LensCalibration, LensTable, LensTableError
 from ..core.profile import PerformerProfile
-from .live_session import LiveDelays, LiveSession
+from .live_session import LiveSession
 
 
 def lens_from_settings(live) -> LensCalibration:

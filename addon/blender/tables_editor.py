@@ -12,8 +12,6 @@ draws. The live session and the next bake read the tables through
 
 from __future__ import annotations
 
-import json
-
 import bpy
 import numpy as np
 
@@ -26,7 +24,6 @@ from ..core.tables import (
     row_problems,
 )
 
-LEGACY_PROPERTY = "lucy_tables"  # tables kept as JSON on the rig object before the editor
 CURVE_GROUP = ".Lucy table curve"  # a hidden node group whose float curve the panel draws
 
 
@@ -37,7 +34,7 @@ def _settings(owner):
 
 def has_tables(arm_obj: bpy.types.Object) -> bool:
     """Whether the armature carries edited tables (else the defaults are used)."""
-    return len(_settings(arm_obj).tables) > 0 or bool(arm_obj.get(LEGACY_PROPERTY))
+    return len(_settings(arm_obj).tables) > 0
 
 
 def rows_of(arm_obj, table: str) -> list[Row]:
@@ -48,10 +45,8 @@ def rows_of(arm_obj, table: str) -> list[Row]:
 def tables_from_armature(arm_obj: bpy.types.Object) -> CorrespondenceTables | None:
     """The edited tables, validated (``TableError`` names the table and row), or None
     when the armature has none (the solver then builds the defaults)."""
-    settings = _settings(arm_obj)
-    if len(settings.tables) == 0:
-        legacy = arm_obj.get(LEGACY_PROPERTY)
-        return CorrespondenceTables.from_dict(json.loads(legacy)) if legacy else None
+    if len(_settings(arm_obj).tables) == 0:
+        return None
     return CorrespondenceTables({name: rows_of(arm_obj, name) for name in TABLE_NAMES})
 
 
@@ -65,8 +60,6 @@ def store_tables(arm_obj: bpy.types.Object, tables: CorrespondenceTables) -> Non
         for row in tables.rows(name):
             item = group.rows.add()
             item.name, item.performer, item.character = row.name, row.performer, row.character
-    if LEGACY_PROPERTY in arm_obj:
-        del arm_obj[LEGACY_PROPERTY]
     settings.tables_revision += 1
     refresh_curve(arm_obj.data)
 
@@ -107,15 +100,12 @@ def move_row(arm_obj: bpy.types.Object, table: str, index: int, step: int) -> in
 def _write_rows(arm_obj: bpy.types.Object, table: str, rows: list[Row]) -> None:
     settings = _settings(arm_obj)
     if len(settings.tables) == 0:
-        # The first edit starts from the tables in use: the older JSON on the object, or
-        # (they need the profile and the character) the defaults, made by Reset first.
-        in_use = tables_from_armature(arm_obj)
-        if in_use is None:
-            raise TableError(
-                f"{arm_obj.name}: the default tables are in use; Reset to Defaults first, "
-                "then edit their rows"
-            )
-        store_tables(arm_obj, in_use)
+        # The defaults are in use (they need the profile and the character): Reset makes
+        # them first.
+        raise TableError(
+            f"{arm_obj.name}: the default tables are in use; Reset to Defaults first, "
+            "then edit their rows"
+        )
     group = settings.tables[table]
     group.rows.clear()
     for row in rows:

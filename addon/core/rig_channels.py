@@ -29,6 +29,7 @@ import numpy as np
 from ...common import rotation_arrays as quat
 from ...common import rotation_floats as rot
 from .character import Character
+from .methods import DriveTarget, choices
 from .pose_space import QuaternionContinuity, local_channels
 from .solver.plan import ForwardStep, Quaternion, Vector
 from .solver.pose import CharacterPose
@@ -54,7 +55,11 @@ class ChannelPlanError(ValueError):
 
 
 def keyed_bones(
-    names: tuple[str, ...], deform: set[str], target: str, hips: str = "hips", above_hips=()
+    names: tuple[str, ...],
+    deform: set[str],
+    target: DriveTarget | str,
+    hips: str = "hips",
+    above_hips=(),
 ) -> tuple[list[str], list[str]]:
     """(bones keyed with rotation, bones keyed with location) for ``target``.
 
@@ -64,7 +69,7 @@ def keyed_bones(
     carries the bones above the hips along with the hips' position, so they need location
     keys whatever they are called. ``deform``: the bones the core moves."""
     base = list(dict.fromkeys(n for n in ("root", "torso", *above_hips, hips) if n in names))
-    if target == "fk":
+    if DriveTarget(target) is DriveTarget.FK:
         rotated = base + [n for n in names if n in deform and n not in base]
         return rotated, base
     # IK: the limbs' upper and lower bones are solved by Blender's IK constraints and the
@@ -170,16 +175,17 @@ def build_channel_plan(
     rest_matrices: np.ndarray,
     parents,
     deform: set[str],
-    target: str = "ik",
+    target: DriveTarget | str = DriveTarget.IK,
     turns: np.ndarray | None = None,
 ) -> ChannelPlan:
     """The plan for ``character``'s poses on the rig whose bones are ``names`` with rest
     matrices (B, 4, 4) (armature space) and ``parents``; ``target`` "ik" or "fk";
     ``turns`` the reference-pose turns of a T- or A-pose rig (None: none)."""
     names = tuple(names)
-    if target not in ("ik", "fk"):
-        raise ChannelPlanError(f"target {target!r}: expected 'ik' or 'fk'")
-    if target == "ik":
+    if target not in tuple(DriveTarget):
+        raise ChannelPlanError(f"target {target!r}: expected {choices(DriveTarget)}")
+    target = DriveTarget(target)
+    if target is DriveTarget.IK:
         missing = [c for c in IK_CONTROLS if c not in names]
         if missing:
             raise ChannelPlanError(

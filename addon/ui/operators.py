@@ -10,6 +10,7 @@ import bpy
 from ...common.body import LANDMARKS as LANDMARK_NAMES
 from ...rigs.build_lucy import ARMATURE_NAME, build_lucy_rig
 from ..blender.render_setup import RenderOptions, setup_render
+from ..core.methods import DriveTarget, RetargetMethod
 from .properties import METHOD_ITEMS, TARGET_ITEMS
 
 # The errors an operator shows the user and is cancelled by: the project's own (all
@@ -143,8 +144,10 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     filter_glob: bpy.props.StringProperty(default="*.take", options={"HIDDEN"})
-    method: bpy.props.EnumProperty(name="Method", items=METHOD_ITEMS, default="tables")
-    target: bpy.props.EnumProperty(name="Keys", items=TARGET_ITEMS, default="ik")
+    method: bpy.props.EnumProperty(
+        name="Method", items=METHOD_ITEMS, default=RetargetMethod.TABLES.value
+    )
+    target: bpy.props.EnumProperty(name="Keys", items=TARGET_ITEMS, default=DriveTarget.IK.value)
     fps: bpy.props.IntProperty(
         name="Frame Rate", description="0 keeps the scene's frame rate", default=0, min=0
     )
@@ -156,7 +159,7 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        from ..bake import BakeOptions, bake_take
+        from ..blender.bake import BakeOptions, bake_take
 
         options = BakeOptions(
             method=self.method,

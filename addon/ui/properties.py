@@ -5,15 +5,20 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.methods import DriveTarget, RetargetMethod
 from ..core.tables import TABLE_NAMES
 
 METHOD_ITEMS = (
-    ("tables", "Correspondence Tables", "Retarget by meaning (contacts kept)"),
-    ("naive", "Naive", "Copy the performer's joint angles (baseline)"),
+    (RetargetMethod.TABLES.value, "Correspondence Tables", "Retarget by meaning (contacts kept)"),
+    (RetargetMethod.NAIVE.value, "Naive", "Copy the performer's joint angles (baseline)"),
 )
 TARGET_ITEMS = (
-    ("ik", "IK Controls", "Hand and foot targets, poles and torso (Blender's IK solves)"),
-    ("fk", "FK Bones", "Every bone's rotation"),
+    (
+        DriveTarget.IK.value,
+        "IK Controls",
+        "Hand and foot targets, poles and torso (Blender's IK solves)",
+    ),
+    (DriveTarget.FK.value, "FK Bones", "Every bone's rotation"),
 )
 
 
@@ -60,8 +65,10 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
     drive_camera: bpy.props.BoolProperty(
         name="Drive Camera", description="Move the camera from the FreeD tracking", default=True
     )
-    method: bpy.props.EnumProperty(name="Method", items=METHOD_ITEMS, default="tables")
-    target: bpy.props.EnumProperty(name="Drive", items=TARGET_ITEMS, default="ik")
+    method: bpy.props.EnumProperty(
+        name="Method", items=METHOD_ITEMS, default=RetargetMethod.TABLES.value
+    )
+    target: bpy.props.EnumProperty(name="Drive", items=TARGET_ITEMS, default=DriveTarget.IK.value)
     body_delay: bpy.props.FloatProperty(
         name="Body Delay",
         description="Frames (at the scene's rate) the body is shown late",

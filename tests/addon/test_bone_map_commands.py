@@ -102,7 +102,7 @@ def test_landmark_empties_are_placed_and_the_animator_can_move_them(bpy, metarig
 
 
 def test_a_rig_without_ik_controls_says_to_bake_fk(bpy, metarig, ext_module, tmp_path):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     with pytest.raises(bake.BakeError, match=r"has no hand_ik\.L.*bake with target 'fk'"):
         bake.bake_take(tmp_path / "x.take", metarig, bpy.context.scene, bake.BakeOptions())
 

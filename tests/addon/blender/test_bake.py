@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from ..conftest import REPO, mocap_clip_or_skip, run_lucy
+from ...conftest import REPO, mocap_clip_or_skip, run_lucy
 
 pytestmark = pytest.mark.blender
 
@@ -81,7 +81,7 @@ def _compare(bpy, arm, pose, names, frames, tolerance):
 
 @pytest.mark.parametrize("target", ["fk", "ik"])
 def test_sim_take_bakes_to_the_live_pose(bpy, lucy_rig, ext_module, sim_take, target):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     options = bake.BakeOptions(target=target, fps=30)
     result = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options)
     action = lucy_rig.animation_data.action
@@ -122,7 +122,7 @@ def test_sim_take_bakes_to_the_live_pose(bpy, lucy_rig, ext_module, sim_take, ta
 
 
 def test_bvh_take_bakes(bpy, lucy_rig, ext_module, bvh_take):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     options = bake.BakeOptions(target="ik", fps=24)
     result = bake.bake_take(bvh_take, lucy_rig, bpy.context.scene, options)
     assert result.frames == 61 and bpy.context.scene.render.fps == 24
@@ -131,7 +131,7 @@ def test_bvh_take_bakes(bpy, lucy_rig, ext_module, bvh_take):
 
 
 def test_naive_method_bakes_too(bpy, lucy_rig, ext_module, sim_take):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     options = bake.BakeOptions(method="naive", target="fk", fps=30)
     result = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options)
     assert json.loads(result.action["lucy_bake"])["method"] == "naive"
@@ -141,7 +141,7 @@ def test_naive_method_bakes_too(bpy, lucy_rig, ext_module, sim_take):
 
 
 def test_rebake_follows_edited_tables(bpy, lucy_rig, ext_module, sim_take):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     tables_module = ext_module("addon.core.tables")
     first = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30))
     tables = tables_module.CorrespondenceTables.from_dict(json.loads(first.action["lucy_tables"]))
@@ -151,7 +151,9 @@ def test_rebake_follows_edited_tables(bpy, lucy_rig, ext_module, sim_take):
     for row in edited["tables"]["hand.L.x"]:
         row["character"] += 0.3
     edited_tables = tables_module.CorrespondenceTables.from_dict(edited)
-    lucy_rig["lucy_tables"] = json.dumps(edited_tables.to_dict())
+    tables_editor = ext_module("addon.blender.tables_editor")
+    tables_editor.store_tables(lucy_rig, edited_tables)
+    edited_tables = tables_editor.tables_from_armature(lucy_rig)  # as kept: float32 values
     second = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30))
     assert json.loads(second.action["lucy_tables"]) == edited_tables.to_dict()
     scene = bpy.context.scene
@@ -175,7 +177,7 @@ def test_gaps_are_interpolated_and_reported(bpy, lucy_rig, ext_module, sim_take,
             if not 60 <= i < 90:  # half a second lost
                 writer.append_frame(datagram)
     messages = []
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     result = bake.bake_take(
         cut,
         lucy_rig,
@@ -188,7 +190,7 @@ def test_gaps_are_interpolated_and_reported(bpy, lucy_rig, ext_module, sim_take,
 
 
 def test_nla_strip_per_take(bpy, lucy_rig, ext_module, sim_take):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     result = bake.bake_take(
         sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30, nla_strip=True)
     )
@@ -199,7 +201,7 @@ def test_nla_strip_per_take(bpy, lucy_rig, ext_module, sim_take):
 
 
 def test_bad_options_are_refused(bpy, lucy_rig, ext_module, sim_take):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     with pytest.raises(bake.BakeError, match="expected 'ik' or 'fk'"):
         bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(target="x"))
 
@@ -217,7 +219,7 @@ def test_lucy_bake_command_saves_the_live_pose(bpy, ext_module, sim_take, tmp_pa
     assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == (1, 91)
     assert tuple(action.frame_range) == (1.0, 91.0)
     # the saved action, evaluated after reopening, is the pose live driving would give
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     options = bake.BakeOptions(target=target, fps=30)
     pose, names = _live_heads(bake, ext_module, sim_take, rig, options, 30)
     _compare(bpy, rig, pose, names, (1, 33, 91), tolerance=1e-3)
@@ -243,7 +245,7 @@ def _every_key(bpy, ext_module, arm) -> dict:
 def test_saving_a_bake_does_not_evaluate_the_scene(bpy, lucy_rig, ext_module, sim_take, tmp_path):
     """The save writes the keys as they are: no depsgraph evaluation first, which would
     make an evaluated copy of the whole action (every key a second time)."""
-    bake, commands = ext_module("addon.bake"), ext_module("addon.commands")
+    bake, commands = ext_module("addon.blender.bake"), ext_module("addon.commands")
     options = bake.BakeOptions(target="fk", fps=30)
     bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
     evaluations = []
@@ -266,7 +268,7 @@ def test_the_saved_bake_reopens_with_every_key(bpy, lucy_rig, ext_module, sim_ta
     out = tmp_path / "baked.blend"
     result = run_lucy("bake", str(sim_take), "--out", str(out), "--target", "fk", "--fps", "30")
     assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     options = bake.BakeOptions(target="fk", fps=30)
     bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
     expected = _every_key(bpy, ext_module, lucy_rig)
@@ -294,7 +296,7 @@ def _all_lost_take(ext_module, sim_take, path):
 
 def test_a_take_with_no_valid_samples_is_refused(bpy, lucy_rig, ext_module, sim_take, tmp_path):
     path = _all_lost_take(ext_module, sim_take, tmp_path / "lost.take")
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     with pytest.raises(bake.BakeError, match=r"no valid samples: every point of all \d+ frames"):
         bake.bake_take(path, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30))
 
@@ -386,7 +388,7 @@ def studio_take(tmp_path_factory):
 
 
 def test_studio_take_bakes_body_and_camera(bpy, lucy_rig, ext_module, studio_take, tmp_path):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     profile_module = ext_module("addon.core.profile")
     performers = ext_module("bridge.performers")
     # A hardware take carries no skeleton-derived calibration: it needs a saved profile.

@@ -17,8 +17,8 @@ import sys
 import numpy as np
 import pytest
 
-from ..conftest import mocap_clip_or_skip
-from ..humanoids import build_armature, humanoid
+from ...conftest import mocap_clip_or_skip
+from ...humanoids import build_armature, humanoid
 
 pytestmark = pytest.mark.blender
 
@@ -126,7 +126,7 @@ def baked(bpy, lucy_ext, ext_module, tmp_path_factory):
     for name, (kind, pose, fbx) in PROCEDURAL.items():
         rigs[name] = build_armature(bpy, name, humanoid(kind, pose, fbx))
     adapter = ext_module("addon.blender.character")
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     options = bake.BakeOptions(target="fk", fps=FPS)
     out = {}
     for name, arm in rigs.items():

@@ -41,7 +41,7 @@ def _keys(bpy, ext_module, arm):
 def test_blocks_write_exactly_the_keys_of_one_block(
     bpy, lucy_rig, ext_module, take, method, target
 ):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     options = bake.BakeOptions(method=method, target=target, fps=30)
     scene = bpy.context.scene
     whole = bake.bake_take(
@@ -60,7 +60,7 @@ def test_blocks_write_exactly_the_keys_of_one_block(
 def test_blocks_key_the_whole_take_solve(bpy, lucy_rig, ext_module, take):
     """The streamed keys are the whole-take reference (``solve_take`` then ``channels``
     on all frames at once) rounded to the keys' float32."""
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     rig_channels = ext_module("addon.core.rig_channels")
     options = bake.BakeOptions(target="fk", fps=30)
     bake.bake_take(
@@ -94,7 +94,7 @@ def test_blocks_key_the_whole_take_solve(bpy, lucy_rig, ext_module, take):
 
 
 def test_block_bounds_cover_the_take_with_no_short_block(ext_module):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     least = bake.MIN_BLOCK_FRAMES
     assert bake.block_bounds(100, 1024) == [(0, 100)]
     assert bake.block_bounds(2048, 1024) == [(0, 1024), (1024, 2048)]
@@ -129,7 +129,7 @@ class _Resampler:
 
 
 def test_the_solver_thread_hands_over_every_block_in_order(ext_module):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     bounds = bake.block_bounds(1000, 160)
     with bake.SolvedBlocks(_Counting(), _Resampler(), bounds) as blocks:
         got = [(start, stop, n) for start, stop, n, _samples in blocks]
@@ -139,7 +139,7 @@ def test_the_solver_thread_hands_over_every_block_in_order(ext_module):
 
 
 def test_an_error_on_the_solver_thread_is_raised_in_the_bake(ext_module):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     bounds = bake.block_bounds(1000, 160)
     with (
         pytest.raises(ValueError, match="block 2 cannot be solved"),
@@ -149,7 +149,7 @@ def test_an_error_on_the_solver_thread_is_raised_in_the_bake(ext_module):
 
 
 def test_leaving_the_bake_early_stops_the_solver_thread(ext_module):
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     solver = _Counting()
     bounds = bake.block_bounds(10_000, 160)
     with bake.SolvedBlocks(solver, _Resampler(), bounds) as blocks:

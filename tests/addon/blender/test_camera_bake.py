@@ -30,7 +30,7 @@ def test_camera_action_has_object_and_data_slots(bpy, empty_scene, ext_module):
     lens = lens_module.LensCalibration()
     frames = np.arange(1, count + 1, dtype=float)
     action = camera_bake.bake_camera(empty_scene, frames, columns, lens, "Take camera")
-    camera = bpy.data.objects[camera_bake.STUDIO_CAMERA_NAME]
+    camera = bpy.data.objects[ext_module("addon.blender.studio_camera").STUDIO_CAMERA_NAME]
     assert camera.animation_data.action == action
     assert camera.animation_data.action_slot == action.slots[0]
     assert camera.data.animation_data.action_slot == action.slots[1]

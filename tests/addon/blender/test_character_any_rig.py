@@ -101,7 +101,7 @@ def test_the_bake_warns_about_centimetres_and_driven_bones(bpy, empty_scene, ext
     arm.scale = (100.0, 100.0, 100.0)  # as if imported in centimetres at scale 1
     arm.pose.bones["head"].constraints.new("COPY_ROTATION")
     messages = []
-    bake = ext_module("addon.bake")
+    bake = ext_module("addon.blender.bake")
     bake.bake_take(
         take,
         arm,

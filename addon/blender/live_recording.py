@@ -1,0 +1,92 @@
+"""Recording a live session and handing the take to the bake.
+
+A recording is a take written by the receiver's thread (crash-safe) with a header that
+lets ``lucy bake`` reproduce the session (the performer profile, when known, and the
+lens calibration), plus the capture time of every pose the session showed from it: the
+bake keys those very poses, with the session's profile, tables, method, target and
+delays, so the baked action plays back what was shown live.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import bpy
+
+from ..core.delays import LiveDelays
+from ..core.lens import LensCalibration
+from ..core.profile import PerformerProfile
+from ..live import LiveReceiver
+from .bake import BakeError, BakeOptions, BakeResult, bake_take
+
+MARGIN_NS = 20_000_000
+"""Capture time (ns) a recording's first shown pose starts after the recording does: one
+frame's bracket must already be in the take."""
+
+
+class LiveRecording:
+    """One take being recorded: its path, the first body capture time (ns) that belongs
+    to it, and the capture times (s) of the poses shown from it, in order."""
+
+    def __init__(self, path: str | Path, from_ns: int) -> None:
+        self.path = path
+        self.from_ns = from_ns
+        self.shown_times_s: list[float] = []
+        self.started_monotonic = time.monotonic()
+
+    def note_shown(self, body_time_ns: int) -> bool:
+        """Note a pose shown for the body capture time ``body_time_ns``, if it lies in
+        the take. Returns whether it is the take's first pose: the take starts like a
+        take there (the caller starts the solver's filters and planted feet afresh)."""
+        if body_time_ns < self.from_ns:
+            return False
+        first = not self.shown_times_s
+        self.shown_times_s.append(body_time_ns / 1e9)
+        return first
+
+    def elapsed_s(self) -> float:
+        return time.monotonic() - self.started_monotonic
+
+
+def start_recording(
+    receiver: LiveReceiver,
+    path: str | Path,
+    profile: PerformerProfile | None,
+    lens: LensCalibration,
+    delays: LiveDelays,
+    frame_s: float,
+) -> LiveRecording:
+    """Start the receiver recording the take ``path`` and return its :class:`LiveRecording`.
+    Frames captured from now on are in the take; the first pose noted must find its
+    bracketing frames in it: one frame's margin, plus how much earlier than the body the
+    camera or the lens is taken (``delays`` at frames of ``frame_s`` seconds)."""
+    performers = {"live": profile.to_dict()} if profile is not None else {}
+    receiver.start_recording(path, header={"performers": performers, "lens": lens.to_json()})
+    margin_ns = MARGIN_NS + int(delays.lead_before_body_s(frame_s) * 1e9)
+    return LiveRecording(path, receiver.capture_time_for(0.0) + margin_ns)
+
+
+def bake_recording(
+    receiver: LiveReceiver,
+    recording: LiveRecording | None,
+    arm_name: str,
+    scene: bpy.types.Scene,
+    options: BakeOptions,
+    **callbacks,
+) -> BakeResult:
+    """Stop the receiver's recording and bake its take onto the armature ``arm_name``
+    with ``options`` (the session's profile, tables, method, target and delays), keyed at
+    the capture times ``recording`` showed.
+    ``callbacks``: the bake's ``progress`` and ``report``, where given."""
+    summary = receiver.stop_recording()
+    times = list(recording.shown_times_s) if recording is not None else []
+    if summary is None or len(times) < 2:
+        raise BakeError("nothing recorded to bake: record for at least two live frames")
+    arm_obj = bpy.data.objects.get(arm_name)
+    if arm_obj is None:
+        raise BakeError(f"no armature named {arm_name!r} to bake onto")
+    return bake_take(
+        summary.path, arm_obj, scene, replace(options, times_s=tuple(times)), **callbacks
+    )
