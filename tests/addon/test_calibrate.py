@@ -13,9 +13,11 @@ from ..conftest import REPO, run_lucy
 
 pytestmark = pytest.mark.blender
 
-# The calibration sequence at 2x: every pose held 0.75 s, the loop in 15 s (the devices
-# lag each other by up to a quarter second, so a 0.5 s hold needs that).
-MOTION = "sim://calibration?height=1.62&arm=1.1&seed=7&speed=2&mount=points"
+# The calibration sequence in real time: every pose held 1.5 s, the loop in 30 s. (At 2x,
+# 0.75 s a pose, a loaded machine failed it: the Flock connected 0.36 s after the strain
+# board, the emulated performer had already begun, and the reference pose left in the take
+# was shorter than the 0.5 s hold. A performer holds a calibration pose longer than that.)
+MOTION = "sim://calibration?height=1.62&arm=1.1&seed=7&mount=points"
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +39,7 @@ def calibration_take(tmp_path_factory):
             "--out",
             str(path),
             "--seconds",
-            "15.3",
+            "30.3",
             "--quiet-network",
         ],
         capture_output=True,
