@@ -30,6 +30,7 @@ from typing import Final
 import numpy as np
 
 from .body import BODY_POINTS, POINT_COUNT
+from .timecode import Timecode
 
 MAGIC: Final = b"LUCY"
 VERSION: Final = 1
@@ -105,6 +106,11 @@ class Frame:
     strain: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
     strain_status: int = STATUS_ABSENT
     camera: CameraState | None = None
+    # fmt: off
+    studio_time_ns: int | None = None  # capture instant on the studio clock: ns since the Unix epoch
+    timecode: Timecode | None = None  # the studio frame (SMPTE) the capture instant lies in
+    performer: int = 0  # performer id, 0..254 (0: the first or only performer)
+    # fmt: on
 
     @property
     def valid(self) -> np.ndarray:
