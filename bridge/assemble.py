@@ -18,6 +18,7 @@ import numpy as np
 
 from ..common import wire
 from ..common.body import POINT_COUNT, STRAIN_CHANNEL_COUNT
+from ..common.timecode import Timecode
 
 N_POINTS = POINT_COUNT
 N_STRAIN = STRAIN_CHANNEL_COUNT
@@ -129,8 +130,18 @@ class Assembler:
             if camera and self.camera is not None:
                 self.camera.status = wire.STATUS_LOST
 
-    def frame(self, capture_ns: int | None = None) -> wire.Frame:
-        """A frame of the newest values, numbered, stamped ``capture_ns`` (monotonic)."""
+    def frame(
+        self,
+        capture_ns: int | None = None,
+        *,
+        studio_time_ns: int | None = None,
+        timecode: Timecode | None = None,
+        performer: int = 0,
+    ) -> wire.Frame:
+        """A frame of the newest values, numbered, stamped ``capture_ns`` (monotonic ns),
+        with the studio clock's ``studio_time_ns`` (ns since the Unix epoch) and
+        ``timecode`` for that instant (``bridge/studio_clock.py``) and the ``performer``
+        id (0: the first or only performer)."""
         capture = time.monotonic_ns() if capture_ns is None else capture_ns
         with self._lock:
             status = self.device_status.copy()
@@ -162,6 +173,9 @@ class Assembler:
                 strain=self.strain.copy(),
                 strain_status=strain_status,
                 camera=camera,
+                studio_time_ns=studio_time_ns,
+                timecode=timecode,
+                performer=performer,
             )
             self.sequence = (self.sequence + 1) & 0xFFFFFFFF
         return frame

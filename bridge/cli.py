@@ -10,6 +10,7 @@ import argparse
 import ipaddress
 import json
 import os
+import re
 import signal
 import socket
 import sys
@@ -20,9 +21,10 @@ from pathlib import Path
 from ..common import take as takes
 from ..common import urls, wire
 from ..common.body import BODY_POINTS
+from ..common.timecode import RATE_FORMS, TIMECODE_FORM, Rate, Timecode, TimecodeError
 from . import config as studio_config
 from . import motion as motion_urls
-from . import registry
+from . import registry, studio_clock
 from .emulators.faults import Faults
 from .emulators.pty_link import LinkError, PtyLink
 from .placement import Placement, parse_triple
@@ -92,6 +94,64 @@ def _positive(text: str) -> float:
     return value
 
 
+def _timecode_rate(text: str) -> str:
+    """``--timecode-rate``: one of the ten rates' spellings (kept as text: a bare 29.97
+    or 59.94 takes drop-frame from ``--timecode-start``'s ``;``)."""
+    try:
+        Rate.parse(text)
+    except TimecodeError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a timecode rate; expected one of {RATE_FORMS}"
+        ) from None
+    return text
+
+
+def _timecode_label(text: str) -> str:
+    """``--timecode-start``: a label ``HH:MM:SS:FF`` (``;FF`` for drop-frame) within a
+    day (hours 00..23, minutes and seconds 00..59); its frames are checked against the
+    rate once the rate is known."""
+    match = re.fullmatch(r"([0-9]{2}):([0-9]{2}):([0-9]{2})[:;]([0-9]{2})", text)
+    if match is None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a timecode; expected {TIMECODE_FORM}")
+    hh, mm, ss = (int(v) for v in match.groups()[:3])
+    if hh > 23 or mm > 59 or ss > 59:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not in a day; expected HH 00..23, MM and SS 00..59 in {TIMECODE_FORM}"
+        )
+    return text
+
+
+def _slate(text: str) -> str:
+    try:
+        return takes.check_slate(text)
+    except takes.TakeError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _add_clock_flags(command) -> None:
+    """The studio clock's and the take name's flags (``run`` and ``record``)."""
+    command.add_argument(
+        "--timecode-rate",
+        type=_timecode_rate,
+        metavar="RATE",
+        help=f"timecode rate, overriding the config's [timecode] rate ({RATE_FORMS})",
+    )
+    command.add_argument(
+        "--timecode-start",
+        type=_timecode_label,
+        metavar="HH:MM:SS:FF",
+        help="free-run the timecode from this label (';' before FF for drop-frame), "
+        "overriding the config's [timecode] source and start",
+    )
+    command.add_argument(
+        "--slate",
+        type=_slate,
+        default="take",
+        help="the name a take file starts with when a folder (or nothing) is given: "
+        "SLATE_HH-MM-SS-FF.take at the take's timecode (default: take)",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     """The ``lucy-bridge`` command line: one stage per subcommand."""
     parser = _Parser(
@@ -119,7 +179,12 @@ def _add_run(sub) -> None:
         description="Read every device of a studio config and stream frames.",
     )
     run.add_argument("--config", required=True, help="studio config (TOML)")
-    run.add_argument("--record", metavar="TAKE", help="also record a take to this new file")
+    run.add_argument(
+        "--record",
+        metavar="TAKE",
+        help="also record a take to this new file, or to a new file named by --slate and "
+        "timecode in this existing folder",
+    )
     run.add_argument("--seconds", type=_positive, help="stop after this many seconds")
     run.add_argument(
         "--emulate",
@@ -132,6 +197,7 @@ def _add_run(sub) -> None:
         help="with --emulate: the performer every emulated device follows instead of its "
         "table's (the camera keeps its own)",
     )
+    _add_clock_flags(run)
 
 
 def _add_record(sub) -> None:
@@ -146,7 +212,13 @@ def _add_record(sub) -> None:
     source.add_argument(
         "--source", metavar="URL", help="one device or performer URL, e.g. sim://clap?speed=max"
     )
-    record.add_argument("--out", required=True, metavar="TAKE", help="take file to create")
+    record.add_argument(
+        "--out",
+        metavar="TAKE",
+        help="take file to create, or an existing folder to create it in, named "
+        "SLATE_HH-MM-SS-FF.take by --slate and the take's timecode (default: the current "
+        "folder)",
+    )
     record.add_argument("--seconds", type=_positive, help="stop after this many seconds of capture")
     record.add_argument(
         "--quiet-network", action="store_true", help="record only, send no datagrams"
@@ -162,6 +234,7 @@ def _add_record(sub) -> None:
         help="with --emulate: the performer every emulated device follows instead of its "
         "table's (the camera keeps its own), e.g. sim://calibration?speed=1&mount=points",
     )
+    _add_clock_flags(record)
 
 
 def _add_replay(sub) -> None:
@@ -381,10 +454,43 @@ def emulated_performers(emulators) -> dict:
     return emulation
 
 
+def apply_timecode_flags(studio, rate: str | None, start: str | None) -> None:
+    """``--timecode-rate`` and ``--timecode-start`` over the config's ``[timecode]``: a
+    start means free-run from it; a rate alone keeps the source (a free-run start is read
+    again at the new rate). Errors name the flag, the value and the form expected."""
+    if rate is None and start is None:
+        return
+    current = studio.timecode
+    spelling = rate if rate is not None else current.rate
+    if start is None and current.start is None:
+        studio.timecode = studio_clock.TimecodeConfig(Rate.parse(spelling), current.source)
+        return
+    flag = "--timecode-start" if start is not None else "--timecode-rate"
+    label = start if start is not None else str(current.start)
+    try:
+        first = Timecode.parse(label, spelling)
+    except TimecodeError as error:
+        where = "" if start is not None else f" (the config's free-run start {label})"
+        raise ValueError(f"{flag} {start or rate}{where}: {error}") from None
+    studio.timecode = studio_clock.TimecodeConfig(first.rate, studio_clock.FREE_RUN, first)
+
+
+def _take_target(path: str | None) -> tuple[str | None, str | None]:
+    """``(take_path, take_folder)`` of ``--out``/``--record``: an existing folder (or
+    None: the current folder) names the take by slate and timecode."""
+    if path is None:
+        return None, "."
+    if Path(path).is_dir():
+        return None, path
+    return path, None
+
+
 def _run_bridge(
     studio,
     *,
     take_path=None,
+    take_folder=None,
+    slate="take",
     seconds=None,
     publish_live=True,
     emulate=False,
@@ -404,7 +510,7 @@ def _run_bridge(
     emulators_stop = threading.Event()
     emulators = start_emulators(studio, emulators_stop, emulate_motion) if emulate else []
     try:
-        result = _stream(studio, take_path, seconds, publish_live, emulators)
+        result = _stream(studio, (take_path, take_folder, slate), seconds, publish_live, emulators)
     finally:
         # The emulators' links are this program's own: they go, whatever happened.
         emulators_stop.set()
@@ -445,17 +551,21 @@ def _report_error(event: dict) -> None:
         )
 
 
-def _stream(studio, take_path, seconds, publish_live, emulators):
+def _stream(studio, take, seconds, publish_live, emulators):
     from .runtime import Bridge
 
+    take_path, take_folder, slate = take
     bridge = Bridge(
         studio,
         take_path=take_path,
+        take_folder=take_folder,
+        slate=slate,
         seconds=seconds,
         publish_live=publish_live,
         emulation=emulated_performers(emulators),
     )
     bridge.on_event.append(_report_error)
+    take_path = bridge.take_path
     stopped = threading.Event()
     _stop_on_signals(stopped.set)
     bridge.start()
@@ -474,9 +584,14 @@ def _stream(studio, take_path, seconds, publish_live, emulators):
 
 
 def cmd_run(args) -> int:
+    studio = studio_config.load(args.config)
+    apply_timecode_flags(studio, args.timecode_rate, args.timecode_start)
+    take_path, take_folder = _take_target(args.record) if args.record else (None, None)
     return _run_bridge(
-        studio_config.load(args.config),
-        take_path=args.record,
+        studio,
+        take_path=take_path,
+        take_folder=take_folder,
+        slate=args.slate,
         seconds=args.seconds,
         emulate=args.emulate,
         emulate_motion=args.emulate_motion,
@@ -487,9 +602,13 @@ def cmd_record(args) -> int:
     studio = (
         studio_config.load(args.config) if args.config else studio_config.single_source(args.source)
     )
+    apply_timecode_flags(studio, args.timecode_rate, args.timecode_start)
+    take_path, take_folder = _take_target(args.out)
     return _run_bridge(
         studio,
-        take_path=args.out,
+        take_path=take_path,
+        take_folder=take_folder,
+        slate=args.slate,
         seconds=args.seconds,
         publish_live=not args.quiet_network,
         emulate=args.emulate,

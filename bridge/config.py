@@ -22,6 +22,11 @@ error names the file, the key and the form expected. Example: ``bridge/studios/*
     name = "strain"
     url = "adc:///dev/ttyACM0?channels=9"
     strain = [0, 1, 2, 3, 4, 5, 6, 7, 8]   # device channel -> strain slot (-1: unused)
+
+    [timecode]                 # the studio clock (bridge/studio_clock.py)
+    rate = "29.97df"           # one of RATE_FORMS (default: output.rate_hz if one of them, else 30)
+    source = "free-run"        # "time-of-day" (default: local time of day) or "free-run"
+    start = "01:00:00;00"      # free-run only (and required there); ";" before FF at drop-frame
 """
 
 from __future__ import annotations
@@ -35,7 +40,8 @@ from pathlib import Path
 from ..common import urls, wire
 from ..common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT
 from ..common.rotation_floats import quat_from_euler_deg
-from . import readers, registry
+from ..common.timecode import RATE_FORMS, TIMECODE_FORM, Rate, Timecode, TimecodeError
+from . import readers, registry, studio_clock
 from .placement import Placement
 
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
@@ -69,6 +75,7 @@ class StudioConfig:
     devices: list[DeviceConfig] = field(default_factory=list)
     raw: dict = field(default_factory=dict)  # as read, for take headers
     lens: dict | None = None  # lens calibration for take headers (the add-on reads it)
+    timecode: studio_clock.TimecodeConfig = field(default_factory=studio_clock.TimecodeConfig)
 
     @property
     def multicast(self) -> bool:
@@ -106,10 +113,12 @@ def _number(source, table, key, prefix, default, expected, low=None, high=None) 
 
 
 def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
-    known_top = {"output", "device", "lens"}
+    known_top = {"output", "device", "lens", "timecode"}
     for key in data:
         if key not in known_top:
-            raise _fail(source, key, "unknown table", "[output], [[device]] and [lens] tables")
+            raise _fail(
+                source, key, "unknown table", "[output], [[device]], [lens] and [timecode] tables"
+            )
     output = data.get("output", {})
     if not isinstance(output, dict):
         raise _fail(source, "output", "is not a table", "[output] with address, port...")
@@ -178,6 +187,7 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
         )
     config.clock = clock
     config.lens = _lens(source, data.get("lens"))
+    config.timecode = timecode_config(source, data.get("timecode"), config.rate_hz)
     _check_points_unique(config)
     _check_udp_ports(config, source)
     return config
@@ -202,6 +212,63 @@ def _check_udp_ports(config: StudioConfig, source: str) -> None:
                 "a UDP port of its own for every device that listens",
             )
         taken[port] = f"device {device.name!r}"
+
+
+TIMECODE_KEYS = ("rate", "source", "start")
+
+
+def timecode_config(source: str, table, rate_hz: float) -> studio_clock.TimecodeConfig:
+    """The ``[timecode]`` table (None: absent). Absent keys: the rate of ``rate_hz`` when
+    it is one of the ten rates, else 30 (``studio_clock.rate_for_hz``); source
+    ``time-of-day``. A bare ``29.97``/``59.94`` takes drop-frame from the start's ``;``."""
+    if table is None:
+        return studio_clock.TimecodeConfig(studio_clock.rate_for_hz(rate_hz))
+    expected = '[timecode] with rate = "25", source = "free-run", start = "10:00:00:00"'
+    if not isinstance(table, dict):
+        raise _fail(source, "timecode", "is not a table", expected)
+    for key in table:
+        if key not in TIMECODE_KEYS:
+            raise _fail(source, f"timecode.{key}", "unknown key", ", ".join(TIMECODE_KEYS))
+    spelling = table.get("rate")
+    if isinstance(spelling, int | float) and not isinstance(spelling, bool):
+        spelling = str(int(spelling)) if float(spelling).is_integer() else repr(float(spelling))
+    elif spelling is None:
+        spelling = studio_clock.rate_for_hz(rate_hz)
+    try:
+        rate = Rate.parse(spelling)
+    except TimecodeError:
+        raise _fail(
+            source, "timecode.rate", f"{table.get('rate')!r} is not a timecode rate", RATE_FORMS
+        ) from None
+    kind = table.get("source", studio_clock.TIME_OF_DAY)
+    if kind not in studio_clock.SOURCES:
+        raise _fail(
+            source, "timecode.source", f"{kind!r} is unknown", '"time-of-day" or "free-run"'
+        )
+    start = table.get("start")
+    if kind == studio_clock.TIME_OF_DAY:
+        if start is not None:
+            raise _fail(
+                source,
+                "timecode.start",
+                f'{start!r} given with source = "time-of-day" (the time of day is the start)',
+                'source = "free-run" with start, or no start',
+            )
+        return studio_clock.TimecodeConfig(rate, kind)
+    if start is None:
+        raise _fail(
+            source,
+            "timecode.start",
+            'missing: source = "free-run" counts from a start',
+            f'start = "{Timecode(0, rate)}" ({TIMECODE_FORM})',
+        )
+    if not isinstance(start, str):
+        raise _fail(source, "timecode.start", f"{start!r} is not text", TIMECODE_FORM)
+    try:
+        first = Timecode.parse(start, spelling)
+    except TimecodeError as error:
+        raise ConfigError(f"{source}: timecode.start: {error}") from None
+    return studio_clock.TimecodeConfig(first.rate, kind, first)
 
 
 LENS_KEYS = ("zoom_range", "focus_range", "focal_length", "focus_distance", "sensor_width_mm")

@@ -17,11 +17,12 @@ import serial
 
 from ..common import urls, wire
 from ..common.body import BODY_POINTS
-from ..common.take import TakeWriter
+from ..common.take import TakeWriter, new_take_path
 from . import readers
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
 from .publish import Publisher
+from .studio_clock import StudioClock
 from .transports import TransportError, udp
 from .updates import (
     BodyUpdate,
@@ -68,9 +69,12 @@ class DeviceRunner(threading.Thread):
         self._min_clock_gap_ns = int(0.5e9 / bridge.studio.rate_hz) if network else 0
         self._last_clock_ns: int | None = None
 
-    def _clock(self, capture_ns: int, last_byte_ns: int | None) -> None:
+    def _clock(
+        self, capture_ns: int, last_byte_ns: int | None, performance_s: float | None
+    ) -> None:
         """A cycle of the clock device ended: make a frame, unless a network device
-        clocks faster than it may (see ``_min_clock_gap_ns``)."""
+        clocks faster than it may (see ``_min_clock_gap_ns``). ``performance_s``: the
+        performance time (s) of a ``speed=max`` performer's cycle, else None."""
         last = self._last_clock_ns
         if (
             self._min_clock_gap_ns
@@ -80,7 +84,7 @@ class DeviceRunner(threading.Thread):
             self.state.merged += 1
             return
         self._last_clock_ns = capture_ns
-        self.bridge.emit(capture_ns, last_byte_ns=last_byte_ns)
+        self.bridge.emit(capture_ns, last_byte_ns=last_byte_ns, performance_s=performance_s)
 
     def run(self) -> None:
         bridge = self.bridge
@@ -156,6 +160,7 @@ class DeviceRunner(threading.Thread):
         placement = self.device.placement
         self.state.records += len(records)
         capture_ns = last_byte_ns = arrival_ns
+        performance_s = None
         for update in self.reader.updates(records, points):
             match update:
                 case PointUpdate(key, position, orientation, status, in_transmitter_frame):
@@ -176,19 +181,25 @@ class DeviceRunner(threading.Thread):
                     # no last byte whose delay would mean something.
                     capture_ns = arrival_ns = self.bridge.virtual_epoch_ns + int(time_s * 1e9)
                     last_byte_ns = None
+                    performance_s = time_s
                 case CycleEnd():
                     if self.is_clock:
-                        self._clock(capture_ns, last_byte_ns)
+                        self._clock(capture_ns, last_byte_ns, performance_s)
 
 
 class Bridge:
-    """Everything ``lucy-bridge run`` does. ``start()``, then ``wait()`` or ``stop()``."""
+    """Everything ``lucy-bridge run`` does. ``start()``, then ``wait()`` or ``stop()``.
+
+    A take goes to ``take_path``, or, with ``take_folder``, to a new file there named by
+    ``slate`` and the timecode the take opens at (``common.take.take_file_name``)."""
 
     def __init__(
         self,
         studio: StudioConfig,
         *,
         take_path=None,
+        take_folder=None,
+        slate: str = "take",
         seconds: float | None = None,
         publish_live: bool = True,
         status_port: int | None = None,
@@ -206,6 +217,9 @@ class Bridge:
         self.emulation = dict(emulation or {})
         self.publish_live = publish_live
         self.virtual_epoch_ns = time.monotonic_ns()
+        # Free-run counts from here, as a speed=max performance's time does.
+        self.studio_clock = StudioClock(studio.timecode, origin_ns=self.virtual_epoch_ns)
+        self.last_timecode = None  # of the newest frame made
         self._emit_lock = threading.Lock()
         self._first_capture_ns: int | None = None
         self._last_capture_ns: int | None = None
@@ -218,7 +232,7 @@ class Bridge:
         self.on_event = []  # callbacks for every event, e.g. to report an error at once
         self.events: list[dict] = []
         self.take: TakeWriter | None = None
-        self._pending_take_events: list[dict] = []
+        self._timecode_noted = False  # the take's first frame's timecode is in an event
         self._choose_clock()
         for runner in self.runners:
             reader, device = runner.reader, runner.device
@@ -228,6 +242,9 @@ class Bridge:
                 self.assembler.expect_strain()
             if CameraUpdate in reader.yields:
                 self.assembler.expect_camera()
+        if take_folder is not None:  # named by slate and timecode (common/take.py)
+            take_path = new_take_path(take_folder, slate, self.opening_timecode())
+        self.take_path = take_path
         if take_path is not None:
             self.take = TakeWriter(take_path, self.take_header())
         self.publisher = Publisher(studio.address, studio.port, ttl=studio.ttl, take=self.take)
@@ -282,6 +299,9 @@ class Bridge:
             "wire_version": wire.VERSION,
             "clock": self.clock_name,
             "rate_hz": self.studio.rate_hz,
+            # "start" is the label of the take's first frame, known only when it is made:
+            # a "timecode" event carries it, and common/take.load fills it in here.
+            "timecode": {**self.studio.timecode.to_json(), "start": None},
             **({"emulation": self.emulation} if self.emulation else {}),
         }
 
@@ -295,11 +315,18 @@ class Bridge:
             callback(event)
 
     def emit(
-        self, capture_ns: int, last_byte_ns: int | None = None, *, from_clock: bool = True
+        self,
+        capture_ns: int,
+        last_byte_ns: int | None = None,
+        *,
+        from_clock: bool = True,
+        performance_s: float | None = None,
     ) -> None:
-        """Assemble, publish (and record) one frame. ``last_byte_ns``: when the record
-        that completed it arrived, for the latency figures; ``from_clock`` is False for the
-        fallback clock's frames."""
+        """Assemble, publish (and record) one frame captured at ``capture_ns`` (monotonic
+        ns). ``last_byte_ns``: when the record that completed it arrived, for the latency
+        figures; ``from_clock`` is False for the fallback clock's frames;
+        ``performance_s``: a ``speed=max`` performance's own time (s), whose timecode
+        counts from the start (``StudioClock.performance``)."""
         with self._emit_lock:
             if self.stopping.is_set():
                 return
@@ -316,8 +343,16 @@ class Bridge:
             self._last_capture_ns = capture_ns
             if self._first_capture_ns is None:
                 self._first_capture_ns = capture_ns
-            frame = self.assembler.frame(capture_ns)
-            self.publisher.publish(frame, live=self.publish_live)
+            if performance_s is None:
+                studio_ns, timecode = self.studio_clock.stamp(capture_ns)
+            else:
+                studio_ns = self.studio_clock.studio_ns(capture_ns)
+                timecode = self.studio_clock.performance(performance_s)
+            frame = self.assembler.frame(capture_ns, studio_time_ns=studio_ns, timecode=timecode)
+            datagram = self.publisher.publish(frame, live=self.publish_live)
+            self.last_timecode = timecode
+            if datagram and self.take is not None and not self._timecode_noted:
+                self._note_take_start(frame)
             now = time.monotonic_ns()
             self._last_emit_ns = now
             if from_clock:
@@ -334,6 +369,29 @@ class Bridge:
                 self.stopping.set()
             for callback in self.on_frame:
                 callback(frame)
+
+    def _note_take_start(self, frame) -> None:
+        """The take's first recorded frame: its timecode, in an event the take's reader
+        puts into the header's ``timecode.start`` (docs/take-format.md)."""
+        self._timecode_noted = True
+        self.event(
+            {
+                "event": "timecode",
+                "start": str(frame.timecode),
+                "rate": frame.timecode.rate.spelling,
+                "source": self.studio.timecode.source,
+                "sequence": frame.sequence,
+                "studio_time_ns": frame.studio_time_ns,
+            }
+        )
+
+    def opening_timecode(self):
+        """The timecode a take opened now starts at, near enough to name it: a
+        ``speed=max`` clock's performance start, else the studio clock now."""
+        clock = next((r for r in self.runners if r.is_clock), self.runners[0])
+        if not clock.reader.realtime:
+            return self.studio.timecode.performance_start
+        return self.studio_clock.now()
 
     def _fallback_clock(self) -> None:
         # When the clock device is unplugged the others keep streaming at rate_hz.
@@ -391,7 +449,17 @@ class Bridge:
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
             "performers": self.performer_calibrations(),
+            "timecode": self.timecode_status(),
         }
+
+    def timecode_status(self) -> dict:
+        """The studio clock in the status: rate, source, and ``current``, the label of
+        the newest frame (before the first one, the studio clock now)."""
+        current = self.last_timecode
+        if current is None:
+            current = self.studio_clock.now()
+        config = self.studio.timecode
+        return {"rate": config.rate.spelling, "source": config.source, "current": str(current)}
 
     def send_status(self) -> None:
         data = json.dumps(self.status()).encode("utf-8")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import struct
 import threading
 import time
@@ -31,6 +32,7 @@ from pathlib import Path
 
 from . import wire
 from .body import BODY_POINTS
+from .timecode import Timecode
 
 FILE_MAGIC = b"LUCYTAKE"
 FORMAT_VERSION = 1
@@ -48,6 +50,38 @@ HEADER_FORMAT = "lucy-live.take"
 
 class TakeError(ValueError):
     """A file that is not a take, or a take that cannot be used; names file and offset."""
+
+
+SLATE_FORM = "letters, digits, '-', '_' or '.', not starting with '.' (at most 64)"
+_SLATE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}")
+
+
+def check_slate(slate: str) -> str:
+    """``slate`` if it is a usable take name (:data:`SLATE_FORM`), else a TakeError."""
+    if not isinstance(slate, str) or not _SLATE.fullmatch(slate):
+        raise TakeError(f"slate {slate!r} is not a take name: expected {SLATE_FORM}")
+    return slate
+
+
+def take_file_name(slate: str, timecode: Timecode) -> str:
+    """``SLATE_HH-MM-SS-FF.take``: a take named by its slate and timecode, never by the
+    wall clock. ``:`` and drop-frame's ``;`` are not safe in file names (Windows, shells):
+    both become ``-`` (the rate, drop-frame or not, is in the take's header)."""
+    label = str(timecode).replace(":", "-").replace(";", "-")
+    return f"{check_slate(slate)}_{label}.take"
+
+
+def new_take_path(folder: str | Path, slate: str, timecode: Timecode) -> Path:
+    """A take file in ``folder`` named :func:`take_file_name` that does not exist yet;
+    a second take in the same frame gets ``_2`` before ``.take``, then ``_3``..."""
+    folder = Path(folder)
+    name = take_file_name(slate, timecode)
+    path = folder / name
+    index = 1
+    while os.path.lexists(path):
+        index += 1
+        path = folder / f"{name.removesuffix('.take')}_{index}.take"
+    return path
 
 
 def _record(kind: int, payload: bytes) -> bytes:
@@ -290,9 +324,23 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
         report.header_damage = _join(
             report.header_damage, "header record damaged: its copy was used"
         )
+    _fill_timecode_start(header, events)
     report.frames = len(frames) if decode_frames else len(datagrams)
     report.events = len(events)
     return Take(header, frames, datagrams, events, report)
+
+
+def _fill_timecode_start(header: dict, events: list[dict]) -> None:
+    """The header is written before the first frame; the bridge records the first
+    frame's timecode in a ``"timecode"`` event, which fills ``header["timecode"]["start"]``
+    (a take without one keeps ``null``; a take from before timecode has no such table)."""
+    table = header.get("timecode")
+    if not isinstance(table, dict) or table.get("start") is not None:
+        return
+    for event in events:
+        if isinstance(event, dict) and event.get("event") == "timecode":
+            table["start"] = event.get("start")
+            return
 
 
 def _join(first: str, second: str) -> str:
