@@ -17,6 +17,7 @@ import pytest
 from lucy_live.bridge import cli
 from lucy_live.common import take, wire
 from lucy_live.common.body import BODY_POINTS
+from lucy_live.common.timecode import Timecode
 
 from ..ports import free_udp_port
 
@@ -359,3 +360,96 @@ def test_emulate_motion_replaces_the_performer_of_every_emulated_device(tmp_path
     camera = ["--emulate", "--emulate-motion", "sim://camera?seed=1"]
     assert cli.main([*args[:-2], str(tmp_path / "c.take"), *camera]) == 2
     assert "expected a performer" in capsys.readouterr().err
+
+
+def _record_in(folder: Path, *flags: str) -> None:
+    """``lucy-bridge record`` of a speed=max performer into ``folder`` (in-process)."""
+    argv = ["record", "--source", "sim://clap?seed=5&speed=max", "--seconds", "0.5"]
+    argv += ["--quiet-network", "--out", str(folder), *flags]
+    assert cli.main(argv) == 0
+
+
+def test_a_take_is_named_by_slate_and_timecode_and_holds_its_start(tmp_path):
+    _record_in(
+        tmp_path,
+        "--slate",
+        "scene-4",
+        "--timecode-rate",
+        "29.97",
+        "--timecode-start",
+        "01:00:00;00",
+    )
+    _record_in(  # the same frame again: a second take beside it, never over it
+        tmp_path,
+        "--slate",
+        "scene-4",
+        "--timecode-rate",
+        "29.97",
+        "--timecode-start",
+        "01:00:00;00",
+    )
+    names = sorted(p.name for p in tmp_path.iterdir())
+    # ';' (drop-frame) and ':' are not safe in file names: both become '-'.
+    assert names == ["scene-4_01-00-00-00.take", "scene-4_01-00-00-00_2.take"]
+    loaded = take.load(tmp_path / names[0])
+    assert loaded.header["timecode"] == {
+        "rate": "29.97df",
+        "source": "free-run",
+        "start": "01:00:00;00",
+    }
+    # The start is found without decoding a frame: the first frame's "timecode" event.
+    header_only = take.load(tmp_path / names[0], decode_frames=False)
+    assert header_only.header["timecode"]["start"] == "01:00:00;00"
+    (event,) = [e for e in header_only.events if e["event"] == "timecode"]
+    assert (event["start"], event["rate"], event["sequence"]) == ("01:00:00;00", "29.97df", 0)
+
+
+def test_without_out_a_take_goes_to_the_current_folder_as_take_at_its_timecode(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    argv = ["record", "--source", "sim://clap?speed=max", "--seconds", "0.2", "--quiet-network"]
+    assert cli.main([*argv, "--timecode-rate", "25", "--timecode-start", "23:59:59:24"]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["take_23-59-59-24.take"]
+
+
+def test_the_timecode_flags_override_the_config(tmp_path):
+    studio = tmp_path / "studio.toml"
+    studio.write_text(
+        f"[output]\nport = {free_udp_port()}\n"
+        '[timecode]\nrate = "25"\nsource = "free-run"\nstart = "10:00:00:00"\n'
+        '[[device]]\nname = "p"\nurl = "sim://clap?speed=max"\n'
+    )
+    base = ["record", "--config", str(studio), "--seconds", "0.2", "--quiet-network"]
+    assert cli.main([*base, "--out", str(tmp_path)]) == 0
+    assert cli.main([*base, "--out", str(tmp_path), "--timecode-rate", "50"]) == 0
+    assert cli.main([*base, "--out", str(tmp_path), "--timecode-start", "11:00:00:00"]) == 0
+    headers = {p.name: take.load(p).header["timecode"] for p in tmp_path.glob("*.take")}
+    assert headers == {
+        "take_10-00-00-00.take": {"rate": "25", "source": "free-run", "start": "10:00:00:00"},
+        # A rate alone reads the config's start again at it.
+        "take_10-00-00-00_2.take": {"rate": "50", "source": "free-run", "start": "10:00:00:00"},
+        "take_11-00-00-00.take": {"rate": "25", "source": "free-run", "start": "11:00:00:00"},
+    }
+
+
+def test_a_time_of_day_take_is_named_at_the_time_of_day(tmp_path, monkeypatch):
+    monkeypatch.setenv("TZ", "UTC0")
+    time.tzset()
+    try:
+        before = time.time_ns()
+        out = tmp_path
+        argv = ["record", "--source", "sim://clap?speed=1", "--seconds", "0.1"]
+        assert cli.main([*argv, "--quiet-network", "--out", str(out), "--timecode-rate", "24"]) == 0
+        after = time.time_ns()
+    finally:
+        monkeypatch.undo()
+        time.tzset()
+    (path,) = tmp_path.iterdir()
+    loaded = take.load(path)
+    assert loaded.header["timecode"]["source"] == "time-of-day"
+    start = Timecode.parse(loaded.header["timecode"]["start"], "24")
+    low, high = (Timecode.from_unix_ns(t, "24") for t in (before, after))
+    # The name is the timecode the take opened at, the header's the first frame's.
+    named = Timecode.parse(path.stem.removeprefix("take_").replace("-", ":"), "24")
+    assert low <= named <= start <= high or high.frame < low.frame  # (midnight between)

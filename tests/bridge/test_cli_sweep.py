@@ -131,6 +131,69 @@ CASES = {
         lambda d: ["record", "--source", "vmc+udp://nosuchhost.invalid:39539", "--out", "t"],
         ["'nosuchhost.invalid' is not an IP address to listen on"],
     ),
+    "a timecode rate not on the list": (
+        lambda d: ["record", "--source", "sim://clap", "--timecode-rate", "28"],
+        [
+            r"argument --timecode-rate: '28' is not a timecode rate; expected one of 23\.976, "
+            r"24, 25, 29\.97df"
+        ],
+    ),
+    "a timecode start past 23:59:59": (
+        lambda d: ["run", "--config", "x.toml", "--timecode-start", "24:00:00:00"],
+        [r"argument --timecode-start: '24:00:00:00' is not in a day; expected HH 00\.\.23"],
+    ),
+    "a timecode start of the wrong form": (
+        lambda d: ["record", "--source", "sim://clap", "--timecode-start", "1:00:00"],
+        [r"argument --timecode-start: '1:00:00' is not a timecode; expected HH:MM:SS:FF"],
+    ),
+    "a drop-frame start that does not exist": (
+        lambda d: [
+            "run",
+            "--config",
+            str(_studio(d / "s.toml", "")),
+            "--timecode-rate",
+            "29.97df",
+            "--timecode-start",
+            "00:01:00;00",
+        ],
+        [
+            r"--timecode-start 00:01:00;00: timecode 00:01:00;00 does not exist at 29\.97df: "
+            r"drop-frame skips .* starts at 00:01:00;02"
+        ],
+    ),
+    "a drop-frame start at a non-drop rate": (
+        lambda d: [
+            "record",
+            "--source",
+            "sim://clap",
+            "--out",
+            str(d),
+            "--timecode-rate",
+            "25",
+            "--timecode-start",
+            "10:00:00;00",
+        ],
+        [r"--timecode-start 10:00:00;00: .*has ';' \(drop-frame\) but 25 is non-drop"],
+    ),
+    "a rate the config's free-run start does not exist at": (
+        lambda d: [
+            "run",
+            "--config",
+            str(
+                _studio(
+                    d / "s.toml",
+                    '[timecode]\nrate = "29.97df"\nsource = "free-run"\nstart = "01:00:00;00"',
+                )
+            ),
+            "--timecode-rate",
+            "25",
+        ],
+        [r"--timecode-rate 25 \(the config's free-run start 01:00:00;00\): .*25 is non-drop"],
+    ),
+    "a slate that is not a file name": (
+        lambda d: ["record", "--source", "sim://clap", "--slate", "../x"],
+        [r"argument --slate: slate '\.\./x' is not a take name: expected letters, digits"],
+    ),
     "emulate onto an existing file": (
         lambda d: [
             "emulate",

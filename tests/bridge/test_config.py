@@ -8,6 +8,7 @@ import pytest
 
 from lucy_live.bridge import config
 from lucy_live.common.body import BODY_POINTS
+from lucy_live.common.timecode import Rate
 
 STUDIOS = Path(__file__).resolve().parents[2] / "bridge" / "studios"
 
@@ -161,3 +162,84 @@ url = "freed+udp://127.0.0.1:47475"
 """
     with pytest.raises(config.ConfigError, match=r"47475 is already taken by output\.port \+ 1"):
         config.loads(text)
+
+
+def _with_timecode(table: str, output: str = "port = 50000") -> str:
+    return GOOD.replace("port = 50000", output) + "[timecode]\n" + table
+
+
+def test_the_timecode_table_free_run_from_a_drop_frame_start():
+    studio = config.loads(
+        _with_timecode('rate = "29.97df"\nsource = "free-run"\nstart = "01:00:00;00"'), "s.toml"
+    )
+    clock = studio.timecode
+    assert (clock.rate, clock.source, str(clock.start)) == (
+        Rate.FPS_29_97_DF,
+        "free-run",
+        "01:00:00;00",
+    )
+    # A bare 29.97 (or a TOML number) takes drop-frame from the start's ';'.
+    bare = config.loads(
+        _with_timecode('rate = 29.97\nsource = "free-run"\nstart = "01:00:00;00"'), "s.toml"
+    )
+    assert bare.timecode.rate is Rate.FPS_29_97_DF
+    assert config.loads(_with_timecode("rate = 25"), "s.toml").timecode.rate is Rate.FPS_25
+
+
+@pytest.mark.parametrize(
+    ("output", "rate"),
+    [("rate_hz = 25", Rate.FPS_25), ("rate_hz = 59.94", Rate.FPS_59_94_NDF), ("", Rate.FPS_30)],
+)
+def test_without_a_timecode_table_the_rate_follows_the_frame_rate_else_30(output, rate):
+    studio = config.loads(GOOD.replace("port = 50000", output), "s.toml")
+    assert (studio.timecode.rate, studio.timecode.source) == (rate, "time-of-day")
+    assert studio.timecode.start is None
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        (
+            'rate = "28"',
+            r"s\.toml: timecode\.rate: '28' is not a timecode rate \(expected 23\.976, 24, 25, "
+            r"29\.97df, 29\.97ndf",
+        ),
+        (
+            'rate = "29.97df"\nsource = "free-run"\nstart = "00:01:00;00"',
+            r"s\.toml: timecode\.start: timecode 00:01:00;00 does not exist at 29\.97df: "
+            r"drop-frame skips frames ;00\.\.;01 .*starts at 00:01:00;02",
+        ),
+        (
+            'source = "free-run"\nstart = "24:00:00:00"',
+            r"s\.toml: timecode\.start: timecode 24:00:00:00 at 30: hours HH 24 is out of range "
+            r"\(expected HH 00\.\.23 in HH:MM:SS:FF\)",
+        ),
+        (
+            'source = "free-run"\nstart = "1:00:00:00"',
+            r"timecode\.start: '1:00:00:00' is not a timecode: expected HH:MM:SS:FF",
+        ),
+        (
+            'rate = "25"\nsource = "free-run"\nstart = "10:00:00;00"',
+            r"timecode\.start: timecode '10:00:00;00' has ';' \(drop-frame\) but 25 is non-drop",
+        ),
+        (
+            'source = "genlock"',
+            r"s\.toml: timecode\.source: 'genlock' is unknown "
+            r"\(expected \"time-of-day\" or \"free-run\"\)",
+        ),
+        (
+            'source = "free-run"',
+            r"s\.toml: timecode\.start: missing: source = \"free-run\" counts from a start "
+            r"\(expected start = \"00:00:00:00\" \(HH:MM:SS:FF",
+        ),
+        (
+            'start = "10:00:00:00"',
+            r"timecode\.start: '10:00:00:00' given with source = \"time-of-day\"",
+        ),
+        ('source = "free-run"\nstart = 36000', r"timecode\.start: 36000 is not text"),
+        ("drop = true", r"s\.toml: timecode\.drop: unknown key \(expected rate, source, start\)"),
+    ],
+)
+def test_timecode_mistakes_name_file_field_value_and_form(table, message):
+    with pytest.raises(config.ConfigError, match=message):
+        config.loads(_with_timecode(table), "s.toml")

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import socket
+
 from lucy_live.bridge import config
 from lucy_live.bridge.runtime import Bridge
 
@@ -76,3 +79,39 @@ def test_asking_for_the_calibration_does_not_restart_a_streaming_performance():
     finally:
         bridge.stop()
     assert times == [k / 60.0 for k in range(8)]
+
+
+def test_the_status_datagram_carries_the_studio_clock():
+    studio = config.loads(
+        f"[output]\nport = {free_udp_port()}\n"
+        '[timecode]\nrate = "59.94df"\nsource = "free-run"\nstart = "07:00:00;00"\n'
+        '[[device]]\nname = "p"\nurl = "sim://clap"\n'
+    )
+    status_port = free_udp_port()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as listener:
+        listener.bind(("127.0.0.1", status_port))
+        listener.settimeout(5)
+        bridge = Bridge(studio, status_port=status_port, publish_live=False)
+        try:
+            bridge.send_status()
+            before = json.loads(listener.recv(65535))["timecode"]
+            bridge.emit(bridge.virtual_epoch_ns + 10**9)  # one second into the free run
+            bridge.send_status()
+            after = json.loads(listener.recv(65535))["timecode"]
+        finally:
+            bridge.stop()
+    assert before["rate"] == "59.94df" and before["source"] == "free-run"
+    assert before["current"].startswith("07:00:0")  # the clock now, before any frame
+    assert after == {"rate": "59.94df", "source": "free-run", "current": "07:00:00;59"}
+
+
+def test_the_take_header_holds_the_timecode_rate_and_source(tmp_path):
+    studio = config.loads(
+        f'[output]\nport = {free_udp_port()}\nrate_hz = 25\n[[device]]\nname = "p"\nurl = "sim://clap"\n'
+    )
+    bridge = Bridge(studio, status_port=0, publish_live=False)
+    try:
+        header = bridge.take_header()
+    finally:
+        bridge.stop()
+    assert header["timecode"] == {"rate": "25", "source": "time-of-day", "start": None}

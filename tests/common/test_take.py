@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from lucy_live.common import take, wire
+from lucy_live.common.timecode import Timecode
 
 
 def datagram(sequence: int) -> bytes:
@@ -185,3 +186,43 @@ def test_the_loser_of_two_recorders_racing_for_one_path_gets_a_take_error(tmp_pa
     assert len(take.load(path).frames) == 1
     with pytest.raises(take.TakeError, match="cannot create the take"):
         take.TakeWriter(tmp_path / "missing" / "t.take", {})
+
+
+def test_a_take_file_name_is_its_slate_and_timecode_with_safe_separators():
+    df = Timecode.parse("01:00:00;02", "29.97df")
+    assert take.take_file_name("take", df) == "take_01-00-00-02.take"
+    assert take.take_file_name("Sc12.B_3", Timecode.parse("23:59:59:24", "25")) == (
+        "Sc12.B_3_23-59-59-24.take"
+    )
+    for bad in ("", ".hidden", "a/b", "a b", "x;y", "é", "s" * 65):
+        with pytest.raises(take.TakeError, match=r"is not a take name: expected letters, digits"):
+            take.take_file_name(bad, df)
+
+
+def test_a_new_take_path_never_names_an_existing_file(tmp_path):
+    tc = Timecode.parse("10:00:00:00", "25")
+    first = take.new_take_path(tmp_path, "take", tc)
+    assert first == tmp_path / "take_10-00-00-00.take"
+    first.write_bytes(b"")
+    second = take.new_take_path(tmp_path, "take", tc)
+    assert second.name == "take_10-00-00-00_2.take"
+    second.write_bytes(b"")
+    assert take.new_take_path(tmp_path, "take", tc).name == "take_10-00-00-00_3.take"
+
+
+def test_the_first_frame_s_timecode_event_fills_the_header_start(tmp_path):
+    path = tmp_path / "t.take"
+    header = {"timecode": {"rate": "25", "source": "free-run", "start": None}}
+    with take.TakeWriter(path, header) as writer:
+        writer.append_event({"event": "connected", "device": "p"})
+        writer.append_event({"event": "timecode", "start": "10:00:00:00", "rate": "25"})
+        writer.append_frame(wire.encode(wire.Frame()))
+        writer.append_event({"event": "timecode", "start": "11:00:00:00", "rate": "25"})
+    assert take.load(path).header["timecode"]["start"] == "10:00:00:00"
+    # A take without the event keeps null; one from before timecode has no table at all.
+    with take.TakeWriter(tmp_path / "u.take", header) as writer:
+        writer.append_frame(wire.encode(wire.Frame()))
+    assert take.load(tmp_path / "u.take").header["timecode"]["start"] is None
+    with take.TakeWriter(tmp_path / "old.take", {"studio": {}}) as writer:
+        writer.append_event({"event": "timecode", "start": "10:00:00:00"})
+    assert "timecode" not in take.load(tmp_path / "old.take").header
