@@ -35,9 +35,9 @@ clock maps that instant to two more things (``Frame.studio_time_ns``, ``Frame.ti
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
-from fractions import Fraction
 
 from ..common.timecode import NS_PER_SECOND, Rate, Timecode, TimecodeError
 
@@ -47,7 +47,7 @@ SOURCES = (TIME_OF_DAY, FREE_RUN)
 DEFAULT_RATE = Rate.FPS_30
 OFFSET_PAIRS = 5  # paired reads per offset measurement; the tightest is kept
 REMEASURE_NS = NS_PER_SECOND  # capture time (ns) between offset measurements
-PERFORMANCE_DENOMINATOR = 1_000_000  # a performance time is k / rate: recovered exactly
+PERFORMANCE_EPSILON = 1e-6  # frames: a float k / rate_hz this close below a frame is on it
 
 
 def rate_for_hz(rate_hz: float) -> Rate:
@@ -141,6 +141,7 @@ class StudioClock:
         self.rate = config.rate
         self.origin_ns = time.monotonic_ns() if origin_ns is None else origin_ns
         self.offset = ClockOffset()
+        self._fps = self.rate.fps.numerator / self.rate.fps.denominator
 
     def studio_ns(self, capture_ns: int) -> int:
         """The studio time (ns since the Unix epoch) of monotonic instant ``capture_ns``."""
@@ -166,12 +167,10 @@ class StudioClock:
     def performance(self, time_s: float) -> Timecode:
         """The timecode of a ``speed=max`` performance's frame at ``time_s`` seconds of its
         own time: ``start + floor(time_s * rate)``. The performance samples at ``k /
-        rate_hz``; that fraction is recovered exactly from the float (nearest fraction of
-        denominator at most :data:`PERFORMANCE_DENOMINATOR`), so a sample on a frame
-        boundary is in the frame it starts, not the one before."""
-        exact = Fraction(time_s).limit_denominator(PERFORMANCE_DENOMINATOR)
-        fps = self.rate.fps
-        frames = (exact.numerator * fps.numerator) // (exact.denominator * fps.denominator)
+        rate_hz``, which a float holds to about 1e-16 relative: a product within
+        :data:`PERFORMANCE_EPSILON` frames below a whole frame is taken as on it, so a
+        sample on a frame boundary is in the frame it starts, not the one before."""
+        frames = math.floor(time_s * self._fps + PERFORMANCE_EPSILON)
         return self.config.performance_start + frames
 
     def now(self) -> Timecode:
