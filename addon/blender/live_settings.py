@@ -14,10 +14,14 @@ from pathlib import Path
 
 import bpy
 
+from ...common.take import new_take_path as new_take_path_in
+from ...common.timecode import Rate, Timecode
 from ..core.delays import LiveDelays
 from ..core.lens import EncoderRange, LensCalibration, LensTable, LensTableError
 from ..core.profile import PerformerProfile
 from .live_session import LiveSession
+
+TAKE_SLATE = "take"  # the slate of the add-on's takes (the bridge's --slate default)
 
 
 def lens_from_settings(live) -> LensCalibration:
@@ -125,9 +129,13 @@ def _is_multicast(address: str) -> bool:
         return False
 
 
-def new_take_path(scene: bpy.types.Scene) -> Path:
+def new_take_path(scene: bpy.types.Scene, timecode: Timecode | None = None) -> Path:
     """A fresh take file in the settings' take folder (a temporary one for an unsaved
-    file whose folder is relative)."""
+    file whose folder is relative), named by slate and timecode as the bridge names its
+    takes (``take_HH-MM-SS-FF.take``, ``common.take.take_file_name``): ``timecode`` is
+    the bridge's studio timecode now (``BridgeStatusListener.timecode_now``); without it
+    (no bridge status), the local time of day at 30 fps, which is what a bridge on its
+    default clock shows."""
     import tempfile
     import time
 
@@ -137,10 +145,8 @@ def new_take_path(scene: bpy.types.Scene) -> Path:
     else:
         base = Path(bpy.path.abspath(folder))
     base.mkdir(parents=True, exist_ok=True)
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    path = base / f"take-{stamp}.take"
-    index = 1
-    while path.exists():
-        index += 1
-        path = base / f"take-{stamp}-{index}.take"
-    return path
+    if timecode is None:
+        now_ns = time.time_ns()
+        local_ns = now_ns + time.localtime(now_ns // 1_000_000_000).tm_gmtoff * 1_000_000_000
+        timecode = Timecode.from_unix_ns(local_ns, Rate.FPS_30)
+    return new_take_path_in(base, TAKE_SLATE, timecode)

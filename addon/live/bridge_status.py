@@ -13,6 +13,8 @@ import socket
 import threading
 import time
 
+from ...common.timecode import Timecode, TimecodeError
+
 STATUS_FORMAT = "lucy-live.bridge-status"
 MAX_STATUS_BYTES = 65535
 
@@ -89,3 +91,19 @@ class BridgeStatusListener:
         latest = self.latest()
         performers = latest[0].get("performers") if latest else None
         return performers if isinstance(performers, dict) else {}
+
+    def timecode_now(self) -> Timecode | None:
+        """The bridge's studio timecode now: its newest status's ``timecode.current``
+        label (the newest frame's) moved on by the whole frames since the status arrived
+        (at most half a second), or None without one (no status yet, a bridge from before
+        the studio clock, a label that does not parse)."""
+        latest = self.latest()
+        table = latest[0].get("timecode") if latest else None
+        if not isinstance(table, dict):
+            return None
+        try:
+            current = Timecode.parse(table.get("current"), table.get("rate"))
+        except TimecodeError:
+            return None
+        elapsed_ns = int((time.monotonic() - latest[1]) * 1e9)
+        return current + current.rate.frame_at_ns(max(elapsed_ns, 0))

@@ -241,7 +241,8 @@ class LUCY_OT_live_record(bpy.types.Operator):
 
         session = active_session()
         if not session.receiver.recording:
-            path = new_take_path(context.scene)
+            status = session.bridge_status
+            path = new_take_path(context.scene, status.timecode_now() if status else None)
             session.start_recording(path)
             self.report({"INFO"}, f"Recording to {path}")
             return {"FINISHED"}

@@ -5,6 +5,7 @@ timer's function is called directly)."""
 from __future__ import annotations
 
 import json
+import re
 import socket
 import subprocess
 import sys
@@ -73,6 +74,14 @@ def test_start_record_stop_bake_and_the_panel(bpy, lucy_rig, tmp_path, ext_modul
         assert any("Performer: " in text for text in labels)
         assert bpy.ops.lucy.live_record() == {"FINISHED"}
         assert session.receiver.recording
+        # Named by slate and the bridge's timecode (its default: local time of day at 30).
+        (take_file,) = (tmp_path / "takes").glob("*.take")
+        assert re.fullmatch(r"take_\d\d-\d\d-\d\d-\d\d\.take", take_file.name), take_file
+        hh, mm, ss, ff = (int(v) for v in take_file.stem[5:].split("-"))
+        local = time.localtime()
+        named_s = hh * 3600 + mm * 60 + ss + ff / 30
+        now_s = local.tm_hour * 3600 + local.tm_min * 60 + local.tm_sec
+        assert abs(now_s - named_s) % 86400 < 5 or abs(now_s - named_s) > 86395
         assert any(
             e[1] == "lucy.live_record" and "Stop and Bake" in e[2]
             for e in drawn + draw(bpy, "LUCY_PT_live")
