@@ -85,6 +85,12 @@ class Monitor:
             latency = self.status.get("latency_median_us")
             if latency is not None:
                 parts.append(f"read->sent {latency:.0f} us")
+            clock = self.status.get("timecode")
+            if clock is not None:  # the studio clock: the newest frame's label, rate, source
+                parts.append(
+                    f"tc {printable(clock.get('current'), 16)} {printable(clock.get('rate'), 12)} "
+                    f"{printable(clock.get('source'), 16)}"
+                )
             before = {d.get("name"): d for d in (self._previous_status or {}).get("devices", [])}
             span = self._status_times[1] - self._status_times[0]
             for device in self.status.get("devices", []):
@@ -131,4 +137,8 @@ def _checked_status(status) -> dict | None:
                 return None
             entry[key] = value
         checked.append(entry)
-    return {"format": STATUS_FORMAT, "latency_median_us": latency, "devices": checked}
+    checked_status = {"format": STATUS_FORMAT, "latency_median_us": latency, "devices": checked}
+    clock = status.get("timecode")
+    if isinstance(clock, dict):  # the studio clock: text only, escaped when printed
+        checked_status["timecode"] = {k: str(clock.get(k)) for k in ("current", "rate", "source")}
+    return checked_status

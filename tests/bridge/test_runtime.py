@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import socket
+import time
 
 from lucy_live.bridge import config
 from lucy_live.bridge.runtime import Bridge
@@ -115,3 +116,33 @@ def test_the_take_header_holds_the_timecode_rate_and_source(tmp_path):
     finally:
         bridge.stop()
     assert header["timecode"] == {"rate": "25", "source": "time-of-day", "start": None}
+
+
+def test_the_monitor_shows_the_studio_clock():
+    from lucy_live.bridge.monitor import Monitor
+
+    port = free_udp_port()
+    while True:  # the monitor needs port and port + 1
+        try:
+            monitor = Monitor("127.0.0.1", port)
+            break
+        except OSError:
+            port = free_udp_port()
+    studio = config.loads(
+        f"[output]\nport = {port}\n"
+        '[timecode]\nrate = "24"\nsource = "free-run"\nstart = "03:00:00:00"\n'
+        '[[device]]\nname = "p"\nurl = "sim://clap"\n'
+    )
+    bridge = Bridge(studio, publish_live=False)
+    try:
+        bridge.emit(bridge.virtual_epoch_ns + 10**9 // 2)
+        bridge.send_status()
+        deadline = time.monotonic() + 20
+        while monitor.status is None:
+            assert time.monotonic() < deadline
+            monitor.poll(0.05)
+        line = monitor.report_line()
+    finally:
+        bridge.stop()
+        monitor.close()
+    assert "tc 03:00:00:12 24 free-run" in line
