@@ -31,6 +31,8 @@ clock maps that instant to two more things (``Frame.studio_time_ns``, ``Frame.ti
   than real time): its frames count that time from the start timecode (free-run, or
   ``00:00:00:00`` under ``time-of-day``), ``start + floor(performance time * rate)``,
   so the same take gets the same timecodes every time (:meth:`StudioClock.performance`).
+  Its studio time is its (virtual) capture time mapped like any other, so it runs ahead
+  of the wall as the performance does.
 """
 
 from __future__ import annotations
@@ -174,5 +176,7 @@ class StudioClock:
         return self.config.performance_start + frames
 
     def now(self) -> Timecode:
-        """The timecode at this instant (for the status datagram)."""
-        return self.timecode(time.monotonic_ns())
+        """The timecode at this instant (for the status datagram, on another thread than
+        the frames': it uses the offset as last measured and never measures it)."""
+        capture_ns = time.monotonic_ns()
+        return self.timecode(capture_ns, capture_ns + self.offset.offset_ns)
