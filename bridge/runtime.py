@@ -217,7 +217,8 @@ class Bridge:
         self.emulation = dict(emulation or {})
         self.publish_live = publish_live
         self.virtual_epoch_ns = time.monotonic_ns()
-        # Free-run counts from here, as a speed=max performance's time does.
+        # Free-run counts from here (again from start()), as a speed=max performance's
+        # time does from here.
         self.studio_clock = StudioClock(studio.timecode, origin_ns=self.virtual_epoch_ns)
         self.last_timecode = None  # of the newest frame made
         self._emit_lock = threading.Lock()
@@ -467,6 +468,9 @@ class Bridge:
             self._status_socket.sendto(data[:60000], (self.studio.address, self.status_port))
 
     def start(self) -> None:
+        # Free-run counts from the moment the bridge starts (reading a BVH performer's
+        # calibration for the take header may have taken a while since it was made).
+        self.studio_clock.origin_ns = time.monotonic_ns()
         for runner in self.runners:
             runner.start()
         for target in (self._fallback_clock, self._status_loop):
