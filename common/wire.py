@@ -1,9 +1,9 @@
-"""Wire format v1: one UDP datagram per frame, bridge -> Blender. Encoder and decoder.
+"""Wire format v2: one UDP datagram per frame, bridge -> Blender. Encoder and decoder.
 
 This module is imported both by the bridge and by the Blender add-on, so it depends on
-nothing but the standard library, numpy and the body vocabulary (:mod:`lucy_live.common.body`).
-The byte layout is documented in ``docs/wire-format.md``; the constants below are the
-normative copy.
+nothing but the standard library, numpy, the body vocabulary (:mod:`lucy_live.common.body`)
+and the timecode arithmetic (:mod:`lucy_live.common.timecode`). The byte layout is
+documented in ``docs/wire-format.md``; the constants below are the normative copy.
 
 Frames carry, in the studio frame (Blender axes: right-handed, Z up, metres):
 
@@ -11,12 +11,17 @@ Frames carry, in the studio frame (Blender axes: right-handed, Z up, metres):
   status (:data:`STATUS_OK` ...), and the sample's age at capture time (microseconds);
 - strain-gauge channels in [0, 1] (raw, before the performer's open/closed calibration);
 - optionally the studio camera: pan, tilt, roll (degrees, FreeD meaning), position (m),
-  raw zoom and focus encoder counts.
+  raw zoom and focus encoder counts;
+- (v2) the capture instant on the studio clock (ns since the Unix epoch, or
+  :data:`STUDIO_TIME_NONE`), the studio timecode (a frame count since midnight, a rate
+  code from :data:`RATE_CODES`, 0 = none, and a drop-frame flag bit) and a performer id.
 
 Every datagram starts with the magic ``b"LUCY"`` and the version, says its own length,
 carries a 32-bit sequence number and the bridge's monotonic capture time, and ends with a
-CRC-32 of everything before it. :func:`decode` checks all of that and raises
-:class:`WireError` naming the byte offset; it never evaluates anything from the wire.
+CRC-32 of everything before it. :func:`encode` writes v2; :func:`decode` and
+:func:`decode_batch` read v2 and v1 (a v1 frame has no studio time, no timecode and
+performer 0). They check all of it and raise (or, in a batch, count) :class:`WireError`
+naming the byte offset and field; nothing from the wire is ever evaluated.
 """
 
 from __future__ import annotations
@@ -29,10 +34,13 @@ from typing import Final
 
 import numpy as np
 
+from . import timecode as timecodes
 from .body import BODY_POINTS, POINT_COUNT
+from .timecode import Timecode
 
 MAGIC: Final = b"LUCY"
-VERSION: Final = 1
+VERSION: Final = 2  # what encode() writes
+VERSION_1: Final = 1  # still decoded: takes recorded before v2, bridges not yet upgraded
 DEFAULT_PORT: Final = 47474
 MAX_DATAGRAM: Final = 1400  # stays below a typical Ethernet MTU: never fragmented
 
@@ -46,16 +54,43 @@ STATUS_ABSENT: Final = 255  # decoder only: the point is not in this datagram
 STATUS_NAMES: Final = {0: "ok", 1: "warning", 2: "stale", 3: "lost", 255: "absent"}
 
 FLAG_CAMERA: Final = 0x01
+FLAG_DROP_FRAME: Final = 0x02  # v2: the timecode is drop-frame (agrees with its rate code)
 
-HEADER = struct.Struct("<4sBBHIqqBBH")  # magic ver flags length seq capture sent n_pts n_str -
+STUDIO_TIME_NONE: Final = -(2**63)  # v2 studio time "none": the i64 nobody's clock reads
+PERFORMER_MAX: Final = 254  # performer ids 0..254; 255 is reserved
+RATE_NONE: Final = 0  # v2 rate code: the frame has no timecode
+RATE_CODES: Final[dict[timecodes.Rate, int]] = {
+    # Stable: a code, once given, never changes meaning. New rates take new codes.
+    timecodes.Rate.FPS_23_976: 1,
+    timecodes.Rate.FPS_24: 2,
+    timecodes.Rate.FPS_25: 3,
+    timecodes.Rate.FPS_29_97_DF: 4,
+    timecodes.Rate.FPS_29_97_NDF: 5,
+    timecodes.Rate.FPS_30: 6,
+    timecodes.Rate.FPS_50: 7,
+    timecodes.Rate.FPS_59_94_DF: 8,
+    timecodes.Rate.FPS_59_94_NDF: 9,
+    timecodes.Rate.FPS_60: 10,
+}
+RATE_BY_CODE: Final[dict[int, timecodes.Rate]] = {code: rate for rate, code in RATE_CODES.items()}
+assert set(RATE_CODES) == set(timecodes.Rate) and sorted(RATE_BY_CODE) == list(range(1, 11))
+
+# v2: magic ver flags length seq timecode-frame capture sent studio n_pts n_str performer rate
+HEADER = struct.Struct("<4sBBHIIqqqBBBB")
+HEADER_V1 = struct.Struct("<4sBBHIqqBBH")  # magic ver flags length seq capture sent n_pts n_str -
+PREAMBLE_SIZE: Final = 8  # magic, version, flags, length: the same in every version
 POINT = struct.Struct("<BBH3f4fI")  # id status reserved  px py pz  qw qx qy qz  age_us
 STRAIN_HEADER = struct.Struct("<BBH")  # status reserved reserved
 CAMERA = struct.Struct("<BBH3d3fIIHH")  # id status - pan tilt roll x y z zoom focus user -
 CRC = struct.Struct("<I")
+_HEADERS: Final = {VERSION_1: HEADER_V1, VERSION: HEADER}
+_COUNTS_AT: Final = {VERSION_1: 28, VERSION: 40}  # byte offset of N (points); S follows
+assert HEADER.size == 44 and HEADER_V1.size == 32
 
 
 class WireError(ValueError):
-    """A datagram that is not a valid v1 frame; the message names the offset and field."""
+    """A datagram that is not a valid frame (v2 or v1), or a frame that cannot be encoded;
+    the message names the byte offset (or the Frame field) and what was expected."""
 
 
 @dataclass
@@ -83,6 +118,8 @@ def _empty_orientations() -> np.ndarray:
     return q
 
 
+# fmt: off
+# (Frame's fields are written as both wire v2 branches agreed them, byte for byte.)
 @dataclass
 class Frame:
     """One assembled frame. Arrays are indexed by :data:`lucy_live.common.body.BODY_POINTS`.
@@ -90,7 +127,15 @@ class Frame:
     ``positions`` (7, 3) metres and ``orientations`` (7, 4) (w, x, y, z), studio frame;
     ``status`` (7,) uint8 (:data:`STATUS_ABSENT` for points not carried); ``age_us`` (7,)
     microseconds between a sample's arrival and ``capture_time_ns``; ``strain`` (S,)
-    values in [0, 1]; times are ``time.monotonic_ns()`` of the bridge's machine.
+    values in [0, 1]; ``capture_time_ns`` and ``sent_time_ns`` are
+    ``time.monotonic_ns()`` of the bridge's machine (ns).
+
+    ``studio_time_ns`` is the capture instant on the studio clock: ``time.time_ns()``
+    (ns since the Unix epoch, the realtime clock the OS keeps on PTP/NTP, shared between
+    machines), or None. ``timecode`` is the studio frame (SMPTE, a
+    :class:`~lucy_live.common.timecode.Timecode` at the studio's timecode rate) the capture
+    instant lies in, or None. ``performer`` is the performer id, 0..254 (0: the first or
+    only performer). A v1 datagram decodes with None, None, 0.
     """
 
     sequence: int = 0
@@ -105,21 +150,19 @@ class Frame:
     strain: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
     strain_status: int = STATUS_ABSENT
     camera: CameraState | None = None
+    studio_time_ns: int | None = None  # capture instant on the studio clock: ns since the Unix epoch
+    timecode: Timecode | None = None  # the studio frame (SMPTE) the capture instant lies in
+    performer: int = 0  # performer id, 0..254 (0: the first or only performer)
 
     @property
     def valid(self) -> np.ndarray:
         """(7,) bool: points whose values can be used (ok or warning)."""
         return self.status <= STATUS_WARNING
+# fmt: on
 
 
-def encode(frame: Frame) -> bytes:
-    """The datagram for ``frame`` (points with status ABSENT are left out).
-
-    Raises :class:`WireError` naming the field for a non-finite value anywhere in the
-    datagram: no NaN or infinity ever goes on the wire (or into a take)."""
-    carried = [i for i in range(POINT_COUNT) if frame.status[i] != STATUS_ABSENT]
-    strain = np.asarray(frame.strain, dtype=np.float32)
-    has_strain = frame.strain_status != STATUS_ABSENT
+def _check_finite(frame: Frame, carried: list[int], strain: np.ndarray, has_strain: bool):
+    """Raise :class:`WireError` naming the field for a NaN or infinity anywhere."""
     for i in carried:
         if not (np.isfinite(frame.positions[i]).all() and np.isfinite(frame.orientations[i]).all()):
             raise WireError(f"point {i} ({BODY_POINTS[i]}) has a non-finite value")
@@ -133,9 +176,56 @@ def encode(frame: Frame) -> bytes:
         ).all()
     ):
         raise WireError("camera has a non-finite value")
+
+
+def _v2_fields(frame: Frame) -> tuple[int, int, int, int, int]:
+    """``(studio time, timecode frame, rate code, drop flag, performer)`` as written, or a
+    :class:`WireError` naming the Frame field that cannot be."""
+    studio = frame.studio_time_ns
+    if studio is None:
+        studio = STUDIO_TIME_NONE
+    elif not isinstance(studio, int | np.integer) or isinstance(studio, bool):
+        raise WireError(
+            f"studio_time_ns is {studio!r}; expected an int (ns since the Unix epoch) or None"
+        )
+    elif not STUDIO_TIME_NONE < studio < 2**63:
+        raise WireError(
+            f"studio_time_ns {studio} does not fit the wire's i64 "
+            f"(expected {STUDIO_TIME_NONE + 1}..{2**63 - 1}; {STUDIO_TIME_NONE} means none)"
+        )
+    timecode = frame.timecode
+    if timecode is None:
+        tc_frame, rate_code, drop = 0, RATE_NONE, 0
+    elif isinstance(timecode, Timecode):
+        tc_frame, rate_code = timecode.frame, RATE_CODES[timecode.rate]
+        drop = FLAG_DROP_FRAME if timecode.rate.drop_frame else 0
+    else:
+        raise WireError(f"timecode is {timecode!r}; expected a common.timecode.Timecode or None")
+    performer = frame.performer
+    if (
+        not isinstance(performer, int | np.integer)
+        or isinstance(performer, bool)
+        or not 0 <= performer <= PERFORMER_MAX
+    ):
+        raise WireError(f"performer is {performer!r}; expected an int 0..{PERFORMER_MAX}")
+    return int(studio), tc_frame, rate_code, drop, int(performer)
+
+
+def encode(frame: Frame) -> bytes:
+    """The v2 datagram for ``frame`` (points with status ABSENT are left out; a frame
+    without studio time or timecode says so: :data:`STUDIO_TIME_NONE`, rate code 0).
+
+    Raises :class:`WireError` naming the field for a non-finite value anywhere in the
+    datagram (no NaN or infinity ever goes on the wire, or into a take), or for a studio
+    time, timecode or performer id the wire cannot carry."""
+    carried = [i for i in range(POINT_COUNT) if frame.status[i] != STATUS_ABSENT]
+    strain = np.asarray(frame.strain, dtype=np.float32)
+    has_strain = frame.strain_status != STATUS_ABSENT
+    _check_finite(frame, carried, strain, has_strain)
+    studio, tc_frame, rate_code, drop, performer = _v2_fields(frame)
     n_strain = len(strain) if has_strain else 0
     if n_strain > 64:
-        raise WireError(f"{n_strain} strain channels; at most 64 fit a v1 datagram")
+        raise WireError(f"{n_strain} strain channels; at most 64 fit a datagram")
     length = (
         HEADER.size
         + POINT.size * len(carried)
@@ -143,7 +233,7 @@ def encode(frame: Frame) -> bytes:
         + (CAMERA.size if frame.camera is not None else 0)
         + CRC.size
     )
-    flags = FLAG_CAMERA if frame.camera is not None else 0
+    flags = (FLAG_CAMERA if frame.camera is not None else 0) | drop
     parts = [
         HEADER.pack(
             MAGIC,
@@ -151,11 +241,14 @@ def encode(frame: Frame) -> bytes:
             flags,
             length,
             frame.sequence & 0xFFFFFFFF,
+            tc_frame,
             frame.capture_time_ns,
             frame.sent_time_ns,
+            studio,
             len(carried),
             n_strain if has_strain else 0xFF,
-            0,
+            performer,
+            rate_code,
         )
     ]
     positions = frame.positions
@@ -202,42 +295,107 @@ def encode(frame: Frame) -> bytes:
     return body + CRC.pack(zlib.crc32(body))
 
 
-def decode(datagram: bytes | bytearray | memoryview) -> Frame:
-    """Check and decode one datagram; raises :class:`WireError` naming what is wrong."""
-    data = bytes(datagram)
-    if len(data) < HEADER.size + CRC.size:
+def _timecode_from_wire(flags: int, rate_code: int, tc_frame: int) -> Timecode | None:
+    """The v2 header's timecode (bytes 5 bit 1, 12-15, 43), checked; None for rate code 0."""
+    drop = bool(flags & FLAG_DROP_FRAME)
+    if rate_code != RATE_NONE and rate_code not in RATE_BY_CODE:
         raise WireError(
-            f"datagram is {len(data)} bytes; a v1 frame has at least {HEADER.size + CRC.size}"
+            f"byte 43 (timecode rate) is {rate_code}; expected 0 (no timecode) or "
+            + ", ".join(f"{code} ({rate})" for code, rate in RATE_BY_CODE.items())
         )
-    if len(data) > MAX_DATAGRAM:
-        raise WireError(f"datagram is {len(data)} bytes; a v1 frame has at most {MAX_DATAGRAM}")
-    (magic, version, flags, length, sequence, capture, sent, n_points, n_strain, _) = (
-        HEADER.unpack_from(data, 0)
+    rate = RATE_BY_CODE.get(rate_code)
+    if drop != (rate is not None and rate.drop_frame):
+        if rate is None:
+            kind = "0 (no timecode)"
+        else:
+            form = "a drop-frame" if rate.drop_frame else "a non-drop"
+            kind = f"{rate_code} ({rate}, {form} rate)"
+        raise WireError(
+            f"byte 5 (flags) bit 1 (drop-frame) is {'set' if drop else 'clear'} but byte 43 "
+            f"(timecode rate) is {kind}"
+        )
+    if rate is None:
+        if tc_frame:
+            raise WireError(
+                f"bytes 12-15 (timecode frame) are {tc_frame} but byte 43 (timecode rate) is "
+                "0 (no timecode); expected 0"
+            )
+        return None
+    if tc_frame >= rate.frames_per_day:
+        raise WireError(
+            f"bytes 12-15 (timecode frame) are {tc_frame}; a day at {rate} has "
+            f"{rate.frames_per_day} frames (expected 0..{rate.frames_per_day - 1})"
+        )
+    return Timecode(tc_frame, rate)
+
+
+def _frame_head(data: bytes, version: int, flags: int) -> tuple[Frame, int, int]:
+    """The frame with its header fields, and the point and strain counts (checked)."""
+    if version == VERSION_1:
+        (_, _, _, _, sequence, capture, sent, n_points, n_strain, _) = HEADER_V1.unpack_from(data)
+        return Frame(sequence, capture, sent), n_points, n_strain
+    (_, _, _, _, sequence, tc_frame, capture, sent, studio, n_points, n_strain, performer, rate) = (
+        HEADER.unpack_from(data)
     )
+    if performer > PERFORMER_MAX:
+        raise WireError(f"byte 42 (performer) is {performer}; expected 0..{PERFORMER_MAX}")
+    frame = Frame(sequence, capture, sent)
+    frame.studio_time_ns = None if studio == STUDIO_TIME_NONE else studio
+    frame.timecode = _timecode_from_wire(flags, rate, tc_frame)
+    frame.performer = performer
+    return frame, n_points, n_strain
+
+
+def _check_framing(data: bytes) -> tuple[int, int]:
+    """``(version, flags)`` of a datagram whose size, magic, version, length and CRC hold."""
+    smallest = HEADER_V1.size + CRC.size
+    if len(data) < smallest:
+        raise WireError(f"datagram is {len(data)} bytes; a frame has at least {smallest}")
+    if len(data) > MAX_DATAGRAM:
+        raise WireError(f"datagram is {len(data)} bytes; a frame has at most {MAX_DATAGRAM}")
+    magic, version, flags, length = struct.unpack_from("<4sBBH", data)
     if magic != MAGIC:
         raise WireError(f"bytes 0-3 are {magic!r}; expected {MAGIC!r} (not a Lucy frame)")
-    if version != VERSION:
-        raise WireError(f"byte 4 (version) is {version}; this decoder reads version {VERSION}")
+    if version not in _HEADERS:
+        raise WireError(
+            f"byte 4 (version) is {version}; this decoder reads versions {VERSION_1} and {VERSION}"
+        )
+    if len(data) < _HEADERS[version].size + CRC.size:
+        raise WireError(
+            f"datagram is {len(data)} bytes; a v{version} frame has at least "
+            f"{_HEADERS[version].size + CRC.size}"
+        )
     if length != len(data):
         raise WireError(f"bytes 6-7 (length) say {length}; the datagram has {len(data)} bytes")
     (crc,) = CRC.unpack_from(data, len(data) - CRC.size)
     if crc != zlib.crc32(data[: -CRC.size]):
         raise WireError(f"CRC-32 at byte {len(data) - CRC.size} does not match the datagram")
+    return version, flags
+
+
+def decode(datagram: bytes | bytearray | memoryview) -> Frame:
+    """Check and decode one datagram, v2 or v1 (a v1 frame decodes with
+    ``studio_time_ns`` None, ``timecode`` None, ``performer`` 0); raises
+    :class:`WireError` naming the byte offset and field of what is wrong."""
+    data = bytes(datagram)
+    version, flags = _check_framing(data)
+    header = _HEADERS[version]
+    frame, n_points, n_strain = _frame_head(data, version, flags)
     has_strain = n_strain != 0xFF
     expected = (
-        HEADER.size
+        header.size
         + POINT.size * n_points
         + ((STRAIN_HEADER.size + 4 * n_strain) if has_strain else 0)
         + (CAMERA.size if flags & FLAG_CAMERA else 0)
         + CRC.size
     )
     if expected != len(data):
+        at = _COUNTS_AT[version]
         raise WireError(
-            f"byte 28-29 (counts: {n_points} points, {n_strain} strain) imply {expected} bytes; "
-            f"the datagram has {len(data)}"
+            f"bytes {at}-{at + 1} (counts: {n_points} points, {n_strain} strain) imply "
+            f"{expected} bytes; the datagram has {len(data)}"
         )
-    frame = Frame(sequence=sequence, capture_time_ns=capture, sent_time_ns=sent)
-    offset = HEADER.size
+    offset = header.size
     for _ in range(n_points):
         (point_id, status, _, px, py, pz, qw, qx, qy, qz, age) = POINT.unpack_from(data, offset)
         if point_id >= POINT_COUNT:
@@ -275,7 +433,7 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
 # --------------------------------------------------------------------------------------
 # Many datagrams at once (a take being baked): the same checks as decode(), vectorised.
 
-_HEADER_DTYPE = np.dtype(
+_HEADER_V1_DTYPE = np.dtype(
     [
         ("magic", "S4"),
         ("version", "u1"),
@@ -287,6 +445,23 @@ _HEADER_DTYPE = np.dtype(
         ("n_points", "u1"),
         ("n_strain", "u1"),
         ("reserved", "<u2"),
+    ]
+)
+_HEADER_DTYPE = np.dtype(
+    [
+        ("magic", "S4"),
+        ("version", "u1"),
+        ("flags", "u1"),
+        ("length", "<u2"),
+        ("sequence", "<u4"),
+        ("timecode", "<u4"),
+        ("capture", "<i8"),
+        ("sent", "<i8"),
+        ("studio", "<i8"),
+        ("n_points", "u1"),
+        ("n_strain", "u1"),
+        ("performer", "u1"),
+        ("rate", "u1"),
     ]
 )
 _POINT_DTYPE = np.dtype(
@@ -313,6 +488,12 @@ _CAMERA_DTYPE = np.dtype(
     ]
 )
 assert _HEADER_DTYPE.itemsize == HEADER.size and _POINT_DTYPE.itemsize == POINT.size
+assert _HEADER_V1_DTYPE.itemsize == HEADER_V1.size
+_HEADER_DTYPES: Final = {VERSION_1: _HEADER_V1_DTYPE, VERSION: _HEADER_DTYPE}
+# By rate code (0 = none): the frames in a day (a count must be below it; with no
+# timecode only 0 is) and whether the drop-frame flag must be set.
+_DAY_FRAMES = np.array([1] + [RATE_BY_CODE[c].frames_per_day for c in range(1, 11)], np.int64)
+_DROP_BY_CODE = np.array([False] + [RATE_BY_CODE[c].drop_frame for c in range(1, 11)])
 assert _CAMERA_DTYPE.itemsize == CAMERA.size
 
 
@@ -324,8 +505,14 @@ class FrameBatch:
     (F, 7) (:data:`STATUS_ABSENT` where a point is not carried), ``age_us`` (F, 7),
     ``strain`` (F, S) with S the most channels any frame has (zero-filled), ``strain_status``
     (F,); ``camera_*`` arrays are None when no frame carries the camera, else
-    ``camera_status`` is :data:`STATUS_ABSENT` for frames without it. ``rejected`` lists
-    the input indices that failed a check (skipped, like a bad datagram on the wire).
+    ``camera_status`` is :data:`STATUS_ABSENT` for frames without it.
+
+    The v2 columns, for v1 rows too: ``studio_time_ns`` (F,) int64 ns since the Unix
+    epoch, :data:`STUDIO_TIME_NONE` where a frame has none (every v1 row);
+    ``timecode_frame`` (F,) int64 frames since midnight and ``timecode_rate`` (F,) uint8
+    the rate code (:data:`RATE_CODES`; 0 and frame 0 where a frame has no timecode);
+    ``performer`` (F,) uint8 (0 for v1). ``rejected`` lists the input indices that failed
+    a check (skipped, like a bad datagram on the wire).
     """
 
     sequence: np.ndarray
@@ -341,6 +528,10 @@ class FrameBatch:
     camera_angles: np.ndarray | None  # (F, 3) pan, tilt, roll degrees
     camera_position: np.ndarray | None  # (F, 3) metres
     camera_lens: np.ndarray | None  # (F, 2) zoom, focus raw counts
+    studio_time_ns: np.ndarray
+    timecode_frame: np.ndarray
+    timecode_rate: np.ndarray
+    performer: np.ndarray
     rejected: list[int]
 
     def __len__(self) -> int:
@@ -351,9 +542,25 @@ class FrameBatch:
         """(F, 7) bool: points whose values can be used (ok or warning)."""
         return self.status <= STATUS_WARNING
 
+    def timecode(self, k: int) -> Timecode | None:
+        """Frame ``k``'s timecode (as :attr:`Frame.timecode`), or None."""
+        rate = RATE_BY_CODE.get(int(self.timecode_rate[k]))
+        return None if rate is None else Timecode(int(self.timecode_frame[k]), rate)
 
-def _layout_dtype(n_points: int, n_strain: int, flags: int) -> np.dtype:
-    fields = [("header", _HEADER_DTYPE), ("points", _POINT_DTYPE, (n_points,))]
+    def studio_time(self, k: int) -> int | None:
+        """Frame ``k``'s studio time in ns since the Unix epoch (as
+        :attr:`Frame.studio_time_ns`), or None."""
+        value = int(self.studio_time_ns[k])
+        return None if value == STUDIO_TIME_NONE else value
+
+
+Layout = tuple[int, int, int, int]
+"""A datagram layout: (version, point count, strain width or 255, camera flag)."""
+
+
+def _layout_dtype(layout: Layout) -> np.dtype:
+    version, n_points, n_strain, flags = layout
+    fields = [("header", _HEADER_DTYPES[version]), ("points", _POINT_DTYPE, (n_points,))]
     if n_strain != 0xFF:
         fields += [("strain_head", "<u4"), ("strain", "<f4", (n_strain,))]
     if flags & FLAG_CAMERA:
@@ -383,12 +590,13 @@ class _Datagrams:
             np.frombuffer(self.joined, np.uint8).reshape(self.count, -1) if same_length else None
         )
 
-    def heads(self, rows: np.ndarray) -> np.ndarray:
-        """The header bytes of ``rows``, (len(rows), HEADER.size) uint8."""
+    def heads(self, rows: np.ndarray, size: int) -> np.ndarray:
+        """The first ``size`` bytes of ``rows`` (each at least that long), (len(rows),
+        size) uint8."""
         if self.table is not None:
-            return self.table[rows, : HEADER.size]
-        head = b"".join(self.datagrams[i][: HEADER.size] for i in rows)
-        return np.frombuffer(head, np.uint8).reshape(-1, HEADER.size)
+            return self.table[rows, :size]
+        head = b"".join(self.datagrams[i][:size] for i in rows)
+        return np.frombuffer(head, np.uint8).reshape(-1, size)
 
     def records(self, rows: np.ndarray, dtype: np.dtype) -> np.ndarray:
         """``rows`` (all of one layout) as structured records of ``dtype``."""
@@ -403,7 +611,7 @@ class _Datagrams:
 def _framing_ok(source: _Datagrams) -> np.ndarray:
     """Stage 1: (F,) bool, the datagrams of a possible length whose CRC-32 holds."""
     lengths = source.lengths
-    ok = (lengths >= HEADER.size + CRC.size) & (lengths <= MAX_DATAGRAM)
+    ok = (lengths >= HEADER_V1.size + CRC.size) & (lengths <= MAX_DATAGRAM)
     # A datagram's CRC-32 run on through its own (little-endian) CRC always leaves the
     # same residue, and only the right CRC does (4 appended bytes map one-to-one onto the
     # result): the check without a copy of each datagram less its tail.
@@ -413,52 +621,77 @@ def _framing_ok(source: _Datagrams) -> np.ndarray:
     return ok
 
 
-def _layouts_of(source: _Datagrams, ok: np.ndarray) -> dict[tuple[int, int, int], np.ndarray]:
-    """Stage 2: the header checks, and the rows of each layout (point count, strain
-    width, camera flag), on the headers of all datagrams at once. Clears ``ok`` where a
-    header does not check."""
-    layouts: dict[tuple[int, int, int], np.ndarray] = {}
+def _layouts_of(source: _Datagrams, ok: np.ndarray) -> dict[Layout, np.ndarray]:
+    """Stage 2: the header checks, and the rows of each layout (version, point count,
+    strain width, camera flag), on the headers of all datagrams at once. Clears ``ok``
+    where a header does not check."""
+    layouts: dict[Layout, np.ndarray] = {}
     checked = np.nonzero(ok)[0]
     if not len(checked):
         return layouts
-    heads = source.heads(checked)
+    heads = source.heads(checked, PREAMBLE_SIZE)
     fits = (heads[:, :4] == np.frombuffer(MAGIC, np.uint8)).all(axis=1)
-    fits &= heads[:, 4] == VERSION
     fits &= heads[:, 6] + (heads[:, 7].astype(np.int64) << 8) == source.lengths[checked]
+    versions = heads[:, 4]
+    for version, header in _HEADERS.items():
+        of_version = fits & (versions == version)
+        of_version &= source.lengths[checked] >= header.size + CRC.size
+        rows = checked[of_version]
+        fits &= ~(versions == version) | of_version
+        if not len(rows):
+            continue
+        at = _COUNTS_AT[version]
+        # (point count, strain width, camera flag) as one number per datagram
+        flag_byte, n_points, n_strain = source.heads(rows, header.size)[:, [5, at, at + 1]].T
+        codes = (n_points.astype(np.int64) << 9) | (n_strain.astype(np.int64) << 1)
+        codes |= (flag_byte & FLAG_CAMERA) != 0
+        for code in np.unique(codes).tolist():
+            flags = FLAG_CAMERA if code & 1 else 0
+            layouts[version, code >> 9, (code >> 1) & 0xFF, flags] = rows[codes == code]
+    fits &= np.isin(versions, list(_HEADERS))
     ok[checked[~fits]] = False
-    checked, heads = checked[fits], heads[fits]
-    # (point count, strain width, camera flag) as one number per datagram
-    flag_byte, n_points, n_strain = heads[:, [5, 28, 29]].astype(np.int64).T
-    codes = (n_points << 9) | (n_strain << 1) | ((flag_byte & FLAG_CAMERA) != 0)
-    for code in np.unique(codes).tolist():
-        flags = FLAG_CAMERA if code & 1 else 0
-        layouts[code >> 9, (code >> 1) & 0xFF, flags] = checked[codes == code]
     return layouts
 
 
 class _BatchArrays:
     """Stage 3: the output arrays over every input datagram, as a frame without data
-    would leave them (points absent at the origin, identity orientations)."""
+    would leave them (points absent at the origin, identity orientations, no studio time,
+    no timecode, performer 0)."""
 
-    def __init__(self, count: int, layouts: dict) -> None:
-        self.header = np.zeros(count, _HEADER_DTYPE)
+    def __init__(self, count: int, layouts: dict[Layout, np.ndarray]) -> None:
+        self.sequence = np.zeros(count, np.int64)
+        self.capture = np.zeros(count, np.int64)
+        self.sent = np.zeros(count, np.int64)
+        self.studio = np.full(count, STUDIO_TIME_NONE, np.int64)
+        self.timecode_frame = np.zeros(count, np.int64)
+        self.timecode_rate = np.zeros(count, np.uint8)
+        self.performer = np.zeros(count, np.uint8)
         self.positions = np.zeros((count, POINT_COUNT, 3))
         self.orientations = np.zeros((count, POINT_COUNT, 4))
         self.orientations[..., 0] = 1.0
         self.status = np.full((count, POINT_COUNT), STATUS_ABSENT, np.uint8)
         self.age = np.zeros((count, POINT_COUNT), np.uint32)
-        widths = [n_str for (_, n_str, _) in layouts if n_str != 0xFF]
+        widths = [n_str for (_, _, n_str, _) in layouts if n_str != 0xFF]
         self.strain = np.zeros((count, max(widths, default=0)), np.float32)
         self.strain_status = np.full(count, STATUS_ABSENT, np.uint8)
-        has_camera = any(flags for (_, _, flags) in layouts)
+        has_camera = any(flags for (_, _, _, flags) in layouts)
         self.camera_status = np.full(count, STATUS_ABSENT, np.uint8) if has_camera else None
         self.camera_angles = np.zeros((count, 3)) if has_camera else None
         self.camera_position = np.zeros((count, 3)) if has_camera else None
         self.camera_lens = np.zeros((count, 2), np.int64) if has_camera else None
 
-    def fill(self, rows: np.ndarray, records: np.ndarray, n_strain: int, flags: int) -> None:
-        """Copy checked ``records`` (one layout) into their ``rows``."""
-        self.header[rows] = records["header"]
+    def fill(self, rows: np.ndarray, records: np.ndarray, layout: Layout) -> None:
+        """Copy checked ``records`` (of one ``layout``) into their ``rows``."""
+        version, _, n_strain, flags = layout
+        header = records["header"]
+        self.sequence[rows] = header["sequence"]
+        self.capture[rows] = header["capture"]
+        self.sent[rows] = header["sent"]
+        if version == VERSION:
+            self.studio[rows] = header["studio"]
+            self.timecode_frame[rows] = header["timecode"]
+            self.timecode_rate[rows] = header["rate"]
+            self.performer[rows] = header["performer"]
         points = records["points"]
         ids = points["id"].astype(np.intp)
         if points.shape[1] == POINT_COUNT and (ids == _EVERY_POINT).all():
@@ -482,12 +715,29 @@ class _BatchArrays:
             self.camera_lens[rows, 1] = camera["focus"]
 
 
-def _implausible(records: np.ndarray, n_strain: int, flags: int) -> np.ndarray:
-    """Stage 4: (R,) bool, records with an unknown point or status or a non-finite value."""
+def _bad_v2_header(header: np.ndarray) -> np.ndarray:
+    """(R,) bool: v2 headers with an unknown rate code, a drop-frame flag that disagrees
+    with it, a timecode frame past the day at that rate (or not 0 without a rate), or
+    performer 255."""
+    rate = header["rate"]
+    known = rate < len(_DAY_FRAMES)
+    code = np.where(known, rate, RATE_NONE)
+    bad = ~known | (header["timecode"] >= _DAY_FRAMES[code])
+    bad |= ((header["flags"] & FLAG_DROP_FRAME) != 0) != _DROP_BY_CODE[code]
+    bad |= header["performer"] > PERFORMER_MAX
+    return bad
+
+
+def _implausible(records: np.ndarray, layout: Layout) -> np.ndarray:
+    """Stage 4: (R,) bool, records with an unknown point or status, a non-finite value,
+    or (v2) a timecode or performer :func:`decode` refuses."""
+    version, _, n_strain, flags = layout
     points = records["points"]
     bad = ((points["id"] >= POINT_COUNT) | (points["status"] > STATUS_LOST)).any(axis=1)
     bad |= ~np.isfinite(points["position"]).all(axis=(1, 2))
     bad |= ~np.isfinite(points["orientation"]).all(axis=(1, 2))
+    if version == VERSION:
+        bad |= _bad_v2_header(records["header"])
     if n_strain != 0xFF:
         bad |= ~np.isfinite(records["strain"]).all(axis=1)
     if flags & FLAG_CAMERA:
@@ -497,7 +747,8 @@ def _implausible(records: np.ndarray, n_strain: int, flags: int) -> np.ndarray:
 
 
 def decode_batch(datagrams) -> FrameBatch:
-    """Check and decode many datagrams (e.g. every frame of a take) in a few numpy passes.
+    """Check and decode many datagrams (e.g. every frame of a take) in a few numpy passes;
+    v2 and v1 may be mixed, each read by its own layout.
 
     Every check of :func:`decode` applies; a datagram that fails one is left out and its
     index listed in :attr:`FrameBatch.rejected` instead of raising.
@@ -506,19 +757,19 @@ def decode_batch(datagrams) -> FrameBatch:
     ok = _framing_ok(source)
     layouts = _layouts_of(source, ok)
     arrays = _BatchArrays(source.count, layouts)
-    for (n_points, n_strain, flags), rows in layouts.items():
-        dtype = _layout_dtype(n_points, n_strain, flags)
+    for layout, rows in layouts.items():
+        dtype = _layout_dtype(layout)
         fits = source.lengths[rows] == dtype.itemsize
         ok[rows[~fits]] = False
         rows = rows[fits]
         if not len(rows):
             continue
         records = source.records(rows, dtype)
-        bad = _implausible(records, n_strain, flags)
+        bad = _implausible(records, layout)
         if bad.any():
             ok[rows[bad]] = False
             rows, records = rows[~bad], records[~bad]
-        arrays.fill(rows, records, n_strain, flags)
+        arrays.fill(rows, records, layout)
     return _picked(arrays, ok)
 
 
@@ -532,11 +783,10 @@ def _picked(arrays: _BatchArrays, ok: np.ndarray) -> FrameBatch:
         # hundreds of megabytes of them, and a copy is not free.
         return array if array is None or keep is None else array[keep]
 
-    header = arrays.header
     return FrameBatch(
-        sequence=pick(header["sequence"]).astype(np.int64),
-        capture_time_ns=pick(header["capture"]).astype(np.int64),
-        sent_time_ns=pick(header["sent"]).astype(np.int64),
+        sequence=pick(arrays.sequence),
+        capture_time_ns=pick(arrays.capture),
+        sent_time_ns=pick(arrays.sent),
         positions=pick(arrays.positions),
         orientations=pick(arrays.orientations),
         status=pick(arrays.status),
@@ -547,5 +797,9 @@ def _picked(arrays: _BatchArrays, ok: np.ndarray) -> FrameBatch:
         camera_angles=pick(arrays.camera_angles),
         camera_position=pick(arrays.camera_position),
         camera_lens=pick(arrays.camera_lens),
+        studio_time_ns=pick(arrays.studio),
+        timecode_frame=pick(arrays.timecode_frame),
+        timecode_rate=pick(arrays.timecode_rate),
+        performer=pick(arrays.performer),
         rejected=[int(i) for i in every[~ok]],
     )
