@@ -14,6 +14,7 @@ import numpy as np
 
 from ..common import take as take_file
 from ..common import wire
+from ..common.timecode import Timecode
 
 CAMERA_FIELDS = ("pan", "tilt", "roll", "x", "y", "z", "zoom", "focus")
 """Columns of :attr:`TakeArrays.camera`: degrees (FreeD meaning), metres, raw counts."""
@@ -28,6 +29,14 @@ class TakeArrays:
     studio frame, Blender axes, indexed by :data:`bridge.BODY_POINTS`; ``valid``
     (F, 7); ``strain`` (F, C) raw [0, 1] (C = 0 when the take has none); ``camera``
     (F, 8) per :data:`CAMERA_FIELDS` or None; ``camera_valid`` (F,) bool or None.
+
+    The wire v2 columns (so that a bake can key at timecode frames): ``studio_time_ns``
+    (F,) int64 capture instants on the studio clock, ns since the Unix epoch,
+    :data:`wire.STUDIO_TIME_NONE` where a frame has none; ``timecode_frame`` (F,) int64
+    the studio timecode as frames since midnight and ``timecode_rate`` (F,) uint8 its
+    rate code (:data:`wire.RATE_CODES`; 0 and frame 0 where a frame has no timecode);
+    ``performer`` (F,) uint8 performer ids. A take recorded before v2 (v1 frames) has
+    none of the first three and performer 0 throughout.
     """
 
     path: Path
@@ -39,8 +48,17 @@ class TakeArrays:
     strain: np.ndarray
     camera: np.ndarray | None
     camera_valid: np.ndarray | None
+    studio_time_ns: np.ndarray
+    timecode_frame: np.ndarray
+    timecode_rate: np.ndarray
+    performer: np.ndarray
     report: take_file.TakeReport
     start_ns: int = 0  # the first frame's capture time (bridge monotonic ns): times_s's origin
+
+    def timecode(self, k: int) -> Timecode | None:
+        """Frame ``k``'s studio timecode, or None."""
+        rate = wire.RATE_BY_CODE.get(int(self.timecode_rate[k]))
+        return None if rate is None else Timecode(int(self.timecode_frame[k]), rate)
 
     @property
     def duration_s(self) -> float:
@@ -95,15 +113,19 @@ def load_take(path: str | Path) -> TakeArrays:
         ).astype(float)
         camera_valid = ordered(batch.camera_status) <= wire.STATUS_WARNING
     return TakeArrays(
-        path,
-        take.header,
-        (times - times[0]) / 1e9,
-        ordered(batch.positions),
-        ordered(batch.orientations),
-        ordered(batch.valid),
-        strain,
-        camera,
-        camera_valid,
-        take.report,
-        int(times[0]),
+        path=path,
+        header=take.header,
+        times_s=(times - times[0]) / 1e9,
+        positions=ordered(batch.positions),
+        orientations=ordered(batch.orientations),
+        valid=ordered(batch.valid),
+        strain=strain,
+        camera=camera,
+        camera_valid=camera_valid,
+        studio_time_ns=ordered(batch.studio_time_ns),
+        timecode_frame=ordered(batch.timecode_frame),
+        timecode_rate=ordered(batch.timecode_rate),
+        performer=ordered(batch.performer),
+        report=take.report,
+        start_ns=int(times[0]),
     )

@@ -132,8 +132,8 @@ def bench_parsers(records: int, repeats: int) -> list[dict]:
     frame.camera = wire.CameraState()
     datagram = wire.encode(frame)
     for label, function, argument in (
-        ("wire v1 encode", wire.encode, frame),
-        ("wire v1 decode", wire.decode, datagram),
+        (f"wire v{wire.VERSION} encode", wire.encode, frame),
+        (f"wire v{wire.VERSION} decode", wire.decode, datagram),
     ):
         rates = []
         for _ in range(repeats):

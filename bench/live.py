@@ -1,7 +1,7 @@
 """Live tick speed on Lucy, over a real stream from the real bridge.
 
 The bridge (``python -m lucy_live.bridge run``, the virtual performer and camera in real
-time) streams wire v1 over UDP on loopback into a live session in the real ``bpy``;
+time) streams the wire format over UDP on loopback into a live session in the real ``bpy``;
 the bench calls the session's tick (what ``bpy.app.timers`` calls in a desktop Blender)
 at about 120 Hz and times, per tick: the tick itself (align and interpolate the frame for
 now-minus-delay, the one-frame solve, the one-frame pose channels, the pose write and

@@ -7,8 +7,8 @@ Layout (little-endian; full description in ``docs/take-format.md``)::
                   u32 CRC-32 of (kind, length, payload)
 
 Kinds: 1 header (UTF-8 JSON: studio config, performer calibrations, ...), 2 frame (one
-wire-format v1 datagram, exactly as sent), 3 event (UTF-8 JSON: device connected, lost,
-...), 4 header copy (the header's payload again, right after it: a damaged header must
+wire-format datagram, exactly as sent: v2, or v1 in takes recorded before v2), 3 event
+(UTF-8 JSON: device connected, lost, ...), 4 header copy (the header's payload again, right after it: a damaged header must
 not cost the frames behind it; readers that do not know kind 4 skip it). Every record is
 written with one ``write`` and flushed to the operating system at once, so a ``kill -9``
 of the bridge loses at most the record being written; an fsync every second bounds what
@@ -277,7 +277,8 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
             "format": HEADER_FORMAT,
             "version": FORMAT_VERSION,
             "point_names": list(BODY_POINTS),
-            "wire_version": wire.VERSION,
+            # What the frames say (byte 4), not this reader's: a take from before v2.
+            "wire_version": datagrams[0][4] if len(datagrams[0]) > 4 else wire.VERSION,
             "performers": {},
             "recovered": True,
         }

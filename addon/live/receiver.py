@@ -1,4 +1,4 @@
-"""The live receiver: a daemon thread that drains a UDP socket of wire v1 frames, counts
+"""The live receiver: a daemon thread that drains a UDP socket of wire frames (v2, or v1 from an older bridge), counts
 them exactly, keeps the newest in a ring for time alignment, and optionally records them.
 
 See the package docstring (:mod:`lucy_live.addon.live`) for the API as the Blender tick
@@ -70,7 +70,7 @@ class RecordingSummary:
 
 
 class LiveReceiver:
-    """Receives wire v1 frames on ``address:port`` (UDP) in a daemon thread.
+    """Receives wire frames (v2 or v1) on ``address:port`` (UDP) in a daemon thread.
 
     ``port`` 0 binds a free port (read it back from :attr:`port`). ``multicast_group``
     (e.g. ``"239.255.76.67"``) joins that group on ``interface`` and binds the group

@@ -7,6 +7,9 @@ import pytest
 
 from lucy_live.addon.take_io import load_take
 from lucy_live.common import take, wire  # the add-on's own copy of the bridge modules
+from lucy_live.common.timecode import Rate, Timecode
+
+from ..wire_v1 import encode_v1
 
 
 def _frame(i: int, camera: bool) -> wire.Frame:
@@ -91,3 +94,49 @@ def test_frames_carrying_non_finite_values_are_refused_as_bad_frames(tmp_path):
     arrays = load_take(path)
     assert len(arrays.times_s) == 3 and arrays.report.bad_frames == 3
     assert np.isfinite(arrays.positions).all()
+
+
+def _timed(i: int) -> wire.Frame:
+    """Frame ``i`` at 120 Hz with its studio time, its 29.97 DF timecode and performer 2."""
+    frame = _frame(i, camera=True)
+    frame.studio_time_ns = 1_798_243_200_000_000_000 + i * 8_333_333
+    frame.timecode = Timecode.parse("09:59:59;29", Rate.FPS_29_97_DF) + i // 4
+    frame.performer = 2
+    return frame
+
+
+def test_v2_columns_come_with_the_take_in_capture_order(tmp_path):
+    path = tmp_path / "timed.take"
+    recorded = [0, 1, 5, 2, 3, 4, 6, 7]  # one late datagram
+    with take.TakeWriter(path, {}) as writer:
+        for i in recorded:
+            writer.append_frame(wire.encode(_timed(i)))
+    arrays = load_take(path)
+    assert arrays.studio_time_ns.tolist() == [_timed(i).studio_time_ns for i in range(8)]
+    assert [str(arrays.timecode(k)) for k in (0, 3, 4, 7)] == [
+        "09:59:59;29",
+        "09:59:59;29",
+        "10:00:00;00",
+        "10:00:00;00",
+    ]
+    assert set(arrays.timecode_rate.tolist()) == {wire.RATE_CODES[Rate.FPS_29_97_DF]}
+    assert arrays.performer.tolist() == [2] * 8
+
+
+def test_a_take_recorded_before_v2_loads_as_it_did(tmp_path):
+    """v1 datagrams, packed by hand from the v1 table: the same arrays as the v2 take of
+    the same frames, and the new columns say "none" and performer 0."""
+    old, new = tmp_path / "v1.take", tmp_path / "v2.take"
+    for path, encode in ((old, encode_v1), (new, wire.encode)):
+        with take.TakeWriter(path, {"studio": {"name": "test"}}) as writer:
+            for i in range(10):
+                writer.append_frame(encode(_frame(i, camera=True)))
+    v1, v2 = load_take(old), load_take(new)
+    assert all(d[4] == 1 for d in take.load(old).datagrams)
+    assert v1.report.bad_frames == 0 and "10 frames" in v1.describe()
+    for name in ("times_s", "positions", "orientations", "valid", "strain", "camera"):
+        assert np.array_equal(getattr(v1, name), getattr(v2, name)), name
+    assert v1.start_ns == v2.start_ns
+    assert (v1.studio_time_ns == wire.STUDIO_TIME_NONE).all()
+    assert (v1.timecode_rate == 0).all() and (v1.timecode_frame == 0).all()
+    assert (v1.performer == 0).all() and v1.timecode(0) is None

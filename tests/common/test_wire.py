@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import re
 import struct
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,18 +131,13 @@ def test_timecode_round_trips_at_every_rate_up_to_the_days_last_frame(rate):
 
 
 def test_rate_codes_are_the_documented_table():
-    assert {str(rate): code for rate, code in wire.RATE_CODES.items()} == {
-        "23.976": 1,
-        "24": 2,
-        "25": 3,
-        "29.97df": 4,
-        "29.97ndf": 5,
-        "30": 6,
-        "50": 7,
-        "59.94df": 8,
-        "59.94ndf": 9,
-        "60": 10,
-    }
+    page = (Path(__file__).parents[2] / "docs" / "wire-format.md").read_text()
+    rows = re.findall(r"^\| (\d+) \| `([^`]+)` \| [^|]+ \| (set|clear) \| (\d+) \|$", page, re.M)
+    assert len(rows) == len(Rate) == 10
+    for code, spelling, drop, per_day in rows:
+        rate = Rate.parse(spelling)
+        assert wire.RATE_CODES[rate] == int(code) and wire.RATE_BY_CODE[int(code)] is rate
+        assert (drop == "set") == rate.drop_frame and int(per_day) == rate.frames_per_day
 
 
 def test_v2_header_is_44_aligned_bytes_and_the_new_fields_sit_where_documented():
