@@ -8,8 +8,9 @@ Layout (little-endian; full description in ``docs/take-format.md``)::
 
 Kinds: 1 header (UTF-8 JSON: studio config, performer calibrations, ...), 2 frame (one
 wire-format datagram, exactly as sent: v2, or v1 in takes recorded before v2), 3 event
-(UTF-8 JSON: device connected, lost, ...), 4 header copy (the header's payload again, right after it: a damaged header must
-not cost the frames behind it; readers that do not know kind 4 skip it). Every record is
+(UTF-8 JSON: device connected, lost, ...), 4 header copy (the header's payload again,
+right after it: a damaged header must not cost the frames behind it; readers that do not
+know kind 4 skip it). Every record is
 written with one ``write`` and flushed to the operating system at once, so a ``kill -9``
 of the bridge loses at most the record being written; an fsync every second bounds what
 a power cut can take. A reader stops at a torn tail (counted in

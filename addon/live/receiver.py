@@ -1,5 +1,6 @@
-"""The live receiver: a daemon thread that drains a UDP socket of wire frames (v2, or v1 from an older bridge), counts
-them exactly, keeps the newest in a ring for time alignment, and optionally records them.
+"""The live receiver: a daemon thread that drains a UDP socket of wire frames (v2, or v1
+from an older bridge), counts them exactly, keeps the newest in a ring for time
+alignment, and optionally records them.
 
 See the package docstring (:mod:`lucy_live.addon.live`) for the API as the Blender tick
 uses it. The thread touches only the socket, its own state (under one lock) and the take

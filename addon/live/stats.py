@@ -162,7 +162,8 @@ class LinkStats:
     - ``too_old``: behind by more than the sequence window, or older than the first frame
       (dropped: cannot tell whether it fills a gap);
     - ``lost``: sequence numbers skipped and not (yet) filled by a late frame;
-    - ``malformed``: datagrams that are not wire frames this add-on reads (v2 or v1; any decode failure);
+    - ``malformed``: datagrams that are not wire frames this add-on reads (v2 or v1; any
+      decode failure);
     - ``restarts``: times the bridge started a new stream (its numbers began again).
 
     ``*_last_s`` fields count the same events over the last second of local time (10 ms
