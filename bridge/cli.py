@@ -179,13 +179,17 @@ def _add_replay(sub) -> None:
 
 
 def _add_dump(sub) -> None:
-    """``dump``: a take as JSON Lines."""
-    dump = sub.add_parser("dump", help="print a take's header and frames")
+    """``dump``: a take as text or JSON Lines."""
+    dump = sub.add_parser(
+        "dump",
+        help="print a take's header and frames",
+        description="A take's header, one line per frame and a summary line (with the "
+        "timecode range), as text or, with --json, as JSON Lines.",
+    )
     dump.add_argument("take", metavar="TAKE")
     dump.add_argument(
         "--json",
         action="store_true",
-        required=True,
         help="JSON Lines: a header line, one line per frame, a summary line",
     )
 
@@ -541,11 +545,79 @@ def cmd_replay(args) -> int:
 def cmd_dump(args) -> int:
     loaded = takes.load(args.take)
     out = sys.stdout
+    timecodes = takes.timecode_summary(loaded.frames)
+    if not args.json:
+        _dump_text(loaded, args.take, timecodes, out)
+        return 0
     out.write(json.dumps({"header": loaded.header}) + "\n")
     for frame in loaded.frames:
         out.write(json.dumps(takes.frame_to_json(frame)) + "\n")
-    out.write(json.dumps({"summary": vars(loaded.report), "events": loaded.events}) + "\n")
+    summary = {**vars(loaded.report), **timecodes}
+    out.write(json.dumps({"summary": summary, "events": loaded.events}) + "\n")
     return 0
+
+
+def _utc(ns: int) -> str:
+    """Nanoseconds since the Unix epoch as ISO 8601 UTC, to the nanosecond."""
+    seconds, fraction = divmod(ns, 1_000_000_000)
+    moment = time.gmtime(seconds) if -(2**40) < seconds < 2**40 else None
+    if moment is None:  # beyond what the calendar functions take: the raw count
+        return f"{ns} ns"
+    return time.strftime("%Y-%m-%dT%H:%M:%S", moment) + f".{fraction:09d}Z"
+
+
+def _frame_line(frame: wire.Frame) -> str:
+    carried = int((frame.status != wire.STATUS_ABSENT).sum())
+    parts = [
+        f"#{frame.sequence}",
+        f"capture {frame.capture_time_ns / 1e9:.9f} s",
+        f"timecode {frame.timecode if frame.timecode is not None else '-'}",
+        f"studio {_utc(frame.studio_time_ns) if frame.studio_time_ns is not None else '-'}",
+        f"performer {frame.performer}",
+        f"points {int(frame.valid.sum())}/{carried} valid",
+    ]
+    if frame.strain_status != wire.STATUS_ABSENT:
+        parts.append(f"strain {len(frame.strain)}")
+    if frame.camera is not None:
+        parts.append("camera")
+    return "  ".join(parts)
+
+
+def _dump_text(loaded: takes.Take, path: str, timecodes: dict, out) -> None:
+    """``dump`` without ``--json``: a line for the header, one per frame, a summary."""
+    header = loaded.header
+    recovered = " (header recovered from the frames)" if header.get("recovered") else ""
+    versions = sorted({datagram[4] for datagram in loaded.datagrams})  # each says its own
+    out.write(
+        f"{path}: recorded {header.get('created_utc', 'at an unknown time')}, frames in wire "
+        f"{' and '.join(f'v{v}' for v in versions) or '(none)'}{recovered}\n"
+    )
+    for frame in loaded.frames:
+        out.write(_frame_line(frame) + "\n")
+    report = loaded.report
+    captures = [frame.capture_time_ns for frame in loaded.frames]
+    span = (max(captures) - min(captures)) / 1e9 if captures else 0.0
+    if timecodes["timecode_rate"] is None:
+        timecode = "no timecode"
+    else:
+        timecode = (
+            f"timecode {timecodes['timecode_start']} - {timecodes['timecode_end']} "
+            f"at {timecodes['timecode_rate']}"
+        )
+    damage = [
+        f"{count} {what}"
+        for count, what in (
+            (report.corrupt_records, "corrupt records skipped"),
+            (report.bad_frames, "undecodable frames"),
+            (report.truncated_bytes, "bytes of a torn last record"),
+        )
+        if count
+    ] + ([report.header_damage] if report.header_damage else [])
+    out.write(
+        f"{report.frames} frames, {span:.3f} s, {timecode}, {report.events} events"
+        + (f"; {'; '.join(damage)}" if damage else "")
+        + "\n"
+    )
 
 
 def cmd_profile(args) -> int:

@@ -301,6 +301,20 @@ def _join(first: str, second: str) -> str:
     return f"{first}; {second}" if first else second
 
 
+def timecode_summary(frames: list[wire.Frame]) -> dict:
+    """``{"timecode_start", "timecode_end", "timecode_rate"}``: the labels of the first and
+    last frame (in file order) that has a timecode and the first one's rate spelling
+    (``"29.97df"``), each None when no frame has one (every frame of a v1 take)."""
+    timed = [frame.timecode for frame in frames if frame.timecode is not None]
+    if not timed:
+        return {"timecode_start": None, "timecode_end": None, "timecode_rate": None}
+    return {
+        "timecode_start": str(timed[0]),
+        "timecode_end": str(timed[-1]),
+        "timecode_rate": str(timed[0].rate),
+    }
+
+
 def frame_to_json(frame: wire.Frame) -> dict:
     """A frame as plain JSON values (for ``lucy-bridge dump --json``)."""
     points = {}
@@ -317,6 +331,9 @@ def frame_to_json(frame: wire.Frame) -> dict:
     out: dict = {
         "sequence": frame.sequence,
         "capture_time_ns": frame.capture_time_ns,
+        "studio_time_ns": frame.studio_time_ns,
+        "timecode": None if frame.timecode is None else str(frame.timecode),
+        "performer": frame.performer,
         "points": points,
     }
     if frame.strain_status != wire.STATUS_ABSENT:

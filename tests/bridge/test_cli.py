@@ -17,8 +17,10 @@ import pytest
 from lucy_live.bridge import cli
 from lucy_live.common import take, wire
 from lucy_live.common.body import BODY_POINTS
+from lucy_live.common.timecode import Rate, Timecode
 
 from ..ports import free_udp_port
+from ..wire_v1 import encode_v1
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -359,3 +361,78 @@ def test_emulate_motion_replaces_the_performer_of_every_emulated_device(tmp_path
     camera = ["--emulate", "--emulate-motion", "sim://camera?seed=1"]
     assert cli.main([*args[:-2], str(tmp_path / "c.take"), *camera]) == 2
     assert "expected a performer" in capsys.readouterr().err
+
+
+def _dump_take(path: Path, encode, timecode_from: int | None = 0) -> Path:
+    """Five frames at 30 Hz; from frame ``timecode_from`` on (None: never) each has its
+    studio time and the 29.97 DF timecode across the 10:01:00 drop."""
+    start = Timecode.parse("10:00:59;28", Rate.FPS_29_97_DF)
+    with take.TakeWriter(path, {"studio": {}}) as writer:
+        for i in range(5):
+            frame = wire.Frame(sequence=i, capture_time_ns=10**9 + i * 33_366_700)
+            frame.status[:2] = wire.STATUS_OK
+            if timecode_from is not None and i >= timecode_from:
+                frame.timecode = start + i
+                frame.studio_time_ns = 1_798_102_859_000_000_000 + i * 33_366_700
+            frame.performer = 1
+            writer.append_frame(encode(frame))
+    return path
+
+
+def _dump(argv, capsys) -> list[str]:
+    assert cli.main(["dump", *argv]) == 0
+    return capsys.readouterr().out.splitlines()
+
+
+def test_dump_json_shows_timecodes_studio_times_and_performers(tmp_path, capsys):
+    path = _dump_take(tmp_path / "v2.take", wire.encode, timecode_from=1)
+    records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
+    frames = records[1:-1]
+    assert [f["timecode"] for f in frames] == [
+        None,
+        "10:00:59;29",
+        "10:01:00;02",  # ;00 and ;01 do not exist at 29.97 DF
+        "10:01:00;03",
+        "10:01:00;04",
+    ]
+    assert frames[0]["studio_time_ns"] is None
+    assert frames[2]["studio_time_ns"] == 1_798_102_859_000_000_000 + 2 * 33_366_700
+    assert {f["performer"] for f in frames} == {1}
+    summary = records[-1]["summary"]
+    assert summary["timecode_start"] == "10:00:59;29" and summary["timecode_end"] == "10:01:00;04"
+    assert summary["timecode_rate"] == "29.97df" and summary["frames"] == 5
+
+
+def test_dump_json_of_a_take_recorded_before_v2(tmp_path, capsys):
+    """v1 datagrams (packed by hand): every frame dumps, with no timecode, no studio
+    time, performer 0, and the summary says there is no timecode."""
+    path = _dump_take(tmp_path / "v1.take", encode_v1)
+    assert all(d[4] == 1 for d in take.load(path).datagrams)
+    records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
+    frames = records[1:-1]
+    assert [f["sequence"] for f in frames] == list(range(5))
+    assert {(f["timecode"], f["studio_time_ns"], f["performer"]) for f in frames} == {
+        (None, None, 0)
+    }
+    assert set(frames[0]["points"]) == {BODY_POINTS[0], BODY_POINTS[1]}
+    summary = records[-1]["summary"]
+    assert (summary["timecode_start"], summary["timecode_end"], summary["timecode_rate"]) == (
+        None,
+        None,
+        None,
+    )
+    assert summary["bad_frames"] == 0 and summary["frames"] == 5
+
+
+def test_plain_dump_shows_the_timecode_range_in_its_summary_line(tmp_path, capsys):
+    lines = _dump([str(_dump_take(tmp_path / "v2.take", wire.encode))], capsys)
+    assert len(lines) == 1 + 5 + 1 and lines[0].endswith("frames in wire v2")
+    assert "timecode 10:00:59;28" in lines[1] and "performer 1" in lines[1]
+    assert "studio 2026-12-24T09:00:59.000000000Z" in lines[1]
+    assert lines[-1] == (
+        "5 frames, 0.133 s, timecode 10:00:59;28 - 10:01:00;04 at 29.97df, 0 events"
+    )
+    old = _dump([str(_dump_take(tmp_path / "v1.take", encode_v1, timecode_from=None))], capsys)
+    assert old[0].endswith("frames in wire v1")
+    assert "timecode -" in old[1] and "studio -" in old[1] and "performer 0" in old[1]
+    assert old[-1] == "5 frames, 0.133 s, no timecode, 0 events"
