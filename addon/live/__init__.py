@@ -39,7 +39,10 @@ API (every name is exported here):
 - :class:`LiveSample`: ``positions`` (7, 3) m, ``orientations`` (7, 4) (w, x, y, z),
   ``valid``, ``held`` (valid in one bracketing frame only: that value held), ``status``,
   ``strain`` (S,) [0, 1] and ``strain_valid``, ``camera``, ``before_sequence``,
-  ``after_sequence``, ``fraction``, ``clamped``; ``to_sensor_samples()``.
+  ``after_sequence``, ``fraction``, ``clamped``; from wire v2 frames ``studio_time_ns``
+  (ns since the Unix epoch, linear between the frames; None unless both have one),
+  ``timecode`` and ``performer`` (the nearer frame's; None and 0 from v1 frames);
+  ``to_sensor_samples()``. ``newest()`` keeps every field of the decoded frame.
 - :class:`LiveCamera`: ``pan``, ``tilt``, ``roll`` degrees (FreeD meaning), ``position``
   m, ``zoom`` and ``focus`` raw encoder counts (float, interpolated), ``status``,
   ``pose_time_ns``, ``lens_time_ns``; ``to_camera_state()`` gives a

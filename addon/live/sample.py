@@ -21,6 +21,7 @@ import numpy as np
 from ...common import rotation_floats as rotations
 from ...common import wire
 from ...common.body import POINT_COUNT, SensorSamples
+from ...common.timecode import Timecode
 
 DEFAULT_HORIZON_S = 2.0
 DEFAULT_CAPACITY = 1024  # 2 s at 500 frames/s; bounds memory whatever arrives
@@ -91,6 +92,11 @@ class LiveSample:
     and ``fraction`` in [0, 1] how far between them the time lies. ``clamped`` is True
     when the time is outside the ring (older than its oldest frame or newer than its
     newest): the nearest frame is returned as it is, never extrapolated.
+
+    From wire v2 frames (None, None and 0 from v1 ones): ``studio_time_ns`` is the time
+    asked for on the studio clock (ns since the Unix epoch), linear between the two
+    frames' studio times, None unless both have one; ``timecode`` and ``performer`` are
+    the nearer frame's (a timecode is a frame's label: it is not interpolated).
     """
 
     capture_time_ns: int
@@ -106,6 +112,9 @@ class LiveSample:
     after_sequence: int
     fraction: float
     clamped: bool
+    studio_time_ns: int | None = None
+    timecode: Timecode | None = None
+    performer: int = 0
 
     def to_sensor_samples(self) -> SensorSamples:
         """As :class:`lucy_live.common.body.SensorSamples` with N = 1 (``times_s``: the capture
@@ -239,6 +248,10 @@ def interpolate_frames(
         strain = np.array(a_strain if strain_a_ok else b_strain, dtype=float)
     else:
         strain = np.zeros(max(len(a_strain), len(b_strain)))
+    nearer = a if same or u < 0.5 else b
+    studio = None
+    if a.studio_time_ns is not None and b.studio_time_ns is not None:
+        studio = a.studio_time_ns + round(u * (b.studio_time_ns - a.studio_time_ns))
     return LiveSample(
         capture_time_ns=int(capture_time_ns),
         positions=np.array(positions, dtype=float),
@@ -253,6 +266,9 @@ def interpolate_frames(
         after_sequence=b.sequence,
         fraction=0.0 if same else u,
         clamped=clamped,
+        studio_time_ns=studio,
+        timecode=nearer.timecode,
+        performer=nearer.performer,
     )
 
 

@@ -14,7 +14,9 @@ import pytest
 from lucy_live.addon import take_io
 from lucy_live.addon.live import POINT_LOST, POINT_OK, LiveReceiver, LiveReceiverError
 from lucy_live.common import take, wire
+from lucy_live.common.timecode import Rate, Timecode
 
+from ...wire_v1 import encode_v1
 from .helpers import FRAME_SPACING_NS, LOOPBACK, make_frame, wait_for
 
 
@@ -287,3 +289,31 @@ def test_sequence_numbers_wrapping_at_two_to_the_32_interpolate_across_the_wrap(
     sample = receiver.sample_at(base + 2 * FRAME_SPACING_NS + FRAME_SPACING_NS // 2)
     assert (sample.before_sequence, sample.after_sequence) == ((1 << 32) - 1, 0)
     assert sample.positions[0, 0] == pytest.approx(2.5)
+
+
+def test_v2_fields_reach_the_newest_frame_and_the_sample_and_v1_frames_still_count(
+    receiver, sender_to
+):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns() - 1_000_000_000
+    for k in range(10):  # an old bridge's v1 frames, then a v2 bridge's
+        frame = make_frame(k, base + k * FRAME_SPACING_NS, x=float(k))
+        if k >= 5:
+            frame.studio_time_ns = 1_798_000_000_000_000_000 + k * FRAME_SPACING_NS
+            frame.timecode = Timecode(90_000 + k, Rate.FPS_50)
+            frame.performer = 7
+            sender.send(wire.encode(frame))
+        else:
+            sender.send(encode_v1(frame))
+    stats = wait_for(arrived(receiver, 10), "10 frames")
+    assert stats.received == 10 and stats.malformed == 0 and stats.lost == 0
+    newest = receiver.newest()
+    assert newest.performer == 7 and newest.timecode == Timecode(90_009, Rate.FPS_50)
+    sample = receiver.sample_at(base + 7 * FRAME_SPACING_NS + FRAME_SPACING_NS // 4)
+    assert sample.studio_time_ns == 1_798_000_000_000_000_000 + 7 * FRAME_SPACING_NS + (
+        FRAME_SPACING_NS // 4
+    )
+    assert sample.timecode == Timecode(90_007, Rate.FPS_50) and sample.performer == 7
+    old = receiver.sample_at(base + 2 * FRAME_SPACING_NS)
+    assert (old.studio_time_ns, old.timecode, old.performer) == (None, None, 0)
+    assert old.positions[0, 0] == pytest.approx(2.0)

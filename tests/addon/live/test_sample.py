@@ -11,6 +11,7 @@ from lucy_live.addon.live.sample import FrameRing, interpolate_frames
 from lucy_live.common import rotation_arrays as quaternions
 from lucy_live.common import wire
 from lucy_live.common.body import POINT_COUNT, SensorSamples
+from lucy_live.common.timecode import Rate, Timecode
 
 from .helpers import make_frame
 
@@ -174,3 +175,26 @@ def test_each_point_follows_the_bracket_rules_for_any_statuses(seed):
         assert np.array_equal(sample.orientations[i], source.orientations[i])
         assert sample.status[i] == source.status[i]
     assert sample.positions.dtype == float and sample.status.dtype == np.uint8
+
+
+def test_studio_time_is_linear_and_timecode_and_performer_are_the_nearer_frames():
+    a, b = pair()
+    a.studio_time_ns, b.studio_time_ns = 1_798_000_000_000_000_000, 1_798_000_000_010_000_000
+    a.timecode = Timecode.parse("01:00:00:00", Rate.FPS_25)
+    b.timecode = a.timecode + 1
+    a.performer = b.performer = 4
+    early = interpolate_frames(a, b, 0.25, 1_002_500_000)
+    assert early.studio_time_ns == 1_798_000_000_002_500_000
+    assert str(early.timecode) == "01:00:00:00" and early.performer == 4
+    late = interpolate_frames(a, b, 0.75, 1_007_500_000)
+    assert late.studio_time_ns == 1_798_000_000_007_500_000
+    assert str(late.timecode) == "01:00:00:01"
+    held = interpolate_frames(b, b, 0.0, 1_010_000_000, clamped=True)
+    assert held.studio_time_ns == b.studio_time_ns and held.timecode == b.timecode
+    b.studio_time_ns = None  # one side without a studio time: no instant to give
+    assert interpolate_frames(a, b, 0.5, 1_005_000_000).studio_time_ns is None
+
+
+def test_v1_frames_sample_with_no_studio_time_no_timecode_performer_0():
+    sample = interpolate_frames(*pair(), 0.5, 1_005_000_000)
+    assert (sample.studio_time_ns, sample.timecode, sample.performer) == (None, None, 0)
