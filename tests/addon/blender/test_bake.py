@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from ...conftest import REPO, mocap_clip_or_skip, run_lucy
+from ...wire_v1 import v1_from_v2
 
 pytestmark = pytest.mark.blender
 
@@ -277,6 +278,34 @@ def test_the_saved_bake_reopens_with_every_key(bpy, lucy_rig, ext_module, sim_ta
     action = rig.animation_data.action
     assert action.name == "calisthenics" and rig.animation_data.action_slot == action.slots[0]
     got = _every_key(bpy, ext_module, rig)
+    assert got.keys() == expected.keys() and len(got) > 100 * len(KEY_PROPERTIES)
+    for key, values in expected.items():
+        assert np.array_equal(got[key], values), key
+
+
+def test_a_take_recorded_before_wire_v2_bakes_to_the_same_keys(
+    bpy, lucy_rig, ext_module, sim_take, tmp_path
+):
+    """The sim take again with every frame as a v1 datagram (repacked by hand from the
+    v1 table): ``lucy bake`` keys it exactly as this process bakes the v2 original."""
+    take = ext_module("common.take")
+    original = take.load(sim_take)
+    path = tmp_path / "calisthenics.take"
+    header = {k: v for k, v in original.header.items() if k not in ("format", "version")}
+    with take.TakeWriter(path, {**header, "wire_version": 1}) as writer:
+        for datagram in original.datagrams:
+            writer.append_frame(v1_from_v2(datagram))
+    assert {d[4] for d in take.load(path).datagrams} == {1}
+    out = tmp_path / "baked.blend"
+    result = run_lucy("bake", str(path), "--out", str(out), "--target", "fk", "--fps", "30")
+    assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
+    assert "baked 91 frames" in result.stdout
+    bake = ext_module("addon.blender.bake")
+    options = bake.BakeOptions(target="fk", fps=30)
+    bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
+    expected = _every_key(bpy, ext_module, lucy_rig)
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    got = _every_key(bpy, ext_module, bpy.data.objects["Lucy"])
     assert got.keys() == expected.keys() and len(got) > 100 * len(KEY_PROPERTIES)
     for key, values in expected.items():
         assert np.array_equal(got[key], values), key
