@@ -681,22 +681,24 @@ class _BatchArrays:
         self.camera_lens = np.zeros((count, 2), np.int64) if has_camera else None
 
     def fill(self, rows: np.ndarray, records: np.ndarray, layout: Layout) -> None:
-        """Copy checked ``records`` (of one ``layout``) into their ``rows``."""
+        """Copy checked ``records`` (of one ``layout``) into their ``rows`` (ascending)."""
         version, _, n_strain, flags = layout
+        # Every row (a take of one layout, nothing rejected): slices, not scatters.
+        at = slice(None) if len(rows) == len(self.sequence) else rows
         header = records["header"]
-        self.sequence[rows] = header["sequence"]
-        self.capture[rows] = header["capture"]
-        self.sent[rows] = header["sent"]
+        self.sequence[at] = header["sequence"]
+        self.capture[at] = header["capture"]
+        self.sent[at] = header["sent"]
         if version == VERSION:
-            self.studio[rows] = header["studio"]
-            self.timecode_frame[rows] = header["timecode"]
-            self.timecode_rate[rows] = header["rate"]
-            self.performer[rows] = header["performer"]
+            self.studio[at] = header["studio"]
+            self.timecode_frame[at] = header["timecode"]
+            self.timecode_rate[at] = header["rate"]
+            self.performer[at] = header["performer"]
         points = records["points"]
         ids = points["id"].astype(np.intp)
         if points.shape[1] == POINT_COUNT and (ids == _EVERY_POINT).all():
             # Every point, in body order (what the bridge sends): rows, not a scatter.
-            target, ids = rows, slice(None)
+            target, ids = at, slice(None)
         else:
             target = rows[:, None]
         self.positions[target, ids] = points["position"]
@@ -704,15 +706,15 @@ class _BatchArrays:
         self.status[target, ids] = points["status"]
         self.age[target, ids] = points["age"]
         if n_strain != 0xFF:
-            self.strain_status[rows] = records["strain_head"] & 0xFF
-            self.strain[rows, :n_strain] = records["strain"]
+            self.strain_status[at] = records["strain_head"] & 0xFF
+            self.strain[at, :n_strain] = records["strain"]
         if flags & FLAG_CAMERA:
             camera = records["camera"]
-            self.camera_status[rows] = camera["status"]
-            self.camera_angles[rows] = camera["angles"]
-            self.camera_position[rows] = camera["position"]
-            self.camera_lens[rows, 0] = camera["zoom"]
-            self.camera_lens[rows, 1] = camera["focus"]
+            self.camera_status[at] = camera["status"]
+            self.camera_angles[at] = camera["angles"]
+            self.camera_position[at] = camera["position"]
+            self.camera_lens[at, 0] = camera["zoom"]
+            self.camera_lens[at, 1] = camera["focus"]
 
 
 def _bad_v2_header(header: np.ndarray) -> np.ndarray:
