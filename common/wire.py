@@ -188,7 +188,7 @@ def _v2_fields(frame: Frame) -> tuple[int, int, int, int, int]:
         raise WireError(
             f"studio_time_ns is {studio!r}; expected an int (ns since the Unix epoch) or None"
         )
-    elif not STUDIO_TIME_NONE < studio < 2**63:
+    elif not STUDIO_TIME_NONE < int(studio) < 2**63:
         raise WireError(
             f"studio_time_ns {studio} does not fit the wire's i64 "
             f"(expected {STUDIO_TIME_NONE + 1}..{2**63 - 1}; {STUDIO_TIME_NONE} means none)"
@@ -205,7 +205,7 @@ def _v2_fields(frame: Frame) -> tuple[int, int, int, int, int]:
     if (
         not isinstance(performer, int | np.integer)
         or isinstance(performer, bool)
-        or not 0 <= performer <= PERFORMER_MAX
+        or not 0 <= int(performer) <= PERFORMER_MAX
     ):
         raise WireError(f"performer is {performer!r}; expected an int 0..{PERFORMER_MAX}")
     return int(studio), tc_frame, rate_code, drop, int(performer)

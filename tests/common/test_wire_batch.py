@@ -192,3 +192,26 @@ def test_version_three_is_rejected():
     data[4] = 3
     batch = wire.decode_batch([_resealed(data)] * 2)
     assert batch.rejected == [0, 1] and len(batch) == 0
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.binary(max_size=120), st.sampled_from([None, 1, 2])), max_size=6))
+def test_random_bytes_are_rejected_by_the_batch_as_decode_refuses_them(items):
+    """Garbage behind a plausible start (magic, a version, a length that holds, a CRC that
+    holds): decode() raises only WireError, and the batch raises nothing, rejecting the
+    same datagrams."""
+    datagrams = []
+    for tail, version in items:
+        if version is None:
+            datagrams.append(tail)
+            continue
+        flags = tail[0] if tail else 0
+        body = b"LUCY" + bytes((version, flags)) + struct.pack("<H", 8 + len(tail) + 4) + tail
+        datagrams.append(body + wire.CRC.pack(zlib.crc32(body)))
+    refused = []
+    for i, d in enumerate(datagrams):
+        try:
+            wire.decode(d)
+        except wire.WireError:
+            refused.append(i)
+    assert wire.decode_batch(datagrams).rejected == refused
