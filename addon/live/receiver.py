@@ -47,7 +47,7 @@ from .stats import (
 )
 
 DEFAULT_ADDRESS: Final = "127.0.0.1"
-DEFAULT_RECEIVE_BUFFER: Final = 4 << 20  # about 10 s of 380-byte frames at 1 kHz
+DEFAULT_RECEIVE_BUFFER: Final = 4 << 20  # about 10 s of 392-byte (wire v2) frames at 1 kHz
 RECEIVE_SIZE: Final = 65536  # any UDP datagram fits, so an oversized one is seen and counted
 BURST: Final = 512  # datagrams drained per wake-up before the stop flag is looked at again
 CLOCK_SAME_MACHINE: Final = "same-machine"
