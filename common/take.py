@@ -7,9 +7,10 @@ Layout (little-endian; full description in ``docs/take-format.md``)::
                   u32 CRC-32 of (kind, length, payload)
 
 Kinds: 1 header (UTF-8 JSON: studio config, performer calibrations, ...), 2 frame (one
-wire-format v1 datagram, exactly as sent), 3 event (UTF-8 JSON: device connected, lost,
-...), 4 header copy (the header's payload again, right after it: a damaged header must
-not cost the frames behind it; readers that do not know kind 4 skip it). Every record is
+wire-format datagram, exactly as sent: v2, or v1 in takes recorded before v2), 3 event
+(UTF-8 JSON: device connected, lost, ...), 4 header copy (the header's payload again,
+right after it: a damaged header must not cost the frames behind it; readers that do not
+know kind 4 skip it). Every record is
 written with one ``write`` and flushed to the operating system at once, so a ``kill -9``
 of the bridge loses at most the record being written; an fsync every second bounds what
 a power cut can take. A reader stops at a torn tail (counted in
@@ -311,7 +312,8 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
             "format": HEADER_FORMAT,
             "version": FORMAT_VERSION,
             "point_names": list(BODY_POINTS),
-            "wire_version": wire.VERSION,
+            # What the frames say (byte 4), not this reader's: a take from before v2.
+            "wire_version": datagrams[0][4] if len(datagrams[0]) > 4 else wire.VERSION,
             "performers": {},
             "recovered": True,
         }
@@ -347,6 +349,20 @@ def _join(first: str, second: str) -> str:
     return f"{first}; {second}" if first else second
 
 
+def timecode_summary(frames: list[wire.Frame]) -> dict:
+    """``{"timecode_start", "timecode_end", "timecode_rate"}``: the labels of the first and
+    last frame (in file order) that has a timecode and the first one's rate spelling
+    (``"29.97df"``), each None when no frame has one (every frame of a v1 take)."""
+    timed = [frame.timecode for frame in frames if frame.timecode is not None]
+    if not timed:
+        return {"timecode_start": None, "timecode_end": None, "timecode_rate": None}
+    return {
+        "timecode_start": str(timed[0]),
+        "timecode_end": str(timed[-1]),
+        "timecode_rate": str(timed[0].rate),
+    }
+
+
 def frame_to_json(frame: wire.Frame) -> dict:
     """A frame as plain JSON values (for ``lucy-bridge dump --json``)."""
     points = {}
@@ -363,6 +379,9 @@ def frame_to_json(frame: wire.Frame) -> dict:
     out: dict = {
         "sequence": frame.sequence,
         "capture_time_ns": frame.capture_time_ns,
+        "studio_time_ns": frame.studio_time_ns,
+        "timecode": None if frame.timecode is None else str(frame.timecode),
+        "performer": frame.performer,
         "points": points,
     }
     if frame.strain_status != wire.STATUS_ABSENT:

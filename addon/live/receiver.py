@@ -1,5 +1,6 @@
-"""The live receiver: a daemon thread that drains a UDP socket of wire v1 frames, counts
-them exactly, keeps the newest in a ring for time alignment, and optionally records them.
+"""The live receiver: a daemon thread that drains a UDP socket of wire frames (v2, or v1
+from an older bridge), counts them exactly, keeps the newest in a ring for time
+alignment, and optionally records them.
 
 See the package docstring (:mod:`lucy_live.addon.live`) for the API as the Blender tick
 uses it. The thread touches only the socket, its own state (under one lock) and the take
@@ -46,7 +47,7 @@ from .stats import (
 )
 
 DEFAULT_ADDRESS: Final = "127.0.0.1"
-DEFAULT_RECEIVE_BUFFER: Final = 4 << 20  # about 10 s of 380-byte frames at 1 kHz
+DEFAULT_RECEIVE_BUFFER: Final = 4 << 20  # about 10 s of 392-byte (wire v2) frames at 1 kHz
 RECEIVE_SIZE: Final = 65536  # any UDP datagram fits, so an oversized one is seen and counted
 BURST: Final = 512  # datagrams drained per wake-up before the stop flag is looked at again
 CLOCK_SAME_MACHINE: Final = "same-machine"
@@ -70,7 +71,7 @@ class RecordingSummary:
 
 
 class LiveReceiver:
-    """Receives wire v1 frames on ``address:port`` (UDP) in a daemon thread.
+    """Receives wire frames (v2 or v1) on ``address:port`` (UDP) in a daemon thread.
 
     ``port`` 0 binds a free port (read it back from :attr:`port`). ``multicast_group``
     (e.g. ``"239.255.76.67"``) joins that group on ``interface`` and binds the group
