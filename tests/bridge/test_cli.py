@@ -477,6 +477,28 @@ def _dump(argv, capsys) -> list[str]:
     return capsys.readouterr().out.splitlines()
 
 
+def test_every_recorded_frame_carries_the_bridges_timecode_on_the_wire(tmp_path, capsys):
+    """The studio clock, wire v2 and the take end to end: a speed=max performance recorded
+    from 01:00:00;00 at 29.97 drop-frame dumps with a timecode on every frame, counted
+    from the start by the performance's own time (``floor(seconds * 30000 / 1001)``)."""
+    _record_in(tmp_path, "--timecode-rate", "29.97df", "--timecode-start", "01:00:00;00")
+    capsys.readouterr()
+    (path,) = tmp_path.iterdir()
+    records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
+    frames, summary = records[1:-1], records[-1]["summary"]
+    start = Timecode.parse("01:00:00;00", Rate.FPS_29_97_DF)
+    first_ns = frames[0]["capture_time_ns"]
+    for frame in frames:
+        elapsed_ns = frame["capture_time_ns"] - first_ns
+        expected = start + (elapsed_ns * 30000) // (1001 * 1_000_000_000)
+        assert frame["timecode"] == str(expected), frame["sequence"]
+        assert frame["studio_time_ns"] is not None and frame["performer"] == 0
+    assert summary["timecode_start"] == "01:00:00;00"
+    assert summary["timecode_end"] == frames[-1]["timecode"]
+    assert summary["timecode_rate"] == "29.97df"
+    assert len({f["timecode"] for f in frames}) > 10  # half a second: about 15 labels
+
+
 def test_dump_json_shows_timecodes_studio_times_and_performers(tmp_path, capsys):
     path = _dump_take(tmp_path / "v2.take", wire.encode, timecode_from=1)
     records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
