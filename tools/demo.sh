@@ -77,8 +77,8 @@ PERFORMER=${PERFORMER:-height=1.70&seed=1&mount=points}
 step "calibrate: the performer holds the calibration poses in the emulated studio"
 rm -f "$work/calibration.take"
 run "$VENV/bin/lucy-bridge" record --config "$work/studio.toml" --emulate \
-  --emulate-motion "sim://calibration?$PERFORMER&speed=2" \
-  --out "$work/calibration.take" --seconds 15.5 --quiet-network >"$work/calibration.log" 2>&1 ||
+  --emulate-motion "sim://calibration?$PERFORMER" \
+  --out "$work/calibration.take" --seconds 30.5 --quiet-network >"$work/calibration.log" 2>&1 ||
   fail "recording the calibration" "$work/calibration.log"
 run "$VENV/bin/lucy" calibrate "$work/calibration.take" --out "$OUT/performer.json" \
   >"$work/calibrate.log" 2>&1 ||
