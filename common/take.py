@@ -7,9 +7,10 @@ Layout (little-endian; full description in ``docs/take-format.md``)::
                   u32 CRC-32 of (kind, length, payload)
 
 Kinds: 1 header (UTF-8 JSON: studio config, performer calibrations, ...), 2 frame (one
-wire-format v1 datagram, exactly as sent), 3 event (UTF-8 JSON: device connected, lost,
-...), 4 header copy (the header's payload again, right after it: a damaged header must
-not cost the frames behind it; readers that do not know kind 4 skip it). Every record is
+wire-format datagram, exactly as sent: v2, or v1 in takes recorded before v2), 3 event
+(UTF-8 JSON: device connected, lost, ...), 4 header copy (the header's payload again,
+right after it: a damaged header must not cost the frames behind it; readers that do not
+know kind 4 skip it). Every record is
 written with one ``write`` and flushed to the operating system at once, so a ``kill -9``
 of the bridge loses at most the record being written; an fsync every second bounds what
 a power cut can take. A reader stops at a torn tail (counted in
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import struct
 import threading
 import time
@@ -31,6 +33,7 @@ from pathlib import Path
 
 from . import wire
 from .body import BODY_POINTS
+from .timecode import Timecode
 
 FILE_MAGIC = b"LUCYTAKE"
 FORMAT_VERSION = 1
@@ -48,6 +51,38 @@ HEADER_FORMAT = "lucy-live.take"
 
 class TakeError(ValueError):
     """A file that is not a take, or a take that cannot be used; names file and offset."""
+
+
+SLATE_FORM = "letters, digits, '-', '_' or '.', not starting with '.' (at most 64)"
+_SLATE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}")
+
+
+def check_slate(slate: str) -> str:
+    """``slate`` if it is a usable take name (:data:`SLATE_FORM`), else a TakeError."""
+    if not isinstance(slate, str) or not _SLATE.fullmatch(slate):
+        raise TakeError(f"slate {slate!r} is not a take name: expected {SLATE_FORM}")
+    return slate
+
+
+def take_file_name(slate: str, timecode: Timecode) -> str:
+    """``SLATE_HH-MM-SS-FF.take``: a take named by its slate and timecode, never by the
+    wall clock. ``:`` and drop-frame's ``;`` are not safe in file names (Windows, shells):
+    both become ``-`` (the rate, drop-frame or not, is in the take's header)."""
+    label = str(timecode).replace(":", "-").replace(";", "-")
+    return f"{check_slate(slate)}_{label}.take"
+
+
+def new_take_path(folder: str | Path, slate: str, timecode: Timecode) -> Path:
+    """A take file in ``folder`` named :func:`take_file_name` that does not exist yet;
+    a second take in the same frame gets ``_2`` before ``.take``, then ``_3``..."""
+    folder = Path(folder)
+    name = take_file_name(slate, timecode)
+    path = folder / name
+    index = 1
+    while os.path.lexists(path):
+        index += 1
+        path = folder / f"{name.removesuffix('.take')}_{index}.take"
+    return path
 
 
 def _record(kind: int, payload: bytes) -> bytes:
@@ -277,7 +312,8 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
             "format": HEADER_FORMAT,
             "version": FORMAT_VERSION,
             "point_names": list(BODY_POINTS),
-            "wire_version": wire.VERSION,
+            # What the frames say (byte 4), not this reader's: a take from before v2.
+            "wire_version": datagrams[0][4] if len(datagrams[0]) > 4 else wire.VERSION,
             "performers": {},
             "recovered": True,
         }
@@ -290,13 +326,41 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
         report.header_damage = _join(
             report.header_damage, "header record damaged: its copy was used"
         )
+    _fill_timecode_start(header, events)
     report.frames = len(frames) if decode_frames else len(datagrams)
     report.events = len(events)
     return Take(header, frames, datagrams, events, report)
 
 
+def _fill_timecode_start(header: dict, events: list[dict]) -> None:
+    """The header is written before the first frame; the bridge records the first
+    frame's timecode in a ``"timecode"`` event, which fills ``header["timecode"]["start"]``
+    (a take without one keeps ``null``; a take from before timecode has no such table)."""
+    table = header.get("timecode")
+    if not isinstance(table, dict) or table.get("start") is not None:
+        return
+    for event in events:
+        if isinstance(event, dict) and event.get("event") == "timecode":
+            table["start"] = event.get("start")
+            return
+
+
 def _join(first: str, second: str) -> str:
     return f"{first}; {second}" if first else second
+
+
+def timecode_summary(frames: list[wire.Frame]) -> dict:
+    """``{"timecode_start", "timecode_end", "timecode_rate"}``: the labels of the first and
+    last frame (in file order) that has a timecode and the first one's rate spelling
+    (``"29.97df"``), each None when no frame has one (every frame of a v1 take)."""
+    timed = [frame.timecode for frame in frames if frame.timecode is not None]
+    if not timed:
+        return {"timecode_start": None, "timecode_end": None, "timecode_rate": None}
+    return {
+        "timecode_start": str(timed[0]),
+        "timecode_end": str(timed[-1]),
+        "timecode_rate": str(timed[0].rate),
+    }
 
 
 def frame_to_json(frame: wire.Frame) -> dict:
@@ -315,6 +379,9 @@ def frame_to_json(frame: wire.Frame) -> dict:
     out: dict = {
         "sequence": frame.sequence,
         "capture_time_ns": frame.capture_time_ns,
+        "studio_time_ns": frame.studio_time_ns,
+        "timecode": None if frame.timecode is None else str(frame.timecode),
+        "performer": frame.performer,
         "points": points,
     }
     if frame.strain_status != wire.STATUS_ABSENT:

@@ -17,8 +17,10 @@ import pytest
 from lucy_live.bridge import cli
 from lucy_live.common import take, wire
 from lucy_live.common.body import BODY_POINTS
+from lucy_live.common.timecode import Rate, Timecode
 
 from ..ports import free_udp_port
+from ..wire_v1 import encode_v1
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -359,3 +361,193 @@ def test_emulate_motion_replaces_the_performer_of_every_emulated_device(tmp_path
     camera = ["--emulate", "--emulate-motion", "sim://camera?seed=1"]
     assert cli.main([*args[:-2], str(tmp_path / "c.take"), *camera]) == 2
     assert "expected a performer" in capsys.readouterr().err
+
+
+def _record_in(folder: Path, *flags: str) -> None:
+    """``lucy-bridge record`` of a speed=max performer into ``folder`` (in-process)."""
+    argv = ["record", "--source", "sim://clap?seed=5&speed=max", "--seconds", "0.5"]
+    argv += ["--quiet-network", "--out", str(folder), *flags]
+    assert cli.main(argv) == 0
+
+
+def test_a_take_is_named_by_slate_and_timecode_and_holds_its_start(tmp_path):
+    _record_in(
+        tmp_path,
+        "--slate",
+        "scene-4",
+        "--timecode-rate",
+        "29.97",
+        "--timecode-start",
+        "01:00:00;00",
+    )
+    _record_in(  # the same frame again: a second take beside it, never over it
+        tmp_path,
+        "--slate",
+        "scene-4",
+        "--timecode-rate",
+        "29.97",
+        "--timecode-start",
+        "01:00:00;00",
+    )
+    names = sorted(p.name for p in tmp_path.iterdir())
+    # ';' (drop-frame) and ':' are not safe in file names: both become '-'.
+    assert names == ["scene-4_01-00-00-00.take", "scene-4_01-00-00-00_2.take"]
+    loaded = take.load(tmp_path / names[0])
+    assert loaded.header["timecode"] == {
+        "rate": "29.97df",
+        "source": "free-run",
+        "start": "01:00:00;00",
+    }
+    # The start is found without decoding a frame: the first frame's "timecode" event.
+    header_only = take.load(tmp_path / names[0], decode_frames=False)
+    assert header_only.header["timecode"]["start"] == "01:00:00;00"
+    (event,) = [e for e in header_only.events if e["event"] == "timecode"]
+    assert (event["start"], event["rate"], event["sequence"]) == ("01:00:00;00", "29.97df", 0)
+
+
+def test_without_out_a_take_goes_to_the_current_folder_as_take_at_its_timecode(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    argv = ["record", "--source", "sim://clap?speed=max", "--seconds", "0.2", "--quiet-network"]
+    assert cli.main([*argv, "--timecode-rate", "25", "--timecode-start", "23:59:59:24"]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["take_23-59-59-24.take"]
+
+
+def test_the_timecode_flags_override_the_config(tmp_path):
+    studio = tmp_path / "studio.toml"
+    studio.write_text(
+        f"[output]\nport = {free_udp_port()}\n"
+        '[timecode]\nrate = "25"\nsource = "free-run"\nstart = "10:00:00:00"\n'
+        '[[device]]\nname = "p"\nurl = "sim://clap?speed=max"\n'
+    )
+    base = ["record", "--config", str(studio), "--seconds", "0.2", "--quiet-network"]
+    assert cli.main([*base, "--out", str(tmp_path)]) == 0
+    assert cli.main([*base, "--out", str(tmp_path), "--timecode-rate", "50"]) == 0
+    assert cli.main([*base, "--out", str(tmp_path), "--timecode-start", "11:00:00:00"]) == 0
+    headers = {p.name: take.load(p).header["timecode"] for p in tmp_path.glob("*.take")}
+    assert headers == {
+        "take_10-00-00-00.take": {"rate": "25", "source": "free-run", "start": "10:00:00:00"},
+        # A rate alone reads the config's start again at it.
+        "take_10-00-00-00_2.take": {"rate": "50", "source": "free-run", "start": "10:00:00:00"},
+        "take_11-00-00-00.take": {"rate": "25", "source": "free-run", "start": "11:00:00:00"},
+    }
+
+
+def test_a_time_of_day_take_is_named_at_the_time_of_day(tmp_path, monkeypatch):
+    monkeypatch.setenv("TZ", "UTC0")
+    time.tzset()
+    try:
+        before = time.time_ns()
+        out = tmp_path
+        argv = ["record", "--source", "sim://clap?speed=1", "--seconds", "0.1"]
+        assert cli.main([*argv, "--quiet-network", "--out", str(out), "--timecode-rate", "24"]) == 0
+        after = time.time_ns()
+    finally:
+        monkeypatch.undo()
+        time.tzset()
+    (path,) = tmp_path.iterdir()
+    loaded = take.load(path)
+    assert loaded.header["timecode"]["source"] == "time-of-day"
+    start = Timecode.parse(loaded.header["timecode"]["start"], "24")
+    low, high = (Timecode.from_unix_ns(t, "24") for t in (before, after))
+    # The name is the timecode the take opened at, the header's the first frame's.
+    named = Timecode.parse(path.stem.removeprefix("take_").replace("-", ":"), "24")
+    assert low <= named <= start <= high or high.frame < low.frame  # (midnight between)
+
+
+def _dump_take(path: Path, encode, timecode_from: int | None = 0) -> Path:
+    """Five frames at 30 Hz; from frame ``timecode_from`` on (None: never) each has its
+    studio time and the 29.97 DF timecode across the 10:01:00 drop."""
+    start = Timecode.parse("10:00:59;28", Rate.FPS_29_97_DF)
+    with take.TakeWriter(path, {"studio": {}}) as writer:
+        for i in range(5):
+            frame = wire.Frame(sequence=i, capture_time_ns=10**9 + i * 33_366_700)
+            frame.status[:2] = wire.STATUS_OK
+            if timecode_from is not None and i >= timecode_from:
+                frame.timecode = start + i
+                frame.studio_time_ns = 1_798_102_859_000_000_000 + i * 33_366_700
+            frame.performer = 1
+            writer.append_frame(encode(frame))
+    return path
+
+
+def _dump(argv, capsys) -> list[str]:
+    assert cli.main(["dump", *argv]) == 0
+    return capsys.readouterr().out.splitlines()
+
+
+def test_every_recorded_frame_carries_the_bridges_timecode_on_the_wire(tmp_path, capsys):
+    """The studio clock, wire v2 and the take end to end: a speed=max performance recorded
+    from 01:00:00;00 at 29.97 drop-frame dumps with a timecode on every frame, counted
+    from the start by the performance's own time (``floor(seconds * 30000 / 1001)``)."""
+    _record_in(tmp_path, "--timecode-rate", "29.97df", "--timecode-start", "01:00:00;00")
+    capsys.readouterr()
+    (path,) = tmp_path.iterdir()
+    records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
+    frames, summary = records[1:-1], records[-1]["summary"]
+    start = Timecode.parse("01:00:00;00", Rate.FPS_29_97_DF)
+    first_ns = frames[0]["capture_time_ns"]
+    for frame in frames:
+        elapsed_ns = frame["capture_time_ns"] - first_ns
+        expected = start + (elapsed_ns * 30000) // (1001 * 1_000_000_000)
+        assert frame["timecode"] == str(expected), frame["sequence"]
+        assert frame["studio_time_ns"] is not None and frame["performer"] == 0
+    assert summary["timecode_start"] == "01:00:00;00"
+    assert summary["timecode_end"] == frames[-1]["timecode"]
+    assert summary["timecode_rate"] == "29.97df"
+    assert len({f["timecode"] for f in frames}) > 10  # half a second: about 15 labels
+
+
+def test_dump_json_shows_timecodes_studio_times_and_performers(tmp_path, capsys):
+    path = _dump_take(tmp_path / "v2.take", wire.encode, timecode_from=1)
+    records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
+    frames = records[1:-1]
+    assert [f["timecode"] for f in frames] == [
+        None,
+        "10:00:59;29",
+        "10:01:00;02",  # ;00 and ;01 do not exist at 29.97 DF
+        "10:01:00;03",
+        "10:01:00;04",
+    ]
+    assert frames[0]["studio_time_ns"] is None
+    assert frames[2]["studio_time_ns"] == 1_798_102_859_000_000_000 + 2 * 33_366_700
+    assert {f["performer"] for f in frames} == {1}
+    summary = records[-1]["summary"]
+    assert summary["timecode_start"] == "10:00:59;29" and summary["timecode_end"] == "10:01:00;04"
+    assert summary["timecode_rate"] == "29.97df" and summary["frames"] == 5
+
+
+def test_dump_json_of_a_take_recorded_before_v2(tmp_path, capsys):
+    """v1 datagrams (packed by hand): every frame dumps, with no timecode, no studio
+    time, performer 0, and the summary says there is no timecode."""
+    path = _dump_take(tmp_path / "v1.take", encode_v1)
+    assert all(d[4] == 1 for d in take.load(path).datagrams)
+    records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
+    frames = records[1:-1]
+    assert [f["sequence"] for f in frames] == list(range(5))
+    assert {(f["timecode"], f["studio_time_ns"], f["performer"]) for f in frames} == {
+        (None, None, 0)
+    }
+    assert set(frames[0]["points"]) == {BODY_POINTS[0], BODY_POINTS[1]}
+    summary = records[-1]["summary"]
+    assert (summary["timecode_start"], summary["timecode_end"], summary["timecode_rate"]) == (
+        None,
+        None,
+        None,
+    )
+    assert summary["bad_frames"] == 0 and summary["frames"] == 5
+
+
+def test_plain_dump_shows_the_timecode_range_in_its_summary_line(tmp_path, capsys):
+    lines = _dump([str(_dump_take(tmp_path / "v2.take", wire.encode))], capsys)
+    assert len(lines) == 1 + 5 + 1 and lines[0].endswith("frames in wire v2")
+    assert "timecode 10:00:59;28" in lines[1] and "performer 1" in lines[1]
+    assert "studio 2026-12-24T09:00:59.000000000Z" in lines[1]
+    assert lines[-1] == (
+        "5 frames, 0.133 s, timecode 10:00:59;28 - 10:01:00;04 at 29.97df, 0 events"
+    )
+    old = _dump([str(_dump_take(tmp_path / "v1.take", encode_v1, timecode_from=None))], capsys)
+    assert old[0].endswith("frames in wire v1")
+    assert "timecode -" in old[1] and "studio -" in old[1] and "performer 0" in old[1]
+    assert old[-1] == "5 frames, 0.133 s, no timecode, 0 events"
