@@ -64,7 +64,17 @@ def _parser() -> argparse.ArgumentParser:
         default=DriveTarget.IK.value,
         help="key the IK controls (default) or the FK bones",
     )
-    bake.add_argument("--fps", type=float, help="scene frame rate (default: the scene's, 30)")
+    bake.add_argument(
+        "--fps",
+        type=float,
+        help="scene frame rate (default: the take's timecode rate, else the scene's, 30)",
+    )
+    bake.add_argument(
+        "--start-frame",
+        type=int,
+        help="frame of the first key (default: the take's first timecode frame when the "
+        "rate is the timecode's, else 1)",
+    )
     bake.add_argument("--tables", type=Path, help="correspondence tables JSON to use")
     bake.add_argument(
         "--profile", type=Path, help="performer profile JSON (default: the take's calibration)"
@@ -181,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
                 profile=args.profile,
                 nla_strip=args.nla,
                 bone_map=args.bone_map,
+                start_frame=args.start_frame,
             )
         elif args.command == "calibrate":
             commands.calibrate_file(

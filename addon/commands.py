@@ -63,8 +63,12 @@ def bake_file(
     nla_strip: bool = False,
     bone_map: Path | None = None,
     report: Report = _print_report,
+    start_frame: int | None = None,
 ):
     """Bake ``take`` onto Lucy (built anew, or the rig in ``rig``) and save ``out``.
+
+    ``fps`` None: the take's timecode rate (else the scene's); ``start_frame`` None: the
+    keys at the take's timecode frames when the rates agree, else from frame 1.
 
     ``bone_map``: a bone-map preset (JSON) for the rig; without one the rig's stored map
     is used, or the roles are detected from its bone names and hierarchy."""
@@ -84,6 +88,7 @@ def bake_file(
         target=target,
         fps=fps,
         nla_strip=nla_strip,
+        start_frame=start_frame,
         tables=CorrespondenceTables.load(tables) if tables else None,
         profile=PerformerProfile.load(profile) if profile else None,
         bone_map=BoneMap.load(bone_map) if bone_map else None,

@@ -34,6 +34,7 @@ import numpy as np
 
 from ...common import rotation_arrays as quat
 from ...common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
+from ...common.timecode import Timecode
 from ...rigs.lucy_layout import IK_FK_PROPERTY
 from ..core.bone_map import BoneMap
 from ..core.calibration import CalibrationError, calibrate_take
@@ -84,9 +85,17 @@ class BakeError(ValueError):
     """A bake that cannot run; the message says what is missing and what to do."""
 
 
+MAXFRAME = 1_048_574
+"""Blender's last frame (``MAXFRAME``: ``Scene.frame_end``'s hard maximum): a bake whose
+keys would pass it is refused, never wrapped or clipped."""
+
+
 @dataclass(frozen=True)
 class BakeOptions:
-    """How to bake. ``fps`` None keeps the scene's frame rate."""
+    """How to bake. ``fps`` None: the take's timecode rate, or (a take without timecode)
+    the scene's frame rate. ``start_frame`` None: the first key at the take's first
+    timecode frame when the bake's rate is the timecode's rate (a live recording's
+    ``times_s`` and a take without timecode: frame 1); else the first key at that frame."""
 
     method: RetargetMethod = RetargetMethod.TABLES
     target: DriveTarget = DriveTarget.IK
@@ -102,6 +111,7 @@ class BakeOptions:
     # frame. None: every stream at the body's capture time.
     delays: LiveDelays | None = None
     bone_map: BoneMap | None = None  # None: the rig's stored bone map, else detected
+    start_frame: int | None = None  # the first key's frame (see above)
 
     def check(self) -> None:
         if self.method not in tuple(RetargetMethod):
@@ -110,6 +120,10 @@ class BakeOptions:
             raise BakeError(f"target {self.target!r}: expected {choices(DriveTarget)}")
         if self.fps is not None and not (1 <= self.fps <= 1000):
             raise BakeError(f"fps {self.fps}: expected a frame rate from 1 to 1000")
+        if self.start_frame is not None and not (0 <= self.start_frame <= MAXFRAME):
+            raise BakeError(
+                f"start frame {self.start_frame}: expected a frame from 0 to {MAXFRAME}"
+            )
 
 
 @dataclass
@@ -123,6 +137,8 @@ class BakeResult:
     resample: ResampleReport
     take: str
     timings_s: dict[str, float] = field(default_factory=dict)
+    first_frame: int = 1  # the first key's frame (keys at first_frame .. + frames - 1)
+    timecode: Timecode | None = None  # the take's first frame's studio timecode
 
 
 def _no_progress(fraction: float, message: str) -> None:
@@ -419,6 +435,7 @@ def _write_body_action(
     body: BodyCurves,
     frames: np.ndarray,
     fps: float,
+    timecode: Timecode | None,
 ) -> tuple[bpy.types.Action, bpy.types.ActionSlot]:
     """Stage "keys": the action of the body's curves at ``frames``, assigned to the rig,
     with the tables, profile and options used stored on it (a re-bake is one call)."""
@@ -442,6 +459,9 @@ def _write_body_action(
             "target": prepared.target,
             "fps": fps,
             "frames": len(frames),
+            "start_frame": int(frames[0]),
+            "timecode_start": None if timecode is None else str(timecode),
+            "timecode_rate": None if timecode is None else str(timecode.rate),
             "bone_map": {
                 role: character.bone_names[i] for role, i in sorted(character.roles.items())
             },
@@ -449,7 +469,7 @@ def _write_body_action(
         sort_keys=True,
     )
     action.use_frame_range = True
-    action.frame_start, action.frame_end = 1, len(frames)
+    action.frame_start, action.frame_end = int(frames[0]), int(frames[-1])
     return action, slot
 
 
@@ -506,19 +526,70 @@ def _finish_scene(
     action: bpy.types.Action,
     slot: bpy.types.ActionSlot,
     options: BakeOptions,
-    frames: int,
+    frames: np.ndarray,
     fps: float,
 ) -> None:
-    """The scene plays the take: its frame range and rate; the action also pushed into an
-    NLA strip named after the take when ``options.nla_strip``."""
+    """The scene plays the take: its frame range (the keyed ``frames``) and rate; the
+    action also pushed into an NLA strip named after the take, starting at the first key,
+    when ``options.nla_strip``."""
     if options.nla_strip:
         name = Path(take_path).stem
         track = arm_obj.animation_data.nla_tracks.new()
         track.name = name
-        strip = track.strips.new(name, 1, action)
+        strip = track.strips.new(name, int(frames[0]), action)
         strip.action_slot = slot
-    scene.frame_start, scene.frame_end = 1, frames
+    # frame_end first: a frame_start past the old frame_end would push it along.
+    scene.frame_end = int(frames[-1])
+    scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
     scene.render.fps, scene.render.fps_base = _fps_fraction(fps)
+
+
+def bake_rate(take: TakeArrays, scene: bpy.types.Scene, options: BakeOptions) -> float:
+    """The bake's frame rate (frames per second): ``options.fps``, else the take's
+    timecode rate (a bake on the fps grid of a take with timecode), else the scene's."""
+    if options.fps:
+        return float(options.fps)
+    timecode = take.timecode(0)
+    if timecode is not None and options.times_s is None:
+        return float(timecode.rate.fps)
+    return float(scene.render.fps / scene.render.fps_base)
+
+
+def first_key_frame(take: TakeArrays, fps: float, options: BakeOptions) -> int:
+    """The frame of the first key: ``options.start_frame``; else, when the bake's grid runs
+    at the take's timecode rate (``fps`` within 1e-3 of it, as Blender's 30 / 1.001 is of
+    29.97), the take's first timecode frame (frames since midnight, ``Timecode.frame``);
+    else 1 (a take without timecode, another rate, or a live recording's ``times_s``).
+
+    Why key k at ``first + k`` is the timecode frame of grid instant k: the grid starts at
+    the first frame's capture time t0 and steps 1 / fps; the first frame's timecode frame is
+    F0 = floor(s0 * rate), s0 its studio instant (s since midnight). The capture clock and
+    the studio clock differ by an offset (the bridge stamps both at the same capture), so
+    grid instant k lies at studio s0 + k / fps, whose frame is floor(s0 * rate + k) = F0 + k
+    when fps == rate: the same count, to within that capture-time-to-studio mapping (a
+    clock that drifts against the studio's over the take would move it)."""
+    if options.start_frame is not None:
+        return int(options.start_frame)
+    timecode = take.timecode(0)
+    if timecode is None or options.times_s is not None:
+        return 1
+    if abs(fps - float(timecode.rate.fps)) < 1e-3:
+        return timecode.frame
+    return 1
+
+
+def _check_frame_limit(take_path, take: TakeArrays, first: int, total: int) -> None:
+    """Refuse keys past Blender's :data:`MAXFRAME` (Blender would clip them to it)."""
+    last = first + total - 1
+    if last <= MAXFRAME:
+        return
+    timecode = take.timecode(0)
+    start = "" if timecode is None else f" starts at timecode {timecode} ({timecode.rate}) and"
+    raise BakeError(
+        f"{take_path}:{start} needs frames {first} to {last}, past Blender's last frame "
+        f"{MAXFRAME}: give --start-frame N (BakeOptions.start_frame) to key it from frame "
+        "N instead, e.g. --start-frame 1"
+    )
 
 
 def bake_take(
@@ -545,7 +616,7 @@ def bake_take(
     take = _read_take(take_path, report)
     clock.lap("read")
 
-    fps = float(options.fps or scene.render.fps / scene.render.fps_base)
+    fps = bake_rate(take, scene, options)
     if rig.reference.turned:
         report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
     _warn_about_the_rig(arm_obj, rig.character, report)
@@ -556,6 +627,9 @@ def bake_take(
     profile = performer_profile(take, options.profile)
     prepared = rig.with_solver(profile, tables, options.method)
     grid = resampler.grid
+    first = first_key_frame(take, fps, options)
+    _check_frame_limit(take_path, take, first, len(grid))
+    timecode = take.timecode(0)
     body = _body_curves(rig, len(grid))
     clock.lap("setup")  # the solver's plan and tables, the curves
 
@@ -569,8 +643,10 @@ def bake_take(
         camera = TakeCamera(take.times_s, take.camera, take.camera_valid, take.header)
     del take, resampler
     progress(0.7, "writing keys")
-    frames = np.arange(1, len(grid) + 1, dtype=float)
-    action, slot = _write_body_action(take_path, arm_obj, prepared, profile, body, frames, fps)
+    frames = np.arange(first, first + len(grid), dtype=float)
+    action, slot = _write_body_action(
+        take_path, arm_obj, prepared, profile, body, frames, fps, timecode
+    )
     del body
     clock.lap("keys")
 
@@ -585,11 +661,22 @@ def bake_take(
         )
         clock.lap("camera")
 
-    _finish_scene(take_path, scene, arm_obj, action, slot, options, len(grid), fps)
+    _finish_scene(take_path, scene, arm_obj, action, slot, options, frames, fps)
     progress(1.0, "done")
-    report("INFO", f"baked {len(grid)} frames at {fps:g} fps into {action.name!r}")
+    at = f" from frame {first}" + ("" if timecode is None else f" (timecode {timecode})")
+    report("INFO", f"baked {len(grid)} frames at {fps:g} fps{at} into {action.name!r}")
     name = Path(take_path).stem
-    return BakeResult(action, camera_action, len(grid), fps, resample_report, name, clock.timings)
+    return BakeResult(
+        action,
+        camera_action,
+        len(grid),
+        fps,
+        resample_report,
+        name,
+        clock.timings,
+        first,
+        timecode,
+    )
 
 
 def _fps_fraction(fps: float) -> tuple[int, float]:

@@ -152,6 +152,19 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
         name="Frame Rate", description="0 keeps the scene's frame rate", default=0, min=0
     )
     nla_strip: bpy.props.BoolProperty(name="NLA Strip", description="Also push to an NLA strip")
+    at_timecode: bpy.props.BoolProperty(
+        name="At Timecode",
+        description="Key at the take's timecode frames (frames since midnight) when the rate "
+        "is the timecode's; off: from Start Frame",
+        default=True,
+    )
+    start_frame: bpy.props.IntProperty(
+        name="Start Frame",
+        description="The first key's frame when not at timecode",
+        default=1,
+        min=0,
+        max=1_048_574,
+    )
 
     @classmethod
     def poll(cls, context):
@@ -166,6 +179,7 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
             target=self.target,
             fps=self.fps or None,
             nla_strip=self.nla_strip,
+            start_frame=None if self.at_timecode else self.start_frame,
         )
         with _progress_bar(context) as progress:
             rig = _rig_for(context)

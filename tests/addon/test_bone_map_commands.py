@@ -149,9 +149,12 @@ def test_lucy_bake_fk_onto_a_metarig_with_a_preset(bpy, metarig, ext_module, tmp
         str(preset),
         "--out",
         str(out),
+        "--fps",  # a timecoded take would otherwise set the scene to its timecode rate
+        "24",
     )
     assert result.returncode == 0, result.stderr + result.stdout
-    # 2 s at the saved scene's 24 fps, both ends; the metarig's A-pose arms turned to hang
+    # 2 s at 24 fps (not the timecode's 30: keys from frame 1), both ends; the metarig's
+    # A-pose arms turned to hang
     assert "baked 49 frames at 24 fps" in result.stdout
     assert "arms turned from the rest pose" in result.stdout
     bpy.ops.wm.open_mainfile(filepath=str(out))

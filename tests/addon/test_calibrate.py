@@ -72,7 +72,9 @@ def test_calibrate_command_matches_the_performer(calibration_take, ext_module, t
 
 def test_calibration_take_bakes_with_no_profile_given(bpy, lucy_rig, ext_module, calibration_take):
     bake = ext_module("addon.blender.bake")
-    result = bake.bake_take(calibration_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30))
+    result = bake.bake_take(
+        calibration_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30, start_frame=1)
+    )
     stored = ext_module("addon.core.profile").PerformerProfile.from_dict(
         __import__("json").loads(result.action["lucy_profile"])
     )

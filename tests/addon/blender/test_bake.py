@@ -83,7 +83,8 @@ def _compare(bpy, arm, pose, names, frames, tolerance):
 @pytest.mark.parametrize("target", ["fk", "ik"])
 def test_sim_take_bakes_to_the_live_pose(bpy, lucy_rig, ext_module, sim_take, target):
     bake = ext_module("addon.blender.bake")
-    options = bake.BakeOptions(target=target, fps=30)
+    # the sim take's timecode runs from 00:00:00:00 at 30: --start-frame 1 keys it from 1
+    options = bake.BakeOptions(target=target, fps=30, start_frame=1)
     result = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options)
     action = lucy_rig.animation_data.action
     assert action == result.action and lucy_rig.animation_data.action_slot == action.slots[0]
@@ -133,7 +134,7 @@ def test_bvh_take_bakes(bpy, lucy_rig, ext_module, bvh_take):
 
 def test_naive_method_bakes_too(bpy, lucy_rig, ext_module, sim_take):
     bake = ext_module("addon.blender.bake")
-    options = bake.BakeOptions(method="naive", target="fk", fps=30)
+    options = bake.BakeOptions(method="naive", target="fk", fps=30, start_frame=1)
     result = bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options)
     assert json.loads(result.action["lucy_bake"])["method"] == "naive"
     assert "lucy_tables" not in result.action
@@ -210,7 +211,9 @@ def test_bad_options_are_refused(bpy, lucy_rig, ext_module, sim_take):
 @pytest.mark.parametrize("target", ["ik", "fk"])
 def test_lucy_bake_command_saves_the_live_pose(bpy, ext_module, sim_take, tmp_path, target):
     out = tmp_path / "baked.blend"
-    result = run_lucy("bake", str(sim_take), "--out", str(out), "--target", target)
+    result = run_lucy(
+        "bake", str(sim_take), "--out", str(out), "--target", target, "--start-frame", "1"
+    )
     assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
     assert "baked 91 frames" in result.stdout
     bpy.ops.wm.open_mainfile(filepath=str(out))
@@ -301,7 +304,8 @@ def test_a_take_recorded_before_wire_v2_bakes_to_the_same_keys(
     assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
     assert "baked 91 frames" in result.stdout
     bake = ext_module("addon.blender.bake")
-    options = bake.BakeOptions(target="fk", fps=30)
+    # the v1 take has no timecode (keys from 1); the v2 one, from 1 as well
+    options = bake.BakeOptions(target="fk", fps=30, start_frame=1)
     bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
     expected = _every_key(bpy, ext_module, lucy_rig)
     bpy.ops.wm.open_mainfile(filepath=str(out))
@@ -428,7 +432,10 @@ def test_studio_take_bakes_body_and_camera(bpy, lucy_rig, ext_module, studio_tak
     profile_module.PerformerProfile.from_dict(calibration).save(profile_path)
     profile = profile_module.PerformerProfile.load(profile_path)
     result = bake.bake_take(
-        studio_take, lucy_rig, bpy.context.scene, bake.BakeOptions(fps=30, profile=profile)
+        studio_take,
+        lucy_rig,
+        bpy.context.scene,
+        bake.BakeOptions(fps=30, profile=profile, start_frame=1),
     )
     assert result.camera_action is not None
     camera = bpy.data.objects["Studio camera"]
@@ -440,3 +447,139 @@ def test_studio_take_bakes_body_and_camera(bpy, lucy_rig, ext_module, studio_tak
     # the keying render keeps the tracked studio camera instead of framing its own
     ext_module("addon.blender.render_setup").setup_render(bpy.context.scene)
     assert bpy.context.scene.camera == camera
+
+
+# -- keys at the take's timecode ------------------------------------------------------------
+
+
+def record_at_timecode(out, rate: str, start: str) -> None:
+    """A 2 s clap take recorded by the bridge's own command, its timecode free-running
+    from ``start`` at ``rate``."""
+    argv = [sys.executable, "-m", "lucy_live.bridge", "record"]
+    argv += ["--source", "sim://clap?seed=5&speed=max", "--seconds", "2", "--quiet-network"]
+    argv += ["--timecode-rate", rate, "--timecode-start", start, "--out", str(out)]
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=120, check=False)
+    assert result.returncode == 0, result.stderr + result.stdout
+
+
+@pytest.fixture(scope="module")
+def tc_takes(tmp_path_factory):
+    """Takes at 25 from 10:00:00:00, at 29.97 drop-frame from 01:00:00;00, at 25 from
+    20:00:00:00 (past Blender's last frame)."""
+    folder = tmp_path_factory.mktemp("tc")
+    takes = {
+        "ten": (folder / "ten.take", "25", "10:00:00:00"),
+        "df": (folder / "df.take", "29.97df", "01:00:00;00"),
+        "late": (folder / "late.take", "25", "20:00:00:00"),
+    }
+    for path, rate, start in takes.values():
+        record_at_timecode(path, rate, start)
+    return {name: path for name, (path, _, _) in takes.items()}
+
+
+def _key_frames(ext_module, arm) -> np.ndarray:
+    """The frames of every key of every curve of ``arm``'s action, (curves, keys)."""
+    bag = ext_module("addon.blender.action_writer").channelbag_for(arm)
+    out = []
+    for curve in bag.fcurves:
+        co = np.empty(2 * len(curve.keyframe_points), np.float32)
+        curve.keyframe_points.foreach_get("co", co)
+        out.append(co[0::2])
+    return np.array(out)
+
+
+def test_a_take_keys_at_its_timecode_frames(bpy, lucy_rig, ext_module, tc_takes):
+    bake = ext_module("addon.blender.bake")
+    scene = bpy.context.scene
+    options = bake.BakeOptions(target="fk", nla_strip=True)  # no fps: the timecode's
+    result = bake.bake_take(tc_takes["ten"], lucy_rig, scene, options, report=lambda *_: None)
+    first = 10 * 3600 * 25
+    assert (
+        result.first_frame == first and result.fps == 25 and str(result.timecode) == ("10:00:00:00")
+    )
+    frames = _key_frames(ext_module, lucy_rig)
+    assert result.frames > 40 and frames.shape[1] == result.frames
+    assert (frames == np.arange(first, first + result.frames)).all()
+    assert (scene.render.fps, scene.render.fps_base) == (25, 1.0)
+    assert (scene.frame_start, scene.frame_end) == (first, first + result.frames - 1)
+    assert tuple(result.action.frame_range) == (first, first + result.frames - 1)
+    stored = json.loads(result.action["lucy_bake"])
+    assert stored["timecode_start"] == "10:00:00:00" and stored["timecode_rate"] == "25"
+    assert stored["start_frame"] == first and stored["fps"] == 25
+    strip = lucy_rig.animation_data.nla_tracks[-1].strips[0]
+    assert strip.frame_start == first
+
+
+def test_start_frame_overrides_the_timecode(bpy, lucy_rig, ext_module, tc_takes):
+    bake = ext_module("addon.blender.bake")
+    scene = bpy.context.scene
+    options = bake.BakeOptions(target="fk", start_frame=1)
+    result = bake.bake_take(tc_takes["ten"], lucy_rig, scene, options, report=lambda *_: None)
+    frames = _key_frames(ext_module, lucy_rig)
+    assert (frames == np.arange(1, result.frames + 1)).all()
+    assert (scene.frame_start, scene.frame_end, scene.render.fps) == (1, result.frames, 25)
+    stored = json.loads(result.action["lucy_bake"])
+    assert stored["start_frame"] == 1 and stored["timecode_start"] == "10:00:00:00"
+
+
+def test_a_drop_frame_take_keys_at_its_frame_count(bpy, lucy_rig, ext_module, tc_takes):
+    bake = ext_module("addon.blender.bake")
+    scene = bpy.context.scene
+    options = bake.BakeOptions(target="fk")
+    result = bake.bake_take(tc_takes["df"], lucy_rig, scene, options, report=lambda *_: None)
+    # 01:00:00;00 at 29.97 DF: 3600 * 30 labels less 2 for each of 54 minutes
+    assert result.first_frame == 107892 == 3600 * 30 - 2 * 54
+    frames = _key_frames(ext_module, lucy_rig)
+    assert (frames == np.arange(107892, 107892 + result.frames)).all()
+    assert scene.render.fps == 30 and scene.render.fps_base == pytest.approx(1.001)
+    assert scene.frame_start == 107892
+    stored = json.loads(result.action["lucy_bake"])
+    assert stored["timecode_start"] == "01:00:00;00" and stored["timecode_rate"] == "29.97df"
+
+
+def test_a_take_past_blenders_last_frame_is_refused(bpy, lucy_rig, ext_module, tc_takes):
+    bake = ext_module("addon.blender.bake")
+    scene = bpy.context.scene
+    assert bpy.types.Scene.bl_rna.properties["frame_end"].hard_max == bake.MAXFRAME
+    with pytest.raises(bake.BakeError) as refused:
+        bake.bake_take(tc_takes["late"], lucy_rig, scene, bake.BakeOptions(target="fk"))
+    message = str(refused.value)
+    assert "late.take" in message and "20:00:00:00" in message
+    assert "1048574" in message and "--start-frame" in message
+    assert f"to {20 * 3600 * 25 + 50}" in message  # 2 s at 25: 51 frames
+    assert lucy_rig.animation_data is None or lucy_rig.animation_data.action is None
+    options = bake.BakeOptions(target="fk", start_frame=1)
+    result = bake.bake_take(tc_takes["late"], lucy_rig, scene, options, report=lambda *_: None)
+    assert result.first_frame == 1 and _key_frames(ext_module, lucy_rig)[0][0] == 1
+
+
+def test_a_v1_take_still_keys_from_frame_1(bpy, lucy_rig, ext_module, tc_takes, tmp_path):
+    take = ext_module("common.take")
+    original = take.load(tc_takes["ten"])
+    path = tmp_path / "v1.take"
+    header = {k: v for k, v in original.header.items() if k not in ("format", "version")}
+    header.pop("timecode", None)
+    with take.TakeWriter(path, {**header, "wire_version": 1}) as writer:
+        for datagram in original.datagrams:
+            writer.append_frame(v1_from_v2(datagram))
+    bake = ext_module("addon.blender.bake")
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+    result = bake.bake_take(path, lucy_rig, scene, bake.BakeOptions(target="fk"))
+    assert result.timecode is None and result.first_frame == 1 and result.fps == 24
+    frames = _key_frames(ext_module, lucy_rig)
+    assert (frames == np.arange(1, result.frames + 1)).all()
+    stored = json.loads(result.action["lucy_bake"])
+    assert stored["timecode_start"] is None and stored["start_frame"] == 1
+
+
+def test_lucy_bake_keys_at_the_timecode(bpy, tc_takes, tmp_path):
+    out = tmp_path / "tc.blend"
+    result = run_lucy("bake", str(tc_takes["ten"]), "--out", str(out), "--target", "fk")
+    assert result.returncode == 0, result.stderr[-3000:] + result.stdout[-2000:]
+    assert "at 25 fps from frame 900000 (timecode 10:00:00:00)" in result.stdout
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    scene = bpy.context.scene
+    assert scene.frame_start == 900000 and scene.render.fps == 25
+    action = bpy.data.objects["Lucy"].animation_data.action
+    assert action.frame_range[0] == 900000

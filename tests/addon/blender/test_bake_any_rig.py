@@ -127,7 +127,7 @@ def baked(bpy, lucy_ext, ext_module, tmp_path_factory):
         rigs[name] = build_armature(bpy, name, humanoid(kind, pose, fbx))
     adapter = ext_module("addon.blender.character")
     bake = ext_module("addon.blender.bake")
-    options = bake.BakeOptions(target="fk", fps=FPS)
+    options = bake.BakeOptions(target="fk", fps=FPS, start_frame=1)
     out = {}
     for name, arm in rigs.items():
         detection = adapter.detect_armature_bone_map(arm)

@@ -42,7 +42,7 @@ def test_blocks_write_exactly_the_keys_of_one_block(
     bpy, lucy_rig, ext_module, take, method, target
 ):
     bake = ext_module("addon.blender.bake")
-    options = bake.BakeOptions(method=method, target=target, fps=30)
+    options = bake.BakeOptions(method=method, target=target, fps=30, start_frame=1)
     scene = bpy.context.scene
     whole = bake.bake_take(
         take, lucy_rig, scene, options, report=lambda *_: None, block_frames=10**6
@@ -62,7 +62,7 @@ def test_blocks_key_the_whole_take_solve(bpy, lucy_rig, ext_module, take):
     on all frames at once) rounded to the keys' float32."""
     bake = ext_module("addon.blender.bake")
     rig_channels = ext_module("addon.core.rig_channels")
-    options = bake.BakeOptions(target="fk", fps=30)
+    options = bake.BakeOptions(target="fk", fps=30, start_frame=1)
     bake.bake_take(
         take, lucy_rig, bpy.context.scene, options, report=lambda *_: None, block_frames=5
     )

@@ -106,7 +106,7 @@ def test_the_bake_warns_about_centimetres_and_driven_bones(bpy, empty_scene, ext
         take,
         arm,
         empty_scene,
-        bake.BakeOptions(target="fk"),
+        bake.BakeOptions(target="fk", start_frame=1),  # a time-of-day take
         report=lambda level, text: messages.append((level, text)),
     )
     warnings = [text for level, text in messages if level == "WARNING"]
