@@ -101,7 +101,7 @@ bake = module("addon.blender.bake")
 bpy.ops.wm.read_homefile(use_empty=True)
 rig = module("rigs.build_lucy").build_lucy_rig(bpy.context.scene)
 before = peak()
-bake.bake_take(sys.argv[2], rig, bpy.context.scene, bake.BakeOptions(target="fk", fps=30),
+bake.bake_take(sys.argv[2], rig, bpy.context.scene, bake.BakeOptions(target="fk", fps=30, start_frame=1),
                report=lambda *a: None)
 baked = peak()
 module("addon.commands").save_blend(sys.argv[3])  # as `lucy bake` saves
@@ -137,6 +137,8 @@ def lucy_bake_process(take: Path, out: Path) -> dict:
         "fk",
         "--fps",
         "30",
+        "--start-frame",
+        "1",
     ]
     done = subprocess.run(
         [sys.executable, "-c", MEASURE, *command],
@@ -204,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     scene = bpy.context.scene
     rig = build.build_lucy_rig(scene)
     fk = module("addon.core.methods").DriveTarget.FK
-    options = bake.BakeOptions(target=fk, fps=30)
+    options = bake.BakeOptions(target=fk, fps=30, start_frame=1)  # the keys at 1..
 
     def forget_earlier_bakes() -> None:
         """Each run bakes as a fresh ``lucy bake`` would: the actions of earlier runs
