@@ -101,8 +101,8 @@ bake = module("addon.blender.bake")
 bpy.ops.wm.read_homefile(use_empty=True)
 rig = module("rigs.build_lucy").build_lucy_rig(bpy.context.scene)
 before = peak()
-bake.bake_take(sys.argv[2], rig, bpy.context.scene, bake.BakeOptions(target="fk", fps=30, start_frame=1),
-               report=lambda *a: None)
+options = bake.BakeOptions(target="fk", fps=30, start_frame=1)
+bake.bake_take(sys.argv[2], rig, bpy.context.scene, options, report=lambda *a: None)
 baked = peak()
 module("addon.commands").save_blend(sys.argv[3])  # as `lucy bake` saves
 print(json.dumps({"rig": before, "baked": baked, "saved": peak()}))
