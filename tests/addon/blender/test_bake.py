@@ -583,3 +583,14 @@ def test_lucy_bake_keys_at_the_timecode(bpy, tc_takes, tmp_path):
     assert scene.frame_start == 900000 and scene.render.fps == 25
     action = bpy.data.objects["Lucy"].animation_data.action
     assert action.frame_range[0] == 900000
+
+
+def test_bake_operator_keys_at_the_timecode_or_from_start_frame(bpy, lucy_rig, tc_takes):
+    scene = bpy.context.scene
+    assert bpy.ops.lucy.bake_take(filepath=str(tc_takes["ten"]), target="fk") == {"FINISHED"}
+    assert (scene.frame_start, scene.render.fps) == (900000, 25)
+    result = bpy.ops.lucy.bake_take(
+        filepath=str(tc_takes["ten"]), target="fk", at_timecode=False, start_frame=5
+    )
+    assert result == {"FINISHED"} and scene.frame_start == 5
+    assert lucy_rig.animation_data.action.frame_range[0] == 5
