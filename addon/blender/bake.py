@@ -86,8 +86,8 @@ class BakeError(ValueError):
 
 
 MAXFRAME = 1_048_574
-"""Blender's last frame (``MAXFRAME``: ``Scene.frame_end``'s hard maximum): a bake whose
-keys would pass it is refused, never wrapped or clipped."""
+"""Blender's last frame (``MAXFRAME``: ``Scene.frame_end``'s hard maximum): keys are never
+wrapped or clipped past it (see :func:`_within_frame_limit`)."""
 
 
 @dataclass(frozen=True)
@@ -578,18 +578,31 @@ def first_key_frame(take: TakeArrays, fps: float, options: BakeOptions) -> int:
     return 1
 
 
-def _check_frame_limit(take_path, take: TakeArrays, first: int, total: int) -> None:
-    """Refuse keys past Blender's :data:`MAXFRAME` (Blender would clip them to it)."""
+def _within_frame_limit(
+    take_path, take: TakeArrays, first: int, total: int, options: BakeOptions, report: Report
+) -> int:
+    """The first key's frame, kept inside Blender's :data:`MAXFRAME` (Blender would clip
+    keys to it). A timecode start whose keys would pass it (a time of day after about 9:42
+    at 30 fps, 11:39 at 25) keys from frame 1 instead, with a warning that names the
+    timecode (the action's ``lucy_bake`` keeps it for conforming); a ``start_frame`` the
+    user gave that cannot hold the take is refused."""
     last = first + total - 1
     if last <= MAXFRAME:
-        return
+        return first
     timecode = take.timecode(0)
     start = "" if timecode is None else f" starts at timecode {timecode} ({timecode.rate}) and"
-    raise BakeError(
-        f"{take_path}:{start} needs frames {first} to {last}, past Blender's last frame "
-        f"{MAXFRAME}: give --start-frame N (BakeOptions.start_frame) to key it from frame "
-        "N instead, e.g. --start-frame 1"
+    needs = f"{take_path}:{start} needs frames {first} to {last}, past Blender's last frame "
+    if options.start_frame is not None:
+        raise BakeError(
+            f"{needs}{MAXFRAME}: give a --start-frame N (BakeOptions.start_frame) of at most "
+            f"{MAXFRAME - total + 1}"
+        )
+    report(
+        "WARNING",
+        f"{needs}{MAXFRAME}: keyed from frame 1 instead (the action records its start "
+        "timecode; --start-frame N keys it elsewhere)",
     )
+    return 1
 
 
 def bake_take(
@@ -628,7 +641,7 @@ def bake_take(
     prepared = rig.with_solver(profile, tables, options.method)
     grid = resampler.grid
     first = first_key_frame(take, fps, options)
-    _check_frame_limit(take_path, take, first, len(grid))
+    first = _within_frame_limit(take_path, take, first, len(grid), options, report)
     timecode = take.timecode(0)
     body = _body_curves(rig, len(grid))
     clock.lap("setup")  # the solver's plan and tables, the curves

@@ -537,20 +537,27 @@ def test_a_drop_frame_take_keys_at_its_frame_count(bpy, lucy_rig, ext_module, tc
     assert stored["timecode_start"] == "01:00:00;00" and stored["timecode_rate"] == "29.97df"
 
 
-def test_a_take_past_blenders_last_frame_is_refused(bpy, lucy_rig, ext_module, tc_takes):
+def test_a_take_past_blenders_last_frame_keys_from_1_with_a_warning(
+    bpy, lucy_rig, ext_module, tc_takes
+):
     bake = ext_module("addon.blender.bake")
     scene = bpy.context.scene
     assert bpy.types.Scene.bl_rna.properties["frame_end"].hard_max == bake.MAXFRAME
-    with pytest.raises(bake.BakeError) as refused:
-        bake.bake_take(tc_takes["late"], lucy_rig, scene, bake.BakeOptions(target="fk"))
-    message = str(refused.value)
-    assert "late.take" in message and "20:00:00:00" in message
-    assert "1048574" in message and "--start-frame" in message
-    assert f"to {20 * 3600 * 25 + 50}" in message  # 2 s at 25: 51 frames
-    assert lucy_rig.animation_data is None or lucy_rig.animation_data.action is None
-    options = bake.BakeOptions(target="fk", start_frame=1)
-    result = bake.bake_take(tc_takes["late"], lucy_rig, scene, options, report=lambda *_: None)
+    messages = []
+    options = bake.BakeOptions(target="fk")
+    result = bake.bake_take(
+        tc_takes["late"], lucy_rig, scene, options, report=lambda *m: messages.append(m)
+    )
     assert result.first_frame == 1 and _key_frames(ext_module, lucy_rig)[0][0] == 1
+    (warning,) = [text for level, text in messages if level == "WARNING"]
+    assert "late.take" in warning and "20:00:00:00" in warning
+    assert "1048574" in warning and "--start-frame" in warning and "frame 1" in warning
+    assert f"to {20 * 3600 * 25 + 50}" in warning  # 2 s at 25: 51 frames
+    assert json.loads(result.action["lucy_bake"])["timecode_start"] == "20:00:00:00"
+    # A start frame given by hand that cannot hold the take is refused.
+    too_late = bake.BakeOptions(target="fk", start_frame=bake.MAXFRAME - 10)
+    with pytest.raises(bake.BakeError, match=f"of at most {bake.MAXFRAME - 50}"):
+        bake.bake_take(tc_takes["late"], lucy_rig, scene, too_late, report=lambda *_: None)
 
 
 def test_a_v1_take_still_keys_from_frame_1(bpy, lucy_rig, ext_module, tc_takes, tmp_path):
