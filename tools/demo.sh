@@ -107,7 +107,10 @@ cp "$work/live.json" "$OUT/live.json"
 cp "$work/bridge.log" "$OUT/bridge.log"
 
 step "bake the live take"
-run "$VENV/bin/lucy" bake "$OUT/live.take" --rig "$OUT/lucy.blend" --out "$OUT/demo.blend"
+# From frame 1, where the video below starts (a take with timecode keys at its timecode
+# frames by default: 09:00:00:00 at 25 fps is frame 810000).
+run "$VENV/bin/lucy" bake "$OUT/live.take" --rig "$OUT/lucy.blend" --out "$OUT/demo.blend" \
+  --start-frame 1
 
 step "render the baked take to a video ($VIDEO_FRAMES, $RESOLUTION)"
 run "$VENV/bin/lucy" render "$OUT/demo.blend" --video "$OUT/demo.mp4" --frames "$VIDEO_FRAMES" \
