@@ -240,13 +240,13 @@ def timecode_config(source: str, table, rate_hz: float) -> studio_clock.Timecode
         raise _fail(
             source, "timecode.rate", f"{table.get('rate')!r} is not a timecode rate", RATE_FORMS
         ) from None
-    kind = table.get("source", studio_clock.TIME_OF_DAY)
-    if kind not in studio_clock.SOURCES:
+    clock_source = table.get("source", studio_clock.TIME_OF_DAY)
+    if clock_source not in studio_clock.SOURCES:
         raise _fail(
-            source, "timecode.source", f"{kind!r} is unknown", '"time-of-day" or "free-run"'
+            source, "timecode.source", f"{clock_source!r} is unknown", '"time-of-day" or "free-run"'
         )
     start = table.get("start")
-    if kind == studio_clock.TIME_OF_DAY:
+    if clock_source == studio_clock.TIME_OF_DAY:
         if start is not None:
             raise _fail(
                 source,
@@ -254,7 +254,7 @@ def timecode_config(source: str, table, rate_hz: float) -> studio_clock.Timecode
                 f'{start!r} given with source = "time-of-day" (the time of day is the start)',
                 'source = "free-run" with start, or no start',
             )
-        return studio_clock.TimecodeConfig(rate, kind)
+        return studio_clock.TimecodeConfig(rate, clock_source)
     if start is None:
         raise _fail(
             source,
@@ -268,7 +268,7 @@ def timecode_config(source: str, table, rate_hz: float) -> studio_clock.Timecode
         first = Timecode.parse(start, spelling)
     except TimecodeError as error:
         raise ConfigError(f"{source}: timecode.start: {error}") from None
-    return studio_clock.TimecodeConfig(first.rate, kind, first)
+    return studio_clock.TimecodeConfig(first.rate, clock_source, first)
 
 
 LENS_KEYS = ("zoom_range", "focus_range", "focal_length", "focus_distance", "sensor_width_mm")

@@ -3,6 +3,7 @@ worked example of a new device in docs/bridge.md works as written."""
 
 from __future__ import annotations
 
+import ast
 import re
 from pathlib import Path
 
@@ -52,12 +53,31 @@ def test_every_scheme_is_in_the_forms_and_every_emulator_has_a_name():
     assert registry.emulator_spec("vmc", over_udp=False) is None
 
 
+def _kind_comparisons(source: str) -> list[int]:
+    """Lines of ``source`` that compare a name or attribute called ``kind`` (``==``,
+    ``!=``, ``in``, ``not in``, ``is``): a device's behaviour belongs to its registration."""
+    return [
+        node.lineno
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, ast.Compare)
+        and any(
+            (isinstance(x, ast.Attribute) and x.attr == "kind")
+            or (isinstance(x, ast.Name) and x.id == "kind")
+            for x in [node.left, *node.comparators]
+        )
+    ]
+
+
+def test_the_kind_check_finds_every_comparison():
+    code = "a = kind == 'x'\nb = r.kind not in ('y',)\nc = 'z' != self.kind\nd = kind"
+    assert _kind_comparisons(code) == [1, 2, 3]
+
+
 def test_no_kind_string_is_compared_in_the_bridge():
     offenders = [
         f"{path.relative_to(REPO)}:{number}"
         for path in sorted((REPO / "bridge").rglob("*.py"))
-        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
-        if re.search(r"\bkind (==|in)\b", line)
+        for number in _kind_comparisons(path.read_text(encoding="utf-8"))
     ]
     assert offenders == []
 
