@@ -9,6 +9,7 @@ import bpy
 
 from ...common.body import LANDMARKS as LANDMARK_NAMES
 from ...rigs.build_lucy import ARMATURE_NAME, build_lucy_rig
+from ..blender.bake import MAXFRAME
 from ..blender.render_setup import RenderOptions, setup_render
 from ..core.methods import DriveTarget, RetargetMethod
 from .properties import METHOD_ITEMS, TARGET_ITEMS
@@ -163,7 +164,7 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
         description="The first key's frame when not at timecode",
         default=1,
         min=0,
-        max=1_048_574,
+        max=MAXFRAME,
     )
 
     @classmethod
