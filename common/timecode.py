@@ -84,28 +84,22 @@ class Rate(Enum):
         self.spelling = spelling
         self.fps = fps  # exact frames per second
         self.drop_frame = drop_frame
+        # Derived once per rate (every stamped frame builds a Timecode, which reads them).
+        self.nominal = round(fps)
+        """Frames per second that the labels count (FF runs ``0 .. nominal - 1``): 30 at
+        29.97, 24 at 23.976."""
+        self.dropped_per_minute = self.nominal // 15 if drop_frame else 0
+        """Labels skipped at the start of each minute not divisible by ten (frames): 2 at
+        29.97 DF, 4 at 59.94 DF, 0 at a non-drop rate."""
+        minutes_that_drop = 24 * 60 - 24 * 6
+        self.frames_per_day = (
+            self.nominal * SECONDS_PER_DAY - self.dropped_per_minute * minutes_that_drop
+        )
+        """Labels (frames) from ``00:00:00:00`` to the last frame of ``23:59:59``: where a
+        frame count wraps."""
 
     def __str__(self) -> str:
         return self.spelling
-
-    @property
-    def nominal(self) -> int:
-        """Frames per second that the labels count (FF runs ``0 .. nominal - 1``): 30 at
-        29.97, 24 at 23.976."""
-        return round(self.fps)
-
-    @property
-    def dropped_per_minute(self) -> int:
-        """Labels skipped at the start of each minute not divisible by ten (frames): 2 at
-        29.97 DF, 4 at 59.94 DF, 0 at a non-drop rate."""
-        return self.nominal // 15 if self.drop_frame else 0
-
-    @property
-    def frames_per_day(self) -> int:
-        """Labels (frames) from ``00:00:00:00`` to the last frame of ``23:59:59``: where a
-        frame count wraps."""
-        minutes_that_drop = 24 * 60 - 24 * 6
-        return self.nominal * SECONDS_PER_DAY - self.dropped_per_minute * minutes_that_drop
 
     def frame_at_ns(self, ns: int) -> int:
         """The frame containing instant ``ns`` (nanoseconds since midnight): whole frames
