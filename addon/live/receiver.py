@@ -44,6 +44,7 @@ from .stats import (
     arrival_minus_capture_ns,
     percentile_ms,
     recent_latencies,
+    studio_clock_offset_ms,
 )
 
 DEFAULT_ADDRESS: Final = "127.0.0.1"
@@ -136,10 +137,16 @@ class LiveReceiver:
         self._started = False
 
         self._sequence = SequenceCounter(sequence_window)
-        self._ring = FrameRing(ring_capacity, horizon_s)
+        # One ring and one health record per performer id (frames of several performers
+        # arrive interleaved on one stream); a rig reads its own performer's ring only.
+        self._ring_capacity = ring_capacity
+        self._horizon_s = horizon_s
+        self._rings: dict[int, FrameRing] = {}
+        self._healths: dict[int, Health] = {}
+        self._frames_by_performer: dict[int, int] = {}
+        self._newest_frame: wire.Frame | None = None
         self._counts = SlidingCounts()
         self._latency = LatencyWindow()
-        self._health = Health()
         self._malformed = 0
         self._applied = 0
         self._internal_errors = 0
@@ -264,8 +271,9 @@ class LiveReceiver:
                     self._note_error(f"receive: {error}")
                     continue
                 arrival_ns = time.monotonic_ns()
+                arrival_studio_ns = time.time_ns()  # this machine's realtime (PTP/NTP) clock
                 try:
-                    self._take(bytes(view[:size]), arrival_ns)
+                    self._take(bytes(view[:size]), arrival_ns, arrival_studio_ns)
                 except Exception as error:
                     # A bug must not end the thread: the link keeps running, visibly.
                     with self._lock:
@@ -276,7 +284,7 @@ class LiveReceiver:
         with self._lock:
             self._last_error = message[:300]
 
-    def _take(self, datagram: bytes, arrival_ns: int) -> None:
+    def _take(self, datagram: bytes, arrival_ns: int, arrival_studio_ns: int | None = None) -> None:
         try:
             frame = wire.decode(datagram)
         except Exception:  # WireError, or anything a hostile datagram provokes
@@ -293,11 +301,18 @@ class LiveReceiver:
             if skipped:
                 counts.add(Count.LOST, arrival_ns, skipped)
             if arrival is Arrival.RESTART:
-                self._ring.clear()
+                for ring in self._rings.values():
+                    ring.clear()
+            performer = frame.performer
+            ring = self._rings.get(performer)
+            if ring is None:
+                ring = self._rings[performer] = FrameRing(self._ring_capacity, self._horizon_s)
+                self._healths[performer] = Health()
             if arrival in (Arrival.NEWEST, Arrival.RESTART):
                 counts.add(Count.IN_ORDER, arrival_ns)
-                self._health.update(frame, arrival_ns)
+                self._healths[performer].update(frame, arrival_ns)
                 self._newest_arrival_ns = arrival_ns
+                self._newest_frame = frame
             elif arrival is Arrival.LATE:
                 counts.add(Count.LATE, arrival_ns)
             elif arrival is Arrival.REPEATED:
@@ -306,8 +321,9 @@ class LiveReceiver:
             else:
                 counts.add(Count.TOO_OLD, arrival_ns)
                 return
-            self._ring.insert(key, frame)
-            self._latency.add(arrival_ns, frame)
+            self._frames_by_performer[performer] = self._frames_by_performer.get(performer, 0) + 1
+            ring.insert(key, frame)
+            self._latency.add(arrival_ns, frame, arrival_studio_ns)
         self._record(datagram)
 
     def _record(self, datagram: bytes) -> None:
@@ -341,8 +357,9 @@ class LiveReceiver:
         """
         path = Path(path)
         with self._lock:
-            span_ns = self._ring.capture_span_ns()
-            rate_hz = (len(self._ring) - 1) / (span_ns / 1e9) if span_ns > 0 else None
+            ring = self._rings.get(0) or next(iter(self._rings.values()), FrameRing())
+            span_ns = ring.capture_span_ns()
+            rate_hz = (len(ring) - 1) / (span_ns / 1e9) if span_ns > 0 else None
         fields = {
             "point_names": list(BODY_POINTS),
             "wire_version": wire.VERSION,
@@ -384,9 +401,14 @@ class LiveReceiver:
             self._counts.add(Count.APPLIED, now, count)
 
     def newest(self) -> wire.Frame | None:
-        """The newest frame received (do not modify it), or None."""
+        """The newest frame received, of any performer (do not modify it), or None."""
         with self._lock:
-            return self._ring.newest
+            return self._newest_frame
+
+    def performers(self) -> dict[int, int]:
+        """Performer id -> frames received with it (in-order and late), since the start."""
+        with self._lock:
+            return dict(self._frames_by_performer)
 
     def capture_time_for(self, delay_s: float = 0.0, now_ns: int | None = None) -> int:
         """The bridge capture time (ns) to show now: local ``time.monotonic_ns()`` (or
@@ -411,28 +433,60 @@ class LiveReceiver:
             self._follow_estimated_ns = now_ns
         return self._follow_offset_ns
 
-    def sample_at(self, capture_time_ns: int) -> LiveSample | None:
-        """The frame at a bridge capture time (ns), interpolated between the two ring
-        frames that bracket it (see :func:`.sample.interpolate_frames`); None when no
-        frame has arrived yet."""
+    def sample_at(self, capture_time_ns: int, performer: int = 0) -> LiveSample | None:
+        """``performer``'s frame at a bridge capture time (ns), interpolated between the
+        two ring frames that bracket it (see :func:`.sample.interpolate_frames`); None when
+        no frame of that performer has arrived yet."""
         with self._lock:
-            bracket = self._ring.bracket(capture_time_ns)
+            ring = self._rings.get(performer)
+            bracket = None if ring is None else ring.bracket(capture_time_ns)
         if bracket is None:
             return None
         before, after, fraction, clamped = bracket
         return interpolate_frames(before, after, fraction, capture_time_ns, clamped=clamped)
 
-    def camera_at(self, capture_time_ns: int) -> LiveCamera | None:
+    def sample_at_studio(self, studio_time_ns: int, performer: int = 0) -> LiveSample | None:
+        """``performer``'s frame at a studio time (ns since the Unix epoch, the clock wire
+        v2 frames carry and every machine shares through PTP/NTP), found and interpolated
+        by studio time, so that two receivers holding the same frames give the same sample
+        whatever their monotonic clocks. Its ``capture_time_ns`` is the bridge capture
+        time interpolated alike. None without frames of that performer or without studio
+        times (a v1 bridge: use :meth:`sample_at`)."""
+        with self._lock:
+            ring = self._rings.get(performer)
+            bracket = None if ring is None else ring.bracket_studio(studio_time_ns)
+        if bracket is None:
+            return None
+        before, after, fraction, clamped = bracket
+        capture = before.capture_time_ns + round(
+            fraction * (after.capture_time_ns - before.capture_time_ns)
+        )
+        return interpolate_frames(
+            before, after, fraction, capture, clamped=clamped, studio_time_ns=studio_time_ns
+        )
+
+    def camera_at(self, capture_time_ns: int, performer: int = 0) -> LiveCamera | None:
         """The studio camera alone at a bridge capture time (ns), interpolated as in
         :meth:`sample_at` (the tick takes the camera pose and the lens at their own
         delays; interpolating the whole body for them would be wasted)."""
         with self._lock:
-            bracket = self._ring.bracket(capture_time_ns)
+            ring = self._rings.get(performer)
+            bracket = None if ring is None else ring.bracket(capture_time_ns)
+        return _camera_of(bracket, capture_time_ns)
+
+    def camera_at_studio(self, studio_time_ns: int, performer: int = 0) -> LiveCamera | None:
+        """The studio camera alone at a studio time (ns since the Unix epoch), as
+        :meth:`sample_at_studio` finds frames; ``pose_time_ns`` is the capture time."""
+        with self._lock:
+            ring = self._rings.get(performer)
+            bracket = None if ring is None else ring.bracket_studio(studio_time_ns)
         if bracket is None:
             return None
         before, after, fraction, _clamped = bracket
-        u = float(min(max(fraction, 0.0), 1.0))
-        return interpolate_cameras(before.camera, after.camera, u, capture_time_ns)
+        capture = before.capture_time_ns + round(
+            fraction * (after.capture_time_ns - before.capture_time_ns)
+        )
+        return _camera_of(bracket, capture)
 
     def sample_now(
         self,
@@ -466,17 +520,20 @@ class LiveReceiver:
             camera = camera.with_lens_of(lens.camera)
         return body.with_camera(camera)
 
-    def stats(self, now_ns: int | None = None) -> LinkStats:
-        """A snapshot of the link (see :class:`.stats.LinkStats`); cheap, thread-safe."""
+    def stats(self, now_ns: int | None = None, performer: int = 0) -> LinkStats:
+        """A snapshot of the link (see :class:`.stats.LinkStats`); cheap, thread-safe.
+        The point, strain and camera health are ``performer``'s."""
         now = time.monotonic_ns() if now_ns is None else now_ns
         with self._lock:
             sequence = self._sequence
             last = self._counts.last_second(now)
             latency_samples = self._latency.copy()
-            points, ages, strain, camera = self._health.summary(
+            points, ages, strain, camera = self._healths.get(performer, Health()).summary(
                 now, self.stale_after_s, self.lost_after_s
             )
-            newest = self._ring.newest
+            newest = self._newest_frame
+            rings = list(self._rings.values())
+            by_performer = tuple(sorted(self._frames_by_performer.items()))
             newest_arrival = self._newest_arrival_ns
             received = sequence.in_order + sequence.late + sequence.repeated + sequence.too_old
             snapshot = dict(
@@ -503,8 +560,9 @@ class LiveReceiver:
                 frames_per_s=float(last[Count.RECEIVED]),
                 applied=self._applied,
                 applied_per_s=float(last[Count.APPLIED]),
-                ring_frames=len(self._ring),
-                ring_span_s=self._ring.capture_span_ns() / 1e9,
+                ring_frames=sum(len(ring) for ring in rings),
+                ring_span_s=max((ring.capture_span_ns() for ring in rings), default=0) / 1e9,
+                performer_frames=by_performer,
                 internal_errors=self._internal_errors + self._receive_errors,
                 last_error=self._last_error,
             )
@@ -529,4 +587,13 @@ class LiveReceiver:
             point_ok_age_s=ages,
             strain_status=strain,
             camera_status=camera,
+            studio_clock_offset_ms=studio_clock_offset_ms(latency_samples, now),
         )
+
+
+def _camera_of(bracket, capture_time_ns: int) -> LiveCamera | None:
+    if bracket is None:
+        return None
+    before, after, fraction, _clamped = bracket
+    u = float(min(max(fraction, 0.0), 1.0))
+    return interpolate_cameras(before.camera, after.camera, u, capture_time_ns)

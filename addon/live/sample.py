@@ -195,7 +195,13 @@ def interpolate_cameras(
 
 
 def interpolate_frames(
-    a: wire.Frame, b: wire.Frame, fraction: float, capture_time_ns: int, *, clamped: bool = False
+    a: wire.Frame,
+    b: wire.Frame,
+    fraction: float,
+    capture_time_ns: int,
+    *,
+    clamped: bool = False,
+    studio_time_ns: int | None = None,
 ) -> LiveSample:
     """The frame ``fraction`` (0 = ``a``, 1 = ``b``) of the way from ``a`` to ``b``.
 
@@ -203,6 +209,8 @@ def interpolate_frames(
     quaternions' hemispheres are matched first), the camera per
     :func:`interpolate_cameras`. A point valid in only one frame holds that frame's value
     (``held``); a point valid in neither is invalid, with the nearer frame's values.
+    ``studio_time_ns``: the studio time asked for, when the frames were found by studio
+    time (else it is interpolated between the two frames' studio times).
     """
     u = float(min(max(fraction, 0.0), 1.0))
     same = a is b
@@ -249,8 +257,8 @@ def interpolate_frames(
     else:
         strain = np.zeros(max(len(a_strain), len(b_strain)))
     nearer = a if same or u < 0.5 else b
-    studio = None
-    if a.studio_time_ns is not None and b.studio_time_ns is not None:
+    studio = studio_time_ns
+    if studio is None and a.studio_time_ns is not None and b.studio_time_ns is not None:
         studio = a.studio_time_ns + round(u * (b.studio_time_ns - a.studio_time_ns))
     return LiveSample(
         capture_time_ns=int(capture_time_ns),
@@ -272,6 +280,10 @@ def interpolate_frames(
     )
 
 
+Bracket = tuple[wire.Frame, wire.Frame, float, bool]
+"""(before, after, fraction, clamped): the two frames around a time (see FrameRing)."""
+
+
 class FrameRing:
     """The newest frames, ordered by (unwrapped) sequence number, bounded two ways: at
     most ``capacity`` frames, and none more than ``horizon_s`` seconds of capture time
@@ -287,6 +299,7 @@ class FrameRing:
         self.horizon_ns = int(horizon_s * 1e9)
         self._keys: list[int] = []
         self._captures: list[int] = []
+        self._studios: list[int] = []  # studio times (ns), STUDIO_TIME_NONE for v1 frames
         self._frames: list[wire.Frame] = []
 
     def __len__(self) -> int:
@@ -295,6 +308,7 @@ class FrameRing:
     def clear(self) -> None:
         self._keys.clear()
         self._captures.clear()
+        self._studios.clear()
         self._frames.clear()
 
     @property
@@ -309,9 +323,12 @@ class FrameRing:
         """Add ``frame`` with its unwrapped sequence number ``key`` (a key already held is
         ignored), then drop the oldest frames beyond the two bounds."""
         keys = self._keys
+        studio = frame.studio_time_ns
+        studio = wire.STUDIO_TIME_NONE if studio is None else studio
         if not keys or key > keys[-1]:
             keys.append(key)
             self._captures.append(frame.capture_time_ns)
+            self._studios.append(studio)
             self._frames.append(frame)
         else:
             index = bisect.bisect_left(keys, key)
@@ -319,6 +336,7 @@ class FrameRing:
                 return
             keys.insert(index, key)
             self._captures.insert(index, frame.capture_time_ns)
+            self._studios.insert(index, studio)
             self._frames.insert(index, frame)
         excess = len(keys) - self.capacity
         newest_capture = max(self._captures[-1], frame.capture_time_ns)
@@ -327,31 +345,43 @@ class FrameRing:
         if drop > 0:
             del keys[:drop]
             del self._captures[:drop]
+            del self._studios[:drop]
             del self._frames[:drop]
 
-    def bracket(self, capture_time_ns: int) -> tuple[wire.Frame, wire.Frame, float, bool] | None:
+    def bracket(self, capture_time_ns: int) -> Bracket | None:
         """(before, after, fraction, clamped) for a capture time, or None when empty.
 
         ``before`` is the newest frame captured at or before the time and ``after`` the
         next one; outside the ring both are the nearest frame and ``clamped`` is True.
         """
-        captures = self._captures
-        if not captures:
+        return self._bracket(self._captures, capture_time_ns)
+
+    def bracket_studio(self, studio_time_ns: int) -> Bracket | None:
+        """As :meth:`bracket` for a studio time (ns since the Unix epoch, as wire v2 frames
+        carry): the same answer on every machine that holds the same frames, whatever its
+        monotonic clock. None when empty or when the newest frame has no studio time (v1)."""
+        studios = self._studios
+        if not studios or studios[-1] == wire.STUDIO_TIME_NONE:
             return None
-        index = bisect.bisect_right(captures, capture_time_ns)
+        return self._bracket(studios, studio_time_ns)
+
+    def _bracket(self, times: list[int], time_ns: int) -> Bracket | None:
+        if not times:
+            return None
+        index = bisect.bisect_right(times, time_ns)
         if index == 0:
             first = self._frames[0]
             return first, first, 0.0, True
-        before_time = captures[index - 1]
-        if before_time == capture_time_ns:
+        before_time = times[index - 1]
+        if before_time == time_ns:
             frame = self._frames[index - 1]
             return frame, frame, 0.0, False
-        if index == len(captures):
+        if index == len(times):
             last = self._frames[-1]
             return last, last, 0.0, True
-        after_time = captures[index]
+        after_time = times[index]
         span = after_time - before_time
-        fraction = (capture_time_ns - before_time) / span if span > 0 else 0.0
+        fraction = (time_ns - before_time) / span if span > 0 else 0.0
         return self._frames[index - 1], self._frames[index], fraction, False
 
     def capture_span_ns(self) -> int:

@@ -74,30 +74,43 @@ class SlidingCounts:
 
 
 class LatencyWindow:
-    """(arrival, send -> arrival, capture -> send) of the newest frames, all ns. The
-    receiver copies it under its lock (:meth:`copy`) and computes from the copy outside,
-    so a panel redraw never holds up the receiving thread."""
+    """(arrival, send -> arrival, capture -> send, studio arrival - studio capture) of the
+    newest frames, all ns (the last None when the frame or the arrival has no studio
+    time). The receiver copies it under its lock (:meth:`copy`) and computes from the
+    copy outside, so a panel redraw never holds up the receiving thread."""
 
     def __init__(self, size: int = LATENCY_SAMPLES) -> None:
-        self._samples: collections.deque[tuple[int, int, int]] = collections.deque(maxlen=size)
+        self._samples: collections.deque[tuple] = collections.deque(maxlen=size)
 
-    def add(self, arrival_ns: int, frame: wire.Frame) -> None:
+    def add(self, arrival_ns: int, frame: wire.Frame, arrival_studio_ns: int | None = None) -> None:
+        studio = frame.studio_time_ns
         self._samples.append(
             (
                 arrival_ns,
                 arrival_ns - frame.sent_time_ns,
                 frame.sent_time_ns - frame.capture_time_ns,
+                None if studio is None or arrival_studio_ns is None else arrival_studio_ns - studio,
             )
         )
 
-    def copy(self) -> list[tuple[int, int, int]]:
+    def copy(self) -> list[tuple]:
         return list(self._samples)
+
+
+def studio_clock_offset_ms(samples: list[tuple], now_ns: int) -> float | None:
+    """This machine's realtime clock minus the bridge's studio clock (ms), from the frame
+    of the last second that travelled fastest (its transit, well under a millisecond on a
+    studio network, is included): about 0 when both machines keep their clocks on PTP or
+    NTP, seconds when one does not. None without v2 frames in the last second."""
+    cutoff = now_ns - WINDOW_NS
+    values = [sample[3] for sample in samples if sample[0] >= cutoff and sample[3] is not None]
+    return min(values) / 1e6 if values else None
 
 
 def recent_latencies(samples: list[tuple[int, int, int]], now_ns: int) -> np.ndarray:
     """(K, 2) transit and build times (ns) of the frames that arrived in the last second."""
     cutoff = now_ns - WINDOW_NS
-    rows = [(t, b) for arrival, t, b in samples if arrival >= cutoff]
+    rows = [(t, b) for arrival, t, b, _studio in samples if arrival >= cutoff]
     return np.array(rows, dtype=np.int64).reshape(-1, 2)
 
 
@@ -105,7 +118,7 @@ def arrival_minus_capture_ns(samples: list[tuple[int, int, int]], now_ns: int) -
     """The smallest (arrival - capture) of the last second: this machine's clock minus the
     bridge's capture clock, for the frame that travelled fastest (None: no frame)."""
     cutoff = now_ns - WINDOW_NS
-    values = [t + b for arrival, t, b in samples if arrival >= cutoff]
+    values = [t + b for arrival, t, b, _studio in samples if arrival >= cutoff]
     return min(values) if values else None
 
 
@@ -186,6 +199,11 @@ class LinkStats:
     ring; ``recording_path`` (None when not recording), ``recorded_frames`` and
     ``recording_errors`` the take being written; ``internal_errors`` counts socket errors
     and bugs caught on the thread, the newest described in ``last_error``.
+
+    ``performer_frames``: (performer id, frames received with it), by id, since the start
+    (several performers share one stream; the point health above is one performer's).
+    ``studio_clock_offset_ms``: this machine's realtime clock minus the bridge's studio
+    clock (see :func:`studio_clock_offset_ms`); None without v2 frames in the last second.
     """
 
     time_ns: int
@@ -229,6 +247,8 @@ class LinkStats:
     recording_errors: int
     internal_errors: int
     last_error: str
+    performer_frames: tuple[tuple[int, int], ...] = ()
+    studio_clock_offset_ms: float | None = None
 
 
 class Health:

@@ -309,7 +309,8 @@ def test_v2_fields_reach_the_newest_frame_and_the_sample_and_v1_frames_still_cou
     assert stats.received == 10 and stats.malformed == 0 and stats.lost == 0
     newest = receiver.newest()
     assert newest.performer == 7 and newest.timecode == Timecode(90_009, Rate.FPS_50)
-    sample = receiver.sample_at(base + 7 * FRAME_SPACING_NS + FRAME_SPACING_NS // 4)
+    # Each performer has its own ring: performer 7's frames are found under its id.
+    sample = receiver.sample_at(base + 7 * FRAME_SPACING_NS + FRAME_SPACING_NS // 4, performer=7)
     assert sample.studio_time_ns == 1_798_000_000_000_000_000 + 7 * FRAME_SPACING_NS + (
         FRAME_SPACING_NS // 4
     )
@@ -317,3 +318,63 @@ def test_v2_fields_reach_the_newest_frame_and_the_sample_and_v1_frames_still_cou
     old = receiver.sample_at(base + 2 * FRAME_SPACING_NS)
     assert (old.studio_time_ns, old.timecode, old.performer) == (None, None, 0)
     assert old.positions[0, 0] == pytest.approx(2.0)
+
+
+STUDIO_EPOCH_NS = 1_798_000_000_000_000_000  # an instant in 2026, ns since the Unix epoch
+
+
+def test_two_performers_interleaved_on_one_stream_each_have_their_own_frames(receiver, sender_to):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns() - 1_000_000_000
+    for k in range(8):  # as a bridge of two performers sends: one frame each per cycle
+        for performer in (0, 1):
+            frame = make_frame(
+                2 * k + performer, base + k * FRAME_SPACING_NS, x=k + 10.0 * performer
+            )
+            frame.performer = performer
+            frame.studio_time_ns = STUDIO_EPOCH_NS + k * FRAME_SPACING_NS
+            sender.send(wire.encode(frame))
+    stats = wait_for(arrived(receiver, 16), "16 frames")
+    assert (stats.in_order, stats.lost, stats.repeated) == (16, 0, 0)
+    assert stats.performer_frames == ((0, 8), (1, 8))
+    assert receiver.performers() == {0: 8, 1: 8}
+    middle = base + 3 * FRAME_SPACING_NS + FRAME_SPACING_NS // 2
+    first, second = receiver.sample_at(middle), receiver.sample_at(middle, performer=1)
+    assert first.positions[0, 0] == pytest.approx(3.5)  # never a blend of the two performers
+    assert second.positions[0, 0] == pytest.approx(13.5)
+    assert (first.performer, second.performer) == (0, 1)
+    assert receiver.sample_at(middle, performer=5) is None  # an id nobody sent
+
+
+def test_a_sample_found_by_studio_time_needs_no_shared_monotonic_clock(receiver, sender_to):
+    """The bridge's monotonic clock has an origin unrelated to this machine's (here: a
+    day off): frames are found by their studio time alone, and the capture time of the
+    sample is interpolated from the frames' own capture times."""
+    sender = sender_to(receiver.port)
+    foreign_base = 86_400 * 10**9 * 3  # another machine's monotonic clock
+    for k in range(6):
+        frame = make_frame(k, foreign_base + k * FRAME_SPACING_NS, x=float(k))
+        frame.studio_time_ns = STUDIO_EPOCH_NS + k * FRAME_SPACING_NS
+        sender.send(wire.encode(frame))
+    wait_for(arrived(receiver, 6), "6 frames")
+    asked = STUDIO_EPOCH_NS + 2 * FRAME_SPACING_NS + FRAME_SPACING_NS // 4
+    sample = receiver.sample_at_studio(asked)
+    assert not sample.clamped and sample.positions[0, 0] == pytest.approx(2.25)
+    assert sample.studio_time_ns == asked
+    assert sample.capture_time_ns == foreign_base + 2 * FRAME_SPACING_NS + FRAME_SPACING_NS // 4
+    camera = receiver.camera_at_studio(asked)
+    assert camera is not None and camera.pose_time_ns == sample.capture_time_ns
+    assert receiver.sample_at_studio(STUDIO_EPOCH_NS - 1).clamped  # before the first frame
+    # The sender's studio clock is years behind this machine's: the offset says so.
+    offset_ms = receiver.stats().studio_clock_offset_ms
+    assert offset_ms == pytest.approx((time.time_ns() - STUDIO_EPOCH_NS) / 1e6, rel=1e-3)
+
+
+def test_v1_frames_have_no_studio_time_to_find(receiver, sender_to):
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    for k in range(3):
+        sender.send(encode_v1(make_frame(k, base + k * FRAME_SPACING_NS)))
+    stats = wait_for(arrived(receiver, 3), "3 frames")
+    assert receiver.sample_at_studio(time.time_ns()) is None
+    assert stats.studio_clock_offset_ms is None
