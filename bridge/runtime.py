@@ -454,13 +454,19 @@ class Bridge:
         }
 
     def timecode_status(self) -> dict:
-        """The studio clock in the status: rate, source, and ``current``, the label of
-        the newest frame (before the first one, the studio clock now)."""
+        """The studio clock in the status: rate, source, ``current``, the label of the
+        newest frame (before the first one, the studio clock now), and ``grid``, the
+        frame clock receivers lock their ticks to (``common.timecode.FrameGrid``)."""
         current = self.last_timecode
         if current is None:
             current = self.studio_clock.now()
         config = self.studio.timecode
-        return {"rate": config.rate.spelling, "source": config.source, "current": str(current)}
+        return {
+            "rate": config.rate.spelling,
+            "source": config.source,
+            "current": str(current),
+            "grid": self.studio_clock.grid().to_dict(),
+        }
 
     def send_status(self) -> None:
         data = json.dumps(self.status()).encode("utf-8")

@@ -41,7 +41,7 @@ import math
 import time
 from dataclasses import dataclass
 
-from ..common.timecode import NS_PER_SECOND, Rate, Timecode, TimecodeError
+from ..common.timecode import NS_PER_DAY, NS_PER_SECOND, FrameGrid, Rate, Timecode, TimecodeError
 
 TIME_OF_DAY = "time-of-day"
 FREE_RUN = "free-run"
@@ -144,6 +144,10 @@ class StudioClock:
         self.origin_ns = time.monotonic_ns() if origin_ns is None else origin_ns
         self.offset = ClockOffset()
         self._fps = self.rate.fps.numerator / self.rate.fps.denominator
+        # Free run counts monotonic time from origin_ns; on the studio time line that is
+        # the origin's studio instant as measured now, fixed, so the grid every receiver
+        # is told never moves by a re-measured offset's microseconds.
+        self._free_run_anchor_ns = self.origin_ns + self.offset.offset_ns
 
     def studio_ns(self, capture_ns: int) -> int:
         """The studio time (ns since the Unix epoch) of monotonic instant ``capture_ns``."""
@@ -174,6 +178,17 @@ class StudioClock:
         sample on a frame boundary is in the frame it starts, not the one before."""
         frames = math.floor(time_s * self._fps + PERFORMANCE_EPSILON)
         return self.config.performance_start + frames
+
+    def grid(self, studio_now_ns: int | None = None) -> FrameGrid:
+        """The studio's frame clock (:class:`FrameGrid`) receivers lock their ticks to:
+        free run, the start timecode's frame at the instant the bridge started; time of
+        day, frame 0 at the local midnight of ``studio_now_ns`` (default now), the grid
+        :meth:`timecode` labels frames on."""
+        if self.config.source == FREE_RUN:
+            return FrameGrid(self.rate, self._free_run_anchor_ns, self.config.start.frame)
+        studio_now_ns = time.time_ns() if studio_now_ns is None else studio_now_ns
+        midnight = studio_now_ns - local_time_of_day_ns(studio_now_ns) % NS_PER_DAY
+        return FrameGrid(self.rate, midnight, 0)
 
     def now(self) -> Timecode:
         """The timecode at this instant (for the status datagram, on another thread than

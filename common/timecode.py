@@ -341,3 +341,77 @@ def _drop_twin(rate: Rate) -> str | None:
         if other.fps == rate.fps and other.drop_frame != rate.drop_frame:
             return other.spelling
     return None
+
+
+@dataclass(frozen=True)
+class FrameGrid:
+    """The studio's frame clock on the studio time line: timecode frame ``anchor_frame``
+    (a frame count, not wrapped) starts at the studio instant ``anchor_ns`` (int ns since
+    the Unix epoch, the realtime clock every machine keeps on PTP or NTP), and frames follow
+    at ``rate``. The bridge announces its grid; a receiver on any machine then knows which
+    studio frame any instant lies in and when that frame starts, with integer arithmetic
+    only, so two machines given the same grid agree to the nanosecond.
+
+    Time of day: ``anchor_ns`` is the bridge's local midnight and ``anchor_frame`` 0.
+    Free run: the instant the bridge started and the start timecode's frame.
+    """
+
+    rate: Rate
+    anchor_ns: int
+    anchor_frame: int = 0
+
+    def __post_init__(self):
+        if not isinstance(self.rate, Rate):
+            raise TypeError(f"rate must be a Rate, not {type(self.rate).__name__}")
+        _require_int(self.anchor_ns, "anchor_ns")
+        _require_int(self.anchor_frame, "anchor_frame")
+
+    def frame_at(self, studio_ns: int) -> int:
+        """The frame count (``anchor_frame`` + whole frames since the anchor) containing
+        studio instant ``studio_ns`` (ns since the Unix epoch)."""
+        return self.anchor_frame + self.rate.frame_at_ns(studio_ns - self.anchor_ns)
+
+    def start_ns(self, frame: int) -> int:
+        """The studio instant (ns since the Unix epoch) frame count ``frame`` starts at:
+        its first whole nanosecond, so ``frame_at(start_ns(f)) == f``."""
+        return self.anchor_ns + self.rate.frame_start_ns(frame - self.anchor_frame)
+
+    def instant_ns(self, frame: int, frames_before: Fraction | float | int = 0) -> int:
+        """The studio instant (ns) ``frames_before`` frames (fractional allowed) before the
+        start of frame count ``frame``, rounded to the nearest ns: the same integer on
+        every machine for the same arguments."""
+        frames = Fraction(frame - self.anchor_frame) - Fraction(frames_before)
+        exact = frames * NS_PER_SECOND / self.rate.fps
+        return self.anchor_ns + round(exact)
+
+    def timecode(self, frame: int) -> Timecode:
+        """The label of frame count ``frame`` (wrapped into the day)."""
+        return Timecode(frame, self.rate)
+
+    @property
+    def frame_ns(self) -> float:
+        """One frame's length in ns (not a whole number at 23.976, 29.97 and 59.94)."""
+        return NS_PER_SECOND * self.rate.fps.denominator / self.rate.fps.numerator
+
+    def to_dict(self) -> dict:
+        """As JSON-able values (the bridge's status datagram, ``"grid"``)."""
+        return {
+            "rate": self.rate.spelling,
+            "anchor_ns": self.anchor_ns,
+            "anchor_frame": self.anchor_frame,
+        }
+
+    @classmethod
+    def from_dict(cls, table: dict, where: str = "grid") -> FrameGrid:
+        """From :meth:`to_dict`'s form; :class:`TimecodeError` naming ``where`` and the
+        field when it is not that form."""
+        if not isinstance(table, dict):
+            raise TimecodeError(f"{where}: expected a table with rate, anchor_ns, anchor_frame")
+        rate = Rate.parse(str(table.get("rate")))
+        values = []
+        for key in ("anchor_ns", "anchor_frame"):
+            value = table.get(key)
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise TimecodeError(f"{where}.{key}: expected an integer, got {value!r}")
+            values.append(value)
+        return cls(rate, values[0], values[1])

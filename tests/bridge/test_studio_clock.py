@@ -295,3 +295,42 @@ url = "sim://clap?seed=2"
         elapsed = frame.capture_time_ns - bridge.studio_clock.origin_ns
         assert frame.timecode == start + Rate.FPS_29_97_DF.frame_at_ns(elapsed)
     assert str(frames[0].timecode).startswith("09:59:59;")
+
+
+@pytest.mark.parametrize("rate", list(Rate), ids=str)
+@pytest.mark.parametrize("tz", ["UTC0", "CET-1CEST,M3.5.0,M10.5.0/3", "EST5EDT"])
+def test_the_grid_receivers_lock_to_labels_every_instant_as_the_clock_does(rate, tz, zone):
+    """Time of day: the announced grid's frame of any studio instant is the frame the
+    bridge stamps it with, and the frame's start is where the label changes."""
+    zone(tz)
+    clock = StudioClock(TimecodeConfig(rate))
+    now = unix_ns(2026, 12, 23, 14, 30, 15, 500_000_000)
+    grid = clock.grid(now)
+    for step_ns in (0, 1, 17_000_000, 3_600 * SECOND + 123_456_789, 9 * 3_600 * SECOND):
+        instant = now + step_ns
+        if local_time_of_day_ns(instant) // NS_PER_DAY != local_time_of_day_ns(now) // NS_PER_DAY:
+            # Past local midnight the count restarts (a day is not whole frames at the
+            # 1000/1001 rates): the grid announced after midnight is the one that holds.
+            grid = clock.grid(instant)
+        frame = grid.frame_at(instant)
+        assert grid.timecode(frame) == clock.timecode(0, instant)
+        start = grid.start_ns(frame)
+        assert clock.timecode(0, start) == grid.timecode(frame)
+        assert clock.timecode(0, start - 1) == grid.timecode(frame - 1)
+
+
+@pytest.mark.parametrize("rate", [Rate.FPS_25, Rate.FPS_29_97_DF, Rate.FPS_59_94_NDF], ids=str)
+def test_a_free_run_grid_starts_the_start_timecode_where_the_bridge_started(rate):
+    start = Timecode.parse("10:00:00:00", rate.spelling) if not rate.drop_frame else None
+    start = start or Timecode.parse("10:00:00;00", rate.spelling)
+    clock = StudioClock(TimecodeConfig(rate, FREE_RUN, start))
+    grid = clock.grid()
+    origin_studio = clock.origin_ns + clock.offset.offset_ns
+    assert abs(grid.anchor_ns - origin_studio) <= 2 * clock.offset.error_ns + 1000
+    assert grid.timecode(grid.anchor_frame) == start
+    for frames in (1, 25, 1800, 108_000):
+        capture = clock.origin_ns + rate.frame_start_ns(frames)
+        assert grid.timecode(grid.frame_at(grid.start_ns(grid.anchor_frame + frames))) == (
+            clock.timecode(capture)
+        )
+    assert clock.grid() == grid  # fixed: re-measuring the offset never moves it

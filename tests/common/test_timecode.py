@@ -24,7 +24,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from lucy_live.common import timecode
-from lucy_live.common.timecode import NS_PER_DAY, Rate, Timecode, TimecodeError
+from lucy_live.common.timecode import (
+    NS_PER_DAY,
+    NS_PER_SECOND,
+    FrameGrid,
+    Rate,
+    Timecode,
+    TimecodeError,
+)
 
 DF29, NDF29 = Rate.FPS_29_97_DF, Rate.FPS_29_97_NDF
 DF59, NDF59 = Rate.FPS_59_94_DF, Rate.FPS_59_94_NDF
@@ -530,3 +537,28 @@ def test_timecode_imports_only_the_standard_library():
             assert node.level == 0, "no imports from the project"
             roots.add(node.module.split(".")[0])
     assert roots <= set(sys.stdlib_module_names), roots - set(sys.stdlib_module_names)
+
+
+@pytest.mark.parametrize("rate", list(Rate), ids=str)
+def test_a_frame_grid_counts_frames_from_its_anchor_both_ways(rate):
+    anchor = 1_798_000_000_123_456_789
+    grid = FrameGrid(rate, anchor, 1000)
+    assert grid.start_ns(1000) == anchor and grid.frame_at(anchor) == 1000
+    assert grid.frame_at(anchor - 1) == 999
+    for frame in (1001, 1000 + 30 * 60 * 10, 1000 + rate.frames_per_day + 7):
+        start = grid.start_ns(frame)
+        assert grid.frame_at(start) == frame and grid.frame_at(start - 1) == frame - 1
+    # Fractional frames before a frame's start, on the exact rate, rounded to the ns.
+    assert grid.instant_ns(1010, 0) == anchor + round(Fraction(10 * NS_PER_SECOND) / rate.fps)
+    assert grid.instant_ns(1010, 2.5) == anchor + round(Fraction(15, 2) * NS_PER_SECOND / rate.fps)
+    assert grid.timecode(1000 + rate.frames_per_day) == Timecode(1000, rate)
+    assert FrameGrid.from_dict(grid.to_dict()) == grid
+
+
+def test_a_frame_grid_that_is_not_one_is_refused_naming_the_field():
+    with pytest.raises(TimecodeError, match=r"status.grid.anchor_ns: expected an integer"):
+        FrameGrid.from_dict({"rate": "25", "anchor_ns": "soon", "anchor_frame": 0}, "status.grid")
+    with pytest.raises(TimecodeError, match="26"):
+        FrameGrid.from_dict({"rate": "26", "anchor_ns": 0, "anchor_frame": 0})
+    with pytest.raises(TimecodeError, match="expected a table"):
+        FrameGrid.from_dict([1, 2])
