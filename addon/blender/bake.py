@@ -110,6 +110,9 @@ class BakeOptions:
     # the camera pose and the lens are keyed at the capture times shown with each body
     # frame. None: every stream at the body's capture time.
     delays: LiveDelays | None = None
+    # Seconds one of those delay frames lasted live (a session locked to the studio clock:
+    # the studio's frame). None: the scene's frame as it is before the bake.
+    delay_frame_s: float | None = None
     bone_map: BoneMap | None = None  # None: the rig's stored bone map, else detected
     start_frame: int | None = None  # the first key's frame (see above)
 
@@ -622,8 +625,9 @@ def bake_take(
     retarget_and_convert, keys and (with a camera) camera."""
     options.check()
     clock = StageClock()
-    # The delays are frames at the scene's rate as it was live, before the bake sets it.
-    scene_frame_s = scene.render.fps_base / scene.render.fps
+    # The delays are frames of the rate they were live at: the studio's (a session locked
+    # to the studio clock says so), else the scene's as it was, before the bake sets it.
+    scene_frame_s = options.delay_frame_s or scene.render.fps_base / scene.render.fps
     rig = _read_rig(arm_obj, options)
     progress(0.0, "reading the take")
     take = _read_take(take_path, report)

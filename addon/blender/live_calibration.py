@@ -48,15 +48,15 @@ class CalibrationWizard:
         self.session.redo(name)
         self.countdown_until = time.monotonic() + self.countdown_s
 
-    def feed_newest(self, receiver: LiveReceiver) -> PerformerProfile | None:
-        """Feed the newest body frame (after the countdown, each frame once) and return
+    def feed_newest(self, receiver: LiveReceiver, performer: int = 0) -> PerformerProfile | None:
+        """Feed ``performer``'s newest body frame (after the countdown, each frame once) and return
         the calibrated profile when that frame captured the last step (None before, and
         when the profile cannot be made: :attr:`message` names the step to redo)."""
         if self.countdown_left() > 0.0:
             return None
         # Every new frame once, as it arrived (not the tick's interpolation, which repeats
         # a frame when the tick outruns the stream): holds are timed on capture times.
-        frame = receiver.newest()
+        frame = receiver.newest_of(performer)
         if frame is None or frame.sequence == self.last_sequence:
             return None
         self.last_sequence = frame.sequence

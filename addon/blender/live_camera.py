@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import bpy
 
-from ..core.delays import LiveDelays
 from ..core.lens import LensCalibration
-from ..live import LiveReceiver
+from ..live import LiveCamera
 from .studio_camera import STUDIO_CAMERA_NAME, StudioCameraDriver, studio_camera
 
 
@@ -34,23 +33,14 @@ class LiveStudioCamera:
         self.driver = StudioCameraDriver(lens)
 
     def drive(
-        self,
-        scene: bpy.types.Scene,
-        receiver: LiveReceiver,
-        delays: LiveDelays,
-        frame_s: float,
-        now_ns: int,
+        self, scene: bpy.types.Scene, pose: LiveCamera | None, lens_state: LiveCamera | None
     ) -> None:
-        """Put the camera pose taken ``delays``' camera delay behind ``now_ns`` (the
-        monotonic clock, ns) and the lens taken the lens delay behind it onto the camera;
-        nothing before the stream's first camera state."""
-        _body_s, camera_s, lens_s = delays.behind_now_s(frame_s)
-        pose = receiver.camera_at(receiver.capture_time_for(camera_s, now_ns))
+        """Put the camera pose ``pose`` and the lens of ``lens_state`` (each taken at its
+        own delay by the caller) onto the camera; nothing before the stream's first camera
+        state."""
         if pose is None:
             return
-        lens_state = pose
-        if lens_s != camera_s:
-            lens_state = receiver.camera_at(receiver.capture_time_for(lens_s, now_ns)) or pose
+        lens_state = lens_state or pose
         frame = self.driver.frame(pose, lens_state)
         camera = bpy.data.objects.get(self.camera_name)
         if camera is None or camera.type != "CAMERA" or scene.camera != camera:

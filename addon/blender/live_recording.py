@@ -2,9 +2,11 @@
 
 A recording is a take written by the receiver's thread (crash-safe) with a header that
 lets ``lucy bake`` reproduce the session (the performer profile, when known, and the
-lens calibration), plus the capture time of every pose the session showed from it: the
+lens calibration), plus the capture time of every pose the session solved from it: the
 bake keys those very poses, with the session's profile, tables, method, target and
-delays, so the baked action plays back what was shown live.
+delays, so the baked action plays back what was shown live. A session locked to the
+studio clock also solves (without showing) the frames its timer missed, so that its
+filters see every studio frame: those are keyed too, between the shown ones.
 """
 
 from __future__ import annotations
@@ -28,22 +30,28 @@ frame's bracket must already be in the take."""
 
 class LiveRecording:
     """One take being recorded: its path, the first body capture time (ns) that belongs
-    to it, and the capture times (s) of the poses shown from it, in order."""
+    to it, the capture times (s) of the poses solved from it in order
+    (``solved_times_s``, what the bake keys) and of those among them that were shown
+    (``shown_times_s``)."""
 
     def __init__(self, path: str | Path, from_ns: int) -> None:
         self.path = path
         self.from_ns = from_ns
         self.shown_times_s: list[float] = []
+        self.solved_times_s: list[float] = []
         self.started_monotonic = time.monotonic()
 
-    def note_shown(self, body_time_ns: int) -> bool:
-        """Note a pose shown for the body capture time ``body_time_ns``, if it lies in
-        the take. Returns whether it is the take's first pose: the take starts like a
-        take there (the caller starts the solver's filters and planted feet afresh)."""
+    def note_shown(self, body_time_ns: int, shown: bool = True) -> bool:
+        """Note a pose solved (and ``shown``, or solved only to keep the filters' history)
+        for the body capture time ``body_time_ns``, if it lies in the take. Returns
+        whether it is the take's first pose: the take starts like a take there (the
+        caller starts the solver's filters and planted feet afresh)."""
         if body_time_ns < self.from_ns:
             return False
-        first = not self.shown_times_s
-        self.shown_times_s.append(body_time_ns / 1e9)
+        first = not self.solved_times_s
+        self.solved_times_s.append(body_time_ns / 1e9)
+        if shown:
+            self.shown_times_s.append(body_time_ns / 1e9)
         return first
 
     def elapsed_s(self) -> float:
@@ -65,7 +73,11 @@ def start_recording(
     performers = {"live": profile.to_dict()} if profile is not None else {}
     receiver.start_recording(path, header={"performers": performers, "lens": lens.to_json()})
     margin_ns = MARGIN_NS + int(delays.lead_before_body_s(frame_s) * 1e9)
-    return LiveRecording(path, receiver.capture_time_for(0.0) + margin_ns)
+    # Frames captured after the newest one held are in the take: on the bridge's own
+    # capture clock, whichever machine the bridge runs on.
+    newest = receiver.newest()
+    now = newest.capture_time_ns if newest is not None else receiver.capture_time_for(0.0)
+    return LiveRecording(path, now + margin_ns)
 
 
 def bake_recording(
@@ -81,7 +93,7 @@ def bake_recording(
     the capture times ``recording`` showed.
     ``callbacks``: the bake's ``progress`` and ``report``, where given."""
     summary = receiver.stop_recording()
-    times = list(recording.shown_times_s) if recording is not None else []
+    times = list(recording.solved_times_s) if recording is not None else []
     if summary is None or len(times) < 2:
         raise BakeError("nothing recorded to bake: record for at least two live frames")
     arm_obj = bpy.data.objects.get(arm_name)

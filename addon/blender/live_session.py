@@ -27,45 +27,58 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import bpy
-import numpy as np
 from bpy.app.handlers import persistent
 
+from ...common.timecode import FrameGrid
 from ..core.delays import LiveDelays
 from ..core.lens import LensCalibration
 from ..core.methods import DriveTarget, RetargetMethod
 from ..core.profile import PerformerProfile
 from ..core.retarget import CharacterPose, Retargeter
-from ..core.rig_channels import channels_one
 from ..core.tables import TABLE_NAMES, CorrespondenceTables
 from ..live import BridgeStatusListener, LiveReceiver
+from ..live.frame_lock import FrameLock, FrameLockStats, GridEstimate, TickPlan
 from .bake import BakeOptions, BakeResult
 from .live_calibration import CalibrationWizard
 from .live_camera import LiveStudioCamera
+from .live_character import LiveCharacter
 from .live_recording import LiveRecording, bake_recording, start_recording
 from .report import Report
-from .rig_pose import apply_pose
-from .rig_preparation import (
-    PreparedRig,
-    Solver,
-    prepare_rig,
-    set_ik_fk_switches,
-    use_quaternion_rotation,
-)
-from .tables_editor import tables_from_armature
+from .rig_preparation import Solver
+
+CLOCK_SKEW_WARN_MS = 1000.0  # a receiver this far from the bridge's clock is misaligned
+LINK_CHECK_NS = 500_000_000  # the clock and the cast are looked at twice a second
 
 
 @dataclass
 class LiveStatus:
-    """What the panel shows: the last tick's outcome and counts."""
+    """What the panel shows: the last tick's outcome and counts.
+
+    ``locked``: the ticks follow the studio's frame clock (the stream carries timecode;
+    ``timecode`` is the frame last shown, ``rate`` its rate); free: Blender's timer at the
+    scene rate, capture times on this machine's clock. ``late``: shown frames whose body
+    frame had not arrived yet (the newest was shown instead). ``clock_warning``: this
+    machine's clock is more than a second from the bridge's. ``unknown_performers``:
+    performer id -> frames received for ids the bridge's cast does not name (never
+    applied); ``unbound_performers``: ids in the cast that drive no rig here.
+    """
 
     state: str = "stopped"  # stopped, waiting, live, error
     message: str = ""
     ticks: int = 0
     applied: int = 0
     last_error: str = ""
+    locked: bool = False
+    timecode: str = ""
+    rate: str = ""
+    late: int = 0
+    clock_warning: str = ""
+    clock_offset_ms: float | None = None
+    unknown_performers: dict[int, int] = field(default_factory=dict)
+    unbound_performers: tuple[int, ...] = ()
 
 
 def frame_seconds(scene: bpy.types.Scene) -> float:
@@ -74,7 +87,13 @@ def frame_seconds(scene: bpy.types.Scene) -> float:
 
 
 class LiveSession:
-    """One live session (see the module docstring). Units: seconds, metres."""
+    """One live session (see the module docstring). Units: seconds, metres.
+
+    ``rig_name`` and ``profile`` bind performer ``performer`` (default 0) to the first
+    character; :meth:`bind` adds more (one armature per performer, from one stream).
+    ``lock_to_studio``: lock the ticks to the studio frame clock when the stream carries
+    timecode (False: always free, on this machine's timer and capture-clock mapping).
+    """
 
     def __init__(
         self,
@@ -91,32 +110,75 @@ class LiveSession:
         lens: LensCalibration | None = None,
         drive_camera: bool = True,
         camera_name: str | None = None,
+        performer: int = 0,
+        lock_to_studio: bool = True,
     ) -> None:
-        self.rig_name = rig_name
-        self.profile = profile
+        self.characters: list[LiveCharacter] = [LiveCharacter(rig_name, performer, profile, tables)]
         self.method = RetargetMethod(method)
         self.target = DriveTarget(target)
         self.delays = delays or LiveDelays()
         self.drive_camera = drive_camera
+        self.lock_to_studio = lock_to_studio
         self.camera = LiveStudioCamera(lens or LensCalibration(), camera_name)
         self.receiver = LiveReceiver(port, address=address, multicast_group=multicast_group)
         self.bridge_status: BridgeStatusListener | None = None
         self.calibration: CalibrationWizard | None = None
+        self.calibration_performer = performer
         self.last_calibration_message = ""
         self.recording: LiveRecording | None = None  # the last one started (its times kept)
         self.status = LiveStatus()
+        self.frame_lock = FrameLock()
+        # Called with (frame count, performer id, CharacterPose) for every locked frame
+        # shown: for logging what a render node showed (``lucy live --pose-log``).
+        self.on_pose = None
         # Seconds each stage of the last applied tick took (align, solve,
         # channels_and_write, camera): for the benchmark and for "where does time go".
         self.stage_s: dict[str, float] = {}
-        self._tables = tables
-        self._prepared: PreparedRig | None = None  # for the rig named rig_name, once read
-        self._previous_rotation: np.ndarray | None = None  # the last tick's, for signs
-        self._tables_revision = -1
+        self._grid_estimate = GridEstimate()
+        self._next_link_check_ns = 0
+
+    # -- characters --------------------------------------------------------------------
+    @property
+    def primary(self) -> LiveCharacter:
+        """The first bound character (what the calibration, tables and recording bake of a
+        one-performer studio work on)."""
+        return self.characters[0]
+
+    @property
+    def rig_name(self) -> str:
+        return self.primary.rig_name
+
+    @property
+    def profile(self) -> PerformerProfile | None:
+        return self.primary.profile
+
+    @profile.setter
+    def profile(self, profile: PerformerProfile | None) -> None:
+        self.primary.profile = profile
+        self.primary.forget_scene()
+
+    def bind(
+        self, rig_name: str, performer: int, profile: PerformerProfile | None = None
+    ) -> LiveCharacter:
+        """Drive the armature ``rig_name`` with performer ``performer``'s frames (replacing
+        that performer's or that rig's binding). ``profile`` None: the one the bridge
+        announces for that performer (a virtual one), else calibrate."""
+        self.characters = [
+            c for c in self.characters if c.performer != performer and c.rig_name != rig_name
+        ]
+        character = LiveCharacter(rig_name, performer, profile)
+        self.characters.append(character)
+        self.characters.sort(key=lambda c: c.performer)
+        return character
+
+    def character_for(self, performer: int) -> LiveCharacter | None:
+        return next((c for c in self.characters if c.performer == performer), None)
 
     # -- lifecycle ---------------------------------------------------------------------
     def start(self) -> LiveSession:
         """Bind the frame port (``LiveReceiverError`` if it cannot) and, to learn the
-        bridge's devices and virtual performers' profiles, the status port next to it."""
+        bridge's devices, cast, frame clock and virtual performers' profiles, the status
+        port next to it."""
         self.receiver.start()
         self.status.state = "waiting"
         self.status.message = f"listening on {self.receiver.port}"
@@ -138,10 +200,10 @@ class LiveSession:
         self.status.state = "stopped"
 
     def forget_scene(self) -> None:
-        """After undo or a file load: read the rig afresh on the next tick (by name; Python
-        references to the old file's data are dead)."""
-        self._prepared = None
-        self._tables_revision = -1
+        """After undo or a file load: read the rigs afresh on the next tick (by name;
+        Python references to the old file's data are dead)."""
+        for character in self.characters:
+            character.forget_scene()
 
     @property
     def lens(self) -> LensCalibration:
@@ -151,6 +213,36 @@ class LiveSession:
     @lens.setter
     def lens(self, lens: LensCalibration) -> None:
         self.camera.lens = lens
+
+    # -- the studio clock --------------------------------------------------------------
+    def frame_grid(self) -> FrameGrid | None:
+        """The studio frame clock the ticks lock to: the one the bridge announces, else
+        as estimated from the frames' timecodes (:class:`..live.frame_lock.GridEstimate`),
+        else None (the stream has no timecode: free)."""
+        if self.bridge_status is not None:
+            grid = self.bridge_status.frame_grid()
+            if grid is not None:
+                return grid
+        newest = self.receiver.newest()
+        if newest is None:
+            return self._grid_estimate.grid
+        return self._grid_estimate.observe(newest.studio_time_ns, newest.timecode)
+
+    def frame_seconds(self, scene: bpy.types.Scene) -> float:
+        """Seconds a delay's frame lasts: the studio's frame when locked, else the scene's."""
+        grid = self.frame_grid() if self.lock_to_studio else None
+        return grid.frame_ns / 1e9 if grid is not None else frame_seconds(scene)
+
+    def frame_lock_stats(self) -> FrameLockStats:
+        return self.frame_lock.stats()
+
+    def seconds_to_next_tick(self, scene: bpy.types.Scene) -> float:
+        """What the timer waits before the next tick: to the next studio frame's target
+        moment when locked, else one frame at the scene's rate."""
+        grid = self.frame_grid() if self.lock_to_studio else None
+        if grid is None:
+            return frame_seconds(scene)
+        return self.frame_lock.seconds_to_next(grid, time.time_ns())
 
     # -- recording (:mod:`.live_recording`) --------------------------------------------
     def start_recording(self, path) -> None:
@@ -162,7 +254,7 @@ class LiveSession:
         recording, the solver's filters and planted feet start afresh, and from then on
         the capture time of every pose shown is noted (:attr:`recorded_times_s`), so that
         :meth:`stop_recording_and_bake` keys the very poses that were shown live."""
-        frame_s = frame_seconds(bpy.context.scene)
+        frame_s = self.frame_seconds(bpy.context.scene)
         self.recording = start_recording(
             self.receiver, path, self.profile, self.lens, self.delays, frame_s
         )
@@ -183,12 +275,16 @@ class LiveSession:
     ) -> BakeResult:
         """Stop recording and bake the take onto the rig with this session's profile,
         tables, method, target and delays, keyed at the capture times shown live."""
+        grid = self.frame_grid() if self.lock_to_studio else None
         options = BakeOptions(
             method=self.method,
             target=self.target,
             tables=self.tables,
             profile=self.profile,
             delays=self.delays,
+            # Locked, the delays were frames of the studio's rate: the bake keys at it.
+            fps=float(grid.rate.fps) if grid is not None else None,
+            delay_frame_s=self.frame_seconds(scene),
         )
         callbacks = {k: v for k, v in (("progress", progress), ("report", report)) if v}
         return bake_recording(
@@ -197,12 +293,21 @@ class LiveSession:
 
     # -- calibration (:mod:`.live_calibration`) ----------------------------------------
     def start_calibration(
-        self, height_guess_m: float = 1.70, countdown_s: float = 3.0, hold_s: float = 1.0
+        self,
+        height_guess_m: float = 1.70,
+        countdown_s: float = 3.0,
+        hold_s: float = 1.0,
+        performer: int | None = None,
     ) -> CalibrationWizard:
-        """Begin the guided calibration: the steps of :data:`..core.calibration.STEPS`,
-        each captured automatically when the performer holds still for ``hold_s`` seconds;
-        when the last is captured the new profile drives the character at once."""
+        """Begin the guided calibration of ``performer`` (default: the first bound): the
+        steps of :data:`..core.calibration.STEPS`, each captured automatically when the
+        performer holds still for ``hold_s`` seconds; when the last is captured the new
+        profile drives that performer's character at once."""
+        performer = self.primary.performer if performer is None else performer
+        if self.character_for(performer) is None:
+            raise ValueError(f"performer {performer} drives no rig here: bind it first")
         self.calibration = CalibrationWizard.begin(height_guess_m, countdown_s, hold_s)
+        self.calibration_performer = performer
         return self.calibration
 
     def redo_calibration_step(self, name: str | None = None) -> None:
@@ -215,52 +320,51 @@ class LiveSession:
         self.calibration = None
 
     def _calibrate(self, scene: bpy.types.Scene) -> None:
-        """Feed the calibration the newest body frame; on its last step, the new profile
-        drives the character (kept in the .blend too) and the wizard closes."""
+        """Feed the calibration the newest body frame of its performer; on its last step,
+        the new profile drives that performer's character (the first character's is kept
+        in the .blend too) and the wizard closes."""
         wizard = self.calibration
-        profile = wizard.feed_newest(self.receiver)
+        performer = self.calibration_performer
+        profile = wizard.feed_newest(self.receiver, performer)
         if profile is None:
             return
-        self.profile = profile
-        self.forget_scene()  # the solver is rebuilt on the new profile
-        scene.lucy.live.profile_json = json.dumps(profile.to_dict(), sort_keys=True)
+        character = self.character_for(performer)
+        if character is not None:
+            character.profile = profile
+            character.forget_scene()  # the solver is rebuilt on the new profile
+        if character is self.primary:
+            scene.lucy.live.profile_json = json.dumps(profile.to_dict(), sort_keys=True)
         self.calibration = None
         self.last_calibration_message = wizard.message
 
     # -- tables ------------------------------------------------------------------------
     @property
     def _solver(self) -> Solver | None:
-        return self._prepared.solver if self._prepared is not None else None
+        return self.primary.solver
 
     @property
     def tables(self) -> CorrespondenceTables | None:
-        solver = self._solver
-        return solver.tables if isinstance(solver, Retargeter) else self._tables
+        return self.primary.tables
 
     @tables.setter
     def tables(self, tables: CorrespondenceTables) -> None:
         """Edited tables apply from the next tick on."""
-        self._tables = tables
-        if isinstance(self._solver, Retargeter):
-            self._solver.tables = tables
-
-    def _sync_tables(self, arm_obj: bpy.types.Object) -> None:
-        """The animator edited the tables on the rig: this very frame uses them."""
-        revision = arm_obj.data.lucy.tables_revision
-        if revision != self._tables_revision:
-            self._tables_revision = revision
-            edited = tables_from_armature(arm_obj)
-            if edited is not None:
-                self.tables = edited
+        self.primary.tables = tables
 
     def current_samples(self, scene: bpy.types.Scene | None = None):
-        """The body's sensor samples (N = 1) shown now (now minus the body delay), or
-        None before the first frame: what a captured table row takes."""
-        body_s, _camera_s, _lens_s = self.delays.behind_now_s(
-            frame_seconds(scene or bpy.context.scene)
-        )
-        receiver = self.receiver
-        sample = receiver.sample_at(receiver.capture_time_for(body_s))
+        """The first character's sensor samples (N = 1) shown now (now minus the body
+        delay), or None before the first frame: what a captured table row takes."""
+        scene = scene or bpy.context.scene
+        performer = self.primary.performer
+        grid = self.frame_grid() if self.lock_to_studio else None
+        if grid is not None:
+            frame = grid.frame_at(time.time_ns())
+            body = grid.instant_ns(frame, self.delays.body_frames)
+            sample = self.receiver.sample_at_studio(body, performer)
+        else:
+            body_s, _camera_s, _lens_s = self.delays.behind_now_s(frame_seconds(scene))
+            receiver = self.receiver
+            sample = receiver.sample_at(receiver.capture_time_for(body_s), performer)
         return None if sample is None else sample.to_sensor_samples()
 
     def retargeter(self) -> Retargeter:
@@ -286,110 +390,229 @@ class LiveSession:
         return dict(self._solver.state.hold.replaced) if self._solver is not None else {}
 
     # -- per tick ----------------------------------------------------------------------
-    def _profile_from_bridge(self) -> PerformerProfile | None:
-        """The first virtual performer's profile the bridge announces, if any."""
+    def _profile_from_bridge(self, performer: int) -> PerformerProfile | None:
+        """The profile the bridge announces for ``performer`` (a virtual performer), if any."""
         if self.bridge_status is None:
             return None
-        for calibration in self.bridge_status.performer_profiles().values():
-            if calibration:
-                return PerformerProfile.from_dict(calibration)
+        entry = self.bridge_status.cast().get(performer)
+        if entry and entry.get("profile"):
+            return PerformerProfile.from_dict(entry["profile"])
         return None
 
-    def _prepare(self, arm_obj: bpy.types.Object) -> None:
-        """Solver and channel plan for ``arm_obj`` (again after a file load), prepared as
-        the bake prepares them, and the rig set to be driven (IK/FK switches, rotation
-        modes)."""
-        prepared = prepare_rig(arm_obj, self.profile, self._tables, self.method, self.target)
-        self._prepared = prepared
-        self._previous_rotation = None
-        set_ik_fk_switches(arm_obj, prepared.rig)
-        use_quaternion_rotation(arm_obj)
+    def tick(
+        self,
+        scene: bpy.types.Scene | None = None,
+        now_ns: int | None = None,
+        studio_now_ns: int | None = None,
+    ) -> bool:
+        """Apply the frame of this moment to the rigs and the camera. Returns whether a
+        pose was applied. Never raises (errors go to :attr:`status`).
 
-    def tick(self, scene: bpy.types.Scene | None = None, now_ns: int | None = None) -> bool:
-        """Apply the frame for "now minus delay" to the rig and the camera. Returns whether
-        a pose was applied. Never raises (errors go to :attr:`status`)."""
+        Locked (the stream carries timecode): the moment is the studio frame containing
+        ``studio_now_ns`` (default: this machine's realtime clock, ns since the Unix
+        epoch). Free: ``now_ns`` (default: ``time.monotonic_ns()``) minus the delays."""
         self.status.ticks += 1
         try:
-            return self._tick(scene or bpy.context.scene, now_ns)
+            return self._tick(scene or bpy.context.scene, now_ns, studio_now_ns)
         except Exception as error:  # the tick must never take Blender's timer down
             self.status.state = "error"
             self.status.last_error = f"{type(error).__name__}: {error}"
             self.status.message = self.status.last_error
             return False
 
-    def _ready_rig(self, scene: bpy.types.Scene) -> bpy.types.Object | None:
-        """Stage one of a tick: the armature (by name), the calibration fed, a profile,
-        the rig prepared and the tables in sync; None (and the status says why) when the
-        session cannot drive yet."""
-        arm_obj = bpy.data.objects.get(self.rig_name)
-        if arm_obj is None or arm_obj.type != "ARMATURE":
-            self.status.state = "error"
-            self.status.message = f"no armature named {self.rig_name!r} in this file"
-            return None
+    def _ready_characters(self, scene: bpy.types.Scene) -> list | None:
+        """Stage one of a tick: each character's armature (by name), the calibration fed,
+        a profile, the rig prepared and the tables in sync: ``[(character, armature)]``,
+        or None (and the status says why) when the session cannot drive yet."""
         if self.calibration is not None:
             self._calibrate(scene)
-        if self.profile is None:
-            self.profile = self._profile_from_bridge()
-            if self.profile is None:
-                self.status.state = "waiting"
-                self.status.message = (
-                    "no performer profile: calibrate, load one, or stream a virtual performer"
-                )
+        ready = []
+        for character in self.characters:
+            arm_obj = character.armature()
+            if arm_obj is None:
+                self.status.state = "error"
+                self.status.message = f"no armature named {character.rig_name!r} in this file"
                 return None
-        if self._prepared is None or self._prepared.rig.arm_name != arm_obj.name:
-            self._prepare(arm_obj)
-        self._sync_tables(arm_obj)
-        return arm_obj
+            if character.profile is None:
+                character.profile = self._profile_from_bridge(character.performer)
+                if character.profile is None:
+                    self.status.state = "waiting"
+                    self.status.message = (
+                        f"no profile for performer {character.performer}: calibrate, load "
+                        "one, or stream a virtual performer"
+                    )
+                    return None
+            character.ready(arm_obj, self.method, self.target)
+            ready.append((character, arm_obj))
+        return ready
 
-    def _tick(self, scene: bpy.types.Scene, now_ns: int | None) -> bool:
-        arm_obj = self._ready_rig(scene)
-        if arm_obj is None:
+    def _check_link(self, now_ns: int) -> None:
+        """Twice a second: the receiver's clock against the bridge's, and performer ids
+        nobody should apply (unknown to the cast) or nobody does (bound to no rig)."""
+        if now_ns < self._next_link_check_ns:
+            return
+        self._next_link_check_ns = now_ns + LINK_CHECK_NS
+        status = self.status
+        offset = self.receiver.stats(now_ns).studio_clock_offset_ms
+        status.clock_offset_ms = offset
+        status.clock_warning = ""
+        if offset is not None and abs(offset) > CLOCK_SKEW_WARN_MS:
+            status.clock_warning = (
+                f"this machine's clock is {offset / 1000:+.1f} s from the bridge's studio "
+                "clock: poses, camera and timecode are misaligned; keep both on PTP or NTP"
+            )
+        seen = self.receiver.performers()
+        cast = self.bridge_status.cast() if self.bridge_status is not None else {}
+        known = set(cast) or {c.performer for c in self.characters}
+        status.unknown_performers = {p: n for p, n in seen.items() if p not in known}
+        bound = {c.performer for c in self.characters}
+        status.unbound_performers = tuple(sorted(p for p in known if p not in bound))
+
+    def _tick(self, scene: bpy.types.Scene, now_ns: int | None, studio_now_ns: int | None) -> bool:
+        ready = self._ready_characters(scene)
+        if ready is None:
             return False
-        frame_s = frame_seconds(scene)
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
+        self._check_link(now_ns)
+        grid = self.frame_grid() if self.lock_to_studio else None
+        self.status.locked = grid is not None
+        if grid is None:
+            return self._tick_free(scene, ready, now_ns)
+        studio_now_ns = time.time_ns() if studio_now_ns is None else studio_now_ns
+        return self._tick_locked(scene, ready, grid, studio_now_ns)
+
+    def _tick_free(self, scene: bpy.types.Scene, ready: list, now_ns: int) -> bool:
+        """Free: this machine's timer, "now minus delay" mapped to the capture clock."""
+        frame_s = frame_seconds(scene)
         receiver = self.receiver
-        started = time.perf_counter()
-        body_s, _camera_s, _lens_s = self.delays.behind_now_s(frame_s)
+        body_s, camera_s, lens_s = self.delays.behind_now_s(frame_s)
         body_time = receiver.capture_time_for(body_s, now_ns)
-        sample = receiver.sample_at(body_time)
-        if sample is None:
+
+        def sample_of(character: LiveCharacter):
+            return receiver.sample_at(body_time, character.performer)
+
+        def cameras():
+            performer = self.primary.performer
+            pose = receiver.camera_at(receiver.capture_time_for(camera_s, now_ns), performer)
+            if pose is not None and lens_s != camera_s:
+                lens_time = receiver.capture_time_for(lens_s, now_ns)
+                return pose, receiver.camera_at(lens_time, performer) or pose
+            return pose, pose
+
+        return self._show(scene, ready, sample_of, cameras)
+
+    def _tick_locked(
+        self, scene: bpy.types.Scene, ready: list, grid: FrameGrid, studio_now_ns: int
+    ) -> bool:
+        """Locked: this tick belongs to the studio frame N containing ``studio_now_ns``;
+        the body is taken at the start of N minus the body delay, the camera and the lens
+        at theirs, all on the studio time line (the same instants on every machine)."""
+        receiver = self.receiver
+        delays = self.delays
+        frame = grid.frame_at(studio_now_ns)
+        first_body = grid.instant_ns(frame, delays.body_frames)
+        span = receiver.studio_span(self.primary.performer)
+        if span is None or first_body < span[0]:
+            self.status.state = "waiting"
+            self.status.message = "no frames for this timecode yet"
+            return False
+        plan = self.frame_lock.plan(grid, studio_now_ns)
+        self.status.timecode = str(grid.timecode(plan.frame))
+        self.status.rate = grid.rate.spelling
+        if plan.repeat:
+            return False
+        if plan.restart:
+            for character, _arm in ready:
+                character.reset()
+        self._catch_up(ready, grid, plan)
+        body_ns = grid.instant_ns(plan.frame, delays.body_frames)
+        if body_ns > span[1]:
+            self.status.late += 1
+
+        def sample_of(character: LiveCharacter):
+            return receiver.sample_at_studio(body_ns, character.performer)
+
+        def cameras():
+            performer = self.primary.performer
+            pose = receiver.camera_at_studio(
+                grid.instant_ns(plan.frame, delays.camera_frames), performer
+            )
+            if pose is not None and delays.lens_frames != delays.camera_frames:
+                lens_ns = grid.instant_ns(plan.frame, delays.lens_frames)
+                return pose, receiver.camera_at_studio(lens_ns, performer) or pose
+            return pose, pose
+
+        return self._show(scene, ready, sample_of, cameras, frame=plan.frame)
+
+    def _catch_up(self, ready: list, grid: FrameGrid, plan: TickPlan) -> None:
+        """Solve the frames the clock moved past without a tick (not shown), so that the
+        solver's filters see every studio frame, as on a machine that missed none."""
+        recording = self.recording if self.receiver.recording else None
+        for missed in plan.missed:
+            body_ns = grid.instant_ns(missed, self.delays.body_frames)
+            for character, _arm in ready:
+                sample = self.receiver.sample_at_studio(body_ns, character.performer)
+                if sample is None:
+                    continue
+                if (
+                    character is self.primary
+                    and recording is not None
+                    and recording.note_shown(sample.capture_time_ns, shown=False)
+                ):
+                    character.reset()  # the take's first pose: it starts like a take
+                character.solve(sample)
+
+    def _show(self, scene, ready: list, sample_of, cameras, frame: int | None = None) -> bool:
+        """Solve and write each character's sample (``sample_of(character)``), then the
+        camera (``cameras()`` -> pose, lens); count and time it."""
+        clock = time.perf_counter
+        started = clock()
+        samples = [sample_of(character) for character, _arm in ready]
+        if samples[0] is None:
             self.status.state = "waiting"
             self.status.message = "no frames yet"
             return False
-        solver = self._prepared.solver
-        recording = self.recording
-        if receiver.recording and recording is not None and recording.note_shown(body_time):
-            # The take's first pose: it starts like a take (filters, planted feet afresh).
-            solver.reset()
-            self._previous_rotation = None
-        clock = time.perf_counter
         aligned = clock()
-        pose = solver.solve(sample.to_sensor_samples())
+        poses = []
+        recording = self.recording
+        for (character, _arm), sample in zip(ready, samples, strict=True):
+            if sample is None:
+                poses.append(None)
+                continue
+            if (
+                character is self.primary
+                and self.receiver.recording
+                and recording is not None
+                and recording.note_shown(sample.capture_time_ns)
+            ):
+                character.reset()  # the take's first pose: it starts like a take
+            poses.append(character.solve(sample))
         solved = clock()
-        self.write_pose(arm_obj, pose)
+        for (character, arm_obj), pose in zip(ready, poses, strict=True):
+            if pose is not None:
+                character.write_pose(arm_obj, pose)
+                if self.on_pose is not None and frame is not None:
+                    self.on_pose(frame, character.performer, pose)
         written = clock()
         if self.drive_camera:
-            self.camera.drive(scene, receiver, self.delays, frame_s, now_ns)
+            pose, lens = cameras()
+            self.camera.drive(scene, pose, lens)
         self.stage_s = {
             "align": aligned - started,
             "solve": solved - aligned,
             "channels_and_write": written - solved,
             "camera": clock() - written,
         }
-        receiver.note_applied()
+        self.receiver.note_applied()
         self.status.applied += 1
         self.status.state = "live"
         self.status.message = ""
         return True
 
     def write_pose(self, arm_obj: bpy.types.Object, pose: CharacterPose) -> None:
-        """One solved frame into the rig, converted with the plan the bake converts with
-        (:mod:`..core.rig_channels`), signs continuous with the previous tick's."""
-        plan = self._prepared.channel_plan
-        rotation, location = channels_one(plan, pose, self._previous_rotation)
-        self._previous_rotation = rotation
-        apply_pose(arm_obj, plan.rotated, rotation=rotation[0])
-        apply_pose(arm_obj, plan.located, location=location[0])
+        """One solved frame into the first character's rig, converted with the plan the
+        bake converts with (:mod:`..core.rig_channels`)."""
+        self.primary.write_pose(arm_obj, pose)
 
 
 _ACTIVE: list[LiveSession] = []
@@ -420,8 +643,9 @@ def stop_session() -> None:
 
 
 def timer_tick() -> float | None:
-    """The ``bpy.app.timers`` function: one tick at the scene's frame rate, and the Lucy
-    panels redrawn a few times a second. A plain function: tests call it directly."""
+    """The ``bpy.app.timers`` function: one tick per studio frame (locked) or at the
+    scene's frame rate (free), and the Lucy panels redrawn a few times a second. A plain
+    function: tests call it directly."""
     session = active_session()
     if session is None:
         return None
@@ -431,7 +655,7 @@ def timer_tick() -> float | None:
     if now - _last_redraw[0] >= _REDRAW_EVERY_S:
         _last_redraw[0] = now
         _redraw_sidebars()
-    return scene.render.fps_base / scene.render.fps
+    return session.seconds_to_next_tick(scene)
 
 
 def _redraw_sidebars() -> None:

@@ -13,7 +13,7 @@ import socket
 import threading
 import time
 
-from ...common.timecode import Timecode, TimecodeError
+from ...common.timecode import FrameGrid, Timecode, TimecodeError
 
 STATUS_FORMAT = "lucy-live.bridge-status"
 MAX_STATUS_BYTES = 65535
@@ -107,3 +107,47 @@ class BridgeStatusListener:
             return None
         elapsed_ns = int((time.monotonic() - latest[1]) * 1e9)
         return current + current.rate.frame_at_ns(max(elapsed_ns, 0))
+
+    def frame_grid(self) -> FrameGrid | None:
+        """The studio's frame clock the bridge announces (its status's ``timecode.grid``),
+        or None without one (no status yet, a bridge from before the grid, a malformed
+        grid)."""
+        latest = self.latest()
+        table = latest[0].get("timecode") if latest else None
+        if not isinstance(table, dict) or "grid" not in table:
+            return None
+        try:
+            return FrameGrid.from_dict(table["grid"], "bridge status timecode.grid")
+        except TimecodeError:
+            return None
+
+    def cast(self) -> dict[int, dict]:
+        """Performer id -> ``{"name", "devices", "profile"}`` from the status's ``cast``
+        (several performers on one stream); a bridge from before the cast: performer 0
+        with the first virtual performer's profile, if any (empty without a status)."""
+        latest = self.latest()
+        if not latest:
+            return {}
+        return cast_of(latest[0])
+
+
+def cast_of(table: dict) -> dict[int, dict]:
+    """The cast (performer id -> entry) of a status datagram or take header (see
+    :meth:`BridgeStatusListener.cast`); malformed entries are left out."""
+    entries = table.get("cast")
+    if isinstance(entries, list):
+        cast = {}
+        for entry in entries:
+            if isinstance(entry, dict) and isinstance(entry.get("id"), int):
+                profile = entry.get("profile")
+                cast[entry["id"]] = {
+                    "name": str(entry.get("name", f"performer {entry['id']}")),
+                    "devices": list(entry.get("devices") or []),
+                    "profile": profile if isinstance(profile, dict) else None,
+                }
+        return cast
+    performers = table.get("performers")
+    profile = None
+    if isinstance(performers, dict):
+        profile = next((p for p in performers.values() if isinstance(p, dict) and p), None)
+    return {0: {"name": "performer", "devices": [], "profile": profile}}

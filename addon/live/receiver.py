@@ -405,6 +405,19 @@ class LiveReceiver:
         with self._lock:
             return self._newest_frame
 
+    def newest_of(self, performer: int) -> wire.Frame | None:
+        """The newest frame of ``performer`` held (do not modify it), or None."""
+        with self._lock:
+            ring = self._rings.get(performer)
+            return None if ring is None else ring.newest
+
+    def studio_span(self, performer: int = 0) -> tuple[int, int] | None:
+        """(oldest, newest) studio times (ns since the Unix epoch) of ``performer``'s frames
+        held, or None without any (or without studio times: a v1 bridge)."""
+        with self._lock:
+            ring = self._rings.get(performer)
+            return None if ring is None else ring.studio_span()
+
     def performers(self) -> dict[int, int]:
         """Performer id -> frames received with it (in-order and late), since the start."""
         with self._lock:

@@ -384,6 +384,13 @@ class FrameRing:
         fraction = (time_ns - before_time) / span if span > 0 else 0.0
         return self._frames[index - 1], self._frames[index], fraction, False
 
+    def studio_span(self) -> tuple[int, int] | None:
+        """(oldest, newest) studio times (ns) held, None when empty or v1 frames."""
+        studios = self._studios
+        if not studios or studios[0] == wire.STUDIO_TIME_NONE:
+            return None
+        return studios[0], studios[-1]
+
     def capture_span_ns(self) -> int:
         """Capture time from the oldest to the newest frame held (0 when fewer than 2)."""
         return self._captures[-1] - self._captures[0] if len(self._captures) >= 2 else 0

@@ -135,16 +135,21 @@ def test_record_then_bake_plays_back_what_was_shown_live(bpy, lucy_rig, tmp_path
             applied = session.tick(scene)
             if applied and len(session.recorded_times_s) > before:
                 camera = bpy.data.objects["Studio camera"]
-                shown.append((_landmarks(bpy), np.array(camera.matrix_world), camera.data.lens))
+                # Its key: locked to the studio clock, the session also solved the frames
+                # its timer missed (keyed too, between the shown ones).
+                key = len(session.recording.solved_times_s)
+                shown.append(
+                    (key, _landmarks(bpy), np.array(camera.matrix_world), camera.data.lens)
+                )
             time.sleep(1 / 30)
         result = session.stop_recording_and_bake(scene)
     finally:
         session.stop()
         process.kill()
         process.communicate()
-    assert len(shown) == 40 and result.frames == 40
+    assert len(shown) == 40 and result.frames == len(session.recording.solved_times_s)
     worst = worst_camera = worst_lens = 0.0
-    for frame, (landmarks, camera_matrix, lens) in enumerate(shown, start=1):
+    for frame, landmarks, camera_matrix, lens in shown:
         scene.frame_set(frame)
         worst = max(worst, float(np.abs(_landmarks(bpy) - landmarks).max()))
         camera = bpy.data.objects["Studio camera"]

@@ -1,0 +1,158 @@
+"""Ticks locked to the studio's frame clock: which studio frame a tick belongs to, what it
+missed or repeated, and how far from the aimed-for moment inside the frame it ran.
+
+A broadcast studio runs on a video frame rate and house timecode. A tick locked to the
+studio's :class:`~lucy_live.common.timecode.FrameGrid` belongs to frame N (the frame the
+studio clock is in when it runs) and shows the body at the start of N minus the body delay,
+the camera and the lens at their own delays; every machine told the same grid picks the
+same instants for the same N. Blender's timer is asked to run each tick
+:attr:`FrameLock.target_phase` of a frame after the frame starts, so that a timer firing a
+little early or late still lands in the frame it was meant for.
+
+Counts, against the frame clock: ``shown`` (ticks that showed a new frame), ``repeated``
+(ticks that ran again inside a frame already shown: nothing new to show), ``skipped``
+(frames no tick ran in). Phase: the tick's moment inside its frame minus the target, in
+frames. Pure Python: no numpy, no Blender.
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass
+from typing import Final
+
+from ...common.timecode import FrameGrid, Rate, Timecode
+
+DEFAULT_TARGET_PHASE: Final = 0.25  # of a frame after its start: early or late by < 1/4 is fine
+PHASE_WINDOW: Final = 4096  # newest ticks' phases kept for the median and p99
+MAX_CATCH_UP: Final = 8  # missed frames solved (not shown) to keep the filters' history
+
+
+@dataclass(frozen=True)
+class TickPlan:
+    """What one locked tick does: show ``frame`` (a frame count on the grid), after
+    solving the ``missed`` frames' poses without showing them (so the solver's filters
+    see every frame, as on a machine that missed none; at most the newest
+    :data:`MAX_CATCH_UP`); ``repeat``: the frame was already shown (show nothing new);
+    ``restart``: the first frame, or the frame clock went back: the solver starts afresh."""
+
+    frame: int
+    missed: tuple[int, ...] = ()
+    repeat: bool = False
+    restart: bool = False
+
+
+@dataclass(frozen=True)
+class FrameLockStats:
+    """The lock's counts for the panel and the summary. ``phase_*_frames``: median and
+    99th percentile of |phase - target| over the newest ticks, in frames (None before a
+    tick); ``frame`` and ``timecode``: the frame last shown."""
+
+    rate: str
+    frame: int | None
+    timecode: str
+    shown: int
+    repeated: int
+    skipped: int
+    restarts: int
+    phase_median_frames: float | None
+    phase_p99_frames: float | None
+
+
+class FrameLock:
+    """Counts ticks against a :class:`FrameGrid` and plans each one (see the module
+    docstring). ``target_phase``: where inside a frame (0 its start, 1 the next frame's)
+    ticks are aimed."""
+
+    def __init__(self, target_phase: float = DEFAULT_TARGET_PHASE) -> None:
+        if not 0.0 <= target_phase < 1.0:
+            raise ValueError(f"target_phase {target_phase}: expected 0 <= phase < 1 frame")
+        self.target_phase = target_phase
+        self.last_frame: int | None = None
+        self.rate: Rate | None = None
+        self.shown = 0
+        self.repeated = 0
+        self.skipped = 0
+        self.restarts = 0
+        self._phases: collections.deque[float] = collections.deque(maxlen=PHASE_WINDOW)
+
+    def plan(self, grid: FrameGrid, studio_now_ns: int) -> TickPlan:
+        """The plan of a tick running at studio instant ``studio_now_ns`` (ns since the
+        Unix epoch), counted."""
+        frame = grid.frame_at(studio_now_ns)
+        phase = (studio_now_ns - grid.start_ns(frame)) / grid.frame_ns
+        self._phases.append(abs(phase - self.target_phase))
+        last = self.last_frame
+        if self.rate is not grid.rate:  # the first tick, or the studio changed its rate
+            last = None
+            self.rate = grid.rate
+        if last is not None and frame == last:
+            self.repeated += 1
+            return TickPlan(frame, repeat=True)
+        self.shown += 1
+        self.last_frame = frame
+        if last is None:
+            return TickPlan(frame, restart=True)
+        gap = frame - last - 1
+        if gap < 0:  # the clock stepped back, or the studio's grid moved
+            self.restarts += 1
+            return TickPlan(frame, restart=True)
+        self.skipped += gap
+        # Past MAX_CATCH_UP the newest missed frames only: solving a long stall's every
+        # frame would make the next tick later still.
+        return TickPlan(frame, missed=tuple(range(max(last + 1, frame - MAX_CATCH_UP), frame)))
+
+    def seconds_to_next(self, grid: FrameGrid, studio_now_ns: int) -> float:
+        """Seconds from ``studio_now_ns`` to the next frame's target moment (what the
+        Blender timer is asked to wait)."""
+        frame = grid.frame_at(studio_now_ns)
+        target = grid.start_ns(frame + 1) + self.target_phase * grid.frame_ns
+        return max(0.0, (target - studio_now_ns) / 1e9)
+
+    def stats(self) -> FrameLockStats:
+        phases = sorted(self._phases)
+        rate, last = self.rate, self.last_frame
+        label = "" if rate is None or last is None else str(Timecode(last, rate))
+        return FrameLockStats(
+            rate="" if rate is None else rate.spelling,
+            frame=last,
+            timecode=label,
+            shown=self.shown,
+            repeated=self.repeated,
+            skipped=self.skipped,
+            restarts=self.restarts,
+            phase_median_frames=_quantile(phases, 0.5),
+            phase_p99_frames=_quantile(phases, 0.99),
+        )
+
+
+def _quantile(sorted_values: list[float], q: float) -> float | None:
+    """The ``q`` quantile of ``sorted_values`` (nearest rank), None when empty."""
+    if not sorted_values:
+        return None
+    index = min(len(sorted_values) - 1, max(0, round(q * (len(sorted_values) - 1))))
+    return sorted_values[index]
+
+
+class GridEstimate:
+    """The frame clock as far as the frames tell it, for a bridge whose status (and so its
+    announced grid) does not arrive: a frame stamped with timecode T at studio time s
+    proves T started at or before s, so the latest start consistent with every frame seen
+    is the estimate (within one capture period of the truth: 10 ms at 100 frames/s).
+    Machines estimating alike may differ by that much; lock to the announced grid for
+    bit-identical poses across machines."""
+
+    def __init__(self) -> None:
+        self.grid: FrameGrid | None = None
+
+    def observe(self, studio_ns: int | None, timecode: Timecode | None) -> FrameGrid | None:
+        if studio_ns is None or timecode is None:
+            return self.grid
+        grid = self.grid
+        if grid is None or grid.rate is not timecode.rate or timecode.frame < grid.anchor_frame:
+            self.grid = FrameGrid(timecode.rate, studio_ns, timecode.frame)
+            return self.grid
+        anchor = studio_ns - timecode.rate.frame_start_ns(timecode.frame - grid.anchor_frame)
+        if anchor < grid.anchor_ns:
+            self.grid = FrameGrid(grid.rate, anchor, grid.anchor_frame)
+        return self.grid
