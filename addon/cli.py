@@ -112,6 +112,11 @@ def _parser() -> argparse.ArgumentParser:
     live.add_argument("--samples", type=_samples, help="EEVEE samples (default: the file's)")
     live.add_argument("--summary", type=Path, help="write the session's summary as JSON")
     live.add_argument(
+        "--pose-log",
+        type=Path,
+        help="write every studio frame shown (frame, performer, bone heads) as .npz",
+    )
+    live.add_argument(
         "--method", choices=[m.value for m in RetargetMethod], default=RetargetMethod.TABLES.value
     )
     live.add_argument(
@@ -211,6 +216,7 @@ def main(argv: list[str] | None = None) -> int:
                 resolution=commands.parse_resolution(args.resolution) if args.resolution else None,
                 summary_json=args.summary,
                 samples=args.samples,
+                pose_log=args.pose_log,
             )
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:

@@ -282,13 +282,19 @@ def live_file(
     resolution: tuple[int, int] | None = None,
     summary_json: Path | None = None,
     samples: int | None = None,
+    pose_log: Path | None = None,
 ) -> dict:
-    """Run a live session headless: receive ``source`` (``udp://HOST:PORT``) for
-    ``seconds``, ticking at the scene's frame rate (timers never run in headless bpy), and
+    """Run a live session headless: receive ``source`` (``udp://HOST:PORT``; a multicast
+    group joins it) for ``seconds``, ticking once per studio frame when the stream carries
+    timecode (else at the scene's frame rate; timers never run in headless bpy), and
     optionally record the take and render every ``render_every``-th tick to ``out`` (at
     ``resolution`` with ``samples`` EEVEE samples, default the file's). A tick that falls
     behind (a render takes seconds) does not burst to catch up: the next tick takes the
     newest frame anyway.
+    ``pose_log``: an ``.npz`` of every locked frame shown (``frames`` frame counts on
+    the studio grid, ``performers``, ``bone_heads`` (K, B, 3) m armature space), so that
+    two machines' poses can be compared frame by frame; created empty once the session
+    listens.
     Returns the link statistics and tick counts as a dict (the summary), also written
     to ``summary_json`` when given."""
     import time
@@ -319,10 +325,18 @@ def live_file(
     if samples is not None:
         scene.eevee.taa_render_samples = samples
     arm = next(o for o in scene.objects if o.type == "ARMATURE")
+    group = host if host and _is_multicast(host) else None
     session = LiveSession(
-        arm.name, profile_data, port=port, address=host, method=method, target=target
+        arm.name,
+        profile_data,
+        port=port,
+        address=host,
+        multicast_group=group,
+        method=method,
+        target=target,
     ).start()
     interval = scene.render.fps_base / scene.render.fps
+    poses = PoseLog(pose_log, session) if pose_log is not None else None
     rendered = 0
     seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
     try:
@@ -342,37 +356,19 @@ def live_file(
                 scene.render.filepath = str(Path(out) / f"live_{session.status.applied:05d}.png")
                 bpy.ops.render.render(write_still=True)
                 rendered += 1
-            next_tick = max(next_tick + interval, time.monotonic())
-            time.sleep(max(0.0, next_tick - time.monotonic()))
+            if session.status.locked:  # to the next studio frame's target moment
+                time.sleep(session.seconds_to_next_tick(scene))
+            else:
+                next_tick = max(next_tick + interval, time.monotonic())
+                time.sleep(max(0.0, next_tick - time.monotonic()))
     finally:
         summary = session.receiver.stop_recording() if session.receiver.recording else None
         stats = session.receiver.stats()
         session.stop()
-    result = {
-        "ticks": session.status.ticks,
-        "applied": session.status.applied,
-        "rendered": rendered,
-        "received": stats.received,
-        "lost": stats.lost,
-        "late": stats.late,
-        "malformed": stats.malformed,
-        "transit_median_ms": stats.transit_median_ms,
-        "last_error": session.status.last_error,
-        "recorded": str(record) if summary is not None else None,
-        "in_order": stats.in_order,
-        "repeated": stats.repeated,
-        "too_old": stats.too_old,
-        "restarts": stats.restarts,
-        "recorded_frames": stats.recorded_frames,
-        "seconds": seconds,
-        "resolution": [scene.render.resolution_x, scene.render.resolution_y],
-        "point_status": dict(zip(BODY_POINTS, stats.point_status, strict=True)),
-        "camera_status": stats.camera_status,
-        # Per-second medians and 95th percentiles (ms) over the run, None where no frame.
-        "transit_ms_per_s": [(s.transit_median_ms, s.transit_p95_ms) for s in seconds_stats],
-        "build_ms_per_s": [(s.build_median_ms, s.build_p95_ms) for s in seconds_stats],
-        "frames_per_s": [s.frames_per_s for s in seconds_stats],
-    }
+        if poses is not None:
+            poses.write()
+    result = _live_summary(session, stats, seconds_stats, scene, rendered, seconds)
+    result["recorded"] = str(record) if summary is not None else None
     if summary_json is not None:
         Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_json).write_text(json.dumps(result, indent=1))
@@ -438,3 +434,99 @@ def place_landmarks(
     made = create_landmark_empties(arm_obj, replace=replace)
     report("INFO", f"{len(made)} landmarks placed on {arm_obj.name!r}")
     return made
+
+
+def _live_summary(session, stats, seconds_stats, scene, rendered: int, seconds: float) -> dict:
+    """``lucy live``'s summary: tick counts, the link's statistics (and per second over
+    the run), point health, the studio clock (:func:`studio_clock_summary`)."""
+    return {
+        "ticks": session.status.ticks,
+        "applied": session.status.applied,
+        "rendered": rendered,
+        "received": stats.received,
+        "lost": stats.lost,
+        "late": stats.late,
+        "malformed": stats.malformed,
+        "transit_median_ms": stats.transit_median_ms,
+        "last_error": session.status.last_error,
+        "in_order": stats.in_order,
+        "repeated": stats.repeated,
+        "too_old": stats.too_old,
+        "restarts": stats.restarts,
+        "recorded_frames": stats.recorded_frames,
+        "seconds": seconds,
+        "resolution": [scene.render.resolution_x, scene.render.resolution_y],
+        "point_status": dict(zip(BODY_POINTS, stats.point_status, strict=True)),
+        "camera_status": stats.camera_status,
+        # Per-second medians and 95th percentiles (ms) over the run, None where no frame.
+        "transit_ms_per_s": [(s.transit_median_ms, s.transit_p95_ms) for s in seconds_stats],
+        "build_ms_per_s": [(s.build_median_ms, s.build_p95_ms) for s in seconds_stats],
+        "frames_per_s": [s.frames_per_s for s in seconds_stats],
+        **studio_clock_summary(session, stats),
+    }
+
+
+def _is_multicast(host: str) -> bool:
+    import ipaddress
+
+    try:
+        return ipaddress.ip_address(host).is_multicast
+    except ValueError:  # a host name: never a group
+        return False
+
+
+class PoseLog:
+    """Every locked frame a live session shows: frame count, performer id and the pose's
+    bone heads (m, armature space), written as ``.npz`` by :meth:`write`. The file is
+    created (empty) at once, so a caller can tell the session is listening."""
+
+    def __init__(self, path: Path, session) -> None:
+        self.path = Path(path)
+        self.frames: list[int] = []
+        self.performers: list[int] = []
+        self.heads: list = []
+        session.on_pose = self.note
+        self.write()
+
+    def note(self, frame: int, performer: int, pose) -> None:
+        self.frames.append(frame)
+        self.performers.append(performer)
+        self.heads.append(pose.bone_heads()[0])
+
+    def write(self) -> None:
+        import numpy as np
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        heads = np.array(self.heads, dtype=float) if self.heads else np.zeros((0, 0, 3))
+        partial = self.path.with_name(self.path.name + ".partial.npz")
+        np.savez(
+            partial,
+            frames=np.array(self.frames, dtype=np.int64),
+            performers=np.array(self.performers, dtype=np.int64),
+            bone_heads=heads,
+        )
+        partial.replace(self.path)
+
+
+def studio_clock_summary(session, stats) -> dict:
+    """The studio clock's part of ``lucy live``'s summary: locked or free, the last
+    timecode and rate, frames shown, repeated and skipped against the frame clock, phase
+    jitter, this machine's clock against the bridge's (with its warning), and frames per
+    performer id (unknown ones named)."""
+    status = session.status
+    lock = session.frame_lock_stats()
+    return {
+        "locked": status.locked,
+        "timecode": status.timecode,
+        "timecode_rate": status.rate,
+        "frames_shown": lock.shown,
+        "frames_repeated": lock.repeated,
+        "frames_skipped": lock.skipped,
+        "frames_late": status.late,
+        "phase_median_frames": lock.phase_median_frames,
+        "phase_p99_frames": lock.phase_p99_frames,
+        "clock_offset_ms": stats.studio_clock_offset_ms,
+        "clock_warning": status.clock_warning,
+        "performer_frames": {str(p): n for p, n in stats.performer_frames},
+        "unknown_performers": {str(p): n for p, n in status.unknown_performers.items()},
+    }

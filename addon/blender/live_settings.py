@@ -16,6 +16,12 @@ import bpy
 
 from ...common.take import new_take_path as new_take_path_in
 from ...common.timecode import Rate, Timecode
+from ..core.bindings import (
+    PerformerBinding,
+    check_bindings,
+    load_bindings,
+    save_bindings,
+)
 from ..core.delays import LiveDelays
 from ..core.lens import EncoderRange, LensCalibration, LensTable, LensTableError
 from ..core.profile import PerformerProfile
@@ -107,9 +113,11 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
     if rig is None:
         raise ValueError("no rig: build Lucy or pick an armature in Lucy > Live > Rig")
     group = live.address if _is_multicast(live.address) else None
-    return LiveSession(
+    bindings = bindings_from_settings(live, rig.name)  # checked: one rig per performer
+    session = LiveSession(
         rig.name,
         stored_profile(live),
+        performer=live.performer,
         port=live.port,
         address=live.address,
         multicast_group=group,
@@ -120,6 +128,54 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
         drive_camera=live.drive_camera,
         camera_name=live.camera.name if live.camera else None,
     )
+    for binding in bindings:
+        if binding.performer != live.performer:
+            session.bind(binding.rig, binding.performer)
+    return session
+
+
+def bindings_from_settings(live, first_rig: str | None = None) -> list[PerformerBinding]:
+    """The settings' performer bindings: ``live.performer`` drives ``first_rig`` (default
+    Lucy > Live > Rig), then the Performers list; ``BindingError`` names a performer or
+    rig bound twice or a row without a rig."""
+    first_rig = first_rig or (live.rig.name if live.rig else None)
+    bindings = [PerformerBinding(live.performer, first_rig)] if first_rig else []
+    for index, item in enumerate(live.performers):
+        if item.rig is None:
+            raise ValueError(f"Performers row {index + 1} (performer {item.performer}): no rig")
+        bindings.append(PerformerBinding(item.performer, item.rig.name))
+    return check_bindings(bindings)
+
+
+def save_bindings_preset(live, path: str | Path) -> Path:
+    """The settings' performer bindings as a JSON preset file."""
+    return save_bindings(bindings_from_settings(live), Path(bpy.path.abspath(str(path))))
+
+
+def load_bindings_preset(scene: bpy.types.Scene, path: str | Path) -> list[PerformerBinding]:
+    """Read a bindings preset into the settings: the lowest performer drives Rig, the
+    others fill the Performers list. ``BindingError`` names the file and what is wrong,
+    including a rig the preset names that this file does not have (nothing is changed
+    then)."""
+    from ..core.bindings import BindingError
+
+    path = Path(bpy.path.abspath(str(path)))
+    bindings = load_bindings(path)
+    missing = [
+        b.rig for b in bindings if getattr(bpy.data.objects.get(b.rig), "type", None) != "ARMATURE"
+    ]
+    if missing:
+        raise BindingError(f"{path}: no armature named {', '.join(map(repr, missing))} here")
+    live = scene.lucy.live
+    live.performers.clear()
+    if bindings:
+        live.performer = bindings[0].performer
+        live.rig = bpy.data.objects[bindings[0].rig]
+    for binding in bindings[1:]:
+        item = live.performers.add()
+        item.performer = binding.performer
+        item.rig = bpy.data.objects[binding.rig]
+    return bindings
 
 
 def _is_multicast(address: str) -> bool:

@@ -8,8 +8,10 @@ malformed and dropped. Pure Python: no bpy.
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import socket
+import struct
 import threading
 import time
 
@@ -39,7 +41,20 @@ class BridgeStatusListener:
     def start(self) -> BridgeStatusListener:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
-            sock.bind((self.address, self.port))
+            if ipaddress.ip_address(self.address).is_multicast:
+                # Every machine (and every Blender on one machine) on the studio's group
+                # hears the bridge's status, as its frames: share the port, join the group.
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                try:
+                    sock.bind((self.address, self.port))
+                except OSError:  # Windows cannot bind a group address
+                    sock.bind(("", self.port))
+                membership = struct.pack(
+                    "4s4s", socket.inet_aton(self.address), socket.inet_aton("0.0.0.0")
+                )
+                sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+            else:
+                sock.bind((self.address, self.port))
         except OSError as error:
             sock.close()
             raise OSError(

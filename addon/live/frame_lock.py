@@ -106,8 +106,9 @@ class FrameLock:
         """Seconds from ``studio_now_ns`` to the next frame's target moment (what the
         Blender timer is asked to wait)."""
         frame = grid.frame_at(studio_now_ns)
-        target = grid.start_ns(frame + 1) + self.target_phase * grid.frame_ns
-        return max(0.0, (target - studio_now_ns) / 1e9)
+        # Integers first: a float of ns since 1970 is only good to 256 ns.
+        to_next_start = grid.start_ns(frame + 1) - studio_now_ns
+        return max(0.0, (to_next_start + self.target_phase * grid.frame_ns) / 1e9)
 
     def stats(self) -> FrameLockStats:
         phases = sorted(self._phases)

@@ -362,6 +362,74 @@ class LUCY_OT_camera_preset_load(_FileBrowser, bpy.types.Operator):
         return {"FINISHED"}
 
 
+class LUCY_OT_live_performer_add(bpy.types.Operator):
+    """Bind one more performer of the bridge's stream to an armature"""
+
+    bl_idname = "lucy.live_performer_add"
+    bl_label = "Add Performer"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        live = context.scene.lucy.live
+        used = {live.performer, *(item.performer for item in live.performers)}
+        item = live.performers.add()
+        item.performer = next(p for p in range(255) if p not in used)
+        live.performer_index = len(live.performers) - 1
+        return {"FINISHED"}
+
+
+class LUCY_OT_live_performer_remove(bpy.types.Operator):
+    """Remove the selected performer binding"""
+
+    bl_idname = "lucy.live_performer_remove"
+    bl_label = "Remove Performer"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return len(context.scene.lucy.live.performers) > 0
+
+    def execute(self, context):
+        live = context.scene.lucy.live
+        live.performers.remove(live.performer_index)
+        live.performer_index = max(0, min(live.performer_index, len(live.performers) - 1))
+        return {"FINISHED"}
+
+
+class LUCY_OT_live_performers_save(_FileBrowser, bpy.types.Operator):
+    """Save which performer drives which rig as a JSON preset"""
+
+    bl_idname = "lucy.live_performers_save"
+    bl_label = "Save Performers Preset"
+
+    def default_name(self, context) -> str:
+        return "performers.json"
+
+    @reports_errors
+    def execute(self, context):
+        from ..blender.live_settings import save_bindings_preset
+
+        path = save_bindings_preset(context.scene.lucy.live, self.filepath)
+        self.report({"INFO"}, f"Performers preset saved to {path}")
+        return {"FINISHED"}
+
+
+class LUCY_OT_live_performers_load(_FileBrowser, bpy.types.Operator):
+    """Load a performers preset (which performer drives which rig; JSON)"""
+
+    bl_idname = "lucy.live_performers_load"
+    bl_label = "Load Performers Preset"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @reports_errors
+    def execute(self, context):
+        from ..blender.live_settings import load_bindings_preset
+
+        bindings = load_bindings_preset(context.scene, self.filepath)
+        self.report({"INFO"}, f"Performers preset loaded: {len(bindings)} bound")
+        return {"FINISHED"}
+
+
 def _armature(context) -> bpy.types.Object | None:
     obj = context.object
     return obj if obj is not None and obj.type == "ARMATURE" else None
@@ -742,6 +810,10 @@ CLASSES = (
     LUCY_OT_live_record,
     LUCY_OT_live_load_profile,
     LUCY_OT_live_save_profile,
+    LUCY_OT_live_performer_add,
+    LUCY_OT_live_performer_remove,
+    LUCY_OT_live_performers_save,
+    LUCY_OT_live_performers_load,
     LUCY_OT_camera_preset_save,
     LUCY_OT_camera_preset_load,
     LUCY_OT_detect_bone_map,

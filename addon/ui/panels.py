@@ -88,6 +88,48 @@ def live_status_line(session) -> str:
     return f"{status.state}: {line}" + (f" - {status.message}" if status.message else "")
 
 
+def studio_clock_line(session) -> str:
+    """The studio clock for the panel: locked (timecode, rate, frames shown, repeated and
+    skipped against the frame clock, phase p99) or free (no timecode in the stream)."""
+    status = session.status
+    if not status.locked:
+        return "free: no studio timecode in the stream (ticks on this machine's timer)"
+    lock = session.frame_lock_stats()
+    phase = (
+        f", phase p99 {lock.phase_p99_frames:.2f} frame"
+        if lock.phase_p99_frames is not None
+        else ""
+    )
+    late = f", late {status.late}" if status.late else ""
+    return (
+        f"locked {status.timecode} @ {status.rate}: shown {lock.shown}, repeated "
+        f"{lock.repeated}, skipped {lock.skipped}{late}{phase}"
+    )
+
+
+def performer_warnings(session) -> list[str]:
+    """Lines for the panel: a clock far from the bridge's, performer ids the cast does
+    not know (counted, never applied), performers bound to no rig."""
+    status = session.status
+    lines = [status.clock_warning] if status.clock_warning else []
+    if status.unknown_performers:
+        ids = ", ".join(f"{p} ({n} frames)" for p, n in sorted(status.unknown_performers.items()))
+        lines.append(f"unknown performer ids, not applied: {ids}")
+    if status.unbound_performers:
+        ids = ", ".join(str(p) for p in status.unbound_performers)
+        lines.append(f"performers driving no rig here: {ids}")
+    return lines
+
+
+class LUCY_UL_performers(bpy.types.UIList):
+    """The Performers list: performer id and the rig it drives."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0):
+        row = layout.row(align=True)
+        row.prop(item, "performer", text="")
+        row.prop(item, "rig", text="")
+
+
 class LUCY_PT_live(bpy.types.Panel):
     bl_label = "Live"
     bl_idname = "LUCY_PT_live"
@@ -106,7 +148,19 @@ class LUCY_PT_live(bpy.types.Panel):
         row = layout.row(align=True)
         row.prop(live, "address", text="")
         row.prop(live, "port", text="")
-        layout.prop(live, "rig")
+        row = layout.row(align=True)
+        row.prop(live, "rig")
+        row.prop(live, "performer", text="")
+        layout.label(text="More performers on the stream:")
+        row = layout.row()
+        row.template_list(
+            "LUCY_UL_performers", "", live, "performers", live, "performer_index", rows=2
+        )
+        col = row.column(align=True)
+        col.operator("lucy.live_performer_add", icon="ADD", text="")
+        col.operator("lucy.live_performer_remove", icon="REMOVE", text="")
+        col.operator("lucy.live_performers_load", icon="FILE", text="")
+        col.operator("lucy.live_performers_save", icon="EXPORT", text="")
         row = layout.row(align=True)
         row.prop(live, "method", text="")
         row.prop(live, "target", text="")
@@ -125,6 +179,9 @@ class LUCY_PT_live(bpy.types.Panel):
             return
         layout.operator("lucy.live_stop", icon="PAUSE")
         layout.label(text=live_status_line(session))
+        layout.label(text=studio_clock_line(session), icon="TIME")
+        for line in performer_warnings(session):
+            layout.label(text=line, icon="ERROR")
         if session.receiver.running:
             stats = session.receiver.stats()
             grid = layout.grid_flow(columns=4, even_columns=True)
@@ -358,6 +415,7 @@ def _table_rig(context):
 
 CLASSES = (
     LUCY_PT_main,
+    LUCY_UL_performers,
     LUCY_PT_live,
     LUCY_PT_calibration,
     LUCY_PT_live_camera,

@@ -30,6 +30,25 @@ def _is_camera(_self, obj) -> bool:
     return obj.type == "CAMERA"
 
 
+class LucyPerformerBinding(bpy.types.PropertyGroup):
+    """One more performer of the bridge's stream and the armature it drives live (the
+    first performer drives Lucy > Live > Rig)."""
+
+    performer: bpy.props.IntProperty(
+        name="Performer",
+        description="The performer's id on the bridge's stream (its place in the cast)",
+        default=1,
+        min=0,
+        max=254,
+    )
+    rig: bpy.props.PointerProperty(
+        name="Rig",
+        type=bpy.types.Object,
+        poll=_is_armature,
+        description="The character this performer drives",
+    )
+
+
 class LucyLiveSettings(bpy.types.PropertyGroup):
     """The live session and the studio camera's calibration, saved in the .blend.
 
@@ -56,6 +75,15 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
         poll=_is_armature,
         description="The character the performer drives",
     )
+    performer: bpy.props.IntProperty(
+        name="Performer",
+        description="The performer id on the bridge's stream that drives Rig (0: the first)",
+        default=0,
+        min=0,
+        max=254,
+    )
+    performers: bpy.props.CollectionProperty(type=LucyPerformerBinding)
+    performer_index: bpy.props.IntProperty(name="Active Performer")
     camera: bpy.props.PointerProperty(
         name="Camera",
         type=bpy.types.Object,
@@ -262,6 +290,7 @@ class LucyArmatureSettings(bpy.types.PropertyGroup):
 
 
 CLASSES = (
+    LucyPerformerBinding,
     LucyLiveSettings,
     LucySceneSettings,
     LucyBoneMapItem,
