@@ -25,12 +25,13 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $@
 
-# Blender 4.5 LTS: the same sources, installed without dependencies over bpy 4.5.
+# Blender 4.5 LTS: the same sources, installed without dependencies over bpy 4.5 (the
+# pyproject's other runtime dependencies named here: its `lucy` runs `lucy takes --otio`).
 $(VENV45)/.installed: pyproject.toml
 	test -x $(PY45) || $(PYTHON) -m venv $(VENV45)
 	$(PY45) -m pip install --quiet --upgrade "pip>=24" "setuptools>=68" wheel
 	$(PY45) -m pip install --quiet "bpy==4.5.*" "numpy==1.26.4" "pyserial==3.5" \
-		"pytest==9.2.0" "hypothesis==6.173.2"
+		"opentimelineio==0.18.1" "pytest==9.2.0" "hypothesis==6.173.2"
 	$(PY45) -m pip install --quiet --no-deps -e .
 	touch $@
 

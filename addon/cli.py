@@ -3,12 +3,15 @@
 It boots the bpy module with a private, temporary Blender user directory (so a user's
 own preferences and add-ons cannot change the result), loads this checkout as an
 extension exactly as Blender would, and runs the job from the loaded extension.
+``lucy takes`` (list takes, write their OpenTimelineIO timeline) needs no Blender and
+boots none.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import os
 import shutil
 import sys
@@ -117,6 +120,20 @@ def _parser() -> argparse.ArgumentParser:
     live.add_argument(
         "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
     )
+    takes = sub.add_parser(
+        "takes",
+        help="list takes (timecode, frames, performers); --otio writes their timeline",
+    )
+    takes.add_argument(
+        "paths", nargs="+", type=Path, metavar="PATH", help="take files or folders of .take files"
+    )
+    takes.add_argument("--json", action="store_true", help="a JSON list instead of the table")
+    takes.add_argument(
+        "--otio",
+        type=Path,
+        metavar="FILE.otio",
+        help="also write an OpenTimelineIO timeline of the takes, placed at their timecodes",
+    )
     bake.add_argument(
         "--bone-map",
         type=Path,
@@ -130,7 +147,7 @@ def _output_folders(args) -> list[tuple[str, Path, Path]]:
     for: a directory option is its own folder, a file option its parent."""
     directories = {"render": ("out",), "live": ("out",)}.get(args.command, ())
     outputs = []
-    for option in ("out", "video", "record", "summary"):
+    for option in ("out", "video", "record", "summary", "otio"):
         value = getattr(args, option, None)
         if value is not None:
             folder = value if option in directories else value.parent
@@ -153,12 +170,55 @@ def _output_folder_or_error(args) -> str | None:
     return None
 
 
+def takes_command(args) -> int:
+    """``lucy takes``: the table (or ``--json`` list) of the takes on stdout, each path
+    that is not a usable take named on stderr; with ``--otio`` the timeline, written only
+    when every take can go on it. Exit status 0; 1 when a path was not a usable take (the
+    rest listed); 2 when the timeline was refused (nothing written)."""
+    from .take_list import TakeProblem, format_table, list_takes
+
+    entries = list_takes(args.paths)
+    problems = [e for e in entries if isinstance(e, TakeProblem)]
+    takes = [e for e in entries if not isinstance(e, TakeProblem)]
+    if args.json:
+        print(json.dumps([e.to_json() for e in entries], indent=1))
+    elif takes:
+        print(format_table(takes))
+    for problem in problems:
+        print(f"lucy takes: error: {problem.error}", file=sys.stderr)
+    if args.otio is None:
+        return 1 if problems else 0
+    from .timeline_export import TimelineError, write_timeline
+
+    try:
+        if problems:
+            raise TimelineError(f"{len(problems)} path(s) above are not usable takes")
+        timeline = write_timeline(takes, args.otio)
+    except TimelineError as error:
+        print(f"lucy takes: error: --otio {args.otio} not written: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"lucy takes: error: --otio {args.otio}: {error.strerror}", file=sys.stderr)
+        return 2
+    start = timeline.global_start_time
+    rate = takes[0].rate
+    label = start.to_timecode(start.rate, rate.drop_frame)
+    print(
+        f"wrote {args.otio}: {len(takes)} clip(s) on {len(timeline.tracks)} track(s) from "
+        f"{label} at {rate}",
+        file=sys.stderr if args.json else sys.stdout,
+    )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     problem = _output_folder_or_error(args)
     if problem is not None:
         print(f"lucy {args.command}: error: {problem}", file=sys.stderr)
         return 2
+    if args.command == "takes":
+        return takes_command(args)
     user_dir = tempfile.mkdtemp(prefix="lucy-blender-user-")
     os.environ["BLENDER_USER_RESOURCES"] = user_dir  # read by bpy at import
     try:
