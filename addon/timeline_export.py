@@ -17,10 +17,12 @@ exact rate as a float, 29.97 as 30000/1001):
   none has;
 - each clip named by its take's file stem, ``source_range`` from the take's first timecode
   frame for :attr:`.take_list.TakeInfo.timecode_frames` frames (the timecode frames it
-  spans, which is what the bake keys at that rate: 51 at 25 for a 2 s take of 60 Hz
-  frames), a :class:`ExternalReference` to the take file (``file://`` URL, the same
+  spans, not its frames at the bridge's rate: 51 at 25 for a 2 s take of 60 Hz frames),
+  a :class:`ExternalReference` to the take file (``file://`` URL, the same
   ``available_range``), and ``metadata["lucy_live"]`` (slate, take file, timecode labels
-  and rate, frames, wire versions, performers).
+  and rate, frames, wire versions, performers). ``lucy bake`` at the timecode rate keys
+  the same first frame (``bake.first_key_frame``) and, from the capture span, the same
+  count or (a last frame captured late in its timecode frame) one less.
 
 The media reference is the take: it is what exists when the takes are listed and it names
 the performance; a bake or a render has no name tied to its take (``lucy bake --out``,

@@ -124,6 +124,14 @@ def test_the_camera_keys_at_the_bodys_timecode_frames(
         for frames in curves:
             assert (frames == expected).all(), (frames[:3], expected[:3])
     assert (scene.frame_start, scene.frame_end) == (first, first + result.frames - 1)
+    # The take's clip in its OpenTimelineIO timeline (lucy takes --otio) covers the keys.
+    take_list = ext_module("addon.take_list")
+    timeline = ext_module("addon.timeline_export").build_timeline(
+        [take_list.read_take_info(camera_takes[rate])]
+    )
+    (clip,) = timeline.tracks[0].find_clips()
+    assert clip.source_range.start_time.value == first == timeline.global_start_time.value
+    assert clip.source_range.duration.value == result.frames
     # The lens at frame first + k is the take's at capture time k / fps: at a key whose
     # instant is a frame of the take (60 Hz), that frame's zoom (0x555 + its index).
     lens = ext_module("addon.core.lens").LensCalibration()
