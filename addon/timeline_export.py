@@ -34,6 +34,9 @@ OTIO keeps no drop-frame flag: ``to_timecode(rate)`` infers drop-frame labels at
 and ``"drop_frame"``; a non-drop session reads its labels back with
 ``to_timecode(rate, drop_frame=False)``.
 
+Takes are ordered by their timecode of day: a session recorded through midnight puts
+the takes after it first (write one timeline for each side of midnight).
+
 Refused (:class:`TimelineError`, nothing written), so that a timeline that exists holds
 every take it was given: a take without timecode (recorded before wire v2), takes at more
 than one timecode rate (an edit runs at one rate: give one rate's takes at a time), no takes.
@@ -48,6 +51,12 @@ from .take_list import TakeInfo
 
 OTIO_VERSION = "0.18.1"
 """The opentimelineio release the project pins (``pyproject.toml``)."""
+
+
+CLIP_METADATA = ("slate", "timecode_start", "timecode_end", "timecode_rate", "timecode_frames")
+CLIP_METADATA += ("frames", "wire_versions", "performers")
+"""The keys of ``lucy takes --json`` a clip's ``metadata["lucy_live"]`` holds, besides
+``"take"`` (the take file's absolute path)."""
 
 
 class TimelineError(ValueError):
@@ -97,12 +106,8 @@ def _clip(otio, take: TakeInfo, fps: float):
     reference = otio.schema.ExternalReference(
         target_url=Path(take.path).resolve().as_uri(), available_range=span
     )
-    metadata = {
-        key: value
-        for key, value in take.to_json().items()
-        if key in ("slate", "timecode_start", "timecode_end", "timecode_rate", "frames")
-        or key in ("timecode_frames", "wire_versions", "performers")
-    }
+    listed = take.to_json()
+    metadata = {key: listed[key] for key in CLIP_METADATA}
     metadata["take"] = str(Path(take.path).resolve())
     return otio.schema.Clip(
         name=Path(take.path).stem,
