@@ -140,3 +140,9 @@ def test_the_table_has_a_line_a_take_and_aligned_columns(tmp_path):
     assert first.split()[1:5] == ["a", "10:00:00;00", "10:00:00;11", "59.94df"]
     assert first.index("10:00:00;00") == header.index("start") == second.index(NO_TIMECODE)
     assert first.index("12 ") == header.index("tc frames") + len("tc frames") - 2
+
+
+def test_a_take_through_midnight_counts_on_into_the_next_day(tmp_path):
+    info = read_take_info(write_timed_take(tmp_path, "late", Rate.FPS_25, "23:59:59:20", 10))
+    assert (str(info.start), str(info.end)) == ("23:59:59:20", "00:00:00:04")
+    assert info.end.frame < info.start.frame and info.timecode_frames == 10

@@ -127,6 +127,13 @@ def test_overlapping_takes_go_on_a_second_track(tmp_path):
     assert (first.name, second.name) == ("Takes", "Takes 2")
 
 
+def test_a_take_starting_where_the_last_ends_follows_it_with_no_gap(tmp_path):
+    infos = _session(tmp_path, Rate.FPS_50, [("23:59:58:00", 50), ("23:59:59:00", 50)])
+    (track,) = build_timeline(infos).tracks
+    assert [type(item).__name__ for item in track] == ["Clip", "Clip"]
+    assert track.duration().value == 100
+
+
 def test_a_take_without_timecode_is_refused_by_name(tmp_path):
     good = read_take_info(write_timed_take(tmp_path, "a", Rate.FPS_25, "10:00:00:00", 5))
     old = read_take_info(write_v1_take(tmp_path / "old.take", 5))
