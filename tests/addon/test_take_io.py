@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lucy_live.addon.take_io import load_take
+from lucy_live.addon.take_io import Cast, CastError, load_take
 from lucy_live.common import take, wire  # the add-on's own copy of the bridge modules
 from lucy_live.common.timecode import Rate, Timecode
 
+from ..cast_takes import cast_entry, still, write_cast_take
 from ..wire_v1 import encode_v1
 
 
@@ -140,3 +141,185 @@ def test_a_take_recorded_before_v2_loads_as_it_did(tmp_path):
     assert (v1.studio_time_ns == wire.STUDIO_TIME_NONE).all()
     assert (v1.timecode_rate == 0).all() and (v1.timecode_frame == 0).all()
     assert (v1.performer == 0).all() and v1.timecode(0) is None
+
+
+# -- several performers: the cast and one performer's frames ------------------------------
+
+ANNA = {"format": "lucy-live.performer-profile", "name": "anna"}  # opaque to take_io
+BEN = {"format": "lucy-live.performer-profile", "name": "ben"}
+
+
+def _cast_header(**extra) -> dict:
+    header = {
+        "cast": [
+            cast_entry(0, "anna", ["flock", "strain"], None),
+            cast_entry(1, "ben", ["sim-ben"], BEN),
+        ],
+        "performers": {"flock": ANNA, "strain": None, "sim-ben": BEN},
+    }
+    header.update(extra)
+    return header
+
+
+def _two_performers(path, cycles=12, stray=None, header=None, encode=None) -> int:
+    performances = [still(0, cycles, 1.0), still(1, cycles, -1.0)]
+    return write_cast_take(
+        path,
+        take,
+        wire,
+        performances,
+        _cast_header() if header is None else header,
+        timecode_of=lambda k: Timecode(90_000 + k // 2, Rate.FPS_30),
+        stray=stray,
+        encode=encode,
+    )
+
+
+def test_the_cast_is_read_from_the_header_in_id_order(tmp_path):
+    path = tmp_path / "cast.take"
+    header = _cast_header()
+    header["cast"].reverse()  # entries out of order: read in id order all the same
+    _two_performers(path, header=header)
+    cast = load_take(path).cast
+    assert cast.declared and cast.ids == (0, 1)
+    anna, ben = cast.members
+    assert (anna.name, anna.devices, ben.name, ben.devices) == (
+        "anna",
+        ("flock", "strain"),
+        "ben",
+        ("sim-ben",),
+    )
+    assert ben.profile == BEN and ben.profile_field == "header 'cast'[0] 'profile'"
+    # anna's cast entry has no profile: her devices' calibration in "performers" serves
+    assert anna.profile == ANNA and anna.profile_field == "header performer 'flock'"
+    assert cast.describe() == "performers 0 ('anna'), 1 ('ben')"
+    assert Cast.from_header(header, path) == cast
+
+
+def test_one_performers_frames_of_an_interleaved_take(tmp_path):
+    """Two frames a cycle with the same capture time: each performer's frames alone, in
+    capture order, every column with its frame; None keeps them all."""
+    path = tmp_path / "two.take"
+    assert _two_performers(path) == 24
+    whole = load_take(path)
+    assert len(whole.times_s) == 24 and whole.performer.tolist() == [0, 1] * 12
+    for performer, x in ((0, 1.0), (1, -1.0)):
+        arrays = load_take(path, performer=performer)
+        assert arrays.performer_id == performer and arrays.member.id == performer
+        assert (arrays.performer == performer).all()
+        assert np.allclose(arrays.times_s, np.arange(12) / 60.0)
+        assert np.allclose(arrays.positions[..., 0], x)
+        assert np.allclose(arrays.positions[:, 0, 2], np.arange(12) * 0.001, atol=1e-6)
+        assert arrays.camera[:, 6].tolist() == [1000 + k for k in range(12)]
+        assert [arrays.timecode(k).frame for k in range(12)] == [90_000 + k // 2 for k in range(12)]
+        assert arrays.report.frames == 12 and arrays.unknown_performers == {}
+        assert "12 frames of performer" in arrays.describe()
+        assert arrays.start_ns == whole.start_ns
+
+
+def test_one_performers_frames_in_capture_order_when_recorded_out_of_it(tmp_path):
+    path = tmp_path / "late.take"
+    _two_performers(path)
+    datagrams = take.load(path).datagrams
+    late = [datagrams[i] for i in (0, 1, 2, 3, 6, 7, 4, 5, *range(8, 24))]
+    with take.TakeWriter(tmp_path / "late2.take", _cast_header()) as writer:
+        for datagram in late:
+            writer.append_frame(datagram)
+    arrays = load_take(tmp_path / "late2.take", performer=1)
+    assert np.allclose(arrays.times_s, np.arange(12) / 60.0)
+    assert np.allclose(arrays.positions[:, 0, 2], np.arange(12) * 0.001, atol=1e-6)
+    assert np.allclose(arrays.positions[..., 0], -1.0)
+
+
+def test_frames_of_performer_ids_not_in_the_cast_are_counted_and_never_kept(tmp_path):
+    path = tmp_path / "stray.take"
+    _two_performers(path, stray={2: 7, 5: 7, 9: 200})
+    for performer in (0, 1):
+        arrays = load_take(path, performer=performer)
+        assert len(arrays.times_s) == 12 and (arrays.performer == performer).all()
+        assert arrays.unknown_performers == {7: 2, 200: 1}
+        assert "3 frames of unknown performer ids {7, 200} skipped" in arrays.describe()
+    whole = load_take(path)  # every frame: the strays are counted, not skipped
+    assert len(whole.times_s) == 27 and whole.unknown_performers == {7: 2, 200: 1}
+    assert "skipped" not in whole.describe()
+
+
+def test_a_performer_the_cast_lacks_is_refused_naming_the_ids_it_has(tmp_path):
+    path = tmp_path / "cast.take"
+    _two_performers(path, stray={3: 5, 4: 5})
+    with pytest.raises(CastError) as error:
+        load_take(path, performer=5)  # it has frames, but no cast entry: never baked
+    message = str(error.value)
+    assert str(path) in message and "performer 5 is not in the take's cast" in message
+    assert "performers 0 ('anna'), 1 ('ben')" in message
+    assert isinstance(error.value, take.TakeError)
+
+
+def test_a_take_without_a_cast_is_one_performer_id_0(tmp_path):
+    """Recorded before the cast: performer 0, named "performer", its profile the first
+    calibration in "performers"; frames of any other id are unknown."""
+    path = tmp_path / "old.take"
+    # (a take's header is written with its keys sorted: "first" is in that order)
+    header = {"performers": {"a-flock": None, "b-sim": BEN, "c-other": ANNA}}
+    _two_performers(path, header=header)
+    arrays = load_take(path, performer=0)
+    cast = arrays.cast
+    assert not cast.declared and cast.ids == (0,)
+    member = cast.members[0]
+    assert (member.name, member.profile, member.profile_field) == (
+        "performer",
+        BEN,
+        "header performer 'b-sim'",
+    )
+    assert len(arrays.times_s) == 12 and arrays.unknown_performers == {1: 12}
+    assert "12 frames of unknown performer ids {1} skipped" in arrays.describe()
+    with pytest.raises(CastError, match=r"performer 1 is not .* performer 0 \('performer'\)"):
+        load_take(path, performer=1)
+    bare = tmp_path / "bare.take"
+    _write(bare, 4)
+    assert load_take(bare, performer=0).cast.members[0].profile is None
+
+
+def test_a_v1_take_is_performer_0_throughout(tmp_path):
+    path = tmp_path / "v1.take"
+    _two_performers(path, header={"performers": {"sim": ANNA}}, encode=encode_v1)
+    # v1 has no performer ids: both performances' frames are performer 0's
+    arrays = load_take(path, performer=0)
+    assert len(arrays.times_s) == 24 and arrays.unknown_performers == {}
+    assert arrays.member.profile == ANNA and arrays.timecode(0) is None
+    with pytest.raises(CastError, match="performer 1 is not"):
+        load_take(path, performer=1)
+
+
+def test_too_few_frames_of_the_performer_says_whose(tmp_path):
+    path = tmp_path / "short.take"
+    _two_performers(path, cycles=1)
+    with pytest.raises(take.TakeError, match=r"1 complete frame.*of performer 1; a bake needs 2"):
+        load_take(path, performer=1)
+
+
+@pytest.mark.parametrize(
+    ("cast", "field"),
+    [
+        ({"id": 0}, r"header 'cast' is \{'id': 0\}; expected \"cast\": a list"),
+        ([], r"header 'cast' is \[\]; expected"),
+        (["anna"], r"header 'cast'\[0\] is 'anna'; expected an object"),
+        ([{"id": "0", "name": "anna"}], r"'cast'\[0\] 'id' is '0'; expected an int 0..254"),
+        ([{"id": True, "name": "anna"}], r"'cast'\[0\] 'id' is True; expected an int"),
+        ([{"id": 255, "name": "anna"}], r"'cast'\[0\] 'id' is 255; expected an int 0..254"),
+        ([{"id": 0, "name": "a"}, {"id": 1}], r"'cast'\[1\] 'name' is None; expected"),
+        ([{"id": 0, "name": " "}], r"'cast'\[0\] 'name' is ' '; expected"),
+        ([{"id": 0, "name": "a", "devices": "flock"}], r"'devices' is 'flock'; expected a list"),
+        ([{"id": 0, "name": "a", "profile": [1]}], r"'profile' is list; expected a performer"),
+        (
+            [{"id": 1, "name": "a"}, {"id": 1, "name": "b"}],
+            r"performer id\(s\) \[1\] more than once",
+        ),
+    ],
+)
+def test_a_malformed_cast_is_refused_naming_the_take_and_the_field(tmp_path, cast, field):
+    path = tmp_path / "bad.take"
+    _two_performers(path, header={"cast": cast})
+    with pytest.raises(CastError, match=field) as error:
+        load_take(path)
+    assert str(error.value).startswith(f"{path}: header 'cast'")
