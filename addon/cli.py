@@ -25,6 +25,29 @@ def _samples(text: str) -> int:
     return value
 
 
+def _performer(text: str) -> int:
+    """``--performer ID``: a performer id of the take's cast, 0..254."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a performer id 0..254") from None
+    if not 0 <= value <= 254:
+        raise argparse.ArgumentTypeError(f"{text}: expected a performer id 0..254")
+    return value
+
+
+def parse_bind(text: str) -> tuple[int, str]:
+    """``--bind PERFORMER=ARMATURE``: (performer id, armature object name), e.g. ``1=Ben``."""
+    form = "expected PERFORMER=ARMATURE (a performer id 0..254 = an armature object's name)"
+    who, equals, name = text.partition("=")
+    if not equals or not name:
+        raise argparse.ArgumentTypeError(f"{text!r}: {form}, e.g. 1=Ben")
+    try:
+        return _performer(who.strip()), name
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r}: {form}, e.g. 1=Ben") from None
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lucy", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -80,6 +103,20 @@ def _parser() -> argparse.ArgumentParser:
         "--profile", type=Path, help="performer profile JSON (default: the take's calibration)"
     )
     bake.add_argument("--nla", action="store_true", help="also push the take to an NLA strip")
+    bake.add_argument(
+        "--performer",
+        type=_performer,
+        help="the performer (an id of the take's cast) baked onto the rig (default 0)",
+    )
+    bake.add_argument(
+        "--bind",
+        type=parse_bind,
+        action="append",
+        default=[],
+        metavar="PERFORMER=ARMATURE",
+        help="bake that performer onto the armature of that name in --rig's file, its own "
+        "action; repeat for several rigs from one take (the camera is keyed once)",
+    )
     calibrate = sub.add_parser(
         "calibrate", help="calibrate the performer of a calibration take into a profile"
     )
@@ -94,7 +131,15 @@ def _parser() -> argparse.ArgumentParser:
     calibrate.add_argument(
         "--hold", type=float, default=0.5, help="seconds each pose is held at least (default 0.5)"
     )
-    calibrate.add_argument("--name", help="the performer's name (default: the take's)")
+    calibrate.add_argument(
+        "--name", help="the performer's name (default: the take's cast's, else the take's)"
+    )
+    calibrate.add_argument(
+        "--performer",
+        type=_performer,
+        default=0,
+        help="the performer (an id of the take's cast) to calibrate (default 0)",
+    )
     live = sub.add_parser("live", help="drive Lucy live from the bridge's UDP stream, headless")
     live.add_argument("--source", required=True, help="udp://HOST:PORT the bridge sends to")
     live.add_argument(
@@ -192,10 +237,17 @@ def main(argv: list[str] | None = None) -> int:
                 nla_strip=args.nla,
                 bone_map=args.bone_map,
                 start_frame=args.start_frame,
+                performer=args.performer,
+                binds=args.bind,
             )
         elif args.command == "calibrate":
             commands.calibrate_file(
-                args.take, args.out, mounting=args.mounting, hold_s=args.hold, name=args.name
+                args.take,
+                args.out,
+                mounting=args.mounting,
+                hold_s=args.hold,
+                name=args.name,
+                performer=args.performer,
             )
         elif args.command == "live":
             commands.live_file(

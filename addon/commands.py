@@ -7,6 +7,8 @@ level ``"INFO"``, ``"WARNING"`` or ``"ERROR"``), so operators stay thin.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import bpy
@@ -64,11 +66,20 @@ def bake_file(
     bone_map: Path | None = None,
     report: Report = _print_report,
     start_frame: int | None = None,
-):
+    performer: int | None = None,
+    binds: Sequence[tuple[int, str]] = (),
+) -> list:
     """Bake ``take`` onto Lucy (built anew, or the rig in ``rig``) and save ``out``.
+    Returns the :class:`~.blender.bake.BakeResult` of each rig baked.
 
     ``fps`` None: the take's timecode rate (else the scene's); ``start_frame`` None: the
     keys at the take's timecode frames when the rates agree, else from frame 1.
+
+    ``performer``: the performer (an id of the take's cast, default 0) baked onto the rig
+    (the first armature of ``rig``'s scene, or Lucy). ``binds``: (performer id, armature
+    object name) pairs instead, several rigs from one take: each named armature of
+    ``rig`` gets its own performer's action (the studio camera is keyed once, with the
+    first pair); a ``profile`` or ``bone_map`` then serves one pair only.
 
     ``bone_map``: a bone-map preset (JSON) for the rig; without one the rig's stored map
     is used, or the roles are detected from its bone names and hierarchy."""
@@ -83,6 +94,7 @@ def bake_file(
     take = Path(take)
     if not take.is_file():
         raise FileNotFoundError(f"{take}: no such take file")
+    _check_binds(binds, rig, performer, profile, bone_map)
     options = BakeOptions(
         method=method,
         target=target,
@@ -92,32 +104,87 @@ def bake_file(
         tables=CorrespondenceTables.load(tables) if tables else None,
         profile=PerformerProfile.load(profile) if profile else None,
         bone_map=BoneMap.load(bone_map) if bone_map else None,
+        performer=performer or 0,
     )
     options.check()
-    if rig is not None:
-        rig = Path(rig).resolve()
-        if not rig.is_file():
-            raise FileNotFoundError(f"{rig}: no such .blend file")
-        bpy.ops.wm.open_mainfile(filepath=str(rig))
-        scene = bpy.context.scene
-        arm = next((o for o in scene.objects if o.type == "ARMATURE"), None)
-        if arm is None:
-            raise ValueError(f"{rig}: no armature in the scene to bake onto")
+    if binds:  # every performer asked for is checked before the first bake
+        from .take_io import read_cast
+
+        cast = read_cast(take)
+        for who, _ in binds:
+            cast.member(int(who), take)
+    scene, rigs = _open_rigs(rig, binds)
+    if binds:
+        options = [
+            replace(options, performer=int(who), camera=k == 0) for k, (who, _) in enumerate(binds)
+        ]
     else:
-        bpy.ops.wm.read_homefile(use_empty=True)
-        scene = bpy.context.scene
-        arm = build_lucy_rig(scene)
-        setup_render(scene, RenderOptions())
+        options = [options]
 
     def progress(fraction: float, message: str) -> None:
         report("INFO", f"{fraction * 100:3.0f}% {message}")
 
-    result = bake_take(take, arm, scene, options, report=report, progress=progress)
+    results = [
+        bake_take(take, arm, scene, each, report=report, progress=progress)
+        for arm, each in zip(rigs, options, strict=True)
+    ]
     out.parent.mkdir(parents=True, exist_ok=True)
     save_blend(out)
-    timings = ", ".join(f"{k} {v:.2f} s" for k, v in result.timings_s.items())
-    report("INFO", f"saved {out} ({timings})")
-    return result
+    for result in results:
+        timings = ", ".join(f"{k} {v:.2f} s" for k, v in result.timings_s.items())
+        report("INFO", f"{result.action.name!r}: {timings}")
+    report("INFO", f"saved {out}")
+    return results
+
+
+def _check_binds(binds, rig, performer, profile, bone_map) -> None:
+    """Refuse a ``--bind`` list that cannot be baked, before Blender opens anything."""
+    if not binds:
+        return
+    if rig is None:
+        raise ValueError("--bind needs --rig FILE.blend, the file holding the armatures")
+    if performer is not None:
+        raise ValueError("--performer is for one rig; with --bind each pair names its performer")
+    names = [name for _, name in binds]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"--bind: armature(s) {twice} bound more than once; one performer each")
+    if len(binds) > 1 and (profile is not None or bone_map is not None):
+        option = "--profile" if profile is not None else "--bone-map"
+        raise ValueError(
+            f"{option} serves one rig: with several --bind pairs each performer's profile "
+            "comes from the take's cast and each rig's bone map from the rig (bake one "
+            "pair at a time to give one)"
+        )
+
+
+def _open_rigs(rig: Path | None, binds) -> tuple[bpy.types.Scene, list[bpy.types.Object]]:
+    """The scene and the armatures to bake onto: Lucy built anew (no ``rig``), the first
+    armature of ``rig``'s scene, or each armature ``binds`` names in it."""
+    if rig is None:
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        arm = build_lucy_rig(scene)
+        setup_render(scene, RenderOptions())
+        return scene, [arm]
+    rig = Path(rig).resolve()
+    if not rig.is_file():
+        raise FileNotFoundError(f"{rig}: no such .blend file")
+    bpy.ops.wm.open_mainfile(filepath=str(rig))
+    scene = bpy.context.scene
+    armatures = [o for o in scene.objects if o.type == "ARMATURE"]
+    if not armatures:
+        raise ValueError(f"{rig}: no armature in the scene to bake onto")
+    if not binds:
+        return scene, armatures[:1]
+    by_name = {o.name: o for o in armatures}
+    missing = [name for _, name in binds if name not in by_name]
+    if missing:
+        raise ValueError(
+            f"{rig}: no armature named {missing[0]!r} in the scene (--bind); it has "
+            f"{', '.join(repr(n) for n in by_name)}"
+        )
+    return scene, [by_name[name] for _, name in binds]
 
 
 def calibrate_file(
@@ -127,9 +194,13 @@ def calibrate_file(
     hold_s: float = 0.5,
     name: str | None = None,
     report: Report = _print_report,
+    performer: int = 0,
 ):
-    """Calibrate the performer of a calibration take (the steps of
+    """Calibrate a performer of a calibration take (the steps of
     ``addon/core/calibration.py``, held in order) and save the profile as ``out`` (JSON).
+
+    ``performer``: the id (in the take's cast, default 0) whose frames are calibrated;
+    ``name`` None: the cast's name for it (a take without a cast: the take's file stem).
 
     ``mounting``: a performer profile JSON whose sensor position offsets (where each
     sensor sits on its segment) are used; without one the sensors are taken to sit on
@@ -148,13 +219,16 @@ def calibrate_file(
     if hold_s <= 0:
         raise ValueError(f"--hold {hold_s}: expected a positive number of seconds")
     offsets = PerformerProfile.load(mounting).sensor_positions if mounting else None
-    arrays = load_take(take)
+    arrays = load_take(take, performer=performer)
+    if arrays.unknown_performers:
+        report("WARNING", arrays.describe())
+    default_name = arrays.member.name if arrays.cast.declared else take.stem
     try:
         profile = calibrate_take(
             arrays,
             hold_s=hold_s,
             mounting=offsets,
-            name=name or take.stem,
+            name=name or default_name,
             source=str(take),
         )
     except ValueError as error:

@@ -228,6 +228,12 @@ class TakeArrays:
         return f"{self.path.name}: {len(self.times_s)} frames{who}, {self.duration_s:.2f} s{tail}"
 
 
+def read_cast(path: str | Path) -> Cast:
+    """The cast of the take at ``path`` (its header's, or the one-performer fallback),
+    without decoding its frames: to check the performers asked for before a long bake."""
+    return Cast.from_header(take_file.load(path, decode_frames=False).header, path)
+
+
 def load_take(path: str | Path, performer: int | None = None) -> TakeArrays:
     """Read a take (a crash-cut one too: every complete frame) into arrays.
 

@@ -17,6 +17,11 @@ action (see :mod:`.action_writer`). Steps:
 5. bake the studio camera from the take's FreeD data through the lens tables;
 6. store the tables, performer profile and options used on the action, so a re-bake
    after a table edit is one call.
+
+A take of several performers (its header's ``"cast"``) bakes one performer per call
+(:attr:`BakeOptions.performer`): only that performer's frames, its own profile, an action
+named after the take and the performer; frames of performer ids the cast does not have
+are counted and reported, never keyed.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import numpy as np
 from ...common import rotation_arrays as quat
 from ...common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
 from ...common.timecode import Timecode
+from ...common.wire import PERFORMER_MAX
 from ...rigs.lucy_layout import IK_FK_PROPERTY
 from ..core.bone_map import BoneMap
 from ..core.calibration import CalibrationError, calibrate_take
@@ -47,7 +53,7 @@ from ..core.retarget import CharacterPose
 from ..core.rig_channels import LIMB_CHAINS, ChannelPlanError, channels
 from ..core.tables import CorrespondenceTables
 from ..core.timeline import Resampler, ResampleReport, resample
-from ..take_io import TakeArrays, load_take
+from ..take_io import CastError, CastMember, TakeArrays, load_take
 from . import action_writer as aw
 from .camera_bake import bake_camera
 from .report import Report, print_report
@@ -112,6 +118,11 @@ class BakeOptions:
     delays: LiveDelays | None = None
     bone_map: BoneMap | None = None  # None: the rig's stored bone map, else detected
     start_frame: int | None = None  # the first key's frame (see above)
+    # The performer (an id of the take's cast, 0..254) whose frames are baked; its profile
+    # is the cast's (``profile`` None). 0: the first or only performer.
+    performer: int = 0
+    # Also key the studio camera from the take (a second rig's bake of one take leaves it).
+    camera: bool = True
 
     def check(self) -> None:
         if self.method not in tuple(RetargetMethod):
@@ -124,6 +135,11 @@ class BakeOptions:
             raise BakeError(
                 f"start frame {self.start_frame}: expected a frame from 0 to {MAXFRAME}"
             )
+        performer = self.performer
+        if isinstance(performer, bool) or not isinstance(performer, int | np.integer):
+            raise BakeError(f"performer {performer!r}: expected a performer id 0..{PERFORMER_MAX}")
+        if not 0 <= performer <= PERFORMER_MAX:
+            raise BakeError(f"performer {performer}: expected a performer id 0..{PERFORMER_MAX}")
 
 
 @dataclass
@@ -139,6 +155,9 @@ class BakeResult:
     timings_s: dict[str, float] = field(default_factory=dict)
     first_frame: int = 1  # the first key's frame (keys at first_frame .. + frames - 1)
     timecode: Timecode | None = None  # the take's first frame's studio timecode
+    performer: int = 0  # the performer id baked (the take's cast)
+    performer_name: str = ""
+    unknown_frames: int = 0  # frames of performer ids the take's cast lacks (skipped)
 
 
 def _no_progress(fraction: float, message: str) -> None:
@@ -148,27 +167,30 @@ def _no_progress(fraction: float, message: str) -> None:
 def performer_profile(
     take: TakeArrays, override: PerformerProfile | None = None
 ) -> PerformerProfile:
-    """``override``, or the performer calibration in the take's header (the first found),
-    or, for a take that performs the calibration sequence (``lucy calibrate``), the
-    profile calibrated from the take itself."""
+    """``override``, or the performer's calibration in the take's header (its cast entry's
+    profile, else the first calibration of its devices in ``"performers"``; a take without
+    a cast: the first calibration in ``"performers"``), or, for a take that performs the
+    calibration sequence (``lucy calibrate``), the profile calibrated from its frames."""
     if override is not None:
         return override
-    performers = take.header.get("performers") or {}
-    for name, calibration in performers.items():
-        if calibration:
-            try:
-                return PerformerProfile.from_dict(calibration)
-            except ValueError as error:
-                raise BakeError(f"{take.path}: header performer {name!r}: {error}") from None
+    member = take.member
+    if member.profile is not None:
+        try:
+            return PerformerProfile.from_dict(member.profile)
+        except ValueError as error:
+            raise BakeError(f"{take.path}: {member.profile_field}: {error}") from None
+    name = member.name if take.cast.declared else Path(take.path).stem
     try:
-        return calibrate_take(take, name=Path(take.path).stem, source=str(take.path))
+        return calibrate_take(take, name=name, source=str(take.path))
     except CalibrationError as error:
         why = str(error)
+    whose = "" if not take.cast.declared else f" for performer {member.id} ({member.name!r})"
     raise BakeError(
-        f"{take.path}: the take's header has no performer calibration ('performers') and "
-        f"it is not a calibration take ({why}): give a saved performer profile (lucy bake "
-        "--profile PROFILE.json; `lucy calibrate CALIBRATION.take --out PROFILE.json` or "
-        "`lucy-bridge profile sim://...|bvh://... --out PROFILE.json` writes one)"
+        f"{take.path}: the take's header has no performer calibration{whose} ('cast', "
+        f"'performers') and it is not a calibration take ({why}): give a saved performer "
+        "profile (lucy bake --profile PROFILE.json; `lucy calibrate CALIBRATION.take --out "
+        "PROFILE.json` or `lucy-bridge profile sim://...|bvh://... --out PROFILE.json` "
+        "writes one)"
     )
 
 
@@ -363,11 +385,18 @@ def _read_rig(arm_obj: bpy.types.Object, options: BakeOptions) -> RigPlan:
         raise BakeError(f"rig {arm_obj.name!r}: {error}") from None
 
 
-def _read_take(take_path: str | Path, report: Report) -> TakeArrays:
-    """Stage "read" (second half): every complete frame of the take, refused when no
-    point of any frame is valid."""
-    take = load_take(take_path)
-    report("INFO", take.describe())
+def _read_take(take_path: str | Path, report: Report, performer: int = 0) -> TakeArrays:
+    """Stage "read" (second half): every complete frame of ``performer`` in the take,
+    refused when no point of any frame is valid or the take's cast has no such performer;
+    frames of performer ids the cast lacks are skipped with a warning."""
+    try:
+        take = load_take(take_path, performer=performer)
+    except CastError as error:
+        raise BakeError(str(error)) from None
+    if take.unknown_performers:  # said once, as a warning with the ids the cast has
+        report("WARNING", f"{take.describe()}; the take's cast has {take.cast.describe()}")
+    else:
+        report("INFO", take.describe())
     if not take.valid.any():
         raise BakeError(
             f"{take_path}: no valid samples: every point of all {len(take.times_s)} frames is "
@@ -436,15 +465,18 @@ def _write_body_action(
     frames: np.ndarray,
     fps: float,
     timecode: Timecode | None,
+    member: CastMember,
+    name: str,
 ) -> tuple[bpy.types.Action, bpy.types.ActionSlot]:
     """Stage "keys": the action of the body's curves at ``frames``, assigned to the rig,
-    with the tables, profile and options used stored on it (a re-bake is one call)."""
+    with the tables, profile, performer and options used stored on it (a re-bake is one
+    call). It is named ``name`` (:func:`action_name`)."""
     bad = int(np.count_nonzero(~np.isfinite(body.columns)))
     if bad:
         # The take's values are finite (the decoder refuses anything else), so this is the
         # retargeting's doing; keys that are NaN would silently wreck the action.
         raise BakeError(f"{take_path}: the retarget produced {bad} non-finite key values")
-    action, slot, bag = aw.new_slotted_action(Path(take_path).stem, arm_obj)
+    action, slot, bag = aw.new_slotted_action(name, arm_obj)
     aw.write_curves(bag, body.curves, frames, body.columns)
     use_quaternion_rotation(arm_obj)
     aw.assign_action(arm_obj, action, slot)
@@ -462,6 +494,8 @@ def _write_body_action(
             "start_frame": int(frames[0]),
             "timecode_start": None if timecode is None else str(timecode),
             "timecode_rate": None if timecode is None else str(timecode.rate),
+            "performer": member.id,
+            "performer_name": member.name,
             "bone_map": {
                 role: character.bone_names[i] for role, i in sorted(character.roles.items())
             },
@@ -471,6 +505,14 @@ def _write_body_action(
     action.use_frame_range = True
     action.frame_start, action.frame_end = int(frames[0]), int(frames[-1])
     return action, slot
+
+
+def action_name(take_path: str | Path, take: TakeArrays) -> str:
+    """The body action's (and NLA strip's) name: the take's file stem, then the
+    performer's name when the take's cast has more than one performer (two rigs baked from
+    one take never share a name)."""
+    stem = Path(take_path).stem
+    return f"{stem} {take.member.name}" if len(take.cast.members) > 1 else stem
 
 
 @dataclass(frozen=True)
@@ -528,12 +570,13 @@ def _finish_scene(
     options: BakeOptions,
     frames: np.ndarray,
     fps: float,
+    name: str,
 ) -> None:
     """The scene plays the take: its frame range (the keyed ``frames``) and rate; the
-    action also pushed into an NLA strip named after the take, starting at the first key,
-    when ``options.nla_strip``."""
+    action also pushed into an NLA strip ``name`` (the action's), starting at the first
+    key, when ``options.nla_strip``."""
+    del take_path
     if options.nla_strip:
-        name = Path(take_path).stem
         track = arm_obj.animation_data.nla_tracks.new()
         track.name = name
         strip = track.strips.new(name, int(frames[0]), action)
@@ -626,7 +669,7 @@ def bake_take(
     scene_frame_s = scene.render.fps_base / scene.render.fps
     rig = _read_rig(arm_obj, options)
     progress(0.0, "reading the take")
-    take = _read_take(take_path, report)
+    take = _read_take(take_path, report, options.performer)
     clock.lap("read")
 
     fps = bake_rate(take, scene, options)
@@ -643,6 +686,8 @@ def bake_take(
     first = first_key_frame(take, fps, options)
     first = _within_frame_limit(take_path, take, first, len(grid), options, report)
     timecode = take.timecode(0)
+    member, name = take.member, action_name(take_path, take)
+    unknown_frames = sum(take.unknown_performers.values())
     body = _body_curves(rig, len(grid))
     clock.lap("setup")  # the solver's plan and tables, the curves
 
@@ -652,13 +697,13 @@ def bake_take(
     # hundred megabytes for an hour's take) go before the keys are made, when the process
     # peaks.
     camera = None
-    if take.camera is not None:
+    if take.camera is not None and options.camera:
         camera = TakeCamera(take.times_s, take.camera, take.camera_valid, take.header)
     del take, resampler
     progress(0.7, "writing keys")
     frames = np.arange(first, first + len(grid), dtype=float)
     action, slot = _write_body_action(
-        take_path, arm_obj, prepared, profile, body, frames, fps, timecode
+        take_path, arm_obj, prepared, profile, body, frames, fps, timecode, member, name
     )
     del body
     clock.lap("keys")
@@ -668,27 +713,30 @@ def bake_take(
         progress(0.85, "baking the camera")
         delays = options.delays or LiveDelays()
         camera_after_body_s = delays.after_body_s(scene_frame_s)
-        name = f"{Path(take_path).stem} camera"
+        camera_name = f"{Path(take_path).stem} camera"
         camera_action = _bake_take_camera(
-            scene, camera, grid, frames, fps, camera_after_body_s, name
+            scene, camera, grid, frames, fps, camera_after_body_s, camera_name
         )
         clock.lap("camera")
 
-    _finish_scene(take_path, scene, arm_obj, action, slot, options, frames, fps)
+    _finish_scene(take_path, scene, arm_obj, action, slot, options, frames, fps, name)
     progress(1.0, "done")
     at = f" from frame {first}" + ("" if timecode is None else f" (timecode {timecode})")
-    report("INFO", f"baked {len(grid)} frames at {fps:g} fps{at} into {action.name!r}")
-    name = Path(take_path).stem
+    who = f" of performer {member.id} ({member.name!r})"
+    report("INFO", f"baked {len(grid)} frames{who} at {fps:g} fps{at} into {action.name!r}")
     return BakeResult(
         action,
         camera_action,
         len(grid),
         fps,
         resample_report,
-        name,
+        Path(take_path).stem,
         clock.timings,
         first,
         timecode,
+        member.id,
+        member.name,
+        unknown_frames,
     )
 
 

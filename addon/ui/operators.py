@@ -8,6 +8,7 @@ import functools
 import bpy
 
 from ...common.body import LANDMARKS as LANDMARK_NAMES
+from ...common.wire import PERFORMER_MAX
 from ...rigs.build_lucy import ARMATURE_NAME, build_lucy_rig
 from ..blender.bake import MAXFRAME
 from ..blender.render_setup import RenderOptions, setup_render
@@ -166,6 +167,14 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
         min=0,
         max=MAXFRAME,
     )
+    performer: bpy.props.IntProperty(
+        name="Performer",
+        description="The performer (an id of the take's cast) whose frames are baked onto "
+        "the rig: 0 is the first or only performer",
+        default=0,
+        min=0,
+        max=PERFORMER_MAX,
+    )
 
     @classmethod
     def poll(cls, context):
@@ -181,6 +190,7 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
             fps=self.fps or None,
             nla_strip=self.nla_strip,
             start_frame=None if self.at_timecode else self.start_frame,
+            performer=self.performer,
         )
         with _progress_bar(context) as progress:
             rig = _rig_for(context)
