@@ -3,12 +3,14 @@ profile given by hand."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from ..cast_takes import Performance, cast_entry, write_cast_take
 from ..conftest import REPO, run_lucy
 
 pytestmark = pytest.mark.blender
@@ -108,3 +110,69 @@ def test_calibrate_names_the_missing_step(ext_module, tmp_path):
     with pytest.raises(ValueError, match=r"step '\w+' \(.*\) not found"):
         commands.calibrate_file(take, tmp_path / "p.json")
     assert not (tmp_path / "p.json").exists()
+
+
+# -- calibration per performer: two performers' calibration sequences in one take --------
+
+DUET = {
+    0: ("anna", "sim://calibration?height=1.62&arm=1.1&seed=7&mount=points"),
+    1: ("ben", "sim://calibration?height=1.86&leg=0.95&seed=11&mount=points"),
+}
+
+
+@pytest.fixture(scope="module")
+def duet_calibration(ext_module, tmp_path_factory):
+    """Two performers doing the calibration sequence side by side on one stream (a frame
+    each per cycle at 60 Hz, 30.5 s), on real devices: the cast carries no profiles."""
+    performers = ext_module("bridge.performers")
+    times = np.arange(int(30.5 * 60)) / 60.0
+    played = {i: performers.open_performer(url) for i, (_, url) in DUET.items()}
+    path = tmp_path_factory.mktemp("takes") / "duet-calibration.take"
+    header = {
+        "cast": [cast_entry(i, name, [f"flock-{name}"], None) for i, (name, _) in DUET.items()],
+        "performers": {f"flock-{name}": None for name, _ in DUET.values()},
+    }
+    write_cast_take(
+        path,
+        ext_module("common.take"),
+        ext_module("common.wire"),
+        [Performance.of(i, p.sample(times)) for i, p in played.items()],
+        header,
+        stray={100: 3},  # one frame of a performer the cast lacks
+    )
+    truths = {i: p.calibration() for i, p in played.items()}
+    return path, truths
+
+
+def test_calibrate_one_performer_of_a_take_of_two(duet_calibration, ext_module, tmp_path):
+    take, truths = duet_calibration
+    profile_module = ext_module("addon.core.profile")
+    out = tmp_path / "ben.json"
+    result = run_lucy("calibrate", str(take), "--performer", "1", "--out", str(out))
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert "1 frames of unknown performer ids {3} skipped" in result.stdout
+    commands = ext_module("addon.commands")
+    anna = commands.calibrate_file(take, tmp_path / "anna.json")  # performer 0 by default
+    ben = profile_module.PerformerProfile.load(out)
+    for performer, profile in ((0, anna), (1, ben)):
+        truth = profile_module.PerformerProfile.from_dict(truths[performer])
+        assert profile.name == DUET[performer][0]  # the cast's name for the id
+        assert profile.height == pytest.approx(truth.height, abs=0.01), performer
+        for name, length in truth.segments.items():
+            assert profile.segments[name] == pytest.approx(length, abs=0.01), (performer, name)
+    assert abs(anna.height - ben.height) > 0.2
+    with pytest.raises(ValueError, match=r"performer 4 is not .* 0 \('anna'\), 1 \('ben'\)"):
+        commands.calibrate_file(take, tmp_path / "nobody.json", performer=4)
+    assert not (tmp_path / "nobody.json").exists()
+
+
+def test_a_bake_calibrates_the_performer_it_bakes(bpy, lucy_rig, ext_module, duet_calibration):
+    """No profile in the cast: the bake of performer 1 calibrates performer 1's frames."""
+    take, truths = duet_calibration
+    bake = ext_module("addon.blender.bake")
+    options = bake.BakeOptions(fps=30, start_frame=1, performer=1)
+    result = bake.bake_take(take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
+    stored = json.loads(result.action["lucy_profile"])
+    assert stored["name"] == "ben"
+    assert stored["height"] == pytest.approx(truths[1]["height"], abs=0.01)
+    assert result.action.name == "duet-calibration ben"
