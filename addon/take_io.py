@@ -253,7 +253,9 @@ def load_take(path: str | Path, performer: int | None = None) -> TakeArrays:
     unknown = ~np.isin(batch.performer, cast.ids)
     counted = np.unique(batch.performer[unknown], return_counts=True)
     unknown_performers = {int(i): int(n) for i, n in zip(*counted, strict=True)}
-    keep = None if performer is None else np.flatnonzero(batch.performer == performer)
+    keep = None  # every frame (a take of one performer: no copy of any column)
+    if performer is not None and not (batch.performer == performer).all():
+        keep = np.flatnonzero(batch.performer == performer)
     kept = len(batch) if keep is None else len(keep)
     take.report.frames = kept
     if kept < 2:

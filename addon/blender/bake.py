@@ -562,7 +562,6 @@ def _bake_take_camera(
 
 
 def _finish_scene(
-    take_path: str | Path,
     scene: bpy.types.Scene,
     arm_obj: bpy.types.Object,
     action: bpy.types.Action,
@@ -575,7 +574,6 @@ def _finish_scene(
     """The scene plays the take: its frame range (the keyed ``frames``) and rate; the
     action also pushed into an NLA strip ``name`` (the action's), starting at the first
     key, when ``options.nla_strip``."""
-    del take_path
     if options.nla_strip:
         track = arm_obj.animation_data.nla_tracks.new()
         track.name = name
@@ -719,7 +717,7 @@ def bake_take(
         )
         clock.lap("camera")
 
-    _finish_scene(take_path, scene, arm_obj, action, slot, options, frames, fps, name)
+    _finish_scene(scene, arm_obj, action, slot, options, frames, fps, name)
     progress(1.0, "done")
     at = f" from frame {first}" + ("" if timecode is None else f" (timecode {timecode})")
     who = f" of performer {member.id} ({member.name!r})"
