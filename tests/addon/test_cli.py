@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from lucy_live.addon import cli as lucy
 
 
@@ -100,3 +102,26 @@ def test_the_lucy_command_gets_opentimelineio_wherever_the_project_installs_it()
     assert '"opentimelineio==0.18.1"' in recipe and "--no-deps -e ." in recipe
     manifest = tomllib.loads((REPO / "blender_manifest.toml").read_text())
     assert not any("opentimelineio" in wheel for wheel in manifest["wheels"])
+
+
+def test_bind_pairs_a_performer_id_with_an_armature_name():
+    assert lucy.parse_bind("1=Ben") == (1, "Ben")
+    assert lucy.parse_bind("0=Lucy=2") == (0, "Lucy=2")  # the name is what follows the first =
+
+
+@pytest.mark.parametrize(
+    ("argv", "why"),
+    [
+        (["--bind", "Ben"], "'Ben': expected PERFORMER=ARMATURE"),
+        (["--bind", "x=Ben"], "'x=Ben': expected PERFORMER=ARMATURE"),
+        (["--bind", "255=Ben"], "'255=Ben': expected PERFORMER=ARMATURE"),
+        (["--bind", "1="], "'1=': expected PERFORMER=ARMATURE"),
+        (["--performer", "-1"], "-1: expected a performer id 0..254"),
+        (["--performer", "one"], "'one': expected a performer id 0..254"),
+    ],
+)
+def test_bake_refuses_a_bad_performer_or_bind_before_blender_boots(tmp_path, capsys, argv, why):
+    with pytest.raises(SystemExit) as exit_:
+        lucy.main(["bake", str(tmp_path / "t.take"), "--out", str(tmp_path / "o.blend"), *argv])
+    assert exit_.value.code == 2
+    assert why in capsys.readouterr().err
