@@ -65,13 +65,18 @@ def start_recording(
     lens: LensCalibration,
     delays: LiveDelays,
     frame_s: float,
+    cast: list[dict] | None = None,
 ) -> LiveRecording:
     """Start the receiver recording the take ``path`` and return its :class:`LiveRecording`.
     Frames captured from now on are in the take; the first pose noted must find its
     bracketing frames in it: one frame's margin, plus how much earlier than the body the
-    camera or the lens is taken (``delays`` at frames of ``frame_s`` seconds)."""
+    camera or the lens is taken (``delays`` at frames of ``frame_s`` seconds). ``cast``:
+    the take header's cast (the bound performers, each with its profile), when known."""
     performers = {"live": profile.to_dict()} if profile is not None else {}
-    receiver.start_recording(path, header={"performers": performers, "lens": lens.to_json()})
+    header = {"performers": performers, "lens": lens.to_json()}
+    if cast:
+        header["cast"] = cast
+    receiver.start_recording(path, header=header)
     margin_ns = MARGIN_NS + int(delays.lead_before_body_s(frame_s) * 1e9)
     # Frames captured after the newest one held are in the take: on the bridge's own
     # capture clock, whichever machine the bridge runs on.
@@ -83,22 +88,24 @@ def start_recording(
 def bake_recording(
     receiver: LiveReceiver,
     recording: LiveRecording | None,
-    arm_name: str,
+    rigs: list[tuple[str, BakeOptions]],
     scene: bpy.types.Scene,
-    options: BakeOptions,
     **callbacks,
-) -> BakeResult:
-    """Stop the receiver's recording and bake its take onto the armature ``arm_name``
-    with ``options`` (the session's profile, tables, method, target and delays), keyed at
-    the capture times ``recording`` showed.
-    ``callbacks``: the bake's ``progress`` and ``report``, where given."""
+) -> list[BakeResult]:
+    """Stop the receiver's recording and bake its take onto each armature of ``rigs``
+    (name, options: that character's performer, profile and tables, the session's method,
+    target and delays), keyed at the capture times ``recording`` solved (every performer's
+    frames of a bridge cycle share one capture time). The studio camera is keyed once,
+    with the first. ``callbacks``: the bake's ``progress`` and ``report``, where given."""
     summary = receiver.stop_recording()
     times = list(recording.solved_times_s) if recording is not None else []
     if summary is None or len(times) < 2:
         raise BakeError("nothing recorded to bake: record for at least two live frames")
-    arm_obj = bpy.data.objects.get(arm_name)
-    if arm_obj is None:
-        raise BakeError(f"no armature named {arm_name!r} to bake onto")
-    return bake_take(
-        summary.path, arm_obj, scene, replace(options, times_s=tuple(times)), **callbacks
-    )
+    missing = [name for name, _options in rigs if bpy.data.objects.get(name) is None]
+    if missing:
+        raise BakeError(f"no armature named {', '.join(map(repr, missing))} to bake onto")
+    results = []
+    for index, (name, options) in enumerate(rigs):
+        keyed = replace(options, times_s=tuple(times), camera=options.camera and index == 0)
+        results.append(bake_take(summary.path, bpy.data.objects[name], scene, keyed, **callbacks))
+    return results

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import bpy
 from bpy.app.handlers import persistent
@@ -126,6 +126,7 @@ class LiveSession:
         self.calibration_performer = performer
         self.last_calibration_message = ""
         self.recording: LiveRecording | None = None  # the last one started (its times kept)
+        self.recording_bakes: list[BakeResult] = []  # one per character, of the last bake
         self.status = LiveStatus()
         self.frame_lock = FrameLock()
         # Called with (frame count, performer id, CharacterPose) for every locked frame
@@ -256,8 +257,26 @@ class LiveSession:
         :meth:`stop_recording_and_bake` keys the very poses that were shown live."""
         frame_s = self.frame_seconds(bpy.context.scene)
         self.recording = start_recording(
-            self.receiver, path, self.profile, self.lens, self.delays, frame_s
+            self.receiver, path, self.profile, self.lens, self.delays, frame_s, self.cast()
         )
+
+    def cast(self) -> list[dict]:
+        """The bound performers as a take header's cast: id, name (the bridge's, when it
+        announces one), devices, profile (the one driving the character)."""
+        announced = self.bridge_status.cast() if self.bridge_status is not None else {}
+        cast = []
+        for character in self.characters:
+            entry = announced.get(character.performer) or {}
+            profile = character.profile
+            cast.append(
+                {
+                    "id": character.performer,
+                    "name": entry.get("name") or f"performer {character.performer}",
+                    "devices": list(entry.get("devices") or []),
+                    "profile": profile.to_dict() if profile is not None else None,
+                }
+            )
+        return cast
 
     @property
     def recorded_times_s(self) -> list[float]:
@@ -273,8 +292,10 @@ class LiveSession:
     def stop_recording_and_bake(
         self, scene: bpy.types.Scene, progress=None, report: Report | None = None
     ) -> BakeResult:
-        """Stop recording and bake the take onto the rig with this session's profile,
-        tables, method, target and delays, keyed at the capture times shown live."""
+        """Stop recording and bake the take onto each character's rig (its performer, its
+        profile and tables; this session's method, target and delays), keyed at the
+        capture times solved live. Returns the first character's result; all are in
+        :attr:`recording_bakes`."""
         grid = self.frame_grid() if self.lock_to_studio else None
         options = BakeOptions(
             method=self.method,
@@ -287,9 +308,17 @@ class LiveSession:
             delay_frame_s=self.frame_seconds(scene),
         )
         callbacks = {k: v for k, v in (("progress", progress), ("report", report)) if v}
-        return bake_recording(
-            self.receiver, self.recording, self.rig_name, scene, options, **callbacks
+        rigs = [
+            (
+                c.rig_name,
+                replace(options, performer=c.performer, profile=c.profile, tables=c.tables),
+            )
+            for c in self.characters
+        ]
+        self.recording_bakes = bake_recording(
+            self.receiver, self.recording, rigs, scene, **callbacks
         )
+        return self.recording_bakes[0]
 
     # -- calibration (:mod:`.live_calibration`) ----------------------------------------
     def start_calibration(
