@@ -10,7 +10,14 @@ Decoding happens on the receiver's thread as datagrams arrive, not in the tick; 
 per datagram is measured separately. A stage breakdown is timed on the same frames with
 the same public pieces.
 
-    .venv/bin/python bench/live.py [--ticks 2000]
+Then the frame lock: for each of 25, 29.97 drop-frame and 59.94 drop-frame timecode, the
+bridge streams with that rate and the session ticks as Blender's timer would call it
+(each tick, then the scene evaluated, then a sleep of what the tick asks for,
+``seconds_to_next_tick``) for ``--lock-seconds``: frames shown, repeated and skipped
+against the studio frame clock, and the tick's phase against it (|phase - target|,
+median and p99, in frames and ms).
+
+    .venv/bin/python bench/live.py [--ticks 2000] [--lock-seconds 60]
 
 Results go to ``docs/bench-live.md``.
 """
@@ -19,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import os
 import platform
 import subprocess
@@ -51,6 +59,8 @@ def _ms(values) -> tuple[float, float, float]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=2000)
+    parser.add_argument("--lock-seconds", type=float, default=60.0)
+    parser.add_argument("--json", help="also write the figures as JSON here")
     parser.add_argument("--out", default=str(REPO / "docs" / "bench-live.md"))
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="lucy-bench-live-"))
@@ -119,6 +129,11 @@ def main() -> int:
         process.communicate()
     if len(tick_s) < args.ticks:
         print(f"only {len(tick_s)} ticks applied before the bridge ended", file=sys.stderr)
+    locks = [
+        frame_lock_run(bpy, live, rig, profile, work, rate, args.lock_seconds)
+        for rate in (("25", 25.0), ("29.97df", 30000 / 1001), ("59.94df", 60000 / 1001))
+        if args.lock_seconds > 0
+    ]
 
     wire = module("common.wire")
     frame = wire.Frame(sequence=1, capture_time_ns=1)
@@ -158,11 +173,97 @@ def main() -> int:
         f"{stats.late} late, {stats.malformed} malformed; transit median "
         f"{stats.transit_median_ms} ms.",
         "",
+        *frame_lock_lines(locks, args.lock_seconds),
     ]
     text = "\n".join(lines)
+    if args.json:
+        Path(args.json).write_text(
+            json.dumps({"tick_ms": tick, "tick_and_depsgraph_ms": both, "frame_lock": locks})
+        )
     Path(args.out).write_text(text)
     print(text)
     return 0
+
+
+def frame_lock_run(bpy, live, rig, profile, work: Path, rate, seconds: float) -> dict:
+    """One rate's frame-lock figures: the bridge streams with ``rate`` (spelling, fps)
+    timecode, the session ticks as the timer would for ``seconds``."""
+    spelling, fps = rate
+    scene = bpy.context.scene
+    session = live.LiveSession(rig.name, profile, port=0).start()
+    config = work / f"studio-{spelling}.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
+        f'[timecode]\nrate = "{spelling}"\n'
+        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
+        '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1"\n'
+    )
+    process = _bridge("run", "--config", str(config), "--seconds", str(int(seconds + 15)))
+    tick_s = []
+    try:
+        deadline = time.monotonic() + 15
+        while session.status.applied < 5 and time.monotonic() < deadline:
+            session.tick(scene)
+            time.sleep(0.01)
+        session.frame_lock = live.FrameLock()  # count from here: the warm-up is not scored
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and process.poll() is None:
+            start = time.perf_counter()
+            if session.tick(scene):
+                tick_s.append(time.perf_counter() - start)
+            bpy.context.view_layer.update()
+            time.sleep(session.seconds_to_next_tick(scene))
+        lock = session.frame_lock_stats()
+        status = session.status
+    finally:
+        session.stop()
+        process.kill()
+        process.communicate()
+    frame_ms = 1000 / fps
+    median, p99 = lock.phase_median_frames, lock.phase_p99_frames
+    return {
+        "rate": spelling,
+        "seconds": seconds,
+        "locked": status.locked,
+        "shown": lock.shown,
+        "expected": round(seconds * fps),
+        "repeated": lock.repeated,
+        "skipped": lock.skipped,
+        "late": status.late,
+        "phase_median_frames": median,
+        "phase_p99_frames": p99,
+        "phase_median_ms": None if median is None else median * frame_ms,
+        "phase_p99_ms": None if p99 is None else p99 * frame_ms,
+        "tick_median_ms": float(np.median(tick_s) * 1000) if tick_s else None,
+    }
+
+
+def frame_lock_lines(locks: list[dict], seconds: float) -> list[str]:
+    if not locks:
+        return []
+    lines = [
+        "## Frame lock",
+        "",
+        f"Each rate for {seconds:.0f} s: the bridge stamps that timecode, the session ticks "
+        "as Blender's timer calls it (tick, scene evaluation, then the wait the tick asks "
+        "for) and counts against the studio frame clock. Phase: |the tick's moment in its "
+        "frame - the target (a quarter frame after the frame starts)|. Goal: 0 skipped, 0 "
+        "repeated, phase p99 under a quarter frame.",
+        "",
+        "| rate | locked | frames shown (expected) | repeated | skipped | late | "
+        "phase median (frame, ms) | phase p99 (frame, ms) | goal met | tick median (ms) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in locks:
+        met = r["repeated"] == 0 and r["skipped"] == 0 and (r["phase_p99_frames"] or 1) < 0.25
+        lines.append(
+            f"| {r['rate']} | {r['locked']} | {r['shown']} ({r['expected']}) | {r['repeated']} | "
+            f"{r['skipped']} | {r['late']} | {r['phase_median_frames']:.3f}, "
+            f"{r['phase_median_ms']:.2f} | {r['phase_p99_frames']:.3f}, {r['phase_p99_ms']:.2f} | "
+            f"{'yes' if met else 'no'} | {r['tick_median_ms']:.3f} |"
+        )
+    lines.append("")
+    return lines
 
 
 if __name__ == "__main__":

@@ -32,7 +32,8 @@ from .tables_editor import tables_from_armature
 
 class LiveCharacter:
     """Performer ``performer`` (a wire performer id) driving the armature ``rig_name``
-    with ``profile`` (None until calibrated, loaded or announced by the bridge)."""
+    with ``profile`` (None until calibrated, loaded or announced by the bridge); ``target``
+    what to drive on this rig (None: the session's; FK for a rig without IK controls)."""
 
     def __init__(
         self,
@@ -40,12 +41,14 @@ class LiveCharacter:
         performer: int = 0,
         profile: PerformerProfile | None = None,
         tables: CorrespondenceTables | None = None,
+        target: DriveTarget | str | None = None,
     ) -> None:
         if not 0 <= performer <= 254:
             raise ValueError(f"performer {performer}: expected an id from 0 to 254")
         self.rig_name = rig_name
         self.performer = performer
         self.profile = profile
+        self.target = None if target is None else DriveTarget(target)  # None: the session's
         self._tables = tables
         self.prepared: PreparedRig | None = None  # for the rig named rig_name, once read
         self._previous_rotation: np.ndarray | None = None  # the last write's, for signs
@@ -79,6 +82,7 @@ class LiveCharacter:
     def ready(self, arm_obj: bpy.types.Object, method: RetargetMethod, target: DriveTarget):
         """Prepare the solver and channel plan for ``arm_obj`` (again after a file load)
         as the bake prepares them, set the rig to be driven, and sync the edited tables."""
+        target = self.target or target
         if self.prepared is None or self.prepared.rig.arm_name != arm_obj.name:
             prepared = prepare_rig(arm_obj, self.profile, self._tables, method, target)
             self.prepared = prepared

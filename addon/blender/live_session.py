@@ -159,15 +159,20 @@ class LiveSession:
         self.primary.forget_scene()
 
     def bind(
-        self, rig_name: str, performer: int, profile: PerformerProfile | None = None
+        self,
+        rig_name: str,
+        performer: int,
+        profile: PerformerProfile | None = None,
+        target: DriveTarget | str | None = None,
     ) -> LiveCharacter:
         """Drive the armature ``rig_name`` with performer ``performer``'s frames (replacing
         that performer's or that rig's binding). ``profile`` None: the one the bridge
-        announces for that performer (a virtual one), else calibrate."""
+        announces for that performer (a virtual one), else calibrate. ``target`` None:
+        the session's."""
         self.characters = [
             c for c in self.characters if c.performer != performer and c.rig_name != rig_name
         ]
-        character = LiveCharacter(rig_name, performer, profile)
+        character = LiveCharacter(rig_name, performer, profile, target=target)
         self.characters.append(character)
         self.characters.sort(key=lambda c: c.performer)
         return character
@@ -311,7 +316,13 @@ class LiveSession:
         rigs = [
             (
                 c.rig_name,
-                replace(options, performer=c.performer, profile=c.profile, tables=c.tables),
+                replace(
+                    options,
+                    performer=c.performer,
+                    profile=c.profile,
+                    tables=c.tables,
+                    target=c.target or self.target,
+                ),
             )
             for c in self.characters
         ]
