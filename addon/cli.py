@@ -143,6 +143,18 @@ def _parser() -> argparse.ArgumentParser:
         default=0,
         help="the performer (an id of the take's cast) to calibrate (default 0)",
     )
+    _add_live(sub)
+    _add_takes(sub)
+    bake.add_argument(
+        "--bone-map",
+        type=Path,
+        help="bone-map preset JSON for the rig (default: stored on the rig, else detected)",
+    )
+    return parser
+
+
+def _add_live(sub) -> None:
+    """``lucy live``'s arguments."""
     live = sub.add_parser("live", help="drive Lucy live from the bridge's UDP stream, headless")
     live.add_argument("--source", required=True, help="udp://HOST:PORT the bridge sends to")
     live.add_argument(
@@ -170,6 +182,10 @@ def _parser() -> argparse.ArgumentParser:
     live.add_argument(
         "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
     )
+
+
+def _add_takes(sub) -> None:
+    """``lucy takes``'s arguments."""
     takes = sub.add_parser(
         "takes",
         help="list takes (timecode, frames, performers); --otio writes their timeline",
@@ -184,12 +200,6 @@ def _parser() -> argparse.ArgumentParser:
         metavar="FILE.otio",
         help="also write an OpenTimelineIO timeline of the takes, placed at their timecodes",
     )
-    bake.add_argument(
-        "--bone-map",
-        type=Path,
-        help="bone-map preset JSON for the rig (default: stored on the rig, else detected)",
-    )
-    return parser
 
 
 def _output_folders(args) -> list[tuple[str, Path, Path]]:
