@@ -71,6 +71,10 @@ def test_lucy_live_records_renders_and_summarises(built_rig_file, tmp_path):
     assert live["received"] > 100 and live["malformed"] == 0 and live["restarts"] == 0
     assert live["applied"] >= 30 and live["rendered"] >= 1
     assert live["resolution"] == [64, 36]
+    # The bridge stamps timecode (30 fps, its default): the ticks locked to its frame clock.
+    assert live["locked"] and live["timecode_rate"] == "30" and live["frames_shown"] >= 30
+    assert live["clock_warning"] == "" and abs(live["clock_offset_ms"]) < 1000
+    assert live["performer_frames"] == {"0": live["received"]} and live["unknown_performers"] == {}
     assert len(live["transit_ms_per_s"]) == len(live["frames_per_s"]) >= 1
     assert any(median is not None for median, _ in live["transit_ms_per_s"])
     assert live["recorded_frames"] > 100 and (tmp_path / "live.take").stat().st_size > 0

@@ -194,3 +194,40 @@ def test_a_profile_loaded_is_kept_in_the_blend_and_saved_back_as_json(bpy, tmp_p
         bpy.ops.lucy.live_load_profile(filepath=str(broken))
     again = settings_mod.stored_profile(bpy.context.scene.lucy.live)
     assert again is not None and again.to_dict() == kept.to_dict()
+
+
+def test_performers_list_binds_rigs_saves_and_loads_a_preset(bpy, lucy_rig, tmp_path, ext_module):
+    from ...humanoids import build_armature, humanoid
+
+    settings_mod = ext_module("addon.blender.live_settings")
+    live = bpy.context.scene.lucy.live
+    ben = build_armature(bpy, "Ben", humanoid("mixamo", "A"))
+    live.rig = lucy_rig
+    assert bpy.ops.lucy.live_performer_add() == {"FINISHED"}
+    assert live.performers[0].performer == 1  # the first id not yet bound
+    live.performers[0].rig = ben
+    log = draw(bpy, "LUCY_PT_live")
+    assert ("template_list", "LUCY_UL_performers", "performers") in log
+    session = settings_mod.session_from_settings(bpy.context.scene)
+    assert [(c.performer, c.rig_name) for c in session.characters] == [
+        (0, lucy_rig.name),
+        (1, "Ben"),
+    ]
+    path = tmp_path / "studio-a.json"
+    assert bpy.ops.lucy.live_performers_save(filepath=str(path)) == {"FINISHED"}
+    assert bpy.ops.lucy.live_performer_remove() == {"FINISHED"}
+    assert len(live.performers) == 0
+    assert bpy.ops.lucy.live_performers_load(filepath=str(path)) == {"FINISHED"}
+    assert [(i.performer, i.rig.name) for i in live.performers] == [(1, "Ben")]
+    # The same rig twice: refused with both performers named, nothing started.
+    live.performers[0].rig = lucy_rig
+    with pytest.raises(ValueError, match=r"rig 'Lucy' is bound to performers 0 and 1"):
+        settings_mod.session_from_settings(bpy.context.scene)
+    # A preset naming a rig this file lacks: refused, naming it; the list is unchanged.
+    data = json.loads(path.read_text())
+    data["bindings"][1]["rig"] = "Nobody"
+    other = tmp_path / "studio-b.json"
+    other.write_text(json.dumps(data))
+    with pytest.raises(RuntimeError, match=r"studio-b\.json: no armature named 'Nobody'"):
+        bpy.ops.lucy.live_performers_load(filepath=str(other))
+    assert [(i.performer, i.rig.name) for i in live.performers] == [(1, "Lucy")]
