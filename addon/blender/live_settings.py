@@ -128,10 +128,28 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
         drive_camera=live.drive_camera,
         camera_name=live.camera.name if live.camera else None,
     )
+    profiles = {item.performer: item.profile_json for item in live.performers}
     for binding in bindings:
         if binding.performer != live.performer:
-            session.bind(binding.rig, binding.performer)
+            text = profiles.get(binding.performer)
+            session.bind(binding.rig, binding.performer, _profile_from_json(text) if text else None)
     return session
+
+
+def store_profiles(scene: bpy.types.Scene, session: LiveSession) -> None:
+    """Keep every character's profile in the .blend: the first in the live settings, the
+    others on their Performers rows."""
+    live = scene.lucy.live
+    rows = {item.performer: item for item in live.performers}
+    for character in session.characters:
+        if character.profile is None:
+            continue
+        if character is session.primary:
+            store_profile(live, character.profile)
+        elif character.performer in rows:
+            rows[character.performer].profile_json = json.dumps(
+                character.profile.to_dict(), sort_keys=True
+            )
 
 
 def bindings_from_settings(live, first_rig: str | None = None) -> list[PerformerBinding]:

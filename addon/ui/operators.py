@@ -237,11 +237,10 @@ class LUCY_OT_live_stop(bpy.types.Operator):
 
     def execute(self, context):
         from ..blender.live_session import active_session, stop_session
-        from ..blender.live_settings import store_profile
+        from ..blender.live_settings import store_profiles
 
         session = active_session()
-        if session.profile is not None:
-            store_profile(context.scene.lucy.live, session.profile)  # kept in the .blend
+        store_profiles(context.scene, session)  # every performer's, kept in the .blend
         stop_session()
         return {"FINISHED"}
 
@@ -262,7 +261,7 @@ class LUCY_OT_live_record(bpy.types.Operator):
     @reports_errors
     def execute(self, context):
         from ..blender.live_session import active_session
-        from ..blender.live_settings import new_take_path, store_profile
+        from ..blender.live_settings import new_take_path, store_profiles
 
         session = active_session()
         if not session.receiver.recording:
@@ -275,8 +274,7 @@ class LUCY_OT_live_record(bpy.types.Operator):
             result = session.stop_recording_and_bake(
                 context.scene, progress=progress, report=_reporter(self)
             )
-        if session.profile is not None:
-            store_profile(context.scene.lucy.live, session.profile)
+        store_profiles(context.scene, session)
         self.report({"INFO"}, f"Baked {result.frames} frames into {result.action.name!r}")
         return {"FINISHED"}
 
@@ -768,10 +766,14 @@ class LUCY_OT_calibrate_start(bpy.types.Operator):
         session = _live_session()
         return session is not None and session.calibration is None
 
+    @reports_errors
     def execute(self, context):
         live = context.scene.lucy.live
         wizard = _live_session().start_calibration(
-            live.calibration_height, live.calibration_countdown, live.calibration_hold
+            live.calibration_height,
+            live.calibration_countdown,
+            live.calibration_hold,
+            performer=live.calibration_performer,
         )
         self.report({"INFO"}, f"Calibration: {wizard.session.current.instruction}")
         return {"FINISHED"}

@@ -227,6 +227,7 @@ class LUCY_PT_calibration(bpy.types.Panel):
         wizard = session.calibration
         if wizard is None:
             row = layout.row(align=True)
+            row.prop(live, "calibration_performer")
             row.prop(live, "calibration_height")
             row.prop(live, "calibration_countdown")
             row.prop(live, "calibration_hold")

@@ -47,6 +47,9 @@ class LucyPerformerBinding(bpy.types.PropertyGroup):
         poll=_is_armature,
         description="The character this performer drives",
     )
+    profile_json: bpy.props.StringProperty(
+        name="Profile", description="This performer's profile (JSON)", options={"HIDDEN"}
+    )
 
 
 class LucyLiveSettings(bpy.types.PropertyGroup):
@@ -83,6 +86,13 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
         max=254,
     )
     performers: bpy.props.CollectionProperty(type=LucyPerformerBinding)
+    calibration_performer: bpy.props.IntProperty(
+        name="Performer",
+        description="The performer id to calibrate (each performer has its own profile)",
+        default=0,
+        min=0,
+        max=254,
+    )
     performer_index: bpy.props.IntProperty(name="Active Performer")
     camera: bpy.props.PointerProperty(
         name="Camera",
