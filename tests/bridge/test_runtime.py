@@ -8,6 +8,7 @@ import time
 
 from lucy_live.bridge import config
 from lucy_live.bridge.runtime import Bridge
+from lucy_live.common.timecode import Timecode
 
 from ..ports import free_udp_port
 
@@ -103,7 +104,13 @@ def test_the_status_datagram_carries_the_studio_clock():
             bridge.stop()
     assert before["rate"] == "59.94df" and before["source"] == "free-run"
     assert before["current"].startswith("07:00:0")  # the clock now, before any frame
+    # The frame clock receivers lock to (added with the grid: the assertion above it is
+    # unchanged): free run, the start timecode's frame where the bridge started.
+    grid = after.pop("grid")
     assert after == {"rate": "59.94df", "source": "free-run", "current": "07:00:00;59"}
+    start = Timecode.parse("07:00:00;00", "59.94df")
+    assert grid == {**bridge.studio_clock.grid().to_dict(), "anchor_frame": start.frame}
+    assert grid["rate"] == "59.94df"
 
 
 def test_the_take_header_holds_the_timecode_rate_and_source(tmp_path):
