@@ -1,6 +1,7 @@
 """Studio configuration (TOML): devices by URL, which sensor is which body point, where
-each transmitter sits, where frames go. Checked completely before anything starts; every
-error names the file, the key and the form expected. Example: ``bridge/studios/*.toml``.
+each transmitter sits, whose body each device carries, where frames go. Checked completely
+before anything starts; every error names the file, the key and the form expected.
+Example: ``bridge/studios/*.toml``.
 
 ::
 
@@ -12,8 +13,12 @@ error names the file, the key and the form expected. Example: ``bridge/studios/*
     clock = "tracker-a"        # the device whose cycles make frames (default: first tracker)
     ttl = 1                    # multicast hops
 
+    [[performer]]              # optional: without any, one performer, id 0, "performer"
+    name = "anna"              # ids follow the order: 0, 1, ... (at most 255 performers)
+
     [[device]]
     name = "tracker-a"
+    performer = "anna"         # whose body (default: the first performer); never a camera
     url = "fastrak:///dev/ttyUSB0?baud=115200&format=binary&stations=1,2,3,4"
     points = { 1 = "waist", 2 = "neck", 3 = "head", 4 = "hand.L" }
     transmitter = { position = [0.0, 0.0, 1.0], orientation = [0.0, 1.0, 0.0, 0.0], units = "m" }
@@ -43,13 +48,26 @@ from ..common.rotation_floats import quat_from_euler_deg
 from ..common.timecode import RATE_FORMS, TIMECODE_FORM, Rate, Timecode, TimecodeError
 from . import readers, registry, studio_clock
 from .placement import Placement
+from .updates import BodyUpdate, CameraUpdate, PointUpdate
 
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 STRAIN_SLOTS = STRAIN_CHANNEL_COUNT
+DEFAULT_PERFORMER = "performer"  # the one performer of a studio without [[performer]] tables
+MAX_PERFORMERS = wire.PERFORMER_MAX + 1  # ids 0..254 (255 is reserved on the wire)
+PERFORMER_KEYS = ("name",)
 
 
 class ConfigError(ValueError):
     """A studio config that cannot be used: ``file: key: problem (expected form)``."""
+
+
+@dataclass(frozen=True)
+class PerformerConfig:
+    """One performer of the studio: ``id`` 0..254 (the wire's performer byte, in the
+    order of the ``[[performer]]`` tables) and its ``name``."""
+
+    id: int
+    name: str
 
 
 @dataclass
@@ -57,6 +75,9 @@ class DeviceConfig:
     name: str
     url: str
     reader: readers.Reader
+    # The id of the performer whose body (points, strain) it carries; None for a device
+    # of the studio itself (a camera: every performer's frames carry it).
+    performer: int | None = 0
     points: dict[str, int] = field(default_factory=dict)  # station/serial -> point index
     placement: Placement = field(default_factory=Placement)
     strain: list[int] = field(default_factory=list)  # device channel -> strain slot
@@ -73,6 +94,10 @@ class StudioConfig:
     ttl: int = 1
     clock: str | None = None
     devices: list[DeviceConfig] = field(default_factory=list)
+    # In id order; a studio without [[performer]] tables has one, id 0, "performer".
+    performers: list[PerformerConfig] = field(
+        default_factory=lambda: [PerformerConfig(0, DEFAULT_PERFORMER)]
+    )
     raw: dict = field(default_factory=dict)  # as read, for take headers
     lens: dict | None = None  # lens calibration for take headers (the add-on reads it)
     timecode: studio_clock.TimecodeConfig = field(default_factory=studio_clock.TimecodeConfig)
@@ -113,11 +138,14 @@ def _number(source, table, key, prefix, default, expected, low=None, high=None) 
 
 
 def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
-    known_top = {"output", "device", "lens", "timecode"}
+    known_top = {"output", "performer", "device", "lens", "timecode"}
     for key in data:
         if key not in known_top:
             raise _fail(
-                source, key, "unknown table", "[output], [[device]], [lens] and [timecode] tables"
+                source,
+                key,
+                "unknown table",
+                "[output], [[performer]], [[device]], [lens] and [timecode] tables",
             )
     output = data.get("output", {})
     if not isinstance(output, dict):
@@ -162,12 +190,14 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
         source, output, "stale_after_s", "output.", 0.25, "seconds 0.001..10", 0.001, 10
     )
     config.ttl = int(_number(source, output, "ttl", "output.", 1, "multicast hops 0..255", 0, 255))
+    config.performers = _performers(source, data.get("performer"))
     devices = data.get("device", [])
     if not isinstance(devices, list) or not devices:
         raise _fail(source, "device", "no devices", "one or more [[device]] tables with a url")
     names = set()
     for index, table in enumerate(devices):
         device = _device(source, index, table)
+        device.performer = _device_performer(source, index, table, device, config.performers)
         if device.name in names:
             raise _fail(
                 source,
@@ -189,8 +219,104 @@ def from_dict(data: dict, source: str = "<config>") -> StudioConfig:
     config.lens = _lens(source, data.get("lens"))
     config.timecode = timecode_config(source, data.get("timecode"), config.rate_hz)
     _check_points_unique(config)
+    _check_cast(config, data.get("performer") is not None)
     _check_udp_ports(config, source)
     return config
+
+
+def _performers(source: str, tables) -> list[PerformerConfig]:
+    """The ``[[performer]]`` tables (None: absent, one performer ``"performer"``), ids in
+    order from 0."""
+    expected = '[[performer]] tables, each with name = "anna"'
+    if tables is None or tables == []:
+        return [PerformerConfig(0, DEFAULT_PERFORMER)]
+    if not isinstance(tables, list):
+        raise _fail(source, "performer", "is not a list of tables", expected)
+    if len(tables) > MAX_PERFORMERS:
+        raise _fail(
+            source,
+            "performer",
+            f"{len(tables)} performers",
+            f"at most {MAX_PERFORMERS} (ids 0..{MAX_PERFORMERS - 1}: 255 is reserved on the wire)",
+        )
+    performers: list[PerformerConfig] = []
+    taken: set[str] = set()
+    for index, table in enumerate(tables):
+        key = f"performer[{index}]"
+        if not isinstance(table, dict):
+            raise _fail(source, key, "is not a table", expected)
+        for name in table:
+            if name not in PERFORMER_KEYS:
+                raise _fail(source, f"{key}.{name}", "unknown key", ", ".join(PERFORMER_KEYS))
+        name = table.get("name", f"{DEFAULT_PERFORMER}{index}")
+        if not isinstance(name, str) or not name or not name.isprintable():
+            raise _fail(
+                source, f"{key}.name", f"{name!r} is not a name", 'name = "anna" (printable text)'
+            )
+        if name in taken:
+            raise _fail(
+                source, f"{key}.name", f"{name!r} is used twice", "a unique name per performer"
+            )
+        taken.add(name)
+        performers.append(PerformerConfig(index, name))
+    return performers
+
+
+def _device_performer(source, index, table, device, performers) -> int | None:
+    """The id of the performer ``device`` (``[[device]]`` ``index``) carries, from its
+    ``performer`` key (default: the first performer); None for a camera, which belongs to
+    the studio (every performer's frames carry it) and may not name a performer."""
+    key = f"device[{index}].performer"
+    name = table.get("performer")
+    if CameraUpdate in device.reader.yields:
+        if name is not None:
+            raise _fail(
+                source,
+                key,
+                f"the camera belongs to the studio, not to the performer {name!r}",
+                "no performer key on a camera device",
+            )
+        return None
+    if name is None:
+        return performers[0].id
+    names = [p.name for p in performers]
+    if not isinstance(name, str) or name not in names:
+        raise _fail(
+            source,
+            key,
+            f"{name!r} is not a performer",
+            f"one of {', '.join(repr(n) for n in names)} (the [[performer]] tables' names)",
+        )
+    return names.index(name)
+
+
+def _check_cast(config: StudioConfig, declared: bool) -> None:
+    """Every declared performer has a body source, and several performers stay in step
+    (no ``speed=max`` performance, which runs on its own clock)."""
+    several = len(config.performers) > 1
+    for performer in config.performers:
+        devices = [d for d in config.devices if d.performer == performer.id]
+        body = [
+            d for d in devices if PointUpdate in d.reader.yields or BodyUpdate in d.reader.yields
+        ]
+        if declared and not body:
+            raise _fail(
+                config.source,
+                f"performer[{performer.id}]",
+                f"{performer.name!r} has no body source",
+                f'a [[device]] with performer = "{performer.name}" carrying body points '
+                "(a tracker, vmc+udp, sim:// or bvh://)",
+            )
+        for device in devices if several else ():
+            if not device.reader.realtime:
+                index = config.devices.index(device)
+                raise _fail(
+                    config.source,
+                    f"device[{index}].url",
+                    f"{device.url}: speed=max runs the performance on its own clock, out of "
+                    f"step with the other {len(config.performers) - 1} performer(s)",
+                    "speed=1 in a studio of several performers",
+                )
 
 
 def _check_udp_ports(config: StudioConfig, source: str) -> None:
@@ -292,19 +418,27 @@ def _lens(source: str, table) -> dict | None:
 
 
 def _check_points_unique(config: StudioConfig) -> None:
-    owner: dict[int, str] = {}
+    """Each body point of a performer on one device (two performers each have a head)."""
+    owner: dict[tuple[int | None, int], str] = {}
+    several = len(config.performers) > 1
     for device in config.devices:
         # Several names may share a point; a performer carries every point.
         carried = device.reader.carried_points(device.points.values())
         for point in carried:
-            if point in owner:
+            if (device.performer, point) in owner:
+                whose = (
+                    f" (performer {config.performers[device.performer].name!r})"
+                    if several and device.performer is not None
+                    else ""
+                )
                 raise _fail(
                     config.source,
                     f"device {device.name!r} points",
-                    f"{BODY_POINTS[point]} is also carried by {owner[point]!r}",
-                    "each body point on one device",
+                    f"{BODY_POINTS[point]} is also carried by "
+                    f"{owner[(device.performer, point)]!r}{whose}",
+                    "each body point of a performer on one device",
                 )
-            owner[point] = device.name
+            owner[(device.performer, point)] = device.name
 
 
 def _device(source: str, index: int, table) -> DeviceConfig:
@@ -312,12 +446,12 @@ def _device(source: str, index: int, table) -> DeviceConfig:
     if not isinstance(table, dict):
         raise _fail(source, f"device[{index}]", "is not a table", "[[device]] with url = ...")
     for key in table:
-        if key not in {"name", "url", "points", "transmitter", "strain", "emulate"}:
+        if key not in {"name", "url", "performer", "points", "transmitter", "strain", "emulate"}:
             raise _fail(
                 source,
                 prefix + key,
                 "unknown key",
-                "name, url, points, transmitter, strain, emulate",
+                "name, url, performer, points, transmitter, strain, emulate",
             )
     url = table.get("url")
     if not isinstance(url, str):
@@ -493,13 +627,37 @@ def _numbers(value, count: int) -> bool:
 
 def single_source(url: str) -> StudioConfig:
     """A studio of one device, for ``lucy-bridge record --source URL``."""
-    reader_url = urls.parse(url, registry.FORMS)
-    data: dict = {"device": [{"name": reader_url.scheme, "url": url}]}
+    return from_dict(
+        {"device": [_source_device(url, urls.parse(url, registry.FORMS).scheme)]}, f"--source {url}"
+    )
+
+
+def sources(url_list: list[str]) -> StudioConfig:
+    """A studio of the ``--source`` URLs, for ``lucy-bridge run`` and ``record``. One URL
+    is :func:`single_source`. Several make one performer per URL that carries a body, ids
+    in the order given, named ``performer0``, ``performer1``, ... (devices ``sim0``,
+    ``sim1``, ...: scheme and position), and a camera URL (``sim://camera``, ``freed``)
+    the studio's camera, whose frames every performer's frames carry."""
+    if len(url_list) == 1:
+        return single_source(url_list[0])
+    devices: list[dict] = []
+    performers: list[dict] = []
+    for index, url in enumerate(url_list):
+        device = _source_device(url, f"{urls.parse(url, registry.FORMS).scheme}{index}")
+        if CameraUpdate not in registry.make_reader(url).yields:
+            device["performer"] = f"{DEFAULT_PERFORMER}{len(performers)}"
+            performers.append({"name": device["performer"]})
+        devices.append(device)
+    data = {"performer": performers, "device": devices} if performers else {"device": devices}
+    return from_dict(data, " ".join(f"--source {url}" for url in url_list))
+
+
+def _source_device(url: str, name: str) -> dict:
+    """The ``[[device]]`` table of a ``--source`` URL: a tracker's first stations on the
+    body points in order; otherwise the reader's default point map applies (VMC:
+    trackers named after the body points, or humanoid bones)."""
+    device: dict = {"name": name, "url": url}
     reader = registry.make_reader(url)
-    if reader.stations:  # a tracker: its first stations on the body points in order
-        data["device"][0]["points"] = {
-            str(s): BODY_POINTS[i] for i, s in enumerate(reader.stations[:7])
-        }
-    # Otherwise the reader's default point map applies (VMC: trackers named after the
-    # body points, or humanoid bones).
-    return from_dict(data, f"--source {url}")
+    if reader.stations:
+        device["points"] = {str(s): BODY_POINTS[i] for i, s in enumerate(reader.stations[:7])}
+    return device

@@ -243,3 +243,163 @@ def test_without_a_timecode_table_the_rate_follows_the_frame_rate_else_30(output
 def test_timecode_mistakes_name_file_field_value_and_form(table, message):
     with pytest.raises(config.ConfigError, match=message):
         config.loads(_with_timecode(table), "s.toml")
+
+
+# --- several performers: [[performer]] tables and the devices' performer key ------------
+
+CAST = """
+[output]
+port = 50000
+[[performer]]
+name = "anna"
+[[performer]]
+name = "ben"
+[[device]]
+name = "flock"
+url = "flock:///dev/ttyUSB0?birds=5"
+points = { 1 = "waist", 2 = "neck", 3 = "head", 4 = "hand.L", 5 = "hand.R" }
+[[device]]
+name = "strain"
+url = "adc:///dev/ttyACM0?channels=9"
+[[device]]
+name = "sim-ben"
+url = "sim://clap?seed=2"
+performer = "ben"
+[[device]]
+name = "camera"
+url = "freed+udp://0.0.0.0:40000"
+"""
+
+
+def test_performers_take_ids_in_order_and_devices_default_to_the_first():
+    studio = config.loads(CAST, "cast.toml")
+    assert studio.performers == [
+        config.PerformerConfig(0, "anna"),
+        config.PerformerConfig(1, "ben"),
+    ]
+    assert {d.name: d.performer for d in studio.devices} == {
+        "flock": 0,
+        "strain": 0,  # no performer key: the first performer's
+        "sim-ben": 1,
+        "camera": None,  # the studio's, in every performer's frames
+    }
+
+
+def test_a_studio_without_performer_tables_has_one_performer_named_performer():
+    studio = config.loads(GOOD)
+    assert studio.performers == [config.PerformerConfig(0, "performer")]
+    assert studio.devices[0].performer == 0
+    # Its one performer may be named on a device, and a camera-only studio still loads.
+    named = GOOD.replace('name = "a"', 'name = "a"\nperformer = "performer"')
+    assert config.loads(named).devices[0].performer == 0
+    assert (
+        config.loads('[[device]]\nurl = "freed+udp://0.0.0.0:40000"\n').devices[0].performer is None
+    )
+
+
+def test_the_same_body_point_on_two_performers_is_fine_on_one_is_not():
+    assert len(config.loads(CAST).devices) == 4  # anna's flock and ben's sim:// both have a head
+    twice = CAST.replace('performer = "ben"\n', "")  # the sim:// performer is anna's too
+    with pytest.raises(
+        config.ConfigError,
+        match=r"cast\.toml: device 'sim-ben' points: waist is also carried by 'flock' "
+        r"\(performer 'anna'\) \(expected each body point of a performer on one device\)",
+    ):
+        config.loads(twice, "cast.toml")
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            ('performer = "ben"', 'performer = "bob"'),
+            r"cast\.toml: device\[2\]\.performer: 'bob' is not a performer "
+            r"\(expected one of 'anna', 'ben' \(the \[\[performer\]\] tables' names\)\)",
+        ),
+        (
+            ('performer = "ben"', "performer = 1"),
+            r"device\[2\]\.performer: 1 is not a performer \(expected one of 'anna', 'ben'",
+        ),
+        (
+            ('name = "ben"', 'name = "anna"'),
+            r"cast\.toml: performer\[1\]\.name: 'anna' is used twice "
+            r"\(expected a unique name per performer\)",
+        ),
+        (
+            ('name = "ben"', 'name = ""'),
+            r"performer\[1\]\.name: '' is not a name "
+            r"\(expected name = \"anna\" \(printable text\)\)",
+        ),
+        (
+            ('name = "ben"', 'name = "ben"\nheight = 1.8'),
+            r"cast\.toml: performer\[1\]\.height: unknown key \(expected name\)",
+        ),
+        (
+            ('name = "camera"\nurl = "freed', 'name = "camera"\nperformer = "ben"\nurl = "freed'),
+            r"cast\.toml: device\[3\]\.performer: the camera belongs to the studio, not to the "
+            r"performer 'ben' \(expected no performer key on a camera device\)",
+        ),
+        (
+            # ben's one device is strain only: no body.
+            ('url = "sim://clap?seed=2"', 'url = "glove5dt:///dev/ttyUSB2"'),
+            r"cast\.toml: performer\[1\]: 'ben' has no body source \(expected a \[\[device\]\] "
+            r"with performer = \"ben\" carrying body points",
+        ),
+        (
+            ('url = "sim://clap?seed=2"', 'url = "sim://clap?seed=2&speed=max"'),
+            r"cast\.toml: device\[2\]\.url: sim://clap\?seed=2&speed=max: speed=max runs the "
+            r"performance on its own clock, out of step with the other 1 performer\(s\) "
+            r"\(expected speed=1 in a studio of several performers\)",
+        ),
+        (
+            ('[[device]]\nname = "flock"', '[[device]]\nperformer = "ben"\nname = "flock"'),
+            r"device 'sim-ben' points: waist is also carried by 'flock' \(performer 'ben'\)",
+        ),
+    ],
+)
+def test_cast_mistakes_name_file_key_and_expected_form(change, message):
+    assert change[0] in CAST
+    with pytest.raises(config.ConfigError, match=message):
+        config.loads(CAST.replace(*change, 1), "cast.toml")
+
+
+def test_performer_tables_of_the_wrong_shape_and_too_many():
+    with pytest.raises(config.ConfigError, match=r"s\.toml: performer: is not a list of tables"):
+        config.loads('performer = "anna"\n' + GOOD, "s.toml")
+    with pytest.raises(config.ConfigError, match=r"s\.toml: performer\[0\]: is not a table"):
+        config.loads('performer = ["anna"]\n' + GOOD, "s.toml")
+    # 255 performers (ids 0..254) is the most: a device each.
+    many = "".join(f'[[performer]]\nname = "p{i}"\n' for i in range(255))
+    many += "".join(f'[[device]]\nurl = "sim://clap"\nperformer = "p{i}"\n' for i in range(255))
+    assert len(config.loads(many).performers) == 255
+    more = many + '[[performer]]\nname = "p255"\n'
+    with pytest.raises(
+        config.ConfigError,
+        match=r"s\.toml: performer: 256 performers \(expected at most 255 \(ids 0\.\.254: 255 "
+        r"is reserved on the wire\)\)",
+    ):
+        config.loads(more, "s.toml")
+    # Unnamed tables are named by position, as unnamed devices are.
+    unnamed = '[[performer]]\n[[performer]]\n[[device]]\nurl = "sim://clap"\n'
+    unnamed += '[[device]]\nurl = "sim://clap"\nperformer = "performer1"\n'
+    assert [p.name for p in config.loads(unnamed).performers] == ["performer0", "performer1"]
+
+
+def test_several_sources_make_one_performer_each_and_a_camera_for_the_studio():
+    studio = config.sources(["sim://clap?seed=1", "sim://camera?seed=3", "sim://step?seed=2"])
+    assert [(d.name, d.performer) for d in studio.devices] == [
+        ("sim0", 0),
+        ("sim1", None),
+        ("sim2", 1),
+    ]
+    assert [p.name for p in studio.performers] == ["performer0", "performer1"]
+    assert (
+        studio.source
+        == "--source sim://clap?seed=1 --source sim://camera?seed=3 --source sim://step?seed=2"
+    )
+    # One source is the studio of one device, as before.
+    one = config.sources(["sim://clap?seed=1"])
+    assert [(d.name, d.performer) for d in one.devices] == [("sim", 0)]
+    assert one.performers == [config.PerformerConfig(0, "performer")]
+    with pytest.raises(config.ConfigError, match=r"device\[1\]\.url: .*speed=max"):
+        config.sources(["sim://clap", "sim://clap?speed=max"])
