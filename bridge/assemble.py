@@ -137,11 +137,14 @@ class Assembler:
         studio_time_ns: int | None = None,
         timecode: Timecode | None = None,
         performer: int = 0,
+        sequence: int | None = None,
     ) -> wire.Frame:
         """A frame of the newest values, numbered, stamped ``capture_ns`` (monotonic ns),
         with the studio clock's ``studio_time_ns`` (ns since the Unix epoch) and
         ``timecode`` for that instant (``bridge/studio_clock.py``) and the ``performer``
-        id (0: the first or only performer)."""
+        id (0: the first or only performer). ``sequence``: the frame's number when the
+        caller counts the stream (several performers' assemblers on one stream, each
+        frame its own number); None numbers it from this assembler's own count."""
         capture = time.monotonic_ns() if capture_ns is None else capture_ns
         with self._lock:
             status = self.device_status.copy()
@@ -164,7 +167,7 @@ class Assembler:
                 ):
                     camera.status = wire.STATUS_STALE
             frame = wire.Frame(
-                sequence=self.sequence,
+                sequence=self.sequence if sequence is None else sequence,
                 capture_time_ns=capture,
                 positions=self.positions.copy(),
                 orientations=self.orientations.copy(),
@@ -177,5 +180,6 @@ class Assembler:
                 timecode=timecode,
                 performer=performer,
             )
-            self.sequence = (self.sequence + 1) & 0xFFFFFFFF
+            if sequence is None:
+                self.sequence = (self.sequence + 1) & 0xFFFFFFFF
         return frame

@@ -1,5 +1,13 @@
 """The running bridge: one thread per device (open, set up, read, reconnect with backoff),
-the assembler, the publisher, an optional take, and a status datagram for ``monitor``.
+an assembler per performer, the publisher, an optional take, and a status datagram for
+``monitor``.
+
+Each performer of the studio (``StudioConfig.performers``) has its own :class:`Assembler`,
+fed by that performer's devices. The clock device (one for the whole studio) ends a cycle;
+each cycle makes one frame per performer, in id order: the same capture time, studio time
+and timecode, the performer's id, consecutive sequence numbers, and the studio camera
+(a camera device belongs to no performer: it feeds the first assembler, and the cycle's
+other frames carry a copy of that frame's camera).
 
 Threads, not one select loop, because a device's set-up blocks (the Flock's reset takes
 3 s, auto-configuration 0.3 s) and an unplugged device must not stall the others.
@@ -8,6 +16,7 @@ Threads, not one select loop, because a device's set-up blocks (the Flock's rese
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import threading
 import time
@@ -62,6 +71,9 @@ class DeviceRunner(threading.Thread):
         self.bridge = bridge
         self.state = DeviceState(device.name, device.url)
         self.is_clock = False
+        # Whose frames this device's updates go into: its performer's (a camera, which is
+        # the studio's, goes into the first; Bridge.emit copies it into the others).
+        self.assembler: Assembler = bridge.assemblers[device.performer or 0]
         self._points_by_key = dict(device.points)
         # A device fed by datagrams clocks at most twice the frame rate: whoever can send
         # to its port must not be able to make frames by sending faster.
@@ -145,7 +157,7 @@ class DeviceRunner(threading.Thread):
 
     def _lost(self) -> None:
         reader = self.reader
-        self.bridge.assembler.device_lost(
+        self.assembler.device_lost(
             reader.carried_points(self._points_by_key.values()),
             strain=bool(self.device.strain),
             camera=CameraUpdate in reader.yields,
@@ -155,7 +167,7 @@ class DeviceRunner(threading.Thread):
     def deliver(self, records: list, arrival_ns: int) -> None:
         """Apply the updates of ``records`` to the assembler, making a frame at each cycle
         end when this device is the clock. ``arrival_ns``: when the read returned."""
-        assembler = self.bridge.assembler
+        assembler = self.assembler
         points = self._points_by_key
         placement = self.device.placement
         self.state.records += len(records)
@@ -207,7 +219,11 @@ class Bridge:
     ) -> None:
         self.studio = studio
         self.stopping = threading.Event()
-        self.assembler = Assembler(stale_after_s=studio.stale_after_s)
+        # One assembler per performer, in id order; the first also holds the studio camera.
+        self.assemblers = [Assembler(stale_after_s=studio.stale_after_s) for _ in studio.performers]
+        self.assembler = self.assemblers[0]
+        self._cast_ids = [performer.id for performer in studio.performers]
+        self.sequence = 0  # of the next frame: one count for the stream, every performer's
         self.runners = [DeviceRunner(d, self) for d in studio.devices]
         self._calibrations: tuple[dict, dict] | None = None  # (performers, cameras)
         self.seconds = seconds
@@ -236,13 +252,13 @@ class Bridge:
         self._timecode_noted = False  # the take's first frame's timecode is in an event
         self._choose_clock()
         for runner in self.runners:
-            reader, device = runner.reader, runner.device
+            reader, device, assembler = runner.reader, runner.device, runner.assembler
             if PointUpdate in reader.yields or BodyUpdate in reader.yields:
-                self.assembler.expect_points(reader.carried_points(device.points.values()))
+                assembler.expect_points(reader.carried_points(device.points.values()))
             if device.strain and StrainUpdate in reader.yields:
-                self.assembler.expect_strain()
+                assembler.expect_strain()
             if CameraUpdate in reader.yields:
-                self.assembler.expect_camera()
+                assembler.expect_camera()
         if take_folder is not None:  # named by slate and timecode (common/take.py)
             take_path = new_take_path(take_folder, slate, self.opening_timecode())
         self.take_path = take_path
@@ -287,6 +303,22 @@ class Bridge:
         self.performer_calibrations()
         return self._calibrations[1]
 
+    def cast(self) -> list[dict]:
+        """The studio's performers in id order (the take header's and the status's
+        ``"cast"``): ``{"id", "name", "devices": [device names], "profile"}``, the profile
+        that of the performer's virtual performer (``sim://``, ``bvh://``: the dict
+        ``performers`` holds for it), or None for a performer on real (or emulated)
+        devices."""
+        calibrations = self.performer_calibrations()
+        cast = []
+        for performer in self.studio.performers:
+            devices = [d.name for d in self.studio.devices if d.performer == performer.id]
+            profile = next((calibrations[d] for d in devices if d in calibrations), None)
+            cast.append(
+                {"id": performer.id, "name": performer.name, "devices": devices, "profile": profile}
+            )
+        return cast
+
     def take_header(self) -> dict:
         calibrations = self.performer_calibrations()
         cameras = self.camera_calibrations()
@@ -295,6 +327,7 @@ class Bridge:
             "studio": self.studio.raw,
             "studio_source": self.studio.source,
             "performers": calibrations,
+            "cast": self.cast(),
             **({"cameras": cameras} if cameras else {}),
             "point_names": list(BODY_POINTS),
             "wire_version": wire.VERSION,
@@ -323,8 +356,9 @@ class Bridge:
         from_clock: bool = True,
         performance_s: float | None = None,
     ) -> None:
-        """Assemble, publish (and record) one frame captured at ``capture_ns`` (monotonic
-        ns). ``last_byte_ns``: when the record that completed it arrived, for the latency
+        """Assemble, publish (and record) one cycle captured at ``capture_ns`` (monotonic
+        ns): a frame per performer, in id order, each with its own sequence number.
+        ``last_byte_ns``: when the record that completed it arrived, for the latency
         figures; ``from_clock`` is False for the fallback clock's frames;
         ``performance_s``: a ``speed=max`` performance's own time (s), whose timecode
         counts from the start (``StudioClock.performance``)."""
@@ -349,27 +383,44 @@ class Bridge:
             else:
                 studio_ns = self.studio_clock.studio_ns(capture_ns)
                 timecode = self.studio_clock.performance(performance_s)
-            frame = self.assembler.frame(capture_ns, studio_time_ns=studio_ns, timecode=timecode)
-            datagram = self.publisher.publish(frame, live=self.publish_live)
             self.last_timecode = timecode
-            if datagram and self.take is not None and not self._timecode_noted:
-                self._note_take_start(frame)
+            camera = None
+            for index, performer in enumerate(self._cast_ids):
+                frame = self.assemblers[index].frame(
+                    capture_ns,
+                    studio_time_ns=studio_ns,
+                    timecode=timecode,
+                    performer=performer,
+                    sequence=self.sequence,
+                )
+                self.sequence = (self.sequence + 1) & 0xFFFFFFFF
+                if index == 0:
+                    camera = frame.camera
+                elif camera is not None:  # the studio's camera, as the cycle's first frame has it
+                    frame.camera = dataclasses.replace(camera)
+                self._publish(frame, last_byte_ns)
             now = time.monotonic_ns()
             self._last_emit_ns = now
             if from_clock:
                 self._last_clock_ns = now
-            if last_byte_ns is not None:
-                self.latencies_ns.append(frame.sent_time_ns - last_byte_ns)
-                del self.latencies_ns[:-10000]
-            self.frames += 1
-            # --seconds N: a take covers at least N seconds, so the frame that reaches N
+            # --seconds N: a take covers at least N seconds, so the cycle that reaches N
             # is the last one kept.
             if self.seconds is not None and (
                 capture_ns - self._first_capture_ns >= self.seconds * 1e9
             ):
                 self.stopping.set()
-            for callback in self.on_frame:
-                callback(frame)
+
+    def _publish(self, frame, last_byte_ns: int | None) -> None:
+        """Send (and record) one performer's frame of a cycle, under the emit lock."""
+        datagram = self.publisher.publish(frame, live=self.publish_live)
+        if datagram and self.take is not None and not self._timecode_noted:
+            self._note_take_start(frame)
+        if last_byte_ns is not None:
+            self.latencies_ns.append(frame.sent_time_ns - last_byte_ns)
+            del self.latencies_ns[:-10000]
+        self.frames += 1
+        for callback in self.on_frame:
+            callback(frame)
 
     def _note_take_start(self, frame) -> None:
         """The take's first recorded frame: its timecode, in an event the take's reader
@@ -445,13 +496,24 @@ class Bridge:
             "frames": self.frames,
             "sent": self.publisher.sent,
             "send_errors": self.publisher.send_errors,
-            "refused": {**self.assembler.refused, **self.publisher.refused},
+            "refused": {**self.refused(), **self.publisher.refused},
             "out_of_order": self.out_of_order,
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
             "performers": self.performer_calibrations(),
+            "cast": self.cast(),
             "timecode": self.timecode_status(),
         }
+
+    def refused(self) -> dict[str, int]:
+        """Non-finite values the assemblers refused, by reason, over every performer."""
+        if len(self.assemblers) == 1:
+            return dict(self.assembler.refused)
+        total: dict[str, int] = {}
+        for assembler in self.assemblers:
+            for reason, count in assembler.refused.items():
+                total[reason] = total.get(reason, 0) + count
+        return total
 
     def timecode_status(self) -> dict:
         """The studio clock in the status: rate, source, and ``current``, the label of
