@@ -171,14 +171,28 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+SOURCE_HELP = (
+    "a device or performer URL, e.g. sim://clap?speed=max; given more than once, one "
+    "performer per URL (ids in order; a camera URL is the studio's camera)"
+)
+
+
+def _add_sources(command) -> None:
+    """``--config FILE`` or ``--source URL`` (repeatable): the studio of ``run``, ``record``."""
+    source = command.add_mutually_exclusive_group(required=True)
+    source.add_argument("--config", help="studio config (TOML)")
+    source.add_argument("--source", metavar="URL", action="append", help=SOURCE_HELP)
+
+
 def _add_run(sub) -> None:
     """``run``: stream a studio config."""
     run = sub.add_parser(
         "run",
         help="read the studio's devices and stream frames",
-        description="Read every device of a studio config and stream frames.",
+        description="Read every device of a studio config (or of --source URLs) and stream "
+        "frames, one per performer each cycle.",
     )
-    run.add_argument("--config", required=True, help="studio config (TOML)")
+    _add_sources(run)
     run.add_argument(
         "--record",
         metavar="TAKE",
@@ -205,13 +219,9 @@ def _add_record(sub) -> None:
     record = sub.add_parser(
         "record",
         help="record a take (also streams it)",
-        description="Record a take from a studio config or one source URL.",
+        description="Record a take from a studio config or --source URLs.",
     )
-    source = record.add_mutually_exclusive_group(required=True)
-    source.add_argument("--config", help="studio config (TOML)")
-    source.add_argument(
-        "--source", metavar="URL", help="one device or performer URL, e.g. sim://clap?speed=max"
-    )
+    _add_sources(record)
     record.add_argument(
         "--out",
         metavar="TAKE",
@@ -574,8 +584,11 @@ def _stream(studio, take, seconds, publish_live, emulators):
     _stop_on_signals(stopped.set)
     bridge.start()
     destination = f"{studio.address}:{studio.port}"
+    cast = len(studio.performers)
     print(
-        f"lucy-bridge: {len(studio.devices)} device(s), frames to {destination}"
+        f"lucy-bridge: {len(studio.devices)} device(s)"
+        + (f", {cast} performers" if cast > 1 else "")
+        + f", frames to {destination}"
         + (f", recording {take_path}" if take_path else ""),
         file=sys.stderr,
     )
@@ -587,8 +600,15 @@ def _stream(studio, take, seconds, publish_live, emulators):
     return bridge.status(), bridge.silent_devices()
 
 
+def _studio(args):
+    """The studio of ``--config FILE`` or of the ``--source`` URLs."""
+    if args.config:
+        return studio_config.load(args.config)
+    return studio_config.sources(args.source)
+
+
 def cmd_run(args) -> int:
-    studio = studio_config.load(args.config)
+    studio = _studio(args)
     apply_timecode_flags(studio, args.timecode_rate, args.timecode_start)
     take_path, take_folder = _take_target(args.record) if args.record else (None, None)
     return _run_bridge(
@@ -603,9 +623,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_record(args) -> int:
-    studio = (
-        studio_config.load(args.config) if args.config else studio_config.single_source(args.source)
-    )
+    studio = _studio(args)
     apply_timecode_flags(studio, args.timecode_rate, args.timecode_start)
     take_path, take_folder = _take_target(args.out)
     return _run_bridge(
@@ -671,9 +689,39 @@ def cmd_dump(args) -> int:
     out.write(json.dumps({"header": loaded.header}) + "\n")
     for frame in loaded.frames:
         out.write(json.dumps(takes.frame_to_json(frame)) + "\n")
-    summary = {**vars(loaded.report), **timecodes}
+    summary = {**vars(loaded.report), **timecodes, "frames_per_performer": _per_performer(loaded)}
     out.write(json.dumps({"summary": summary, "events": loaded.events}) + "\n")
     return 0
+
+
+def _per_performer(loaded: takes.Take) -> dict[str, int]:
+    """Frames per performer id, ``{"0": 812, "1": 812}`` in id order (JSON keys are text;
+    a take recorded before wire v2 is all performer 0)."""
+    counts: dict[int, int] = {}
+    for frame in loaded.frames:
+        counts[frame.performer] = counts.get(frame.performer, 0) + 1
+    return {str(performer): counts[performer] for performer in sorted(counts)}
+
+
+def _cast_line(header: dict) -> str | None:
+    """The header's cast as one line, ``cast: 0 anna (flock, strain), 1 ben (sim-ben;
+    profile)``; None for a take without one (recorded before the cast). A header is read
+    from a file: a cast of the wrong shape is said so, never a crash."""
+    cast = header.get("cast")
+    if cast is None:
+        return None
+    if not isinstance(cast, list) or not all(isinstance(entry, dict) for entry in cast):
+        return "cast: (not a list of performers)"
+    parts = []
+    for entry in cast:
+        devices = entry.get("devices")
+        devices = ", ".join(map(printable, devices)) if isinstance(devices, list) else "?"
+        profile = "; profile" if isinstance(entry.get("profile"), dict) else ""
+        parts.append(
+            f"{printable(entry.get('id'), 8)} {printable(entry.get('name'), 64)} "
+            f"({devices}{profile})"
+        )
+    return "cast: " + ", ".join(parts)
 
 
 def _utc(ns: int) -> str:
@@ -711,9 +759,19 @@ def _dump_text(loaded: takes.Take, path: str, timecodes: dict, out) -> None:
         f"{path}: recorded {header.get('created_utc', 'at an unknown time')}, frames in wire "
         f"{' and '.join(f'v{v}' for v in versions) or '(none)'}{recovered}\n"
     )
+    cast = _cast_line(header)
+    if cast is not None:
+        out.write(cast + "\n")
     for frame in loaded.frames:
         out.write(_frame_line(frame) + "\n")
     report = loaded.report
+    counts = _per_performer(loaded)
+    # Several performers: each one's frames; one (or a take from before the cast): none.
+    performers = (
+        " (" + ", ".join(f"performer {p}: {n}" for p, n in counts.items()) + ")"
+        if len(counts) > 1
+        else ""
+    )
     captures = [frame.capture_time_ns for frame in loaded.frames]
     span = (max(captures) - min(captures)) / 1e9 if captures else 0.0
     if timecodes["timecode_rate"] is None:
@@ -733,7 +791,7 @@ def _dump_text(loaded: takes.Take, path: str, timecodes: dict, out) -> None:
         if count
     ] + ([report.header_damage] if report.header_damage else [])
     out.write(
-        f"{report.frames} frames, {span:.3f} s, {timecode}, {report.events} events"
+        f"{report.frames} frames{performers}, {span:.3f} s, {timecode}, {report.events} events"
         + (f"; {'; '.join(damage)}" if damage else "")
         + "\n"
     )

@@ -551,3 +551,79 @@ def test_plain_dump_shows_the_timecode_range_in_its_summary_line(tmp_path, capsy
     assert old[0].endswith("frames in wire v1")
     assert "timecode -" in old[1] and "studio -" in old[1] and "performer 0" in old[1]
     assert old[-1] == "5 frames, 0.133 s, no timecode, 0 events"
+
+
+# --- several performers: --source given more than once, dump's frames per performer ----
+
+
+@pytest.fixture(scope="module")
+def cast_take(tmp_path_factory) -> Path:
+    """Two virtual performers and the camera operator from --source, in real time."""
+    out = tmp_path_factory.mktemp("cast") / "cast.take"
+    argv = ["record", "--source", "sim://clap?height=1.6&seed=1", "--source"]
+    argv += ["sim://camera?seed=2", "--source", "sim://step?height=1.9&seed=3"]
+    argv += ["--seconds", "0.5", "--quiet-network", "--out", str(out)]
+    assert cli.main(argv) == 0
+    return out
+
+
+def test_record_with_several_sources_makes_one_performer_per_url(cast_take):
+    loaded = take.load(cast_take)
+    cast = loaded.header["cast"]
+    assert [(c["id"], c["name"], c["devices"]) for c in cast] == [
+        (0, "performer0", ["sim0"]),
+        (1, "performer1", ["sim2"]),  # the camera (sim1) is the studio's
+    ]
+    assert [c["profile"]["height"] for c in cast] == pytest.approx([1.6, 1.9])
+    performers = [f.performer for f in loaded.frames]
+    assert performers == [0, 1] * (len(performers) // 2) and len(performers) >= 40
+    assert [f.sequence for f in loaded.frames] == list(range(len(performers)))
+    for anna, ben in zip(loaded.frames[::2], loaded.frames[1::2], strict=True):
+        assert (anna.capture_time_ns, anna.timecode) == (ben.capture_time_ns, ben.timecode)
+        assert anna.camera is not None and anna.camera == ben.camera
+
+
+def test_dump_counts_the_frames_of_each_performer(cast_take, capsys):
+    records = [json.loads(line) for line in _dump([str(cast_take), "--json"], capsys)]
+    frames, summary = records[1:-1], records[-1]["summary"]
+    half = len(frames) // 2
+    assert summary["frames_per_performer"] == {"0": half, "1": half}
+    assert [f["performer"] for f in frames[:4]] == [0, 1, 0, 1]
+    assert records[0]["header"]["cast"][1]["name"] == "performer1"
+    lines = _dump([str(cast_take)], capsys)
+    assert lines[1] == "cast: 0 performer0 (sim0; profile), 1 performer1 (sim2; profile)"
+    assert "performer 0" in lines[2] and "performer 1" in lines[3]
+    assert lines[-1].startswith(
+        f"{2 * half} frames (performer 0: {half}, performer 1: {half}), 0.5"
+    )
+
+
+def test_dump_of_a_take_before_the_cast_counts_one_performer(tmp_path, capsys):
+    path = _dump_take(tmp_path / "v1.take", encode_v1)
+    records = [json.loads(line) for line in _dump([str(path), "--json"], capsys)]
+    assert records[-1]["summary"]["frames_per_performer"] == {"0": 5}
+    lines = _dump([str(path)], capsys)
+    assert not any(line.startswith("cast:") for line in lines)
+    # A cast of the wrong shape in a header (from a file) is said so, never a crash.
+    odd = tmp_path / "odd.take"
+    with take.TakeWriter(odd, {"cast": [{"id": 0, "name": "\x1b[2J", "devices": 3}]}):
+        pass
+    assert _dump([str(odd)], capsys)[1] == "cast: 0 \\x1b[2J (?)"
+    with take.TakeWriter(tmp_path / "odder.take", {"cast": "anna"}):
+        pass
+    assert _dump([str(tmp_path / "odder.take")], capsys)[1] == "cast: (not a list of performers)"
+
+
+def test_run_takes_several_sources_and_refuses_speed_max_among_them(capsys):
+    # Refused before anything starts (nothing is sent): a speed=max performance runs on
+    # its own clock, out of step with the other performer.
+    refused = ["run", "--source", "sim://clap", "--source", "sim://clap?speed=max"]
+    assert cli.main(refused) == 2
+    assert (
+        "lucy-bridge run: --source sim://clap --source sim://clap?speed=max: device[1].url: "
+        "sim://clap?speed=max: speed=max runs the performance on its own clock"
+    ) in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:  # a config or sources, not both
+        cli.main(["run", "--config", "x.toml", "--source", "sim://clap"])
+    assert exit_info.value.code == 2
+    assert "not allowed with argument --config" in capsys.readouterr().err
