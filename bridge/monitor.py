@@ -3,7 +3,9 @@
 Listens for wire-format frames on PORT and for the bridge's status datagrams (JSON, sent
 twice a second) on PORT + 1. Latency is the frame's sent time minus its capture time
 (both the bridge's monotonic clock, so valid on any machine); transit is measured only
-when the monitor runs on the bridge's machine (same monotonic clock).
+when the monitor runs on the bridge's machine (same monotonic clock). With several
+performers on the stream the line shows the cast (from the status) and each performer's
+newest points.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ class Monitor:
         self._previous_status: dict | None = None
         self._status_times = (0.0, 0.0)
         self.last: wire.Frame | None = None
+        self.last_by_performer: dict[int, wire.Frame] = {}  # at most 255: a byte's values
 
     def poll(self, duration_s: float) -> None:
         deadline = time.monotonic() + duration_s
@@ -61,6 +64,7 @@ class Monitor:
                     continue
                 self.tracker.classify(frame.sequence, frame.capture_time_ns, frame.sent_time_ns)
                 self.last = frame
+                self.last_by_performer[frame.performer] = frame
                 self.window.append((time.monotonic(), frame))
         cutoff = time.monotonic() - 2.0
         self.window = [(t, f) for t, f in self.window if t >= cutoff][-5000:]
@@ -75,13 +79,22 @@ class Monitor:
         else:
             parts.append("no frames")
         parts.append(f"lost {self.tracker.lost} late {self.tracker.late} bad {self.bad}")
-        if self.last is not None:
-            states = "".join(
-                "o!sx-"[min(int(s), 4)] if s != wire.STATUS_ABSENT else "."
-                for s in self.last.status
+        if len(self.last_by_performer) > 1:
+            parts.append(
+                "points "
+                + " ".join(
+                    f"{performer}[{_states(self.last_by_performer[performer])}]"
+                    for performer in sorted(self.last_by_performer)
+                )
             )
-            parts.append(f"points [{states}]")
+        elif self.last is not None:
+            parts.append(f"points [{_states(self.last)}]")
         if self.status:
+            cast = self.status.get("cast")
+            if cast and len(cast) > 1:  # several performers: who is who
+                parts.append(
+                    "cast " + ", ".join(f"{c['id']} {printable(c['name'], 40)}" for c in cast[:16])
+                )
             latency = self.status.get("latency_median_us")
             if latency is not None:
                 parts.append(f"read->sent {latency:.0f} us")
@@ -109,6 +122,13 @@ class Monitor:
     def close(self) -> None:
         self.frames_socket.close()
         self.status_socket.close()
+
+
+def _states(frame: wire.Frame) -> str:
+    """A frame's point statuses, one letter each: o ok, ! warning, s stale, x lost, . absent."""
+    return "".join(
+        "o!sx-"[min(int(s), 4)] if s != wire.STATUS_ABSENT else "." for s in frame.status
+    )
 
 
 _COUNTS = ("records", "errors", "bytes_skipped", "rejected", "connects", "failures")
@@ -141,4 +161,15 @@ def _checked_status(status) -> dict | None:
     clock = status.get("timecode")
     if isinstance(clock, dict):  # the studio clock: text only, escaped when printed
         checked_status["timecode"] = {k: str(clock.get(k)) for k in ("current", "rate", "source")}
+    cast = status.get("cast", [])
+    if not isinstance(cast, list):
+        return None
+    checked_status["cast"] = []
+    for entry in cast:  # ids and names only: the profiles are the add-on's business
+        if not isinstance(entry, dict):
+            return None
+        performer = entry.get("id")
+        if isinstance(performer, bool) or not isinstance(performer, int):
+            return None
+        checked_status["cast"].append({"id": performer, "name": str(entry.get("name", "?"))})
     return checked_status

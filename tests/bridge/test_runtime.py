@@ -275,3 +275,32 @@ def test_the_cast_in_header_and_status_for_real_devices_and_one_performer():
     assert header["cast"] == [
         {"id": 0, "name": "performer", "devices": ["p"], "profile": header["performers"]["p"]}
     ]
+
+
+def test_the_monitor_shows_the_cast_and_each_performers_points():
+    from lucy_live.bridge.monitor import Monitor
+
+    port = free_udp_port()
+    while True:  # the monitor needs port and port + 1
+        try:
+            monitor = Monitor("127.0.0.1", port)
+            break
+        except OSError:
+            port = free_udp_port()
+    bridge = Bridge(_cast_studio(port))
+    try:
+        ben = next(r for r in bridge.runners if r.device.name == "ben-sim")
+        ben.reader.connect()
+        ben.deliver(ben.reader.read(), time.monotonic_ns())  # anna has not been seen
+        bridge.emit(time.monotonic_ns())
+        bridge.send_status()
+        deadline = time.monotonic() + 20
+        while monitor.status is None or len(monitor.last_by_performer) < 2:
+            assert time.monotonic() < deadline
+            monitor.poll(0.05)
+        line = monitor.report_line()
+    finally:
+        bridge.stop()
+        monitor.close()
+    assert "points 0[xxxxxxx] 1[ooooooo]" in line
+    assert "cast 0 anna, 1 ben" in line
