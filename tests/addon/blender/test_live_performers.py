@@ -141,3 +141,59 @@ def test_a_receiver_whose_clock_is_far_from_the_bridges_warns(bpy, lucy_rig, ext
     assert "+5.0 s from the bridge's studio clock" in status.clock_warning
     assert status.clock_warning in panels.performer_warnings(session)
     assert status.late > 0  # the frames for "now" never arrive: the newest is shown, counted
+
+
+def test_the_embedded_two_performer_studio_drives_two_characters_live(
+    bpy, empty_scene, ext_module, tmp_path
+):
+    """The real bridge on ``bridge/studios/two-performers.toml`` (anna and ben, virtual
+    performers with their own builds): each character gets its performer's profile from
+    the bridge's cast and moves with it; no id is unknown or unbound."""
+    import subprocess
+    import sys
+
+    from ...conftest import REPO
+    from ...ports import free_udp_port
+
+    live = ext_module("addon.blender.live_session")
+    lucy = ext_module("rigs.build_lucy").build_lucy_rig(empty_scene)
+    ben = build_armature(bpy, "Ben", humanoid("mixamo", "A"))
+    session = live.LiveSession(lucy.name, port=0).start()
+    session.bind(ben.name, 1, target="fk")
+    studio = (REPO / "bridge" / "studios" / "two-performers.toml").read_text()
+    studio = studio.replace("port = 47474", f"port = {session.receiver.port}")
+    (tmp_path / "studio.toml").write_text(studio.replace(":40000", f":{free_udp_port()}"))
+    command = ["run", "--config", "studio.toml", "--emulate", "--seconds", "4"]
+    bridge = subprocess.Popen(
+        [sys.executable, "-m", "lucy_live.bridge", *command],
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    hips: dict[int, list[float]] = {}
+    session.on_pose = lambda frame, performer, pose: hips.setdefault(performer, []).append(
+        float(pose.hips_position[0, 2])
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while bridge.poll() is None and time.monotonic() < deadline:
+            session.tick(bpy.context.scene)
+            time.sleep(min(0.02, session.seconds_to_next_tick(bpy.context.scene)))
+        _out, err = bridge.communicate(timeout=60)
+        assert bridge.returncode == 0, err
+        session._next_link_check_ns = 0
+        session.tick(bpy.context.scene)
+        cast = session.cast()  # the names the bridge announces (its status, while live)
+    finally:
+        session.stop()
+    status = session.status
+    assert status.last_error == "" and status.locked and status.rate == "60", status
+    heights = {c.performer: c.profile.height for c in session.characters}
+    assert heights[0] == pytest.approx(1.70, abs=0.05) and heights[1] == pytest.approx(
+        1.85, abs=0.05
+    )
+    assert len(hips[0]) >= 30 and len(hips[1]) == len(hips[0])
+    assert np.ptp(hips[0]) > 0.01 and np.ptp(hips[1]) > 0.0  # both moved, each its own way
+    assert status.unknown_performers == {} and status.unbound_performers == ()
+    assert [c["name"] for c in cast] == ["anna", "ben"]
