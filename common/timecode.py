@@ -47,6 +47,7 @@ at the 1000/1001 rates the labels jump there: at NDF from about 23:58:33 back to
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 from enum import Enum
@@ -97,6 +98,8 @@ class Rate(Enum):
         )
         """Labels (frames) from ``00:00:00:00`` to the last frame of ``23:59:59``: where a
         frame count wraps."""
+        self.frame_ns = NS_PER_SECOND * fps.denominator / fps.numerator
+        """One frame's length in ns (float: not a whole number at 23.976, 29.97, 59.94)."""
 
     def __str__(self) -> str:
         return self.spelling
@@ -343,6 +346,12 @@ def _drop_twin(rate: Rate) -> str | None:
     return None
 
 
+@functools.lru_cache(maxsize=64)
+def _frames_ns(rate: Rate, frames: Fraction | float | int) -> int:
+    """``frames`` frames at ``rate`` in ns, rounded to the nearest (exact arithmetic)."""
+    return round(Fraction(frames) * NS_PER_SECOND / rate.fps)
+
+
 @dataclass(frozen=True)
 class FrameGrid:
     """The studio's frame clock on the studio time line: timecode frame ``anchor_frame``
@@ -378,11 +387,10 @@ class FrameGrid:
 
     def instant_ns(self, frame: int, frames_before: Fraction | float | int = 0) -> int:
         """The studio instant (ns) ``frames_before`` frames (fractional allowed) before the
-        start of frame count ``frame``, rounded to the nearest ns: the same integer on
-        every machine for the same arguments."""
-        frames = Fraction(frame - self.anchor_frame) - Fraction(frames_before)
-        exact = frames * NS_PER_SECOND / self.rate.fps
-        return self.anchor_ns + round(exact)
+        start of frame count ``frame``: :meth:`start_ns` minus the delay rounded to the
+        nearest ns. Integers only (the delay's ns computed once per value), so the same
+        integer on every machine for the same arguments, and cheap enough for every tick."""
+        return self.start_ns(frame) - _frames_ns(self.rate, frames_before)
 
     def timecode(self, frame: int) -> Timecode:
         """The label of frame count ``frame`` (wrapped into the day)."""
@@ -391,7 +399,7 @@ class FrameGrid:
     @property
     def frame_ns(self) -> float:
         """One frame's length in ns (not a whole number at 23.976, 29.97 and 59.94)."""
-        return NS_PER_SECOND * self.rate.fps.denominator / self.rate.fps.numerator
+        return self.rate.frame_ns
 
     def to_dict(self) -> dict:
         """As JSON-able values (the bridge's status datagram, ``"grid"``)."""

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 import bpy
 from bpy.app.handlers import persistent
 
-from ...common.timecode import FrameGrid
+from ...common.timecode import FrameGrid, Rate, Timecode
 from ..core.delays import LiveDelays
 from ..core.lens import LensCalibration
 from ..core.methods import DriveTarget, RetargetMethod
@@ -72,13 +72,25 @@ class LiveStatus:
     applied: int = 0
     last_error: str = ""
     locked: bool = False
-    timecode: str = ""
-    rate: str = ""
+    timecode_frame: int | None = None  # the frame count last shown (locked)
+    timecode_rate: Rate | None = None
     late: int = 0
     clock_warning: str = ""
     clock_offset_ms: float | None = None
     unknown_performers: dict[int, int] = field(default_factory=dict)
     unbound_performers: tuple[int, ...] = ()
+
+    @property
+    def timecode(self) -> str:
+        """The label of the frame last shown ("" before one); made when asked, not on
+        every tick."""
+        if self.timecode_frame is None or self.timecode_rate is None:
+            return ""
+        return str(Timecode(self.timecode_frame, self.timecode_rate))
+
+    @property
+    def rate(self) -> str:
+        return "" if self.timecode_rate is None else self.timecode_rate.spelling
 
 
 def frame_seconds(scene: bpy.types.Scene) -> float:
@@ -549,25 +561,25 @@ class LiveSession:
         at theirs, all on the studio time line (the same instants on every machine)."""
         receiver = self.receiver
         delays = self.delays
+        status = self.status
         frame = grid.frame_at(studio_now_ns)
-        first_body = grid.instant_ns(frame, delays.body_frames)
+        body_ns = grid.instant_ns(frame, delays.body_frames)
         span = receiver.studio_span(self.primary.performer)
-        if span is None or first_body < span[0]:
-            self.status.state = "waiting"
-            self.status.message = "no frames for this timecode yet"
+        if span is None or body_ns < span[0]:
+            status.state = "waiting"
+            status.message = "no frames for this timecode yet"
             return False
         plan = self.frame_lock.plan(grid, studio_now_ns)
-        self.status.timecode = str(grid.timecode(plan.frame))
-        self.status.rate = grid.rate.spelling
+        status.timecode_frame, status.timecode_rate = plan.frame, grid.rate
         if plan.repeat:
             return False
         if plan.restart:
             for character, _arm in ready:
                 character.reset()
-        self._catch_up(ready, grid, plan)
-        body_ns = grid.instant_ns(plan.frame, delays.body_frames)
+        if plan.missed:
+            self._catch_up(ready, grid, plan)
         if body_ns > span[1]:
-            self.status.late += 1
+            status.late += 1
 
         def sample_of(character: LiveCharacter):
             return receiver.sample_at_studio(body_ns, character.performer)

@@ -34,6 +34,7 @@ class BridgeStatusListener:
         self.received = 0
         self._lock = threading.Lock()
         self._latest: tuple[dict, float] | None = None
+        self._grid_cache: tuple[object, FrameGrid | None] = (None, None)
         self._socket: socket.socket | None = None
         self._thread: threading.Thread | None = None
         self._stopping = threading.Event()
@@ -126,15 +127,20 @@ class BridgeStatusListener:
     def frame_grid(self) -> FrameGrid | None:
         """The studio's frame clock the bridge announces (its status's ``timecode.grid``),
         or None without one (no status yet, a bridge from before the grid, a malformed
-        grid)."""
+        grid). Read once per status datagram: the tick asks on every frame."""
         latest = self.latest()
+        cached_for, grid = self._grid_cache
+        if latest is cached_for:
+            return grid
         table = latest[0].get("timecode") if latest else None
-        if not isinstance(table, dict) or "grid" not in table:
-            return None
-        try:
-            return FrameGrid.from_dict(table["grid"], "bridge status timecode.grid")
-        except TimecodeError:
-            return None
+        grid = None
+        if isinstance(table, dict) and "grid" in table:
+            try:
+                grid = FrameGrid.from_dict(table["grid"], "bridge status timecode.grid")
+            except TimecodeError:
+                grid = None
+        self._grid_cache = (latest, grid)
+        return grid
 
     def cast(self) -> dict[int, dict]:
         """Performer id -> ``{"name", "devices", "profile"}`` from the status's ``cast``

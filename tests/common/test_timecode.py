@@ -549,8 +549,12 @@ def test_a_frame_grid_counts_frames_from_its_anchor_both_ways(rate):
         start = grid.start_ns(frame)
         assert grid.frame_at(start) == frame and grid.frame_at(start - 1) == frame - 1
     # Fractional frames before a frame's start, on the exact rate, rounded to the ns.
-    assert grid.instant_ns(1010, 0) == anchor + round(Fraction(10 * NS_PER_SECOND) / rate.fps)
-    assert grid.instant_ns(1010, 2.5) == anchor + round(Fraction(15, 2) * NS_PER_SECOND / rate.fps)
+    assert grid.instant_ns(1010, 0) == grid.start_ns(1010)
+    delay = round(Fraction(5, 2) * NS_PER_SECOND / rate.fps)
+    assert grid.instant_ns(1010, 2.5) == grid.start_ns(1010) - delay
+    assert grid.instant_ns(1010, 2) == grid.start_ns(1008) + (
+        grid.start_ns(1010) - grid.start_ns(1008) - round(2 * NS_PER_SECOND / rate.fps)
+    )
     assert grid.timecode(1000 + rate.frames_per_day) == Timecode(1000, rate)
     assert FrameGrid.from_dict(grid.to_dict()) == grid
 
