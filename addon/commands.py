@@ -366,7 +366,8 @@ def live_file(
     behind (a render takes seconds) does not burst to catch up: the next tick takes the
     newest frame anyway.
     ``pose_log``: an ``.npz`` of every locked frame shown (``frames`` frame counts on
-    the studio grid, ``performers``, ``bone_heads`` (K, B, 3) m armature space), so that
+    the studio grid, ``performers``, ``late`` (the newest frame stood in for a body frame
+    that never came), ``bone_heads`` (K, B, 3) m armature space), so that
     two machines' poses can be compared frame by frame; created empty once the session
     listens.
     Returns the link statistics and tick counts as a dict (the summary), also written
@@ -558,13 +559,15 @@ class PoseLog:
         self.path = Path(path)
         self.frames: list[int] = []
         self.performers: list[int] = []
+        self.late: list[bool] = []
         self.heads: list = []
         session.on_pose = self.note
         self.write()
 
-    def note(self, frame: int, performer: int, pose) -> None:
+    def note(self, frame: int, performer: int, pose, late: bool = False) -> None:
         self.frames.append(frame)
         self.performers.append(performer)
+        self.late.append(late)
         self.heads.append(pose.bone_heads()[0])
 
     def write(self) -> None:
@@ -577,6 +580,7 @@ class PoseLog:
             partial,
             frames=np.array(self.frames, dtype=np.int64),
             performers=np.array(self.performers, dtype=np.int64),
+            late=np.array(self.late, dtype=bool),
             bone_heads=heads,
         )
         partial.replace(self.path)

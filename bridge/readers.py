@@ -10,6 +10,7 @@ that scheme's form.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import ipaddress
 import time
@@ -564,6 +565,9 @@ class PerformerReader(Reader):
         self._k = 0
         self._start = None
         self._batch = None
+        self._batch_k = -1
+        self._next = None  # (first frame, future) of the batch sampled ahead, in real time
+        self._worker: concurrent.futures.ThreadPoolExecutor | None = None
         self.time_s = 0.0
 
     @property
@@ -605,6 +609,10 @@ class PerformerReader(Reader):
         duration = getattr(self.motion, "duration_s", None)
         if duration is not None and t > duration:
             raise EOFError(f"{self.url.text}: the performance ended at {duration:.2f} s")
+        batch_index = self._k % self.BATCH
+        if self._batch is None or (batch_index == 0 and self._batch_k != self._k):
+            self._batch = self._batch_at(self._k, duration)
+            self._batch_k = self._k
         if self.realtime:
             delay = self._start + t - time.monotonic()
             if delay > 0.1:
@@ -612,16 +620,32 @@ class PerformerReader(Reader):
                 return []
             if delay > 0:
                 time.sleep(delay)
-        batch_index = self._k % self.BATCH
-        if batch_index == 0 or self._batch is None:
-            times = (self._k + np.arange(self.BATCH)) / rate
-            if duration is not None:  # the last batch must not ask past the end
-                times = np.minimum(times, duration)
-            self._batch = self.motion.sample(times)
         self._k += 1
         self.time_s = t
         self._stats.records += 1
         return [(t, self._batch, batch_index)]
+
+    def _batch_at(self, k: int, duration: float | None):
+        """The samples of frames ``k .. k + BATCH - 1``. In real time the batch after it
+        is sampled meanwhile on a worker thread: a batch costs about a frame's time (more
+        beside the other threads), and sampled on this thread at its first frame's time it
+        made that frame tens of ms late every BATCH frames."""
+        pending, self._next = self._next, None
+        batch = pending[1].result() if pending is not None and pending[0] == k else None
+        if batch is None:
+            batch = self._sample(k, duration)
+        if self.realtime:
+            if self._worker is None:
+                self._worker = concurrent.futures.ThreadPoolExecutor(1, "lucy-sim-batches")
+            after = k + self.BATCH
+            self._next = (after, self._worker.submit(self._sample, after, duration))
+        return batch
+
+    def _sample(self, k: int, duration: float | None):
+        times = (k + np.arange(self.BATCH)) / self.motion.rate_hz
+        if duration is not None:  # the last batch must not ask past the end
+            times = np.minimum(times, duration)
+        return self.motion.sample(times)
 
     def updates(self, records: list, point_keys) -> list:
         out = []

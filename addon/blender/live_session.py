@@ -40,7 +40,7 @@ from ..core.profile import PerformerProfile
 from ..core.retarget import CharacterPose, Retargeter
 from ..core.tables import TABLE_NAMES, CorrespondenceTables
 from ..live import BridgeStatusListener, LiveReceiver
-from ..live.frame_lock import FrameLock, FrameLockStats, GridEstimate, TickPlan
+from ..live.frame_lock import MAX_CATCH_UP, FrameLock, FrameLockStats, GridEstimate, TickPlan
 from .bake import BakeOptions, BakeResult
 from .live_calibration import CalibrationWizard
 from .live_camera import LiveStudioCamera
@@ -59,8 +59,9 @@ class LiveStatus:
 
     ``locked``: the ticks follow the studio's frame clock (the stream carries timecode;
     ``timecode`` is the frame last shown, ``rate`` its rate); free: Blender's timer at the
-    scene rate, capture times on this machine's clock. ``late``: shown frames whose body
-    frame had not arrived yet (the newest was shown instead). ``clock_warning``: this
+    scene rate, capture times on this machine's clock. ``late``: ticks whose body frame had
+    not arrived yet (the pose shown is held and the frame solved on the next tick, up to
+    ``MAX_CATCH_UP`` frames in a row; then the newest frame is shown). ``clock_warning``: this
     machine's clock is more than a second from the bridge's. ``unknown_performers``:
     performer id -> frames received for ids the bridge's cast does not name (never
     applied); ``unbound_performers``: ids in the cast that drive no rig here.
@@ -141,8 +142,9 @@ class LiveSession:
         self.recording_bakes: list[BakeResult] = []  # one per character, of the last bake
         self.status = LiveStatus()
         self.frame_lock = FrameLock()
-        # Called with (frame count, performer id, CharacterPose) for every locked frame
-        # shown: for logging what a render node showed (``lucy live --pose-log``).
+        # Called with (frame count, performer id, CharacterPose, late) for every locked
+        # frame shown (late: the newest frame stood in for a body frame that never came):
+        # for logging what a render node showed (``lucy live --pose-log``).
         self.on_pose = None
         # Seconds each stage of the last applied tick took (align, solve,
         # channels_and_write, camera): for the benchmark and for "where does time go".
@@ -576,10 +578,22 @@ class LiveSession:
         if plan.restart:
             for character, _arm in ready:
                 character.reset()
+        if body_ns > span[1]:  # the body frame for this timecode has not arrived yet
+            status.late += 1
+            if self.frame_lock.held_in_a_row < MAX_CATCH_UP:
+                # Hold the pose shown; the next tick solves this frame with its own data,
+                # so every machine still shows the same pose for the same timecode.
+                self.frame_lock.hold()
+                status.message = "late: the body frame for this timecode has not arrived"
+                return False
+            # Late for longer (a clock ahead of the bridge's, a delay shorter than the
+            # network's): show the newest frame rather than freeze.
+            late = True
+        else:
+            late = False
+            self.frame_lock.shown_on_time()
         if plan.missed:
             self._catch_up(ready, grid, plan)
-        if body_ns > span[1]:
-            status.late += 1
 
         def sample_of(character: LiveCharacter):
             return receiver.sample_at_studio(body_ns, character.performer)
@@ -594,7 +608,7 @@ class LiveSession:
                 return pose, receiver.camera_at_studio(lens_ns, performer) or pose
             return pose, pose
 
-        return self._show(scene, ready, sample_of, cameras, frame=plan.frame)
+        return self._show(scene, ready, sample_of, cameras, frame=plan.frame, late=late)
 
     def _catch_up(self, ready: list, grid: FrameGrid, plan: TickPlan) -> None:
         """Solve the frames the clock moved past without a tick (not shown), so that the
@@ -614,7 +628,9 @@ class LiveSession:
                     character.reset()  # the take's first pose: it starts like a take
                 character.solve(sample)
 
-    def _show(self, scene, ready: list, sample_of, cameras, frame: int | None = None) -> bool:
+    def _show(
+        self, scene, ready: list, sample_of, cameras, frame: int | None = None, late: bool = False
+    ) -> bool:
         """Solve and write each character's sample (``sample_of(character)``), then the
         camera (``cameras()`` -> pose, lens); count and time it."""
         clock = time.perf_counter
@@ -644,7 +660,7 @@ class LiveSession:
             if pose is not None:
                 character.write_pose(arm_obj, pose)
                 if self.on_pose is not None and frame is not None:
-                    self.on_pose(frame, character.performer, pose)
+                    self.on_pose(frame, character.performer, pose, late)
         written = clock()
         if self.drive_camera:
             pose, lens = cameras()

@@ -74,6 +74,8 @@ class FrameLock:
         self.repeated = 0
         self.skipped = 0
         self.restarts = 0
+        self.held_in_a_row = 0  # consecutive frames held back (their body frame was late)
+        self._undo: tuple[int | None, int] | None = None  # the last plan's (last, skipped)
         self._phases: collections.deque[float] = collections.deque(maxlen=PHASE_WINDOW)
 
     def plan(self, grid: FrameGrid, studio_now_ns: int) -> TickPlan:
@@ -88,7 +90,9 @@ class FrameLock:
             self.rate = grid.rate
         if last is not None and frame == last:
             self.repeated += 1
+            self._undo = None
             return TickPlan(frame, repeat=True)
+        self._undo = (self.last_frame, self.skipped)
         self.shown += 1
         self.last_frame = frame
         if last is None:
@@ -101,6 +105,21 @@ class FrameLock:
         # Past MAX_CATCH_UP the newest missed frames only: solving a long stall's every
         # frame would make the next tick later still.
         return TickPlan(frame, missed=tuple(range(max(last + 1, frame - MAX_CATCH_UP), frame)))
+
+    def hold(self) -> None:
+        """The frame just planned cannot be shown yet (its body frame has not arrived):
+        undo its counting, so the next tick solves it as a missed frame (its data there by
+        then) and counts it skipped once. The caller shows nothing new meanwhile."""
+        if self._undo is None:
+            raise ValueError("hold() follows a plan that showed a new frame")
+        self.last_frame, self.skipped = self._undo
+        self._undo = None
+        self.shown -= 1
+        self.held_in_a_row += 1
+
+    def shown_on_time(self) -> None:
+        """The frame just planned was shown with its own body frame."""
+        self.held_in_a_row = 0
 
     def seconds_to_next(self, grid: FrameGrid, studio_now_ns: int) -> float:
         """Seconds from ``studio_now_ns`` to the next frame's target moment (what the

@@ -143,3 +143,25 @@ def test_a_udp_receiver_binds_exclusively():
 def test_a_serial_url_without_a_device_path_is_refused_up_front(scheme):
     with pytest.raises(urls.UrlError, match=rf"{scheme}://: no device path \(expected {scheme}://"):
         registry.make_reader(f"{scheme}://")
+
+
+def test_a_real_time_virtual_performer_samples_its_next_batch_ahead_and_alike():
+    """In real time the batch after the current one is sampled on a worker while the
+    current one streams (sampling it at its first frame's time made that frame late): the
+    samples are the ones the motion gives for those frames, whichever thread made them."""
+    import numpy as np
+
+    from lucy_live.bridge.motion import open_motion
+
+    url = "sim://clap?height=1.7&seed=1&speed=1"
+    reader = registry.make_reader(url)
+    reader.connect()
+    batch = reader.BATCH
+    records = []
+    while len(records) < batch + 3:  # about 0.6 s of the performance, in real time
+        records += reader.read()
+    assert any(t.name.startswith("lucy-sim-batches") for t in threading.enumerate())
+    reference = open_motion(url).sample(np.arange(batch + 3) / reader.motion.rate_hz)
+    got = np.array([samples.positions[index] for _t, samples, index in records])
+    np.testing.assert_array_equal(got, reference.positions)
+    reader.close()

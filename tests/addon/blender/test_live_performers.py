@@ -81,7 +81,7 @@ def _run(bpy, session, stream, seconds: float) -> dict:
     """Tick as the timer would while ``stream`` sends; the hips (x, m) of every pose
     shown, by performer."""
     hips: dict[int, list[float]] = {}
-    session.on_pose = lambda frame, performer, pose: hips.setdefault(performer, []).append(
+    session.on_pose = lambda frame, performer, pose, late: hips.setdefault(performer, []).append(
         float(pose.hips_position[0, 0])
     )
     stream.start()
@@ -172,7 +172,7 @@ def test_the_embedded_two_performer_studio_drives_two_characters_live(
         text=True,
     )
     hips: dict[int, list[float]] = {}
-    session.on_pose = lambda frame, performer, pose: hips.setdefault(performer, []).append(
+    session.on_pose = lambda frame, performer, pose, late: hips.setdefault(performer, []).append(
         float(pose.hips_position[0, 2])
     )
     try:

@@ -116,7 +116,10 @@ def test_two_receivers_show_bit_identical_poses_for_every_timecode_both_showed(
         result = json.loads(summary.read_text())
         assert result["locked"] and result["timecode_rate"] == "25", result
         assert result["last_error"] == "", result
-        shown.append({int(f): h for f, h in zip(data["frames"], data["bone_heads"], strict=True)})
+        on_time = ~data["late"]  # a late frame shows the newest frame instead: not compared
+        assert on_time.mean() > 0.9, f"{log.name}: {int((~on_time).sum())} frames late"
+        frames, heads = data["frames"][on_time], data["bone_heads"][on_time]
+        shown.append({int(f): h for f, h in zip(frames, heads, strict=True)})
     common = sorted(set(shown[0]) & set(shown[1]))
     assert len(common) >= 50, (len(shown[0]), len(shown[1]), len(common))
     assert not np.array_equal(shown[0][common[0]], shown[0][common[-1]])  # Lucy moved

@@ -63,3 +63,22 @@ def test_the_grid_estimated_from_frames_is_the_latest_start_they_allow():
     assert grid.anchor_frame == 1000
     assert 0 <= grid.anchor_ns - truth.anchor_ns <= 10_000_000
     assert grid.anchor_ns - truth.anchor_ns == 3_000_000  # the earliest frame in its frame
+
+
+def test_a_frame_held_back_is_solved_on_the_next_tick_and_counted_skipped_once():
+    grid = FrameGrid(Rate.FPS_25, ANCHOR_NS, 0)
+    lock = FrameLock()
+    lock.plan(grid, grid.start_ns(10))
+    assert lock.plan(grid, grid.start_ns(11)).missed == ()
+    lock.hold()  # frame 11's body frame had not arrived
+    assert lock.plan(grid, grid.start_ns(12)).missed == (11,)
+    lock.hold()  # nor 12's
+    assert lock.held_in_a_row == 2
+    plan = lock.plan(grid, grid.start_ns(13))
+    assert plan.missed == (11, 12)
+    lock.shown_on_time()
+    stats = lock.stats()
+    assert (stats.shown, stats.skipped, lock.held_in_a_row) == (2, 2, 0)
+    with pytest.raises(ValueError, match="hold"):
+        lock.plan(grid, grid.start_ns(13) + 1)  # a repeat
+        lock.hold()
