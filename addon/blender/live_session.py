@@ -40,7 +40,14 @@ from ..core.profile import PerformerProfile
 from ..core.retarget import CharacterPose, Retargeter
 from ..core.tables import TABLE_NAMES, CorrespondenceTables
 from ..live import BridgeStatusListener, LiveReceiver
-from ..live.frame_lock import MAX_CATCH_UP, FrameLock, FrameLockStats, GridEstimate, TickPlan
+from ..live.frame_lock import (
+    MAX_CATCH_UP,
+    MAX_REPLAY,
+    FrameLock,
+    FrameLockStats,
+    GridEstimate,
+    TickPlan,
+)
 from .bake import BakeOptions, BakeResult
 from .live_calibration import CalibrationWizard
 from .live_camera import LiveStudioCamera
@@ -578,6 +585,19 @@ class LiveSession:
         if plan.restart:
             for character, _arm in ready:
                 character.reset()
+            # The filters' history starts where the stream does, not where this machine
+            # happened to lock: another machine that locked a tick earlier or later then
+            # holds the same history (within MAX_REPLAY frames of the stream's start).
+            first = grid.frame_at(span[0]) - 1
+            while grid.instant_ns(first, delays.body_frames) < span[0]:
+                first += 1
+            plan = replace(plan, missed=tuple(range(max(first, frame - MAX_REPLAY), frame)))
+        silent_s = receiver.seconds_since_newest() or 0.0
+        if silent_s > receiver.lost_after_s:  # the stream has stopped: nothing new to show
+            status.state = "waiting"
+            status.message = f"no frames for {silent_s:.1f} s"
+            self.frame_lock.hold(late=False)
+            return False
         if body_ns > span[1]:  # the body frame for this timecode has not arrived yet
             status.late += 1
             if self.frame_lock.held_in_a_row < MAX_CATCH_UP:

@@ -26,6 +26,8 @@ from ...common.timecode import FrameGrid, Rate, Timecode
 DEFAULT_TARGET_PHASE: Final = 0.25  # of a frame after its start: early or late by < 1/4 is fine
 PHASE_WINDOW: Final = 4096  # newest ticks' phases kept for the median and p99
 MAX_CATCH_UP: Final = 8  # missed frames solved (not shown) to keep the filters' history
+MAX_REPLAY: Final = 64  # frames from the stream's start solved when a lock (re)starts
+ESTIMATE_SPAN_NS: Final = 1_000_000_000  # a grid estimated from frames: refined for 1 s
 
 
 @dataclass(frozen=True)
@@ -34,7 +36,9 @@ class TickPlan:
     solving the ``missed`` frames' poses without showing them (so the solver's filters
     see every frame, as on a machine that missed none; at most the newest
     :data:`MAX_CATCH_UP`); ``repeat``: the frame was already shown (show nothing new);
-    ``restart``: the first frame, or the frame clock went back: the solver starts afresh."""
+    ``restart``: the first frame, the studio's grid changed, or the frame clock went back:
+    the solver starts afresh (and the caller replays the stream from its first frame, up to
+    :data:`MAX_REPLAY` frames, so machines that locked at different ticks agree)."""
 
     frame: int
     missed: tuple[int, ...] = ()
@@ -70,6 +74,7 @@ class FrameLock:
         self.target_phase = target_phase
         self.last_frame: int | None = None
         self.rate: Rate | None = None
+        self.grid: FrameGrid | None = None
         self.shown = 0
         self.repeated = 0
         self.skipped = 0
@@ -85,9 +90,9 @@ class FrameLock:
         phase = (studio_now_ns - grid.start_ns(frame)) / grid.frame_ns
         self._phases.append(abs(phase - self.target_phase))
         last = self.last_frame
-        if self.rate is not grid.rate:  # the first tick, or the studio changed its rate
-            last = None
-            self.rate = grid.rate
+        if grid != self.grid:  # the first tick, or the studio's clock changed (its rate,
+            last = None  # or the announced grid replacing the one estimated from frames)
+            self.rate, self.grid = grid.rate, grid
         if last is not None and frame == last:
             self.repeated += 1
             self._undo = None
@@ -106,16 +111,17 @@ class FrameLock:
         # frame would make the next tick later still.
         return TickPlan(frame, missed=tuple(range(max(last + 1, frame - MAX_CATCH_UP), frame)))
 
-    def hold(self) -> None:
-        """The frame just planned cannot be shown yet (its body frame has not arrived):
-        undo its counting, so the next tick solves it as a missed frame (its data there by
-        then) and counts it skipped once. The caller shows nothing new meanwhile."""
+    def hold(self, late: bool = True) -> None:
+        """The frame just planned cannot be shown yet (``late``: its body frame has not
+        arrived; else the stream has stopped): undo its counting, so the next tick solves
+        it as a missed frame (its data there by then) and counts it skipped once. The
+        caller shows nothing new meanwhile."""
         if self._undo is None:
             raise ValueError("hold() follows a plan that showed a new frame")
         self.last_frame, self.skipped = self._undo
         self._undo = None
         self.shown -= 1
-        self.held_in_a_row += 1
+        self.held_in_a_row += 1 if late else 0
 
     def shown_on_time(self) -> None:
         """The frame just planned was shown with its own body frame."""
@@ -160,10 +166,12 @@ class GridEstimate:
     proves T started at or before s, so the latest start consistent with every frame seen
     is the estimate (within one capture period of the truth: 10 ms at 100 frames/s).
     Machines estimating alike may differ by that much; lock to the announced grid for
-    bit-identical poses across machines."""
+    bit-identical poses across machines. The estimate is refined over the first
+    :data:`ESTIMATE_SPAN_NS` of studio time, then kept (each change restarts the lock)."""
 
     def __init__(self) -> None:
         self.grid: FrameGrid | None = None
+        self._first_ns: int | None = None
 
     def observe(self, studio_ns: int | None, timecode: Timecode | None) -> FrameGrid | None:
         if studio_ns is None or timecode is None:
@@ -171,7 +179,10 @@ class GridEstimate:
         grid = self.grid
         if grid is None or grid.rate is not timecode.rate or timecode.frame < grid.anchor_frame:
             self.grid = FrameGrid(timecode.rate, studio_ns, timecode.frame)
+            self._first_ns = studio_ns
             return self.grid
+        if studio_ns - self._first_ns > ESTIMATE_SPAN_NS:
+            return grid
         anchor = studio_ns - timecode.rate.frame_start_ns(timecode.frame - grid.anchor_frame)
         if anchor < grid.anchor_ns:
             self.grid = FrameGrid(grid.rate, anchor, grid.anchor_frame)

@@ -405,6 +405,13 @@ class LiveReceiver:
         with self._lock:
             return self._newest_frame
 
+    def seconds_since_newest(self, now_ns: int | None = None) -> float | None:
+        """Seconds (this machine's monotonic clock) since the newest frame arrived, or None
+        before the first (cheap: the tick asks)."""
+        now = time.monotonic_ns() if now_ns is None else now_ns
+        arrival = self._newest_arrival_ns
+        return None if arrival is None else (now - arrival) / 1e9
+
     def newest_of(self, performer: int) -> wire.Frame | None:
         """The newest frame of ``performer`` held (do not modify it), or None."""
         with self._lock:

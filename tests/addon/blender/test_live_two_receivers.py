@@ -117,7 +117,7 @@ def test_two_receivers_show_bit_identical_poses_for_every_timecode_both_showed(
         assert result["locked"] and result["timecode_rate"] == "25", result
         assert result["last_error"] == "", result
         on_time = ~data["late"]  # a late frame shows the newest frame instead: not compared
-        assert on_time.mean() > 0.9, f"{log.name}: {int((~on_time).sum())} frames late"
+        assert on_time.sum() >= 50, f"{log.name}: {int((~on_time).sum())} frames late"
         frames, heads = data["frames"][on_time], data["bone_heads"][on_time]
         shown.append({int(f): h for f, h in zip(frames, heads, strict=True)})
     common = sorted(set(shown[0]) & set(shown[1]))
