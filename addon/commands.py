@@ -601,6 +601,7 @@ def studio_clock_summary(session, stats) -> dict:
         "frames_repeated": lock.repeated,
         "frames_skipped": lock.skipped,
         "frames_late": status.late,
+        "lock_restarts": lock.restarts,
         "phase_median_frames": lock.phase_median_frames,
         "phase_p99_frames": lock.phase_p99_frames,
         "clock_offset_ms": stats.studio_clock_offset_ms,

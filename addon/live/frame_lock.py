@@ -91,7 +91,9 @@ class FrameLock:
         self._phases.append(abs(phase - self.target_phase))
         last = self.last_frame
         if grid != self.grid:  # the first tick, or the studio's clock changed (its rate,
-            last = None  # or the announced grid replacing the one estimated from frames)
+            # or the announced grid replacing the one estimated from frames)
+            self.restarts += last is not None
+            last = None
             self.rate, self.grid = grid.rate, grid
         if last is not None and frame == last:
             self.repeated += 1
