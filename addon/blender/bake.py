@@ -701,6 +701,7 @@ def bake_take(
     camera = None
     if take.camera is not None and options.camera:
         camera = TakeCamera(take.times_s, take.camera, take.camera_valid, take.header)
+    several = len(take.cast.members) > 1  # the report names the performer only then
     del take, resampler
     progress(0.7, "writing keys")
     frames = np.arange(first, first + len(grid), dtype=float)
@@ -724,7 +725,9 @@ def bake_take(
     _finish_scene(scene, arm_obj, action, slot, options, frames, fps, name)
     progress(1.0, "done")
     at = f" from frame {first}" + ("" if timecode is None else f" (timecode {timecode})")
-    who = f" of performer {member.id} ({member.name!r})"
+    # Named only in a cast of several (as the action is): a one-performer bake's line is
+    # what it always was.
+    who = f" of performer {member.id} ({member.name!r})" if several else ""
     report("INFO", f"baked {len(grid)} frames{who} at {fps:g} fps{at} into {action.name!r}")
     return BakeResult(
         action,
