@@ -10,9 +10,9 @@ that scheme's form.
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import ipaddress
+import threading
 import time
 
 import numpy as np
@@ -542,6 +542,32 @@ class VirtualStats:
         self.details: dict[str, int] = {}
 
 
+class _BatchAhead:
+    """One batch of a virtual performer sampled on a daemon thread (a daemon: a bridge
+    that stops, or a process that exits, never waits for it). :meth:`wait` gives the
+    samples, or None when sampling failed (the caller samples again, and sees why)."""
+
+    def __init__(self, first: int, sample) -> None:
+        self.first = first
+        self._samples = None
+        self._done = threading.Event()
+        threading.Thread(
+            target=self._run, args=(sample,), name="lucy-sim-batch", daemon=True
+        ).start()
+
+    def _run(self, sample) -> None:
+        try:
+            self._samples = sample()
+        except Exception:
+            self._samples = None
+        finally:
+            self._done.set()
+
+    def wait(self):
+        self._done.wait()
+        return self._samples
+
+
 class PerformerReader(Reader):
     """``sim://`` and ``bvh://`` performers (and ``sim://camera``), sampled at their rate:
     in real time by default, as fast as possible with ``speed=max``."""
@@ -566,8 +592,7 @@ class PerformerReader(Reader):
         self._start = None
         self._batch = None
         self._batch_k = -1
-        self._next = None  # (first frame, future) of the batch sampled ahead, in real time
-        self._worker: concurrent.futures.ThreadPoolExecutor | None = None
+        self._next: _BatchAhead | None = None  # the batch sampled ahead, in real time
         self.time_s = 0.0
 
     @property
@@ -631,14 +656,12 @@ class PerformerReader(Reader):
         beside the other threads), and sampled on this thread at its first frame's time it
         made that frame tens of ms late every BATCH frames."""
         pending, self._next = self._next, None
-        batch = pending[1].result() if pending is not None and pending[0] == k else None
+        batch = pending.wait() if pending is not None and pending.first == k else None
         if batch is None:
             batch = self._sample(k, duration)
         if self.realtime:
-            if self._worker is None:
-                self._worker = concurrent.futures.ThreadPoolExecutor(1, "lucy-sim-batches")
             after = k + self.BATCH
-            self._next = (after, self._worker.submit(self._sample, after, duration))
+            self._next = _BatchAhead(after, lambda: self._sample(after, duration))
         return batch
 
     def _sample(self, k: int, duration: float | None):

@@ -76,6 +76,23 @@ def pytest_sessionfinish(session, exitstatus):
         lines = "\n".join(f"  {path}: {', '.join(names)}" for path, names in twice.items())
         sys.stderr.write(f"\nproject modules loaded under two names:\n{lines}\n")
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+    _EXIT_STATUS[0] = int(session.exitstatus)
+
+
+_EXIT_STATUS = [0]
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """After a run that imported ``bpy``: leave the process at once with pytest's status.
+    Blender 4.5's own exit (its C atexit handlers, after Python's finalisation) once hung
+    on CI with every thread in a futex wait, after every test had passed and the summary
+    was printed; nothing is left to do by then but free memory."""
+    del config
+    if "bpy" in sys.modules:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS[0])
 
 
 SHARED_DATA = REPO.parent / "shared" / "data"
