@@ -869,8 +869,15 @@ def make_emulator(
         raise ValueError(f"{device}: give --link PATH (where to link the pty)")
     placement = _transmitter_placement(transmitter, placement or Placement())
     Path(link).parent.mkdir(parents=True, exist_ok=True)
+    pty_link = PtyLink(link)
+    if pty_link.replaced_stale:
+        print(
+            f"lucy-bridge: {link} was a stale link to {pty_link.replaced_stale}, which no "
+            "longer exists (an emulator that did not exit cleanly); replaced it",
+            file=sys.stderr,
+        )
     return spec.emulator(
-        PtyLink(link),
+        pty_link,
         motion,
         point_list,
         faults=faults,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import re
-import socket
 import subprocess
 import sys
 import textwrap
@@ -14,6 +13,7 @@ import zipfile
 import pytest
 
 from .conftest import REPO
+from .ports import private_emulated_studio
 
 pytestmark = pytest.mark.blender
 
@@ -141,12 +141,7 @@ def test_installed_bridge_finds_the_bundled_pyserial_in_blender_and_in_a_new_pro
         source = os.path.join(os.path.dirname(os.path.dirname(numpy.__file__)), name)
         if os.path.exists(source):
             (numpy_only / name).symlink_to(source)
-    studio = (REPO / "bridge" / "studios" / "emulated.toml").read_text()
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:  # a free UDP port
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    studio = studio.replace("/tmp/lucy-live/", f"{tmp_path}/pty-").replace("40000", str(port))
-    (tmp_path / "studio.toml").write_text(studio)
+    studio_config = private_emulated_studio(tmp_path)
     script = HIDE_VENV_SERIAL + textwrap.dedent(
         f"""
         import importlib, subprocess
@@ -166,7 +161,7 @@ def test_installed_bridge_finds_the_bundled_pyserial_in_blender_and_in_a_new_pro
         print("SERIAL", serial.__file__)
         standalone = importlib.import_module(f"{{ext}}.bridge.standalone")
         command = standalone.bridge_command(
-            "record", "--config", {str(tmp_path / "studio.toml")!r}, "--emulate",
+            "record", "--config", {str(studio_config)!r}, "--emulate",
             "--seconds", "1", "--out", {str(tmp_path / "studio.take")!r}, "--quiet-network",
             python=[sys.executable, "-S"])
         print("COMMAND", command[2])

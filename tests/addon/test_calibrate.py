@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from ..cast_takes import Performance, cast_entry, write_cast_take
-from ..conftest import REPO, run_lucy
+from ..conftest import run_lucy
+from ..ports import private_emulated_studio
 
 pytestmark = pytest.mark.blender
 
@@ -26,7 +27,8 @@ MOTION = "sim://calibration?height=1.62&arm=1.1&seed=7&mount=points"
 def calibration_take(tmp_path_factory):
     """The embedded emulated studio (Flock on a pty, strain ADC, FreeD camera) with its
     performer devices following the calibration sequence, recorded in real time."""
-    path = tmp_path_factory.mktemp("takes") / "calibration.take"
+    folder = tmp_path_factory.mktemp("takes")
+    path = folder / "calibration.take"
     result = subprocess.run(
         [
             sys.executable,
@@ -34,7 +36,7 @@ def calibration_take(tmp_path_factory):
             "lucy_live.bridge",
             "record",
             "--config",
-            str(REPO / "bridge" / "studios" / "emulated.toml"),
+            str(private_emulated_studio(folder)),
             "--emulate",
             "--emulate-motion",
             MOTION,

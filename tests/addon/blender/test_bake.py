@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import json
-import socket
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from ...conftest import REPO, mocap_clip_or_skip, run_lucy
+from ...conftest import mocap_clip_or_skip, run_lucy
+from ...ports import private_emulated_studio
 from ...wire_v1 import v1_from_v2
 
 pytestmark = pytest.mark.blender
@@ -364,38 +364,13 @@ def test_bake_operator_cancels_on_a_bad_take(bpy, lucy_rig, tmp_path):
     assert lucy_rig.animation_data.action is None  # nothing was half-written
 
 
-def _free_udp_port(pair: bool = False) -> int:
-    """A UDP port free now (with ``pair``, the next one too: the bridge's status port)."""
-    while True:
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-            probe.bind(("127.0.0.1", 0))
-            port = probe.getsockname()[1]
-            if not pair:
-                return port
-            if port >= 65534:
-                continue
-            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as status:
-                try:
-                    status.bind(("127.0.0.1", port + 1))
-                except OSError:
-                    continue
-            return port
-
-
 @pytest.fixture(scope="module")
 def studio_take(tmp_path_factory):
     """A take of the embedded emulated studio: Flock of Birds on a pty, a strain-gauge
     ADC board and a FreeD camera over UDP, recorded by the bridge in real time."""
     folder = tmp_path_factory.mktemp("takes")
     path = folder / "studio.take"
-    # The embedded studio on private links and ports: another bridge on this machine (a
-    # demo, another test run) may hold /tmp/lucy-live and port 40000, and the bridge
-    # neither replaces another program's link nor shares its UDP port.
-    studio = (REPO / "bridge" / "studios" / "emulated.toml").read_text()
-    studio = studio.replace("/tmp/lucy-live/", f"{folder}/")
-    studio = studio.replace("127.0.0.1:40000", f"127.0.0.1:{_free_udp_port()}")
-    config = folder / "emulated.toml"
-    config.write_text(studio.replace("port = 47474", f"port = {_free_udp_port(pair=True)}"))
+    config = private_emulated_studio(folder)
     result = subprocess.run(
         [
             sys.executable,

@@ -30,6 +30,66 @@ def test_an_existing_symlink_is_refused_and_still_points_where_it_did(tmp_path):
     assert os.readlink(path) == str(target)
 
 
+def _dead_pty() -> str:
+    """The name of a pty that existed and is gone (its number free, not yet reused)."""
+    master, slave = os.openpty()
+    name = os.ttyname(slave)
+    os.close(slave)
+    os.close(master)
+    if os.path.exists(name):  # pragma: no cover - a kernel that keeps closed ptys listed
+        pytest.skip(f"{name} still listed after closing both ends")
+    return name
+
+
+def test_a_stale_link_to_a_pty_that_is_gone_is_replaced_and_said(tmp_path):
+    # What an emulator killed with SIGKILL leaves behind: its link to a vanished pty.
+    path = tmp_path / "flock"
+    dead = _dead_pty()
+    path.symlink_to(dead)
+    link = PtyLink(path)
+    try:
+        assert link.replaced_stale == dead
+        # the kernel likely gave the new pty the dead one's number: the link is live again
+        assert os.path.exists(os.readlink(path)) and link.present
+    finally:
+        link.close()
+    assert not os.path.lexists(path)
+
+
+def test_a_link_to_a_live_pty_is_refused_even_when_another_program_made_it(tmp_path):
+    master, slave = os.openpty()
+    try:
+        path = tmp_path / "flock"
+        path.symlink_to(os.ttyname(slave))
+        with pytest.raises(LinkError, match="already exists"):
+            PtyLink(path)
+        assert os.readlink(path) == os.ttyname(slave)
+    finally:
+        os.close(slave)
+        os.close(master)
+
+
+def test_a_dangling_link_to_something_not_a_pty_is_refused(tmp_path):
+    path = tmp_path / "port"
+    path.symlink_to(tmp_path / "unplugged-adapter")
+    with pytest.raises(LinkError):
+        PtyLink(path)
+    assert os.readlink(path) == str(tmp_path / "unplugged-adapter")
+
+
+def test_an_emulator_made_over_a_stale_link_says_it_replaced_it(tmp_path, capsys):
+    # The path `emulate` and `run --emulate` both take (cli.make_emulator).
+    path = tmp_path / "flock"
+    path.symlink_to(_dead_pty())
+    emulator = cli.make_emulator("flock", link=str(path), motion_url=MOTION)
+    try:
+        assert "stale link" in capsys.readouterr().err
+        assert os.path.exists(os.readlink(path))
+    finally:
+        emulator.link.close()
+    assert not os.path.lexists(path)
+
+
 def test_a_file_next_to_the_link_is_never_touched(tmp_path):
     # The link used to be made as PATH.new and renamed over PATH: PATH.new was deleted.
     neighbour = tmp_path / "port.new"
