@@ -144,6 +144,7 @@ def _parser() -> argparse.ArgumentParser:
         help="the performer (an id of the take's cast) to calibrate (default 0)",
     )
     _add_live(sub)
+    _add_render_node(sub)
     _add_takes(sub)
     bake.add_argument(
         "--bone-map",
@@ -166,10 +167,6 @@ def _add_live(sub) -> None:
     live.add_argument("--rig", type=Path, help="the rig's .blend (default: build Lucy)")
     live.add_argument("--seconds", type=float, default=10.0, help="how long (default 10)")
     live.add_argument("--record", type=Path, help="record the received take to this file")
-    live.add_argument("--render-every", type=int, default=0, help="render every K-th pose")
-    live.add_argument("--out", type=Path, help="directory for rendered frames")
-    live.add_argument("--resolution", help="WxH pixels for the renders (default: the file's)")
-    live.add_argument("--samples", type=_samples, help="EEVEE samples (default: the file's)")
     live.add_argument("--summary", type=Path, help="write the session's summary as JSON")
     live.add_argument(
         "--pose-log",
@@ -181,6 +178,82 @@ def _add_live(sub) -> None:
     )
     live.add_argument(
         "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
+    )
+
+
+def _add_render_node(sub) -> None:
+    """``lucy render-node``'s arguments."""
+    node = sub.add_parser(
+        "render-node",
+        help="render the live stream's program picture (fill and key) at the studio frame "
+        "rate, headless, to frames, a video with alpha or NDI",
+    )
+    node.add_argument(
+        "--source", required=True, help="udp://HOST_OR_GROUP:PORT the bridge sends to"
+    )
+    node.add_argument("--rig", type=Path, help="the rig's .blend (default: build Lucy)")
+    node.add_argument("--profile", type=Path, help="performer profile JSON")
+    node.add_argument("--camera", help="the camera to render through (default: the studio one)")
+    node.add_argument("--engine", choices=["workbench", "eevee"], default="workbench")
+    node.add_argument("--resolution", default="480x270", help="WxH pixels (default 480x270)")
+    node.add_argument("--samples", type=_samples, default=1, help="EEVEE samples (default 1)")
+    node.add_argument("--background", choices=["transparent", "key-blue"], default="transparent")
+    node.add_argument("--format", choices=["png", "exr"], default="png", help="--out frames")
+    node.add_argument("--out", type=Path, help="folder for the frames, named by timecode")
+    node.add_argument("--video", type=Path, help="the program video with alpha (.mov)")
+    node.add_argument("--ndi", metavar="NAME", help="send NDI with alpha (lucy-live[ndi])")
+    node.add_argument("--seconds", type=float, default=10.0, help="how long (default 10)")
+    node.add_argument("--summary", type=Path, help="write the node's figures as JSON")
+    node.add_argument(
+        "--control", help="udp://HOST_OR_GROUP:PORT of the operator's control channel"
+    )
+    node.add_argument(
+        "--control-source", help="HOST or HOST:PORT: the only operator whose control is applied"
+    )
+    node.add_argument("--status-to", metavar="HOST:PORT", help="where the status datagram goes")
+    node.add_argument("--name", default="render-node", help="the node's name in its status")
+    node.add_argument(
+        "--pose-log",
+        type=Path,
+        help="write every studio frame shown (frame, performer, bone heads) as .npz",
+    )
+    node.add_argument(
+        "--method", choices=[m.value for m in RetargetMethod], default=RetargetMethod.TABLES.value
+    )
+    node.add_argument(
+        "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
+    )
+
+
+def _render_node(ext, commands, args) -> None:
+    """Run ``lucy render-node`` from the loaded extension."""
+    node = importlib.import_module(f"{ext.__name__}.addon.render_node_command")
+    program = importlib.import_module(f"{ext.__name__}.addon.blender.program_render")
+    options = program.ProgramOptions(
+        engine=args.engine,
+        resolution=commands.parse_resolution(args.resolution),
+        background=args.background,
+        samples=args.samples,
+        file_format="OPEN_EXR" if args.format == "exr" else "PNG",
+    )
+    node.render_node_file(
+        args.source,
+        rig=args.rig,
+        profile=args.profile,
+        camera=args.camera,
+        options=options,
+        out=args.out,
+        video=args.video,
+        ndi=args.ndi,
+        seconds=args.seconds,
+        summary_json=args.summary,
+        control=args.control,
+        control_source=args.control_source,
+        status_to=args.status_to,
+        pose_log=args.pose_log,
+        name=args.name,
+        method=args.method,
+        target=args.target,
     )
 
 
@@ -205,7 +278,7 @@ def _add_takes(sub) -> None:
 def _output_folders(args) -> list[tuple[str, Path, Path]]:
     """(option, value, folder that must be writable) for each output the command asks
     for: a directory option is its own folder, a file option its parent."""
-    directories = {"render": ("out",), "live": ("out",)}.get(args.command, ())
+    directories = {"render": ("out",), "render-node": ("out",)}.get(args.command, ())
     outputs = []
     for option in ("out", "video", "record", "summary", "otio"):
         value = getattr(args, option, None)
@@ -331,21 +404,21 @@ def main(argv: list[str] | None = None) -> int:
                 rig=args.rig,
                 seconds=args.seconds,
                 record=args.record,
-                render_every=args.render_every,
-                out=args.out,
                 method=args.method,
                 target=args.target,
-                resolution=commands.parse_resolution(args.resolution) if args.resolution else None,
                 summary_json=args.summary,
-                samples=args.samples,
                 pose_log=args.pose_log,
             )
+        elif args.command == "render-node":
+            _render_node(ext, commands, args)
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"lucy {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"lucy {args.command}: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        # An OSError raised with a message of ours (a busy port) has no strerror.
+        detail = f"{exc.filename or ''}: {exc.strerror}" if exc.strerror else str(exc)
+        print(f"lucy {args.command}: error: {detail}", file=sys.stderr)
         return 1
     finally:
         shutil.rmtree(user_dir, ignore_errors=True)

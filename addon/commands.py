@@ -348,23 +348,19 @@ def live_file(
     rig: Path | None = None,
     seconds: float = 10.0,
     record: Path | None = None,
-    render_every: int = 0,
-    out: Path | None = None,
     method: RetargetMethod | str = RetargetMethod.TABLES,
     target: DriveTarget | str = DriveTarget.IK,
     report: Report = _print_report,
-    resolution: tuple[int, int] | None = None,
     summary_json: Path | None = None,
-    samples: int | None = None,
     pose_log: Path | None = None,
 ) -> dict:
     """Run a live session headless: receive ``source`` (``udp://HOST:PORT``; a multicast
     group joins it) for ``seconds``, ticking once per studio frame when the stream carries
     timecode (else at the scene's frame rate; timers never run in headless bpy), and
-    optionally record the take and render every ``render_every``-th tick to ``out`` (at
-    ``resolution`` with ``samples`` EEVEE samples, default the file's). A tick that falls
-    behind (a render takes seconds) does not burst to catch up: the next tick takes the
-    newest frame anyway.
+    optionally record the take. A tick that falls behind does not burst to catch up: the
+    next tick takes the newest frame anyway. (The picture is a render node's job:
+    ``lucy render-node``, :mod:`.render_node_command`; the operator's session never
+    renders.)
     ``pose_log``: an ``.npz`` of every locked frame shown (``frames`` frame counts on
     the studio grid, ``performers``, ``late`` (the newest frame stood in for a body frame
     that never came), ``bone_heads`` (K, B, 3) m armature space), so that
@@ -384,8 +380,6 @@ def live_file(
         raise urls.UrlError(f"{source}: scheme {url.scheme!r} is not udp (expected {form})")
     url.check_known(set(), form)
     host, port = url.host_port(form, default_host="")
-    if render_every and out is None:
-        raise ValueError("--render-every needs --out DIR")
     profile_data = PerformerProfile.load(profile) if profile is not None else None
     if rig is not None:
         bpy.ops.wm.open_mainfile(filepath=str(Path(rig).resolve()))
@@ -394,11 +388,6 @@ def live_file(
         build_lucy_rig(bpy.context.scene)
         setup_render(bpy.context.scene, RenderOptions())
     scene = bpy.context.scene
-    if resolution is not None:
-        scene.render.resolution_x, scene.render.resolution_y = resolution
-        scene.render.resolution_percentage = 100
-    if samples is not None:
-        scene.eevee.taa_render_samples = samples
     arm = next(o for o in scene.objects if o.type == "ARMATURE")
     group = host if host and _is_multicast(host) else None
     session = LiveSession(
@@ -412,7 +401,6 @@ def live_file(
     ).start()
     interval = scene.render.fps_base / scene.render.fps
     poses = PoseLog(pose_log, session) if pose_log is not None else None
-    rendered = 0
     seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
     try:
         start = time.monotonic()
@@ -426,11 +414,6 @@ def live_file(
             if record is not None and applied and not session.receiver.recording:
                 # From the first live pose on: the profile (perhaps the bridge's) is known.
                 session.start_recording(record)
-            if applied and render_every and session.status.applied % render_every == 0:
-                out.mkdir(parents=True, exist_ok=True)
-                scene.render.filepath = str(Path(out) / f"live_{session.status.applied:05d}.png")
-                bpy.ops.render.render(write_still=True)
-                rendered += 1
             if session.status.locked:  # to the next studio frame's target moment
                 time.sleep(session.seconds_to_next_tick(scene))
             else:
@@ -442,7 +425,7 @@ def live_file(
         session.stop()
         if poses is not None:
             poses.write()
-    result = _live_summary(session, stats, seconds_stats, scene, rendered, seconds)
+    result = _live_summary(session, stats, seconds_stats, scene, seconds)
     result["recorded"] = str(record) if summary is not None else None
     if summary_json is not None:
         Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
@@ -511,13 +494,12 @@ def place_landmarks(
     return made
 
 
-def _live_summary(session, stats, seconds_stats, scene, rendered: int, seconds: float) -> dict:
+def _live_summary(session, stats, seconds_stats, scene, seconds: float) -> dict:
     """``lucy live``'s summary: tick counts, the link's statistics (and per second over
     the run), point health, the studio clock (:func:`studio_clock_summary`)."""
     return {
         "ticks": session.status.ticks,
         "applied": session.status.applied,
-        "rendered": rendered,
         "received": stats.received,
         "lost": stats.lost,
         "late": stats.late,

@@ -48,6 +48,7 @@ from ..live.frame_lock import (
     GridEstimate,
     TickPlan,
 )
+from ..live.sample import DEFAULT_HORIZON_S
 from .bake import BakeOptions, BakeResult
 from .live_calibration import CalibrationWizard
 from .live_camera import LiveStudioCamera
@@ -113,6 +114,10 @@ class LiveSession:
     character; :meth:`bind` adds more (one armature per performer, from one stream).
     ``lock_to_studio``: lock the ticks to the studio frame clock when the stream carries
     timecode (False: always free, on this machine's timer and capture-clock mapping).
+    ``catch_up_frames``: the most frames a locked tick solves (not shown) for the frames
+    no tick ran in (:class:`..live.frame_lock.FrameLock`'s ``max_catch_up``);
+    ``history_s``: seconds of frames the receiver keeps (they must cover a catch-up). A
+    render node, whose renders take many frames, asks for more of both.
     """
 
     def __init__(
@@ -132,6 +137,8 @@ class LiveSession:
         camera_name: str | None = None,
         performer: int = 0,
         lock_to_studio: bool = True,
+        catch_up_frames: int = MAX_CATCH_UP,
+        history_s: float = DEFAULT_HORIZON_S,
     ) -> None:
         self.characters: list[LiveCharacter] = [LiveCharacter(rig_name, performer, profile, tables)]
         self.method = RetargetMethod(method)
@@ -140,7 +147,9 @@ class LiveSession:
         self.drive_camera = drive_camera
         self.lock_to_studio = lock_to_studio
         self.camera = LiveStudioCamera(lens or LensCalibration(), camera_name)
-        self.receiver = LiveReceiver(port, address=address, multicast_group=multicast_group)
+        self.receiver = LiveReceiver(
+            port, address=address, multicast_group=multicast_group, horizon_s=history_s
+        )
         self.bridge_status: BridgeStatusListener | None = None
         self.calibration: CalibrationWizard | None = None
         self.calibration_performer = performer
@@ -148,7 +157,7 @@ class LiveSession:
         self.recording: LiveRecording | None = None  # the last one started (its times kept)
         self.recording_bakes: list[BakeResult] = []  # one per character, of the last bake
         self.status = LiveStatus()
-        self.frame_lock = FrameLock()
+        self.frame_lock = FrameLock(max_catch_up=catch_up_frames)
         # Called with (frame count, performer id, CharacterPose, late) for every locked
         # frame shown (late: the newest frame stood in for a body frame that never came):
         # for logging what a render node showed (``lucy live --pose-log``).

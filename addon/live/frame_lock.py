@@ -26,6 +26,9 @@ from ...common.timecode import FrameGrid, Rate, Timecode
 DEFAULT_TARGET_PHASE: Final = 0.25  # of a frame after its start: early or late by < 1/4 is fine
 PHASE_WINDOW: Final = 4096  # newest ticks' phases kept for the median and p99
 MAX_CATCH_UP: Final = 8  # missed frames solved (not shown) to keep the filters' history
+# A render node (a render takes several frames) solves every frame it did not render, up
+# to this many (10 s at 60 fps), so its filters hold what every other node's hold.
+RENDER_NODE_CATCH_UP: Final = 600
 MAX_REPLAY: Final = 64  # frames from the stream's start solved when a lock (re)starts
 ESTIMATE_SPAN_NS: Final = 1_000_000_000  # a grid estimated from frames: refined for 1 s
 
@@ -66,12 +69,20 @@ class FrameLockStats:
 class FrameLock:
     """Counts ticks against a :class:`FrameGrid` and plans each one (see the module
     docstring). ``target_phase``: where inside a frame (0 its start, 1 the next frame's)
-    ticks are aimed."""
+    ticks are aimed. ``max_catch_up``: the most missed frames a plan asks to solve (the
+    newest of them): an operator's session keeps its next tick on time
+    (:data:`MAX_CATCH_UP`); a render node keeps its filters equal to every other node's
+    (:data:`RENDER_NODE_CATCH_UP`)."""
 
-    def __init__(self, target_phase: float = DEFAULT_TARGET_PHASE) -> None:
+    def __init__(
+        self, target_phase: float = DEFAULT_TARGET_PHASE, max_catch_up: int = MAX_CATCH_UP
+    ) -> None:
         if not 0.0 <= target_phase < 1.0:
             raise ValueError(f"target_phase {target_phase}: expected 0 <= phase < 1 frame")
+        if max_catch_up < 0:
+            raise ValueError(f"max_catch_up {max_catch_up}: expected 0 or more frames")
         self.target_phase = target_phase
+        self.max_catch_up = max_catch_up
         self.last_frame: int | None = None
         self.rate: Rate | None = None
         self.grid: FrameGrid | None = None
@@ -109,9 +120,10 @@ class FrameLock:
             self.restarts += 1
             return TickPlan(frame, restart=True)
         self.skipped += gap
-        # Past MAX_CATCH_UP the newest missed frames only: solving a long stall's every
+        # Past max_catch_up the newest missed frames only: solving a long stall's every
         # frame would make the next tick later still.
-        return TickPlan(frame, missed=tuple(range(max(last + 1, frame - MAX_CATCH_UP), frame)))
+        first = max(last + 1, frame - self.max_catch_up)
+        return TickPlan(frame, missed=tuple(range(first, frame)))
 
     def hold(self, late: bool = True) -> None:
         """The frame just planned cannot be shown yet (``late``: its body frame has not

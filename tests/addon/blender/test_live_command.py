@@ -1,5 +1,6 @@
-"""`lucy live` headless: the real bridge streams UDP, the command ticks, records, renders
-at the asked resolution and writes its summary with latency over the whole run."""
+"""`lucy live` headless: the real bridge streams UDP, the command ticks, records and writes
+its summary with latency over the whole run. (It renders nothing: `lucy render-node` does,
+tests/addon/test_render_node_command.py.)"""
 
 from __future__ import annotations
 
@@ -11,7 +12,6 @@ import sys
 import pytest
 
 from ...conftest import run_lucy
-from ...pngread import read_png
 
 pytestmark = pytest.mark.blender
 
@@ -24,7 +24,7 @@ def _free_udp_port() -> int:
         return probe.getsockname()[1]
 
 
-def test_lucy_live_records_renders_and_summarises(built_rig_file, tmp_path):
+def test_lucy_live_records_and_summarises(built_rig_file, tmp_path):
     port = _free_udp_port()
     config = tmp_path / "studio.toml"
     config.write_text(
@@ -50,14 +50,6 @@ def test_lucy_live_records_renders_and_summarises(built_rig_file, tmp_path):
             "4",
             "--record",
             str(tmp_path / "live.take"),
-            "--render-every",
-            "30",
-            "--out",
-            str(tmp_path / "frames"),
-            "--resolution",
-            "64x36",
-            "--samples",
-            "1",
             "--summary",
             str(summary),
             timeout=300,
@@ -69,8 +61,7 @@ def test_lucy_live_records_renders_and_summarises(built_rig_file, tmp_path):
     live = json.loads(summary.read_text())
     assert live["last_error"] == ""
     assert live["received"] > 100 and live["malformed"] == 0 and live["restarts"] == 0
-    assert live["applied"] >= 30 and live["rendered"] >= 1
-    assert live["resolution"] == [64, 36]
+    assert live["applied"] >= 30 and "rendered" not in live
     # The bridge stamps timecode (30 fps, its default): the ticks locked to its frame clock.
     assert live["locked"] and live["timecode_rate"] == "30" and live["frames_shown"] >= 30
     assert live["clock_warning"] == "" and abs(live["clock_offset_ms"]) < 1000
@@ -78,6 +69,3 @@ def test_lucy_live_records_renders_and_summarises(built_rig_file, tmp_path):
     assert len(live["transit_ms_per_s"]) == len(live["frames_per_s"]) >= 1
     assert any(median is not None for median, _ in live["transit_ms_per_s"])
     assert live["recorded_frames"] > 100 and (tmp_path / "live.take").stat().st_size > 0
-    frames = sorted((tmp_path / "frames").glob("live_*.png"))
-    assert len(frames) == live["rendered"]
-    assert read_png(frames[0]).shape == (36, 64, 3)

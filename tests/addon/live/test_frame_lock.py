@@ -37,6 +37,9 @@ def test_repeats_and_skips_are_counted_and_missed_frames_planned():
     assert stall.missed == tuple(range(40 - MAX_CATCH_UP, 40))  # only the newest are solved
     back = lock.plan(grid, grid.start_ns(5))
     assert back.restart
+    node = FrameLock(max_catch_up=100)  # a render node's: every missed frame solved
+    node.plan(grid, grid.start_ns(10))
+    assert node.plan(grid, grid.start_ns(60)).missed == tuple(range(11, 60))
     stats = lock.stats()
     assert (stats.shown, stats.repeated, stats.skipped, stats.restarts) == (4, 1, 2 + 26, 1)
     assert stats.phase_median_frames is not None

@@ -1,0 +1,185 @@
+"""`lucy render-node`: headless Blenders render the real bridge's stream at the studio's
+frame rate; two nodes on one multicast group render the same pose and the same picture
+for the same timecode; bad input is one line and a non-zero exit."""
+
+from __future__ import annotations
+
+import json
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ..conftest import run_lucy
+from ..pngread import read_png
+from ..ports import free_udp_port
+
+pytestmark = pytest.mark.blender
+
+GROUP = "239.255.76.92"
+BRIDGE = (sys.executable, "-m", "lucy_live.bridge")
+PERFORMER = "sim://calisthenics?height=1.70&seed=1"
+
+
+def _can_join(group: str) -> str | None:
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        membership = struct.pack("4s4s", socket.inet_aton(group), socket.inet_aton("0.0.0.0"))
+        probe.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+    except OSError as error:
+        return str(error)
+    finally:
+        probe.close()
+    return None
+
+
+def _studio(tmp_path, address: str, port: int):
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "{address}"\nport = {port}\n'
+        '[timecode]\nrate = "25"\nsource = "free-run"\nstart = "10:00:00:00"\n'
+        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
+        '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1&tilt=-11.5&pan=4"\n'
+    )
+    return config
+
+
+def _node(rig, source: str, folder, seconds: float, *extra: str) -> subprocess.Popen:
+    folder.mkdir()
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "lucy_live.addon.cli",
+            "render-node",
+            "--source",
+            source,
+            "--rig",
+            str(rig),
+            "--resolution",
+            "64x36",
+            "--seconds",
+            str(seconds),
+            "--out",
+            str(folder / "frames"),
+            "--summary",
+            str(folder / "summary.json"),
+            "--pose-log",
+            str(folder / "poses.npz"),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timecode(
+    built_rig_file, tmp_path
+):
+    why = _can_join(GROUP)
+    if why is not None:
+        pytest.skip(f"this machine cannot join multicast groups: {why}")
+    port = free_udp_port()
+    config = _studio(tmp_path, GROUP, port)
+    folders = [tmp_path / "program", tmp_path / "preview"]
+    nodes = [
+        _node(built_rig_file, f"udp://{GROUP}:{port}", folder, 30, "--name", folder.name)
+        for folder in folders
+    ]
+    try:
+        deadline = time.monotonic() + 120
+        while not all((f / "poses.npz").exists() for f in folders):  # both listen first
+            assert all(n.poll() is None for n in nodes), [n.communicate() for n in nodes]
+            assert time.monotonic() < deadline, "the render nodes did not start"
+            time.sleep(0.2)
+        bridge = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "lucy_live.bridge",
+                "run",
+                "--config",
+                str(config),
+                "--seconds",
+                "6",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert bridge.returncode == 0, bridge.stderr
+    finally:
+        outputs = [node.communicate(timeout=180) for node in nodes]
+    figures = []
+    for node, (out, err), folder in zip(nodes, outputs, folders, strict=True):
+        assert node.returncode == 0, err[-3000:]
+        result = json.loads((folder / "summary.json").read_text())
+        figures.append(result)
+        assert result["node"] == folder.name and result["timecode_rate"] == "25", result
+        assert result["frames_due"] == result["frames_rendered"] + result["frames_skipped"]
+        assert result["frames_rendered"] >= 10 and result["frames_lost"] == 0, result
+        assert f"frames due {result['frames_due']}, rendered" in out
+        files = sorted((folder / "frames").glob("*.png"))
+        assert len(files) == result["frames_rendered"]
+        assert not list((folder / "frames").glob("*partial*"))  # nothing half-written
+    pictures = [{p.stem: p for p in (f / "frames").glob("*.png")} for f in folders]
+    common = sorted(set(pictures[0]) & set(pictures[1]))
+    assert len(common) >= 3, (len(pictures[0]), len(pictures[1]))
+    for label in common:
+        program, preview = (read_png(p[label]) for p in pictures)
+        assert program.shape == (36, 64, 4)
+        assert np.array_equal(program, preview), f"{label}: the two nodes' pictures differ"
+    poses = [np.load(f / "poses.npz") for f in folders]
+    shown = [dict(zip(p["frames"].tolist(), p["bone_heads"], strict=True)) for p in poses]
+    both = sorted(set(shown[0]) & set(shown[1]))
+    assert len(both) >= 10
+    assert all(np.array_equal(shown[0][f], shown[1][f]) for f in both)
+
+
+def test_a_camera_the_rig_lacks_is_named_with_the_ones_it_has(built_rig_file, tmp_path):
+    result = run_lucy(
+        "render-node",
+        "--source",
+        f"udp://127.0.0.1:{free_udp_port()}",
+        "--rig",
+        str(built_rig_file),
+        "--camera",
+        "Wide",
+        "--seconds",
+        "1",
+    )
+    assert result.returncode != 0
+    error = result.stderr.strip().splitlines()[-1]
+    assert "no camera named 'Wide'" in error and "its cameras:" in error
+
+
+def test_a_busy_port_is_one_line_and_a_non_zero_exit(built_rig_file):
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as holder:
+        holder.bind(("127.0.0.1", 0))
+        port = holder.getsockname()[1]
+        result = run_lucy(
+            "render-node",
+            "--source",
+            f"udp://127.0.0.1:{port}",
+            "--rig",
+            str(built_rig_file),
+            "--seconds",
+            "1",
+        )
+    assert result.returncode != 0
+    error = result.stderr.strip().splitlines()[-1]
+    assert f"127.0.0.1:{port}" in error and "Traceback" not in result.stderr
+
+
+def test_a_source_that_is_not_this_machines_is_one_line(built_rig_file):
+    result = run_lucy(
+        "render-node", "--source", "udp://192.0.2.7:47474", "--rig", str(built_rig_file)
+    )
+    assert result.returncode != 0
+    assert "192.0.2.7:47474" in result.stderr.strip().splitlines()[-1]
+    assert "Traceback" not in result.stderr
