@@ -28,6 +28,17 @@ def _samples(text: str) -> int:
     return value
 
 
+def _every(text: str) -> int:
+    """``--every K``: 1 or more studio frames."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number of frames") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text}: expected 1 or more frames")
+    return value
+
+
 def _performer(text: str) -> int:
     """``--performer ID``: a performer id of the take's cast, 0..254."""
     try:
@@ -213,6 +224,13 @@ def _add_render_node(sub) -> None:
     node.add_argument("--status-to", metavar="HOST:PORT", help="where the status datagram goes")
     node.add_argument("--name", default="render-node", help="the node's name in its status")
     node.add_argument(
+        "--every",
+        type=_every,
+        default=1,
+        metavar="K",
+        help="render the studio frames whose count is a multiple of K (default 1: all)",
+    )
+    node.add_argument(
         "--pose-log",
         type=Path,
         help="write every studio frame shown (frame, performer, bone heads) as .npz",
@@ -252,6 +270,7 @@ def _render_node(ext, commands, args) -> None:
         status_to=args.status_to,
         pose_log=args.pose_log,
         name=args.name,
+        every=args.every,
         method=args.method,
         target=args.target,
     )

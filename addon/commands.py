@@ -371,6 +371,7 @@ def live_file(
     import time
 
     from .blender.live_session import LiveSession
+    from .blender.render_node import StopOnSignal
     from .core.profile import PerformerProfile
 
     # The one URL parser of both programs; an empty host stays empty (every interface).
@@ -402,11 +403,12 @@ def live_file(
     interval = scene.render.fps_base / scene.render.fps
     poses = PoseLog(pose_log, session) if pose_log is not None else None
     seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
+    stop = StopOnSignal().__enter__()  # Ctrl-C or SIGTERM: stop, then summarise
     try:
         start = time.monotonic()
         next_tick = start
         next_stats = start + 1.0
-        while time.monotonic() - start < seconds:
+        while time.monotonic() - start < seconds and not stop:
             if time.monotonic() >= next_stats:
                 seconds_stats.append(session.receiver.stats())
                 next_stats += 1.0
@@ -420,6 +422,7 @@ def live_file(
                 next_tick = max(next_tick + interval, time.monotonic())
                 time.sleep(max(0.0, next_tick - time.monotonic()))
     finally:
+        stop.__exit__()
         summary = session.receiver.stop_recording() if session.receiver.recording else None
         stats = session.receiver.stats()
         session.stop()

@@ -20,7 +20,7 @@ from ..common import urls
 from ..common.timecode import Rate
 from ..rigs.build_lucy import build_lucy_rig
 from .blender.program_render import ProgramOptions, ProgramRenderer, setup_program_render
-from .blender.render_node import FrameFiles, RenderNode, frame_file_name
+from .blender.render_node import FrameFiles, RenderNode, StopOnSignal, frame_file_name
 from .blender.report import Report
 from .blender.report import print_report as _print_report
 from .core.methods import DriveTarget, RetargetMethod
@@ -97,7 +97,7 @@ class VideoOutput:
     def put(self, renderer, frame: int, rate: Rate) -> None:
         self.rate = rate
 
-    def skipped(self, frame: int, rate: Rate) -> None:
+    def held(self, frame: int, rate: Rate) -> None:
         pass
 
     def close(self) -> None:
@@ -131,7 +131,7 @@ class NdiOutput:
             self.sender = NdiSender(self.ndi_name, *self.resolution, rate)
         self.sender.send(renderer.pixels(), frame)
 
-    def skipped(self, frame: int, rate: Rate) -> None:
+    def held(self, frame: int, rate: Rate) -> None:
         pass
 
     def close(self) -> None:
@@ -189,6 +189,7 @@ def render_node_file(
     status_to: str | None = None,
     pose_log: Path | None = None,
     name: str = "render-node",
+    every: int = 1,
     method: RetargetMethod | str = RetargetMethod.TABLES,
     target: DriveTarget | str = DriveTarget.IK,
     report: Report = _print_report,
@@ -232,9 +233,11 @@ def render_node_file(
             apply_control=apply_control,
             status_to=_status_target(status_to, control, frames_source),
             report=lambda line: report("WARNING", line),
+            every=every,
         )
         try:
-            node.run(scene, seconds)
+            with StopOnSignal() as stop:
+                node.run(scene, seconds, should_stop=stop.__bool__)
         finally:
             node.close()
             if poses is not None:

@@ -2,9 +2,11 @@
 # `make demo`: the whole emulated studio on one machine.
 #
 #   lucy build-rig -> lucy-bridge run --emulate (Flock of Birds on a pty, ADC strain gauges,
-#   FreeD camera over UDP) in the background -> UDP -> lucy live (records the take, renders
-#   the live pose through the studio camera) -> lucy bake -> lucy render --video (Blender's
-#   own FFMPEG output) -> a one-screen summary.
+#   FreeD camera over UDP) in the background -> a UDP multicast group -> side by side, the
+#   operator's session (lucy live: records the take, publishes its control state) and a
+#   render node (lucy render-node: the program picture, fill and key, at the studio's frame
+#   rate through the studio camera, to a video with alpha) -> lucy bake -> lucy render
+#   --video (the baked take) -> a one-screen summary.
 #
 # The bridge is stopped whatever happens (an error, Ctrl-C), and everything temporary (the
 # studio's pty links, logs, the take while it is written) lives in this run's own mktemp
@@ -14,11 +16,14 @@ set -euo pipefail
 VENV=${VENV:-.venv}
 OUT=${OUT:-out}
 LIVE_SECONDS=${LIVE_SECONDS:-20}   # how long Lucy performs live
-RENDER_EVERY=${RENDER_EVERY:-45}   # render every K-th live pose (30 poses/s)
+NODE_ENGINE=${NODE_ENGINE:-workbench}  # the render node's engine (EEVEE: seconds a frame on a CPU)
+NODE_RESOLUTION=${NODE_RESOLUTION:-480x270}
 RESOLUTION=${RESOLUTION:-480x270}  # EEVEE on a CPU takes seconds per frame: keep it small
 SAMPLES=${SAMPLES:-4}
 VIDEO_FRAMES=${VIDEO_FRAMES:-1:120:4}  # 30 frames of the baked take, 4 s at 7.5 frames/s
 PORT=${PORT:-47474}                # the bridge's output (bridge/studios/emulated.toml)
+GROUP=${GROUP:-239.255.76.67}      # the studio's multicast group: operator and node both join
+CONTROL_PORT=${CONTROL_PORT:-47476} # the operator's control channel, on the same group
 
 started=$(date +%s)
 work=$(mktemp -d "${TMPDIR:-/tmp}/lucy-demo.XXXXXX")
@@ -32,8 +37,10 @@ stop_bridge() {
   fi
   bridge_pid=""
 }
+node_pid=""
 cleanup() {
   if [ -n "$step_pid" ]; then kill -TERM "$step_pid" 2>/dev/null || true; fi
+  if [ -n "$node_pid" ]; then kill -TERM "$node_pid" 2>/dev/null || true; fi
   stop_bridge
   rm -rf "$work"
 }
@@ -65,7 +72,8 @@ freed_port=$("$VENV/bin/python" -c 'import socket
 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0))
 print(s.getsockname()[1])')
 sed -e "s|/tmp/lucy-live/|$work/|g" -e "s|127.0.0.1:40000|127.0.0.1:$freed_port|" \
-  -e "s|^port = 47474|port = $PORT|" bridge/studios/emulated.toml >"$work/studio.toml"
+  -e "s|^port = 47474|port = $PORT|" -e "s|^address = \"127.0.0.1\"|address = \"$GROUP\"|" \
+  bridge/studios/emulated.toml >"$work/studio.toml"
 
 step "build Lucy"
 run "$VENV/bin/lucy" build-rig --out "$OUT/lucy.blend"
@@ -84,26 +92,38 @@ run "$VENV/bin/lucy" calibrate "$work/calibration.take" --out "$OUT/performer.js
   >"$work/calibrate.log" 2>&1 ||
   fail "lucy calibrate" "$work/calibrate.log"
 
-step "the emulated studio streams to udp://127.0.0.1:$PORT"
+step "the emulated studio streams to udp://$GROUP:$PORT"
 "$VENV/bin/lucy-bridge" run --config "$work/studio.toml" --emulate \
   --emulate-motion "sim://calisthenics?$PERFORMER&speed=1" \
   --seconds $((LIVE_SECONDS + 120)) >"$work/bridge.log" 2>&1 &
 bridge_pid=$!
 
-step "Lucy performs live for $LIVE_SECONDS s (recording, a render every $RENDER_EVERY poses)"
-run "$VENV/bin/lucy" live --source "udp://127.0.0.1:$PORT" --rig "$OUT/lucy.blend" \
+step "Lucy performs live for $LIVE_SECONDS s: the operator's session records, a render node puts the program out"
+# Both join the group; the node renders what the operator's control channel says (tables,
+# profile, delays, lens, method). Both start together and listen for the same time.
+"$VENV/bin/lucy" render-node --source "udp://$GROUP:$PORT" --rig "$OUT/lucy.blend" \
+  --profile "$OUT/performer.json" --control "udp://$GROUP:$CONTROL_PORT" \
+  --engine "$NODE_ENGINE" --resolution "$NODE_RESOLUTION" --video "$work/program.mov" \
+  --seconds "$LIVE_SECONDS" --summary "$work/node.json" --name program \
+  >"$work/node.log" 2>&1 &
+node_pid=$!
+run "$VENV/bin/lucy" live --source "udp://$GROUP:$PORT" --rig "$OUT/lucy.blend" \
   --profile "$OUT/performer.json" --record "$work/live.take" \
-  --render-every "$RENDER_EVERY" --out "$work/live-frames" --seconds "$LIVE_SECONDS" \
-  --resolution "$RESOLUTION" --samples "$SAMPLES" --summary "$work/live.json" \
-  >"$work/live.log" 2>&1 || fail "lucy live" "$work/live.log"
+  --control "udp://$GROUP:$CONTROL_PORT" --seconds "$LIVE_SECONDS" \
+  --summary "$work/live.json" >"$work/live.log" 2>&1 || fail "lucy live" "$work/live.log"
 grep '^INFO: live:' "$work/live.log" || true
+node_status=0
+wait "$node_pid" || node_status=$?
+[ "$node_status" -eq 0 ] || fail "lucy render-node" "$work/node.log"
+grep 'frames due' "$work/node.log" || true
 stop_bridge
 
 # The run's results into $OUT, replacing the last run's.
-rm -rf "$OUT/live-frames" "$OUT/live.take"
+rm -f "$OUT/live.take" "$OUT/program.mov"
 mv "$work/live.take" "$OUT/live.take"
-mv "$work/live-frames" "$OUT/live-frames" 2>/dev/null || mkdir -p "$OUT/live-frames"
+mv "$work/program.mov" "$OUT/program.mov"
 cp "$work/live.json" "$OUT/live.json"
+cp "$work/node.json" "$OUT/node.json"
 cp "$work/bridge.log" "$OUT/bridge.log"
 
 step "bake the live take"

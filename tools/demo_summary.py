@@ -1,8 +1,9 @@
 """The one-screen summary at the end of `make demo` (standard library only).
 
-Reads what the demo left in OUT: ``live.json`` (``lucy live --summary``), ``bridge.log``
-(``lucy-bridge run``'s own report), the live frames, the take, the baked file and the
-video, and prints frames, losses and latency.
+Reads what the demo left in OUT: ``live.json`` (``lucy live --summary``), ``node.json``
+(``lucy render-node --summary``), ``bridge.log`` (``lucy-bridge run``'s own report), the
+program video, the take, the baked file and the video, and prints frames, losses, latency
+and the render node's frames due, rendered and skipped.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def summary(out: Path, seconds: float, port: int = 47474) -> str:
     bridge = (out / "bridge.log").read_text() if (out / "bridge.log").is_file() else ""
     sent = re.search(r"lucy-bridge: (\d+) frames", bridge)
     devices = re.findall(r"^\s+(\w+): (\d+) records, (\d+) errors", bridge, re.MULTILINE)
-    frames = sorted((out / "live-frames").glob("*.png"))
+    node = json.loads((out / "node.json").read_text()) if (out / "node.json").is_file() else {}
     transit = live["transit_ms_per_s"]
     build = live["build_ms_per_s"]
     rates = [r for r in live["frames_per_s"] if r]
@@ -62,8 +63,14 @@ def summary(out: Path, seconds: float, port: int = 47474) -> str:
         f" (p95 {_ms(p for _, p in transit)}, worst second {_worst(p for _, p in transit)});"
         f" capture->send median {_ms(m for m, _ in build)} (p95 {_ms(p for _, p in build)})",
         f"  status   {points}; camera {live['camera_status']}",
-        f"  live     {live['applied']} poses applied in {live['ticks']} ticks;"
-        f" {len(frames)} frames rendered {width}x{height} -> {out / 'live-frames'}/",
+        f"  live     {live['applied']} poses applied in {live['ticks']} ticks"
+        f" (the operator's session, {live['frames_shown']} studio frames shown)",
+        f"  program  render node {node.get('node', '?')}: frames due {node.get('frames_due')},"
+        f" rendered {node.get('frames_rendered')}, skipped {node.get('frames_skipped')};"
+        f" {node.get('first_timecode')} to {node.get('last_timecode')};"
+        f" render median {(node.get('stages_ms') or {}).get('render', {}).get('median')} ms,"
+        f" capture->output median {(node.get('latency_ms') or {}).get('median')} ms",
+        f"           {out / 'program.mov'}: fill and key ({_size(out / 'program.mov')})",
         f"  take     {out / 'live.take'}: {live['recorded_frames']} frames"
         f" ({_size(out / 'live.take')}) -> baked {out / 'demo.blend'}",
         f"  video    {video}: {_video_frames(video)} frames {width}x{height} ({_size(video)})",

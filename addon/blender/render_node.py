@@ -47,6 +47,40 @@ LATE_RETRY_S: Final = 0.002  # a frame whose body has not arrived: look again th
 STAGES: Final = ("solve", "pose_write", "depsgraph", "render", "output")
 
 
+class StopOnSignal:
+    """While entered, SIGINT and SIGTERM ask a headless loop to stop (``bool(stop)`` is
+    True) instead of killing the process, so it finishes its outputs and writes its
+    summary: what Ctrl-C, or a studio's process supervisor, means for a render node or a
+    headless live session. The handlers before are restored on exit. Outside the main
+    thread (where Python cannot set handlers) it does nothing."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: dict = {}
+
+    def __bool__(self) -> bool:
+        return self.requested
+
+    def _handle(self, signum, _frame) -> None:
+        self.requested = True
+
+    def __enter__(self) -> StopOnSignal:
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        import signal
+
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()
+
+
 class Renderer(Protocol):
     """What the node renders with (:class:`.program_render.ProgramRenderer`)."""
 
@@ -59,14 +93,16 @@ class Renderer(Protocol):
 
 class ProgramOutput(Protocol):
     """One output of the program picture. ``put`` is given the renderer holding the
-    frame just rendered, its frame count and its rate; ``close`` finishes the output
-    (the video is encoded there). Either may raise: the node stops that output."""
+    frame just rendered, its frame count and its rate; ``held``: a studio frame not
+    rendered (skipped, or not due), for which the picture before it stands; ``close``
+    finishes the output (the video is encoded there). Any may raise: the node stops that
+    output."""
 
     name: str
 
     def put(self, renderer: Renderer, frame: int, rate: Rate) -> None: ...
 
-    def skipped(self, frame: int, rate: Rate) -> None: ...
+    def held(self, frame: int, rate: Rate) -> None: ...
 
     def close(self) -> None: ...
 
@@ -81,8 +117,9 @@ def frame_file_name(frame: int, rate: Rate, suffix: str = ".png") -> str:
 @dataclass
 class FrameFiles:
     """Each rendered frame as a file named by timecode in ``folder`` (written under a
-    temporary name, then renamed). ``shown`` lists, per due frame in order, the file that
-    stands for it (a skipped frame: the one before it), for the program video."""
+    temporary name, then renamed). ``shown`` lists, per studio frame in order from the
+    first rendered, the file that stands for it (a frame not rendered: the one before
+    it), for the program video."""
 
     folder: Path
     suffix: str = ".png"
@@ -98,7 +135,7 @@ class FrameFiles:
         renderer.write(path)
         self.shown.append(path)
 
-    def skipped(self, frame: int, rate: Rate) -> None:
+    def held(self, frame: int, rate: Rate) -> None:
         if self.shown:  # before the first frame there is nothing to hold
             self.shown.append(self.shown[-1])
 
@@ -135,7 +172,12 @@ class RenderNode:
 
     ``apply_control``: called at the start of every step (the control channel: it puts
     the operator's newest state onto the session); ``status_to``: (host, port) the status
-    datagram goes to, or None; ``name``: how the node calls itself there."""
+    datagram goes to, or None; ``name``: how the node calls itself there. ``every``: the
+    frames due are those whose frame count is a multiple of it (1: every studio frame; 2:
+    every second, the same ones on every node, so a preview node at half rate still
+    renders timecodes the program node renders too). The session still solves every
+    frame, and the outputs hold the picture through the frames not due (a video stays at
+    the studio rate)."""
 
     def __init__(
         self,
@@ -147,7 +189,11 @@ class RenderNode:
         apply_control: Callable[[LiveSession], object] | None = None,
         status_to: tuple[str, int] | None = None,
         report: Callable[[str], None] = print,
+        every: int = 1,
     ) -> None:
+        if every < 1:
+            raise ValueError(f"every {every}: expected 1 or more (frames)")
+        self.every = every
         self.session = session
         self.renderer = renderer
         self.outputs = list(outputs)
@@ -159,7 +205,8 @@ class RenderNode:
         self.rendered = 0
         self.skipped = 0
         self.first_frame: int | None = None
-        self.last_frame: int | None = None
+        self.last_frame: int | None = None  # the last studio frame accounted for
+        self.last_rendered: int | None = None
         self.rate: Rate | None = None
         self.failed_outputs: dict[str, str] = {}
         self._status_to = status_to
@@ -188,6 +235,13 @@ class RenderNode:
             self._maybe_send_status()
             return False
         grid = session.frame_grid()
+        if frame % self.every:  # shown (solved) but not due: the picture is held
+            self._count_skipped_up_to(frame, grid.rate)
+            self._pass(frame, grid.rate, due=False)
+            if self.last_frame is not None:
+                self.last_frame = frame
+            self._maybe_send_status()
+            return False
         self._count_skipped_up_to(frame, grid.rate)
         self._render(scene, frame, grid, tick_s)
         self._maybe_send_status()
@@ -200,15 +254,16 @@ class RenderNode:
         self.rate = rate
         if self.last_frame is not None and frame > self.last_frame + 1:
             for missed in range(self.last_frame + 1, frame):
-                self._skip(missed, rate)
-        if self.first_frame is None:
+                self._pass(missed, rate, due=missed % self.every == 0)
+        if self.first_frame is None and frame % self.every == 0:
             self.first_frame = frame
 
-    def _skip(self, frame: int, rate: Rate) -> None:
-        self.skipped += 1
+    def _pass(self, frame: int, rate: Rate, due: bool) -> None:
+        """A studio frame not rendered: skipped when it was due; the outputs hold."""
+        self.skipped += due
         for output in self._live_outputs():
             try:
-                output.skipped(frame, rate)
+                output.held(frame, rate)
             except Exception as error:
                 self._fail(output, error)
 
@@ -230,7 +285,7 @@ class RenderNode:
                 self._fail(output, error)
         self.stages["output"].add(time.perf_counter() - started)
         self.rendered += 1
-        self.last_frame = frame
+        self.last_frame = self.last_rendered = frame
         body_ns = grid.instant_ns(frame, self.session.delays.body_frames)
         self.latency_s.append((self.studio_now_ns() - body_ns) / 1e9)
 
@@ -283,7 +338,7 @@ class RenderNode:
             while last_due > self.last_frame and grid.instant_ns(last_due, body_frames) > span[1]:
                 last_due -= 1
         for missed in range(self.last_frame + 1, last_due + 1):
-            self._skip(missed, grid.rate)
+            self._pass(missed, grid.rate, due=missed % self.every == 0)
 
     def close(self) -> None:
         """Finish every output (the video is encoded here); a failure is reported and
@@ -315,7 +370,7 @@ class RenderNode:
             "frames_rendered": self.rendered,
             "frames_skipped": self.skipped,
             "first_timecode": label(self.first_frame),
-            "last_timecode": label(self.last_frame),
+            "last_timecode": label(self.last_rendered),
             "timecode_rate": rate.spelling if rate else None,
             "stages_ms": {name: stage.summary_ms() for name, stage in self.stages.items()},
             "latency_ms": _quantiles_ms(self.latency_s),

@@ -88,7 +88,17 @@ def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timeco
     config = _studio(tmp_path, GROUP, port)
     folders = [tmp_path / "program", tmp_path / "preview"]
     nodes = [
-        _node(built_rig_file, f"udp://{GROUP}:{port}", folder, 30, "--name", folder.name)
+        # Every fifth frame (5 fps): the same timecodes on both nodes while each keeps up.
+        _node(
+            built_rig_file,
+            f"udp://{GROUP}:{port}",
+            folder,
+            30,
+            "--name",
+            folder.name,
+            "--every",
+            "5",
+        )
         for folder in folders
     ]
     try:
@@ -106,7 +116,7 @@ def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timeco
                 "--config",
                 str(config),
                 "--seconds",
-                "6",
+                "10",
             ],
             capture_output=True,
             text=True,
@@ -122,7 +132,7 @@ def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timeco
         figures.append(result)
         assert result["node"] == folder.name and result["timecode_rate"] == "25", result
         assert result["frames_due"] == result["frames_rendered"] + result["frames_skipped"]
-        assert result["frames_rendered"] >= 10 and result["frames_lost"] == 0, result
+        assert result["frames_rendered"] >= 5 and result["frames_lost"] == 0, result
         assert f"frames due {result['frames_due']}, rendered" in out
         files = sorted((folder / "frames").glob("*.png"))
         assert len(files) == result["frames_rendered"]
