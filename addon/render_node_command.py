@@ -221,13 +221,17 @@ def render_node_file(
         catch_up_frames=RENDER_NODE_CATCH_UP,
         history_s=NODE_HISTORY_S,
     )
+    renderer = ProgramRenderer(scene.name, options)
+    # One render before listening: the engine's start-up and its shaders are paid here,
+    # not by the first frame due.
+    renderer.render()
     listener, apply_control = _control(control, control_source, report)
     try:
         session.start()
         poses = PoseLog(pose_log, session) if pose_log is not None else None
         node = RenderNode(
             session,
-            ProgramRenderer(scene.name, options),
+            renderer,
             outputs,
             name=name,
             apply_control=apply_control,
