@@ -17,7 +17,7 @@ from pathlib import Path
 import bpy
 
 from ..common import urls
-from ..common.timecode import Rate
+from ..common.timecode import Rate, Timecode
 from ..rigs.build_lucy import build_lucy_rig
 from .blender.program_render import ProgramOptions, ProgramRenderer, setup_program_render
 from .blender.render_node import FrameFiles, RenderNode, StopOnSignal, frame_file_name
@@ -93,9 +93,12 @@ class VideoOutput:
         self.temporary = temporary
         self.report = report
         self.rate: Rate | None = None
+        self.first_frame: int | None = None
 
     def put(self, renderer, frame: int, rate: Rate) -> None:
         self.rate = rate
+        if self.first_frame is None:
+            self.first_frame = frame
 
     def held(self, frame: int, rate: Rate) -> None:
         pass
@@ -105,7 +108,10 @@ class VideoOutput:
 
         try:
             if self.frames.shown and self.rate is not None:
-                write_program_video(self.frames.shown, self.rate, self.path)
+                start = Timecode(self.first_frame, self.rate)
+                write_program_video(
+                    self.frames.shown, self.rate, self.path, self.report, start=start
+                )
                 self.report("INFO", f"program video: {self.path} ({len(self.frames.shown)} frames)")
             else:
                 self.report("WARNING", f"program video: no frame rendered, {self.path} not written")
