@@ -18,11 +18,13 @@ all: test
 
 setup: $(VENV)/.installed $(VENV45)/.installed $(PYSERIAL_WHEEL)
 
+# The dev venv has the `ndi` extra too, so the NDI loopback test runs (it skips, naming
+# the reason, only where the library does not import).
 $(VENV)/.installed: pyproject.toml
 	@tools/check_system.sh
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade "pip>=24" "setuptools>=68" wheel
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -e ".[dev,ndi]"
 	touch $@
 
 # Blender 4.5 LTS: the same sources, installed without dependencies over bpy 4.5 (the

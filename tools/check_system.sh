@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Checks the system libraries the bpy module needs to render headless (EGL from Mesa);
-# installs them with apt-get when they are missing and we are root.
+# Checks the system libraries the bpy module needs to render headless (EGL from Mesa), and
+# the one the NDI runtime needs (Avahi's client); installs them with apt-get when they are
+# missing and we are root.
 set -eu
 if ! command -v python3.11 >/dev/null 2>&1 && [ -z "${PYTHON:-}" ]; then
   echo "Lucy Live needs Python 3.11 (the version bpy 4.5 and 5.0 are built for)." >&2
@@ -11,6 +12,22 @@ for lib in libEGL.so.1 libGL.so.1 libX11.so.6 libXi.so.6 libXxf86vm.so.1 libXfix
            libXrender.so.1 libxkbcommon.so.0 libSM.so.6; do
   ldconfig -p | grep -q "$lib" || missing+=("$lib")
 done
+# The NDI runtime of the `ndi` extra (ndi-python's libndi.so) links Avahi's client. It is
+# optional: when missing and not root, say so and go on (the NDI test then skips, naming it).
+ndi_missing=()
+for lib in libavahi-client.so.3 libavahi-common.so.3; do
+  ldconfig -p | grep -q "$lib" || ndi_missing+=("$lib")
+done
+if [ ${#ndi_missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "NDI output needs ${ndi_missing[*]}: installing libavahi-client3 with apt-get ..." >&2
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libavahi-client3 libavahi-common3
+  else
+    echo "NDI output (the ndi extra) needs ${ndi_missing[*]} (Debian: libavahi-client3);" \
+         "without them lucy-live[ndi] does not import." >&2
+  fi
+fi
 [ ${#missing[@]} -eq 0 ] && exit 0
 echo "bpy needs these system libraries, missing here: ${missing[*]}" >&2
 if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
