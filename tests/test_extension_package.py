@@ -63,6 +63,11 @@ def test_zip_holds_the_extension_and_not_the_project_tooling(extension_zip):
     names = zipfile.ZipFile(extension_zip).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names
     assert "wheels/pyserial-3.5-py2.py3-none-any.whl" in names
+    # The only wheel: the optional extras (NDI's runtime, OpenTimelineIO) are not bundled,
+    # and the code that uses them (addon/program/ndi.py) imports them inside functions.
+    assert [n for n in names if n.endswith(".whl")] == ["wheels/pyserial-3.5-py2.py3-none-any.whl"]
+    assert "addon/program/ndi.py" in names
+    assert not any("NDIlib" in n or "libndi" in n for n in names)
     assert "rigs/build_lucy.py" in names and "addon/registration.py" in names
     for prefix in ("tests/", "docs/", "bench/", "quality/", ".venv", ".git/", "tools/"):
         assert not any(n.startswith(prefix) for n in names), prefix

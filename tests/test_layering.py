@@ -5,7 +5,11 @@
 - ``common/``, the layer below both programs, imports neither of them, nor ``rigs/``
   nor Blender; both programs import it;
 - no two modules of ``addon/core`` import each other, directly or round a longer circle;
-- no module of ``addon/core`` reads another object's private field (``x._name``).
+- no module of ``addon/core`` reads another object's private field (``x._name``);
+- ``addon/program`` (the render node's outputs) never imports Blender, and imports only
+  ``common/`` of the project;
+- an optional extra's library (``NDIlib``, ``opentimelineio``) is imported inside
+  functions only, so no module needs it to import.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 BLENDER_MODULES = {"bpy", "mathutils", "bmesh"}
+OPTIONAL_LIBRARIES = {"NDIlib", "opentimelineio"}
 
 
 def _module_name(path: Path) -> str:
@@ -151,3 +156,51 @@ def test_core_reads_no_private_field_of_another_object():
                 assert isinstance(base, ast.Name) and base.id in ("self", "cls"), (
                     f"{path.relative_to(REPO)} line {node.lineno} reads .{node.attr}"
                 )
+
+
+def test_program_outputs_stand_on_common_alone():
+    for path in _sources("addon/program"):
+        bad = {
+            name
+            for name in _imports(path)
+            if name.split(".")[0] in BLENDER_MODULES
+            or (
+                name.startswith("lucy_live.")
+                and not name.startswith(("lucy_live.common", "lucy_live.addon.program"))
+            )
+        }
+        assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}"
+
+
+def _module_level_imports(tree: ast.Module) -> set[str]:
+    """Root names of the imports in ``tree`` outside any function body."""
+    found = set()
+
+    def visit(node, in_function):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
+            in_function = True
+        elif not in_function and isinstance(node, ast.Import):
+            found.update(alias.name.split(".")[0] for alias in node.names)
+        elif not in_function and isinstance(node, ast.ImportFrom) and not node.level:
+            found.add(node.module.split(".")[0])
+        for child in ast.iter_child_nodes(node):
+            visit(child, in_function)
+
+    visit(tree, False)
+    return found
+
+
+def test_the_module_level_import_finder_sees_through_blocks_but_not_functions():
+    source = "import a\ntry:\n    import b.c\nexcept ImportError:\n    pass\n"
+    source += "def f():\n    import d\nclass K:\n    from e import x\n"
+    assert _module_level_imports(ast.parse(source)) == {"a", "b", "e"}
+
+
+def test_optional_libraries_are_imported_inside_functions_only():
+    offenders = [
+        f"{path.relative_to(REPO)} imports {sorted(found)} at module level"
+        for folder in ("addon", "bridge", "common")
+        for path in _sources(folder)
+        if (found := _module_level_imports(ast.parse(path.read_text("utf-8")))) & OPTIONAL_LIBRARIES
+    ]
+    assert offenders == []
