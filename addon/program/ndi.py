@@ -83,6 +83,12 @@ def _ndilib():
     return NDIlib
 
 
+def require_ndi() -> None:
+    """Raise :class:`NdiUnavailable` (one line naming the extra) when NDI cannot be used
+    here: for a caller that must find out before it starts, not at its first frame."""
+    _ndilib()
+
+
 def ndi_timecode(frame: int, rate: Rate) -> int:
     """NDI's ``timecode`` field for timecode frame ``frame`` (frames since midnight at
     ``rate``): the frame's start in 100 ns units, ``ceil(frame * 10**7 / rate.fps)``,
