@@ -1,6 +1,8 @@
 """The layers stay apart (the brief's "How to work"), checked on the import graph.
 
 - ``addon/core`` never imports ``bpy``, ``mathutils`` or ``bmesh``;
+- ``addon/program`` (the render node's pieces without Blender) imports neither Blender
+  nor the add-on's Blender side (``addon/blender``, ``addon/ui``, ``commands``, ``cli``);
 - ``bridge/`` never imports the add-on (``addon/``, ``rigs/``);
 - ``common/``, the layer below both programs, imports neither of them, nor ``rigs/``
   nor Blender; both programs import it;
@@ -55,6 +57,18 @@ def test_core_never_imports_blender():
     for path in _sources("addon/core"):
         roots = {name.split(".")[0] for name in _imports(path)}
         assert not roots & BLENDER_MODULES, f"{path.relative_to(REPO)} imports {roots}"
+
+
+def test_program_pieces_never_import_blender_or_its_adapters():
+    above = ("lucy_live.addon.blender", "lucy_live.addon.ui", "lucy_live.addon.commands")
+    above += ("lucy_live.addon.cli", "lucy_live.addon.registration", "lucy_live.rigs")
+    for path in _sources("addon/program"):
+        bad = {
+            name
+            for name in _imports(path)
+            if name.startswith(above) or name.split(".")[0] in BLENDER_MODULES
+        }
+        assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}"
 
 
 def test_bridge_never_imports_the_addon():

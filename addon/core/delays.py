@@ -9,7 +9,12 @@ the body, so the baked take lines up as it did live. Plain Python: no numpy, no 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
+
+
+class DelayError(ValueError):
+    """A delays document that is not three numbers of frames (names the field)."""
 
 
 @dataclass(frozen=True)
@@ -19,6 +24,32 @@ class LiveDelays:
     body_frames: float = 2.0
     camera_frames: float = 2.0
     lens_frames: float = 2.0
+
+    def to_dict(self) -> dict:
+        """``{"body_frames": f, "camera_frames": f, "lens_frames": f}`` (frames at the
+        scene's rate), the form the control channel carries."""
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> LiveDelays:
+        """The inverse of :meth:`to_dict`; :class:`DelayError` names the field. Each delay
+        is a finite number of frames, 0 or more (a missing one is an error too)."""
+        if not isinstance(data, dict):
+            raise DelayError(
+                f"delays: expected an object of body_frames, camera_frames, lens_frames, "
+                f"got {type(data).__name__}"
+            )
+        values = {}
+        for f in fields(cls):
+            value = data.get(f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise DelayError(f"delays.{f.name}: expected a number of frames, got {value!r}")
+            if not math.isfinite(value) or value < 0:
+                raise DelayError(
+                    f"delays.{f.name}: expected a finite number of frames, 0 or more, got {value!r}"
+                )
+            values[f.name] = float(value)
+        return cls(**values)
 
     def behind_now_s(self, frame_s: float) -> tuple[float, float, float]:
         """(body, camera pose, lens): seconds behind "now" each is taken, for frames of

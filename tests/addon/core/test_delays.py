@@ -7,7 +7,7 @@ import dataclasses
 
 import pytest
 
-from lucy_live.addon.core.delays import LiveDelays
+from lucy_live.addon.core.delays import DelayError, LiveDelays
 
 FRAME_S = 1 / 25
 
@@ -36,3 +36,28 @@ def test_equal_delays_take_every_stream_with_the_body():
 def test_delays_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         LiveDelays().body_frames = 3.0
+
+
+def test_the_dict_form_round_trips():
+    delays = LiveDelays(2.5, 3.0, 0.0)
+    assert delays.to_dict() == {"body_frames": 2.5, "camera_frames": 3.0, "lens_frames": 0.0}
+    assert LiveDelays.from_dict(delays.to_dict()) == delays
+    assert LiveDelays.from_dict({"body_frames": 2, "camera_frames": 1, "lens_frames": 1}) == (
+        LiveDelays(2.0, 1.0, 1.0)
+    )
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ([2, 2, 2], r"delays: expected an object of body_frames, camera_frames, lens_frames"),
+        ({"body_frames": 2, "camera_frames": 2}, r"delays.lens_frames: expected a number"),
+        ({"body_frames": "2", "camera_frames": 2, "lens_frames": 2}, r"delays.body_frames"),
+        ({"body_frames": True, "camera_frames": 2, "lens_frames": 2}, r"got True"),
+        ({"body_frames": 2, "camera_frames": -1, "lens_frames": 2}, r"0 or more, got -1"),
+        ({"body_frames": 2, "camera_frames": 2, "lens_frames": float("nan")}, r"finite"),
+    ],
+)
+def test_a_bad_dict_is_refused_naming_the_field(data, message):
+    with pytest.raises(DelayError, match=message):
+        LiveDelays.from_dict(data)
