@@ -53,6 +53,9 @@ class LiveCharacter:
         self.prepared: PreparedRig | None = None  # for the rig named rig_name, once read
         self._previous_rotation: np.ndarray | None = None  # the last write's, for signs
         self._tables_revision = -1
+        # False on a render node whose tables come from the operator (the control
+        # channel): the rig's own stored tables (single precision) never replace them.
+        self.follow_rig_tables = True
 
     def forget_scene(self) -> None:
         """Read the rig afresh on the next tick (after undo or a file load)."""
@@ -90,7 +93,7 @@ class LiveCharacter:
             set_ik_fk_switches(arm_obj, prepared.rig)
             use_quaternion_rotation(arm_obj)
         revision = arm_obj.data.lucy.tables_revision
-        if revision != self._tables_revision:
+        if self.follow_rig_tables and revision != self._tables_revision:
             self._tables_revision = revision
             edited = tables_from_armature(arm_obj)
             if edited is not None:

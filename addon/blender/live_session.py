@@ -48,6 +48,8 @@ from ..live.frame_lock import (
     GridEstimate,
     TickPlan,
 )
+from ..program.control import ControlListener, ControlPublisher
+from . import live_control
 from .bake import BakeOptions, BakeResult
 from .live_calibration import CalibrationWizard
 from .live_camera import LiveStudioCamera
@@ -72,6 +74,7 @@ class LiveStatus:
     machine's clock is more than a second from the bridge's. ``unknown_performers``:
     performer id -> frames received for ids the bridge's cast does not name (never
     applied); ``unbound_performers``: ids in the cast that drive no rig here.
+    ``control``: the control channel's one line (:mod:`.live_control`).
     """
 
     state: str = "stopped"  # stopped, waiting, live, error
@@ -87,6 +90,7 @@ class LiveStatus:
     clock_offset_ms: float | None = None
     unknown_performers: dict[int, int] = field(default_factory=dict)
     unbound_performers: tuple[int, ...] = ()
+    control: str = ""  # the control channel's line (a node's counts, a refused publish)
 
     @property
     def timecode(self) -> str:
@@ -156,6 +160,12 @@ class LiveSession:
         # Seconds each stage of the last applied tick took (align, solve,
         # channels_and_write, camera): for the benchmark and for "where does time go".
         self.stage_s: dict[str, float] = {}
+        # The control channel (:mod:`.live_control`): a ControlPublisher (the operator
+        # publishes this session's state) or a ControlListener (a render node applies the
+        # operator's before each frame); closed by :meth:`stop`. ``control_log``: what a
+        # node applied, one line each, with the revision.
+        self.control: ControlPublisher | ControlListener | None = None
+        self.control_log: list[str] = []
         self._grid_estimate = GridEstimate()
         self._next_link_check_ns = 0
 
@@ -221,6 +231,8 @@ class LiveSession:
     def stop(self) -> None:
         """Close the sockets, join the threads, close any recording (idempotent)."""
         self.receiver.stop()
+        if self.control is not None:
+            self.control.close()
         if self.bridge_status is not None:
             self.bridge_status.stop()
             self.bridge_status = None
@@ -474,7 +486,12 @@ class LiveSession:
         epoch). Free: ``now_ns`` (default: ``time.monotonic_ns()``) minus the delays."""
         self.status.ticks += 1
         try:
-            return self._tick(scene or bpy.context.scene, now_ns, studio_now_ns)
+            if self.control is not None:
+                live_control.apply_control(self)  # a node: the operator's state first
+            applied = self._tick(scene or bpy.context.scene, now_ns, studio_now_ns)
+            if self.control is not None:
+                live_control.publish_control(self)  # the operator: what this tick holds
+            return applied
         except Exception as error:  # the tick must never take Blender's timer down
             self.status.state = "error"
             self.status.last_error = f"{type(error).__name__}: {error}"
