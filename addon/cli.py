@@ -182,6 +182,12 @@ def _add_live(sub) -> None:
     live.add_argument(
         "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
     )
+    live.add_argument(
+        "--control",
+        metavar="udp://HOST_OR_GROUP:PORT",
+        help="publish this session's tables, profiles, delays, lens, method and target to "
+        "render nodes (the control channel; a multicast group reaches every node)",
+    )
 
 
 def _add_takes(sub) -> None:
@@ -339,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
                 summary_json=args.summary,
                 samples=args.samples,
                 pose_log=args.pose_log,
+                control=args.control,
             )
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:

@@ -357,6 +357,7 @@ def live_file(
     summary_json: Path | None = None,
     samples: int | None = None,
     pose_log: Path | None = None,
+    control: str | None = None,
 ) -> dict:
     """Run a live session headless: receive ``source`` (``udp://HOST:PORT``; a multicast
     group joins it) for ``seconds``, ticking once per studio frame when the stream carries
@@ -370,6 +371,8 @@ def live_file(
     that never came), ``bone_heads`` (K, B, 3) m armature space), so that
     two machines' poses can be compared frame by frame; created empty once the session
     listens.
+    ``control``: ``udp://HOST_OR_GROUP:PORT`` to publish the session's state to render
+    nodes on (:mod:`.program.control`; the summary's ``"control"`` says what was sent).
     Returns the link statistics and tick counts as a dict (the summary), also written
     to ``summary_json`` when given."""
     import time
@@ -384,6 +387,7 @@ def live_file(
         raise urls.UrlError(f"{source}: scheme {url.scheme!r} is not udp (expected {form})")
     url.check_known(set(), form)
     host, port = url.host_port(form, default_host="")
+    publisher = _control_publisher(control) if control is not None else None
     if render_every and out is None:
         raise ValueError("--render-every needs --out DIR")
     profile_data = PerformerProfile.load(profile) if profile is not None else None
@@ -410,6 +414,7 @@ def live_file(
         method=method,
         target=target,
     ).start()
+    session.control = publisher
     interval = scene.render.fps_base / scene.render.fps
     poses = PoseLog(pose_log, session) if pose_log is not None else None
     rendered = 0
@@ -444,6 +449,17 @@ def live_file(
             poses.write()
     result = _live_summary(session, stats, seconds_stats, scene, rendered, seconds)
     result["recorded"] = str(record) if summary is not None else None
+    if publisher is not None:
+        sent = publisher.stats()
+        result["control"] = {
+            "destination": control,
+            "revision": sent.revision,
+            "sent": sent.sent,
+            "send_errors": sent.send_errors,
+            "datagram_bytes": sent.datagram_bytes,
+            "compressed": sent.compressed,
+            "status": session.status.control,
+        }
     if summary_json is not None:
         Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_json).write_text(json.dumps(result, indent=1))
@@ -539,6 +555,22 @@ def _live_summary(session, stats, seconds_stats, scene, rendered: int, seconds: 
         "frames_per_s": [s.frames_per_s for s in seconds_stats],
         **studio_clock_summary(session, stats),
     }
+
+
+def _control_publisher(control: str):
+    """The ``--control udp://HOST_OR_GROUP:PORT`` publisher (``UrlError``/``ControlError``
+    name the text)."""
+    from .program.control import ControlPublisher
+
+    form = (
+        "udp://HOST_OR_GROUP:PORT (render nodes' control channel, e.g. udp://239.255.76.67:47476)"
+    )
+    url = urls.parse(control, form)
+    if url.scheme != "udp":
+        raise urls.UrlError(f"{control}: scheme {url.scheme!r} is not udp (expected {form})")
+    url.check_known(set(), form)
+    host, port = url.host_port(form, default_host=None)
+    return ControlPublisher(host, port)
 
 
 def _is_multicast(host: str) -> bool:

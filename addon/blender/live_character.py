@@ -63,6 +63,12 @@ class LiveCharacter:
         self._tables_revision = -1
 
     @property
+    def rig_tables_revision(self) -> int:
+        """The rig's table edit counter (``Armature.lucy.tables_revision``) as last synced
+        by :meth:`ready` (0 before: never read, or never edited)."""
+        return max(self._tables_revision, 0)
+
+    @property
     def solver(self) -> Solver | None:
         return self.prepared.solver if self.prepared is not None else None
 

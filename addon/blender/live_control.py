@@ -65,8 +65,7 @@ def state_of(session: LiveSession) -> ControlState:
         character_tables = character.tables
         if character_tables is not None:
             tables[performer] = _dict_of(character_tables, type(character_tables).to_dict)
-            arm_obj = character.armature()
-            revisions[performer] = arm_obj.data.lucy.tables_revision if arm_obj else 0
+            revisions[performer] = character.rig_tables_revision
     return ControlState(
         tables=tables,
         tables_revisions=revisions,

@@ -25,6 +25,7 @@ from ..core.bindings import (
 from ..core.delays import LiveDelays
 from ..core.lens import EncoderRange, LensCalibration, LensTable, LensTableError
 from ..core.profile import PerformerProfile
+from ..program.control import ControlPublisher
 from .live_session import LiveSession
 
 TAKE_SLATE = "take"  # the slate of the add-on's takes (the bridge's --slate default)
@@ -128,6 +129,8 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
         drive_camera=live.drive_camera,
         camera_name=live.camera.name if live.camera else None,
     )
+    if live.control_address:  # the render nodes' control channel
+        session.control = ControlPublisher(live.control_address, live.control_port)
     profiles = {item.performer: item.profile_json for item in live.performers}
     for binding in bindings:
         if binding.performer != live.performer:

@@ -149,6 +149,11 @@ class LUCY_PT_live(bpy.types.Panel):
         row.prop(live, "address", text="")
         row.prop(live, "port", text="")
         row = layout.row(align=True)
+        row.prop(live, "control_address")
+        row.prop(live, "control_port", text="")
+        if session is not None and session.status.control:
+            layout.label(text=session.status.control)
+        row = layout.row(align=True)
         row.prop(live, "rig")
         row.prop(live, "performer", text="")
         layout.label(text="More performers on the stream:")

@@ -72,6 +72,20 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
         min=1,
         max=65534,
     )
+    control_address: bpy.props.StringProperty(
+        name="Render Nodes",
+        description="Publish this session's tables, profiles, delays, lens, method and "
+        "target to render nodes at this address (a multicast group reaches every node); "
+        "empty: publish nothing",
+        default="",
+    )
+    control_port: bpy.props.IntProperty(
+        name="Control Port",
+        description="UDP port of the render nodes' control channel",
+        default=47476,
+        min=1,
+        max=65535,
+    )
     rig: bpy.props.PointerProperty(
         name="Rig",
         type=bpy.types.Object,

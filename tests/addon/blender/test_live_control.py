@@ -9,10 +9,16 @@ picture's settings."""
 
 from __future__ import annotations
 
+import json
 import socket
+import subprocess
+import sys
 import time
 
 import pytest
+
+from ...conftest import run_lucy
+from ...ports import free_udp_port
 
 pytestmark = pytest.mark.blender
 
@@ -162,3 +168,67 @@ def test_a_foreign_source_is_shown_and_never_applied(bpy, studio):
     assert node.delays == applied != delays_cls(9.0, 9.0, 9.0)
     assert "2 from a foreign source (last: 127.0.0.2:" in node.status.control
     assert node.control.stats().malformed == 0  # a foreign datagram is never even parsed
+
+
+def test_lucy_live_control_publishes_to_a_node(built_rig_file, tmp_path, ext_module):
+    """``lucy live --control udp://127.0.0.1:PORT``: the operator's command publishes its
+    state (here the profile given and its rig's tables: no frames needed); a bad URL is
+    one line naming it."""
+    control = ext_module("addon.program.control")
+    profile = tmp_path / "performer.json"
+    made = subprocess.run(
+        [sys.executable, "-m", "lucy_live.bridge", "profile", PERFORMER, "--out", str(profile)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert made.returncode == 0, made.stderr
+    summary = tmp_path / "live.json"
+    with control.ControlListener(0, LOOPBACK, source=LOOPBACK) as node:
+        result = run_lucy(
+            "live",
+            "--source",
+            f"udp://127.0.0.1:{free_udp_port()}",
+            "--rig",
+            str(built_rig_file),
+            "--profile",
+            str(profile),
+            "--seconds",
+            "1.5",
+            "--control",
+            f"udp://{LOOPBACK}:{node.port}",
+            "--summary",
+            str(summary),
+        )
+        assert result.returncode == 0, result.stderr
+        state = node.latest()
+        stats = node.stats()
+    assert state is not None, stats
+    assert state.profiles[0]["height"] == pytest.approx(1.70, abs=0.05)
+    assert set(state.tables) == {0} and state.method.value == "tables"
+    assert stats.malformed == 0 and stats.applied == 1 and stats.repeated >= 1
+    sent = json.loads(summary.read_text())["control"]
+    assert sent["revision"] == 1 and sent["sent"] == stats.received and sent["send_errors"] == 0
+    bad = run_lucy("live", "--source", "udp://127.0.0.1:9", "--control", "tcp://x:1")
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines()[-1] == (
+        "lucy live: error: tcp://x:1: scheme 'tcp' is not udp (expected udp://HOST_OR_GROUP:PORT "
+        "(render nodes' control channel, e.g. udp://239.255.76.67:47476))"
+    )
+
+
+def test_publishing_from_every_operator_tick_is_cheap(bpy, studio, ext_module):
+    """What the control channel adds to each operator tick: reading the session's state
+    (the dict forms made once per object) and comparing it with the last one published."""
+    operator, _node, _ = studio
+    live_control = ext_module("addon.blender.live_control")
+    operator.tick(bpy.context.scene)
+    operator.control.repeat_s = 1e9  # time the comparison, not the twice-a-second send
+    count = 2000
+    started = time.perf_counter()
+    for _ in range(count):
+        live_control.publish_control(operator)
+    per_tick_us = (time.perf_counter() - started) / count * 1e6
+    print(f"publish_control: {per_tick_us:.1f} us per tick")
+    assert operator.control.revision == 1
+    assert per_tick_us < 500, f"{per_tick_us:.1f} us per tick"

@@ -231,3 +231,35 @@ def test_performers_list_binds_rigs_saves_and_loads_a_preset(bpy, lucy_rig, tmp_
     with pytest.raises(RuntimeError, match=r"studio-b\.json: no armature named 'Nobody'"):
         bpy.ops.lucy.live_performers_load(filepath=str(other))
     assert [(i.performer, i.rig.name) for i in live.performers] == [(1, "Lucy")]
+
+
+def test_the_live_settings_publish_to_render_nodes(bpy, lucy_rig, ext_module):
+    """Lucy > Live's Render Nodes address and port: the session made from the settings
+    publishes its state there; empty publishes nothing."""
+    settings_mod = ext_module("addon.blender.live_settings")
+    control = ext_module("addon.program.control")
+    profile_cls = ext_module("addon.core.profile").PerformerProfile
+    performers = ext_module("bridge.performers")
+    live = bpy.context.scene.lucy.live
+    live.rig = lucy_rig
+    settings_mod.store_profile(
+        live, profile_cls.from_dict(performers.open_performer(PERFORMER).calibration())
+    )
+    live.port = free_udp_port(pair=True)
+    assert live.control_address == "" and live.control_port == 47476
+    assert settings_mod.session_from_settings(bpy.context.scene).control is None
+    log = draw(bpy, "LUCY_PT_live")
+    assert ("prop", "control_address") in log and ("prop", "control_port") in log
+    with control.ControlListener(0, "127.0.0.1", source="127.0.0.1") as node:
+        live.control_address, live.control_port = "127.0.0.1", node.port
+        session = settings_mod.session_from_settings(bpy.context.scene).start()
+        try:
+            session.tick(bpy.context.scene)
+            deadline = time.monotonic() + 10
+            while node.latest() is None and time.monotonic() < deadline:
+                time.sleep(0.01)
+        finally:
+            session.stop()
+        state = node.latest()
+    assert state is not None and state.profiles[0]["height"] == pytest.approx(1.70, abs=0.05)
+    assert state.delays.body_frames == live.body_delay
