@@ -119,6 +119,23 @@ def test_the_node_applies_what_the_operator_changes_within_one_tick(bpy, studio)
     node.tick(scene)
     assert len(node.control_log) == logged
 
+    # The animator edits the operator rig's tables: its edit revision goes with them.
+    operator.method = methods.RetargetMethod.TABLES
+    operator.forget_scene()
+    operator_rig = bpy.data.objects[operator.rig_name]
+    edited = operator.tables.with_row("hand.L.x", far_row)
+    tables_editor.store_tables(operator_rig, edited)
+    operator.tick(scene)
+    revision = operator_rig.data.lucy.tables_revision
+    assert revision >= 1 and operator.primary.rig_tables_revision == revision
+    _wait(lambda: node.control.stats().revision == 3, "the node to receive revision 3")
+    node.tick(scene)
+    assert node.tables.rows("hand.L.x")[-1].name == "user:elsewhere"
+    assert node.control.latest().tables_revisions == {0: revision}
+    assert f"revision 3: tables of performer 0 (operator's revision {revision})" in (
+        node.control_log
+    )
+
 
 def test_a_node_started_late_gets_the_current_state(bpy, studio):
     operator, node, ext_module = studio

@@ -161,7 +161,6 @@ def test_a_node_started_late_gets_the_current_state_within_the_repeat(two_perfor
     publisher = ControlPublisher(LOOPBACK, port)
     try:
         publisher.publish(two_performers)  # nobody listening yet: lost
-        time.sleep(0.1)
         late = ControlListener(port, address=LOOPBACK, source=LOOPBACK).start()
         try:
             started = time.monotonic()
@@ -174,7 +173,7 @@ def test_a_node_started_late_gets_the_current_state_within_the_repeat(two_perfor
             late.close()
     finally:
         publisher.close()
-    assert waited <= control.REPEAT_S + 0.25, f"{waited:.2f} s"
+    assert waited <= control.REPEAT_S + 0.3, f"{waited:.2f} s"
 
 
 def test_malformed_datagrams_are_counted_named_and_never_applied(
