@@ -126,8 +126,8 @@ class ControlState:
         are parsed by their own classes, whose messages are kept."""
         if not isinstance(data, dict):
             raise ControlError(f"state: expected an object, got {type(data).__name__}")
-        missing = [k for k in ("tables", "profiles", "delays", "lens", "method", "target")]
-        missing = [k for k in missing if k not in data]
+        keys = ("tables", "profiles", "delays", "lens", "method", "target")
+        missing = [k for k in keys if k not in data]
         if missing:
             raise ControlError(f"state.{missing[0]}: missing")
         tables, revisions = _parse_tables(data["tables"])
@@ -257,6 +257,8 @@ def decode_envelope(data: bytes) -> tuple[str, int, int, object]:
         document = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise ControlError(f"not a UTF-8 JSON control message ({error})") from None
+    except RecursionError:
+        raise ControlError("not a control message: JSON nested too deep") from None
     if not isinstance(document, dict):
         raise ControlError(f"control message: expected an object, got {type(document).__name__}")
     if document.get("format") != FORMAT:
@@ -573,7 +575,10 @@ class ControlListener:
                 if self._stopping.is_set():
                     return
                 continue
-            self._take(data, sender)
+            try:
+                self._take(data, sender)
+            except Exception as error:  # the thread outlives any datagram
+                self._count_malformed(f"unreadable datagram ({type(error).__name__}: {error})")
 
     def _from_source(self, sender: tuple[str, int]) -> bool:
         if self._source is None:
@@ -597,13 +602,7 @@ class ControlListener:
         try:
             message, raw = self._judge(data)
         except ControlError as error:
-            with self._lock:
-                self._stats = _replace(
-                    stats,
-                    received=stats.received + 1,
-                    malformed=stats.malformed + 1,
-                    last_reason=str(error),
-                )
+            self._count_malformed(str(error))
             return
         latest = self._latest
         new = message is not None
@@ -620,6 +619,16 @@ class ControlListener:
                 sessions=stats.sessions + (not same_session),
                 session=self._latest.session,
                 revision=self._latest.revision,
+            )
+
+    def _count_malformed(self, reason: str) -> None:
+        with self._lock:
+            stats = self._stats
+            self._stats = _replace(
+                stats,
+                received=stats.received + 1,
+                malformed=stats.malformed + 1,
+                last_reason=reason,
             )
 
     def _judge(self, data: bytes) -> tuple[ControlMessage | None, object]:

@@ -206,6 +206,8 @@ def test_malformed_datagrams_are_counted_named_and_never_applied(
         (json.dumps(bad_profile).encode(), "state.profiles.1: profile.height"),
         (json.dumps(bad_method).encode(), "state.method: expected 'tables' or 'naive'"),
         (control.COMPRESSED_MAGIC + b"not zlib", "compressed control datagram: not zlib"),
+        (b"[" * 30_000 + b"]" * 30_000, "JSON nested too deep"),
+        (json.dumps([document]).encode(), "control message: expected an object, got list"),
     ]
     for i, (datagram, reason) in enumerate(cases, start=1):
         sock.sendto(datagram, (LOOPBACK, node.port))
