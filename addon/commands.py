@@ -450,16 +450,7 @@ def live_file(
     result = _live_summary(session, stats, seconds_stats, scene, rendered, seconds)
     result["recorded"] = str(record) if summary is not None else None
     if publisher is not None:
-        sent = publisher.stats()
-        result["control"] = {
-            "destination": control,
-            "revision": sent.revision,
-            "sent": sent.sent,
-            "send_errors": sent.send_errors,
-            "datagram_bytes": sent.datagram_bytes,
-            "compressed": sent.compressed,
-            "status": session.status.control,
-        }
+        result["control"] = _control_summary(publisher, control, session)
     if summary_json is not None:
         Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_json).write_text(json.dumps(result, indent=1))
@@ -554,6 +545,20 @@ def _live_summary(session, stats, seconds_stats, scene, rendered: int, seconds: 
         "build_ms_per_s": [(s.build_median_ms, s.build_p95_ms) for s in seconds_stats],
         "frames_per_s": [s.frames_per_s for s in seconds_stats],
         **studio_clock_summary(session, stats),
+    }
+
+
+def _control_summary(publisher, destination: str, session) -> dict:
+    """``lucy live --control``'s part of the summary: what the publisher sent."""
+    sent = publisher.stats()
+    return {
+        "destination": destination,
+        "revision": sent.revision,
+        "sent": sent.sent,
+        "send_errors": sent.send_errors,
+        "datagram_bytes": sent.datagram_bytes,
+        "compressed": sent.compressed,
+        "status": session.status.control,
     }
 
 
