@@ -190,6 +190,12 @@ def _add_live(sub) -> None:
     live.add_argument(
         "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
     )
+    live.add_argument(
+        "--control",
+        metavar="udp://HOST_OR_GROUP:PORT",
+        help="publish this session's tables, profiles, delays, lens, method and target to "
+        "render nodes (the control channel; a multicast group reaches every node)",
+    )
 
 
 def _add_render_node(sub) -> None:
@@ -427,6 +433,7 @@ def main(argv: list[str] | None = None) -> int:
                 target=args.target,
                 summary_json=args.summary,
                 pose_log=args.pose_log,
+                control=args.control,
             )
         elif args.command == "render-node":
             _render_node(ext, commands, args)

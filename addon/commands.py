@@ -353,6 +353,7 @@ def live_file(
     report: Report = _print_report,
     summary_json: Path | None = None,
     pose_log: Path | None = None,
+    control: str | None = None,
 ) -> dict:
     """Run a live session headless: receive ``source`` (``udp://HOST:PORT``; a multicast
     group joins it) for ``seconds``, ticking once per studio frame when the stream carries
@@ -366,6 +367,8 @@ def live_file(
     that never came), ``bone_heads`` (K, B, 3) m armature space), so that
     two machines' poses can be compared frame by frame; created empty once the session
     listens.
+    ``control``: ``udp://HOST_OR_GROUP:PORT`` to publish the session's state to render
+    nodes on (:mod:`.program.control`; the summary's ``"control"`` says what was sent).
     Returns the link statistics and tick counts as a dict (the summary), also written
     to ``summary_json`` when given."""
     import time
@@ -381,6 +384,7 @@ def live_file(
         raise urls.UrlError(f"{source}: scheme {url.scheme!r} is not udp (expected {form})")
     url.check_known(set(), form)
     host, port = url.host_port(form, default_host="")
+    publisher = _control_publisher(control) if control is not None else None
     profile_data = PerformerProfile.load(profile) if profile is not None else None
     if rig is not None:
         bpy.ops.wm.open_mainfile(filepath=str(Path(rig).resolve()))
@@ -400,6 +404,7 @@ def live_file(
         method=method,
         target=target,
     ).start()
+    session.control = publisher
     interval = scene.render.fps_base / scene.render.fps
     poses = PoseLog(pose_log, session) if pose_log is not None else None
     seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
@@ -430,6 +435,8 @@ def live_file(
             poses.write()
     result = _live_summary(session, stats, seconds_stats, scene, seconds)
     result["recorded"] = str(record) if summary is not None else None
+    if publisher is not None:
+        result["control"] = _control_summary(publisher, control, session)
     if summary_json is not None:
         Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_json).write_text(json.dumps(result, indent=1))
@@ -524,6 +531,36 @@ def _live_summary(session, stats, seconds_stats, scene, seconds: float) -> dict:
         "frames_per_s": [s.frames_per_s for s in seconds_stats],
         **studio_clock_summary(session, stats),
     }
+
+
+def _control_summary(publisher, destination: str, session) -> dict:
+    """``lucy live --control``'s part of the summary: what the publisher sent."""
+    sent = publisher.stats()
+    return {
+        "destination": destination,
+        "revision": sent.revision,
+        "sent": sent.sent,
+        "send_errors": sent.send_errors,
+        "datagram_bytes": sent.datagram_bytes,
+        "compressed": sent.compressed,
+        "status": session.status.control,
+    }
+
+
+def _control_publisher(control: str):
+    """The ``--control udp://HOST_OR_GROUP:PORT`` publisher (``UrlError``/``ControlError``
+    name the text)."""
+    from .program.control import ControlPublisher
+
+    form = (
+        "udp://HOST_OR_GROUP:PORT (render nodes' control channel, e.g. udp://239.255.76.67:47476)"
+    )
+    url = urls.parse(control, form)
+    if url.scheme != "udp":
+        raise urls.UrlError(f"{control}: scheme {url.scheme!r} is not udp (expected {form})")
+    url.check_known(set(), form)
+    host, port = url.host_port(form, default_host=None)
+    return ControlPublisher(host, port)
 
 
 def _is_multicast(host: str) -> bool:

@@ -8,6 +8,7 @@ The operator's session drives what the picture shows over the control channel
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import tempfile
@@ -231,8 +232,8 @@ def render_node_file(
     # One render before listening: the engine's start-up and its shaders are paid here,
     # not by the first frame due.
     renderer.render()
-    listener, apply_control = _control(control, control_source, report)
     try:
+        session.control = _control_listener(control, control_source)
         session.start()
         poses = PoseLog(pose_log, session) if pose_log is not None else None
         node = RenderNode(
@@ -240,7 +241,6 @@ def render_node_file(
             renderer,
             outputs,
             name=name,
-            apply_control=apply_control,
             status_to=_status_target(status_to, control, frames_source),
             report=lambda line: report("WARNING", line),
             every=every,
@@ -252,13 +252,13 @@ def render_node_file(
             node.close()
             if poses is not None:
                 poses.write()
+        control_stats = session.control.stats() if session.control is not None else None
     finally:
-        session.stop()
-        if listener is not None:
-            listener.stop()
+        session.stop()  # closes the control listener too
     figures = node.figures()
-    if listener is not None:
-        figures["control"] = listener.stats().as_dict()
+    if control_stats is not None:
+        figures["control_counts"] = dataclasses.asdict(control_stats)
+        figures["control_log"] = list(session.control_log)
     if summary_json is not None:
         Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_json).write_text(json.dumps(figures, indent=1))
@@ -283,35 +283,18 @@ def _status_target(status_to: str | None, control: str | None, frames: Source):
     return ("127.0.0.1", frames.port + 3)
 
 
-def _control(control: str | None, control_source: str | None, report: Report):
-    """The control channel's listener and the node's per-step apply (None, None when
-    the node takes no control: it renders with its own file's settings)."""
+def _control_listener(control: str | None, control_source: str | None):
+    """The control channel's listener (a node's session applies its newest state before
+    each tick: :mod:`.blender.live_control`), or None: the node renders with its own
+    file's settings."""
     if control is None:
-        return None, None
-    from .blender.live_control import apply_state
+        return None
     from .program.control import ControlListener
 
     channel = parse_source(control, "udp://HOST_OR_GROUP:PORT (the operator's control channel)")
-    listener = ControlListener(
-        channel.port,
-        address=channel.host,
-        multicast_group=channel.group,
-        source=control_source,
+    return ControlListener(
+        channel.port, address=channel.host, multicast_group=channel.group, source=control_source
     ).start()
-    applied = [None]
-
-    def apply_control(session) -> None:
-        state = listener.latest()
-        if state is None:
-            return
-        key = (state.session, state.revision)
-        if key != applied[0]:
-            changed = apply_state(session, state)
-            applied[0] = key
-            if changed:
-                report("INFO", f"control: revision {state.revision}: {', '.join(changed)}")
-
-    return listener, apply_control
 
 
 __all__ = ["frame_file_name", "parse_source", "render_node_file"]

@@ -53,11 +53,20 @@ class LiveCharacter:
         self.prepared: PreparedRig | None = None  # for the rig named rig_name, once read
         self._previous_rotation: np.ndarray | None = None  # the last write's, for signs
         self._tables_revision = -1
+        # False on a render node whose tables come from the operator (the control
+        # channel): the rig's own stored tables (single precision) never replace them.
+        self.follow_rig_tables = True
 
     def forget_scene(self) -> None:
         """Read the rig afresh on the next tick (after undo or a file load)."""
         self.prepared = None
         self._tables_revision = -1
+
+    @property
+    def rig_tables_revision(self) -> int:
+        """The rig's table edit counter (``Armature.lucy.tables_revision``) as last synced
+        by :meth:`ready` (0 before: never read, or never edited)."""
+        return max(self._tables_revision, 0)
 
     @property
     def solver(self) -> Solver | None:
@@ -90,7 +99,7 @@ class LiveCharacter:
             set_ik_fk_switches(arm_obj, prepared.rig)
             use_quaternion_rotation(arm_obj)
         revision = arm_obj.data.lucy.tables_revision
-        if revision != self._tables_revision:
+        if self.follow_rig_tables and revision != self._tables_revision:
             self._tables_revision = revision
             edited = tables_from_armature(arm_obj)
             if edited is not None:

@@ -170,8 +170,8 @@ def _quantiles_ms(seconds: list[float]) -> dict:
 class RenderNode:
     """The node's loop around a locked :class:`LiveSession` (see the module docstring).
 
-    ``apply_control``: called at the start of every step (the control channel: it puts
-    the operator's newest state onto the session); ``status_to``: (host, port) the status
+    The control channel is the session's (``session.control``, applied in its tick).
+    ``status_to``: (host, port) the status
     datagram goes to, or None; ``name``: how the node calls itself there. ``every``: the
     frames due are those whose frame count is a multiple of it (1: every studio frame; 2:
     every second, the same ones on every node, so a preview node at half rate still
@@ -186,7 +186,6 @@ class RenderNode:
         outputs: list[ProgramOutput],
         *,
         name: str = "render-node",
-        apply_control: Callable[[LiveSession], object] | None = None,
         status_to: tuple[str, int] | None = None,
         report: Callable[[str], None] = print,
         every: int = 1,
@@ -198,7 +197,6 @@ class RenderNode:
         self.renderer = renderer
         self.outputs = list(outputs)
         self.name = name
-        self.apply_control = apply_control
         self.report = report
         self.stages = {stage: Stage() for stage in STAGES}
         self.latency_s: list[float] = []
@@ -224,8 +222,6 @@ class RenderNode:
     def step(self, scene, studio_now_ns: int | None = None) -> bool:
         """One tick of the session and, when it showed a new studio frame, its render and
         outputs. Returns whether a frame was rendered. Tests call it with a studio time."""
-        if self.apply_control is not None:
-            self.apply_control(self.session)
         session = self.session
         started = time.perf_counter()
         shown = session.tick(scene, studio_now_ns=studio_now_ns)
@@ -380,6 +376,7 @@ class RenderNode:
             "frames_late": self.session.status.late,
             "lock_restarts": lock.restarts,
             "clock_offset_ms": stats.studio_clock_offset_ms,
+            "control": self.session.status.control,
             "state": self.session.status.state,
             "message": self.session.status.message,
         }
