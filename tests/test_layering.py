@@ -173,7 +173,11 @@ def test_core_reads_no_private_field_of_another_object():
 
 
 def test_program_outputs_stand_on_common_alone():
-    for path in _sources("addon/program"):
+    # The outputs (NDI) need nothing of the add-on; the control channel, which carries
+    # the core's tables and profiles, is held by test_program_pieces_never_import_...
+    outputs = [p for p in _sources("addon/program") if p.name == "ndi.py"]
+    assert outputs, "addon/program/ndi.py not found"
+    for path in outputs:
         bad = {
             name
             for name in _imports(path)
