@@ -5,6 +5,8 @@ for the same timecode; bad input is one line and a non-zero exit."""
 from __future__ import annotations
 
 import json
+import os
+import re
 import socket
 import struct
 import subprocess
@@ -14,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from ..conftest import run_lucy
+from ..conftest import REPO, run_lucy
 from ..pngread import read_png
 from ..ports import free_udp_port
 
@@ -22,6 +24,7 @@ pytestmark = pytest.mark.blender
 
 GROUP = "239.255.76.92"
 BRIDGE = (sys.executable, "-m", "lucy_live.bridge")
+LUCY = (sys.executable, "-m", "lucy_live.addon.cli")
 PERFORMER = "sim://calisthenics?height=1.70&seed=1"
 
 
@@ -193,3 +196,85 @@ def test_a_source_that_is_not_this_machines_is_one_line(built_rig_file):
     assert result.returncode != 0
     assert "192.0.2.7:47474" in result.stderr.strip().splitlines()[-1]
     assert "Traceback" not in result.stderr
+
+
+def test_ndi_carries_the_rendered_frames_with_their_timecode_and_rate(built_rig_file, tmp_path):
+    """A real NDI receiver (its own process) gets the node's frames: each one's metadata
+    names its timecode and rate, and its pixels are the PNG the node wrote for that
+    timecode, within what NDI's compression costs (test_ndi.py measured it: RGB within
+    14 levels, alpha within 4; held here to 24 and 6)."""
+    pytest.importorskip("NDIlib", reason="NDI output needs the extra lucy-live[ndi]")
+    config_dir = tmp_path / "ndi"
+    config_dir.mkdir()
+    (config_dir / "ndi-config.v1.json").write_text('{"ndi": {"networks": {"ips": "127.0.0.1"}}}')
+    env = dict(os.environ, NDI_CONFIG_DIR=str(config_dir))
+    name = f"lucy-node-{os.getpid()}"
+    port = free_udp_port()
+    config = _studio(tmp_path, "127.0.0.1", port)
+    received = tmp_path / "received"
+    received.mkdir()
+    receiver = subprocess.Popen(
+        [sys.executable, "-m", "tests.addon.ndi_receive", name, str(received), "4"],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    node = subprocess.Popen(
+        [
+            *LUCY,
+            "render-node",
+            "--source",
+            f"udp://127.0.0.1:{port}",
+            "--rig",
+            str(built_rig_file),
+            "--resolution",
+            "64x36",
+            "--seconds",
+            "40",
+            "--every",
+            "5",
+            "--out",
+            str(tmp_path / "frames"),
+            "--ndi",
+            name,
+            "--summary",
+            str(tmp_path / "node.json"),
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    bridge = subprocess.Popen(
+        [*BRIDGE, "run", "--config", str(config), "--seconds", "25"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        out, _ = receiver.communicate(timeout=180)
+        assert receiver.returncode == 0, out
+    finally:
+        for process in (bridge, node):
+            process.terminate()  # the node stops cleanly on SIGTERM and writes its summary
+        _out, node_err = node.communicate(timeout=120)
+        bridge.communicate(timeout=60)
+    assert node.returncode == 0, node_err[-3000:]
+    figures = json.loads((tmp_path / "node.json").read_text())
+    assert figures["outputs"]["ndi"] == "ok", figures["outputs"]
+    frames = json.loads((received / "received.json").read_text())["frames"]
+    pixels = np.load(received / "received.npz")["pixels"]
+    assert len(frames) >= 2
+    compared = 0
+    for frame, picture in zip(frames, pixels, strict=True):
+        assert frame["frame_rate"] == [25, 1]
+        label = re.search(r'timecode="([^"]+)"', frame["metadata"])[1]
+        png = tmp_path / "frames" / (label.replace(":", "-") + ".png")
+        assert png.exists(), f"NDI sent {label}, the node wrote no {png.name}"
+        written = read_png(png).astype(int)
+        difference = np.abs(picture.astype(int) - written)
+        assert difference[..., :3].max() <= 24 and difference[..., 3].max() <= 6, label
+        compared += 1
+    assert compared >= 2
