@@ -38,7 +38,9 @@ def eevee_engine_id() -> str:
     return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in engines else "BLENDER_EEVEE"
 
 
-def _key_world() -> bpy.types.World:
+def key_world() -> bpy.types.World:
+    """The key world, made or remade: key blue (0, 0, 1) for camera rays and the Workbench
+    background, a neutral grey for lighting."""
     world = bpy.data.worlds.get(WORLD_NAME) or bpy.data.worlds.new(WORLD_NAME)
     if bpy.app.version < (5, 0, 0) and not world.use_nodes:
         world.use_nodes = True  # deprecated (always on) from Blender 5.0
@@ -164,7 +166,7 @@ def setup_render(scene: bpy.types.Scene, options: RenderOptions = RenderOptions(
     view.gamma = 1.0
     view.use_curve_mapping = False
     scene.eevee.taa_render_samples = options.samples
-    scene.world = _key_world()
+    scene.world = key_world()
 
     if not _is_tracked(scene.camera):
         # No studio camera driven by a take: frame Lucy with our own camera.
