@@ -14,6 +14,7 @@ configuration, and the configurations take turns, one render each per round, so 
 busy machine slows them alike (median over the rounds).
 
     .venv/bin/python bench/render_node_frame.py [--renders 8] [--eevee-renders 1] [--rounds 5]
+        [--eevee-findings ROUNDS]
 
 Results go to ``docs/bench-render-frame.md``. Under 3 minutes on the shared 2-core build
 machine.
@@ -124,21 +125,45 @@ def _render_configs(bpy, scene) -> dict:
     }
 
 
+EMPTY = "a scene with only a camera (the pipeline alone)"
+
+
+def _empty_stage(bpy, program):
+    """A second scene, set up alike, holding nothing but a camera."""
+    empty = bpy.data.scenes.new("Empty stage")
+    camera = bpy.data.objects.new("Empty stage camera", bpy.data.cameras.new("Empty stage"))
+    empty.collection.objects.link(camera)
+    empty.camera = camera
+    program.setup_program_render(empty, program.ProgramOptions())
+    return empty
+
+
+def _sized(scene, size):
+    def apply():
+        scene.render.resolution_x, scene.render.resolution_y = size
+        return scene
+
+    return apply
+
+
 def render_findings(bpy, program, poser, rounds: int) -> list[tuple[str, float, float]]:
     """(candidate, median render seconds, median depsgraph seconds) at 480x270, taking
     turns."""
     scene = bpy.context.scene
     program.setup_program_render(scene, program.ProgramOptions())
     configs = _render_configs(bpy, scene)
+    empty = _empty_stage(bpy, program)
+    for size in ((48, 27), (480, 270)):
+        configs[f"{EMPTY} at {size[0]}x{size[1]}"] = _sized(empty, size)
     times = {name: ([], []) for name in configs}
     for _ in range(rounds + 1):  # the first round unscored
         for name, apply in configs.items():
-            apply()
+            target = apply() or scene
             poser()
             start = time.perf_counter()
             bpy.context.view_layer.update()
             evaluated = time.perf_counter()
-            bpy.ops.render.render(write_still=False)
+            bpy.ops.render.render(write_still=False, scene=target.name)
             times[name][0].append(time.perf_counter() - evaluated)
             times[name][1].append(evaluated - start)
     configs["AA off (one sample): adopted"]()
@@ -220,6 +245,40 @@ def write_findings(bpy, program, work: Path, rounds: int) -> list[tuple[str, flo
     return findings
 
 
+def eevee_findings(bpy, program, poser, rounds: int) -> list[tuple[str, float]]:
+    """(candidate, median render seconds) of EEVEE at 160x90, 1 sample, taking turns."""
+    scene = bpy.context.scene
+    program.setup_program_render(scene, program.ProgramOptions("eevee", (160, 90)))
+    eevee = scene.eevee
+
+    def config(shadows=True, fast_gi=True):
+        def apply():
+            eevee.use_shadows = shadows
+            eevee.use_fast_gi = fast_gi
+
+        return apply
+
+    configs = {
+        "EEVEE as set up (shadows, fast GI)": config(),
+        "EEVEE without shadows": config(shadows=False),
+        "EEVEE without fast GI": config(fast_gi=False),
+        "EEVEE without either": config(False, False),
+    }
+    times = {name: [] for name in configs}
+    config()()
+    poser()
+    bpy.ops.render.render(write_still=False)  # the shaders compiled before the turns
+    for _ in range(rounds):
+        for name, apply in configs.items():
+            apply()
+            poser()
+            start = time.perf_counter()
+            bpy.ops.render.render(write_still=False)
+            times[name].append(time.perf_counter() - start)
+    config()()
+    return [(name, statistics.median(v)) for name, v in times.items()]
+
+
 def machine_lines(bpy) -> list[str]:
     import gpu
 
@@ -242,6 +301,13 @@ def main() -> int:
     parser.add_argument("--renders", type=int, default=8, help="Workbench frames per size")
     parser.add_argument("--eevee-renders", type=int, default=1, help="EEVEE frames per size")
     parser.add_argument("--rounds", type=int, default=5, help="rounds of the side by side")
+    parser.add_argument(
+        "--eevee-findings",
+        type=int,
+        default=0,
+        metavar="ROUNDS",
+        help="also time EEVEE's shadows and fast GI side by side (ROUNDS turns; slow)",
+    )
     parser.add_argument("--json", help="also write the figures as JSON here")
     parser.add_argument("--out", default=str(REPO / "docs" / "bench-render-frame.md"))
     args = parser.parse_args()
@@ -271,7 +337,8 @@ def main() -> int:
         for engine, count in (("workbench", args.renders), ("eevee", args.eevee_renders))
         for size in RESOLUTIONS
     ]
-    text = report(machine, runs, renders, writes, args, time.monotonic() - began)
+    eevee = eevee_findings(bpy, program, poser, args.eevee_findings) if args.eevee_findings else []
+    text = report(machine, runs, renders, writes, eevee, args, time.monotonic() - began)
     if args.json:
         Path(args.json).write_text(
             json.dumps({"runs": runs, "render_findings": renders, "write_findings": writes})
@@ -281,7 +348,7 @@ def main() -> int:
     return 0
 
 
-def report(machine, runs, renders, writes, args, seconds: float) -> str:
+def report(machine, runs, renders, writes, eevee, args, seconds: float) -> str:
     lines = [
         "# One render node frame of Lucy: stage costs, and the fixed cost cut",
         "",
@@ -330,12 +397,31 @@ def report(machine, runs, renders, writes, args, seconds: float) -> str:
         "|---|---|---|",
         *(f"| {name} | {_ms(s)} | {size or ''} |" for name, s, size in writes),
         "",
+        *eevee_lines(eevee, args.eevee_findings),
         *findings_lines(renders, writes),
         "",
         f"The bench took {seconds:.0f} s.",
         "",
     ]
     return "\n".join(lines)
+
+
+def eevee_lines(eevee, rounds: int) -> list[str]:
+    if not eevee:
+        return []
+    return [
+        "## EEVEE's own costs (160x90, 1 sample)",
+        "",
+        f"`--eevee-findings {rounds}`: the candidates take turns, {rounds} rounds after the "
+        "shaders compiled; median seconds of `bpy.ops.render.render`. Not adopted: they "
+        "change the picture (self-shadowing, ambient occlusion), and on a GPU they are "
+        "cheap; a CPU render node uses Workbench.",
+        "",
+        "| candidate | render (s) |",
+        "|---|---|",
+        *(f"| {name} | {seconds:.2f} |" for name, seconds in eevee),
+        "",
+    ]
 
 
 FLAT = "AA off, flat lighting (changes the picture)"
@@ -349,6 +435,7 @@ def findings_lines(renders, writes) -> list[str]:
     off, eight = r["AA off (one sample): adopted"], r["AA 8 samples"]
     before = r["before: AA 8 samples, compositor and sequencer on"]
     fixed = r["AA off at 48x27 (the fixed cost)"]
+    pipeline = r[f"{EMPTY} at 48x27"]
     per_sample = (eight - off) / 7
     post = r["AA off, compositor and sequencer on"] - off
     blender15 = w["Blender save_render PNG, compression 15 (before)"]
@@ -373,7 +460,10 @@ def findings_lines(renders, writes) -> list[str]:
         f"hundredth of the pixels, took {_ms(fixed)} ms of the {_ms(off)} ({fixed / off:.0%}): "
         "the operator, the render's own depsgraph (`render.render` evaluates a copy of the "
         "scene again, which Python cannot skip), the engine's set-up and its draw of every "
-        "object, and the Render Result.",
+        f"object, and the Render Result. A scene with only a camera takes {_ms(pipeline)} "
+        f"ms at 48x27 (the pipeline alone, {_ms(r[EMPTY + ' at 480x270'])} at 480x270); "
+        "Lucy's 52 bone meshes and her armature are the rest: each object is a draw, and "
+        "joining her meshes would be a change to the rig, not to the render.",
         f"- Compositor and sequencer on cost {_ms(post)} ms at one sample (noise-sized or "
         "small): off anyway, the picture is the render. `use_lock_interface`, "
         "`use_persistent_data` and one render thread against automatic are not kept: "

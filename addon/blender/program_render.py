@@ -27,9 +27,10 @@ import os
 import shutil
 import struct
 import tempfile
+import threading
 import time
-import weakref
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -161,16 +162,16 @@ def setup_program_render(scene: bpy.types.Scene, options: ProgramOptions) -> Non
         scene.eevee.taa_render_samples = options.samples
 
 
-def _decode_targa(data: bytes, source: Path) -> np.ndarray:
+def _decode_targa(data: bytes, source: str) -> np.ndarray:
     """(H, W, 4) uint8 RGBA, top row first, from an uncompressed 32-bit Targa file's bytes
     (BGRA, bottom row first unless its descriptor says top-left); a short or foreign file
-    is an ``OSError`` naming ``source``."""
+    is an ``OSError`` naming ``source`` (what the bytes are)."""
     if len(data) < _TGA_HEADER or data[1] != 0 or data[2] != 2 or data[16] != 32:
-        raise OSError(errno.EIO, "not an uncompressed 32-bit Targa file", str(source))
+        raise OSError(errno.EIO, "not an uncompressed 32-bit Targa file", source)
     width, height = struct.unpack_from("<HH", data, 12)
     start = _TGA_HEADER + data[0]
     if len(data) < start + width * height * 4:
-        raise OSError(errno.EIO, f"short Targa file ({len(data)} bytes)", str(source))
+        raise OSError(errno.EIO, f"short Targa file ({len(data)} bytes)", source)
     bgra = np.frombuffer(data, np.uint8, count=width * height * 4, offset=start)
     rgba = bgra.reshape(height, width, 4)[..., [2, 1, 0, 3]]
     return rgba if data[17] & 0x20 else rgba[::-1].copy()
@@ -203,7 +204,7 @@ def write_atomically(path: Path, data: bytes) -> None:
     unwritable folder, disk full) removes the temporary file and raises the ``OSError``
     subclass it was, naming ``path``."""
     path = Path(path)
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial = path.with_name(f".{path.name}.{os.getpid()}-{threading.get_ident()}.partial")
     try:
         with open(partial, "wb") as stream:
             stream.write(data)
@@ -217,11 +218,20 @@ def write_atomically(path: Path, data: bytes) -> None:
         ) from error
 
 
-def _scratch_folder() -> str:
-    """A private folder for Blender's own file writes, in memory where Linux has it."""
+SCRATCH_PREFIX = "lucy-program-"
+
+
+@contextlib.contextmanager
+def _scratch_folder() -> Iterator[Path]:
+    """A private folder for one of Blender's own file writes, in memory where Linux has
+    it, removed with what it holds on the way out."""
     shm = Path("/dev/shm")
     base = str(shm) if shm.is_dir() and os.access(shm, os.W_OK) else None
-    return tempfile.mkdtemp(prefix="lucy-program-", dir=base)
+    folder = tempfile.mkdtemp(prefix=SCRATCH_PREFIX, dir=base)
+    try:
+        yield Path(folder)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 class ProgramRenderer:
@@ -236,8 +246,6 @@ class ProgramRenderer:
         self.options = options
         self._rendered = False
         self._pixels: np.ndarray | None = None
-        self._scratch = _scratch_folder()
-        self._cleanup = weakref.finalize(self, shutil.rmtree, self._scratch, True)
 
     def _scene(self) -> bpy.types.Scene:
         scene = bpy.data.scenes.get(self.scene_name)
@@ -269,15 +277,21 @@ class ProgramRenderer:
         self._rendered = True
         return {"depsgraph": evaluated - start, "render": time.perf_counter() - evaluated}
 
-    def _save_scratch(self, name: str, file_format: str) -> Path:
-        """Blender writes the Render Result (its colour management applied) into the
-        scratch folder as ``file_format``; a write it did not make is an ``OSError``."""
+    def _saved_by_blender(self, name: str, file_format: str) -> bytes:
+        """The bytes of the Render Result (its colour management applied) as Blender
+        writes it as ``file_format``, through a scratch folder; a write it did not make
+        is an ``OSError``."""
         if not self._rendered:
             raise RuntimeError("nothing rendered yet: call render() first")
+        with _scratch_folder() as folder:
+            target = folder / name
+            self._save_render(target, file_format)
+            if not target.is_file() or target.stat().st_size == 0:
+                raise OSError(errno.EIO, "Blender wrote nothing", str(target))
+            return target.read_bytes()
+
+    def _save_render(self, target: Path, file_format: str) -> None:
         scene = self._scene()
-        target = Path(self._scratch) / name
-        with contextlib.suppress(FileNotFoundError):
-            target.unlink()
         image = scene.render.image_settings
         try:
             if file_format == "TARGA_RAW":
@@ -291,9 +305,6 @@ class ProgramRenderer:
             raise OSError(errno.EIO, message, str(target)) from error
         finally:
             _apply_format(image, self.options.file_format)
-        if not target.is_file() or target.stat().st_size == 0:
-            raise OSError(errno.EIO, "Blender wrote nothing", str(target))
-        return target
 
     def pixels(self) -> np.ndarray:
         """The last render as (H, W, 4) uint8 RGBA, straight alpha, top row first (for NDI).
@@ -302,8 +313,8 @@ class ProgramRenderer:
         about 8 ms at 480x270 and 0.1 s at 1920x1080 on the bench's CPU (the Render
         Result's pixels are not readable from Python in a headless Blender)."""
         if self._pixels is None:
-            source = self._save_scratch("frame.tga", "TARGA_RAW")
-            self._pixels = _decode_targa(source.read_bytes(), source)
+            data = self._saved_by_blender("frame.tga", "TARGA_RAW")
+            self._pixels = _decode_targa(data, "the Render Result read back")
             self._pixels.flags.writeable = False
         return self._pixels
 
@@ -317,6 +328,6 @@ class ProgramRenderer:
         if self.options.file_format == "PNG":
             data = encode_png(self.pixels())
         else:
-            data = self._save_scratch("frame.exr", "OPEN_EXR").read_bytes()
+            data = self._saved_by_blender("frame.exr", "OPEN_EXR")
         write_atomically(Path(path), data)
         return time.perf_counter() - start

@@ -8,6 +8,7 @@ import os
 import resource
 import signal
 import struct
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -171,11 +172,25 @@ def test_disk_full_leaves_the_last_frame_whole(bpy, program, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["frame.png"]
 
 
+def _scratch_folders(program) -> set[Path]:
+    places = {Path("/dev/shm"), Path(tempfile.gettempdir())}
+    return {
+        p for place in places if place.is_dir() for p in place.glob(program.SCRATCH_PREFIX + "*")
+    }
+
+
 def test_many_writes_leave_only_the_frames(bpy, program, tmp_path):
+    scratch = _scratch_folders(program)
     renderer = _renderer(bpy, program)
     for name in ("a.png", "b.png", "a.png"):  # the last one replaces a frame
         renderer.write(tmp_path / name)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png"]
+    exr = program.ProgramRenderer(
+        bpy.context.scene.name, program.ProgramOptions(resolution=SMALL, file_format="OPEN_EXR")
+    )
+    exr.render()
+    exr.write(tmp_path / "c.exr")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png", "c.exr"]
+    assert _scratch_folders(program) <= scratch  # Blender's scratch writes are gone too
     assert np.array_equal(read_png(tmp_path / "a.png"), read_png(tmp_path / "b.png"))
 
 
