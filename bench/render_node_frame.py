@@ -28,6 +28,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import statistics
 import sys
 import tempfile
@@ -345,6 +346,7 @@ def main() -> int:
         )
     Path(args.out).write_text(text)
     print(text)
+    shutil.rmtree(work, ignore_errors=True)  # the frames written and Blender's user folder
     return 0
 
 
@@ -398,9 +400,11 @@ def report(machine, runs, renders, writes, eevee, args, seconds: float) -> str:
         *(f"| {name} | {_ms(s)} | {size or ''} |" for name, s, size in writes),
         "",
         *eevee_lines(eevee, args.eevee_findings),
-        *findings_lines(renders, writes),
+        *findings_lines(runs, renders, writes),
         "",
-        f"The bench took {seconds:.0f} s.",
+        f"The bench took {seconds:.0f} s; load average at its end {os.getloadavg()[0]:.1f} "
+        "(2 cores: above 1, another build was running beside it, and llvmpipe's threads "
+        "share the cores with it).",
         "",
     ]
     return "\n".join(lines)
@@ -424,10 +428,15 @@ def eevee_lines(eevee, rounds: int) -> list[str]:
     ]
 
 
+def r_depsgraph(renders) -> float:
+    """The median depsgraph seconds of the side by side's adopted configuration."""
+    return next(d for name, _, d in renders if name == "AA off (one sample): adopted")
+
+
 FLAT = "AA off, flat lighting (changes the picture)"
 
 
-def findings_lines(renders, writes) -> list[str]:
+def findings_lines(runs, renders, writes) -> list[str]:
     """The findings, their figures taken from this run's side by side."""
     r = {name: seconds for name, seconds, _ in renders}
     w = {name: seconds for name, seconds, _ in writes}
@@ -436,15 +445,24 @@ def findings_lines(renders, writes) -> list[str]:
     before = r["before: AA 8 samples, compositor and sequencer on"]
     fixed = r["AA off at 48x27 (the fixed cost)"]
     pipeline = r[f"{EMPTY} at 48x27"]
+    fxaa = r["AA FXAA (one sample, a filter)"]
     per_sample = (eight - off) / 7
     post = r["AA off, compositor and sequencer on"] - off
     blender15 = w["Blender save_render PNG, compression 15 (before)"]
     blender0 = "Blender save_render PNG, compression 0"
     own = "pixels() + PNG here, zlib 1, atomic: adopted"
     readback = w["pixels() alone (Targa read-back)"]
+    small = next(x for x in runs if x["engine"] == "workbench" and x["resolution"] == "480x270")
+    after = small["depsgraph"] + small["render"] + small["write"]
+    before_frame = r_depsgraph(renders) + before + blender15
+    goal = "met" if after <= 0.080 else "not met in this run"
     return [
         "## Findings",
         "",
+        f"- **Before and after**, a Workbench frame at 480x270 with the PNG written: before "
+        f"(Workbench's defaults, 8 AA samples, compositor and sequencer on, Blender's PNG "
+        f"writer) {_ms(before_frame)} ms, {1 / before_frame:.1f} fps; after (the Frames "
+        f"table) {_ms(after)} ms, {small['fps']:.1f} fps. The goal, 80 ms: {goal}.",
         f"- **The fixed cost is the anti-aliasing samples.** Workbench draws the whole scene "
         f"once per AA sample and accumulates them; here every draw is llvmpipe rasterising "
         f"all of Lucy's bone meshes on the CPU. Its default, 8 samples, took {_ms(eight)} ms "
@@ -454,8 +472,9 @@ def findings_lines(renders, writes) -> list[str]:
         "program default (`ProgramOptions.samples=1`), the only setting near 80 ms a frame "
         "on this CPU. Its edges are not smoothed (alpha 0 or 255 at her outline); "
         "`samples` 5, 8, 11, 16 or 32 buy smooth edges at a draw each. FXAA (one sample "
-        f"and a filter pass, {_ms(r['AA FXAA (one sample, a filter)'])} ms) costs more than "
-        "a few samples' worth on llvmpipe: not offered.",
+        f"and a filter pass, {_ms(fxaa)} ms) costs about {(fxaa - off) / per_sample:.1f} "
+        "draws' worth on llvmpipe, for a filter's guess at the edges where samples "
+        "measure them: not offered.",
         f"- What is left at one sample is mostly fixed: the same render at 48x27, a "
         f"hundredth of the pixels, took {_ms(fixed)} ms of the {_ms(off)} ({fixed / off:.0%}): "
         "the operator, the render's own depsgraph (`render.render` evaluates a copy of the "
@@ -464,8 +483,8 @@ def findings_lines(renders, writes) -> list[str]:
         f"ms at 48x27 (the pipeline alone, {_ms(r[EMPTY + ' at 480x270'])} at 480x270); "
         "Lucy's 52 bone meshes and her armature are the rest: each object is a draw, and "
         "joining her meshes would be a change to the rig, not to the render.",
-        f"- Compositor and sequencer on cost {_ms(post)} ms at one sample (noise-sized or "
-        "small): off anyway, the picture is the render. `use_lock_interface`, "
+        f"- Compositor and sequencer on: {post * 1000:+.1f} ms at one sample, within the "
+        "noise: off anyway, the picture is the render. `use_lock_interface`, "
         "`use_persistent_data` and one render thread against automatic are not kept: "
         "their differences in the table are the noise of a shared machine, as expected "
         "(Workbench keeps no render data, and draws through OpenGL, where llvmpipe has its "
