@@ -10,13 +10,14 @@ premultiplied.
 Where one frame's time goes, on a CPU without a GPU (Blender draws through Mesa's llvmpipe
 software rasteriser, bpy 5.0.1; ``bench/render_node_frame.py``, ``docs/bench-render-frame.md``):
 Workbench draws the whole scene once per anti-aliasing sample, so its default 8 samples
-cost 8 draws; a render of Lucy at 480x270 is about 50 ms per sample. Here one sample
-(``samples=1``: Workbench's AA off) is the default, the lowest setting that reaches the
-80 ms frame at 480x270; ``samples`` 5, 8, 11, 16 or 32 buy smooth edges at that cost. The
-PNG is encoded here (zlib level :data:`PNG_ZLIB_LEVEL`, the Up filter) from the same
-pixels :meth:`ProgramRenderer.pixels` returns, read back once per render through an
-uncompressed Targa file in a private scratch folder, instead of Blender's own PNG writer
-(slower, and silent about a failed or short write).
+cost 8 draws; a draw of Lucy at 480x270 is tens of ms on that CPU. Here one sample
+(``samples=1``: Workbench's AA off) is the default, the lowest setting and the only one
+near the 80 ms frame at 480x270; ``samples`` 5, 8, 11, 16 or 32 buy smooth edges at a draw
+each. The PNG is encoded here (zlib level :data:`PNG_ZLIB_LEVEL`, the Up filter) from the
+same pixels :meth:`ProgramRenderer.pixels` returns, read back once per render through an
+uncompressed Targa file in a scratch folder, instead of by Blender's own PNG writer: that
+costs as much as the read-back and the encoding together (which NDI needs anyway), creates
+missing folders, and returns without an error from a short write.
 """
 
 from __future__ import annotations
@@ -310,8 +311,8 @@ class ProgramRenderer:
         """The last render as (H, W, 4) uint8 RGBA, straight alpha, top row first (for NDI).
         Cost, once per render (then cached): Blender writes the Render Result as an
         uncompressed Targa file into a scratch folder in memory and numpy reads it back,
-        about 8 ms at 480x270 and 0.1 s at 1920x1080 on the bench's CPU (the Render
-        Result's pixels are not readable from Python in a headless Blender)."""
+        10-20 ms at 480x270 on the bench's shared 2-core CPU, ten times that at 1920x1080
+        (the Render Result's pixels are not readable from Python in a headless Blender)."""
         if self._pixels is None:
             data = self._saved_by_blender("frame.tga", "TARGA_RAW")
             self._pixels = _decode_targa(data, "the Render Result read back")
