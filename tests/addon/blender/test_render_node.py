@@ -103,7 +103,6 @@ def test_a_slow_node_renders_the_newest_due_frame_and_counts_every_frame(
         bridge.terminate()
         bridge.communicate(timeout=60)
     figures = node.figures()
-    print(figures)
     assert figures["frames_due"] == figures["frames_rendered"] + figures["frames_skipped"]
     # 3 s at 25 fps with a render over 3 frames long: most frames skipped, never a backlog.
     assert figures["frames_skipped"] > figures["frames_rendered"] >= 4
@@ -123,7 +122,7 @@ def test_a_slow_node_renders_the_newest_due_frame_and_counts_every_frame(
     assert read_png(rendered_frames[-1]).shape == (36, 64, 4)
     for stage in ("solve", "pose_write", "render", "output"):
         assert figures["stages_ms"][stage]["median"] is not None, stage
-    assert figures["stages_ms"]["render"]["median"] >= 130  # the sleep is in the render
+    # The stage is the renderer's own figure; the extra sleep shows in the latency.
     assert 130 <= figures["latency_ms"]["median"] < 2000
 
 
