@@ -156,6 +156,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_live(sub)
     _add_render_node(sub)
+    _add_nodes(sub)
     _add_takes(sub)
     bake.add_argument(
         "--bone-map",
@@ -282,6 +283,47 @@ def _render_node(ext, commands, args) -> None:
     )
 
 
+def _add_nodes(sub) -> None:
+    """``lucy nodes``'s arguments."""
+    nodes = sub.add_parser(
+        "nodes", help="the render nodes' status side by side (frames due, rendered, skipped)"
+    )
+    nodes.add_argument(
+        "--listen",
+        default="udp://127.0.0.1:47477",
+        help="udp://HOST_OR_GROUP:PORT the nodes send their status to (their --status-to; "
+        "default udp://127.0.0.1:47477)",
+    )
+    nodes.add_argument("--seconds", type=float, default=2.0, help="how long to listen")
+    nodes.add_argument("--json", action="store_true", help="each node's status as JSON")
+
+
+def nodes_command(args) -> int:
+    """``lucy nodes``: listen, then print the nodes side by side (exit 1 when none was
+    heard, 2 on a bad URL or a port that cannot be bound)."""
+    import ipaddress
+
+    from ..common import urls
+    from .program.node_status import format_board, listen
+
+    form = "udp://HOST_OR_GROUP:PORT (where the nodes send their status)"
+    try:
+        url = urls.parse(args.listen, form)
+        if url.scheme != "udp":
+            raise urls.UrlError(f"{args.listen}: scheme {url.scheme!r} is not udp ({form})")
+        host, port = url.host_port(form, default_host="")
+        group = host if host and ipaddress.ip_address(host).is_multicast else None
+        board = listen(port, group=group, address="" if group else host, seconds=args.seconds)
+    except (ValueError, OSError) as error:
+        print(f"lucy nodes: error: {error}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(list(board.nodes.values()), indent=1))
+    else:
+        print(format_board(board))
+    return 0 if board.nodes else 1
+
+
 def _add_takes(sub) -> None:
     """``lucy takes``'s arguments."""
     takes = sub.add_parser(
@@ -377,6 +419,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.command == "takes":
         return takes_command(args)
+    if args.command == "nodes":
+        return nodes_command(args)
     user_dir = tempfile.mkdtemp(prefix="lucy-blender-user-")
     os.environ["BLENDER_USER_RESOURCES"] = user_dir  # read by bpy at import
     try:

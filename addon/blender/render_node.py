@@ -38,10 +38,9 @@ from typing import Final, Protocol
 import numpy as np
 
 from ...common.timecode import FrameGrid, Rate, Timecode
+from ..program.node_status import NODE_STATUS_FORMAT, NODE_STATUS_VERSION
 from .live_session import LiveSession
 
-NODE_STATUS_FORMAT: Final = "lucy-live.render-node-status"
-NODE_STATUS_VERSION: Final = 1
 STATUS_EVERY_NS: Final = 500_000_000  # the status datagram, twice a second
 LATE_RETRY_S: Final = 0.002  # a frame whose body has not arrived: look again this soon
 STAGES: Final = ("solve", "pose_write", "depsgraph", "render", "output")

@@ -4,6 +4,9 @@ stream kept whole meanwhile, and a failing output stopped alone."""
 
 from __future__ import annotations
 
+import contextlib
+import json
+import socket
 import subprocess
 import sys
 import time
@@ -76,8 +79,13 @@ def _node(ext_module, lucy, scene, tmp_path, extra_s: float):
     frames = node_module.FrameFiles(tmp_path / "frames")
     broken = node_module.FrameFiles(tmp_path / "broken")
     broken.name = "broken"
-    node = node_module.RenderNode(session, renderer, [frames, broken], report=lines.append)
-    return session, node, frames, broken, lines
+    status = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the operator's end
+    status.bind(("127.0.0.1", 0))
+    status.settimeout(0.01)
+    node = node_module.RenderNode(
+        session, renderer, [frames, broken], report=lines.append, status_to=status.getsockname()
+    )
+    return session, node, frames, status, lines
 
 
 def test_a_slow_node_renders_the_newest_due_frame_and_counts_every_frame(
@@ -85,7 +93,7 @@ def test_a_slow_node_renders_the_newest_due_frame_and_counts_every_frame(
 ):
     lucy = ext_module("rigs.build_lucy").build_lucy_rig(empty_scene)
     scene = bpy.context.scene
-    session, node, frames, _broken, lines = _node(ext_module, lucy, scene, tmp_path, 0.13)
+    session, node, frames, status, lines = _node(ext_module, lucy, scene, tmp_path, 0.13)
     bridge = _bridge(tmp_path, session.receiver.port, 60)
     try:
         deadline = time.monotonic() + 60
@@ -103,6 +111,15 @@ def test_a_slow_node_renders_the_newest_due_frame_and_counts_every_frame(
         bridge.terminate()
         bridge.communicate(timeout=60)
     figures = node.figures()
+    datagrams = []
+    with contextlib.suppress(TimeoutError):
+        while True:
+            datagrams.append(json.loads(status.recv(65536)))
+    status.close()
+    # Twice a second while it ran, and once at close with the final figures.
+    assert len(datagrams) >= 6 and datagrams[-1]["format"] == "lucy-live.render-node-status"
+    assert datagrams[-1]["frames_due"] == figures["frames_due"]
+    assert datagrams[-1]["outputs"]["broken"] != "ok"
     assert figures["frames_due"] == figures["frames_rendered"] + figures["frames_skipped"]
     # 3 s at 25 fps with a render over 3 frames long: most frames skipped, never a backlog.
     assert figures["frames_skipped"] > figures["frames_rendered"] >= 4
