@@ -137,4 +137,5 @@ run "$VENV/bin/lucy" render "$OUT/demo.blend" --video "$OUT/demo.mp4" --frames "
   --resolution "$RESOLUTION" --samples "$SAMPLES" >"$work/render.log" 2>&1 ||
   fail "lucy render" "$work/render.log"
 
-"$VENV/bin/python" tools/demo_summary.py --out "$OUT" --port "$PORT" --seconds $(($(date +%s) - started))
+"$VENV/bin/python" tools/demo_summary.py --out "$OUT" --port "$PORT" --group "$GROUP" \
+  --resolution "$RESOLUTION" --seconds $(($(date +%s) - started))

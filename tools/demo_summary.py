@@ -39,7 +39,9 @@ def _size(path: Path) -> str:
     return f"{size / 1024:.0f} KiB" if size < 1 << 20 else f"{size / (1 << 20):.1f} MiB"
 
 
-def summary(out: Path, seconds: float, port: int = 47474) -> str:
+def summary(
+    out: Path, seconds: float, port: int = 47474, group: str = "127.0.0.1", resolution: str = ""
+) -> str:
     live = json.loads((out / "live.json").read_text())
     bridge = (out / "bridge.log").read_text() if (out / "bridge.log").is_file() else ""
     sent = re.search(r"lucy-bridge: (\d+) frames", bridge)
@@ -49,11 +51,11 @@ def summary(out: Path, seconds: float, port: int = 47474) -> str:
     build = live["build_ms_per_s"]
     rates = [r for r in live["frames_per_s"] if r]
     points = ", ".join(f"{name} {state}" for name, state in live["point_status"].items())
-    width, height = live["resolution"]
+    width, height = (int(v) for v in resolution.split("x")) if resolution else live["resolution"]
     video = out / "demo.mp4"
     lines = [
         f"Lucy Live demo: the emulated studio on one machine, {seconds:.0f} s in all",
-        f"  bridge   {sent[1] if sent else '?'} frames sent to udp://127.0.0.1:{port}; "
+        f"  bridge   {sent[1] if sent else '?'} frames sent to udp://{group}:{port}; "
         + ", ".join(f"{n} {r} records {e} errors" for n, r, e in devices),
         f"  link     {live['received']} frames received in {live['seconds']:.0f} s"
         f" ({statistics.median(rates) if rates else 0:.0f}/s): {live['lost']} lost,"
@@ -85,8 +87,10 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=Path("out"))
     parser.add_argument("--seconds", type=float, default=0.0, help="the demo's run time")
     parser.add_argument("--port", type=int, default=47474, help="the bridge's output port")
+    parser.add_argument("--group", default="127.0.0.1", help="the bridge's output address")
+    parser.add_argument("--resolution", default="", help="the baked video's WxH")
     args = parser.parse_args()
-    print("\n" + summary(args.out, args.seconds, args.port))
+    print("\n" + summary(args.out, args.seconds, args.port, args.group, args.resolution))
     return 0
 
 

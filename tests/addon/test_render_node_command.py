@@ -90,6 +90,13 @@ def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timeco
     port = free_udp_port()
     config = _studio(tmp_path, GROUP, port)
     folders = [tmp_path / "program", tmp_path / "preview"]
+    status_port = free_udp_port()
+    board = subprocess.Popen(  # the operator's view of both nodes, side by side
+        [*LUCY, "nodes", "--listen", f"udp://127.0.0.1:{status_port}", "--seconds", "75"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     nodes = [
         # Every fifth frame (5 fps): the same timecodes on both nodes while each keeps up.
         _node(
@@ -101,6 +108,8 @@ def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timeco
             folder.name,
             "--every",
             "5",
+            "--status-to",
+            f"127.0.0.1:{status_port}",
         )
         for folder in folders
     ]
@@ -140,6 +149,14 @@ def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timeco
         files = sorted((folder / "frames").glob("*.png"))
         assert len(files) == result["frames_rendered"]
         assert not list((folder / "frames").glob("*partial*"))  # nothing half-written
+    table, _err = board.communicate(timeout=120)
+    rows = {line.split()[0]: line.split() for line in table.splitlines()[1:] if line.strip()}
+    for result in figures:  # each node's last status is its summary's figures
+        assert rows[result["node"]][2:5] == [
+            str(result["frames_due"]),
+            str(result["frames_rendered"]),
+            str(result["frames_skipped"]),
+        ], table
     pictures = [{p.stem: p for p in (f / "frames").glob("*.png")} for f in folders]
     common = sorted(set(pictures[0]) & set(pictures[1]))
     assert len(common) >= 2, (len(pictures[0]), len(pictures[1]))
