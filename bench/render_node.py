@@ -5,7 +5,8 @@ ticks beside them.
 Each scenario starts its Blender processes, waits until every one listens (its pose log
 exists), then runs the bridge (the virtual performer and camera in real time, 25 fps
 timecode, free run) for ``--seconds``. Per node: frames due, rendered and skipped while
-the stream ran (due = rendered + skipped, checked), rendered frames per second of stream,
+the stream ran (due = rendered + skipped, checked), rendered frames per second of stream
+(each written as a PNG named by timecode, `--out`: the output stage),
 the stage costs (median ms) and capture-to-output latency. Per operator session: studio
 frames shown, skipped and late per second of stream, against 25.
 
@@ -78,6 +79,7 @@ def _scenario(
                 "--engine", node["engine"], "--resolution", node["resolution"],
                 "--seconds", str(listen_s), "--summary", str(summary),
                 "--pose-log", str(log), "--name", label,
+                "--out", str(folder / f"{label}-frames"),
             ),
             summary,
             log,
@@ -214,7 +216,6 @@ def main() -> int:
         "",
     ]
     args.out.write_text("\n".join(lines))
-    (args.out.with_suffix(".json")).write_text(json.dumps(results, indent=1))
     print("\n".join(lines))
     return 0
 
