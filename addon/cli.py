@@ -301,19 +301,14 @@ def _add_nodes(sub) -> None:
 def nodes_command(args) -> int:
     """``lucy nodes``: listen, then print the nodes side by side (exit 1 when none was
     heard, 2 on a bad URL or a port that cannot be bound)."""
-    import ipaddress
-
     from ..common import urls
     from .program.node_status import format_board, listen
 
     form = "udp://HOST_OR_GROUP:PORT (where the nodes send their status)"
     try:
-        url = urls.parse(args.listen, form)
-        if url.scheme != "udp":
-            raise urls.UrlError(f"{args.listen}: scheme {url.scheme!r} is not udp ({form})")
-        host, port = url.host_port(form, default_host="")
-        group = host if host and ipaddress.ip_address(host).is_multicast else None
-        board = listen(port, group=group, address="" if group else host, seconds=args.seconds)
+        where = urls.udp_listen(args.listen, form)
+        address = "" if where.group else where.host
+        board = listen(where.port, group=where.group, address=address, seconds=args.seconds)
     except (ValueError, OSError) as error:
         print(f"lucy nodes: error: {error}", file=sys.stderr)
         return 2

@@ -378,12 +378,10 @@ def live_file(
     from .core.profile import PerformerProfile
 
     # The one URL parser of both programs; an empty host stays empty (every interface).
-    form = "udp://HOST:PORT (the bridge's frames, e.g. udp://127.0.0.1:47474)"
-    url = urls.parse(source, form)
-    if url.scheme != "udp":
-        raise urls.UrlError(f"{source}: scheme {url.scheme!r} is not udp (expected {form})")
-    url.check_known(set(), form)
-    host, port = url.host_port(form, default_host="")
+    listen = urls.udp_listen(
+        source, "udp://HOST:PORT (the bridge's frames, e.g. udp://127.0.0.1:47474)"
+    )
+    host, port, group = listen.host, listen.port, listen.group
     publisher = _control_publisher(control) if control is not None else None
     profile_data = PerformerProfile.load(profile) if profile is not None else None
     if rig is not None:
@@ -394,7 +392,6 @@ def live_file(
         setup_render(bpy.context.scene, RenderOptions())
     scene = bpy.context.scene
     arm = next(o for o in scene.objects if o.type == "ARMATURE")
-    group = host if host and _is_multicast(host) else None
     session = LiveSession(
         arm.name,
         profile_data,
@@ -561,15 +558,6 @@ def _control_publisher(control: str):
     url.check_known(set(), form)
     host, port = url.host_port(form, default_host=None)
     return ControlPublisher(host, port)
-
-
-def _is_multicast(host: str) -> bool:
-    import ipaddress
-
-    try:
-        return ipaddress.ip_address(host).is_multicast
-    except ValueError:  # a host name: never a group
-        return False
 
 
 class PoseLog:

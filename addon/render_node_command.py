@@ -12,7 +12,6 @@ import dataclasses
 import json
 import shutil
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import bpy
@@ -31,31 +30,9 @@ NODE_HISTORY_S = 12.0  # seconds of frames kept: RENDER_NODE_CATCH_UP frames at 
 SOURCE_FORM = "udp://HOST_OR_GROUP:PORT (the bridge's frames, e.g. udp://239.255.76.67:47474)"
 
 
-@dataclass(frozen=True)
-class Source:
-    """Where frames (or control messages) arrive: bind ``host`` (empty: every interface),
-    ``port``; ``group``: the multicast group joined, or None."""
-
-    host: str
-    port: int
-    group: str | None
-
-
-def parse_source(text: str, form: str = SOURCE_FORM) -> Source:
-    """``udp://HOST:PORT``; a multicast HOST is joined. Raises ``urls.UrlError`` (a
-    ``ValueError``) naming the text and the form."""
-    import ipaddress
-
-    url = urls.parse(text, form)
-    if url.scheme != "udp":
-        raise urls.UrlError(f"{text}: scheme {url.scheme!r} is not udp (expected {form})")
-    url.check_known(set(), form)
-    host, port = url.host_port(form, default_host="")
-    try:
-        multicast = bool(host) and ipaddress.ip_address(host).is_multicast
-    except ValueError:
-        multicast = False  # a host name: never a group
-    return Source(host, port, host if multicast else None)
+def parse_source(text: str, form: str = SOURCE_FORM) -> urls.UdpListen:
+    """``udp://HOST:PORT``; a multicast HOST is joined (:func:`..common.urls.udp_listen`)."""
+    return urls.udp_listen(text, form)
 
 
 def open_node_scene(rig: Path | None, camera: str | None) -> bpy.types.Scene:
@@ -272,7 +249,7 @@ def render_node_file(
     return figures
 
 
-def _status_target(status_to: str | None, control: str | None, frames: Source):
+def _status_target(status_to: str | None, control: str | None, frames: urls.UdpListen):
     """Where the node's status goes: ``--status-to HOST:PORT``, else the control group's
     port + 1 (the operator listens there), else the frames' host's port + 2 on loopback."""
     if status_to is not None:

@@ -10,6 +10,7 @@ pyserial's URL handlers do.
 
 from __future__ import annotations
 
+import ipaddress
 from dataclasses import dataclass
 from urllib.parse import parse_qsl, unquote
 
@@ -121,3 +122,32 @@ def parse(text: str, form: str) -> DeviceUrl:
             raise UrlError(f"{text}: parameter {key} is given twice (expected {form})")
         params[key] = value
     return DeviceUrl(text, scheme.lower(), unquote(target), params)
+
+
+def is_multicast(host: str) -> bool:
+    """Whether ``host`` is a multicast group address (a host name never is)."""
+    try:
+        return ipaddress.ip_address(host).is_multicast
+    except ValueError:
+        return False
+
+
+@dataclass(frozen=True)
+class UdpListen:
+    """Where a receiver listens: bind ``host`` (empty: every interface) and ``port``;
+    ``group`` is the multicast group to join (``host`` itself), or None."""
+
+    host: str
+    port: int
+    group: str | None
+
+
+def udp_listen(text: str, form: str) -> UdpListen:
+    """``udp://HOST:PORT`` for a receiver (frames, control, node status): a multicast
+    HOST is joined. Raises :class:`UrlError` naming ``text`` and ``form``."""
+    url = parse(text, form)
+    if url.scheme != "udp":
+        raise UrlError(f"{text}: scheme {url.scheme!r} is not udp (expected {form})")
+    url.check_known(set(), form)
+    host, port = url.host_port(form, default_host="")
+    return UdpListen(host, port, host if is_multicast(host) else None)

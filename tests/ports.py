@@ -48,3 +48,38 @@ def private_emulated_studio(folder: Path) -> Path:
     config = folder / "emulated.toml"
     config.write_text(studio)
     return config
+
+
+def multicast_unavailable(group: str) -> str | None:
+    """Why this machine cannot join the multicast ``group`` (the OS's error), or None."""
+    import struct
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        membership = struct.pack("4s4s", socket.inet_aton(group), socket.inet_aton("0.0.0.0"))
+        probe.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+    except OSError as error:
+        return str(error)
+    finally:
+        probe.close()
+    return None
+
+
+def sim_studio(
+    folder: Path,
+    address: str,
+    port: int,
+    rate: str = "25",
+    camera: str = "sim://camera?seed=1&tilt=-11.5&pan=4",
+) -> Path:
+    """A studio config of a virtual performer (calisthenics, 1.70 m) and a virtual camera
+    sending to ``address:port``, with free-run timecode from 10:00:00:00 at ``rate``;
+    returns its path (``folder/studio.toml``)."""
+    config = folder / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "{address}"\nport = {port}\n'
+        f'[timecode]\nrate = "{rate}"\nsource = "free-run"\nstart = "10:00:00:00"\n'
+        '[[device]]\nname = "performer"\nurl = "sim://calisthenics?height=1.70&seed=1"\n'
+        f'[[device]]\nname = "camera"\nurl = "{camera}"\n'
+    )
+    return config

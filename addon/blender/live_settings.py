@@ -8,12 +8,12 @@ performer profile stored in the .blend.
 from __future__ import annotations
 
 import functools
-import ipaddress
 import json
 from pathlib import Path
 
 import bpy
 
+from ...common import urls
 from ...common.take import new_take_path as new_take_path_in
 from ...common.timecode import Rate, Timecode
 from ..core.bindings import (
@@ -113,7 +113,7 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
     rig = live.rig or next((o for o in scene.objects if o.type == "ARMATURE"), None)
     if rig is None:
         raise ValueError("no rig: build Lucy or pick an armature in Lucy > Live > Rig")
-    group = live.address if _is_multicast(live.address) else None
+    group = live.address if urls.is_multicast(live.address) else None
     bindings = bindings_from_settings(live, rig.name)  # checked: one rig per performer
     session = LiveSession(
         rig.name,
@@ -197,13 +197,6 @@ def load_bindings_preset(scene: bpy.types.Scene, path: str | Path) -> list[Perfo
         item.performer = binding.performer
         item.rig = bpy.data.objects[binding.rig]
     return bindings
-
-
-def _is_multicast(address: str) -> bool:
-    try:
-        return ipaddress.ip_address(address).is_multicast
-    except ValueError:  # a host name: never a group
-        return False
 
 
 def new_take_path(scene: bpy.types.Scene, timecode: Timecode | None = None) -> Path:

@@ -25,7 +25,6 @@ for a UDP datagram is refused loudly (:class:`ControlError`) at :meth:`publish`.
 
 from __future__ import annotations
 
-import ipaddress
 import json
 import math
 import secrets
@@ -37,6 +36,7 @@ import zlib
 from dataclasses import dataclass, field
 from typing import Final
 
+from ...common import urls
 from ..core.delays import DelayError, LiveDelays
 from ..core.lens import LensCalibration, LensTableError
 from ..core.methods import DriveTarget, RetargetMethod, choices
@@ -292,13 +292,6 @@ def state_json(state: ControlState) -> str:
 # Addresses
 
 
-def _is_multicast(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_multicast
-    except ValueError:
-        return False
-
-
 def parse_source(text: str) -> tuple[str, int | None]:
     """``HOST`` or ``HOST:PORT`` (the configured operator) as (IPv4 address, port or
     None); a host name is resolved once, here. :class:`ControlError` names the text."""
@@ -368,7 +361,7 @@ class ControlPublisher:
         self.session = session or secrets.token_hex(8)
         self.socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
-            if _is_multicast(address):
+            if urls.is_multicast(address):
                 self.socket.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, multicast_ttl)
                 self.socket.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
             self.socket.bind((source_address, source_port))
@@ -510,7 +503,7 @@ class ControlListener:
         *,
         interface: str = "0.0.0.0",
     ) -> None:
-        if multicast_group is not None and not _is_multicast(multicast_group):
+        if multicast_group is not None and not urls.is_multicast(multicast_group):
             raise ControlError(f"multicast_group {multicast_group!r} is not a multicast address")
         self.requested_port = port
         self.port = port

@@ -8,7 +8,6 @@ import json
 import os
 import re
 import socket
-import struct
 import subprocess
 import sys
 import time
@@ -18,37 +17,13 @@ import pytest
 
 from ..conftest import REPO, run_lucy
 from ..pngread import read_png
-from ..ports import free_udp_port
+from ..ports import free_udp_port, multicast_unavailable, sim_studio
 
 pytestmark = pytest.mark.blender
 
 GROUP = "239.255.76.92"
 BRIDGE = (sys.executable, "-m", "lucy_live.bridge")
 LUCY = (sys.executable, "-m", "lucy_live.addon.cli")
-PERFORMER = "sim://calisthenics?height=1.70&seed=1"
-
-
-def _can_join(group: str) -> str | None:
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        membership = struct.pack("4s4s", socket.inet_aton(group), socket.inet_aton("0.0.0.0"))
-        probe.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
-    except OSError as error:
-        return str(error)
-    finally:
-        probe.close()
-    return None
-
-
-def _studio(tmp_path, address: str, port: int):
-    config = tmp_path / "studio.toml"
-    config.write_text(
-        f'[output]\naddress = "{address}"\nport = {port}\n'
-        '[timecode]\nrate = "25"\nsource = "free-run"\nstart = "10:00:00:00"\n'
-        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
-        '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1&tilt=-11.5&pan=4"\n'
-    )
-    return config
 
 
 def _node(rig, source: str, folder, seconds: float, *extra: str) -> subprocess.Popen:
@@ -84,11 +59,11 @@ def _node(rig, source: str, folder, seconds: float, *extra: str) -> subprocess.P
 def test_two_nodes_on_one_group_render_the_same_pose_and_picture_for_each_timecode(
     built_rig_file, tmp_path
 ):
-    why = _can_join(GROUP)
+    why = multicast_unavailable(GROUP)
     if why is not None:
         pytest.skip(f"this machine cannot join multicast groups: {why}")
     port = free_udp_port()
-    config = _studio(tmp_path, GROUP, port)
+    config = sim_studio(tmp_path, GROUP, port)
     folders = [tmp_path / "program", tmp_path / "preview"]
     status_port = free_udp_port()
     board = subprocess.Popen(  # the operator's view of both nodes, side by side
@@ -227,7 +202,7 @@ def test_ndi_carries_the_rendered_frames_with_their_timecode_and_rate(built_rig_
     env = dict(os.environ, NDI_CONFIG_DIR=str(config_dir))
     name = f"lucy-node-{os.getpid()}"
     port = free_udp_port()
-    config = _studio(tmp_path, "127.0.0.1", port)
+    config = sim_studio(tmp_path, "127.0.0.1", port)
     received = tmp_path / "received"
     received.mkdir()
     receiver = subprocess.Popen(

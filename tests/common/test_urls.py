@@ -49,3 +49,17 @@ def test_an_emulator_destination_goes_through_the_one_parser():
     with pytest.raises(urls.UrlError, match=r"--to HOST:PORT.*") as error:
         make_emulator("freed", to="127.0.0.1", motion_url="sim://camera")
     assert "no port in '127.0.0.1'" in str(error.value)
+
+
+def test_a_receivers_udp_url_joins_a_multicast_host_and_binds_any_other():
+    form = "udp://HOST:PORT"
+    group = urls.udp_listen("udp://239.255.76.67:47474", form)
+    assert (group.host, group.port, group.group) == ("239.255.76.67", 47474, "239.255.76.67")
+    unicast = urls.udp_listen("udp://127.0.0.1:47476", form)
+    assert unicast.group is None and unicast.port == 47476
+    assert urls.udp_listen("udp://:47477", form).host == ""  # every interface
+    assert urls.is_multicast("224.0.0.1") and not urls.is_multicast("studio-pc")
+    with pytest.raises(urls.UrlError, match=r"scheme 'tcp' is not udp \(expected udp://HOST:PORT"):
+        urls.udp_listen("tcp://127.0.0.1:1", form)
+    with pytest.raises(urls.UrlError, match="udp://HOST:PORT"):
+        urls.udp_listen("udp://127.0.0.1:1?x=2", form)

@@ -9,8 +9,6 @@ both showed, Lucy's joint positions must be bit-identical.
 from __future__ import annotations
 
 import json
-import socket
-import struct
 import subprocess
 import sys
 import time
@@ -18,24 +16,12 @@ import time
 import numpy as np
 import pytest
 
-from ...ports import free_udp_port
+from ...ports import free_udp_port, multicast_unavailable
 
 pytestmark = pytest.mark.blender
 
 GROUP = "239.255.76.91"
 PERFORMER = "sim://calisthenics?height=1.70&seed=1"
-
-
-def _can_join(group: str) -> str | None:
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        membership = struct.pack("4s4s", socket.inet_aton(group), socket.inet_aton("0.0.0.0"))
-        probe.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
-    except OSError as error:
-        return str(error)
-    finally:
-        probe.close()
-    return None
 
 
 def _lucy_live(rig, port: int, log, summary, seconds: float) -> subprocess.Popen:
@@ -65,7 +51,7 @@ def _lucy_live(rig, port: int, log, summary, seconds: float) -> subprocess.Popen
 def test_two_receivers_show_bit_identical_poses_for_every_timecode_both_showed(
     built_rig_file, tmp_path
 ):
-    why = _can_join(GROUP)
+    why = multicast_unavailable(GROUP)
     if why is not None:
         pytest.skip(f"this machine cannot join multicast groups: {why}")
     port = free_udp_port()

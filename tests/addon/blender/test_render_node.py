@@ -14,22 +14,15 @@ import time
 import pytest
 
 from ...pngread import read_png
+from ...ports import sim_studio
 
 pytestmark = pytest.mark.blender
 
 BRIDGE = (sys.executable, "-m", "lucy_live.bridge")
-PERFORMER = "sim://calisthenics?height=1.70&seed=1"
-RATE = "25"
 
 
 def _bridge(tmp_path, port: int, seconds: float) -> subprocess.Popen:
-    config = tmp_path / "studio.toml"
-    config.write_text(
-        f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
-        f'[timecode]\nrate = "{RATE}"\nsource = "free-run"\nstart = "10:00:00:00"\n'
-        f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
-        '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1"\n'
-    )
+    config = sim_studio(tmp_path, "127.0.0.1", port, camera="sim://camera?seed=1")
     return subprocess.Popen(
         [
             sys.executable,
