@@ -166,6 +166,22 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_live_session_options(parser) -> None:
+    """What ``lucy live`` and ``lucy render-node`` share: the live session's method and
+    drive target, and the pose log that lets two machines be compared frame by frame."""
+    parser.add_argument(
+        "--pose-log",
+        type=Path,
+        help="write every studio frame shown (frame, performer, bone heads) as .npz",
+    )
+    parser.add_argument(
+        "--method", choices=[m.value for m in RetargetMethod], default=RetargetMethod.TABLES.value
+    )
+    parser.add_argument(
+        "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
+    )
+
+
 def _add_live(sub) -> None:
     """``lucy live``'s arguments."""
     live = sub.add_parser("live", help="drive Lucy live from the bridge's UDP stream, headless")
@@ -180,17 +196,7 @@ def _add_live(sub) -> None:
     live.add_argument("--seconds", type=float, default=10.0, help="how long (default 10)")
     live.add_argument("--record", type=Path, help="record the received take to this file")
     live.add_argument("--summary", type=Path, help="write the session's summary as JSON")
-    live.add_argument(
-        "--pose-log",
-        type=Path,
-        help="write every studio frame shown (frame, performer, bone heads) as .npz",
-    )
-    live.add_argument(
-        "--method", choices=[m.value for m in RetargetMethod], default=RetargetMethod.TABLES.value
-    )
-    live.add_argument(
-        "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
-    )
+    _add_live_session_options(live)
     live.add_argument(
         "--control",
         metavar="udp://HOST_OR_GROUP:PORT",
@@ -237,17 +243,7 @@ def _add_render_node(sub) -> None:
         metavar="K",
         help="render the studio frames whose count is a multiple of K (default 1: all)",
     )
-    node.add_argument(
-        "--pose-log",
-        type=Path,
-        help="write every studio frame shown (frame, performer, bone heads) as .npz",
-    )
-    node.add_argument(
-        "--method", choices=[m.value for m in RetargetMethod], default=RetargetMethod.TABLES.value
-    )
-    node.add_argument(
-        "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
-    )
+    _add_live_session_options(node)
 
 
 def _render_node(ext, commands, args) -> None:
