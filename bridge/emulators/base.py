@@ -3,6 +3,7 @@ on request. Subclasses only know their protocol (see :mod:`.serial_devices`)."""
 
 from __future__ import annotations
 
+import math
 import select
 import threading
 import time
@@ -14,6 +15,20 @@ from .faults import Faults
 from .pty_link import PtyLink
 
 BLOCK = 64  # performer samples computed per numpy call (sampling one at a time is slow)
+MAX_RATE_HZ = 10_000.0  # records (or cycles, or datagrams) per second an emulator sends
+RATE_FORM = f"records per second, a finite number > 0 and at most {MAX_RATE_HZ:g}"
+
+
+def emulator_rate(rate_hz, default_hz: float) -> float:
+    """``rate_hz`` (records per second; None: ``default_hz``) checked: a rate of 0, below
+    0, not finite or over :data:`MAX_RATE_HZ` is a ValueError naming it, never a default
+    taken silently or a flood."""
+    if rate_hz is None:
+        return default_hz
+    number = isinstance(rate_hz, int | float) and not isinstance(rate_hz, bool)
+    if not number or not math.isfinite(rate_hz) or not 0 < rate_hz <= MAX_RATE_HZ:
+        raise ValueError(f"rate {rate_hz!r}: expected {RATE_FORM}")
+    return float(rate_hz)
 
 
 class PoseSource:
@@ -50,10 +65,18 @@ class PoseSource:
 
 class SerialEmulator:
     """A device on a pty. Subclasses implement :meth:`on_host_bytes`, :meth:`cycle`
-    (the bytes of one output cycle at sample index k) and :attr:`streaming`."""
+    (the bytes of one output cycle at sample index k) and :attr:`streaming`.
+
+    The device's time runs from power-on (the start of :meth:`run`), streaming or not:
+    sample k is the pose ``k / cycle_rate_hz()`` seconds after power-on, a poll answers
+    the sample of the moment (:meth:`poll_index`), a stream started late starts at the
+    moment, and ``duration_s`` ends the run that long after power-on even if no host ever
+    starts the stream. A ``speed=max`` performer has no wall clock to follow: its time is
+    the samples sent or polled (each poll is the next sample) plus the time spent idle."""
 
     device = "device"
     default_rate_hz = 100.0
+    camera = False  # True: driven by the camera operator (sim://camera), not a performer
 
     def __init__(
         self,
@@ -70,10 +93,12 @@ class SerialEmulator:
         self.points = points
         self.faults = faults or Faults()
         self.placement = placement or Placement()
-        self.rate_hz = rate_hz or self.default_rate_hz
+        self.rate_hz = emulator_rate(rate_hz, self.default_rate_hz)
         self.realtime = bool(getattr(motion, "realtime", True))
         self.streaming = False
         self.sample_index = 0
+        self._powered_at = time.monotonic()  # s, monotonic: the device's time zero
+        self._idle_s = 0.0  # speed=max: seconds spent not streaming (device time too)
         self.cycles_sent = 0
         self.bytes_sent = 0
         self.bytes_lost = 0  # did not fit the line (the host was not reading)
@@ -104,6 +129,22 @@ class SerialEmulator:
         """Answer a command (replies are not subject to injected faults)."""
         self._out += data
 
+    def poll_index(self) -> int:
+        """The sample a poll (a single-record command) answers: the moment now, counted
+        from power-on at :meth:`cycle_rate_hz` (speed=max: the next sample)."""
+        if self.realtime:
+            return int((time.monotonic() - self._powered_at) * self.cycle_rate_hz())
+        k = self.sample_index
+        self.sample_index += 1
+        return k
+
+    def device_time_s(self, now: float) -> float:
+        """Seconds of device time since power-on at monotonic ``now`` (speed=max: the
+        samples sent or polled, at the cycle rate, plus the time spent idle)."""
+        if self.realtime:
+            return now - self._powered_at
+        return self.sample_index / self.cycle_rate_hz() + self._idle_s
+
     def pose_source(self) -> PoseSource:
         if getattr(self, "_poses", None) is None or self._poses.rate_hz != self.cycle_rate_hz():
             self._poses = PoseSource(self.motion, self.cycle_rate_hz())
@@ -126,45 +167,50 @@ class SerialEmulator:
             self._out.clear()
 
     def run(self, stop: threading.Event, duration_s: float | None = None) -> None:
-        """Emulate until ``stop`` is set (or ``duration_s`` of device time has passed)."""
+        """Emulate until ``stop`` is set (or ``duration_s`` of device time has passed since
+        power-on, whether or not a host started the stream)."""
         self.power_on()
-        start = time.monotonic()
-        stream_start = None
-        stream_k0 = 0
+        self._powered_at = start = last = time.monotonic()
+        self._idle_s = 0.0
+        paced_rate = None  # the cycle rate the stream is paced at; None: not streaming
         while not stop.is_set():
             now = time.monotonic()
-            elapsed = now - start
-            if self.faults.vanished(elapsed):
+            if not (self.streaming and self.link.present):
+                self._idle_s += now - last
+            last = now
+            if duration_s is not None and self.device_time_s(now) > duration_s:
+                break
+            if self.faults.vanished(now - start):
                 if self.link.present:
                     self.link.vanish()
                     self.faults.injected["vanish"] += 1
                     self._out.clear()
+                paced_rate = None
                 time.sleep(0.01)
                 continue
             if not self.link.present:
                 self.link.appear()
                 self.power_on()
-                stream_start = None
             data = self.link.read()
             if data:
                 self.on_host_bytes(data)
             if self._out:
                 self._flush(now + 1.0)
             if not self.streaming:
-                stream_start = None
+                paced_rate = None
                 select.select([self.link.master], [], [], 0.005)
                 continue
             rate = self.cycle_rate_hz()
-            if stream_start is None:
-                stream_start = now
-                stream_k0 = self.sample_index
             if self.realtime:
-                due = stream_start + (self.sample_index - stream_k0) / rate
+                if rate != paced_rate:
+                    # The stream (re)starts, or its rate changed: at the moment, on the
+                    # grid of the rate it now runs at.
+                    self.sample_index = int((now - self._powered_at) * rate)
+                    paced_rate = rate
+                due = self._powered_at + self.sample_index / rate
                 if due > now:
                     select.select([self.link.master], [], [], min(due - now, 0.005))
                     continue
-            if duration_s is not None and self.sample_index / rate > duration_s:
-                break
             payload = self.cycle(self.sample_index)
             self.sample_index += 1
             self.cycles_sent += 1

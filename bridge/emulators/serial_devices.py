@@ -58,7 +58,7 @@ class FastrakEmulator(SerialEmulator):
             elif letter == "c":
                 self.streaming = False
             elif letter == "P":
-                self.reply(self.cycle(self.sample_index))
+                self.reply(self.cycle(self.poll_index()))
             elif letter in ("^Y", "W"):
                 self.power_on()
             elif letter == "O":
@@ -196,7 +196,7 @@ class FlockEmulator(SerialEmulator):
             self.streaming = True
         elif command == flock.CMD_POINT:
             self.streaming = False
-            self.reply(self.cycle(self.sample_index))
+            self.reply(self.cycle(self.poll_index()))
         elif command == flock.CMD_CHANGE_VALUE:
             parameter, value = argument[0], argument[1:]
             if parameter == flock.PARAM_POSITION_SCALING and bird in self.scales:
@@ -269,7 +269,7 @@ class Glove5dtEmulator(SerialEmulator):
                 self.reply(glove5dt.info_block())
             elif letter == "C":
                 self.streaming = False
-                self.reply(self.cycle(self.sample_index))
+                self.reply(self.cycle(self.poll_index()))
             elif letter == "D":
                 self.streaming = True
 
@@ -308,6 +308,7 @@ class FreedSerialEmulator(SerialEmulator):
 
     device = "freed"
     default_rate_hz = 30.0
+    camera = True
 
     def power_on(self) -> None:
         self.streaming = True
@@ -325,7 +326,7 @@ class FreedSerialEmulator(SerialEmulator):
                 buffer = buffer[start:]
                 break
             if poll[3] == freed.checksum(poll):
-                self.reply(self.cycle(self.sample_index))
+                self.reply(self.cycle(self.poll_index()))
             buffer = buffer[start + freed.D0_LENGTH :]
         self._pending = buffer[-MAX_PENDING:]
 
@@ -369,7 +370,7 @@ class LibertyEmulator(SerialEmulator):
                 if self.streaming:
                     self.streaming = False
                 else:
-                    self.reply(self.cycle(self.sample_index, command=b"P"))
+                    self.reply(self.cycle(self.poll_index(), command=b"P"))
             elif text.startswith("O*,"):
                 # A malformed list is ignored, as the unit ignores a malformed command.
                 with contextlib.suppress(ValueError, liberty.LibertyError):

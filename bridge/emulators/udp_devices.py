@@ -8,17 +8,19 @@ import time
 
 from ...common.body import BODY_POINTS
 from ..devices import freed, vmc
-from .base import PoseSource
+from .base import PoseSource, emulator_rate
 from .faults import Faults
 
 
 class UdpEmulator:
     """Sends one datagram per sample to ``address`` at ``rate_hz`` (in real time unless the
-    motion plays at speed=max). ``--drop`` loses whole datagrams, ``--noise`` and
-    ``--truncate`` damage them, ``--vanish`` stops sending for a while."""
+    motion plays at speed=max). ``--drop`` loses whole datagrams, ``--noise``,
+    ``--truncate`` and ``--flip`` damage them, ``--vanish`` stops sending for a while;
+    every one is counted in ``faults.injected`` (a lost datagram is one ``drop``)."""
 
     device = "udp"
     default_rate_hz = 50.0
+    camera = False  # True: driven by the camera operator (sim://camera), not a performer
 
     def __init__(
         self,
@@ -31,7 +33,7 @@ class UdpEmulator:
         self.address = address
         self.motion = motion
         self.faults = faults or Faults()
-        self.rate_hz = rate_hz or self.default_rate_hz
+        self.rate_hz = emulator_rate(rate_hz, self.default_rate_hz)
         self.realtime = bool(getattr(motion, "realtime", True))
         self.sent = 0
         self.sample_index = 0
@@ -68,12 +70,15 @@ class UdpEmulator:
                     self.faults.injected["drop"] += 1
                     continue
                 if self.faults.noise or self.faults.truncate or self.faults.flip:
-                    data = Faults(
+                    damage = Faults(
                         noise=self.faults.noise,
                         truncate=self.faults.truncate,
                         flip=self.faults.flip,
                         seed=int(self.faults.rng.integers(1 << 31)),
-                    ).apply(data)
+                    )
+                    data = damage.apply(data)
+                    for name in ("noise", "truncate", "flip"):
+                        self.faults.injected[name] += damage.injected[name]
                 try:
                     self.socket.sendto(data, self.address)
                     self.sent += 1
@@ -88,6 +93,7 @@ class FreedUdpEmulator(UdpEmulator):
 
     device = "freed"
     default_rate_hz = 50.0
+    camera = True
 
     def datagram(self, k: int) -> bytes:
         t = k / self.rate_hz
