@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import stat
 import struct
 import threading
 import time
@@ -225,9 +226,22 @@ def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, in
         offset = hunt
 
 
+MAX_TAKE_BYTES = 4 << 30  # a take file is read whole: at most 4 GiB (~15 h of 2 performers)
+_NOT_A_FILE = {
+    stat.S_IFIFO: "a FIFO",
+    stat.S_IFCHR: "a character device",
+    stat.S_IFBLK: "a block device",
+    stat.S_IFSOCK: "a socket",
+}
+
+
 def _read(path: Path) -> bytes:
+    """The take's bytes as they were when it was opened: a regular file of at most
+    :data:`MAX_TAKE_BYTES`. A FIFO, a device or a socket is refused, never read (a FIFO
+    would block, ``/dev/zero`` never ends); opened without blocking, so a FIFO with no
+    writer is refused at once."""
     try:
-        return path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except FileNotFoundError:
         raise TakeError(f"{path}: no such take file") from None
     except IsADirectoryError:
@@ -236,6 +250,30 @@ def _read(path: Path) -> bytes:
         raise TakeError(f"{path}: permission denied (cannot read the take)") from None
     except OSError as error:
         raise TakeError(f"{path}: cannot read the take: {error.strerror}") from None
+    try:
+        status = os.fstat(fd)
+        if stat.S_ISDIR(status.st_mode):
+            raise TakeError(f"{path}: is a directory; expected a take file")
+        if not stat.S_ISREG(status.st_mode):
+            kind = _NOT_A_FILE.get(stat.S_IFMT(status.st_mode), "not a regular file")
+            raise TakeError(f"{path}: is {kind}, not a take file; expected a regular file")
+        if status.st_size > MAX_TAKE_BYTES:
+            raise TakeError(
+                f"{path}: {status.st_size} bytes; a take file is read whole and may hold at "
+                f"most {MAX_TAKE_BYTES} bytes (4 GiB)"
+            )
+        parts, remaining = [], status.st_size
+        while remaining > 0:  # one read, unless the file is over 1 GiB
+            chunk = os.read(fd, min(remaining, 1 << 30))
+            if not chunk:
+                break
+            parts.append(chunk)
+            remaining -= len(chunk)
+    except OSError as error:
+        raise TakeError(f"{path}: cannot read the take: {error.strerror}") from None
+    finally:
+        os.close(fd)
+    return b"".join(parts)
 
 
 def _check_record(
@@ -279,6 +317,11 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
                 raise TakeError(
                     f"{path}: header record at byte {offset} is not JSON: {error}"
                 ) from None
+            except RecursionError:
+                raise TakeError(
+                    f"{path}: header record at byte {offset} is nested too deep (past the "
+                    "JSON reader's depth limit); expected a JSON object"
+                ) from None
             if not isinstance(header, dict):
                 raise TakeError(
                     f"{path}: header record at byte {offset} is a JSON "
@@ -301,7 +344,7 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
         elif kind == KIND_EVENT:
             try:
                 events.append(json.loads(payload.decode("utf-8")))
-            except (UnicodeDecodeError, json.JSONDecodeError):
+            except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
                 report.bad_frames += 1
     if header is None:
         if not datagrams and not frames:
