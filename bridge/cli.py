@@ -25,6 +25,7 @@ from ..common.timecode import RATE_FORMS, TIMECODE_FORM, Rate, Timecode, Timecod
 from . import config as studio_config
 from . import motion as motion_urls
 from . import registry, studio_clock
+from .emulators.base import RATE_FORM, emulator_rate
 from .emulators.faults import Faults
 from .emulators.pty_link import LinkError, PtyLink
 from .placement import Placement, parse_triple
@@ -92,6 +93,14 @@ def _positive(text: str) -> float:
     if value == 0:
         raise argparse.ArgumentTypeError(f"{text} must be a number > 0")
     return value
+
+
+def _emulator_rate(text: str) -> float:
+    """``emulate --rate``: records (or cycles) per second, finite, > 0, not a flood."""
+    try:
+        return emulator_rate(float(text), 0.0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected {RATE_FORM}") from None
 
 
 def _timecode_rate(text: str) -> str:
@@ -311,7 +320,9 @@ def _add_emulate(sub) -> None:
         "--points",
         help=f"body points the unit carries, in station order ({', '.join(BODY_POINTS)})",
     )
-    emulate.add_argument("--rate", type=float, help="records (or cycles) per second")
+    emulate.add_argument(
+        "--rate", type=_emulator_rate, help=f"records (or cycles) per second ({RATE_FORM})"
+    )
     emulate.add_argument(
         "--transmitter",
         metavar="X,Y,Z[,W,QX,QY,QZ]",
@@ -323,15 +334,19 @@ def _add_emulate(sub) -> None:
     emulate.add_argument("--flip", type=float, default=0.0, help="one-bit flips, per byte")
     emulate.add_argument(
         "--vanish",
-        type=float,
+        type=_non_negative,
         default=0.0,
         metavar="SECONDS",
         help="the device disappears this long (first after --vanish-at)",
     )
-    emulate.add_argument("--vanish-at", type=float, default=2.0, metavar="SECONDS")
-    emulate.add_argument("--vanish-every", type=float, default=0.0, metavar="SECONDS")
+    emulate.add_argument("--vanish-at", type=_non_negative, default=2.0, metavar="SECONDS")
+    emulate.add_argument("--vanish-every", type=_non_negative, default=0.0, metavar="SECONDS")
     emulate.add_argument("--seed", type=int, default=0, help="fault injection seed")
-    emulate.add_argument("--seconds", type=float, help="stop after this much device time")
+    emulate.add_argument(
+        "--seconds",
+        type=_positive,
+        help="stop this long after power-on (device time), whether or not a host starts the stream",
+    )
     emulate.add_argument(
         "--bones",
         action="store_true",
@@ -452,6 +467,7 @@ def _emulator_for(device, spec):
         faults=faults,
         # The emulated transmitter sits where the config says the real one does.
         placement=device.placement,
+        motion_name=f"{device.name}: emulate.motion",
     )
 
 
@@ -805,8 +821,17 @@ def cmd_profile(args) -> int:
             "(sim://MOTION?height=H or bvh://FILE), not from the camera operator"
         )
     calibration = performer.calibration()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(calibration, indent=2, sort_keys=True) + "\n")
+    out = args.out
+    expected = "expected a .json file in a folder this user can write"
+    if out.is_dir():
+        raise ValueError(f"--out {out}: is a folder; {expected} (such as {out / 'profile.json'})")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(calibration, indent=2, sort_keys=True) + "\n")
+    except OSError as error:
+        raise ValueError(
+            f"--out {out}: cannot write the profile: {error.strerror or error}; {expected}"
+        ) from None
     print(f"lucy-bridge profile: {args.out} ({calibration.get('name', args.url)})")
     return 0
 
@@ -850,8 +875,10 @@ def make_emulator(
     faults: Faults | None = None,
     bones: bool = False,
     placement: Placement | None = None,
+    motion_name: str = "--motion",
 ):
-    """An emulator as ``lucy-bridge emulate`` builds it (also used by ``run --emulate``)."""
+    """An emulator as ``lucy-bridge emulate`` builds it (also used by ``run --emulate``,
+    whose errors name the config's key as ``motion_name``)."""
     over_udp = to is not None
     spec = registry.emulator_spec(device, over_udp=over_udp)
     if spec is None:
@@ -859,16 +886,23 @@ def make_emulator(
             raise ValueError(f"--to: {device} is a serial device; give --link PATH instead")
         raise ValueError(f"{device} sends UDP: give --to HOST:PORT")
     motion = motion_urls.open_motion(motion_url)
+    _check_motion_kind(spec.emulator, device, motion, f"{motion_name} {motion_url}")
     point_list = _points(points if points is not None else spec.emulator_points)
     faults = faults or Faults()
     options = spec.emulator.cli_options(point_list, bones)
     if over_udp:
-        host, port = urls.host_port(to, "--to HOST:PORT such as 127.0.0.1:40000")
-        return spec.emulator((host, port), motion, faults=faults, rate_hz=rate, **options)
+        return spec.emulator(_udp_target(to), motion, faults=faults, rate_hz=rate, **options)
     if link is None:
         raise ValueError(f"{device}: give --link PATH (where to link the pty)")
     placement = _transmitter_placement(transmitter, placement or Placement())
-    Path(link).parent.mkdir(parents=True, exist_ok=True)
+    emulator_rate(rate, 0.0)  # a bad rate is refused before a link is made
+    try:
+        Path(link).parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise LinkError(
+            f"{link}: cannot make the link: {error.strerror or error} (expected a path in a "
+            "folder this user can write, such as /tmp/lucy/fastrak)"
+        ) from None
     pty_link = PtyLink(link)
     if pty_link.replaced_stale:
         print(
@@ -876,15 +910,45 @@ def make_emulator(
             "longer exists (an emulator that did not exit cleanly); replaced it",
             file=sys.stderr,
         )
-    return spec.emulator(
-        pty_link,
-        motion,
-        point_list,
-        faults=faults,
-        placement=placement,
-        rate_hz=rate,
-        **options,
-    )
+    try:
+        return spec.emulator(
+            pty_link,
+            motion,
+            point_list,
+            faults=faults,
+            placement=placement,
+            rate_hz=rate,
+            **options,
+        )
+    except BaseException:
+        pty_link.close()  # refused (say, five points on a FASTRAK): the link goes again
+        raise
+
+
+def _check_motion_kind(emulator, device: str, motion, named: str) -> None:
+    """A camera head follows the camera operator, every other device a performer: the
+    wrong one is refused up front, not a traceback at its first record."""
+    camera = motion_urls.is_camera(motion)
+    if emulator.camera and not camera:
+        raise ValueError(f"{named}: {device} is a camera head; expected sim://camera?seed=N")
+    if camera and not emulator.camera:
+        raise ValueError(
+            f"{named}: {device} carries a performer's sensors; expected a performer "
+            "(sim://MOTION?height=H&seed=N&speed=X or bvh://FILE?scale=S&speed=X)"
+        )
+
+
+def _udp_target(to: str) -> tuple[str, int]:
+    """``--to HOST:PORT`` as ``(host, port)``: the port 1..65535, the host resolving."""
+    form = "--to HOST:PORT such as 127.0.0.1:40000"
+    host, port = urls.host_port(to, form)
+    try:
+        socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError):
+        raise ValueError(
+            f"--to {to}: {host!r} does not resolve; expected an IP address or a host name ({form})"
+        ) from None
+    return host, port
 
 
 def _transmitter_placement(transmitter: str | None, placement: Placement) -> Placement:

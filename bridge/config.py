@@ -110,9 +110,16 @@ class StudioConfig:
 def load(path: str | Path) -> StudioConfig:
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as error:
         raise ConfigError(f"{path}: cannot read the studio config: {error.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            f"{path}: byte {error.start} (0x{data[error.start]:02x}) is not UTF-8; expected a "
+            "UTF-8 TOML studio config"
+        ) from None
     return loads(text, str(path))
 
 
