@@ -457,13 +457,18 @@ def _emulator_for(device, spec):
         vanish_every_s=spec.get("vanish_every", 0.0),
         seed=spec.get("seed", 0),
     )
+    rate = spec.get("rate")
+    try:
+        emulator_rate(rate, 0.0)
+    except ValueError:
+        raise ValueError(f"{device.name}: emulate.rate = {rate!r}: expected {RATE_FORM}") from None
     return make_emulator(
         spec["device"],
         link=spec.get("link"),
         to=spec.get("to"),
         motion_url=spec["motion"],
         points=spec.get("points"),
-        rate=spec.get("rate"),
+        rate=rate,
         faults=faults,
         # The emulated transmitter sits where the config says the real one does.
         placement=device.placement,

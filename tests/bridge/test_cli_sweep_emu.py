@@ -126,11 +126,35 @@ CASES = {
         lambda d: ["dump", "/dev/zero", "--json"],
         [r"/dev/zero: is a character device, not a take file; expected a regular file"],
     ),
+    "run an emulated device at rate 0": (
+        lambda d: ["run", "--emulate", "--seconds", "0.2", "--config", str(_adc_at_rate(d, 0))],
+        [r"strain: emulate\.rate = 0: expected records per second, a finite number > 0"],
+    ),
+    "run an emulated tracker driven by the camera": (
+        lambda d: ["run", "--emulate", "--seconds", "0.2", "--config", str(_tracker_by_camera(d))],
+        [r"t: emulate\.motion sim://camera: fastrak carries a performer's sensors"],
+    ),
     "run a config that is not UTF-8": (
         lambda d: ["run", "--config", str(_bytes(d / "s.toml", b'[output]\nport = "\xff"\n'))],
         [r"s\.toml: byte 17 \(0xff\) is not UTF-8; expected a UTF-8 TOML studio config"],
     ),
 }
+
+
+def _adc_at_rate(folder: Path, rate: float) -> Path:
+    return _bytes(
+        folder / "adc.toml",
+        f'[[device]]\nname = "strain"\nurl = "adc://{folder}/adc?channels=9"\n'
+        f'[device.emulate]\nmotion = "sim://clap"\nrate = {rate}\n'.encode(),
+    )
+
+
+def _tracker_by_camera(folder: Path) -> Path:
+    return _bytes(
+        folder / "fastrak.toml",
+        f'[[device]]\nname = "t"\nurl = "fastrak://{folder}/f?stations=1"\n'
+        'points = { 1 = "waist" }\n[device.emulate]\nmotion = "sim://camera"\n'.encode(),
+    )
 
 
 def _bytes(path: Path, data: bytes) -> Path:
