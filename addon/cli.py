@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import os
 import shutil
 import sys
@@ -19,6 +20,28 @@ import tempfile
 from pathlib import Path
 
 from .core.methods import DriveTarget, RetargetMethod
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: the argument, what was wrong, the form expected
+    (argparse's own prints the usage first; a bad input is one line here, exit 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _seconds(text: str) -> float:
+    """``--seconds`` / ``--hold``: a finite number of seconds > 0 (nan, inf, 0 and
+    negative numbers would run for no time, or for ever, and say nothing)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a number; expected seconds > 0, e.g. 10"
+        ) from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text}: expected a finite number of seconds > 0")
+    return value
 
 
 def _samples(text: str) -> int:
@@ -63,7 +86,7 @@ def parse_bind(text: str) -> tuple[int, str]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lucy", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="lucy", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     build = sub.add_parser("build-rig", help="build the Lucy rig into a new .blend file")
     build.add_argument("--out", required=True, type=Path, help="output FILE.blend")
@@ -143,7 +166,10 @@ def _parser() -> argparse.ArgumentParser:
         "the sensors sit on their attention points)",
     )
     calibrate.add_argument(
-        "--hold", type=float, default=0.5, help="seconds each pose is held at least (default 0.5)"
+        "--hold",
+        type=_seconds,
+        default=0.5,
+        help="seconds each pose is held at least (default 0.5)",
     )
     calibrate.add_argument(
         "--name", help="the performer's name (default: the take's cast's, else the take's)"
@@ -193,7 +219,7 @@ def _add_live(sub) -> None:
         "performer)",
     )
     live.add_argument("--rig", type=Path, help="the rig's .blend (default: build Lucy)")
-    live.add_argument("--seconds", type=float, default=10.0, help="how long (default 10)")
+    live.add_argument("--seconds", type=_seconds, default=10.0, help="how long (default 10)")
     live.add_argument("--record", type=Path, help="record the received take to this file")
     live.add_argument("--summary", type=Path, help="write the session's summary as JSON")
     _add_live_session_options(live)
@@ -226,7 +252,7 @@ def _add_render_node(sub) -> None:
     node.add_argument("--out", type=Path, help="folder for the frames, named by timecode")
     node.add_argument("--video", type=Path, help="the program video with alpha (.mov)")
     node.add_argument("--ndi", metavar="NAME", help="send NDI with alpha (lucy-live[ndi])")
-    node.add_argument("--seconds", type=float, default=10.0, help="how long (default 10)")
+    node.add_argument("--seconds", type=_seconds, default=10.0, help="how long (default 10)")
     node.add_argument("--summary", type=Path, help="write the node's figures as JSON")
     node.add_argument(
         "--control", help="udp://HOST_OR_GROUP:PORT of the operator's control channel"
@@ -290,7 +316,7 @@ def _add_nodes(sub) -> None:
         help="udp://HOST_OR_GROUP:PORT the nodes send their status to (their --status-to; "
         "default udp://127.0.0.1:47477)",
     )
-    nodes.add_argument("--seconds", type=float, default=2.0, help="how long to listen")
+    nodes.add_argument("--seconds", type=_seconds, default=2.0, help="how long to listen")
     nodes.add_argument("--json", action="store_true", help="each node's status as JSON")
 
 
@@ -402,6 +428,14 @@ def takes_command(args) -> int:
     return 0
 
 
+def os_error_text(error: OSError) -> str:
+    """One line for an ``OSError``: ``FILE: reason`` when it names a file, else its reason
+    (an error raised with a message of ours, a busy port, has no ``strerror``; one with
+    neither is named by its type), never an empty field or ``None``."""
+    reason = error.strerror or str(error) or type(error).__name__
+    return f"{error.filename}: {reason}" if error.filename else reason
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     problem = _output_folder_or_error(args)
@@ -477,9 +511,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lucy {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        # An OSError raised with a message of ours (a busy port) has no strerror.
-        detail = f"{exc.filename or ''}: {exc.strerror}" if exc.strerror else str(exc)
-        print(f"lucy {args.command}: error: {detail}", file=sys.stderr)
+        print(f"lucy {args.command}: error: {os_error_text(exc)}", file=sys.stderr)
         return 1
     finally:
         shutil.rmtree(user_dir, ignore_errors=True)
