@@ -20,6 +20,7 @@ for the next sync that checks (counted in :attr:`TakeReport.corrupt_records`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -114,23 +115,43 @@ class TakeWriter:
             ) from None
         except OSError as error:
             raise TakeError(f"{self.path}: cannot create the take: {error.strerror}") from None
-        self._write(
-            FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
-            + _record(KIND_HEADER, payload)
-            + _record(KIND_HEADER_COPY, payload)
-        )
-        os.fsync(self._fd)
-        self._last_sync = time.monotonic()
+        self._size = 0  # bytes of whole records on disk: a failed write is cut back to it
         self.frames = 0
+        try:
+            self._write(
+                FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
+                + _record(KIND_HEADER, payload)
+                + _record(KIND_HEADER_COPY, payload)
+            )
+            os.fsync(self._fd)
+        except OSError as error:
+            # Not even the header fits (a full disk): no take, rather than a file that is not one.
+            os.close(self._fd)
+            self._fd = -1
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+            raise TakeError(
+                f"{self.path}: cannot write the take's header: {error.strerror or error}"
+            ) from None
+        self._last_sync = time.monotonic()
 
     def _write(self, data: bytes) -> None:
-        # os.write on an O_APPEND descriptor: no user-space buffer to lose on kill -9.
-        # The lock keeps records whole when device threads log events beside frames.
+        """Append ``data`` (whole records) or nothing: a write the disk refuses part-way
+        (full, a file-size limit, an I/O error) is cut back to the last whole record, so
+        the take stays readable to its last frame, and raises the ``OSError`` naming the
+        take. os.write on an O_APPEND descriptor: no user-space buffer to lose on kill -9.
+        The lock keeps records whole when device threads log events beside frames."""
         with self._lock:
             view = memoryview(data)
-            while view:
-                written = os.write(self._fd, view)
-                view = view[written:]
+            try:
+                while view:
+                    written = os.write(self._fd, view)
+                    view = view[written:]
+            except OSError as error:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(self._fd, self._size)
+                raise OSError(error.errno, error.strerror, str(self.path)) from None
+            self._size += len(data)
 
     def append_frame(self, datagram: bytes) -> None:
         """Append one wire-format datagram (as published)."""
@@ -146,12 +167,28 @@ class TakeWriter:
     def _maybe_sync(self) -> None:
         now = time.monotonic()
         if now - self._last_sync >= self.fsync_interval_s:
-            os.fsync(self._fd)
             self._last_sync = now
+            self._fsync()
+
+    def _fsync(self) -> None:
+        try:
+            os.fsync(self._fd)
+        except OSError as error:  # the disk could not keep what was written: say which take
+            raise OSError(error.errno, error.strerror, str(self.path)) from None
+
+    @property
+    def size_bytes(self) -> int:
+        """Bytes of whole records written (the file's size)."""
+        return self._size
 
     def close(self) -> None:
-        if self._fd >= 0:
-            os.fsync(self._fd)
+        """fsync and close (idempotent). The descriptor is closed even when the fsync
+        fails, whose ``OSError`` (naming the take) is raised after."""
+        if self._fd < 0:
+            return
+        try:
+            self._fsync()
+        finally:
             os.close(self._fd)
             self._fd = -1
 
@@ -327,6 +364,7 @@ def load(path: str | Path, *, decode_frames: bool = True) -> Take:
             report.header_damage, "header record damaged: its copy was used"
         )
     _fill_timecode_start(header, events)
+    _fill_cast_profiles(header, events)
     report.frames = len(frames) if decode_frames else len(datagrams)
     report.events = len(events)
     return Take(header, frames, datagrams, events, report)
@@ -343,6 +381,28 @@ def _fill_timecode_start(header: dict, events: list[dict]) -> None:
         if isinstance(event, dict) and event.get("event") == "timecode":
             table["start"] = event.get("start")
             return
+
+
+PROFILE_EVENT = "profile"
+"""A ``{"event": "profile", "performer": ID, "profile": {...}}`` event: a performer's
+profile learnt after the header was written (a live recording starts at the first
+datagram, before the bridge announces a virtual performer's profile)."""
+
+
+def _fill_cast_profiles(header: dict, events: list[dict]) -> None:
+    """A cast entry whose ``"profile"`` is null takes the first ``"profile"`` event of its
+    performer id; an entry with a profile keeps it (what the recording started with)."""
+    cast = header.get("cast")
+    if not isinstance(cast, list):
+        return
+    for event in events:
+        if not isinstance(event, dict) or event.get("event") != PROFILE_EVENT:
+            continue
+        profile = event.get("profile")
+        for entry in cast:
+            same = isinstance(entry, dict) and entry.get("id") == event.get("performer")
+            if same and entry.get("profile") is None and isinstance(profile, dict):
+                entry["profile"] = profile
 
 
 def _join(first: str, second: str) -> str:
