@@ -7,6 +7,7 @@ level ``"INFO"``, ``"WARNING"`` or ``"ERROR"``), so operators stay thin.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -132,7 +133,8 @@ def bake_file(
     save_blend(out)
     for result in results:
         timings = ", ".join(f"{k} {v:.2f} s" for k, v in result.timings_s.items())
-        report("INFO", f"{result.action.name!r}: {timings}")
+        action = result.action or result.camera_action  # a camera take keys no rig
+        report("INFO", f"{action.name!r}: {timings}")
     report("INFO", f"saved {out}")
     return results
 
@@ -216,8 +218,7 @@ def calibrate_file(
         raise ValueError(f"{out}: the profile is saved as JSON (expected PERFORMER.json)")
     if not take.is_file():
         raise FileNotFoundError(f"{take}: no such take file")
-    if hold_s <= 0:
-        raise ValueError(f"--hold {hold_s}: expected a positive number of seconds")
+    check_seconds("--hold", hold_s)
     offsets = PerformerProfile.load(mounting).sensor_positions if mounting else None
     arrays = load_take(take, performer=performer)
     if arrays.unknown_performers:
@@ -243,6 +244,14 @@ def calibrate_file(
         f"{profile.arm_length:.3f} m, leg {profile.leg_length:.3f} m; saved {out}",
     )
     return profile
+
+
+def check_seconds(option: str, value: float) -> float:
+    """``value`` if it is a finite number of seconds > 0, else a ``ValueError`` naming
+    ``option`` (nan, inf, 0 or less would run for no time or for ever, saying nothing)."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{option} {value}: expected a finite number of seconds > 0")
+    return value
 
 
 def parse_frames(text: str) -> range:
@@ -371,17 +380,15 @@ def live_file(
     nodes on (:mod:`.program.control`; the summary's ``"control"`` says what was sent).
     Returns the link statistics and tick counts as a dict (the summary), also written
     to ``summary_json`` when given."""
-    import time
-
     from .blender.live_session import LiveSession
-    from .blender.render_node import StopOnSignal
     from .core.profile import PerformerProfile
+    from .live import LiveReceiverError
 
+    check_seconds("--seconds", seconds)
     # The one URL parser of both programs; an empty host stays empty (every interface).
     listen = urls.udp_listen(
         source, "udp://HOST:PORT (the bridge's frames, e.g. udp://127.0.0.1:47474)"
     )
-    host, port, group = listen.host, listen.port, listen.group
     publisher = _control_publisher(control) if control is not None else None
     profile_data = PerformerProfile.load(profile) if profile is not None else None
     if rig is not None:
@@ -395,36 +402,26 @@ def live_file(
     session = LiveSession(
         arm.name,
         profile_data,
-        port=port,
-        address=host,
-        multicast_group=group,
+        port=listen.port,
+        address=listen.host,
+        multicast_group=listen.group,
         method=method,
         target=target,
-    ).start()
+    )
+    try:
+        session.start()
+    except LiveReceiverError as error:  # a busy port, an unknown host, another machine's
+        raise LiveReceiverError(f"--source {source}: {error}") from None
     session.control = publisher
-    interval = scene.render.fps_base / scene.render.fps
     poses = PoseLog(pose_log, session) if pose_log is not None else None
     seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
-    stop = StopOnSignal().__enter__()  # Ctrl-C or SIGTERM: stop, then summarise
     try:
-        start = time.monotonic()
-        next_tick = start
-        next_stats = start + 1.0
-        while time.monotonic() - start < seconds and not stop:
-            if time.monotonic() >= next_stats:
-                seconds_stats.append(session.receiver.stats())
-                next_stats += 1.0
-            applied = session.tick(scene)
-            if record is not None and applied and not session.receiver.recording:
-                # From the first live pose on: the profile (perhaps the bridge's) is known.
-                session.start_recording(record)
-            if session.status.locked:  # to the next studio frame's target moment
-                time.sleep(session.seconds_to_next_tick(scene))
-            else:
-                next_tick = max(next_tick + interval, time.monotonic())
-                time.sleep(max(0.0, next_tick - time.monotonic()))
+        if record is not None:
+            # From before the first datagram: a take needs no profile (a calibration take
+            # is recorded without one) and no pose shown.
+            session.start_recording(record)
+        _live_loop(session, scene, seconds, seconds_stats, report)
     finally:
-        stop.__exit__()
         summary = session.receiver.stop_recording() if session.receiver.recording else None
         stats = session.receiver.stats()
         session.stop()
@@ -432,6 +429,8 @@ def live_file(
             poses.write()
     result = _live_summary(session, stats, seconds_stats, scene, seconds)
     result["recorded"] = str(record) if summary is not None else None
+    result["recording_error"] = summary.failure if summary is not None else ""
+    result["last_error"] = result["last_error"] or result["recording_error"]
     if publisher is not None:
         result["control"] = _control_summary(publisher, control, session)
     if summary_json is not None:
@@ -439,7 +438,47 @@ def live_file(
         Path(summary_json).write_text(json.dumps(result, indent=1))
     brief = {k: v for k, v in result.items() if not isinstance(v, list | dict)}
     report("INFO", "live: " + ", ".join(f"{k} {v}" for k, v in brief.items()))
+    if not result["applied"] and session.status.message:
+        report("WARNING", f"live: no pose applied: {session.status.message}")
+    if summary is not None and summary.failure:
+        raise RecordingError(
+            f"--record {record}: {summary.failure}; {summary.errors} frames not written"
+        )
     return result
+
+
+class RecordingError(OSError):
+    """``lucy live --record``: the take could not be written to the end (a full disk);
+    the live session ran its time and the take holds the frames written before."""
+
+
+def _live_loop(session, scene, seconds: float, seconds_stats: list, report: Report) -> None:
+    """``lucy live``'s ticks for ``seconds`` (or until Ctrl-C or SIGTERM): locked, to each
+    studio frame's target moment; free, at the scene's rate. A recording that stops
+    writing is reported at once (the session goes on)."""
+    import time
+
+    from .blender.render_node import StopOnSignal
+
+    interval = scene.render.fps_base / scene.render.fps
+    told = False
+    with StopOnSignal() as stop:
+        start = time.monotonic()
+        next_tick = start
+        next_stats = start + 1.0
+        while time.monotonic() - start < seconds and not stop:
+            if time.monotonic() >= next_stats:
+                seconds_stats.append(session.receiver.stats())
+                next_stats += 1.0
+            session.tick(scene)
+            if not told and session.receiver.recording_failure:
+                told = True
+                report("ERROR", f"recording {session.receiver.recording_failure}")
+            if session.status.locked:  # to the next studio frame's target moment
+                time.sleep(session.seconds_to_next_tick(scene))
+            else:
+                next_tick = max(next_tick + interval, time.monotonic())
+                time.sleep(max(0.0, next_tick - time.monotonic()))
 
 
 # --------------------------------------------------------------------------------------

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import bpy
 
+from ...common.take import PROFILE_EVENT
 from ..core.delays import LiveDelays
 from ..core.lens import LensCalibration
 from ..core.profile import PerformerProfile
@@ -34,9 +35,11 @@ class LiveRecording:
     (``solved_times_s``, what the bake keys) and of those among them that were shown
     (``shown_times_s``)."""
 
-    def __init__(self, path: str | Path, from_ns: int) -> None:
+    def __init__(self, path: str | Path, from_ns: int, profiled: set[int] | None = None) -> None:
         self.path = path
         self.from_ns = from_ns
+        # Performer ids whose profile the take holds (its header's cast, or an event since).
+        self.profiled: set[int] = set(profiled or ())
         self.shown_times_s: list[float] = []
         self.solved_times_s: list[float] = []
         self.started_monotonic = time.monotonic()
@@ -77,12 +80,31 @@ def start_recording(
     if cast:
         header["cast"] = cast
     receiver.start_recording(path, header=header)
+    profiled = {entry["id"] for entry in cast or () if entry.get("profile") is not None}
+    newest = receiver.newest()
+    if newest is None:
+        # Recording from before the first datagram (``lucy live --record``): every frame
+        # the session ever holds is in the take, whatever the bridge's clock.
+        return LiveRecording(path, -(2**63), profiled)
     margin_ns = MARGIN_NS + int(delays.lead_before_body_s(frame_s) * 1e9)
     # Frames captured after the newest one held are in the take: on the bridge's own
     # capture clock, whichever machine the bridge runs on.
-    newest = receiver.newest()
-    now = newest.capture_time_ns if newest is not None else receiver.capture_time_for(0.0)
-    return LiveRecording(path, now + margin_ns)
+    return LiveRecording(path, newest.capture_time_ns + margin_ns, profiled)
+
+
+def note_profile(
+    receiver: LiveReceiver, recording: LiveRecording | None, performer: int, profile
+) -> None:
+    """A performer's profile learnt while recording (the bridge's, for a virtual
+    performer) that the take's header lacks: appended as a ``"profile"`` event, which the
+    take reader puts into the cast (``common.take.PROFILE_EVENT``), so ``lucy bake`` of
+    the take needs no ``--profile``."""
+    if recording is None or not receiver.recording or performer in recording.profiled:
+        return
+    recording.profiled.add(performer)
+    receiver.record_event(
+        {"event": PROFILE_EVENT, "performer": performer, "profile": profile.to_dict()}
+    )
 
 
 def bake_recording(

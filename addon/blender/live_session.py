@@ -55,7 +55,7 @@ from .bake import BakeOptions, BakeResult
 from .live_calibration import CalibrationWizard
 from .live_camera import LiveStudioCamera
 from .live_character import LiveCharacter
-from .live_recording import LiveRecording, bake_recording, start_recording
+from .live_recording import LiveRecording, bake_recording, note_profile, start_recording
 from .report import Report
 from .rig_preparation import Solver
 
@@ -529,6 +529,7 @@ class LiveSession:
                         "one, or stream a virtual performer"
                     )
                     return None
+                note_profile(self.receiver, self.recording, character.performer, character.profile)
             character.ready(arm_obj, self.method, self.target)
             ready.append((character, arm_obj))
         return ready

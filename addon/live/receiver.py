@@ -68,7 +68,8 @@ class RecordingSummary:
 
     path: Path
     frames: int
-    errors: int
+    errors: int  # frames received while recording that are not in the take
+    failure: str = ""  # why the recording stopped writing ("" when it never did)
 
 
 class LiveReceiver:
@@ -159,6 +160,7 @@ class LiveReceiver:
         self._writer: TakeWriter | None = None
         self._recorded = 0
         self._recording_errors = 0
+        self._recording_failure = ""
 
     # ----------------------------------------------------------------------------------
     # Lifecycle
@@ -331,12 +333,42 @@ class LiveReceiver:
             writer = self._writer
             if writer is None:
                 return
+            if self._recording_failure:  # the take ends where the disk refused it
+                self._recording_errors += 1
+                return
             try:
                 writer.append_frame(datagram)
                 self._recorded += 1
-            except OSError as error:  # disk full: count it, keep receiving
+            except OSError as error:  # disk full: stop writing, count, keep receiving
                 self._recording_errors += 1
-                self._note_error(f"recording {writer.path}: {error}")
+                self._fail_recording(writer, error)
+
+    def _fail_recording(self, writer: TakeWriter, error: OSError) -> None:
+        """The first write the disk refused: the take keeps its whole records (the writer
+        cut the failed one back) and takes no more; every frame after is counted."""
+        self._recording_failure = (
+            f"{writer.path}: {error.strerror or error}: the recording stopped after "
+            f"{self._recorded} frames (they stay readable); the stream goes on"
+        )
+        self._note_error(f"recording {self._recording_failure}")
+
+    def record_event(self, event: dict) -> None:
+        """Append a JSON event to the take being recorded (nothing when not recording or
+        after the recording failed; a refused write fails the recording, as a frame's)."""
+        with self._record_lock:
+            writer = self._writer
+            if writer is None or self._recording_failure:
+                return
+            try:
+                writer.append_event(event)
+            except OSError as error:
+                self._fail_recording(writer, error)
+
+    @property
+    def recording_failure(self) -> str:
+        """Why the recording stopped writing (the take, the reason, the frames it holds),
+        or "" while it writes (or when not recording)."""
+        return self._recording_failure
 
     # ----------------------------------------------------------------------------------
     # Recording
@@ -375,16 +407,24 @@ class LiveReceiver:
             self._writer = TakeWriter(path, fields)
             self._recorded = 0
             self._recording_errors = 0
+            self._recording_failure = ""
         return path
 
     def stop_recording(self) -> RecordingSummary | None:
-        """Close the take (fsync'd); returns what it holds, or None when not recording."""
+        """Close the take (fsync'd); returns what it holds (with the failure, if the disk
+        refused a write or the closing fsync), or None when not recording."""
         with self._record_lock:
             writer, self._writer = self._writer, None
             if writer is None:
                 return None
-            writer.close()
-            return RecordingSummary(writer.path, self._recorded, self._recording_errors)
+            try:
+                writer.close()
+            except OSError as error:
+                if not self._recording_failure:
+                    self._fail_recording(writer, error)
+            return RecordingSummary(
+                writer.path, self._recorded, self._recording_errors, self._recording_failure
+            )
 
     @property
     def recording(self) -> bool:
