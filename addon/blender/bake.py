@@ -147,9 +147,10 @@ class BakeOptions:
 
 @dataclass
 class BakeResult:
-    """What a bake made and measured."""
+    """What a bake made and measured. ``action`` None: a take with the studio camera's
+    data only (:func:`bake_camera_take`)."""
 
-    action: bpy.types.Action
+    action: bpy.types.Action | None
     camera_action: bpy.types.Action | None
     frames: int
     fps: float
@@ -400,10 +401,12 @@ def _read_take(take_path: str | Path, report: Report, performer: int = 0) -> Tak
         report("WARNING", f"{take.describe()}; the take's cast has {take.cast.describe()}")
     else:
         report("INFO", take.describe())
-    if not take.valid.any():
+    camera_data = take.camera_valid is not None and take.camera_valid.any()
+    if not take.valid.any() and not camera_data:
         raise BakeError(
             f"{take_path}: no valid samples: every point of all {len(take.times_s)} frames is "
-            "lost or absent (did the devices deliver?); nothing to bake"
+            "lost or absent, and the take has no camera data (did the devices deliver?); "
+            "nothing to bake"
         )
     return take
 
@@ -538,30 +541,41 @@ def _bake_take_camera(
     fps: float,
     camera_after_body_s: tuple[float, float],
     action_name: str,
-) -> bpy.types.Action:
+) -> bpy.types.Action | None:
     """Stage "camera": the studio camera keyed at ``frames``, its pose and its lens each
     sampled ``camera_after_body_s`` (pose, lens) seconds after the body's grid times
-    ``grid_s`` (seconds from the take's first frame)."""
-    times_s = camera.times_s
-    body_times = grid_s + float(np.min(times_s))  # the grid on the take's clock
+    ``grid_s`` (seconds from the take's first frame), from the frames with camera data
+    only: the frames outside its first and last are not keyed. None (nothing keyed, the
+    scene's camera left as it is) when fewer than two frames have camera data or none
+    falls within the grid."""
+    body_times = grid_s + float(np.min(camera.times_s))  # the grid on the take's clock
+    # Only the frames with camera data (a FreeD camera that has not spoken yet, or one
+    # lost, comes as zeros): keys only between its first and last, never from no data.
+    times_s, columns = camera.times_s[camera.valid], camera.columns[camera.valid]
+    if len(times_s) < 2:
+        return None
+    pose_after_s, lens_after_s = camera_after_body_s
+    at = body_times + pose_after_s
+    keyed = (at >= times_s[0]) & (at <= times_s[-1])
+    if not keyed.any():
+        return None
 
     def camera_at(offset_s: float) -> np.ndarray:
         return resample(
             times_s,
             np.zeros((len(times_s), 1, 3)),
             np.tile(quat.IDENTITY, (len(times_s), 1, 1)),
-            camera.valid[:, None],
+            np.ones((len(times_s), 1), bool),
             fps,
-            extra=camera.columns,
-            at_times_s=body_times + offset_s,
+            extra=columns,
+            at_times_s=body_times[keyed] + offset_s,
         )[3]
 
-    pose_after_s, lens_after_s = camera_after_body_s
     camera_columns = camera_at(pose_after_s)
     if lens_after_s != pose_after_s:
         camera_columns[:, 6:8] = camera_at(lens_after_s)[:, 6:8]
     lens = LensCalibration.from_header(camera.header)
-    return bake_camera(scene, frames, camera_columns, lens, action_name)
+    return bake_camera(scene, frames[keyed], camera_columns, lens, action_name)
 
 
 def _finish_scene(
@@ -673,6 +687,8 @@ def bake_take(
     progress(0.0, "reading the take")
     take = _read_take(take_path, report, options.performer)
     clock.lap("read")
+    if not take.valid.any():  # no body data, the studio camera's only: bake the camera
+        return bake_camera_take(take_path, take, scene, options, report, scene_frame_s)
 
     fps = bake_rate(take, scene, options)
     if rig.reference.turned:
@@ -720,6 +736,8 @@ def bake_take(
         camera_action = _bake_take_camera(
             scene, camera, grid, frames, fps, camera_after_body_s, camera_name
         )
+        if camera_action is None:
+            report("WARNING", _NO_CAMERA_DATA.format(take=Path(take_path).name))
         clock.lap("camera")
 
     _finish_scene(scene, arm_obj, action, slot, options, frames, fps, name)
@@ -742,6 +760,72 @@ def bake_take(
         member.id,
         member.name,
         unknown_frames,
+    )
+
+
+_NO_CAMERA_DATA = (
+    "{take}: the studio camera never had data at the keyed frames (fewer than two camera "
+    "frames with status ok or warning): not keyed; the scene keeps its camera"
+)
+
+
+def bake_camera_take(
+    take_path: str | Path,
+    take: TakeArrays,
+    scene: bpy.types.Scene,
+    options: BakeOptions,
+    report: Report = print_report,
+    delay_frame_s: float | None = None,
+) -> BakeResult:
+    """A take holding only the studio camera's data (no body point ever valid): the
+    camera action alone, on the frames the body's would have (the take's timecode
+    frames, or from ``options.start_frame``), and the scene's range and rate set to
+    them; :attr:`BakeResult.action` is None (no rig is keyed, no profile needed)."""
+    clock = StageClock()
+    fps = bake_rate(take, scene, options)
+    grid = take_resampler(take, fps, options).grid
+    first = first_key_frame(take, fps, options)
+    first = _within_frame_limit(take_path, take, first, len(grid), options, report)
+    frames = np.arange(first, first + len(grid), dtype=float)
+    delays = options.delays or LiveDelays()
+    frame_s = delay_frame_s or scene.render.fps_base / scene.render.fps
+    camera = TakeCamera(take.times_s, take.camera, take.camera_valid, take.header)
+    camera_action = _bake_take_camera(
+        scene,
+        camera,
+        grid,
+        frames,
+        fps,
+        delays.after_body_s(frame_s),
+        f"{Path(take_path).stem} camera",
+    )
+    if camera_action is None:
+        raise BakeError(_NO_CAMERA_DATA.format(take=take_path) + ": nothing to bake")
+    clock.lap("camera")
+    keyed_start, keyed_end = (int(v) for v in camera_action.frame_range)
+    scene.frame_end = keyed_end
+    scene.frame_start, scene.frame_end = keyed_start, keyed_end
+    scene.render.fps, scene.render.fps_base = _fps_fraction(fps)
+    timecode = take.timecode(0)
+    at = f" from frame {first}" + ("" if timecode is None else f" (timecode {timecode})")
+    report(
+        "INFO",
+        f"baked the studio camera only (the take has no body data): {len(grid)} frames at "
+        f"{fps:g} fps{at} into {camera_action.name!r}",
+    )
+    return BakeResult(
+        None,
+        camera_action,
+        len(grid),
+        fps,
+        ResampleReport(source_frames=len(take.times_s), output_frames=len(grid)),
+        Path(take_path).stem,
+        clock.timings,
+        first,
+        timecode,
+        take.member.id,
+        take.member.name,
+        sum(take.unknown_performers.values()),
     )
 
 

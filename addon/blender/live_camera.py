@@ -36,11 +36,15 @@ class LiveStudioCamera:
         self, scene: bpy.types.Scene, pose: LiveCamera | None, lens_state: LiveCamera | None
     ) -> None:
         """Put the camera pose ``pose`` and the lens of ``lens_state`` (each taken at its
-        own delay by the caller) onto the camera; nothing before the stream's first camera
-        state."""
-        if pose is None:
+        own delay by the caller) onto the camera. Nothing without data: before the
+        stream's first camera state, or while the camera is lost (a FreeD camera that has
+        not spoken yet comes as zeros with status lost): the scene keeps its own camera,
+        or the last pose shown, never the origin and a lens of no data. A lens state
+        without data takes the pose's lens."""
+        if pose is None or not pose.valid:
             return
-        lens_state = lens_state or pose
+        if lens_state is None or not lens_state.valid:
+            lens_state = pose
         frame = self.driver.frame(pose, lens_state)
         camera = bpy.data.objects.get(self.camera_name)
         if camera is None or camera.type != "CAMERA" or scene.camera != camera:
