@@ -188,3 +188,49 @@ def test_a_source_it_cannot_receive_on_is_one_line_naming_it(source, why):
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith(f"lucy live: error: --source {source}: ") and why in line, line
     assert "None" not in line
+
+
+def test_a_profile_the_bridge_announces_after_the_recording_began_is_in_the_take(
+    ext_module, built_rig_file, tmp_path
+):
+    """The recording starts before the bridge's status is heard; the virtual performer's
+    profile it then announces goes into the take (a 'profile' event): `lucy bake` of the
+    take needs no --profile."""
+    from ...conftest import run_lucy
+
+    port = _free_udp_port()
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
+        '[[device]]\nname = "performer"\nurl = "sim://calisthenics?height=1.70&seed=1"\n'
+    )
+    bridge = subprocess.Popen(
+        [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    record = tmp_path / "live.take"
+    try:
+        result = run_lucy(
+            "live",
+            "--source",
+            f"udp://127.0.0.1:{port}",
+            "--rig",
+            str(built_rig_file),
+            "--seconds",
+            "3",
+            "--record",
+            str(record),
+            timeout=300,
+        )
+    finally:
+        bridge.terminate()
+        bridge.communicate(timeout=60)
+    assert result.returncode == 0, result.stderr[-3000:]
+    loaded = ext_module("common.take").load(record)
+    (member,) = loaded.header["cast"]
+    assert member["profile"] is not None
+    # (Heard after the recording began: the profile came as an event, not in the header.)
+    assert [e["event"] for e in loaded.events] == ["profile"]
+    profile = ext_module("addon.core.profile").PerformerProfile.from_dict(member["profile"])
+    assert profile.height == pytest.approx(1.70, abs=0.05)
