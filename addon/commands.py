@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import socket
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -392,13 +393,17 @@ def live_file(
     publisher = _control_publisher(control) if control is not None else None
     profile_data = PerformerProfile.load(profile) if profile is not None else None
     if rig is not None:
+        if not Path(rig).is_file():  # Blender's own error would be two lines
+            raise FileNotFoundError(f"--rig {rig}: no such .blend file")
         bpy.ops.wm.open_mainfile(filepath=str(Path(rig).resolve()))
     else:
         bpy.ops.wm.read_homefile(use_empty=True)
         build_lucy_rig(bpy.context.scene)
         setup_render(bpy.context.scene, RenderOptions())
     scene = bpy.context.scene
-    arm = next(o for o in scene.objects if o.type == "ARMATURE")
+    arm = next((o for o in scene.objects if o.type == "ARMATURE"), None)
+    if arm is None:
+        raise ValueError(f"--rig {rig}: no armature in the scene to drive")
     session = LiveSession(
         arm.name,
         profile_data,
@@ -596,6 +601,12 @@ def _control_publisher(control: str):
         raise urls.UrlError(f"{control}: scheme {url.scheme!r} is not udp (expected {form})")
     url.check_known(set(), form)
     host, port = url.host_port(form, default_host=None)
+    try:  # an unknown host would fail every send, counted and never said
+        socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError) as error:
+        raise urls.UrlError(
+            f"--control {control}: host {host!r} does not resolve ({error}); expected {form}"
+        ) from None
     return ControlPublisher(host, port)
 
 

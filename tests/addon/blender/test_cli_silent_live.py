@@ -234,3 +234,23 @@ def test_a_profile_the_bridge_announces_after_the_recording_began_is_in_the_take
     assert [e["event"] for e in loaded.events] == ["profile"]
     profile = ext_module("addon.core.profile").PerformerProfile.from_dict(member["profile"])
     assert profile.height == pytest.approx(1.70, abs=0.05)
+
+
+@pytest.mark.parametrize(
+    ("option", "why"),
+    [
+        (["--control", "udp://nosuchhost.invalid:47476"], "--control udp://nosuchhost.invalid"),
+        (["--rig", "/nonexistent/lucy.blend"], "--rig /nonexistent/lucy.blend: no such"),
+    ],
+)
+def test_a_control_host_or_rig_it_cannot_use_is_one_line_naming_it(option, why):
+    """An unknown --control host used to run the whole session, every send failing
+    uncounted on screen; a missing --rig printed Blender's own error twice."""
+    from ...conftest import run_lucy
+
+    source = f"udp://127.0.0.1:{_free_udp_port()}"
+    result = run_lucy("live", "--source", source, "--seconds", "1", *option)
+    assert result.returncode == 2, result.stdout[-2000:]
+    (line,) = result.stderr.strip().splitlines()
+    assert line.startswith("lucy live: error: ") and why in line, line
+    assert "INFO: live:" not in result.stdout
