@@ -55,7 +55,10 @@ API (every name is exported here):
 - ``start_recording(path, header=None)`` / ``stop_recording() -> RecordingSummary``:
   every in-order and late frame, raw, appended on the receiver thread by the bridge's
   crash-safe :class:`lucy_live.common.take.TakeWriter`; loads with
-  :func:`lucy_live.common.take.load` and ``addon.take_io.load_take``.
+  :func:`lucy_live.common.take.load` and ``addon.take_io.load_take``. The first write
+  the disk refuses stops the recording (``recording_failure`` says why; the take keeps
+  its whole frames; the frames after are counted in ``RecordingSummary.errors``, never
+  buffered); ``record_event(event)`` appends a JSON event (a profile learnt later).
 
 Clocks: capture and sent times on the wire are ``time.monotonic_ns()`` of the bridge's
 machine (CLOCK_MONOTONIC on Linux); arrival times are ``time.monotonic_ns()`` here. With
