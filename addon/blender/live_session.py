@@ -30,8 +30,10 @@ import time
 from dataclasses import dataclass, field, replace
 
 import bpy
+import numpy as np
 from bpy.app.handlers import persistent
 
+from ...common.body import POINT_COUNT
 from ...common.timecode import FrameGrid, Rate, Timecode
 from ..core.delays import LiveDelays
 from ..core.lens import LensCalibration
@@ -39,7 +41,7 @@ from ..core.methods import DriveTarget, RetargetMethod
 from ..core.profile import PerformerProfile
 from ..core.retarget import CharacterPose, Retargeter
 from ..core.tables import TABLE_NAMES, CorrespondenceTables
-from ..live import BridgeStatusListener, LiveReceiver
+from ..live import BridgeStatusListener, LiveReceiver, on_air
 from ..live.frame_lock import (
     MAX_CATCH_UP,
     MAX_REPLAY,
@@ -78,7 +80,7 @@ class LiveStatus:
     ``control``: the control channel's one line (:mod:`.live_control`).
     """
 
-    state: str = "stopped"  # stopped, waiting, live, error
+    state: str = "stopped"  # stopped, waiting, live, holding, no signal, error (on_air)
     message: str = ""
     ticks: int = 0
     applied: int = 0
@@ -92,6 +94,8 @@ class LiveStatus:
     unknown_performers: dict[int, int] = field(default_factory=dict)
     unbound_performers: tuple[int, ...] = ()
     control: str = ""  # the control channel's line (a node's counts, a refused publish)
+    settings_error: str = ""  # a Live setting that could not be applied (the old value kept)
+    file_note: str = ""  # a file opened while live: what the session kept (see the handler)
 
     @property
     def timecode(self) -> str:
@@ -177,6 +181,18 @@ class LiveSession:
         self.control_log: list[str] = []
         self._grid_estimate = GridEstimate()
         self._next_link_check_ns = 0
+        # The truth told on air (:mod:`..live.on_air`): the last verdict, when a pose was
+        # last applied (local monotonic ns), capture -> shown of every show (bounded).
+        self.on_air = on_air.OnAir(on_air.STOPPED)
+        self.shown_latency = on_air.ShownLatency()
+        self.last_applied_ns: int | None = None
+        self._tick_now_ns = 0
+        # Called as follow(session, scene) first thing every tick: a session made from the
+        # Live settings re-reads them (:func:`.live_settings.follow_settings`), so an edit
+        # reaches it within one tick. None (``lucy live``, render nodes): the session keeps
+        # what it was made with.
+        self.follow = None
+        self.lens_settings_key: tuple | None = None  # what the follow last built the lens of
 
     # -- characters --------------------------------------------------------------------
     @property
@@ -246,6 +262,7 @@ class LiveSession:
             self.bridge_status.stop()
             self.bridge_status = None
         self.status.state = "stopped"
+        self.on_air = on_air.OnAir(on_air.STOPPED)
 
     def forget_scene(self) -> None:
         """After undo or a file load: read the rigs afresh on the next tick (by name;
@@ -291,6 +308,50 @@ class LiveSession:
         if grid is None:
             return frame_seconds(scene)
         return self.frame_lock.seconds_to_next(grid, time.time_ns())
+
+    # -- what the panel and the summary say (:mod:`..live.on_air`) -------------------
+    def capture_to_shown(self, now_ns: int | None = None) -> tuple[float | None, float | None, int]:
+        """(median ms, p95 ms, shows) of capture -> shown over the last second: the moment
+        each pose was written minus its frame's capture (free) or studio (locked) time."""
+        now = time.monotonic_ns() if now_ns is None else now_ns
+        return self.shown_latency.last_second(now)
+
+    def on_air_line(self, now_ns: int | None = None) -> str:
+        """The one on-air line: live, holding the last pose since T, no signal, waiting,
+        error or stopped (the last tick's verdict, its times counted to ``now_ns``)."""
+        now = time.monotonic_ns() if now_ns is None else now_ns
+        state = self.status.state
+        if state in (on_air.LIVE, on_air.HOLDING, on_air.NO_SIGNAL, on_air.ERROR):
+            return self.on_air.line(now)
+        message = self.status.message
+        return f"{state}: {message}" if message else state
+
+    def device_lines(self, now_ns: int | None = None) -> list[on_air.DeviceLine]:
+        """Every device's health (:func:`..live.on_air.device_lines`): the first
+        character's body points, camera and strain, and the bridge's own status of each
+        device."""
+        now = time.monotonic_ns() if now_ns is None else now_ns
+        performer = self.primary.performer
+        stats = self.receiver.stats(now, performer=performer)
+        latest = self.bridge_status.latest() if self.bridge_status is not None else None
+        table, age = (None, None) if latest is None else (latest[0], time.monotonic() - latest[1])
+        return on_air.device_lines(
+            stats.point_status,
+            stats.strain_status,
+            stats.camera_status,
+            self.receiver.newest_of(performer),
+            table,
+            age,
+        )
+
+    def truth_summary(self, now_ns: int | None = None) -> dict:
+        """The on-air state, devices and capture -> shown as plain data (``lucy live
+        --summary``; :func:`..live.on_air.summary`)."""
+        now = time.monotonic_ns() if now_ns is None else now_ns
+        result = on_air.summary(self.on_air, self.device_lines(now), self.shown_latency, now)
+        result["on_air"] = self.status.state
+        result["on_air_line"] = self.on_air_line(now)
+        return result
 
     # -- recording (:mod:`.live_recording`) --------------------------------------------
     def start_recording(self, path) -> None:
@@ -495,6 +556,8 @@ class LiveSession:
         epoch). Free: ``now_ns`` (default: ``time.monotonic_ns()``) minus the delays."""
         self.status.ticks += 1
         try:
+            if self.follow is not None:
+                self.follow(self, scene or bpy.context.scene)
             if self.control is not None:
                 live_control.apply_control(self)  # a node: the operator's state first
             applied = self._tick(scene or bpy.context.scene, now_ns, studio_now_ns)
@@ -505,6 +568,7 @@ class LiveSession:
             self.status.state = "error"
             self.status.last_error = f"{type(error).__name__}: {error}"
             self.status.message = self.status.last_error
+            self.on_air = on_air.OnAir.error(self.status.message)
             return False
 
     def _ready_characters(self, scene: bpy.types.Scene) -> list | None:
@@ -519,6 +583,7 @@ class LiveSession:
             if arm_obj is None:
                 self.status.state = "error"
                 self.status.message = f"no armature named {character.rig_name!r} in this file"
+                self.on_air = on_air.OnAir.error(self.status.message)
                 return None
             if character.profile is None:
                 character.profile = self._profile_from_bridge(character.performer)
@@ -560,6 +625,7 @@ class LiveSession:
         if ready is None:
             return False
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
+        self._tick_now_ns = now_ns
         self._check_link(now_ns)
         grid = self.frame_grid() if self.lock_to_studio else None
         self.status.locked = grid is not None
@@ -586,7 +652,7 @@ class LiveSession:
                 return pose, receiver.camera_at(lens_time, performer) or pose
             return pose, pose
 
-        return self._show(scene, ready, sample_of, cameras)
+        return self._show(scene, ready, sample_of, cameras, receiver.capture_time_for(0.0, now_ns))
 
     def _tick_locked(
         self, scene: bpy.types.Scene, ready: list, grid: FrameGrid, studio_now_ns: int
@@ -618,10 +684,9 @@ class LiveSession:
             while grid.instant_ns(first, delays.body_frames) < span[0]:
                 first += 1
             plan = replace(plan, missed=tuple(range(max(first, frame - MAX_REPLAY), frame)))
-        silent_s = receiver.seconds_since_newest() or 0.0
-        if silent_s > receiver.lost_after_s:  # the stream has stopped: nothing new to show
-            status.state = "waiting"
-            status.message = f"no frames for {silent_s:.1f} s"
+        verdict = self._judge(usable_points=POINT_COUNT)  # the age alone: no sample yet
+        if not verdict.show:  # the stream has stopped: nothing new to show
+            self._hold(verdict)
             self.frame_lock.hold(late=False)
             return False
         if body_ns > span[1]:  # the body frame for this timecode has not arrived yet
@@ -654,7 +719,9 @@ class LiveSession:
                 return pose, receiver.camera_at_studio(lens_ns, performer) or pose
             return pose, pose
 
-        return self._show(scene, ready, sample_of, cameras, frame=plan.frame, late=late)
+        return self._show(
+            scene, ready, sample_of, cameras, studio_now_ns, frame=plan.frame, late=late
+        )
 
     def _catch_up(self, ready: list, grid: FrameGrid, plan: TickPlan) -> None:
         """Solve the frames the clock moved past without a tick (not shown), so that the
@@ -674,18 +741,54 @@ class LiveSession:
                     character.reset()  # the take's first pose: it starts like a take
                 character.solve(sample)
 
+    def _judge(self, usable_points: int) -> on_air.OnAir:
+        """The on-air verdict at this tick (:func:`..live.on_air.judge`)."""
+        now = self._tick_now_ns
+        age_s = self.receiver.seconds_since_newest(now)
+        return on_air.judge(
+            None if age_s is None else now - round(age_s * 1e9),
+            self.last_applied_ns,
+            usable_points,
+            now,
+            self.receiver.stale_after_s,
+            self.receiver.lost_after_s,
+        )
+
+    def _hold(self, verdict: on_air.OnAir) -> None:
+        """Show nothing new: the pose on screen stays; the status says why."""
+        self.on_air = verdict
+        self.status.state = verdict.state
+        self.status.message = verdict.line(self._tick_now_ns)
+
     def _show(
-        self, scene, ready: list, sample_of, cameras, frame: int | None = None, late: bool = False
+        self,
+        scene,
+        ready: list,
+        sample_of,
+        cameras,
+        clock_now_ns: int,
+        frame: int | None = None,
+        late: bool = False,
     ) -> bool:
         """Solve and write each character's sample (``sample_of(character)``), then the
-        camera (``cameras()`` -> pose, lens); count and time it."""
+        camera (``cameras()`` -> pose, lens); count and time it. Nothing is solved or
+        applied when the on-air verdict says hold (the stream stopped, or the first
+        character's frame has no usable body point); a character whose own frame has
+        none keeps its pose. ``clock_now_ns``: this tick's start on the frames' clock
+        (studio time locked, capture clock free), for capture -> shown."""
         clock = time.perf_counter
         started = clock()
         samples = [sample_of(character) for character, _arm in ready]
         if samples[0] is None:
             self.status.state = "waiting"
             self.status.message = "no frames yet"
+            self.on_air = on_air.OnAir(on_air.WAITING, reason="no frames yet")
             return False
+        verdict = self._judge(int(np.count_nonzero(samples[0].valid)))
+        if not verdict.show:
+            self._hold(verdict)
+            return False
+        samples = [s if s is not None and s.valid.any() else None for s in samples]
         aligned = clock()
         poses = []
         recording = self.recording
@@ -718,6 +821,14 @@ class LiveSession:
             "camera": clock() - written,
         }
         self.receiver.note_applied()
+        elapsed_ns = round((clock() - started) * 1e9)
+        shown_time = samples[0].studio_time_ns if frame is not None else samples[0].capture_time_ns
+        if shown_time is not None:
+            self.shown_latency.add(
+                self._tick_now_ns + elapsed_ns, clock_now_ns + elapsed_ns - shown_time
+            )
+        self.last_applied_ns = self._tick_now_ns
+        self.on_air = verdict
         self.status.applied += 1
         self.status.state = "live"
         self.status.message = ""

@@ -129,6 +129,8 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
         drive_camera=live.drive_camera,
         camera_name=live.camera.name if live.camera else None,
     )
+    session.follow = follow_settings  # edits reach the running session every tick
+    session.lens_settings_key = _lens_key(live)
     if live.control_address:  # the render nodes' control channel
         session.control = ControlPublisher(live.control_address, live.control_port)
     profiles = {item.performer: item.profile_json for item in live.performers}
@@ -137,6 +139,48 @@ def session_from_settings(scene: bpy.types.Scene) -> LiveSession:
             text = profiles.get(binding.performer)
             session.bind(binding.rig, binding.performer, _profile_from_json(text) if text else None)
     return session
+
+
+def _lens_key(live) -> tuple:
+    """Every setting the lens calibration is made of (cheap to compare each tick)."""
+    return (
+        live.zoom_min,
+        live.zoom_max,
+        live.focus_min,
+        live.focus_max,
+        live.sensor_width,
+        tuple(live.mount_offset),
+        live.nodal_shift_tele,
+        live.lens_tables_json,
+    )
+
+
+def follow_settings(session: LiveSession, scene: bpy.types.Scene) -> None:
+    """A running session made from the settings takes their edits (called first in every
+    tick, so within one tick): the three delays, the lens calibration (rebuilt only when
+    one of its settings changed), Drive Camera and Camera. Address, port and the
+    performers' rigs cannot change under a running session (Stop, then Start). A lens
+    setting that does not make a calibration keeps the one in use and says so in
+    ``session.status.settings_error`` (the body goes on)."""
+    live = scene.lucy.live
+    delays = LiveDelays(live.body_delay, live.camera_delay, live.lens_delay)
+    if delays != session.delays:
+        session.delays = delays
+    session.drive_camera = live.drive_camera
+    camera = live.camera.name if live.camera else None
+    if camera is not None and camera != session.camera.camera_name:
+        session.camera.camera_name = camera
+    key = _lens_key(live)
+    if key == session.lens_settings_key:
+        return
+    session.lens_settings_key = key
+    try:
+        lens = lens_from_settings(live)
+    except (LensTableError, ValueError, TypeError) as error:
+        session.status.settings_error = f"lens settings not applied: {error}"
+        return
+    session.status.settings_error = ""
+    session.lens = lens
 
 
 def store_profiles(scene: bpy.types.Scene, session: LiveSession) -> None:
