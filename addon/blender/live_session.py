@@ -264,6 +264,16 @@ class LiveSession:
         self.status.state = "stopped"
         self.on_air = on_air.OnAir(on_air.STOPPED)
 
+    def note_file_opened(self, path: str) -> None:
+        """Say, in :attr:`LiveStatus.file_note`, that ``path`` ("": a new file) was opened
+        while this session ran and what the session kept."""
+        name = path.replace("\\", "/").rsplit("/", 1)[-1] or "a new file"
+        where = f"{self.receiver.address}:{self.receiver.port}"
+        follows = "; its delays and lens apply now" if self.follow is not None else ""
+        self.status.file_note = (
+            f"{name} opened while live: the session goes on, listening on {where}{follows}"
+        )
+
     def forget_scene(self) -> None:
         """After undo or a file load: read the rigs afresh on the next tick (by name;
         Python references to the old file's data are dead)."""
@@ -894,12 +904,22 @@ def _redraw_sidebars() -> None:
 
 
 @persistent
-def after_load_or_undo(*_args) -> None:
+def after_load_or_undo(*args) -> None:
     """Persistent ``load_post``/``undo_post``/``redo_post`` handler: the running session
-    (which survives a file load) reads the rig afresh by name."""
+    (which survives a file load) reads the rig afresh by name.
+
+    A file opened while live (``load_post`` passes the path, a ``str``; undo passes the
+    scene) does not stop the session: on air, opening a file must not cut the picture,
+    and the studio's bridge keeps sending where the session listens. The session keeps
+    its address and port (a socket is not moved under a running show); the panel shows
+    that port, says when the opened file names another (it applies at the next Start)
+    and notes the file (:attr:`LiveStatus.file_note`)."""
     session = active_session()
-    if session is not None:
-        session.forget_scene()
+    if session is None:
+        return
+    session.forget_scene()
+    if args and isinstance(args[0], str):
+        session.note_file_opened(args[0])
 
 
 _HANDLER_LISTS = ("load_post", "undo_post", "redo_post")

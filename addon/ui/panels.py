@@ -67,25 +67,68 @@ class LUCY_PT_takes(bpy.types.Panel):
             layout.label(text=f"Baked: {action.name}", icon="CHECKMARK")
 
 
-STATUS_ICONS = {"ok": "CHECKMARK", "stale": "TIME", "lost": "CANCEL"}
+STATUS_ICONS = {"ok": "CHECKMARK", "stale": "TIME", "lost": "CANCEL", "none": "BLANK1"}
+ON_AIR_ICONS = {
+    "live": "REC",
+    "holding": "PAUSE",
+    "no signal": "CANCEL",
+    "error": "ERROR",
+    "waiting": "TIME",
+    "stopped": "BLANK1",
+}
 
 
 def live_status_line(session) -> str:
-    """One line for the panel: state, frames and applied per second, losses, latency."""
+    """One line for the panel: state, frames and applied per second, losses, and the
+    network's send -> arrival (the director's figure is capture -> shown: its own line)."""
     status = session.status
     if status.state in ("stopped", "error"):
         return f"{status.state}: {status.message}" if status.message else status.state
     stats = session.receiver.stats()
-    latency = (
+    transit = (
         f"{stats.transit_median_ms:.1f}/{stats.transit_p95_ms:.1f} ms"
         if stats.transit_median_ms is not None
         else "- ms"
     )
     line = (
         f"{stats.frames_per_s:.0f} fps in, {stats.applied_per_s:.0f} shown, "
-        f"lost {stats.lost_last_s}/s ({stats.lost} all), latency {latency}"
+        f"lost {stats.lost_last_s}/s ({stats.lost} all), send -> arrival {transit}"
     )
-    return f"{status.state}: {line}" + (f" - {status.message}" if status.message else "")
+    late = f" - {status.message}" if status.message and status.state == "live" else ""
+    return f"{status.state}: {line}{late}"
+
+
+def listening_lines(session, live) -> list[str]:
+    """Where the running session listens, and, when the settings name another address
+    or port (a file opened while live, an edit), that those apply at the next Start."""
+    receiver = session.receiver
+    running = f"{receiver.address}:{receiver.port}"
+    lines = [f"listening on {running}"]
+    if (live.address, live.port) != (receiver.address, receiver.port):
+        lines.append(
+            f"this file's Address/Port {live.address}:{live.port} apply at the next Start "
+            f"(the session listens on {running})"
+        )
+    return lines
+
+
+def draw_truth(layout, session) -> None:
+    """The on-air line, every device's health (the bridge's own status of each device
+    among them) and capture -> shown over the last second (:mod:`..live.on_air`)."""
+    import time
+
+    now = time.monotonic_ns()
+    layout.label(
+        text=f"on air: {session.on_air_line(now)}",
+        icon=ON_AIR_ICONS.get(session.status.state, "QUESTION"),
+    )
+    box = layout.box()
+    for line in session.device_lines(now):
+        box.label(text=line.text, icon=STATUS_ICONS.get(line.state, "QUESTION"))
+    layout.label(text=session.shown_latency.line(now), icon="TIME")
+    for note in (session.status.file_note, session.status.settings_error):
+        if note:
+            layout.label(text=note, icon="ERROR")
 
 
 def studio_clock_line(session) -> str:
@@ -179,10 +222,19 @@ class LUCY_PT_live(bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("lucy.live_load_profile", icon="FILE")
         row.operator("lucy.live_save_profile", icon="EXPORT")
+        # The delays, with or without a session: a running one takes an edit on its
+        # next tick (live_settings.follow_settings).
+        col = layout.column(align=True)
+        col.prop(live, "body_delay")
+        col.prop(live, "camera_delay")
+        col.prop(live, "lens_delay")
         if session is None:
             layout.operator("lucy.live_start", icon="PLAY")
             return
         layout.operator("lucy.live_stop", icon="PAUSE")
+        for index, line in enumerate(listening_lines(session, live)):
+            layout.label(text=line, icon="ERROR" if index else "NONE")
+        draw_truth(layout, session)
         layout.label(text=live_status_line(session))
         layout.label(text=studio_clock_line(session), icon="TIME")
         for line in performer_warnings(session):
@@ -196,10 +248,6 @@ class LUCY_PT_live(bpy.types.Panel):
         if any(replaced.values()):
             counts = ", ".join(f"{reason} {count}" for reason, count in replaced.items())
             layout.label(text=f"Readings held: {counts}", icon="ERROR")
-        col = layout.column(align=True)
-        col.prop(live, "body_delay")
-        col.prop(live, "camera_delay")
-        col.prop(live, "lens_delay")
         if session.receiver.recording:
             elapsed = session.recording_elapsed_s()
             layout.operator(

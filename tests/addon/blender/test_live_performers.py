@@ -104,12 +104,14 @@ def test_two_characters_follow_their_own_performers_and_a_stray_id_is_never_appl
     lucy = ext_module("rigs.build_lucy").build_lucy_rig(empty_scene)
     ben = build_armature(bpy, "Ben", humanoid("mixamo", "A"))
     session = live.LiveSession(lucy.name, port=0).start()
-    stream = Stream(ext_module, session.receiver.port, seconds=2.5)
+    # Long enough that the poses counted are those of frames that arrive: a stream that
+    # has stopped shows nothing new (holding, then no signal), even on a loaded machine.
+    stream = Stream(ext_module, session.receiver.port, seconds=4.0)
     profiles = stream.profiles(ext_module)
     session.profile = profiles[0]
     session.bind(ben.name, 1, profiles[1], target="fk")  # Ben has no IK controls
     try:
-        hips = _run(bpy, session, stream, seconds=3.0)
+        hips = _run(bpy, session, stream, seconds=4.5)
     finally:
         session.stop()
     status = session.status
@@ -163,7 +165,9 @@ def test_the_embedded_two_performer_studio_drives_two_characters_live(
     studio = (REPO / "bridge" / "studios" / "two-performers.toml").read_text()
     studio = studio.replace("port = 47474", f"port = {session.receiver.port}")
     (tmp_path / "studio.toml").write_text(studio.replace(":40000", f":{free_udp_port()}"))
-    command = ["run", "--config", "studio.toml", "--emulate", "--seconds", "4"]
+    # Seconds enough for the poses counted to be those of frames that arrive (the
+    # profiles come with the bridge's status): a stopped stream shows nothing new.
+    command = ["run", "--config", "studio.toml", "--emulate", "--seconds", "6"]
     bridge = subprocess.Popen(
         [sys.executable, "-m", "lucy_live.bridge", *command],
         cwd=tmp_path,
