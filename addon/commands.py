@@ -405,6 +405,7 @@ def live_file(
     interval = scene.render.fps_base / scene.render.fps
     poses = PoseLog(pose_log, session) if pose_log is not None else None
     seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
+    shown_per_s = []  # capture -> shown (median, p95 ms) a second, likewise
     stop = StopOnSignal().__enter__()  # Ctrl-C or SIGTERM: stop, then summarise
     try:
         start = time.monotonic()
@@ -413,6 +414,7 @@ def live_file(
         while time.monotonic() - start < seconds and not stop:
             if time.monotonic() >= next_stats:
                 seconds_stats.append(session.receiver.stats())
+                shown_per_s.append(session.capture_to_shown()[:2])
                 next_stats += 1.0
             applied = session.tick(scene)
             if record is not None and applied and not session.receiver.recording:
@@ -427,10 +429,14 @@ def live_file(
         stop.__exit__()
         summary = session.receiver.stop_recording() if session.receiver.recording else None
         stats = session.receiver.stats()
+        truth = session.truth_summary()  # the on-air state as the session ended, not "stopped"
         session.stop()
         if poses is not None:
             poses.write()
     result = _live_summary(session, stats, seconds_stats, scene, seconds)
+    # What the Live panel says (addon/live/on_air.py): on_air, on_air_line, devices,
+    # capture_to_shown_ms over the last second, and per second over the run.
+    result.update(truth, capture_to_shown_ms_per_s=shown_per_s)
     result["recorded"] = str(record) if summary is not None else None
     if publisher is not None:
         result["control"] = _control_summary(publisher, control, session)
