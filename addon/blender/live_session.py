@@ -78,6 +78,14 @@ class LiveStatus:
     performer id -> frames received for ids the bridge's cast does not name (never
     applied); ``unbound_performers``: ids in the cast that drive no rig here.
     ``control``: the control channel's one line (:mod:`.live_control`).
+
+    ``state`` is the on-air state (:mod:`..live.on_air`): ``live`` (the last tick applied
+    a pose), ``holding`` (the last pose stays: the frames stopped, or every body point is
+    stale or lost; nothing applied), ``no signal`` (no frame for ``lost_after_s``),
+    ``waiting`` (no frame yet, no profile, no frame for this timecode yet), ``error`` or
+    ``stopped``; :meth:`LiveSession.on_air_line` says it in one line with its times.
+    ``settings_error``: a Live setting the session could not take (the value in use is
+    kept); ``file_note``: a file was opened while this session ran, and what it kept.
     """
 
     state: str = "stopped"  # stopped, waiting, live, holding, no signal, error (on_air)
