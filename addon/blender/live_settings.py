@@ -24,6 +24,7 @@ from ..core.bindings import (
 )
 from ..core.delays import LiveDelays
 from ..core.lens import EncoderRange, LensCalibration, LensTable, LensTableError
+from ..core.methods import DriveTarget, RetargetMethod
 from ..core.profile import PerformerProfile
 from ..program.control import ControlPublisher
 from .live_session import LiveSession
@@ -158,7 +159,8 @@ def _lens_key(live) -> tuple:
 def follow_settings(session: LiveSession, scene: bpy.types.Scene) -> None:
     """A running session made from the settings takes their edits (called first in every
     tick, so within one tick): the three delays, the lens calibration (rebuilt only when
-    one of its settings changed), Drive Camera and Camera. Address, port and the
+    one of its settings changed), Drive Camera, Camera, and the method and drive target
+    (each rig prepared again for them). Address, port and the
     performers' rigs cannot change under a running session (Stop, then Start). A lens
     setting that does not make a calibration keeps the one in use and says so in
     ``session.status.settings_error`` (the body goes on)."""
@@ -167,6 +169,10 @@ def follow_settings(session: LiveSession, scene: bpy.types.Scene) -> None:
     if delays != session.delays:
         session.delays = delays
     session.drive_camera = live.drive_camera
+    method, target = RetargetMethod(live.method), DriveTarget(live.target)
+    if (method, target) != (session.method, session.target):
+        session.method, session.target = method, target
+        session.forget_scene()  # each rig prepared again, with the new solver or target
     camera = live.camera.name if live.camera else None
     if camera is not None and camera != session.camera.camera_name:
         session.camera.camera_name = camera

@@ -169,6 +169,12 @@ def test_edits_of_the_live_settings_reach_the_running_session_on_its_next_tick(
         settings.drive_camera = False
         live.timer_tick()
         assert session.drive_camera is False
+        # The method and the drive target: the rig is prepared again for them.
+        settings.method, settings.target = "naive", "fk"
+        live.timer_tick()
+        assert (session.method.value, session.target.value) == ("naive", "fk")
+        assert session.primary.prepared is not None
+        assert type(session.primary.solver).__name__ == "NaiveRetargeter"
         # A stored lens table that does not parse: the lens in use is kept, the panel's
         # line names the field, and the body goes on.
         lens = session.lens
