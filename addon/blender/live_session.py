@@ -194,6 +194,7 @@ class LiveSession:
         self.on_air = on_air.OnAir(on_air.STOPPED)
         self.shown_latency = on_air.ShownLatency()
         self.last_applied_ns: int | None = None
+        self.last_shown_frame: int | None = None  # locked: the studio frame last applied
         self._tick_now_ns = 0
         # Called as follow(session, scene) first thing every tick: a session made from the
         # Live settings re-reads them (:func:`.live_settings.follow_settings`), so an edit
@@ -336,9 +337,13 @@ class LiveSession:
 
     def on_air_line(self, now_ns: int | None = None) -> str:
         """The one on-air line: live, holding the last pose since T, no signal, waiting,
-        error or stopped (the last tick's verdict, its times counted to ``now_ns``)."""
+        error or stopped (the last tick's verdict, its times counted to ``now_ns``; locked,
+        holding and no signal name the timecode last shown)."""
         now = time.monotonic_ns() if now_ns is None else now_ns
         state = self.status.state
+        shown, rate = self.last_shown_frame, self.status.timecode_rate
+        if state in (on_air.HOLDING, on_air.NO_SIGNAL) and shown is not None and rate:
+            return f"{self.on_air.line(now)}; last shown {Timecode(shown, rate)}"
         if state in (on_air.LIVE, on_air.HOLDING, on_air.NO_SIGNAL, on_air.ERROR):
             return self.on_air.line(now)
         message = self.status.message
@@ -846,6 +851,8 @@ class LiveSession:
                 self._tick_now_ns + elapsed_ns, clock_now_ns + elapsed_ns - shown_time
             )
         self.last_applied_ns = self._tick_now_ns
+        if frame is not None:
+            self.last_shown_frame = frame
         self.on_air = verdict
         self.status.applied += 1
         self.status.state = "live"

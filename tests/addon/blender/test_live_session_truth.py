@@ -83,6 +83,13 @@ def test_after_the_bridge_dies_nothing_is_applied_and_the_state_says_so(
     assert "holding" in states, states
     assert states[-1] == "no signal", states
     assert line.startswith("no signal for ") and "the last pose" in line, line
+    if locked:  # and the timecode of the pose held
+        label = str(
+            ext_module("common.timecode").Timecode(
+                session.last_shown_frame, session.status.timecode_rate
+            )
+        )
+        assert line.endswith(f"; last shown {label}"), line
     assert stats.applied_per_s == 0 and stats.frames_per_s == 0
     # Capture -> shown while live: the body delay (frames at the studio's or the scene's
     # rate) plus the tick; far more than the 0.3 ms send -> arrival.
