@@ -420,19 +420,24 @@ def live_file(
     session.control = publisher
     poses = PoseLog(pose_log, session) if pose_log is not None else None
     seconds_stats = []  # one LinkStats a second: latency over the whole run, not the last
+    shown_per_s = []  # capture -> shown (median, p95 ms) a second, beside seconds_stats
     try:
         if record is not None:
             # From before the first datagram: a take needs no profile (a calibration take
             # is recorded without one) and no pose shown.
             session.start_recording(record)
-        _live_loop(session, scene, seconds, seconds_stats, report)
+        _live_loop(session, scene, seconds, (seconds_stats, shown_per_s), report)
     finally:
         summary = session.receiver.stop_recording() if session.receiver.recording else None
         stats = session.receiver.stats()
+        truth = session.truth_summary()  # the on-air state as the session ended, not "stopped"
         session.stop()
         if poses is not None:
             poses.write()
     result = _live_summary(session, stats, seconds_stats, scene, seconds)
+    # What the Live panel says (addon/live/on_air.py): on_air, on_air_line, devices,
+    # capture_to_shown_ms over the last second, and per second over the run.
+    result.update(truth, capture_to_shown_ms_per_s=shown_per_s)
     result["recorded"] = str(record) if summary is not None else None
     result["recording_error"] = summary.failure if summary is not None else ""
     result["last_error"] = result["last_error"] or result["recording_error"]
@@ -457,15 +462,17 @@ class RecordingError(OSError):
     the live session ran its time and the take holds the frames written before."""
 
 
-def _live_loop(session, scene, seconds: float, seconds_stats: list, report: Report) -> None:
+def _live_loop(session, scene, seconds: float, per_second: tuple[list, list], report: Report):
     """``lucy live``'s ticks for ``seconds`` (or until Ctrl-C or SIGTERM): locked, to each
     studio frame's target moment; free, at the scene's rate. A recording that stops
-    writing is reported at once (the session goes on)."""
+    writing is reported at once (the session goes on). ``per_second``: the lists that
+    gather the receiver's stats and capture -> shown (median, p95 ms) once a second."""
     import time
 
     from .blender.render_node import StopOnSignal
 
     interval = scene.render.fps_base / scene.render.fps
+    seconds_stats, shown_per_s = per_second
     told = False
     with StopOnSignal() as stop:
         start = time.monotonic()
@@ -474,6 +481,7 @@ def _live_loop(session, scene, seconds: float, seconds_stats: list, report: Repo
         while time.monotonic() - start < seconds and not stop:
             if time.monotonic() >= next_stats:
                 seconds_stats.append(session.receiver.stats())
+                shown_per_s.append(session.capture_to_shown()[:2])
                 next_stats += 1.0
             session.tick(scene)
             if not told and session.receiver.recording_failure:
