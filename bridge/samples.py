@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+from ..common import plausibility
 from ..common.rotation_floats import Quaternion, Vector, quat_normalise, quat_positive_w
 
 
@@ -199,29 +200,34 @@ class TrackerLimits:
     ``max_step_m`` and ``max_turn_deg``: the largest change between two consecutive
     records of one sensor (a real jump, after a drop-out or a reconnect, is accepted
     once a second record agrees with it); ``unit_tolerance``: the largest
-    ``abs(|q|^2 - 1)`` of a quaternion as the device sends it.
+    ``abs(|q|^2 - 1)`` of a quaternion as the device sends it (default: the shared
+    :data:`~lucy_live.common.plausibility.UNIT_TOLERANCE`, which the wire decoder holds
+    every frame to).
     """
 
     max_range_m: float = 5.0
     max_step_m: float = 0.5
     max_turn_deg: float = 90.0
-    unit_tolerance: float = 0.01
+    unit_tolerance: float = plausibility.UNIT_TOLERANCE
 
 
 @dataclass(frozen=True)
 class StrainLimits:
-    """Bend values in [0, 1]; ``max_step`` the largest change between two records."""
+    """Bend values in :data:`~lucy_live.common.plausibility.STRAIN_RANGE` ([0, 1]);
+    ``max_step`` the largest change between two records."""
 
     max_step: float = 0.6
 
 
 @dataclass(frozen=True)
 class CameraLimits:
-    """A camera head: ``max_angle_deg`` for pan and roll (tilt within +-90),
-    ``max_range_m`` from the tracking origin, largest change between two messages."""
+    """A camera head: ``max_angle_deg`` for pan and roll (tilt within
+    :data:`~lucy_live.common.plausibility.CAMERA_MAX_TILT_DEG`), ``max_range_m`` from the
+    tracking origin, largest change between two messages (defaults: the shared limits of
+    :mod:`lucy_live.common.plausibility`, which the wire decoder holds every frame to)."""
 
-    max_angle_deg: float = 360.0
-    max_range_m: float = 100.0
+    max_angle_deg: float = plausibility.CAMERA_MAX_ANGLE_DEG
+    max_range_m: float = plausibility.CAMERA_RANGE_M
     max_step_deg: float = 45.0
     max_step_m: float = 1.0
 
@@ -314,7 +320,7 @@ class Plausibility:
         values = record.values
         if not _finite(values):
             return "non-finite strain"
-        if any(not 0.0 <= v <= 1.0 for v in values):
+        if any(plausibility.strain_problem(v) is not None for v in values):
             return "strain outside 0..1"
         step = self.strain.max_step
 
@@ -328,7 +334,10 @@ class Plausibility:
         angles = (record.pan, record.tilt, record.roll)
         if not _finite(angles) or not _finite(record.position):
             return "non-finite camera value"
-        if abs(record.tilt) > 90.0 or max(abs(record.pan), abs(record.roll)) > limits.max_angle_deg:
+        if (
+            abs(record.tilt) > plausibility.CAMERA_MAX_TILT_DEG
+            or max(abs(record.pan), abs(record.roll)) > limits.max_angle_deg
+        ):
             return "camera angle outside its range"
         if math.hypot(*record.position) > limits.max_range_m:
             return "camera position outside the working range"

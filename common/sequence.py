@@ -14,6 +14,8 @@ from __future__ import annotations
 import enum
 from typing import Final
 
+from .plausibility import MAX_SEQUENCE_JUMP, MAX_TIME_JUMP_NS
+
 SEQUENCE_MODULUS: Final = 1 << 32
 _HALF: Final = 1 << 31
 DEFAULT_WINDOW: Final = 4096
@@ -27,6 +29,7 @@ class Arrival(enum.Enum):
     REPEATED = "repeated"  # a sequence number already received (a duplicate datagram)
     TOO_OLD = "too_old"  # behind, but further back than the window or the first frame
     RESTART = "restart"  # a new stream: sequence behind but capture time ahead
+    SUSPECT = "suspect"  # beyond plausibility (a jump far ahead): held, not yet believed
 
 
 class SequenceCounter:
@@ -34,9 +37,10 @@ class SequenceCounter:
 
     Invariants, per stream (between restarts): ``newest - first + 1 == in_order + late +
     lost`` where ``in_order`` counts NEWEST frames, and every frame fed is counted in
-    exactly one of ``in_order``, ``late``, ``repeated``, ``too_old`` (a RESTART frame
-    counts in ``in_order`` and ``restarts``). ``lost`` is sequence numbers skipped and not
-    (yet) filled; a gap more than ``window`` numbers behind the newest frame is final.
+    exactly one of ``in_order``, ``late``, ``repeated``, ``too_old``, ``suspect`` (a
+    RESTART frame counts in ``in_order`` and ``restarts``). ``lost`` is sequence numbers
+    skipped and not (yet) filled; a gap more than ``window`` numbers behind the newest
+    frame is final.
 
     A bridge that restarts numbers its frames from 0 again, and its send times
     (``time.monotonic_ns()`` read just before ``sendto``) keep increasing; so do its
@@ -46,6 +50,17 @@ class SequenceCounter:
     new stream (:attr:`Arrival.RESTART`) instead of counting as late or repeated. A
     genuinely late or repeated datagram always has older or equal times, because the
     bridge stamps and sends frames in sequence order (a duplicate is the same bytes).
+
+    One datagram must not capture the stream: a frame whose number jumps further ahead
+    than :data:`~.plausibility.MAX_SEQUENCE_JUMP` (or the window, if larger), or whose
+    capture or send time runs more than :data:`~.plausibility.MAX_TIME_JUMP_NS` ahead
+    of the newest frame's, is :attr:`Arrival.SUSPECT`: counted in :attr:`suspect`,
+    changing nothing else. Only the one newest suspect is remembered (bounded memory
+    under a flood); when the next suspect follows it (its number 1 to the window ahead,
+    its times no earlier and at most the time jump later), the two are a real jump (a
+    bridge back after a long outage, a clock stepped) and that frame starts a new stream
+    (:attr:`Arrival.RESTART`; nothing is counted lost for the jump). So :attr:`lost`
+    grows by at most :data:`~.plausibility.MAX_SEQUENCE_JUMP` per frame.
     """
 
     def __init__(self, window: int = DEFAULT_WINDOW) -> None:
@@ -65,6 +80,9 @@ class SequenceCounter:
         self.too_old = 0
         self.lost = 0
         self.restarts = 0
+        self.suspect = 0
+        self.max_jump = max(window, MAX_SEQUENCE_JUMP)
+        self._suspect: tuple[int, int, int] | None = None  # (number, capture, sent)
 
     def classify(
         self, sequence: int, capture_time_ns: int, sent_time_ns: int = 0
@@ -86,6 +104,9 @@ class SequenceCounter:
         if delta >= _HALF:
             delta -= SEQUENCE_MODULUS
         unwrapped = self.newest + delta
+        if self._jumped(delta, capture_time_ns, sent_time_ns):
+            return self._suspected(sequence, capture_time_ns, sent_time_ns)
+        self._suspect = None
         if delta > 0:
             skipped = delta - 1
             self.lost += skipped
@@ -115,6 +136,36 @@ class SequenceCounter:
             return Arrival.TOO_OLD, unwrapped, 0
         self.repeated += 1
         return Arrival.REPEATED, unwrapped, 0
+
+    def _jumped(self, delta: int, capture_time_ns: int, sent_time_ns: int) -> bool:
+        """Whether a frame ``delta`` numbers from the newest, with these times, jumps
+        beyond plausibility (see the class docstring)."""
+        return (
+            delta > self.max_jump
+            or capture_time_ns - self.newest_capture_ns > MAX_TIME_JUMP_NS
+            or sent_time_ns - self.newest_sent_ns > MAX_TIME_JUMP_NS
+        )
+
+    def _suspected(
+        self, sequence: int, capture_time_ns: int, sent_time_ns: int
+    ) -> tuple[Arrival, int, int]:
+        """A suspect frame: held (the newest one only), or, when it follows the held
+        one, the start of a new stream."""
+        held, self._suspect = self._suspect, (sequence, capture_time_ns, sent_time_ns)
+        if held is not None:
+            number, capture, sent = held
+            ahead = (sequence - number) & (SEQUENCE_MODULUS - 1)
+            if (
+                1 <= ahead <= self.window
+                and 0 <= capture_time_ns - capture <= MAX_TIME_JUMP_NS
+                and 0 <= sent_time_ns - sent <= MAX_TIME_JUMP_NS
+            ):
+                self._suspect = None
+                self.restarts += 1
+                self._begin(sequence, capture_time_ns, sent_time_ns)
+                return Arrival.RESTART, sequence, 0
+        self.suspect += 1
+        return Arrival.SUSPECT, sequence, 0
 
     def _begin(self, sequence: int, capture_time_ns: int, sent_time_ns: int) -> None:
         self.first = self.newest = sequence

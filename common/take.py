@@ -190,18 +190,23 @@ def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, in
     data = _read(path)
     if len(data) < FILE_HEADER.size:
         raise TakeError(f"{path}: {len(data)} bytes is too short for a take file header")
-    magic, version, _ = FILE_HEADER.unpack_from(data, 0)
+    magic, version, reserved = FILE_HEADER.unpack_from(data, 0)
     if magic != FILE_MAGIC or version != FORMAT_VERSION:
-        # A damaged file header in front of records that check is a take all the same;
-        # anything else is not a take (or a later format) and is refused.
-        first = _check_record(data, FILE_HEADER.size)
-        if first is None or first[0] not in (KIND_HEADER, KIND_HEADER_COPY):
+        # A damaged file header in front of a header record (or its copy) that checks is
+        # a take all the same, also when the header record itself is damaged too; anything
+        # else is not a take (or a later format) and is refused.
+        if _first_header_record(data) is None:
             if magic != FILE_MAGIC:
                 raise TakeError(f"{path}: bytes 0-7 are {magic!r}; expected {FILE_MAGIC!r}")
             raise TakeError(f"{path}: take format version {version}; this reader reads 1")
         report.header_damage = (
             f"file header damaged (bytes 0-11 are {data[: FILE_HEADER.size].hex()}); "
             "its records check and were read"
+        )
+    elif reserved != 0:
+        report.header_damage = (
+            f"file header damaged: bytes 10-11 (reserved) are {data[10:12].hex()}; "
+            "expected 0000 (the records check and were read)"
         )
     offset = FILE_HEADER.size
     end = len(data)
@@ -223,6 +228,23 @@ def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, in
         report.corrupt_records += 1
         report.skipped_bytes += hunt - offset
         offset = hunt
+
+
+HEADER_HUNT_BYTES = MAX_PAYLOAD + RECORD_HEAD.size + CRC.size
+"""How far past the file header a damaged take's header record (or its copy) is looked
+for: the copy follows the header record, which is at most one record long."""
+
+
+def _first_header_record(data: bytes) -> int | None:
+    """The offset of the first record that checks, when it is a header or header copy
+    and lies within :data:`HEADER_HUNT_BYTES` of the file header's end; else None."""
+    hunt = data.find(SYNC, FILE_HEADER.size, FILE_HEADER.size + 2 * HEADER_HUNT_BYTES)
+    while hunt >= 0:
+        record = _check_record(data, hunt)
+        if record is not None:
+            return hunt if record[0] in (KIND_HEADER, KIND_HEADER_COPY) else None
+        hunt = data.find(SYNC, hunt + 1, FILE_HEADER.size + 2 * HEADER_HUNT_BYTES)
+    return None
 
 
 def _read(path: Path) -> bytes:

@@ -34,6 +34,7 @@ from typing import Final
 
 import numpy as np
 
+from . import plausibility
 from . import timecode as timecodes
 from .body import BODY_POINTS, POINT_COUNT
 from .timecode import Timecode
@@ -370,6 +371,33 @@ def _check_framing(data: bytes) -> tuple[int, int]:
     return version, flags
 
 
+def _check_point(offset: int, point_id: int, position, orientation) -> None:
+    """Raise :class:`WireError` naming the bytes of a point (its record at ``offset``)
+    whose finite values are still implausible (:mod:`.plausibility`)."""
+    name = BODY_POINTS[point_id]
+    problem = plausibility.position_problem(position)
+    if problem is not None:
+        raise WireError(
+            f"bytes {offset + 4}-{offset + 15} (point {point_id} ({name}) position) {problem}"
+        )
+    problem = plausibility.quaternion_problem(orientation)
+    if problem is not None:
+        raise WireError(
+            f"bytes {offset + 16}-{offset + 31} (point {point_id} ({name}) orientation) {problem}"
+        )
+
+
+def _check_strain(offset: int, strain: np.ndarray) -> None:
+    """Raise :class:`WireError` naming the bytes of the first strain value (channels from
+    ``offset``) outside :data:`.plausibility.STRAIN_RANGE`."""
+    for k, value in enumerate(strain.tolist()):
+        problem = plausibility.strain_problem(value)
+        if problem is not None:
+            raise WireError(
+                f"bytes {offset + 4 * k}-{offset + 4 * k + 3} (strain channel {k}) {problem}"
+            )
+
+
 def decode(datagram: bytes | bytearray | memoryview) -> Frame:
     """Check and decode one datagram, v2 or v1 (a v1 frame decodes with
     ``studio_time_ns`` None, ``timecode`` None, ``performer`` 0); raises
@@ -403,6 +431,7 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
             raise WireError(
                 f"bytes {offset + 4}-{offset + 31} (point {point_id}) hold a non-finite value"
             )
+        _check_point(offset, point_id, (px, py, pz), (qw, qx, qy, qz))
         frame.positions[point_id] = (px, py, pz)
         frame.orientations[point_id] = (qw, qx, qy, qz)
         frame.status[point_id] = status
@@ -416,6 +445,7 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
             raise WireError(
                 f"bytes {offset}-{offset + 4 * n_strain - 1} (strain) hold a non-finite value"
             )
+        _check_strain(offset, frame.strain)
         offset += 4 * n_strain
     if flags & FLAG_CAMERA:
         (cid, status, _, pan, tilt, roll, x, y, z, zoom, focus, user, _) = CAMERA.unpack_from(
@@ -423,6 +453,9 @@ def decode(datagram: bytes | bytearray | memoryview) -> Frame:
         )
         if not all(math.isfinite(v) for v in (pan, tilt, roll, x, y, z)):
             raise WireError(f"bytes {offset + 4}-{offset + 39} (camera) hold a non-finite value")
+        problem = plausibility.camera_problem(pan, tilt, roll, (x, y, z))
+        if problem is not None:
+            raise WireError(f"bytes {offset + 4}-{offset + 39} (camera): {problem}")
         frame.camera = CameraState(cid, status, pan, tilt, roll, (x, y, z), zoom, focus, user)
     return frame
 
@@ -729,19 +762,37 @@ def _bad_v2_header(header: np.ndarray) -> np.ndarray:
 
 def _implausible(records: np.ndarray, layout: Layout) -> np.ndarray:
     """Stage 4: (R,) bool, records with an unknown point or status, a non-finite value,
-    or (v2) a timecode or performer :func:`decode` refuses."""
+    a finite value outside the shared limits (:mod:`.plausibility`: the studio volume,
+    unit quaternions, strain in 0..1, the camera's ranges), or (v2) a timecode or
+    performer :func:`decode` refuses. (NaN compares false, so "not within" catches it.)"""
     version, _, n_strain, flags = layout
     points = records["points"]
     bad = ((points["id"] >= POINT_COUNT) | (points["status"] > STATUS_LOST)).any(axis=1)
-    bad |= ~np.isfinite(points["position"]).all(axis=(1, 2))
-    bad |= ~np.isfinite(points["orientation"]).all(axis=(1, 2))
+    positions = points["position"].astype(np.float64)
+    orientations = points["orientation"].astype(np.float64)
+    volume = plausibility.STUDIO_VOLUME_M
+    bad |= ~(np.einsum("rpi,rpi->rp", positions, positions) <= volume * volume).all(axis=1)
+    unit = np.abs(np.einsum("rpi,rpi->rp", orientations, orientations) - 1.0)
+    bad |= ~(unit <= plausibility.UNIT_TOLERANCE).all(axis=1)
     if version == VERSION:
         bad |= _bad_v2_header(records["header"])
     if n_strain != 0xFF:
-        bad |= ~np.isfinite(records["strain"]).all(axis=1)
+        low, high = plausibility.STRAIN_RANGE
+        strain = records["strain"]
+        bad |= ~((strain >= low) & (strain <= high)).all(axis=1)
     if flags & FLAG_CAMERA:
-        bad |= ~np.isfinite(records["camera"]["angles"]).all(axis=1)
-        bad |= ~np.isfinite(records["camera"]["position"]).all(axis=1)
+        angles = records["camera"]["angles"]
+        limits = np.array(
+            [
+                plausibility.CAMERA_MAX_ANGLE_DEG,
+                plausibility.CAMERA_MAX_TILT_DEG,
+                plausibility.CAMERA_MAX_ANGLE_DEG,
+            ]
+        )
+        bad |= ~(np.abs(angles) <= limits).all(axis=1)
+        where = records["camera"]["position"].astype(np.float64)
+        reach = plausibility.CAMERA_RANGE_M
+        bad |= ~(np.einsum("ri,ri->r", where, where) <= reach * reach)
     return bad
 
 

@@ -26,7 +26,8 @@ def _frame(rng: np.random.Generator, i: int, uniform: bool = False) -> wire.Fram
     carried = np.ones(POINT_COUNT, bool) if uniform else rng.random(POINT_COUNT) < 0.8
     frame.status[carried] = rng.integers(0, 4, carried.sum())
     frame.positions = rng.normal(size=(7, 3))
-    frame.orientations = rng.normal(size=(7, 4))
+    orientations = rng.normal(size=(7, 4))  # unit quaternions: the decoder refuses others
+    frame.orientations = orientations / np.linalg.norm(orientations, axis=1, keepdims=True)
     frame.age_us[:] = rng.integers(0, 5000, 7)
     if uniform or rng.random() < 0.7:
         width = 9 if uniform else int(rng.integers(1, 12))
