@@ -229,8 +229,11 @@ class LiveSession:
         self.status.state = "waiting"
         self.status.message = f"listening on {self.receiver.port}"
         try:
+            # Status only from the host the frames come from: a forged one must not set
+            # the cast, the frame clock or a performer's profile.
+            receiver = self.receiver
             self.bridge_status = BridgeStatusListener(
-                self.receiver.port + 1, self.receiver.address
+                receiver.port + 1, receiver.address, source=lambda: receiver.sender
             ).start()
         except OSError as error:  # frames still work; only the bridge's status is missed
             self.bridge_status = None

@@ -3,7 +3,12 @@
 The bridge sends twice a second a JSON object describing its devices and, for virtual
 performers, their profiles. :class:`BridgeStatusListener` keeps the newest valid one on
 a daemon thread (never touching bpy); anything else that arrives is counted as
-malformed and dropped. Pure Python: no bpy.
+malformed and dropped, and a status from any host but the configured source (the host
+the frames come from) is counted as refused and never used. A profile in a status is
+held to the performer limits every profile is (:func:`..common.plausibility
+.profile_size_problem`: ``lucy calibrate``'s stature range and the segment shares); one
+outside them is left out of the cast (:meth:`BridgeStatusListener.implausible_profiles`
+counts them). Pure Python: no bpy.
 """
 
 from __future__ import annotations
@@ -14,7 +19,9 @@ import socket
 import struct
 import threading
 import time
+from collections.abc import Callable
 
+from ...common.plausibility import profile_size_problem
 from ...common.timecode import FrameGrid, Timecode, TimecodeError
 
 STATUS_FORMAT = "lucy-live.bridge-status"
@@ -25,15 +32,30 @@ class BridgeStatusListener:
     """Newest bridge status on ``address``:``port`` (the frame port + 1 by convention).
 
     ``latest()`` returns (dict, arrival monotonic seconds) or None; ``malformed`` counts
-    datagrams that were not a status object. ``start()``/``stop()`` as the receiver's."""
+    datagrams that were not a status object. ``start()``/``stop()`` as the receiver's.
 
-    def __init__(self, port: int, address: str = "127.0.0.1") -> None:
+    ``source``: the host a status is accepted from, or a callable giving it (e.g. the
+    live receiver's :attr:`~.receiver.LiveReceiver.sender`, the host the frames come
+    from; None while no frame has arrived), or None: any host (a listener on its own, as
+    ``lucy nodes`` has none). While a callable's host is not known yet, the newest status
+    is held and used once its host turns out to be the source's; a status from another
+    host is counted in ``refused`` and never used."""
+
+    def __init__(
+        self,
+        port: int,
+        address: str = "127.0.0.1",
+        source: str | Callable[[], str | None] | None = None,
+    ) -> None:
         self.address = address
         self.port = port
+        self.source = source
         self.malformed = 0
         self.received = 0
+        self.refused = 0
         self._lock = threading.Lock()
         self._latest: tuple[dict, float] | None = None
+        self._pending: tuple[str, dict, float] | None = None  # (host, status, arrival)
         self._grid_cache: tuple[object, FrameGrid | None] = (None, None)
         self._socket: socket.socket | None = None
         self._thread: threading.Thread | None = None
@@ -82,7 +104,7 @@ class BridgeStatusListener:
         sock = self._socket
         while not self._stopping.is_set():
             try:
-                data = sock.recv(MAX_STATUS_BYTES)
+                data, sender = sock.recvfrom(MAX_STATUS_BYTES)
             except TimeoutError:
                 continue
             except OSError:
@@ -91,22 +113,72 @@ class BridgeStatusListener:
                 status = json.loads(data.decode("utf-8"))
                 if not isinstance(status, dict) or status.get("format") != STATUS_FORMAT:
                     raise ValueError("not a bridge status object")
-            except (ValueError, UnicodeDecodeError):
+            except (ValueError, UnicodeDecodeError, RecursionError):
                 self.malformed += 1
                 continue
-            with self._lock:
+            self._offer(sender[0], status, time.monotonic())
+
+    def _source_host(self) -> str | None:
+        source = self.source
+        return source() if callable(source) else source
+
+    def _offer(self, host: str, status: dict, arrival: float) -> None:
+        """A status object from ``host``: kept when ``host`` is the source, held when the
+        source is not known yet, refused (counted) otherwise."""
+        expected = self._source_host() if self.source is not None else host
+        with self._lock:
+            if expected is None:
+                self._pending = (host, status, arrival)  # only the newest: bounded
+            elif host == expected:
                 self.received += 1
-                self._latest = (status, time.monotonic())
+                self._latest = (status, arrival)
+                self._pending = None
+            else:
+                self.refused += 1
 
     def latest(self) -> tuple[dict, float] | None:
+        """The newest status accepted and its arrival (monotonic seconds), or None."""
+        with self._lock:
+            pending = self._pending
+        if pending is not None:
+            expected = self._source_host()
+            if expected is not None:
+                with self._lock:
+                    if self._pending is pending:
+                        self._pending = None
+                        if pending[0] == expected:
+                            self.received += 1
+                            if self._latest is None or self._latest[1] < pending[2]:
+                                self._latest = (pending[1], pending[2])
+                        else:
+                            self.refused += 1
         with self._lock:
             return self._latest
 
     def performer_profiles(self) -> dict:
-        """Device name -> profile dict of the bridge's virtual performers (may be empty)."""
+        """Device name -> profile dict of the bridge's virtual performers (may be empty;
+        profiles outside the performer limits left out)."""
         latest = self.latest()
         performers = latest[0].get("performers") if latest else None
-        return performers if isinstance(performers, dict) else {}
+        if not isinstance(performers, dict):
+            return {}
+        return {name: p for name, p in performers.items() if plausible_profile(p) is not None}
+
+    def implausible_profiles(self) -> int:
+        """How many profiles the newest status carries that are outside the performer
+        limits (left out of :meth:`cast` and :meth:`performer_profiles`)."""
+        latest = self.latest()
+        if not latest:
+            return 0
+        table = latest[0]
+        entries = table.get("cast") if isinstance(table.get("cast"), list) else []
+        profiles = [e.get("profile") for e in entries if isinstance(e, dict)]
+        performers = table.get("performers")
+        if isinstance(performers, dict):
+            profiles += list(performers.values())
+        return sum(
+            1 for p in profiles if isinstance(p, dict) and p and plausible_profile(p) is None
+        )
 
     def timecode_now(self) -> Timecode | None:
         """The bridge's studio timecode now: its newest status's ``timecode.current``
@@ -152,23 +224,38 @@ class BridgeStatusListener:
         return cast_of(latest[0])
 
 
+def plausible_profile(profile) -> dict | None:
+    """``profile`` when it is a profile object within the performer limits
+    (:func:`..common.plausibility.profile_size_problem`), else None."""
+    if not isinstance(profile, dict) or not profile:
+        return None
+    if profile_size_problem(profile.get("height"), profile.get("segments")) is not None:
+        return None
+    return profile
+
+
 def cast_of(table: dict) -> dict[int, dict]:
     """The cast (performer id -> entry) of a status datagram or take header (see
-    :meth:`BridgeStatusListener.cast`); malformed entries are left out."""
+    :meth:`BridgeStatusListener.cast`); malformed entries are left out, and a profile
+    outside the performer limits (:func:`plausible_profile`) is None."""
     entries = table.get("cast")
     if isinstance(entries, list):
         cast = {}
         for entry in entries:
-            if isinstance(entry, dict) and isinstance(entry.get("id"), int):
-                profile = entry.get("profile")
+            if (
+                isinstance(entry, dict)
+                and isinstance(entry.get("id"), int)
+                and not isinstance(entry.get("id"), bool)
+            ):
+                devices = entry.get("devices")
                 cast[entry["id"]] = {
                     "name": str(entry.get("name", f"performer {entry['id']}")),
-                    "devices": list(entry.get("devices") or []),
-                    "profile": profile if isinstance(profile, dict) else None,
+                    "devices": list(devices) if isinstance(devices, list) else [],
+                    "profile": plausible_profile(entry.get("profile")),
                 }
         return cast
     performers = table.get("performers")
     profile = None
     if isinstance(performers, dict):
-        profile = next((p for p in performers.values() if isinstance(p, dict) and p), None)
+        profile = next((p for p in performers.values() if plausible_profile(p)), None)
     return {0: {"name": "performer", "devices": [], "profile": profile}}

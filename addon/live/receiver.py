@@ -153,6 +153,7 @@ class LiveReceiver:
         self._receive_errors = 0
         self._last_error = ""
         self._newest_arrival_ns: int | None = None
+        self._sender: str | None = None  # the host the stream's frames come from
         self._follow_offset_ns: int | None = None
         self._follow_estimated_ns: int | None = None
 
@@ -261,7 +262,7 @@ class LiveReceiver:
                 return
             for _ in range(BURST):
                 try:
-                    size, _ = sock.recvfrom_into(buffer)
+                    size, sender = sock.recvfrom_into(buffer)
                 except (BlockingIOError, InterruptedError):
                     break
                 except OSError as error:
@@ -273,7 +274,7 @@ class LiveReceiver:
                 arrival_ns = time.monotonic_ns()
                 arrival_studio_ns = time.time_ns()  # this machine's realtime (PTP/NTP) clock
                 try:
-                    self._take(bytes(view[:size]), arrival_ns, arrival_studio_ns)
+                    self._take(bytes(view[:size]), arrival_ns, arrival_studio_ns, sender[0])
                 except Exception as error:
                     # A bug must not end the thread: the link keeps running, visibly.
                     with self._lock:
@@ -284,7 +285,17 @@ class LiveReceiver:
         with self._lock:
             self._last_error = message[:300]
 
-    def _take(self, datagram: bytes, arrival_ns: int, arrival_studio_ns: int | None = None) -> None:
+    def _take(
+        self,
+        datagram: bytes,
+        arrival_ns: int,
+        arrival_studio_ns: int | None = None,
+        sender: str | None = None,
+    ) -> None:
+        """Decode, count and keep one datagram from ``sender`` (its host). A datagram
+        that does not decode (the wire's checks, the shared plausibility limits
+        included) and a frame the sequence counter holds as a suspect (numbers or times
+        beyond plausibility) are counted as malformed and dropped."""
         try:
             frame = wire.decode(datagram)
         except Exception:  # WireError, or anything a hostile datagram provokes
@@ -297,6 +308,12 @@ class LiveReceiver:
                 frame.sequence, frame.capture_time_ns, frame.sent_time_ns
             )
             counts = self._counts
+            if arrival is Arrival.SUSPECT:
+                self._malformed += 1
+                counts.add(Count.MALFORMED, arrival_ns)
+                return
+            if sender is not None and (self._sender is None or arrival is Arrival.RESTART):
+                self._sender = sender
             counts.add(Count.RECEIVED, arrival_ns)
             if skipped:
                 counts.add(Count.LOST, arrival_ns, skipped)
@@ -399,6 +416,14 @@ class LiveReceiver:
         with self._lock:
             self._applied += count
             self._counts.add(Count.APPLIED, now, count)
+
+    @property
+    def sender(self) -> str | None:
+        """The host (address) the stream comes from: the sender of its first frame (of
+        the newest stream after a restart), or None before any; the bridge's status
+        datagrams are accepted from this host only
+        (:class:`.bridge_status.BridgeStatusListener`'s ``source``)."""
+        return self._sender
 
     def newest(self) -> wire.Frame | None:
         """The newest frame received, of any performer (do not modify it), or None."""
