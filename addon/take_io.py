@@ -25,6 +25,10 @@ CAST_FORM = (
     '"cast": a list of {"id": 0..254, "name": "...", "devices": ["..."], '
     '"profile": {...} or null}, one entry per performer'
 )
+PERFORMERS_FORM = (
+    '"performers": an object of device name -> that device\'s performer calibration '
+    "(a profile object, or {} or null for none)"
+)
 
 
 class CastError(take_file.TakeError):
@@ -84,9 +88,7 @@ class Cast:
     def from_header(cls, header: dict, path: str | Path = "take") -> Cast:
         """The cast of a take header (see :data:`CAST_FORM`), or the one-performer fallback
         for a take without one. Raises :class:`CastError` naming the take and the field."""
-        performers = header.get("performers") or {}
-        if not isinstance(performers, dict):
-            performers = {}
+        performers = _performers(header, path)
         if "cast" not in header:
             found = next(((d, c) for d, c in performers.items() if c), None)
             member = CastMember(0, DEFAULT_PERFORMER_NAME, tuple(performers))
@@ -111,6 +113,32 @@ class Cast:
                 "expected one entry per performer"
             )
         return cls(tuple(sorted(members, key=lambda m: m.id)))
+
+
+def _performers(header: dict, path) -> dict:
+    """The header's ``"performers"`` (absent or null: none); :class:`CastError` naming
+    the take, the field and :data:`PERFORMERS_FORM` for anything but an object of
+    objects (or nulls)."""
+    performers = header.get("performers")
+    if performers is None:
+        return {}
+    if not isinstance(performers, dict):
+        raise CastError(
+            f"{path}: header 'performers' is {_shown(performers)}; expected {PERFORMERS_FORM}"
+        )
+    for device, calibration in performers.items():
+        if calibration is not None and not isinstance(calibration, dict):
+            raise CastError(
+                f"{path}: header 'performers' {device!r} is {_shown(calibration)}; "
+                f"expected {PERFORMERS_FORM}"
+            )
+    return performers
+
+
+def _shown(value) -> str:
+    """``value`` as an error message shows it: its repr, cut at 60 characters."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
 
 
 def _cast_member(entry, k: int, performers: dict, path) -> CastMember:

@@ -21,6 +21,7 @@ from typing import Final
 import numpy as np
 
 from ...common import rotation_arrays as quat
+from ...common.plausibility import profile_size_problem
 
 # The profile schema (format, segments, strain channels) is defined once, by the bridge
 # that writes profiles (bridge/performers/base.py, numpy only); this module reads it.
@@ -91,7 +92,9 @@ class PerformerProfile:
 
     @classmethod
     def from_dict(cls, data: dict) -> PerformerProfile:
-        """Parse and validate a profile dict; :class:`ProfileError` names the bad field."""
+        """Parse and validate a profile dict; :class:`ProfileError` names the bad field.
+        The height and segment lengths must be a performer's
+        (:func:`~lucy_live.common.plausibility.profile_size_problem`)."""
         if not isinstance(data, dict):
             raise ProfileError(
                 f"performer profile must be a JSON object, got {type(data).__name__}"
@@ -113,6 +116,11 @@ class PerformerProfile:
             if key not in raw_segments:
                 raise ProfileError(f"profile.segments.{key}: missing (metres)")
             segments[key] = _positive(raw_segments[key], f"profile.segments.{key}")
+        # The performer limits every profile is held to (lucy calibrate's stature range,
+        # each segment's share of it): a profile from a file, a take or the bridge alike.
+        problem = profile_size_problem(height, segments)
+        if problem is not None:
+            raise ProfileError(problem)
         raw_offsets = data.get("offsets") or {}
         offsets = {}
         for key in _OFFSETS:
