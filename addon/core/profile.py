@@ -21,7 +21,6 @@ from typing import Final
 import numpy as np
 
 from ...common import rotation_arrays as quat
-from ...common.plausibility import profile_size_problem
 
 # The profile schema (format, segments, strain channels) is defined once, by the bridge
 # that writes profiles (bridge/performers/base.py, numpy only); this module reads it.
@@ -33,6 +32,7 @@ from ...common.body import (
     STRAIN_CHANNELS,
     SensorSamples,
 )
+from ...common.plausibility import profile_size_problem
 
 _SEGMENT_LENGTHS: Final = ("upper_arm", "forearm", "thigh", "shank", "ankle_height", "foot_length")
 _OFFSETS: Final = (
