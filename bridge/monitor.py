@@ -15,7 +15,7 @@ import select
 import time
 
 from ..common import wire
-from ..common.sequence import SequenceCounter
+from ..common.sequence import Arrival, SequenceCounter
 from .text import printable
 from .transports import udp
 
@@ -62,7 +62,12 @@ class Monitor:
                 except wire.WireError:
                     self.bad += 1
                     continue
-                self.tracker.classify(frame.sequence, frame.capture_time_ns, frame.sent_time_ns)
+                arrival, _, _ = self.tracker.classify(
+                    frame.sequence, frame.capture_time_ns, frame.sent_time_ns
+                )
+                if arrival is Arrival.SUSPECT:  # a jump beyond plausibility: not shown
+                    self.bad += 1
+                    continue
                 self.last = frame
                 self.last_by_performer[frame.performer] = frame
                 self.window.append((time.monotonic(), frame))
