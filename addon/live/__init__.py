@@ -28,7 +28,8 @@ API (every name is exported here):
   ``stop()`` joins it and closes the socket and any recording (idempotent; the port is
   free again at once); ``with LiveReceiver(...) as receiver:`` does both. Read-backs:
   ``port`` (the bound one, for port 0), ``receive_buffer_bytes`` (SO_RCVBUF granted),
-  ``running``, ``recording``.
+  ``running``, ``recording``, ``sender`` (the host the stream's frames come from, None
+  before the first: the bridge's status is accepted from it only).
 - ``sample_at(capture_time_ns) -> LiveSample | None``: the frame at a bridge capture
   time, interpolated between the two ring frames around it (positions and strain linear,
   orientations slerp, camera angles along the shorter arc, position, zoom and focus
@@ -61,8 +62,10 @@ Clocks: capture and sent times on the wire are ``time.monotonic_ns()`` of the br
 machine (CLOCK_MONOTONIC on Linux); arrival times are ``time.monotonic_ns()`` here. With
 the bridge on this machine they are one clock, which ``clock="same-machine"`` assumes;
 ``clock="follow"`` estimates the offset from the frames instead. Exceptions never leave
-the thread: bad datagrams are counted as malformed, anything else as internal errors
-(``LinkStats.internal_errors``, ``last_error``).
+the thread: bad datagrams are counted as malformed (a frame outside the shared
+plausibility limits of :mod:`lucy_live.common.plausibility`, and one whose sequence
+number or times jump beyond plausibility, :attr:`Arrival.SUSPECT`, included), anything
+else as internal errors (``LinkStats.internal_errors``, ``last_error``).
 """
 
 from ...common.sequence import Arrival, SequenceCounter
