@@ -248,6 +248,10 @@ class LUCY_PT_live(bpy.types.Panel):
         if any(replaced.values()):
             counts = ", ".join(f"{reason} {count}" for reason, count in replaced.items())
             layout.label(text=f"Readings held: {counts}", icon="ERROR")
+        if session.receiver.recording_failure:  # a full disk: said at once, on air goes on
+            layout.label(
+                text=f"Recording stopped: {session.receiver.recording_failure}", icon="ERROR"
+            )
         if session.receiver.recording:
             elapsed = session.recording_elapsed_s()
             layout.operator(

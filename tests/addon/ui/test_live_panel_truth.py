@@ -89,8 +89,10 @@ def test_the_panel_shows_on_air_devices_latency_then_the_bridges_death(
         assert headline and headline[0].startswith("on air: no signal for "), labels
         assert "the last pose" in headline[0]
         assert not any(t.startswith("on air: live") for t, _icon in labels)
-        texts = [t for t, _icon in labels]
-        assert "capture -> shown: nothing shown in the last second" in texts, texts
+        # Shows stop once the newest frame is stale (0.25 s); no signal comes at 1 s, so
+        # the last second's window empties a moment later.
+        nothing = "capture -> shown: nothing shown in the last second"
+        _tick_until(live, lambda: nothing in [t for t, _icon in _labels(bpy)], seconds=3)
     finally:
         live.stop_session()
         process.kill()
@@ -127,3 +129,41 @@ def test_a_file_opened_while_live_shows_the_port_the_session_listens_on(
         assert not [t for t in texts if "next Start" in t], texts
     finally:
         live.stop_session()
+
+
+def test_a_recording_the_disk_refuses_is_said_on_the_panel_and_live_goes_on(
+    bpy, lucy_rig, tmp_path, ext_module
+):
+    """A file-size limit (RLIMIT_FSIZE, what a full disk does to a writer: a short write,
+    then an error; Python ignores SIGXFSZ) set once the take has a few frames: the panel
+    says the recording stopped and names the take, and the session stays live."""
+    import resource
+
+    live = ext_module("addon.blender.live_session")
+    settings = bpy.context.scene.lucy.live
+    settings.port = port = free_udp_port(pair=True)
+    assert bpy.ops.lucy.live_start() == {"FINISHED"}
+    session = live.active_session()
+    process = _bridge_to(tmp_path, port, 6)
+    take = tmp_path / "full.take"
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    try:
+        _tick_until(live, lambda: session.status.applied >= 5)
+        session.start_recording(take)
+        _tick_until(live, lambda: take.exists() and take.stat().st_size > 4096)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (take.stat().st_size + 2048, hard))
+        try:
+            _tick_until(live, lambda: bool(session.receiver.recording_failure), seconds=20)
+        finally:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        applied = session.status.applied
+        _tick_until(live, lambda: session.status.applied > applied + 5)
+        labels = _labels(bpy)
+        stopped = [t for t, icon in labels if t.startswith("Recording stopped: ")]
+        assert stopped and str(take) in stopped[0], labels
+        assert ("on air: live", "REC") in labels, labels
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        live.stop_session()
+        process.kill()
+        process.communicate()
