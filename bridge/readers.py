@@ -520,8 +520,10 @@ class VmcUdpReader(UdpReader):
                 )
             if packet.bones and any(k in packet.bones for k in point_keys):
                 # Points named after humanoid bones (Hips, LeftHand...): world poses by
-                # forward kinematics through the bones' local poses (only when asked for).
-                for bone, (position, orientation) in vmc.bone_world_poses(packet).items():
+                # forward kinematics through the bones' local poses (only when asked for),
+                # each checked against the working range as assembled.
+                assembled = vmc.assembled_poses(packet, self.parser.stats)
+                for bone, (position, orientation) in assembled.items():
                     out.append(PointUpdate(bone, position, orientation, ok, False))
             if packet.blend:
                 values = [packet.blend.get(f"strain{i}", 0.0) for i in range(STRAIN_CHANNEL_COUNT)]

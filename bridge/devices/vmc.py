@@ -105,6 +105,22 @@ def bone_world_poses(packet: VmcPacket) -> dict[str, tuple[Vector, Quaternion]]:
     return world
 
 
+def assembled_poses(packet: VmcPacket, stats: ParserStats) -> dict[str, tuple[Vector, Quaternion]]:
+    """:func:`bone_world_poses` of ``packet`` within the working range (``LIMITS``, m):
+    every link of a chain may be in range while the point it assembles is not (root, hips
+    and hand each 45 m along put the hand at 135 m), so the assembled points are checked
+    too. A bone outside (or not finite) is left out and counted in ``stats.rejected``."""
+    poses = {}
+    for name, (position, orientation) in bone_world_poses(packet).items():
+        if not all(math.isfinite(v) for v in (*position, *orientation)):
+            stats.count_rejected("assembled bone not finite")
+        elif math.hypot(*position) > LIMITS.max_range_m:
+            stats.count_rejected("assembled bone outside the working range")
+        else:
+            poses[name] = (position, orientation)
+    return poses
+
+
 def unity_to_blender_position(x: float, y: float, z: float) -> Vector:
     return (-x, -z, y)
 
@@ -157,7 +173,9 @@ LIMITS = TrackerLimits(max_range_m=50.0, max_step_m=1.0, max_turn_deg=120.0, uni
 between two frames of one tracker or bone (60 frames/s), a unit quaternion."""
 MAX_NAMES = 256
 """Trackers, bones or blend shapes one frame may name (VRM has about 60 blend shapes):
-a sender naming more is refused, so memory fed from the network stays bounded."""
+a sender naming more is refused, so memory fed from the network stays bounded. Blend
+shapes wait for their Apply (at most this many names), and a frame holds one Apply's: a
+second Apply before OK or T ends the frame, as a pose sent again does."""
 FRAME_ADDRESSES = ("/VMC/Ext/OK", "/VMC/Ext/T")
 POSE_ADDRESSES = {
     "/VMC/Ext/Tra/Pos": "trackers",
@@ -248,6 +266,11 @@ class VmcParser:
                 raise OscError(f"{address}: more than {MAX_NAMES} blend shapes before an Apply")
             self._pending_blend[name] = value
         elif address == "/VMC/Ext/Blend/Apply":
+            if packet.blend and self._pending_blend:
+                # Applied again: the sender's frame ended without OK or T (as a pose sent
+                # again says), so one frame never gathers more than one Apply's names.
+                self._complete(complete)
+                packet = self._pending
             packet.blend.update(self._pending_blend)
             self._pending_blend.clear()
         elif address == "/VMC/Ext/T":
