@@ -6,7 +6,8 @@ tracker record to the datagram is one conversion and one ``sendto``. A point tha
 been refreshed for ``stale_after_s`` is marked stale; a device that is disconnected has
 its points marked lost. A non-finite value is never taken: the update is refused and its
 reason counted in :attr:`Assembler.refused` (the parsers' plausibility checks should
-have caught it; this is the last line before the wire).
+have caught it; this is the last line before the wire), nor a position farther than
+:data:`STUDIO_RANGE_M` from the studio origin.
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ from ..common.timecode import Timecode
 
 N_POINTS = POINT_COUNT
 N_STRAIN = STRAIN_CHANNEL_COUNT
+STUDIO_RANGE_M = 1000.0
+"""The farthest a point may be from the studio origin (m): a transmitter within 100 m
+(``placement.MAX_TRANSMITTER_DISTANCE_M``) plus any device's working range is far inside
+it, and a float32 on the wire (3.4e38) far outside."""
 
 
 class Assembler:
@@ -70,6 +75,9 @@ class Assembler:
             if orientation is not None and not np.isfinite(orientation).all():
                 self._refuse("non-finite orientation")
                 return
+            if position is not None and np.dot(position, position) > STUDIO_RANGE_M**2:
+                self._refuse("position outside the studio")
+                return
             if position is not None:
                 self.positions[point] = position
             if orientation is not None:
@@ -84,11 +92,18 @@ class Assembler:
         orientations = np.asarray(orientations, dtype=float)
         valid = np.asarray(valid, dtype=bool)
         finite = np.isfinite(positions).all(axis=1) & np.isfinite(orientations).all(axis=1)
+        with np.errstate(invalid="ignore", over="ignore"):
+            inside = (positions * positions).sum(axis=1) <= STUDIO_RANGE_M**2
         with self._lock:
             refused = int((valid & ~finite).sum())
             if refused:
                 self.refused["non-finite point"] = self.refused.get("non-finite point", 0) + refused
-            use = valid & finite
+            outside = int((valid & finite & ~inside).sum())
+            if outside:
+                self.refused["point outside the studio"] = (
+                    self.refused.get("point outside the studio", 0) + outside
+                )
+            use = valid & finite & inside
             # Invalid readings may hold anything (NaN included): only usable ones are kept.
             self.positions[use] = positions[use]
             self.orientations[use] = orientations[use]

@@ -47,7 +47,7 @@ from ..common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT
 from ..common.rotation_floats import quat_from_euler_deg
 from ..common.timecode import RATE_FORMS, TIMECODE_FORM, Rate, Timecode, TimecodeError
 from . import readers, registry, studio_clock
-from .placement import Placement
+from .placement import MAX_TRANSMITTER_DISTANCE_M, Placement
 from .updates import BodyUpdate, CameraUpdate, PointUpdate
 
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
@@ -598,6 +598,13 @@ def _placement(source: str, prefix: str, table) -> Placement:
         raise _fail(source, prefix + "position", f"{position!r} is not 3 numbers", expected)
     scale = UNITS_M[units]
     position = tuple(float(v) * scale for v in position)
+    if not (_numbers(list(position), 3) and math.hypot(*position) <= MAX_TRANSMITTER_DISTANCE_M):
+        raise _fail(
+            source,
+            prefix + "position",
+            f"{table['position']!r} {units} is too far",
+            f"within {MAX_TRANSMITTER_DISTANCE_M:g} m of the studio origin",
+        )
     if "orientation" in table and "euler_deg" in table:
         raise _fail(source, prefix + "orientation", "given with euler_deg", "one of the two")
     if "euler_deg" in table:

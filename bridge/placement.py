@@ -11,6 +11,7 @@ transmitter-frame vectors into the studio frame, so that
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ..common.rotation_floats import (
@@ -29,6 +30,9 @@ from ..common.rotation_floats import (
 # standing performer inside a 72-inch Flock's full scale. Configurable per device.
 DEFAULT_TRANSMITTER_POSITION: Vector = (0.0, 0.0, 1.0)
 DEFAULT_TRANSMITTER_ORIENTATION: Quaternion = (0.0, 1.0, 0.0, 0.0)
+MAX_TRANSMITTER_DISTANCE_M = 100.0
+"""How far from the studio origin a transmitter may sit (m): a large hall, not 1e6 m
+(every frame that far away) or 1e39 m (beyond float32: frames the wire cannot carry)."""
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,15 @@ class Placement:
     orientation: Quaternion = DEFAULT_TRANSMITTER_ORIENTATION
 
     def __post_init__(self) -> None:
+        if not (
+            len(self.position) == 3
+            and all(math.isfinite(v) for v in self.position)
+            and math.hypot(*self.position) <= MAX_TRANSMITTER_DISTANCE_M
+        ):
+            raise ValueError(
+                f"transmitter position {tuple(self.position)} is not within "
+                f"{MAX_TRANSMITTER_DISTANCE_M:g} m of the studio origin: expected [x, y, z] in m"
+            )
         if not quat_has_direction(self.orientation):
             raise ValueError(
                 f"transmitter orientation {self.orientation} has no direction: expected a "

@@ -33,7 +33,9 @@ class Publisher:
         frame.sent_time_ns = time.monotonic_ns()
         try:
             datagram = wire.encode(frame)
-        except wire.WireError as error:
+        except (wire.WireError, OverflowError) as error:
+            # OverflowError: a finite value beyond float32 (the assembler refuses them;
+            # a frame that slipped by must not kill the clock's thread).
             reason = str(error)
             self.refused[reason] = self.refused.get(reason, 0) + 1
             return b""
