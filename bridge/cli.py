@@ -548,15 +548,22 @@ def _run_bridge(
             + (f" (last error: {printable(state.last_error)})" if state.last_error else ""),
             file=sys.stderr,
         )
-    # A take of a device that never delivered is all lost frames: say so in the status.
-    return 1 if silent else 0
+    # A take of a device that never delivered is all lost frames, and a take that could
+    # not be written (said when it happened) is short: either fails the run.
+    return 1 if silent or status["take_error"] else 0
 
 
 def _report_error(event: dict) -> None:
     # Each failure is reported the moment it happens (once per distinct message), not
     # only in the summary at the end; the device keeps being retried.
     event_name = event.get("event")
-    if event_name in ("error", "warning"):
+    if event_name == "take-failed":
+        print(
+            f"lucy-bridge: {printable(event.get('error'))}; frames go on being sent",
+            file=sys.stderr,
+            flush=True,
+        )
+    elif event_name in ("error", "warning"):
         print(
             f"lucy-bridge: {printable(event.get('device'))}: {printable(event.get('error'))}"
             + (" (retrying)" if event_name == "error" else ""),

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 
 from ..common import wire
-from ..common.take import TakeWriter
+from ..common.take import TakeError, TakeWriter
 from .transports import udp
 
 
@@ -26,6 +26,9 @@ class Publisher:
         self.send_errors = 0
         self.refused: dict[str, int] = {}  # frames the encoder refused, by reason
         self.last_latency_ns = 0
+        # Called with the TakeError when the take cannot be written (a full disk): the
+        # take stops, the frames go on being sent.
+        self.on_take_failed = None
 
     def publish(self, frame: wire.Frame, *, live: bool = True) -> bytes:
         """Encode, send and record one frame; returns the datagram (empty when the
@@ -47,7 +50,12 @@ class Publisher:
                 # Nobody listening (ICMP unreachable on loopback) must not stop the bridge.
                 self.send_errors += 1
         if self.take is not None:
-            self.take.append_frame(datagram)
+            try:
+                self.take.append_frame(datagram)
+            except TakeError as error:
+                self.take = None
+                if self.on_take_failed is not None:
+                    self.on_take_failed(error)
         return datagram
 
     def close(self) -> None:

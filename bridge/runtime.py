@@ -26,7 +26,7 @@ import serial
 
 from ..common import urls, wire
 from ..common.body import BODY_POINTS
-from ..common.take import TakeWriter, new_take_path
+from ..common.take import TakeError, TakeWriter, new_take_path
 from . import readers
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
@@ -249,6 +249,7 @@ class Bridge:
         self.on_event = []  # callbacks for every event, e.g. to report an error at once
         self.events: list[dict] = []
         self.take: TakeWriter | None = None
+        self.take_error: str | None = None  # why the take stopped (a full disk), once
         self._timecode_noted = False  # the take's first frame's timecode is in an event
         self._choose_clock()
         for runner in self.runners:
@@ -265,6 +266,7 @@ class Bridge:
         if take_path is not None:
             self.take = TakeWriter(take_path, self.take_header())
         self.publisher = Publisher(studio.address, studio.port, ttl=studio.ttl, take=self.take)
+        self.publisher.on_take_failed = self._take_failed
         self.status_port = studio.port + 1 if status_port is None else status_port
         self._status_socket = udp.open_sender(studio.address, self.status_port, ttl=studio.ttl)
         self._threads: list[threading.Thread] = []
@@ -343,10 +345,23 @@ class Bridge:
         event = {"time_ns": time.monotonic_ns(), **event}
         self.events.append(event)
         del self.events[:-200]  # bounded
-        if self.take is not None:
-            self.take.append_event(event)
+        if self.take is not None and self.take.failed is None:
+            try:
+                self.take.append_event(event)
+            except TakeError as error:
+                self._take_failed(error)
         for callback in self.on_event:
             callback(event)
+
+    def _take_failed(self, error: TakeError) -> None:
+        """The take cannot be written (a full disk): said once, in a ``take-failed``
+        event, the moment it happens; the frames go on being sent, and what the take
+        holds stays readable (``TakeWriter.failed``)."""
+        if self.take_error is not None:
+            return
+        self.take_error = str(error)
+        self.publisher.take = None
+        self.event({"event": "take-failed", "error": self.take_error})
 
     def emit(
         self,
@@ -498,6 +513,7 @@ class Bridge:
             "send_errors": self.publisher.send_errors,
             "refused": {**self.refused(), **self.publisher.refused},
             "out_of_order": self.out_of_order,
+            "take_error": self.take_error,
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
             "performers": self.performer_calibrations(),

@@ -20,6 +20,7 @@ for the next sync that checks (counted in :attr:`TakeReport.corrupt_records`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -95,6 +96,12 @@ def _record(kind: int, payload: bytes) -> bytes:
 class TakeWriter:
     """Writes a take as it is recorded. ``header`` is a JSON-compatible dict (the studio
     config and the performers' calibration); it is written, and flushed, before any frame.
+
+    A write the system refuses (a full disk, a file-size limit, an I/O error) raises a
+    :class:`TakeError` naming the take, the reason and the frames it holds, and the take
+    stops there: that error is kept in :attr:`failed`, every later append raises it at
+    once without touching the file, and what was written stays a take (at most its last
+    record torn, which the reader counts as truncated). :meth:`close` never raises.
     """
 
     def __init__(self, path: str | Path, header: dict, *, fsync_interval_s: float = 1.0):
@@ -114,23 +121,49 @@ class TakeWriter:
             ) from None
         except OSError as error:
             raise TakeError(f"{self.path}: cannot create the take: {error.strerror}") from None
-        self._write(
-            FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
-            + _record(KIND_HEADER, payload)
-            + _record(KIND_HEADER_COPY, payload)
-        )
-        os.fsync(self._fd)
-        self._last_sync = time.monotonic()
         self.frames = 0
+        self.failed: TakeError | None = None
+        try:
+            self._write(
+                FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
+                + _record(KIND_HEADER, payload)
+                + _record(KIND_HEADER_COPY, payload)
+            )
+            self._sync()
+        except TakeError:
+            # Not even the header: no take to keep (the file is this writer's own).
+            self.close()
+            with contextlib.suppress(OSError):
+                os.unlink(self.path)
+            raise
+        self._last_sync = time.monotonic()
 
     def _write(self, data: bytes) -> None:
         # os.write on an O_APPEND descriptor: no user-space buffer to lose on kill -9.
         # The lock keeps records whole when device threads log events beside frames.
         with self._lock:
+            if self.failed is not None:
+                raise self.failed
             view = memoryview(data)
-            while view:
-                written = os.write(self._fd, view)
-                view = view[written:]
+            try:
+                while view:
+                    written = os.write(self._fd, view)
+                    view = view[written:]
+            except OSError as error:
+                self._fail(error)
+
+    def _sync(self) -> None:
+        try:
+            os.fsync(self._fd)
+        except OSError as error:
+            self._fail(error)
+
+    def _fail(self, error: OSError) -> None:
+        self.failed = TakeError(
+            f"{self.path}: cannot write the take: {error.strerror or error} (it holds "
+            f"{self.frames} frames; recording stopped there)"
+        )
+        raise self.failed from None
 
     def append_frame(self, datagram: bytes) -> None:
         """Append one wire-format datagram (as published)."""
@@ -146,13 +179,17 @@ class TakeWriter:
     def _maybe_sync(self) -> None:
         now = time.monotonic()
         if now - self._last_sync >= self.fsync_interval_s:
-            os.fsync(self._fd)
             self._last_sync = now
+            self._sync()
 
     def close(self) -> None:
+        """Flush and close; a failure here is kept in :attr:`failed`, never raised."""
         if self._fd >= 0:
-            os.fsync(self._fd)
-            os.close(self._fd)
+            if self.failed is None:
+                with contextlib.suppress(TakeError):
+                    self._sync()
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
             self._fd = -1
 
     def __enter__(self) -> TakeWriter:
