@@ -106,6 +106,7 @@ class ResyncingParser:
     _in_sync: bool = True
     record_start: bytes | int = b""
     tracker_limits: TrackerLimits | None = None  # a device's own limits (class attribute)
+    record_rate_hz: float | None = None  # records per second of one sensor, when known
     strain_limits: StrainLimits | None = None
     camera_limits: CameraLimits | None = None
     _plausibility: Plausibility | None = None
@@ -171,7 +172,11 @@ class ResyncingParser:
         checker = self._plausibility
         if checker is None:
             checker = self._plausibility = Plausibility(
-                self.stats, self.tracker_limits, self.strain_limits, self.camera_limits
+                self.stats,
+                self.tracker_limits,
+                self.strain_limits,
+                self.camera_limits,
+                record_rate_hz=self.record_rate_hz,
             )
         checker.stats = self.stats  # a reader may hand its stats to a fresh parser
         return checker.check(record, key)
@@ -206,6 +211,15 @@ class TrackerLimits:
     max_step_m: float = 0.5
     max_turn_deg: float = 90.0
     unit_tolerance: float = 0.01
+    max_turn_deg_per_s: float | None = None
+    """With the sensor's record rate (``Plausibility(record_rate_hz=...)``): the largest
+    turn per record is also at most this over the rate (degrees per second)."""
+
+    def turn_per_record_deg(self, record_rate_hz: float | None) -> float:
+        """The largest turn between two records of one sensor (degrees)."""
+        if self.max_turn_deg_per_s is None or not record_rate_hz:
+            return self.max_turn_deg
+        return min(self.max_turn_deg, self.max_turn_deg_per_s / record_rate_hz)
 
 
 @dataclass(frozen=True)
@@ -246,8 +260,11 @@ class Plausibility:
         tracker: TrackerLimits | None = None,
         strain: StrainLimits | None = None,
         camera: CameraLimits | None = None,
+        *,
+        record_rate_hz: float | None = None,
     ) -> None:
         self.stats = stats
+        self.record_rate_hz = record_rate_hz  # of one sensor: the rate-aware turn limit
         self.tracker = tracker or TrackerLimits()
         self.strain = strain or StrainLimits()
         self.camera = camera or CameraLimits()
@@ -296,7 +313,8 @@ class Plausibility:
                 return "orientation not a unit quaternion", record
             orientation = quat_positive_w(quat_normalise(orientation))
             record = record._replace(orientation=orientation)
-        cos_half = math.cos(math.radians(limits.max_turn_deg) / 2.0)
+        turn_deg = limits.turn_per_record_deg(self.record_rate_hz)
+        cos_half = math.cos(math.radians(turn_deg) / 2.0)
 
         def jumped(a, b) -> bool:
             (pa, qa), (pb, qb) = a, b

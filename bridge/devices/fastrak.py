@@ -40,11 +40,22 @@ CM_M = 0.01
 RECORD_TYPE = ord("0")
 MAX_STATIONS = 4
 DEFAULT_OUTPUT_LIST = (2, 4, 1)
+RECORDS_PER_S = 120.0
+"""The unit's update rate, shared by its active stations (1: 120 Hz, 4: 30 Hz each)."""
 LIMITS = TrackerLimits(
-    max_range_m=4.6, max_step_m=0.5, max_turn_deg=90.0, unit_tolerance=UNIT_TOLERANCE
+    max_range_m=4.6,
+    max_step_m=0.5,
+    max_turn_deg=90.0,
+    unit_tolerance=UNIT_TOLERANCE,
+    max_turn_deg_per_s=1000.0,
 )
 """FASTRAK's plausible readings: within 15 ft (4.6 m, the Long Ranger's reach) of the
-transmitter, at most 0.5 m and 90 degrees between two records of one station."""
+transmitter, at most 0.5 m and 90 degrees between two records of one station, and at
+most 1000 degrees a second at the station's record rate (8.3 degrees a record with one
+station, 33 with four; the fastest simulated motion turns 410 degrees a second)."""
+EULER_AGREEMENT_DEG = 1.0
+"""How far apart the Euler angles and the quaternion of one record may be, when both are
+listed (the same reading twice; ASCII prints them to 0.01 degree and 0.0001)."""
 
 
 @dataclass(frozen=True)
@@ -209,6 +220,8 @@ class FastrakParser(ResyncingParser):
                 self._make_decoder(output_list),
             )
         self._longest = max(length for length, _, _ in self._layouts.values())
+        self.record_rate_hz = RECORDS_PER_S / len(self.output_lists)  # per station
+        self._agree_cos_half = math.cos(math.radians(EULER_AGREEMENT_DEG) / 2.0)
 
     def _make_decoder(self, output_list: OutputList):
         # Offsets of each numeric item inside a record, and what it means.
@@ -278,8 +291,17 @@ class FastrakParser(ResyncingParser):
                     euler = values
         except ValueError:
             return None
-        if orientation is None and euler is not None:
-            orientation = quat_from_euler_deg(*euler)
+        if euler is not None:
+            from_euler = quat_from_euler_deg(*euler)
+            if orientation is None:
+                orientation = from_euler
+            elif abs(sum(a * b for a, b in zip(orientation, from_euler, strict=True))) < (
+                self._agree_cos_half
+            ):
+                # Both listed: one reading twice. A flip in either that keeps the framing
+                # (and the quaternion a unit one) shows as the two disagreeing.
+                self.stats.count_rejected("Euler angles and quaternion disagree")
+                return None
         return TrackerRecord(record[1] - 48, position, orientation, chr(record[2]))
 
 
