@@ -539,7 +539,8 @@ def _run_bridge(
         print(
             f"  {printable(device['name'])}: {device['records']} records, "
             f"{device['errors']} errors, {device['rejected']} refused as implausible, "
-            f"{device['connects']} connects",
+            f"{device['connects']} connects"
+            + (f", {device['over_rate']} cycles over the rate" if device["over_rate"] else ""),
             file=sys.stderr,
         )
     for state in silent:

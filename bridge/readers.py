@@ -57,6 +57,7 @@ class Reader:
     stations: list[int] = []  # station-keyed points (trackers): the stations read
     default_strain_slots: tuple[int, ...] = ()
     default_point_map: dict[str, str] = {}  # key -> body point name when none is configured
+    nominal_cycle_hz: float | None = None  # cycles/s the device sends as set up (None: any)
 
     def __init__(self, url: urls.DeviceUrl, spec) -> None:
         self.url = url
@@ -231,6 +232,8 @@ class FastrakReader(StationReader):
         self.parser = self._new_parser()
         self._cycle_station = self.stations[-1]
         self._check_at: float | None = None
+        # The unit's 120 records a second are shared by its stations: a cycle is one each.
+        self.nominal_cycle_hz = fastrak.RECORDS_PER_S / len(self.stations)
 
     CHECK_AFTER_S = 1.0
     """How long after the set-up the first records are checked against it."""
@@ -309,6 +312,7 @@ class LibertyReader(StationReader):
             self.parser = liberty.LibertyParser(self.items, model=model, stations=self.stations)
         except (ValueError, liberty.LibertyError) as error:
             raise urls.UrlError(f"{url.text}: list: {error} ({self.URL_FORM})") from None
+        self.nominal_cycle_hz = liberty.CYCLE_RATE_HZ[model]
 
     def initialise(self) -> None:
         for command in liberty.init_commands(self.items):
@@ -343,6 +347,7 @@ class FlockReader(StationReader):
         self.stations = list(range(1, self.birds + 1))
         self.parser = self._new_parser()
         self.rts_reset_done: bool | None = None
+        self.nominal_cycle_hz = flock.MEASUREMENT_RATE_HZ  # the set-up leaves it as it is
 
     def _new_parser(self):
         return flock.FlockParser(

@@ -47,6 +47,11 @@ BACKOFF_MAX_S = 2.0
 STATUS_INTERVAL_S = 0.5
 STATUS_MAGIC = "lucy-live.bridge-status"
 BURST_WINDOW_NS = 1_000_000  # clock frames stamped alike within this are one read's cycles
+OVER_RATE_FACTOR = 1.5
+"""A device sending more than this many times its ``nominal_cycle_hz`` over a second is
+over its rate: warned of once (until it is back under), its excess cycles counted in the
+status's ``over_rate``."""
+RATE_WINDOW_NS = 1_000_000_000
 
 
 @dataclass
@@ -60,6 +65,7 @@ class DeviceState:
     records: int = 0
     finished: bool = False
     merged: int = 0  # network clock readings too close to the previous frame to make one
+    over_rate: int = 0  # cycles beyond OVER_RATE_FACTOR x the device's nominal rate
     arrival_times: list[int] = field(default_factory=list)
 
 
@@ -80,6 +86,41 @@ class DeviceRunner(threading.Thread):
         network = isinstance(self.reader, readers.UdpReader)
         self._min_clock_gap_ns = int(0.5e9 / bridge.studio.rate_hz) if network else 0
         self._last_clock_ns: int | None = None
+        self._rate_window: list[int] = []  # [start ns, cycles] of the current second
+        self._over_rate_warned = False
+
+    def _count_cycles(self, cycles: int, arrival_ns: int) -> None:
+        """Count this read's cycles against the device's nominal rate: over
+        ``OVER_RATE_FACTOR`` times it for a second is warned of (once, until it is back
+        under) and the excess counted in ``state.over_rate``."""
+        nominal = self.reader.nominal_cycle_hz
+        if not nominal or not cycles:
+            return
+        window = self._rate_window
+        if not window:
+            window[:] = [arrival_ns, 0]
+        window[1] += cycles
+        elapsed_ns = arrival_ns - window[0]
+        if elapsed_ns < RATE_WINDOW_NS:
+            return
+        allowed = nominal * OVER_RATE_FACTOR * elapsed_ns / 1e9
+        excess = int(window[1] - allowed)
+        if excess > 0:
+            self.state.over_rate += excess
+            if not self._over_rate_warned:
+                rate = window[1] * 1e9 / elapsed_ns
+                self.bridge.event(
+                    {
+                        "event": "warning",
+                        "device": self.device.name,
+                        "error": f"{rate:.0f} cycles a second, over {OVER_RATE_FACTOR:g} x "
+                        f"the {nominal:g} it sends a second as set up (set faster? another "
+                        "unit?); it costs the bridge a core, and the excess is counted in "
+                        "over_rate",
+                    }
+                )
+        self._over_rate_warned = excess > 0
+        window.clear()
 
     def _clock(
         self, capture_ns: int, last_byte_ns: int | None, performance_s: float | None
@@ -116,6 +157,7 @@ class DeviceRunner(threading.Thread):
                 backoff = min(backoff * 2.0, BACKOFF_MAX_S)
                 continue
             backoff = BACKOFF_START_S
+            self._rate_window.clear()  # a set-up's pause is no cycle
             self.state.connected = True
             self.state.connects += 1
             bridge.event({"event": "connected", "device": self.device.name})
@@ -173,6 +215,7 @@ class DeviceRunner(threading.Thread):
         self.state.records += len(records)
         capture_ns = last_byte_ns = arrival_ns
         performance_s = None
+        cycles = 0
         for update in self.reader.updates(records, points):
             match update:
                 case PointUpdate(key, position, orientation, status, in_transmitter_frame):
@@ -195,8 +238,10 @@ class DeviceRunner(threading.Thread):
                     last_byte_ns = None
                     performance_s = time_s
                 case CycleEnd():
+                    cycles += 1
                     if self.is_clock:
                         self._clock(capture_ns, last_byte_ns, performance_s)
+        self._count_cycles(cycles, arrival_ns)
 
 
 class Bridge:
@@ -502,6 +547,7 @@ class Bridge:
                     "bytes_skipped": stats.bytes_skipped,
                     "rejected": getattr(stats, "rejected", 0),
                     "merged": runner.state.merged,
+                    "over_rate": runner.state.over_rate,
                     "clock": runner.is_clock,
                 }
             )

@@ -31,6 +31,9 @@ INCH_M = 0.0254
 MAX_ELEVATION_DEG = 90.1
 UNIT_TOLERANCE = 0.02  # |q|^2 - 1 of a quaternion as sent (14 bits per component)
 MAX_BIRDS = 14
+MEASUREMENT_RATE_HZ = 103.3
+"""The birds' measurement rate at power-on (cycles a second; the bridge's set-up leaves
+it unchanged): every cycle carries every bird."""
 LIMITS = TrackerLimits(
     max_range_m=3.7, max_step_m=0.5, max_turn_deg=90.0, unit_tolerance=UNIT_TOLERANCE
 )

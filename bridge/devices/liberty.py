@@ -28,6 +28,8 @@ from ..samples import (
 
 INCH_M = 0.0254
 PREAMBLES = {"liberty": b"LY", "patriot": b"PA", "latus": b"LU"}
+CYCLE_RATE_HZ = {"liberty": 240.0, "patriot": 60.0, "latus": 188.0}
+"""Cycles a second each model sends (every cycle carries every sensor; Latus *unconfirmed*)."""
 HEADER = struct.Struct("<2sBBBBh")
 MAX_STATIONS = 16
 ITEM_BYTES = {0: 1, 2: 12, 7: 16, 8: 4}
