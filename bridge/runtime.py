@@ -512,13 +512,22 @@ class Bridge:
         period = 1.0 / self.studio.rate_hz
         clock = next(r for r in self.runners if r.is_clock)
         wait = 0.1
+        failed = ""
         while not self.stopping.wait(wait):
             if time.monotonic_ns() - self._last_clock_ns < 2.5 * period * 1e9:
                 wait = 0.1
                 continue
             if not clock.reader.realtime:
                 continue  # a speed=max source stamps its own time; never mix clocks
-            self.emit(time.monotonic_ns(), from_clock=False)
+            try:
+                self.emit(time.monotonic_ns(), from_clock=False)
+            except Exception as error:
+                # A bug must not end the fallback clock (and with it --seconds): said
+                # once per distinct message, as a device's is.
+                message = f"internal error: {type(error).__name__}: {error}"
+                if message != failed:
+                    self.event({"event": "error", "device": "fallback clock", "error": message})
+                failed = message
             wait = period
 
     def _status_loop(self) -> None:

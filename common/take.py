@@ -135,7 +135,9 @@ class TakeWriter:
             self.close()
             with contextlib.suppress(OSError):
                 os.unlink(self.path)
-            raise
+            raise TakeError(
+                f"{self.path}: cannot write the take's header: {self._reason}; nothing recorded"
+            ) from None
         self._last_sync = time.monotonic()
 
     def _write(self, data: bytes) -> None:
@@ -159,8 +161,9 @@ class TakeWriter:
             self._fail(error)
 
     def _fail(self, error: OSError) -> None:
+        self._reason = error.strerror or str(error)
         self.failed = TakeError(
-            f"{self.path}: cannot write the take: {error.strerror or error} (it holds "
+            f"{self.path}: cannot write the take: {self._reason} (it holds "
             f"{self.frames} frames; recording stopped there)"
         )
         raise self.failed from None

@@ -116,7 +116,8 @@ def test_a_take_whose_header_cannot_be_written_is_refused_in_one_line(tmp_path):
     )
     assert process.returncode == 2, process.stderr
     (line,) = process.stderr.strip().splitlines()
-    assert str(out) in line and "cannot write the take" in line and "File too large" in line
+    assert str(out) in line and "cannot write the take's header" in line
+    assert "File too large" in line and not out.exists()
 
 
 @pytest.mark.parametrize("quiet", [False, True])

@@ -99,3 +99,35 @@ def test_the_assembler_refuses_points_beyond_the_studio_and_counts_them():
     assert (np.linalg.norm(frame.positions, axis=1) <= STUDIO_RANGE_M).all()
     assert frame.status[2] == wire.STATUS_LOST
     wire.decode(wire.encode(frame))
+
+
+def test_a_failing_frame_never_ends_the_fallback_clock_nor_hangs_seconds(tmp_path):
+    # Whatever raises while a frame is made (here a frame callback, for its first ten
+    # frames), the fallback clock goes on, says so once, and --seconds still ends.
+    import time
+
+    from lucy_live.bridge.runtime import Bridge
+
+    studio = config.loads(
+        f'[output]\nport = {free_udp_port()}\nrate_hz = 50\nclock = "strain"\n'
+        f'[[device]]\nname = "strain"\nurl = "adc://{tmp_path}/missing?channels=9"\n'
+    )
+    bridge = Bridge(studio, status_port=0, publish_live=False, seconds=1.0)
+    failures = []
+
+    def fail_at_first(frame) -> None:
+        if len(failures) < 10:
+            failures.append(frame.sequence)
+            raise RuntimeError("a callback's bug")
+
+    bridge.on_frame.append(fail_at_first)
+    started = time.monotonic()
+    bridge.start()
+    try:
+        assert bridge.wait(15), "--seconds never ended"
+    finally:
+        bridge.stop()
+    assert time.monotonic() - started < 10
+    assert len(failures) == 10 and bridge.frames > 40
+    errors = [e for e in bridge.events if e.get("device") == "fallback clock"]
+    assert len(errors) == 1 and "RuntimeError: a callback's bug" in errors[0]["error"]
