@@ -54,6 +54,12 @@ class TakeError(ValueError):
     """A file that is not a take, or a take that cannot be used; names file and offset."""
 
 
+class TakeWriteError(TakeError, OSError):
+    """A take the system will not write (a full disk, a file-size limit, an I/O error):
+    a :class:`TakeError` naming the take and the reason, and an ``OSError`` as the
+    failed write itself was, for callers that catch that."""
+
+
 SLATE_FORM = "letters, digits, '-', '_' or '.', not starting with '.' (at most 64)"
 _SLATE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}")
 
@@ -98,7 +104,8 @@ class TakeWriter:
     config and the performers' calibration); it is written, and flushed, before any frame.
 
     A write the system refuses (a full disk, a file-size limit, an I/O error) raises a
-    :class:`TakeError` naming the take, the reason and the frames it holds, and the take
+    :class:`TakeWriteError` (a ``TakeError`` and an ``OSError``) naming the take, the
+    reason and the frames it holds, and the take
     stops there: that error is kept in :attr:`failed`, every later append raises it at
     once without touching the file, and what was written stays a take (at most its last
     record torn, which the reader counts as truncated). :meth:`close` never raises.
@@ -122,7 +129,7 @@ class TakeWriter:
         except OSError as error:
             raise TakeError(f"{self.path}: cannot create the take: {error.strerror}") from None
         self.frames = 0
-        self.failed: TakeError | None = None
+        self.failed: TakeWriteError | None = None
         try:
             self._write(
                 FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
@@ -135,7 +142,7 @@ class TakeWriter:
             self.close()
             with contextlib.suppress(OSError):
                 os.unlink(self.path)
-            raise TakeError(
+            raise TakeWriteError(
                 f"{self.path}: cannot write the take's header: {self._reason}; nothing recorded"
             ) from None
         self._last_sync = time.monotonic()
@@ -162,7 +169,7 @@ class TakeWriter:
 
     def _fail(self, error: OSError) -> None:
         self._reason = error.strerror or str(error)
-        self.failed = TakeError(
+        self.failed = TakeWriteError(
             f"{self.path}: cannot write the take: {self._reason} (it holds "
             f"{self.frames} frames; recording stopped there)"
         )

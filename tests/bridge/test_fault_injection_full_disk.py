@@ -138,6 +138,7 @@ for i in range(4000):
     try:
         writer.append_frame(datagram) if {not quiet} else writer.append_event({{"i": i}})
     except TakeError as error:
+        assert isinstance(error, OSError)  # as the failed write was, for who catches that
         errors.append(str(error))
 writer.close()
 writer.close()
