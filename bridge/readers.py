@@ -527,7 +527,7 @@ class VmcUdpReader(UdpReader):
                 # Points named after humanoid bones (Hips, LeftHand...): world poses by
                 # forward kinematics through the bones' local poses (only when asked for),
                 # each checked against the working range as assembled.
-                assembled = vmc.assembled_poses(packet, self.parser.stats)
+                assembled = vmc.assembled_poses(packet, self.parser.plausibility)
                 for bone, (position, orientation) in assembled.items():
                     out.append(PointUpdate(bone, position, orientation, ok, False))
             if packet.blend:

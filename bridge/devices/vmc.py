@@ -105,19 +105,25 @@ def bone_world_poses(packet: VmcPacket) -> dict[str, tuple[Vector, Quaternion]]:
     return world
 
 
-def assembled_poses(packet: VmcPacket, stats: ParserStats) -> dict[str, tuple[Vector, Quaternion]]:
-    """:func:`bone_world_poses` of ``packet`` within the working range (``LIMITS``, m):
-    every link of a chain may be in range while the point it assembles is not (root, hips
-    and hand each 45 m along put the hand at 135 m), so the assembled points are checked
-    too. A bone outside (or not finite) is left out and counted in ``stats.rejected``."""
+def assembled_poses(
+    packet: VmcPacket, plausibility: Plausibility
+) -> dict[str, tuple[Vector, Quaternion]]:
+    """:func:`bone_world_poses` of ``packet`` that pass the limits (``LIMITS``) as
+    assembled: every link of a chain may be in range while the point it makes is not
+    (root, hips and hand each 45 m along put the hand at 135 m), and each link may move
+    under the step limit while the point moves three times as far. A bone outside the
+    working range, or jumping from its last assembled pose, is left out and counted in
+    the parser's ``stats`` (``plausibility``: the parser's own checker)."""
     poses = {}
     for name, (position, orientation) in bone_world_poses(packet).items():
-        if not all(math.isfinite(v) for v in (*position, *orientation)):
-            stats.count_rejected("assembled bone not finite")
-        elif math.hypot(*position) > LIMITS.max_range_m:
-            stats.count_rejected("assembled bone outside the working range")
-        else:
-            poses[name] = (position, orientation)
+        if math.isfinite(sum(position)) and math.hypot(*position) > LIMITS.max_range_m:
+            plausibility.stats.count_rejected("assembled bone outside the working range")
+            continue
+        record = plausibility.check(
+            TrackerRecord(0, position, orientation, " "), key=("assembled", name)
+        )
+        if record is not None:
+            poses[name] = (record.position, record.orientation)
     return poses
 
 
@@ -197,7 +203,7 @@ class VmcParser:
 
     def __init__(self) -> None:
         self.stats = ParserStats()
-        self._plausibility = Plausibility(self.stats, tracker=LIMITS)
+        self.plausibility = Plausibility(self.stats, tracker=LIMITS)  # also as assembled
         self._pending = VmcPacket()
         self._pending_blend: dict[str, float] = {}
 
@@ -242,7 +248,7 @@ class VmcParser:
                 table = getattr(packet, pose_table) if pose_table != "root" else None
             if table is not None and len(table) >= MAX_NAMES:
                 raise OscError(f"{address}: more than {MAX_NAMES} names in one frame")
-            record = self._plausibility.check(
+            record = self.plausibility.check(
                 TrackerRecord(0, position, orientation, " "), key=(pose_table, name)
             )
             if record is None:

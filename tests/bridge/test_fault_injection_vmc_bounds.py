@@ -134,3 +134,21 @@ def test_more_new_blend_names_in_one_applied_frame_than_the_bound_are_refused_an
     (frame,) = parser.feed_datagram(osc.encode_message("/VMC/Ext/OK", 1))
     assert len(frame.blend) == vmc.MAX_NAMES
     assert parser.stats.errors == 2 * vmc.MAX_NAMES
+
+
+def test_a_bone_chain_whose_links_each_step_under_the_limit_cannot_jump_the_point():
+    # Each link moves 0.9 m a frame (under the 1 m limit): the hand, three links out,
+    # 2.7 m a frame. As assembled that is a jump, refused and counted.
+    from lucy_live.bridge import registry
+    from lucy_live.bridge.updates import PointUpdate
+
+    reader = registry.make_reader("vmc+udp://127.0.0.1:9")
+    hands = []
+    for k in range(10):
+        packets = reader.parser.feed_datagram(_chain(0.9 * k, k / 60))
+        for update in reader.updates(packets, {"LeftHand": HAND_L}):
+            if isinstance(update, PointUpdate) and update.key == "LeftHand":
+                hands.append(update.position)
+    stats = reader.parser.stats
+    assert stats.details.get("jump between consecutive records", 0) >= 9
+    assert hands == [(0.0, 0.0, 0.0)]  # only the first, at rest
