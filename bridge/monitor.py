@@ -113,9 +113,11 @@ class Monitor:
                 if old is not None and span > 0:
                     per_s = (device.get("records", 0) - old.get("records", 0)) / span
                     rate = f" {per_s:.0f}/s"
+                over = device.get("over_rate")
                 parts.append(
                     f"{printable(device.get('name'), 40)}: {state}{rate} "
                     f"{device.get('records')} rec {device.get('errors')} err"
+                    + (f" {over} over rate" if over else "")
                 )
         return " | ".join(parts)
 
@@ -131,7 +133,7 @@ def _states(frame: wire.Frame) -> str:
     )
 
 
-_COUNTS = ("records", "errors", "bytes_skipped", "rejected", "connects", "failures")
+_COUNTS = ("records", "errors", "bytes_skipped", "rejected", "connects", "failures", "over_rate")
 
 
 def _checked_status(status) -> dict | None:

@@ -73,3 +73,48 @@ def test_each_serial_device_knows_the_rate_it_sends_at(url, hz):
 
     assert registry.make_reader(url).nominal_cycle_hz == (pytest.approx(hz) if hz else None)
     assert runtime.OVER_RATE_FACTOR == 1.5
+
+
+def test_cycles_over_the_rate_are_counted_from_their_arrival_times_and_shown_by_monitor():
+    # The runner's own path, deliver(), at arrival times 1 ms apart: a FASTRAK of one
+    # station (120 cycles a second) at 1000.
+    import time
+
+    from lucy_live.bridge import config
+    from lucy_live.bridge.monitor import Monitor
+    from lucy_live.bridge.runtime import Bridge
+    from lucy_live.bridge.samples import TrackerRecord
+
+    port = free_udp_port()
+    while True:  # the monitor needs port and port + 1
+        try:
+            monitor = Monitor("127.0.0.1", port)
+            break
+        except OSError:
+            port = free_udp_port()
+    studio = config.loads(
+        f'[output]\nport = {port}\n[[device]]\nname = "fastrak"\n'
+        'url = "fastrak:///dev/null?stations=1"\npoints = { 1 = "waist" }\n'
+    )
+    bridge = Bridge(studio, publish_live=False)
+    runner = bridge.runners[0]
+    record = TrackerRecord(1, (0.1, 0.0, 0.2), (1.0, 0.0, 0.0, 0.0))
+    start = time.monotonic_ns()
+    try:
+        for k in range(2002):  # two windows of a second, 1001 cycles each
+            runner.deliver([record], start + k * 1_000_000)
+        bridge.send_status()
+        deadline = time.monotonic() + 20
+        while monitor.status is None:
+            assert time.monotonic() < deadline
+            monitor.poll(0.05)
+        line = monitor.report_line()
+    finally:
+        bridge.stop()
+        monitor.close()
+    allowed = 120 * runtime.OVER_RATE_FACTOR  # a second
+    assert runner.state.over_rate == 2 * (1001 - allowed)
+    warnings = [e for e in bridge.events if e.get("event") == "warning"]
+    assert len(warnings) == 1 and "1001 cycles a second" in warnings[0]["error"]
+    # (no parser read them: the device's own record count is 0)
+    assert f"fastrak: DOWN 0 rec 0 err {runner.state.over_rate} over rate" in line
