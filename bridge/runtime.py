@@ -26,7 +26,7 @@ import serial
 
 from ..common import urls, wire
 from ..common.body import BODY_POINTS
-from ..common.take import TakeWriter, new_take_path
+from ..common.take import TakeError, TakeWriter, new_take_path
 from . import readers
 from .assemble import Assembler
 from .config import DeviceConfig, StudioConfig
@@ -47,6 +47,11 @@ BACKOFF_MAX_S = 2.0
 STATUS_INTERVAL_S = 0.5
 STATUS_MAGIC = "lucy-live.bridge-status"
 BURST_WINDOW_NS = 1_000_000  # clock frames stamped alike within this are one read's cycles
+OVER_RATE_FACTOR = 1.5
+"""A device sending more than this many times its ``nominal_cycle_hz`` over a second is
+over its rate: warned of once (until it is back under), its excess cycles counted in the
+status's ``over_rate``."""
+RATE_WINDOW_NS = 1_000_000_000
 
 
 @dataclass
@@ -60,6 +65,7 @@ class DeviceState:
     records: int = 0
     finished: bool = False
     merged: int = 0  # network clock readings too close to the previous frame to make one
+    over_rate: int = 0  # cycles beyond OVER_RATE_FACTOR x the device's nominal rate
     arrival_times: list[int] = field(default_factory=list)
 
 
@@ -80,6 +86,41 @@ class DeviceRunner(threading.Thread):
         network = isinstance(self.reader, readers.UdpReader)
         self._min_clock_gap_ns = int(0.5e9 / bridge.studio.rate_hz) if network else 0
         self._last_clock_ns: int | None = None
+        self._rate_window: list[int] = []  # [start ns, cycles] of the current second
+        self._over_rate_warned = False
+
+    def _count_cycles(self, cycles: int, arrival_ns: int) -> None:
+        """Count this read's cycles against the device's nominal rate: over
+        ``OVER_RATE_FACTOR`` times it for a second is warned of (once, until it is back
+        under) and the excess counted in ``state.over_rate``."""
+        nominal = self.reader.nominal_cycle_hz
+        if not nominal or not cycles:
+            return
+        window = self._rate_window
+        if not window:
+            window[:] = [arrival_ns, 0]
+        window[1] += cycles
+        elapsed_ns = arrival_ns - window[0]
+        if elapsed_ns < RATE_WINDOW_NS:
+            return
+        allowed = nominal * OVER_RATE_FACTOR * elapsed_ns / 1e9
+        excess = int(window[1] - allowed)
+        if excess > 0:
+            self.state.over_rate += excess
+            if not self._over_rate_warned:
+                rate = window[1] * 1e9 / elapsed_ns
+                self.bridge.event(
+                    {
+                        "event": "warning",
+                        "device": self.device.name,
+                        "error": f"{rate:.0f} cycles a second, over {OVER_RATE_FACTOR:g} x "
+                        f"the {nominal:g} it sends a second as set up (set faster? another "
+                        "unit?); it costs the bridge a core, and the excess is counted in "
+                        "over_rate",
+                    }
+                )
+        self._over_rate_warned = excess > 0
+        window.clear()
 
     def _clock(
         self, capture_ns: int, last_byte_ns: int | None, performance_s: float | None
@@ -116,6 +157,7 @@ class DeviceRunner(threading.Thread):
                 backoff = min(backoff * 2.0, BACKOFF_MAX_S)
                 continue
             backoff = BACKOFF_START_S
+            self._rate_window.clear()  # a set-up's pause is no cycle
             self.state.connected = True
             self.state.connects += 1
             bridge.event({"event": "connected", "device": self.device.name})
@@ -173,6 +215,7 @@ class DeviceRunner(threading.Thread):
         self.state.records += len(records)
         capture_ns = last_byte_ns = arrival_ns
         performance_s = None
+        cycles = 0
         for update in self.reader.updates(records, points):
             match update:
                 case PointUpdate(key, position, orientation, status, in_transmitter_frame):
@@ -195,8 +238,10 @@ class DeviceRunner(threading.Thread):
                     last_byte_ns = None
                     performance_s = time_s
                 case CycleEnd():
+                    cycles += 1
                     if self.is_clock:
                         self._clock(capture_ns, last_byte_ns, performance_s)
+        self._count_cycles(cycles, arrival_ns)
 
 
 class Bridge:
@@ -249,6 +294,7 @@ class Bridge:
         self.on_event = []  # callbacks for every event, e.g. to report an error at once
         self.events: list[dict] = []
         self.take: TakeWriter | None = None
+        self.take_error: str | None = None  # why the take stopped (a full disk), once
         self._timecode_noted = False  # the take's first frame's timecode is in an event
         self._choose_clock()
         for runner in self.runners:
@@ -265,6 +311,7 @@ class Bridge:
         if take_path is not None:
             self.take = TakeWriter(take_path, self.take_header())
         self.publisher = Publisher(studio.address, studio.port, ttl=studio.ttl, take=self.take)
+        self.publisher.on_take_failed = self._take_failed
         self.status_port = studio.port + 1 if status_port is None else status_port
         self._status_socket = udp.open_sender(studio.address, self.status_port, ttl=studio.ttl)
         self._threads: list[threading.Thread] = []
@@ -343,10 +390,23 @@ class Bridge:
         event = {"time_ns": time.monotonic_ns(), **event}
         self.events.append(event)
         del self.events[:-200]  # bounded
-        if self.take is not None:
-            self.take.append_event(event)
+        if self.take is not None and self.take.failed is None:
+            try:
+                self.take.append_event(event)
+            except TakeError as error:
+                self._take_failed(error)
         for callback in self.on_event:
             callback(event)
+
+    def _take_failed(self, error: TakeError) -> None:
+        """The take cannot be written (a full disk): said once, in a ``take-failed``
+        event, the moment it happens; the frames go on being sent, and what the take
+        holds stays readable (``TakeWriter.failed``)."""
+        if self.take_error is not None:
+            return
+        self.take_error = str(error)
+        self.publisher.take = None
+        self.event({"event": "take-failed", "error": self.take_error})
 
     def emit(
         self,
@@ -452,13 +512,22 @@ class Bridge:
         period = 1.0 / self.studio.rate_hz
         clock = next(r for r in self.runners if r.is_clock)
         wait = 0.1
+        failed = ""
         while not self.stopping.wait(wait):
             if time.monotonic_ns() - self._last_clock_ns < 2.5 * period * 1e9:
                 wait = 0.1
                 continue
             if not clock.reader.realtime:
                 continue  # a speed=max source stamps its own time; never mix clocks
-            self.emit(time.monotonic_ns(), from_clock=False)
+            try:
+                self.emit(time.monotonic_ns(), from_clock=False)
+            except Exception as error:
+                # A bug must not end the fallback clock (and with it --seconds): said
+                # once per distinct message, as a device's is.
+                message = f"internal error: {type(error).__name__}: {error}"
+                if message != failed:
+                    self.event({"event": "error", "device": "fallback clock", "error": message})
+                failed = message
             wait = period
 
     def _status_loop(self) -> None:
@@ -487,6 +556,7 @@ class Bridge:
                     "bytes_skipped": stats.bytes_skipped,
                     "rejected": getattr(stats, "rejected", 0),
                     "merged": runner.state.merged,
+                    "over_rate": runner.state.over_rate,
                     "clock": runner.is_clock,
                 }
             )
@@ -498,6 +568,7 @@ class Bridge:
             "send_errors": self.publisher.send_errors,
             "refused": {**self.refused(), **self.publisher.refused},
             "out_of_order": self.out_of_order,
+            "take_error": self.take_error,
             "devices": devices,
             "latency_median_us": latencies[len(latencies) // 2] / 1000 if latencies else None,
             "performers": self.performer_calibrations(),

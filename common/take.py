@@ -55,6 +55,16 @@ class TakeError(ValueError):
     """A file that is not a take, or a take that cannot be used; names file and offset."""
 
 
+class TakeWriteError(TakeError, OSError):
+    """A take the system will not write (a full disk, a file-size limit, an I/O error):
+    a :class:`TakeError` naming the take and the reason, and an ``OSError`` as the
+    failed write itself was, for callers that catch that (with its ``errno``, and the
+    take as ``filename``)."""
+
+    def __str__(self) -> str:  # the message, not OSError's "[Errno N] strerror: file"
+        return str(self.args[0]) if self.args else ""
+
+
 SLATE_FORM = "letters, digits, '-', '_' or '.', not starting with '.' (at most 64)"
 _SLATE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}")
 
@@ -97,6 +107,13 @@ def _record(kind: int, payload: bytes) -> bytes:
 class TakeWriter:
     """Writes a take as it is recorded. ``header`` is a JSON-compatible dict (the studio
     config and the performers' calibration); it is written, and flushed, before any frame.
+
+    A write the system refuses (a full disk, a file-size limit, an I/O error) raises a
+    :class:`TakeWriteError` (a ``TakeError`` and an ``OSError``) naming the take, the
+    reason and the frames it holds, and the take
+    stops there: that error is kept in :attr:`failed`, every later append raises it at
+    once without touching the file, and what was written stays a take (at most its last
+    record torn, which the reader counts as truncated). :meth:`close` never raises.
     """
 
     def __init__(self, path: str | Path, header: dict, *, fsync_interval_s: float = 1.0):
@@ -118,21 +135,21 @@ class TakeWriter:
             raise TakeError(f"{self.path}: cannot create the take: {error.strerror}") from None
         self._size = 0  # bytes of whole records on disk: a failed write is cut back to it
         self.frames = 0
+        self.failed: TakeWriteError | None = None
         try:
             self._write(
                 FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
                 + _record(KIND_HEADER, payload)
                 + _record(KIND_HEADER_COPY, payload)
             )
-            os.fsync(self._fd)
-        except OSError as error:
-            # Not even the header fits (a full disk): no take, rather than a file that is not one.
-            os.close(self._fd)
-            self._fd = -1
+            self._sync()
+        except TakeError:
+            # Not even the header: no take to keep (the file is this writer's own).
+            self.close()
             with contextlib.suppress(OSError):
-                self.path.unlink()
-            raise TakeError(
-                f"{self.path}: cannot write the take's header: {error.strerror or error}"
+                os.unlink(self.path)
+            raise TakeWriteError(
+                f"{self.path}: cannot write the take's header: {self._reason}; nothing recorded"
             ) from None
         self._last_sync = time.monotonic()
 
@@ -143,6 +160,8 @@ class TakeWriter:
         take. os.write on an O_APPEND descriptor: no user-space buffer to lose on kill -9.
         The lock keeps records whole when device threads log events beside frames."""
         with self._lock:
+            if self.failed is not None:
+                raise self.failed
             view = memoryview(data)
             try:
                 while view:
@@ -151,8 +170,25 @@ class TakeWriter:
             except OSError as error:
                 with contextlib.suppress(OSError):
                     os.ftruncate(self._fd, self._size)
-                raise OSError(error.errno, error.strerror, str(self.path)) from None
+                self._fail(error)
             self._size += len(data)
+
+    def _sync(self) -> None:
+        try:
+            os.fsync(self._fd)
+        except OSError as error:
+            self._fail(error)
+
+    def _fail(self, error: OSError) -> None:
+        self._reason = error.strerror or str(error)
+        self.failed = TakeWriteError(
+            f"{self.path}: cannot write the take: {self._reason} (it holds "
+            f"{self.frames} frames; recording stopped there)"
+        )
+        # As the failed write's OSError: which error, and which file.
+        self.failed.errno, self.failed.strerror = error.errno, self._reason
+        self.failed.filename = str(self.path)
+        raise self.failed from None
 
     def append_frame(self, datagram: bytes) -> None:
         """Append one wire-format datagram (as published)."""
@@ -169,13 +205,7 @@ class TakeWriter:
         now = time.monotonic()
         if now - self._last_sync >= self.fsync_interval_s:
             self._last_sync = now
-            self._fsync()
-
-    def _fsync(self) -> None:
-        try:
-            os.fsync(self._fd)
-        except OSError as error:  # the disk could not keep what was written: say which take
-            raise OSError(error.errno, error.strerror, str(self.path)) from None
+            self._sync()
 
     @property
     def size_bytes(self) -> int:
@@ -183,14 +213,13 @@ class TakeWriter:
         return self._size
 
     def close(self) -> None:
-        """fsync and close (idempotent). The descriptor is closed even when the fsync
-        fails, whose ``OSError`` (naming the take) is raised after."""
-        if self._fd < 0:
-            return
-        try:
-            self._fsync()
-        finally:
-            os.close(self._fd)
+        """Flush and close; a failure here is kept in :attr:`failed`, never raised."""
+        if self._fd >= 0:
+            if self.failed is None:
+                with contextlib.suppress(TakeError):
+                    self._sync()
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
             self._fd = -1
 
     def __enter__(self) -> TakeWriter:

@@ -434,11 +434,9 @@ class LiveReceiver:
             writer, self._writer = self._writer, None
             if writer is None:
                 return None
-            try:
-                writer.close()
-            except OSError as error:
-                if not self._recording_failure:
-                    self._fail_recording(writer, error)
+            writer.close()  # never raises: a failed closing fsync is kept in writer.failed
+            if writer.failed is not None and not self._recording_failure:
+                self._fail_recording(writer, writer.failed)
             return RecordingSummary(
                 writer.path, self._recorded, self._recording_errors, self._recording_failure
             )

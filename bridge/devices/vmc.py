@@ -105,6 +105,28 @@ def bone_world_poses(packet: VmcPacket) -> dict[str, tuple[Vector, Quaternion]]:
     return world
 
 
+def assembled_poses(
+    packet: VmcPacket, plausibility: Plausibility
+) -> dict[str, tuple[Vector, Quaternion]]:
+    """:func:`bone_world_poses` of ``packet`` that pass the limits (``LIMITS``) as
+    assembled: every link of a chain may be in range while the point it makes is not
+    (root, hips and hand each 45 m along put the hand at 135 m), and each link may move
+    under the step limit while the point moves three times as far. A bone outside the
+    working range, or jumping from its last assembled pose, is left out and counted in
+    the parser's ``stats`` (``plausibility``: the parser's own checker)."""
+    poses = {}
+    for name, (position, orientation) in bone_world_poses(packet).items():
+        if math.isfinite(sum(position)) and math.hypot(*position) > LIMITS.max_range_m:
+            plausibility.stats.count_rejected("assembled bone outside the working range")
+            continue
+        record = plausibility.check(
+            TrackerRecord(0, position, orientation, " "), key=("assembled", name)
+        )
+        if record is not None:
+            poses[name] = (record.position, record.orientation)
+    return poses
+
+
 def unity_to_blender_position(x: float, y: float, z: float) -> Vector:
     return (-x, -z, y)
 
@@ -157,7 +179,9 @@ LIMITS = TrackerLimits(max_range_m=50.0, max_step_m=1.0, max_turn_deg=120.0, uni
 between two frames of one tracker or bone (60 frames/s), a unit quaternion."""
 MAX_NAMES = 256
 """Trackers, bones or blend shapes one frame may name (VRM has about 60 blend shapes):
-a sender naming more is refused, so memory fed from the network stays bounded."""
+a sender naming more is refused, so memory fed from the network stays bounded. Blend
+shapes wait for their Apply (at most this many names), and a frame holds one Apply's: a
+second Apply before OK or T ends the frame, as a pose sent again does."""
 FRAME_ADDRESSES = ("/VMC/Ext/OK", "/VMC/Ext/T")
 POSE_ADDRESSES = {
     "/VMC/Ext/Tra/Pos": "trackers",
@@ -179,7 +203,7 @@ class VmcParser:
 
     def __init__(self) -> None:
         self.stats = ParserStats()
-        self._plausibility = Plausibility(self.stats, tracker=LIMITS)
+        self.plausibility = Plausibility(self.stats, tracker=LIMITS)  # also as assembled
         self._pending = VmcPacket()
         self._pending_blend: dict[str, float] = {}
 
@@ -224,7 +248,7 @@ class VmcParser:
                 table = getattr(packet, pose_table) if pose_table != "root" else None
             if table is not None and len(table) >= MAX_NAMES:
                 raise OscError(f"{address}: more than {MAX_NAMES} names in one frame")
-            record = self._plausibility.check(
+            record = self.plausibility.check(
                 TrackerRecord(0, position, orientation, " "), key=(pose_table, name)
             )
             if record is None:
@@ -248,6 +272,11 @@ class VmcParser:
                 raise OscError(f"{address}: more than {MAX_NAMES} blend shapes before an Apply")
             self._pending_blend[name] = value
         elif address == "/VMC/Ext/Blend/Apply":
+            if packet.blend and self._pending_blend:
+                # Applied again: the sender's frame ended without OK or T (as a pose sent
+                # again says), so one frame never gathers more than one Apply's names.
+                self._complete(complete)
+                packet = self._pending
             packet.blend.update(self._pending_blend)
             self._pending_blend.clear()
         elif address == "/VMC/Ext/T":
