@@ -44,6 +44,7 @@ from pathlib import Path
 
 from ..common import urls, wire
 from ..common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT
+from ..common.files import FileReadError, read_text_file
 from ..common.rotation_floats import quat_from_euler_deg
 from ..common.timecode import RATE_FORMS, TIMECODE_FORM, Rate, Timecode, TimecodeError
 from . import readers, registry, studio_clock
@@ -109,17 +110,10 @@ class StudioConfig:
 
 def load(path: str | Path) -> StudioConfig:
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read the studio config: {error.strerror}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise ConfigError(
-            f"{path}: byte {error.start} (0x{data[error.start]:02x}) is not UTF-8; expected a "
-            "UTF-8 TOML studio config"
-        ) from None
+    try:  # a regular UTF-8 file of at most 1 MiB (a FIFO or /dev/zero is refused)
+        text = read_text_file(path, "TOML studio config")
+    except FileReadError as error:
+        raise ConfigError(str(error)) from None
     return loads(text, str(path))
 
 

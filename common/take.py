@@ -24,7 +24,6 @@ import contextlib
 import json
 import os
 import re
-import stat
 import struct
 import threading
 import time
@@ -35,6 +34,7 @@ from pathlib import Path
 
 from . import wire
 from .body import BODY_POINTS
+from .files import FileReadError, read_regular_bytes
 from .timecode import Timecode
 
 FILE_MAGIC = b"LUCYTAKE"
@@ -298,14 +298,6 @@ def iter_records(path: str | Path, report: TakeReport) -> Iterator[tuple[int, in
 
 
 MAX_TAKE_BYTES = 4 << 30  # a take file is read whole: at most 4 GiB (~15 h of 2 performers)
-_NOT_A_FILE = {
-    stat.S_IFIFO: "a FIFO",
-    stat.S_IFCHR: "a character device",
-    stat.S_IFBLK: "a block device",
-    stat.S_IFSOCK: "a socket",
-}
-
-
 HEADER_HUNT_BYTES = MAX_PAYLOAD + RECORD_HEAD.size + CRC.size
 """How far past the file header a damaged take's header record (or its copy) is looked
 for: the copy follows the header record, which is at most one record long."""
@@ -325,43 +317,12 @@ def _first_header_record(data: bytes) -> int | None:
 
 def _read(path: Path) -> bytes:
     """The take's bytes as they were when it was opened: a regular file of at most
-    :data:`MAX_TAKE_BYTES`. A FIFO, a device or a socket is refused, never read (a FIFO
-    would block, ``/dev/zero`` never ends); opened without blocking, so a FIFO with no
-    writer is refused at once."""
+    :data:`MAX_TAKE_BYTES` (``common/files.py``: a FIFO, a device or a socket is refused,
+    never read; a FIFO would block, ``/dev/zero`` never ends)."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-    except FileNotFoundError:
-        raise TakeError(f"{path}: no such take file") from None
-    except IsADirectoryError:
-        raise TakeError(f"{path}: is a directory; expected a take file") from None
-    except PermissionError:
-        raise TakeError(f"{path}: permission denied (cannot read the take)") from None
-    except OSError as error:
-        raise TakeError(f"{path}: cannot read the take: {error.strerror}") from None
-    try:
-        status = os.fstat(fd)
-        if stat.S_ISDIR(status.st_mode):
-            raise TakeError(f"{path}: is a directory; expected a take file")
-        if not stat.S_ISREG(status.st_mode):
-            kind = _NOT_A_FILE.get(stat.S_IFMT(status.st_mode), "not a regular file")
-            raise TakeError(f"{path}: is {kind}, not a take file; expected a regular file")
-        if status.st_size > MAX_TAKE_BYTES:
-            raise TakeError(
-                f"{path}: {status.st_size} bytes; a take file is read whole and may hold at "
-                f"most {MAX_TAKE_BYTES} bytes (4 GiB)"
-            )
-        parts, remaining = [], status.st_size
-        while remaining > 0:  # one read, unless the file is over 1 GiB
-            chunk = os.read(fd, min(remaining, 1 << 30))
-            if not chunk:
-                break
-            parts.append(chunk)
-            remaining -= len(chunk)
-    except OSError as error:
-        raise TakeError(f"{path}: cannot read the take: {error.strerror}") from None
-    finally:
-        os.close(fd)
-    return b"".join(parts)
+        return read_regular_bytes(path, "take file", MAX_TAKE_BYTES)
+    except FileReadError as error:
+        raise TakeError(str(error)) from None
 
 
 def _check_record(

@@ -14,6 +14,7 @@ from pathlib import Path
 import bpy
 
 from ...common import urls
+from ...common.files import FileReadError, read_text_file
 from ...common.take import new_take_path as new_take_path_in
 from ...common.timecode import Rate, Timecode
 from ..core.bindings import (
@@ -81,9 +82,9 @@ def load_lens_preset(live, path: str | Path) -> LensCalibration:
     """Read a JSON preset into the settings; ``LensTableError`` names what is wrong."""
     path = Path(bpy.path.abspath(str(path)))
     try:
-        text = path.read_text()
-    except OSError as error:
-        raise LensTableError(f"{path}: {error.strerror or error}") from None
+        text = read_text_file(path, "lens preset")
+    except FileReadError as error:
+        raise LensTableError(str(error)) from None
     try:
         lens = LensCalibration.from_json(text)
     except LensTableError as error:

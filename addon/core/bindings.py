@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
+from ...common.files import FileReadError, read_json_file
+
 PRESET_FORMAT: Final = "lucy-performer-bindings"
 PRESET_VERSION: Final = 1
 MAX_PERFORMER: Final = 254  # wire v2: a u8 id, 255 kept back
@@ -112,11 +114,7 @@ def load_bindings(path: str | Path) -> list[PerformerBinding]:
     """A bindings preset file; :class:`BindingError` naming the file and what is wrong."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise BindingError(f"{path}: {error.strerror or error}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise BindingError(f"{path}: not JSON: {error}") from None
+        data = read_json_file(path, "bindings preset")
+    except FileReadError as error:
+        raise BindingError(str(error)) from None
     return bindings_from_dict(data, str(path))

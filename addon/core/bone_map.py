@@ -28,6 +28,7 @@ from typing import Final
 
 import numpy as np
 
+from ...common.files import FileReadError, read_json_file
 from .character import OPTIONAL_ROLES, REQUIRED_ROLES
 from .rig_names import RigNames, bvh_cmu, lucy, mixamo, rigify_deform, rigify_metarig, unreal, vrm
 
@@ -142,9 +143,9 @@ class BoneMap:
     def load(cls, path: str | Path) -> BoneMap:
         path = Path(path)
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as error:
-            raise BoneMapError(f"{path}: not JSON ({error})") from None
+            data = read_json_file(path, "bone map")
+        except FileReadError as error:
+            raise BoneMapError(str(error)) from None
         return cls.from_dict(data, str(path))
 
 

@@ -32,6 +32,7 @@ from ...common.body import (
     STRAIN_CHANNELS,
     SensorSamples,
 )
+from ...common.files import FileReadError, read_json_file
 from ...common.plausibility import profile_size_problem
 
 _SEGMENT_LENGTHS: Final = ("upper_arm", "forearm", "thigh", "shank", "ankle_height", "foot_length")
@@ -234,9 +235,9 @@ class PerformerProfile:
     def load(cls, path: str | Path) -> PerformerProfile:
         """Read a JSON profile; errors name the file."""
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as err:
-            raise ProfileError(f"{path}: cannot read performer profile ({err})") from None
+            data = read_json_file(path, "performer profile")
+        except FileReadError as err:
+            raise ProfileError(str(err)) from None
         try:
             return cls.from_dict(data)
         except ProfileError as err:

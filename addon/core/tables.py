@@ -34,6 +34,7 @@ from ...common import rotation_arrays as quat
 
 # Landmark names are part of the profile schema, defined once by the bridge.
 from ...common.body import LANDMARKS
+from ...common.files import FileReadError, read_json_file
 from .normalise import AXES, EXTREMITIES, LimbFrames
 
 TABLES_FORMAT: Final = "lucy-live.correspondence-tables"
@@ -251,9 +252,9 @@ class CorrespondenceTables:
     @classmethod
     def load(cls, path: str | Path) -> CorrespondenceTables:
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as err:
-            raise TableError(f"{path}: cannot read correspondence tables ({err})") from None
+            data = read_json_file(path, "correspondence tables file")
+        except FileReadError as err:
+            raise TableError(str(err)) from None
         try:
             return cls.from_dict(data)
         except TableError as err:

@@ -33,6 +33,7 @@ from ...common.body import (
     SensorSamples,
     anatomical_landmarks,
 )
+from ...common.files import FileReadError, read_regular_bytes
 from ...common.urls import DeviceUrl, UrlError
 from .base import GroundTruth, Performer, as_times
 from .body import BodyDimensions, landmarks_from_segments, make_profile, sensors_from_segments
@@ -240,13 +241,18 @@ def parse_bvh(text: str, path: str = "<bvh>") -> BvhClip:
 
 
 def read_bvh(path: str) -> BvhClip:
-    """Read and parse a BVH file (any line endings)."""
+    """Read and parse a BVH file (any line endings): a regular file of at most
+    :data:`MAX_BVH_BYTES` (a FIFO or a device is refused, never read)."""
     try:
-        with open(path, encoding="utf-8", errors="replace", newline=None) as handle:
-            text = handle.read()
-    except OSError as err:
-        raise BvhError(f"{path}: cannot read BVH file ({err.strerror})") from None
+        data = read_regular_bytes(path, "BVH file", MAX_BVH_BYTES)
+    except FileReadError as err:
+        raise BvhError(str(err)) from None
+    text = data.decode("utf-8", errors="replace").replace("\r\n", "\n").replace("\r", "\n")
     return parse_bvh(text, path)
+
+
+MAX_BVH_BYTES = 256 << 20
+"""The largest BVH read (256 MiB): CMU's longest clips are a few tens of megabytes."""
 
 
 # Blender axes from BVH axes (Y up, +Z forward): +90 degrees about X.

@@ -134,6 +134,14 @@ CASES = {
         lambda d: ["run", "--emulate", "--seconds", "0.2", "--config", str(_tracker_by_camera(d))],
         [r"t: emulate\.motion sim://camera: fastrak carries a performer's sensors"],
     ),
+    "run a config that is a FIFO": (
+        lambda d: ["run", "--config", str(_fifo(d / "studio.toml"))],
+        [r"studio\.toml: is a FIFO, not a TOML studio config; expected a regular file"],
+    ),
+    "run a config that never ends": (
+        lambda d: ["run", "--config", "/dev/zero"],
+        [r"/dev/zero: is a character device, not a TOML studio config"],
+    ),
     "run a config that is not UTF-8": (
         lambda d: ["run", "--config", str(_bytes(d / "s.toml", b'[output]\nport = "\xff"\n'))],
         [r"s\.toml: byte 17 \(0xff\) is not UTF-8; expected a UTF-8 TOML studio config"],

@@ -106,7 +106,7 @@ def test_missing_points_and_duplicate_points_and_names():
 def test_not_toml_and_missing_file(tmp_path):
     with pytest.raises(config.ConfigError, match=r"x\.toml: not valid TOML"):
         config.loads("[output\n", "x.toml")
-    with pytest.raises(config.ConfigError, match=r"nothing\.toml: cannot read"):
+    with pytest.raises(config.ConfigError, match=r"nothing\.toml: no such TOML studio config"):
         config.load(tmp_path / "nothing.toml")
     with pytest.raises(config.ConfigError, match=r"device: no devices"):
         config.loads("[output]\nport = 1000\n")

@@ -59,7 +59,7 @@ def test_invalid_profiles_name_the_field(sim, edit, message):
 def test_load_names_the_file(tmp_path):
     path = tmp_path / "bad.json"
     path.write_text("{not json")
-    with pytest.raises(ProfileError, match=r"bad\.json: cannot read"):
+    with pytest.raises(ProfileError, match=r"bad\.json: not JSON \(line 1, column 2"):
         PerformerProfile.load(path)
 
 

@@ -73,7 +73,7 @@ def test_malformed_files_name_file_and_line(broken, line, reason):
 
 
 def test_unreadable_file_names_the_path(tmp_path):
-    with pytest.raises(BvhError, match=r"missing\.bvh: cannot read"):
+    with pytest.raises(BvhError, match=r"missing\.bvh: no such BVH file"):
         read_bvh(str(tmp_path / "missing.bvh"))
 
 
