@@ -56,6 +56,10 @@ CLOCK_FOLLOW: Final = "follow"
 STOP_TIMEOUT_S: Final = 5.0
 FOLLOW_REFRESH_NS: Final = 100_000_000  # the follow clock's offset is re-estimated at 10 Hz
 RECORDER_NAME: Final = "lucy-live add-on live receiver"
+MAX_PERFORMERS: Final = 16
+"""The most performers the receiver keeps a ring for (a studio has a few). Frames of a
+further performer id are refused and counted as malformed, so a flood of ever-new ids
+holds at most 16 rings of ``ring_capacity`` frames (about 20 MB at the default 1024)."""
 
 
 class LiveReceiverError(OSError):
@@ -141,6 +145,7 @@ class LiveReceiver:
         # One ring and one health record per performer id (frames of several performers
         # arrive interleaved on one stream); a rig reads its own performer's ring only.
         self._ring_capacity = ring_capacity
+        self._too_many_performers = False  # said once
         self._horizon_s = horizon_s
         self._rings: dict[int, FrameRing] = {}
         self._healths: dict[int, Health] = {}
@@ -313,6 +318,16 @@ class LiveReceiver:
             if arrival is Arrival.SUSPECT:
                 self._malformed += 1
                 counts.add(Count.MALFORMED, arrival_ns)
+                return
+            if frame.performer not in self._rings and len(self._rings) >= MAX_PERFORMERS:
+                self._malformed += 1
+                counts.add(Count.MALFORMED, arrival_ns)
+                if not self._too_many_performers:
+                    self._too_many_performers = True
+                    self._last_error = (  # under the lock already (_note_error takes it)
+                        f"performer {frame.performer}: more than {MAX_PERFORMERS} performers "
+                        "on the stream; frames of further performers are refused"
+                    )
                 return
             if sender is not None and (self._sender is None or arrival is Arrival.RESTART):
                 self._sender = sender

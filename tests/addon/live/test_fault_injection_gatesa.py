@@ -175,3 +175,25 @@ def test_a_status_profile_outside_the_performer_limits_is_left_out(real_profile,
     finally:
         listener.stop()
     assert cast_of(json.loads(_status(real_profile)))[0]["profile"] == real_profile
+
+
+def test_a_flood_of_ever_new_performer_ids_holds_at_most_max_performers_rings(receiver, sender_to):
+    """255 performer ids, ten frames each: rings for the first 16 only (memory bounded by
+    16 x ring_capacity frames), the rest refused, counted and said once."""
+    from lucy_live.addon.live.receiver import MAX_PERFORMERS
+
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    sequence = 0
+    for _round in range(10):
+        for performer in range(255):
+            frame = make_frame(sequence, base + sequence * 1000)
+            frame.performer = performer
+            sender.send(wire.encode(frame))
+            sequence += 1
+        time.sleep(0.01)  # within the receive buffer
+    total = 10 * 255
+    wait_for(lambda: receiver.stats().malformed + receiver.stats().received >= total, "all")
+    assert set(receiver.performers()) == set(range(MAX_PERFORMERS))
+    assert receiver.stats().malformed == 10 * (255 - MAX_PERFORMERS)
+    assert f"more than {MAX_PERFORMERS} performers" in receiver.stats().last_error
