@@ -354,11 +354,18 @@ class LiveSession:
 
     def device_lines(self, now_ns: int | None = None) -> list[on_air.DeviceLine]:
         """Every device's health (:func:`..live.on_air.device_lines`): the first
-        character's body points, camera and strain, and the bridge's own status of each
-        device."""
+        character's body points, camera and strain, every further character's body
+        points (labelled by its rig), and the bridge's own status of each device."""
         now = time.monotonic_ns() if now_ns is None else now_ns
         performer = self.primary.performer
         stats = self.receiver.stats(now, performer=performer)
+        others = tuple(
+            (
+                f"{c.rig_name} (performer {c.performer})",
+                self.receiver.stats(now, performer=c.performer).point_status,
+            )
+            for c in self.characters[1:]
+        )
         latest = self.bridge_status.latest() if self.bridge_status is not None else None
         table, age = (None, None) if latest is None else (latest[0], time.monotonic() - latest[1])
         return on_air.device_lines(
@@ -368,6 +375,7 @@ class LiveSession:
             self.receiver.newest_of(performer),
             table,
             age,
+            others,
         )
 
     def truth_summary(self, now_ns: int | None = None) -> dict:

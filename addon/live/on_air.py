@@ -172,14 +172,15 @@ def _line(device: str, state: str, text: str) -> DeviceLine:
     return DeviceLine(device, state, text)
 
 
-def _body_line(points: tuple[str, ...]) -> DeviceLine:
+def _body_line(points: tuple[str, ...], performer: str = "") -> DeviceLine:
     counts = {kind: sum(1 for p in points if p == kind) for kind in (POINT_OK, POINT_STALE)}
     lost = [name for name, p in zip(BODY_POINTS, points, strict=False) if p == POINT_LOST]
-    text = f"body points: {counts[POINT_OK]} live, {counts[POINT_STALE]} stale, {len(lost)} lost"
+    device = f"{_short(performer)} body points" if performer else "body points"
+    text = f"{device}: {counts[POINT_OK]} live, {counts[POINT_STALE]} stale, {len(lost)} lost"
     if lost:
         text += f" (lost: {', '.join(lost)})"
     state = POINT_LOST if lost else POINT_STALE if counts[POINT_STALE] else POINT_OK
-    return _line("body points", state, text)
+    return _line(device, state, text)
 
 
 def _block_line(device: str, health: str, carried: bool) -> DeviceLine:
@@ -239,6 +240,7 @@ def device_lines(
     newest: wire.Frame | None,
     bridge_status: dict | None,
     bridge_status_age_s: float | None,
+    other_performers: tuple[tuple[str, tuple[str, ...]], ...] = (),
 ) -> list[DeviceLine]:
     """The health of every device: the body points (n live/stale/lost, the lost named),
     the camera and the strain block (``not on the stream`` when the newest frame carries
@@ -246,12 +248,15 @@ def device_lines(
     ``camera_status``; then the bridge's own status of each of its devices (connected,
     records, errors, rejected; or disconnected and its last error), from its newest
     status datagram (``bridge_status``, received ``bridge_status_age_s`` seconds ago;
-    None: none received). Never raises on a malformed status: unreadable fields are
-    left out."""
+    None: none received). ``other_performers``: (label, point_status) of every further
+    performer a character is driven by, one body line each after the first performer's
+    (``"<label> body points: ..."``). Never raises on a malformed status: unreadable
+    fields are left out."""
     camera_carried = newest is not None and newest.camera is not None
     strain_carried = newest is not None and newest.strain_status != wire.STATUS_ABSENT
     return [
         _body_line(point_status),
+        *(_body_line(points, label) for label, points in other_performers),
         _block_line("camera", camera_status, camera_carried),
         _block_line("strain", strain_status, strain_carried),
         *_bridge_lines(bridge_status, bridge_status_age_s),

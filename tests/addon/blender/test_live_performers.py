@@ -179,10 +179,13 @@ def test_the_embedded_two_performer_studio_drives_two_characters_live(
     session.on_pose = lambda frame, performer, pose, late: hips.setdefault(performer, []).append(
         float(pose.hips_position[0, 2])
     )
+    ben_name, devices = ben.name, None
     try:
         deadline = time.monotonic() + 60
         while bridge.poll() is None and time.monotonic() < deadline:
             session.tick(bpy.context.scene)
+            if devices is None and len(hips.get(1, ())) >= 10:  # both live: every device
+                devices = [line.text for line in session.device_lines()]
             time.sleep(min(0.02, session.seconds_to_next_tick(bpy.context.scene)))
         _out, err = bridge.communicate(timeout=60)
         assert bridge.returncode == 0, err
@@ -201,3 +204,6 @@ def test_the_embedded_two_performer_studio_drives_two_characters_live(
     assert np.ptp(hips[0]) > 0.01 and np.ptp(hips[1]) > 0.0  # both moved, each its own way
     assert status.unknown_performers == {} and status.unbound_performers == ()
     assert [c["name"] for c in cast] == ["anna", "ben"]
+    # The second performer's body points have their own line, named by its rig.
+    assert devices is not None and devices[0].startswith("body points: "), devices
+    assert devices[1].startswith(f"{ben_name} (performer 1) body points: "), devices

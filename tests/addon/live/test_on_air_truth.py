@@ -113,6 +113,21 @@ def test_the_devices_lines_count_body_points_and_name_camera_and_strain():
     assert lines[3].text == "bridge: no status received (frame port + 1)"
 
 
+def test_every_further_performer_has_its_own_body_line_after_the_first():
+    frame = _frame(lost=(0, 3))
+    points, _ages, strain, camera = _health(frame, 5 * S)
+    others = (("Ben (performer 1)", ("ok",) * 6 + ("lost",)),)
+    lines = on_air.device_lines(points, strain, camera, frame, None, None, others)
+    assert [line.device for line in lines[:4]] == [
+        "body points",
+        "Ben (performer 1) body points",
+        "camera",
+        "strain",
+    ]
+    assert lines[1].text == "Ben (performer 1) body points: 6 live, 0 stale, 1 lost (lost: foot.R)"
+    assert lines[1].state == "lost"
+
+
 def test_a_camera_or_strain_the_stream_never_carried_is_said_so_not_called_lost():
     frame = _frame(camera=False, strain=False)
     points, _ages, strain, camera = _health(frame, 5 * S)
