@@ -22,6 +22,7 @@ from typing import Final
 
 from ...common import wire
 from ...common.body import BODY_POINTS
+from ...common.plausibility import MAX_TIME_JUMP_NS
 from ...common.sequence import DEFAULT_WINDOW, Arrival, SequenceCounter
 from ...common.take import TakeWriter
 from .sample import (
@@ -146,6 +147,8 @@ class LiveReceiver:
         # arrive interleaved on one stream); a rig reads its own performer's ring only.
         self._ring_capacity = ring_capacity
         self._too_many_performers = False  # said once
+        self._studio_offset_ns: int | None = None  # newest frame's studio - capture time
+        self._studio_candidate_ns: int | None = None  # a suspect new offset, to confirm
         self._horizon_s = horizon_s
         self._rings: dict[int, FrameRing] = {}
         self._healths: dict[int, Health] = {}
@@ -288,6 +291,21 @@ class LiveReceiver:
                         self._internal_errors += 1
                     self._note_error(f"internal error: {type(error).__name__}: {error}")
 
+    def _studio_suspect(self, frame: wire.Frame) -> bool:
+        """Whether ``frame``'s studio time is implausible for this stream (under the lock):
+        the studio clock minus the capture clock is nearly constant for a stream, so a
+        frame whose offset differs from the newest frame's by more than
+        :data:`~...common.plausibility.MAX_TIME_JUMP_NS` (60 s) is held as a suspect, as a
+        sequence jump is; a second frame with the same new offset confirms it (a studio
+        clock re-jammed, another bridge) and is taken. One suspect offset is remembered."""
+        if frame.studio_time_ns is None or self._studio_offset_ns is None:
+            return False
+        offset = frame.studio_time_ns - frame.capture_time_ns
+        if abs(offset - self._studio_offset_ns) <= MAX_TIME_JUMP_NS:
+            return False
+        candidate, self._studio_candidate_ns = self._studio_candidate_ns, offset
+        return candidate is None or abs(offset - candidate) > MAX_TIME_JUMP_NS
+
     def _note_error(self, message: str) -> None:
         with self._lock:
             self._last_error = message[:300]
@@ -311,6 +329,10 @@ class LiveReceiver:
                 self._counts.add(Count.MALFORMED, arrival_ns)
             return
         with self._lock:
+            if self._studio_suspect(frame):  # before the counter: a forgery changes nothing
+                self._malformed += 1
+                self._counts.add(Count.MALFORMED, arrival_ns)
+                return
             arrival, key, skipped = self._sequence.classify(
                 frame.sequence, frame.capture_time_ns, frame.sent_time_ns
             )
@@ -343,6 +365,9 @@ class LiveReceiver:
                 ring = self._rings[performer] = FrameRing(self._ring_capacity, self._horizon_s)
                 self._healths[performer] = Health()
             if arrival in (Arrival.NEWEST, Arrival.RESTART):
+                if frame.studio_time_ns is not None:
+                    self._studio_offset_ns = frame.studio_time_ns - frame.capture_time_ns
+                    self._studio_candidate_ns = None
                 counts.add(Count.IN_ORDER, arrival_ns)
                 self._healths[performer].update(frame, arrival_ns)
                 self._newest_arrival_ns = arrival_ns

@@ -197,3 +197,37 @@ def test_a_flood_of_ever_new_performer_ids_holds_at_most_max_performers_rings(re
     assert set(receiver.performers()) == set(range(MAX_PERFORMERS))
     assert receiver.stats().malformed == 10 * (255 - MAX_PERFORMERS)
     assert f"more than {MAX_PERFORMERS} performers" in receiver.stats().last_error
+
+
+def _studio_frame(k: int, base: int, studio_offset_ns: int) -> wire.Frame:
+    frame = make_frame(k, base + k * FRAME_SPACING_NS)
+    frame.studio_time_ns = frame.capture_time_ns + studio_offset_ns
+    return frame
+
+
+def test_one_datagram_with_a_far_off_studio_time_is_held_and_a_rejam_is_taken(receiver, sender_to):
+    """A plausible sequence and capture time with a studio time a day off (a forgery, or
+    one flipped bit in the i64): dropped as a suspect, the studio span untouched, the
+    next real frame taken. A studio clock that really moves (re-jammed, two frames agree)
+    is followed."""
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    offset = 1_800_000_000 * 10**9  # the studio clock: ns since the epoch, in 2027
+    for k in range(20):
+        sender.send(wire.encode(_studio_frame(k, base, offset)))
+    wait_for(lambda: receiver.stats().in_order == 20, "the first 20 frames")
+    span = receiver.studio_span()
+    sender.send(wire.encode(_studio_frame(20, base, offset + 86_400 * 10**9)))
+    wait_for(lambda: receiver.stats().malformed == 1, "the forged frame, counted")
+    assert receiver.studio_span() == span
+    for k in range(20, 30):
+        sender.send(wire.encode(_studio_frame(k, base, offset)))
+    wait_for(lambda: receiver.stats().in_order == 30, "the real frames after it")
+    assert receiver.stats().malformed == 1 and receiver.stats().lost == 0
+    # A re-jam by two hours: the first frame is held, the second confirms it.
+    rejam = offset + 7_200 * 10**9
+    for k in range(30, 40):
+        sender.send(wire.encode(_studio_frame(k, base, rejam)))
+    wait_for(lambda: receiver.stats().in_order == 39, "the re-jammed frames")
+    assert receiver.stats().malformed == 2
+    assert receiver.newest_of(0).studio_time_ns == base + 39 * FRAME_SPACING_NS + rejam
