@@ -20,6 +20,14 @@ def _ms(values) -> str:
     return "-" if not values else f"{statistics.median(values):.2f} ms"
 
 
+def _shown(live: dict, column: int) -> str:
+    """The median over the run's seconds of capture -> shown's median (column 0) or p95
+    (column 1), ms, from ``lucy live --summary``'s ``capture_to_shown_ms_per_s``."""
+    values = [row[column] for row in live.get("capture_to_shown_ms_per_s") or ()]
+    values = [v for v in values if v is not None]
+    return "-" if not values else f"{statistics.median(values):.0f}"
+
+
 def _worst(values) -> str:
     values = [v for v in values if v is not None]
     return "-" if not values else f"{max(values):.2f} ms"
@@ -66,7 +74,9 @@ def summary(
         f" capture->send median {_ms(m for m, _ in build)} (p95 {_ms(p for _, p in build)})",
         f"  status   {points}; camera {live['camera_status']}",
         f"  live     {live['applied']} poses applied in {live['ticks']} ticks"
-        f" (the operator's session, {live['frames_shown']} studio frames shown)",
+        f" (the operator's session, {live['frames_shown']} studio frames shown);"
+        f" on air: {live.get('on_air_line', '?')} as it ended; capture->shown median"
+        f" {_shown(live, 0)} ms (p95 {_shown(live, 1)} ms), the median of its seconds",
         f"  program  render node {node.get('node', '?')}: frames due {node.get('frames_due')},"
         f" rendered {node.get('frames_rendered')}, skipped {node.get('frames_skipped')};"
         f" {node.get('first_timecode')} to {node.get('last_timecode')};"
