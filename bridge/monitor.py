@@ -100,6 +100,9 @@ class Monitor:
                 parts.append(
                     "cast " + ", ".join(f"{c['id']} {printable(c['name'], 40)}" for c in cast[:16])
                 )
+            take_error = self.status.get("take_error")
+            if take_error:  # the bridge goes on streaming, but its recording has stopped
+                parts.append(f"TAKE FAILED: {printable(take_error, 120)}")
             latency = self.status.get("latency_median_us")
             if latency is not None:
                 parts.append(f"read->sent {latency:.0f} us")
@@ -165,6 +168,9 @@ def _checked_status(status) -> dict | None:
             entry[key] = value
         checked.append(entry)
     checked_status = {"format": STATUS_FORMAT, "latency_median_us": latency, "devices": checked}
+    take_error = status.get("take_error")
+    if take_error is not None:  # why the bridge's take stopped (a full disk): text only
+        checked_status["take_error"] = str(take_error)
     clock = status.get("timecode")
     if isinstance(clock, dict):  # the studio clock: text only, escaped when printed
         checked_status["timecode"] = {k: str(clock.get(k)) for k in ("current", "rate", "source")}

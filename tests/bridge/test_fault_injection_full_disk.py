@@ -163,3 +163,42 @@ print(writer.failed)
     loaded = take.load(path)
     assert len(loaded.frames if not quiet else loaded.events) > 0
     assert int(frames) == len(loaded.frames)  # every frame it counted is in the take
+
+
+def test_monitor_shows_that_the_bridge_s_take_stopped():
+    """The bridge's status carries ``take_error`` once its take cannot be written: the
+    monitor says so on its line (escaped, bounded), beside the devices still streaming."""
+    import json
+    import socket
+    import time
+
+    from lucy_live.bridge.monitor import STATUS_FORMAT, Monitor
+
+    from ..ports import free_udp_port
+
+    port = free_udp_port()
+    while True:  # the monitor needs port and port + 1
+        try:
+            monitor = Monitor("127.0.0.1", port)
+            break
+        except OSError:
+            port = free_udp_port()
+    status = {
+        "format": STATUS_FORMAT,
+        "latency_median_us": 120,
+        "devices": [{"name": "flock", "connected": True, "records": 10, "errors": 0}],
+        "take_error": "/takes/t.take: cannot write the take: No space left on device\x1b[2J",
+    }
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sender.sendto(json.dumps(status).encode(), ("127.0.0.1", port + 1))
+        deadline = time.monotonic() + 10
+        while monitor.status is None:
+            assert time.monotonic() < deadline
+            monitor.poll(0.05)
+        line = monitor.report_line()
+    finally:
+        sender.close()
+        monitor.close()
+    assert "TAKE FAILED: /takes/t.take: cannot write the take: No space left on device" in line
+    assert "\x1b" not in line and "flock: up" in line
