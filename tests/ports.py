@@ -83,3 +83,17 @@ def sim_studio(
         f'[[device]]\nname = "camera"\nurl = "{camera}"\n'
     )
     return config
+
+
+def listening_monitor():
+    """A ``lucy-bridge monitor`` (``bridge.monitor.Monitor``) bound on 127.0.0.1 to a free
+    port and the one after it (frames, status), retried while another process takes one
+    between the check and the bind. Returns (monitor, port); the caller closes it."""
+    from lucy_live.bridge.monitor import Monitor
+
+    while True:
+        port = free_udp_port(pair=True)
+        try:
+            return Monitor("127.0.0.1", port), port
+        except OSError:
+            continue

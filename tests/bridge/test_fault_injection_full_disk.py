@@ -24,7 +24,7 @@ import pytest
 
 from lucy_live.common import take, wire
 
-from ..ports import free_udp_port
+from ..ports import free_udp_port, listening_monitor
 
 REPO = Path(__file__).resolve().parents[2]
 FILE_LIMIT = 48 * 1024  # bytes: the header and about a second of frames
@@ -172,17 +172,9 @@ def test_monitor_shows_that_the_bridge_s_take_stopped():
     import socket
     import time
 
-    from lucy_live.bridge.monitor import STATUS_FORMAT, Monitor
+    from lucy_live.bridge.monitor import STATUS_FORMAT
 
-    from ..ports import free_udp_port
-
-    port = free_udp_port()
-    while True:  # the monitor needs port and port + 1
-        try:
-            monitor = Monitor("127.0.0.1", port)
-            break
-        except OSError:
-            port = free_udp_port()
+    monitor, port = listening_monitor()  # port and port + 1
     status = {
         "format": STATUS_FORMAT,
         "latency_median_us": 120,

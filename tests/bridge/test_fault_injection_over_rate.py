@@ -11,7 +11,7 @@ import pytest
 from lucy_live.bridge import cli, runtime
 from lucy_live.common import take
 
-from ..ports import free_udp_port
+from ..ports import free_udp_port, listening_monitor
 
 
 def _studio(tmp_path: Path, rate_hz: float) -> Path:
@@ -81,17 +81,10 @@ def test_cycles_over_the_rate_are_counted_from_their_arrival_times_and_shown_by_
     import time
 
     from lucy_live.bridge import config
-    from lucy_live.bridge.monitor import Monitor
     from lucy_live.bridge.runtime import Bridge
     from lucy_live.bridge.samples import TrackerRecord
 
-    port = free_udp_port()
-    while True:  # the monitor needs port and port + 1
-        try:
-            monitor = Monitor("127.0.0.1", port)
-            break
-        except OSError:
-            port = free_udp_port()
+    monitor, port = listening_monitor()  # port and port + 1
     studio = config.loads(
         f'[output]\nport = {port}\n[[device]]\nname = "fastrak"\n'
         'url = "fastrak:///dev/null?stations=1"\npoints = { 1 = "waist" }\n'

@@ -14,7 +14,7 @@ from lucy_live.bridge.runtime import Bridge
 from lucy_live.common import wire
 from lucy_live.common.timecode import Timecode
 
-from ..ports import free_udp_port
+from ..ports import free_udp_port, listening_monitor
 
 
 def test_the_camera_operator_is_not_stored_among_the_performers():
@@ -130,15 +130,7 @@ def test_the_take_header_holds_the_timecode_rate_and_source(tmp_path):
 
 
 def test_the_monitor_shows_the_studio_clock():
-    from lucy_live.bridge.monitor import Monitor
-
-    port = free_udp_port()
-    while True:  # the monitor needs port and port + 1
-        try:
-            monitor = Monitor("127.0.0.1", port)
-            break
-        except OSError:
-            port = free_udp_port()
+    monitor, port = listening_monitor()  # port and port + 1
     studio = config.loads(
         f"[output]\nport = {port}\n"
         '[timecode]\nrate = "24"\nsource = "free-run"\nstart = "03:00:00:00"\n'
@@ -285,15 +277,7 @@ def test_the_cast_in_header_and_status_for_real_devices_and_one_performer():
 
 
 def test_the_monitor_shows_the_cast_and_each_performers_points():
-    from lucy_live.bridge.monitor import Monitor
-
-    port = free_udp_port()
-    while True:  # the monitor needs port and port + 1
-        try:
-            monitor = Monitor("127.0.0.1", port)
-            break
-        except OSError:
-            port = free_udp_port()
+    monitor, port = listening_monitor()  # port and port + 1
     bridge = Bridge(_cast_studio(port))
     try:
         ben = next(r for r in bridge.runners if r.device.name == "ben-sim")
