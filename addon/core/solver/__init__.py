@@ -1,6 +1,8 @@
 """The retargeting solver: plan, state, and the batch and live paths.
 
 - :mod:`.options`: what an animator tunes, and the fixed direction rules;
+- :mod:`.bends`: each knee's and elbow's rest bend plane against the anatomical way
+  (the one rule both paths' plan uses, and :func:`~.bends.rest_limb_bends`, its report);
 - :mod:`.plan`: the immutable :class:`~.plan.SolverPlan`, built once per (profile,
   character, options), holding every precomputed quantity both paths need;
 - :mod:`.state`: the :class:`~.state.SolverState` of one stream, with ``reset()``;

@@ -23,6 +23,7 @@ from ..character import Character
 from ..ik import RestLimb, reference_bend_direction, rest_limb
 from ..normalise import AXIS_SIGNS, LimbFrames, character_limb_frames, performer_limb_frames
 from ..profile import PerformerProfile
+from .bends import LIMBS, bend_plane_normals
 from .options import (
     DOWN,
     ELBOW_DOWN_BIAS,
@@ -327,8 +328,8 @@ def build_plan(
     options = (options or RetargetOptions()).for_performer(profile.height)
     c, p = character, profile
     rest_limbs = ArmAndLeg(
-        arm=_rest_joints(c, ("upper_arm", "forearm", "hand"), fallback_normal=(-1.0, 0.0, 0.0)),
-        leg=_rest_joints(c, ("thigh", "shin", "foot"), fallback_normal=(1.0, 0.0, 0.0)),
+        arm=_rest_joints(c, "elbow"),
+        leg=_rest_joints(c, "knee"),
     )
     rest_frames = ArmAndLeg(arm=rest_limb(*rest_limbs.arm), leg=rest_limb(*rest_limbs.leg))
     limb_lengths = ArmAndLeg(
@@ -390,14 +391,13 @@ def build_plan(
     return SolverPlan(**fields)
 
 
-def _rest_joints(c: Character, bones: tuple[str, str, str], fallback_normal) -> RestJoints:
-    """The rest joints of the limbs whose (upper, lower, end) bones are ``bones`` (L, R)."""
+def _rest_joints(c: Character, kind: str) -> RestJoints:
+    """The rest joints of the L and R limbs of ``kind`` ("elbow" or "knee") and their bend
+    planes: the rest bend's where it agrees with the anatomical direction, else the
+    anatomical one (:func:`.bends.bend_plane_normals`, one rule for both paths)."""
+    bones = LIMBS[kind][0]
     root, middle, end = (np.array([c.head(f"{bone}.{s}") for s in SIDES]) for bone in bones)
-    normal = quat.unit(np.cross(middle - root, end - middle))
-    # A straight rest limb has no bend plane: assume the natural one.
-    bad = np.linalg.norm(np.cross(middle - root, end - middle), axis=-1) < 1e-7
-    normal[bad] = np.array([fallback_normal] * 2)[bad]
-    return RestJoints(root, middle, end, normal)
+    return RestJoints(root, middle, end, bend_plane_normals(kind, root, middle, end))
 
 
 def _freeze(value) -> None:

@@ -20,6 +20,8 @@ from lucy_live.bridge.performers import open_performer
 from lucy_live.common.body import SensorSamples
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
+from .test_limb_bends import lucy_wrong_rest
+
 # Walking plants and releases feet; dropouts exercise the hold of the last valid reading;
 # clapping and hands on knees exercise the contact refinement; the turn the twist filter.
 TAKES = (
@@ -146,3 +148,23 @@ def test_the_live_path_refuses_more_than_one_frame(lucy):
     frames = SensorSamples.coerce(performer.sample(np.arange(3) / performer.rate_hz))
     with pytest.raises(ValueError, match="one frame at a time, got 3"):
         Retargeter(profile, lucy).solve(frames, path="live")
+
+
+@pytest.mark.parametrize("method", [Retargeter, NaiveRetargeter], ids=["tables", "naive"])
+def test_the_anatomical_bend_rule_is_the_same_frame_by_frame(method):
+    """A character whose rest knees bend backwards and elbows forwards (replaced by the
+    anatomical bend planes, :mod:`lucy_live.addon.core.solver.bends`): both paths give the
+    same pose, and its limbs are not Lucy's."""
+    wrong = lucy_wrong_rest()
+    performer = open_performer(TAKES[2])
+    profile = PerformerProfile.from_dict(performer.calibration())
+    times = np.arange(120) / performer.rate_hz
+    frames = SensorSamples.coerce(performer.sample(times))
+    whole = method(profile, wrong).solve(frames)
+    solver = method(profile, wrong)
+    live = [solver.solve(_frame(frames, i)) for i in range(len(times))]
+    for name in OUTPUTS:
+        stacked = np.concatenate([getattr(pose, name) for pose in live])
+        np.testing.assert_allclose(stacked, getattr(whole, name), rtol=0, atol=1e-9, err_msg=name)
+    normals = solver.plan.rest_limbs.leg.normal
+    assert (normals[:, 0] > 0.99).all()  # knees forward: cross(forward, down) is +X
