@@ -55,6 +55,31 @@ OPTIONAL_ROLES: Final = (
 REQUIRED_LANDMARKS: Final = ("LM-palm.L", "LM-palm.R", "LM-sole.L", "LM-sole.R")
 
 
+SKULL_RANGE: Final = (0.05, 0.40)
+"""The top of the head lies this far (fractions of the head bone's head height) above
+that head: a realistic skull is about 0.13 of it, a stylised (VRoid) one up to 0.35."""
+SKULL_FRACTION: Final = 0.13
+"""The skull above the head bone's head (fraction of its height) when nothing gives it."""
+TOE_RANGE: Final = (0.15, 1.0)
+"""A toe bone's horizontal run, as a fraction of the ankle-to-ball run (Lucy's 0.56)."""
+TOE_FROM_BALL: Final = 0.45
+"""The toe tip beyond the ball, as a fraction of the ankle-to-ball run, when unknown."""
+FOOT_RANGE: Final = (0.05, 0.35)
+"""A foot bone's horizontal run from the ankle, as a fraction of the leg's length."""
+TOE_FROM_SOLE: Final = 2.5
+"""The toe tip's run from the ankle as a multiple of the sole centre's, when unknown."""
+
+
+def _plausible_run(run: np.ndarray, along: np.ndarray, bounds, scale: float) -> bool:
+    """Whether a horizontal ``run`` (3,) metres is between ``bounds`` x ``scale`` long and
+    within 45 degrees of ``along`` (or, when ``along`` has no length, of forward -Y)."""
+    length = float(np.linalg.norm(run))
+    if not bounds[0] * scale <= length <= bounds[1] * scale:
+        return False
+    reference = along if np.linalg.norm(along) > 1e-9 else np.array([0.0, -1.0, 0.0])
+    return float(np.dot(run, reference)) > np.cos(np.pi / 4) * length * np.linalg.norm(reference)
+
+
 class CharacterError(ValueError):
     """A character description that cannot be used; the message names the bone/role."""
 
@@ -174,11 +199,32 @@ class Character:
 
     @property
     def height(self) -> float:
-        """Top of the head (highest rest point of the head bone or LM-head_top)."""
-        top = self.rest_tails[self.roles["head"], 2]
+        """Metres: the top of the head above the floor.
+
+        From joint heads, never from a tail an importer made up (a glTF import gives the
+        head bone a tail 21 m up): the highest of LM-head_top, the head bone's tail and
+        the heads of the bones it carries (a head-top end bone, eyes, hair roots) that
+        lies a plausible skull above the head bone's head (:data:`SKULL_RANGE` of that
+        head's height); without one, the head bone's head plus :data:`SKULL_FRACTION` of
+        its height."""
+        head = self.roles["head"]
+        base = float(self.rest_heads[head, 2])
+        low, high = (base * (1.0 + fraction) for fraction in SKULL_RANGE)
+        candidates = [float(self.rest_tails[head, 2])]
+        candidates += [float(self.rest_heads[b, 2]) for b in self.descendants(head)]
         if self.has_landmark("LM-head_top"):
-            top = max(top, self.landmark("LM-head_top")[2])
-        return float(top)
+            candidates.append(float(self.landmark("LM-head_top")[2]))
+        plausible = [z for z in candidates if low <= z <= high]
+        return max(plausible) if plausible else base * (1.0 + SKULL_FRACTION)
+
+    def descendants(self, bone: int) -> list[int]:
+        """Every bone below ``bone`` (indices; parents come before children)."""
+        inside = {bone}
+        for b, parent in enumerate(self.parents.tolist()):
+            if parent in inside and b > bone:
+                inside.add(b)
+        inside.discard(bone)
+        return sorted(inside)
 
     def upper_arm(self, side: str) -> float:
         return self.length(f"upper_arm.{side}", f"forearm.{side}")
@@ -206,13 +252,29 @@ class Character:
         return float(0.5 * (self.head("foot.L")[2] + self.head("foot.R")[2]))
 
     def foot_points(self, side: str) -> np.ndarray:
-        """Heel, sole centre and toe tip (3, 3) relative to the ankle, rest frame."""
+        """Heel, sole centre and toe tip (3, 3) metres relative to the ankle, rest frame,
+        all at the sole's height (LM-sole).
+
+        The toe tip from the ball of the foot (the toe bone's head) and the toe bone's
+        tail where that is a plausible toe (:data:`TOE_RANGE` of the ankle-to-ball run,
+        within 45 degrees of it), else :data:`TOE_FROM_BALL` of that run beyond the ball;
+        without a toe bone, the foot's tail where plausible (:data:`FOOT_RANGE` of the
+        leg's length ahead of the ankle), else :data:`TOE_FROM_SOLE` times the sole
+        centre's run from the ankle. Tails only where they look like anatomy: importers
+        make them up."""
         ankle = self.head(f"foot.{side}")
         sole = self.landmark(f"LM-sole.{side}") - ankle
-        if f"toe.{side}" in self.roles:
-            toe = self.rest_tails[self.roles[f"toe.{side}"]] - ankle
+        flat = np.array([1.0, 1.0, 0.0])
+        ball = (self.head(f"toe.{side}") - ankle) * flat if f"toe.{side}" in self.roles else None
+        if ball is not None and np.linalg.norm(ball) > 1e-3:
+            toe = (self.rest_tails[self.roles[f"toe.{side}"]] - ankle) * flat
+            if not _plausible_run(toe - ball, ball, TOE_RANGE, float(np.linalg.norm(ball))):
+                toe = ball * (1.0 + TOE_FROM_BALL)
         else:
-            toe = self.rest_tails[self.roles[f"foot.{side}"]] - ankle
+            toe = (self.rest_tails[self.roles[f"foot.{side}"]] - ankle) * flat
+            leg = self.thigh(side) + self.shank(side)
+            if not _plausible_run(toe, sole * flat, FOOT_RANGE, leg):
+                toe = sole * flat * TOE_FROM_SOLE
         toe = np.array([toe[0], toe[1], sole[2]])
         heel = np.array([0.0, -0.3 * toe[1], sole[2]])
         return np.stack((heel, sole, toe))
