@@ -217,6 +217,19 @@ class Character:
         plausible = [z for z in candidates if low <= z <= high]
         return max(plausible) if plausible else base * (1.0 + SKULL_FRACTION)
 
+    def pointing(self, bone: int) -> np.ndarray:
+        """Unit rest direction (3,) of ``bone``: towards the mean of its children's heads
+        (joint heads, where the limb really goes), else towards its own tail (an
+        importer's tail may point anywhere, so only for a bone without children)."""
+        head = self.rest_heads[bone]
+        kids = [
+            b
+            for b in np.flatnonzero(self.parents == bone).tolist()
+            if np.linalg.norm(self.rest_heads[b] - head) > 1e-6
+        ]
+        end = self.rest_heads[kids].mean(axis=0) if kids else self.rest_tails[bone]
+        return quat.unit(end - head)
+
     def descendants(self, bone: int) -> list[int]:
         """Every bone below ``bone`` (indices; parents come before children)."""
         inside = {bone}

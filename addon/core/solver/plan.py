@@ -484,10 +484,11 @@ def _strain(p: PerformerProfile, c: Character, options: RetargetOptions):
 
 
 def _bend_sign(c: Character, role: str) -> float:
-    """+1 or -1: the sense of a positive bend that closes a finger or opens the jaw."""
+    """+1 or -1: the sense of a positive bend that closes a finger or opens the jaw (bone
+    directions from joint heads, :meth:`..character.Character.pointing`)."""
     b = c.roles[role]
     rest = c.rest_orientations[b]
-    vector = c.rest_tails[b] - c.rest_heads[b]
+    vector = c.pointing(b)
     turned = quat.rotate(
         quat.multiply(
             quat.multiply(rest, quat.from_axis_angle(np.array([1.0, 0, 0]), 0.3)),
@@ -500,7 +501,7 @@ def _bend_sign(c: Character, role: str) -> float:
         return 1.0 if move[2] < 0 else -1.0  # the chin goes down
     side = role[-1]
     palm = c.landmark(f"LM-palm.{side}") - c.head(f"hand.{side}")
-    hand_axis = quat.unit(c.rest_tails[c.roles[f"hand.{side}"]] - c.head(f"hand.{side}"))
+    hand_axis = c.pointing(c.roles[f"hand.{side}"])
     palm_side = quat.unit(palm - np.dot(palm, hand_axis) * hand_axis)
     return 1.0 if np.dot(move, palm_side) > 0 else -1.0
 

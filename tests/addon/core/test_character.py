@@ -87,3 +87,22 @@ def test_a_foot_without_toes_takes_its_tail_only_where_it_is_a_foot(lucy):
     for side in "LR":
         sole = made_up.landmark(f"LM-sole.{side}") - made_up.head(f"foot.{side}")
         np.testing.assert_allclose(made_up.foot_points(side)[2, :2], 2.5 * sole[:2], atol=1e-9)
+
+
+def test_made_up_hand_and_finger_tails_do_not_turn_a_finger_bend_round(lucy):
+    from lucy_live.addon.core.solver.plan import build_plan
+
+    from .test_limb_bends import _profile
+
+    tails = lucy.rest_tails.copy()
+    for b in range(len(lucy.bone_names)):
+        has_children = bool((lucy.parents == b).any())
+        name = lucy.bone_names[b]
+        if has_children and any(f in name for f in ("thumb", "f_", "hand")):
+            tails[b] = lucy.rest_heads[b] - 20.0 * (lucy.rest_tails[b] - lucy.rest_heads[b])
+    made_up = replace(lucy, rest_tails=tails)
+    hand = lucy.roles["hand.L"]
+    np.testing.assert_allclose(made_up.pointing(hand), lucy.pointing(hand))
+    profile = _profile()
+    expected = build_plan(profile, lucy).curl_to_angle
+    np.testing.assert_array_equal(build_plan(profile, made_up).curl_to_angle, expected)
