@@ -5,6 +5,11 @@ space, metres) and its landmarks; the Blender adapter ``addon/blender/character.
 extracts these from an armature, the tests build them from ``rigs.lucy_layout``. Bones are
 found by *role* (Lucy's bone names); ``bone_map`` renames roles to the armature's names.
 
+Measures come from joint heads (and landmarks): an importer makes bone tails up (a glTF
+import gives a head bone a tail 21 m up), so a tail counts only where it looks like
+anatomy (:attr:`Character.height`, :meth:`Character.foot_points`,
+:meth:`Character.pointing`).
+
 Frames: armature space, Blender axes (Z up, the character faces -Y, its left is +X), the
 floor at Z = 0. Rest orientations are Blender bone matrices (local Y along the bone) as
 quaternions (w, x, y, z).
