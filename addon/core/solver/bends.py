@@ -22,6 +22,7 @@ right side's rules are the left's mirrored in X.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Final
@@ -49,7 +50,8 @@ to which the rest bend is trusted (a T-pose elbow bent straight back is 0 from i
 pointing forward, or a knee pointing backwards, 180)."""
 OPPOSITE_DEG: Final = 135.0
 """Degrees: a rest bend this far from the anatomical direction points the opposite way,
-as a map with its sides swapped or the character's facing reversed makes it."""
+as a character read with its facing reversed makes it (a VRM 0.x import faces +Y; read
+as facing -Y, its knees bend backwards and its sides are swapped with it)."""
 
 LIMBS: Final = {
     "elbow": (("upper_arm", "forearm", "hand"), ELBOW_WHEN_HANGING, ELBOW_REFERENCE_AXIS),
@@ -98,7 +100,7 @@ class LimbBend:
     @property
     def opposite(self) -> bool:
         """A real rest bend pointing the opposite way (over :data:`OPPOSITE_DEG`): the mark
-        of a map with swapped sides or a reversed facing."""
+        of a reversed facing (see :func:`facing_reversed`)."""
         return self.verdict is BendVerdict.DISAGREE and self.angle_deg > OPPOSITE_DEG
 
     def describe(self) -> str:
@@ -224,3 +226,16 @@ def rest_limb_bends(character: Character) -> tuple[LimbBend, ...]:
                 )
             )
     return tuple(out)
+
+
+def facing_reversed(bends: Sequence[LimbBend]) -> bool:
+    """Whether the rest bends say the character faces the other way than its frame says
+    (+Y, not -Y; and so its left and right swapped): at least two joints bend at rest
+    (not :attr:`BendVerdict.STRAIGHT`), a knee among them (a rig made for IK bends its
+    knees forward; an elbow's few millimetres say less), and every one of them points the
+    opposite way (:attr:`LimbBend.opposite`). Evidence, not proof: a map or frame for
+    which this holds should be checked against the other signs (toes, face) and turned
+    or refused, with :meth:`LimbBend.describe` of each joint as the reason."""
+    real = [b for b in bends if b.verdict is not BendVerdict.STRAIGHT]
+    knee = any(b.joint.startswith("knee") for b in real)
+    return len(real) >= 2 and knee and all(b.opposite for b in real)

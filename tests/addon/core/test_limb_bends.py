@@ -26,6 +26,7 @@ from lucy_live.addon.core.retarget import Retargeter
 from lucy_live.addon.core.solver.bends import (
     BendVerdict,
     anatomical_bend_directions,
+    facing_reversed,
     rest_limb_bends,
 )
 from lucy_live.addon.core.solver.plan import build_plan
@@ -199,6 +200,13 @@ def test_a_character_facing_the_other_way_has_every_bend_opposite():
     turned = replace(lucy, rest_heads=lucy.rest_heads * turn, rest_tails=lucy.rest_tails * turn)
     bends = rest_limb_bends(turned)
     assert all(b.opposite and not b.uses_rest for b in bends), [b.describe() for b in bends]
+    assert facing_reversed(bends)
+    assert not facing_reversed(rest_limb_bends(lucy))
+    # Knees 4.5 mm back (straight: no evidence) and elbows 6 mm forwards: noise, not a
+    # reversed facing; nor is one joint the right way among opposite ones.
+    assert not facing_reversed(rest_limb_bends(humanoid_character("mixamo", "T", True)))
+    assert not facing_reversed([*bends[:1], *rest_limb_bends(lucy)[1:2], *bends[2:]])
+    assert not facing_reversed(rest_limb_bends(humanoid_character("vrm", "A", wrong_rest=False)))
 
 
 def test_a_straight_limb_takes_the_anatomical_plane():
