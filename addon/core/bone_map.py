@@ -409,7 +409,7 @@ def _map_arms(
     """Chest, shoulder, upper arm, forearm and hand of each arm into ``out`` (roles
     already there are kept): each arm's tip is the farthest tail out on its side below
     the hips that is not in a leg or the top path. Returns the chest (None if none)."""
-    height, heads, dx = skeleton.height, skeleton.heads, skeleton.dx
+    height, dx = skeleton.height, skeleton.dx
     below_hips = skeleton.subtree(hips)
     chest = out.get("chest")
     for side, sign in (("L", 1.0), ("R", -1.0)):
@@ -432,21 +432,44 @@ def _map_arms(
         branch = on_top[-1]
         if chest is None:
             chest = out.setdefault("chest", branch)
-        chain = _after(path, branch)
-        # A collar bone starts near the middle; the upper arm starts at the shoulder joint.
-        inner = [b for b in chain if abs(heads[b, 0] - skeleton.centre_x) < _COLLAR_START * height]
-        if inner:
-            out.setdefault(f"shoulder.{side}", inner[-1])
-            chain = _after(chain, inner[-1])
-        long = [b for b in chain if skeleton.lengths[b] >= _LONG_ARM_BONE * height]
-        if len(long) < 2:
-            continue
-        out.setdefault(f"upper_arm.{side}", long[0])
-        out.setdefault(f"forearm.{side}", long[1])
-        hand = _after(path, out[f"forearm.{side}"])
-        if hand:
-            out.setdefault(f"hand.{side}", hand[0])
+        _map_arm_chain(skeleton, _after(path, branch), side, out)
     return chest
+
+
+def _map_arm_chain(skeleton: _Skeleton, chain: list[int], side: str, out: dict[str, int]) -> None:
+    """Shoulder, upper arm, forearm and hand of one arm (``chain``: the bones from the
+    chest's child out to the arm's tip) into ``out`` (roles already there are kept).
+
+    A collar bone starts near the middle. The hand is where the fingers branch (three or
+    more children that have children of their own) after two long bones; the upper arm
+    and the forearm are the last two long bones before it, so a collar that starts
+    farther out than the middle's threshold is still the shoulder, not the upper arm."""
+    height, heads, children = skeleton.height, skeleton.heads, skeleton.children
+    inner = [b for b in chain if abs(heads[b, 0] - skeleton.centre_x) < _COLLAR_START * height]
+    if inner:
+        out.setdefault(f"shoulder.{side}", inner[-1])
+        chain = _after(chain, inner[-1])
+    long = [b for b in chain if skeleton.lengths[b] >= _LONG_ARM_BONE * height]
+    hand = None
+    for k, b in enumerate(chain):
+        fingers = [c for c in children[b] if children[c]]
+        if len(fingers) >= 3 and len([a for a in long if a in chain[:k]]) >= 2:
+            hand = b
+            break
+    if hand is not None:
+        before = chain[: chain.index(hand)]
+        upper, forearm = [a for a in long if a in before][-2:]
+        if upper != before[0]:
+            out.setdefault(f"shoulder.{side}", before[before.index(upper) - 1])
+    elif len(long) >= 2:
+        upper, forearm = long[0], long[1]
+        hand = next(iter(_after(chain, forearm)), None)
+    else:
+        return
+    out.setdefault(f"upper_arm.{side}", upper)
+    out.setdefault(f"forearm.{side}", forearm)
+    if hand is not None:
+        out.setdefault(f"hand.{side}", hand)
 
 
 def _map_spine_neck_and_head(

@@ -182,3 +182,47 @@ def test_character_frame_refuses_non_uniform_scale():
         CharacterFrame.from_matrix(np.diag([1.0, 2.0, 1.0, 1.0]))
     with pytest.raises(ValueError, match="mirrored"):
         CharacterFrame.from_matrix(np.diag([-1.0, 1.0, 1.0, 1.0]))
+
+
+# --------------------------------------------------------------------------------------
+def _scaled_with_collar_out(kind: str, pose: str, collar_out: float, height: float = 1.5):
+    """``humanoid(kind, pose)`` scaled to ``height`` m (head-top tail), its collars
+    starting ``collar_out`` x height from the midline and its arms moved out as far, so
+    each collar is as long as an arm bone (as on a VRM: collar 0.079 m off the midline)."""
+    rig = humanoid(kind, pose)
+    scale = height / float(rig.tails[:, 2].max())
+    heads, tails = rig.heads * scale, rig.tails * scale
+    collars = [rig.names.index(rig.expected[f"shoulder.{s}"]) for s in "LR"]
+    for b in collars:
+        sign = np.sign(heads[b, 0])
+        shift = sign * (collar_out * height - abs(heads[b, 0]))
+        heads[b, 0] += shift
+        arm = [c for c in range(len(rig.names)) if b in _ancestors(rig.parents, c)]
+        heads[arm, 0] += sign * 0.06
+        tails[arm, 0] += sign * 0.06
+        tails[b, 0] += sign * 0.06
+    return rig, heads, tails
+
+
+def _ancestors(parents, b):
+    out = []
+    while parents[b] >= 0:
+        b = parents[b]
+        out.append(b)
+    return out
+
+
+@pytest.mark.parametrize("pose", ["T", "A"])
+@pytest.mark.parametrize("collar_out", [0.02, 0.0527, 0.065, 0.075])
+def test_a_collar_past_the_middle_is_still_the_shoulder(pose, collar_out):
+    rig, heads, tails = _scaled_with_collar_out("unnamed", pose, collar_out)
+    collar_length = np.linalg.norm(tails - heads, axis=1)[
+        rig.names.index(rig.expected["shoulder.L"])
+    ]
+    assert collar_length > bm._LONG_ARM_BONE * 1.5  # as long as an arm bone: the trap
+    walked = bm.map_by_hierarchy(rig.parents, heads, tails)
+    for role in ("shoulder", "upper_arm", "forearm", "hand"):
+        for side in "LR":
+            assert rig.names[walked[f"{role}.{side}"]] == rig.expected[f"{role}.{side}"], (
+                f"{role}.{side}"
+            )
