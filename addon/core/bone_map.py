@@ -30,6 +30,7 @@ import numpy as np
 
 from ...common.files import FileReadError, read_json_file
 from .character import OPTIONAL_ROLES, REQUIRED_ROLES
+from .facing import Facing, estimate_facing, mirrored_roles, turn
 from .rig_names import RigNames, bvh_cmu, lucy, mixamo, rigify_deform, rigify_metarig, unreal, vrm
 
 ROLES: Final = REQUIRED_ROLES + OPTIONAL_ROLES
@@ -177,6 +178,13 @@ class Detection:
     unmapped: tuple[str, ...]
     missing_required: tuple[str, ...]
     scores: Mapping[str, int] = field(default_factory=dict)
+    # Which way the rig faces as given, and the yaw that turns it to face -Y.
+    facing: Facing | None = None
+
+    @property
+    def yaw(self) -> float:
+        """Radians about +Z that turn the rig as given to face -Y (0: it does)."""
+        return self.facing.yaw if self.facing is not None else 0.0
 
     @property
     def complete(self) -> bool:
@@ -190,6 +198,8 @@ class Detection:
             text += f" ({len(by_hierarchy)} from the hierarchy: {', '.join(by_hierarchy)})"
         if self.missing_required:
             text += f"; required roles unmapped: {', '.join(self.missing_required)}"
+        if self.facing is not None and self.facing.yaw:
+            text += f"; the rig {self.facing.describe()}"
         return text
 
 
@@ -225,7 +235,10 @@ def detect_bone_map(
     """Detect the role of each bone of a rig (see the module docstring).
 
     ``bone_names`` (B,), ``parents`` (B,) parent index or -1, ``heads`` and ``tails``
-    (B, 3) rest positions in the character frame (Z up, facing -Y, left +X).
+    (B, 3) rest positions, Z up, in metres (or any one unit). The rig may face any way:
+    its facing comes from its anatomy (:func:`.facing.estimate_facing`), the walk runs
+    with it turned to face -Y (left +X), and ``Detection.yaw`` says by how much. Raises
+    :class:`BoneMapError` when bones named left sit on the character's right.
     """
     scores, best, best_kind = {}, {}, "hierarchy"
     for rig in RIG_KINDS:
@@ -235,9 +248,14 @@ def detect_bone_map(
             best, best_kind = mapping, rig.kind
     found_by = dict.fromkeys(best, "name")
     mapping = dict(best)
+    index = {name: i for i, name in enumerate(bone_names)}
+    known = {role: index[bone] for role, bone in mapping.items()}
+    heads = np.asarray(heads, float).reshape(-1, 3)
+    tails = np.asarray(tails, float).reshape(-1, 3)
+    facing = estimate_facing(parents, heads, known)
+    heads, tails = turn(heads, facing.yaw), turn(tails, facing.yaw)
+    check_sides(BoneMap(mapping, best_kind), bone_names, heads, facing)
     if any(role not in mapping for role in REQUIRED_ROLES):
-        index = {name: i for i, name in enumerate(bone_names)}
-        known = {role: index[bone] for role, bone in mapping.items()}
         walked = map_by_hierarchy(parents, heads, tails, known)
         used = set(mapping.values())
         for role, b in walked.items():
@@ -254,6 +272,32 @@ def detect_bone_map(
         bone_map.unmapped(),
         bone_map.missing_required(),
         scores,
+        facing,
+    )
+
+
+def check_sides(
+    bone_map: BoneMap, bone_names: Sequence[str], heads: np.ndarray, facing: Facing | None = None
+) -> None:
+    """Raise :class:`BoneMapError` when ``bone_map``'s left bones sit on the character's
+    right. ``heads`` (B, 3) in a frame facing -Y (left +X), ``bone_names`` (B,) theirs;
+    ``facing`` says how that was found (named in the message). Roles whose bones are not
+    among ``bone_names`` are not checked."""
+    index = {name: i for i, name in enumerate(bone_names)}
+    roles = {role: index[bone] for role, bone in bone_map.bones.items() if bone in index}
+    mirrored = mirrored_roles(heads, roles)
+    if not mirrored:
+        return
+    how = f"the rig {facing.describe()}" if facing is not None else "the rig faces -Y"
+    pairs = "; ".join(
+        f"{r}.L {bone_map.bones[f'{r}.L']!r} at x {heads[roles[f'{r}.L'], 0]:+.3f}, "
+        f"{r}.R {bone_map.bones[f'{r}.R']!r} at x {heads[roles[f'{r}.R'], 0]:+.3f}"
+        for r in mirrored[:3]
+    )
+    raise BoneMapError(
+        f"bone map ({bone_map.kind}): the bones for the left side sit on the character's "
+        f"right ({pairs}; left is +x once {how}): the names or the map are mirrored; "
+        "swap the sides in the Lucy tab (Bone Map) or give lucy bake --bone-map FILE.json"
     )
 
 
@@ -306,6 +350,47 @@ def map_by_hierarchy(
     return out
 
 
+def plausible_tails(parents: Sequence[int], heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
+    """``tails`` (B, 3) with those an importer made up put back on the body.
+
+    A rest tail is only where a tool put the bone's end: Blender's glTF importer gives
+    tails at arbitrary lengths (a head tail 21 m up, leg tails 41 m below the floor).
+    A tail farther from its head than half the heads' extent, or outside the heads' box
+    grown by a quarter of it, is moved along the bone to the distance of its farthest
+    child's head (a leaf, whose end nothing shows: a quarter of its parent's length, at
+    most a twentieth of the extent). Directions
+    are kept (the bone's own axis); plausible tails are kept as they are."""
+    heads = np.asarray(heads, float).reshape(-1, 3)
+    tails = np.asarray(tails, float).reshape(-1, 3)
+    if len(heads) == 0:
+        return tails
+    low, high = heads.min(axis=0), heads.max(axis=0)
+    extent = max(float(np.max(high - low)), 1e-9)
+    lengths = np.linalg.norm(tails - heads, axis=1)
+    outside = np.any((tails < low - 0.25 * extent) | (tails > high + 0.25 * extent), axis=1)
+    wrong = outside | (lengths > 0.5 * extent)
+    if not wrong.any():
+        return tails
+    children: list[list[int]] = [[] for _ in range(len(heads))]
+    for b, p in enumerate(parents):
+        if p >= 0:
+            children[int(p)].append(b)
+    fixed = tails.copy()
+    new_lengths = lengths.copy()
+    # parents before children where a leaf takes its parent's length
+    for b in sorted(np.flatnonzero(wrong), key=lambda b: bool(children[b])):
+        if children[b]:
+            new_lengths[b] = max(np.linalg.norm(heads[children[b]] - heads[b], axis=1))
+    for b in np.flatnonzero(wrong):
+        if not children[b]:
+            parent = int(parents[b])
+            parent_length = new_lengths[parent] if parent >= 0 else extent
+            new_lengths[b] = min(0.25 * parent_length, 0.05 * extent)
+        direction = (tails[b] - heads[b]) / lengths[b] if lengths[b] > 0 else np.zeros(3)
+        fixed[b] = heads[b] + new_lengths[b] * direction
+    return fixed
+
+
 @dataclass(frozen=True)
 class _Skeleton:
     """A rig's rest skeleton as :func:`map_by_hierarchy` walks it: ``parents`` (B,) index
@@ -328,7 +413,7 @@ class _Skeleton:
     def of(cls, parents: Sequence[int], heads: np.ndarray, tails: np.ndarray) -> _Skeleton:
         parents = [int(p) for p in parents]
         heads = np.asarray(heads, float)
-        tails = np.asarray(tails, float)
+        tails = plausible_tails(parents, heads, tails)
         children: list[list[int]] = [[] for _ in range(len(parents))]
         for b, p in enumerate(parents):
             if p >= 0:

@@ -226,3 +226,35 @@ def test_a_collar_past_the_middle_is_still_the_shoulder(pose, collar_out):
             assert rig.names[walked[f"{role}.{side}"]] == rig.expected[f"{role}.{side}"], (
                 f"{role}.{side}"
             )
+
+
+def _with_made_up_tails(rig):
+    """``rig``'s rest tails as Blender's glTF importer can leave them: the head's end
+    21 m up, the legs' 41 m below the floor (along each bone's own axis)."""
+    heads, tails = rig.world(rig.heads), rig.world(rig.tails).copy()
+    for b, name in enumerate(rig.names):
+        axis = (tails[b] - heads[b]) / np.linalg.norm(tails[b] - heads[b])
+        if b == int(np.argmax(tails[:, 2])):
+            tails[b] = heads[b] + axis * (21.0 - heads[b, 2]) / axis[2]
+        elif name in {rig.expected[f"{r}.{s}"] for r in ("thigh", "shin") for s in "LR"}:
+            tails[b] = heads[b] + axis * (heads[b, 2] + 41.0) / -axis[2]
+    return heads, tails
+
+
+@pytest.mark.parametrize("kind", ["unnamed", "vrm"])
+@pytest.mark.parametrize("pose", ["T", "A"])
+def test_tails_an_importer_made_up_are_not_anatomy(kind, pose):
+    rig = humanoid(kind, pose)
+    heads, tails = _with_made_up_tails(rig)
+    assert tails[:, 2].max() == pytest.approx(21.0) and tails[:, 2].min() < -40
+    detection = bm.detect_bone_map(rig.names, rig.parents, heads, tails)
+    assert detection.complete, detection.describe()
+    for role, bone in rig.expected.items():
+        assert detection.bone_map.bones.get(role) == bone, role
+    fixed = bm.plausible_tails(rig.parents, heads, tails)
+    assert fixed[:, 2].max() < 1.9 and fixed[:, 2].min() > -0.1
+    thigh = rig.names.index(rig.expected["thigh.L"])
+    knee = heads[rig.names.index(rig.expected["shin.L"])]
+    np.testing.assert_allclose(fixed[thigh], knee, atol=1e-9)  # along the bone, to the knee
+    kept = np.linalg.norm(tails - heads, axis=1) < 0.5
+    np.testing.assert_array_equal(fixed[kept], tails[kept])  # plausible tails stay

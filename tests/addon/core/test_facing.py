@@ -1,0 +1,112 @@
+"""Which way a rig faces from its anatomy, and sides checked against it: a VRM 0.x after
+Blender's glTF import faces +Y with an identity object rotation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lucy_live.addon.core import bone_map as bm
+from lucy_live.addon.core import facing as fc
+
+from ...humanoids import humanoid
+
+
+def _turned(rig, yaw):
+    return fc.turn(rig.world(rig.heads), yaw), fc.turn(rig.world(rig.tails), yaw)
+
+
+@pytest.mark.parametrize("kind", ["mixamo", "unreal", "vrm", "unnamed"])
+@pytest.mark.parametrize("pose", ["T", "A"])
+@pytest.mark.parametrize("degrees", [0, 180, 90, -90, 30])
+def test_a_rig_facing_any_way_is_detected_and_turned_to_face_minus_y(kind, pose, degrees):
+    rig = humanoid(kind, pose, fbx=kind == "mixamo")
+    heads, tails = _turned(rig, math.radians(degrees))
+    detection = bm.detect_bone_map(rig.names, rig.parents, heads, tails)
+    assert detection.complete, detection.describe()
+    for role, bone in rig.expected.items():
+        assert detection.bone_map.bones.get(role) == bone, role
+    assert detection.facing.evidence == "toes"
+    # the yaw turns it back exactly (the toes of this rig point straight ahead)
+    assert math.remainder(detection.yaw + math.radians(degrees), 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-9
+    )
+    if degrees:
+        assert "turned" in detection.describe()
+
+
+def test_a_vrm_facing_plus_y_has_its_right_leg_on_the_right():
+    # The hierarchy walk alone (no names) on a rig facing +Y: +X is its right.
+    rig = humanoid("unnamed", "A")
+    heads, tails = _turned(rig, math.pi)
+    detection = bm.detect_bone_map(rig.names, rig.parents, heads, tails)
+    assert detection.yaw == pytest.approx(math.pi)
+    thigh_l = rig.names.index(detection.bone_map.bones["thigh.L"])
+    assert heads[thigh_l, 0] < 0  # facing +Y, the character's left is -X
+    assert detection.bone_map.bones["thigh.L"] == rig.expected["thigh.L"]
+
+
+def _swapped(name: str) -> str:
+    return name.replace("_L_", "_T_").replace("_R_", "_L_").replace("_T_", "_R_")
+
+
+def test_names_that_say_left_but_sit_right_are_refused_with_the_bones():
+    rig = humanoid("vrm", "T")
+    names = [_swapped(n) for n in rig.names]
+    with pytest.raises(bm.BoneMapError) as error:
+        bm.detect_bone_map(names, rig.parents, rig.heads, rig.tails)
+    message = str(error.value)
+    assert "thigh.L 'J_Bip_L_UpperLeg' at x -0.090" in message
+    assert "thigh.R 'J_Bip_R_UpperLeg' at x +0.090" in message
+    assert "by the toes" in message and "--bone-map" in message
+
+
+def test_the_same_names_on_a_rig_facing_plus_y_are_right():
+    # mirrored positions with the toes pointing +Y: the names are right, the rig is turned
+    rig = humanoid("vrm", "T")
+    heads, tails = _turned(rig, math.pi)
+    detection = bm.detect_bone_map(rig.names, rig.parents, heads, tails)
+    assert detection.bone_map.kind == "vrm" and detection.yaw == pytest.approx(math.pi)
+    bm.check_sides(detection.bone_map, rig.names, fc.turn(heads, detection.yaw))
+
+
+def test_without_toes_the_named_sides_give_the_facing():
+    rig = humanoid("vrm", "T")
+    keep = [i for i, n in enumerate(rig.names) if "ToeBase" not in n]
+    index = {old: new for new, old in enumerate(keep)}
+    parents = [index.get(rig.parents[i], -1) for i in keep]
+    names = [rig.names[i] for i in keep]
+    heads = fc.turn(rig.heads[keep], math.pi)
+    roles = {r: names.index(b) for r, b in rig.expected.items() if b in names}
+    facing = fc.estimate_facing(parents, heads, roles)
+    assert facing.evidence == "sides" and facing.yaw == pytest.approx(math.pi)
+    np.testing.assert_allclose(facing.forward, [0, 1, 0], atol=1e-12)
+
+
+def test_a_heel_bone_behind_the_ankle_does_not_turn_the_rig():
+    # Rigify's metarig hangs heel.02 from the foot, behind the ankle, on the floor.
+    rig = humanoid("vrm", "T")
+    names = [*rig.names, "heel.L", "heel.R"]
+    feet = [rig.names.index("J_Bip_L_Foot"), rig.names.index("J_Bip_R_Foot")]
+    parents = [*rig.parents, *feet]
+    heel = rig.heads[feet] + np.array([0.0, 0.06, -0.08])
+    heads = np.vstack([rig.heads, heel])
+    roles = {r: names.index(b) for r, b in rig.expected.items()}
+    assert fc.estimate_facing(parents, heads, roles).yaw == 0.0
+    assert fc.estimate_facing(parents, heads).yaw == 0.0
+
+
+def test_yaws_snap_to_quarter_turns_only_when_close():
+    assert fc.yaw_to_face_minus_y(np.array([0.1, 1.0, 0])) == pytest.approx(math.pi)
+    assert fc.yaw_to_face_minus_y(np.array([0.0, -1.0, 0])) == 0.0
+    assert fc.yaw_to_face_minus_y(np.array([1.0, 0.0, 0])) == pytest.approx(-math.pi / 2)
+    tilted = fc.yaw_to_face_minus_y(np.array([1.0, -1.0, 0]))  # 45 degrees: kept
+    assert tilted == pytest.approx(-math.pi / 4)
+
+
+def test_a_stick_has_the_default_facing():
+    heads = np.array([[0, 0, i] for i in range(3)], float)
+    facing = fc.estimate_facing([-1, 0, 1], heads)
+    assert facing.evidence == "default" and facing.yaw == 0.0
