@@ -9,8 +9,10 @@ object; a BVH import hangs the skeleton from the hips at the armature's origin. 
     p_character = scale * rotate(rotation, p_armature) + offset
 
 It is built from the rotation and scale of the object's world matrix (so the object's
-own location and the studio position stay apart), and an offset that puts the rest
-soles on the floor. Positions in metres, quaternions (w, x, y, z).
+own location and the studio position stay apart), a turn about the up axis for a rig
+that does not face -Y as it stands (:meth:`CharacterFrame.turned`, the yaw found from
+its anatomy by :mod:`.facing`), and an offset that puts the rest soles on the floor.
+Positions in metres, quaternions (w, x, y, z).
 """
 
 from __future__ import annotations
@@ -57,6 +59,19 @@ class CharacterFrame:
         if np.abs(r.T @ r - np.eye(3)).max() > 10 * tolerance or np.linalg.det(r) < 0:
             raise ValueError("armature object matrix is sheared or mirrored: apply it first")
         return cls(quat.from_matrix(r), scale, np.zeros(3))
+
+    def turned(self, yaw: float) -> CharacterFrame:
+        """This frame followed by a turn of ``yaw`` radians about +Z (the character frame's
+        up): a rig that faces +Y as it stands (a VRM 0.x after glTF import) is turned by
+        pi to face -Y. The turn composes with the object's rotation; the offset turns too."""
+        if not yaw:
+            return self
+        turn = quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), float(yaw))
+        return CharacterFrame(
+            quat.multiply(turn, np.asarray(self.rotation, float)),
+            self.scale,
+            quat.rotate(turn, np.asarray(self.offset, float)),
+        )
 
     def standing_on_floor(self, lowest_foot_z: float) -> CharacterFrame:
         """This frame with the offset that puts the lowest rest foot point (character

@@ -110,3 +110,28 @@ def test_a_stick_has_the_default_facing():
     heads = np.array([[0, 0, i] for i in range(3)], float)
     facing = fc.estimate_facing([-1, 0, 1], heads)
     assert facing.evidence == "default" and facing.yaw == 0.0
+
+
+def test_the_turn_composes_with_the_object_rotation():
+    from lucy_live.addon.core.character_frame import CharacterFrame
+    from lucy_live.common import rotation_arrays as quat
+
+    rig = humanoid("mixamo", "T", fbx=True)  # the object turned 90 degrees about X, 0.01
+    heads = rig.heads.copy()
+    heads[:, [0, 2]] *= -1  # turned half round its up (local Y): the rig now faces +Y
+    frame = CharacterFrame.from_matrix(rig.object_matrix)
+    facing = fc.estimate_facing(rig.parents, frame.points_to_character(heads))
+    assert facing.yaw == pytest.approx(math.pi)
+    turned = frame.turned(facing.yaw)
+    character = turned.points_to_character(heads)
+    np.testing.assert_allclose(turned.points_to_armature(character), heads, atol=1e-9)
+    toe, foot = (rig.names.index(f"mixamorig:Left{n}") for n in ("ToeBase", "Foot"))
+    assert character[toe, 1] < character[foot, 1]  # the toes now point -Y
+    assert character[rig.names.index("mixamorig:LeftUpLeg"), 0] > 0  # its left at +X
+    # a change from rest in the character frame maps back as the same turn of the bone
+    delta = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.4)
+    rest = quat.from_axis_angle(np.array([0.0, 1, 0]), 0.3)
+    in_character = quat.multiply(delta, turned.orientations_to_character(rest))
+    back = quat.multiply(turned.deltas_to_armature(delta), rest)
+    np.testing.assert_allclose(quat.multiply(turned.rotation, back), in_character, atol=1e-12)
+    assert frame.turned(0.0) is frame
