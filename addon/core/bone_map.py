@@ -170,8 +170,9 @@ def _check_bones(bones: dict, where: str) -> None:
 # --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Detection:
-    """What :func:`detect_bone_map` found: the map, how each role was found (``"name"``
-    or ``"hierarchy"``), the roles left unmapped, and each rig kind's name score."""
+    """What :func:`detect_bone_map` found: the map, how each role was found
+    (``"metadata"``, ``"name"`` or ``"hierarchy"``), the roles left unmapped, each rig
+    kind's name score, and which way the rig faces."""
 
     bone_map: BoneMap
     found_by: Mapping[str, str]
@@ -231,8 +232,13 @@ def detect_bone_map(
     parents: Sequence[int],
     heads: np.ndarray,
     tails: np.ndarray,
+    metadata: BoneMap | None = None,
 ) -> Detection:
     """Detect the role of each bone of a rig (see the module docstring).
+
+    ``metadata``: the map the file names for itself (a VRM's humanoid,
+    :mod:`.vrm_humanoid`), trusted where its bones exist (``found_by`` ``"metadata"``,
+    the map keeps its kind); names and the walk fill the roles it leaves out.
 
     ``bone_names`` (B,), ``parents`` (B,) parent index or -1, ``heads`` and ``tails``
     (B, 3) rest positions, Z up, in metres (or any one unit). The rig may face any way:
@@ -249,6 +255,11 @@ def detect_bone_map(
     found_by = dict.fromkeys(best, "name")
     mapping = dict(best)
     index = {name: i for i, name in enumerate(bone_names)}
+    if metadata is not None:
+        given = {r: b for r, b in metadata.bones.items() if b in index}
+        mapping = {r: b for r, b in mapping.items() if b not in given.values()} | given
+        found_by = {r: found_by.get(r, "name") for r in mapping} | dict.fromkeys(given, "metadata")
+        best_kind = metadata.kind
     known = {role: index[bone] for role, bone in mapping.items()}
     heads = np.asarray(heads, float).reshape(-1, 3)
     tails = np.asarray(tails, float).reshape(-1, 3)
@@ -263,7 +274,7 @@ def detect_bone_map(
                 mapping[role] = bone_names[b]
                 used.add(bone_names[b])
                 found_by[role] = "hierarchy"
-        if not best:
+        if not best and metadata is None:
             best_kind = "hierarchy"
     bone_map = BoneMap(mapping, best_kind)
     return Detection(

@@ -195,3 +195,20 @@ def test_a_fifo_or_a_missing_file_is_refused(tmp_path):
         vh.read_gltf_json(fifo)
     with pytest.raises(vh.VrmMetadataError, match="cannot read"):
         vh.read_gltf_json(tmp_path / "absent.vrm")
+
+
+def test_metadata_is_trusted_and_the_rest_detected():
+    from lucy_live.addon.core import bone_map as bm
+
+    from ...humanoids import humanoid
+
+    rig = humanoid("unnamed", "A")  # names say nothing: bone.000 ...
+    truth = dict(rig.expected)
+    # a VRM 1.0 humanoid may leave roles out (the neck, the chest): name three only
+    metadata = bm.BoneMap({r: truth[r] for r in ("hips", "upper_arm.L", "hand.L")}, vh.KIND)
+    detection = bm.detect_bone_map(rig.names, rig.parents, rig.heads, rig.tails, metadata)
+    assert detection.bone_map.kind == "vrm-metadata" and detection.complete
+    assert detection.found_by["upper_arm.L"] == "metadata"
+    assert detection.found_by["neck"] == "hierarchy"
+    for role in REQUIRED_ROLES:
+        assert detection.bone_map.bones[role] == truth[role], role
