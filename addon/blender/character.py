@@ -4,13 +4,20 @@ The core works on plain arrays (:class:`..core.character.Character`); this gathe
 from an armature object in the rest pose, whatever its current pose: bone heads, tails
 and rest orientations (``Bone.matrix_local``) in parent-first order, taken into the
 character frame (:mod:`..core.character_frame`: metres, Z up, facing -Y, soles on the
-floor) from the object's rotation and scale, so an FBX or BVH import works as it is.
+floor) from the object's rotation and scale, so an FBX or BVH import works as it is, and
+turned about the up axis where the rig stands facing elsewhere (a VRM 0.x after glTF
+import faces +Y): the facing comes from the anatomy (:mod:`..core.facing`), and a map
+whose left bones sit on the character's right is refused naming them. Tails an importer
+made up are put back on the body (:func:`..core.bone_map.plausible_tails`); the floor is
+the mesh's lowest point below the ankles where the rig has a mesh.
 
 Which bone plays which role comes from, in order: a bone map given by the caller, the one
 stored on the armature (``Armature.lucy.bone_map``, edited in the Lucy tab), or
-detection (:func:`..core.bone_map.detect_bone_map`). Landmarks are the ``LM-*`` empties
-parented to the armature's bones; those missing are placed automatically
-(:func:`..core.landmarks.place_landmarks`, on the rig's mesh where it has one), and
+detection (:func:`..core.bone_map.detect_bone_map`), which trusts the VRM humanoid the
+VRM add-on keeps on the armature (:func:`vrm_addon_bone_map`) where there is one.
+Landmarks are the ``LM-*`` empties parented to the armature's bones; those missing are
+placed automatically (:func:`..core.landmarks.place_landmarks`, on the rig's mesh where
+it has one), and
 :func:`create_landmark_empties` makes them empties the animator can move.
 """
 
@@ -24,10 +31,20 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from ...common import rotation_arrays as quat
-from ..core.bone_map import ROLES, BoneMap, Detection, detect_bone_map
+from ..core.bone_map import (
+    ROLES,
+    BoneMap,
+    BoneMapError,
+    Detection,
+    check_sides,
+    detect_bone_map,
+    plausible_tails,
+)
 from ..core.character import REQUIRED_ROLES, Character, CharacterError
 from ..core.character_frame import CharacterFrame
+from ..core.facing import Facing, estimate_facing
 from ..core.landmarks import LANDMARK_NAMES, place_landmarks
+from ..core.vrm_humanoid import bone_map_from_humanoid, humanoid_roles
 
 LANDMARK_PREFIX = "LM-"
 LANDMARK_COLLECTION = "Lucy landmarks"
@@ -86,6 +103,7 @@ def rest_skeleton(arm_obj: bpy.types.Object, frame: CharacterFrame | None = None
     parents = tuple(index[b.parent.name] if b.parent else -1 for b in bones)
     heads = np.array([tuple(b.head_local) for b in bones], float).reshape(-1, 3)
     tails = np.array([tuple(b.tail_local) for b in bones], float).reshape(-1, 3)
+    tails = plausible_tails(parents, heads, tails)  # not where an importer made them up
     orientations = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones], float)
     z_axes = np.array([tuple(b.matrix_local.col[2][:3]) for b in bones], float).reshape(-1, 3)
     return RestSkeleton(
@@ -99,8 +117,29 @@ def rest_skeleton(arm_obj: bpy.types.Object, frame: CharacterFrame | None = None
     )
 
 
-def _standing(skeleton: RestSkeleton, bones: Mapping[str, str]) -> RestSkeleton:
-    """The skeleton moved so that its rest soles stand on the floor (Z = 0)."""
+def facing_skeleton(
+    arm_obj: bpy.types.Object, bone_map: BoneMap | None = None
+) -> tuple[RestSkeleton, Facing]:
+    """The rest skeleton turned to face -Y (:meth:`CharacterFrame.turned` by the yaw
+    :func:`..core.facing.estimate_facing` finds from the anatomy, with ``bone_map``'s
+    roles where given), and that facing."""
+    skeleton = rest_skeleton(arm_obj)
+    index = {n: i for i, n in enumerate(skeleton.names)}
+    roles = {}
+    if bone_map is not None:
+        roles = {r: index[b] for r, b in bone_map.bones.items() if b in index}
+    facing = estimate_facing(skeleton.parents, skeleton.heads, roles)
+    if facing.yaw:
+        skeleton = rest_skeleton(arm_obj, skeleton.frame.turned(facing.yaw))
+    return skeleton, facing
+
+
+def _standing(
+    skeleton: RestSkeleton, bones: Mapping[str, str], surface: np.ndarray | None = None
+) -> RestSkeleton:
+    """The skeleton moved so that its rest soles stand on the floor (Z = 0): the lowest
+    point of the mesh below the ankles where it has one (``surface``, character frame),
+    else the lowest foot and toe joint (heads, and tails put back on the body)."""
     index = {n: i for i, n in enumerate(skeleton.names)}
     feet = [
         index[bones[r]]
@@ -110,6 +149,11 @@ def _standing(skeleton: RestSkeleton, bones: Mapping[str, str]) -> RestSkeleton:
     if not feet:
         return skeleton
     lowest = float(min(skeleton.heads[feet, 2].min(), skeleton.tails[feet, 2].min()))
+    if surface is not None and len(surface):
+        ankles = [index[bones[r]] for r in ("foot.L", "foot.R") if bones.get(r) in index]
+        below = surface[surface[:, 2] < skeleton.heads[ankles, 2].max()] if ankles else surface
+        if len(below):
+            lowest = float(below[:, 2].min())
     frame = skeleton.frame.standing_on_floor(lowest)
     shift = frame.offset - skeleton.frame.offset
     return RestSkeleton(
@@ -145,17 +189,75 @@ def store_bone_map(arm_obj: bpy.types.Object, bone_map: BoneMap) -> None:
     settings.bone_map_kind = bone_map.kind
 
 
+def _snake(name: str) -> str:
+    return "".join(f"_{c.lower()}" if c.isupper() else c for c in name)
+
+
+def _path(obj, path: str, default=None):
+    """``obj.a.b.c`` for ``path`` "a.b.c" by ``getattr``, or ``default`` where a step is
+    missing (the VRM add-on's data, read without importing it)."""
+    for name in path.split("."):
+        obj = getattr(obj, name, None)
+        if obj is None:
+            return default
+    return obj
+
+
+def vrm_addon_bone_map(arm_obj: bpy.types.Object) -> BoneMap | None:
+    """The humanoid bones the VRM add-on (VRM-Addon-for-Blender) keeps on the armature
+    after importing a ``.vrm``, as a map of kind ``"vrm-metadata"``; None without it.
+
+    Read with ``getattr`` only (the add-on is never imported). VRM 1.0:
+    ``Armature.vrm_addon_extension.vrm1.humanoid.human_bones``, an attribute per bone
+    (``left_upper_leg.node.bone_name``); VRM 0.x: ``...vrm0.humanoid.human_bones``, a
+    collection of ``bone`` (``leftUpperLeg``) and ``node.bone_name``. The version
+    ``spec_version`` names is read first."""
+    extension = getattr(arm_obj.data, "vrm_addon_extension", None)
+    if extension is None:
+        return None
+    present = set(arm_obj.data.bones.keys())
+    order = (1, 0) if str(getattr(extension, "spec_version", "1.0")).startswith("1") else (0, 1)
+    for version in order:
+        human = _path(extension, f"vrm{version}.humanoid.human_bones")
+        if human is None:
+            continue
+        if version == 1:
+            names = (*humanoid_roles(1), "chest", "upperChest")
+            pairs = [(n, _path(human, f"{_snake(n)}.node.bone_name", "")) for n in names]
+        else:
+            pairs = [(str(_path(i, "bone", "")), _path(i, "node.bone_name", "")) for i in human]
+        found = {name: bone for name, bone in pairs if name and bone in present}
+        if found:
+            try:
+                return bone_map_from_humanoid(found, version)
+            except BoneMapError as error:
+                raise CharacterError(f"armature {arm_obj.name!r}: VRM humanoid: {error}") from None
+    return None
+
+
 def detect_armature_bone_map(arm_obj: bpy.types.Object) -> Detection:
-    """Detect the roles of ``arm_obj``'s bones from their names and hierarchy."""
+    """Detect the roles of ``arm_obj``'s bones: the VRM humanoid the file named where the
+    VRM add-on keeps it, then names and hierarchy. The rig may face any way (its
+    ``Detection.facing``); raises ``CharacterError`` when named sides are mirrored."""
     skeleton = rest_skeleton(arm_obj)
-    return detect_bone_map(skeleton.names, skeleton.parents, skeleton.heads, skeleton.tails)
+    try:
+        return detect_bone_map(
+            skeleton.names,
+            skeleton.parents,
+            skeleton.heads,
+            skeleton.tails,
+            vrm_addon_bone_map(arm_obj),
+        )
+    except BoneMapError as error:
+        raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
 
 
 def bone_map_for(
     arm_obj: bpy.types.Object, bone_map: BoneMap | Mapping[str, str] | None = None
 ) -> BoneMap:
     """The bone map to use: ``bone_map`` (a plain dict overrides single roles of the
-    detected map), else the stored one, else the detected one."""
+    detected map), else the stored one, else the detected one (the VRM humanoid where
+    the file names one, names, hierarchy)."""
     if isinstance(bone_map, BoneMap):
         return bone_map
     base = stored_bone_map(arm_obj)
@@ -225,10 +327,28 @@ def rest_surface(arm_obj: bpy.types.Object) -> np.ndarray | None:
     return np.concatenate(chunks) if chunks else None
 
 
-def _placed(skeleton: RestSkeleton, bones: Mapping[str, str], arm_obj, names):
+def _surface(arm_obj, skeleton: RestSkeleton) -> np.ndarray | None:
+    """The rig's mesh vertices at rest in the skeleton's character frame, or None."""
     surface = rest_surface(arm_obj)
+    return None if surface is None else skeleton.frame.points_to_character(surface)
+
+
+def _prepared(arm_obj, resolved: BoneMap) -> tuple[RestSkeleton, np.ndarray | None]:
+    """The skeleton facing -Y, its sides checked against the anatomy, standing on the
+    floor; and the mesh in the same frame (None without one)."""
+    skeleton, facing = facing_skeleton(arm_obj, resolved)
+    try:
+        check_sides(resolved, skeleton.names, skeleton.heads, facing)
+    except BoneMapError as error:
+        raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
+    surface = _surface(arm_obj, skeleton)
+    standing = _standing(skeleton, resolved.bones, surface)
     if surface is not None:
-        surface = skeleton.frame.points_to_character(surface)
+        surface = surface + (standing.frame.offset - skeleton.frame.offset)
+    return standing, surface
+
+
+def _placed(skeleton: RestSkeleton, bones: Mapping[str, str], arm_obj, names, surface):
     try:
         return place_landmarks(
             skeleton.names, skeleton.parents, skeleton.heads, skeleton.tails, bones, surface, names
@@ -259,7 +379,7 @@ def character_from_armature(
     """
     resolved = bone_map_for(arm_obj, bone_map)
     _missing_required(resolved, arm_obj)
-    skeleton = _standing(rest_skeleton(arm_obj), resolved.bones)
+    skeleton, surface = _prepared(arm_obj, resolved)
     frame = skeleton.frame
     landmarks = [
         (name, bone, tuple(frame.points_to_character(np.array(position))))
@@ -268,7 +388,7 @@ def character_from_armature(
     have = {lm[0] for lm in landmarks}
     wanted = [n for n in LANDMARK_NAMES if n not in have]
     if wanted and all(resolved.bones[r] in skeleton.names for r in REQUIRED_ROLES):
-        placed = _placed(skeleton, resolved.bones, arm_obj, wanted)
+        placed = _placed(skeleton, resolved.bones, arm_obj, wanted, surface)
         landmarks += [(lm.name, lm.bone, lm.position) for lm in placed]
     bones = [
         (name, tuple(skeleton.heads[i]), tuple(skeleton.tails[i]), None, tuple(skeleton.z_axes[i]))
@@ -312,8 +432,8 @@ def create_landmark_empties(
     wanted = [n for n in LANDMARK_NAMES if n not in existing]
     if not wanted:
         return []
-    skeleton = _standing(rest_skeleton(arm_obj), resolved.bones)
-    placed = _placed(skeleton, resolved.bones, arm_obj, wanted)
+    skeleton, surface = _prepared(arm_obj, resolved)
+    placed = _placed(skeleton, resolved.bones, arm_obj, wanted, surface)
     collection = bpy.data.collections.get(LANDMARK_COLLECTION)
     if collection is None:
         collection = bpy.data.collections.new(LANDMARK_COLLECTION)

@@ -5,9 +5,10 @@ not all stand so: a VRM 0.x model after Blender's glTF import faces +Y with an i
 object rotation. :func:`estimate_facing` finds the facing from the rest joint heads
 (never the tails, which importers make up), in this order of evidence:
 
-1. ``"toes"``: the toes are forward of the ankles (each foot's farthest head below the
-   ankle from the ankle, or, with no roles known, the low heads of each leg from its
-   knee line; both feet must agree and reach 3% of the height);
+1. ``"toes"``: the toes are forward of the ankles (each foot's farthest joint head below
+   the ankle, from the ankle; with no roles known, each leg's low joint nearest the hips
+   is its ankle; both feet must agree and reach 3% of the height). A foot with no joint
+   below its ankle (a BVH's foot ends in an end site) gives no evidence;
 2. ``"sides"``: bones named left and right, left = up x facing;
 3. ``"default"``: -Y.
 
@@ -95,6 +96,13 @@ def _below(b: int, children: list[list[int]]) -> list[int]:
     return found
 
 
+def _depth(b: int, parents: Sequence[int]) -> int:
+    depth = 0
+    while parents[b] >= 0:
+        b, depth = int(parents[b]), depth + 1
+    return depth
+
+
 def _span(heads: np.ndarray) -> float:
     return max(float(np.ptp(heads[:, 2])), 1e-9)
 
@@ -149,11 +157,14 @@ def _legs_by_hierarchy(parents: Sequence[int], heads: np.ndarray) -> np.ndarray 
             path.append(int(parents[path[-1]]))
         off = [b for b in reversed(path) if sign * across[b] > 0.02 * span]
         leg = [off[0], *_below(off[0], children)]
-        knees = [b for b in leg if floor + 0.15 * span < heads[b, 2] < floor + 0.4 * span]
         low = [b for b in leg if heads[b, 2] < floor + 0.12 * span]
-        if not knees or not low:
+        # the ankle: the low joint nearest the hips; the toes hang below it
+        depth = {b: _depth(b, parents) for b in low}
+        ankle = min(low, key=lambda b: depth[b])
+        toes = [b for b in _below(ankle, children) if b in depth]
+        if not toes:
             return None
-        offsets = heads[low, :2] - heads[knees, :2].mean(axis=0)
+        offsets = heads[toes, :2] - heads[ankle, :2]
         offsets = offsets - np.outer(offsets @ lateral, lateral)  # forward only, not across
         reaches.append(offsets[int(np.argmax(np.linalg.norm(offsets, axis=1)))])
     return _agreeing(reaches, span)

@@ -135,3 +135,20 @@ def test_the_turn_composes_with_the_object_rotation():
     back = quat.multiply(turned.deltas_to_armature(delta), rest)
     np.testing.assert_allclose(quat.multiply(turned.rotation, back), in_character, atol=1e-12)
     assert frame.turned(0.0) is frame
+
+
+def test_feet_without_toe_joints_give_no_toe_evidence():
+    # CMU's DAZ conversion as Blender imports it: each foot ends in an end site (no toe
+    # bone), the knee bent forward of the ankle; the named sides must decide.
+    rig = humanoid("vrm", "T")
+    keep = [i for i, n in enumerate(rig.names) if "ToeBase" not in n]
+    index = {old: new for new, old in enumerate(keep)}
+    parents = [index.get(rig.parents[i], -1) for i in keep]
+    heads = rig.heads[keep].copy()
+    names = [rig.names[i] for i in keep]
+    for side in "LR":
+        heads[names.index(f"J_Bip_{side}_Foot"), 1] = 0.05  # the ankle behind the knee
+    assert fc.estimate_facing(parents, heads).evidence == "default"
+    roles = {r: names.index(b) for r, b in rig.expected.items() if b in names}
+    facing = fc.estimate_facing(parents, heads, roles)
+    assert facing.evidence == "sides" and facing.yaw == 0.0

@@ -1,0 +1,201 @@
+"""Rigs that do not stand as the core expects: facing +Y (a VRM 0.x after Blender's glTF
+import, identity object rotation), names mirrored, tails an importer made up, and the
+VRM humanoid the VRM add-on keeps on the armature."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ...humanoids import build_armature, humanoid
+
+pytestmark = pytest.mark.blender
+
+FPS = 60
+
+
+def _turned(rig, yaw: float):
+    """``rig`` with its bones turned ``yaw`` about +Z (the object left as it is)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    m = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return dataclasses.replace(
+        rig, heads=rig.heads @ m.T, tails=rig.tails @ m.T, z_hints=rig.z_hints @ m.T
+    )
+
+
+@pytest.fixture(scope="module")
+def clap_take(tmp_path_factory):
+    take = tmp_path_factory.mktemp("facing") / "clap.take"
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lucy_live.bridge",
+            "record",
+            "--source",
+            "sim://clap?height=1.70&speed=max",
+            "--out",
+            str(take),
+            "--seconds",
+            "3",
+            "--quiet-network",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr + result.stdout
+    return take
+
+
+def _bone_heads(arm) -> np.ndarray:
+    return np.array([tuple(arm.matrix_world @ pb.head) for pb in arm.pose.bones])
+
+
+@pytest.mark.parametrize("kind", ["vrm", "unnamed"])
+def test_a_rig_facing_plus_y_is_read_and_baked_turned(
+    bpy, empty_scene, ext_module, clap_take, kind
+):
+    rig = humanoid(kind, "T")
+    front = build_armature(bpy, "front", rig)
+    back = build_armature(bpy, "back", _turned(rig, math.pi))
+    adapter = ext_module("addon.blender.character")
+    detection = adapter.detect_armature_bone_map(back)
+    assert detection.complete, detection.describe()
+    assert detection.yaw == pytest.approx(math.pi)
+    for role, bone in rig.expected.items():
+        assert detection.bone_map.bones.get(role) == bone, role
+    character = adapter.character_from_armature(back)
+    straight = adapter.character_from_armature(front)
+    # read turned: the same description as the rig that faces -Y
+    for role in ("thigh.L", "hand.L", "toe.R", "head"):
+        np.testing.assert_allclose(character.head(role), straight.head(role), atol=1e-6)
+    assert character.head("thigh.L")[0] > 0  # the character's left at +X
+    assert straight.frame.is_identity and not character.frame.is_identity
+    # baked: every bone where the straight rig's is, turned half round
+    bake = ext_module("addon.blender.bake")
+    options = bake.BakeOptions(target="fk", fps=FPS, start_frame=1)
+    for arm in (front, back):
+        bake.bake_take(clap_take, arm, empty_scene, options, report=lambda *_: None)
+    worst = 0.0
+    for frame in (1, 40, 90, 150):
+        empty_scene.frame_set(frame)
+        expected = _bone_heads(front) * np.array([-1.0, -1.0, 1.0])
+        worst = max(worst, float(np.abs(_bone_heads(back) - expected).max()))
+    assert worst < 1e-4, f"{worst * 1000:.2f} mm off the turned pose"
+    # and the pose does move (the check above is not trivially met)
+    empty_scene.frame_set(1)
+    first = _bone_heads(front)
+    empty_scene.frame_set(90)
+    assert np.abs(_bone_heads(front) - first).max() > 0.05
+
+
+def _swapped(name: str) -> str:
+    return name.replace("_L_", "_T_").replace("_R_", "_L_").replace("_T_", "_R_")
+
+
+def test_names_that_say_left_on_the_right_are_refused(bpy, empty_scene, ext_module):
+    rig = humanoid("vrm", "A")
+    rig = dataclasses.replace(rig, names=tuple(_swapped(n) for n in rig.names))
+    arm = build_armature(bpy, "mirrored", rig)
+    error = ext_module("addon.core.character").CharacterError
+    with pytest.raises(error, match=r"armature 'mirrored': .*thigh.L 'J_Bip_L_UpperLeg' at x -"):
+        ext_module("addon.blender.character").character_from_armature(arm)
+
+
+def test_tails_an_importer_made_up_do_not_make_a_giant(bpy, empty_scene, ext_module):
+    rig = humanoid("unnamed", "A")
+    tails = rig.tails.copy()
+    top = int(np.argmax(tails[:, 2]))
+    tails[top] = rig.heads[top] + (0, 0, 21.0 - rig.heads[top, 2])  # a head tail 21 m up
+    for role in ("thigh.L", "shin.L", "thigh.R", "shin.R"):
+        b = rig.names.index(rig.expected[role])
+        axis = (tails[b] - rig.heads[b]) / np.linalg.norm(tails[b] - rig.heads[b])
+        tails[b] = rig.heads[b] + axis * 42.0  # leg tails 41 m below the floor
+    arm = build_armature(bpy, "gltf", dataclasses.replace(rig, tails=tails))
+    assert max(b.tail_local.z for b in arm.data.bones) > 20
+    character = ext_module("addon.blender.character").character_from_armature(arm)
+    assert 1.7 < character.height < 1.9, character.height
+    soles = [character.landmark(f"LM-sole.{s}")[2] for s in "LR"]
+    assert min(soles) == pytest.approx(0.0, abs=0.02)
+    assert character.rest_tails[:, 2].min() > -0.05
+
+
+# --------------------------------------------------------------------------------------
+# The VRM add-on (VRM-Addon-for-Blender) keeps the humanoid it imported on the armature
+# data; it cannot be installed here, so its data layout (the property paths it documents)
+# is registered for the test and filled as its importer fills it.
+def _register_vrm_layout(bpy, vrm1_names):
+    props = bpy.props
+    classes = []
+
+    def group(name, fields):
+        cls = type(name, (bpy.types.PropertyGroup,), {"__annotations__": fields})
+        bpy.utils.register_class(cls)
+        classes.append(cls)
+        return cls
+
+    node = group("TestVrmNode", {"bone_name": props.StringProperty()})
+    human_bone = group("TestVrmHumanBone", {"node": props.PointerProperty(type=node)})
+    vrm0_bone = group(
+        "TestVrm0HumanBone",
+        {"bone": props.StringProperty(), "node": props.PointerProperty(type=node)},
+    )
+    bones1 = group(
+        "TestVrm1HumanBones", {n: props.PointerProperty(type=human_bone) for n in vrm1_names}
+    )
+    humanoid1 = group("TestVrm1Humanoid", {"human_bones": props.PointerProperty(type=bones1)})
+    humanoid0 = group("TestVrm0Humanoid", {"human_bones": props.CollectionProperty(type=vrm0_bone)})
+    vrm1 = group("TestVrm1", {"humanoid": props.PointerProperty(type=humanoid1)})
+    vrm0 = group("TestVrm0", {"humanoid": props.PointerProperty(type=humanoid0)})
+    extension = group(
+        "TestVrmExtension",
+        {
+            "spec_version": props.StringProperty(default="1.0"),
+            "vrm0": props.PointerProperty(type=vrm0),
+            "vrm1": props.PointerProperty(type=vrm1),
+        },
+    )
+    bpy.types.Armature.vrm_addon_extension = props.PointerProperty(type=extension)
+    return classes
+
+
+@pytest.mark.parametrize("version", [0, 1])
+def test_the_vrm_addons_humanoid_names_the_bones(bpy, empty_scene, ext_module, version):
+    vh = ext_module("addon.core.vrm_humanoid")
+    roles = vh.humanoid_roles(version)
+    snake = {n: "".join(f"_{c.lower()}" if c.isupper() else c for c in n) for n in roles}
+    snake |= {"chest": "chest", "upperChest": "upper_chest"}
+    classes = _register_vrm_layout(bpy, list(snake.values()))
+    try:
+        rig = humanoid("unnamed", "A")  # bone.000 ...: only the metadata says what is what
+        arm = build_armature(bpy, "vrm", rig)
+        extension = arm.data.vrm_addon_extension
+        extension.spec_version = "0.0" if version == 0 else "1.0"
+        by_role = {role: name for name, role in roles.items()} | {"chest": "upperChest"}
+        for role, bone in rig.expected.items():
+            if role not in by_role or role == "neck":  # VRM 1.0 may leave the neck out
+                continue
+            if version == 1:
+                getattr(
+                    extension.vrm1.humanoid.human_bones, snake[by_role[role]]
+                ).node.bone_name = bone
+            else:
+                item = extension.vrm0.humanoid.human_bones.add()
+                item.bone, item.node.bone_name = by_role[role], bone
+        detection = ext_module("addon.blender.character").detect_armature_bone_map(arm)
+        assert detection.bone_map.kind == "vrm-metadata"
+        assert detection.found_by["hand.L"] == "metadata"
+        assert detection.found_by["neck"] == "hierarchy"
+        for role, bone in rig.expected.items():
+            assert detection.bone_map.bones[role] == bone, role
+    finally:
+        del bpy.types.Armature.vrm_addon_extension
+        for cls in reversed(classes):
+            bpy.utils.unregister_class(cls)
