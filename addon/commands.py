@@ -83,12 +83,13 @@ def bake_file(
     ``rig`` gets its own performer's action (the studio camera is keyed once, with the
     first pair); a ``profile`` or ``bone_map`` then serves one pair only.
 
-    ``bone_map``: a bone-map preset (JSON) for the rig; without one the rig's stored map
-    is used, or the roles are detected from its bone names and hierarchy."""
+    ``bone_map``: a bone-map preset (JSON), or the ``.vrm``/``.glb``/``.gltf`` the rig was
+    imported from (its VRM humanoid), for the rig; without one the rig's stored map is
+    used, or the roles are detected from its bone names and hierarchy."""
     from .blender.bake import BakeOptions, bake_take
-    from .core.bone_map import BoneMap
     from .core.profile import PerformerProfile
     from .core.tables import CorrespondenceTables
+    from .core.vrm_humanoid import load_bone_map as load_vrm_or_preset
 
     out = Path(out).resolve()
     if out.suffix != ".blend":
@@ -105,7 +106,7 @@ def bake_file(
         start_frame=start_frame,
         tables=CorrespondenceTables.load(tables) if tables else None,
         profile=PerformerProfile.load(profile) if profile else None,
-        bone_map=BoneMap.load(bone_map) if bone_map else None,
+        bone_map=load_vrm_or_preset(bone_map) if bone_map else None,
         performer=performer or 0,
     )
     options.check()
@@ -527,9 +528,9 @@ def load_bone_map(arm_obj: bpy.types.Object, path: Path, report: Report = _print
     """Load a JSON preset and keep it on the armature; raises ``ValueError`` naming the
     field, or the roles whose bones this armature does not have."""
     from .blender.character import store_bone_map
-    from .core.bone_map import BoneMap
+    from .core.vrm_humanoid import load_bone_map as load_vrm_or_preset
 
-    bone_map = BoneMap.load(path)
+    bone_map = load_vrm_or_preset(path)
     missing = bone_map.missing_bones([b.name for b in arm_obj.data.bones])
     if missing:
         shown = ", ".join(f"{role} -> {bone!r}" for role, bone in list(missing.items())[:4])

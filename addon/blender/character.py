@@ -44,6 +44,7 @@ from ..core.character import REQUIRED_ROLES, Character, CharacterError
 from ..core.character_frame import CharacterFrame
 from ..core.facing import Facing, estimate_facing
 from ..core.landmarks import LANDMARK_NAMES, place_landmarks
+from ..core.vrm_humanoid import KIND as VRM_KIND
 from ..core.vrm_humanoid import bone_map_from_humanoid, humanoid_roles
 
 LANDMARK_PREFIX = "LM-"
@@ -235,9 +236,12 @@ def vrm_addon_bone_map(arm_obj: bpy.types.Object) -> BoneMap | None:
     return None
 
 
-def detect_armature_bone_map(arm_obj: bpy.types.Object) -> Detection:
-    """Detect the roles of ``arm_obj``'s bones: the VRM humanoid the file named where the
-    VRM add-on keeps it, then names and hierarchy. The rig may face any way (its
+def detect_armature_bone_map(
+    arm_obj: bpy.types.Object, metadata: BoneMap | None = None
+) -> Detection:
+    """Detect the roles of ``arm_obj``'s bones: the VRM humanoid the file named
+    (``metadata``, e.g. read from the ``.vrm`` by :mod:`..core.vrm_humanoid`, else where
+    the VRM add-on keeps it), then names and hierarchy. The rig may face any way (its
     ``Detection.facing``); raises ``CharacterError`` when named sides are mirrored."""
     skeleton = rest_skeleton(arm_obj)
     try:
@@ -246,10 +250,16 @@ def detect_armature_bone_map(arm_obj: bpy.types.Object) -> Detection:
             skeleton.parents,
             skeleton.heads,
             skeleton.tails,
-            vrm_addon_bone_map(arm_obj),
+            metadata if metadata is not None else vrm_addon_bone_map(arm_obj),
         )
     except BoneMapError as error:
         raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
+
+
+def _completed(arm_obj: bpy.types.Object, bone_map: BoneMap) -> BoneMap:
+    if bone_map.kind == VRM_KIND and bone_map.missing_required():
+        return detect_armature_bone_map(arm_obj, bone_map).bone_map
+    return bone_map
 
 
 def bone_map_for(
@@ -257,12 +267,15 @@ def bone_map_for(
 ) -> BoneMap:
     """The bone map to use: ``bone_map`` (a plain dict overrides single roles of the
     detected map), else the stored one, else the detected one (the VRM humanoid where
-    the file names one, names, hierarchy)."""
+    the file names one, names, hierarchy). A VRM humanoid given (kind
+    ``"vrm-metadata"``) that leaves required roles out (VRM 1.0 may leave out the neck
+    and chest) is completed by detection."""
     if isinstance(bone_map, BoneMap):
-        return bone_map
+        return _completed(arm_obj, bone_map)
     base = stored_bone_map(arm_obj)
     if base is None:
         base = detect_armature_bone_map(arm_obj).bone_map
+    base = _completed(arm_obj, base)
     if bone_map:
         bones = {r: b for r, b in base.bones.items() if b not in bone_map.values()}
         bones.update(bone_map)

@@ -165,6 +165,18 @@ def bone_map_from_file(path: str | Path) -> BoneMap:
     return bone_map_from_gltf(read_gltf_json(path), str(path))
 
 
+GLTF_SUFFIXES: Final = (".vrm", ".glb", ".gltf")
+
+
+def load_bone_map(path: str | Path) -> BoneMap:
+    """A bone map from ``path``: the VRM humanoid of a ``.vrm``/``.glb``/``.gltf`` (where
+    a model imported by Blender's glTF importer keeps it: the importer drops the file's
+    extensions), else a Lucy bone-map preset (:meth:`BoneMap.load`)."""
+    if Path(path).suffix.lower() in GLTF_SUFFIXES:
+        return bone_map_from_file(path)
+    return BoneMap.load(path)
+
+
 # --------------------------------------------------------------------------------------
 def _get(entry: object, key: str) -> object:
     return entry.get(key) if isinstance(entry, dict) else None

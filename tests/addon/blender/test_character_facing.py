@@ -5,6 +5,7 @@ VRM humanoid the VRM add-on keeps on the armature."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import subprocess
 import sys
@@ -199,3 +200,33 @@ def test_the_vrm_addons_humanoid_names_the_bones(bpy, empty_scene, ext_module, v
         del bpy.types.Armature.vrm_addon_extension
         for cls in reversed(classes):
             bpy.utils.unregister_class(cls)
+
+
+def test_a_vrm_files_humanoid_maps_the_rig_its_importer_made(
+    bpy, empty_scene, ext_module, tmp_path
+):
+    # Blender's glTF importer keeps node extras as bone properties but drops the file's
+    # extensions: the VRM humanoid is read from the file itself (lucy bake --bone-map).
+    rig = humanoid("unnamed", "T")
+    arm = build_armature(bpy, "imported", rig)
+    vh = ext_module("addon.core.vrm_humanoid")
+    by_role = {role: name for name, role in vh.humanoid_roles(1).items()}
+    by_role["chest"] = "upperChest"
+    nodes = [{"name": n} for n in rig.names]
+    human = {
+        by_role[role]: {"node": rig.names.index(bone)}
+        for role, bone in rig.expected.items()
+        if role in by_role and role != "neck"  # VRM 1.0 may leave the neck out
+    }
+    model = tmp_path / "model.gltf"
+    model.write_text(
+        json.dumps(
+            {"nodes": nodes, "extensions": {"VRMC_vrm": {"humanoid": {"humanBones": human}}}}
+        )
+    )
+    given = vh.load_bone_map(model)
+    assert "neck" not in given.bones
+    resolved = ext_module("addon.blender.character").bone_map_for(arm, given)
+    assert resolved.kind == "vrm-metadata" and not resolved.missing_required()
+    for role, bone in rig.expected.items():
+        assert resolved.bones[role] == bone, role

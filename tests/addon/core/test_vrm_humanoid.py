@@ -212,3 +212,14 @@ def test_metadata_is_trusted_and_the_rest_detected():
     assert detection.found_by["neck"] == "hierarchy"
     for role in REQUIRED_ROLES:
         assert detection.bone_map.bones[role] == truth[role], role
+
+
+def test_a_bone_map_is_loaded_from_a_vrm_or_a_preset(tmp_path):
+    model = tmp_path / "model.VRM"
+    model.write_bytes(_glb(_vrm0()))
+    assert vh.load_bone_map(model).kind == "vrm-metadata"
+    preset = vh.load_bone_map(model).save(tmp_path / "preset.json")
+    assert vh.load_bone_map(preset) == vh.load_bone_map(model)
+    (tmp_path / "other.json").write_text("{}")
+    with pytest.raises(vh.BoneMapError, match="field 'format'"):
+        vh.load_bone_map(tmp_path / "other.json")
