@@ -1,8 +1,11 @@
 """VRM humanoid (VRM 1.0 humanoid bone names, and VRoid Studio's ``J_Bip_`` bones).
 
-A VRM file names its humanoid bones in its own metadata; exporters and the
-VRM-Addon-for-Blender often name the bones after them (``leftUpperArm``), and VRoid
-Studio models use ``J_Bip_L_UpperArm``. Both are listed. The arms hang from
+A VRM file names its humanoid bones in its own metadata (read by
+:mod:`..vrm_humanoid` where it is kept); exporters and the VRM-Addon-for-Blender often
+name the bones after them (``leftUpperArm``; VRM 0.x and 1.0 count the thumb
+differently), and VRoid Studio models use ``J_Bip_L_UpperArm`` (``J_Bip_L_Thumb1`` ..
+``Thumb3``, ``J_Bip_L_Little1``; its eyes ``J_Adj_L_FaceEye`` have no role). Both are
+listed. The arms hang from
 ``upperChest`` where there is one.
 """
 
@@ -20,8 +23,15 @@ _HUMANOID_LIMBS = {
     "foot": ("{s}Foot", "J_Bip_{s}_Foot"),
     "toe": ("{s}Toes", "J_Bip_{s}_ToeBase"),
 }
+# VRM 1.0 counts the thumb Metacarpal, Proximal, Distal; VRM 0.x Proximal, Intermediate,
+# Distal (the same three bones): each joint lists both, the 1.0 name first, and a name
+# taken by an earlier joint is skipped, so either version's rig maps right.
 _HUMANOID_FINGERS = {
-    "thumb": ("{s}ThumbMetacarpal", "{s}ThumbProximal", "{s}ThumbDistal"),
+    "thumb": (
+        ("{s}ThumbMetacarpal", "{s}ThumbProximal"),
+        ("{s}ThumbIntermediate", "{s}ThumbProximal"),
+        ("{s}ThumbDistal",),
+    ),
     "f_index": ("{s}IndexProximal", "{s}IndexIntermediate", "{s}IndexDistal"),
     "f_middle": ("{s}MiddleProximal", "{s}MiddleIntermediate", "{s}MiddleDistal"),
     "f_ring": ("{s}RingProximal", "{s}RingIntermediate", "{s}RingDistal"),
@@ -43,9 +53,10 @@ def _humanoid_sided() -> dict[str, tuple[str, ...]]:
         for side, word in (("L", "left"), ("R", "right")):
             out[f"{role}.{side}"] = (humanoid.format(s=word), vroid.format(s=side))
     for finger, joints in _HUMANOID_FINGERS.items():
-        for k, template in enumerate(joints):
+        for k, templates in enumerate(joints):
+            templates = (templates,) if isinstance(templates, str) else templates
             for side, word in (("L", "left"), ("R", "right")):
-                out[f"{finger}.{k + 1:02d}.{side}"] = (template.format(s=word),)
+                out[f"{finger}.{k + 1:02d}.{side}"] = tuple(t.format(s=word) for t in templates)
     for role, names in fingers(_VROID_FINGERS, "L", "R").items():
         out[role] = out[role] + names
     return out

@@ -258,3 +258,17 @@ def test_tails_an_importer_made_up_are_not_anatomy(kind, pose):
     np.testing.assert_allclose(fixed[thigh], knee, atol=1e-9)  # along the bone, to the knee
     kept = np.linalg.norm(tails - heads, axis=1) < 0.5
     np.testing.assert_array_equal(fixed[kept], tails[kept])  # plausible tails stay
+
+
+@pytest.mark.parametrize(
+    ("thumbs", "version"),
+    [
+        (("Metacarpal", "Proximal", "Distal"), "1.0"),
+        (("Proximal", "Intermediate", "Distal"), "0.x"),
+    ],
+)
+def test_vrm_humanoid_names_of_either_version_map_the_thumb(thumbs, version):
+    names = [f"left{n}" for n in ("UpperArm", "LowerArm", "Hand")]
+    names += [f"leftThumb{joint}" for joint in thumbs]
+    found = bm.map_by_names(names, bm.vrm.NAMES)
+    assert [found[f"thumb.0{i}.L"] for i in (1, 2, 3)] == names[3:], version
