@@ -42,7 +42,7 @@ from ..core.bone_map import (
 )
 from ..core.character import REQUIRED_ROLES, Character, CharacterError
 from ..core.character_frame import CharacterFrame
-from ..core.facing import Facing, estimate_facing
+from ..core.facing import Facing, estimate_facing, turn
 from ..core.landmarks import LANDMARK_NAMES, place_landmarks
 from ..core.vrm_humanoid import KIND as VRM_KIND
 from ..core.vrm_humanoid import bone_map_from_humanoid, humanoid_roles
@@ -120,19 +120,22 @@ def rest_skeleton(arm_obj: bpy.types.Object, frame: CharacterFrame | None = None
 
 def facing_skeleton(
     arm_obj: bpy.types.Object, bone_map: BoneMap | None = None
-) -> tuple[RestSkeleton, Facing]:
+) -> tuple[RestSkeleton, Facing, np.ndarray | None]:
     """The rest skeleton turned to face -Y (:meth:`CharacterFrame.turned` by the yaw
-    :func:`..core.facing.estimate_facing` finds from the anatomy, with ``bone_map``'s
-    roles where given), and that facing."""
+    :func:`..core.facing.estimate_facing` finds from the anatomy and the mesh, with
+    ``bone_map``'s roles where given), that facing, and the rig's mesh at rest in the
+    skeleton's frame (None without one)."""
     skeleton = rest_skeleton(arm_obj)
+    surface = _surface(arm_obj, skeleton)
     index = {n: i for i, n in enumerate(skeleton.names)}
     roles = {}
     if bone_map is not None:
         roles = {r: index[b] for r, b in bone_map.bones.items() if b in index}
-    facing = estimate_facing(skeleton.parents, skeleton.heads, roles)
+    facing = estimate_facing(skeleton.parents, skeleton.heads, roles, surface)
     if facing.yaw:
         skeleton = rest_skeleton(arm_obj, skeleton.frame.turned(facing.yaw))
-    return skeleton, facing
+        surface = None if surface is None else turn(surface, facing.yaw)
+    return skeleton, facing, surface
 
 
 def _standing(
@@ -251,6 +254,7 @@ def detect_armature_bone_map(
             skeleton.heads,
             skeleton.tails,
             metadata if metadata is not None else vrm_addon_bone_map(arm_obj),
+            _surface(arm_obj, skeleton),
         )
     except BoneMapError as error:
         raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
@@ -349,12 +353,11 @@ def _surface(arm_obj, skeleton: RestSkeleton) -> np.ndarray | None:
 def _prepared(arm_obj, resolved: BoneMap) -> tuple[RestSkeleton, np.ndarray | None]:
     """The skeleton facing -Y, its sides checked against the anatomy, standing on the
     floor; and the mesh in the same frame (None without one)."""
-    skeleton, facing = facing_skeleton(arm_obj, resolved)
+    skeleton, facing, surface = facing_skeleton(arm_obj, resolved)
     try:
         check_sides(resolved, skeleton.names, skeleton.heads, facing)
     except BoneMapError as error:
         raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
-    surface = _surface(arm_obj, skeleton)
     standing = _standing(skeleton, resolved.bones, surface)
     if surface is not None:
         surface = surface + (standing.frame.offset - skeleton.frame.offset)

@@ -233,12 +233,15 @@ def detect_bone_map(
     heads: np.ndarray,
     tails: np.ndarray,
     metadata: BoneMap | None = None,
+    surface: np.ndarray | None = None,
 ) -> Detection:
     """Detect the role of each bone of a rig (see the module docstring).
 
     ``metadata``: the map the file names for itself (a VRM's humanoid,
     :mod:`.vrm_humanoid`), trusted where its bones exist (``found_by`` ``"metadata"``,
     the map keeps its kind); names and the walk fill the roles it leaves out.
+    ``surface`` (V, 3): the rig's mesh at rest in the same frame (its feet tell the facing
+    where the bones do not), or None.
 
     ``bone_names`` (B,), ``parents`` (B,) parent index or -1, ``heads`` and ``tails``
     (B, 3) rest positions, Z up, in metres (or any one unit). The rig may face any way:
@@ -263,7 +266,7 @@ def detect_bone_map(
     known = {role: index[bone] for role, bone in mapping.items()}
     heads = np.asarray(heads, float).reshape(-1, 3)
     tails = np.asarray(tails, float).reshape(-1, 3)
-    facing = estimate_facing(parents, heads, known)
+    facing = estimate_facing(parents, heads, known, surface)
     heads, tails = turn(heads, facing.yaw), turn(tails, facing.yaw)
     check_sides(BoneMap(mapping, best_kind), bone_names, heads, facing)
     if any(role not in mapping for role in REQUIRED_ROLES):

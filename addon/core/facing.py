@@ -9,8 +9,11 @@ object rotation. :func:`estimate_facing` finds the facing from the rest joint he
    the ankle, from the ankle; with no roles known, each leg's low joint nearest the hips
    is its ankle; both feet must agree and reach 3% of the height). A foot with no joint
    below its ankle (a BVH's foot ends in an end site) gives no evidence;
-2. ``"sides"``: bones named left and right, left = up x facing;
-3. ``"default"``: -Y.
+2. ``"mesh"``: the mesh's feet reach farther forward of the ankles (toe tips) than back
+   (heels), where the rig has a mesh (the ankles: the feet's roles, else each side's
+   lowest joint);
+3. ``"sides"``: bones named left and right, left = up x facing;
+4. ``"default"``: -Y.
 
 It gives the yaw (radians about +Z) that turns the rig to face -Y; yaws within 15
 degrees of a quarter turn are snapped to it (rigs are built on the axes; a toe turned
@@ -36,7 +39,7 @@ _SIDE_PAIRS: Final = ("thigh", "shin", "foot", "upper_arm", "forearm", "hand", "
 class Facing:
     """``forward`` (3,): the unit horizontal direction the rig faces, in the frame its
     heads were given in; ``yaw``: radians about +Z that turn it to face -Y; ``evidence``:
-    ``"toes"``, ``"sides"`` or ``"default"``."""
+    ``"toes"``, ``"mesh"``, ``"sides"`` or ``"default"``."""
 
     forward: np.ndarray
     yaw: float
@@ -135,6 +138,21 @@ def _agreeing(reaches: list[np.ndarray], span: float) -> np.ndarray | None:
     return 0.5 * (a + b)
 
 
+def _lowest_each_side(heads: np.ndarray) -> tuple[int, int] | None:
+    """The lowest head on each side of the widest horizontal axis of the heads (the
+    ankles of a rig whose feet end there), or None when a side has none."""
+    span = _span(heads)
+    flat = heads[:, :2] - heads[:, :2].mean(axis=0)
+    across = flat @ np.linalg.svd(flat, full_matrices=False)[2][0]
+    lowest = []
+    for sign in (1.0, -1.0):
+        side = np.flatnonzero(sign * across > 0.02 * span)
+        if len(side) == 0:
+            return None
+        lowest.append(int(side[np.argmin(heads[side, 2])]))
+    return lowest[0], lowest[1]
+
+
 def _legs_by_hierarchy(parents: Sequence[int], heads: np.ndarray) -> np.ndarray | None:
     """Toes forward with no roles known: the two sides split across the widest horizontal
     axis of the heads; each side's leg is the subtree of the first bone off the middle on
@@ -170,6 +188,41 @@ def _legs_by_hierarchy(parents: Sequence[int], heads: np.ndarray) -> np.ndarray 
     return _agreeing(reaches, span)
 
 
+def feet_in_mesh(
+    heads: np.ndarray, roles: Mapping[str, int], surface: np.ndarray | None
+) -> np.ndarray | None:
+    """The mean horizontal ankle -> toe tip vector of the mesh's feet: for each foot
+    ``roles`` names, of the mesh vertices below its ankle, within 12% of the height of it
+    and nearer it than the other ankle, the one farthest forward or back of it (across
+    the ankles taken out: the toe tip, where a heel reaches a third as far); None without
+    a mesh, where a foot has no such vertex, or the feet disagree."""
+    if surface is None or len(surface) == 0:
+        return None
+    heads = np.asarray(heads, float)
+    surface = np.asarray(surface, float)
+    span = _span(heads)
+    if "foot.L" not in roles or "foot.R" not in roles:
+        return None
+    ankles = {side: heads[roles[f"foot.{side}"]] for side in "LR"}
+    across = ankles["L"][:2] - ankles["R"][:2]
+    if np.linalg.norm(across) < 1e-9 * span:
+        return None
+    across /= np.linalg.norm(across)
+    reaches = []
+    for side, other in (("L", "R"), ("R", "L")):
+        ankle = ankles[side]
+        low = surface[surface[:, 2] < ankle[2], :2]
+        # this foot's vertices: nearer its ankle than the other's, forward or back only
+        offsets = low - ankle[:2]
+        near = np.linalg.norm(offsets, axis=1) < np.linalg.norm(low - ankles[other][:2], axis=1)
+        offsets = offsets[near & (np.linalg.norm(offsets, axis=1) < 0.12 * span)]
+        offsets = offsets - np.outer(offsets @ across, across)
+        if len(offsets) == 0:
+            return None
+        reaches.append(offsets[int(np.argmax(np.linalg.norm(offsets, axis=1)))])
+    return _agreeing(reaches, span)
+
+
 def _sides_forward(heads: np.ndarray, roles: Mapping[str, int]) -> np.ndarray | None:
     left = [
         heads[roles[f"{r}.L"]] - heads[roles[f"{r}.R"]]
@@ -186,11 +239,15 @@ def _sides_forward(heads: np.ndarray, roles: Mapping[str, int]) -> np.ndarray | 
 
 
 def estimate_facing(
-    parents: Sequence[int], heads: np.ndarray, roles: Mapping[str, int] | None = None
+    parents: Sequence[int],
+    heads: np.ndarray,
+    roles: Mapping[str, int] | None = None,
+    surface: np.ndarray | None = None,
 ) -> Facing:
     """Which way the rig faces (see the module docstring). ``parents`` (B,) index or -1,
     ``heads`` (B, 3) rest joint heads, Z up; ``roles``: role -> bone index already known
-    (from names), or None."""
+    (from names), or None; ``surface`` (V, 3): the rig's mesh at rest in the same frame,
+    or None."""
     heads = np.asarray(heads, float)
     roles = dict(roles or {})
     if len(heads) >= 2:
@@ -199,6 +256,13 @@ def estimate_facing(
             forward = _legs_by_hierarchy(parents, heads)
         if forward is not None:
             return _facing(forward, "toes")
+        feet = roles
+        if ("foot.L" not in roles or "foot.R" not in roles) and len(heads) >= 8:
+            lowest = _lowest_each_side(heads)
+            feet = {"foot.L": lowest[0], "foot.R": lowest[1]} if lowest else roles
+        forward = feet_in_mesh(heads, feet, surface)
+        if forward is not None:
+            return _facing(forward, "mesh")
         forward = _sides_forward(heads, roles)
         if forward is not None:
             return _facing(forward, "sides")

@@ -230,3 +230,61 @@ def test_a_vrm_files_humanoid_maps_the_rig_its_importer_made(
     assert resolved.kind == "vrm-metadata" and not resolved.missing_required()
     for role, bone in rig.expected.items():
         assert resolved.bones[role] == bone, role
+
+
+def _foot_boxes(bpy, arm, rig, bottom: float, forward: float = -1.0):
+    """A box round each foot from heel to toe tip, its underside at ``bottom`` (m),
+    skinned to ``arm`` by an Armature modifier (as a character's shoes are)."""
+    import bmesh
+
+    mesh = bpy.data.meshes.new("shoes")
+    shape = bmesh.new()
+    for side in "LR":
+        ankle = rig.heads[rig.names.index(rig.expected[f"foot.{side}"])]
+        heel, toe = ankle[1] - forward * 0.06, ankle[1] + forward * 0.19
+        centre = (ankle[0], 0.5 * (heel + toe), bottom + 0.04)
+        made = bmesh.ops.create_cube(shape, size=1.0)
+        bmesh.ops.scale(shape, vec=(0.09, abs(toe - heel), 0.08), verts=made["verts"])
+        bmesh.ops.translate(shape, vec=centre, verts=made["verts"])
+    shape.to_mesh(mesh)
+    shape.free()
+    obj = bpy.data.objects.new("shoes", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    obj.modifiers.new("Armature", "ARMATURE").object = arm
+    return obj
+
+
+def test_the_floor_is_the_meshs_lowest_point_below_the_ankles(bpy, empty_scene, ext_module):
+    rig = humanoid("unnamed", "A")
+    up = np.array([0.0, 0.0, 0.4])
+    lifted = dataclasses.replace(rig, heads=rig.heads + up, tails=rig.tails + up)
+    arm = build_armature(bpy, "lifted", lifted)
+    adapter = ext_module("addon.blender.character")
+    bones_only = adapter.character_from_armature(arm)
+    toes = [lifted.names.index(lifted.expected[f"toe.{s}"]) for s in "LR"]
+    lowest_bone = float(lifted.tails[toes, 2].min())  # the toe tips
+    assert bones_only.frame.offset[2] == pytest.approx(-lowest_bone)
+    _foot_boxes(bpy, arm, lifted, bottom=lowest_bone - 0.012)
+    on_shoes = adapter.character_from_armature(arm)
+    assert on_shoes.frame.offset[2] == pytest.approx(-(lowest_bone - 0.012), abs=1e-6)
+
+
+def test_with_no_toe_bones_the_meshs_feet_give_the_facing(bpy, empty_scene, ext_module):
+    rig = _turned(humanoid("unnamed", "T"), math.pi)  # faces +Y, as a VRM 0.x does
+    arm = build_armature(bpy, "toeless", rig)
+    toes = [rig.expected[f"toe.{s}"] for s in "LR"]
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    for name in toes:
+        arm.data.edit_bones.remove(arm.data.edit_bones[name])
+    bpy.ops.object.mode_set(mode="OBJECT")
+    adapter = ext_module("addon.blender.character")
+    # bones alone cannot tell: nothing names a side, no joint is forward of the ankles
+    assert adapter.detect_armature_bone_map(arm).facing.evidence == "default"
+    _foot_boxes(bpy, arm, rig, bottom=0.0, forward=+1.0)
+    detection = adapter.detect_armature_bone_map(arm)
+    assert detection.facing.evidence == "mesh" and detection.yaw == pytest.approx(math.pi)
+    for role in ("thigh.L", "hand.L", "foot.R", "upper_arm.R"):
+        assert detection.bone_map.bones[role] == rig.expected[role], role
+    character = adapter.character_from_armature(arm)
+    assert character.head("thigh.L")[0] > 0

@@ -152,3 +152,36 @@ def test_feet_without_toe_joints_give_no_toe_evidence():
     roles = {r: names.index(b) for r, b in rig.expected.items() if b in names}
     facing = fc.estimate_facing(parents, heads, roles)
     assert facing.evidence == "sides" and facing.yaw == 0.0
+
+
+def _foot_mesh(heads, ankle, forward, reach=0.18, heel=0.06):
+    """Vertices of a foot-shaped box below ``ankle``: from the heel to the toe tip."""
+    side = np.cross([0.0, 0.0, 1.0], forward)
+    points = []
+    for along in np.linspace(-heel, reach, 12):
+        for across in (-0.04, 0.04):
+            for z in (0.0, 0.05):
+                points.append(ankle * [1, 1, 0] + along * forward + across * side + [0, 0, z])
+    return np.array(points)
+
+
+@pytest.mark.parametrize("degrees", [0, 180])
+def test_without_toe_joints_the_mesh_feet_give_the_facing(degrees):
+    rig = humanoid("vrm", "T")
+    keep = [i for i, n in enumerate(rig.names) if "ToeBase" not in n]
+    index = {old: new for new, old in enumerate(keep)}
+    parents = [index.get(rig.parents[i], -1) for i in keep]
+    names = [rig.names[i] for i in keep]
+    yaw = math.radians(degrees)
+    heads = fc.turn(rig.heads[keep], yaw)
+    roles = {r: names.index(b) for r, b in rig.expected.items() if b in names}
+    forward = fc.turn(np.array([0.0, -1.0, 0.0]), yaw)
+    surface = np.vstack([_foot_mesh(heads, heads[roles[f"foot.{s}"]], forward) for s in "LR"])
+    # names mirrored on purpose: the mesh, not the names, must decide
+    swapped = {
+        r.replace(".L", ".T").replace(".R", ".L").replace(".T", ".R"): b for r, b in roles.items()
+    }
+    facing = fc.estimate_facing(parents, heads, swapped, surface)
+    assert facing.evidence == "mesh"
+    assert math.remainder(facing.yaw + yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    assert fc.estimate_facing(parents, heads, swapped).evidence == "sides"
