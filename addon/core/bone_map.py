@@ -9,13 +9,19 @@ maps roles to one armature's bone names. :func:`detect_bone_map` finds it withou
    importer builds it), keeping the kind that matches the most roles;
 2. by hierarchy, for the required roles names did not find: a walk from the hips along
    the chains that end at the feet, the top of the head and the farthest points of the
-   arms; left and right from the X position (the character faces -Y, its left is +X).
+   arms; left and right from the X position once the rig is turned to face -Y (its
+   left is then +X).
+
+A map the file names for itself (a VRM humanoid, :mod:`.vrm_humanoid`) comes first.
+Which way the rig faces comes from its anatomy (:mod:`.facing`); a map whose left bones
+sit on the character's right is refused naming them. Rest tails an importer made up
+are put back on the body (:func:`plausible_tails`) before any length is measured.
 
 The result lists what stayed unmapped. Presets are JSON (:meth:`BoneMap.save`,
 :meth:`BoneMap.load`); a bad preset raises :class:`BoneMapError` naming the field.
 
-Geometry is in the character frame (metres, Z up, facing -Y), see
-:mod:`.character_frame`; only relative sizes matter for the walk.
+Geometry: metres (or any one unit: only relative sizes matter for the walk), Z up; the
+rig may face any way (see :mod:`.character_frame` for the frame the core works in).
 """
 
 from __future__ import annotations
