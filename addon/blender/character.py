@@ -90,9 +90,14 @@ def world_matrix(obj: bpy.types.Object) -> Matrix:
     return world_matrix(obj.parent) @ obj.matrix_parent_inverse @ obj.matrix_basis
 
 
-def rest_skeleton(arm_obj: bpy.types.Object, frame: CharacterFrame | None = None) -> RestSkeleton:
+def rest_skeleton(
+    arm_obj: bpy.types.Object,
+    frame: CharacterFrame | None = None,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+) -> RestSkeleton:
     """The rest bones of ``arm_obj`` in ``frame`` (default: the object's rotation and
-    scale, no floor offset yet)."""
+    scale, no floor offset yet); tails an importer made up put back on the body, inside
+    ``bounds`` (the mesh's rest box in armature space, :func:`_mesh_bounds`) where given."""
     if frame is None:
         try:
             frame = CharacterFrame.from_matrix(np.array(world_matrix(arm_obj)))
@@ -104,7 +109,7 @@ def rest_skeleton(arm_obj: bpy.types.Object, frame: CharacterFrame | None = None
     parents = tuple(index[b.parent.name] if b.parent else -1 for b in bones)
     heads = np.array([tuple(b.head_local) for b in bones], float).reshape(-1, 3)
     tails = np.array([tuple(b.tail_local) for b in bones], float).reshape(-1, 3)
-    tails = plausible_tails(parents, heads, tails)  # not where an importer made them up
+    tails = plausible_tails(parents, heads, tails, bounds)  # not where an importer made them
     orientations = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones], float)
     z_axes = np.array([tuple(b.matrix_local.col[2][:3]) for b in bones], float).reshape(-1, 3)
     return RestSkeleton(
@@ -125,15 +130,16 @@ def facing_skeleton(
     :func:`..core.facing.estimate_facing` finds from the anatomy and the mesh, with
     ``bone_map``'s roles where given), that facing, and the rig's mesh at rest in the
     skeleton's frame (None without one)."""
-    skeleton = rest_skeleton(arm_obj)
-    surface = _surface(arm_obj, skeleton)
+    raw = rest_surface(arm_obj)
+    skeleton = rest_skeleton(arm_obj, bounds=_mesh_bounds(raw))
+    surface = None if raw is None else skeleton.frame.points_to_character(raw)
     index = {n: i for i, n in enumerate(skeleton.names)}
     roles = {}
     if bone_map is not None:
         roles = {r: index[b] for r, b in bone_map.bones.items() if b in index}
     facing = estimate_facing(skeleton.parents, skeleton.heads, roles, surface)
     if facing.yaw:
-        skeleton = rest_skeleton(arm_obj, skeleton.frame.turned(facing.yaw))
+        skeleton = rest_skeleton(arm_obj, skeleton.frame.turned(facing.yaw), _mesh_bounds(raw))
         surface = None if surface is None else turn(surface, facing.yaw)
     return skeleton, facing, surface
 
@@ -246,7 +252,8 @@ def detect_armature_bone_map(
     (``metadata``, e.g. read from the ``.vrm`` by :mod:`..core.vrm_humanoid`, else where
     the VRM add-on keeps it), then names and hierarchy. The rig may face any way (its
     ``Detection.facing``); raises ``CharacterError`` when named sides are mirrored."""
-    skeleton = rest_skeleton(arm_obj)
+    raw = rest_surface(arm_obj)
+    skeleton = rest_skeleton(arm_obj, bounds=_mesh_bounds(raw))
     try:
         return detect_bone_map(
             skeleton.names,
@@ -254,7 +261,7 @@ def detect_armature_bone_map(
             skeleton.heads,
             skeleton.tails,
             metadata if metadata is not None else vrm_addon_bone_map(arm_obj),
-            _surface(arm_obj, skeleton),
+            None if raw is None else skeleton.frame.points_to_character(raw),
         )
     except BoneMapError as error:
         raise CharacterError(f"armature {arm_obj.name!r}: {error}") from None
@@ -344,10 +351,11 @@ def rest_surface(arm_obj: bpy.types.Object) -> np.ndarray | None:
     return np.concatenate(chunks) if chunks else None
 
 
-def _surface(arm_obj, skeleton: RestSkeleton) -> np.ndarray | None:
-    """The rig's mesh vertices at rest in the skeleton's character frame, or None."""
-    surface = rest_surface(arm_obj)
-    return None if surface is None else skeleton.frame.points_to_character(surface)
+def _mesh_bounds(surface: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The corners (low, high) of rest vertices (V, 3), or None without any."""
+    if surface is None or len(surface) == 0:
+        return None
+    return surface.min(axis=0), surface.max(axis=0)
 
 
 def _prepared(arm_obj, resolved: BoneMap) -> tuple[RestSkeleton, np.ndarray | None]:

@@ -278,6 +278,10 @@ def detect_bone_map(
     if any(role not in mapping for role in REQUIRED_ROLES):
         walked = map_by_hierarchy(parents, heads, tails, known)
         used = set(mapping.values())
+        named_hips = mapping.get("hips")
+        if found_by.get("hips") == "name" and named_hips != bone_names[walked["hips"]]:
+            del mapping["hips"]  # the walk found the bone the legs hang from above it
+            used.discard(named_hips)
         for role, b in walked.items():
             if role not in mapping and bone_names[b] not in used:
                 mapping[role] = bone_names[b]
@@ -347,7 +351,9 @@ def map_by_hierarchy(
     the middle that are not in a leg. The hips are the last bone the head's and both
     feet's chains share; along a leg the first two long bones are thigh and shin, then
     the foot and its most forward child, the toe; the arms branch from the chest; the
-    neck is the bone above the chest. ``known`` roles (e.g. from names) are trusted.
+    neck is the bone above the chest. ``known`` roles (e.g. from names) are trusted,
+    but for a ``hips`` the legs do not hang from, which gives way to the bone above it
+    that both legs and the spine hang from.
     """
     out: dict[str, int] = dict(known or {})
     if len(parents) < 8:
@@ -363,6 +369,11 @@ def map_by_hierarchy(
     if not shared:
         return out
     hips = out.setdefault("hips", shared[-1])
+    walked = shared[-1]
+    if hips not in shared and parents[walked] >= 0 and walked in skeleton.path_to_root(hips):
+        # a bone named like the hips that carries the spine only: the legs and the spine
+        # hang from the one above it (Quaternius: Body > Hips > Abdomen, Body > UpperLeg)
+        hips = out["hips"] = walked
     leg_bones = _map_legs(skeleton, foot_paths, hips, out)
     chest = _map_arms(skeleton, top_path, hips, leg_bones, out)
     if chest is not None and chest in top_path:
@@ -370,7 +381,12 @@ def map_by_hierarchy(
     return out
 
 
-def plausible_tails(parents: Sequence[int], heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
+def plausible_tails(
+    parents: Sequence[int],
+    heads: np.ndarray,
+    tails: np.ndarray,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """``tails`` (B, 3) with those an importer made up put back on the body.
 
     A rest tail is only where a tool put the bone's end: Blender's glTF importer gives
@@ -379,7 +395,12 @@ def plausible_tails(parents: Sequence[int], heads: np.ndarray, tails: np.ndarray
     grown by a quarter of it, is moved along the bone to the distance of its farthest
     child's head (a leaf, whose end nothing shows: a quarter of its parent's length, at
     most a twentieth of the extent). Directions
-    are kept (the bone's own axis); plausible tails are kept as they are."""
+    are kept (the bone's own axis); plausible tails are kept as they are.
+
+    ``bounds``: (low, high) (3,) corners of the rig's mesh at rest, where it has one: a
+    tail beyond them (by more than 1% of the heads' extent) is then pulled back along
+    its bone onto them (Godette's head tail, made up 0.27 m long, sticks 14 cm out of
+    the top of her head)."""
     heads = np.asarray(heads, float).reshape(-1, 3)
     tails = np.asarray(tails, float).reshape(-1, 3)
     if len(heads) == 0:
@@ -390,7 +411,7 @@ def plausible_tails(parents: Sequence[int], heads: np.ndarray, tails: np.ndarray
     outside = np.any((tails < low - 0.25 * extent) | (tails > high + 0.25 * extent), axis=1)
     wrong = outside | (lengths > 0.5 * extent)
     if not wrong.any():
-        return tails
+        return _inside(heads, tails, bounds, extent)
     children: list[list[int]] = [[] for _ in range(len(heads))]
     for b, p in enumerate(parents):
         if p >= 0:
@@ -408,7 +429,27 @@ def plausible_tails(parents: Sequence[int], heads: np.ndarray, tails: np.ndarray
             new_lengths[b] = min(0.25 * parent_length, 0.05 * extent)
         direction = (tails[b] - heads[b]) / lengths[b] if lengths[b] > 0 else np.zeros(3)
         fixed[b] = heads[b] + new_lengths[b] * direction
-    return fixed
+    return _inside(heads, fixed, bounds, extent)
+
+
+def _inside(heads: np.ndarray, tails: np.ndarray, bounds, extent: float) -> np.ndarray:
+    """``tails`` pulled back along their bones into ``bounds`` grown by 1% of ``extent``
+    (those whose head is inside); unchanged without bounds."""
+    if bounds is None:
+        return tails
+    low = np.asarray(bounds[0], float) - 0.01 * extent
+    high = np.asarray(bounds[1], float) + 0.01 * extent
+    out = tails.copy()
+    for b in np.flatnonzero(np.any((tails < low) | (tails > high), axis=1)):
+        head, step = heads[b], tails[b] - heads[b]
+        if np.any(head < low) or np.any(head > high):
+            continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            limits = np.where(
+                step > 0, (high - head) / step, np.where(step < 0, (low - head) / step, 1.0)
+            )
+        out[b] = head + float(np.clip(limits.min(), 0.0, 1.0)) * step
+    return out
 
 
 @dataclass(frozen=True)
@@ -478,9 +519,10 @@ def _foot_paths(skeleton: _Skeleton) -> dict[str, list[int]] | None:
         candidates = np.flatnonzero(sign * skeleton.dx > 0.01 * height)
         if len(candidates) == 0:
             return None
-        # Among the lowest tails (IK controls sit there too), the one deepest in the tree.
+        # Among the lowest tails (IK controls sit there too, and a rig's IK foot targets
+        # hang from its root below where its leg chain ends), the one deepest in the tree.
         low_z = tails[candidates, 2].min()
-        low = [int(b) for b in candidates if tails[b, 2] <= low_z + 0.01 * height]
+        low = [int(b) for b in candidates if tails[b, 2] <= low_z + 0.05 * height]
         lowest = max(low, key=lambda b: (len(skeleton.path_to_root(b)), -tails[b, 2]))
         foot_paths[side] = skeleton.path_to_root(lowest)
     return foot_paths
@@ -581,7 +623,8 @@ def _map_spine_neck_and_head(
     skeleton: _Skeleton, top_path: list[int], hips: int, chest: int, out: dict[str, int]
 ) -> None:
     """Spine (between the hips and the chest), neck and head (above the chest, below a
-    head-top end bone) along the top path into ``out`` (roles already there are kept)."""
+    head-top end bone: the first bone above the neck that branches, else the last) along
+    the top path into ``out`` (roles already there are kept)."""
     between = top_path[top_path.index(hips) + 1 : top_path.index(chest)]
     if between:
         out.setdefault("spine", between[0])
@@ -593,4 +636,7 @@ def _map_spine_neck_and_head(
     ]
     if len(head_candidates) >= 2:
         out.setdefault("neck", head_candidates[0])
-        out.setdefault("head", head_candidates[-1])
+        # The skull is where the face, the eyes or the hair branch off; a rig whose head
+        # carries nothing ends there (hair chains run on above it, to the top).
+        branching = [b for b in head_candidates[1:] if len(skeleton.children[b]) >= 2]
+        out.setdefault("head", branching[0] if branching else head_candidates[-1])
