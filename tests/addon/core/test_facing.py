@@ -185,3 +185,51 @@ def test_without_toe_joints_the_mesh_feet_give_the_facing(degrees):
     assert facing.evidence == "mesh"
     assert math.remainder(facing.yaw + yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
     assert fc.estimate_facing(parents, heads, swapped).evidence == "sides"
+
+
+def test_a_turned_frame_maps_the_same_channels_live_and_baked():
+    """The live path (one frame on floats) and the bake (numpy over N frames) turn a
+    pose back into a rig that stands facing +Y the same way."""
+    import dataclasses
+
+    from lucy_live.addon.core.character import Character
+    from lucy_live.addon.core.character_frame import CharacterFrame
+    from lucy_live.addon.core.profile import PerformerProfile
+    from lucy_live.addon.core.retarget import Retargeter
+    from lucy_live.addon.core.rig_channels import build_channel_plan, channels, channels_one
+    from lucy_live.bridge.performers import open_performer
+    from lucy_live.common import rotation_arrays as quat
+    from lucy_live.common.body import SensorSamples
+    from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
+
+    lucy = Character.from_layout(LUCY_LAYOUT)
+    performer = open_performer("sim://clap?height=1.7&seed=2")
+    profile = PerformerProfile.from_dict(performer.calibration())
+    samples = SensorSamples.coerce(performer.sample(np.arange(60) / performer.rate_hz))
+    pose = Retargeter(profile, lucy).solve(samples)
+    turned = dataclasses.replace(lucy, frame=CharacterFrame().turned(math.pi))
+    pose = type(pose)(
+        turned, pose.rotations, pose.hips_position, pose.ik_targets, pose.ik_poles, pose.planted
+    )
+    rest = np.zeros((len(lucy.bone_names), 4, 4))
+    rest[:, :3, :3] = quat.to_matrix(lucy.rest_orientations)
+    rest[:, :3, 3] = lucy.rest_heads
+    rest[:, 3, 3] = 1.0
+    deform = {b.name for b in LUCY_LAYOUT.deform_bones}
+    plan = build_channel_plan(turned, lucy.bone_names, rest, lucy.parents, deform, "fk")
+    rotation, location = channels(plan, pose)
+    previous = None
+    for i in range(len(pose)):
+        one = type(pose)(
+            turned,
+            pose.rotations[i : i + 1],
+            pose.hips_position[i : i + 1],
+            pose.ik_targets[i : i + 1],
+            pose.ik_poles[i : i + 1],
+            pose.planted[i : i + 1],
+        )
+        one_rotation, one_location = channels_one(plan, one, previous)
+        previous = one_rotation
+        np.testing.assert_allclose(one_rotation[0], rotation[i], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(one_location[0], location[i], rtol=0, atol=1e-9)
+    assert np.ptp(rotation, axis=0).max() > 0.05  # the pose really moves
