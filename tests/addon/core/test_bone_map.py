@@ -182,3 +182,93 @@ def test_character_frame_refuses_non_uniform_scale():
         CharacterFrame.from_matrix(np.diag([1.0, 2.0, 1.0, 1.0]))
     with pytest.raises(ValueError, match="mirrored"):
         CharacterFrame.from_matrix(np.diag([-1.0, 1.0, 1.0, 1.0]))
+
+
+# --------------------------------------------------------------------------------------
+def _scaled_with_collar_out(kind: str, pose: str, collar_out: float, height: float = 1.5):
+    """``humanoid(kind, pose)`` scaled to ``height`` m (head-top tail), its collars
+    starting ``collar_out`` x height from the midline and its arms moved out as far, so
+    each collar is as long as an arm bone (as on a VRM: collar 0.079 m off the midline)."""
+    rig = humanoid(kind, pose)
+    scale = height / float(rig.tails[:, 2].max())
+    heads, tails = rig.heads * scale, rig.tails * scale
+    collars = [rig.names.index(rig.expected[f"shoulder.{s}"]) for s in "LR"]
+    for b in collars:
+        sign = np.sign(heads[b, 0])
+        shift = sign * (collar_out * height - abs(heads[b, 0]))
+        heads[b, 0] += shift
+        arm = [c for c in range(len(rig.names)) if b in _ancestors(rig.parents, c)]
+        heads[arm, 0] += sign * 0.06
+        tails[arm, 0] += sign * 0.06
+        tails[b, 0] += sign * 0.06
+    return rig, heads, tails
+
+
+def _ancestors(parents, b):
+    out = []
+    while parents[b] >= 0:
+        b = parents[b]
+        out.append(b)
+    return out
+
+
+@pytest.mark.parametrize("pose", ["T", "A"])
+@pytest.mark.parametrize("collar_out", [0.02, 0.0527, 0.065, 0.075])
+def test_a_collar_past_the_middle_is_still_the_shoulder(pose, collar_out):
+    rig, heads, tails = _scaled_with_collar_out("unnamed", pose, collar_out)
+    collar_length = np.linalg.norm(tails - heads, axis=1)[
+        rig.names.index(rig.expected["shoulder.L"])
+    ]
+    assert collar_length > bm._LONG_ARM_BONE * 1.5  # as long as an arm bone: the trap
+    walked = bm.map_by_hierarchy(rig.parents, heads, tails)
+    for role in ("shoulder", "upper_arm", "forearm", "hand"):
+        for side in "LR":
+            assert rig.names[walked[f"{role}.{side}"]] == rig.expected[f"{role}.{side}"], (
+                f"{role}.{side}"
+            )
+
+
+def _with_made_up_tails(rig):
+    """``rig``'s rest tails as Blender's glTF importer can leave them: the head's end
+    21 m up, the legs' 41 m below the floor (along each bone's own axis)."""
+    heads, tails = rig.world(rig.heads), rig.world(rig.tails).copy()
+    for b, name in enumerate(rig.names):
+        axis = (tails[b] - heads[b]) / np.linalg.norm(tails[b] - heads[b])
+        if b == int(np.argmax(tails[:, 2])):
+            tails[b] = heads[b] + axis * (21.0 - heads[b, 2]) / axis[2]
+        elif name in {rig.expected[f"{r}.{s}"] for r in ("thigh", "shin") for s in "LR"}:
+            tails[b] = heads[b] + axis * (heads[b, 2] + 41.0) / -axis[2]
+    return heads, tails
+
+
+@pytest.mark.parametrize("kind", ["unnamed", "vrm"])
+@pytest.mark.parametrize("pose", ["T", "A"])
+def test_tails_an_importer_made_up_are_not_anatomy(kind, pose):
+    rig = humanoid(kind, pose)
+    heads, tails = _with_made_up_tails(rig)
+    assert tails[:, 2].max() == pytest.approx(21.0) and tails[:, 2].min() < -40
+    detection = bm.detect_bone_map(rig.names, rig.parents, heads, tails)
+    assert detection.complete, detection.describe()
+    for role, bone in rig.expected.items():
+        assert detection.bone_map.bones.get(role) == bone, role
+    fixed = bm.plausible_tails(rig.parents, heads, tails)
+    assert fixed[:, 2].max() < 1.9 and fixed[:, 2].min() > -0.1
+    thigh = rig.names.index(rig.expected["thigh.L"])
+    knee = heads[rig.names.index(rig.expected["shin.L"])]
+    np.testing.assert_allclose(fixed[thigh], knee, atol=1e-9)  # along the bone, to the knee
+    kept = np.linalg.norm(tails - heads, axis=1) < 0.5
+    np.testing.assert_array_equal(fixed[kept], tails[kept])  # plausible tails stay
+
+
+@pytest.mark.parametrize(
+    ("thumbs", "version"),
+    [
+        (("Metacarpal", "Proximal", "Distal"), "1.0"),
+        (("Proximal", "Intermediate", "Distal"), "0.x"),
+    ],
+)
+def test_vrm_humanoid_names_of_either_version_map_the_thumb(thumbs, version):
+    names = [f"left{n}" for n in ("UpperArm", "LowerArm", "Hand")]
+    names += [f"leftThumb{joint}" for joint in thumbs]
+    found = bm.map_by_names(names, bm.vrm.NAMES)
+    assert [found[f"thumb.0{i}.L"] for i in (1, 2, 3)] == names[3:], version
