@@ -121,8 +121,21 @@ def _parser() -> argparse.ArgumentParser:
     bake.add_argument(
         "--target",
         choices=[t.value for t in DriveTarget],
-        default=DriveTarget.IK.value,
-        help="key the IK controls (default) or the FK bones",
+        default=DriveTarget.AUTO.value,
+        help="auto (default): the rig's own IK controls where it has them, else its FK "
+        "bones; ik: the IK controls; fk: every bone's rotation",
+    )
+    bake.add_argument(
+        "--armature",
+        metavar="NAME",
+        help="the armature object in --rig's file to bake onto (needed when it has several)",
+    )
+    bake.add_argument(
+        "--no-check",
+        dest="check",
+        action="store_false",
+        help="keep the bake even when its mapped bones do not move with the take (the check "
+        "after the bake fails it otherwise, exit 1, nothing saved)",
     )
     bake.add_argument(
         "--fps",
@@ -204,7 +217,15 @@ def _add_live_session_options(parser) -> None:
         "--method", choices=[m.value for m in RetargetMethod], default=RetargetMethod.TABLES.value
     )
     parser.add_argument(
-        "--target", choices=[t.value for t in DriveTarget], default=DriveTarget.IK.value
+        "--target",
+        choices=[t.value for t in DriveTarget],
+        default=DriveTarget.AUTO.value,
+        help="auto (default): the rig's own IK controls where it has them, else FK",
+    )
+    parser.add_argument(
+        "--armature",
+        metavar="NAME",
+        help="the armature object in --rig's file to drive (needed when it has several)",
     )
 
 
@@ -302,6 +323,7 @@ def _render_node(ext, commands, args) -> None:
         every=args.every,
         method=args.method,
         target=args.target,
+        armature=args.armature,
     )
 
 
@@ -481,6 +503,8 @@ def main(argv: list[str] | None = None) -> int:
                 start_frame=args.start_frame,
                 performer=args.performer,
                 binds=args.bind,
+                armature=args.armature,
+                check=args.check,
             )
         elif args.command == "calibrate":
             commands.calibrate_file(
@@ -503,13 +527,16 @@ def main(argv: list[str] | None = None) -> int:
                 summary_json=args.summary,
                 pose_log=args.pose_log,
                 control=args.control,
+                armature=args.armature,
             )
         elif args.command == "render-node":
             _render_node(ext, commands, args)
         return 0
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"lucy {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        # A bake that ran and whose result is wrong (the extension's BakeCheckError, a
+        # class of the loaded extension, so known by name) is a failure, not a bad argument.
+        return 1 if type(exc).__name__ == "BakeCheckError" else 2
     except OSError as exc:
         print(f"lucy {args.command}: error: {os_error_text(exc)}", file=sys.stderr)
         return 1

@@ -60,7 +60,7 @@ def bake_file(
     out: Path,
     rig: Path | None = None,
     method: RetargetMethod | str = RetargetMethod.TABLES,
-    target: DriveTarget | str = DriveTarget.IK,
+    target: DriveTarget | str = DriveTarget.AUTO,
     fps: float | None = None,
     tables: Path | None = None,
     profile: Path | None = None,
@@ -70,6 +70,8 @@ def bake_file(
     start_frame: int | None = None,
     performer: int | None = None,
     binds: Sequence[tuple[int, str]] = (),
+    armature: str | None = None,
+    check: bool = True,
 ) -> list:
     """Bake ``take`` onto Lucy (built anew, or the rig in ``rig``) and save ``out``.
     Returns the :class:`~.blender.bake.BakeResult` of each rig baked.
@@ -78,14 +80,26 @@ def bake_file(
     keys at the take's timecode frames when the rates agree, else from frame 1.
 
     ``performer``: the performer (an id of the take's cast, default 0) baked onto the rig
-    (the first armature of ``rig``'s scene, or Lucy). ``binds``: (performer id, armature
-    object name) pairs instead, several rigs from one take: each named armature of
-    ``rig`` gets its own performer's action (the studio camera is keyed once, with the
-    first pair); a ``profile`` or ``bone_map`` then serves one pair only.
+    (``armature``, the armature object of that name in ``rig``'s scene; None: its only
+    armature (several are refused, listed: :func:`pick_armature`), or Lucy). ``binds``:
+    (performer id, armature object name) pairs instead, several rigs from one take: each
+    named armature of ``rig`` gets its own performer's action (the studio camera is keyed
+    once, with the first pair); a ``profile`` or ``bone_map`` then serves one pair only.
+
+    ``target`` AUTO: the rig's own IK controls where it has them, else FK. A rig that was
+    in Edit Mode is switched to Object Mode first, and saved so. Each bake's rig, bone map
+    (its kind and where it came from), resolved target and keyed controls are reported
+    (:func:`describe_bake`).
+
+    ``check`` (default on): after each bake the mapped bones are evaluated at a few frames
+    and must be where the take puts them (:mod:`.blender.bake_check`); a bake they do not
+    follow (constraints override the keys) raises :class:`~.blender.bake_check.BakeCheckError`
+    naming the bone, the distance, the frame, why and what to do, and ``out`` is not
+    written.
 
     ``bone_map``: a bone-map preset (JSON) for the rig; without one the rig's stored map
     is used, or the roles are detected from its bone names and hierarchy."""
-    from .blender.bake import BakeOptions, bake_take
+    from .blender.bake import BakeOptions
     from .core.bone_map import BoneMap
     from .core.profile import PerformerProfile
     from .core.tables import CorrespondenceTables
@@ -97,6 +111,10 @@ def bake_file(
     if not take.is_file():
         raise FileNotFoundError(f"{take}: no such take file")
     _check_binds(binds, rig, performer, profile, bone_map)
+    if armature is not None and binds:
+        raise ValueError("--armature is for one rig; with --bind each pair names its armature")
+    if armature is not None and rig is None:
+        raise ValueError(f"--armature {armature!r} needs --rig FILE.blend, the file holding it")
     options = BakeOptions(
         method=method,
         target=target,
@@ -115,7 +133,8 @@ def bake_file(
         cast = read_cast(take)
         for who, _ in binds:
             cast.member(int(who), take)
-    scene, rigs = _open_rigs(rig, binds)
+    scene, rigs = _open_rigs(rig, binds, armature)
+    leave_edit_mode(scene, report)
     if binds:
         options = [
             replace(options, performer=int(who), camera=k == 0) for k, (who, _) in enumerate(binds)
@@ -127,7 +146,7 @@ def bake_file(
         report("INFO", f"{fraction * 100:3.0f}% {message}")
 
     results = [
-        bake_take(take, arm, scene, each, report=report, progress=progress)
+        bake_checked(take, arm, scene, each, report, progress, check=check, bone_map_file=bone_map)
         for arm, each in zip(rigs, options, strict=True)
     ]
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -138,6 +157,142 @@ def bake_file(
         report("INFO", f"{action.name!r}: {timings}")
     report("INFO", f"saved {out}")
     return results
+
+
+def bake_checked(
+    take: Path,
+    arm_obj,
+    scene,
+    options,
+    report: Report = _print_report,
+    progress=None,
+    check: bool = True,
+    bone_map_file: Path | None = None,
+):
+    """One bake of ``take`` onto ``arm_obj`` (:func:`.blender.bake.bake_take`), what it
+    did reported (:func:`describe_bake`) and, with ``check``, checked
+    (:mod:`.blender.bake_check`). Returns the ``BakeResult``.
+
+    A failed check raises :class:`~.blender.bake_check.BakeCheckError` after taking the
+    bake back off the rig (:func:`undo_body_bake`: the body action removed, the rig's own
+    action, the scene's frame range and rate as they were; the studio camera's keys, made
+    from its own data, stay): a rig that does not move is not left looking baked."""
+    from .blender.bake import bake_take
+    from .blender.bake_check import BakeCheckError, check_bake
+
+    before = _scene_state(scene, arm_obj)
+    kwargs = {"progress": progress} if progress is not None else {}
+    result = bake_take(take, arm_obj, scene, options, report=report, **kwargs)
+    if result.action is None:  # a camera take: no rig keyed, nothing to check
+        return result
+    for line in describe_bake(arm_obj, options, result, bone_map_file):
+        report("INFO", line)
+    if not check:
+        return result
+    verdict = check_bake(take, arm_obj, scene, options, result)
+    report("INFO", verdict.describe())
+    try:
+        verdict.raise_if_failed()
+    except BakeCheckError:
+        undo_body_bake(scene, arm_obj, result, before)
+        raise
+    return result
+
+
+def _scene_state(scene, arm_obj) -> tuple:
+    """What a bake changes that :func:`undo_body_bake` puts back."""
+    anim = arm_obj.animation_data
+    action = (anim.action, anim.action_slot) if anim is not None else (None, None)
+    render = scene.render
+    return action, (scene.frame_start, scene.frame_end, render.fps, render.fps_base)
+
+
+def undo_body_bake(scene, arm_obj, result, before: tuple) -> None:
+    """Take ``result``'s body action off ``arm_obj`` and out of the file (its NLA track
+    too), give the rig back its own action, the scene its frame range and rate."""
+    (action, slot), (start, end, fps, fps_base) = before
+    anim = arm_obj.animation_data
+    baked = result.action
+    for track in list(anim.nla_tracks):
+        if any(strip.action == baked for strip in track.strips):
+            anim.nla_tracks.remove(track)
+    anim.action = action
+    if action is not None and slot is not None:
+        anim.action_slot = slot
+    bpy.data.actions.remove(baked)
+    scene.frame_end = max(end, start)
+    scene.frame_start, scene.frame_end = start, end
+    scene.render.fps, scene.render.fps_base = fps, fps_base
+
+
+def pick_armature(scene, name: str | None, where, option: str = "--armature"):
+    """The armature object to drive in ``scene`` (``where``: the file it came from, for
+    the message): the one named ``name``; ``name`` None: the scene's only armature.
+
+    Several armatures and no name is refused, listing them, rather than guessed: a
+    generated Rigify rig sits beside its metarig, a character beside a prop rig or a
+    second character, and the first in the file's order is as often the wrong one as the
+    right; a bake onto the wrong one would look successful. Raises ``ValueError``."""
+    armatures = [o for o in scene.objects if o.type == "ARMATURE"]
+    listed = ", ".join(repr(o.name) for o in armatures)
+    if not armatures:
+        raise ValueError(f"{where}: no armature in the scene to drive")
+    if name is not None:
+        for obj in armatures:
+            if obj.name == name:
+                return obj
+        raise ValueError(f"{where}: no armature named {name!r} ({option}); it has {listed}")
+    if len(armatures) > 1:
+        raise ValueError(
+            f"{where}: the scene has {len(armatures)} armatures ({listed}): name the one to "
+            f"drive with {option} NAME"
+        )
+    return armatures[0]
+
+
+def leave_edit_mode(scene, report: Report = _print_report) -> None:
+    """Every object of ``scene`` in Edit Mode to Object Mode (an armature's edits reach
+    its bones only so, and a rig saved in Edit Mode shows no action), said once each."""
+    for obj in scene.objects:
+        if obj.mode != "EDIT":
+            continue
+        with bpy.context.temp_override(active_object=obj, object=obj, selected_objects=[obj]):
+            bpy.ops.object.mode_set(mode="OBJECT")
+        report("INFO", f"{obj.name}: was in Edit Mode; switched to Object Mode for the bake")
+
+
+def describe_bake(arm_obj, options, result, bone_map_file: Path | None = None) -> list[str]:
+    """What a bake did, in lines for the report: the rig (the armature object) and its
+    kind, where its bone map came from (``bone_map_file``, stored on the armature, or
+    detected), the target asked and resolved, and the controls keyed (count and the first
+    names)."""
+    from .blender.bake_check import keyed_bones
+    from .blender.character import bone_map_for, stored_bone_map
+
+    if options.bone_map is not None:
+        where = f"from {bone_map_file}" if bone_map_file is not None else "given"
+    elif stored_bone_map(arm_obj) is not None:
+        where = "stored on the armature"
+    else:
+        where = "detected from its bone names and hierarchy (not stored)"
+    bone_map = bone_map_for(arm_obj, options.bone_map)
+    baked = json.loads(result.action["lucy_bake"])
+    asked = DriveTarget(options.target)
+    resolved = DriveTarget(baked["target"])
+    target = resolved.value if asked is resolved else f"{resolved.value} (asked {asked.value})"
+    bones = keyed_bones(result.action)
+    shown = ", ".join(bones[:KEYED_SHOWN]) + (
+        f" and {len(bones) - KEYED_SHOWN} more" if len(bones) > KEYED_SHOWN else ""
+    )
+    return [
+        f"rig {arm_obj.name!r}: kind {bone_map.kind}, bone map {where}, "
+        f"{len(bone_map.bones)} roles",
+        f"target {target}: {len(bones)} bone(s) keyed: {shown}",
+    ]
+
+
+KEYED_SHOWN = 12
+"""At most this many keyed bones are named in a bake's report (the count is always said)."""
 
 
 def _check_binds(binds, rig, performer, profile, bone_map) -> None:
@@ -161,9 +316,12 @@ def _check_binds(binds, rig, performer, profile, bone_map) -> None:
         )
 
 
-def _open_rigs(rig: Path | None, binds) -> tuple[bpy.types.Scene, list[bpy.types.Object]]:
-    """The scene and the armatures to bake onto: Lucy built anew (no ``rig``), the first
-    armature of ``rig``'s scene, or each armature ``binds`` names in it."""
+def _open_rigs(
+    rig: Path | None, binds, armature: str | None = None
+) -> tuple[bpy.types.Scene, list[bpy.types.Object]]:
+    """The scene and the armatures to bake onto: Lucy built anew (no ``rig``), the
+    armature of ``rig``'s scene :func:`pick_armature` picks, or each armature ``binds``
+    names in it."""
     if rig is None:
         bpy.ops.wm.read_homefile(use_empty=True)
         scene = bpy.context.scene
@@ -179,7 +337,7 @@ def _open_rigs(rig: Path | None, binds) -> tuple[bpy.types.Scene, list[bpy.types
     if not armatures:
         raise ValueError(f"{rig}: no armature in the scene to bake onto")
     if not binds:
-        return scene, armatures[:1]
+        return scene, [pick_armature(scene, armature, rig)]
     by_name = {o.name: o for o in armatures}
     missing = [name for _, name in binds if name not in by_name]
     if missing:
@@ -359,11 +517,12 @@ def live_file(
     seconds: float = 10.0,
     record: Path | None = None,
     method: RetargetMethod | str = RetargetMethod.TABLES,
-    target: DriveTarget | str = DriveTarget.IK,
+    target: DriveTarget | str = DriveTarget.AUTO,
     report: Report = _print_report,
     summary_json: Path | None = None,
     pose_log: Path | None = None,
     control: str | None = None,
+    armature: str | None = None,
 ) -> dict:
     """Run a live session headless: receive ``source`` (``udp://HOST:PORT``; a multicast
     group joins it) for ``seconds``, ticking once per studio frame when the stream carries
@@ -379,6 +538,9 @@ def live_file(
     listens.
     ``control``: ``udp://HOST_OR_GROUP:PORT`` to publish the session's state to render
     nodes on (:mod:`.program.control`; the summary's ``"control"`` says what was sent).
+    ``armature``: the armature object of ``rig``'s scene to drive (None: its only one;
+    several are refused, listed); ``target`` AUTO: its own IK controls where it has them,
+    else FK.
     Returns the link statistics and tick counts as a dict (the summary), also written
     to ``summary_json`` when given."""
     from .blender.live_session import LiveSession
@@ -392,6 +554,8 @@ def live_file(
     )
     publisher = _control_publisher(control) if control is not None else None
     profile_data = PerformerProfile.load(profile) if profile is not None else None
+    if rig is None and armature is not None:
+        raise ValueError(f"--armature {armature!r} needs --rig FILE.blend, the file holding it")
     if rig is not None:
         if not Path(rig).is_file():  # Blender's own error would be two lines
             raise FileNotFoundError(f"--rig {rig}: no such .blend file")
@@ -401,9 +565,8 @@ def live_file(
         build_lucy_rig(bpy.context.scene)
         setup_render(bpy.context.scene, RenderOptions())
     scene = bpy.context.scene
-    arm = next((o for o in scene.objects if o.type == "ARMATURE"), None)
-    if arm is None:
-        raise ValueError(f"--rig {rig}: no armature in the scene to drive")
+    arm = pick_armature(scene, armature, f"--rig {rig}")
+    leave_edit_mode(scene, report)  # a pose written into a rig in Edit Mode never shows
     session = LiveSession(
         arm.name,
         profile_data,

@@ -175,22 +175,24 @@ def render_node_file(
     name: str = "render-node",
     every: int = 1,
     method: RetargetMethod | str = RetargetMethod.TABLES,
-    target: DriveTarget | str = DriveTarget.IK,
+    target: DriveTarget | str = DriveTarget.AUTO,
     report: Report = _print_report,
+    armature: str | None = None,
 ) -> dict:
     """Run a render node for ``seconds`` (see the module docstring); returns its figures
     (also written to ``summary_json``). Errors before the node starts (a bad URL, a busy
-    port, a camera the file lacks, NDI missing) raise with one line naming the cause."""
+    port, a camera the file lacks, NDI missing, an armature it lacks or several and none
+    named by ``armature``) raise with one line naming the cause."""
     from .blender.live_session import LiveSession
-    from .commands import PoseLog
+    from .commands import PoseLog, pick_armature
     from .core.profile import PerformerProfile
 
     options = options or ProgramOptions()
     frames_source = parse_source(source)
     scene = open_node_scene(rig, camera)
+    arm = pick_armature(scene, armature, rig or "Lucy's scene")
     setup_program_render(scene, options)
     outputs = _outputs(out, video, ndi, options, report)
-    arm = next(o for o in scene.objects if o.type == "ARMATURE")
     session = LiveSession(
         arm.name,
         PerformerProfile.load(profile) if profile is not None else None,

@@ -34,7 +34,7 @@ from ..core.methods import DriveTarget, RetargetMethod
 from ..core.profile import PerformerProfile
 from ..core.reference_pose import ReferencePose, reference_pose
 from ..core.retarget import NaiveRetargeter, Retargeter
-from ..core.rig_channels import LIMB_CHAINS, ChannelPlan, build_channel_plan
+from ..core.rig_channels import IK_CONTROLS, LIMB_CHAINS, ChannelPlan, build_channel_plan
 from ..core.tables import CorrespondenceTables
 from .character import character_from_armature
 from .rig_pose import RigArrays, rig_arrays
@@ -129,9 +129,10 @@ def plan_rig(
     """Read ``arm_obj`` for driving ``target`` (steps 1-3). ``bone_map`` None: the rig's
     stored bone map, else the detected one. Raises ``core.character.CharacterError`` for a
     rig the character cannot be read from and ``core.rig_channels.ChannelPlanError`` for
-    one the target cannot be keyed on (an IK drive of a rig without IK controls)."""
-    target = DriveTarget(target)
+    one the target cannot be keyed on (an IK drive of a rig without IK controls).
+    ``target`` AUTO is resolved (:func:`resolve_target`): the plan's target is IK or FK."""
     arrays = rig_arrays(arm_obj)
+    target = resolve_target(target, arrays.names)
     reference = reference_pose(character_from_armature(arm_obj, bone_map))
     character = reference.character
     deform = deform_set(arm_obj, character)
@@ -146,6 +147,16 @@ def plan_rig(
     )
     controls = tuple(c for c in LIMB_CHAINS if c in arrays.names)
     return RigPlan(arm_obj.name, arrays, reference, deform, channel_plan, target, controls)
+
+
+def resolve_target(target: DriveTarget | str, names) -> DriveTarget:
+    """``target`` for a rig whose bones are ``names``: AUTO is IK where the rig has every
+    IK control (:data:`..core.rig_channels.IK_CONTROLS`), else FK; IK and FK are kept."""
+    target = DriveTarget(target)
+    if target is not DriveTarget.AUTO:
+        return target
+    have = set(names)
+    return DriveTarget.IK if all(c in have for c in IK_CONTROLS) else DriveTarget.FK
 
 
 def prepare_rig(

@@ -149,7 +149,13 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
     method: bpy.props.EnumProperty(
         name="Method", items=METHOD_ITEMS, default=RetargetMethod.TABLES.value
     )
-    target: bpy.props.EnumProperty(name="Keys", items=TARGET_ITEMS, default=DriveTarget.IK.value)
+    target: bpy.props.EnumProperty(name="Keys", items=TARGET_ITEMS, default=DriveTarget.AUTO.value)
+    check: bpy.props.BoolProperty(
+        name="Check",
+        description="After the bake, check that the mapped bones move with the take; a bake "
+        "they do not follow (constraints override the keys) is taken back with the reason",
+        default=True,
+    )
     fps: bpy.props.IntProperty(
         name="Frame Rate", description="0 keeps the scene's frame rate", default=0, min=0
     )
@@ -182,7 +188,8 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        from ..blender.bake import BakeOptions, bake_take
+        from ..blender.bake import BakeOptions
+        from ..commands import bake_checked
 
         options = BakeOptions(
             method=self.method,
@@ -194,7 +201,15 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
         )
         with _progress_bar(context) as progress:
             rig = _rig_for(context)
-            bake_take(self.filepath, rig, context.scene, options, _reporter(self), progress)
+            bake_checked(
+                self.filepath,
+                rig,
+                context.scene,
+                options,
+                _reporter(self),
+                progress,
+                check=self.check,
+            )
         return {"FINISHED"}
 
 

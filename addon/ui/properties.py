@@ -12,13 +12,24 @@ METHOD_ITEMS = (
     (RetargetMethod.TABLES.value, "Correspondence Tables", "Retarget by meaning (contacts kept)"),
     (RetargetMethod.NAIVE.value, "Naive", "Copy the performer's joint angles (baseline)"),
 )
+# Each item's number is fixed (a .blend stores an enum by number): "ik" and "fk" keep the
+# 0 and 1 they had before "auto" came first in the list.
 TARGET_ITEMS = (
+    (
+        DriveTarget.AUTO.value,
+        "Auto",
+        "The rig's own IK controls where it has them, else its FK bones",
+        "NONE",
+        2,
+    ),
     (
         DriveTarget.IK.value,
         "IK Controls",
         "Hand and foot targets, poles and torso (Blender's IK solves)",
+        "NONE",
+        0,
     ),
-    (DriveTarget.FK.value, "FK Bones", "Every bone's rotation"),
+    (DriveTarget.FK.value, "FK Bones", "Every bone's rotation", "NONE", 1),
 )
 
 
@@ -120,7 +131,7 @@ class LucyLiveSettings(bpy.types.PropertyGroup):
     method: bpy.props.EnumProperty(
         name="Method", items=METHOD_ITEMS, default=RetargetMethod.TABLES.value
     )
-    target: bpy.props.EnumProperty(name="Drive", items=TARGET_ITEMS, default=DriveTarget.IK.value)
+    target: bpy.props.EnumProperty(name="Drive", items=TARGET_ITEMS, default=DriveTarget.AUTO.value)
     body_delay: bpy.props.FloatProperty(
         name="Body Delay",
         description="Frames (at the scene's rate) the body is shown late",

@@ -1,0 +1,213 @@
+"""Loud rather than wrong: after a bake, the mapped bones must move with the take.
+
+Real rigs in the real ``bpy``: Lucy (her own IK controls: auto keys them), a Mixamo-named
+humanoid (no controls: auto keys its FK bones), the same humanoid with a Copy Transforms
+on a hand (the keys cannot show there), and Blender's own generated Rigify rig baked onto
+its ``DEF-`` bones (``--target fk``), whose constraints copy its control chain: the check
+must pass the first two and fail the others naming the bone, the distance, the frame,
+the constraint and what to do. Its cost is measured on a 1-minute take.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ...conftest import run_lucy
+from ...humanoids import build_armature, humanoid
+
+pytestmark = pytest.mark.blender
+
+CLAP = "sim://clap?height=1.70&speed=max"
+FPS = 30
+
+
+def _record(out, url: str = CLAP, seconds: float = 4) -> None:
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lucy_live.bridge",
+            "record",
+            "--source",
+            url,
+            "--out",
+            str(out),
+            "--seconds",
+            str(seconds),
+            "--quiet-network",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr + result.stdout
+
+
+@pytest.fixture(scope="module")
+def clap_take(tmp_path_factory):
+    take = tmp_path_factory.mktemp("check") / "clap.take"
+    _record(take)
+    return take
+
+
+def _options(ext_module, target="auto"):
+    bake = ext_module("addon.blender.bake")
+    return bake.BakeOptions(target=target, fps=FPS, start_frame=1, camera=False)
+
+
+def _bake_and_check(ext_module, take, arm, scene, target="auto", check=True):
+    messages = []
+    commands = ext_module("addon.commands")
+    result = commands.bake_checked(
+        take,
+        arm,
+        scene,
+        _options(ext_module, target),
+        lambda level, text: messages.append((level, text)),
+        check=check,
+    )
+    return result, [text for _, text in messages]
+
+
+def test_a_bake_whose_bones_follow_the_take_passes_and_says_so(
+    bpy, lucy_rig, clap_take, ext_module
+):
+    result, lines = _bake_and_check(ext_module, clap_take, lucy_rig, bpy.context.scene)
+    assert json.loads(result.action["lucy_bake"])["target"] == "ik"  # auto: her controls
+    assert "rig 'Lucy': kind lucy, bone map detected from its bone names and hierarchy" in (
+        "\n".join(lines)
+    )
+    (checked,) = [line for line in lines if line.startswith("bake check:")]
+    assert "5 mapped bones checked at 8 frames, all follow the take" in checked
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    arm = build_armature(bpy, "Mixamo", humanoid("mixamo", "T"))
+    check = ext_module("addon.blender.bake_check")
+    options = _options(ext_module)
+    bake = ext_module("addon.blender.bake")
+    baked = bake.bake_take(clap_take, arm, bpy.context.scene, options, report=lambda *_: None)
+    verdict = check.check_bake(clap_take, arm, bpy.context.scene, options, baked)
+    assert verdict.passed and verdict.target == "fk"  # no controls: its FK bones
+    assert set(verdict.worst) == set(check.CHECKED_ROLES)
+    assert max(d for d, _ in verdict.worst.values()) < 0.01  # m: the keys show as solved
+    assert len(verdict.frames) == check.SAMPLES
+    assert verdict.frames[0] == 1 and verdict.frames[-1] == baked.frames  # first to last
+    verdict.raise_if_failed()  # nothing to raise
+
+
+def test_a_constraint_that_overrides_the_keys_fails_the_bake_with_the_reason(
+    bpy, empty_scene, clap_take, ext_module
+):
+    arm = build_armature(bpy, "Mixamo", humanoid("mixamo", "T"))
+    holder = build_armature(bpy, "Holder", humanoid("mixamo", "T"))
+    copy = arm.pose.bones["mixamorig:LeftHand"].constraints.new("COPY_TRANSFORMS")
+    copy.target, copy.subtarget = holder, "mixamorig:LeftHand"  # held at its T-pose rest
+    check = ext_module("addon.blender.bake_check")
+    before = len(bpy.data.actions)
+    with pytest.raises(check.BakeCheckError) as failed:
+        _bake_and_check(ext_module, clap_take, arm, empty_scene, target="fk")
+    text = str(failed.value)
+    assert text.startswith("rig 'Mixamo': the bake's keys do not move its mapped bones: ")
+    assert "hand.L (mixamorig:LeftHand) stayed " in text and " m from where the take puts" in text
+    assert "its constraints Copy Transforms from mixamorig:LeftHand override the keys" in text
+    assert "Bake with --target auto so its controls are keyed, or map the role" in text
+    assert "hand.R" not in text  # the free hand follows
+    # taken back: the action is gone, the rig has none
+    assert len(bpy.data.actions) == before
+    assert arm.animation_data.action is None
+    # without the check the keys stay (what the user asked for)
+    result, lines = _bake_and_check(ext_module, clap_take, arm, empty_scene, "fk", check=False)
+    assert arm.animation_data.action == result.action
+    assert not any(line.startswith("bake check:") for line in lines)
+
+
+def test_the_check_costs_little_on_a_minute_long_take(bpy, lucy_rig, ext_module, tmp_path):
+    take = tmp_path / "minute.take"
+    _record(take, "sim://calisthenics?height=1.70&speed=max", seconds=60)
+    bake = ext_module("addon.blender.bake")
+    check = ext_module("addon.blender.bake_check")
+    options = _options(ext_module)
+    started = time.perf_counter()
+    baked = bake.bake_take(take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
+    bake_s = time.perf_counter() - started
+    verdict = check.check_bake(take, lucy_rig, bpy.context.scene, options, baked)
+    print(f"1-minute take: bake {bake_s:.2f} s, check {verdict.seconds:.2f} s")
+    assert baked.frames == 60 * FPS + 1
+    assert verdict.passed, verdict.failure()
+    assert verdict.seconds < 5.0  # one retarget and 8 evaluations, whatever the take's length
+    assert bpy.context.scene.frame_current == 1  # the scene's frame is given back
+
+
+# -- Blender's own generated Rigify rig ----------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def rigify_file(bpy, lucy_ext, tmp_path_factory):
+    """The human metarig and the rig Rigify generates from it, saved (one file, two
+    armatures: 'metarig' and 'rig')."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.preferences.addon_enable(module="rigify")
+    try:
+        bpy.ops.object.armature_human_metarig_add()
+        bpy.ops.pose.rigify_generate()
+        bpy.ops.object.mode_set(mode="OBJECT")
+        path = tmp_path_factory.mktemp("rigify") / "rigify.blend"
+        bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    finally:
+        bpy.ops.preferences.addon_disable(module="rigify")
+    return path
+
+
+def test_lucy_bake_onto_a_generated_rigify_rigs_deform_bones_fails_loudly(
+    rigify_file, clap_take, tmp_path
+):
+    out = tmp_path / "rigify-baked.blend"
+    base = ["bake", str(clap_take), "--rig", str(rigify_file), "--out", str(out)]
+    # two armatures and none named: refused, listed
+    result = run_lucy(*base, "--target", "fk")
+    assert result.returncode == 2
+    assert result.stderr.strip().endswith(
+        "the scene has 2 armatures ('metarig', 'rig'): name the one to drive with "
+        "--armature NAME"
+    ), result.stderr
+    result = run_lucy(*base, "--target", "fk", "--armature", "Rig")
+    assert result.returncode == 2
+    assert "no armature named 'Rig' (--armature); it has 'metarig', 'rig'" in result.stderr
+    # the DEF- bones keyed (today's fk), their Copy Transforms from the tweak bones win
+    result = run_lucy(*base, "--target", "fk", "--armature", "rig", "--fps", str(FPS))
+    assert result.returncode == 1, result.stderr + result.stdout
+    (error,) = result.stderr.strip().splitlines()
+    assert error.startswith("lucy bake: error: rig 'rig': the bake's keys do not move")
+    assert "hand.L (DEF-hand.L) stayed " in error
+    assert "its constraints Copy Transforms from hand_tweak.L override the keys" in error
+    assert "Bake with --target auto so its controls are keyed" in error
+    assert "rig 'rig': kind rigify_deform" in result.stdout
+    assert "target fk: " in result.stdout and " bone(s) keyed: " in result.stdout
+    assert not out.exists()  # a failed bake saves nothing
+    # with --no-check the same bake is kept (and says what it keyed)
+    result = run_lucy(*base, "--target", "fk", "--armature", "rig", "--no-check")
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert out.is_file() and "bake check" not in result.stdout
+
+
+def test_the_metarig_of_the_same_file_bakes_and_passes(bpy, rigify_file, clap_take, tmp_path):
+    out = tmp_path / "metarig-baked.blend"
+    args = ["bake", str(clap_take), "--rig", str(rigify_file), "--out", str(out)]
+    result = run_lucy(*args, "--armature", "metarig", "--fps", str(FPS))
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert "rig 'metarig': kind rigify_metarig" in result.stdout
+    assert "target fk (asked auto)" in result.stdout  # a metarig has no IK controls
+    assert "all follow the take" in result.stdout
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    assert bpy.data.objects["metarig"].animation_data.action is not None
+    assert bpy.data.objects["rig"].animation_data is None or (
+        bpy.data.objects["rig"].animation_data.action is None
+    )
+    np.testing.assert_equal(bpy.context.scene.render.fps, FPS)
