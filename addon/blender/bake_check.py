@@ -57,6 +57,8 @@ TOLERANCE = 0.08
 """A checked bone farther than this fraction of the character's height from where the take
 puts it is off at that frame (a Rigify DEF hand left at its T-pose rest is 0.3 to 0.6 of
 the height away in an ordinary take; an IK bake reaches within millimetres)."""
+MISSES_SHOWN = 2
+"""Roles named in full in a failure's message (the rest by role only): one line stays read."""
 MIN_TOLERANCE_M = 0.03
 """The tolerance's floor in metres (a doll-sized character's IK still settles)."""
 
@@ -118,8 +120,11 @@ class BakeCheck:
         lines = [
             f"{m.role} ({m.bone}) stayed {m.distance_m:.2f} m from where the take puts it "
             f"at frame {m.frame} (off at {m.off} of {len(self.frames)} checked frames): {m.why}"
-            for m in self.misses
+            for m in self.misses[:MISSES_SHOWN]
         ]
+        rest = self.misses[MISSES_SHOWN:]
+        if rest:
+            lines.append(f"and {', '.join(m.role for m in rest)} likewise")
         return (
             f"rig {self.arm_name!r}: the bake's keys do not move its mapped bones: "
             + "; ".join(lines)
@@ -192,6 +197,8 @@ def evaluated_heads(arm_obj, scene, bones: list[str], frames, frame) -> np.ndarr
 def why_not_moving(arm_obj, bone: str, keyed: set[str]) -> str:
     """What overrides ``bone``'s keys: its own or the nearest ancestor's constraints, a
     driver, or nothing keyed along its chain."""
+    if arm_obj.mode == "EDIT":
+        return "the armature is in Edit Mode, which shows no pose (switch to Object Mode)"
     pose_bone = arm_obj.pose.bones[bone]
     chain = [pose_bone, *pose_bone.parent_recursive]
     for at in chain:
@@ -223,8 +230,11 @@ def _constraint_text(constraint) -> str:
     return f"{kind} from {subtarget}" if subtarget else kind
 
 
-def _advice(asked: DriveTarget) -> str:
-    """What to do about a failed check of a bake that asked for ``asked``."""
+def _advice(asked: DriveTarget, mode: str) -> str:
+    """What to do about a failed check of a bake that asked for ``asked`` onto an
+    armature in ``mode``."""
+    if mode == "EDIT":
+        return "Switch the armature to Object or Pose Mode and bake again."
     remap = (
         "map the role to the bone that moves it (the Lucy tab's Bone Map, or lucy bake "
         "--bone-map FILE.json)"
@@ -273,5 +283,5 @@ def check_bake(
         worst,
         tuple(misses),
         time.perf_counter() - started,
-        _advice(DriveTarget(options.target)) if misses else "",
+        _advice(DriveTarget(options.target), arm_obj.mode) if misses else "",
     )

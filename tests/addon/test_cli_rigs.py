@@ -11,7 +11,7 @@ from lucy_live.addon.core.methods import DriveTarget
 
 
 def test_auto_is_the_first_drive_target():
-    assert list(DriveTarget)[0] is DriveTarget.AUTO
+    assert next(iter(DriveTarget)) is DriveTarget.AUTO
     assert DriveTarget("auto") == "auto"
     assert [t.value for t in DriveTarget] == ["auto", "ik", "fk"]
 

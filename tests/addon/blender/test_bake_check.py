@@ -174,8 +174,7 @@ def test_lucy_bake_onto_a_generated_rigify_rigs_deform_bones_fails_loudly(
     result = run_lucy(*base, "--target", "fk")
     assert result.returncode == 2
     assert result.stderr.strip().endswith(
-        "the scene has 2 armatures ('metarig', 'rig'): name the one to drive with "
-        "--armature NAME"
+        "the scene has 2 armatures ('metarig', 'rig'): name the one to drive with --armature NAME"
     ), result.stderr
     result = run_lucy(*base, "--target", "fk", "--armature", "Rig")
     assert result.returncode == 2
@@ -211,3 +210,22 @@ def test_the_metarig_of_the_same_file_bakes_and_passes(bpy, rigify_file, clap_ta
         bpy.data.objects["rig"].animation_data.action is None
     )
     np.testing.assert_equal(bpy.context.scene.render.fps, FPS)
+
+
+def test_an_armature_left_in_edit_mode_fails_the_check_saying_so(
+    bpy, empty_scene, clap_take, ext_module
+):
+    arm = build_armature(bpy, "Mixamo", humanoid("mixamo", "T"))
+    bpy.context.view_layer.objects.active = arm
+    bake = ext_module("addon.blender.bake")
+    check = ext_module("addon.blender.bake_check")
+    options = _options(ext_module, "fk")
+    baked = bake.bake_take(clap_take, arm, empty_scene, options, report=lambda *_: None)
+    bpy.ops.object.mode_set(mode="EDIT")  # Edit Mode shows the rest, whatever the keys
+    try:
+        verdict = check.check_bake(clap_take, arm, empty_scene, options, baked)
+    finally:
+        bpy.ops.object.mode_set(mode="OBJECT")
+    assert not verdict.passed
+    assert "the armature is in Edit Mode, which shows no pose" in verdict.failure()
+    assert verdict.failure().endswith("Switch the armature to Object or Pose Mode and bake again.")
