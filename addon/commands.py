@@ -594,13 +594,14 @@ def live_file(
         summary = session.receiver.stop_recording() if session.receiver.recording else None
         stats = session.receiver.stats()
         truth = session.truth_summary()  # the on-air state as the session ended, not "stopped"
+        driven = _driven(session)
         session.stop()
         if poses is not None:
             poses.write()
     result = _live_summary(session, stats, seconds_stats, scene, seconds)
     # What the Live panel says (addon/live/on_air.py): on_air, on_air_line, devices,
     # capture_to_shown_ms over the last second, and per second over the run.
-    result.update(truth, capture_to_shown_ms_per_s=shown_per_s)
+    result.update(truth, capture_to_shown_ms_per_s=shown_per_s, **driven)
     result["recorded"] = str(record) if summary is not None else None
     result["recording_error"] = summary.failure if summary is not None else ""
     result["last_error"] = result["last_error"] or result["recording_error"]
@@ -618,6 +619,18 @@ def live_file(
             f"--record {record}: {summary.failure}; {summary.errors} frames not written"
         )
     return result
+
+
+def _driven(session) -> dict:
+    """``lucy live``'s rig, the target asked and the one it resolved to (None: the rig was
+    never prepared, no frame came)."""
+    character = session.primary
+    prepared = character.prepared
+    return {
+        "rig": character.rig_name,
+        "target_asked": DriveTarget(session.target).value,
+        "target": prepared.target.value if prepared is not None else None,
+    }
 
 
 class RecordingError(OSError):

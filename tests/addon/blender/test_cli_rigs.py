@@ -6,6 +6,9 @@ bake its bones do not follow back off the rig."""
 from __future__ import annotations
 
 import json
+import socket
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -24,6 +27,12 @@ def step_take(tmp_path_factory):
     take = tmp_path_factory.mktemp("rigs") / "step.take"
     _record(take, "sim://step?height=1.70&speed=max", seconds=3)
     return take
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
 
 
 def _hand_at(bpy, arm, frame: int) -> np.ndarray:
@@ -106,3 +115,47 @@ def test_the_bake_take_operator_defaults_to_auto_and_takes_a_failed_bake_back(
     assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == frame_range
     assert bpy.ops.lucy.bake_take(filepath=str(step_take), check=False) == {"FINISHED"}
     assert arm.animation_data.action.name == "step"
+
+
+def test_lucy_live_drives_a_named_rig_without_ik_controls_by_default(bpy, empty_scene, tmp_path):
+    build_armature(bpy, "Anna", humanoid("unreal", "A"))
+    build_armature(bpy, "Ben", humanoid("mixamo", "T"))
+    two = tmp_path / "two.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(two))
+    port = _free_udp_port()
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
+        '[[device]]\nname = "performer"\nurl = "sim://clap?height=1.70&seed=1"\n'
+    )
+    bridge = subprocess.Popen(
+        [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    summary = tmp_path / "live.json"
+    try:
+        result = run_lucy(
+            "live",
+            "--source",
+            f"udp://127.0.0.1:{port}",
+            "--rig",
+            str(two),
+            "--armature",
+            "Ben",
+            "--seconds",
+            "3",
+            "--summary",
+            str(summary),
+            timeout=300,
+        )
+    finally:
+        bridge.terminate()
+        bridge.communicate(timeout=60)
+    assert result.returncode == 0, result.stderr[-3000:]
+    live = json.loads(summary.read_text())
+    # auto (the default): Ben has no IK controls, so his FK bones are driven (an IK drive,
+    # the old default, refused every rig but Lucy)
+    assert (live["rig"], live["target_asked"], live["target"]) == ("Ben", "auto", "fk")
+    assert live["last_error"] == "" and live["applied"] >= 20
