@@ -339,8 +339,9 @@ def _warn_about_the_rig(arm_obj: bpy.types.Object, character, report: Report) ->
         report(
             "WARNING",
             f"{arm_obj.name}: constraints drive {len(driven)} mapped bone(s) "
-            f"({', '.join(driven[:3])}...), so their keys may not show; bake onto a rig "
-            "whose mapped bones are free (for Rigify: the metarig)",
+            f"({', '.join(driven[:3])}...), so their keys may not show; lucy bake and Bake "
+            "Take check that they do (--target auto keys a rig's own IK controls where it "
+            "has them)",
         )
 
 
