@@ -159,3 +159,41 @@ def test_lucy_live_drives_a_named_rig_without_ik_controls_by_default(bpy, empty_
     # the old default, refused every rig but Lucy)
     assert (live["rig"], live["target_asked"], live["target"]) == ("Ben", "auto", "fk")
     assert live["last_error"] == "" and live["applied"] >= 20
+
+
+def test_the_bake_says_where_its_bone_map_came_from_and_what_it_keyed(
+    bpy, empty_scene, ext_module, step_take, tmp_path
+):
+    arm = build_armature(bpy, "Mixamo", humanoid("mixamo", "T"))
+    commands = ext_module("addon.commands")
+    bake = ext_module("addon.blender.bake")
+    bone_map = ext_module("addon.core.bone_map")
+    options = bake.BakeOptions(target="auto", fps=FPS, start_frame=1, camera=False)
+
+    def lines(options, **kwargs) -> list[str]:
+        said = []
+        commands.bake_checked(
+            step_take, arm, empty_scene, options, lambda _, text: said.append(text), **kwargs
+        )
+        return [text for text in said if text.startswith(("rig ", "target "))]
+
+    rig, keyed = lines(options)
+    assert rig == (
+        "rig 'Mixamo': kind mixamo, bone map detected from its bone names and hierarchy "
+        "(not stored), 51 roles"
+    )
+    assert keyed.startswith("target fk (asked auto): 53 bone(s) keyed: mixamorig:Hips, ")
+    assert keyed.endswith(" and 41 more")  # 12 named, the count always said
+    assert len(keyed.split(": ")[-1].split(", ")) == 12
+
+    commands.detect_bone_map(arm, report=lambda *_: None)  # kept on the armature
+    rig, keyed = lines(bake.BakeOptions(target="fk", fps=FPS, start_frame=1, camera=False))
+    assert rig.startswith("rig 'Mixamo': kind mixamo, bone map stored on the armature, ")
+    assert keyed.startswith("target fk: 53 bone(s) keyed: ")  # asked what it got
+
+    preset = tmp_path / "map.json"
+    commands.save_bone_map(arm, preset, report=lambda *_: None)
+    given = bone_map.BoneMap.load(preset)
+    with_file = bake.BakeOptions("tables", "auto", FPS, start_frame=1, camera=False, bone_map=given)
+    rig, _ = lines(with_file, bone_map_file=preset)
+    assert rig.startswith(f"rig 'Mixamo': kind mixamo, bone map from {preset}, 51 roles")
