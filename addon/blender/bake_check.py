@@ -38,7 +38,7 @@ import numpy as np
 
 from ..core.methods import DriveTarget
 from ..take_io import load_take
-from .bake import (
+from .bake import (  # the bake's own steps, so the check solves the take as it did
     BakeOptions,
     BakeResult,
     _samples,
@@ -157,10 +157,10 @@ def sample_indices(total: int, samples: int = SAMPLES) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, total - 1, min(samples, total))).astype(int))
 
 
-def solved_heads(take_path, arm_obj, scene, options: BakeOptions, result: BakeResult):
-    """Step 1: (plan, indices, heads (S, R, 3) m in the character frame) of the checked
-    roles mapped on ``arm_obj`` at the sampled indices of the take as ``result`` baked it."""
-    del scene
+def solved_heads(take_path, arm_obj, options: BakeOptions, result: BakeResult):
+    """Step 1: (plan, roles, indices, heads (S, R, 3) m in the character frame) of the
+    checked roles mapped on ``arm_obj`` at the sampled indices of the take as ``result``
+    baked it (the same preparation, profile, tables and grid as the bake)."""
     rig = plan_rig(arm_obj, options.target, options.bone_map)
     take = load_take(take_path, performer=options.performer)
     resampler = take_resampler(take, result.fps, options)
@@ -254,7 +254,7 @@ def check_bake(
     """Check ``result`` (a :func:`.bake.bake_take` of ``take_path`` onto ``arm_obj`` with
     ``options``) as the module docstring says. The scene's current frame is restored."""
     started = time.perf_counter()
-    rig, roles, indices, solved = solved_heads(take_path, arm_obj, scene, options, result)
+    rig, roles, indices, solved = solved_heads(take_path, arm_obj, options, result)
     character = rig.character
     bones = [character.bone_names[character.roles[r]] for r in roles]
     frames = tuple(int(result.first_frame + i) for i in indices)
