@@ -36,6 +36,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ...common import rotation_arrays as quat
 from ..core.methods import DriveTarget
 from ..take_io import load_take
 from .bake import (  # the bake's own steps, so the check solves the take as it did
@@ -179,8 +180,33 @@ def solved_heads(take_path, arm_obj, options: BakeOptions, result: BakeResult):
         pose = solver.solve(_samples(resampler, start, stop))
         inside = (indices >= start) & (indices < stop)
         if inside.any():
-            heads[inside] = pose.bone_heads()[indices[inside] - start][:, bones]
+            heads[inside] = heads_of(pose, indices[inside] - start, bones)
     return rig, roles, indices, heads
+
+
+def heads_of(pose, rows, bones) -> np.ndarray:
+    """(len(rows), len(bones), 3) m: what ``pose.bone_heads()[rows][:, bones]`` is, by the
+    same forward kinematics along the chains of ``bones`` only, at ``rows`` only (a
+    generated Rigify rig has 700 bones: every head of every frame would cost more than
+    the bake's whole solve)."""
+    character = pose.character
+    hips = character.roles["hips"]
+    rest = character.rest_heads
+    rotations = pose.rotations[rows]
+    hips_position = pose.hips_position[rows]
+    done: dict[int, np.ndarray] = {}
+
+    def head(b: int) -> np.ndarray:
+        if b not in done:
+            parent = character.parents[b]
+            if parent < 0 or b == hips:  # above the hips: at rest relative to them
+                done[b] = hips_position + (rest[b] - rest[hips])
+            else:
+                turned = quat.rotate(rotations[:, parent], rest[b] - rest[parent])
+                done[b] = head(parent) + turned
+        return done[b]
+
+    return np.stack([head(b) for b in bones], axis=1)
 
 
 def evaluated_heads(arm_obj, scene, bones: list[str], frames, frame) -> np.ndarray:

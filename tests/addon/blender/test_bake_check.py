@@ -229,3 +229,16 @@ def test_an_armature_left_in_edit_mode_fails_the_check_saying_so(
     assert not verdict.passed
     assert "the armature is in Edit Mode, which shows no pose" in verdict.failure()
     assert verdict.failure().endswith("Switch the armature to Object or Pose Mode and bake again.")
+
+
+def test_the_checks_forward_kinematics_is_the_poses(bpy, lucy_rig, clap_take, ext_module):
+    bake = ext_module("addon.blender.bake")
+    check = ext_module("addon.blender.bake_check")
+    rig = ext_module("addon.blender.rig_preparation").plan_rig(lucy_rig, "ik")
+    take = ext_module("addon.take_io").load_take(clap_take)
+    _, pose, *_ = bake.solve_take(take, FPS, rig.character, _options(ext_module), None)
+    rows = np.array([0, 7, 60, len(pose) - 1])
+    bones = sorted(rig.character.roles.values())  # every role's bone, hips and above too
+    np.testing.assert_allclose(
+        check.heads_of(pose, rows, bones), pose.bone_heads()[rows][:, bones], atol=1e-12
+    )
