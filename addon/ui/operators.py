@@ -150,7 +150,7 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
         name="Method", items=METHOD_ITEMS, default=RetargetMethod.TABLES.value
     )
     target: bpy.props.EnumProperty(name="Keys", items=TARGET_ITEMS, default=DriveTarget.AUTO.value)
-    check: bpy.props.BoolProperty(
+    check_bones: bpy.props.BoolProperty(  # not "check": Operator.check is a callback
         name="Check",
         description="After the bake, check that the mapped bones move with the take; a bake "
         "they do not follow (constraints override the keys) is taken back with the reason",
@@ -208,7 +208,7 @@ class LUCY_OT_bake_take(_FileBrowser, bpy.types.Operator):
                 options,
                 _reporter(self),
                 progress,
-                check=self.check,
+                check=self.check_bones,
             )
         return {"FINISHED"}
 

@@ -113,7 +113,7 @@ def test_the_bake_take_operator_defaults_to_auto_and_takes_a_failed_bake_back(
     assert arm.animation_data.action is None
     assert not [a for a in bpy.data.actions if a.name == "step"]
     assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == frame_range
-    assert bpy.ops.lucy.bake_take(filepath=str(step_take), check=False) == {"FINISHED"}
+    assert bpy.ops.lucy.bake_take(filepath=str(step_take), check_bones=False) == {"FINISHED"}
     assert arm.animation_data.action.name == "step"
 
 
