@@ -174,13 +174,14 @@ def bake_checked(
     (:mod:`.blender.bake_check`). Returns the ``BakeResult``.
 
     A failed check raises :class:`~.blender.bake_check.BakeCheckError` after taking the
-    bake back off the rig (:func:`undo_body_bake`: the body action removed, the rig's own
-    action, the scene's frame range and rate as they were; the studio camera's keys, made
-    from its own data, stay): a rig that does not move is not left looking baked."""
+    bake back off the rig (:func:`.blender.bake_check.take_back`: the body action removed,
+    the rig's own action, the scene's frame range and rate as they were; the studio
+    camera's keys, made from its own data, stay): a rig that does not move is not left
+    looking baked."""
     from .blender.bake import bake_take
-    from .blender.bake_check import BakeCheckError, check_bake
+    from .blender.bake_check import BakeCheckError, bake_state, check_bake, take_back
 
-    before = _scene_state(scene, arm_obj)
+    before = bake_state(scene, arm_obj)
     kwargs = {"progress": progress} if progress is not None else {}
     result = bake_take(take, arm_obj, scene, options, report=report, **kwargs)
     if result.action is None:  # a camera take: no rig keyed, nothing to check
@@ -194,35 +195,9 @@ def bake_checked(
     try:
         verdict.raise_if_failed()
     except BakeCheckError:
-        undo_body_bake(scene, arm_obj, result, before)
+        take_back(scene, arm_obj, result, before)
         raise
     return result
-
-
-def _scene_state(scene, arm_obj) -> tuple:
-    """What a bake changes that :func:`undo_body_bake` puts back."""
-    anim = arm_obj.animation_data
-    action = (anim.action, anim.action_slot) if anim is not None else (None, None)
-    render = scene.render
-    return action, (scene.frame_start, scene.frame_end, render.fps, render.fps_base)
-
-
-def undo_body_bake(scene, arm_obj, result, before: tuple) -> None:
-    """Take ``result``'s body action off ``arm_obj`` and out of the file (its NLA track
-    too), give the rig back its own action, the scene its frame range and rate."""
-    (action, slot), (start, end, fps, fps_base) = before
-    anim = arm_obj.animation_data
-    baked = result.action
-    for track in list(anim.nla_tracks):
-        if any(strip.action == baked for strip in track.strips):
-            anim.nla_tracks.remove(track)
-    anim.action = action
-    if action is not None and slot is not None:
-        anim.action_slot = slot
-    bpy.data.actions.remove(baked)
-    scene.frame_end = max(end, start)
-    scene.frame_start, scene.frame_end = start, end
-    scene.render.fps, scene.render.fps_base = fps, fps_base
 
 
 def pick_armature(scene, name: str | None, where, option: str = "--armature"):

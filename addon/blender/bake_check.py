@@ -311,3 +311,29 @@ def check_bake(
         time.perf_counter() - started,
         _advice(DriveTarget(options.target), arm_obj.mode) if misses else "",
     )
+
+
+def bake_state(scene, arm_obj) -> tuple:
+    """What a bake changes that :func:`take_back` puts back."""
+    anim = arm_obj.animation_data
+    action = (anim.action, anim.action_slot) if anim is not None else (None, None)
+    render = scene.render
+    return action, (scene.frame_start, scene.frame_end, render.fps, render.fps_base)
+
+
+def take_back(scene, arm_obj, result, before: tuple) -> None:
+    """Take ``result``'s body action off ``arm_obj`` and out of the file (its NLA track
+    too), give the rig back its own action, the scene its frame range and rate."""
+    (action, slot), (start, end, fps, fps_base) = before
+    anim = arm_obj.animation_data
+    baked = result.action
+    for track in list(anim.nla_tracks):
+        if any(strip.action == baked for strip in track.strips):
+            anim.nla_tracks.remove(track)
+    anim.action = action
+    if action is not None and slot is not None:
+        anim.action_slot = slot
+    bpy.data.actions.remove(baked)
+    scene.frame_end = max(end, start)
+    scene.frame_start, scene.frame_end = start, end
+    scene.render.fps, scene.render.fps_base = fps, fps_base

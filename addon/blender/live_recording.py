@@ -23,6 +23,8 @@ from ..core.lens import LensCalibration
 from ..core.profile import PerformerProfile
 from ..live import LiveReceiver
 from .bake import BakeError, BakeOptions, BakeResult, bake_take
+from .bake_check import BakeCheckError, bake_state, check_bake, take_back
+from .report import print_report
 
 MARGIN_NS = 20_000_000
 """Capture time (ns) a recording's first shown pose starts after the recording does: one
@@ -118,7 +120,9 @@ def bake_recording(
     (name, options: that character's performer, profile and tables, the session's method,
     target and delays), keyed at the capture times ``recording`` solved (every performer's
     frames of a bridge cycle share one capture time). The studio camera is keyed once,
-    with the first. ``callbacks``: the bake's ``progress`` and ``report``, where given."""
+    with the first. ``callbacks``: the bake's ``progress`` and ``report``, where given.
+    Each bake is checked (:mod:`.bake_check`): one whose mapped bones do not move with
+    the take is taken back off its rig and raises ``BakeCheckError`` (the take is kept)."""
     summary = receiver.stop_recording()
     times = list(recording.solved_times_s) if recording is not None else []
     if summary is None or len(times) < 2:
@@ -129,5 +133,14 @@ def bake_recording(
     results = []
     for index, (name, options) in enumerate(rigs):
         keyed = replace(options, times_s=tuple(times), camera=options.camera and index == 0)
-        results.append(bake_take(summary.path, bpy.data.objects[name], scene, keyed, **callbacks))
+        arm = bpy.data.objects[name]
+        before = bake_state(scene, arm)
+        result = bake_take(summary.path, arm, scene, keyed, **callbacks)
+        results.append(result)
+        if result.action is not None:  # the rig's bones must move with the take
+            verdict = check_bake(summary.path, arm, scene, keyed, result)
+            callbacks.get("report", print_report)("INFO", verdict.describe())
+            if not verdict.passed:
+                take_back(scene, arm, result, before)
+                raise BakeCheckError(f"{verdict.failure()} The take is kept: {summary.path}")
     return results

@@ -242,3 +242,44 @@ def test_the_checks_forward_kinematics_is_the_poses(bpy, lucy_rig, clap_take, ex
     np.testing.assert_allclose(
         check.heads_of(pose, rows, bones), pose.bone_heads()[rows][:, bones], atol=1e-12
     )
+
+
+def test_stop_and_bake_of_a_live_recording_is_checked_too(bpy, empty_scene, ext_module, tmp_path):
+    arm = build_armature(bpy, "Mixamo", humanoid("mixamo", "T"))
+    holder = build_armature(bpy, "Holder", humanoid("mixamo", "T"))
+    copy = arm.pose.bones["mixamorig:LeftHand"].constraints.new("COPY_TRANSFORMS")
+    copy.target, copy.subtarget = holder, "mixamorig:LeftHand"
+    live = ext_module("addon.blender.live_session")
+    check = ext_module("addon.blender.bake_check")
+    session = live.LiveSession(arm.name, port=0, target="auto").start()
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
+        '[[device]]\nname = "performer"\nurl = "sim://clap?height=1.70&seed=1"\n'
+    )
+    bridge = subprocess.Popen(
+        [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    said = []
+    try:
+        deadline = time.monotonic() + 60
+        while session.status.applied < 5 and time.monotonic() < deadline:
+            session.tick(empty_scene)
+            time.sleep(1 / 60)
+        session.start_recording(tmp_path / "live.take")
+        while len(session.recording.solved_times_s) < 60 and time.monotonic() < deadline:
+            session.tick(empty_scene)
+            time.sleep(1 / 30)
+        with pytest.raises(check.BakeCheckError) as failed:
+            session.stop_recording_and_bake(empty_scene, report=lambda _, t: said.append(t))
+    finally:
+        session.stop()
+        bridge.kill()
+        bridge.communicate()
+    assert "hand.L (mixamorig:LeftHand) stayed " in str(failed.value)
+    assert str(failed.value).endswith(f"The take is kept: {tmp_path / 'live.take'}")
+    assert any(t.startswith("bake check: Mixamo: 5 mapped bones checked") for t in said)
+    assert arm.animation_data.action is None  # taken back; the take is on disk
+    assert (tmp_path / "live.take").stat().st_size > 0
