@@ -200,7 +200,8 @@ def _parser() -> argparse.ArgumentParser:
     bake.add_argument(
         "--bone-map",
         type=Path,
-        help="bone-map preset JSON for the rig (default: stored on the rig, else detected)",
+        help="bone-map preset JSON, or the .vrm/.glb/.gltf the rig was imported from (its "
+        "VRM humanoid), for the rig (default: stored on the rig, else detected)",
     )
     return parser
 
