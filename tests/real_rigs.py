@@ -80,6 +80,27 @@ GODETTE = RealRig(
     facing=(0.0, 1.0, 0.0),
 )
 
+ADVENTURER = RealRig(
+    name="quaternius_adventurer",
+    what="glTF Quaternius Adventurer (Ultimate Modular Women), skinned, T-pose, faces -Y; "
+    "its feet and knee poles are bones of the root (the IK rig's targets, constraints lost)",
+    file="Adventurer.gltf",
+    bones=_sided(
+        {
+            "hips": "Hips",
+            "head": "Head",
+            "thigh": "UpperLeg.{s}",
+            "shin": "LowerLeg.{s}",
+            "foot": "Foot.{s}",
+            "upper_arm": "UpperArm.{s}",
+            "forearm": "LowerArm.{s}",
+            "hand": "Wrist.{s}",
+            "knuckle": "Middle1.{s}",
+        }
+    ),
+    facing=(0.0, -1.0, 0.0),
+)
+
 RIGIFY_RIG = RealRig(
     name="rigify_generated",
     what="Blender's bundled Rigify: the human metarig, generated (DEF- bones driven)",
@@ -102,7 +123,7 @@ RIGIFY_RIG = RealRig(
     keyed_prefixes=("_fk", "_ik", "torso", "hips", "chest", "neck", "head", "tweak"),
 )
 
-RIGS = {rig.name: rig for rig in (GODETTE, RIGIFY_RIG)}
+RIGS = {rig.name: rig for rig in (GODETTE, ADVENTURER, RIGIFY_RIG)}
 
 
 def rig_file(rig: RealRig) -> Path | None:
@@ -199,7 +220,9 @@ GOALS = {  # criterion -> (goal, how it is read)
     "elbows_agree": (0.95, "share of bent-elbow frames bending the performer's way, > goal"),
     "foot_slide": (0.01, "largest planted-foot move per frame at 30 fps / height, < goal"),
     "mesh_below_floor": (0.01, "deepest evaluated mesh vertex below the rest floor (m), < goal"),
+    "palm_travel": (0.05, "largest palm travel from the first frame / height (moves), > goal"),
 }
+AT_LEAST = ("knees_forward", "elbows_agree", "palm_travel")  # goals a number must exceed
 STRAIGHT = 0.01  # a knee or elbow nearer its limb's root-to-tip line than this x height is straight
 MESH_EVERY = 3  # frames between two reads of the evaluated mesh
 
@@ -359,6 +382,8 @@ def measure(samples: dict, truth, floor: float, height: float) -> dict:
         out["mesh_below_floor"] = float(max(0.0, floor - np.nanmin(samples["mesh_low"])))
     else:
         out["mesh_below_floor"] = None
+    travel = np.linalg.norm(h["palm.L"] - h["palm.L"][0], axis=1)
+    out["palm_travel"] = float(travel.max() / height)  # a rig that never moves: 0
     out["height"] = height
     return out
 
@@ -368,7 +393,7 @@ def passes(criterion: str, value) -> bool | None:
     if value is None:
         return None
     goal = GOALS[criterion][0]
-    return value > goal if criterion in ("knees_forward", "elbows_agree") else value < goal
+    return value > goal if criterion in AT_LEAST else value < goal
 
 
 # --- the product path: ``lucy bake`` as a user runs it, then the measures ----------------

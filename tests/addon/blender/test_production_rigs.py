@@ -27,14 +27,29 @@ from ...conftest import mocap_clip_or_skip
 
 pytestmark = pytest.mark.blender
 
-CRITERIA = ("clap_gap", "knees_forward", "elbows_agree", "foot_slide", "mesh_below_floor")
-ARMATURES = {"godette_vrm0": "Armature", "rigify_generated": "rig"}
-SHA256 = {"Godette_vrm_v4.vrm": "0b008f60c808eb1c83781c650e654a70d512574932e3867f80609c62d7052c6c"}
+CRITERIA = (
+    "clap_gap",
+    "knees_forward",
+    "elbows_agree",
+    "foot_slide",
+    "mesh_below_floor",
+    "palm_travel",  # the mapped bones move with the take at all
+)
+SHA256 = {
+    "Godette_vrm_v4.vrm": "0b008f60c808eb1c83781c650e654a70d512574932e3867f80609c62d7052c6c",
+    "Adventurer.gltf": "538dac49a1f45cec94ed5052739bdbdfb6a0be7ac1319569574bef8ec9cb8eae",
+}
 
 # Measured on today's code (commit in docs/production-rigs.md): the default target (IK)
-# is refused on both rigs; with --target fk the numbers are those after "fk".
-REFUSED = "default target ik refused ('the rig has no hand_ik.L ...')"
+# is refused on every rig; with --target fk the numbers are those after "fk".
+REFUSED = {
+    "godette_vrm0": "default target ik refused ('the rig has no hand_ik.L ...')",
+    "rigify_generated": "default target ik refused ('the rig has no elbow_pole.L ...')",
+    "quaternius_adventurer": "refused, fk too: 'no bone for role thigh.L (nor shin.L, ...)'",
+}
 TODAY = {
+    **{("quaternius_adventurer", c): "not baked" for c in CRITERIA},
+    ("quaternius_adventurer", "keyed_on_controls"): "its IK bones lost their constraints",
     ("godette_vrm0", "clap_gap"): "fk: 0.071 x height",
     ("godette_vrm0", "knees_forward"): "fk: 0% of frames (knees bend backwards)",
     ("godette_vrm0", "elbows_agree"): "fk: 32%",
@@ -47,6 +62,8 @@ TODAY = {
     ("rigify_generated", "foot_slide"): "fk: rest pose throughout (0)",
     ("rigify_generated", "mesh_below_floor"): "no mesh: not applicable once it bakes",
     ("rigify_generated", "keyed_on_controls"): "fk keys 166 DEF-/ORG- bones",
+    ("godette_vrm0", "palm_travel"): "fk: it moves",
+    ("rigify_generated", "palm_travel"): "fk: the palms never move (0.000)",
 }
 
 
@@ -54,7 +71,7 @@ def _param(rig: str, criterion: str):
     reason = TODAY.get((rig, criterion))
     if reason is None:
         return pytest.param(rig, criterion, id=f"{rig}-{criterion}")
-    mark = pytest.mark.xfail(strict=True, reason=f"issue 22: {REFUSED}; {reason}")
+    mark = pytest.mark.xfail(strict=True, reason=f"issue 22: {REFUSED[rig]}; {reason}")
     return pytest.param(rig, criterion, marks=mark, id=f"{rig}-{criterion}")
 
 
@@ -117,7 +134,7 @@ def _value(results: dict, criterion: str):
     values = [v for v in values if v is not None]
     if not values:
         return None
-    if criterion in ("knees_forward", "elbows_agree", "keyed_on_controls"):
+    if criterion in (*rr.AT_LEAST, "keyed_on_controls"):
         return min(values)
     return max(values)
 
