@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -150,6 +151,26 @@ def write_doc(runs: dict[str, dict], commit: str) -> str:
         "Where the rigs come from, their licences and what Blender's importers make of "
         "them: `tests/data/rigs/SOURCES.md`.",
         "",
+        "How each number is read (the worse of the two takes where both apply):",
+        "",
+        "- palm gap: the largest distance between the palm centres (half way from the hand "
+        "bone's head to the middle finger's base) at the performer's own clap frames (its "
+        "palms under 5 cm apart), over the character's height;",
+        "- knees forward: frames in which both knee heads are in front of (or within 1% of "
+        "the height behind) the hip-ankle line, in the facing frame of the character's own "
+        "posed hips;",
+        "- elbows: of the frames where the performer's and the character's elbows are both "
+        "bent (more than 1% of height off the shoulder-wrist line), those where the two bend "
+        "directions, each in its own body's facing frame, agree;",
+        "- foot slide: the largest horizontal move of an ankle between two consecutive "
+        "frames in which the performer's foot is planted, over the height;",
+        "- mesh below the floor: the rest mesh's lowest vertex less the lowest evaluated "
+        "vertex over every third frame (0 when it never goes lower);",
+        "- keyed on the controls: Rigify's action keys only controls (no `DEF-`, `ORG-`, "
+        "`MCH-`), `*_fk` or `*_ik` among them; n/a for a rig without controls;",
+        "- the palms move: a rig whose keys do not reach its deform bones (Rigify keyed on "
+        "`DEF-`) stays in its rest pose, and its other numbers are those of the rest pose.",
+        "",
     ]
     for version, run in runs.items():
         lines += [f"## Blender {run.get('blender', version)}", ""]
@@ -192,7 +213,11 @@ def main() -> None:
     args = parser.parse_args()
     if args.measure is not None:
         measure_here(args.measure)
-        return
+        # Leave at once: Blender 4.5's own exit can hang after Python's finalisation
+        # (see tests/conftest.py's pytest_unconfigure); the results are written.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     runs = {}
     for version, python in BLENDERS.items():
         if args.only and version != args.only:

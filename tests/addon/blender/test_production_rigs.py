@@ -62,8 +62,8 @@ TODAY = {
     ("rigify_generated", "foot_slide"): "fk: rest pose throughout (0)",
     ("rigify_generated", "mesh_below_floor"): "no mesh: not applicable once it bakes",
     ("rigify_generated", "keyed_on_controls"): "fk keys 166 DEF-/ORG- bones",
-    ("godette_vrm0", "palm_travel"): "fk: it moves",
-    ("rigify_generated", "palm_travel"): "fk: the palms never move (0.000)",
+    ("godette_vrm0", "palm_travel"): "fk: moves, 0.48 x height",
+    ("rigify_generated", "palm_travel"): "fk: the palms never move (0.0001 x height)",
 }
 
 
