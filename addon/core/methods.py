@@ -21,13 +21,15 @@ class RetargetMethod(StrEnum):
 class DriveTarget(StrEnum):
     """What the solved pose is written into."""
 
+    AUTO = "auto"  # the rig's own IK controls where it has them, else FK
     IK = "ik"  # the IK controls: hand and foot targets, poles, torso (what an animator edits)
     FK = "fk"  # every bone's rotation
 
     @property
     def ik_fk_switch(self) -> float:
         """The value of each limb's IK/FK switch property for this target (1 = IK, 0 = FK):
-        an FK drive switches Lucy's limb constraints off."""
+        an FK drive switches Lucy's limb constraints off. AUTO is resolved before a rig is
+        driven (:func:`.rig_controls.resolve_target`)."""
         return 1.0 if self is DriveTarget.IK else 0.0
 
 

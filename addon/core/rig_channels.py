@@ -14,13 +14,20 @@ reads them off the armature) and holds everything both paths need:
 Rig conventions (Lucy's, see ``rigs/``): deform bones take the core's rotations and
 positions; ``torso`` moves rigidly with the hips; the IK controls ``hand_ik.*`` and
 ``foot_ik.*`` sit at the wrists and ankles with the hands' and feet's orientation; the
-poles lie in each limb's bend plane; everything else stays at rest. Quaternions (w, x,
-y, z); metres; armature space.
+poles lie in each limb's bend plane; everything else stays at rest. Other rigs are
+driven through their own controls (:mod:`.rig_controls`: Rigify's, a rig's own IK
+constraints'): each control moves rigidly with the bone it stands for (its rest offset
+from that bone kept, armature space), a pole lies in the bend plane, a still control is
+keyed at rest; a control whose rig parent neither moves with a keyed bone by the
+hierarchy nor stays at rest (a constraint-driven ``MCH-`` parent) is given the keyed bone
+that parent was measured to move rigidly with (``parent_follow``, found by the Blender
+adapter). Quaternions (w, x, y, z); metres; armature space.
 """
 
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -31,6 +38,7 @@ from ...common import rotation_floats as rot
 from .character import Character
 from .methods import DriveTarget, choices
 from .pose_space import QuaternionContinuity, local_channels
+from .rig_controls import LUCY, ControlSet, lucy_controls, resolve_target
 from .solver.plan import ForwardStep, Quaternion, Vector
 from .solver.pose import CharacterPose
 
@@ -137,6 +145,10 @@ class LiveChannelPlan:
     instead of all 62, every live frame."""
     located: tuple[LocatedFloats, ...]
     torso: TorsoFloats | None
+    followers: tuple[tuple[int, int, Vector], ...] = ()
+    """:attr:`ChannelPlan.followers` on floats."""
+    derived: tuple[tuple[int, int, Vector], ...] = ()
+    """:attr:`ChannelPlan.derived` on floats."""
 
 
 @dataclass(frozen=True)
@@ -153,6 +165,15 @@ class ChannelPlan:
     to the reference pose the character was solved in (:mod:`.reference_pose`); the
     character's ``frame`` maps its space back to the armature's (:mod:`.character_frame`).
     ``live``: the :class:`LiveChannelPlan`, the float copies :func:`channels_one` reads.
+
+    A rig driven through its own controls (:mod:`.rig_controls`) adds: ``followers``
+    (rig control, character bone, rest offset (3,) from that bone's head to the control's,
+    armature space): the control moves rigidly with the bone; ``poles`` (limb, rig pole):
+    in the limb's bend plane; ``derived`` (rig bone, source rig bone or -1, rest offset):
+    a parent moving rigidly with an earlier computed bone (-1: at rest), in order;
+    ``still``: bones keyed at rest (positions in ``rotated``); ``unresolved``: rig parents
+    of keyed bones whose motion is not known yet (for the adapter to measure);
+    ``controls``: the :class:`.rig_controls.ControlSet`; ``target`` the resolved target.
     """
 
     character: Character
@@ -167,6 +188,23 @@ class ChannelPlan:
     controls: tuple[tuple[int, int, int, int], ...]
     turns: np.ndarray | None
     live: LiveChannelPlan
+    followers: tuple[tuple[int, int, np.ndarray], ...] = ()
+    poles: tuple[tuple[int, int], ...] = ()
+    derived: tuple[tuple[int, int, np.ndarray], ...] = ()
+    still: tuple[int, ...] = ()
+    unresolved: tuple[int, ...] = ()
+    controls_set: ControlSet | None = None
+    target: DriveTarget = DriveTarget.FK
+
+    @property
+    def controls_kind(self) -> str:
+        """Which kind of controls the plan keys (:mod:`.rig_controls`)."""
+        return LUCY if self.controls_set is None else self.controls_set.kind
+
+    @property
+    def keyed_names(self) -> tuple[str, ...]:
+        """Every rig bone keyed (location first, then rotation), each once."""
+        return tuple(dict.fromkeys(self.names[b] for b in (*self.located, *self.rotated)))
 
 
 def build_channel_plan(
@@ -177,23 +215,66 @@ def build_channel_plan(
     deform: set[str],
     target: DriveTarget | str = DriveTarget.IK,
     turns: np.ndarray | None = None,
+    controls: ControlSet | None = None,
+    parent_follow: Mapping[int, int] | None = None,
 ) -> ChannelPlan:
     """The plan for ``character``'s poses on the rig whose bones are ``names`` with rest
-    matrices (B, 4, 4) (armature space) and ``parents``; ``target`` "ik" or "fk";
-    ``turns`` the reference-pose turns of a T- or A-pose rig (None: none)."""
+    matrices (B, 4, 4) (armature space) and ``parents``; ``target`` "auto", "ik" or "fk"
+    (auto: IK where ``controls`` has a full IK set, else FK); ``turns`` the reference-pose
+    turns of a T- or A-pose rig (None: none); ``controls`` the rig's control set (None:
+    Lucy's where the rig has her controls, else its deform bones); ``parent_follow``
+    (rig parent -> the rig bone it moves rigidly with, -1: at rest) for the parents the
+    plan lists as ``unresolved``."""
     names = tuple(names)
     if target not in tuple(DriveTarget):
         raise ChannelPlanError(f"target {target!r}: expected {choices(DriveTarget)}")
-    target = DriveTarget(target)
-    if target is DriveTarget.IK:
-        missing = [c for c in IK_CONTROLS if c not in names]
-        if missing:
-            raise ChannelPlanError(
-                f"the rig has no {', '.join(missing)}: bake with target 'fk' (live: drive FK)"
-            )
+    if controls is None:
+        controls = lucy_controls(names, "")
+    target = resolve_target(controls, target)
+    if target is DriveTarget.IK and not controls.has_ik:
+        raise ChannelPlanError(f"{controls.missing_ik}: bake with target 'fk' (live: drive FK)")
     rest_matrices = np.asarray(rest_matrices, dtype=float)
-    rest_rotations = quat.from_matrix(rest_matrices[:, :3, :3])
-    rest_heads = rest_matrices[:, :3, 3].copy()
+    fields = {
+        "character": character,
+        "names": names,
+        "rest_rotations": quat.from_matrix(rest_matrices[:, :3, :3]),
+        "rest_heads": rest_matrices[:, :3, 3].copy(),
+        "parents": np.asarray(parents, dtype=int),
+        "turns": _turns(turns),
+        "controls_set": controls,
+        "target": target,
+    }
+    if controls.kind == LUCY or not (controls.fk or controls.ik or controls.switches):
+        fields.update(_lucy_fields(character, names, fields, deform, target))
+    else:
+        fields.update(
+            _control_fields(character, names, fields, deform, target, controls, parent_follow)
+        )
+    fields["live"] = _live_plan(fields)
+    return ChannelPlan(**fields)
+
+
+def _turns(turns: np.ndarray | None) -> np.ndarray | None:
+    if turns is None:
+        return None
+    turns = np.asarray(turns, dtype=float)
+    return None if np.abs(turns - quat.IDENTITY).max() < 1e-12 else turns
+
+
+def _above_hips(character: Character, names, index: dict, parents) -> tuple[str, list]:
+    """The hips bone's name and the rig bones it hangs from, top first."""
+    hips_name = character.bone_names[character.roles["hips"]]
+    above = []
+    bone = index.get(hips_name, -1)
+    while bone >= 0 and parents[bone] >= 0:
+        bone = int(parents[bone])
+        above.append(names[bone])
+    return hips_name, above[::-1]
+
+
+def _lucy_fields(character, names, fields, deform, target) -> dict:
+    """The plan's fields for Lucy's rig and for a rig keyed on its deform bones."""
+    rest_heads, parents = fields["rest_heads"], fields["parents"]
     index = {name: i for i, name in enumerate(names)}
     char_index = {name: i for i, name in enumerate(character.bone_names)}
     special = {"root", "torso", *LIMB_CHAINS, *POLES.values()}
@@ -202,7 +283,7 @@ def build_channel_plan(
         for b, name in enumerate(names)
         if name in char_index and name not in special
     )
-    hips_name = character.bone_names[character.roles["hips"]]
+    hips_name, above_hips = _above_hips(character, names, index, parents)
     torso = None
     if "torso" in index and hips_name in index:
         # the torso moves rigidly with the hips: its rest offset from them, armature space
@@ -213,32 +294,104 @@ def build_channel_plan(
         for limb, (control, (_, _, end)) in enumerate(LIMB_CHAINS.items())
         if control in index and end in char_index
     )
-    parents = np.asarray(parents, dtype=int)
-    above_hips = []
-    bone = index.get(hips_name, -1)
-    while bone >= 0 and parents[bone] >= 0:
-        bone = int(parents[bone])
-        above_hips.append(names[bone])
-    rotated_names, located_names = keyed_bones(names, deform, target, hips_name, above_hips[::-1])
-    if turns is not None:
-        turns = np.asarray(turns, dtype=float)
-        if np.abs(turns - quat.IDENTITY).max() < 1e-12:
-            turns = None
-    fields = {
-        "character": character,
-        "names": names,
-        "rest_rotations": rest_rotations,
-        "rest_heads": rest_heads,
-        "parents": parents,
+    rotated_names, located_names = keyed_bones(names, deform, target, hips_name, above_hips)
+    return {
         "rotated": tuple(index[n] for n in rotated_names),
         "located": tuple(index[n] for n in located_names),
         "copied": copied,
         "torso": torso,
         "controls": controls,
-        "turns": turns,
     }
-    fields["live"] = _live_plan(fields)
-    return ChannelPlan(**fields)
+
+
+def _control_fields(character, names, fields, deform, target, controls, parent_follow) -> dict:
+    """The plan's fields for a rig driven through its own controls (:mod:`.rig_controls`)."""
+    rest_heads, parents = fields["rest_heads"], fields["parents"]
+    index = {name: i for i, name in enumerate(names)}
+    char_index = {name: i for i, name in enumerate(character.bone_names)}
+    followers_spec = [
+        f for f in controls.followers(target) if f.control in index and f.bone in char_index
+    ]
+    poles = (
+        tuple((limb, index[p]) for limb, p in controls.poles if p in index)
+        if target is DriveTarget.IK
+        else ()
+    )
+    still = [n for n in controls.still(target) if n in index]
+    special = {f.control for f in followers_spec} | {names[p] for _, p in poles} | set(still)
+    copied = ()
+    rotated_names, located_names = [], []
+    if controls.keys_deform:
+        copied = tuple(
+            (b, char_index[name])
+            for b, name in enumerate(names)
+            if name in char_index and name not in special
+        )
+        keyed = set(deform) - special
+        if target is DriveTarget.IK:
+            keyed -= controls.solved_by_ik
+        hips_name, above_hips = _above_hips(character, names, index, parents)
+        rotated_names, located_names = keyed_bones(names, keyed, "fk", hips_name, above_hips)
+    elif "root" in index:
+        rotated_names, located_names = ["root"], ["root"]
+    rotated_names += [f.control for f in followers_spec] + still
+    located_names += [f.control for f in followers_spec if f.located]
+    located_names += [names[p] for _, p in poles]
+    followers = tuple(
+        (
+            index[f.control],
+            char_index[f.bone],
+            rest_heads[index[f.control]] - rest_heads[index[f.bone]],
+        )
+        for f in followers_spec
+    )
+    rotated = tuple(index[n] for n in dict.fromkeys(rotated_names))
+    located = tuple(index[n] for n in dict.fromkeys(located_names))
+    computed = {b for b, _ in copied} | {b for b, _, _ in followers}
+    if "root" in index:
+        computed.add(index["root"])
+    derived = _derived(parent_follow or {}, computed, rest_heads)
+    computed |= {b for b, _, _ in derived}
+    still_set = {index[n] for n in still}
+    unresolved = tuple(
+        sorted(
+            {
+                int(parents[b])
+                for b in (*rotated, *located)
+                if b not in still_set and parents[b] >= 0 and int(parents[b]) not in computed
+            }
+        )
+    )
+    return {
+        "rotated": rotated,
+        "located": located,
+        "copied": copied,
+        "torso": None,
+        "controls": (),
+        "followers": followers,
+        "poles": poles,
+        "derived": derived,
+        "still": tuple(rotated.index(index[n]) for n in still),
+        "unresolved": unresolved,
+    }
+
+
+def _derived(parent_follow: Mapping[int, int], computed: set, rest_heads) -> tuple:
+    """``parent_follow`` as (bone, source, rest offset) with every source before the bones
+    that follow it; a source never computed makes its followers stay at rest."""
+    out, placed, pending = [], set(computed), dict(parent_follow)
+    while pending:
+        ready = [b for b, src in pending.items() if src < 0 or src in placed]
+        if not ready:
+            ready = list(pending)  # a cycle or an unknown source: at rest
+            for b in ready:
+                pending[b] = -1
+        for b in sorted(ready):
+            src = pending.pop(b)
+            offset = np.zeros(3) if src < 0 else rest_heads[b] - rest_heads[src]
+            out.append((int(b), int(src), offset))
+            placed.add(b)
+    return tuple(out)
 
 
 def _live_plan(f: dict) -> LiveChannelPlan:
@@ -247,9 +400,7 @@ def _live_plan(f: dict) -> LiveChannelPlan:
     rest_q = tuple(tuple(q) for q in f["rest_rotations"].tolist())
     rest_heads = tuple(tuple(h) for h in f["rest_heads"].tolist())
     parents = tuple(f["parents"].tolist())
-    needed = set(
-        _heads_needed(c, f["parents"], f["located"], f["copied"], f["torso"], f["controls"])
-    )
+    needed = set(_heads_needed(c, f))
     # Character forward kinematics (CharacterPose.bone_heads) as floats: parent first.
     hips = c.roles["hips"]
     char_fk = []
@@ -287,6 +438,8 @@ def _live_plan(f: dict) -> LiveChannelPlan:
         char_fk=tuple(char_fk),
         located=tuple(located),
         torso=None if torso is None else TorsoFloats(torso[0], torso[1], tuple(torso[2].tolist())),
+        followers=tuple((b, ch, tuple(o.tolist())) for b, ch, o in f.get("followers", ())),
+        derived=tuple((b, src, tuple(o.tolist())) for b, src, o in f.get("derived", ())),
     )
 
 
@@ -318,18 +471,45 @@ def armature_space_pose(plan: ChannelPlan, pose: CharacterPose) -> tuple[np.ndar
         if pole >= 0:
             # the core's pole lies in the limb's bend plane, as the rig's poles do at rest
             heads[:, pole] = ik_poles[:, limb]
+    _own_controls(plan, deltas, heads, pose_rotations, pose_heads, ik_poles)
     return deltas, heads
 
 
-def _heads_needed(c: Character, parents, located, copied, torso, controls) -> tuple[int, ...]:
-    """The character bones whose heads :func:`channels` reads (the :class:`ChannelPlan`
-    fields of those names): those that place a located rig bone or its parent (and the
-    bones they hang from, parent first)."""
+def _own_controls(plan, deltas, heads, rotations, pose_heads, ik_poles) -> None:
+    """The followers, derived parents and poles of a rig's own controls into ``deltas``
+    and ``heads`` (N, B, ...), from the character's armature-space ``rotations`` and
+    ``pose_heads`` (N, C, ...) and the limbs' ``ik_poles`` (N, 4, 3)."""
+    for bone, char, offset in plan.followers:
+        delta = rotations[:, char]
+        deltas[:, bone] = delta
+        heads[:, bone] = pose_heads[:, char] + quat.rotate(delta, offset)
+    for bone, source, offset in plan.derived:
+        if source >= 0:
+            delta = deltas[:, source]
+            deltas[:, bone] = delta
+            heads[:, bone] = heads[:, source] + quat.rotate(delta, offset)
+    for limb, pole in plan.poles:
+        heads[:, pole] = ik_poles[:, limb]
+
+
+def _heads_needed(c: Character, f) -> tuple[int, ...]:
+    """The character bones whose heads :func:`channels` reads (``f``: the
+    :class:`ChannelPlan` or its fields by name): those that place a located rig bone or
+    its parent, or a control that follows them (and the bones they hang from, parent
+    first)."""
+
+    def get(name, default=()):
+        return f.get(name, default) if isinstance(f, dict) else getattr(f, name)
+
+    parents, located, copied = get("parents"), get("located"), get("copied")
+    torso, controls = get("torso", None), get("controls")
     rig_needed = set(located) | {int(parents[b]) for b in located if parents[b] >= 0}
+    rig_needed |= {src for _, src, _ in get("derived") if src >= 0}
     wanted = {char for rig, char in copied if rig in rig_needed}
     if torso is not None and torso[0] in rig_needed:
         wanted.add(torso[1])
     wanted |= {end for _, control, end, _ in controls if control in rig_needed}
+    wanted |= {char for _, char, _ in get("followers")}
     hips = c.roles["hips"]
     chain = set()
     for b in wanted:
@@ -370,9 +550,7 @@ def channels(
     frame = plan.character.frame
     identity = frame.is_identity  # then its maps change nothing (the live path skips too)
     rotations = pose.rotations if plan.turns is None else quat.multiply(pose.rotations, plan.turns)
-    needed = _heads_needed(
-        plan.character, plan.parents, plan.located, plan.copied, plan.torso, plan.controls
-    )
+    needed = _heads_needed(plan.character, plan)
     pose_heads = _some_bone_heads(pose, needed)
     ik_poles = pose.ik_poles
     if not identity:
@@ -399,6 +577,7 @@ def channels(
         heads[:, control] = pose_heads[:, end]
         if pole >= 0:
             heads[:, pole] = ik_poles[:, limb]
+    _own_controls(plan, deltas, heads, rotations, pose_heads, ik_poles)
     rotation, location = local_channels(
         deltas,
         heads,
@@ -409,6 +588,8 @@ def channels(
         continuous=continuity is None,
         rotated=plan.rotated,
     )
+    if plan.still:
+        rotation[:, list(plan.still)] = quat.IDENTITY  # keyed at rest
     if continuity is not None:
         rotation = continuity(rotation)
     return rotation, location[:, list(plan.located)]
@@ -440,7 +621,7 @@ def channels_one(
         rotations = [
             rot.quat_multiply(q, turn) for q, turn in zip(rotations, live.turns, strict=True)
         ]
-    poles = pose.ik_poles[0].tolist() if plan.controls else []
+    poles = pose.ik_poles[0].tolist() if plan.controls or plan.poles else []
     if live.frame is not None:
         # The character frame back to the armature's: p_a = R^-1 (p - offset) / scale,
         # delta_a = R^-1 delta R.
@@ -473,6 +654,21 @@ def channels_one(
             heads[control] = char_heads[end]
             if pole >= 0:
                 heads[pole] = tuple(poles[limb])
+    for bone, char, offset in live.followers:
+        delta = rotations[char]
+        deltas[bone] = delta
+        r = rot.quat_rotate(delta, offset)
+        h = char_heads[char]
+        heads[bone] = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
+    for bone, source, offset in live.derived:
+        if source >= 0:
+            delta = deltas[source]
+            deltas[bone] = delta
+            r = rot.quat_rotate(delta, offset)
+            h = heads[source]
+            heads[bone] = (h[0] + r[0], h[1] + r[1], h[2] + r[2])
+    for limb, pole in plan.poles:
+        heads[pole] = tuple(poles[limb])
     parents, rest_q, inverse_rest = live.parents, live.rest_rotations, live.inverse_rest
     multiply, conjugate = rot.quat_multiply, rot.quat_conjugate
     out_rotation = []
@@ -480,6 +676,8 @@ def channels_one(
         parent = parents[b]
         relative = deltas[b] if parent < 0 else multiply(conjugate(deltas[parent]), deltas[b])
         out_rotation.append(multiply(multiply(inverse_rest[b], relative), rest_q[b]))
+    for k in plan.still:
+        out_rotation[k] = rot.IDENTITY  # keyed at rest
     if previous_rotation is not None:
         previous = previous_rotation.reshape(-1, 4).tolist()
         out_rotation = [

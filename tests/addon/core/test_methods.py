@@ -11,7 +11,7 @@ from lucy_live.addon.core.methods import DriveTarget, RetargetMethod, choices
 
 def test_members_are_the_stored_strings():
     assert [m.value for m in RetargetMethod] == ["tables", "naive"]
-    assert [t.value for t in DriveTarget] == ["ik", "fk"]
+    assert [t.value for t in DriveTarget] == ["auto", "ik", "fk"]
     assert RetargetMethod("naive") is RetargetMethod.NAIVE
     assert DriveTarget.FK == "fk" and f"{DriveTarget.IK}" == "ik"
     assert json.dumps({"method": RetargetMethod.TABLES}) == '{"method": "tables"}'
@@ -30,5 +30,5 @@ def test_the_ik_fk_switch_follows_the_target():
 
 
 def test_choices_lists_the_values_as_the_errors_do():
-    assert choices(DriveTarget) == "'ik' or 'fk'"
+    assert choices(DriveTarget) == "'auto' or 'ik' or 'fk'"
     assert choices(RetargetMethod) == "'tables' or 'naive'"
