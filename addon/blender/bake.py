@@ -41,7 +41,6 @@ from ...common import rotation_arrays as quat
 from ...common.body import BODY_POINTS, STRAIN_CHANNEL_COUNT, SensorSamples
 from ...common.timecode import Timecode
 from ...common.wire import PERFORMER_MAX
-from ...rigs.lucy_layout import IK_FK_PROPERTY
 from ..core.bone_map import BoneMap
 from ..core.calibration import CalibrationError, calibrate_take
 from ..core.delays import LiveDelays
@@ -104,7 +103,7 @@ class BakeOptions:
     ``times_s`` and a take without timecode: frame 1); else the first key at that frame."""
 
     method: RetargetMethod = RetargetMethod.TABLES
-    target: DriveTarget = DriveTarget.IK
+    target: DriveTarget = DriveTarget.AUTO
     fps: float | None = None
     nla_strip: bool = False  # also push the action into an NLA strip named after the take
     tables: CorrespondenceTables | None = None  # None: the rig's stored tables or defaults
@@ -162,6 +161,9 @@ class BakeResult:
     performer: int = 0  # the performer id baked (the take's cast)
     performer_name: str = ""
     unknown_frames: int = 0  # frames of performer ids the take's cast lacks (skipped)
+    controls_kind: str = ""  # the rig's controls keyed: lucy, rigify, ik-constraints, deform bones
+    target: str = ""  # the resolved target: "ik" or "fk"
+    keyed: tuple[str, ...] = ()  # every bone keyed (controls, or deform bones)
 
 
 def _no_progress(fraction: float, message: str) -> None:
@@ -316,18 +318,31 @@ def solve_take(
     return resampler.grid, pose, resampler.report, solver, profile
 
 
-def _warn_about_the_rig(arm_obj: bpy.types.Object, character, report: Report) -> None:
+def _warn_about_the_rig(arm_obj: bpy.types.Object, rig: RigPlan, report: Report) -> None:
     """Say so when the keys will not show as expected: a character of implausible size
-    (an armature in centimetres), or mapped bones that constraints drive (Rigify's
-    generated DEF- bones follow its controls, which override keys on them)."""
+    (an armature in centimetres), mapped bones that constraints drive while the bake keys
+    them (a rig whose controls Lucy does not know), or parents of keyed controls whose
+    motion the preparation could not match to a keyed bone."""
+    character = rig.character
+    if rig.unmatched:
+        report(
+            "WARNING",
+            f"{arm_obj.name}: the motion of {len(rig.unmatched)} control parent(s) "
+            f"({', '.join(rig.unmatched[:3])}) follows no keyed control; the controls under "
+            "them may not follow the take",
+        )
     if not 0.3 <= character.height <= 4.0:
         report(
             "WARNING",
             f"{arm_obj.name}: the character stands {character.height:.2f} m tall; if the "
             "armature is in centimetres, scale the object by 0.01 (or import at Scale 0.01)",
         )
-    # Lucy's own limb constraints are switched off by the keyed ik_fk for an FK bake.
+    if not rig.channel_plan.controls_set.keys_deform:
+        return  # the rig's controls are keyed, not its constraint-driven deform bones
+    # Lucy's own limb constraints (and a rig's own IK) are switched off for an FK bake.
     switched = {bone for chain in LIMB_CHAINS.values() for bone in chain}
+    switched |= {s.bone for s in rig.switches if s.constraint}
+    switched |= rig.channel_plan.controls_set.solved_by_ik
     mapped = [character.bone_names[i] for i in character.roles.values()]
     driven = [
         name
@@ -419,12 +434,11 @@ def _body_curves(rig: RigPlan, total: int) -> BodyCurves:
     located = [names[b] for b in rig.channel_plan.located]
     curves = aw.pose_bone_channels(located, rotation=False, location=True)
     curves += aw.pose_bone_channels(rotated, rotation=True)
-    curves += [
-        aw.Channel(f'pose.bones["{c}"]["{IK_FK_PROPERTY}"]', 0, "IK/FK") for c in rig.ik_fk_controls
-    ]
+    curves += [aw.Channel(s.data_path, 0, "IK/FK") for s in rig.switches]
     columns = np.empty((len(curves), total), dtype=np.float32)
     n_located, n_rotated = 3 * len(located), 4 * len(rotated)
-    columns[n_located + n_rotated :] = rig.target.ik_fk_switch
+    for k, switch in enumerate(rig.switches):
+        columns[n_located + n_rotated + k] = switch.value(rig.target)
     return BodyCurves(curves, columns, n_located, n_rotated)
 
 
@@ -495,6 +509,7 @@ def _write_body_action(
             "take": str(Path(take_path).resolve()),
             "method": prepared.method,
             "target": prepared.target,
+            "controls": prepared.rig.controls_kind,
             "fps": fps,
             "frames": len(frames),
             "start_frame": int(frames[0]),
@@ -693,7 +708,12 @@ def bake_take(
     fps = bake_rate(take, scene, options)
     if rig.reference.turned:
         report("INFO", f"{arm_obj.name}: arms turned from the rest pose to hang for solving")
-    _warn_about_the_rig(arm_obj, rig.character, report)
+    _warn_about_the_rig(arm_obj, rig, report)
+    report(
+        "INFO",
+        f"{arm_obj.name}: keying its {rig.controls_kind} controls for target "
+        f"{rig.target.value} ({len(rig.keyed_controls)} bones)",
+    )
     tables = options.tables or tables_from_armature(arm_obj)
     resampler = take_resampler(take, fps, options)
     if resampler.report.gaps:
@@ -760,6 +780,9 @@ def bake_take(
         member.id,
         member.name,
         unknown_frames,
+        rig.controls_kind,
+        rig.target.value,
+        rig.keyed_controls,
     )
 
 

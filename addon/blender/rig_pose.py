@@ -25,6 +25,9 @@ class RigArrays:
     names: tuple[str, ...]
     rest: np.ndarray
     parents: tuple[int, ...]
+    armature_location: tuple[str, ...] = ()
+    """Bones whose location channel is in armature axes (``Bone.use_local_location``
+    off, as on Rigify's IK controls)."""
 
     def index(self, name: str) -> int:
         return self.names.index(name)
@@ -42,7 +45,8 @@ def rig_arrays(arm_obj: bpy.types.Object) -> RigArrays:
     order = [bones.find(name) for name in names]
     rest = rest[order]
     parents = tuple(index[bones[n].parent.name] if bones[n].parent else -1 for n in names)
-    return RigArrays(names, rest, parents)
+    armature_location = tuple(n for n in names if not bones[n].use_local_location)
+    return RigArrays(names, rest, parents, armature_location)
 
 
 def _read(arm_obj: bpy.types.Object, attribute: str, width: int) -> np.ndarray:

@@ -38,7 +38,7 @@ from ...common import rotation_floats as rot
 from .character import Character
 from .methods import DriveTarget, choices
 from .pose_space import QuaternionContinuity, local_channels
-from .rig_controls import LUCY, ControlSet, lucy_controls, resolve_target
+from .rig_controls import DEFORM, LUCY, ControlSet, lucy_controls, resolve_target
 from .solver.plan import ForwardStep, Quaternion, Vector
 from .solver.pose import CharacterPose
 
@@ -195,6 +195,9 @@ class ChannelPlan:
     unresolved: tuple[int, ...] = ()
     controls_set: ControlSet | None = None
     target: DriveTarget = DriveTarget.FK
+    turned_locations: tuple[int, ...] = ()
+    """Positions in ``located`` of bones whose location is in armature axes: their
+    channel is turned by their rest rotation."""
 
     @property
     def controls_kind(self) -> str:
@@ -217,6 +220,7 @@ def build_channel_plan(
     turns: np.ndarray | None = None,
     controls: ControlSet | None = None,
     parent_follow: Mapping[int, int] | None = None,
+    armature_location=(),
 ) -> ChannelPlan:
     """The plan for ``character``'s poses on the rig whose bones are ``names`` with rest
     matrices (B, 4, 4) (armature space) and ``parents``; ``target`` "auto", "ik" or "fk"
@@ -224,7 +228,8 @@ def build_channel_plan(
     turns of a T- or A-pose rig (None: none); ``controls`` the rig's control set (None:
     Lucy's where the rig has her controls, else its deform bones); ``parent_follow``
     (rig parent -> the rig bone it moves rigidly with, -1: at rest) for the parents the
-    plan lists as ``unresolved``."""
+    plan lists as ``unresolved``; ``armature_location`` the bones whose location channel
+    is in armature axes, not their own (``Bone.use_local_location`` off)."""
     names = tuple(names)
     if target not in tuple(DriveTarget):
         raise ChannelPlanError(f"target {target!r}: expected {choices(DriveTarget)}")
@@ -244,12 +249,16 @@ def build_channel_plan(
         "controls_set": controls,
         "target": target,
     }
-    if controls.kind == LUCY or not (controls.fk or controls.ik or controls.switches):
+    if controls.kind in (LUCY, DEFORM):
         fields.update(_lucy_fields(character, names, fields, deform, target))
     else:
         fields.update(
             _control_fields(character, names, fields, deform, target, controls, parent_follow)
         )
+    axes = set(armature_location)
+    fields["turned_locations"] = tuple(
+        k for k, b in enumerate(fields["located"]) if names[b] in axes
+    )
     fields["live"] = _live_plan(fields)
     return ChannelPlan(**fields)
 
@@ -592,7 +601,10 @@ def channels(
         rotation[:, list(plan.still)] = quat.IDENTITY  # keyed at rest
     if continuity is not None:
         rotation = continuity(rotation)
-    return rotation, location[:, list(plan.located)]
+    location = location[:, list(plan.located)]
+    for k in plan.turned_locations:
+        location[:, k] = quat.rotate(plan.rest_rotations[plan.located[k]], location[:, k])
+    return rotation, location
 
 
 def channels_one(
@@ -702,6 +714,8 @@ def channels_one(
                 offset_rotation, (head[0] - origin[0], head[1] - origin[1], head[2] - origin[2])
             )
         )
+    for k in plan.turned_locations:
+        out_location[k] = rot.quat_rotate(rest_q[plan.located[k]], out_location[k])
     rotation = np.fromiter(itertools.chain.from_iterable(out_rotation), float)
     location = np.fromiter(itertools.chain.from_iterable(out_location), float)
     return rotation.reshape(1, -1, 4), location.reshape(1, -1, 3)

@@ -317,4 +317,4 @@ def controls_for(
     own = ik_constraint_controls(constraints, roles, parents)
     if own is not None:
         return own
-    return ControlSet(kind=DEFORM, missing_ik=lucy.missing_ik)
+    return ControlSet(kind=DEFORM, switches=lucy.switches, missing_ik=lucy.missing_ik)
