@@ -1,0 +1,94 @@
+"""Baking onto a rig Rigify generated (Blender's bundled Rigify, its human metarig): the
+take is keyed on the rig's controls, never on its constraint-driven DEF- bones, and the
+DEF- bones move with it.
+
+The rig is generated once for the module (many seconds). A real CMU take (14_05) is baked
+with the default target (auto: Rigify's IK controls) and with fk (its FK controls); the
+evaluated DEF- hands of the two bakes agree within a few centimetres and move far from
+rest, the switches (``IK_FK``: 0 IK, 1 FK) are keyed to the target.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ...conftest import mocap_clip_or_skip
+from ..blender.test_bake_any_rig import _record
+
+pytestmark = pytest.mark.blender
+
+CLIP = "cmu_daz/14_05.bvh"
+FPS = 30
+
+
+@pytest.fixture(scope="module")
+def rigify_rig(bpy, lucy_ext, tmp_path_factory):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.preferences.addon_enable(module="rigify")
+    bpy.ops.object.armature_human_metarig_add()
+    bpy.ops.object.mode_set(mode="OBJECT")
+    bpy.ops.pose.rigify_generate()
+    rig = bpy.context.view_layer.objects.active
+    assert rig.name == "rig" and "DEF-upper_arm.L" in rig.pose.bones
+    yield rig
+    bpy.ops.preferences.addon_disable(module="rigify")
+
+
+@pytest.fixture(scope="module")
+def cmu_take(tmp_path_factory):
+    clip = mocap_clip_or_skip(CLIP)
+    path = tmp_path_factory.mktemp("takes") / "14_05.take"
+    _record(path, f"bvh://{clip}?speed=max")
+    return path
+
+
+def _hands(bpy, rig, frames):
+    scene = bpy.context.scene
+    out = []
+    for frame in frames:
+        scene.frame_set(frame)
+        out.append([np.array(rig.pose.bones[f"DEF-hand.{s}"].head) for s in "LR"])
+    return np.array(out)
+
+
+def test_rigify_is_driven_through_its_controls_ik_by_default(bpy, rigify_rig, ext_module):
+    preparation = ext_module("addon.blender.rig_preparation")
+    rig = preparation.plan_rig(rigify_rig, "auto")
+    assert rig.target == "ik" and rig.controls_kind == "rigify"
+    assert rig.unmatched == ()
+    assert {"hand_ik.L", "foot_ik.R", "thigh_ik_target.L", "torso"} <= set(rig.keyed_controls)
+    assert not any(n.startswith(("DEF-", "ORG-", "MCH-")) for n in rig.keyed_controls)
+    fk = preparation.plan_rig(rigify_rig, "fk")
+    assert fk.target == "fk" and "upper_arm_fk.L" in fk.keyed_controls
+    assert "hand_ik.L" not in fk.keyed_controls
+
+
+def test_rigify_bakes_move_its_def_bones_with_the_take(bpy, rigify_rig, cmu_take, ext_module):
+    bake = ext_module("addon.blender.bake")
+    scene = bpy.context.scene
+    rest = np.array([np.array(rigify_rig.data.bones[f"DEF-hand.{s}"].head_local) for s in "LR"])
+    hands, results = {}, {}
+    for target in ("auto", "fk"):
+        options = bake.BakeOptions(target=target, fps=FPS, start_frame=1)
+        result = bake.bake_take(cmu_take, rigify_rig, scene, options, report=lambda *_: None)
+        results[target] = result
+        frames = range(1, result.frames + 1, 5)
+        hands[target] = _hands(bpy, rigify_rig, frames)
+        bag = ext_module("addon.blender.action_writer").channelbag_for(rigify_rig)
+        paths = {c.data_path for c in bag.fcurves}
+        assert not any('"DEF-' in p for p in paths)
+        switch = bag.fcurves.find('pose.bones["upper_arm_parent.L"]["IK_FK"]')
+        assert switch is not None
+        assert switch.evaluate(1) == (0.0 if target == "auto" else 1.0)
+    assert results["auto"].target == "ik" and results["auto"].controls_kind == "rigify"
+    assert results["fk"].target == "fk"
+    # the DEF- hands really move (a keyed DEF- bone would stay at rest)...
+    moved = np.linalg.norm(hands["fk"] - rest, axis=-1).max()
+    assert moved > 0.2, f"the DEF- hands moved {moved:.3f} m at most"
+    # ...and the IK bake puts them where the FK bake does, within a few centimetres: the IK
+    # hand is at the solved hand, the FK hand hangs from the shoulder, which the character
+    # read from this rig (its arms hang from ORG- bones) places up to ~5 cm off (measured
+    # 6.8 cm at worst on 5.0)
+    apart = np.linalg.norm(hands["auto"] - hands["fk"], axis=-1)
+    assert apart.max() < 0.08, f"IK and FK hands {apart.max() * 100:.1f} cm apart at worst"
