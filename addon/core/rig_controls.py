@@ -178,17 +178,17 @@ def rigify_controls(names: Iterable[str]) -> ControlSet:
     """A generated Rigify human's set (controls the rig lacks are left out)."""
     names = set(names)
     torso = (Follower("torso", "DEF-spine", located=True),)
-    centre = torso + tuple(Follower(c, b) for c, b in _RIGIFY_SPINE)
+    centre = torso + tuple(Follower(c, b, located=True) for c, b in _RIGIFY_SPINE)
     fk, ik, switches = list(centre), list(centre), []
     still_ik = ["hips", "chest"]
     for s in "LR":
-        fk.append(Follower(f"shoulder.{s}", f"DEF-shoulder.{s}"))
-        ik.append(Follower(f"shoulder.{s}", f"DEF-shoulder.{s}"))
-        fk += [Follower(f"{part}_fk.{s}", f"DEF-{part}.{s}") for part in _RIGIFY_FK]
+        fk.append(Follower(f"shoulder.{s}", f"DEF-shoulder.{s}", located=True))
+        ik.append(Follower(f"shoulder.{s}", f"DEF-shoulder.{s}", located=True))
+        fk += [Follower(f"{part}_fk.{s}", f"DEF-{part}.{s}", located=True) for part in _RIGIFY_FK]
         ik += [
             Follower(f"hand_ik.{s}", f"DEF-hand.{s}", located=True),
             Follower(f"foot_ik.{s}", f"DEF-foot.{s}", located=True),
-            Follower(f"toe_ik.{s}", f"DEF-toe.{s}"),
+            Follower(f"toe_ik.{s}", f"DEF-toe.{s}", located=True),
         ]
         still_ik += [f"upper_arm_ik.{s}", f"thigh_ik.{s}", f"foot_heel_ik.{s}", f"foot_spin_ik.{s}"]
         for parent in (f"upper_arm_parent.{s}", f"thigh_parent.{s}"):

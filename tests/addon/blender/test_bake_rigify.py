@@ -4,8 +4,8 @@ DEF- bones move with it.
 
 The rig is generated once for the module (many seconds). A real CMU take (14_05) is baked
 with the default target (auto: Rigify's IK controls) and with fk (its FK controls); the
-evaluated DEF- hands of the two bakes agree within a few centimetres and move far from
-rest, the switches (``IK_FK``: 0 IK, 1 FK) are keyed to the target.
+evaluated DEF- hands of the two bakes agree within 2 cm and move far from rest, every
+DEF- head of the FK bake is the solved one (under 1 cm), those of the IK bake within 4 cm, the switches (``IK_FK``: 0 IK, 1 FK) are keyed to the target.
 """
 
 from __future__ import annotations
@@ -43,6 +43,35 @@ def cmu_take(tmp_path_factory):
     return path
 
 
+BODY = ("hips", "spine", "chest", "neck", "head", "shoulder", "upper_arm", "forearm", "hand")
+BODY += ("thigh", "shin", "foot", "toe")
+
+
+def _head_errors(bpy, rig, ext_module, take, options, frames) -> dict[str, float]:
+    """Each body role's worst distance (m) between its evaluated DEF- bone head and the
+    solved character pose's, over ``frames`` (the bake's own solve, armature space)."""
+    bake = ext_module("addon.blender.bake")
+    plan = ext_module("addon.blender.rig_preparation").plan_rig(rig, options.target)
+    character = plan.character
+    tables = ext_module("addon.blender.tables_editor").tables_from_armature(rig)
+    arrays = ext_module("addon.take_io").load_take(take)
+    _, pose, _, _, _ = bake.solve_take(arrays, FPS, character, options, tables)
+    heads = character.frame.points_to_armature(pose.bone_heads())
+    roles = {
+        role: character.bone_names[i]
+        for role, i in character.roles.items()
+        if role.split(".")[0] in BODY
+    }
+    worst = dict.fromkeys(roles, 0.0)
+    for frame in frames:
+        bpy.context.scene.frame_set(frame)
+        for role, bone in roles.items():
+            got = np.array(rig.pose.bones[bone].head)
+            error = float(np.linalg.norm(got - heads[frame - 1, character.bone_names.index(bone)]))
+            worst[role] = max(worst[role], error)
+    return worst
+
+
 def _hands(bpy, rig, frames):
     scene = bpy.context.scene
     out = []
@@ -75,6 +104,15 @@ def test_rigify_bakes_move_its_def_bones_with_the_take(bpy, rigify_rig, cmu_take
         results[target] = result
         frames = range(1, result.frames + 1, 5)
         hands[target] = _hands(bpy, rigify_rig, frames)
+        errors = _head_errors(bpy, rigify_rig, ext_module, cmu_take, options, frames)
+        # FK: every control at its bone's head, so each DEF- head is the solved one (0.0 mm
+        # measured); IK: the limbs hang from the rig's own shoulder and hip attachment,
+        # which the character read from this rig places up to 1.8 cm off, and the knees
+        # follow (3.0 cm measured); the hands and feet are at the solved ones
+        bound = {"fk": 0.01, "auto": 0.04}[target]
+        assert max(errors.values()) < bound, {r: round(e * 1000, 1) for r, e in errors.items()}
+        if target == "auto":
+            assert max(errors[f"{e}.{s}"] for e in ("hand", "foot") for s in "LR") < 0.015
         bag = ext_module("addon.blender.action_writer").channelbag_for(rigify_rig)
         paths = {c.data_path for c in bag.fcurves}
         assert not any('"DEF-' in p for p in paths)
@@ -86,9 +124,6 @@ def test_rigify_bakes_move_its_def_bones_with_the_take(bpy, rigify_rig, cmu_take
     # the DEF- hands really move (a keyed DEF- bone would stay at rest)...
     moved = np.linalg.norm(hands["fk"] - rest, axis=-1).max()
     assert moved > 0.2, f"the DEF- hands moved {moved:.3f} m at most"
-    # ...and the IK bake puts them where the FK bake does, within a few centimetres: the IK
-    # hand is at the solved hand, the FK hand hangs from the shoulder, which the character
-    # read from this rig (its arms hang from ORG- bones) places up to ~5 cm off (measured
-    # 6.8 cm at worst on 5.0)
+    # ...and the IK bake puts them where the FK bake does, within 2 cm
     apart = np.linalg.norm(hands["auto"] - hands["fk"], axis=-1)
-    assert apart.max() < 0.08, f"IK and FK hands {apart.max() * 100:.1f} cm apart at worst"
+    assert apart.max() < 0.02, f"IK and FK hands {apart.max() * 100:.1f} cm apart at worst"
