@@ -146,7 +146,7 @@ class LiveSession:
         multicast_group: str | None = None,
         tables: CorrespondenceTables | None = None,
         method: RetargetMethod | str = RetargetMethod.TABLES,
-        target: DriveTarget | str = DriveTarget.IK,
+        target: DriveTarget | str = DriveTarget.AUTO,
         delays: LiveDelays | None = None,
         lens: LensCalibration | None = None,
         drive_camera: bool = True,

@@ -127,3 +127,56 @@ def test_rigify_bakes_move_its_def_bones_with_the_take(bpy, rigify_rig, cmu_take
     # ...and the IK bake puts them where the FK bake does, within 2 cm
     apart = np.linalg.norm(hands["auto"] - hands["fk"], axis=-1)
     assert apart.max() < 0.02, f"IK and FK hands {apart.max() * 100:.1f} cm apart at worst"
+
+
+def test_a_bridge_stream_drives_rigify_live_through_its_controls(
+    bpy, rigify_rig, tmp_path, ext_module
+):
+    """The live session prepares the rig as the bake does (auto: Rigify's IK controls),
+    sets its switches, and the real bridge's stream moves its DEF- hands."""
+    import subprocess
+    import sys
+    import time
+
+    if rigify_rig.animation_data is not None:
+        rigify_rig.animation_data.action = None  # a bake's action would override the pose
+    live = ext_module("addon.blender.live_session")
+    scene = bpy.context.scene
+    bpy.context.view_layer.update()
+    rest = np.array(rigify_rig.pose.bones["DEF-hand.L"].head)
+    session = live.LiveSession(rigify_rig.name, port=0).start()
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
+        '[[device]]\nname = "performer"\nurl = "sim://calisthenics?height=1.70&seed=1"\n'
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)]
+        + ["--seconds", "3"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    moved = 0.0
+    try:
+        deadline = time.monotonic() + 60
+        ticks = 0
+        while process.poll() is None and time.monotonic() < deadline:
+            session.tick(scene)
+            ticks += 1
+            if ticks % 10 == 0:  # the evaluation of a 700-bone rig is slow: now and then
+                bpy.context.view_layer.update()
+                head = np.array(rigify_rig.pose.bones["DEF-hand.L"].head)
+                moved = max(moved, float(np.linalg.norm(head - rest)))
+            time.sleep(1 / 60)
+        _out, err = process.communicate(timeout=60)
+        assert process.returncode == 0, err
+    finally:
+        session.stop()
+    assert session.status.last_error == ""
+    assert session.status.applied >= 10, session.status
+    prepared = session.characters[0].prepared
+    assert (prepared.target, prepared.rig.controls_kind) == ("ik", "rigify")
+    assert rigify_rig.pose.bones["upper_arm_parent.L"]["IK_FK"] == 0.0
+    assert bool(rigify_rig.pose.bones["thigh_parent.R"]["pole_vector"])
+    assert moved > 0.1, f"the DEF- hand moved {moved:.3f} m at most"
