@@ -3,9 +3,11 @@ take is keyed on the rig's controls, never on its constraint-driven DEF- bones, 
 DEF- bones move with it.
 
 The rig is generated once for the module (many seconds). A real CMU take (14_05) is baked
-with the default target (auto: Rigify's IK controls) and with fk (its FK controls); the
-evaluated DEF- hands of the two bakes agree within 2 cm and move far from rest, every
-DEF- head of the FK bake is the solved one (under 1 cm), those of the IK bake within 4 cm, the switches (``IK_FK``: 0 IK, 1 FK) are keyed to the target.
+with the default target (auto: Rigify's IK controls) and with fk (its FK controls): the
+evaluated DEF- hands of the two bakes agree within 2 cm and move far from rest; every
+DEF- head of the FK bake is the solved one (under 1 cm), of the IK bake within 4 cm; the
+switches (``IK_FK``: 0 IK, 1 FK) are keyed to the target. A real bridge stream drives
+the same rig live.
 """
 
 from __future__ import annotations
@@ -151,8 +153,16 @@ def test_a_bridge_stream_drives_rigify_live_through_its_controls(
         '[[device]]\nname = "performer"\nurl = "sim://calisthenics?height=1.70&seed=1"\n'
     )
     process = subprocess.Popen(
-        [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)]
-        + ["--seconds", "3"],
+        [
+            sys.executable,
+            "-m",
+            "lucy_live.bridge",
+            "run",
+            "--config",
+            str(config),
+            "--seconds",
+            "3",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
