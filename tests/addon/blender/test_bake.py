@@ -204,7 +204,7 @@ def test_nla_strip_per_take(bpy, lucy_rig, ext_module, sim_take):
 
 def test_bad_options_are_refused(bpy, lucy_rig, ext_module, sim_take):
     bake = ext_module("addon.blender.bake")
-    with pytest.raises(bake.BakeError, match="expected 'ik' or 'fk'"):
+    with pytest.raises(bake.BakeError, match="expected 'auto' or 'ik' or 'fk'"):
         bake.bake_take(sim_take, lucy_rig, bpy.context.scene, bake.BakeOptions(target="x"))
 
 
