@@ -256,6 +256,7 @@ def measure_parent_follow(
             test[b] = (np.cos(angle / 2), *(np.sin(angle / 2) * axis / np.linalg.norm(axis)))
         for b in still:
             test[b] = (1.0, 0.0, 0.0, 0.0)
+        before = armature_matrices(arm_obj)
         pose_bones.foreach_set("rotation_quaternion", test.astype(np.float32).ravel())
         arm_obj.update_tag()
         bpy.context.view_layer.update()
@@ -274,6 +275,10 @@ def measure_parent_follow(
                 anim.action_slot = slot
         arm_obj.update_tag()
         bpy.context.view_layer.update()
+    if computed and np.abs(posed[computed] - before[computed]).max() < MATCH_TOLERANCE:
+        # nothing was evaluated (the armature is in no view layer being updated): say so
+        # rather than match parents to a pose that never happened
+        return {p: -1 for p in plan.unresolved}, tuple(plan.names[p] for p in plan.unresolved)
     return _match_parents(plan, posed, computed)
 
 
