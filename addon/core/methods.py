@@ -28,8 +28,8 @@ class DriveTarget(StrEnum):
     @property
     def ik_fk_switch(self) -> float:
         """The value of each limb's IK/FK switch property for this target (1 = IK, 0 = FK):
-        an FK drive switches Lucy's limb constraints off. Only for a resolved target (IK or
-        FK): a prepared rig's target never is AUTO."""
+        an FK drive switches Lucy's limb constraints off. AUTO is resolved before a rig is
+        driven (:func:`.rig_controls.resolve_target`)."""
         return 1.0 if self is DriveTarget.IK else 0.0
 
 
