@@ -82,7 +82,7 @@ class ControlState:
     delays: LiveDelays = field(default_factory=LiveDelays)
     lens: dict = field(default_factory=lambda: json.loads(LensCalibration().to_json()))
     method: RetargetMethod = RetargetMethod.TABLES
-    target: DriveTarget = DriveTarget.IK
+    target: DriveTarget = DriveTarget.AUTO
 
     __hash__ = None  # dicts inside: equal states compare equal, none is hashed
 
