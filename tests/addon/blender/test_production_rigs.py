@@ -40,30 +40,21 @@ SHA256 = {
     "Adventurer.gltf": "538dac49a1f45cec94ed5052739bdbdfb6a0be7ac1319569574bef8ec9cb8eae",
 }
 
-# Measured on today's code (commit in docs/production-rigs.md): the default target (IK)
-# is refused on every rig; with --target fk the numbers are those after "fk".
+# Measured on today's code (commit in docs/production-rigs.md), the same on 5.0 and 4.5:
+# what the default target (auto) still misses. Every other criterion passes.
 REFUSED = {
-    "godette_vrm0": "default target ik refused ('the rig has no hand_ik.L ...')",
-    "rigify_generated": "default target ik refused ('the rig has no elbow_pole.L ...')",
-    "quaternius_adventurer": "refused, fk too: 'no bone for role thigh.L (nor shin.L, ...)'",
+    "godette_vrm0": "auto (FK: it has no IK controls)",
+    "rigify_generated": "auto (its IK controls)",
+    "quaternius_adventurer": (
+        "refused by the bake check: Foot.L/Foot.R hang from Root (the export dropped their "
+        "IK constraints) and the FK keys leave them 0.18 m from the solved ankles"
+    ),
 }
 TODAY = {
     **{("quaternius_adventurer", c): "not baked" for c in CRITERIA},
-    ("quaternius_adventurer", "keyed_on_controls"): "its IK bones lost their constraints",
-    ("godette_vrm0", "clap_gap"): "fk: 0.071 x height",
-    ("godette_vrm0", "knees_forward"): "fk: 0% of frames (knees bend backwards)",
-    ("godette_vrm0", "elbows_agree"): "fk: 32%",
-    ("godette_vrm0", "foot_slide"): "fk: 4.6% of height per frame",
-    ("godette_vrm0", "mesh_below_floor"): "fk: 3 mm (passes with fk)",
-    ("godette_vrm0", "keyed_on_controls"): "no controls: not applicable once it bakes",
-    ("rigify_generated", "clap_gap"): "fk keys DEF- bones, the rig never moves: 0.72 x height",
-    ("rigify_generated", "knees_forward"): "fk: rest pose throughout (100%, unmoved)",
-    ("rigify_generated", "elbows_agree"): "fk: rest pose throughout (86%)",
-    ("rigify_generated", "foot_slide"): "fk: rest pose throughout (0)",
-    ("rigify_generated", "mesh_below_floor"): "no mesh: not applicable once it bakes",
-    ("rigify_generated", "keyed_on_controls"): "fk keys 166 DEF-/ORG- bones",
-    ("godette_vrm0", "palm_travel"): "fk: moves, 0.48 x height",
-    ("rigify_generated", "palm_travel"): "fk: the palms never move (0.0001 x height)",
+    ("quaternius_adventurer", "keyed_on_controls"): "not baked",
+    ("godette_vrm0", "mesh_below_floor"): "the mesh goes 4.5 cm below the floor (naive: 0)",
+    ("rigify_generated", "clap_gap"): "0.155 x height at the claps (fk 0.155, naive 0.157)",
 }
 
 
