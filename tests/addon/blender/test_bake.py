@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from ...bridge_record import record_take
 from ...conftest import mocap_clip_or_skip, run_lucy
 from ...ports import private_emulated_studio
 from ...wire_v1 import v1_from_v2
@@ -20,26 +21,7 @@ BVH_CLIP = "cmu_daz/14_05.bvh"  # hand to mouth (SOURCES.md)
 
 def record(url: str, out, seconds: float) -> None:
     """A real take, recorded by the bridge's own command."""
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "lucy_live.bridge",
-            "record",
-            "--source",
-            url,
-            "--out",
-            str(out),
-            "--seconds",
-            str(seconds),
-            "--quiet-network",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr + result.stdout
+    record_take(url, out, seconds, timeout=120)
 
 
 @pytest.fixture(scope="module")

@@ -11,12 +11,10 @@ must not slide. Positions are read from Blender's evaluated pose (``PoseBone.mat
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
+from ...bridge_record import record_take
 from ...conftest import mocap_clip_or_skip
 from ...humanoids import build_armature, humanoid
 
@@ -46,26 +44,7 @@ SAMPLE_EVERY = 10  # planted frames checked for sliding (the claps are all check
 
 
 def _record(out, url: str = TAKE_URL) -> None:
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "lucy_live.bridge",
-            "record",
-            "--source",
-            url,
-            "--out",
-            str(out),
-            "--seconds",
-            str(TAKE_SECONDS),
-            "--quiet-network",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr + result.stdout
+    record_take(url, out, TAKE_SECONDS, timeout=120)
 
 
 def _landmark_world(arm, character, name: str) -> np.ndarray:

@@ -18,6 +18,7 @@ import time
 import numpy as np
 import pytest
 
+from ...bridge_record import record_take
 from ...conftest import run_lucy
 from ...humanoids import build_armature, humanoid
 
@@ -28,26 +29,7 @@ FPS = 30
 
 
 def _record(out, url: str = CLAP, seconds: float = 4) -> None:
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "lucy_live.bridge",
-            "record",
-            "--source",
-            url,
-            "--out",
-            str(out),
-            "--seconds",
-            str(seconds),
-            "--quiet-network",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=180,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr + result.stdout
+    record_take(url, out, seconds, timeout=180)
 
 
 @pytest.fixture(scope="module")

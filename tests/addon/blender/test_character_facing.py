@@ -7,12 +7,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from ...bridge_record import record_take
 from ...humanoids import build_armature, humanoid
 
 pytestmark = pytest.mark.blender
@@ -32,26 +31,7 @@ def _turned(rig, yaw: float):
 @pytest.fixture(scope="module")
 def clap_take(tmp_path_factory):
     take = tmp_path_factory.mktemp("facing") / "clap.take"
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "lucy_live.bridge",
-            "record",
-            "--source",
-            "sim://clap?height=1.70&speed=max",
-            "--out",
-            str(take),
-            "--seconds",
-            "3",
-            "--quiet-network",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr + result.stdout
+    record_take("sim://clap?height=1.70&speed=max", take, 3, timeout=120)
     return take
 
 
