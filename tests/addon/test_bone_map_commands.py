@@ -102,9 +102,11 @@ def test_landmark_empties_are_placed_and_the_animator_can_move_them(bpy, metarig
 
 
 def test_a_rig_without_ik_controls_says_to_bake_fk(bpy, metarig, ext_module, tmp_path):
+    # Target ik asked for outright (the default is auto now, which bakes such a rig FK).
     bake = ext_module("addon.blender.bake")
+    options = bake.BakeOptions(target="ik")
     with pytest.raises(bake.BakeError, match=r"has no hand_ik\.L.*bake with target 'fk'"):
-        bake.bake_take(tmp_path / "x.take", metarig, bpy.context.scene, bake.BakeOptions())
+        bake.bake_take(tmp_path / "x.take", metarig, bpy.context.scene, options)
 
 
 def test_lucy_bake_fk_onto_a_metarig_with_a_preset(bpy, metarig, ext_module, tmp_path):

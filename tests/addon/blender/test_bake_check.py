@@ -147,7 +147,7 @@ def rigify_file(bpy, lucy_ext, tmp_path_factory):
     return path
 
 
-def test_lucy_bake_onto_a_generated_rigify_rigs_deform_bones_fails_loudly(
+def test_lucy_bake_onto_a_generated_rigify_rig_keys_its_controls_and_passes(
     rigify_file, clap_take, tmp_path
 ):
     out = tmp_path / "rigify-baked.blend"
@@ -161,19 +161,38 @@ def test_lucy_bake_onto_a_generated_rigify_rigs_deform_bones_fails_loudly(
     result = run_lucy(*base, "--target", "fk", "--armature", "Rig")
     assert result.returncode == 2
     assert "no armature named 'Rig' (--armature); it has 'metarig', 'rig'" in result.stderr
-    # the DEF- bones keyed (today's fk), their Copy Transforms from the tweak bones win
+    # fk keys Rigify's FK controls (never its DEF- bones, which its constraints drive), so
+    # the DEF- bones move with the take and the check passes
     result = run_lucy(*base, "--target", "fk", "--armature", "rig", "--fps", str(FPS))
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert "rig 'rig': kind rigify_deform" in result.stdout
+    assert "upper_arm_fk.L" in result.stdout and "all follow the take" in result.stdout
+    assert out.is_file()
+
+
+def test_lucy_bake_a_constraint_overrides_fails_loudly_and_saves_nothing(bpy, clap_take, tmp_path):
+    """A hand held by a Copy Transforms constraint (a prop-hold set-up) ignores its keys:
+    ``lucy bake`` exits 1 naming the bone and the constraint, saves nothing; --no-check
+    keeps the bake."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    arm = build_armature(bpy, "Mixamo", humanoid("mixamo", "T"))
+    holder = build_armature(bpy, "Holder", humanoid("mixamo", "T"))
+    copy = arm.pose.bones["mixamorig:LeftHand"].constraints.new("COPY_TRANSFORMS")
+    copy.target, copy.subtarget = holder, "mixamorig:LeftHand"  # held at its T-pose rest
+    rig_file = tmp_path / "held.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(rig_file))
+    out = tmp_path / "held-baked.blend"
+    base = ["bake", str(clap_take), "--rig", str(rig_file), "--out", str(out)]
+    result = run_lucy(*base, "--armature", "Mixamo", "--fps", str(FPS))
     assert result.returncode == 1, result.stderr + result.stdout
     (error,) = result.stderr.strip().splitlines()
-    assert error.startswith("lucy bake: error: rig 'rig': the bake's keys do not move")
-    assert "hand.L (DEF-hand.L) stayed " in error
-    assert "its constraints Copy Transforms from hand_tweak.L override the keys" in error
-    assert "Bake with --target auto so its controls are keyed" in error
-    assert "rig 'rig': kind rigify_deform" in result.stdout
-    assert "target fk: " in result.stdout and " bone(s) keyed: " in result.stdout
+    assert error.startswith("lucy bake: error: rig 'Mixamo': the bake's keys do not move")
+    assert "hand.L (mixamorig:LeftHand) stayed " in error
+    assert "its constraints Copy Transforms from mixamorig:LeftHand override the keys" in error
+    assert "target fk (asked auto): " in result.stdout and " bone(s) keyed: " in result.stdout
     assert not out.exists()  # a failed bake saves nothing
     # with --no-check the same bake is kept (and says what it keyed)
-    result = run_lucy(*base, "--target", "fk", "--armature", "rig", "--no-check")
+    result = run_lucy(*base, "--armature", "Mixamo", "--no-check")
     assert result.returncode == 0, result.stderr + result.stdout
     assert out.is_file() and "bake check" not in result.stdout
 
