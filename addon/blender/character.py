@@ -43,7 +43,7 @@ from ..core.bone_map import (
 from ..core.character import REQUIRED_ROLES, Character, CharacterError
 from ..core.character_frame import CharacterFrame
 from ..core.facing import Facing, estimate_facing, turn
-from ..core.landmarks import LANDMARK_NAMES, place_landmarks
+from ..core.landmarks import LANDMARK_NAMES, place_landmarks, toe_tip
 from ..core.vrm_humanoid import KIND as VRM_KIND
 from ..core.vrm_humanoid import bone_map_from_humanoid, humanoid_roles
 
@@ -431,7 +431,35 @@ def character_from_armature(
         bone_map=roles,
         rest_orientations=dict(zip(skeleton.names, skeleton.orientations, strict=True)),
         frame=frame,
+        toe_tips=_toe_tips(skeleton, resolved.bones, surface),
     )
+
+
+def _toe_tips(
+    skeleton: RestSkeleton, bones: Mapping[str, str], surface: np.ndarray | None
+) -> dict[str, tuple]:
+    """Side -> the toe tip (metres, character frame) where the rest mesh shows it
+    (:func:`..core.landmarks.toe_tip`): the shoe's end, which a glTF import's made-up
+    toe tail (straight up) does not give; empty without a mesh."""
+    if surface is None or len(surface) == 0:
+        return {}
+    index = {name: i for i, name in enumerate(skeleton.names)}
+    top = float(skeleton.heads[:, 2].max())  # the scale of the search: about the height
+    tips = {}
+    for side in ("L", "R"):
+        ankle = index.get(bones.get(f"foot.{side}", ""))
+        if ankle is None:
+            continue
+        ball = index.get(bones.get(f"toe.{side}", ""))
+        tip = toe_tip(
+            surface,
+            skeleton.heads[ankle],
+            None if ball is None else skeleton.heads[ball],
+            top,
+        )
+        if tip is not None:
+            tips[side] = tuple(float(v) for v in tip)
+    return tips
 
 
 def create_landmark_empties(

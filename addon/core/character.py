@@ -104,6 +104,9 @@ class Character:
     landmark_rest: np.ndarray  # (L, 3)
     # How the armature's own space maps to this description's frame (identity for Lucy).
     frame: CharacterFrame = field(default_factory=CharacterFrame)
+    # Side ("L", "R") -> the toe tip (3,) at rest where the mesh shows it (metres): the
+    # toe's end where a bone tail an importer made up does not give it (foot_points).
+    toe_tips: dict[str, np.ndarray] = field(default_factory=dict)
 
     # ----------------------------------------------------------------------------------
     @classmethod
@@ -114,6 +117,7 @@ class Character:
         bone_map: dict[str, str] | None = None,
         rest_orientations: dict[str, np.ndarray] | None = None,
         frame: CharacterFrame | None = None,
+        toe_tips: dict[str, tuple] | None = None,
     ) -> Character:
         """From ``bones`` = [(name, head, tail, parent, z_axis)] in parent-first order and
         ``landmarks`` = [(name, bone, position)] (metres, armature space).
@@ -122,7 +126,9 @@ class Character:
         gives exact bone matrices as quaternions (e.g. from Blender's ``matrix_local``);
         otherwise they are built from head, tail and the ``z_axis`` roll hint. Positions
         and orientations are already in the character frame; ``frame`` records how the
-        armature's space maps to it (see :mod:`.character_frame`).
+        armature's space maps to it (see :mod:`.character_frame`). ``toe_tips``: side
+        -> the toe tip at rest where the mesh shows it (metres, character frame; see
+        :meth:`foot_points`).
         """
         bone_map = dict(bone_map or {})
         names = tuple(b[0] for b in bones)
@@ -172,6 +178,7 @@ class Character:
             landmark_bones=np.array(lm_bones, dtype=int),
             landmark_rest=np.array([lm[2] for lm in landmarks], dtype=float).reshape(-1, 3),
             frame=frame or CharacterFrame(),
+            toe_tips={side: np.asarray(tip, float) for side, tip in (toe_tips or {}).items()},
         )
         character.validate()
         return character
@@ -275,24 +282,27 @@ class Character:
 
         The toe tip from the ball of the foot (the toe bone's head) and the toe bone's
         tail where that is a plausible toe (:data:`TOE_RANGE` of the ankle-to-ball run,
-        within 45 degrees of it), else :data:`TOE_FROM_BALL` of that run beyond the ball;
-        without a toe bone, the foot's tail where plausible (:data:`FOOT_RANGE` of the
-        leg's length ahead of the ankle), else :data:`TOE_FROM_SOLE` times the sole
-        centre's run from the ankle. Tails only where they look like anatomy: importers
-        make them up."""
+        within 45 degrees of it); without a toe bone, the foot's tail where plausible
+        (:data:`FOOT_RANGE` of the leg's length ahead of the ankle). Where that tail is
+        made up (a glTF import stands it straight up), the mesh's toe tip
+        (:attr:`toe_tips`: where the shoe ends); without one, :data:`TOE_FROM_BALL` of
+        the ankle-to-ball run beyond the ball, or (no toe bone) :data:`TOE_FROM_SOLE`
+        times the sole centre's run from the ankle. Tails only where they look like
+        anatomy: importers make them up."""
         ankle = self.head(f"foot.{side}")
         sole = self.landmark(f"LM-sole.{side}") - ankle
         flat = np.array([1.0, 1.0, 0.0])
         ball = (self.head(f"toe.{side}") - ankle) * flat if f"toe.{side}" in self.roles else None
+        shown = (self.toe_tips[side] - ankle) * flat if side in self.toe_tips else None
         if ball is not None and np.linalg.norm(ball) > 1e-3:
             toe = (self.rest_tails[self.roles[f"toe.{side}"]] - ankle) * flat
             if not _plausible_run(toe - ball, ball, TOE_RANGE, float(np.linalg.norm(ball))):
-                toe = ball * (1.0 + TOE_FROM_BALL)
+                toe = ball * (1.0 + TOE_FROM_BALL) if shown is None else shown
         else:
             toe = (self.rest_tails[self.roles[f"foot.{side}"]] - ankle) * flat
             leg = self.thigh(side) + self.shank(side)
             if not _plausible_run(toe, sole * flat, FOOT_RANGE, leg):
-                toe = sole * flat * TOE_FROM_SOLE
+                toe = sole * flat * TOE_FROM_SOLE if shown is None else shown
         toe = np.array([toe[0], toe[1], sole[2]])
         heel = np.array([0.0, -0.3 * toe[1], sole[2]])
         return np.stack((heel, sole, toe))

@@ -49,6 +49,8 @@ _PALM_THICKNESS = 0.011
 _SKULL_MIN = 0.12  # skull base to vertex at least this fraction of the skull base height
 _SURFACE_RADIUS = 0.02  # half-width of the search line through the mesh (of the height)
 _SURFACE_REACH = 2.5  # search up to this many times the estimated depth
+_FOOT_HALF_WIDTH = 0.05  # a shoe's vertices lie this near its foot's line (of the height)
+_FOOT_REACH = 0.25  # and no further ahead of the ball than this (of the height)
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,33 @@ def surface_point(
     near = (off_line < radius) & (along > 0) & (along < _SURFACE_REACH * max(depth, radius))
     if not near.any():
         return estimate
+    return origin + float(along[near].max()) * direction
+
+
+def toe_tip(
+    surface: np.ndarray | None, ankle: np.ndarray, ball: np.ndarray | None, height: float
+) -> np.ndarray | None:
+    """The toe tip (3,) metres, rest character frame: the furthest point of the mesh
+    ahead of the ball of the foot (``ball``, the toe bone's head; None: none mapped, then
+    ahead of the ankle, forward -Y) along the flat ankle-to-ball direction, among the
+    vertices below the ankle and within ``_FOOT_HALF_WIDTH`` x ``height`` (m) of that
+    line sideways (the shoe, not the other foot nor the leg); at the ball's height. None
+    without a surface, or when no vertex of it lies there: the skeleton then has to tell
+    (an importer's made-up toe tail says nothing of where the shoe ends)."""
+    if surface is None or len(surface) == 0:
+        return None
+    ankle = np.asarray(ankle, float)
+    origin = ankle if ball is None else np.asarray(ball, float)
+    flat = np.array([1.0, 1.0, 0.0])
+    run = (origin - ankle) * flat
+    direction = _unit(run) if np.linalg.norm(run) > 1e-6 else np.array([0.0, -1.0, 0.0])
+    rel = (surface - origin) * flat
+    along = rel @ direction
+    sideways = np.linalg.norm(rel - along[:, None] * direction, axis=1)
+    near = (surface[:, 2] < ankle[2]) & (sideways < _FOOT_HALF_WIDTH * height)
+    near &= (along > 0) & (along < _FOOT_REACH * height)
+    if not near.any():
+        return None
     return origin + float(along[near].max()) * direction
 
 

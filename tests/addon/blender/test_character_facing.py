@@ -288,3 +288,30 @@ def test_with_no_toe_bones_the_meshs_feet_give_the_facing(bpy, empty_scene, ext_
         assert detection.bone_map.bones[role] == rig.expected[role], role
     character = adapter.character_from_armature(arm)
     assert character.head("thigh.L")[0] > 0
+
+
+def test_a_made_up_toe_tail_leaves_the_toe_tip_to_the_shoes(bpy, empty_scene, ext_module):
+    """A glTF import (Godette, VRM 0.x) stands its toe bones' tails straight up: the bones
+    then put the toe tip 45% of the ball's run beyond the ball, short of where the shoe
+    ends, and a foot pitched toes-down in a stride pushes the shoe's end through the
+    floor (4.5 cm on Godette). The skinned mesh shows where the shoe ends: that is the
+    toe tip the sole is kept above the floor with."""
+    rig = _turned(humanoid("unnamed", "T"), math.pi)  # faces +Y, as a VRM 0.x does
+    tails = rig.tails.copy()
+    for side in "LR":
+        toe = rig.names.index(rig.expected[f"toe.{side}"])
+        tails[toe] = rig.heads[toe] + (0.0, 0.0, 0.085)  # the importer's tail, straight up
+    rig = dataclasses.replace(rig, tails=tails)
+    arm = build_armature(bpy, "gltf_toes", rig)
+    adapter = ext_module("addon.blender.character")
+    bones_only = adapter.character_from_armature(arm)
+    _foot_boxes(bpy, arm, rig, bottom=0.0, forward=+1.0)  # shoes end 19 cm ahead
+    character = adapter.character_from_armature(arm)
+    for side in "LR":
+        ankle = rig.heads[rig.names.index(rig.expected[f"foot.{side}"])]
+        ball = rig.heads[rig.names.index(rig.expected[f"toe.{side}"])]
+        # Character frame: facing -Y, so the toe tip's run ahead is -Y.
+        short = -bones_only.foot_points(side)[2, 1]
+        assert short == pytest.approx(1.45 * (ball[1] - ankle[1]), abs=1e-6)
+        assert -character.foot_points(side)[2, 1] == pytest.approx(0.19, abs=1e-3)
+        assert character.foot_points(side)[2, 0] == pytest.approx(0.0, abs=0.01)

@@ -53,7 +53,6 @@ REFUSED = {
 TODAY = {
     **{("quaternius_adventurer", c): "not baked" for c in CRITERIA},
     ("quaternius_adventurer", "keyed_on_controls"): "not baked",
-    ("godette_vrm0", "mesh_below_floor"): "the mesh goes 4.5 cm below the floor (naive: 0)",
     ("rigify_generated", "clap_gap"): "0.155 x height at the claps (fk 0.155, naive 0.157)",
 }
 

@@ -76,6 +76,29 @@ def test_toe_tails_41_m_below_the_floor_leave_the_foot_to_the_ball(lucy):
         assert points[0, 1] > 0 > points[2, 1]  # heel behind, toe in front
 
 
+def test_a_toe_tip_from_the_mesh_wins_over_a_made_up_toe_tail(lucy):
+    """A glTF import's toe tails go straight up: the bones alone put the toe tip 45% of
+    the ball's run beyond the ball, short of a stylised character's shoe (Godette's
+    ends at twice the ball's run). Where the mesh shows the shoe's end, that is the
+    toe tip the sole is kept above the floor with."""
+    up = {f"toe.{s}": tuple(lucy.head(f"toe.{s}") + np.array([0.0, 0.0, 0.08])) for s in "LR"}
+    made_up = _with_tails(lucy, up)
+    tips = {s: lucy.head(f"foot.{s}") + 2.0 * (lucy.head(f"toe.{s}") - lucy.head(f"foot.{s}"))
+            for s in "LR"}  # fmt: skip
+    meshed = replace(made_up, toe_tips=tips)
+    for side in "LR":
+        ankle, ball = lucy.head(f"foot.{side}"), lucy.head(f"toe.{side}")
+        np.testing.assert_allclose(made_up.foot_points(side)[2, :2], 1.45 * (ball - ankle)[:2])
+        points = meshed.foot_points(side)
+        np.testing.assert_allclose(points[2, :2], 2.0 * (ball - ankle)[:2], atol=1e-9)
+        assert points[2, 2] == pytest.approx(lucy.foot_points(side)[2, 2])  # the sole's height
+        assert points[0, 1] > 0 > points[2, 1]  # heel behind, toe in front
+    # A plausible toe tail (Lucy's own) is anatomy already: the mesh does not move it.
+    np.testing.assert_array_equal(
+        replace(lucy, toe_tips=tips).foot_points("L"), lucy.foot_points("L")
+    )
+
+
 def test_a_foot_without_toes_takes_its_tail_only_where_it_is_a_foot(lucy):
     toeless = replace(lucy, roles={r: b for r, b in lucy.roles.items() if not r.startswith("toe")})
     # The foot's own tail (the ball) is a foot: used as it is.

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lucy_live.addon.core import bone_map as bm
-from lucy_live.addon.core.landmarks import LANDMARK_NAMES, place_landmarks, surface_point
+from lucy_live.addon.core.landmarks import LANDMARK_NAMES, place_landmarks, surface_point, toe_tip
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 from ...humanoids import humanoid
@@ -58,6 +58,29 @@ def test_a_mesh_surface_moves_a_landmark_onto_it():
     np.testing.assert_allclose(surface_point(wall, origin, [0, -1.0, 0], 0.1, 0.02)[1], -0.13)
     # nothing near the line: the estimate stands
     np.testing.assert_allclose(surface_point(wall[-1:], origin, [0, -1.0, 0], 0.1, 0.02), estimate)
+
+
+def _shoe(x: float, heel_y: float, tip_y: float) -> np.ndarray:
+    """A box of vertices (metres, facing -Y): a shoe from the heel to the toe tip, 5 cm
+    high, 8 cm wide, on the floor."""
+    return np.array(
+        [[x + dx, y, z] for dx in (-0.04, 0.0, 0.04) for y in (heel_y, tip_y) for z in (0.0, 0.05)]
+    )
+
+
+def test_the_toe_tip_is_where_the_shoe_ends_ahead_of_the_ball():
+    # Godette's proportions: ankle 6.4 cm up, the ball 7.3 cm ahead of it, and the shoe
+    # 16 cm ahead: twice the ball's run, far beyond what the bones alone suggest.
+    ankle, ball = np.array([0.16, -0.01, 0.064]), np.array([0.16, -0.08, 0.021])
+    feet = np.vstack([_shoe(0.16, 0.05, -0.17), _shoe(-0.16, 0.05, -0.30)])
+    head = np.array([[0.0, -0.05, 1.5]])
+    tip = toe_tip(np.vstack([feet, head]), ankle, ball, 1.5)
+    np.testing.assert_allclose(tip, [0.16, -0.17, 0.021], atol=1e-9)  # not the other shoe
+    # No toe bone: ahead of the ankle, forward.
+    np.testing.assert_allclose(toe_tip(feet, ankle, None, 1.5), [0.16, -0.17, 0.064], atol=1e-9)
+    # Without a mesh, or with nothing ahead of the ball, the skeleton has to tell.
+    assert toe_tip(None, ankle, ball, 1.5) is None
+    assert toe_tip(head, ankle, ball, 1.5) is None
 
 
 def test_a_missing_role_is_named():
