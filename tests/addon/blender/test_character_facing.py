@@ -315,3 +315,61 @@ def test_a_made_up_toe_tail_leaves_the_toe_tip_to_the_shoes(bpy, empty_scene, ex
         assert short == pytest.approx(1.45 * (ball[1] - ankle[1]), abs=1e-6)
         assert -character.foot_points(side)[2, 1] == pytest.approx(0.19, abs=1e-3)
         assert character.foot_points(side)[2, 0] == pytest.approx(0.0, abs=0.01)
+
+
+def test_a_bridge_stream_drives_a_vrm_like_rig_live_knees_forward_sides_right(
+    bpy, empty_scene, ext_module, tmp_path
+):
+    """A VRM 0.x as Blender's glTF importer makes it: facing +Y, every bone's tail made
+    up straight up. The real bridge's stream of a performer walking in place drives it
+    through the live session: its left stays its left (at -X, facing +Y) and its knees
+    bend forward (+Y), the way the performer's do."""
+    import time
+
+    rig = _turned(humanoid("vrm", "T"), math.pi)
+    rig = dataclasses.replace(
+        rig,
+        tails=rig.heads + np.array([0.0, 0.0, 0.1]),  # the importer's tails: all up
+        z_hints=np.tile([0.0, 1.0, 0.0], (len(rig.names), 1)),
+    )
+    arm = build_armature(bpy, "vrm_like", rig)
+    live = ext_module("addon.blender.live_session")
+    session = live.LiveSession(arm.name, port=0).start()
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
+        '[[device]]\nname = "performer"\nurl = "sim://walk_in_place?height=1.70&seed=1"\n'
+    )
+    argv = [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)]
+    process = subprocess.Popen(
+        [*argv, "--seconds", "3"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+    def head(role: str) -> np.ndarray:
+        return np.array(arm.matrix_world @ arm.pose.bones[rig.expected[role]].head)
+
+    sides, knees, bends = [], [], []
+    try:
+        deadline = time.monotonic() + 60
+        while process.poll() is None and time.monotonic() < deadline:
+            session.tick(empty_scene)
+            bpy.context.view_layer.update()
+            if session.status.applied:
+                left, right = head("thigh.L"), head("thigh.R")
+                sides.append(left[0] < right[0])
+                for side in "LR":
+                    hip, knee, ankle = (head(f"{r}.{side}") for r in ("thigh", "shin", "foot"))
+                    axis = (ankle - hip) / np.linalg.norm(ankle - hip)
+                    bend = (knee - hip) - np.dot(knee - hip, axis) * axis
+                    knees.append(bend[1] > -0.01 * 1.7)
+                    bends.append(float(np.linalg.norm(bend)))
+            time.sleep(1 / 60)
+        _out, err = process.communicate(timeout=60)
+        assert process.returncode == 0, err
+    finally:
+        session.stop()
+    assert session.status.last_error == ""
+    assert session.status.applied >= 10, session.status
+    assert all(sides), f"left and right swapped in {sides.count(False)} of {len(sides)} ticks"
+    assert max(bends) > 0.05, f"the knees never bent ({max(bends):.3f} m off the line)"
+    assert np.mean(knees) > 0.95, f"knees forward in {np.mean(knees):.0%} of ticks"
