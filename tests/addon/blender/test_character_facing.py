@@ -268,3 +268,88 @@ def test_with_no_toe_bones_the_meshs_feet_give_the_facing(bpy, empty_scene, ext_
         assert detection.bone_map.bones[role] == rig.expected[role], role
     character = adapter.character_from_armature(arm)
     assert character.head("thigh.L")[0] > 0
+
+
+def test_a_made_up_toe_tail_leaves_the_toe_tip_to_the_shoes(bpy, empty_scene, ext_module):
+    """A glTF import (Godette, VRM 0.x) stands its toe bones' tails straight up: the bones
+    then put the toe tip 45% of the ball's run beyond the ball, short of where the shoe
+    ends, and a foot pitched toes-down in a stride pushes the shoe's end through the
+    floor (4.5 cm on Godette). The skinned mesh shows where the shoe ends: that is the
+    toe tip the sole is kept above the floor with."""
+    rig = _turned(humanoid("unnamed", "T"), math.pi)  # faces +Y, as a VRM 0.x does
+    tails = rig.tails.copy()
+    for side in "LR":
+        toe = rig.names.index(rig.expected[f"toe.{side}"])
+        tails[toe] = rig.heads[toe] + (0.0, 0.0, 0.085)  # the importer's tail, straight up
+    rig = dataclasses.replace(rig, tails=tails)
+    arm = build_armature(bpy, "gltf_toes", rig)
+    adapter = ext_module("addon.blender.character")
+    bones_only = adapter.character_from_armature(arm)
+    _foot_boxes(bpy, arm, rig, bottom=0.0, forward=+1.0)  # shoes end 19 cm ahead
+    character = adapter.character_from_armature(arm)
+    for side in "LR":
+        ankle = rig.heads[rig.names.index(rig.expected[f"foot.{side}"])]
+        ball = rig.heads[rig.names.index(rig.expected[f"toe.{side}"])]
+        # Character frame: facing -Y, so the toe tip's run ahead is -Y.
+        short = -bones_only.foot_points(side)[2, 1]
+        assert short == pytest.approx(1.45 * (ball[1] - ankle[1]), abs=1e-6)
+        assert -character.foot_points(side)[2, 1] == pytest.approx(0.19, abs=1e-3)
+        assert character.foot_points(side)[2, 0] == pytest.approx(0.0, abs=0.01)
+
+
+def test_a_bridge_stream_drives_a_vrm_like_rig_live_knees_forward_sides_right(
+    bpy, empty_scene, ext_module, tmp_path
+):
+    """A VRM 0.x as Blender's glTF importer makes it: facing +Y, every bone's tail made
+    up straight up. The real bridge's stream of a performer walking in place drives it
+    through the live session: its left stays its left (at -X, facing +Y) and its knees
+    bend forward (+Y), the way the performer's do."""
+    import time
+
+    rig = _turned(humanoid("vrm", "T"), math.pi)
+    rig = dataclasses.replace(
+        rig,
+        tails=rig.heads + np.array([0.0, 0.0, 0.1]),  # the importer's tails: all up
+        z_hints=np.tile([0.0, 1.0, 0.0], (len(rig.names), 1)),
+    )
+    arm = build_armature(bpy, "vrm_like", rig)
+    live = ext_module("addon.blender.live_session")
+    session = live.LiveSession(arm.name, port=0).start()
+    config = tmp_path / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
+        '[[device]]\nname = "performer"\nurl = "sim://walk_in_place?height=1.70&seed=1"\n'
+    )
+    argv = [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)]
+    process = subprocess.Popen(
+        [*argv, "--seconds", "3"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+    def head(role: str) -> np.ndarray:
+        return np.array(arm.matrix_world @ arm.pose.bones[rig.expected[role]].head)
+
+    sides, knees, bends = [], [], []
+    try:
+        deadline = time.monotonic() + 60
+        while process.poll() is None and time.monotonic() < deadline:
+            session.tick(empty_scene)
+            bpy.context.view_layer.update()
+            if session.status.applied:
+                left, right = head("thigh.L"), head("thigh.R")
+                sides.append(left[0] < right[0])
+                for side in "LR":
+                    hip, knee, ankle = (head(f"{r}.{side}") for r in ("thigh", "shin", "foot"))
+                    axis = (ankle - hip) / np.linalg.norm(ankle - hip)
+                    bend = (knee - hip) - np.dot(knee - hip, axis) * axis
+                    knees.append(bend[1] > -0.01 * 1.7)
+                    bends.append(float(np.linalg.norm(bend)))
+            time.sleep(1 / 60)
+        _out, err = process.communicate(timeout=60)
+        assert process.returncode == 0, err
+    finally:
+        session.stop()
+    assert session.status.last_error == ""
+    assert session.status.applied >= 10, session.status
+    assert all(sides), f"left and right swapped in {sides.count(False)} of {len(sides)} ticks"
+    assert max(bends) > 0.05, f"the knees never bent ({max(bends):.3f} m off the line)"
+    assert np.mean(knees) > 0.95, f"knees forward in {np.mean(knees):.0%} of ticks"
