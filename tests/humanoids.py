@@ -11,7 +11,7 @@ end bone, Unreal's root) and rolls unlike Lucy's, so nothing works by accident.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -323,6 +323,16 @@ def humanoid(kind: str, pose: str = "T", fbx: bool = False) -> Humanoid:
         # hierarchy finds the body, not the fingers
         expected = {r: b for r, b in expected.items() if r.split(".")[0] not in FINGERS}
     return Humanoid(kind, tuple(names), tuple(parents), heads, tails, hints, expected, fbx)
+
+
+def feet_from_root(rig: Humanoid) -> Humanoid:
+    """``rig`` with both feet (and the toes on them) hanging from its top bone, not from
+    the shins: the IK rig whose foot controls are its foot bones, its IK constraints
+    dropped by an export (Quaternius' glTF characters: Root > Foot.L)."""
+    top = rig.parents.index(-1)
+    feet = {rig.expected[f"foot.{side}"] for side in "LR"}
+    parents = tuple(top if n in feet else p for n, p in zip(rig.names, rig.parents, strict=True))
+    return replace(rig, parents=parents)
 
 
 def build_armature(bpy, name: str, rig: Humanoid):

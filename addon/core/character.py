@@ -60,6 +60,75 @@ OPTIONAL_ROLES: Final = (
 REQUIRED_LANDMARKS: Final = ("LM-palm.L", "LM-palm.R", "LM-sole.L", "LM-sole.R")
 
 
+def _chain_above() -> dict[str, tuple[str, ...]]:
+    above = {"spine": ("hips",), "chest": ("spine",), "neck": ("chest",), "head": ("neck",)}
+    above["jaw"] = ("head",)
+    for s in "LR":
+        above |= {
+            f"shoulder.{s}": ("chest",),
+            f"upper_arm.{s}": (f"shoulder.{s}", "chest"),
+            f"forearm.{s}": (f"upper_arm.{s}",),
+            f"hand.{s}": (f"forearm.{s}",),
+            f"thigh.{s}": ("hips",),
+            f"shin.{s}": (f"thigh.{s}",),
+            f"foot.{s}": (f"shin.{s}",),
+            f"toe.{s}": (f"foot.{s}",),
+        }
+        for finger in ("thumb", "f_index", "f_middle", "f_ring", "f_pinky"):
+            above[f"{finger}.01.{s}"] = (f"hand.{s}",)
+            above[f"{finger}.02.{s}"] = (f"{finger}.01.{s}", f"hand.{s}")
+            above[f"{finger}.03.{s}"] = (f"{finger}.02.{s}", f"{finger}.01.{s}", f"hand.{s}")
+    return above
+
+
+CHAIN_ABOVE: Final = _chain_above()
+"""Role -> the roles above it in its chain, nearest first (the first mapped one is the
+bone the role hangs from anatomically: the shin for the foot, the hips for a thigh)."""
+
+
+def _ancestor(parents: list[int], bone: int, of: int) -> bool:
+    """Whether ``bone`` is ``of`` or one of its ancestors in ``parents``."""
+    while of >= 0:
+        if of == bone:
+            return True
+        of = parents[of]
+    return False
+
+
+def kinematic_parents(parents, roles: dict[str, int]) -> list[int]:
+    """Each bone's parent for the core's forward kinematics (indices, -1 for none): the
+    rig's ``parents``, except a role bone whose anatomical parent (:data:`CHAIN_ABOVE`)
+    is not among its rig ancestors (an IK rig's foot hanging from the root, its thigh
+    from a body bone above the hips): it hangs from that bone, so its head is the solved
+    joint (the ankle at the end of the shin), not a rest offset from the rig's parent."""
+    out = [int(p) for p in parents]
+    for role, bone in roles.items():
+        above = next((roles[r] for r in CHAIN_ABOVE.get(role, ()) if r in roles), -1)
+        if above < 0 or _ancestor(out, above, bone) or _ancestor(out, bone, above):
+            continue  # already below it, or it hangs below this bone (no cycle made)
+        out[bone] = above
+    return out
+
+
+def _parent_first(parents: list[int]) -> list[int]:
+    """An order of the bones with every parent before its children (the given order
+    where it already is)."""
+    order: list[int] = []
+    seen: set[int] = set()
+
+    def visit(b: int) -> None:
+        if b in seen:
+            return
+        seen.add(b)
+        if parents[b] >= 0:
+            visit(parents[b])
+        order.append(b)
+
+    for b in range(len(parents)):
+        visit(b)
+    return order
+
+
 SKULL_RANGE: Final = (0.05, 0.40)
 """The top of the head lies this far (fractions of the head bone's head height) above
 that head: a realistic skull is about 0.13 of it, a stylised (VRoid) one up to 0.35."""
@@ -95,7 +164,7 @@ class Character:
 
     bone_names: tuple[str, ...]  # armature bone names, parents before children
     roles: dict[str, int]  # role -> bone index
-    parents: np.ndarray  # (B,) parent index, -1 for none
+    parents: np.ndarray  # (B,) kinematic parent index, -1 for none (kinematic_parents)
     rest_heads: np.ndarray  # (B, 3)
     rest_tails: np.ndarray  # (B, 3)
     rest_orientations: np.ndarray  # (B, 4) bone matrices as (w, x, y, z)
@@ -122,7 +191,9 @@ class Character:
         gives exact bone matrices as quaternions (e.g. from Blender's ``matrix_local``);
         otherwise they are built from head, tail and the ``z_axis`` roll hint. Positions
         and orientations are already in the character frame; ``frame`` records how the
-        armature's space maps to it (see :mod:`.character_frame`).
+        armature's space maps to it (see :mod:`.character_frame`). A role bone that does
+        not hang from its anatomical parent in the rig hangs from it in the character
+        (:func:`kinematic_parents`; the bones then reordered parents first).
         """
         bone_map = dict(bone_map or {})
         names = tuple(b[0] for b in bones)
@@ -135,6 +206,18 @@ class Character:
                 raise CharacterError(f"character bone {b[0]!r}: unknown parent {b[3]!r}")
             if p >= index[b[0]]:
                 raise CharacterError(f"character bone {b[0]!r}: parent listed after the child")
+        named = {
+            r: index[bone_map.get(r, r)]
+            for r in (*REQUIRED_ROLES, *OPTIONAL_ROLES)
+            if bone_map.get(r, r) in index
+        }
+        moved = kinematic_parents(parents, named)
+        order = _parent_first(moved)
+        bones = [(*bones[b][:3], names[moved[b]] if moved[b] >= 0 else None, *bones[b][4:])
+                 for b in order]  # fmt: skip
+        names = tuple(b[0] for b in bones)
+        index = {name: i for i, name in enumerate(names)}
+        parents = np.array([index[b[3]] if b[3] else -1 for b in bones])
         heads = np.array([b[1] for b in bones], dtype=float)
         tails = np.array([b[2] for b in bones], dtype=float)
         if rest_orientations is not None:

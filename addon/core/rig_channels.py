@@ -281,6 +281,22 @@ def _above_hips(character: Character, names, index: dict, parents) -> tuple[str,
     return hips_name, above[::-1]
 
 
+def _displaced(character: Character, names, parents, copied, rotated: list[str]) -> list[str]:
+    """The rotated rig bones taking the core's pose whose rig parent is not the bone they
+    hang from in the character (:func:`.character.kinematic_parents`: an IK rig's foot
+    hanging from its root): rotating them leaves them where their rig parent carries
+    them, so they are keyed with location too (the solved head, in that parent's space)."""
+    keyed = set(rotated)
+    out = []
+    for rig_bone, char_bone in copied:
+        rig_parent = names[parents[rig_bone]] if parents[rig_bone] >= 0 else None
+        above = int(character.parents[char_bone])
+        char_parent = character.bone_names[above] if above >= 0 else None
+        if rig_parent != char_parent and names[rig_bone] in keyed:
+            out.append(names[rig_bone])
+    return out
+
+
 def _lucy_fields(character, names, fields, deform, target) -> dict:
     """The plan's fields for Lucy's rig and for a rig keyed on its deform bones."""
     rest_heads, parents = fields["rest_heads"], fields["parents"]
@@ -304,9 +320,10 @@ def _lucy_fields(character, names, fields, deform, target) -> dict:
         if control in index and end in char_index
     )
     rotated_names, located_names = keyed_bones(names, deform, target, hips_name, above_hips)
+    located_names += _displaced(character, names, parents, copied, rotated_names)
     return {
         "rotated": tuple(index[n] for n in rotated_names),
-        "located": tuple(index[n] for n in located_names),
+        "located": tuple(index[n] for n in dict.fromkeys(located_names)),
         "copied": copied,
         "torso": torso,
         "controls": controls,
@@ -341,6 +358,7 @@ def _control_fields(character, names, fields, deform, target, controls, parent_f
             keyed -= controls.solved_by_ik
         hips_name, above_hips = _above_hips(character, names, index, parents)
         rotated_names, located_names = keyed_bones(names, keyed, "fk", hips_name, above_hips)
+        located_names += _displaced(character, names, parents, copied, rotated_names)
     elif "root" in index:
         rotated_names, located_names = ["root"], ["root"]
     rotated_names += [f.control for f in followers_spec] + still

@@ -7,8 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+from lucy_live.addon.core import bone_map as bm
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.character_frame import CharacterFrame
+from lucy_live.addon.core.landmarks import place_landmarks
+from lucy_live.addon.core.pose_space import matrices_from
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
 from lucy_live.addon.core.rig_channels import (
@@ -23,6 +26,8 @@ from lucy_live.bridge.performers import open_performer
 from lucy_live.common import rotation_arrays as quat
 from lucy_live.common.body import SensorSamples
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
+
+from ...humanoids import feet_from_root, humanoid
 
 
 @pytest.fixture(scope="module")
@@ -173,3 +178,86 @@ def test_auto_resolves_to_ik_where_the_rig_has_the_controls_else_fk(lucy):
     names = [lucy.bone_names[i] for i in keep]
     plan = build_channel_plan(lucy, names, rest[keep], [-1] * len(keep), set(), "auto")
     assert plan.target == "fk" and plan.controls_kind == "deform bones"
+
+
+def _feet_on_root():
+    """(rig, character): the Unreal-named humanoid with its feet hanging from its root
+    bone (an IK rig that lost its constraints), and its core character."""
+    rig = feet_from_root(humanoid("unreal"))
+    found = bm.detect_bone_map(rig.names, rig.parents, rig.heads, rig.tails).bone_map
+    placed = place_landmarks(rig.names, rig.parents, rig.heads, rig.tails, found.bones)
+    bones = [
+        (n, tuple(h), tuple(t), rig.names[p] if p >= 0 else None, tuple(z))
+        for n, h, t, p, z in zip(
+            rig.names, rig.heads, rig.tails, rig.parents, rig.z_hints, strict=True
+        )
+    ]
+    landmarks = [(lm.name, lm.bone, lm.position) for lm in placed]
+    return rig, Character.from_bones(bones, landmarks, bone_map=dict(found.bones))
+
+
+def _rig_heads(plan, rotation, location) -> np.ndarray:
+    """Every rig bone's head (N, B, 3) as Blender poses it from the keyed channels
+    (``pose[parent] @ inverse(rest[parent]) @ rest[b] @ basis``; unkeyed bones at rest)."""
+    n, count = len(rotation), len(plan.names)
+    basis_q = np.broadcast_to(quat.IDENTITY, (n, count, 4)).copy()
+    basis_t = np.zeros((n, count, 3))
+    basis_q[:, list(plan.rotated)] = rotation
+    basis_t[:, list(plan.located)] = location
+    basis = matrices_from(basis_q, basis_t)
+    rest = matrices_from(plan.rest_rotations, plan.rest_heads)
+    posed = np.zeros((n, count, 4, 4))
+    for b, parent in enumerate(plan.parents.tolist()):
+        local = rest[b] if parent < 0 else np.linalg.inv(rest[parent]) @ rest[b]
+        above = np.eye(4) if parent < 0 else posed[:, parent]
+        posed[:, b] = above @ local @ basis[:, b]
+    return posed[:, :, :3, 3]
+
+
+@pytest.mark.parametrize("target", ["fk", "auto"])
+def test_a_foot_hanging_from_the_root_is_placed_at_the_solved_ankle(target):
+    """An IK rig whose export dropped its constraints: the feet hang from the root, not
+    the shins. The character hangs them from the shins (so the solved pose's foot head is
+    the ankle at the end of the solved shin), and the FK drive keys each foot's location
+    in its root's space, so the rig's own hierarchy puts it there, in both paths."""
+    rig, character = _feet_on_root()
+    index = {n: i for i, n in enumerate(rig.names)}
+    char_index = {n: i for i, n in enumerate(character.bone_names)}
+    foot, shin = character.roles["foot.L"], character.roles["shin.L"]
+    assert rig.parents[index["foot_l"]] == index["root"]
+    assert character.parents[foot] == shin  # kinematically below the shin
+    rest = np.zeros((len(rig.names), 4, 4))
+    rest[:, :3, :3] = quat.to_matrix(
+        character.rest_orientations[[char_index[n] for n in rig.names]]
+    )
+    rest[:, :3, 3] = rig.heads
+    rest[:, 3, 3] = 1.0
+    plan = build_channel_plan(character, rig.names, rest, rig.parents, set(rig.names), target)
+    assert plan.target == "fk"
+    assert {index["foot_l"], index["foot_r"]} <= set(plan.located)
+    assert index["calf_l"] not in plan.located  # a bone on its rig parent needs none
+    performer = open_performer("sim://walk_in_place?height=1.7&seed=3")
+    profile = PerformerProfile.from_dict(performer.calibration())
+    samples = SensorSamples.coerce(performer.sample(np.arange(0, 1200, 4) / performer.rate_hz))
+    pose = Retargeter(profile, character).solve(samples)
+    heads = pose.bone_heads()
+    ankle = heads[:, shin] + quat.rotate(
+        pose.rotations[:, shin], character.rest_heads[foot] - character.rest_heads[shin]
+    )
+    np.testing.assert_allclose(heads[:, foot], ankle, atol=1e-12)
+    rotation, location = channels(plan, pose)
+    previous = None
+    for i in range(len(pose)):
+        one_rotation, one_location = channels_one(plan, _one(pose, i), previous)
+        previous = one_rotation
+        np.testing.assert_allclose(one_rotation[0], rotation[i], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(one_location[0], location[i], rtol=0, atol=1e-9)
+    shown = _rig_heads(plan, rotation, location)
+    for side in "lr":
+        role = character.roles[f"foot.{side.upper()}"]
+        np.testing.assert_allclose(shown[:, index[f"foot_{side}"]], heads[:, role], atol=1e-9)
+    # without its location keys the root would carry the foot away from the ankle
+    unplaced = location.copy()
+    unplaced[:, [plan.located.index(index[f"foot_{side}"]) for side in "lr"]] = 0.0
+    carried = _rig_heads(plan, rotation, unplaced)[:, index["foot_l"]]
+    assert np.linalg.norm(carried - ankle, axis=-1).max() > 0.1
