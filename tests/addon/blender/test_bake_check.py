@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from ...conftest import run_lucy
-from ...humanoids import build_armature, humanoid
+from ...humanoids import build_armature, feet_from_root, humanoid
 
 pytestmark = pytest.mark.blender
 
@@ -100,6 +100,33 @@ def test_a_bake_whose_bones_follow_the_take_passes_and_says_so(
     assert len(verdict.frames) == check.SAMPLES
     assert verdict.frames[0] == 1 and verdict.frames[-1] == baked.frames  # first to last
     verdict.raise_if_failed()  # nothing to raise
+
+
+def test_feet_hanging_from_the_root_are_placed_at_the_solved_ankles(bpy, ext_module, tmp_path):
+    """An IK rig whose export dropped its constraints (Quaternius' glTF: Root > Foot.L):
+    the FK bake keys each foot's location in its root's space, so Blender's evaluated
+    feet stand at the solved ankles and the check passes."""
+    take = tmp_path / "walk.take"
+    _record(take, "sim://walk_in_place?height=1.70&speed=max")
+    bpy.ops.wm.read_homefile(use_empty=True)
+    arm = build_armature(bpy, "Unreal", feet_from_root(humanoid("unreal", "T")))
+    assert arm.data.bones["foot_l"].parent.name == "root"
+    result, lines = _bake_and_check(ext_module, take, arm, bpy.context.scene)
+    (checked,) = [line for line in lines if line.startswith("bake check:")]
+    assert "all follow the take" in checked, checked
+    located = {
+        curve.data_path
+        for layer in result.action.layers
+        for strip in layer.strips
+        for bag in strip.channelbags
+        for curve in bag.fcurves
+        if curve.data_path.endswith(".location")
+    }
+    assert {f'pose.bones["foot_{s}"].location' for s in "lr"} <= located
+    check = ext_module("addon.blender.bake_check")
+    verdict = check.check_bake(take, arm, bpy.context.scene, _options(ext_module), result)
+    assert verdict.passed and verdict.target == "fk"
+    assert max(verdict.worst[f"foot.{s}"][0] for s in "LR") < 0.01  # m: at the ankles
 
 
 def test_a_constraint_that_overrides_the_keys_fails_the_bake_with_the_reason(
