@@ -46,15 +46,13 @@ REFUSED = {
     "godette_vrm0": "auto (FK: it has no IK controls)",
     "rigify_generated": "auto (its IK controls)",
     "quaternius_adventurer": (
-        "refused by the bake check: Foot.L/Foot.R hang from Root (the export dropped their "
-        "IK constraints) and the FK keys leave them 0.18 m from the solved ankles"
+        "auto (FK: the export dropped its IK constraints; its feet, bones of Root, keyed "
+        "with location at the solved ankles)"
     ),
 }
 TODAY = {
-    **{("quaternius_adventurer", c): "not baked" for c in CRITERIA},
-    ("quaternius_adventurer", "keyed_on_controls"): "not baked",
     ("godette_vrm0", "mesh_below_floor"): "the mesh goes 4.5 cm below the floor (naive: 0)",
-    ("rigify_generated", "clap_gap"): "0.155 x height at the claps (fk 0.155, naive 0.157)",
+    ("quaternius_adventurer", "mesh_below_floor"): "the mesh goes 3.9 cm below the floor",
 }
 
 
