@@ -21,7 +21,10 @@ from that bone kept, armature space), a pole lies in the bend plane, a still con
 keyed at rest; a control whose rig parent neither moves with a keyed bone by the
 hierarchy nor stays at rest (a constraint-driven ``MCH-`` parent) is given the keyed bone
 that parent was measured to move rigidly with (``parent_follow``, found by the Blender
-adapter). Quaternions (w, x, y, z); metres; armature space.
+adapter). A bone taking the core's pose whose rig parent is not the bone it hangs from in
+the character (:func:`.character.kinematic_parents`: an IK rig's foot on its root) is
+keyed with location too: the solved head, in its rig parent's space. Quaternions (w, x,
+y, z); metres; armature space.
 """
 
 from __future__ import annotations
