@@ -52,7 +52,10 @@ REFUSED = {
 }
 TODAY = {
     ("godette_vrm0", "mesh_below_floor"): "the mesh goes 4.5 cm below the floor (naive: 0)",
-    ("quaternius_adventurer", "mesh_below_floor"): "the mesh goes 3.9 cm below the floor",
+    (
+        "quaternius_adventurer",
+        "mesh_below_floor",
+    ): "the mesh goes 3.9 cm below the floor (naive: 2.1 cm)",
 }
 
 
