@@ -1,6 +1,9 @@
 """Detection on the skeletons of real third-party rigs as Blender's glTF importer builds
-them: bone names, parents and rest heads/tails extracted into ``data/`` (each file names
-its source, commit and licence), so these tests need neither the model files nor Blender.
+them: bone names, parents and rest heads/tails extracted into JSON (each file names its
+source, commit and licence), so these tests need neither the model files nor Blender. The
+extracts are of fetched third-party files, so like the files they are never committed:
+they are looked for in ``../shared/data/rigs/derived/`` and ``tests/data/rigs/derived/``
+(see ``tests/data/rigs/SOURCES.md``), and each test skips, naming the file, without them.
 
 - Godette (VRM 0.x, CC-BY 3.0): faces +Y with an identity object rotation, every tail
   made up pointing straight up, hair bones above the head, bones named
@@ -23,17 +26,29 @@ from lucy_live.addon.core import facing as fc
 from lucy_live.addon.core import vrm_humanoid as vh
 from lucy_live.addon.core.character import REQUIRED_ROLES
 
-DATA = Path(__file__).parent / "data"
+REPO = Path(__file__).resolve().parents[3]
+DERIVED = (
+    REPO.parent / "shared" / "data" / "rigs" / "derived",
+    REPO / "tests" / "data" / "rigs" / "derived",
+)
+
+
+def _read(name: str) -> dict:
+    """The extract ``name`` from the first folder of :data:`DERIVED` that has it."""
+    for folder in DERIVED:
+        if (folder / name).is_file():
+            return json.loads((folder / name).read_text())
+    pytest.skip(f"{name}: a real rig's extract, not in {' or '.join(map(str, DERIVED))}")
 
 
 def _skeleton(name: str):
-    data = json.loads((DATA / name).read_text())
+    data = _read(name)
     assert data["object_matrix_identity"]
     return data["names"], data["parents"], np.array(data["heads"]), np.array(data["tails"])
 
 
 def _godette_metadata() -> bm.BoneMap:
-    return vh.bone_map_from_gltf(json.loads((DATA / "godette_vrm0_humanoid.json").read_text()))
+    return vh.bone_map_from_gltf(_read("godette_vrm0_humanoid.json"))
 
 
 GODETTE = {
@@ -85,9 +100,7 @@ def test_godette_faces_plus_y_and_is_mapped_on_the_right_sides(with_metadata):
 def test_godettes_made_up_tails_stay_inside_her_mesh():
     # every tail points straight up, 0.1-0.27 m long: the hair's stick out of the top
     names, parents, heads, tails = _skeleton("godette_vrm0_skeleton.json")
-    low, high = np.array(
-        json.loads((DATA / "godette_vrm0_skeleton.json").read_text())["mesh_bounds"]
-    )
+    low, high = np.array(_read("godette_vrm0_skeleton.json")["mesh_bounds"])
     hair = names.index("HairBall_Center_End")
     assert tails[hair, 2] > high[2] + 0.1  # the importer's tail: 0.21 m straight up
     fixed = bm.plausible_tails(parents, heads, tails, (low, high))
