@@ -16,3 +16,19 @@ def record_take(source: str, out: Path, seconds: float, timeout: float = 180) ->
     result = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, check=False)
     assert result.returncode == 0, f"{' '.join(argv[2:])}: {result.stderr}{result.stdout}"
     return Path(out)
+
+
+def run_one_performer_bridge(
+    folder: Path, port: int, performer_url: str, seconds: float
+) -> subprocess.Popen:
+    """``lucy-bridge run`` of a studio of one virtual performer (``performer_url``) sending
+    to 127.0.0.1:``port`` for ``seconds``, started in the background (text pipes); its
+    config is ``folder/studio.toml``. The caller waits for it (``communicate``)."""
+    config = folder / "studio.toml"
+    config.write_text(
+        f'[output]\naddress = "127.0.0.1"\nport = {port}\n'
+        f'[[device]]\nname = "performer"\nurl = "{performer_url}"\n'
+    )
+    argv = [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)]
+    argv += ["--seconds", str(seconds)]
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ...bridge_record import run_one_performer_bridge
 from ...conftest import mocap_clip_or_skip
 from ..blender.test_bake_any_rig import _record
 
@@ -136,8 +137,6 @@ def test_a_bridge_stream_drives_rigify_live_through_its_controls(
 ):
     """The live session prepares the rig as the bake does (auto: Rigify's IK controls),
     sets its switches, and the real bridge's stream moves its DEF- hands."""
-    import subprocess
-    import sys
     import time
 
     if rigify_rig.animation_data is not None:
@@ -147,25 +146,8 @@ def test_a_bridge_stream_drives_rigify_live_through_its_controls(
     bpy.context.view_layer.update()
     rest = np.array(rigify_rig.pose.bones["DEF-hand.L"].head)
     session = live.LiveSession(rigify_rig.name, port=0).start()
-    config = tmp_path / "studio.toml"
-    config.write_text(
-        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
-        '[[device]]\nname = "performer"\nurl = "sim://calisthenics?height=1.70&seed=1"\n'
-    )
-    process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lucy_live.bridge",
-            "run",
-            "--config",
-            str(config),
-            "--seconds",
-            "3",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    process = run_one_performer_bridge(
+        tmp_path, session.receiver.port, "sim://calisthenics?height=1.70&seed=1", 3
     )
     moved = 0.0
     try:

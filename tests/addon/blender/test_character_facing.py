@@ -7,13 +7,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from ...bridge_record import record_take
+from ...bridge_record import record_take, run_one_performer_bridge
 from ...humanoids import build_armature, humanoid
 
 pytestmark = pytest.mark.blender
@@ -317,14 +315,8 @@ def test_a_bridge_stream_drives_a_vrm_like_rig_live_knees_forward_sides_right(
     arm = build_armature(bpy, "vrm_like", rig)
     live = ext_module("addon.blender.live_session")
     session = live.LiveSession(arm.name, port=0).start()
-    config = tmp_path / "studio.toml"
-    config.write_text(
-        f'[output]\naddress = "127.0.0.1"\nport = {session.receiver.port}\n'
-        '[[device]]\nname = "performer"\nurl = "sim://walk_in_place?height=1.70&seed=1"\n'
-    )
-    argv = [sys.executable, "-m", "lucy_live.bridge", "run", "--config", str(config)]
-    process = subprocess.Popen(
-        [*argv, "--seconds", "3"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    process = run_one_performer_bridge(
+        tmp_path, session.receiver.port, "sim://walk_in_place?height=1.70&seed=1", 3
     )
 
     def head(role: str) -> np.ndarray:
