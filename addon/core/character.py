@@ -144,6 +144,11 @@ TOE_FROM_SOLE: Final = 2.5
 """The toe tip's run from the ankle as a multiple of the sole centre's, when unknown."""
 
 
+def _forward(run: np.ndarray) -> float:
+    """How far forward (-Y, metres) a horizontal run from the ankle reaches."""
+    return float(-run[1])
+
+
 def _plausible_run(run: np.ndarray, along: np.ndarray, bounds, scale: float) -> bool:
     """Whether a horizontal ``run`` (3,) metres is between ``bounds`` x ``scale`` long and
     within 45 degrees of ``along`` (or, when ``along`` has no length, of forward -Y)."""
@@ -368,10 +373,11 @@ class Character:
         within 45 degrees of it); without a toe bone, the foot's tail where plausible
         (:data:`FOOT_RANGE` of the leg's length ahead of the ankle). Where that tail is
         made up (a glTF import stands it straight up), the mesh's toe tip
-        (:attr:`toe_tips`: where the shoe ends); without one, :data:`TOE_FROM_BALL` of
-        the ankle-to-ball run beyond the ball, or (no toe bone) :data:`TOE_FROM_SOLE`
-        times the sole centre's run from the ankle. Tails only where they look like
-        anatomy: importers make them up."""
+        (:attr:`toe_tips`: where the shoe ends), as it is where it reaches farther
+        forward than a toeless foot's tail (a foot bone ends at the ball); without
+        one, :data:`TOE_FROM_BALL` of the ankle-to-ball run beyond the ball, or (no toe
+        bone) :data:`TOE_FROM_SOLE` times the sole centre's run from the ankle. Tails
+        only where they look like anatomy: importers make them up."""
         ankle = self.head(f"foot.{side}")
         sole = self.landmark(f"LM-sole.{side}") - ankle
         flat = np.array([1.0, 1.0, 0.0])
@@ -386,6 +392,12 @@ class Character:
             leg = self.thigh(side) + self.shank(side)
             if not _plausible_run(toe, sole * flat, FOOT_RANGE, leg):
                 toe = sole * flat * TOE_FROM_SOLE if shown is None else shown
+            elif shown is not None and _forward(shown) > _forward(toe):
+                # A foot bone without toes ends at the ball at most (Quaternius
+                # exports: 9 cm short of the shoe's end); a swinging foot pitched
+                # toe-down then puts the shoe through the floor. Where the mesh shows
+                # the shoe going on, the shoe's end is the toe tip.
+                toe = shown
         toe = np.array([toe[0], toe[1], sole[2]])
         heel = np.array([0.0, -0.3 * toe[1], sole[2]])
         return np.stack((heel, sole, toe))

@@ -50,12 +50,9 @@ REFUSED = {
         "with location at the solved ankles)"
     ),
 }
-TODAY = {
-    (
-        "quaternius_adventurer",
-        "mesh_below_floor",
-    ): "the mesh goes 3.9 cm below the floor (naive: 2.1 cm)",
-}
+# (rig, criterion) -> what it measures today, for a goal not reached (a strict xfail);
+# empty: every goal is met on every rig present.
+TODAY: dict[tuple[str, str], str] = {}
 
 
 def _param(rig: str, criterion: str):

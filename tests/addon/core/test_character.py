@@ -112,6 +112,26 @@ def test_a_foot_without_toes_takes_its_tail_only_where_it_is_a_foot(lucy):
         np.testing.assert_allclose(made_up.foot_points(side)[2, :2], 2.5 * sole[:2], atol=1e-9)
 
 
+def test_a_toeless_foot_reaches_where_the_mesh_shows_the_shoe_end(lucy):
+    """A foot bone without toes ends at the ball at most (the Quaternius Adventurer's
+    ends 9 cm short of the shoe): where the mesh shows the shoe going farther forward,
+    the toe tip is the shoe's end; a mesh tip short of the tail leaves the tail."""
+    toeless = replace(lucy, roles={r: b for r, b in lucy.roles.items() if not r.startswith("toe")})
+    tail_run = {
+        s: (lucy.rest_tails[lucy.roles[f"foot.{s}"]] - lucy.head(f"foot.{s}")) for s in "LR"
+    }
+    far = {s: lucy.head(f"foot.{s}") + 1.5 * tail_run[s] for s in "LR"}
+    near = {s: lucy.head(f"foot.{s}") + 0.5 * tail_run[s] for s in "LR"}
+    for side in "LR":
+        sole_z = toeless.foot_points(side)[2, 2]
+        longer = replace(toeless, toe_tips=far).foot_points(side)
+        np.testing.assert_allclose(longer[2, :2], 1.5 * tail_run[side][:2], atol=1e-9)
+        assert longer[2, 2] == pytest.approx(sole_z)
+        np.testing.assert_allclose(
+            replace(toeless, toe_tips=near).foot_points(side), toeless.foot_points(side)
+        )
+
+
 def test_made_up_hand_and_finger_tails_do_not_turn_a_finger_bend_round(lucy):
     from lucy_live.addon.core.solver.plan import build_plan
 
