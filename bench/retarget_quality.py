@@ -13,16 +13,17 @@ skipped, with a note in the table, when ``../shared/data`` is absent.
 
 from __future__ import annotations
 
+import json
 import platform
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from lucy_live.addon.core.character import Character
-from lucy_live.addon.core.profile import PerformerProfile, refine_landmark
-from lucy_live.addon.core.retarget import NaiveRetargeter, Retargeter
-from lucy_live.addon.core.solver import batch
+from lucy_live.addon.core.profile import PerformerProfile
+from lucy_live.addon.core.retarget import TOUCH_LANDMARKS, NaiveRetargeter, Retargeter
 from lucy_live.bridge.performers import open_performer
 from lucy_live.common.body import SensorSamples
 from lucy_live.quality import metrics
@@ -42,46 +43,56 @@ CONTACT_MOTIONS = ("clap", "hands_to_face", "hands_on_head", "hands_on_knees", "
 FOOT_MOTIONS = ("walk_in_place", "step", "turn", "calisthenics")
 SPREAD_MOTIONS = (*CONTACT_MOTIONS, "arms_spread", "arms_overhead", "calisthenics")
 
-# Real clips: (file, what, [(performer joint, joint, palm landmark, landmark)], fraction).
-# A contact is the performer's own joint distance under ``fraction`` x stature, set once
-# from SOURCES.md's descriptions of the clips (claps: wrists < 6 cm; hand on hip and
-# hands on knees: wrist about 7 cm from the joint), never from the scores below.
-CONTACT_CLIPS = (
-    ("cmu_daz/14_17.bvh", "claps", (("wrist.L", "wrist.R", "LM-palm.L", "LM-palm.R"),), 0.045),
+# Real clips, each in one set: ``tune`` (the solver's constants may be chosen on it) or
+# ``score`` (only scored against the goals). The shared clips (``../shared/data/mocap``)
+# keep the roles they had: the walks of 14_14, 14_07, 13_14, 14_05 and 14_17 chose the
+# knee rule and the reach drop's cap (issue 10); 131_01, 16_15, 14_32 and 14_17's claps
+# were only scored. More clips (issue 23) come from ``bench/data/mocap/clips.json``.
+# A contact: (kind, performer joint, joint, palm landmark, landmark, fraction): the
+# performer's own joint distance under ``fraction`` x stature, set once from SOURCES.md's
+# descriptions of the clips (claps: wrists < 6 cm; hand on hip and hands on knees: wrist
+# about 7 cm from the joint), never from the scores below.
+SHARED_CLIPS = (
+    (
+        "cmu_daz/14_17.bvh",
+        "score",
+        (("claps", "wrist.L", "wrist.R", "LM-palm.L", "LM-palm.R", 0.045),),
+        False,
+    ),
     (
         "cmu_max/131_01.bvh",
-        "hand on hip",
+        "score",
         (
-            ("wrist.L", "hip.L", "LM-palm.L", "LM-hip.L"),
-            ("wrist.R", "hip.R", "LM-palm.R", "LM-hip.R"),
+            ("hand on hip", "wrist.L", "hip.L", "LM-palm.L", "LM-hip.L", 0.055),
+            ("hand on hip", "wrist.R", "hip.R", "LM-palm.R", "LM-hip.R", 0.055),
         ),
-        0.055,
+        True,
     ),
     (
         "cmu_daz/14_32.bvh",
-        "hands on knees",
+        "score",
         (
-            ("wrist.L", "knee.L", "LM-palm.L", "LM-knee.L"),
-            ("wrist.R", "knee.R", "LM-palm.R", "LM-knee.R"),
+            ("hand on knee", "wrist.L", "knee.L", "LM-palm.L", "LM-knee.L", 0.055),
+            ("hand on knee", "wrist.R", "knee.R", "LM-palm.R", "LM-knee.R", 0.055),
         ),
-        0.055,
+        False,
     ),
+    ("cmu_daz/16_15.bvh", "score", (), True),
+    ("cmu_max/14_14.bvh", "tune", (), True),
+    ("cmu_daz/14_07.bvh", "tune", (), True),
+    ("cmu_daz/13_14.bvh", "tune", (), True),
+    ("cmu_daz/14_05.bvh", "tune", (), True),
 )
-WALK_CLIPS = ("cmu_max/131_01.bvh", "cmu_daz/16_15.bvh")
-# Clips never scored against the goal: the solver's choices were made on these (the
-# performer's knee rule, the hips' reach drop cap); their slide is shown for the record.
-HELD_OUT_CLIPS = (
-    "cmu_max/14_14.bvh",
-    "cmu_daz/14_07.bvh",
-    "cmu_daz/13_14.bvh",
-    "cmu_daz/14_05.bvh",
-    "cmu_daz/14_17.bvh",
-)
-SCALES = (0.85, 1.0, 1.15)
+CLIP_MANIFEST = REPO / "bench" / "data" / "mocap" / "clips.json"
+SCALES = (0.8, 1.0, 1.25)  # a child-sized performer, real size, a tall one (issue 23)
 BAKE_FPS = 30.0  # the scene rate `lucy bake` resamples a take to
 EPISODE_GAP_S = 0.5  # contact runs closer than this are one episode
-GOAL_GAP_M = 0.015  # issue 10: within 1.5 cm of the performer's own scaled distance
-GOAL_SLIDE_M = 0.002  # and planted feet under 2 mm per frame
+GOAL_CONTACT_M = 0.010  # issue 23: |Lucy's gap - the perfect copy's| within 1.0 cm
+GOAL_SLIDE_M = 0.001  # planted ankle under 1 mm per frame at 30 frames/s
+GOAL_LOWEST_M = -0.005  # no foot point more than 5 mm below the floor
+GOAL_PENETRATION_M = 0.010  # no hand or forearm deeper than 1 cm inside Lucy's body
+PENETRATION_SHOWN_M = 0.005  # frames deeper than this are counted as "going through"
+BODY_PARTS = ("hips", "spine", "chest", "thigh.L", "thigh.R")  # roles whose meshes are body
 CHARACTER_JOINT = {
     "wrist.L": "hand.L",
     "wrist.R": "hand.R",
@@ -89,6 +100,12 @@ CHARACTER_JOINT = {
     "hip.R": "thigh.R",
     "knee.L": "shin.L",
     "knee.R": "shin.R",
+    "elbow.L": "forearm.L",
+    "elbow.R": "forearm.R",
+    "shoulder.L": "upper_arm.L",
+    "shoulder.R": "upper_arm.R",
+    "head": "head",
+    "neck": "neck",
 }
 
 
@@ -204,256 +221,327 @@ def simulated(lucy) -> tuple[list[str], dict]:
     return lines, worst
 
 
-def _segment_poses(profile, frames, lucy):
-    """The performer's segment poses as the solver sees them: name -> (origins, quats)."""
-    probe = Retargeter(profile, lucy)
-    seg_q, points = batch.segments(probe.plan, probe.state, frames)
-    legs, thigh_q = batch.performer_legs(probe.plan, seg_q, points)
-    return {
-        "pelvis": (points[:, 0], seg_q[:, 0]),
-        "chest": (points[:, 1], seg_q[:, 1]),
-        "head": (points[:, 2], seg_q[:, 2]),
-        "hand.L": (points[:, 3], seg_q[:, 3]),
-        "hand.R": (points[:, 4], seg_q[:, 4]),
-        "thigh.L": (legs.root[:, 0], thigh_q[:, 0]),
-        "thigh.R": (legs.root[:, 1], thigh_q[:, 1]),
-    }
+@dataclass(frozen=True)
+class Contact:
+    """A contact of a real clip: the performer's ``joint`` (its wrist) near ``touched``
+    (a joint of the performer, or ``""``: a surface only), for the palm landmark
+    ``palm``. Frames: the joints' own distance under ``fraction`` x stature, or the
+    episodes ``spans_s`` (seconds from the file's start, from the clip's SOURCES.md)."""
+
+    kind: str
+    joint: str
+    touched: str
+    palm: str
+    fraction: float | None = None
+    spans_s: tuple[tuple[float, float], ...] = ()
 
 
-def touched_on(profile: PerformerProfile, samples, lucy, landmark: str, side: str, frames):
-    """``profile`` with ``landmark`` moved to where the ``side`` palm was at ``frames``
-    (bool (N,)): a calibration touch, taken from other episodes than the scored ones."""
-    if landmark.startswith("LM-palm") or not frames.any():
-        return profile
-    frames_s = SensorSamples.coerce(samples)
-    index = np.flatnonzero(frames)
-    touch = SensorSamples(
-        frames_s.times_s[index],
-        frames_s.positions[index],
-        frames_s.orientations[index],
-        frames_s.valid[index],
-        frames_s.strain[index],
-    )
-    origin, orientation = _segment_poses(profile, touch, lucy)[profile.landmarks[landmark][0]]
-    return refine_landmark(profile, landmark, side, touch, (origin, orientation))
+@dataclass(frozen=True)
+class RealClip:
+    label: str
+    path: Path
+    split: str  # "tune" or "score"
+    contacts: tuple[Contact, ...]
+    walk: bool
 
 
-def landmark_distance(profile, samples, lucy, a: str, b: str) -> np.ndarray:
-    """The performer's own distance (N,) between two of ``profile``'s landmarks."""
+JOINT_BORNE = ("wrist", "hip", "knee")  # contacts judged between the joints (issue 10)
+
+
+def real_clip_list() -> list[RealClip]:
+    """The shared clips (as they were used before) and the manifest's, in that order."""
+    clips = [
+        RealClip(
+            relative,
+            MOCAP / relative,
+            split,
+            tuple(Contact(kind, a, b, palm, fraction) for kind, a, b, palm, _lm, fraction in pairs),
+            walk,
+        )
+        for relative, split, pairs, walk in SHARED_CLIPS
+    ]
+    if CLIP_MANIFEST.exists():
+        for entry in json.loads(CLIP_MANIFEST.read_text(encoding="utf-8"))["clips"]:
+            contacts = tuple(
+                Contact(
+                    c["kind"],
+                    c["joint"],
+                    c.get("touched", ""),
+                    f"LM-palm.{c['joint'][-1]}",
+                    None,
+                    tuple((float(a), float(b)) for a, b in c["spans_s"]),
+                )
+                for c in entry.get("contacts", ())
+            )
+            clips.append(
+                RealClip(
+                    f"bench/data/mocap/{entry['file']}",
+                    CLIP_MANIFEST.parent / entry["file"],
+                    entry["set"],
+                    contacts,
+                    bool(entry.get("walk", False)),
+                )
+            )
+    return clips
+
+
+def lucy_body_volumes(lucy) -> dict[str, dict]:
+    """Lucy's body parts (:data:`BODY_PARTS`) as elliptic cylinders fitted to her bone
+    meshes (``rigs/bone_meshes.py``): ribcage, lumbar spine, pelvis and femurs."""
     from lucy_live.common import rotation_arrays as quat
+    from lucy_live.rigs.bone_meshes import build_bone_meshes
 
-    poses = _segment_poses(profile, SensorSamples.coerce(samples), lucy)
-
-    def position(name):
-        segment, offset = profile.landmarks[name]
-        origin, q = poses[segment]
-        return origin + quat.rotate(q, offset)
-
-    return np.linalg.norm(position(a) - position(b), axis=-1)
-
-
-def episodes(contact: np.ndarray, fps: float) -> list[np.ndarray]:
-    """The contact frames split into episodes (bool masks), runs closer than
-    :data:`EPISODE_GAP_S` merged."""
-    index = np.flatnonzero(contact)
-    if len(index) == 0:
-        return []
-    breaks = np.flatnonzero(np.diff(index) > EPISODE_GAP_S * fps)
-    out = []
-    for run in np.split(index, breaks + 1):
-        mask = np.zeros(len(contact), bool)
-        mask[run] = True
-        out.append(mask)
-    return out
+    meshes = build_bone_meshes(LUCY_LAYOUT)
+    volumes = {}
+    for role in BODY_PARTS:
+        b = lucy.roles[role]
+        name = lucy.bone_names[b]
+        x_axis = quat.rotate(lucy.rest_orientations[b], np.array([1.0, 0.0, 0.0]))
+        vertices = meshes[name].vertex_array()
+        volumes[name] = metrics.body_volume(
+            vertices, lucy.rest_heads[b], lucy.rest_tails[b], x_axis
+        )
+    return volumes
 
 
-def _joint_distance(pose, lucy, a: str, b: str) -> np.ndarray:
-    heads = pose.bone_heads()
-    ia, ib = lucy.roles[CHARACTER_JOINT[a]], lucy.roles[CHARACTER_JOINT[b]]
-    return np.linalg.norm(heads[:, ia] - heads[:, ib], axis=-1)
+def contact_frames(contact: Contact, truth, stature: float) -> np.ndarray:
+    """The performer's own contact frames (N,) bool."""
+    if contact.spans_s:
+        times = truth.times_s
+        return np.any([(times >= a) & (times <= b) for a, b in contact.spans_s], axis=0)
+    other = truth.joints[contact.touched]
+    own = np.linalg.norm(truth.joints[contact.joint] - other, axis=-1)
+    return own < contact.fraction * stature
 
 
-def _score(pose, lucy, pair, own_joint, own_lm, ratio, frames):
-    """(Lucy's joint distance, joint gap, landmark gap) means at ``frames``, metres."""
-    a, b, la, lb = pair
-    joint = _joint_distance(pose, lucy, a, b)
-    lms = pose.landmarks((la, lb))
-    lm = np.linalg.norm(lms[la] - lms[lb], axis=-1)
-    joint_gap = np.abs(joint - own_joint * ratio)[frames].mean()
-    lm_gap = np.abs(lm - own_lm * ratio)[frames].mean()
-    return joint[frames].mean(), joint_gap, lm_gap
+def nearest_landmark(truth, palm: str, frames: np.ndarray) -> str:
+    """The landmark the performer's ``palm`` is nearest over ``frames`` by its own
+    geometry (the touch landmarks and the other palm): what was touched."""
+    other = "LM-palm.R" if palm.endswith("L") else "LM-palm.L"
+    names = [n for n in (*TOUCH_LANDMARKS, other) if n in truth.landmarks]
+    gaps = [
+        np.linalg.norm(truth.landmarks[n] - truth.landmarks[palm], axis=-1)[frames].mean()
+        for n in names
+    ]
+    return names[int(np.argmin(gaps))]
 
 
-def _slide(points: np.ndarray, held: np.ndarray):
-    """Horizontal steps (N-1, F) of ``points`` (N, F, 3) at ``held``: max and mean as mm
-    text, and the max in metres."""
+def contact_gap(pose, lucy, truth, contact: Contact, touched_lm: str, ratio: float, frames):
+    """(the perfect copy's distance, Lucy's, |Lucy's - perfect|) means at ``frames``,
+    metres: between the joints for a joint-borne contact (wrist to wrist, hip or knee
+    joint), else between the palm and the landmark the performer touched."""
+    joint_borne = contact.touched.split(".")[0] in JOINT_BORNE
+    if joint_borne:
+        own = np.linalg.norm(truth.joints[contact.joint] - truth.joints[contact.touched], axis=-1)
+        heads = pose.bone_heads()
+        ia = lucy.roles[CHARACTER_JOINT[contact.joint]]
+        ib = lucy.roles[CHARACTER_JOINT[contact.touched]]
+        hers = np.linalg.norm(heads[:, ia] - heads[:, ib], axis=-1)
+    else:
+        own = np.linalg.norm(truth.landmarks[contact.palm] - truth.landmarks[touched_lm], axis=-1)
+        lms = pose.landmarks((contact.palm, touched_lm))
+        hers = np.linalg.norm(lms[contact.palm] - lms[touched_lm], axis=-1)
+    perfect = own * ratio
+    return perfect[frames].mean(), hers[frames].mean(), np.abs(hers - perfect)[frames].mean()
+
+
+def _ankle_slide(points: np.ndarray, held: np.ndarray) -> tuple[float, float]:
+    """Largest and mean horizontal step (metres) of ``points`` (N, F, 3) at ``held``
+    (N-1, F)."""
     step = np.linalg.norm(np.diff(points[..., :2], axis=0), axis=-1)[held]
-    return f"{step.max() * 1000:.1f}", f"{step.mean() * 1000:.2f}", float(step.max())
+    return (float(step.max()), float(step.mean())) if step.size else (0.0, 0.0)
+
+
+def walking_speed(truth) -> float:
+    """The performer's walking speed (m/s): the waist's horizontal travel over the clip,
+    over the best second (a walk from standing reaches its pace in the middle)."""
+    waist = truth.joints["waist"][:, :2]
+    step = np.linalg.norm(np.diff(waist, axis=0), axis=-1) * BAKE_FPS
+    window = int(BAKE_FPS)
+    if len(step) < window:
+        return float(step.mean()) if len(step) else 0.0
+    return float(np.convolve(step, np.ones(window) / window, "valid").max())
 
 
 def real_clips(lucy) -> list[str]:
+    """The real-capture section: contacts, walks and self-penetration on every clip of
+    :func:`real_clip_list` at each of :data:`SCALES`."""
+    volumes = lucy_body_volumes(lucy)
+    contact_rows, spread_rows, walk_rows, depth_rows, missing = [], [], [], [], []
+    no_frames: set[str] = set()
+    verdicts: dict[tuple[str, str], dict[str, list[str]]] = {}
+
+    def verdict(ok: bool, criterion: str, clip: RealClip, scale: float) -> str:
+        if clip.split == "score":
+            key = (criterion, clip.label)
+            verdicts.setdefault(key, {"met": [], "not met": []})
+            verdicts[key]["met" if ok else "not met"].append(f"{scale:g}x")
+        return "yes" if ok else "**no**"
+
+    for clip in real_clip_list():
+        if not clip.path.exists():
+            missing.append(f"{clip.label} (not found: {clip.path})")
+            continue
+        base = open_performer(f"bvh://{clip.path}").scale
+        gaps_by_scale: dict[tuple, list[float]] = {}
+        for k in SCALES:
+            performer = open_performer(f"bvh://{clip.path}?scale={base * k}")
+            times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
+            samples = performer.sample(times)
+            truth = performer.ground_truth(times)
+            profile = PerformerProfile.from_dict(performer.calibration())
+            ratio = lucy.height / profile.height
+            tables, naive = solve_both(profile, lucy, samples)
+            touching = np.zeros(len(times), bool)
+            for contact in clip.contacts:
+                frames = contact_frames(contact, truth, profile.height)
+                pair = f"{contact.joint}~{contact.touched or 'surface'}"
+                if not frames.any():
+                    no_frames.add(f"{clip.label} {pair}")
+                    continue
+                touching |= frames
+                touched = nearest_landmark(truth, contact.palm, frames)
+                perfect, hers, t_gap = contact_gap(
+                    tables, lucy, truth, contact, touched, ratio, frames
+                )
+                _, _, n_gap = contact_gap(naive, lucy, truth, contact, touched, ratio, frames)
+                gaps_by_scale.setdefault((contact.kind, pair), []).append(t_gap)
+                ok = verdict(t_gap <= GOAL_CONTACT_M, f"contact {pair}", clip, k)
+                contact_rows.append(
+                    f"| {clip.label} | {clip.split} | {contact.kind} | {pair} | {k:g} "
+                    f"| {int(frames.sum())} | {touched} | {cm(perfect)} | {cm(hers)} "
+                    f"| {cm(t_gap)} | {cm(n_gap)} | {ok} |"
+                )
+            t_depth = metrics.penetration_depths(tables, volumes)
+            n_depth = metrics.penetration_depths(naive, volumes)
+            cells = []
+            for where in (touching, ~touching):
+                if where.any():
+                    cells += [
+                        cm(t_depth[where].max()),
+                        f"{100 * (t_depth[where] > PENETRATION_SHOWN_M).mean():.1f}",
+                    ]
+                else:
+                    cells += ["", ""]
+            ok = verdict(t_depth.max() <= GOAL_PENETRATION_M, "penetration", clip, k)
+            depth_rows.append(
+                f"| {clip.label} | {clip.split} | {k:g} | "
+                + " | ".join(cells)
+                + f" | {cm(n_depth.max())} "
+                + f"| {100 * (n_depth > PENETRATION_SHOWN_M).mean():.1f} | {ok} |"
+            )
+            if clip.walk:
+                planted = np.stack(
+                    (truth.contacts["foot.L~floor"], truth.contacts["foot.R~floor"]), 1
+                )
+                held = planted[1:] & planted[:-1]
+                feet = [lucy.roles["foot.L"], lucy.roles["foot.R"]]
+                t_max, t_mean = _ankle_slide(tables.bone_heads()[:, feet], held)
+                n_max, _ = _ankle_slide(naive.bone_heads()[:, feet], held)
+                own = np.stack((truth.joints["ankle.L"], truth.joints["ankle.R"]), 1) * ratio
+                o_max, _ = _ankle_slide(own, held)
+                t_low, n_low = metrics.lowest_foot_point(tables), metrics.lowest_foot_point(naive)
+                ok_slide = verdict(t_max < GOAL_SLIDE_M, "planted-ankle slide", clip, k)
+                ok_low = verdict(t_low >= GOAL_LOWEST_M, "lowest foot point", clip, k)
+                walk_rows.append(
+                    f"| {clip.label} | {clip.split} | {walking_speed(truth):.2f} | {k:g} "
+                    f"| {int(held.any(axis=1).sum())} | {t_max * 1000:.1f} | {t_mean * 1000:.2f} "
+                    f"| {n_max * 1000:.1f} | {o_max * 1000:.1f} | {ok_slide} | {cm(t_low)} "
+                    f"| {cm(n_low)} | {ok_low} |"
+                )
+        for (kind, pair), gaps in gaps_by_scale.items():
+            spread_rows.append(
+                f"| {clip.label} | {clip.split} | {kind} | {pair} | "
+                + " | ".join(cm(g) for g in gaps)
+                + f" | {cm(max(gaps) - min(gaps))} |"
+            )
+    scales = ", ".join(f"{k:g}x" for k in SCALES)
     lines = [
-        "## Real captures (CMU, `../shared/data/mocap`)",
+        "## Real captures (CMU)",
         "",
         "The plain product path: each clip played through `bvh://` virtual sensors (what "
         "`lucy-bridge record bvh://...` records; frame 1 dropped where it is a T or rest "
         f"pose), resampled to {BAKE_FPS:g} frames/s as `lucy bake` does, retargeted with the "
         "profile the take carries (derived from the skeleton: landmarks by the anatomical "
-        "rule shared with the character, no touches), at real size and with the skeleton "
-        "scaled 0.85x and 1.15x (`scale=` in the URL). Contact frames are the performer's "
-        "own, from its joint distances (wrist to wrist, wrist to hip joint, wrist to knee "
-        "joint under a fraction of its stature fixed from SOURCES.md: "
-        + ", ".join(f"{what} {frac:g}" for _, what, _, frac in CONTACT_CLIPS)
-        + "). 'performer' is its own joint distance there scaled by Lucy's height ratio "
-        "(what a perfect retarget gives); 'Lucy' her distance between the same joints; "
-        "'joint gap' and 'landmark gap' the mean absolute difference from the performer's "
-        "own scaled distance between the joints and between the landmarks (palm to "
-        "landmark). Rows 'touched on other episodes' first move the touched landmark to "
-        "where the palm was in the clip's *other* contact episodes (a calibration touch; "
-        "never the episode scored), then score each episode in turn. The solver takes the "
-        "hip and knee joints as correspondences too (a wrist near the performer's joint is "
-        "placed as near Lucy's, scaled), estimates the performer's knees with Lucy's knee "
-        "rule, plants a foot from its unfiltered ankle and lowers the hips (up to 15% of "
-        "the leg) to keep a planted foot within reach; those choices were made on the "
-        "held-out clips below, never on the scored ones. Issue 10's goal: "
-        f"joint gap under {cm(GOAL_GAP_M)} cm, planted slide under "
-        f"{GOAL_SLIDE_M * 1000:g} mm per frame.",
+        "rule shared with the character, no touches), with the performer at "
+        f"{scales} real size (`scale=` in the URL: a child-sized and a tall performer). "
+        "Clips are from `../shared/data/mocap` and `bench/data/mocap` (provenance in each "
+        "folder's SOURCES.md). **Sets**: `tune` clips are where the solver's constants were "
+        "chosen (the knee rule and the reach drop's cap on 14_14, 14_07, 13_14, 14_05 and "
+        "14_17's walking, issue 10; the new clips marked tune); `score` clips were never "
+        "used to choose anything, and only they decide a goal. The takes held out for "
+        "independent checks (CMU 14_19, 14_30, 14_04, 131_02, 131_03, 05_01) are not here.",
         "",
-        "| clip | contact | landmarks | scale | frames | performer | Lucy, tables | joint gap, "
-        "tables | landmark gap, tables | joint gap, naive | goal |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    foot_lines = [
+        "### Contacts: |Lucy's gap - the perfect copy's| (cm)",
         "",
-        f"Walking on real captures (mm per frame at {BAKE_FPS:g} frames/s) at the frames "
-        "where the performer's foot is planted (its ankle within 3 cm of its standing "
-        "height and slower than 0.25 m/s, both for a 1.70 m performer and scaled to its "
-        "stature): the largest and mean horizontal slide of Lucy's sole landmark and of "
-        "her ankle (the point the planter holds), the performer's own sole scaled to Lucy "
-        "(a foot pivoting on the floor moves its sole), and the lowest foot point (cm).",
+        "At the performer's own contact frames (the joints' distance under a fraction of "
+        "the stature fixed from SOURCES.md, or the episodes SOURCES.md lists). 'touched' is "
+        "the landmark the performer's palm is nearest by its own geometry. A joint-borne "
+        "contact (wrist to wrist, to the hip or knee joint) is judged between the joints; "
+        "any other between Lucy's palm and the touched landmark. 'perfect' is the "
+        "performer's own distance scaled by the height ratio (what a perfect geometric "
+        "copy gives), 'Lucy' hers; the gap is the mean of |Lucy - perfect| over the frames "
+        f"(a contact landing nearer than the performer's counts too). Goal: within "
+        f"{cm(GOAL_CONTACT_M)} cm.",
         "",
-        "| clip | scale | planted frames | sole max, tables | sole mean, tables | ankle max, "
-        "tables | ankle mean, tables | sole max, naive | sole mean, naive | performer's sole "
-        "max, scaled | lowest, tables | lowest, naive | goal (ankle max) |",
+        "| clip | set | contact | pair | scale | frames | touched | perfect | Lucy | gap, "
+        "tables | gap, naive | goal |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        *contact_rows,
+        "",
+        f"Spread across body sizes (tables' gap at {scales}, cm, and max - min):",
+        "",
+        "| clip | set | contact | pair | " + " | ".join(f"{k:g}x" for k in SCALES) + " | spread |",
+        "|---|---|---|---|" + "---|" * len(SCALES) + "---|",
+        *spread_rows,
+        "",
+        "### Walks: planted-ankle slide (mm per frame at 30 frames/s) and the lowest foot point "
+        "(cm)",
+        "",
+        "At the frames where the performer's foot is planted (its ankle within 3 cm of its "
+        "standing height and slower than 0.25 m/s, for a 1.70 m performer and scaled to "
+        "its stature), the largest and mean horizontal step of Lucy's ankle, the naive "
+        "baseline's largest, and the performer's own ankle scaled to Lucy (a foot rolling "
+        "from heel to toe moves its ankle). Speed: the performer's waist over its fastest "
+        "second. Lowest: the lowest heel, sole or toe point over the clip. Goals: slide "
+        f"under {GOAL_SLIDE_M * 1000:g} mm, lowest no more than {-GOAL_LOWEST_M * 1000:g} mm "
+        "below the floor.",
+        "",
+        "| clip | set | speed (m/s) | scale | planted frames | ankle max, tables | ankle mean, "
+        "tables | ankle max, naive | performer's own ankle max | goal | lowest, tables | "
+        "lowest, naive | goal |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    met: dict[str, list[str]] = {"yes": [], "no": []}
-    for relative, what, pairs, fraction in CONTACT_CLIPS:
-        path = MOCAP / relative
-        if not path.exists():
-            lines.append(f"| {relative} | {what} | (clip not found under {MOCAP}) |" + " |" * 8)
-            continue
-        base = open_performer(f"bvh://{path}").scale
-        for k in SCALES:
-            performer = open_performer(f"bvh://{path}?scale={base * k}")
-            times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
-            samples = performer.sample(times)
-            truth = performer.ground_truth(times)
-            plain = PerformerProfile.from_dict(performer.calibration())
-            ratio = lucy.height / plain.height
-            tables = Retargeter(plain, lucy).solve(samples)
-            naive = NaiveRetargeter(plain, lucy).solve(samples)
-            for pair in pairs:
-                a, b, la, lb = pair
-                own = np.linalg.norm(truth.joints[a] - truth.joints[b], axis=-1)
-                contact = own < fraction * plain.height
-                label = f"{a}~{b}"
-                if not contact.any():
-                    lines.append(f"| {relative} | {label} | skeleton | {k:g} | 0 |" + " |" * 6)
-                    continue
-                own_lm = landmark_distance(plain, samples, lucy, la, lb)
-                lucy_d, t_gap, t_lm = _score(tables, lucy, pair, own, own_lm, ratio, contact)
-                _, n_gap, _ = _score(naive, lucy, pair, own, own_lm, ratio, contact)
-                met["yes" if t_gap < GOAL_GAP_M else "no"].append(f"{relative} {label} {k:g}x")
-                lines.append(
-                    f"| {relative} | {label} | skeleton | {k:g} | {int(contact.sum())} "
-                    f"| {cm(own[contact].mean() * ratio)} | {cm(lucy_d)} | {cm(t_gap)} "
-                    f"| {cm(t_lm)} | {cm(n_gap)} | {'yes' if t_gap < GOAL_GAP_M else 'no'} |"
-                )
-                parts = episodes(contact, BAKE_FPS)
-                if lb.startswith("LM-palm"):
-                    continue
-                if len(parts) < 2:
-                    lines.append(
-                        f"| {relative} | {label} | touched on other episodes | {k:g} | "
-                        f"{int(contact.sum())} | (one episode only: nothing to calibrate "
-                        "on) |" + " |" * 5
-                    )
-                    continue
-                scored = {"lucy": [], "gap": [], "lm": [], "perf": [], "n": []}
-                for i, scored_frames in enumerate(parts):
-                    others = np.any([m for j, m in enumerate(parts) if j != i], axis=0)
-                    profile = touched_on(plain, samples, lucy, lb, la[-1], others)
-                    pose = Retargeter(profile, lucy).solve(samples)
-                    lm_own = landmark_distance(profile, samples, lucy, la, lb)
-                    d, gap, lm_gap = _score(pose, lucy, pair, own, lm_own, ratio, scored_frames)
-                    count = int(scored_frames.sum())
-                    scored["lucy"].append(d * count)
-                    scored["gap"].append(gap * count)
-                    scored["lm"].append(lm_gap * count)
-                    scored["perf"].append(own[scored_frames].mean() * ratio * count)
-                    scored["n"].append(count)
-                total = sum(scored["n"])
-                mean = {key: sum(v) / total for key, v in scored.items() if key != "n"}
-                lines.append(
-                    f"| {relative} | {label} | touched on other episodes ({len(parts)}) "
-                    f"| {k:g} | {total} | {cm(mean['perf'])} | {cm(mean['lucy'])} "
-                    f"| {cm(mean['gap'])} | {cm(mean['lm'])} | | "
-                    f"{'yes' if mean['gap'] < GOAL_GAP_M else 'no'} |"
-                )
-    held_out_heading = [
+        *walk_rows,
         "",
-        "Held-out clips (never scored against the goal; the solver's choices were made on "
-        "them: the performer's knee rule and the cap on lowering the hips for reach), at "
-        "real size, same columns:",
+        "### Self-penetration: how deep a hand or forearm goes inside Lucy's body (cm)",
         "",
-        foot_lines[-2],
-        foot_lines[-1],
-    ]
-    for relative in (*WALK_CLIPS, *HELD_OUT_CLIPS):
-        if relative == HELD_OUT_CLIPS[0]:
-            foot_lines += held_out_heading
-        held_out = relative in HELD_OUT_CLIPS
-        path = MOCAP / relative
-        if not path.exists():
-            foot_lines.append(f"| {relative} | (clip not found under {MOCAP}) |" + " |" * 8)
-            continue
-        base = open_performer(f"bvh://{path}").scale
-        for k in (1.0,) if held_out else SCALES:
-            performer = open_performer(f"bvh://{path}?scale={base * k}")
-            times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
-            samples = performer.sample(times)
-            truth = performer.ground_truth(times)
-            profile = PerformerProfile.from_dict(performer.calibration())
-            tables, naive = solve_both(profile, lucy, samples)
-            planted = np.stack((truth.contacts["foot.L~floor"], truth.contacts["foot.R~floor"]), 1)
-            held = planted[1:] & planted[:-1]
-
-            def soles(pose):
-                lm = pose.landmarks(("LM-sole.L", "LM-sole.R"))
-                return np.stack((lm["LM-sole.L"], lm["LM-sole.R"]), 1)
-
-            feet = [lucy.roles["foot.L"], lucy.roles["foot.R"]]
-            t_sole = _slide(soles(tables), held)
-            t_ankle = _slide(tables.bone_heads()[:, feet], held)
-            n_sole = _slide(soles(naive), held)
-            own = np.stack((truth.landmarks["LM-sole.L"], truth.landmarks["LM-sole.R"]), 1)
-            own_sole = _slide(own * (lucy.height / profile.height), held)
-            row = [relative, f"{k:g}", str(int(planted.any(axis=1).sum()))]
-            row += [*t_sole[:2], *t_ankle[:2], *n_sole[:2], own_sole[0]]
-            row += [cm(metrics.lowest_foot_point(tables)), cm(metrics.lowest_foot_point(naive))]
-            row.append("yes" if t_ankle[2] < GOAL_SLIDE_M else "no")
-            if not held_out:
-                met["yes" if t_ankle[2] < GOAL_SLIDE_M else "no"].append(f"{relative} feet {k:g}x")
-            foot_lines.append("| " + " | ".join(row) + " |")
-    summary = [
+        "Lucy's ribcage, lumbar spine, pelvis and femurs as elliptic cylinders fitted to "
+        "her bone meshes (`quality/metrics.body_volume`, 90th percentile of the mesh); "
+        "the depth of the deepest palm, wrist or forearm-axis point inside any of them "
+        "(`quality/metrics.penetration_depths`), at the clip's contact frames and "
+        f"everywhere else, with the share of frames deeper than {cm(PENETRATION_SHOWN_M)} cm. "
+        f"Goal: never deeper than {cm(GOAL_PENETRATION_M)} cm.",
         "",
-        "Issue 10's goal on the plain product path (skeleton landmarks; joint gap under "
-        f"{cm(GOAL_GAP_M)} cm, planted ankle under {GOAL_SLIDE_M * 1000:g} mm per frame): "
-        f"met for {', '.join(met['yes']) or 'none'}; **not met** for "
-        f"{', '.join(met['no']) or 'none'}.",
+        "| clip | set | scale | deepest at contacts | % frames, contacts | deepest elsewhere "
+        "| % frames, elsewhere | deepest, naive | % frames, naive | goal |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        *depth_rows,
+        "",
+        "### Goals, on the score set only",
+        "",
+        "| goal | clip | met at | not met at |",
+        "|---|---|---|---|",
+        *(
+            f"| {criterion} | {label} | {', '.join(v['met']) or '-'} "
+            f"| {', '.join(v['not met']) or '-'} |"
+            for (criterion, label), v in sorted(verdicts.items())
+        ),
     ]
-    return lines + foot_lines + summary + [""]
+    if no_frames:
+        lines += ["", "No contact frames (not scored): " + ", ".join(sorted(no_frames)) + "."]
+    if missing:
+        lines += ["", "Clips not found (skipped): " + "; ".join(missing) + "."]
+    return [*lines, ""]
 
 
 def speed(lucy) -> list[str]:

@@ -58,6 +58,34 @@ def soft_reach(distance: np.ndarray, total: np.ndarray, softness: float) -> np.n
     return np.where(distance > start, eased, distance)
 
 
+UNSOFTEN_WIDTHS = 3.0
+"""How far into the soft ease :func:`unsoftened_distance` asks at most, in widths of the
+ease (``softness x total``): the limb then reaches 99.9% of its length (softness 0.02),
+and a target beyond that is left to the ease."""
+
+
+def unsoftened_distance(
+    distance: np.ndarray, total: np.ndarray, softness: float, weight: np.ndarray
+) -> np.ndarray:
+    """The distance (metres) to ask :func:`two_bone_ik` for so that the soft ease reaches
+    ``distance`` (the inverse of :func:`soft_reach`), blended in by ``weight`` in [0, 1]
+    (0: ``distance`` as it is). Asked at most :data:`UNSOFTEN_WIDTHS` widths into the
+    ease, so a target near or past full reach stays soft. Continuous in ``distance`` and
+    ``weight``. Why: the ease pulls the end short by up to 0.7% of the limb, along the
+    root-to-target line, so a planted foot under a passing hip slides by the change of
+    that shortfall (a straight-legged walk, 1 mm per frame)."""
+    distance = np.asarray(distance, dtype=float)
+    total = np.asarray(total, dtype=float)
+    if softness <= 0:
+        return distance
+    start = (1.0 - softness) * total
+    width = softness * total
+    cap = 1.0 - np.exp(-UNSOFTEN_WIDTHS)
+    fraction = np.clip((distance - start) / width, 0.0, cap)
+    asked = np.where(distance > start, start - width * np.log1p(-fraction), distance)
+    return distance + np.asarray(weight, dtype=float) * (asked - distance)
+
+
 def _any_perpendicular(axis: np.ndarray) -> np.ndarray:
     helper = np.where(
         np.abs(axis[..., 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])

@@ -27,6 +27,7 @@ from ...common.rotation_floats import (
     vector_cross,
     vector_unit,
 )
+from .ik import UNSOFTEN_WIDTHS
 
 # Vector arithmetic: numpy's operators (+, -, *, dot, norm) on one (x, y, z).
 
@@ -99,6 +100,20 @@ def soft_reach(distance: float, total: float, softness: float) -> float:
         return distance
     width = softness * total
     return start + width * (1.0 - math.exp(-(distance - start) / width))
+
+
+def unsoftened_distance(distance: float, total: float, softness: float, weight: float) -> float:
+    """Float twin of :func:`.ik.unsoftened_distance` (metres)."""
+    if softness <= 0:
+        return distance
+    start = (1.0 - softness) * total
+    if not distance > start:
+        return distance
+    width = softness * total
+    cap = 1.0 - math.exp(-UNSOFTEN_WIDTHS)
+    fraction = min(max((distance - start) / width, 0.0), cap)
+    asked = start - width * math.log1p(-fraction)
+    return distance + weight * (asked - distance)
 
 
 def two_bone_ik(

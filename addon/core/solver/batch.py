@@ -16,7 +16,13 @@ from ....common import rotation_arrays as quat
 from ....common.body import FOOT_L, HAND_L, HEAD, NECK, WAIST, SensorSamples
 from ..feet import flatten_on_floor, keep_above_floor, smoothstep
 from ..fingers import strain_to_curl
-from ..ik import TwoBoneSolution, limb_rotations, swing_bend_direction, two_bone_ik
+from ..ik import (
+    TwoBoneSolution,
+    limb_rotations,
+    swing_bend_direction,
+    two_bone_ik,
+    unsoftened_distance,
+)
 from ..sensors import HoldLastValid
 from ..tables import CorrespondenceTables
 from .options import (
@@ -297,8 +303,24 @@ def solve_legs(plan: SolverPlan, pelvis, hips, char_neck, targets, floor_weight,
     hip_joints = hip_joints - drop[:, None, None] * UP
     char_neck = char_neck - drop[:, None] * UP
     knee_dir = knee_directions(pelvis, targets - hip_joints, foot_q)
-    legs = two_bone_ik(hip_joints, targets, *plan.limb_lengths.leg, knee_dir, plan.options.softness)
+    upper, lower = plan.limb_lengths.leg
+    asked = unsoftened_targets(
+        hip_joints, targets, upper + lower, plan.options.softness, floor_weight
+    )
+    legs = two_bone_ik(hip_joints, asked, upper, lower, knee_dir, plan.options.softness)
     return legs, limb_rotations(legs, plan.rest_frames.leg), hips, char_neck
+
+
+def unsoftened_targets(hip_joints, targets, total, softness: float, on_floor):
+    """Ankle targets (N, 2, 3) moved along the hip-to-target line so that the soft IK's
+    ease lands a foot on the floor (weight ``on_floor`` (N, 2)) on its target
+    (:func:`..ik.unsoftened_distance`): a planted foot stays where it was planted while
+    the hip passes over it with the leg nearly straight."""
+    delta = targets - hip_joints
+    distance = np.sqrt(np.einsum("nfi,nfi->nf", delta, delta))
+    asked = unsoftened_distance(distance, total, softness, on_floor)
+    scale = np.where(distance > 1e-9, asked / np.maximum(distance, 1e-9), 1.0)
+    return hip_joints + delta * scale[..., None]
 
 
 def solve_arms(

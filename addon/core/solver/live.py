@@ -377,10 +377,15 @@ def solve_legs(plan: SolverPlan, pelvis, hips, char_neck, targets, floor_weight,
         plan, pelvis, [s.sub(t, h) for t, h in zip(targets, hip_joints, strict=True)], foot_q
     )
     softness = plan.options.softness
-    legs = [
-        s.two_bone_ik(hip_joints[i], targets[i], *live.leg_lengths[i], knee_dir[i], softness)
-        for i in (0, 1)
-    ]
+    legs = []
+    for i in (0, 1):
+        upper, lower = live.leg_lengths[i]
+        delta = s.sub(targets[i], hip_joints[i])
+        distance = s.norm(delta)
+        asked = s.unsoftened_distance(distance, upper + lower, softness, floor_weight[i])
+        k = asked / distance if distance > 1e-9 else 1.0
+        target = s.add(hip_joints[i], (delta[0] * k, delta[1] * k, delta[2] * k))
+        legs.append(s.two_bone_ik(hip_joints[i], target, upper, lower, knee_dir[i], softness))
     return legs, limb_rotations(legs, live.rest_leg), hips, char_neck
 
 

@@ -226,6 +226,16 @@ def check_soft_reach(_f: Frame):
         )
 
 
+def check_unsoftened_distance(_f: Frame):
+    for softness in (0.0, 0.02, 0.3):
+        distance, total = RNG.uniform(0, 1.2), RNG.uniform(0.5, 1.0)
+        weight = float(RNG.uniform(0, 1))
+        close(
+            scalar.unsoftened_distance(distance, total, softness, weight),
+            ik.unsoftened_distance(distance, total, softness, weight),
+        )
+
+
 def _random_limb():
     root = RNG.normal(size=3) * 0.1
     target = root + RNG.normal(size=3) * 0.3
@@ -664,6 +674,7 @@ TWINS = [
     (scalar.smoothstep, feet.smoothstep, check_smoothstep),
     (scalar.strain_to_curl, fingers.strain_to_curl, check_strain_to_curl),
     (scalar.soft_reach, ik.soft_reach, check_soft_reach),
+    (scalar.unsoftened_distance, ik.unsoftened_distance, check_unsoftened_distance),
     (scalar.two_bone_ik, ik.two_bone_ik, check_two_bone_ik),
     (scalar.limb_rotations, ik.limb_rotations, check_scalar_limb_rotations),
     (scalar.swing_bend_direction, ik.swing_bend_direction, check_swing_bend_direction),

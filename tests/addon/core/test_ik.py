@@ -9,10 +9,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lucy_live.addon.core.ik import (
+    UNSOFTEN_WIDTHS,
     limb_rotations,
     soft_reach,
     swing_bend_direction,
     two_bone_ik,
+    unsoftened_distance,
 )
 from lucy_live.addon.core.retarget import (
     ELBOW_DOWN_BIAS,
@@ -77,6 +79,33 @@ def test_out_of_reach_points_straight_with_a_soft_continuous_extension():
     eps = 1e-6
     slope = (soft_reach(start + eps, 0.55, 0.02) - soft_reach(start, 0.55, 0.02)) / eps
     np.testing.assert_allclose(slope, 1.0, atol=1e-4)
+
+
+def test_an_unsoftened_target_lands_the_soft_limb_on_the_wanted_distance():
+    """A foot on the floor asks the soft IK past its target so the ease lands it there
+    (up to UNSOFTEN_WIDTHS into the ease); weight 0 asks for the target itself."""
+    total, softness = 0.55, 0.02
+    start, width = (1 - softness) * total, softness * total
+    wanted = np.linspace(0.3, total * 1.01, 400)
+    asked = unsoftened_distance(wanted, total, softness, 1.0)
+    landed = soft_reach(asked, total, softness)
+    reachable = wanted < start + width * (1 - np.exp(-UNSOFTEN_WIDTHS))
+    np.testing.assert_allclose(landed[reachable], wanted[reachable], atol=1e-12)
+    assert np.all(landed[~reachable] < wanted[~reachable])  # past the cap: left soft
+    np.testing.assert_array_equal(unsoftened_distance(wanted, total, softness, 0.0), wanted)
+    # Continuous in the distance (no jump at the ease's start or at the cap) and the weight.
+    assert np.abs(np.diff(asked)).max() < 10 * (wanted[1] - wanted[0])
+    half = unsoftened_distance(wanted, total, softness, 0.5)
+    np.testing.assert_allclose(half, 0.5 * (asked + wanted))
+    # A straight planted leg: without it the ease leaves the foot 0.7% of the leg short.
+    assert total - soft_reach(total, total, softness) > 0.007 * total
+    assert (
+        abs(
+            soft_reach(unsoftened_distance(0.999 * total, total, softness, 1.0), total, softness)
+            - 0.999 * total
+        )
+        < 1e-12
+    )
 
 
 def test_degenerate_inputs_give_no_nan():
