@@ -285,22 +285,22 @@ def real_clip_list() -> list[RealClip]:
     return clips
 
 
-def lucy_body_volumes(lucy) -> dict[str, dict]:
+def lucy_body_volumes(lucy) -> list:
     """Lucy's body parts (:data:`BODY_PARTS`) as elliptic cylinders fitted to her bone
     meshes (``rigs/bone_meshes.py``): ribcage, lumbar spine, pelvis and femurs."""
     from lucy_live.common import rotation_arrays as quat
+    from lucy_live.common.body_volumes import fit_body_volume
     from lucy_live.rigs.bone_meshes import build_bone_meshes
 
     meshes = build_bone_meshes(LUCY_LAYOUT)
-    volumes = {}
+    volumes = []
     for role in BODY_PARTS:
         b = lucy.roles[role]
         name = lucy.bone_names[b]
         x_axis = quat.rotate(lucy.rest_orientations[b], np.array([1.0, 0.0, 0.0]))
         vertices = meshes[name].vertex_array()
-        volumes[name] = metrics.body_volume(
-            vertices, lucy.rest_heads[b], lucy.rest_tails[b], x_axis
-        )
+        head, tail = lucy.rest_heads[b], lucy.rest_tails[b]
+        volumes.append(fit_body_volume(name, vertices, head, tail, x_axis))
     return volumes
 
 
@@ -516,7 +516,7 @@ def real_clips(lucy) -> list[str]:
         "### Self-penetration: how deep a hand or forearm goes inside Lucy's body (cm)",
         "",
         "Lucy's ribcage, lumbar spine, pelvis and femurs as elliptic cylinders fitted to "
-        "her bone meshes (`quality/metrics.body_volume`, 90th percentile of the mesh); "
+        "her bone meshes (`common/body_volumes.fit_body_volume`, 90th percentile of the mesh); "
         "the depth of the deepest palm, wrist or forearm-axis point inside any of them "
         "(`quality/metrics.penetration_depths`), at the clip's contact frames and "
         f"everywhere else, with the share of frames deeper than {cm(PENETRATION_SHOWN_M)} cm. "

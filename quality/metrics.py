@@ -102,61 +102,12 @@ FOREARM_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 elbow itself is left out (a hanging arm's elbow rests against the ribs)."""
 
 
-def body_volume(vertices: np.ndarray, head, tail, x_axis, percentile: float = 90.0) -> dict:
-    """A body part's volume as an elliptic cylinder along its bone's direction (rest frame,
-    metres), from the part's rest mesh ``vertices`` (V, 3) and the bone's rest ``head``,
-    ``tail`` and X axis. The cylinder spans the mesh along the bone (a ribcage reaches past
-    its bone's head and tail) and its semi-axes are the ``percentile`` of the vertices'
-    distances from the axis along X and along the third axis, as are its ends, so a few
-    outlying vertices (a rib's tip, a spinous process) do not inflate it. Returns a dict
-    with ``head`` (3,) the cylinder's start on the axis, ``axis`` (3,) unit, ``length``
-    (m), ``basis`` (2, 3) and ``radii`` (2,) metres, all in the rest frame:
-    :func:`penetration_depths` moves it with the bone."""
-    head, tail = np.asarray(head, float), np.asarray(tail, float)
-    axis = (tail - head) / np.linalg.norm(tail - head)
-    e1 = np.asarray(x_axis, float) - np.dot(x_axis, axis) * axis
-    e1 = e1 / np.linalg.norm(e1)
-    e2 = np.cross(axis, e1)
-    vertices = np.asarray(vertices, float)
-    if len(vertices) == 0:
-        raise ValueError("body_volume: the part has no vertices")
-    centre = vertices.mean(axis=0)  # the cylinder's axis runs through the part's centroid
-    rel = vertices - centre
-    along = rel @ axis
-    start, end = np.percentile(along, [100.0 - percentile, percentile])
-    radii = np.array([np.percentile(np.abs(rel @ e), percentile) for e in (e1, e2)])
-    return {
-        "head": centre + axis * float(start),
-        "axis": axis,
-        "length": float(end - start),
-        "basis": np.stack((e1, e2)),
-        "radii": radii.astype(float),
-    }
-
-
-def _depth_in_volume(points_rest: np.ndarray, volume: dict) -> np.ndarray:
-    """Depth (...,) metres of rest-frame points inside an elliptic cylinder (0 outside):
-    the distance to its wall along the radial direction, or to the nearer end if that is
-    nearer."""
-    rel = points_rest - volume["head"]
-    along = rel @ volume["axis"]
-    a, b = (rel @ volume["basis"].T)[..., 0], (rel @ volume["basis"].T)[..., 1]
-    ra, rb = volume["radii"]
-    radial = np.hypot(a, b)
-    rho = np.hypot(a / ra, b / rb)
-    wall = np.where(
-        rho > 1e-9, radial / np.maximum(rho, 1e-9), min(ra, rb)
-    )  # the wall's radius that way
-    depth = np.minimum(wall - radial, np.minimum(along, volume["length"] - along))
-    return np.maximum(depth, 0.0)
-
-
-def penetration_depths(pose, volumes: dict[str, dict], sides=("L", "R")) -> np.ndarray:
+def penetration_depths(pose, volumes, sides=("L", "R")) -> np.ndarray:
     """How deep (N,) metres, at each frame, the deepest of the character's hand and forearm
-    points goes inside any of ``volumes`` (bone name -> :func:`body_volume`, rest frame):
-    each palm landmark, each wrist and :data:`FOREARM_SAMPLES` of each forearm's axis. A
-    point is carried into each body bone's rest frame by that bone's pose (rotation
-    relative to rest about its head), so the volume moves with the bone."""
+    points goes inside any of ``volumes`` (:class:`..common.body_volumes.BodyVolume`, rest
+    frame): each palm landmark, each wrist and :data:`FOREARM_SAMPLES` of each forearm's
+    axis. A point is carried into each body bone's rest frame by that bone's pose
+    (rotation relative to rest about its head), so the volume moves with the bone."""
     c = pose.character
     heads = pose.bone_heads()
     palms = pose.landmarks(tuple(f"LM-palm.{s}" for s in sides))
@@ -168,9 +119,9 @@ def penetration_depths(pose, volumes: dict[str, dict], sides=("L", "R")) -> np.n
         points.append(palms[f"LM-palm.{side}"])
     limb = np.stack(points, axis=1)  # (N, P, 3)
     deepest = np.zeros(len(limb))
-    for bone, volume in volumes.items():
-        b = c.bone_names.index(bone)
+    for volume in volumes:
+        b = c.bone_names.index(volume.bone)
         rest = quat.rotate_inverse(pose.rotations[:, b, None], limb - heads[:, b, None])
         rest = rest + c.rest_heads[b]
-        deepest = np.maximum(deepest, _depth_in_volume(rest, volume).max(axis=1))
+        deepest = np.maximum(deepest, volume.depth(rest).max(axis=1))
     return deepest
