@@ -13,7 +13,6 @@ skipped, with a note in the table, when ``../shared/data`` is absent.
 
 from __future__ import annotations
 
-import json
 import platform
 import time
 from dataclasses import dataclass
@@ -24,6 +23,7 @@ import numpy as np
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
 from lucy_live.addon.core.retarget import TOUCH_LANDMARKS, NaiveRetargeter, Retargeter
+from lucy_live.bench import mocap_clips
 from lucy_live.bridge.performers import open_performer
 from lucy_live.common.body import SensorSamples
 from lucy_live.quality import metrics
@@ -47,7 +47,8 @@ SPREAD_MOTIONS = (*CONTACT_MOTIONS, "arms_spread", "arms_overhead", "calisthenic
 # ``score`` (only scored against the goals). The shared clips (``../shared/data/mocap``)
 # keep the roles they had: the walks of 14_14, 14_07, 13_14, 14_05 and 14_17 chose the
 # knee rule and the reach drop's cap (issue 10); 131_01, 16_15, 14_32 and 14_17's claps
-# were only scored. More clips (issue 23) come from ``bench/data/mocap/clips.json``.
+# were only scored. More clips (issue 23) come from ``bench/data/mocap/clips.json``
+# (``bench/mocap_clips.py``; its SOURCES.md says why each is in its set).
 # A contact: (kind, performer joint, joint, palm landmark, landmark, fraction): the
 # performer's own joint distance under ``fraction`` x stature, set once from SOURCES.md's
 # descriptions of the clips (claps: wrists < 6 cm; hand on hip and hands on knees: wrist
@@ -83,7 +84,6 @@ SHARED_CLIPS = (
     ("cmu_daz/13_14.bvh", "tune", (), True),
     ("cmu_daz/14_05.bvh", "tune", (), True),
 )
-CLIP_MANIFEST = REPO / "bench" / "data" / "mocap" / "clips.json"
 SCALES = (0.8, 1.0, 1.25)  # a child-sized performer, real size, a tall one (issue 23)
 BAKE_FPS = 30.0  # the scene rate `lucy bake` resamples a take to
 EPISODE_GAP_S = 0.5  # contact runs closer than this are one episode
@@ -92,7 +92,6 @@ GOAL_SLIDE_M = 0.001  # planted ankle under 1 mm per frame at 30 frames/s
 GOAL_LOWEST_M = -0.005  # no foot point more than 5 mm below the floor
 GOAL_PENETRATION_M = 0.010  # no hand or forearm deeper than 1 cm inside Lucy's body
 PENETRATION_SHOWN_M = 0.005  # frames deeper than this are counted as "going through"
-BODY_PARTS = ("hips", "spine", "chest", "thigh.L", "thigh.R")  # roles whose meshes are body
 CHARACTER_JOINT = {
     "wrist.L": "hand.L",
     "wrist.R": "hand.R",
@@ -248,8 +247,14 @@ class RealClip:
 JOINT_BORNE = ("wrist", "hip", "knee")  # contacts judged between the joints (issue 10)
 
 
+HAND_CONTACTS = {"clap": "claps", "hand_on_hip": "hand on hip", "hand_on_knee": "hand on knee"}
+WALK_KINDS = ("walk", "jog")  # kinds of bench/data/mocap/clips.json scored as walks
+
+
 def real_clip_list() -> list[RealClip]:
-    """The shared clips (as they were used before) and the manifest's, in that order."""
+    """The shared clips (as they were used before) and the manifest's
+    (``bench/mocap_clips.py``), in that order; a manifest episode's rows become its
+    performance seconds (the dropped T-pose row accounted for)."""
     clips = [
         RealClip(
             relative,
@@ -260,48 +265,33 @@ def real_clip_list() -> list[RealClip]:
         )
         for relative, split, pairs, walk in SHARED_CLIPS
     ]
-    if CLIP_MANIFEST.exists():
-        for entry in json.loads(CLIP_MANIFEST.read_text(encoding="utf-8"))["clips"]:
-            contacts = tuple(
-                Contact(
-                    c["kind"],
-                    c["joint"],
-                    c.get("touched", ""),
-                    f"LM-palm.{c['joint'][-1]}",
-                    None,
-                    tuple((float(a), float(b)) for a, b in c["spans_s"]),
-                )
-                for c in entry.get("contacts", ())
-            )
-            clips.append(
-                RealClip(
-                    f"bench/data/mocap/{entry['file']}",
-                    CLIP_MANIFEST.parent / entry["file"],
-                    entry["set"],
-                    contacts,
-                    bool(entry.get("walk", False)),
-                )
-            )
+    if not mocap_clips.MANIFEST.exists():
+        return clips
+    for clip in mocap_clips.load_manifest().clips:
+        performer = mocap_clips.open_clip(clip)
+        contacts = []
+        for episode in clip.episodes:
+            if episode.kind not in HAND_CONTACTS or len(episode.joints) != 2:
+                continue  # sitting is a posture, not a hand's contact
+            frames = mocap_clips.frames_of(performer, episode.rows)
+            span = (frames[0] / performer.rate_hz, frames[-1] / performer.rate_hz)
+            joint, touched = episode.joints
+            kind = HAND_CONTACTS[episode.kind]
+            contacts.append(Contact(kind, joint, touched, f"LM-palm.{joint[-1]}", None, (span,)))
+        walk = any(kind.startswith(WALK_KINDS) for kind in clip.kinds)
+        label = f"bench/data/mocap/{clip.path}"
+        clips.append(RealClip(label, clip.file, clip.set, tuple(contacts), walk))
     return clips
 
 
-def lucy_body_volumes(lucy) -> list:
-    """Lucy's body parts (:data:`BODY_PARTS`) as elliptic cylinders fitted to her bone
-    meshes (``rigs/bone_meshes.py``): ribcage, lumbar spine, pelvis and femurs."""
-    from lucy_live.common import rotation_arrays as quat
-    from lucy_live.common.body_volumes import fit_body_volume
+def lucy_character() -> Character:
+    """Lucy as the product sees her: her layout with the body volumes her bone meshes give
+    (``rigs/bone_meshes.py``, what the Blender adapter reads off her rig): ribcage, lumbar
+    spine, pelvis and femurs (``Character.with_body``)."""
     from lucy_live.rigs.bone_meshes import build_bone_meshes
 
-    meshes = build_bone_meshes(LUCY_LAYOUT)
-    volumes = []
-    for role in BODY_PARTS:
-        b = lucy.roles[role]
-        name = lucy.bone_names[b]
-        x_axis = quat.rotate(lucy.rest_orientations[b], np.array([1.0, 0.0, 0.0]))
-        vertices = meshes[name].vertex_array()
-        head, tail = lucy.rest_heads[b], lucy.rest_tails[b]
-        volumes.append(fit_body_volume(name, vertices, head, tail, x_axis))
-    return volumes
+    parts = {name: mesh.vertex_array() for name, mesh in build_bone_meshes(LUCY_LAYOUT).items()}
+    return Character.from_layout(LUCY_LAYOUT).with_body(parts)
 
 
 def contact_frames(contact: Contact, truth, stature: float) -> np.ndarray:
@@ -366,7 +356,7 @@ def walking_speed(truth) -> float:
 def real_clips(lucy) -> list[str]:
     """The real-capture section: contacts, walks and self-penetration on every clip of
     :func:`real_clip_list` at each of :data:`SCALES`."""
-    volumes = lucy_body_volumes(lucy)
+    volumes = lucy.body_volumes
     contact_rows, spread_rows, walk_rows, depth_rows, missing = [], [], [], [], []
     no_frames: set[str] = set()
     verdicts: dict[tuple[str, str], dict[str, list[str]]] = {}
@@ -588,7 +578,7 @@ def speed(lucy) -> list[str]:
 
 
 def main() -> int:
-    lucy = Character.from_layout(LUCY_LAYOUT)
+    lucy = lucy_character()
     sim_lines, worst = simulated(lucy)
     text = [
         "# Retargeting quality: correspondence tables against the naive baseline",

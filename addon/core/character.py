@@ -17,12 +17,13 @@ quaternions (w, x, y, z).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Final
 
 import numpy as np
 
 from ...common import rotation_arrays as quat
+from ...common.body_volumes import BodyVolume, fit_body_volume
 from .character_frame import CharacterFrame
 
 REQUIRED_ROLES: Final = (
@@ -159,6 +160,19 @@ def _plausible_run(run: np.ndarray, along: np.ndarray, bounds, scale: float) -> 
     return float(np.dot(run, reference)) > np.cos(np.pi / 4) * length * np.linalg.norm(reference)
 
 
+BODY_PART_AXES: Final = {
+    "hips": "spine",
+    "spine": "chest",
+    "chest": "neck",
+    "thigh.L": "shin.L",
+    "thigh.R": "shin.R",
+}
+"""The body parts a hand must not go into (pelvis, lower back, ribcage, thighs), each
+along the direction from its role's joint to the next role's."""
+ACROSS: Final = np.array([1.0, 0.0, 0.0])
+"""A body volume's first semi-axis: the character's left-right (+X, its left)."""
+
+
 class CharacterError(ValueError):
     """A character description that cannot be used; the message names the bone/role."""
 
@@ -181,8 +195,29 @@ class Character:
     # Side ("L", "R") -> the toe tip (3,) at rest where the mesh shows it (metres): the
     # toe's end where a bone tail an importer made up does not give it (foot_points).
     toe_tips: dict[str, np.ndarray] = field(default_factory=dict)
+    # The body a hand must not go into (rest frame; :meth:`with_body`); empty: no mesh.
+    body_volumes: tuple[BodyVolume, ...] = ()
 
     # ----------------------------------------------------------------------------------
+    def with_body(self, part_vertices: dict[str, np.ndarray]) -> Character:
+        """This character with its :attr:`body_volumes` fitted to ``part_vertices`` (bone
+        name -> the rest vertices (V, 3) that bone carries, metres, this frame): one
+        elliptic cylinder per :data:`BODY_PART_AXES` role whose bone carries vertices,
+        along the anatomical direction from its joint to the next (joint heads: an
+        importer's tails say nothing), its semi-axes across (left-right) and front-back."""
+        volumes = []
+        for role, toward in BODY_PART_AXES.items():
+            if role not in self.roles or toward not in self.roles:
+                continue
+            bone = self.bone_names[self.roles[role]]
+            vertices = part_vertices.get(bone)
+            if vertices is None or len(vertices) < 4:
+                continue
+            volumes.append(
+                fit_body_volume(bone, vertices, self.head(role), self.head(toward), ACROSS)
+            )
+        return replace(self, body_volumes=tuple(volumes))
+
     @classmethod
     def from_bones(
         cls,

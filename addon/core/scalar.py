@@ -116,6 +116,32 @@ def unsoftened_distance(distance: float, total: float, softness: float, weight: 
     return distance + weight * (asked - distance)
 
 
+def push_out_of_volume(point: Vector, start, axis, length: float, basis, radii) -> Vector:
+    """Float twin of :meth:`...common.body_volumes.BodyVolume.push_out` for one point
+    (metres, the volume's frame): the volume given by its fields (``basis`` two rows)."""
+    rel = sub(point, start)
+    along = dot(rel, axis)
+    if not 0.0 < along < length:
+        return point
+    a, b = dot(rel, basis[0]), dot(rel, basis[1])
+    ra, rb = radii
+    radial = math.hypot(a, b)
+    rho = math.hypot(a / ra, b / rb)
+    wall = radial / rho if rho > 1e-9 else min(ra, rb)
+    if not radial < wall:
+        return point
+    if radial < 1e-9:
+        ua, ub, wall = 1.0, 0.0, ra
+    else:
+        ua, ub = a / radial, b / radial
+    k = wall - radial
+    return (
+        point[0] + k * (ua * basis[0][0] + ub * basis[1][0]),
+        point[1] + k * (ua * basis[0][1] + ub * basis[1][1]),
+        point[2] + k * (ua * basis[0][2] + ub * basis[1][2]),
+    )
+
+
 def two_bone_ik(
     root: Vector, target: Vector, upper: float, lower: float, bend_direction: Vector, softness
 ):

@@ -345,6 +345,10 @@ def solve_arms(
             legs,
             leg_rot,
         )
+    if opts.keep_out_of_body:
+        palm_targets = keep_out_of_body(
+            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
+        )
     wrist_targets = palm_targets - quat.rotate(hand_q, plan.palm_offsets)
     shoulders = char_neck[:, None] + quat.rotate(
         chest[:, None], plan.rest_limbs.arm.root - plan.character.neck_base
@@ -426,9 +430,11 @@ def performer_landmarks(plan: SolverPlan, seg_q, points) -> np.ndarray:
     return perf_origin[:, seg] + quat.rotate(perf_q[:, seg], plan.touch_perf_off)
 
 
-def character_landmarks(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, leg_rot):
-    """The character's touchable landmarks (len(rows), K, 3) at frames ``rows``, from the
-    bones solved so far (metres, armature space)."""
+def touch_slot_frames(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, leg_rot):
+    """The frames of the character's touch slots (:data:`.plan.CHARACTER_TOUCH_SLOTS`) at
+    frames ``rows``: origins (len(rows), 8, 3) (each bone's head, metres, armature space)
+    and rotations (len(rows), 8, 4) relative to rest (w, x, y, z), from the bones solved
+    so far. A rest offset from a slot's bone head lands at ``origin + rotate(q, offset)``."""
     n = len(rows)
     chest_q, head_q = spine_q[rows, CHEST_COLUMN], spine_q[rows, HEAD_COLUMN]
     neck = char_neck[rows]
@@ -446,8 +452,44 @@ def character_landmarks(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, 
     slot_q[:, 5:7] = chest_q[:, None]
     slot_origin[:, 7] = head_head + quat.rotate(head_q, plan.jaw_offset)
     slot_q[:, 7] = head_q
+    return slot_origin, slot_q
+
+
+def character_landmarks(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, leg_rot):
+    """The character's touchable landmarks (len(rows), K, 3) at frames ``rows``, from the
+    bones solved so far (metres, armature space)."""
+    slot_origin, slot_q = touch_slot_frames(plan, rows, spine_q, hips, char_neck, legs, leg_rot)
     slot = plan.touch_char_slot
     return slot_origin[:, slot] + quat.rotate(slot_q[:, slot], plan.touch_char_off)
+
+
+def keep_out_of_body(
+    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
+):
+    """The palm targets (N, 2, 3) moved out of the character's body volumes
+    (:attr:`.plan.SolverPlan.body_volumes`, riding the solved hips, chest and thighs):
+    for each volume in turn, the palm and its wrist are each pushed out to the wall along
+    their radial line (:meth:`...common.body_volumes.BodyVolume.push_out`) and the
+    larger push moves the palm target, so the hand comes out whole. A hand outside every
+    volume keeps its target exactly."""
+    if not plan.body_volumes:
+        return palm_targets
+    rows = np.arange(len(palm_targets))
+    origin, q = touch_slot_frames(plan, rows, spine_q, hips, char_neck, legs, leg_rot)
+    palm_from_wrist = quat.rotate(hand_q, plan.palm_offsets)  # (N, 2, 3)
+    targets = palm_targets
+    for slot, volume in plan.body_volumes:
+        o, r = origin[:, slot, None], q[:, slot, None]
+        palm = quat.rotate_inverse(r, targets - o)
+        wrist = quat.rotate_inverse(r, targets - palm_from_wrist - o)
+        palm_push = volume.push_out(palm) - palm
+        wrist_push = volume.push_out(wrist) - wrist
+        larger = np.einsum("npi,npi->np", wrist_push, wrist_push) > np.einsum(
+            "npi,npi->np", palm_push, palm_push
+        )
+        push = np.where(larger[..., None], wrist_push, palm_push)
+        targets = targets + quat.rotate(r, push)
+    return targets
 
 
 def draw_to_landmarks(

@@ -406,9 +406,9 @@ def performer_landmarks(plan: SolverPlan, seg_q, points) -> list:
     ]
 
 
-def character_landmarks(plan: SolverPlan, spine_q, hips, char_neck, legs, leg_rot) -> list:
-    """Float twin of :func:`.batch.character_landmarks`: the character's touchable
-    landmarks from the bones solved so far (metres, armature space)."""
+def touch_slot_frames(plan: SolverPlan, spine_q, hips, char_neck, legs, leg_rot):
+    """Float twin of :func:`.batch.touch_slot_frames`: (8 slot origins, 8 slot rotations)
+    from the bones solved so far (metres, armature space; (w, x, y, z))."""
     live = plan.live
     chest_q, neck_q, head_q = spine_q[CHEST_COLUMN], spine_q[NECK_COLUMN], spine_q[HEAD_COLUMN]
     chest_head = s.sub(char_neck, rot.quat_rotate(chest_q, live.neck_offset))
@@ -427,10 +427,46 @@ def character_landmarks(plan: SolverPlan, spine_q, hips, char_neck, legs, leg_ro
     ]
     thigh_q = leg_rot[0]
     slot_q = [spine_q[HIPS_COLUMN], chest_q, head_q, *thigh_q, chest_q, chest_q, head_q]
+    return slot_origin, slot_q
+
+
+def character_landmarks(plan: SolverPlan, spine_q, hips, char_neck, legs, leg_rot) -> list:
+    """Float twin of :func:`.batch.character_landmarks`: the character's touchable
+    landmarks from the bones solved so far (metres, armature space)."""
+    slot_origin, slot_q = touch_slot_frames(plan, spine_q, hips, char_neck, legs, leg_rot)
     return [
         s.add(slot_origin[k], rot.quat_rotate(slot_q[k], off))
-        for k, off in zip(live.touch_char_slot, live.touch_char_off, strict=True)
+        for k, off in zip(plan.live.touch_char_slot, plan.live.touch_char_off, strict=True)
     ]
+
+
+def keep_out_of_body(
+    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
+):
+    """Float twin of :func:`.batch.keep_out_of_body`: the two palm targets moved out of
+    the character's body volumes, palm or wrist, whichever needs the larger push."""
+    live = plan.live
+    if not live.body_volumes:
+        return palm_targets
+    origin, q = touch_slot_frames(plan, spine_q, hips, char_neck, legs, leg_rot)
+    from_wrist = [rot.quat_rotate(hand_q[i], live.palm_offsets[i]) for i in (0, 1)]
+    targets = list(palm_targets)
+    for slot, start, axis, length, basis, radii in live.body_volumes:
+        o, r = origin[slot], q[slot]
+        for i in (0, 1):
+            palm = rot.quat_rotate_inverse(r, s.sub(targets[i], o))
+            wrist = rot.quat_rotate_inverse(r, s.sub(s.sub(targets[i], from_wrist[i]), o))
+            palm_push = s.sub(s.push_out_of_volume(palm, start, axis, length, basis, radii), palm)
+            wrist_push = s.sub(
+                s.push_out_of_volume(wrist, start, axis, length, basis, radii), wrist
+            )
+            push = (
+                wrist_push
+                if s.dot(wrist_push, wrist_push) > s.dot(palm_push, palm_push)
+                else palm_push
+            )
+            targets[i] = s.add(targets[i], rot.quat_rotate(r, push))
+    return targets
 
 
 def draw_to_landmarks(
@@ -557,6 +593,10 @@ def solve_arms(
             char_neck,
             legs,
             leg_rot,
+        )
+    if opts.keep_out_of_body:
+        palm_targets = keep_out_of_body(
+            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
         )
     wrists = [
         s.sub(palm_targets[i], rot.quat_rotate(hand_q[i], live.palm_offsets[i])) for i in (0, 1)

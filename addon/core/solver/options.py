@@ -56,6 +56,10 @@ class RetargetOptions:
     contact_radius: float | None = None
     contact_radius_fraction: float = 0.12 / 1.70
     refine_contacts: bool = True
+    # Keep the palms (and their wrists) out of the character's body volumes (pelvis,
+    # ribcage, thighs: ``Character.body_volumes``, from its mesh); a character without a
+    # mesh has none and nothing changes.
+    keep_out_of_body: bool = True
     position_filter: OneEuroParams | None = field(default_factory=OneEuroParams)
     twist_filter: OneEuroParams | None = field(
         default_factory=lambda: OneEuroParams(min_cutoff_hz=0.3, beta=2.0)

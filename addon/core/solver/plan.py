@@ -19,6 +19,7 @@ from typing import Generic, NamedTuple, TypeVar
 import numpy as np
 
 from ....common import rotation_arrays as quat
+from ....common.body_volumes import BodyVolume
 from ..character import Character
 from ..ik import RestLimb, reference_bend_direction, rest_limb
 from ..normalise import AXIS_SIGNS, LimbFrames, character_limb_frames, performer_limb_frames
@@ -248,6 +249,9 @@ class LivePlan:
     """:attr:`SolverPlan.limb_chains` as tuples."""
     limb_fk: tuple[ForwardStep, ...]
     """Forward kinematics of :attr:`limb_chains` and the bones between them and the hips."""
+    # The body the palms are kept out of (:attr:`SolverPlan.body_volumes` as floats).
+    body_volumes: tuple[tuple[int, Vector, Vector, float, tuple[Vector, Vector], Vector], ...]
+    """(touch slot, start from the bone's head, axis, length, basis rows, radii) each."""
 
 
 def _rest_floats(limb) -> RestLimbFloats:
@@ -313,6 +317,7 @@ class SolverPlan:
     jaw_offset: np.ndarray
     perf_rest: ArmAndLeg[RestLimb]
     limb_chains: np.ndarray
+    body_volumes: tuple[tuple[int, BodyVolume], ...]
     live: LivePlan
 
     @property
@@ -384,6 +389,7 @@ def build_plan(
         **touches,
         "perf_rest": perf_rest,
         "limb_chains": _limb_chains(c),
+        "body_volumes": _body_volumes(c),
     }
     fields["live"] = _live_plan(fields)
     for value in fields.values():
@@ -572,6 +578,23 @@ def _touches(p: PerformerProfile, c: Character) -> dict:
     }
 
 
+def _body_volumes(c: Character) -> tuple[tuple[int, BodyVolume], ...]:
+    """The character's body volumes on the bones the touch slots follow (hips, chest,
+    thighs: :data:`CHARACTER_TOUCH_SLOTS`), each as (slot, the volume with its start
+    relative to its bone's rest head): the slot's frame carries it as it carries the
+    landmarks. A volume on any other bone (the lower back) is left out."""
+    out = []
+    for volume in c.body_volumes:
+        bone = c.bone_names.index(volume.bone)
+        roles = [role for role, b in c.roles.items() if b == bone]
+        slots = [CHARACTER_TOUCH_SLOTS.index(r) for r in roles if r in CHARACTER_TOUCH_SLOTS]
+        if not slots:
+            continue
+        local = dataclasses.replace(volume, start=volume.start - c.rest_heads[bone])
+        out.append((slots[0], local))
+    return tuple(out)
+
+
 def _limb_chains(c: Character) -> np.ndarray:
     """Bone indices (4, 3): (upper, lower, end) of arm L, arm R, leg L, leg R."""
     r = c.roles
@@ -653,6 +676,17 @@ def _live_plan(f: dict) -> LivePlan:
         finger_bones=_finger_bones(f),
         limb_chains=tuple(map(tuple, f["limb_chains"].tolist())),
         limb_fk=tuple(fk),
+        body_volumes=tuple(
+            (
+                slot,
+                tuple(v.start.tolist()),
+                tuple(v.axis.tolist()),
+                float(v.length),
+                (tuple(v.basis[0].tolist()), tuple(v.basis[1].tolist())),
+                tuple(v.radii.tolist()),
+            )
+            for slot, v in f["body_volumes"]
+        ),
     )
 
 
