@@ -35,6 +35,8 @@ from lucy_live.addon.core.tables import CorrespondenceTables
 from lucy_live.bridge.performers import open_performer
 from lucy_live.common import rotation_arrays as quat
 from lucy_live.common.body import FOOT_L, HAND_L, WAIST, SensorSamples
+from lucy_live.common.body_volumes import BodyVolume
+from lucy_live.rigs.bone_meshes import build_bone_meshes
 from lucy_live.rigs.lucy_layout import LUCY_LAYOUT
 
 RNG = np.random.default_rng(18)
@@ -178,7 +180,9 @@ def _stages(solver: Retargeter, frames: SensorSamples) -> Frame:
 
 @pytest.fixture(scope="module")
 def random_frames() -> list[Frame]:
-    lucy = Character.from_layout(LUCY_LAYOUT)
+    # Lucy with her body volumes (from her bone meshes), so keep_out_of_body runs.
+    parts = {name: mesh.vertex_array() for name, mesh in build_bone_meshes(LUCY_LAYOUT).items()}
+    lucy = Character.from_layout(LUCY_LAYOUT).with_body(parts)
     out = []
     for url in TAKES:
         performer = open_performer(url)
@@ -461,6 +465,69 @@ def check_character_landmarks(f: Frame):
     close(got, want[0])
 
 
+def check_touch_slot_frames(f: Frame):
+    got = live.touch_slot_frames(
+        f.plan,
+        floats(f.spine_q[0]),
+        tuple(f.legs_hips[0]),
+        tuple(f.legs_neck[0]),
+        limb_floats(f.legs),
+        _leg_rot_floats(f),
+    )
+    origin, q = batch.touch_slot_frames(
+        f.plan, np.array([0]), f.spine_q, f.legs_hips, f.legs_neck, f.legs, f.leg_rot
+    )
+    close(got[0], origin[0])
+    close(got[1], q[0])
+
+
+def check_push_out_of_volume(f: Frame):
+    for _slot, volume in f.plan.body_volumes:
+        middle = volume.start + 0.5 * volume.length * volume.axis
+        points = middle + RNG.normal(size=(8, 3)) * 1.5 * volume.radii.max()
+        want = volume.push_out(points)
+        for point, wanted in zip(points, want, strict=True):
+            got = scalar.push_out_of_volume(
+                tuple(point),
+                tuple(volume.start),
+                tuple(volume.axis),
+                volume.length,
+                tuple(map(tuple, volume.basis)),
+                tuple(volume.radii),
+            )
+            close(got, wanted)
+
+
+def check_keep_out_of_body(f: Frame):
+    """Palm targets put inside the body volumes (and, for the other hand, anywhere)
+    come out the same way on both paths, and do move."""
+    args = (f.spine_q, f.legs_hips, f.legs_neck, f.legs, f.leg_rot)
+    origin, q = batch.touch_slot_frames(f.plan, np.array([0]), *args)
+    slot, volume = f.plan.body_volumes[RNG.integers(len(f.plan.body_volumes))]
+    inside = volume.start + volume.length * RNG.uniform(0.3, 0.7) * volume.axis
+    inside = inside + RNG.normal(size=3) * 0.2 * volume.radii.min()
+    targets = np.stack(
+        (
+            origin[0, slot] + quat.rotate(q[0, slot], inside),
+            f.palms[0, 1] + RNG.normal(size=3) * 0.05,
+        )
+    )[None]
+    hand_q = f.seg_q[:, HAND_L : HAND_L + 2]
+    want = batch.keep_out_of_body(f.plan, targets, hand_q, *args)
+    assert np.linalg.norm(want[0, 0] - targets[0, 0]) > 1e-4  # the inside palm was pushed
+    got = live.keep_out_of_body(
+        f.plan,
+        floats(targets[0]),
+        floats(hand_q[0]),
+        floats(f.spine_q[0]),
+        tuple(f.legs_hips[0]),
+        tuple(f.legs_neck[0]),
+        limb_floats(f.legs),
+        _leg_rot_floats(f),
+    )
+    close(got, want[0])
+
+
 def check_draw_to_landmarks(f: Frame):
     k = len(f.plan.touch_perf_seg)
     radius = f.plan.options.contact_radius
@@ -675,6 +742,7 @@ TWINS = [
     (scalar.strain_to_curl, fingers.strain_to_curl, check_strain_to_curl),
     (scalar.soft_reach, ik.soft_reach, check_soft_reach),
     (scalar.unsoftened_distance, ik.unsoftened_distance, check_unsoftened_distance),
+    (scalar.push_out_of_volume, BodyVolume.push_out, check_push_out_of_volume),
     (scalar.two_bone_ik, ik.two_bone_ik, check_two_bone_ik),
     (scalar.limb_rotations, ik.limb_rotations, check_scalar_limb_rotations),
     (scalar.swing_bend_direction, ik.swing_bend_direction, check_swing_bend_direction),
@@ -700,6 +768,8 @@ TWINS = [
     (live.solve_legs, batch.solve_legs, check_solve_legs),
     (live.performer_landmarks, batch.performer_landmarks, check_performer_landmarks),
     (live.character_landmarks, batch.character_landmarks, check_character_landmarks),
+    (live.touch_slot_frames, batch.touch_slot_frames, check_touch_slot_frames),
+    (live.keep_out_of_body, batch.keep_out_of_body, check_keep_out_of_body),
     (live.draw_to_landmarks, batch.draw_to_landmarks, check_draw_to_landmarks),
     (live.palm_to_palm, batch.palm_to_palm, check_palm_to_palm),
     (live.refine_contacts, batch.refine_contacts, check_refine_contacts),
