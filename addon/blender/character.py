@@ -324,18 +324,32 @@ def _landmark_name(object_name: str) -> str:
 def rest_surface(arm_obj: bpy.types.Object) -> np.ndarray | None:
     """Rest vertices (V, 3) of the meshes the armature moves (armature modifier, or
     parented to it or its bones), in armature space; None if it has none."""
+    vertices, _bones = rest_surface_parts(arm_obj, carriers=False)
+    return vertices
+
+
+def rest_surface_parts(
+    arm_obj: bpy.types.Object, carriers: bool = True
+) -> tuple[np.ndarray | None, list[str]]:
+    """:func:`rest_surface` and, per vertex, the bone that carries it: the parent bone of
+    a mesh parented to a bone (Lucy's bone meshes), else the vertex group of the largest
+    weight that names a bone (a skinned mesh), else "" (a vertex no bone moves alone).
+    ``carriers`` False skips the per-vertex walk (the list is then empty)."""
     inverse = world_matrix(arm_obj).inverted()
-    chunks = []
+    chunks, carried = [], []
+    names = set(arm_obj.data.bones.keys())
     for obj in bpy.data.objects:
         if obj.type != "MESH":
             continue
         deformed = any(m.type == "ARMATURE" and m.object == arm_obj for m in obj.modifiers)
+        carrier = ""
         if obj.parent == arm_obj and obj.parent_type == "BONE":
             bone = arm_obj.data.bones.get(obj.parent_bone)
             if bone is None:
                 continue
             to_armature = _rest_tail_matrix(arm_obj, bone) @ obj.matrix_parent_inverse
             to_armature = to_armature @ obj.matrix_basis
+            carrier = bone.name
         elif deformed or obj.parent == arm_obj:
             to_armature = inverse @ world_matrix(obj)
         else:
@@ -348,7 +362,26 @@ def rest_surface(arm_obj: bpy.types.Object) -> np.ndarray | None:
         m = np.array(to_armature)
         co = co.reshape(-1, 3).astype(float)
         chunks.append(co @ m[:3, :3].T + m[:3, 3])
-    return np.concatenate(chunks) if chunks else None
+        if not carriers:
+            continue
+        carried += _heaviest_bones(obj, names) if deformed and not carrier else [carrier] * count
+    return (np.concatenate(chunks) if chunks else None), carried
+
+
+def _heaviest_bones(obj: bpy.types.Object, bone_names: set[str]) -> list[str]:
+    """Per vertex of a skinned mesh: the bone whose vertex group weighs it most ("" for
+    none)."""
+    group_bone = [g.name if g.name in bone_names else "" for g in obj.vertex_groups]
+    out = []
+    for vertex in obj.data.vertices:
+        best, weight = "", 0.0
+        for element in vertex.groups:
+            if element.group < len(group_bone) and element.weight > weight:
+                name = group_bone[element.group]
+                if name:
+                    best, weight = name, element.weight
+        out.append(best)
+    return out
 
 
 def _mesh_bounds(surface: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -425,7 +458,7 @@ def character_from_armature(
     # Every role named: one left unmapped stays so (no fallback to a bone that happens
     # to be called like the role).
     roles = {role: resolved.bones.get(role, "") for role in ROLES}
-    return Character.from_bones(
+    character = Character.from_bones(
         bones,
         landmarks,
         bone_map=roles,
@@ -433,6 +466,19 @@ def character_from_armature(
         frame=frame,
         toe_tips=_toe_tips(skeleton, resolved.bones, surface),
     )
+    return character.with_body(_body_parts(arm_obj, surface))
+
+
+def _body_parts(arm_obj: bpy.types.Object, surface: np.ndarray | None) -> dict[str, np.ndarray]:
+    """Bone name -> the rest vertices (V, 3) it carries, in the character frame (the
+    rows of ``surface``, which :func:`rest_surface_parts` lists in the same order)."""
+    if surface is None or len(surface) == 0:
+        return {}
+    _vertices, carriers = rest_surface_parts(arm_obj)
+    labels = np.array(carriers, dtype=object)
+    if len(labels) != len(surface):
+        return {}
+    return {bone: surface[labels == bone] for bone in set(carriers) if bone}
 
 
 def _toe_tips(

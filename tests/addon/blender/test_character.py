@@ -49,3 +49,29 @@ def test_a_missing_role_is_named(bpy, lucy_rig, ext_module):
     core_character = ext_module("addon.core.character")
     with pytest.raises(core_character.CharacterError, match="no bone for role 'neck'"):
         adapter.character_from_armature(lucy_rig, bone_map={"neck": "Neck_01"})
+
+
+def test_lucy_rig_carries_the_body_her_bone_meshes_give(bpy, lucy_rig, ext_module):
+    """Her pelvis, lower back, ribcage and femurs as body volumes, read off the meshes
+    parented to her bones: the same volumes her layout's meshes give (what the quality
+    bench drives her with)."""
+    adapter = ext_module("addon.blender.character")
+    core_character = ext_module("addon.core.character")
+    layout = ext_module("rigs.lucy_layout").LUCY_LAYOUT
+    meshes = ext_module("rigs.bone_meshes").build_bone_meshes(layout)
+    from_rig = adapter.character_from_armature(lucy_rig)
+    parts = {name: mesh.vertex_array() for name, mesh in meshes.items()}
+    from_layout = core_character.Character.from_layout(layout).with_body(parts)
+    assert [v.bone for v in from_rig.body_volumes] == [
+        "hips",
+        "spine",
+        "chest",
+        "thigh.L",
+        "thigh.R",
+    ]
+    for got, want in zip(from_rig.body_volumes, from_layout.body_volumes, strict=True):
+        np.testing.assert_allclose(got.radii, want.radii, atol=1e-4)
+        np.testing.assert_allclose(got.start, want.start, atol=1e-4)
+        assert got.length == pytest.approx(want.length, abs=1e-4)
+    chest = from_rig.body_volumes[2]
+    assert 0.05 < chest.radii.min() < chest.radii.max() < 0.12  # a ribcage, wider than deep

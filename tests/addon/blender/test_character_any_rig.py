@@ -140,3 +140,46 @@ def test_each_cmu_conversion_as_blenders_importer_names_it(
     )
     for role in ext_module("addon.core.character").REQUIRED_ROLES:
         assert skeleton.names[walked[role]] == detection.bone_map.bones[role], role
+
+
+def test_a_skinned_mesh_gives_each_body_part_the_vertices_its_bones_weigh_most(
+    bpy, empty_scene, ext_module
+):
+    """A box around the hips weighted to the hips bone, and a cylinder down the left
+    thigh weighted to the thigh, give the character a pelvis and a thigh volume of
+    their sizes; a part with no mesh gets none."""
+    import bmesh
+
+    rig = humanoid("vrm", "T")
+    arm = build_armature(bpy, "vrm", rig)
+    adapter = ext_module("addon.blender.character")
+    assert adapter.character_from_armature(arm).body_volumes == ()
+    bare = adapter.character_from_armature(arm)
+    hips_bone = bare.bone_names[bare.roles["hips"]]
+    thigh_bone = bare.bone_names[bare.roles["thigh.L"]]
+    hip, knee = bare.head("thigh.L"), bare.head("shin.L")
+    mesh = bpy.data.meshes.new("body")
+    shape = bmesh.new()
+    bmesh.ops.create_cube(shape, size=1.0)
+    for v in shape.verts:  # a box 0.30 wide, 0.20 deep around the hips
+        v.co = (v.co.x * 0.30, v.co.y * 0.20, v.co.z * 0.15 + bare.head("hips")[2] + 0.05)
+    box = len(shape.verts)
+    bmesh.ops.create_cone(shape, cap_ends=True, segments=16, radius1=0.06, radius2=0.06, depth=0.3)
+    for v in shape.verts[box:]:
+        v.co = (v.co.x + hip[0], v.co.y, v.co.z + 0.5 * (hip[2] + knee[2]))
+    shape.to_mesh(mesh)
+    shape.free()
+    obj = bpy.data.objects.new("body", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    obj.modifiers.new("Armature", "ARMATURE").object = arm
+    hips_group = obj.vertex_groups.new(name=hips_bone)
+    thigh_group = obj.vertex_groups.new(name=thigh_bone)
+    hips_group.add(list(range(box)), 1.0, "REPLACE")
+    thigh_group.add(list(range(box, len(mesh.vertices))), 0.9, "REPLACE")
+    hips_group.add(list(range(box, len(mesh.vertices))), 0.1, "ADD")  # lighter: not the carrier
+    character = adapter.character_from_armature(arm)
+    volumes = {v.bone: v for v in character.body_volumes}
+    assert set(volumes) == {hips_bone, thigh_bone}
+    assert volumes[hips_bone].radii[0] == pytest.approx(0.15, abs=0.01)  # half the width
+    assert volumes[hips_bone].radii[1] == pytest.approx(0.10, abs=0.01)  # half the depth
+    assert max(volumes[thigh_bone].radii) == pytest.approx(0.06, abs=0.01)
