@@ -331,8 +331,9 @@ def solve_arms(
     opts = plan.options
     chest, hand_q = seg_q[:, NECK], seg_q[:, HAND_L : HAND_L + 2]
     palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped_hands)
+    touching = np.zeros(palm_targets.shape[:2])
     if opts.refine_contacts:
-        palm_targets = refine_contacts(
+        palm_targets, touching = refine_contacts(
             plan,
             palm_targets,
             palms,
@@ -347,7 +348,7 @@ def solve_arms(
         )
     if opts.keep_out_of_body:
         palm_targets = keep_out_of_body(
-            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
+            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
         )
     wrist_targets = palm_targets - quat.rotate(hand_q, plan.palm_offsets)
     shoulders = char_neck[:, None] + quat.rotate(
@@ -464,14 +465,17 @@ def character_landmarks(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, 
 
 
 def keep_out_of_body(
-    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
+    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
 ):
     """The palm targets (N, 2, 3) moved out of the character's body volumes
     (:attr:`.plan.SolverPlan.body_volumes`, riding the solved hips, chest and thighs):
     for each volume in turn, the palm and its wrist are each pushed out to the wall along
     their radial line (:meth:`...common.body_volumes.BodyVolume.push_out`) and the
     larger push moves the palm target, so the hand comes out whole. A hand outside every
-    volume keeps its target exactly."""
+    volume keeps its target exactly. The push fades with ``touching`` (N, 2), the touch's
+    pull of :func:`refine_contacts`: a touch puts the palm by the mesh's own landmark,
+    which a volume fitted to the mesh's extent would push past (a hand on Lucy's hip
+    joint lies inside her pelvis's cylinder)."""
     if not plan.body_volumes:
         return palm_targets
     rows = np.arange(len(palm_targets))
@@ -487,7 +491,7 @@ def keep_out_of_body(
         larger = np.einsum("npi,npi->np", wrist_push, wrist_push) > np.einsum(
             "npi,npi->np", palm_push, palm_push
         )
-        push = np.where(larger[..., None], wrist_push, palm_push)
+        push = np.where(larger[..., None], wrist_push, palm_push) * (1.0 - touching[..., None])
         targets = targets + quat.rotate(r, push)
     return targets
 
@@ -559,9 +563,10 @@ def refine_contacts(
 ):
     """Draw each palm target towards the character's landmark the performer touches (a
     joint anchor: the wrist towards the joint, the palm following with the hand), then
-    the palms towards each other."""
+    the palms towards each other. Returns (targets (N, 2, 3), the touch's pull (N, 2) in
+    [0, 1]: how much each palm is placed by a landmark of the body)."""
     if len(plan.touch_perf_seg) == 0:
-        return targets
+        return targets, np.zeros(targets.shape[:2])
     perf_lm = performer_landmarks(plan, seg_q, points)
     from_wrist = plan.touch_from_wrist[None, :, None, None]
     wrists = points[:, HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
@@ -569,11 +574,13 @@ def refine_contacts(
     gap = reference - perf_lm[:, :, None]  # (N, K, 2, 3)
     distance = np.sqrt(np.einsum("nkpi,nkpi->nkp", gap, gap))  # (N, K, 2)
     # Strength from the nearest landmark.
-    strength = smoothstep(1.0 - distance.min(axis=1) / plan.options.contact_radius)
+    opts = plan.options
+    full = opts.contact_full_within
+    strength = smoothstep((1.0 - distance.min(axis=1) / opts.contact_radius) / (1.0 - full))
     targets = draw_to_landmarks(
         plan, targets, gap, distance, strength, hand_q, spine_q, hips, char_neck, legs, leg_rot
     )
-    return palm_to_palm(plan, targets, palms)
+    return palm_to_palm(plan, targets, palms), strength
 
 
 def solve_naive(

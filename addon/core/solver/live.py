@@ -441,10 +441,11 @@ def character_landmarks(plan: SolverPlan, spine_q, hips, char_neck, legs, leg_ro
 
 
 def keep_out_of_body(
-    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
+    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
 ):
     """Float twin of :func:`.batch.keep_out_of_body`: the two palm targets moved out of
-    the character's body volumes, palm or wrist, whichever needs the larger push."""
+    the character's body volumes, palm or wrist, whichever needs the larger push, faded
+    by the two palms' touch pulls ``touching``."""
     live = plan.live
     if not live.body_volumes:
         return palm_targets
@@ -465,6 +466,7 @@ def keep_out_of_body(
                 if s.dot(wrist_push, wrist_push) > s.dot(palm_push, palm_push)
                 else palm_push
             )
+            push = s.scale(push, 1.0 - touching[i])
             targets[i] = s.add(targets[i], rot.quat_rotate(r, push))
     return targets
 
@@ -538,10 +540,11 @@ def refine_contacts(
     legs,
     leg_rot,
 ):
-    """Float twin of :func:`.batch.refine_contacts` for one frame."""
+    """Float twin of :func:`.batch.refine_contacts` for one frame: (targets, the two
+    palms' touch pulls)."""
     live = plan.live
     if not live.touch_perf_seg:
-        return targets
+        return targets, [0.0, 0.0]
     perf_lm = performer_landmarks(plan, seg_q, points)
     # A joint anchor is referenced from the wrist (see the batch twin).
     wrists = points[HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
@@ -555,7 +558,8 @@ def refine_contacts(
     distances = [[s.norm(g) for g in palm_gaps] for palm_gaps in gaps]
     # Strength from the nearest landmark.
     radius = plan.options.contact_radius
-    strengths = [s.smoothstep(1.0 - min(d) / radius) for d in distances]
+    full = plan.options.contact_full_within
+    strengths = [s.smoothstep((1.0 - min(d) / radius) / (1.0 - full)) for d in distances]
     targets = draw_to_landmarks(
         plan,
         targets,
@@ -569,7 +573,7 @@ def refine_contacts(
         legs,
         leg_rot,
     )
-    return palm_to_palm(plan, targets, palms)
+    return palm_to_palm(plan, targets, palms), strengths
 
 
 def solve_arms(
@@ -580,8 +584,9 @@ def solve_arms(
     live, opts = plan.live, plan.options
     chest, hand_q = seg_q[NECK], seg_q[HAND_L : HAND_L + 2]
     palm_targets = [s.add(char_neck, rot.quat_rotate(chest, mapped_hands[i])) for i in (0, 1)]
+    touching = [0.0, 0.0]
     if opts.refine_contacts:
-        palm_targets = refine_contacts(
+        palm_targets, touching = refine_contacts(
             plan,
             palm_targets,
             palms,
@@ -596,7 +601,7 @@ def solve_arms(
         )
     if opts.keep_out_of_body:
         palm_targets = keep_out_of_body(
-            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
+            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
         )
     wrists = [
         s.sub(palm_targets[i], rot.quat_rotate(hand_q[i], live.palm_offsets[i])) for i in (0, 1)

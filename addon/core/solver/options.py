@@ -56,6 +56,14 @@ class RetargetOptions:
     contact_radius: float | None = None
     contact_radius_fraction: float = 0.12 / 1.70
     refine_contacts: bool = True
+    # A touch pulls the palm fully to the character's landmark while the performer's palm
+    # is within this fraction of ``contact_radius`` of its own (fading out to the radius);
+    # 0: the pull fades from the landmark itself, so a hand resting 4 cm from its hip joint
+    # was pulled only 78% of the way (1.0-1.4 cm off on CMU 14_29). 0.5: the largest of
+    # 0, 0.2 ... 0.7 whose worst palm acceleration on the tune clips of
+    # docs/retarget-quality.md stays within 5% of 0's (0.6: +10%, 0.7: +26% on 14_29), chosen
+    # on them before the score clips were run.
+    contact_full_within: float = 0.5
     # Keep the palms (and their wrists) out of the character's body volumes (pelvis,
     # ribcage, thighs: ``Character.body_volumes``, from its mesh); a character without a
     # mesh has none and nothing changes.

@@ -513,8 +513,11 @@ def check_keep_out_of_body(f: Frame):
         )
     )[None]
     hand_q = f.seg_q[:, HAND_L : HAND_L + 2]
-    want = batch.keep_out_of_body(f.plan, targets, hand_q, *args)
+    touching = np.array([[0.0, RNG.uniform()]])  # the inside palm touches nothing
+    want = batch.keep_out_of_body(f.plan, targets, hand_q, *args, touching)
     assert np.linalg.norm(want[0, 0] - targets[0, 0]) > 1e-4  # the inside palm was pushed
+    held = batch.keep_out_of_body(f.plan, targets, hand_q, *args, np.ones((1, 2)))
+    np.testing.assert_array_equal(held, targets)  # a full touch is placed by its landmark
     got = live.keep_out_of_body(
         f.plan,
         floats(targets[0]),
@@ -524,6 +527,7 @@ def check_keep_out_of_body(f: Frame):
         tuple(f.legs_neck[0]),
         limb_floats(f.legs),
         _leg_rot_floats(f),
+        floats(touching[0]),
     )
     close(got, want[0])
 
@@ -605,8 +609,10 @@ def _hand_inputs(f: Frame):
 def check_refine_contacts(f: Frame):
     targets = f.palms + RNG.normal(size=(1, 2, 3)) * 0.05
     live_args, batch_args = _hand_inputs(f)
-    got = live.refine_contacts(f.plan, floats(targets[0]), *live_args)
-    close(got, batch.refine_contacts(f.plan, targets, *batch_args)[0])
+    got, got_pull = live.refine_contacts(f.plan, floats(targets[0]), *live_args)
+    want, want_pull = batch.refine_contacts(f.plan, targets, *batch_args)
+    close(got, want[0])
+    close(got_pull, want_pull[0])
 
 
 def check_solve_arms(f: Frame):
