@@ -15,14 +15,19 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from lucy_live.addon.core.character import Character
 from lucy_live.addon.core.profile import PerformerProfile
-from lucy_live.addon.core.retarget import TOUCH_LANDMARKS, NaiveRetargeter, Retargeter
+from lucy_live.addon.core.retarget import (
+    TOUCH_LANDMARKS,
+    NaiveRetargeter,
+    Retargeter,
+    RetargetOptions,
+)
 from lucy_live.bench import mocap_clips
 from lucy_live.bridge.performers import open_performer
 from lucy_live.common.body import SensorSamples
@@ -353,6 +358,54 @@ def walking_speed(truth) -> float:
     return float(np.convolve(step, np.ones(window) / window, "valid").max())
 
 
+def anchor_question(lucy) -> list[str]:
+    """The open question of issue 10, measured both ways on the tune clips only: a touch
+    near the hip or knee joint placed by the joint (Lucy's wrist at her joint plus the
+    performer's offset, scaled) or by the surface landmark alone."""
+    rows = []
+    volumes = lucy.body_volumes
+    for clip in real_clip_list():
+        if clip.split != "tune" or not clip.contacts or not clip.path.exists():
+            continue
+        performer = open_performer(f"bvh://{clip.path}")
+        times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
+        samples = performer.sample(times)
+        truth = performer.ground_truth(times)
+        profile = PerformerProfile.from_dict(performer.calibration())
+        ratio = lucy.height / profile.height
+        for anchors in (True, False):
+            options = RetargetOptions(touch_joint_anchors=anchors)
+            pose = Retargeter(profile, lucy, options=options).solve(samples)
+            depth = metrics.penetration_depths(pose, volumes)
+            for contact in clip.contacts:
+                frames = contact_frames(contact, truth, profile.height)
+                if not frames.any():
+                    continue
+                touched = nearest_landmark(truth, contact.palm, frames)
+                _, _, joint_gap = contact_gap(pose, lucy, truth, contact, touched, ratio, frames)
+                surface = replace(contact, touched="")
+                lm = touched if touched.startswith("LM-") else contact.palm
+                _, _, lm_gap = contact_gap(pose, lucy, truth, surface, lm, ratio, frames)
+                way = "joint anchors" if anchors else "surface landmarks only"
+                rows.append(
+                    f"| {clip.label} | {contact.joint}~{contact.touched} | {way} | {touched} "
+                    f"| {cm(joint_gap)} | {cm(lm_gap)} | {cm(depth[frames].max())} |"
+                )
+    return [
+        "### The open question: a touch near a joint, placed by the joint or by the surface?",
+        "",
+        "Measured on the tune clips only, both ways (`RetargetOptions.touch_joint_anchors`): "
+        "the gap between the joints and between the palm and the landmark the performer "
+        "touched (both |Lucy - perfect|, cm), and the deepest hand or forearm point inside "
+        "Lucy's body at the contact frames (cm).",
+        "",
+        "| clip | pair | placed by | touched | joint gap | landmark gap | deepest inside |",
+        "|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
 def real_clips(lucy) -> list[str]:
     """The real-capture section: contacts, walks and self-penetration on every clip of
     :func:`real_clip_list` at each of :data:`SCALES`."""
@@ -598,6 +651,7 @@ def main() -> int:
         "",
         *sim_lines,
         *real_clips(lucy),
+        *anchor_question(lucy),
         *speed(lucy),
     ]
     OUT.write_text("\n".join(text), encoding="utf-8")

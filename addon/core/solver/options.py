@@ -64,6 +64,11 @@ class RetargetOptions:
     # docs/retarget-quality.md stays within 5% of 0's (0.6: +10%, 0.7: +26% on 14_29), chosen
     # on them before the score clips were run.
     contact_full_within: float = 0.5
+    # The hip and knee joints are touch anchors beside the surface landmarks (issue 10:
+    # a wrist resting near the performer's hip joint is placed as near Lucy's, scaled).
+    # False: a touch goes to the surface landmarks alone (docs/retarget-quality.md
+    # measures both ways on the tune clips).
+    touch_joint_anchors: bool = True
     # Keep the palms (and their wrists) out of the character's body volumes (pelvis,
     # ribcage, thighs: ``Character.body_volumes``, from its mesh); a character without a
     # mesh has none and nothing changes.

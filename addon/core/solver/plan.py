@@ -358,7 +358,7 @@ def build_plan(
     char_frames = character_limb_frames(c)
     assembly_bones, assembly_sources = _assembly(c)
     strain_levels, curl_to_angle, strain_axes = _strain(p, c, options)
-    touches = _touches(p, c)
+    touches = _touches(p, c, options.touch_joint_anchors)
     perf_rest = _performer_rest_limbs(p, rest_limbs)
     fields = {
         "profile": p,
@@ -524,8 +524,9 @@ def _leg_reach_limit(
     return np.maximum(exact, np.array(rest))
 
 
-def _touches(p: PerformerProfile, c: Character) -> dict:
-    """Index arrays for the landmarks a palm can touch, on both bodies."""
+def _touches(p: PerformerProfile, c: Character, joint_anchors: bool = True) -> dict:
+    """Index arrays for the landmarks a palm can touch, on both bodies (and the hip and
+    knee joints as anchors, with ``joint_anchors``)."""
     slot_of_bone = {
         c.roles[role]: i for i, role in enumerate(CHARACTER_TOUCH_SLOTS) if role in c.roles
     }
@@ -546,7 +547,7 @@ def _touches(p: PerformerProfile, c: Character) -> dict:
     # The hip and knee joints are correspondences too, referenced from the wrist (a joint
     # to a joint, scaled by the height ratio): a hand resting on the hip or the knee
     # nearer the joint than the surface landmark keeps its place relative to the joint.
-    for side in SIDES:
+    for side in SIDES if joint_anchors else ():
         thigh = f"thigh.{side}"
         if thigh not in c.roles or c.roles[thigh] not in slot_of_bone:
             continue
