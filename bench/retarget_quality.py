@@ -484,7 +484,10 @@ def real_clips(lucy) -> list[str]:
                 own = np.stack((truth.joints["ankle.L"], truth.joints["ankle.R"]), 1) * ratio
                 o_max, _ = _ankle_slide(own, held)
                 t_low, n_low = metrics.lowest_foot_point(tables), metrics.lowest_foot_point(naive)
-                ok_slide = verdict(t_max < GOAL_SLIDE_M, "planted-ankle slide", clip, k)
+                if held.any():
+                    ok_slide = verdict(t_max < GOAL_SLIDE_M, "planted-ankle slide", clip, k)
+                else:
+                    ok_slide = "(no planted frames)"
                 ok_low = verdict(t_low >= GOAL_LOWEST_M, "lowest foot point", clip, k)
                 walk_rows.append(
                     f"| {clip.label} | {clip.split} | {walking_speed(truth):.2f} | {k:g} "
