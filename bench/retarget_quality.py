@@ -358,6 +358,15 @@ def walking_speed(truth) -> float:
     return float(np.convolve(step, np.ones(window) / window, "valid").max())
 
 
+def played(url: str):
+    """A clip as the product plays it: (times (N,) s at :data:`BAKE_FPS`, the sensor
+    samples there, the performer's own ground truth, the profile the take carries)."""
+    performer = open_performer(url)
+    times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
+    profile = PerformerProfile.from_dict(performer.calibration())
+    return times, performer.sample(times), performer.ground_truth(times), profile
+
+
 def anchor_question(lucy) -> list[str]:
     """The open question of issue 10, measured both ways on the tune clips only: a touch
     near the hip or knee joint placed by the joint (Lucy's wrist at her joint plus the
@@ -367,11 +376,7 @@ def anchor_question(lucy) -> list[str]:
     for clip in real_clip_list():
         if clip.split != "tune" or not clip.contacts or not clip.path.exists():
             continue
-        performer = open_performer(f"bvh://{clip.path}")
-        times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
-        samples = performer.sample(times)
-        truth = performer.ground_truth(times)
-        profile = PerformerProfile.from_dict(performer.calibration())
+        _times, samples, truth, profile = played(f"bvh://{clip.path}")
         ratio = lucy.height / profile.height
         for anchors in (True, False):
             options = RetargetOptions(touch_joint_anchors=anchors)
@@ -428,11 +433,7 @@ def real_clips(lucy) -> list[str]:
         base = open_performer(f"bvh://{clip.path}").scale
         gaps_by_scale: dict[tuple, list[float]] = {}
         for k in SCALES:
-            performer = open_performer(f"bvh://{clip.path}?scale={base * k}")
-            times = np.arange(0.0, performer.duration_s, 1.0 / BAKE_FPS)
-            samples = performer.sample(times)
-            truth = performer.ground_truth(times)
-            profile = PerformerProfile.from_dict(performer.calibration())
+            times, samples, truth, profile = played(f"bvh://{clip.path}?scale={base * k}")
             ratio = lucy.height / profile.height
             tables, naive = solve_both(profile, lucy, samples)
             touching = np.zeros(len(times), bool)
