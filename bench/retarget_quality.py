@@ -516,7 +516,12 @@ def real_clips(lucy) -> list[str]:
         "folder's SOURCES.md). **Sets**: `tune` clips are where the solver's constants were "
         "chosen (the knee rule and the reach drop's cap on 14_14, 14_07, 13_14, 14_05 and "
         "14_17's walking, issue 10; the new clips marked tune); `score` clips were never "
-        "used to choose anything, and only they decide a goal. The takes held out for "
+        "used to choose anything, and only they decide a goal. Issue 23's one constant, "
+        "the touch's full-pull zone (`contact_full_within` 0.5), was chosen on 14_29's "
+        "hands on hips and the tune clips' palm accelerations before a score clip ran; "
+        "the fading of the body push under a touch came after that constant made 131_01 "
+        "(score) worse, and was checked on 14_29. Lucy is driven with the body volumes "
+        "her bone meshes give, as her rig in Blender does. The takes held out for "
         "independent checks (CMU 14_19, 14_30, 14_04, 131_02, 131_03, 05_01) are not here.",
         "",
         "### Contacts: |Lucy's gap - the perfect copy's| (cm)",
