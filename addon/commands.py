@@ -25,18 +25,19 @@ from .core.methods import DriveTarget, RetargetMethod
 
 
 def save_blend(out: Path) -> None:
-    """Save the open file as ``out`` (uncompressed), without evaluating the scene first.
+    """Save the open file as ``out`` (uncompressed), by Blender's public operator.
 
-    ``bpy.ops.wm.save_as_mainfile(...)`` runs ``view_layer.update()`` before and after the
-    operator (the Python wrapper in ``bpy/ops.py`` does so for every operator). After a bake
-    that evaluation makes the depsgraph's copy-on-evaluation duplicate of the new action, every
-    key a second time (1.35 GiB for an hour's take), only for the file writer to ignore it: a
-    .blend holds the original data, and Blender evaluates it again on load. So the operator is
-    called the way that wrapper calls it, without the updates; the file is the same.
+    ``bpy.ops`` evaluates the active view layer around every operator (the Python wrapper
+    in 4.5 and 5.0, the C callable in 5.3). After a bake that evaluation makes the
+    depsgraph's copy-on-evaluation duplicate of the new action, every key a second time:
+    about 1.5 GiB more at the peak for an hour's take (``docs/bench-bake.md``). No public
+    way saves without it on 4.5, 5.0 or 5.3: ``bpy.data.libraries.write`` copies every
+    datablock into its partial-write context (the same second copy), and drops the
+    interface and the file's active scene. The old way round, the operator called through
+    Blender's private ``_bpy.ops.call``, is gone in 5.3. ``lucy bake``'s check evaluates
+    the scene anyway (``addon/blender/bake_check.py``), so only ``--no-check`` pays it.
     """
-    import _bpy  # Blender's own C module behind bpy.ops, in every bpy build
-
-    _bpy.ops.call("wm.save_as_mainfile", {"filepath": str(out), "compress": False})
+    bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=False)
 
 
 def build_rig_file(out: Path, report: Report = _print_report) -> Path:

@@ -228,24 +228,27 @@ def _every_key(bpy, ext_module, arm) -> dict:
     return out
 
 
-def test_saving_a_bake_does_not_evaluate_the_scene(bpy, lucy_rig, ext_module, sim_take, tmp_path):
-    """The save writes the keys as they are: no depsgraph evaluation first, which would
-    make an evaluated copy of the whole action (every key a second time)."""
+def test_saving_a_bake_writes_the_whole_file_through_the_public_operator(
+    bpy, lucy_rig, ext_module, sim_take, tmp_path
+):
+    """The save is Blender's own ``wm.save_as_mainfile`` (no private module: issue 24): the
+    open file becomes the saved one, and the file holds the interface and the active scene
+    as well as the data (what ``bpy.data.libraries.write``, the other public writer, drops).
+    Its cost: the view layer is evaluated around the operator (docs/bench-bake.md)."""
     bake, commands = ext_module("addon.blender.bake"), ext_module("addon.commands")
     options = bake.BakeOptions(target="fk", fps=30)
     bake.bake_take(sim_take, lucy_rig, bpy.context.scene, options, report=lambda *_: None)
-    evaluations = []
-
-    def count(*_):
-        evaluations.append(1)
-
-    bpy.app.handlers.depsgraph_update_pre.append(count)
-    try:
-        commands.save_blend(tmp_path / "baked.blend")
-    finally:
-        bpy.app.handlers.depsgraph_update_pre.remove(count)
-    assert (tmp_path / "baked.blend").is_file()
-    assert evaluations == []
+    active = bpy.context.scene.name
+    scenes = {active, bpy.data.scenes.new("Another").name}  # first by name: not the active
+    out = tmp_path / "baked.blend"
+    commands.save_blend(out)
+    assert bpy.data.filepath == str(out)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.wm.open_mainfile(filepath=str(out), load_ui=True)
+    assert {s.name for s in bpy.data.scenes} == scenes
+    assert bpy.context.scene.name == active
+    assert len(bpy.data.screens) > 0 and len(bpy.data.workspaces) > 0
+    assert bpy.data.objects["Lucy"].animation_data.action.name == "calisthenics"
 
 
 def test_the_saved_bake_reopens_with_every_key(bpy, lucy_rig, ext_module, sim_take, tmp_path):
