@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
+from .blender_deprecations import Collected, judge
 from .import_names import modules_loaded_twice
 
 # Fuzzing explores new random examples on every developer run; CI (CI=true) replays a
@@ -69,13 +70,41 @@ def pytest_ignore_collect(collection_path: Path, config):
     return None
 
 
+_DEPRECATIONS = Collected()
+
+
+def pytest_warning_recorded(warning_message, when, nodeid, location):
+    """Every deprecation warning of the run, with where it came from (blender_deprecations)."""
+    del when, location
+    _DEPRECATIONS.warning(
+        warning_message.category.__name__,
+        str(warning_message.message),
+        nodeid,
+        f"{warning_message.filename}:{warning_message.lineno}",
+    )
+
+
+def pytest_runtest_logreport(report):
+    """Deprecation lines Blender printed during a test (pytest captured them)."""
+    for name, text in report.sections:
+        if name.startswith("Captured "):
+            _DEPRECATIONS.printed(text, report.nodeid, name.removeprefix("Captured "))
+
+
 def pytest_sessionfinish(session, exitstatus):
-    """Fail the run if any project file was loaded under two module names."""
+    """Fail the run if any project file was loaded under two module names, or (a run that
+    imported ``bpy``) if Blender warned of a deprecation not on its version's known list."""
     twice = modules_loaded_twice(sys.modules)
     if twice:
         lines = "\n".join(f"  {path}: {', '.join(names)}" for path, names in twice.items())
         sys.stderr.write(f"\nproject modules loaded under two names:\n{lines}\n")
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+    if "bpy" in sys.modules:
+        app = sys.modules["bpy"].app
+        failed, lines = judge(_DEPRECATIONS, tuple(app.version), app.version_string)
+        sys.stderr.write("\n" + "\n".join(lines) + "\n")
+        if failed:
+            session.exitstatus = pytest.ExitCode.TESTS_FAILED
     _EXIT_STATUS[0] = int(session.exitstatus)
 
 

@@ -86,7 +86,9 @@ def _decode(bpy, movie: Path, folder: Path, frames: range | None = None) -> list
         editor = scene.sequence_editor_create()
         strips = editor.strips if hasattr(editor, "strips") else editor.sequences
         strip = strips.new_movie("movie", str(movie), 1, 1)
-        frames = frames or range(1, strip.frame_final_duration + 1)
+        # ``duration`` from Blender 5.1 (``frame_final_duration`` is deprecated there)
+        length = strip.duration if hasattr(strip, "duration") else strip.frame_final_duration
+        frames = frames or range(1, length + 1)
         scene.frame_start, scene.frame_end = frames.start, frames.stop - 1
         render = scene.render
         render.resolution_x, render.resolution_y = WIDTH, HEIGHT
