@@ -7,6 +7,28 @@ if ! command -v python3.11 >/dev/null 2>&1 && [ -z "${PYTHON:-}" ]; then
   echo "Lucy Live needs Python 3.11 (the version bpy 4.5 and 5.0 are built for)." >&2
   exit 1
 fi
+# Python 3.13 for the Blender 5.3 venv: tools/python313.sh finds one that runs, else builds
+# Debian 13's python3.13, which needs a compiler, dpkg-source and the headers of the
+# libraries pip and bpy need from Python (ssl, zlib, ffi, bz2, lzma, sqlite).
+if ! "$(dirname "$0")/python313.sh" --find-only >/dev/null 2>&1; then
+  build_packages=(build-essential dpkg-dev libssl-dev zlib1g-dev libffi-dev libbz2-dev
+    liblzma-dev libsqlite3-dev libreadline-dev libncurses-dev uuid-dev)
+  absent=()
+  for package in "${build_packages[@]}"; do
+    dpkg -s "$package" >/dev/null 2>&1 || absent+=("$package")
+  done
+  if [ ${#absent[@]} -gt 0 ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+      echo "No Python 3.13 here; building one needs ${absent[*]}: installing with apt-get ..." >&2
+      apt-get update -qq
+      DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${absent[@]}"
+    else
+      echo "No Python 3.13 here (Blender 5.3's bpy needs it). Install one, set" \
+           "PYTHON313=/path/to/python3.13, or install ${absent[*]} so make can build it." >&2
+      exit 1
+    fi
+  fi
+fi
 missing=()
 for lib in libEGL.so.1 libGL.so.1 libX11.so.6 libXi.so.6 libXxf86vm.so.1 libXfixes.so.3 \
            libXrender.so.1 libxkbcommon.so.0 libSM.so.6; do
