@@ -12,6 +12,7 @@ import zipfile
 
 import pytest
 
+from .bridge_record import record_take
 from .conftest import REPO
 from .ports import private_emulated_studio
 
@@ -30,11 +31,16 @@ def _tool(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def test_manifest_fields():
+def test_manifest_fields(bpy):
     manifest = tomllib.loads((REPO / "blender_manifest.toml").read_text())
     assert manifest["schema_version"] == "1.0.0"
     assert manifest["id"] == "lucy_live" and manifest["type"] == "add-on"
     assert manifest["blender_version_min"] == "4.4.0"
+    tested = re.fullmatch(r"Tested on Blender (.+) \((\d{4}-\d\d-\d\d)\)", manifest["tags"][-1])
+    assert tested, manifest["tags"]
+    major, minor = bpy.app.version[:2]
+    assert f"{major}.{minor}" in tested[1].replace(" LTS", "").split(", "), tested[1]
+    assert (major, minor) >= tuple(int(p) for p in manifest["blender_version_min"].split(".")[:2])
     assert manifest["license"] == ["SPDX:GPL-3.0-or-later"]
     assert set(manifest["permissions"]) == {"network", "files"}
     for wheel in manifest["wheels"]:
@@ -110,6 +116,64 @@ def test_zip_installs_into_bpy_and_works(extension_zip, tmp_path):
         / f"python{sys.version_info[0]}.{sys.version_info[1]}"
     )
     assert (site / "site-packages" / "serial" / "__init__.py").is_file()
+
+
+def test_zip_installs_bakes_disables_and_uninstalls_on_this_blender(extension_zip, tmp_path):
+    """The extension's whole life on the Blender of this venv (each of ``make test``'s
+    Blenders runs it): installed from the zip, it builds Lucy, bakes a real take and saves
+    the file; disabled, its operators are gone; uninstalled, its files are gone."""
+    take = record_take(
+        "sim://calisthenics?height=1.70&seed=2&speed=max", tmp_path / "calisthenics.take", 2
+    )
+    baked = tmp_path / "baked.blend"
+    script = textwrap.dedent(
+        f"""
+        import os, sys
+        import bpy
+        print("BLENDER", bpy.app.version_string)
+        result = bpy.ops.extensions.package_install_files(
+            filepath={str(extension_zip)!r}, repo="user_default", enable_on_install=True)
+        assert result == {{"FINISHED"}}, result
+        module = "bl_ext.user_default.lucy_live"
+        assert module in bpy.context.preferences.addons
+        bpy.ops.wm.read_homefile(use_empty=True)
+        assert bpy.ops.lucy.build_rig() == {{"FINISHED"}}
+        rig = bpy.data.objects["Lucy"]
+        assert len(rig.data.bones) == 62
+        bpy.context.view_layer.objects.active = rig
+        result = bpy.ops.lucy.bake_take(
+            filepath={str(take)!r}, target="fk", fps=30, at_timecode=False, start_frame=1)
+        assert result == {{"FINISHED"}}, result
+        action = rig.animation_data.action
+        print("BAKED", action.name, len(action.slots), tuple(action.frame_range))
+        bpy.ops.wm.save_as_mainfile(filepath={str(baked)!r})
+        result = bpy.ops.preferences.addon_disable(module=module)
+        assert result == {{"FINISHED"}}, result
+        assert module not in bpy.context.preferences.addons
+        assert not hasattr(bpy.types, "LUCY_OT_build_rig")
+        repos = bpy.context.preferences.extensions.repos
+        index = next(i for i, r in enumerate(repos) if r.module == "user_default")
+        directory = os.path.join(repos[index].directory, "lucy_live")
+        assert os.path.isdir(directory), directory
+        result = bpy.ops.extensions.package_uninstall(repo_index=index, pkg_id="lucy_live")
+        assert result == {{"FINISHED"}}, result
+        assert not os.path.exists(directory), os.listdir(directory)
+        print("LIFE-OK")
+        """
+    )
+    user = tmp_path / "user"
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(user))
+    result = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=False,
+        timeout=300,
+    )
+    assert "LIFE-OK" in result.stdout, result.stdout[-3000:] + result.stderr[-3000:]
+    assert "BAKED calisthenics 1 (1.0, 61.0)" in result.stdout, result.stdout[-2000:]
+    assert baked.stat().st_size > 100_000
 
 
 # Blender's own Python has no pyserial: hide the one in this virtual environment, so that
