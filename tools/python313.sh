@@ -8,10 +8,11 @@
 #   $PYTHON313; `python3.13` on PATH (a pyenv shim fails unless 3.13 is selected, so it is
 #   tried, never trusted); the cached build below; pyenv's versions; /usr/local, /usr.
 # None found: Debian 13's (trixie) source package of python3.13, fetched with apt-get
-# through a private apt configuration (no root needed, the system's sources untouched),
+# through a private apt configuration (the system's sources and lists untouched),
 # configured with a prefix and --without-ensurepip, built with the system's compiler and
-# libraries (make -j<cores>, about 3 minutes on two), installed, then pip from the
-# registry's wheel (fetched by the pip of the Python 3.11 running the rest of `make`).
+# libraries (make -j<cores>: 7 CPU-minutes, about 4 minutes on two idle cores), installed,
+# then pip from the registry's wheel (fetched by the pip of the Python 3.11 that runs the
+# rest of `make`). Tried on 2026-12-24 on Debian 12: python3.13 3.13.5 from trixie.
 # The build is cached outside the clone, so a fresh clone on this machine reuses it:
 #   ${XDG_CACHE_HOME:-~/.cache}/lucy-live/python3.13 (delete it to build again).
 set -euo pipefail
@@ -90,7 +91,7 @@ mkdir -p "$work/obj"
   >>"$log" 2>&1 || fail "configure"
 
 cores=$(nproc 2>/dev/null || echo 2)
-step 3 "compiling with make -j$cores (about 3 minutes on two cores)"
+step 3 "compiling with make -j$cores (7 CPU-minutes: about 4 minutes on two idle cores)"
 (cd "$work/obj" && make -j"$cores") >>"$log" 2>&1 &
 build=$!
 started=$SECONDS
@@ -116,6 +117,6 @@ wheel=$(ls "$work"/pip-*.whl | head -n 1)
 step 6 "installing pip from $(basename "$wheel")"
 "$CACHE/bin/python3.13" "$wheel/pip" install --quiet --no-index "$wheel" >>"$log" 2>&1 ||
   fail "pip install from the wheel"
-rm -rf "$work/src" "$work/obj"
+rm -rf "$work/src" "$work/obj" "$work/apt"  # the log stays
 say "built $CACHE/bin/python3.13 ($("$CACHE/bin/python3.13" -c 'import sys; print(sys.version.split()[0])'))"
 echo "$CACHE/bin/python3.13"
