@@ -50,6 +50,7 @@ $(VENV45)/.installed: pyproject.toml
 # PATH, else a cached build); the venv is made without ensurepip (a build has none) and
 # gets pip from that interpreter's pip.
 $(VENV53)/.installed: pyproject.toml | $(VENV)/.installed
+	@tools/check_system.sh python3.13
 	test -x $(PY53) || { py313=$$(PIP_OF=$(CURDIR)/$(PY) tools/python313.sh) && \
 		"$$py313" -m venv --without-pip $(VENV53) && \
 		"$$py313" -m pip --python $(PY53) install --quiet "pip>=24"; }

@@ -1,16 +1,14 @@
 #!/usr/bin/env bash
 # Checks the system libraries the bpy module needs to render headless (EGL from Mesa), and
 # the one the NDI runtime needs (Avahi's client); installs them with apt-get when they are
-# missing and we are root.
+# missing and we are root. `check_system.sh python3.13` also checks what building a
+# Python 3.13 needs, where none is found (tools/python313.sh).
 set -eu
-if ! command -v python3.11 >/dev/null 2>&1 && [ -z "${PYTHON:-}" ]; then
-  echo "Lucy Live needs Python 3.11 (the version bpy 4.5 and 5.0 are built for)." >&2
-  exit 1
-fi
-# Python 3.13 for the Blender 5.3 venv: tools/python313.sh finds one that runs, else builds
-# Debian 13's python3.13, which needs a compiler, dpkg-source and the headers of the
-# libraries pip and bpy need from Python (ssl, zlib, ffi, bz2, lzma, sqlite).
-if ! "$(dirname "$0")/python313.sh" --find-only >/dev/null 2>&1; then
+# `check_system.sh python3.13` (the Blender 5.3 venv's set-up): tools/python313.sh finds a
+# Python 3.13 that runs, else builds Debian 13's python3.13, which needs a compiler,
+# dpkg-source and the headers of the libraries pip and bpy need from Python (ssl, zlib,
+# ffi, bz2, lzma, sqlite). Only that venv needs it: `make demo` does not ask.
+if [ "${1:-}" = python3.13 ] && ! "$(dirname "$0")/python313.sh" --find-only >/dev/null 2>&1; then
   build_packages=(build-essential dpkg-dev libssl-dev zlib1g-dev libffi-dev libbz2-dev
     liblzma-dev libsqlite3-dev libreadline-dev libncurses-dev uuid-dev)
   absent=()
@@ -28,6 +26,10 @@ if ! "$(dirname "$0")/python313.sh" --find-only >/dev/null 2>&1; then
       exit 1
     fi
   fi
+fi
+if ! command -v python3.11 >/dev/null 2>&1 && [ -z "${PYTHON:-}" ]; then
+  echo "Lucy Live needs Python 3.11 (the version bpy 4.5 and 5.0 are built for)." >&2
+  exit 1
 fi
 missing=()
 for lib in libEGL.so.1 libGL.so.1 libX11.so.6 libXi.so.6 libXxf86vm.so.1 libXfixes.so.3 \
