@@ -105,7 +105,9 @@ options = bake.BakeOptions(target="fk", fps=30, start_frame=1)
 bake.bake_take(sys.argv[2], rig, bpy.context.scene, options, report=lambda *a: None)
 baked = peak()
 module("addon.commands").save_blend(sys.argv[3])  # as `lucy bake` saves
-print(json.dumps({"rig": before, "baked": baked, "saved": peak()}))
+print(json.dumps({"rig": before, "baked": baked, "saved": peak()}), flush=True)
+import os
+os._exit(0)  # Blender 4.5's own exit can hang (tests/conftest.py, pytest_unconfigure)
 """
 
 
@@ -365,17 +367,24 @@ def main(argv: list[str] | None = None) -> int:
         lines += [
             f"| {args.long_seconds:g} s | {processes['long']['wall_s']:.1f} | **{peak:.2f}** |",
             "",
-            f"Goal: under 2.6 GiB for the long take: {'met' if peak < 2.6 else 'not met'}.",
+            f"Goal: under 2.6 GiB for the long take: {'met' if peak < 2.6 else 'not met'} "
+            "(set before the bake check, whose evaluation copies the action's keys).",
         ]
     lines += [
         "",
         f"Where the {(args.long_seconds or args.seconds):g} s take's memory goes (a fresh "
         "process, peak resident memory after each stage, GiB): Blender with Lucy built "
         f"{stages['rig'] / gib:.2f}; after the bake {stages['baked'] / gib:.2f}; after "
-        f"saving the .blend {stages['saved'] / gib:.2f}. `lucy bake` saves without "
-        "evaluating the scene first (`bpy.ops` runs `view_layer.update()` around every "
-        "operator, which would make the depsgraph's evaluated copy of the action: every key "
-        "a second time).",
+        f"saving the .blend {stages['saved'] / gib:.2f}. The save is Blender's public "
+        "`bpy.ops.wm.save_as_mainfile`, and `bpy.ops` evaluates the view layer around every "
+        "operator: after a bake that makes the depsgraph's copy of the new action, every "
+        "key a second time (*after saving* against *after the bake*). No public way saves "
+        "without it on Blender 4.5, 5.0 or 5.3 (`bpy.data.libraries.write` copies every "
+        "datablock too, and drops the interface; the private `_bpy.ops.call` that skipped "
+        "the evaluation is gone in 5.3). The bake check of `lucy bake` evaluates the scene "
+        "anyway, so the whole command's peak above is the same with either save; "
+        "`--no-check` pays the copy at the save. Each Blender's figures: "
+        "`docs/bench-bake-versions.md` (`bench/bake_versions.py`).",
     ]
     lines.append("")
     args.out.write_text("\n".join(lines))
