@@ -82,10 +82,11 @@ def measure(python: Path, take: Path, work: Path, bench) -> dict:
         if run["rc"] != 0:
             raise RuntimeError(f"lucy bake ({key}) failed: {run['tail']}")
         result[key] = run
+        out.unlink(missing_ok=True)  # an hour's bake is about 1.5 GB of .blend
         print(f"  lucy bake ({key}): {run['wall_s']:.1f} s, {run['peak_bytes'] / GIB:.2f} GiB")
-    result["stages"] = _json_line(
-        python, "-c", bench.STAGES, str(REPO), str(take), str(work / "stages.blend")
-    )
+    stages = work / "stages.blend"
+    result["stages"] = _json_line(python, "-c", bench.STAGES, str(REPO), str(take), str(stages))
+    stages.unlink(missing_ok=True)
     return result
 
 
@@ -94,10 +95,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=3600.0, help="take length (s)")
     parser.add_argument("--only", choices=sorted(VENVS), action="append")
     parser.add_argument("--takes", type=Path, help="keep (and reuse) the recorded take here")
+    parser.add_argument("--work", type=Path, help="scratch folder for the .blend files")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "bench-bake-versions.md")
     args = parser.parse_args(argv)
     bench = _bake_bench()
-    work = Path(tempfile.mkdtemp(prefix="lucy-bench-bake-versions-"))
+    work = args.work or Path(tempfile.mkdtemp(prefix="lucy-bench-bake-versions-"))
+    work.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("BLENDER_USER_RESOURCES", str(work / "blender-user"))
     takes = args.takes or work
     takes.mkdir(parents=True, exist_ok=True)
