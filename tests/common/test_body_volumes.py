@@ -44,7 +44,7 @@ def test_a_point_inside_goes_out_to_the_wall_along_its_radial_line_and_no_furthe
     np.testing.assert_allclose(out[:, 2], inside[:, 2])  # never along the axis
     for p, q in zip(inside, out, strict=True):
         # Same direction from the axis, on the ellipse.
-        np.testing.assert_allclose(np.cross(p[:2], q[:2]), 0.0, atol=1e-12)
+        assert p[0] * q[1] - p[1] * q[0] == pytest.approx(0.0, abs=1e-12)
         assert (q[0] / 0.10) ** 2 + (q[1] / 0.05) ** 2 == pytest.approx(1.0)
     outside = np.array([[0.2, 0.0, 0.2], [0.0, 0.0, -0.1], [0.0, 0.0, 0.45]])
     np.testing.assert_array_equal(v.push_out(outside), outside)
