@@ -54,7 +54,7 @@ SPREAD_MOTIONS = (*CONTACT_MOTIONS, "arms_spread", "arms_overhead", "calisthenic
 # knee rule and the reach drop's cap (issue 10); 131_01, 16_15, 14_32 and 14_17's claps
 # were only scored. More clips (issue 23) come from ``bench/data/mocap/clips.json``
 # (``bench/mocap_clips.py``; its SOURCES.md says why each is in its set).
-# A contact: (kind, performer joint, joint, palm landmark, landmark, fraction): the
+# A contact: (kind, the performer's wrist, the joint it nears, fraction): the
 # performer's own joint distance under ``fraction`` x stature, set once from SOURCES.md's
 # descriptions of the clips (claps: wrists < 6 cm; hand on hip and hands on knees: wrist
 # about 7 cm from the joint), never from the scores below.
@@ -62,15 +62,15 @@ SHARED_CLIPS = (
     (
         "cmu_daz/14_17.bvh",
         "score",
-        (("claps", "wrist.L", "wrist.R", "LM-palm.L", "LM-palm.R", 0.045),),
+        (("claps", "wrist.L", "wrist.R", 0.045),),
         False,
     ),
     (
         "cmu_max/131_01.bvh",
         "score",
         (
-            ("hand on hip", "wrist.L", "hip.L", "LM-palm.L", "LM-hip.L", 0.055),
-            ("hand on hip", "wrist.R", "hip.R", "LM-palm.R", "LM-hip.R", 0.055),
+            ("hand on hip", "wrist.L", "hip.L", 0.055),
+            ("hand on hip", "wrist.R", "hip.R", 0.055),
         ),
         True,
     ),
@@ -78,8 +78,8 @@ SHARED_CLIPS = (
         "cmu_daz/14_32.bvh",
         "score",
         (
-            ("hand on knee", "wrist.L", "knee.L", "LM-palm.L", "LM-knee.L", 0.055),
-            ("hand on knee", "wrist.R", "knee.R", "LM-palm.R", "LM-knee.R", 0.055),
+            ("hand on knee", "wrist.L", "knee.L", 0.055),
+            ("hand on knee", "wrist.R", "knee.R", 0.055),
         ),
         False,
     ),
@@ -91,7 +91,6 @@ SHARED_CLIPS = (
 )
 SCALES = (0.8, 1.0, 1.25)  # a child-sized performer, real size, a tall one (issue 23)
 BAKE_FPS = 30.0  # the scene rate `lucy bake` resamples a take to
-EPISODE_GAP_S = 0.5  # contact runs closer than this are one episode
 GOAL_CONTACT_M = 0.010  # issue 23: |Lucy's gap - the perfect copy's| within 1.0 cm
 GOAL_SLIDE_M = 0.001  # planted ankle under 1 mm per frame at 30 frames/s
 GOAL_LOWEST_M = -0.005  # no foot point more than 5 mm below the floor
@@ -256,6 +255,11 @@ HAND_CONTACTS = {"clap": "claps", "hand_on_hip": "hand on hip", "hand_on_knee": 
 WALK_KINDS = ("walk", "jog")  # kinds of bench/data/mocap/clips.json scored as walks
 
 
+def palm_of(wrist: str) -> str:
+    """The palm landmark of a performer's wrist joint (``wrist.L`` -> ``LM-palm.L``)."""
+    return f"LM-palm.{wrist[-1]}"
+
+
 def real_clip_list() -> list[RealClip]:
     """The shared clips (as they were used before) and the manifest's
     (``bench/mocap_clips.py``), in that order; a manifest episode's rows become its
@@ -265,7 +269,7 @@ def real_clip_list() -> list[RealClip]:
             relative,
             MOCAP / relative,
             split,
-            tuple(Contact(kind, a, b, palm, fraction) for kind, a, b, palm, _lm, fraction in pairs),
+            tuple(Contact(kind, a, b, palm_of(a), fraction) for kind, a, b, fraction in pairs),
             walk,
         )
         for relative, split, pairs, walk in SHARED_CLIPS
@@ -282,7 +286,7 @@ def real_clip_list() -> list[RealClip]:
             span = (frames[0] / performer.rate_hz, frames[-1] / performer.rate_hz)
             joint, touched = episode.joints
             kind = HAND_CONTACTS[episode.kind]
-            contacts.append(Contact(kind, joint, touched, f"LM-palm.{joint[-1]}", None, (span,)))
+            contacts.append(Contact(kind, joint, touched, palm_of(joint), None, (span,)))
         walk = any(kind.startswith(WALK_KINDS) for kind in clip.kinds)
         label = f"bench/data/mocap/{clip.path}"
         clips.append(RealClip(label, clip.file, clip.set, tuple(contacts), walk))
