@@ -572,7 +572,10 @@ def real_clips(lucy) -> list[str]:
         "### Self-penetration: how deep a hand or forearm goes inside Lucy's body (cm)",
         "",
         "Lucy's ribcage, lumbar spine, pelvis and femurs as elliptic cylinders fitted to "
-        "her bone meshes (`common/body_volumes.fit_body_volume`, 90th percentile of the mesh); "
+        "her bone meshes, their semi-axes following each part's profile at up to eight "
+        "stations (`common/body_volumes.fit_body_volume`, 90th percentile of each slice of "
+        "the mesh; until stop 29 one cylinder per part, as wide as the widest slice all "
+        "along, which counted the air beside Lucy's narrow pelvic floor as pelvis); "
         "the depth of the deepest palm, wrist or forearm-axis point inside any of them "
         "(`quality/metrics.penetration_depths`), at the clip's contact frames and "
         f"everywhere else, with the share of frames deeper than {cm(PENETRATION_SHOWN_M)} cm. "

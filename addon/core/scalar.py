@@ -116,15 +116,30 @@ def unsoftened_distance(distance: float, total: float, softness: float, weight: 
     return distance + weight * (asked - distance)
 
 
-def push_out_of_volume(point: Vector, start, axis, length: float, basis, radii) -> Vector:
+def semi_axes_at(along: float, stations, radii) -> tuple[float, float]:
+    """Float twin of :meth:`...common.body_volumes.BodyVolume.semi_axes` at one position
+    ``along`` (metres): ``radii`` one (a, b) pair per increasing station, linear between
+    stations and held beyond them (as ``numpy.interp``)."""
+    if along <= stations[0]:
+        return radii[0]
+    for i in range(1, len(stations)):
+        if along < stations[i]:
+            t = (along - stations[i - 1]) / (stations[i] - stations[i - 1])
+            (a0, b0), (a1, b1) = radii[i - 1], radii[i]
+            return a0 + t * (a1 - a0), b0 + t * (b1 - b0)
+    return radii[-1]
+
+
+def push_out_of_volume(point: Vector, start, axis, length: float, basis, stations, radii) -> Vector:
     """Float twin of :meth:`...common.body_volumes.BodyVolume.push_out` for one point
-    (metres, the volume's frame): the volume given by its fields (``basis`` two rows)."""
+    (metres, the volume's frame): the volume given by its fields (``basis`` two rows,
+    ``radii`` one (a, b) pair per station)."""
     rel = sub(point, start)
     along = dot(rel, axis)
     if not 0.0 < along < length:
         return point
     a, b = dot(rel, basis[0]), dot(rel, basis[1])
-    ra, rb = radii
+    ra, rb = semi_axes_at(along, stations, radii)
     radial = math.hypot(a, b)
     rho = math.hypot(a / ra, b / rb)
     wall = radial / rho if rho > 1e-9 else min(ra, rb)

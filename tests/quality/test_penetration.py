@@ -39,7 +39,9 @@ def _pose(lucy, rotation=(1.0, 0.0, 0.0, 0.0)):
 def test_a_volume_spans_its_mesh_along_the_bone_with_its_two_semi_axes():
     mesh = _cylinder_mesh(np.array([0.0, 0.0, 1.0]), (0.10, 0.05), 0.40)
     volume = fit_body_volume("chest", mesh, (0, 0, 0.9), (0, 0, 1.1), (1, 0, 0), percentile=100.0)
-    np.testing.assert_allclose(volume.radii, (0.10, 0.05), atol=1e-9)
+    np.testing.assert_allclose(
+        volume.radii, np.broadcast_to((0.10, 0.05), volume.radii.shape), atol=1e-9
+    )
     assert volume.length == pytest.approx(0.40)
     np.testing.assert_allclose(volume.start, (0.0, 0.0, 0.8), atol=1e-9)
     with pytest.raises(ValueError, match=r"'chest'.*no vertices"):

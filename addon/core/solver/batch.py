@@ -331,9 +331,8 @@ def solve_arms(
     opts = plan.options
     chest, hand_q = seg_q[:, NECK], seg_q[:, HAND_L : HAND_L + 2]
     palm_targets = char_neck[:, None] + quat.rotate(chest[:, None], mapped_hands)
-    touching = np.zeros(palm_targets.shape[:2])
     if opts.refine_contacts:
-        palm_targets, touching = refine_contacts(
+        palm_targets = refine_contacts(
             plan,
             palm_targets,
             palms,
@@ -348,7 +347,7 @@ def solve_arms(
         )
     if opts.keep_out_of_body:
         palm_targets = keep_out_of_body(
-            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
+            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
         )
     wrist_targets = palm_targets - quat.rotate(hand_q, plan.palm_offsets)
     shoulders = char_neck[:, None] + quat.rotate(
@@ -465,17 +464,16 @@ def character_landmarks(plan: SolverPlan, rows, spine_q, hips, char_neck, legs, 
 
 
 def keep_out_of_body(
-    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
+    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
 ):
     """The palm targets (N, 2, 3) moved out of the character's body volumes
     (:attr:`.plan.SolverPlan.body_volumes`, riding the solved hips, chest and thighs):
     for each volume in turn, the palm and its wrist are each pushed out to the wall along
     their radial line (:meth:`...common.body_volumes.BodyVolume.push_out`) and the
     larger push moves the palm target, so the hand comes out whole. A hand outside every
-    volume keeps its target exactly. The push fades with ``touching`` (N, 2), the touch's
-    pull of :func:`refine_contacts`: a touch puts the palm by the mesh's own landmark,
-    which a volume fitted to the mesh's extent would push past (a hand on Lucy's hip
-    joint lies inside her pelvis's cylinder)."""
+    volume keeps its target exactly. A touch is pushed too: a hand on the hip rests on
+    the hip, not in it (the volumes follow the mesh's profile, so the push stops at the
+    bone's surface; a plain cylinder as wide as the iliac crests had to spare touches)."""
     if not plan.body_volumes:
         return palm_targets
     rows = np.arange(len(palm_targets))
@@ -491,7 +489,7 @@ def keep_out_of_body(
         larger = np.einsum("npi,npi->np", wrist_push, wrist_push) > np.einsum(
             "npi,npi->np", palm_push, palm_push
         )
-        push = np.where(larger[..., None], wrist_push, palm_push) * (1.0 - touching[..., None])
+        push = np.where(larger[..., None], wrist_push, palm_push)
         targets = targets + quat.rotate(r, push)
     return targets
 
@@ -563,10 +561,9 @@ def refine_contacts(
 ):
     """Draw each palm target towards the character's landmark the performer touches (a
     joint anchor: the wrist towards the joint, the palm following with the hand), then
-    the palms towards each other. Returns (targets (N, 2, 3), the touch's pull (N, 2) in
-    [0, 1]: how much each palm is placed by a landmark of the body)."""
+    the palms towards each other: the targets (N, 2, 3)."""
     if len(plan.touch_perf_seg) == 0:
-        return targets, np.zeros(targets.shape[:2])
+        return targets
     perf_lm = performer_landmarks(plan, seg_q, points)
     from_wrist = plan.touch_from_wrist[None, :, None, None]
     wrists = points[:, HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
@@ -580,7 +577,7 @@ def refine_contacts(
     targets = draw_to_landmarks(
         plan, targets, gap, distance, strength, hand_q, spine_q, hips, char_neck, legs, leg_rot
     )
-    return palm_to_palm(plan, targets, palms), strength
+    return palm_to_palm(plan, targets, palms)
 
 
 def solve_naive(

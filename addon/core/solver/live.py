@@ -441,32 +441,32 @@ def character_landmarks(plan: SolverPlan, spine_q, hips, char_neck, legs, leg_ro
 
 
 def keep_out_of_body(
-    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
+    plan: SolverPlan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
 ):
     """Float twin of :func:`.batch.keep_out_of_body`: the two palm targets moved out of
-    the character's body volumes, palm or wrist, whichever needs the larger push, faded
-    by the two palms' touch pulls ``touching``."""
+    the character's body volumes, palm or wrist, whichever needs the larger push."""
     live = plan.live
     if not live.body_volumes:
         return palm_targets
     origin, q = touch_slot_frames(plan, spine_q, hips, char_neck, legs, leg_rot)
     from_wrist = [rot.quat_rotate(hand_q[i], live.palm_offsets[i]) for i in (0, 1)]
     targets = list(palm_targets)
-    for slot, start, axis, length, basis, radii in live.body_volumes:
+    for slot, start, axis, length, basis, stations, radii in live.body_volumes:
         o, r = origin[slot], q[slot]
         for i in (0, 1):
             palm = rot.quat_rotate_inverse(r, s.sub(targets[i], o))
             wrist = rot.quat_rotate_inverse(r, s.sub(s.sub(targets[i], from_wrist[i]), o))
-            palm_push = s.sub(s.push_out_of_volume(palm, start, axis, length, basis, radii), palm)
+            palm_push = s.sub(
+                s.push_out_of_volume(palm, start, axis, length, basis, stations, radii), palm
+            )
             wrist_push = s.sub(
-                s.push_out_of_volume(wrist, start, axis, length, basis, radii), wrist
+                s.push_out_of_volume(wrist, start, axis, length, basis, stations, radii), wrist
             )
             push = (
                 wrist_push
                 if s.dot(wrist_push, wrist_push) > s.dot(palm_push, palm_push)
                 else palm_push
             )
-            push = s.scale(push, 1.0 - touching[i])
             targets[i] = s.add(targets[i], rot.quat_rotate(r, push))
     return targets
 
@@ -540,11 +540,10 @@ def refine_contacts(
     legs,
     leg_rot,
 ):
-    """Float twin of :func:`.batch.refine_contacts` for one frame: (targets, the two
-    palms' touch pulls)."""
+    """Float twin of :func:`.batch.refine_contacts` for one frame: the two targets."""
     live = plan.live
     if not live.touch_perf_seg:
-        return targets, [0.0, 0.0]
+        return targets
     perf_lm = performer_landmarks(plan, seg_q, points)
     # A joint anchor is referenced from the wrist (see the batch twin).
     wrists = points[HAND_L : HAND_L + 2]  # the palms' wrists (not filtered either)
@@ -573,7 +572,7 @@ def refine_contacts(
         legs,
         leg_rot,
     )
-    return palm_to_palm(plan, targets, palms), strengths
+    return palm_to_palm(plan, targets, palms)
 
 
 def solve_arms(
@@ -584,9 +583,8 @@ def solve_arms(
     live, opts = plan.live, plan.options
     chest, hand_q = seg_q[NECK], seg_q[HAND_L : HAND_L + 2]
     palm_targets = [s.add(char_neck, rot.quat_rotate(chest, mapped_hands[i])) for i in (0, 1)]
-    touching = [0.0, 0.0]
     if opts.refine_contacts:
-        palm_targets, touching = refine_contacts(
+        palm_targets = refine_contacts(
             plan,
             palm_targets,
             palms,
@@ -601,7 +599,7 @@ def solve_arms(
         )
     if opts.keep_out_of_body:
         palm_targets = keep_out_of_body(
-            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot, touching
+            plan, palm_targets, hand_q, spine_q, hips, char_neck, legs, leg_rot
         )
     wrists = [
         s.sub(palm_targets[i], rot.quat_rotate(hand_q[i], live.palm_offsets[i])) for i in (0, 1)

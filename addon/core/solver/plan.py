@@ -250,8 +250,11 @@ class LivePlan:
     limb_fk: tuple[ForwardStep, ...]
     """Forward kinematics of :attr:`limb_chains` and the bones between them and the hips."""
     # The body the palms are kept out of (:attr:`SolverPlan.body_volumes` as floats).
-    body_volumes: tuple[tuple[int, Vector, Vector, float, tuple[Vector, Vector], Vector], ...]
-    """(touch slot, start from the bone's head, axis, length, basis rows, radii) each."""
+    body_volumes: tuple[
+        tuple[int, Vector, Vector, float, tuple[Vector, Vector], tuple[float, ...], tuple], ...
+    ]
+    """(touch slot, start from the bone's head, axis, length, basis rows, stations, radii:
+    one (a, b) pair per station) each."""
 
 
 def _rest_floats(limb) -> RestLimbFloats:
@@ -684,7 +687,8 @@ def _live_plan(f: dict) -> LivePlan:
                 tuple(v.axis.tolist()),
                 float(v.length),
                 (tuple(v.basis[0].tolist()), tuple(v.basis[1].tolist())),
-                tuple(v.radii.tolist()),
+                tuple(v.stations.tolist()),
+                tuple(map(tuple, v.radii.tolist())),
             )
             for slot, v in f["body_volumes"]
         ),

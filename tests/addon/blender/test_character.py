@@ -74,4 +74,6 @@ def test_lucy_rig_carries_the_body_her_bone_meshes_give(bpy, lucy_rig, ext_modul
         np.testing.assert_allclose(got.start, want.start, atol=1e-4)
         assert got.length == pytest.approx(want.length, abs=1e-4)
     chest = from_rig.body_volumes[2]
-    assert 0.05 < chest.radii.min() < chest.radii.max() < 0.12  # a ribcage, wider than deep
+    widest = chest.radii.max(axis=0)  # (across, front-back) at the widest stations
+    assert 0.05 < widest[1] < widest[0] < 0.12  # a ribcage, wider than deep
+    assert chest.radii[-1, 0] < chest.radii[0, 0]  # narrower at the top than at the bottom

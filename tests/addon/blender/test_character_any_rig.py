@@ -180,6 +180,6 @@ def test_a_skinned_mesh_gives_each_body_part_the_vertices_its_bones_weigh_most(
     character = adapter.character_from_armature(arm)
     volumes = {v.bone: v for v in character.body_volumes}
     assert set(volumes) == {hips_bone, thigh_bone}
-    assert volumes[hips_bone].radii[0] == pytest.approx(0.15, abs=0.01)  # half the width
-    assert volumes[hips_bone].radii[1] == pytest.approx(0.10, abs=0.01)  # half the depth
-    assert max(volumes[thigh_bone].radii) == pytest.approx(0.06, abs=0.01)
+    assert volumes[hips_bone].radii[:, 0].max() == pytest.approx(0.15, abs=0.01)  # half width
+    assert volumes[hips_bone].radii[:, 1].max() == pytest.approx(0.10, abs=0.01)  # half depth
+    assert volumes[thigh_bone].radii.max() == pytest.approx(0.06, abs=0.01)

@@ -493,9 +493,24 @@ def check_push_out_of_volume(f: Frame):
                 tuple(volume.axis),
                 volume.length,
                 tuple(map(tuple, volume.basis)),
-                tuple(volume.radii),
+                tuple(volume.stations),
+                tuple(map(tuple, volume.radii)),
             )
             close(got, wanted)
+
+
+def check_semi_axes_at(f: Frame):
+    for _slot, volume in f.plan.body_volumes:
+        stations = tuple(volume.stations)
+        # Before, between, on and past the stations.
+        alongs = np.concatenate(
+            (RNG.uniform(stations[0] - 0.05, stations[-1] + 0.05, 6), volume.stations)
+        )
+        want = volume.semi_axes(alongs)
+        for along, wanted in zip(alongs, want, strict=True):
+            close(
+                scalar.semi_axes_at(float(along), stations, tuple(map(tuple, volume.radii))), wanted
+            )
 
 
 def check_keep_out_of_body(f: Frame):
@@ -513,11 +528,8 @@ def check_keep_out_of_body(f: Frame):
         )
     )[None]
     hand_q = f.seg_q[:, HAND_L : HAND_L + 2]
-    touching = np.array([[0.0, RNG.uniform()]])  # the inside palm touches nothing
-    want = batch.keep_out_of_body(f.plan, targets, hand_q, *args, touching)
+    want = batch.keep_out_of_body(f.plan, targets, hand_q, *args)
     assert np.linalg.norm(want[0, 0] - targets[0, 0]) > 1e-4  # the inside palm was pushed
-    held = batch.keep_out_of_body(f.plan, targets, hand_q, *args, np.ones((1, 2)))
-    np.testing.assert_array_equal(held, targets)  # a full touch is placed by its landmark
     got = live.keep_out_of_body(
         f.plan,
         floats(targets[0]),
@@ -527,7 +539,6 @@ def check_keep_out_of_body(f: Frame):
         tuple(f.legs_neck[0]),
         limb_floats(f.legs),
         _leg_rot_floats(f),
-        floats(touching[0]),
     )
     close(got, want[0])
 
@@ -609,10 +620,9 @@ def _hand_inputs(f: Frame):
 def check_refine_contacts(f: Frame):
     targets = f.palms + RNG.normal(size=(1, 2, 3)) * 0.05
     live_args, batch_args = _hand_inputs(f)
-    got, got_pull = live.refine_contacts(f.plan, floats(targets[0]), *live_args)
-    want, want_pull = batch.refine_contacts(f.plan, targets, *batch_args)
+    got = live.refine_contacts(f.plan, floats(targets[0]), *live_args)
+    want = batch.refine_contacts(f.plan, targets, *batch_args)
     close(got, want[0])
-    close(got_pull, want_pull[0])
 
 
 def check_solve_arms(f: Frame):
@@ -748,6 +758,7 @@ TWINS = [
     (scalar.strain_to_curl, fingers.strain_to_curl, check_strain_to_curl),
     (scalar.soft_reach, ik.soft_reach, check_soft_reach),
     (scalar.unsoftened_distance, ik.unsoftened_distance, check_unsoftened_distance),
+    (scalar.semi_axes_at, BodyVolume.semi_axes, check_semi_axes_at),
     (scalar.push_out_of_volume, BodyVolume.push_out, check_push_out_of_volume),
     (scalar.two_bone_ik, ik.two_bone_ik, check_two_bone_ik),
     (scalar.limb_rotations, ik.limb_rotations, check_scalar_limb_rotations),
