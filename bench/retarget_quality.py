@@ -522,9 +522,14 @@ def real_clips(lucy) -> list[str]:
         "14_17's walking, issue 10; the new clips marked tune); `score` clips were never "
         "used to choose anything, and only they decide a goal. Issue 23's one constant, "
         "the touch's full-pull zone (`contact_full_within` 0.5), was chosen on 14_29's "
-        "hands on hips and the tune clips' palm accelerations before a score clip ran; "
-        "the fading of the body push under a touch came after that constant made 131_01 "
-        "(score) worse, and was checked on 14_29. Lucy is driven with the body volumes "
+        "hands on hips and the tune clips' palm accelerations before a score clip ran. "
+        "At stop 29 the body push spared touches (it faded with the touch's pull), a rule "
+        "made after that constant made 131_01 (score) worse against the plain-cylinder "
+        "volumes; with volumes that follow each part's profile (their station count chosen "
+        "on the mesh geometry alone), pushing touches too was chosen on 14_29 (2.7 -> 0.1 "
+        "cm inside the pelvis at its contacts, joint gap 0.5 -> 0.7 cm), and a variant that "
+        "turns the hand about its wrist instead of moving it was rejected there (0.3 cm "
+        "inside, joint gap 0.9 cm). Lucy is driven with the body volumes "
         "her bone meshes give, as her rig in Blender does. The takes held out for "
         "independent checks (CMU 14_19, 14_30, 14_04, 131_02, 131_03, 05_01) are not here.",
         "",
