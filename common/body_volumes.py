@@ -130,8 +130,9 @@ def fit_body_volume(
     bone's direction through the vertices' centroid and spans them along it (both ends
     at ``percentile``). The vertices, by their position along the axis, are cut into up
     to :data:`PROFILE_STATIONS` slices of about equal count (about
-    :data:`MIN_SLICE_VERTICES` or more each); a slice's station is its median position along the axis and its semi-axes,
-    along X and along the third axis, are at ``percentile`` of its distances. Raises
+    :data:`MIN_SLICE_VERTICES` or more each); a slice's station is its median position
+    along the axis and its semi-axes, along X and along the third axis, are at
+    ``percentile`` of its distances. Raises
     ``ValueError`` naming the bone for a part without vertices or a bone without length."""
     vertices = np.asarray(vertices, dtype=float).reshape(-1, 3)
     if len(vertices) == 0:
