@@ -75,7 +75,7 @@ class RetargetOptions:
     # (the push faded with the touch's pull) while the volumes were plain cylinders: one
     # as wide as Lucy's iliac crests held her hip joints. With volumes that follow the
     # mesh's profile, pushing touches too was chosen on the tune clip 14_29 (hand on hip:
-    # 2.7 -> 0.0 cm inside the pelvis at its contacts, joint gap 0.5 -> 0.7 cm).
+    # 2.7 -> 0.1 cm inside the pelvis at its contacts, joint gap 0.5 -> 0.7 cm).
     keep_out_of_body: bool = True
     position_filter: OneEuroParams | None = field(default_factory=OneEuroParams)
     twist_filter: OneEuroParams | None = field(
