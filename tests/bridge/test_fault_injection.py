@@ -478,13 +478,17 @@ url = "freed+udp://127.0.0.1:{freed_port}"
     ]
     bridge.start()
     try:
+        vmc_runner, camera_runner = bridge.runners
+        deadline = time.monotonic() + 20
+        # Each runner binds its port on its own thread: a datagram sent before is lost.
+        while not (vmc_runner.state.connected and camera_runner.state.connected):
+            assert time.monotonic() < deadline, "the device ports were never bound"
+            bridge.wait(0.01)
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
             for datagram in hostile:
                 sender.sendto(datagram, ("127.0.0.1", vmc_port))
                 sender.sendto(datagram, ("127.0.0.1", freed_port))
             sender.sendto(d1 * 50, ("127.0.0.1", freed_port))
-        vmc_runner, camera_runner = bridge.runners
-        deadline = time.monotonic() + 20
         while vmc_runner.reader.stats.bytes_seen < sum(len(d) for d in hostile):
             assert time.monotonic() < deadline, "datagrams did not arrive"
             bridge.wait(0.05)

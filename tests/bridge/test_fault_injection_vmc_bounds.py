@@ -60,12 +60,16 @@ url = "vmc+udp://127.0.0.1:{vmc_port}"
     bridge.on_frame.append(frames.append)
     bridge.start()
     try:
+        runner = bridge.runners[0]
+        deadline = time.monotonic() + 20
+        # The runner binds its port on its own thread: a datagram sent before is lost.
+        while not runner.state.connected:
+            assert time.monotonic() < deadline, "the VMC port was never bound"
+            bridge.wait(0.01)
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
             for datagram in datagrams:
                 sender.sendto(datagram, ("127.0.0.1", vmc_port))
                 time.sleep(0.025)  # a sender's own frame rate (the bridge merges faster)
-        runner = bridge.runners[0]
-        deadline = time.monotonic() + 20
         while runner.reader.stats.bytes_seen < sum(len(d) for d in datagrams):
             assert time.monotonic() < deadline, "datagrams did not arrive"
             bridge.wait(0.05)
