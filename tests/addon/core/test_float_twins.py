@@ -450,33 +450,31 @@ def _leg_rot_floats(f: Frame):
     return floats(f.leg_rot[0][0]), floats(f.leg_rot[1][0])
 
 
-def check_character_landmarks(f: Frame):
-    got = live.character_landmarks(
-        f.plan,
+def _body_args(f: Frame):
+    """(live, batch) arguments after the plan of the functions that follow the solved
+    body (spine, hips, neck, legs): floats of frame 0, and row 0 of the arrays."""
+    live_args = (
         floats(f.spine_q[0]),
         tuple(f.legs_hips[0]),
         tuple(f.legs_neck[0]),
         limb_floats(f.legs),
         _leg_rot_floats(f),
     )
-    want = batch.character_landmarks(
-        f.plan, np.array([0]), f.spine_q, f.legs_hips, f.legs_neck, f.legs, f.leg_rot
-    )
+    batch_args = (np.array([0]), f.spine_q, f.legs_hips, f.legs_neck, f.legs, f.leg_rot)
+    return live_args, batch_args
+
+
+def check_character_landmarks(f: Frame):
+    live_args, batch_args = _body_args(f)
+    got = live.character_landmarks(f.plan, *live_args)
+    want = batch.character_landmarks(f.plan, *batch_args)
     close(got, want[0])
 
 
 def check_touch_slot_frames(f: Frame):
-    got = live.touch_slot_frames(
-        f.plan,
-        floats(f.spine_q[0]),
-        tuple(f.legs_hips[0]),
-        tuple(f.legs_neck[0]),
-        limb_floats(f.legs),
-        _leg_rot_floats(f),
-    )
-    origin, q = batch.touch_slot_frames(
-        f.plan, np.array([0]), f.spine_q, f.legs_hips, f.legs_neck, f.legs, f.leg_rot
-    )
+    live_args, batch_args = _body_args(f)
+    got = live.touch_slot_frames(f.plan, *live_args)
+    origin, q = batch.touch_slot_frames(f.plan, *batch_args)
     close(got[0], origin[0])
     close(got[1], q[0])
 
