@@ -2,8 +2,9 @@
 
 The core's :class:`~..core.calibration.CalibrationSession` finds each step's hold and
 makes the profile; the wizard here adds a countdown before each step (seconds, for the
-performer to get into the pose), feeds it every new body frame once, as it arrived, and
-keeps the message the panel shows. No bpy: it reads the receiver only.
+performer to get into the pose), feeds it every new body frame once, as it arrived (all
+those since the last tick, however slow the tick), and keeps the message the panel
+shows. No bpy: it reads the receiver only.
 """
 
 from __future__ import annotations
@@ -28,7 +29,11 @@ class CalibrationWizard:
     countdown_until: float = 0.0  # time.monotonic() seconds
     status: SessionStatus | None = None
     message: str = ""
-    last_sequence: int | None = None  # the last frame fed
+    # The capture time (ns, bridge clock) of the last frame fed, None before the first.
+    last_capture_ns: int | None = None
+    # A countdown was started: when it ends, feeding resumes from the newest frame (the
+    # frames of the countdown, the performer getting into the pose, are never fed).
+    resume_at_newest: bool = True
 
     @classmethod
     def begin(
@@ -37,8 +42,12 @@ class CalibrationWizard:
         """A wizard at its first step, counting down from ``countdown_s``; each step is
         captured when the performer holds still for ``hold_s`` seconds."""
         wizard = cls(CalibrationSession(height_guess=height_guess_m, hold_s=hold_s), countdown_s)
-        wizard.countdown_until = time.monotonic() + countdown_s
+        wizard._count_down()
         return wizard
+
+    def _count_down(self) -> None:
+        self.countdown_until = time.monotonic() + self.countdown_s
+        self.resume_at_newest = self.resume_at_newest or self.countdown_s > 0.0
 
     def countdown_left(self) -> float:
         return max(0.0, self.countdown_until - time.monotonic())
@@ -46,30 +55,47 @@ class CalibrationWizard:
     def redo(self, name: str | None = None) -> None:
         """Perform ``name`` (default: the last captured step) again, and those after it."""
         self.session.redo(name)
-        self.countdown_until = time.monotonic() + self.countdown_s
+        self._count_down()
 
-    def feed_newest(self, receiver: LiveReceiver, performer: int = 0) -> PerformerProfile | None:
-        """Feed ``performer``'s newest body frame (after the countdown, each frame once) and return
-        the calibrated profile when that frame captured the last step (None before, and
-        when the profile cannot be made: :attr:`message` names the step to redo)."""
+    def feed_new_frames(
+        self, receiver: LiveReceiver, performer: int = 0
+    ) -> PerformerProfile | None:
+        """Feed ``performer``'s body frames that arrived since the last call, each once and
+        oldest first (after the countdown), and return the calibrated profile when one of
+        them captured the last step (None before, and when the profile cannot be made:
+        :attr:`message` names the step to redo).
+
+        Every frame, not the newest of each call: a hold is timed on capture times, and a
+        tick slowed by a loaded machine (a render, a busy CPU) would otherwise judge it on
+        a frame or two a second and miss a pose held for the whole hold. A capture ends
+        the call; the frames after it wait for the next step (and its countdown)."""
         if self.countdown_left() > 0.0:
             return None
-        # Every new frame once, as it arrived (not the tick's interpolation, which repeats
-        # a frame when the tick outruns the stream): holds are timed on capture times.
-        frame = receiver.newest_of(performer)
-        if frame is None or frame.sequence == self.last_sequence:
+        if self.resume_at_newest:
+            newest = receiver.newest_of(performer)
+            if newest is None:
+                return None
+            self.resume_at_newest = False
+            self.last_capture_ns = newest.capture_time_ns - 1  # the newest is fed
+        # The frames as they arrived (not the tick's interpolation, which repeats a frame
+        # when the tick outruns the stream); a late frame older than the last fed is left.
+        status = None
+        for frame in receiver.frames_of_after(performer, self.last_capture_ns):
+            self.last_capture_ns = frame.capture_time_ns
+            sample = interpolate_frames(frame, frame, 0.0, frame.capture_time_ns)
+            samples = sample.to_sensor_samples()
+            if not sample.strain_valid:  # no gauges (their zeros are no reading)
+                samples = replace(samples, strain=np.zeros((1, 0)))
+            status = self.session.feed(samples)
+            if status.rejected:
+                self.message = f"that pose is not {status.step.name}: {status.step.instruction}"
+            if status.captured:
+                break
+        if status is None:
             return None
-        self.last_sequence = frame.sequence
-        sample = interpolate_frames(frame, frame, 0.0, frame.capture_time_ns)
-        samples = sample.to_sensor_samples()
-        if not sample.strain_valid:  # no gauges (their zeros are no reading)
-            samples = replace(samples, strain=np.zeros((1, 0)))
-        status = self.session.feed(samples)
         self.status = status
-        if status.rejected:
-            self.message = f"that pose is not {status.step.name}: {status.step.instruction}"
         if status.captured:
-            self.countdown_until = time.monotonic() + self.countdown_s
+            self._count_down()
             self.message = f"captured {status.captured_step}"
         if not (self.session.done and status.captured):  # the last step: once, not every tick
             return None

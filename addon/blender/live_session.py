@@ -497,12 +497,12 @@ class LiveSession:
         self.calibration = None
 
     def _calibrate(self, scene: bpy.types.Scene) -> None:
-        """Feed the calibration the newest body frame of its performer; on its last step,
+        """Feed the calibration its performer's new body frames; on its last step,
         the new profile drives that performer's character (the first character's is kept
         in the .blend too) and the wizard closes."""
         wizard = self.calibration
         performer = self.calibration_performer
-        profile = wizard.feed_newest(self.receiver, performer)
+        profile = wizard.feed_new_frames(self.receiver, performer)
         if profile is None:
             return
         character = self.character_for(performer)

@@ -521,6 +521,15 @@ class LiveReceiver:
             ring = self._rings.get(performer)
             return None if ring is None else ring.newest
 
+    def frames_of_after(self, performer: int, capture_time_ns: int | None) -> list[wire.Frame]:
+        """``performer``'s frames held that were captured after ``capture_time_ns`` (ns,
+        the bridge's capture clock; None: all held, at most the ring's two seconds),
+        oldest first (do not modify them): what a consumer that must see every frame
+        reads, however seldom it is called."""
+        with self._lock:
+            ring = self._rings.get(performer)
+            return [] if ring is None else ring.captured_after(capture_time_ns)
+
     def studio_span(self, performer: int = 0) -> tuple[int, int] | None:
         """(oldest, newest) studio times (ns since the Unix epoch) of ``performer``'s frames
         held, or None without any (or without studio times: a v1 bridge)."""

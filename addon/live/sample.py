@@ -348,6 +348,13 @@ class FrameRing:
             del self._studios[:drop]
             del self._frames[:drop]
 
+    def captured_after(self, capture_time_ns: int | None) -> list[wire.Frame]:
+        """The frames held that were captured after ``capture_time_ns`` (ns, the bridge's
+        capture clock; None: every frame held), oldest first."""
+        if capture_time_ns is None:
+            return list(self._frames)
+        return self._frames[bisect.bisect_right(self._captures, capture_time_ns) :]
+
     def bracket(self, capture_time_ns: int) -> Bracket | None:
         """(before, after, fraction, clamped) for a capture time, or None when empty.
 

@@ -63,8 +63,9 @@ def _start(bpy, tmp_path, live, seconds: float):
     return session, process
 
 
-def _run_wizard(live, session, process, *, timeout_s: float, on_capture=None):
-    """Tick until the wizard is done; the captured steps in order, with their times."""
+def _run_wizard(live, session, process, *, timeout_s: float, on_capture=None, tick_s=1 / 120):
+    """Tick every ``tick_s`` seconds until the wizard is done; the captured steps in
+    order, with their times."""
     wizard = session.calibration
     captured: list[tuple[str, float]] = []
     last = None
@@ -78,7 +79,7 @@ def _run_wizard(live, session, process, *, timeout_s: float, on_capture=None):
                 captured.append((status.captured_step, time.monotonic()))
                 if on_capture is not None:
                     on_capture(status.captured_step)
-        time.sleep(1 / 120)
+        time.sleep(tick_s)
     if session.calibration is not None:
         process.kill()
         _out, err = process.communicate()
@@ -187,6 +188,27 @@ def test_the_wizard_calibrates_the_performer_on_the_live_stream(
         assert again.height == pytest.approx(profile.height, abs=1e-9)
     finally:
         live.stop_session()
+
+
+def test_a_slow_tick_still_judges_each_hold_on_every_frame(bpy, lucy_rig, tmp_path, ext_module):
+    """Ticks 0.3 s apart (a loaded operator machine): the newest frame of each tick alone
+    would give a 0.5 s pose two or three looks, too few to time a 0.35 s hold, and a
+    reference taken late, once the fists had closed; every frame since the last tick is
+    fed instead, so each step is captured in the first round, as on a quick tick."""
+    live = ext_module("addon.blender.live_session")
+    steps = ext_module("addon.core.calibration").STEP_NAMES
+    session, process = _start(bpy, tmp_path, live, seconds=3 * ROUND_S)
+    wizard = session.calibration
+    try:
+        captured = _run_wizard(live, session, process, timeout_s=2 * ROUND_S + 20, tick_s=0.3)
+        assert [name for name, _ in captured] == list(steps)
+        # Timed on the bridge's capture clock, so a loaded machine cannot blur it.
+        starts = {name: float(pose.frames.times_s[0]) for name, pose in wizard.session.held.items()}
+        assert starts[steps[-1]] - starts[steps[0]] < ROUND_S, starts
+        _assert_matches(session.profile, _true_profile(session, ext_module))
+    finally:
+        live.stop_session()
+        _stop(process)
 
 
 def test_a_step_redone_in_the_middle_is_taken_from_the_next_round(

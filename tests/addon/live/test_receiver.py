@@ -344,6 +344,13 @@ def test_two_performers_interleaved_on_one_stream_each_have_their_own_frames(rec
     assert second.positions[0, 0] == pytest.approx(13.5)
     assert (first.performer, second.performer) == (0, 1)
     assert receiver.sample_at(middle, performer=5) is None  # an id nobody sent
+    # Every frame of one performer after a capture time, oldest first, for a consumer
+    # that must see each frame once however seldom it asks (the calibration wizard).
+    after = receiver.frames_of_after(1, base + 4 * FRAME_SPACING_NS)
+    assert [f.sequence for f in after] == [11, 13, 15]
+    assert [f.sequence for f in receiver.frames_of_after(0, None)] == list(range(0, 16, 2))
+    assert receiver.frames_of_after(0, base + 7 * FRAME_SPACING_NS) == []
+    assert receiver.frames_of_after(5, None) == []
 
 
 def test_a_sample_found_by_studio_time_needs_no_shared_monotonic_clock(receiver, sender_to):

@@ -127,6 +127,10 @@ def test_ring_brackets_clamps_and_never_extrapolates():
     before, after, fraction, _ = ring.bracket(1_025)
     assert (before.sequence, after.sequence, fraction) == (2, 3, 0.5)
     assert interpolate_frames(before, after, fraction, 1_025).positions[0, 0] == 2.5
+    # The frames captured after a time, oldest first; the late one in its place.
+    assert [f.sequence for f in ring.captured_after(1_010)] == [2, 3]
+    assert [f.sequence for f in ring.captured_after(None)] == [0, 1, 2, 3]
+    assert ring.captured_after(1_030) == [] and len(ring.captured_after(0)) == 4
 
 
 def test_ring_is_bounded_by_capacity_and_by_horizon():
