@@ -65,7 +65,7 @@ def test_two_receivers_show_bit_identical_poses_for_every_timecode_both_showed(
     logs = [tmp_path / "node-a.npz", tmp_path / "node-b.npz"]
     summaries = [tmp_path / "node-a.json", tmp_path / "node-b.json"]
     nodes = [
-        _lucy_live(built_rig_file, port, log, summary, 25)
+        _lucy_live(built_rig_file, port, log, summary, 35)
         for log, summary in zip(logs, summaries, strict=True)
     ]
     bridge = None
@@ -84,7 +84,9 @@ def test_two_receivers_show_bit_identical_poses_for_every_timecode_both_showed(
                 "--config",
                 str(config),
                 "--seconds",
-                "5",
+                # 250 studio frames: on a loaded machine each node shows a fraction of
+                # them, and at least 50 must be shown by both for the check to mean much.
+                "10",
             ],
             capture_output=True,
             text=True,
@@ -92,7 +94,7 @@ def test_two_receivers_show_bit_identical_poses_for_every_timecode_both_showed(
         )
         assert bridge.returncode == 0, bridge.stderr
     finally:
-        # Each session listens 25 s from its start, then writes its summary and its log.
+        # Each session listens 35 s from its start, then writes its summary and its log.
         outputs = [node.communicate(timeout=180) for node in nodes]
     for node, (out, err) in zip(nodes, outputs, strict=True):
         assert node.returncode == 0 and summaries[0].exists() and summaries[1].exists(), (out, err)
