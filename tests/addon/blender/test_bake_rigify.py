@@ -146,8 +146,11 @@ def test_a_bridge_stream_drives_rigify_live_through_its_controls(
     bpy.context.view_layer.update()
     rest = np.array(rigify_rig.pose.bones["DEF-hand.L"].head)
     session = live.LiveSession(rigify_rig.name, port=0).start()
+    # 8 s of stream: on a loaded machine the performer's profile (the bridge's status,
+    # every 0.5 s) and the rig's first solve took up most of a 3 s stream (10 applied
+    # poses needed; 4 seen).
     process = run_one_performer_bridge(
-        tmp_path, session.receiver.port, "sim://calisthenics?height=1.70&seed=1", 3
+        tmp_path, session.receiver.port, "sim://calisthenics?height=1.70&seed=1", 8
     )
     moved = 0.0
     try:

@@ -315,8 +315,11 @@ def test_a_bridge_stream_drives_a_vrm_like_rig_live_knees_forward_sides_right(
     arm = build_armature(bpy, "vrm_like", rig)
     live = ext_module("addon.blender.live_session")
     session = live.LiveSession(arm.name, port=0).start()
+    # 8 s of stream: on a loaded machine the performer's profile (the bridge's status,
+    # every 0.5 s) and the rig's first solve took up most of a 3 s stream (10 applied
+    # poses needed; 4 seen).
     process = run_one_performer_bridge(
-        tmp_path, session.receiver.port, "sim://walk_in_place?height=1.70&seed=1", 3
+        tmp_path, session.receiver.port, "sim://walk_in_place?height=1.70&seed=1", 8
     )
 
     def head(role: str) -> np.ndarray:
