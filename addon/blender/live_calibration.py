@@ -71,10 +71,10 @@ class CalibrationWizard:
         the call; the frames after it wait for the next step (and its countdown)."""
         if self.countdown_left() > 0.0:
             return None
+        newest = receiver.newest_of(performer)
+        if newest is None:
+            return None
         if self.resume_at_newest:
-            newest = receiver.newest_of(performer)
-            if newest is None:
-                return None
             self.resume_at_newest = False
             self.last_capture_ns = newest.capture_time_ns - 1  # the newest is fed
         # The frames as they arrived (not the tick's interpolation, which repeats a frame

@@ -244,3 +244,42 @@ def test_a_step_redone_in_the_middle_is_taken_from_the_next_round(
     finally:
         live.stop_session()
         _stop(process)
+
+
+def test_the_wizard_feeds_on_from_the_last_frame_and_across_a_restarted_bridge(ext_module):
+    """Each frame is fed once, after the last one fed, by capture time: from the newest at
+    the start, then on across a bridge started again (its numbers from 0, its capture
+    clock later)."""
+    from ..live.helpers import FRAME_SPACING_NS, Sender, wait_for
+
+    receiver = ext_module("addon.live").LiveReceiver(0).start()
+    wizard = ext_module("addon.blender.live_calibration").CalibrationWizard.begin(
+        countdown_s=0.0, hold_s=30.0
+    )
+    sender = Sender(receiver.port)
+
+    def send(first: int, count: int, base_ns: int) -> None:
+        before = receiver.stats().received
+        for k in range(first, first + count):
+            sender.send_frame(k, base_ns)
+        wait_for(lambda: receiver.stats().received >= before + count, f"{count} frames")
+
+    try:
+        base = time.monotonic_ns()
+        send(0, 10, base)
+        assert wizard.feed_new_frames(receiver) is None
+        assert wizard.last_capture_ns == base + 9 * FRAME_SPACING_NS  # from the newest
+        assert wizard.feed_new_frames(receiver) is None  # nothing new: nothing fed
+        assert wizard.last_capture_ns == base + 9 * FRAME_SPACING_NS
+        send(10, 10, base)
+        wizard.feed_new_frames(receiver)
+        assert wizard.last_capture_ns == base + 19 * FRAME_SPACING_NS
+        assert wizard.status.still and wizard.status.progress > 0.0
+        restarted = base + 5_000_000_000
+        send(0, 5, restarted)
+        assert receiver.stats().restarts == 1
+        wizard.feed_new_frames(receiver)
+        assert wizard.last_capture_ns == restarted + 4 * FRAME_SPACING_NS
+    finally:
+        sender.close()
+        receiver.stop()
