@@ -193,10 +193,13 @@ def test_a_flood_of_ever_new_performer_ids_holds_at_most_max_performers_rings(re
             sequence += 1
         time.sleep(0.01)  # within the receive buffer
     total = 10 * 255
-    wait_for(lambda: receiver.stats().malformed + receiver.stats().received >= total, "all")
+    # Every frame is numbered in order, so each one counts in ``received`` (a refused one
+    # too, and in ``malformed``: both under one hold of the receiver's lock); waiting on
+    # the sum of the two passed one datagram early on a loaded machine (2389 malformed).
+    stats = wait_for(lambda: (s := receiver.stats()).received >= total and s, "all")
     assert set(receiver.performers()) == set(range(MAX_PERFORMERS))
-    assert receiver.stats().malformed == 10 * (255 - MAX_PERFORMERS)
-    assert f"more than {MAX_PERFORMERS} performers" in receiver.stats().last_error
+    assert stats.malformed == 10 * (255 - MAX_PERFORMERS)
+    assert f"more than {MAX_PERFORMERS} performers" in stats.last_error
 
 
 def _studio_frame(k: int, base: int, studio_offset_ns: int) -> wire.Frame:
