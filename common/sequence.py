@@ -54,12 +54,14 @@ class SequenceCounter:
     One datagram must not capture the stream: a frame whose number jumps further ahead
     than :data:`~.plausibility.MAX_SEQUENCE_JUMP` (or the window, if larger), or whose
     capture or send time runs more than :data:`~.plausibility.MAX_TIME_JUMP_NS` ahead
-    of the newest frame's, is :attr:`Arrival.SUSPECT`: counted in :attr:`suspect`,
-    changing nothing else. Only the one newest suspect is remembered (bounded memory
-    under a flood); when the next suspect follows it (its number 1 to the window ahead,
-    its times no earlier and at most the time jump later), the two are a real jump (a
-    bridge back after a long outage, a clock stepped) and that frame starts a new stream
-    (:attr:`Arrival.RESTART`; nothing is counted lost for the jump). So :attr:`lost`
+    of the newest frame's (or behind it, with the other time not later), is
+    :attr:`Arrival.SUSPECT`: counted in :attr:`suspect`, changing nothing else. Only the
+    one newest suspect is remembered (bounded memory under a flood); when the next
+    suspect follows it (its number 1 to the window ahead, its times no earlier and at
+    most the time jump later), the two are a real jump (a bridge back after a long
+    outage, a clock stepped, a bridge PC rebooted: its monotonic clock starts again near
+    0, so both its times are far behind the old stream's) and that frame starts a new
+    stream (:attr:`Arrival.RESTART`; nothing is counted lost for the jump). So :attr:`lost`
     grows by at most :data:`~.plausibility.MAX_SEQUENCE_JUMP` per frame.
     """
 
@@ -140,10 +142,17 @@ class SequenceCounter:
     def _jumped(self, delta: int, capture_time_ns: int, sent_time_ns: int) -> bool:
         """Whether a frame ``delta`` numbers from the newest, with these times, jumps
         beyond plausibility (see the class docstring)."""
+        capture_step = capture_time_ns - self.newest_capture_ns
+        sent_step = sent_time_ns - self.newest_sent_ns
+        # Far behind on both clocks (neither later: a later one is the restart rule's).
+        behind = max(capture_step, sent_step) <= 0 and min(capture_step, sent_step) < (
+            -MAX_TIME_JUMP_NS
+        )
         return (
             delta > self.max_jump
-            or capture_time_ns - self.newest_capture_ns > MAX_TIME_JUMP_NS
-            or sent_time_ns - self.newest_sent_ns > MAX_TIME_JUMP_NS
+            or capture_step > MAX_TIME_JUMP_NS
+            or sent_step > MAX_TIME_JUMP_NS
+            or behind
         )
 
     def _suspected(

@@ -72,6 +72,40 @@ def test_a_restart_is_seen_by_send_time_when_capture_times_ran_ahead():
     assert counter.classify(1, 6 * SPACING_NS, 2_001)[0] is Arrival.NEWEST
 
 
+def test_a_bridge_on_a_rebooted_pc_starts_a_new_stream_after_one_suspect_frame():
+    """A rebooted PC's monotonic clock starts again near 0: the new bridge's numbers and
+    both its times are behind the old stream's. Its first frame is a suspect (a lone
+    old datagram looks the same), the next one, following it, starts the new stream;
+    without this its frames counted as repeats until their numbers passed the old ones."""
+    counter = SequenceCounter()
+    uptime = 10 * 86_400 * 10**9  # the old PC had been up ten days
+    for k in range(100):
+        counter.classify(k, uptime + k * SPACING_NS, uptime + k * SPACING_NS + 1_000)
+    booted = 40 * 10**9  # the bridge starts 40 s after the reboot
+    kinds = [
+        counter.classify(k, booted + k * SPACING_NS, booted + k * SPACING_NS + 1_000)[0]
+        for k in range(5)
+    ]
+    assert kinds == [Arrival.SUSPECT, Arrival.RESTART] + [Arrival.NEWEST] * 3
+    assert (counter.suspect, counter.restarts, counter.repeated, counter.lost) == (1, 1, 0, 0)
+    assert counter.newest == 4
+
+
+def test_a_lone_datagram_far_behind_on_both_clocks_changes_nothing():
+    counter = SequenceCounter()
+    base = 10**13
+    for k in range(50):
+        counter.classify(k, base + k * SPACING_NS, base + k * SPACING_NS)
+    assert counter.classify(3, 10**9, 10**9)[0] is Arrival.SUSPECT  # an old forgery
+    assert counter.classify(50, base + 50 * SPACING_NS, base + 50 * SPACING_NS)[0] is (
+        Arrival.NEWEST
+    )
+    assert (counter.restarts, counter.in_order, counter.suspect) == (0, 51, 1)
+    # A late frame is behind by milliseconds, not by the time jump: still late.
+    counter.classify(52, base + 52 * SPACING_NS, base + 52 * SPACING_NS)
+    assert counter.classify(51, base + 51 * SPACING_NS, base + 51 * SPACING_NS)[0] is (Arrival.LATE)
+
+
 def test_too_far_back_or_before_the_first_frame_is_too_old():
     counter = SequenceCounter(window=16)
     feed(counter, [10, 11, 40])  # skips 12..39; only the last 16 stay fillable

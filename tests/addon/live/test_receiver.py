@@ -116,6 +116,23 @@ def test_a_restarted_bridge_is_a_new_stream(receiver, sender_to):
     assert sample.before_sequence == 5 and not sample.clamped  # the new stream's frame 5
 
 
+def test_a_bridge_on_a_rebooted_pc_is_a_new_stream_after_one_dropped_frame(receiver, sender_to):
+    """Its clock started again near 0: numbers and times behind the old stream's."""
+    sender = sender_to(receiver.port)
+    base = time.monotonic_ns()
+    for k in range(50):
+        sender.send_frame(k, base)
+    wait_for(arrived(receiver, 50), "the first stream")
+    rebooted = base - 3_600 * 10**9  # an hour earlier
+    for k in range(20):
+        sender.send_frame(k, rebooted)
+    stats = wait_for(arrived(receiver, 70), "the rebooted bridge's stream")
+    assert (stats.restarts, stats.malformed, stats.repeated) == (1, 1, 0)  # frame 0 dropped
+    assert stats.newest_sequence == 19 and stats.in_order == 69
+    sample = receiver.sample_at(rebooted + 5 * FRAME_SPACING_NS)
+    assert sample.before_sequence == 5 and not sample.clamped  # the new stream's frame 5
+
+
 def test_stop_joins_closes_and_frees_the_port_for_a_new_receiver():
     first = LiveReceiver(0).start()
     port = first.port
