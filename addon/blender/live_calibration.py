@@ -31,9 +31,10 @@ class CalibrationWizard:
     message: str = ""
     # The capture time (ns, bridge clock) of the last frame fed, None before the first.
     last_capture_ns: int | None = None
-    # A countdown was started: when it ends, feeding resumes from the newest frame (the
-    # frames of the countdown, the performer getting into the pose, are never fed).
-    resume_at_newest: bool = True
+    # A countdown was started: when it ends, feeding resumes with the frames captured
+    # after its end (those of the countdown, the performer getting into the pose, are
+    # never fed), however late the first tick after it comes.
+    resume_after_countdown: bool = True
 
     @classmethod
     def begin(
@@ -47,7 +48,7 @@ class CalibrationWizard:
 
     def _count_down(self) -> None:
         self.countdown_until = time.monotonic() + self.countdown_s
-        self.resume_at_newest = self.resume_at_newest or self.countdown_s > 0.0
+        self.resume_after_countdown = self.resume_after_countdown or self.countdown_s > 0.0
 
     def countdown_left(self) -> float:
         return max(0.0, self.countdown_until - time.monotonic())
@@ -74,9 +75,12 @@ class CalibrationWizard:
         newest = receiver.newest_of(performer)
         if newest is None:
             return None
-        if self.resume_at_newest:
-            self.resume_at_newest = False
-            self.last_capture_ns = newest.capture_time_ns - 1  # the newest is fed
+        if self.resume_after_countdown:
+            self.resume_after_countdown = False
+            # The countdown's end on the bridge's capture clock (the receiver's clock
+            # mapping); never past the newest frame, which is always fed.
+            ended_ns = receiver.capture_time_for(0.0, round(self.countdown_until * 1e9))
+            self.last_capture_ns = min(ended_ns, newest.capture_time_ns - 1)
         # The frames as they arrived (not the tick's interpolation, which repeats a frame
         # when the tick outruns the stream); a late frame older than the last fed is left.
         status = None

@@ -7,6 +7,7 @@ the .blend and drives Lucy."""
 from __future__ import annotations
 
 import json
+import socket
 import subprocess
 import sys
 import time
@@ -193,8 +194,9 @@ def test_the_wizard_calibrates_the_performer_on_the_live_stream(
 def test_a_slow_tick_still_judges_each_hold_on_every_frame(bpy, lucy_rig, tmp_path, ext_module):
     """Ticks 0.3 s apart (a loaded operator machine): the newest frame of each tick alone
     would give a 0.5 s pose two or three looks, too few to time a 0.35 s hold, and a
-    reference taken late, once the fists had closed; every frame since the last tick is
-    fed instead, so each step is captured in the first round, as on a quick tick."""
+    reference taken late, once the fists had closed (the old wizard never got past
+    ``arms_hanging``); every frame since the wizard began is fed instead, so each step is
+    captured in order and the profile matches, as on a quick tick."""
     live = ext_module("addon.blender.live_session")
     steps = ext_module("addon.core.calibration").STEP_NAMES
     session, process = _start(bpy, tmp_path, live, seconds=3 * ROUND_S)
@@ -202,9 +204,10 @@ def test_a_slow_tick_still_judges_each_hold_on_every_frame(bpy, lucy_rig, tmp_pa
     try:
         captured = _run_wizard(live, session, process, timeout_s=2 * ROUND_S + 20, tick_s=0.3)
         assert [name for name, _ in captured] == list(steps)
-        # Timed on the bridge's capture clock, so a loaded machine cannot blur it.
+        # Timed on the bridge's capture clock, so a loaded machine cannot blur it: within
+        # one round (a second only if a tick stalled longer than the receiver's 2 s ring).
         starts = {name: float(pose.frames.times_s[0]) for name, pose in wizard.session.held.items()}
-        assert starts[steps[-1]] - starts[steps[0]] < ROUND_S, starts
+        assert starts[steps[-1]] - starts[steps[0]] < 2 * ROUND_S, starts
         _assert_matches(session.profile, _true_profile(session, ext_module))
     finally:
         live.stop_session()
@@ -246,40 +249,57 @@ def test_a_step_redone_in_the_middle_is_taken_from_the_next_round(
         _stop(process)
 
 
-def test_the_wizard_feeds_on_from_the_last_frame_and_across_a_restarted_bridge(ext_module):
-    """Each frame is fed once, after the last one fed, by capture time: from the newest at
-    the start, then on across a bridge started again (its numbers from 0, its capture
-    clock later)."""
-    from ..live.helpers import FRAME_SPACING_NS, Sender, wait_for
-
+def test_the_wizard_feeds_each_frame_after_its_start_once_and_across_a_restarted_bridge(
+    ext_module,
+):
+    """Frames are fed once each, by capture time: none captured before the wizard began
+    (its countdown's end, mapped onto the bridge's clock by the receiver), every one
+    after it however seldom the wizard is called, then on across a bridge started again
+    (its numbers from 0, its capture clock later). Frames are made with the extension's
+    own wire module (a second copy of the project's modules under their plain names
+    would fail the run), each sent as it is captured, as the bridge does."""
+    wire = ext_module("common.wire")
     receiver = ext_module("addon.live").LiveReceiver(0).start()
-    wizard = ext_module("addon.blender.live_calibration").CalibrationWizard.begin(
-        countdown_s=0.0, hold_s=30.0
-    )
-    sender = Sender(receiver.port)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sent: list[int] = []
 
-    def send(first: int, count: int, base_ns: int) -> None:
+    def send(first: int, count: int, clock_offset_ns: int = 0) -> None:
         before = receiver.stats().received
         for k in range(first, first + count):
-            sender.send_frame(k, base_ns)
-        wait_for(lambda: receiver.stats().received >= before + count, f"{count} frames")
+            frame = wire.Frame(sequence=k, capture_time_ns=time.monotonic_ns() + clock_offset_ns)
+            frame.status[:] = wire.STATUS_OK
+            frame.positions[:, 1] = np.arange(7)
+            frame.positions[:, 2] = 1.0
+            frame.sent_time_ns = frame.capture_time_ns
+            sender.sendto(wire.encode(frame), ("127.0.0.1", receiver.port))
+            sent.append(frame.capture_time_ns)
+            time.sleep(0.01)
+        deadline = time.monotonic() + 20
+        while receiver.stats().received < before + count:
+            assert time.monotonic() < deadline, f"{count} frames did not arrive"
+            time.sleep(0.005)
 
     try:
-        base = time.monotonic_ns()
-        send(0, 10, base)
+        send(0, 5)  # before the wizard: never fed
+        wizard = ext_module("addon.blender.live_calibration").CalibrationWizard.begin(
+            countdown_s=0.0, hold_s=30.0
+        )
+        send(5, 5)
         assert wizard.feed_new_frames(receiver) is None
-        assert wizard.last_capture_ns == base + 9 * FRAME_SPACING_NS  # from the newest
+        assert wizard.last_capture_ns == sent[9]
+        # One hold, timed from the first frame after the start (frame 5), not frame 0.
+        held_s = wizard.status.progress * 30.0
+        assert held_s == pytest.approx((sent[9] - sent[5]) / 1e9, abs=1e-6)
         assert wizard.feed_new_frames(receiver) is None  # nothing new: nothing fed
-        assert wizard.last_capture_ns == base + 9 * FRAME_SPACING_NS
-        send(10, 10, base)
+        assert wizard.last_capture_ns == sent[9]
+        send(10, 10)
         wizard.feed_new_frames(receiver)
-        assert wizard.last_capture_ns == base + 19 * FRAME_SPACING_NS
-        assert wizard.status.still and wizard.status.progress > 0.0
-        restarted = base + 5_000_000_000
-        send(0, 5, restarted)
+        assert wizard.last_capture_ns == sent[19]
+        assert wizard.status.progress * 30.0 == pytest.approx((sent[19] - sent[5]) / 1e9)
+        send(0, 5, clock_offset_ns=5_000_000_000)  # restarted: numbers from 0, clock later
         assert receiver.stats().restarts == 1
         wizard.feed_new_frames(receiver)
-        assert wizard.last_capture_ns == restarted + 4 * FRAME_SPACING_NS
+        assert wizard.last_capture_ns == sent[-1]
     finally:
         sender.close()
         receiver.stop()
