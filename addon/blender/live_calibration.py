@@ -2,9 +2,9 @@
 
 The core's :class:`~..core.calibration.CalibrationSession` finds each step's hold and
 makes the profile; the wizard here adds a countdown before each step (seconds, for the
-performer to get into the pose), feeds it every new body frame once, as it arrived (all
-those since the last tick, however slow the tick), and keeps the message the panel
-shows. No bpy: it reads the receiver only.
+performer to get into the pose), feeds it every body frame captured after the last one
+fed (after the countdown's end, at the start of a step), each once and however slow the
+tick, and keeps the message the panel shows. No bpy: it reads the receiver only.
 """
 
 from __future__ import annotations
@@ -61,10 +61,10 @@ class CalibrationWizard:
     def feed_new_frames(
         self, receiver: LiveReceiver, performer: int = 0
     ) -> PerformerProfile | None:
-        """Feed ``performer``'s body frames that arrived since the last call, each once and
-        oldest first (after the countdown), and return the calibrated profile when one of
-        them captured the last step (None before, and when the profile cannot be made:
-        :attr:`message` names the step to redo).
+        """Feed ``performer``'s body frames captured after the last one fed (after the
+        countdown's end, when a step starts), each once and oldest first, and return the
+        calibrated profile when one of them captured the last step (None before, and when
+        the profile cannot be made: :attr:`message` names the step to redo).
 
         Every frame, not the newest of each call: a hold is timed on capture times, and a
         tick slowed by a loaded machine (a render, a busy CPU) would otherwise judge it on

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ...bridge_record import run_one_performer_bridge
+from ...bridge_record import UNTIL_ENDED_S, run_one_performer_bridge, stream_until
 from ...conftest import mocap_clip_or_skip
 from ..blender.test_bake_any_rig import _record
 
@@ -146,26 +146,32 @@ def test_a_bridge_stream_drives_rigify_live_through_its_controls(
     bpy.context.view_layer.update()
     rest = np.array(rigify_rig.pose.bones["DEF-hand.L"].head)
     session = live.LiveSession(rigify_rig.name, port=0).start()
-    # 8 s of stream: on a loaded machine the performer's profile (the bridge's status,
-    # every 0.5 s) and the rig's first solve took up most of a 3 s stream (10 applied
-    # poses needed; 4 seen).
+    # Streams until 10 poses are applied and the hand has moved: on a loaded machine the
+    # performer's profile (the bridge's status, every 0.5 s) and the rig's first solve
+    # (seconds) took up most of a 3 s stream (4 poses applied of the 10 needed).
     process = run_one_performer_bridge(
-        tmp_path, session.receiver.port, "sim://calisthenics?height=1.70&seed=1", 8
+        tmp_path, session.receiver.port, "sim://calisthenics?height=1.70&seed=1", UNTIL_ENDED_S
     )
     moved = 0.0
+    ticks = 0
+
+    def tick():
+        nonlocal moved, ticks
+        session.tick(scene)
+        ticks += 1
+        if ticks % 10 == 0:  # the evaluation of a 700-bone rig is slow: now and then
+            bpy.context.view_layer.update()
+            head = np.array(rigify_rig.pose.bones["DEF-hand.L"].head)
+            moved = max(moved, float(np.linalg.norm(head - rest)))
+        time.sleep(1 / 60)
+
     try:
-        deadline = time.monotonic() + 60
-        ticks = 0
-        while process.poll() is None and time.monotonic() < deadline:
-            session.tick(scene)
-            ticks += 1
-            if ticks % 10 == 0:  # the evaluation of a 700-bone rig is slow: now and then
-                bpy.context.view_layer.update()
-                head = np.array(rigify_rig.pose.bones["DEF-hand.L"].head)
-                moved = max(moved, float(np.linalg.norm(head - rest)))
-            time.sleep(1 / 60)
-        _out, err = process.communicate(timeout=60)
-        assert process.returncode == 0, err
+        stream_until(
+            process,
+            tick,
+            lambda: session.status.applied >= 10 and moved > 0.1,
+            "10 poses applied and the DEF- hand moved 0.1 m",
+        )
     finally:
         session.stop()
     assert session.status.last_error == ""

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from ...bridge_record import record_take, run_one_performer_bridge
+from ...bridge_record import UNTIL_ENDED_S, record_take, run_one_performer_bridge, stream_until
 from ...humanoids import build_armature, humanoid
 
 pytestmark = pytest.mark.blender
@@ -315,38 +315,43 @@ def test_a_bridge_stream_drives_a_vrm_like_rig_live_knees_forward_sides_right(
     arm = build_armature(bpy, "vrm_like", rig)
     live = ext_module("addon.blender.live_session")
     session = live.LiveSession(arm.name, port=0).start()
-    # 8 s of stream: on a loaded machine the performer's profile (the bridge's status,
-    # every 0.5 s) and the rig's first solve took up most of a 3 s stream (10 applied
-    # poses needed; 4 seen).
+    # Streams until 30 poses are applied and the knees have bent: on a loaded machine the
+    # performer's profile (the bridge's status, every 0.5 s) and the rig's first solve
+    # took up most of a 3 s stream (10 applied poses needed; 4 seen).
     process = run_one_performer_bridge(
-        tmp_path, session.receiver.port, "sim://walk_in_place?height=1.70&seed=1", 8
+        tmp_path, session.receiver.port, "sim://walk_in_place?height=1.70&seed=1", UNTIL_ENDED_S
     )
 
     def head(role: str) -> np.ndarray:
         return np.array(arm.matrix_world @ arm.pose.bones[rig.expected[role]].head)
 
     sides, knees, bends = [], [], []
+
+    def tick():
+        session.tick(empty_scene)
+        bpy.context.view_layer.update()
+        if session.status.applied:
+            left, right = head("thigh.L"), head("thigh.R")
+            sides.append(left[0] < right[0])
+            for side in "LR":
+                hip, knee, ankle = (head(f"{r}.{side}") for r in ("thigh", "shin", "foot"))
+                axis = (ankle - hip) / np.linalg.norm(ankle - hip)
+                bend = (knee - hip) - np.dot(knee - hip, axis) * axis
+                knees.append(bend[1] > -0.01 * 1.7)
+                bends.append(float(np.linalg.norm(bend)))
+        time.sleep(1 / 60)
+
     try:
-        deadline = time.monotonic() + 60
-        while process.poll() is None and time.monotonic() < deadline:
-            session.tick(empty_scene)
-            bpy.context.view_layer.update()
-            if session.status.applied:
-                left, right = head("thigh.L"), head("thigh.R")
-                sides.append(left[0] < right[0])
-                for side in "LR":
-                    hip, knee, ankle = (head(f"{r}.{side}") for r in ("thigh", "shin", "foot"))
-                    axis = (ankle - hip) / np.linalg.norm(ankle - hip)
-                    bend = (knee - hip) - np.dot(knee - hip, axis) * axis
-                    knees.append(bend[1] > -0.01 * 1.7)
-                    bends.append(float(np.linalg.norm(bend)))
-            time.sleep(1 / 60)
-        _out, err = process.communicate(timeout=60)
-        assert process.returncode == 0, err
+        stream_until(
+            process,
+            tick,
+            lambda: session.status.applied >= 30 and max(bends, default=0.0) > 0.05,
+            "30 poses applied and a knee bent 5 cm off the hip-ankle line",
+        )
     finally:
         session.stop()
     assert session.status.last_error == ""
-    assert session.status.applied >= 10, session.status
+    assert session.status.applied >= 30, session.status
     assert all(sides), f"left and right swapped in {sides.count(False)} of {len(sides)} ticks"
     assert max(bends) > 0.05, f"the knees never bent ({max(bends):.3f} m off the line)"
     assert np.mean(knees) > 0.95, f"knees forward in {np.mean(knees):.0%} of ticks"

@@ -16,6 +16,7 @@ import time
 import numpy as np
 import pytest
 
+from ...bridge_record import UNTIL_ENDED_S, stream_until
 from ...humanoids import build_armature, humanoid
 
 pytestmark = pytest.mark.blender
@@ -28,7 +29,8 @@ RATE_HZ = 60
 
 class Stream(threading.Thread):
     """Sends performers 0 and 1 (and every 10th cycle a stray id) at 60 Hz for
-    ``seconds``, stamping studio time ``skew_s`` off this machine's clock."""
+    ``seconds`` or until :attr:`ended` is set, stamping studio time ``skew_s`` off this
+    machine's clock."""
 
     def __init__(self, ext_module, port: int, seconds: float, skew_s: float = 0.0) -> None:
         super().__init__(daemon=True)
@@ -38,6 +40,7 @@ class Stream(threading.Thread):
         self.played = {i: performers.open_performer(url) for i, url in URLS.items()}
         self.port, self.seconds, self.skew_ns = port, seconds, round(skew_s * 1e9)
         self.sent = {0: 0, 1: 0, STRAY: 0}
+        self.ended = threading.Event()
 
     def profiles(self, ext_module) -> dict:
         profile = ext_module("addon.core.profile").PerformerProfile
@@ -49,7 +52,7 @@ class Stream(threading.Thread):
         wire, rate = self.wire, self.timecode.Rate.FPS_30
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         start, sequence, k = time.monotonic(), 0, 0
-        while time.monotonic() - start < self.seconds:
+        while time.monotonic() - start < self.seconds and not self.ended.is_set():
             capture = time.monotonic_ns()
             studio = time.time_ns() + self.skew_ns
             cycle = [0, 1] + ([STRAY] if k % 10 == 0 else [])
@@ -77,23 +80,29 @@ class Stream(threading.Thread):
         sock.close()
 
 
-def _run(bpy, session, stream, seconds: float) -> dict:
-    """Tick as the timer would while ``stream`` sends; the hips (x, m) of every pose
-    shown, by performer."""
+def _run(bpy, session, stream, seconds: float, enough=None) -> dict:
+    """Tick as the timer would while ``stream`` sends, for ``seconds``, or with
+    ``enough`` (of the hips so far) until it holds, then end the stream (at most 120 s;
+    the test fails then); the hips (x, m) of every pose shown, by performer."""
     hips: dict[int, list[float]] = {}
     session.on_pose = lambda frame, performer, pose, late: hips.setdefault(performer, []).append(
         float(pose.hips_position[0, 0])
     )
     stream.start()
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    end = time.monotonic() + (seconds if enough is None else 120.0)
+    while time.monotonic() < end and not (enough is not None and enough(hips)):
         session.tick(bpy.context.scene)
         time.sleep(min(0.02, session.seconds_to_next_tick(bpy.context.scene)))
+    stream.ended.set()
     stream.join()
     session.tick(bpy.context.scene)
     session._next_link_check_ns = 0  # the link is looked at on the next tick, not in 0.5 s
     session.tick(bpy.context.scene)
     return hips
+
+
+def _thirty_poses_each(hips: dict) -> bool:
+    return len(hips.get(0, ())) >= 30 and len(hips.get(1, ())) >= 30
 
 
 def test_two_characters_follow_their_own_performers_and_a_stray_id_is_never_applied(
@@ -104,14 +113,14 @@ def test_two_characters_follow_their_own_performers_and_a_stray_id_is_never_appl
     lucy = ext_module("rigs.build_lucy").build_lucy_rig(empty_scene)
     ben = build_armature(bpy, "Ben", humanoid("mixamo", "A"))
     session = live.LiveSession(lucy.name, port=0).start()
-    # Long enough that the poses counted are those of frames that arrive: a stream that
-    # has stopped shows nothing new (holding, then no signal), even on a loaded machine.
-    stream = Stream(ext_module, session.receiver.port, seconds=4.0)
+    # Streams until each has shown 30 poses, however slow the ticks: a count after a
+    # fixed stream (4 s) fell short on a loaded machine (25 of 30).
+    stream = Stream(ext_module, session.receiver.port, seconds=120.0)
     profiles = stream.profiles(ext_module)
     session.profile = profiles[0]
     session.bind(ben.name, 1, profiles[1], target="fk")  # Ben has no IK controls
     try:
-        hips = _run(bpy, session, stream, seconds=4.5)
+        hips = _run(bpy, session, stream, seconds=0.0, enough=_thirty_poses_each)
     finally:
         session.stop()
     status = session.status
@@ -169,9 +178,9 @@ def test_the_embedded_two_performer_studio_drives_two_characters_live(
     studio = (REPO / "bridge" / "studios" / "two-performers.toml").read_text()
     studio = studio.replace("port = 47474", f"port = {session.receiver.port}")
     (tmp_path / "studio.toml").write_text(studio.replace(":40000", f":{free_udp_port()}"))
-    # Seconds enough for the poses counted to be those of frames that arrive (the
-    # profiles come with the bridge's status): a stopped stream shows nothing new.
-    command = ["run", "--config", "studio.toml", "--emulate", "--seconds", "6"]
+    # Streams until both have shown 30 poses, then is ended (the profiles come with the
+    # bridge's status; a loaded machine ticks seldom).
+    command = ["run", "--config", "studio.toml", "--emulate", "--seconds", str(UNTIL_ENDED_S)]
     bridge = subprocess.Popen(
         [sys.executable, "-m", "lucy_live.bridge", *command],
         cwd=tmp_path,
@@ -184,15 +193,21 @@ def test_the_embedded_two_performer_studio_drives_two_characters_live(
         float(pose.hips_position[0, 2])
     )
     ben_name, devices = ben.name, None
+
+    def tick():
+        nonlocal devices
+        session.tick(bpy.context.scene)
+        if devices is None and len(hips.get(1, ())) >= 10:  # both live: every device
+            devices = [line.text for line in session.device_lines()]
+        time.sleep(min(0.02, session.seconds_to_next_tick(bpy.context.scene)))
+
     try:
-        deadline = time.monotonic() + 60
-        while bridge.poll() is None and time.monotonic() < deadline:
-            session.tick(bpy.context.scene)
-            if devices is None and len(hips.get(1, ())) >= 10:  # both live: every device
-                devices = [line.text for line in session.device_lines()]
-            time.sleep(min(0.02, session.seconds_to_next_tick(bpy.context.scene)))
-        _out, err = bridge.communicate(timeout=60)
-        assert bridge.returncode == 0, err
+        stream_until(
+            bridge,
+            tick,
+            lambda: _thirty_poses_each(hips) and np.ptp(hips[0]) > 0.01 and np.ptp(hips[1]) > 0,
+            "30 poses of each, both moved",
+        )
         session._next_link_check_ns = 0
         session.tick(bpy.context.scene)
         cast = session.cast()  # the names the bridge announces (its status, while live)

@@ -10,10 +10,11 @@ import time
 import numpy as np
 import pytest
 
+from ...bridge_record import UNTIL_ENDED_S, stream_until
+
 pytestmark = pytest.mark.blender
 
 PERFORMER = "sim://calisthenics?height=1.70&seed=1"
-RUN_SECONDS = 3
 
 
 def _bridge(*args: str, **kw) -> subprocess.Popen:
@@ -47,22 +48,27 @@ def test_the_bridge_stream_drives_lucy_and_the_camera(bpy, lucy_rig, tmp_path, e
         f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
         '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1"\n'
     )
-    process = _bridge("run", "--config", str(config), "--seconds", str(RUN_SECONDS))
+    process = _bridge("run", "--config", str(config), "--seconds", str(UNTIL_ENDED_S))
     rest = lucy_rig.pose.bones["hand_ik.L"].location.copy()
+
+    def tick():
+        session.tick(scene)
+        time.sleep(1 / 30)
+
     try:
-        deadline = time.monotonic() + 60
-        while process.poll() is None and time.monotonic() < deadline:
-            session.tick(scene)
-            time.sleep(1 / 30)
-        _out, err = process.communicate(timeout=60)
-        assert process.returncode == 0, err
+        stream_until(
+            process,
+            tick,
+            lambda: session.status.applied >= 30 and session.receiver.stats().received >= 120,
+            "30 poses applied from 2 s of frames",
+        )
         stats = session.receiver.stats()
     finally:
         session.stop()
     assert session.status.last_error == ""
     assert session.profile is not None and abs(session.profile.height - 1.70) < 0.05
     assert session.status.applied >= 30, session.status
-    assert stats.received >= 60 * RUN_SECONDS * 0.8 and stats.malformed == 0
+    assert stats.received >= 120 and stats.malformed == 0
     assert stats.applied == session.status.applied
     moved = lucy_rig.pose.bones["hand_ik.L"].location - rest
     assert moved.length > 0.01
@@ -122,10 +128,11 @@ def test_record_then_bake_plays_back_what_was_shown_live(bpy, lucy_rig, tmp_path
         f'[[device]]\nname = "performer"\nurl = "{PERFORMER}"\n'
         '[[device]]\nname = "camera"\nurl = "sim://camera?seed=1"\n'
     )
-    process = _bridge("run", "--config", str(config), "--seconds", "5")
+    # Streams until the 40 poses are shown, however slow the ticks (then killed).
+    process = _bridge("run", "--config", str(config), "--seconds", str(UNTIL_ENDED_S))
     shown = []
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         while session.status.applied < 5 and time.monotonic() < deadline:
             session.tick(scene)
             time.sleep(1 / 60)

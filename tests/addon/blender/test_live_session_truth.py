@@ -12,6 +12,8 @@ import time
 
 import pytest
 
+from ...bridge_record import UNTIL_ENDED_S, stream_until
+
 pytestmark = pytest.mark.blender
 
 PERFORMER = "sim://calisthenics?height=1.70&seed=1"
@@ -59,17 +61,25 @@ def test_after_the_bridge_dies_nothing_is_applied_and_the_state_says_so(
     live = ext_module("addon.blender.live_session")
     scene = bpy.context.scene
     session = live.LiveSession(lucy_rig.name, port=0, lock_to_studio=locked).start()
-    process = _bridge(tmp_path, session.receiver.port, 3)
+    process = _bridge(tmp_path, session.receiver.port, UNTIL_ENDED_S)
     before, after = [], []
     latency = None
+
+    def tick():
+        nonlocal latency
+        _tick_for(session, scene, 0.1, before)
+        if session.status.state == "live" and session.status.applied > 20:
+            latency = session.capture_to_shown()
+
     try:
-        deadline = time.monotonic() + 60
-        while process.poll() is None and time.monotonic() < deadline:
-            _tick_for(session, scene, 0.1, before)
-            if session.status.state == "live" and session.status.applied > 20:
-                latency = session.capture_to_shown()
-        _out, err = process.communicate(timeout=60)
-        assert process.returncode == 0, err
+        # The bridge dies (SIGTERM) once the session has been live for 20 poses and
+        # measured its latency on 10 shown, however slow the ticks.
+        stream_until(
+            process,
+            tick,
+            lambda: latency is not None and latency[2] >= 10,
+            "20 poses applied and 10 shown timed",
+        )
         _tick_for(session, scene, 1.8, after)
         stats = session.receiver.stats()
         line = session.on_air_line()
@@ -109,13 +119,15 @@ def test_frames_whose_every_point_is_lost_apply_no_pose(bpy, lucy_rig, tmp_path,
     scene = bpy.context.scene
     session = live.LiveSession(lucy_rig.name, port=0, lock_to_studio=False).start()
     port = session.receiver.port
-    process = _bridge(tmp_path, port, 2)
+    process = _bridge(tmp_path, port, UNTIL_ENDED_S)
     try:
-        deadline = time.monotonic() + 60
         log = []
-        while process.poll() is None and time.monotonic() < deadline:
-            _tick_for(session, scene, 0.1, log)
-        process.communicate(timeout=60)
+        stream_until(
+            process,
+            lambda: _tick_for(session, scene, 0.1, log),
+            lambda: session.status.applied > 10,
+            "10 poses applied",
+        )
         applied = session.status.applied
         assert applied > 10
         sequence = session.receiver.newest().sequence
