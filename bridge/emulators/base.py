@@ -129,11 +129,13 @@ class SerialEmulator:
         """Answer a command (replies are not subject to injected faults)."""
         self._out += data
 
-    def poll_index(self) -> int:
-        """The sample a poll (a single-record command) answers: the moment now, counted
-        from power-on at :meth:`cycle_rate_hz` (speed=max: the next sample)."""
+    def poll_index(self, now: float | None = None) -> int:
+        """The sample a poll (a single-record command) answers: the moment ``now``
+        (monotonic seconds; None: now), counted from power-on at :meth:`cycle_rate_hz`
+        (speed=max: the next sample, whatever ``now``)."""
         if self.realtime:
-            return int((time.monotonic() - self._powered_at) * self.cycle_rate_hz())
+            now = time.monotonic() if now is None else now
+            return int((now - self._powered_at) * self.cycle_rate_hz())
         k = self.sample_index
         self.sample_index += 1
         return k

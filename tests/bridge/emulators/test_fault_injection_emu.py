@@ -112,8 +112,9 @@ def test_a_poll_answers_the_pose_of_the_moment(case, link):
 def test_a_polled_freed_camera_answers_its_moment_not_its_power_on():
     camera = FreedSerialEmulator(None, open_motion("sim://camera?seed=2"), [])
     camera.power_on()
-    camera._powered_at -= 5.0  # powered on five seconds ago, never streamed
-    assert camera.poll_index() == pytest.approx(5.0 * camera.cycle_rate_hz(), abs=2)
+    # Polled five seconds after power-on, never streamed.
+    five_seconds_on = time.monotonic() + 5.0
+    assert camera.poll_index(five_seconds_on) == pytest.approx(5.0 * camera.cycle_rate_hz(), abs=2)
 
 
 @pytest.mark.parametrize(
