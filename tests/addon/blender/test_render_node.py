@@ -97,7 +97,14 @@ def test_a_slow_node_renders_the_newest_due_frame_and_counts_every_frame(
         # place. It stops, once, with its reason; the frames output goes on.
         (tmp_path / "broken").rename(tmp_path / "broken-was")
         (tmp_path / "broken").write_text("not a folder")
-        node.run(scene, 3.0)
+        # At least 3 s, and on until 6 frames are rendered: a fixed 3 s rendered too few
+        # to judge on a loaded machine (each render is over 3 frames long here).
+        ran_from = time.monotonic()
+        node.run(
+            scene,
+            40.0,
+            should_stop=lambda: time.monotonic() >= ran_from + 3.0 and node.rendered >= 6,
+        )
         node.close()
     finally:
         session.stop()
@@ -114,7 +121,7 @@ def test_a_slow_node_renders_the_newest_due_frame_and_counts_every_frame(
     assert datagrams[-1]["frames_due"] == figures["frames_due"]
     assert datagrams[-1]["outputs"]["broken"] != "ok"
     assert figures["frames_due"] == figures["frames_rendered"] + figures["frames_skipped"]
-    # 3 s at 25 fps with a render over 3 frames long: most frames skipped, never a backlog.
+    # At 25 fps with a render over 3 frames long: most frames skipped, never a backlog.
     assert figures["frames_skipped"] > figures["frames_rendered"] >= 4
     assert figures["frames_lost"] == 0 and figures["frames_received"] > 100
     rendered_frames = sorted(frames.folder.glob("*.png"))
