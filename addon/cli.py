@@ -85,7 +85,7 @@ def parse_bind(text: str) -> tuple[int, str]:
         raise argparse.ArgumentTypeError(f"{text!r}: {form}, e.g. 1=Ben") from None
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="lucy", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     build = sub.add_parser("build-rig", help="build the Lucy rig into a new .blend file")
@@ -460,7 +460,7 @@ def os_error_text(error: OSError) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     problem = _output_folder_or_error(args)
     if problem is not None:
         print(f"lucy {args.command}: error: {problem}", file=sys.stderr)

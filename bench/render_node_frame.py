@@ -191,16 +191,16 @@ def _write_configs(bpy, program, scene, renderer, work: Path) -> dict:
 
     def own_png(level: int):
         def write():
-            renderer._pixels = None  # the read-back counted, as a new render's would be
             path = work / f"own-{level}.png"
-            program.write_atomically(path, program.encode_png(renderer.pixels(), level))
+            # The read-back counted, as a new render's would be.
+            pixels = renderer.pixels(read_again=True)
+            program.write_atomically(path, program.encode_png(pixels, level))
             return path
 
         return write
 
     def readback():
-        renderer._pixels = None
-        renderer.pixels()
+        renderer.pixels(read_again=True)
 
     return {
         "Blender save_render PNG, compression 15 (before)": blender_png(15),

@@ -179,12 +179,12 @@ class DeviceRunner(threading.Thread):
                 return
             except (TransportError, OSError, serial.SerialException) as error:
                 self._failed(str(error))
-                self._lost()
+                self.mark_lost()
             except Exception as error:
                 # A bug must not silently end a device's thread: report it, back off and
                 # reconnect, and the other devices stream on regardless.
                 self._failed(f"internal error: {type(error).__name__}: {error}")
-                self._lost()
+                self.mark_lost()
                 bridge.stopping.wait(backoff)
                 backoff = min(backoff * 2.0, BACKOFF_MAX_S)
             finally:
@@ -197,7 +197,9 @@ class DeviceRunner(threading.Thread):
             self.bridge.event({"event": "error", "device": self.device.name, "error": message})
         self.state.last_error = message
 
-    def _lost(self) -> None:
+    def mark_lost(self) -> None:
+        """The device went away: its points (and strain or camera, if it gives them) are
+        marked lost in the frames from now on, and a ``lost`` event goes out."""
         reader = self.reader
         self.assembler.device_lost(
             reader.carried_points(self._points_by_key.values()),

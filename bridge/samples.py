@@ -112,6 +112,12 @@ class ResyncingParser:
     camera_limits: CameraLimits | None = None
     _plausibility: Plausibility | None = None
 
+    @property
+    def pending_bytes(self) -> int:
+        """Bytes held from the wire that do not form a whole record yet (bounded: a
+        parser never holds more than its longest record plus one read)."""
+        return len(self._buffer)
+
     def feed(self, data: bytes) -> list:
         """Add bytes from the wire; return every record completed by them."""
         self.stats.bytes_seen += len(data)

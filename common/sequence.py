@@ -86,6 +86,12 @@ class SequenceCounter:
         self.max_jump = max(window, MAX_SEQUENCE_JUMP)
         self._suspect: tuple[int, int, int] | None = None  # (number, capture, sent)
 
+    @property
+    def gaps_waiting(self) -> int:
+        """Sequence numbers missing within the window, that a late frame may still
+        fill; never more than :attr:`window`."""
+        return len(self._missing)
+
     def classify(
         self, sequence: int, capture_time_ns: int, sent_time_ns: int = 0
     ) -> tuple[Arrival, int, int]:

@@ -97,7 +97,9 @@ def new_take_path(folder: str | Path, slate: str, timecode: Timecode) -> Path:
     return path
 
 
-def _record(kind: int, payload: bytes) -> bytes:
+def encode_record(kind: int, payload: bytes) -> bytes:
+    """One record of a take as written: the sync bytes, ``kind``, the payload's length,
+    the payload and a CRC-32 of all but the sync (see :data:`RECORD_HEAD`)."""
     if len(payload) > MAX_PAYLOAD:
         raise TakeError(f"record of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
     head = RECORD_HEAD.pack(SYNC, kind, len(payload))
@@ -139,8 +141,8 @@ class TakeWriter:
         try:
             self._write(
                 FILE_HEADER.pack(FILE_MAGIC, FORMAT_VERSION, 0)
-                + _record(KIND_HEADER, payload)
-                + _record(KIND_HEADER_COPY, payload)
+                + encode_record(KIND_HEADER, payload)
+                + encode_record(KIND_HEADER_COPY, payload)
             )
             self._sync()
         except TakeError:
@@ -192,13 +194,13 @@ class TakeWriter:
 
     def append_frame(self, datagram: bytes) -> None:
         """Append one wire-format datagram (as published)."""
-        self._write(_record(KIND_FRAME, datagram))
+        self._write(encode_record(KIND_FRAME, datagram))
         self.frames += 1
         self._maybe_sync()
 
     def append_event(self, event: dict) -> None:
         """Append a JSON event (device lost/reconnected, operator marker...)."""
-        self._write(_record(KIND_EVENT, json.dumps(event, sort_keys=True).encode("utf-8")))
+        self._write(encode_record(KIND_EVENT, json.dumps(event, sort_keys=True).encode("utf-8")))
         self._maybe_sync()
 
     def _maybe_sync(self) -> None:

@@ -312,7 +312,7 @@ def sample(bpy, arm, rig: RealRig, frames) -> dict:
     return {"heads": heads, "mesh_low": mesh_low, "has_mesh": meshes}
 
 
-def _body_frame(left_point, right_point):
+def body_frame(left_point, right_point):
     """Unit forward, left and up (N, 3) of a body whose left and right hips are given
     (Z up): forward = left x up."""
     import numpy as np
@@ -348,15 +348,15 @@ def measure(samples: dict, truth, floor: float, height: float) -> dict:
         out["clap_frames"] = int(claps.sum())
     else:
         out["clap_gap"] = None
-    forward, *_ = _body_frame(h["thigh.L"], h["thigh.R"])
+    forward, *_ = body_frame(h["thigh.L"], h["thigh.R"])
     knee_ok = np.ones(len(forward), bool)
     for side in ("L", "R"):
         bend = _bend(h[f"thigh.{side}"], h[f"shin.{side}"], h[f"foot.{side}"])
         knee_ok &= np.sum(bend * forward, axis=1) > -STRAIGHT * height
     out["knees_forward"] = float(knee_ok.mean())
     j = truth.joints
-    p_forward, p_left, p_up = _body_frame(j["hip.L"], j["hip.R"])
-    c_forward, c_left, c_up = _body_frame(h["thigh.L"], h["thigh.R"])
+    p_forward, p_left, p_up = body_frame(j["hip.L"], j["hip.R"])
+    c_forward, c_left, c_up = body_frame(h["thigh.L"], h["thigh.R"])
     agree, counted = 0, 0
     stature = float(np.linalg.norm(j["head"] - j["ankle.L"], axis=1).max())
     for side in ("L", "R"):

@@ -7,7 +7,8 @@
 - ``common/``, the layer below both programs, imports neither of them, nor ``rigs/``
   nor Blender; both programs import it;
 - no two modules of ``addon/core`` import each other, directly or round a longer circle;
-- no module of ``addon/core`` reads another object's private field (``x._name``);
+- no module of the project (shipped, tests, bench, tools) reads another object's
+  private field (``x._name``);
 - ``addon/program`` (the render node's outputs) never imports Blender, and imports only
   ``common/`` of the project;
 - an optional extra's library (``NDIlib``, ``opentimelineio``) is imported inside
@@ -160,16 +161,46 @@ def test_no_two_core_modules_import_each_other():
     assert _circles(_import_graph("addon/core")) == []
 
 
-def test_core_reads_no_private_field_of_another_object():
-    for path in _sources("addon/core"):
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.Attribute) and node.attr.startswith("_"):
-                if node.attr.startswith("__"):
-                    continue
-                base = node.value
-                assert isinstance(base, ast.Name) and base.id in ("self", "cls"), (
-                    f"{path.relative_to(REPO)} line {node.lineno} reads .{node.attr}"
-                )
+# Underscored names that are a library's public interface: a named tuple's methods, and
+# os._exit (leave without running exit handlers: the NDI helpers' threads never join).
+PUBLIC_UNDERSCORED = {"_replace", "_asdict", "_fields", "_make", "_exit"}
+# Every folder of the project's own Python: the shipped packages, and the tests, bench
+# and tools that use them through their public interface as a user's code would.
+PROJECT_FOLDERS = ("addon", "bridge", "common", "rigs", "tests", "bench", "tools", "quality")
+
+
+def _private_reads(source: str, name: str) -> list[str]:
+    """Where ``source`` (the text of the file ``name``) reads another object's private
+    field (``x._name``; ``self`` and ``cls`` are the object's own)."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.Attribute) or not node.attr.startswith("_"):
+            continue
+        if node.attr.startswith("__") or node.attr in PUBLIC_UNDERSCORED:
+            continue
+        base = node.value
+        if not (isinstance(base, ast.Name) and base.id in ("self", "cls")):
+            found.append(f"{name} line {node.lineno} reads .{node.attr}")
+    return found
+
+
+def test_no_module_reads_a_private_field_of_another_object():
+    paths = [p for folder in PROJECT_FOLDERS for p in _sources(folder)]
+    assert len(paths) > 300  # the whole project, not an empty folder list
+    reads = [
+        read
+        for path in paths
+        for read in _private_reads(path.read_text(encoding="utf-8"), str(path.relative_to(REPO)))
+    ]
+    assert reads == []
+
+
+def test_the_private_field_finder_sees_a_read_but_not_the_objects_own():
+    source = (
+        "def f(parser, row):\n    parser._buffer.clear()\n    row._replace(a=1)\n"
+        "    return self._x\n"
+    )
+    assert _private_reads(source, "sample.py") == ["sample.py line 2 reads ._buffer"]
 
 
 def test_program_outputs_stand_on_common_alone():

@@ -43,10 +43,12 @@ class CalibrationWizard:
         """A wizard at its first step, counting down from ``countdown_s``; each step is
         captured when the performer holds still for ``hold_s`` seconds."""
         wizard = cls(CalibrationSession(height_guess=height_guess_m, hold_s=hold_s), countdown_s)
-        wizard._count_down()
+        wizard.count_down()
         return wizard
 
-    def _count_down(self) -> None:
+    def count_down(self) -> None:
+        """Count down ``countdown_s`` again before the next step is captured (the frames
+        of the countdown, the performer getting into the pose, are never fed)."""
         self.countdown_until = time.monotonic() + self.countdown_s
         self.resume_after_countdown = self.resume_after_countdown or self.countdown_s > 0.0
 
@@ -56,7 +58,7 @@ class CalibrationWizard:
     def redo(self, name: str | None = None) -> None:
         """Perform ``name`` (default: the last captured step) again, and those after it."""
         self.session.redo(name)
-        self._count_down()
+        self.count_down()
 
     def feed_new_frames(
         self, receiver: LiveReceiver, performer: int = 0
@@ -99,7 +101,7 @@ class CalibrationWizard:
             return None
         self.status = status
         if status.captured:
-            self._count_down()
+            self.count_down()
             self.message = f"captured {status.captured_step}"
         if not (self.session.done and status.captured):  # the last step: once, not every tick
             return None

@@ -633,6 +633,11 @@ class LiveSession:
             ready.append((character, arm_obj))
         return ready
 
+    def recheck_link_next_tick(self) -> None:
+        """Look at the link (clock offset, unknown and unbound performers) on the next
+        tick rather than up to half a second later, as after a stream has ended."""
+        self._next_link_check_ns = 0
+
     def _check_link(self, now_ns: int) -> None:
         """Twice a second: the receiver's clock against the bridge's, and performer ids
         nobody should apply (unknown to the cast) or nobody does (bound to no rig)."""

@@ -307,13 +307,14 @@ class ProgramRenderer:
         finally:
             _apply_format(image, self.options.file_format)
 
-    def pixels(self) -> np.ndarray:
+    def pixels(self, read_again: bool = False) -> np.ndarray:
         """The last render as (H, W, 4) uint8 RGBA, straight alpha, top row first (for NDI).
-        Cost, once per render (then cached): Blender writes the Render Result as an
-        uncompressed Targa file into a scratch folder in memory and numpy reads it back,
-        10-20 ms at 480x270 on the bench's shared 2-core CPU, ten times that at 1920x1080
-        (the Render Result's pixels are not readable from Python in a headless Blender)."""
-        if self._pixels is None:
+        Cost, once per render (then cached; ``read_again`` reads it back anyway, as the
+        bench does to time it): Blender writes the Render Result as an uncompressed Targa
+        file into a scratch folder in memory and numpy reads it back, 10-20 ms at 480x270
+        on the bench's shared 2-core CPU, ten times that at 1920x1080 (the Render
+        Result's pixels are not readable from Python in a headless Blender)."""
+        if self._pixels is None or read_again:
             data = self._saved_by_blender("frame.tga", "TARGA_RAW")
             self._pixels = _decode_targa(data, "the Render Result read back")
             self._pixels.flags.writeable = False

@@ -56,7 +56,7 @@ PRESET_VERSION: Final = 1
 
 # Hierarchy walk thresholds, as fractions of the rig's height.
 _LONG_LEG_BONE = 0.12  # thigh and shin are longer (hip-joint offsets are shorter)
-_LONG_ARM_BONE = 0.06  # upper arm and forearm (or their first twist part) are longer
+LONG_ARM_BONE = 0.06  # upper arm and forearm (or their first twist part) are longer
 _COLLAR_START = 0.06  # a collar bone's head is this close to the middle, an upper arm's not
 _HEAD_TOP_FRACTION = 0.97  # a bone starting above this is a head-top end bone, not the head
 
@@ -596,7 +596,7 @@ def _map_arm_chain(skeleton: _Skeleton, chain: list[int], side: str, out: dict[s
     if inner:
         out.setdefault(f"shoulder.{side}", inner[-1])
         chain = _after(chain, inner[-1])
-    long = [b for b in chain if skeleton.lengths[b] >= _LONG_ARM_BONE * height]
+    long = [b for b in chain if skeleton.lengths[b] >= LONG_ARM_BONE * height]
     hand = None
     for k, b in enumerate(chain):
         fingers = [c for c in children[b] if children[c]]

@@ -44,6 +44,11 @@ class AdcParser:
         self._overlong = False
         self._plausibility = Plausibility(self.stats, strain=LIMITS)
 
+    @property
+    def pending_bytes(self) -> int:
+        """Bytes held of a line not ended yet (never more than :data:`MAX_LINE`)."""
+        return len(self._buffer)
+
     def feed(self, data: bytes) -> list[StrainRecord]:
         self.stats.bytes_seen += len(data)
         buffer = self._buffer

@@ -219,7 +219,8 @@ class FastrakParser(ResyncingParser):
                 output_list.terminator,
                 self._make_decoder(output_list),
             )
-        self._longest = max(length for length, _, _ in self._layouts.values())
+        # The longest record of any station, in bytes.
+        self.longest_record_bytes = max(length for length, _, _ in self._layouts.values())
         self.record_rate_hz = RECORDS_PER_S / len(self.output_lists)  # per station
         self._agree_cos_half = math.cos(math.radians(EULER_AGREEMENT_DEG) / 2.0)
 

@@ -202,7 +202,8 @@ class FlockParser(ResyncingParser):
         # known before reading it; birds in one flock may use different modes, so try
         # each distinct length (shortest first is wrong: a long record's prefix passes).
         self._lengths = sorted({m.words * 2 for m in self.modes.values()}, reverse=True)
-        self._longest = self._lengths[0] + (1 if group else 0)
+        # The longest record read, in bytes (with its address byte in group mode).
+        self.longest_record_bytes = self._lengths[0] + (1 if group else 0)
         self._structs = {n: struct.Struct(f"<{n // 2}H") for n in self._lengths}
         self._single_address = next(iter(self.modes)) if not group else None
 

@@ -207,6 +207,18 @@ class VmcParser:
         self._pending = VmcPacket()
         self._pending_blend: dict[str, float] = {}
 
+    @property
+    def blend_names_waiting(self) -> int:
+        """Blend-shape values received but not yet applied (an Apply takes them into
+        the frame); never more than :data:`MAX_NAMES`."""
+        return len(self._pending_blend)
+
+    @property
+    def blend_names_in_frame(self) -> int:
+        """Blend-shape names in the frame being gathered; never more than
+        :data:`MAX_NAMES`."""
+        return len(self._pending.blend)
+
     def feed_datagram(self, datagram: bytes) -> list[VmcPacket]:
         """Every frame this datagram completes (usually none or one)."""
         self.stats.bytes_seen += len(datagram)

@@ -124,6 +124,13 @@ class SerialEmulator:
     def cycle_rate_hz(self) -> float:
         return self.rate_hz
 
+    def take_output(self) -> bytes:
+        """The bytes queued for the host and not yet written to the line (replies and
+        records), taken from the queue: what the host reads next, without a line."""
+        data = bytes(self._out)
+        self._out.clear()
+        return data
+
     # --- helpers for subclasses ----------------------------------------------------
     def reply(self, data: bytes) -> None:
         """Answer a command (replies are not subject to injected faults)."""

@@ -25,7 +25,7 @@ def test_auto_is_the_first_drive_target():
     ],
 )
 def test_every_command_that_drives_a_rig_defaults_to_auto_and_takes_an_armature(argv):
-    parser = lucy._parser()
+    parser = lucy.build_parser()
     args = parser.parse_args(argv)
     assert args.target == "auto"
     assert args.armature is None
@@ -34,7 +34,7 @@ def test_every_command_that_drives_a_rig_defaults_to_auto_and_takes_an_armature(
 
 
 def test_the_bake_check_is_on_unless_turned_off():
-    parser = lucy._parser()
+    parser = lucy.build_parser()
     assert parser.parse_args(["bake", "t.take", "--out", "o.blend"]).check is True
     assert parser.parse_args(["bake", "t.take", "--out", "o.blend", "--no-check"]).check is False
 

@@ -35,7 +35,7 @@ def _non_object_header(path: Path) -> Path:
     payload = b"[1, 2, 3]"
     path.write_bytes(
         take.FILE_HEADER.pack(take.FILE_MAGIC, take.FORMAT_VERSION, 0)
-        + take._record(take.KIND_HEADER, payload)
+        + take.encode_record(take.KIND_HEADER, payload)
     )
     return path
 

@@ -32,7 +32,8 @@ def _run(argv, capsys) -> tuple[int, str]:
 
 def _take_with_header(path: Path, payload: bytes, kind: int = take.KIND_HEADER) -> Path:
     path.write_bytes(
-        take.FILE_HEADER.pack(take.FILE_MAGIC, take.FORMAT_VERSION, 0) + take._record(kind, payload)
+        take.FILE_HEADER.pack(take.FILE_MAGIC, take.FORMAT_VERSION, 0)
+        + take.encode_record(kind, payload)
     )
     return path
 

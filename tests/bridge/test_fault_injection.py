@@ -190,7 +190,7 @@ def test_damaged_streams_give_only_plausible_readings_close_to_the_truth(device,
     if device != "adc":  # fixed-length records: every byte is accounted for
         record_length = len(cycles[0]) // len(make_parser().feed(cycles[0]))
         assert stats.bytes_seen == (
-            len(out) * record_length + stats.bytes_skipped + len(parser._buffer)
+            len(out) * record_length + stats.bytes_skipped + parser.pending_bytes
         )
     # Much of the stream survives (a 47-byte ASCII record meets several faults at once).
     assert len(out) >= sent * 0.3
@@ -214,7 +214,7 @@ def test_garbage_never_grows_a_parser_buffer(device):
     rng = np.random.default_rng(7)
     for _ in range(64):
         parser.feed(rng.integers(0, 256, 4096, dtype=np.uint8).tobytes())
-    assert len(parser._buffer) <= 512
+    assert parser.pending_bytes <= 512
     assert parser.stats.errors > 0
 
 
@@ -292,7 +292,7 @@ def test_blend_values_without_apply_stay_bounded():
     parser = vmc.VmcParser()
     for i in range(5 * vmc.MAX_NAMES):
         parser.feed_datagram(osc.encode_message("/VMC/Ext/Blend/Val", f"shape{i}", 0.5))
-    assert len(parser._pending_blend) == vmc.MAX_NAMES
+    assert parser.blend_names_waiting == vmc.MAX_NAMES
     assert parser.stats.errors == 4 * vmc.MAX_NAMES
 
 
@@ -499,7 +499,7 @@ url = "freed+udp://127.0.0.1:{freed_port}"
         bridge.stop()
     vmc_stats = vmc_runner.reader.stats
     assert vmc_runner.state.records == 0  # nothing the VMC port got became a sample
-    assert len(vmc_runner.reader.parser._pending_blend) <= vmc.MAX_NAMES
+    assert vmc_runner.reader.parser.blend_names_waiting <= vmc.MAX_NAMES
     assert vmc_stats.errors >= 300 and vmc_stats.rejected >= 2
     assert camera_runner.state.records == 1  # 50 messages in one datagram: one reading
     for frame in frames:  # the fallback clock's frames: finite, VMC points never ok

@@ -119,8 +119,8 @@ def test_blend_shapes_applied_with_ever_new_names_and_no_ok_or_t_stay_bounded():
         grown = tracemalloc.get_traced_memory()[0] - before
     finally:
         tracemalloc.stop()
-    assert len(parser._pending.blend) <= vmc.MAX_NAMES
-    assert len(parser._pending_blend) <= vmc.MAX_NAMES
+    assert parser.blend_names_in_frame <= vmc.MAX_NAMES
+    assert parser.blend_names_waiting <= vmc.MAX_NAMES
     assert largest <= vmc.MAX_NAMES
     assert grown < 200_000  # the parser's stats and one frame of names, not 10,240
     # Each Apply of a new set ended the frame before it (as a pose sent again does).

@@ -227,7 +227,7 @@ def test_a_device_lost_marks_only_its_own_performers_points():
             runner.reader.connect()
             runner.deliver(runner.reader.read(), time.monotonic_ns())
         ben = next(r for r in bridge.runners if r.device.name == "ben-sim")
-        ben._lost()
+        ben.mark_lost()
         bridge.emit(time.monotonic_ns())
         # A non-finite value ben's assembler refuses is counted with anna's in the status.
         bridge.assemblers[1].update_strain(range(9), [float("nan")] * 9, 1)

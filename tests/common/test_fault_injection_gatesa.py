@@ -218,4 +218,4 @@ def test_a_flood_of_suspects_keeps_memory_bounded_and_the_stream_alive():
         forged = int(rng.integers(0, 2**32))
         counter.classify(forged, int(rng.integers(0, 2**63)), int(rng.integers(0, 2**63)))
     assert counter.in_order >= 1990
-    assert len(counter._missing) <= counter.window
+    assert counter.gaps_waiting <= counter.window

@@ -52,7 +52,7 @@ def test_every_torn_tail_keeps_every_complete_frame(tmp_path):
     path = tmp_path / "a.take"
     write_take(path, 6)
     data = path.read_bytes()
-    record_size = len(take._record(take.KIND_FRAME, datagram(0)))
+    record_size = len(take.encode_record(take.KIND_FRAME, datagram(0)))
     frames_start = len(data) - 6 * record_size
     cut_path = tmp_path / "cut.take"
     for cut in range(frames_start, len(data) + 1):
@@ -67,7 +67,7 @@ def test_corrupt_record_in_the_middle_is_skipped_and_counted(tmp_path):
     path = tmp_path / "a.take"
     write_take(path, 10)
     data = bytearray(path.read_bytes())
-    record_size = len(take._record(take.KIND_FRAME, datagram(0)))
+    record_size = len(take.encode_record(take.KIND_FRAME, datagram(0)))
     fifth = len(data) - 5 * record_size
     data[fifth + 20] ^= 0xFF
     path.write_bytes(bytes(data))

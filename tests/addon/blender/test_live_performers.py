@@ -96,7 +96,7 @@ def _run(bpy, session, stream, seconds: float, enough=None) -> dict:
     stream.ended.set()
     stream.join()
     session.tick(bpy.context.scene)
-    session._next_link_check_ns = 0  # the link is looked at on the next tick, not in 0.5 s
+    session.recheck_link_next_tick()
     session.tick(bpy.context.scene)
     return hips
 
@@ -208,7 +208,7 @@ def test_the_embedded_two_performer_studio_drives_two_characters_live(
             lambda: _thirty_poses_each(hips) and np.ptp(hips[0]) > 0.01 and np.ptp(hips[1]) > 0,
             "30 poses of each, both moved",
         )
-        session._next_link_check_ns = 0
+        session.recheck_link_next_tick()
         session.tick(bpy.context.scene)
         cast = session.cast()  # the names the bridge announces (its status, while live)
     finally:

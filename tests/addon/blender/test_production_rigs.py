@@ -144,7 +144,7 @@ def test_the_rig_file_is_the_one_documented_and_faces_as_recorded(bpy, lucy_ext,
     bones = arm.data.bones
     left = np.array(arm.matrix_world @ bones[spec.bones["thigh.L"]].head_local)
     right = np.array(arm.matrix_world @ bones[spec.bones["thigh.R"]].head_local)
-    forward, *_ = rr._body_frame(left[None], right[None])
+    forward, *_ = rr.body_frame(left[None], right[None])
     assert np.dot(forward[0], spec.facing) > 0.99, (forward, spec.facing)
     floor, height = rr.rest_extent(bpy, arm, spec)
     assert 1.2 < height < 2.1, height

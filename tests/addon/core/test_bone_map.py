@@ -219,7 +219,7 @@ def test_a_collar_past_the_middle_is_still_the_shoulder(pose, collar_out):
     collar_length = np.linalg.norm(tails - heads, axis=1)[
         rig.names.index(rig.expected["shoulder.L"])
     ]
-    assert collar_length > bm._LONG_ARM_BONE * 1.5  # as long as an arm bone: the trap
+    assert collar_length > bm.LONG_ARM_BONE * 1.5  # as long as an arm bone: the trap
     walked = bm.map_by_hierarchy(rig.parents, heads, tails)
     for role in ("shoulder", "upper_arm", "forearm", "hand"):
         for side in "LR":

@@ -138,10 +138,10 @@ def test_stop_joins_closes_and_frees_the_port_for_a_new_receiver():
     port = first.port
     with pytest.raises(LiveReceiverError, match=str(port)):
         LiveReceiver(port).start()  # a unicast port is exclusive
-    thread = first._thread
     first.stop()
-    assert not thread.is_alive() and not first.running
-    assert first._socket is None
+    assert not first.running
+    # The thread is joined (the port it served is in its name); the port is free again.
+    assert f"lucy-live-receiver-{port}" not in [t.name for t in threading.enumerate()]
     first.stop()  # idempotent
     with LiveReceiver(port) as second:
         assert second.port == port and second.running

@@ -190,7 +190,7 @@ def test_garbage_anywhere_costs_at_most_one_record(
         cuts,
         same,
     )
-    assert parser._buffer.__len__() <= output_list.record_length(binary)
+    assert parser.pending_bytes <= output_list.record_length(binary)
 
 
 @settings(max_examples=100, deadline=None)
@@ -212,7 +212,7 @@ def test_arbitrary_bytes_never_raise_and_the_buffer_stays_bounded(data, binary):
     parser = fastrak.FastrakParser({1: output_list, 2: output_list}, binary=binary)
     for start in range(0, len(data), 37):
         parser.feed(data[start : start + 37])
-    assert len(parser._buffer) < output_list.record_length(binary)
+    assert parser.pending_bytes < output_list.record_length(binary)
     assert parser.stats.bytes_seen == len(data)
 
 

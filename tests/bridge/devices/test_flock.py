@@ -157,7 +157,7 @@ def test_garbage_anywhere_costs_at_most_one_record(
         cuts,
         same,
     )
-    assert len(parser._buffer) <= parser._longest
+    assert parser.pending_bytes <= parser.longest_record_bytes
 
 
 @settings(max_examples=200, deadline=None)
@@ -167,7 +167,7 @@ def test_arbitrary_bytes_never_raise_and_the_buffer_stays_bounded(data, group):
     parser = flock.FlockParser(modes, group=group)
     for start in range(0, len(data), 29):
         parser.feed(data[start : start + 29])
-    assert len(parser._buffer) <= parser._longest
+    assert parser.pending_bytes <= parser.longest_record_bytes
 
 
 def test_physically_impossible_records_are_rejected_and_counted():

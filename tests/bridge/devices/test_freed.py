@@ -95,4 +95,4 @@ def test_arbitrary_datagrams_never_raise(data):
     parser = freed.FreedParser()
     parser.feed_datagram(data)
     parser.feed(data)
-    assert len(parser._buffer) < freed.D1_LENGTH
+    assert parser.pending_bytes < freed.D1_LENGTH

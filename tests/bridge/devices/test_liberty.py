@@ -76,4 +76,4 @@ def test_arbitrary_bytes_never_raise(data):
     parser = liberty.LibertyParser()
     for start in range(0, len(data), 31):
         parser.feed(data[start : start + 31])
-    assert len(parser._buffer) < 8 + parser.payload_length
+    assert parser.pending_bytes < 8 + parser.payload_length

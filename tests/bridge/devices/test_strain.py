@@ -103,7 +103,7 @@ def test_adc_overlong_line_is_dropped_without_growing_the_buffer():
     parser = adc.AdcParser(channels=2)
     for _ in range(20):
         parser.feed(b"1" * 100)
-        assert len(parser._buffer) <= adc.MAX_LINE
+        assert parser.pending_bytes <= adc.MAX_LINE
     assert parser.feed(b"\n5,6\n")[0].values == pytest.approx((5 / 1023, 6 / 1023))
     assert parser.stats.errors == 1
 
@@ -115,4 +115,4 @@ def test_adc_arbitrary_bytes_never_raise(data):
     for start in range(0, len(data), 50):
         for record in parser.feed(data[start : start + 50]):
             assert len(record.values) == 9 and all(0.0 <= v <= 1.0 for v in record.values)
-    assert len(parser._buffer) <= adc.MAX_LINE
+    assert parser.pending_bytes <= adc.MAX_LINE

@@ -58,9 +58,9 @@ def test_fastrak_powers_up_ascii_inches_default_list_and_obeys_commands(link):
     unit.power_on()
     assert not unit.streaming and not unit.binary and unit.units == "in"
     unit.on_host_bytes(b"P")
-    record = unit._out[:47]
-    assert record[:3] == b"01 " and record.endswith(b"\r\n") and len(unit._out) == 3 * 47
-    unit._out.clear()
+    replied = unit.take_output()
+    record = replied[:47]
+    assert record[:3] == b"01 " and record.endswith(b"\r\n") and len(replied) == 3 * 47
     unit.on_host_bytes(b"fuO1,2,11,0\rl3,0\rC")
     assert unit.binary and unit.units == "cm" and unit.streaming and unit.active == [1, 2]
     cycle = unit.cycle(0)
@@ -89,18 +89,18 @@ def test_flock_needs_auto_configuration_before_group_mode_streams_every_bird(lin
     records = flock.FlockParser(modes, scale_in=36).feed(cycle)
     assert [r.station for r in records] == list(range(1, 8))
     birds.on_host_bytes(bytes((0xF3,)) + b"O\x03")  # examine bird 3's scaling: 72 inches
-    assert bytes(birds._out) == b"\x01\x00"
+    assert birds.take_output() == b"\x01\x00"
 
 
 def test_glove_answers_init_info_single_and_stream(link):
     glove = Glove5dtEmulator(link, StillPerformer(), [3], hand="hand.L")
     glove.power_on()
     glove.on_host_bytes(b"AG")
-    assert glove._out[0] == glove5dt.INIT_REPLY and glove._out[1:3] == b"BR"
-    assert len(glove._out) == 33
-    glove._out.clear()
+    replied = glove.take_output()
+    assert replied[0] == glove5dt.INIT_REPLY and replied[1:3] == b"BR"
+    assert len(replied) == 33
     glove.on_host_bytes(b"C")
-    (record,) = glove5dt.Glove5dtParser().feed(bytes(glove._out))
+    (record,) = glove5dt.Glove5dtParser().feed(glove.take_output())
     # Left hand: channels 0..3 of the seed's nine, ring+pinky read twice.
     expected = np.round(np.linspace(0.1, 0.9, 9)[[0, 1, 2, 3, 3]] * 255) / 255
     assert record.values == pytest.approx(tuple(expected))
@@ -118,7 +118,7 @@ def test_liberty_and_freed_and_adc_cycles(link):
     camera = FreedSerialEmulator(link, open_motion("sim://camera?speed=max"), [])
     camera.power_on()
     camera.on_host_bytes(freed.encode_d0(1))
-    assert freed.decode_d1(bytes(camera._out)).camera_id == 1
+    assert freed.decode_d1(camera.take_output()).camera_id == 1
     board = AdcEmulator(link, StillPerformer(), [], channels=9)
     assert board.cycle(0).count(b",") == 8
 
@@ -238,7 +238,7 @@ def test_fastrak_answers_lf_terminated_commands_and_errors_as_the_unit_does(link
     unit.power_on()
     unit.on_host_bytes(b"fO1,2,11,1\nO2,2,11,1\nC")
     assert unit.streaming and unit.binary
-    assert unit.output_lists[1].items == (2, 11, 1) and bytes(unit._out) == b""
+    assert unit.output_lists[1].items == (2, 11, 1) and unit.take_output() == b""
     unit.on_host_bytes(b"O1,2,99\rO7,2\rl1,5\rZ")
-    assert bytes(unit._out) == fastrak.ERROR_RECORD * 4
+    assert unit.take_output() == fastrak.ERROR_RECORD * 4
     assert unit.output_lists[1].items == (2, 11, 1)
