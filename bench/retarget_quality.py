@@ -255,6 +255,14 @@ HAND_CONTACTS = {"clap": "claps", "hand_on_hip": "hand on hip", "hand_on_knee": 
 WALK_KINDS = ("walk", "jog")  # kinds of bench/data/mocap/clips.json scored as walks
 
 
+def episode_seconds(contact: Contact) -> str:
+    """The contact's episodes as seconds from the file's start (``1.2-1.9``), or
+    ``whole clip`` for a contact found by distance over the whole clip."""
+    if not contact.spans_s:
+        return "whole clip"
+    return ", ".join(f"{start:.1f}-{end:.1f}" for start, end in contact.spans_s)
+
+
 def palm_of(wrist: str) -> str:
     """The palm landmark of a performer's wrist joint (``wrist.L`` -> ``LM-palm.L``)."""
     return f"LM-palm.{wrist[-1]}"
@@ -441,7 +449,7 @@ def real_clips(lucy) -> list[str]:
             ratio = lucy.height / profile.height
             tables, naive = solve_both(profile, lucy, samples)
             touching = np.zeros(len(times), bool)
-            for contact in clip.contacts:
+            for index, contact in enumerate(clip.contacts):
                 frames = contact_frames(contact, truth, profile.height)
                 pair = f"{contact.joint}~{contact.touched or 'surface'}"
                 if not frames.any():
@@ -453,11 +461,12 @@ def real_clips(lucy) -> list[str]:
                     tables, lucy, truth, contact, touched, ratio, frames
                 )
                 _, _, n_gap = contact_gap(naive, lucy, truth, contact, touched, ratio, frames)
-                gaps_by_scale.setdefault((contact.kind, pair), []).append(t_gap)
+                gaps_by_scale.setdefault(index, []).append(t_gap)
                 ok = verdict(t_gap <= GOAL_CONTACT_M, f"contact {pair}", clip, k)
                 contact_rows.append(
-                    f"| {clip.label} | {clip.split} | {contact.kind} | {pair} | {k:g} "
-                    f"| {int(frames.sum())} | {touched} | {cm(perfect)} | {cm(hers)} "
+                    f"| {clip.label} | {clip.split} | {contact.kind} | {pair} "
+                    f"| {episode_seconds(contact)} | {k:g} | {int(frames.sum())} | {touched} "
+                    f"| {cm(perfect)} | {cm(hers)} "
                     f"| {cm(t_gap)} | {cm(n_gap)} | {ok} |"
                 )
             t_depth = metrics.penetration_depths(tables, volumes)
@@ -500,9 +509,12 @@ def real_clips(lucy) -> list[str]:
                     f"| {n_max * 1000:.1f} | {o_max * 1000:.1f} | {ok_slide} | {cm(t_low)} "
                     f"| {cm(n_low)} | {ok_low} |"
                 )
-        for (kind, pair), gaps in gaps_by_scale.items():
+        for index, gaps in gaps_by_scale.items():
+            contact = clip.contacts[index]
+            pair = f"{contact.joint}~{contact.touched or 'surface'}"
             spread_rows.append(
-                f"| {clip.label} | {clip.split} | {kind} | {pair} | "
+                f"| {clip.label} | {clip.split} | {contact.kind} | {pair} "
+                f"| {episode_seconds(contact)} | "
                 + " | ".join(cm(g) for g in gaps)
                 + f" | {cm(max(gaps) - min(gaps))} |"
             )
@@ -545,15 +557,17 @@ def real_clips(lucy) -> list[str]:
         f"(a contact landing nearer than the performer's counts too). Goal: within "
         f"{cm(GOAL_CONTACT_M)} cm.",
         "",
-        "| clip | set | contact | pair | scale | frames | touched | perfect | Lucy | gap, "
-        "tables | gap, naive | goal |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| clip | set | contact | pair | when (s) | scale | frames | touched | perfect | Lucy "
+        "| gap, tables | gap, naive | goal |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         *contact_rows,
         "",
         f"Spread across body sizes (tables' gap at {scales}, cm, and max - min):",
         "",
-        "| clip | set | contact | pair | " + " | ".join(f"{k:g}x" for k in SCALES) + " | spread |",
-        "|---|---|---|---|" + "---|" * len(SCALES) + "---|",
+        "| clip | set | contact | pair | when (s) | "
+        + " | ".join(f"{k:g}x" for k in SCALES)
+        + " | spread |",
+        "|---|---|---|---|---|" + "---|" * len(SCALES) + "---|",
         *spread_rows,
         "",
         "### Walks: planted-ankle slide (mm per frame at 30 frames/s) and the lowest foot point "
