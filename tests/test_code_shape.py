@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import ast
 
-from .test_layering import REPO, _imports, _sources
+from .test_layering import REPO, module_imports, python_sources
 
 MAX_FUNCTION_LINES = 120
 ABOVE_THE_ADAPTERS = tuple(
@@ -42,7 +42,7 @@ def test_no_function_is_over_the_limit():
     offenders = [
         f"{path.relative_to(REPO)}: {name} ({lines} lines)"
         for folder in ("addon", "bridge", "common")
-        for path in _sources(folder)
+        for path in python_sources(folder)
         for name, lines in long_functions(path.read_text(encoding="utf-8"))
     ]
     assert offenders == [], f"split these by stage (limit {MAX_FUNCTION_LINES} lines)"
@@ -51,8 +51,8 @@ def test_no_function_is_over_the_limit():
 def test_blender_adapters_never_import_the_layers_above():
     offenders = [
         f"{path.relative_to(REPO)} imports {module}"
-        for path in _sources("addon/blender")
-        for module in sorted(_imports(path))
+        for path in python_sources("addon/blender")
+        for module in sorted(module_imports(path))
         if module.startswith(ABOVE_THE_ADAPTERS)
     ]
     assert offenders == []
@@ -61,7 +61,7 @@ def test_blender_adapters_never_import_the_layers_above():
 def test_the_ik_fk_property_is_named_once():
     definitions, literals = [], []
     for folder in ("addon", "rigs", "bench", "common", "bridge"):
-        for path in _sources(folder):
+        for path in python_sources(folder):
             for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
                 targets = node.targets if isinstance(node, ast.Assign) else []
                 if isinstance(node, ast.AnnAssign):

@@ -32,7 +32,7 @@ def _module_name(path: Path) -> str:
     return ".".join(["lucy_live", *parts])
 
 
-def _imports(path: Path) -> set[str]:
+def module_imports(path: Path) -> set[str]:
     """Absolute names of every module ``path`` imports (relative imports resolved)."""
     package = _module_name(path).split(".")
     if path.name != "__init__.py":
@@ -50,48 +50,48 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
-def _sources(folder: str) -> list[Path]:
+def python_sources(folder: str) -> list[Path]:
     return sorted((REPO / folder).rglob("*.py"))
 
 
 def _import_graph(folder: str) -> dict[str, set[str]]:
-    modules = {_module_name(p): p for p in _sources(folder)}
-    return {name: _imports(path) & set(modules) - {name} for name, path in modules.items()}
+    modules = {_module_name(p): p for p in python_sources(folder)}
+    return {name: module_imports(path) & set(modules) - {name} for name, path in modules.items()}
 
 
 def test_core_never_imports_blender():
-    for path in _sources("addon/core"):
-        roots = {name.split(".")[0] for name in _imports(path)}
+    for path in python_sources("addon/core"):
+        roots = {name.split(".")[0] for name in module_imports(path)}
         assert not roots & BLENDER_MODULES, f"{path.relative_to(REPO)} imports {roots}"
 
 
 def test_program_pieces_never_import_blender_or_its_adapters():
     above = ("lucy_live.addon.blender", "lucy_live.addon.ui", "lucy_live.addon.commands")
     above += ("lucy_live.addon.cli", "lucy_live.addon.registration", "lucy_live.rigs")
-    for path in _sources("addon/program"):
+    for path in python_sources("addon/program"):
         bad = {
             name
-            for name in _imports(path)
+            for name in module_imports(path)
             if name.startswith(above) or name.split(".")[0] in BLENDER_MODULES
         }
         assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}"
 
 
 def test_bridge_never_imports_the_addon():
-    for path in _sources("bridge"):
+    for path in python_sources("bridge"):
         bad = {
             name
-            for name in _imports(path)
+            for name in module_imports(path)
             if name.startswith(("lucy_live.addon", "lucy_live.rigs")) or name in BLENDER_MODULES
         }
         assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}"
 
 
 def test_common_imports_neither_program():
-    for path in _sources("common"):
+    for path in python_sources("common"):
         bad = {
             name
-            for name in _imports(path)
+            for name in module_imports(path)
             if name.startswith(("lucy_live.addon", "lucy_live.bridge", "lucy_live.rigs"))
             or name.split(".")[0] in BLENDER_MODULES
         }
@@ -102,8 +102,8 @@ def test_both_programs_stand_on_common():
     for program in ("bridge", "addon"):
         users = [
             p
-            for p in _sources(program)
-            if any(n.startswith("lucy_live.common") for n in _imports(p))
+            for p in python_sources(program)
+            if any(n.startswith("lucy_live.common") for n in module_imports(p))
         ]
         assert users, f"nothing in {program}/ imports lucy_live.common"
 
@@ -171,9 +171,17 @@ PROJECT_FOLDERS = ("addon", "bridge", "common", "rigs", "tests", "bench", "tools
 
 def _private_reads(source: str, name: str) -> list[str]:
     """Where ``source`` (the text of the file ``name``) reads another object's private
-    field (``x._name``; ``self`` and ``cls`` are the object's own)."""
+    field (``x._name``; ``self`` and ``cls`` are the object's own), or imports a
+    module's private name (``from x import _name``)."""
     found = []
     for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            found += [
+                f"{name} line {node.lineno} imports {alias.name} from {node.module}"
+                for alias in node.names
+                if alias.name.startswith("_") and not alias.name.startswith("__")
+            ]
+            continue
         if not isinstance(node, ast.Attribute) or not node.attr.startswith("_"):
             continue
         if node.attr.startswith("__") or node.attr in PUBLIC_UNDERSCORED:
@@ -185,7 +193,7 @@ def _private_reads(source: str, name: str) -> list[str]:
 
 
 def test_no_module_reads_a_private_field_of_another_object():
-    paths = [p for folder in PROJECT_FOLDERS for p in _sources(folder)]
+    paths = [p for folder in PROJECT_FOLDERS for p in python_sources(folder)]
     assert len(paths) > 300  # the whole project, not an empty folder list
     reads = [
         read
@@ -197,21 +205,25 @@ def test_no_module_reads_a_private_field_of_another_object():
 
 def test_the_private_field_finder_sees_a_read_but_not_the_objects_own():
     source = (
+        "from __future__ import annotations\nfrom .bake import _samples, plan\n"
         "def f(parser, row):\n    parser._buffer.clear()\n    row._replace(a=1)\n"
         "    return self._x\n"
     )
-    assert _private_reads(source, "sample.py") == ["sample.py line 2 reads ._buffer"]
+    assert _private_reads(source, "sample.py") == [
+        "sample.py line 2 imports _samples from bake",
+        "sample.py line 4 reads ._buffer",
+    ]
 
 
 def test_program_outputs_stand_on_common_alone():
     # The outputs (NDI) need nothing of the add-on; the control channel, which carries
     # the core's tables and profiles, is held by test_program_pieces_never_import_...
-    outputs = [p for p in _sources("addon/program") if p.name == "ndi.py"]
+    outputs = [p for p in python_sources("addon/program") if p.name == "ndi.py"]
     assert outputs, "addon/program/ndi.py not found"
     for path in outputs:
         bad = {
             name
-            for name in _imports(path)
+            for name in module_imports(path)
             if name.split(".")[0] in BLENDER_MODULES
             or (
                 name.startswith("lucy_live.")
@@ -249,7 +261,7 @@ def test_optional_libraries_are_imported_inside_functions_only():
     offenders = [
         f"{path.relative_to(REPO)} imports {sorted(found)} at module level"
         for folder in ("addon", "bridge", "common")
-        for path in _sources(folder)
+        for path in python_sources(folder)
         if (found := _module_level_imports(ast.parse(path.read_text("utf-8")))) & OPTIONAL_LIBRARIES
     ]
     assert offenders == []

@@ -217,7 +217,10 @@ def take_resampler(take: TakeArrays, fps: float, options: BakeOptions) -> Resamp
     )
 
 
-def _samples(resampler: Resampler, start: int, stop: int) -> SensorSamples:
+def block_samples(resampler: Resampler, start: int, stop: int) -> SensorSamples:
+    """The take's samples at the resampler's grid frames ``start`` to ``stop`` (stop not
+    included), as the solver takes them: every point valid (the resampler has filled
+    the lost ones), strain zeros when the take has none."""
     positions, orientations, strain = resampler.block(start, stop)
     if strain is None:
         strain = np.zeros((len(positions), STRAIN_CHANNEL_COUNT))
@@ -256,7 +259,7 @@ class SolvedBlocks:
                 if self._stop.is_set():
                     return
                 began = time.perf_counter()
-                samples = _samples(self._resampler, start, stop)
+                samples = block_samples(self._resampler, start, stop)
                 # The fingers (stateless) are left to the caller's thread, which has less
                 # to do: the two threads then take about as long.
                 pose = self._solver.solve(samples, path="batch", fingers=False)
@@ -314,7 +317,7 @@ def solve_take(
     resampler = take_resampler(take, fps, options)
     profile = performer_profile(take, options.profile)
     solver = make_solver(options.method, profile, character, tables)
-    pose = solver.solve(_samples(resampler, 0, len(resampler)))
+    pose = solver.solve(block_samples(resampler, 0, len(resampler)))
     return resampler.grid, pose, resampler.report, solver, profile
 
 

@@ -42,8 +42,8 @@ from ..take_io import load_take
 from .bake import (  # the bake's own steps, so the check solves the take as it did
     BakeOptions,
     BakeResult,
-    _samples,
     block_bounds,
+    block_samples,
     performer_profile,
     take_resampler,
 )
@@ -177,7 +177,7 @@ def solved_heads(take_path, arm_obj, options: BakeOptions, result: BakeResult):
     for start, stop in block_bounds(len(resampler)):
         if start > last:
             break
-        pose = solver.solve(_samples(resampler, start, stop))
+        pose = solver.solve(block_samples(resampler, start, stop))
         inside = (indices >= start) & (indices < stop)
         if inside.any():
             heads[inside] = heads_of(pose, indices[inside] - start, bones)

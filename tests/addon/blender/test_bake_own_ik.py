@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ...bridge_record import record_take
 from ...humanoids import build_armature, humanoid
-from .test_bake_any_rig import STEP_URL, _record
+from .test_bake_any_rig import STEP_URL, TAKE_SECONDS
 
 pytestmark = pytest.mark.blender
 
@@ -67,7 +68,7 @@ def _own_ik_rig(bpy):
 @pytest.fixture(scope="module")
 def step_take(tmp_path_factory):
     path = tmp_path_factory.mktemp("takes") / "step.take"
-    _record(path, STEP_URL)
+    record_take(STEP_URL, path, TAKE_SECONDS, timeout=120)
     return path
 
 

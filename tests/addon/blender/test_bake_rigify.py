@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ...bridge_record import UNTIL_ENDED_S, run_one_performer_bridge, stream_until
+from ...bridge_record import UNTIL_ENDED_S, record_take, run_one_performer_bridge, stream_until
 from ...conftest import mocap_clip_or_skip
-from ..blender.test_bake_any_rig import _record
+from .test_bake_any_rig import TAKE_SECONDS
 
 pytestmark = pytest.mark.blender
 
@@ -42,7 +42,7 @@ def rigify_rig(bpy, lucy_ext, tmp_path_factory):
 def cmu_take(tmp_path_factory):
     clip = mocap_clip_or_skip(CLIP)
     path = tmp_path_factory.mktemp("takes") / "14_05.take"
-    _record(path, f"bvh://{clip}?speed=max")
+    record_take(f"bvh://{clip}?speed=max", path, TAKE_SECONDS, timeout=120)
     return path
 
 

@@ -13,9 +13,9 @@ import sys
 import numpy as np
 import pytest
 
+from ...bridge_record import record_take
 from ...conftest import run_lucy
 from ...humanoids import build_armature, humanoid
-from .test_bake_check import _record
 
 pytestmark = pytest.mark.blender
 
@@ -25,7 +25,7 @@ FPS = 30
 @pytest.fixture(scope="module")
 def step_take(tmp_path_factory):
     take = tmp_path_factory.mktemp("rigs") / "step.take"
-    _record(take, "sim://step?height=1.70&speed=max", seconds=3)
+    record_take("sim://step?height=1.70&speed=max", take, 3, timeout=180)
     return take
 
 

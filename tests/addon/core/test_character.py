@@ -135,7 +135,7 @@ def test_a_toeless_foot_reaches_where_the_mesh_shows_the_shoe_end(lucy):
 def test_made_up_hand_and_finger_tails_do_not_turn_a_finger_bend_round(lucy):
     from lucy_live.addon.core.solver.plan import build_plan
 
-    from .test_limb_bends import _profile
+    from .test_limb_bends import sim_profile
 
     tails = lucy.rest_tails.copy()
     for b in range(len(lucy.bone_names)):
@@ -146,6 +146,6 @@ def test_made_up_hand_and_finger_tails_do_not_turn_a_finger_bend_round(lucy):
     made_up = replace(lucy, rest_tails=tails)
     hand = lucy.roles["hand.L"]
     np.testing.assert_allclose(made_up.pointing(hand), lucy.pointing(hand))
-    profile = _profile()
+    profile = sim_profile()
     expected = build_plan(profile, lucy).curl_to_angle
     np.testing.assert_array_equal(build_plan(profile, made_up).curl_to_angle, expected)

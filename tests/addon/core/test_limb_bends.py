@@ -106,7 +106,8 @@ CHARACTERS = {
 }
 
 
-def _profile() -> PerformerProfile:
+def sim_profile() -> PerformerProfile:
+    """The calibrated profile of a 1.70 m simulated performer."""
     return PerformerProfile.from_dict(
         open_performer("sim://walk_in_place?height=1.7").calibration()
     )
@@ -168,7 +169,7 @@ def test_lucys_rest_bends_agree_with_anatomy_and_are_used_as_they_are():
         assert bend.verdict is BendVerdict.AGREE and bend.uses_rest, bend
         assert bend.angle_deg < 5.0 and bend.bend_deg > 3.0
     # Her plan's bend planes are her rest planes, exactly as before the rule.
-    plan = build_plan(_profile(), lucy)
+    plan = build_plan(sim_profile(), lucy)
     for limb in (plan.rest_limbs.arm, plan.rest_limbs.leg):
         expected = quat.unit(np.cross(limb.middle - limb.root, limb.end - limb.middle))
         np.testing.assert_array_equal(limb.normal, expected)
@@ -222,7 +223,7 @@ def test_a_straight_limb_takes_the_anatomical_plane():
         assert (
             knee.describe() == f"{knee.joint} is straight at rest: using the anatomical direction"
         )
-    leg = build_plan(_profile(), straight).rest_limbs.leg
+    leg = build_plan(sim_profile(), straight).rest_limbs.leg
     # The knee forward: cross(forward, down) is +X, the sense of cross(thigh, shin).
     np.testing.assert_allclose(leg.normal, [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], atol=1e-3)
 
