@@ -263,6 +263,12 @@ def episode_seconds(contact: Contact) -> str:
     return ", ".join(f"{start:.1f}-{end:.1f}" for start, end in contact.spans_s)
 
 
+def contact_pair(contact: Contact) -> str:
+    """The joints a contact is judged between (``wrist.L~hip.L``; ``~surface`` for a
+    touch judged against the landmark the palm is nearest)."""
+    return f"{contact.joint}~{contact.touched or 'surface'}"
+
+
 def palm_of(wrist: str) -> str:
     """The palm landmark of a performer's wrist joint (``wrist.L`` -> ``LM-palm.L``)."""
     return f"LM-palm.{wrist[-1]}"
@@ -405,7 +411,7 @@ def anchor_question(lucy) -> list[str]:
                 _, _, lm_gap = contact_gap(pose, lucy, truth, surface, lm, ratio, frames)
                 way = "joint anchors" if anchors else "surface landmarks only"
                 rows.append(
-                    f"| {clip.label} | {contact.joint}~{contact.touched} | {way} | {touched} "
+                    f"| {clip.label} | {contact_pair(contact)} | {way} | {touched} "
                     f"| {cm(joint_gap)} | {cm(lm_gap)} | {cm(depth[frames].max())} |"
                 )
     return [
@@ -451,7 +457,7 @@ def real_clips(lucy) -> list[str]:
             touching = np.zeros(len(times), bool)
             for index, contact in enumerate(clip.contacts):
                 frames = contact_frames(contact, truth, profile.height)
-                pair = f"{contact.joint}~{contact.touched or 'surface'}"
+                pair = contact_pair(contact)
                 if not frames.any():
                     no_frames.add(f"{clip.label} {pair}")
                     continue
@@ -511,9 +517,8 @@ def real_clips(lucy) -> list[str]:
                 )
         for index, gaps in gaps_by_scale.items():
             contact = clip.contacts[index]
-            pair = f"{contact.joint}~{contact.touched or 'surface'}"
             spread_rows.append(
-                f"| {clip.label} | {clip.split} | {contact.kind} | {pair} "
+                f"| {clip.label} | {clip.split} | {contact.kind} | {contact_pair(contact)} "
                 f"| {episode_seconds(contact)} | "
                 + " | ".join(cm(g) for g in gaps)
                 + f" | {cm(max(gaps) - min(gaps))} |"

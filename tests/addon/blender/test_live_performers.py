@@ -80,17 +80,17 @@ class Stream(threading.Thread):
         sock.close()
 
 
-def _run(bpy, session, stream, seconds: float, enough=None) -> dict:
-    """Tick as the timer would while ``stream`` sends, for ``seconds``, or with
-    ``enough`` (of the hips so far) until it holds, then end the stream (at most 120 s;
-    the test fails then); the hips (x, m) of every pose shown, by performer."""
+def _run(bpy, session, stream, seconds: float = 120.0, enough=lambda hips: False) -> dict:
+    """Tick as the timer would while ``stream`` sends, for ``seconds`` or until
+    ``enough`` (of the hips so far) holds, then end the stream; the hips (x, m) of every
+    pose shown, by performer."""
     hips: dict[int, list[float]] = {}
     session.on_pose = lambda frame, performer, pose, late: hips.setdefault(performer, []).append(
         float(pose.hips_position[0, 0])
     )
     stream.start()
-    end = time.monotonic() + (seconds if enough is None else 120.0)
-    while time.monotonic() < end and not (enough is not None and enough(hips)):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not enough(hips):
         session.tick(bpy.context.scene)
         time.sleep(min(0.02, session.seconds_to_next_tick(bpy.context.scene)))
     stream.ended.set()
@@ -120,7 +120,7 @@ def test_two_characters_follow_their_own_performers_and_a_stray_id_is_never_appl
     session.profile = profiles[0]
     session.bind(ben.name, 1, profiles[1], target="fk")  # Ben has no IK controls
     try:
-        hips = _run(bpy, session, stream, seconds=0.0, enough=_thirty_poses_each)
+        hips = _run(bpy, session, stream, enough=_thirty_poses_each)
     finally:
         session.stop()
     status = session.status
